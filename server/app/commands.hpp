@@ -1,0 +1,17 @@
+#pragma once
+// The CLI's subcommands, one function each (main.cpp only dispatches). Each returns the process
+// exit code: 0 success, 1 expected failure (bad input: message on err), 2 usage error.
+#include <ostream>
+#include <span>
+#include <string_view>
+
+namespace fluocast::app {
+
+using Args = std::span<const std::string_view>;  // arguments after the subcommand name
+
+int run_serve(Args args, std::ostream& out, std::ostream& err);   // fluocast serve ...
+int run_info(Args args, std::ostream& out, std::ostream& err);    // fluocast info PATH [--json]
+int run_render(Args args, std::ostream& out, std::ostream& err);  // fluocast render ...
+int run_bench(Args args, std::ostream& out, std::ostream& err);   // fluocast bench render ...
+
+}  // namespace fluocast::app

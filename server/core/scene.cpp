@@ -1,0 +1,70 @@
+#include "core/scene.hpp"
+
+#include <cmath>
+#include <string>
+
+namespace fluocast::core {
+
+namespace {
+Status check_range(const char* field, double value, double lo, double hi) {
+  if (!std::isfinite(value) || value < lo || value > hi) {
+    return make_error(ErrorCode::kInvalidArgument, std::string(field) + " must be a number in [" +
+                                                       std::to_string(lo) + ", " + std::to_string(hi) + "]");
+  }
+  return {};
+}
+}  // namespace
+
+#define FLUOCAST_CHECK(field, lo, hi)                               \
+  if (auto s = check_range(#field, (field), (lo), (hi)); !s) return s
+
+Status validate(const ChannelParams& p) {
+  FLUOCAST_CHECK(p.color.r, 0.0, 1.0);
+  FLUOCAST_CHECK(p.color.g, 0.0, 1.0);
+  FLUOCAST_CHECK(p.color.b, 0.0, 1.0);
+  FLUOCAST_CHECK(p.low_threshold, 0.0, 1.0);
+  FLUOCAST_CHECK(p.high_threshold, 0.0, 1.0);
+  FLUOCAST_CHECK(p.soft_threshold, 0.0, 1.0);
+  FLUOCAST_CHECK(p.boundary_low, 0.0, 10.0);
+  FLUOCAST_CHECK(p.boundary_high, 0.0, 10.0);
+  FLUOCAST_CHECK(p.boundary_max, 0.0, 10.0);
+  FLUOCAST_CHECK(p.offset_low, 0.0, 1.0);
+  FLUOCAST_CHECK(p.offset_high, 0.0, 1.0);
+  FLUOCAST_CHECK(p.gamma, 0.01, 100.0);
+  FLUOCAST_CHECK(p.alpha_power, 0.1, 10.0);
+  FLUOCAST_CHECK(p.luminance, 0.0, 100.0);
+  FLUOCAST_CHECK(p.alpha, 0.0, 1.0);
+  FLUOCAST_CHECK(p.shading_strength, 0.0, 1.0);
+  FLUOCAST_CHECK(p.shininess, 0.0, 1000.0);
+  if (p.low_threshold > p.high_threshold) {
+    return make_error(ErrorCode::kInvalidArgument, "low_threshold must not exceed high_threshold");
+  }
+  return {};
+}
+
+Status validate(const Camera& c) {
+  for (int i = 0; i < 3; ++i) FLUOCAST_CHECK(c.target[i], -1e9, 1e9);
+  for (int i = 0; i < 4; ++i) FLUOCAST_CHECK(c.orientation[i], -1.0001, 1.0001);
+  const double norm = std::sqrt(c.orientation.w * c.orientation.w + c.orientation.x * c.orientation.x +
+                                c.orientation.y * c.orientation.y + c.orientation.z * c.orientation.z);
+  if (std::abs(norm - 1.0) > 1e-3) {
+    return make_error(ErrorCode::kInvalidArgument, "camera orientation must be a unit quaternion");
+  }
+  FLUOCAST_CHECK(c.distance, 1e-6, 1e9);
+  FLUOCAST_CHECK(c.fov_y_deg, 1.0, 170.0);
+  FLUOCAST_CHECK(c.ortho_height_um, 1e-6, 1e9);
+  return {};
+}
+
+Status validate(const ViewParams& v) {
+  FLUOCAST_CHECK(v.sample_distance_voxels, 0.05, 10.0);
+  FLUOCAST_CHECK(v.background.r, 0.0, 1.0);
+  FLUOCAST_CHECK(v.background.g, 0.0, 1.0);
+  FLUOCAST_CHECK(v.background.b, 0.0, 1.0);
+  FLUOCAST_CHECK(v.depth_cue, 0.0, 1.0);
+  return validate(v.camera);
+}
+
+#undef FLUOCAST_CHECK
+
+}  // namespace fluocast::core

@@ -1,0 +1,115 @@
+#include "core/volume.hpp"
+
+#include <algorithm>
+#include <bit>
+#include <cmath>
+#include <limits>
+#include <string>
+
+namespace fluocast::core {
+
+std::size_t bytes_per_voxel(DataType type) {
+  switch (type) {
+    case DataType::kU8: return 1;
+    case DataType::kU16: return 2;
+    case DataType::kF32: return 4;
+  }
+  return 1;
+}
+
+const char* data_type_name(DataType type) {
+  switch (type) {
+    case DataType::kU8: return "u8";
+    case DataType::kU16: return "u16";
+    case DataType::kF32: return "f32";
+  }
+  return "u8";
+}
+
+Volume::Volume(glm::ivec3 dims, DataType type, glm::dvec3 spacing_um)
+    : dims_(dims), type_(type), spacing_um_(spacing_um) {
+  bytes_.resize(voxel_count() * bytes_per_voxel(type));
+}
+
+std::size_t Volume::voxel_count() const {
+  return static_cast<std::size_t>(std::max(dims_.x, 0)) * static_cast<std::size_t>(std::max(dims_.y, 0)) *
+         static_cast<std::size_t>(std::max(dims_.z, 0));
+}
+
+void Volume::compute_range() {
+  double lo = 0.0;
+  double hi = 0.0;
+  auto scan = [&](auto values) {
+    bool first = true;
+    for (auto v : values) {
+      const double d = static_cast<double>(v);
+      if (!std::isfinite(d)) continue;
+      if (first) { lo = hi = d; first = false; continue; }
+      lo = std::min(lo, d);
+      hi = std::max(hi, d);
+    }
+  };
+  switch (type_) {
+    case DataType::kU8: scan(as<const std::uint8_t>()); break;
+    case DataType::kU16: scan(as<const std::uint16_t>()); break;
+    case DataType::kF32: scan(as<const float>()); break;
+  }
+  min_value_ = lo;
+  max_value_ = hi;
+  if (significant_bits_ == 0 && type_ != DataType::kF32) {
+    const auto max_int = static_cast<std::uint32_t>(std::max(hi, 1.0));
+    significant_bits_ = std::max(1, static_cast<int>(std::bit_width(max_int)));
+  }
+}
+
+double Volume::intensity_scale() const {
+  switch (type_) {
+    case DataType::kU8: return 1.0;
+    case DataType::kU16: return max_value_ > 0.0 ? 65535.0 / max_value_ : 1.0;
+    case DataType::kF32: return max_value_ > 0.0 ? 1.0 / max_value_ : 1.0;
+  }
+  return 1.0;
+}
+
+double Volume::raw(int x, int y, int z) const {
+  const std::size_t i = index(x, y, z);
+  switch (type_) {
+    case DataType::kU8: return as<const std::uint8_t>()[i];
+    case DataType::kU16: return as<const std::uint16_t>()[i];
+    case DataType::kF32: return as<const float>()[i];
+  }
+  return 0.0;
+}
+
+double Volume::normalized(int x, int y, int z) const {
+  switch (type_) {
+    case DataType::kU8: return raw(x, y, z) / 255.0;
+    case DataType::kU16: return raw(x, y, z) / 65535.0;
+    case DataType::kF32: return raw(x, y, z);
+  }
+  return 0.0;
+}
+
+Result<std::size_t> checked_volume_bytes(glm::i64vec3 dims, std::int64_t channels, DataType type,
+                                         std::size_t max_bytes) {
+  if (dims.x <= 0 || dims.y <= 0 || dims.z <= 0 || channels <= 0) {
+    return make_error(ErrorCode::kCorruptData, "volume dimensions must be positive (got " + std::to_string(dims.x) +
+                                                   "x" + std::to_string(dims.y) + "x" + std::to_string(dims.z) +
+                                                   ", " + std::to_string(channels) + " channels)");
+  }
+  const std::uint64_t limit = max_bytes;
+  std::uint64_t total = bytes_per_voxel(type);
+  for (std::int64_t factor : {dims.x, dims.y, dims.z, channels}) {
+    const auto f = static_cast<std::uint64_t>(factor);
+    if (total > limit / f) {
+      return make_error(ErrorCode::kResourceExhausted,
+                        "volume of " + std::to_string(dims.x) + "x" + std::to_string(dims.y) + "x" +
+                            std::to_string(dims.z) + "x" + std::to_string(channels) + " " + data_type_name(type) +
+                            " exceeds the limit of " + std::to_string(max_bytes / (1024 * 1024)) + " MiB");
+    }
+    total *= f;
+  }
+  return static_cast<std::size_t>(total);
+}
+
+}  // namespace fluocast::core

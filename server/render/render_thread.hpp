@@ -1,0 +1,73 @@
+#pragma once
+// The one thread that owns the EGL context and every GL object (STYLE.md "Threads and lifetimes").
+// Other modules hand it plain-data jobs and get plain-data images back; no GL type leaves render/.
+//
+// Contract (relied on by session/ and app/):
+// - start() creates the thread, the EGL display/context (NVIDIA device platform when present,
+//   else Mesa surfaceless) and returns once the context is current, or an error.
+// - submit(key, job): per key at most one job is pending; a newer job for the same key replaces
+//   the pending one (whose on_done is then never called). Keys are served round-robin, so one
+//   busy session cannot starve another.
+// - on_done runs on the render thread: it must only hand the image off (post to a strand, push
+//   to an encoder queue), never block.
+// - The destructor stops the thread, destroys GL objects in order and terminates EGL.
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "core/dataset.hpp"
+#include "core/result.hpp"
+#include "core/scene.hpp"
+
+namespace fluocast::render {
+
+struct GpuInfo {
+  std::string platform;  // "device" (EGL_EXT_platform_device) or "surfaceless"
+  std::string vendor;
+  std::string renderer;
+  std::string version;
+};
+
+// A finished frame. Pixels are RGBA8; rows are bottom-up when `bottom_up` (GL's readback order).
+// Buffers come from a pool inside render/: releasing the shared_ptr returns the buffer.
+struct RenderedImage {
+  int width = 0;
+  int height = 0;
+  bool bottom_up = true;
+  std::vector<std::uint8_t> rgba;
+  double render_ms = 0.0;  // GPU work from job start to readback complete
+  std::uint64_t scene_revision = 0;
+};
+
+struct RenderJob {
+  std::shared_ptr<const core::Timepoint> timepoint;  // channel volumes, shared and immutable
+  core::Scene scene;                                 // snapshot of the scene to draw
+  int width = 0;
+  int height = 0;
+  std::function<void(core::Result<std::shared_ptr<const RenderedImage>>)> on_done;
+};
+
+struct RenderThreadOptions {
+  std::string shader_dir;      // dev override: load shaders from here instead of the embedded table
+  std::size_t gpu_budget_mb = 0;  // 0 = no explicit budget
+};
+
+class RenderThread {
+ public:
+  static core::Result<std::unique_ptr<RenderThread>> start(const RenderThreadOptions& options = {});
+  virtual ~RenderThread() = default;
+  RenderThread(const RenderThread&) = delete;
+  RenderThread& operator=(const RenderThread&) = delete;
+
+  virtual const GpuInfo& gpu_info() const = 0;
+  virtual void submit(std::uint64_t key, RenderJob job) = 0;
+  // Drops the pending job of `key`; called when a session closes.
+  virtual void forget(std::uint64_t key) = 0;
+
+ protected:
+  RenderThread() = default;
+};
+
+}  // namespace fluocast::render
