@@ -4,8 +4,14 @@ set(FLUOCAST_SHADER_FILES
   fullscreen.vert.glsl
   transfer_function.glsl
   ray_setup.glsl
-
 )
+# Modules with their own shader folders (shaders/segment/, shaders/label/) append to the list in
+# their files.cmake, with paths relative to shaders/ ("segment/diffuse.comp.glsl").
+foreach(module segment label)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/files.cmake)
+    include(${CMAKE_CURRENT_SOURCE_DIR}/${module}/files.cmake)
+  endif()
+endforeach()
 
 set(_sources "")
 foreach(f ${FLUOCAST_SHADER_FILES})
