@@ -1,0 +1,264 @@
+// The wire codec: one protobuf ClientMessage/ServerMessage per binary WebSocket message, and the
+// conversions between protocol messages and the client's plain state types. Nothing else in the
+// client touches generated protobuf classes.
+import * as $protobuf from "protobufjs/minimal";
+import { fluocast } from "./generated/fluocast.js";
+import type { CameraState, Projection, Quat, Vec3 } from "./camera";
+
+import pb = fluocast.v1;
+export { pb };
+
+// uint64 fields as plain numbers everywhere (sequence numbers and revisions stay far below 2^53),
+// whether or not a Long implementation happens to be loadable.
+($protobuf.util as { Long: unknown }).Long = undefined;
+$protobuf.configure();
+
+export function u64(value: unknown): number {
+  if (typeof value === "number") return value;
+  if (typeof value === "object" && value !== null && "toNumber" in value) {
+    return (value as { toNumber(): number }).toNumber();
+  }
+  return Number(value ?? 0);
+}
+
+export function encodeClientMessage(message: pb.IClientMessage): Uint8Array {
+  return pb.ClientMessage.encode(message).finish();
+}
+
+export type DecodeResult = { ok: true; message: pb.ServerMessage } | { ok: false; error: string };
+
+export function decodeServerMessage(bytes: Uint8Array): DecodeResult {
+  try {
+    return { ok: true, message: pb.ServerMessage.decode(bytes) };
+  } catch (e) {
+    return { ok: false, error: e instanceof Error ? e.message : String(e) };
+  }
+}
+
+// ---- plain state types ----
+
+export interface Rgb {
+  r: number;
+  g: number;
+  b: number;
+}
+
+// SPEC §2 per-channel transfer function (FluoRender's names), camelCase of the proto fields.
+export interface ChannelParams {
+  visible: boolean;
+  color: Rgb;
+  invert: boolean;
+  lowThreshold: number;
+  highThreshold: number;
+  softThreshold: number;
+  boundaryLow: number;
+  boundaryHigh: number;
+  boundaryMax: number;
+  offsetLow: number;
+  offsetHigh: number;
+  gamma: number;
+  alphaPower: number;
+  luminance: number;
+  alpha: number;
+  shading: boolean;
+  shadingStrength: number;
+  shininess: number;
+}
+
+export type RenderMode = "dvr" | "mip";
+
+export interface ViewParams {
+  mode: RenderMode;
+  sampleDistanceVoxels: number;
+  background: Rgb;
+  depthCue: number;
+}
+
+export interface ChannelInfo {
+  name: string;
+  excitationNm: number;
+  emissionNm: number;
+  color: Rgb;
+}
+
+export interface DatasetInfo {
+  name: string;
+  format: string;
+  size: { x: number; y: number; z: number };
+  channelCount: number;
+  timepointCount: number;
+  dtype: string;
+  significantBits: number;
+  voxelSizeUm: Vec3;
+  voxelSizeFromFile: boolean;
+  channels: ChannelInfo[];
+}
+
+export interface SceneSnapshot {
+  revision: number;
+  dataset: string;
+  timepoint: number;
+  channels: ChannelParams[];
+  view: ViewParams;
+  camera: CameraState;
+}
+
+// SPEC §2 defaults (the same as core::ChannelParams), used when a field is missing.
+export function defaultChannelParams(): ChannelParams {
+  return {
+    visible: true,
+    color: { r: 1, g: 1, b: 1 },
+    invert: false,
+    lowThreshold: 0,
+    highThreshold: 1,
+    softThreshold: 0,
+    boundaryLow: 0,
+    boundaryHigh: 0.5,
+    boundaryMax: 0.5,
+    offsetLow: 0,
+    offsetHigh: 1,
+    gamma: 1,
+    alphaPower: 1,
+    luminance: 1,
+    alpha: 1,
+    shading: false,
+    shadingStrength: 0.5,
+    shininess: 10,
+  };
+}
+
+function rgb(c: pb.IColor | null | undefined, fallback: Rgb): Rgb {
+  if (c === null || c === undefined) return { ...fallback };
+  return { r: c.r ?? 0, g: c.g ?? 0, b: c.b ?? 0 };
+}
+
+function vec3(v: pb.IVec3 | null | undefined): Vec3 {
+  return { x: v?.x ?? 0, y: v?.y ?? 0, z: v?.z ?? 0 };
+}
+
+function quat(q: pb.IQuat | null | undefined): Quat {
+  if (q === null || q === undefined) return { w: 1, x: 0, y: 0, z: 0 };
+  return { w: q.w ?? 0, x: q.x ?? 0, y: q.y ?? 0, z: q.z ?? 0 };
+}
+
+export function cameraToProto(c: CameraState): pb.ICamera {
+  return {
+    viewId: c.viewId,
+    target: { ...c.target },
+    orientation: { ...c.orientation },
+    distance: c.distance,
+    fovYDeg: c.fovYDeg,
+    orthoHeightUm: c.orthoHeightUm,
+    projection: c.projection === "perspective" ? pb.Projection.PROJECTION_PERSPECTIVE : pb.Projection.PROJECTION_ORTHOGRAPHIC,
+  };
+}
+
+export function cameraFromProto(p: pb.ICamera | null | undefined): CameraState {
+  const projection: Projection = p?.projection === pb.Projection.PROJECTION_PERSPECTIVE ? "perspective" : "orthographic";
+  return {
+    viewId: p?.viewId ?? 0,
+    target: vec3(p?.target),
+    orientation: quat(p?.orientation),
+    distance: p?.distance || 100,
+    fovYDeg: p?.fovYDeg || 30,
+    orthoHeightUm: p?.orthoHeightUm || 100,
+    projection,
+  };
+}
+
+export function channelToProto(c: ChannelParams): pb.IChannelParams {
+  return { ...c, color: { ...c.color } };
+}
+
+export function channelFromProto(p: pb.IChannelParams | null | undefined): ChannelParams {
+  const d = defaultChannelParams();
+  if (p === null || p === undefined) return d;
+  return {
+    visible: p.visible ?? d.visible,
+    color: rgb(p.color, d.color),
+    invert: p.invert ?? d.invert,
+    lowThreshold: p.lowThreshold ?? d.lowThreshold,
+    highThreshold: p.highThreshold ?? d.highThreshold,
+    softThreshold: p.softThreshold ?? d.softThreshold,
+    boundaryLow: p.boundaryLow ?? d.boundaryLow,
+    boundaryHigh: p.boundaryHigh ?? d.boundaryHigh,
+    boundaryMax: p.boundaryMax ?? d.boundaryMax,
+    offsetLow: p.offsetLow ?? d.offsetLow,
+    offsetHigh: p.offsetHigh ?? d.offsetHigh,
+    gamma: p.gamma ?? d.gamma,
+    alphaPower: p.alphaPower ?? d.alphaPower,
+    luminance: p.luminance ?? d.luminance,
+    alpha: p.alpha ?? d.alpha,
+    shading: p.shading ?? d.shading,
+    shadingStrength: p.shadingStrength ?? d.shadingStrength,
+    shininess: p.shininess ?? d.shininess,
+  };
+}
+
+export function viewToProto(v: ViewParams, camera: CameraState): pb.IViewParams {
+  return {
+    viewId: camera.viewId,
+    mode: v.mode === "mip" ? pb.RenderMode.RENDER_MODE_MIP : pb.RenderMode.RENDER_MODE_DVR,
+    sampleDistanceVoxels: v.sampleDistanceVoxels,
+    background: { ...v.background },
+    depthCue: v.depthCue,
+    camera: cameraToProto(camera),
+  };
+}
+
+export function viewFromProto(p: pb.IViewParams | null | undefined): ViewParams {
+  return {
+    mode: p?.mode === pb.RenderMode.RENDER_MODE_MIP ? "mip" : "dvr",
+    sampleDistanceVoxels: p?.sampleDistanceVoxels || 0.5,
+    background: rgb(p?.background, { r: 0, g: 0, b: 0 }),
+    depthCue: p?.depthCue ?? 0,
+  };
+}
+
+export function sceneFromProto(p: pb.IScene | null | undefined): SceneSnapshot {
+  return {
+    revision: u64(p?.revision),
+    dataset: p?.dataset ?? "",
+    timepoint: p?.timepoint ?? 0,
+    channels: (p?.channels ?? []).map((c) => channelFromProto(c)),
+    view: viewFromProto(p?.view),
+    camera: cameraFromProto(p?.view?.camera),
+  };
+}
+
+export function datasetFromProto(p: pb.IDatasetInfo | null | undefined): DatasetInfo {
+  const voxel = vec3(p?.voxelSizeUm);
+  return {
+    name: p?.name ?? "",
+    format: p?.format ?? "",
+    size: { x: p?.sizeX ?? 0, y: p?.sizeY ?? 0, z: p?.sizeZ ?? 0 },
+    channelCount: p?.channelCount ?? 0,
+    timepointCount: p?.timepointCount ?? 0,
+    dtype: p?.dtype ?? "",
+    significantBits: p?.significantBits ?? 0,
+    voxelSizeUm: { x: voxel.x || 1, y: voxel.y || 1, z: voxel.z || 1 },
+    voxelSizeFromFile: p?.voxelSizeFromFile ?? false,
+    channels: (p?.channels ?? []).map((c) => ({
+      name: c.name ?? "",
+      excitationNm: c.excitationNm ?? 0,
+      emissionNm: c.emissionNm ?? 0,
+      color: rgb(c.color, { r: 1, g: 1, b: 1 }),
+    })),
+  };
+}
+
+// The dataset's physical box in µm (what standard views frame).
+export function datasetExtentUm(d: DatasetInfo): Vec3 {
+  return { x: d.size.x * d.voxelSizeUm.x, y: d.size.y * d.voxelSizeUm.y, z: d.size.z * d.voxelSizeUm.z };
+}
+
+export function qualityTierName(tier: pb.QualityTier | null | undefined): string {
+  switch (tier) {
+    case pb.QualityTier.QUALITY_TIER_INTERACTIVE:
+      return "interactive";
+    case pb.QualityTier.QUALITY_TIER_STILL:
+      return "still";
+    default:
+      return "—";
+  }
+}

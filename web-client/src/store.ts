@@ -1,0 +1,187 @@
+// The one client-side store: it mirrors the server's scene (channels, view, camera) plus the
+// connection and quality state. The UI renders from it and changes it only through these
+// methods, so there is no second source of truth. Local edits apply optimistically; a SceneState
+// from the server replaces the scene, except for parameters the user edited moments ago (their
+// newer value is still on its way to the server).
+import { cloneCamera, defaultCamera, type CameraState } from "./camera";
+import type { ChannelParams, DatasetInfo, SceneSnapshot, ViewParams } from "./protocol";
+
+export type ConnectionStatus = "connecting" | "open" | "closed";
+
+export interface QualityState {
+  fps: number;
+  latencyMs: number | null;
+  kilobytesPerFrame: number;
+  kilobitsPerSecond: number;
+  tier: string;
+  width: number;
+  height: number;
+  renderMs: number;
+  encodeMs: number;
+}
+
+export interface ErrorNotice {
+  code: string;
+  message: string;
+  atMs: number;
+}
+
+export interface ClientState {
+  connection: ConnectionStatus;
+  sessionId: string;
+  token: string;
+  role: string;
+  serverVersion: string;
+  renderer: string;
+  dataset: DatasetInfo | null;
+  scene: SceneSnapshot | null;
+  camera: CameraState; // the local camera, authoritative while the user interacts
+  selectedChannel: number;
+  quality: QualityState;
+  error: ErrorNotice | null;
+}
+
+export type StateKey = keyof ClientState;
+export type Listener = (state: Readonly<ClientState>, changed: ReadonlySet<StateKey>) => void;
+
+// How long a local edit wins over server state that may predate it.
+export const kLocalEditHoldMs = 750;
+
+export function initialState(): ClientState {
+  return {
+    connection: "connecting",
+    sessionId: "",
+    token: "",
+    role: "",
+    serverVersion: "",
+    renderer: "",
+    dataset: null,
+    scene: null,
+    camera: defaultCamera(),
+    selectedChannel: 0,
+    quality: { fps: 0, latencyMs: null, kilobytesPerFrame: 0, kilobitsPerSecond: 0, tier: "—", width: 0, height: 0, renderMs: 0, encodeMs: 0 },
+    error: null,
+  };
+}
+
+export interface WelcomeData {
+  sessionId: string;
+  token: string;
+  role: string;
+  serverVersion: string;
+  renderer: string;
+  dataset: DatasetInfo;
+  scene: SceneSnapshot;
+}
+
+export class ClientStore {
+  private current: ClientState = initialState();
+  private readonly listeners = new Set<Listener>();
+  private readonly channelEditedAt = new Map<number, number>();
+  private viewEditedAt = -Infinity;
+  private cameraEditedAt = -Infinity;
+
+  get state(): Readonly<ClientState> {
+    return this.current;
+  }
+
+  subscribe(listener: Listener): () => void {
+    this.listeners.add(listener);
+    return () => this.listeners.delete(listener);
+  }
+
+  setConnection(connection: ConnectionStatus): void {
+    this.patch({ connection });
+  }
+
+  applyWelcome(w: WelcomeData): void {
+    this.channelEditedAt.clear();
+    this.viewEditedAt = -Infinity;
+    this.cameraEditedAt = -Infinity;
+    const selected = Math.min(this.current.selectedChannel, Math.max(0, w.scene.channels.length - 1));
+    this.patch({
+      sessionId: w.sessionId,
+      token: w.token,
+      role: w.role,
+      serverVersion: w.serverVersion,
+      renderer: w.renderer,
+      dataset: w.dataset,
+      scene: w.scene,
+      camera: cloneCamera(w.scene.camera),
+      selectedChannel: selected,
+      error: null,
+    });
+  }
+
+  // Server truth, except where a local edit is younger than kLocalEditHoldMs.
+  applySceneState(scene: SceneSnapshot, nowMs: number): void {
+    const local = this.current.scene;
+    const merged: SceneSnapshot = { ...scene, channels: scene.channels.map((c) => ({ ...c, color: { ...c.color } })) };
+    if (local !== null) {
+      merged.channels.forEach((_, i) => {
+        const editedAt = this.channelEditedAt.get(i);
+        const mine = local.channels[i];
+        if (editedAt !== undefined && nowMs - editedAt < kLocalEditHoldMs && mine !== undefined) merged.channels[i] = mine;
+      });
+      if (nowMs - this.viewEditedAt < kLocalEditHoldMs) merged.view = local.view;
+    }
+    const changes: Partial<ClientState> = { scene: merged };
+    if (nowMs - this.cameraEditedAt >= kLocalEditHoldMs) changes.camera = cloneCamera(scene.camera);
+    this.patch(changes);
+  }
+
+  // Returns the full new parameters of that channel (SetChannelParams replaces them whole), or
+  // null when there is no such channel.
+  editChannel(index: number, change: Partial<ChannelParams>, nowMs: number): ChannelParams | null {
+    const scene = this.current.scene;
+    const old = scene?.channels[index];
+    if (scene === null || old === undefined) return null;
+    const params: ChannelParams = { ...old, ...change, color: { ...(change.color ?? old.color) } };
+    // Keep the threshold window ordered whichever end moved, as the server requires.
+    if (change.lowThreshold !== undefined && params.lowThreshold > params.highThreshold) params.highThreshold = params.lowThreshold;
+    if (change.highThreshold !== undefined && params.highThreshold < params.lowThreshold) params.lowThreshold = params.highThreshold;
+    const channels = scene.channels.slice();
+    channels[index] = params;
+    this.channelEditedAt.set(index, nowMs);
+    this.patch({ scene: { ...scene, channels } });
+    return params;
+  }
+
+  editView(change: Partial<ViewParams>, nowMs: number): ViewParams | null {
+    const scene = this.current.scene;
+    if (scene === null) return null;
+    const view: ViewParams = { ...scene.view, ...change, background: { ...(change.background ?? scene.view.background) } };
+    this.viewEditedAt = nowMs;
+    this.patch({ scene: { ...scene, view } });
+    return view;
+  }
+
+  setCamera(camera: CameraState, nowMs: number): void {
+    this.cameraEditedAt = nowMs;
+    this.patch({ camera: cloneCamera(camera) });
+  }
+
+  selectChannel(index: number): void {
+    const count = this.current.scene?.channels.length ?? 0;
+    if (index < 0 || index >= count || index === this.current.selectedChannel) return;
+    this.patch({ selectedChannel: index });
+  }
+
+  setQuality(quality: QualityState): void {
+    this.patch({ quality });
+  }
+
+  showError(code: string, message: string, nowMs: number): void {
+    this.patch({ error: { code, message, atMs: nowMs } });
+  }
+
+  clearError(): void {
+    if (this.current.error !== null) this.patch({ error: null });
+  }
+
+  private patch(changes: Partial<ClientState>): void {
+    this.current = { ...this.current, ...changes };
+    const changed = new Set(Object.keys(changes) as StateKey[]);
+    for (const listener of [...this.listeners]) listener(this.current, changed);
+  }
+}
