@@ -4,6 +4,8 @@ set(FLUOCAST_SHADER_FILES
   fullscreen.vert.glsl
   transfer_function.glsl
   ray_setup.glsl
+  raycast.frag.glsl
+  finish.frag.glsl
 )
 # Modules with their own shader folders (shaders/segment/, shaders/label/) append to the list in
 # their files.cmake, with paths relative to shaders/ ("segment/diffuse.comp.glsl").

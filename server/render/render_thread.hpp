@@ -10,11 +10,17 @@
 //   busy session cannot starve another.
 // - on_done runs on the render thread: it must only hand the image off (post to a strand, push
 //   to an encoder queue), never block.
-// - The destructor stops the thread, destroys GL objects in order and terminates EGL.
+// - The destructor stops the thread, destroys GL objects in order and terminates EGL. Pending and
+//   in-flight jobs are dropped without calling their on_done.
+// - A job submitted while `max_pending_keys` other keys are already pending is refused: its
+//   on_done gets kResourceExhausted at once, on the caller's thread (the one exception to the
+//   render-thread rule; the queue stays bounded).
+#include <cstddef>
 #include <cstdint>
 #include <functional>
 #include <memory>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "core/dataset.hpp"
@@ -52,6 +58,24 @@ struct RenderJob {
 struct RenderThreadOptions {
   std::string shader_dir;      // dev override: load shaders from here instead of the embedded table
   std::size_t gpu_budget_mb = 0;  // 0 = no explicit budget
+  std::size_t max_pending_keys = 1024;  // bound of the pending map (one job per key)
+  bool debug_context = false;  // KHR_debug context; GL debug messages go to `log`
+  std::string egl_platform;    // "" automatic, "device" or "surfaceless"
+  // Where the render thread writes its few log lines (GL vendor/renderer once, GL debug messages);
+  // empty = stderr. Called on the render thread.
+  std::function<void(std::string_view)> log;
+};
+
+// Counters for tests and /metrics; monotonic over the thread's life.
+struct RenderStats {
+  std::uint64_t frames = 0;            // jobs that produced an image
+  std::uint64_t failed = 0;            // jobs answered with an error
+  std::uint64_t replaced = 0;          // pending jobs superseded by a newer one of the same key
+  std::uint64_t texture_uploads = 0;   // channel volumes uploaded to 3D textures
+  std::uint64_t texture_evictions = 0; // cached timepoints dropped from GPU memory
+  std::uint64_t channels_skipped = 0;  // hidden or fully transparent channels not ray cast
+  std::uint64_t gl_errors = 0;         // frames after which glGetError reported something
+  std::size_t texture_bytes = 0;       // GPU bytes held by cached volume textures now
 };
 
 class RenderThread {
@@ -65,6 +89,7 @@ class RenderThread {
   virtual void submit(std::uint64_t key, RenderJob job) = 0;
   // Drops the pending job of `key`; called when a session closes.
   virtual void forget(std::uint64_t key) = 0;
+  virtual RenderStats stats() const = 0;
 
  protected:
   RenderThread() = default;

@@ -1,0 +1,14 @@
+add_library(fluocast_render
+  default_scene.cpp
+  frame_setup.cpp
+  image_pool.cpp
+  readback.cpp
+  render_thread.cpp
+  volume_renderer.cpp
+  volume_texture_cache.cpp)
+add_library(fluocast::render ALIAS fluocast_render)
+target_include_directories(fluocast_render PUBLIC ${PROJECT_SOURCE_DIR}/server)
+target_compile_features(fluocast_render PUBLIC cxx_std_20)
+target_link_libraries(fluocast_render
+  PUBLIC fluocast::core Threads::Threads
+  PRIVATE fluocast::gpu fluocast::warnings)

@@ -1,0 +1,115 @@
+#include "render/frame_setup.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include <glm/geometric.hpp>
+#include <glm/trigonometric.hpp>
+
+namespace fluocast::render {
+
+namespace {
+core::Error invalid(std::string message) { return core::make_error(core::ErrorCode::kInvalidArgument, std::move(message)); }
+}  // namespace
+
+bool boundary_active(const core::ChannelParams& p) {
+  return p.boundary_low > 0.0f || p.boundary_high != p.boundary_max;
+}
+
+GpuChannelTf pack_channel(const core::ChannelParams& p, double intensity_scale) {
+  GpuChannelTf tf;
+  tf.color_scale = {p.color.r, p.color.g, p.color.b, static_cast<float>(intensity_scale)};
+  tf.window = {p.low_threshold, p.high_threshold, p.soft_threshold, p.invert ? 1.0f : 0.0f};
+  tf.boundary = {p.boundary_low, p.boundary_high, p.boundary_max, boundary_active(p) ? 1.0f : 0.0f};
+  tf.tone = {p.offset_low, p.offset_high, p.gamma, p.alpha_power};
+  tf.emission = {p.luminance, p.alpha, p.shading ? p.shading_strength : 0.0f, p.shininess};
+  return tf;
+}
+
+core::Result<FrameSetup> make_frame_setup(const core::Timepoint* timepoint, const core::Scene& scene, int width,
+                                          int height) {
+  if (width <= 0 || height <= 0 || width > kMaxImageSize || height > kMaxImageSize) {
+    return invalid("image size " + std::to_string(width) + "x" + std::to_string(height) + " is outside 1.." +
+                   std::to_string(kMaxImageSize));
+  }
+  if (timepoint == nullptr || timepoint->channels.empty()) return invalid("the timepoint holds no channels");
+  const auto& channels = timepoint->channels;
+  if (scene.channels.size() != channels.size()) {
+    return invalid("the scene has " + std::to_string(scene.channels.size()) + " channel settings for " +
+                   std::to_string(channels.size()) + " channels");
+  }
+  const core::Volume* first = channels.front().get();
+  for (std::size_t c = 0; c < channels.size(); ++c) {
+    const core::Volume* v = channels[c].get();
+    if (v == nullptr) return invalid("channel " + std::to_string(c) + " has no volume");
+    const glm::ivec3 d = v->dims();
+    if (d.x <= 0 || d.y <= 0 || d.z <= 0 || v->byte_size() != v->voxel_count() * core::bytes_per_voxel(v->type())) {
+      return invalid("channel " + std::to_string(c) + " has an empty or inconsistent volume");
+    }
+    if (d != first->dims() || v->spacing_um() != first->spacing_um()) {
+      return invalid("channel " + std::to_string(c) + " differs in size or voxel spacing from channel 0");
+    }
+    if (auto s = core::validate(scene.channels[c]); !s) return s.error();
+  }
+  if (auto s = core::validate(scene.view); !s) return s.error();
+  const glm::dvec3 spacing = first->spacing_um();
+  if (!(spacing.x > 0.0 && spacing.y > 0.0 && spacing.z > 0.0) || !std::isfinite(spacing.x + spacing.y + spacing.z)) {
+    return invalid("voxel spacing must be positive and finite");
+  }
+
+  FrameSetup f;
+  f.width = width;
+  f.height = height;
+  f.mip = scene.view.mode == core::RenderMode::kMip;
+  const core::Camera& cam = scene.view.camera;
+  f.perspective = cam.projection == core::Projection::kPerspective;
+  f.eye = glm::vec3(cam.eye());
+  f.right = glm::vec3(cam.right());
+  f.up = glm::vec3(cam.up());
+  f.forward = glm::vec3(cam.forward());
+  const double aspect = static_cast<double>(width) / static_cast<double>(height);
+  if (f.perspective) {
+    const double tan_half = std::tan(glm::radians(cam.fov_y_deg) * 0.5);
+    f.half_view = glm::vec2(static_cast<float>(tan_half * aspect), static_cast<float>(tan_half));
+  } else {
+    const double half_h = cam.ortho_height_um * 0.5;
+    f.half_view = glm::vec2(static_cast<float>(half_h * aspect), static_cast<float>(half_h));
+  }
+  f.dims = first->dims();
+  f.spacing = glm::vec3(spacing);
+  const glm::dvec3 extent = glm::dvec3(f.dims) * spacing;
+  f.extent = glm::vec3(extent);
+  f.box_lo = glm::vec3(-extent * 0.5);
+  f.box_hi = glm::vec3(extent * 0.5);
+  // Reference step (Δs₀ of SPEC §2): one voxel of the finest axis, so opacity per µm does not
+  // change with the sample distance.
+  const double finest = std::min({spacing.x, spacing.y, spacing.z});
+  f.step_um = static_cast<float>(scene.view.sample_distance_voxels * finest);
+  f.step_ratio = scene.view.sample_distance_voxels;
+  const double diagonal = glm::length(extent);
+  f.max_steps = static_cast<int>(std::min<double>(kMaxSteps, std::ceil(diagonal / f.step_um) + 1.0));
+  f.background = scene.view.background;
+  f.depth_cue = scene.view.depth_cue;
+  const double centre_depth = glm::dot(-cam.eye(), cam.forward());
+  f.depth_range = glm::vec2(static_cast<float>(centre_depth - diagonal * 0.5), static_cast<float>(centre_depth + diagonal * 0.5));
+
+  for (std::size_t c = 0; c < channels.size(); ++c) {
+    const core::ChannelParams& p = scene.channels[c];
+    if (!p.visible || p.alpha <= 0.0f) {
+      ++f.skipped_channels;
+      continue;
+    }
+    if (static_cast<int>(f.cast_channels.size()) == kMaxChannels) {
+      return core::make_error(core::ErrorCode::kUnsupported,
+                              "more than " + std::to_string(kMaxChannels) + " visible channels in one view");
+    }
+    f.cast_channels.push_back(static_cast<int>(c));
+    f.channel_block.push_back(pack_channel(p, channels[c]->intensity_scale()));
+    const bool shading = p.shading && p.shading_strength > 0.0f && !f.mip;
+    if (boundary_active(p) || shading) f.gradients = true;
+  }
+  return f;
+}
+
+}  // namespace fluocast::render

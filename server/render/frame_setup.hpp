@@ -1,0 +1,68 @@
+#pragma once
+// Everything the volume pass needs for one frame, computed from a job on the CPU as plain data
+// (no GL): validated sizes, the camera basis, the ray step, and the per-channel transfer-function
+// block in std140 layout. Unit-tested without a GL context.
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include <glm/vec2.hpp>
+#include <glm/vec3.hpp>
+
+#include "core/dataset.hpp"
+#include "core/result.hpp"
+#include "core/scene.hpp"
+
+namespace fluocast::render {
+
+inline constexpr int kMaxChannels = 8;        // channels ray cast together (MAX_CHANNELS in GLSL)
+inline constexpr int kMaxImageSize = 8192;    // per side
+inline constexpr int kMaxSteps = 16384;       // per ray
+
+// std140 image of `ChannelTf` in shaders/transfer_function.glsl (five vec4, stride 80 bytes).
+struct GpuChannelTf {
+  std::array<float, 4> color_scale{};
+  std::array<float, 4> window{};
+  std::array<float, 4> boundary{};
+  std::array<float, 4> tone{};
+  std::array<float, 4> emission{};
+};
+static_assert(sizeof(GpuChannelTf) == 80);
+
+struct FrameSetup {
+  int width = 0;
+  int height = 0;
+  bool mip = false;
+  bool perspective = false;
+  glm::vec3 eye{0.0f};
+  glm::vec3 right{1, 0, 0};
+  glm::vec3 up{0, 1, 0};
+  glm::vec3 forward{0, 0, -1};
+  glm::vec2 half_view{1.0f};
+  glm::vec3 extent{0.0f};   // box size in µm, centred at the origin
+  glm::vec3 box_lo{0.0f};
+  glm::vec3 box_hi{0.0f};
+  glm::vec3 spacing{1.0f};
+  glm::ivec3 dims{0};
+  float step_um = 0.0f;
+  float step_ratio = 1.0f;
+  int max_steps = 0;
+  glm::vec3 background{0.0f};
+  float depth_cue = 0.0f;
+  glm::vec2 depth_range{0.0f, 1.0f};
+  bool gradients = false;               // some cast channel needs gradients
+  std::vector<int> cast_channels;       // timepoint channel indices, in block order
+  std::vector<GpuChannelTf> channel_block;
+  int skipped_channels = 0;             // hidden or fully transparent
+};
+
+// The transfer-function parameters of one channel in shader layout (scale: Volume::intensity_scale()).
+GpuChannelTf pack_channel(const core::ChannelParams& params, double intensity_scale);
+// True when the SPEC §2 boundary term is not the identity (so gradients are needed).
+bool boundary_active(const core::ChannelParams& params);
+
+// Checks the job (sizes, channels, parameters) and derives the frame set-up, or a clear error.
+core::Result<FrameSetup> make_frame_setup(const core::Timepoint* timepoint, const core::Scene& scene, int width,
+                                          int height);
+
+}  // namespace fluocast::render

@@ -1,0 +1,265 @@
+#include "render/render_thread.hpp"
+
+#include <chrono>
+#include <cstdio>
+#include <deque>
+#include <exception>
+#include <future>
+#include <mutex>
+#include <thread>
+
+#include "gpu/egl_context.hpp"
+#include "gpu/gl_objects.hpp"
+#include "gpu/shader_library.hpp"
+#include "render/frame_setup.hpp"
+#include "render/image_pool.hpp"
+#include "render/job_queue.hpp"
+#include "render/readback.hpp"
+#include "render/volume_renderer.hpp"
+#include "render/volume_texture_cache.hpp"
+
+namespace fluocast::render {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+constexpr std::size_t kPooledImages = 8;
+constexpr std::uint64_t kFenceWaitNs = 100'000'000;  // one wait slice
+constexpr int kFenceWaitSlices = 300;                // 30 s before a frame is declared lost
+
+double ms_since(Clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+}
+
+void default_log(std::string_view line) {
+  std::fprintf(stderr, "%.*s\n", static_cast<int>(line.size()), line.data());
+}
+
+void APIENTRY on_gl_debug(GLenum /*source*/, GLenum type, GLuint /*id*/, GLenum severity, GLsizei length,
+                            const GLchar* message, const void* user) {
+  if (severity == GL_DEBUG_SEVERITY_NOTIFICATION) return;
+  const auto& log = *static_cast<const std::function<void(std::string_view)>*>(user);
+  std::string line = type == GL_DEBUG_TYPE_ERROR ? "render: GL error: " : "render: GL: ";
+  line.append(message, length < 0 ? std::char_traits<char>::length(message) : static_cast<std::size_t>(length));
+  log(line);
+}
+
+// Everything that lives on the GL thread, declared so that destruction runs in reverse: GL
+// objects first, the context (and EGL display) last.
+struct GlState {
+  std::unique_ptr<gpu::EglContext> context;
+  std::unique_ptr<gpu::ShaderLibrary> shaders;
+  std::unique_ptr<VolumeRenderer> renderer;
+  std::unique_ptr<VolumeTextureCache> textures;
+  std::unique_ptr<Readback> readback;
+};
+
+struct InFlight {
+  RenderJob job;
+  int slot = -1;
+  Clock::time_point start;
+};
+
+class GlRenderThread final : public RenderThread {
+ public:
+  explicit GlRenderThread(RenderThreadOptions options)
+      : options_(std::move(options)), queue_(options_.max_pending_keys), pool_(ImagePool::create(kPooledImages)) {
+    if (!options_.log) options_.log = default_log;
+  }
+
+  ~GlRenderThread() override {
+    queue_.close();
+    if (thread_.joinable()) thread_.join();
+  }
+
+  core::Status launch() {
+    std::promise<core::Status> started;
+    auto result = started.get_future();
+    thread_ = std::thread([this, &started] { run(started); });
+    core::Status status = result.get();
+    if (!status) {
+      queue_.close();
+      thread_.join();
+    }
+    return status;
+  }
+
+  const GpuInfo& gpu_info() const override { return info_; }
+
+  void submit(std::uint64_t key, RenderJob job) override {
+    const auto pushed = queue_.push(key, job);
+    if (pushed == JobQueue<RenderJob>::Push::kFull || pushed == JobQueue<RenderJob>::Push::kClosed) {
+      {
+        std::lock_guard lock(stats_mutex_);
+        ++stats_.failed;
+      }
+      if (job.on_done) {
+        job.on_done(core::make_error(core::ErrorCode::kResourceExhausted,
+                                     pushed == JobQueue<RenderJob>::Push::kFull ? "too many views waiting for the renderer"
+                                                                                : "the renderer is shutting down"));
+      }
+    }
+  }
+
+  void forget(std::uint64_t key) override { queue_.forget(key); }
+
+  RenderStats stats() const override {
+    std::lock_guard lock(stats_mutex_);
+    RenderStats s = stats_;
+    s.replaced = queue_.replaced();
+    return s;
+  }
+
+ private:
+  void run(std::promise<core::Status>& started) {
+    GlState gl;
+    {
+      gpu::EglOptions egl;
+      egl.debug_context = options_.debug_context;
+      egl.platform = options_.egl_platform;
+      auto context = gpu::EglContext::create(egl);
+      if (!context) {
+        started.set_value(context.error());
+        return;
+      }
+      gl.context = std::move(context.value());
+    }
+    if (options_.debug_context) {
+      glEnable(GL_DEBUG_OUTPUT);
+      glEnable(GL_DEBUG_OUTPUT_SYNCHRONOUS);
+      glDebugMessageCallback(on_gl_debug, &options_.log);
+    }
+    gl.shaders = std::make_unique<gpu::ShaderLibrary>(options_.shader_dir);
+    auto renderer = VolumeRenderer::create(*gl.shaders);
+    if (!renderer) {
+      started.set_value(renderer.error());
+      return;
+    }
+    gl.renderer = std::move(renderer.value());
+    gl.textures = std::make_unique<VolumeTextureCache>(options_.gpu_budget_mb * 1024u * 1024u);
+    gl.readback = std::make_unique<Readback>();
+
+    const auto& ci = gl.context->info();
+    info_ = GpuInfo{ci.platform, ci.vendor, ci.renderer, ci.version};
+    options_.log("render: OpenGL " + ci.version + " | " + ci.vendor + " | " + ci.renderer + " (EGL " + ci.platform +
+                 ", " + ci.egl_vendor + ")");
+    started.set_value(core::Status{});
+    loop(gl);
+    // Shutdown: in-flight frames are dropped; GlState's destructor frees GL objects, then EGL.
+    for (auto& f : in_flight_) gl.readback->cancel(f.slot);
+    in_flight_.clear();
+    if (options_.debug_context) glDebugMessageCallback(nullptr, nullptr);
+  }
+
+  void loop(GlState& gl) {
+    while (true) {
+      bool started_one = false;
+      if (gl.readback->free_slot() >= 0) {
+        auto next = queue_.pop(/*wait=*/in_flight_.empty());
+        if (queue_.closed()) return;
+        if (next) {
+          begin(gl, std::move(next->second));
+          started_one = true;
+        }
+      }
+      if (in_flight_.empty()) continue;
+      // Complete the oldest frame: wait for it when nothing new could be started meanwhile.
+      const bool must_wait = !started_one || gl.readback->free_slot() < 0;
+      InFlight& oldest = in_flight_.front();
+      bool ready = gl.readback->ready(oldest.slot, 0);
+      for (int i = 0; must_wait && !ready && i < kFenceWaitSlices; ++i) ready = gl.readback->ready(oldest.slot, kFenceWaitNs);
+      if (!ready && !must_wait) continue;
+      InFlight done = std::move(in_flight_.front());
+      in_flight_.pop_front();
+      if (!ready) {
+        gl.readback->cancel(done.slot);
+        fail(done.job, core::make_error(core::ErrorCode::kGpu, "the GPU did not finish a frame in time"));
+        continue;
+      }
+      complete(gl, std::move(done));
+    }
+  }
+
+  void fail(RenderJob& job, core::Error error) {
+    {
+      std::lock_guard lock(stats_mutex_);
+      ++stats_.failed;
+    }
+    // Drop the job's references (timepoint) before anyone is told, so a caller that reacts by
+    // releasing the timepoint really frees it.
+    auto on_done = std::move(job.on_done);
+    job = RenderJob{};
+    if (on_done) on_done(std::move(error));
+  }
+
+  void begin(GlState& gl, RenderJob job) {
+    if (!job.on_done) return;  // nobody waits for it
+    const auto start = Clock::now();
+    try {
+      auto frame = make_frame_setup(job.timepoint.get(), job.scene, job.width, job.height);
+      if (!frame) return fail(job, frame.error());
+      auto textures = gl.textures->textures(job.timepoint);
+      if (!textures) return fail(job, textures.error());
+      gl.textures->evict(job.timepoint.get());
+      if (auto drawn = gl.renderer->draw(frame.value(), *textures.value()); !drawn) {
+        note_gl_error();
+        return fail(job, drawn.error());
+      }
+      const int slot = gl.readback->free_slot();
+      if (auto s = gl.readback->start(slot, gl.renderer->output_framebuffer(), job.width, job.height); !s) {
+        note_gl_error();
+        return fail(job, s.error());
+      }
+      {
+        std::lock_guard lock(stats_mutex_);
+        stats_.channels_skipped += static_cast<std::uint64_t>(frame->skipped_channels);
+        stats_.texture_uploads = gl.textures->uploads();
+        stats_.texture_evictions = gl.textures->evictions();
+        stats_.texture_bytes = gl.textures->bytes();
+      }
+      in_flight_.push_back(InFlight{std::move(job), slot, start});
+    } catch (const std::exception& e) {
+      fail(job, core::make_error(core::ErrorCode::kResourceExhausted, std::string("rendering failed: ") + e.what()));
+    }
+  }
+
+  void complete(GlState& gl, InFlight done) {
+    auto image = gl.readback->finish(done.slot, *pool_);
+    if (!image) return fail(done.job, image.error());
+    if (gpu::take_gl_error() != GL_NO_ERROR) note_gl_error();
+    image.value()->bottom_up = true;
+    image.value()->scene_revision = done.job.scene.revision;
+    image.value()->render_ms = ms_since(done.start);
+    {
+      std::lock_guard lock(stats_mutex_);
+      ++stats_.frames;
+    }
+    auto on_done = std::move(done.job.on_done);
+    done.job = RenderJob{};
+    on_done(std::shared_ptr<const RenderedImage>(std::move(image.value())));
+  }
+
+  void note_gl_error() {
+    std::lock_guard lock(stats_mutex_);
+    ++stats_.gl_errors;
+  }
+
+  RenderThreadOptions options_;
+  JobQueue<RenderJob> queue_;
+  std::shared_ptr<ImagePool> pool_;
+  GpuInfo info_;
+  std::deque<InFlight> in_flight_;  // render thread only; at most Readback::kSlots
+  mutable std::mutex stats_mutex_;
+  RenderStats stats_;
+  std::thread thread_;
+};
+
+}  // namespace
+
+core::Result<std::unique_ptr<RenderThread>> RenderThread::start(const RenderThreadOptions& options) {
+  auto thread = std::make_unique<GlRenderThread>(options);
+  if (auto s = thread->launch(); !s) return s.error();
+  return std::unique_ptr<RenderThread>(std::move(thread));
+}
+
+}  // namespace fluocast::render

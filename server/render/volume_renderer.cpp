@@ -1,0 +1,169 @@
+#include "render/volume_renderer.hpp"
+
+#include <algorithm>
+#include <cstdio>
+#include <string>
+
+#include <glm/gtc/type_ptr.hpp>
+
+namespace fluocast::render {
+
+namespace {
+
+constexpr std::size_t kMaxTargets = 4;
+
+core::Error gpu_error(const std::string& what, GLenum err) {
+  return core::make_error(core::ErrorCode::kGpu, what + " (GL error 0x" + [&] {
+    char buf[16];
+    std::snprintf(buf, sizeof buf, "%04x", static_cast<unsigned>(err));
+    return std::string(buf);
+  }() + ")");
+}
+
+std::string max_channels_define() { return "MAX_CHANNELS " + std::to_string(kMaxChannels); }
+
+}  // namespace
+
+core::Result<std::unique_ptr<VolumeRenderer>> VolumeRenderer::create(gpu::ShaderLibrary& shaders) {
+  std::unique_ptr<VolumeRenderer> r(new VolumeRenderer(shaders));
+  r->empty_vao_ = gpu::VertexArray::create();
+  r->channel_ubo_ = gpu::Buffer::create();
+  glNamedBufferStorage(r->channel_ubo_.id(), sizeof(GpuChannelTf) * kMaxChannels, nullptr, GL_DYNAMIC_STORAGE_BIT);
+  // Volume textures are filtered by this sampler, so texture state never decides the optics.
+  r->volume_sampler_ = gpu::Sampler::create();
+  glSamplerParameteri(r->volume_sampler_.id(), GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+  glSamplerParameteri(r->volume_sampler_.id(), GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+  glSamplerParameteri(r->volume_sampler_.id(), GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+  glSamplerParameteri(r->volume_sampler_.id(), GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+  glSamplerParameteri(r->volume_sampler_.id(), GL_TEXTURE_WRAP_R, GL_CLAMP_TO_EDGE);
+  for (bool mip : {false, true}) {
+    if (auto p = r->raycast_program(mip, false); !p) return p.error();
+  }
+  if (auto p = r->finish_program(); !p) return p.error();
+  if (const GLenum err = gpu::take_gl_error(); err != GL_NO_ERROR) return gpu_error("renderer set-up failed", err);
+  return r;
+}
+
+core::Result<const gpu::ShaderProgram*> VolumeRenderer::raycast_program(bool mip, bool gradients) {
+  gpu::ProgramDesc desc;
+  desc.stages = {{GL_VERTEX_SHADER, "fullscreen.vert.glsl"}, {GL_FRAGMENT_SHADER, "raycast.frag.glsl"}};
+  desc.defines.push_back(max_channels_define());
+  if (mip) desc.defines.push_back("MODE_MIP");
+  if (gradients) desc.defines.push_back("GRADIENTS");
+  return shaders_.program(desc);
+}
+
+core::Result<const gpu::ShaderProgram*> VolumeRenderer::finish_program() {
+  gpu::ProgramDesc desc;
+  desc.stages = {{GL_VERTEX_SHADER, "fullscreen.vert.glsl"}, {GL_FRAGMENT_SHADER, "finish.frag.glsl"}};
+  return shaders_.program(desc);
+}
+
+core::Result<VolumeRenderer::Targets*> VolumeRenderer::targets_for(int width, int height) {
+  for (auto it = targets_.begin(); it != targets_.end(); ++it) {
+    if (it->width == width && it->height == height) {
+      targets_.splice(targets_.begin(), targets_, it);
+      return &targets_.front();
+    }
+  }
+  if (targets_.size() >= kMaxTargets) targets_.pop_back();
+  Targets t;
+  t.width = width;
+  t.height = height;
+  t.color_f32 = gpu::Texture::create(GL_TEXTURE_2D);
+  glTextureStorage2D(t.color_f32.id(), 1, GL_RGBA32F, width, height);
+  glTextureParameteri(t.color_f32.id(), GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+  glTextureParameteri(t.color_f32.id(), GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+  t.volume_fb = gpu::Framebuffer::create();
+  glNamedFramebufferTexture(t.volume_fb.id(), GL_COLOR_ATTACHMENT0, t.color_f32.id(), 0);
+  t.color_u8 = gpu::Texture::create(GL_TEXTURE_2D);
+  glTextureStorage2D(t.color_u8.id(), 1, GL_RGBA8, width, height);
+  t.output_fb = gpu::Framebuffer::create();
+  glNamedFramebufferTexture(t.output_fb.id(), GL_COLOR_ATTACHMENT0, t.color_u8.id(), 0);
+  for (GLuint fb : {t.volume_fb.id(), t.output_fb.id()}) {
+    if (glCheckNamedFramebufferStatus(fb, GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
+      gpu::take_gl_error();
+      return core::make_error(core::ErrorCode::kGpu, "render target " + std::to_string(width) + "x" +
+                                                         std::to_string(height) + " is incomplete");
+    }
+  }
+  if (const GLenum err = gpu::take_gl_error(); err != GL_NO_ERROR) return gpu_error("allocating render targets failed", err);
+  targets_.push_front(std::move(t));
+  return &targets_.front();
+}
+
+core::Status VolumeRenderer::draw(const FrameSetup& f, const std::vector<gpu::Texture>& textures) {
+  auto targets = targets_for(f.width, f.height);
+  if (!targets) return targets.error();
+  auto raycast = raycast_program(f.mip, f.gradients);
+  if (!raycast) return raycast.error();
+  auto finish = finish_program();
+  if (!finish) return finish.error();
+  const gpu::ShaderProgram& rp = *raycast.value();
+
+  glViewport(0, 0, f.width, f.height);
+  glDisable(GL_DEPTH_TEST);
+  glDisable(GL_BLEND);
+  glBindVertexArray(empty_vao_.id());
+
+  // Volume pass.
+  glBindFramebuffer(GL_DRAW_FRAMEBUFFER, (*targets)->volume_fb.id());
+  glUseProgram(rp.id());
+  const int cast = static_cast<int>(f.cast_channels.size());
+  if (cast > 0) {
+    glNamedBufferSubData(channel_ubo_.id(), 0, static_cast<GLsizeiptr>(sizeof(GpuChannelTf) * cast), f.channel_block.data());
+  }
+  glBindBufferBase(GL_UNIFORM_BUFFER, 0, channel_ubo_.id());
+  for (int i = 0; i < cast; ++i) {
+    glBindTextureUnit(static_cast<GLuint>(i), textures[static_cast<std::size_t>(f.cast_channels[static_cast<std::size_t>(i)])].id());
+    glBindSampler(static_cast<GLuint>(i), volume_sampler_.id());
+  }
+  // Sampler i reads unit i; slots past u_channel_count are never sampled.
+  static constexpr GLint kUnits[kMaxChannels] = {0, 1, 2, 3, 4, 5, 6, 7};
+  glProgramUniform1iv(rp.id(), rp.uniform("u_volumes"), kMaxChannels, kUnits);
+  glProgramUniform2f(rp.id(), rp.uniform("u_viewport"), static_cast<float>(f.width), static_cast<float>(f.height));
+  glProgramUniform1i(rp.id(), rp.uniform("u_perspective"), f.perspective ? 1 : 0);
+  glProgramUniform3fv(rp.id(), rp.uniform("u_eye"), 1, glm::value_ptr(f.eye));
+  glProgramUniform3fv(rp.id(), rp.uniform("u_right"), 1, glm::value_ptr(f.right));
+  glProgramUniform3fv(rp.id(), rp.uniform("u_up"), 1, glm::value_ptr(f.up));
+  glProgramUniform3fv(rp.id(), rp.uniform("u_forward"), 1, glm::value_ptr(f.forward));
+  glProgramUniform2fv(rp.id(), rp.uniform("u_half_view"), 1, glm::value_ptr(f.half_view));
+  glProgramUniform3fv(rp.id(), rp.uniform("u_box_lo"), 1, glm::value_ptr(f.box_lo));
+  glProgramUniform3fv(rp.id(), rp.uniform("u_box_hi"), 1, glm::value_ptr(f.box_hi));
+  glProgramUniform3fv(rp.id(), rp.uniform("u_extent"), 1, glm::value_ptr(f.extent));
+  glProgramUniform1i(rp.id(), rp.uniform("u_channel_count"), cast);
+  glProgramUniform1f(rp.id(), rp.uniform("u_step"), f.step_um);
+  glProgramUniform1f(rp.id(), rp.uniform("u_step_ratio"), f.step_ratio);
+  glProgramUniform1i(rp.id(), rp.uniform("u_max_steps"), f.max_steps);
+  const glm::vec3 texel = 1.0f / glm::vec3(f.dims);
+  glProgramUniform3fv(rp.id(), rp.uniform("u_texel"), 1, glm::value_ptr(texel));
+  glProgramUniform3fv(rp.id(), rp.uniform("u_spacing"), 1, glm::value_ptr(f.spacing));
+  glProgramUniform3fv(rp.id(), rp.uniform("u_background"), 1, glm::value_ptr(f.background));
+  glProgramUniform1f(rp.id(), rp.uniform("u_depth_cue"), f.depth_cue);
+  glProgramUniform2fv(rp.id(), rp.uniform("u_depth_range"), 1, glm::value_ptr(f.depth_range));
+  glDrawArrays(GL_TRIANGLES, 0, 3);
+
+  // Finish pass: float image -> RGBA8 over the background.
+  const gpu::ShaderProgram& fp = *finish.value();
+  glBindFramebuffer(GL_DRAW_FRAMEBUFFER, (*targets)->output_fb.id());
+  glUseProgram(fp.id());
+  glBindTextureUnit(0, (*targets)->color_f32.id());
+  glBindSampler(0, 0);
+  glProgramUniform1i(fp.id(), fp.uniform("u_image"), 0);
+  glProgramUniform3fv(fp.id(), fp.uniform("u_background"), 1, glm::value_ptr(f.background));
+  glDrawArrays(GL_TRIANGLES, 0, 3);
+
+  // Leave no state that could outlive an object destroyed later.
+  for (int i = 0; i < std::max(cast, 1); ++i) {
+    glBindTextureUnit(static_cast<GLuint>(i), 0);
+    glBindSampler(static_cast<GLuint>(i), 0);
+  }
+  glUseProgram(0);
+  glBindFramebuffer(GL_DRAW_FRAMEBUFFER, 0);
+  glBindVertexArray(0);
+  output_framebuffer_ = (*targets)->output_fb.id();
+  if (const GLenum err = gpu::take_gl_error(); err != GL_NO_ERROR) return gpu_error("drawing the frame failed", err);
+  return {};
+}
+
+}  // namespace fluocast::render

@@ -1,0 +1,52 @@
+#pragma once
+// The GL side of one frame: the ray-casting pass into an RGBA32F target and the finish pass into
+// an RGBA8 target that readback copies from. Owns the programs' uniform buffer, the empty vertex
+// array of the fullscreen triangle and a few render targets by size (so sessions of different
+// sizes served round-robin do not reallocate every frame). GL thread only.
+#include <cstdint>
+#include <list>
+#include <memory>
+#include <vector>
+
+#include "core/result.hpp"
+#include "gpu/gl_objects.hpp"
+#include "gpu/shader_library.hpp"
+#include "render/frame_setup.hpp"
+
+namespace fluocast::render {
+
+class VolumeRenderer {
+ public:
+  // Compiles the default variants up front so a broken shader fails start-up, not the first frame.
+  static core::Result<std::unique_ptr<VolumeRenderer>> create(gpu::ShaderLibrary& shaders);
+
+  // Renders `frame` with the channel textures (indexed by timepoint channel); on success the
+  // RGBA8 image is in output_framebuffer(), bottom row first.
+  core::Status draw(const FrameSetup& frame, const std::vector<gpu::Texture>& textures);
+  GLuint output_framebuffer() const { return output_framebuffer_; }
+
+  std::size_t target_count() const { return targets_.size(); }
+
+ private:
+  struct Targets {
+    int width = 0;
+    int height = 0;
+    gpu::Texture color_f32;
+    gpu::Framebuffer volume_fb;
+    gpu::Texture color_u8;
+    gpu::Framebuffer output_fb;
+  };
+  explicit VolumeRenderer(gpu::ShaderLibrary& shaders) : shaders_(shaders) {}
+  core::Result<Targets*> targets_for(int width, int height);
+  core::Result<const gpu::ShaderProgram*> raycast_program(bool mip, bool gradients);
+  core::Result<const gpu::ShaderProgram*> finish_program();
+
+  gpu::ShaderLibrary& shaders_;
+  gpu::VertexArray empty_vao_;
+  gpu::Buffer channel_ubo_;
+  gpu::Sampler volume_sampler_;
+  std::list<Targets> targets_;  // most recently used first
+  GLuint output_framebuffer_ = 0;
+};
+
+}  // namespace fluocast::render

@@ -1,0 +1,100 @@
+#include "render/volume_texture_cache.hpp"
+
+#include <string>
+
+namespace fluocast::render {
+
+namespace {
+
+struct TextureFormat {
+  GLenum internal_format;
+  GLenum format;
+  GLenum type;
+};
+
+TextureFormat format_of(core::DataType type) {
+  switch (type) {
+    case core::DataType::kU8: return {GL_R8, GL_RED, GL_UNSIGNED_BYTE};
+    case core::DataType::kU16: return {GL_R16, GL_RED, GL_UNSIGNED_SHORT};
+    case core::DataType::kF32: return {GL_R32F, GL_RED, GL_FLOAT};
+  }
+  return {GL_R8, GL_RED, GL_UNSIGNED_BYTE};
+}
+
+core::Result<gpu::Texture> upload(const core::Volume& volume) {
+  GLint max_size = 0;
+  glGetIntegerv(GL_MAX_3D_TEXTURE_SIZE, &max_size);
+  const glm::ivec3 d = volume.dims();
+  if (d.x > max_size || d.y > max_size || d.z > max_size) {
+    return core::make_error(core::ErrorCode::kResourceExhausted,
+                            "volume " + std::to_string(d.x) + "x" + std::to_string(d.y) + "x" + std::to_string(d.z) +
+                                " exceeds the GPU's 3D texture limit of " + std::to_string(max_size));
+  }
+  const TextureFormat fmt = format_of(volume.type());
+  auto texture = gpu::Texture::create(GL_TEXTURE_3D);
+  glTextureStorage3D(texture.id(), 1, fmt.internal_format, d.x, d.y, d.z);
+  glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+  glTextureSubImage3D(texture.id(), 0, 0, 0, 0, d.x, d.y, d.z, fmt.format, fmt.type, volume.bytes().data());
+  glTextureParameteri(texture.id(), GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+  glTextureParameteri(texture.id(), GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+  glTextureParameteri(texture.id(), GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+  glTextureParameteri(texture.id(), GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+  glTextureParameteri(texture.id(), GL_TEXTURE_WRAP_R, GL_CLAMP_TO_EDGE);
+  if (const GLenum err = gpu::take_gl_error(); err != GL_NO_ERROR) {
+    return core::make_error(core::ErrorCode::kGpu, "uploading a volume texture failed (GL error " + std::to_string(err) + ")");
+  }
+  return texture;
+}
+
+}  // namespace
+
+core::Result<const std::vector<gpu::Texture>*> VolumeTextureCache::textures(
+    const std::shared_ptr<const core::Timepoint>& timepoint) {
+  ++clock_;
+  auto it = entries_.find(timepoint.get());
+  // The weak_ptr pins the old control block, so a live match is the same Timepoint object.
+  if (it != entries_.end() && it->second.owner.expired()) {
+    erase(it);
+    it = entries_.end();
+  }
+  if (it == entries_.end()) {
+    Entry entry;
+    entry.owner = timepoint;
+    for (const auto& volume : timepoint->channels) {
+      auto texture = upload(*volume);
+      if (!texture) return texture.error();
+      entry.textures.push_back(std::move(texture.value()));
+      entry.bytes += volume->byte_size();
+      ++uploads_;
+    }
+    bytes_ += entry.bytes;
+    it = entries_.emplace(timepoint.get(), std::move(entry)).first;
+  }
+  it->second.last_use = clock_;
+  return &it->second.textures;
+}
+
+void VolumeTextureCache::erase(std::unordered_map<const core::Timepoint*, Entry>::iterator it) {
+  bytes_ -= it->second.bytes;
+  entries_.erase(it);
+  ++evictions_;
+}
+
+void VolumeTextureCache::evict(const core::Timepoint* keep) {
+  for (auto it = entries_.begin(); it != entries_.end();) {
+    auto next = std::next(it);
+    if (it->first != keep && it->second.owner.expired()) erase(it);
+    it = next;
+  }
+  while (budget_bytes_ != 0 && bytes_ > budget_bytes_ && entries_.size() > 1) {
+    auto oldest = entries_.end();
+    for (auto it = entries_.begin(); it != entries_.end(); ++it) {
+      if (it->first == keep) continue;
+      if (oldest == entries_.end() || it->second.last_use < oldest->second.last_use) oldest = it;
+    }
+    if (oldest == entries_.end()) break;
+    erase(oldest);
+  }
+}
+
+}  // namespace fluocast::render

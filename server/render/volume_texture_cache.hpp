@@ -1,0 +1,53 @@
+#pragma once
+// GPU copies of timepoint channels as 3D textures (SPEC §1: u8 -> R8, u16 -> R16 normalized,
+// f32 -> R32F), uploaded once per Timepoint and reused while that Timepoint is alive. Keyed by
+// the Timepoint's identity; an entry holds only a weak_ptr, so it never keeps host data alive and
+// is evicted once the Timepoint is gone, or least-recently-used first when over the byte budget.
+// GL thread only.
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <unordered_map>
+#include <vector>
+
+#include "core/dataset.hpp"
+#include "core/result.hpp"
+#include "gpu/gl_objects.hpp"
+
+namespace fluocast::render {
+
+class VolumeTextureCache {
+ public:
+  explicit VolumeTextureCache(std::size_t budget_bytes) : budget_bytes_(budget_bytes) {}
+
+  // One texture per channel of `timepoint` (uploading any that are missing), or an error when
+  // a volume is too large for the GL limits.
+  core::Result<const std::vector<gpu::Texture>*> textures(const std::shared_ptr<const core::Timepoint>& timepoint);
+
+  // Drops entries whose Timepoint has expired, then least-recently-used ones above the budget
+  // (never `keep`, the one in use).
+  void evict(const core::Timepoint* keep);
+
+  std::size_t bytes() const { return bytes_; }
+  std::size_t entries() const { return entries_.size(); }
+  std::uint64_t uploads() const { return uploads_; }
+  std::uint64_t evictions() const { return evictions_; }
+
+ private:
+  struct Entry {
+    std::weak_ptr<const core::Timepoint> owner;
+    std::vector<gpu::Texture> textures;
+    std::size_t bytes = 0;
+    std::uint64_t last_use = 0;
+  };
+  void erase(std::unordered_map<const core::Timepoint*, Entry>::iterator it);
+
+  std::size_t budget_bytes_;  // 0 = unlimited
+  std::unordered_map<const core::Timepoint*, Entry> entries_;
+  std::size_t bytes_ = 0;
+  std::uint64_t clock_ = 0;
+  std::uint64_t uploads_ = 0;
+  std::uint64_t evictions_ = 0;
+};
+
+}  // namespace fluocast::render

@@ -1,0 +1,103 @@
+// The volume pass: one ray per pixel through every visible channel of the box (SPEC §2, depth
+// mode of §3: all channels blended per step). Writes premultiplied RGBA (no background) into the
+// RGBA32F target; the finish pass composites the background. Variants: MODE_MIP (else DVR front to
+// back with early termination), GRADIENTS (central differences, only when boundary extraction or
+// shading needs them). tests/reference/render/ mirrors this file in double precision.
+#include "ray_setup.glsl"
+#include "transfer_function.glsl"
+
+layout(location = 0) out vec4 o_color;
+
+uniform sampler3D u_volumes[MAX_CHANNELS];
+uniform int u_channel_count;   // visible, non-transparent channels packed first
+uniform float u_step;          // µm between samples
+uniform float u_step_ratio;    // u_step / reference step (one voxel of the finest axis)
+uniform int u_max_steps;
+uniform vec3 u_texel;          // 1 / dims: one voxel in texture coordinates
+uniform vec3 u_spacing;        // µm per voxel
+uniform vec3 u_background;
+uniform float u_depth_cue;     // fog strength, 0 = off
+uniform vec2 u_depth_range;    // eye depth (µm, along the view axis) mapped to 0 and 1
+
+float channel_x(int c, vec3 tc) { return tf_scaled(u_channels[c], texture(u_volumes[c], tc).r); }
+
+#ifdef GRADIENTS
+// Gradient of the scaled intensity, per µm (central differences one voxel each way).
+vec3 channel_gradient(int c, vec3 tc) {
+  vec3 dx = vec3(u_texel.x, 0.0, 0.0);
+  vec3 dy = vec3(0.0, u_texel.y, 0.0);
+  vec3 dz = vec3(0.0, 0.0, u_texel.z);
+  vec3 diff = vec3(channel_x(c, tc + dx) - channel_x(c, tc - dx), channel_x(c, tc + dy) - channel_x(c, tc - dy),
+                   channel_x(c, tc + dz) - channel_x(c, tc - dz));
+  return diff / (2.0 * u_spacing);
+}
+bool needs_gradient(ChannelTf c) { return c.boundary.w > 0.5 || c.emission.z > 0.0; }
+#endif
+
+float depth_01(vec3 p) {
+  return clamp((dot(p - u_eye, u_forward) - u_depth_range.x) / max(u_depth_range.y - u_depth_range.x, 1e-6), 0.0, 1.0);
+}
+
+void main() {
+  vec3 origin;
+  vec3 dir;
+  make_ray(gl_FragCoord.xy, origin, dir);
+  float t_near;
+  float t_far;
+  vec4 acc = vec4(0.0);
+  if (!intersect_box(origin, dir, t_near, t_far)) {
+    o_color = acc;
+    return;
+  }
+  float span = t_far - t_near;
+#ifdef MODE_MIP
+  float t_max[MAX_CHANNELS];
+  for (int c = 0; c < MAX_CHANNELS; ++c) t_max[c] = 0.0;
+#endif
+  for (int i = 0; i < u_max_steps; ++i) {
+    float s = (float(i) + 0.5) * u_step;
+    if (s >= span) break;
+    vec3 p = origin + dir * (t_near + s);
+    vec3 tc = to_texture(p);
+#ifdef MODE_MIP
+    for (int c = 0; c < u_channel_count; ++c) {
+      float g = 0.0;
+#ifdef GRADIENTS
+      if (u_channels[c].boundary.w > 0.5) g = length(channel_gradient(c, tc));
+#endif
+      t_max[c] = max(t_max[c], tf_value(u_channels[c], channel_x(c, tc), g));
+    }
+#else
+    vec3 rgb = vec3(0.0);
+    float keep = 1.0;  // product of (1 - alpha) over the channels at this sample
+    for (int c = 0; c < u_channel_count; ++c) {
+      ChannelTf ch = u_channels[c];
+      float x = channel_x(c, tc);
+      vec3 grad = vec3(0.0);
+#ifdef GRADIENTS
+      if (needs_gradient(ch)) grad = channel_gradient(c, tc);
+#endif
+      float t = tf_value(ch, x, length(grad));
+      if (t <= 0.0) continue;
+      float a = tf_alpha(ch, t, u_step_ratio) * ch.emission.y;
+      rgb += ch.color_scale.rgb * (ch.emission.x * a * t * tf_shade(ch, grad, -dir));
+      keep *= 1.0 - a;
+    }
+    float a_step = 1.0 - keep;
+    if (a_step > 0.0) {
+      if (u_depth_cue > 0.0) rgb = mix(rgb, u_background * a_step, u_depth_cue * depth_01(p));
+      acc.rgb += (1.0 - acc.a) * rgb;
+      acc.a += (1.0 - acc.a) * a_step;
+      if (acc.a >= 0.995) break;  // early ray termination
+    }
+#endif
+  }
+#ifdef MODE_MIP
+  for (int c = 0; c < u_channel_count; ++c) {
+    ChannelTf ch = u_channels[c];
+    acc.rgb += ch.color_scale.rgb * (ch.emission.x * ch.emission.y * t_max[c]);
+    acc.a = max(acc.a, ch.emission.y * t_max[c]);
+  }
+#endif
+  o_color = acc;
+}

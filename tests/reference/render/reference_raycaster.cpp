@@ -1,0 +1,252 @@
+#include "reference/render/reference_raycaster.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include <glm/geometric.hpp>
+#include <glm/trigonometric.hpp>
+
+namespace fluocast::reference {
+
+namespace {
+
+double pow_safe(double b, double e) { return b > 0.0 ? std::exp2(e * std::log2(b)) : 0.0; }
+
+double stored_value(const core::Volume& v, int x, int y, int z) { return v.normalized(x, y, z); }
+
+}  // namespace
+
+double sample_trilinear(const core::Volume& volume, glm::dvec3 tc) {
+  const glm::ivec3 n = volume.dims();
+  double value = 0.0;
+  int i0[3];
+  int i1[3];
+  double f[3];
+  for (int a = 0; a < 3; ++a) {
+    const double u = tc[a] * n[a] - 0.5;
+    const double fl = std::floor(u);
+    f[a] = u - fl;
+    const int base = static_cast<int>(std::clamp(fl, -1.0, static_cast<double>(n[a])));
+    i0[a] = std::clamp(base, 0, n[a] - 1);
+    i1[a] = std::clamp(base + 1, 0, n[a] - 1);
+  }
+  for (int corner = 0; corner < 8; ++corner) {
+    const int x = (corner & 1) ? i1[0] : i0[0];
+    const int y = (corner & 2) ? i1[1] : i0[1];
+    const int z = (corner & 4) ? i1[2] : i0[2];
+    const double w = ((corner & 1) ? f[0] : 1.0 - f[0]) * ((corner & 2) ? f[1] : 1.0 - f[1]) *
+                     ((corner & 4) ? f[2] : 1.0 - f[2]);
+    if (w == 0.0) continue;
+    value += w * stored_value(volume, x, y, z);
+  }
+  return value;
+}
+
+double tf_scaled(const TfChannel& c, double stored) {
+  double x = c.scale * stored;
+  if (std::isnan(x)) x = 0.0;
+  return std::clamp(x, 0.0, 1.0);
+}
+
+double tf_value(const TfChannel& c, double x, double g) {
+  const core::ChannelParams& p = c.params;
+  if (p.invert) x = 1.0 - x;
+  const double lo = p.low_threshold;
+  const double hi = p.high_threshold;
+  const double w = p.soft_threshold;
+  if (x < lo - w || x > hi + w) return 0.0;
+  if (x < lo) x *= (x - (lo - w)) / w;
+  if (x > hi) x *= ((hi + w) - x) / w;
+  if (c.boundary) {
+    const double b_low = p.boundary_low;
+    const double b_high = p.boundary_high;
+    const double b_max = p.boundary_max;
+    double factor;
+    if (g < b_low) {
+      factor = g / b_low;
+    } else {
+      const double q = std::min(5.0 * (g - b_low) * (b_max - b_high) / std::max(b_max * (b_high - b_low), 1e-6), 1e6);
+      factor = 1.0 + q * q;
+    }
+    x *= factor;
+  }
+  const double u = std::clamp((x - p.offset_low) / std::max<double>(p.offset_high - p.offset_low, 1e-6), 0.0, 1.0);
+  return pow_safe(u, 1.0 / p.gamma);
+}
+
+double tf_alpha(const TfChannel& c, double t, double step_ratio) {
+  const double a = std::clamp(pow_safe(t, c.params.alpha_power), 0.0, 1.0);
+  return 1.0 - pow_safe(1.0 - a, step_ratio);
+}
+
+double tf_shade(const TfChannel& c, glm::dvec3 grad, glm::dvec3 to_eye) {
+  const double k = c.params.shading ? c.params.shading_strength : 0.0;
+  const double len = glm::length(grad);
+  if (k <= 0.0 || !(len > 1e-6)) return 1.0;
+  const double d = std::abs(glm::dot(grad / len, to_eye));
+  return (1.0 - k) + k * (d + 0.5 * pow_safe(d, c.params.shininess));
+}
+
+ReferenceImage render_reference(const core::Timepoint& timepoint, const core::Scene& scene, int width, int height) {
+  ReferenceImage out;
+  out.width = width;
+  out.height = height;
+  out.premultiplied.assign(static_cast<std::size_t>(width) * height, glm::dvec4(0.0));
+  out.rgba.assign(static_cast<std::size_t>(width) * height * 4, 0);
+
+  const core::Volume& first = *timepoint.channels.front();
+  const glm::dvec3 spacing = first.spacing_um();
+  const glm::dvec3 dims(first.dims());
+  const glm::dvec3 extent = dims * spacing;
+  const glm::dvec3 lo = -extent * 0.5;
+  const glm::dvec3 hi = extent * 0.5;
+  const bool mip = scene.view.mode == core::RenderMode::kMip;
+  const core::Camera& cam = scene.view.camera;
+  const bool perspective = cam.projection == core::Projection::kPerspective;
+  const glm::dvec3 eye = cam.eye();
+  const glm::dvec3 fwd = cam.forward();
+  const glm::dvec3 right = cam.right();
+  const glm::dvec3 up = cam.up();
+  const double aspect = static_cast<double>(width) / height;
+  glm::dvec2 half;
+  if (perspective) {
+    const double th = std::tan(glm::radians(cam.fov_y_deg) * 0.5);
+    half = {th * aspect, th};
+  } else {
+    half = {cam.ortho_height_um * 0.5 * aspect, cam.ortho_height_um * 0.5};
+  }
+  const double finest = std::min({spacing.x, spacing.y, spacing.z});
+  const double step = scene.view.sample_distance_voxels * finest;
+  const double step_ratio = scene.view.sample_distance_voxels;
+  const double diagonal = glm::length(extent);
+  const int max_steps = static_cast<int>(std::min(16384.0, std::ceil(diagonal / step) + 1.0));
+  const glm::dvec3 bg(scene.view.background);
+  const double depth_cue = scene.view.depth_cue;
+  const double centre_depth = glm::dot(-eye, fwd);
+  const double depth_near = centre_depth - diagonal * 0.5;
+  const double depth_far = centre_depth + diagonal * 0.5;
+
+  std::vector<TfChannel> tfs;
+  std::vector<const core::Volume*> volumes;
+  for (std::size_t c = 0; c < timepoint.channels.size(); ++c) {
+    const core::ChannelParams& p = scene.channels[c];
+    if (!p.visible || p.alpha <= 0.0f) continue;
+    TfChannel tf;
+    tf.color = glm::dvec3(p.color);
+    tf.scale = static_cast<float>(timepoint.channels[c]->intensity_scale());  // the GPU gets a float
+    tf.params = p;
+    tf.boundary = p.boundary_low > 0.0f || p.boundary_high != p.boundary_max;
+    tfs.push_back(tf);
+    volumes.push_back(timepoint.channels[c].get());
+  }
+  const glm::dvec3 texel = 1.0 / dims;
+  auto channel_x = [&](std::size_t c, glm::dvec3 tc) { return tf_scaled(tfs[c], sample_trilinear(*volumes[c], tc)); };
+  auto gradient = [&](std::size_t c, glm::dvec3 tc) {
+    const glm::dvec3 dx(texel.x, 0, 0), dy(0, texel.y, 0), dz(0, 0, texel.z);
+    const glm::dvec3 diff(channel_x(c, tc + dx) - channel_x(c, tc - dx), channel_x(c, tc + dy) - channel_x(c, tc - dy),
+                          channel_x(c, tc + dz) - channel_x(c, tc - dz));
+    return diff / (2.0 * spacing);
+  };
+
+  for (int j = 0; j < height; ++j) {
+    for (int i = 0; i < width; ++i) {
+      const glm::dvec2 ndc((i + 0.5) / width * 2.0 - 1.0, (j + 0.5) / height * 2.0 - 1.0);
+      glm::dvec3 origin;
+      glm::dvec3 dir;
+      if (perspective) {
+        origin = eye;
+        dir = glm::normalize(fwd + right * (ndc.x * half.x) + up * (ndc.y * half.y));
+      } else {
+        origin = eye + right * (ndc.x * half.x) + up * (ndc.y * half.y);
+        dir = fwd;
+      }
+      double t_near = -std::numeric_limits<double>::infinity();
+      double t_far = std::numeric_limits<double>::infinity();
+      for (int a = 0; a < 3; ++a) {
+        const double inv = 1.0 / dir[a];
+        const double t0 = (lo[a] - origin[a]) * inv;
+        const double t1 = (hi[a] - origin[a]) * inv;
+        t_near = std::max(t_near, std::min(t0, t1));
+        t_far = std::min(t_far, std::max(t0, t1));
+      }
+      if (perspective) t_near = std::max(t_near, 0.0);
+      glm::dvec4 acc(0.0);
+      if (t_far > t_near) {
+        const double span = t_far - t_near;
+        std::vector<double> t_max(tfs.size(), 0.0);
+        for (int s_i = 0; s_i < max_steps; ++s_i) {
+          const double s = (s_i + 0.5) * step;
+          if (s >= span) break;
+          const glm::dvec3 p = origin + dir * (t_near + s);
+          const glm::dvec3 tc = p / extent + 0.5;
+          if (mip) {
+            for (std::size_t c = 0; c < tfs.size(); ++c) {
+              const double g = tfs[c].boundary ? glm::length(gradient(c, tc)) : 0.0;
+              t_max[c] = std::max(t_max[c], tf_value(tfs[c], channel_x(c, tc), g));
+            }
+            continue;
+          }
+          glm::dvec3 rgb(0.0);
+          double keep = 1.0;
+          for (std::size_t c = 0; c < tfs.size(); ++c) {
+            const bool shade = tfs[c].params.shading && tfs[c].params.shading_strength > 0.0f;
+            const glm::dvec3 grad = (tfs[c].boundary || shade) ? gradient(c, tc) : glm::dvec3(0.0);
+            const double t = tf_value(tfs[c], channel_x(c, tc), glm::length(grad));
+            if (t <= 0.0) continue;
+            const double a = tf_alpha(tfs[c], t, step_ratio) * tfs[c].params.alpha;
+            rgb += tfs[c].color * (tfs[c].params.luminance * a * t * tf_shade(tfs[c], grad, -dir));
+            keep *= 1.0 - a;
+          }
+          const double a_step = 1.0 - keep;
+          if (a_step > 0.0) {
+            if (depth_cue > 0.0) {
+              const double d01 = std::clamp((glm::dot(p - eye, fwd) - depth_near) / std::max(depth_far - depth_near, 1e-6), 0.0, 1.0);
+              rgb = glm::mix(rgb, bg * a_step, depth_cue * d01);
+            }
+            acc += glm::dvec4((1.0 - acc.a) * rgb, (1.0 - acc.a) * a_step);
+            if (acc.a >= 0.995) break;
+          }
+        }
+        if (mip) {
+          for (std::size_t c = 0; c < tfs.size(); ++c) {
+            const auto& p = tfs[c].params;
+            acc += glm::dvec4(tfs[c].color * (p.luminance * p.alpha * t_max[c]), 0.0);
+            acc.a = std::max(acc.a, p.alpha * t_max[c]);
+          }
+        }
+      }
+      const std::size_t idx = static_cast<std::size_t>(j) * width + i;
+      out.premultiplied[idx] = acc;
+      const glm::dvec3 rgb = glm::clamp(glm::dvec3(acc) + (1.0 - std::clamp(acc.a, 0.0, 1.0)) * bg, 0.0, 1.0);
+      for (int k = 0; k < 3; ++k) out.rgba[idx * 4 + k] = static_cast<std::uint8_t>(std::lround(rgb[k] * 255.0));
+      out.rgba[idx * 4 + 3] = 255;
+    }
+  }
+  return out;
+}
+
+ImageDiff compare_rgba8(const std::vector<std::uint8_t>& a, const std::vector<std::uint8_t>& b, int threshold) {
+  ImageDiff d;
+  const std::size_t n = std::min(a.size(), b.size()) / 4;
+  double sum = 0.0;
+  double sq = 0.0;
+  std::size_t over = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    for (int k = 0; k < 3; ++k) {
+      const double e = std::abs(static_cast<double>(a[i * 4 + k]) - static_cast<double>(b[i * 4 + k]));
+      sum += e;
+      sq += e * e;
+      d.max_abs = std::max(d.max_abs, e);
+      if (e > threshold) ++over;
+    }
+  }
+  const double count = std::max<double>(1.0, 3.0 * n);
+  d.mean_abs = sum / count;
+  const double mse = sq / count;
+  d.psnr_db = mse > 0.0 ? 10.0 * std::log10(255.0 * 255.0 / mse) : std::numeric_limits<double>::infinity();
+  d.fraction_over = over / count;
+  return d;
+}
+
+}  // namespace fluocast::reference
