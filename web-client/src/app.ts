@@ -1,0 +1,482 @@
+// Wires the pieces together: connection ⇄ store ⇄ UI, input → camera → coalesced messages,
+// frames → canvas + acks + stats. Each piece owns its own job; this file only connects them.
+import {
+  cloneCamera,
+  dragToOrbitAngles,
+  orbit,
+  pan,
+  standardCamera,
+  viewHeightAtTarget,
+  zoom,
+  type CameraState,
+  type Projection,
+  type StandardView,
+} from "./camera";
+import { ServerConnection } from "./connection";
+import { FrameView } from "./frame_view";
+import { PointerGestures, type GestureAction, type PointerSample } from "./gestures";
+import { commandForKey, type Command } from "./keyboard";
+import { debounce, LatestPerKey } from "./outbound";
+import { HelpCard, Overlay } from "./overlay";
+import {
+  cameraToProto,
+  channelToProto,
+  datasetExtentUm,
+  datasetFromProto,
+  pb,
+  qualityTierName,
+  sceneFromProto,
+  u64,
+  viewToProto,
+  type ChannelParams,
+  type ViewParams,
+} from "./protocol";
+import { readSession, webSocketUrl, withoutSession, withSession, type SessionCredentials } from "./session_url";
+import { FrameRateMeter, InputLatencyMeter } from "./stats";
+import { ClientStore } from "./store";
+import { WorkbenchPanel } from "./ui/panels";
+import { deviceViewport, sameSize, type PixelSize } from "./viewport";
+
+const kProtocolVersion = 1;
+const kResizeDebounceMs = 150;
+const kQualityRefreshMs = 250;
+const kKeyOrbitRad = (5 * Math.PI) / 180;
+const kKeyZoom = 1.15;
+
+type Outbound =
+  | { kind: "camera"; camera: CameraState }
+  | { kind: "channel"; index: number; params: ChannelParams }
+  | { kind: "view"; view: ViewParams; camera: CameraState };
+
+export interface AppElements {
+  app: HTMLElement;
+  panel: HTMLElement;
+  canvas: HTMLCanvasElement;
+  quality: HTMLElement;
+  scaleBar: HTMLElement;
+  connection: HTMLElement;
+  toast: HTMLElement;
+  help: HTMLElement;
+  panelToggle: HTMLButtonElement;
+}
+
+export class FluocastApp {
+  private readonly store = new ClientStore();
+  private readonly frames: FrameView;
+  private readonly connection: ServerConnection;
+  private readonly gestures = new PointerGestures();
+  private readonly frameRate = new FrameRateMeter();
+  private readonly latency = new InputLatencyMeter();
+  private readonly outbound: LatestPerKey<Outbound>;
+  private readonly overlay: Overlay;
+  private readonly help: HelpCard;
+  private credentials: SessionCredentials | null;
+  private welcomed = false;
+  private viewport: PixelSize | null = null;
+  private lastFrame: { tier: string; width: number; height: number; renderMs: number; encodeMs: number } | null = null;
+
+  constructor(private readonly dom: AppElements) {
+    this.frames = new FrameView(dom.canvas);
+    this.credentials = readSession(location.href);
+    this.connection = new ServerConnection(webSocketUrl(location.href), {
+      onOpen: () => this.onOpen(),
+      onMessage: (m) => this.onMessage(m),
+      onClose: (retryMs) => this.onClose(retryMs),
+      onProtocolError: (detail) => this.store.showError("protocol", detail, performance.now()),
+    });
+    this.outbound = new LatestPerKey<Outbound>((run) => requestAnimationFrame(run), (_, item) => this.deliver(item));
+    this.overlay = new Overlay(dom.quality, dom.scaleBar, dom.connection, dom.toast, dom.canvas, () => this.store.clearError());
+    this.help = new HelpCard(dom.help);
+    const panel = new WorkbenchPanel(dom.panel, this.panelActions(), () => this.store.state);
+    this.store.subscribe((state, changed) => {
+      panel.render(state, changed);
+      this.overlay.render(state, changed);
+    });
+  }
+
+  start(): void {
+    this.bindInput();
+    this.bindResize();
+    if (window.innerWidth < 900) this.setPanelVisible(false);
+    setInterval(() => this.refreshQuality(), kQualityRefreshMs);
+    this.connection.connect();
+  }
+
+  // ---- connection ----
+
+  private onOpen(): void {
+    this.welcomed = false;
+    this.frames.resetSequence();
+    this.store.setConnection("connecting");
+    const size = this.measureViewport();
+    this.connection.send({
+      hello: {
+        sessionId: this.credentials?.sessionId ?? "",
+        token: this.credentials?.token ?? "",
+        clientName: "fluocast-web",
+        protocolVersion: kProtocolVersion,
+        viewport: { viewId: 0, width: size.width, height: size.height },
+      },
+    });
+  }
+
+  private onClose(retryMs: number): void {
+    this.welcomed = false;
+    this.outbound.clear();
+    this.store.setConnection("closed");
+    this.dom.connection.textContent = `disconnected — reconnecting in ${(retryMs / 1000).toFixed(1)} s`;
+  }
+
+  private onMessage(message: pb.ServerMessage): void {
+    switch (message.msg) {
+      case "welcome":
+        if (message.welcome) this.onWelcome(message.welcome);
+        break;
+      case "frame":
+        if (message.frame) void this.onFrame(message.frame);
+        break;
+      case "sceneState":
+        if (message.sceneState?.scene) this.store.applySceneState(sceneFromProto(message.sceneState.scene), performance.now());
+        break;
+      case "error":
+        if (message.error) this.onError(message.error);
+        break;
+      default:
+        break;
+    }
+  }
+
+  private onWelcome(w: pb.IWelcome): void {
+    const roleNames: Record<number, string> = { 1: "owner", 2: "controller", 3: "viewer" };
+    this.credentials = { sessionId: w.sessionId ?? "", token: w.token ?? "" };
+    this.store.applyWelcome({
+      sessionId: this.credentials.sessionId,
+      token: this.credentials.token,
+      role: roleNames[w.role ?? 0] ?? "",
+      serverVersion: w.serverVersion ?? "",
+      renderer: w.renderer ?? "",
+      dataset: datasetFromProto(w.dataset),
+      scene: sceneFromProto(w.scene),
+    });
+    history.replaceState(history.state, "", withSession(location.href, this.credentials));
+    this.welcomed = true;
+    this.connection.markHealthy();
+    this.store.setConnection("open");
+    // The server sizes frames from the Viewport; resend it in case Hello's copy was ignored.
+    this.viewport = null;
+    this.sendViewport();
+  }
+
+  private onError(e: pb.IError): void {
+    const code = e.code ?? "";
+    this.store.showError(code, e.message || "the server reported an error", performance.now());
+    if (!this.welcomed && this.credentials !== null) {
+      // The URL's session could not be joined (expired, wrong token, server restarted): start a
+      // fresh session instead of retrying the same credentials forever.
+      this.credentials = null;
+      history.replaceState(history.state, "", withoutSession(location.href));
+      this.connection.reconnectNow();
+    }
+  }
+
+  private async onFrame(frame: pb.IFrame): Promise<void> {
+    const viewId = frame.viewId ?? 0;
+    const seq = u64(frame.seq);
+    const jpeg = frame.jpeg ?? new Uint8Array();
+    try {
+      const drawn = await this.frames.present(jpeg, seq);
+      if (drawn) {
+        const now = performance.now();
+        this.frameRate.record(now, jpeg.byteLength);
+        this.latency.onFrame(u64(frame.inputSeq), now);
+        this.lastFrame = {
+          tier: qualityTierName(frame.tier),
+          width: frame.width ?? 0,
+          height: frame.height ?? 0,
+          renderMs: frame.renderMs ?? 0,
+          encodeMs: frame.encodeMs ?? 0,
+        };
+      }
+    } catch {
+      this.store.showError("bad_frame", "a frame could not be decoded", performance.now());
+    } finally {
+      // Ack even undecodable frames: the server allows only 2 in flight.
+      this.connection.send({ frameAck: { viewId, seq } });
+    }
+  }
+
+  private refreshQuality(): void {
+    const now = performance.now();
+    const f = this.lastFrame;
+    this.store.setQuality({
+      fps: this.frameRate.framesPerSecond(now),
+      latencyMs: this.latency.medianMs(),
+      kilobytesPerFrame: this.frameRate.kilobytesPerFrame(now),
+      kilobitsPerSecond: this.frameRate.kilobitsPerSecond(now),
+      tier: f?.tier ?? "—",
+      width: f?.width ?? 0,
+      height: f?.height ?? 0,
+      renderMs: f?.renderMs ?? 0,
+      encodeMs: f?.encodeMs ?? 0,
+    });
+  }
+
+  // ---- outbound ----
+
+  private sendInput(message: Omit<pb.IClientMessage, "seq">): void {
+    const seq = this.connection.send(message);
+    if (seq !== null) this.latency.recordInput(seq, performance.now());
+  }
+
+  private deliver(item: Outbound): void {
+    if (!this.welcomed) return;
+    switch (item.kind) {
+      case "camera":
+        this.sendInput({ camera: cameraToProto(item.camera) });
+        break;
+      case "channel":
+        this.sendInput({ setChannelParams: { channelIndex: item.index, params: channelToProto(item.params) } });
+        break;
+      case "view":
+        this.sendInput({ setViewParams: { params: viewToProto(item.view, item.camera) } });
+        break;
+    }
+  }
+
+  private measureViewport(): PixelSize {
+    return deviceViewport(this.dom.canvas.clientWidth, this.dom.canvas.clientHeight, window.devicePixelRatio);
+  }
+
+  private sendViewport(): void {
+    const size = this.measureViewport();
+    this.frames.resizeBuffer(size.width, size.height);
+    this.overlay.onResize(this.store.state);
+    if (!this.welcomed || sameSize(this.viewport, size)) return;
+    this.viewport = size;
+    this.sendInput({ viewport: { viewId: 0, width: size.width, height: size.height } });
+  }
+
+  private changeCamera(camera: CameraState): void {
+    this.store.setCamera(camera, performance.now());
+    this.outbound.put("camera", { kind: "camera", camera: this.store.state.camera });
+  }
+
+  // ---- input ----
+
+  private applyGesture(action: GestureAction): void {
+    const heightPx = Math.max(this.dom.canvas.clientHeight, 1);
+    const camera = this.store.state.camera;
+    switch (action.kind) {
+      case "orbit": {
+        const { yaw, pitch } = dragToOrbitAngles(action.dxPx, action.dyPx, heightPx);
+        this.changeCamera(orbit(camera, yaw, pitch));
+        break;
+      }
+      case "pan":
+        this.changeCamera(pan(camera, action.dxPx / heightPx, action.dyPx / heightPx));
+        break;
+      case "zoom":
+        this.changeCamera(zoom(camera, action.factor));
+        break;
+    }
+  }
+
+  private bindInput(): void {
+    const canvas = this.dom.canvas;
+    const sample = (e: PointerEvent): PointerSample => ({
+      id: e.pointerId,
+      x: e.clientX,
+      y: e.clientY,
+      button: e.button,
+      shiftKey: e.shiftKey,
+      ctrlKey: e.ctrlKey,
+      pointerType: e.pointerType,
+    });
+    canvas.addEventListener("pointerdown", (e) => {
+      canvas.setPointerCapture(e.pointerId);
+      canvas.focus({ preventScroll: true });
+      this.gestures.down(sample(e));
+      e.preventDefault();
+    });
+    canvas.addEventListener("pointermove", (e) => {
+      const events = typeof e.getCoalescedEvents === "function" ? e.getCoalescedEvents() : [];
+      for (const ev of events.length > 0 ? events : [e]) {
+        for (const action of this.gestures.move(sample(ev))) this.applyGesture(action);
+      }
+    });
+    const end = (e: PointerEvent) => this.gestures.up(e.pointerId);
+    canvas.addEventListener("pointerup", end);
+    canvas.addEventListener("pointercancel", end);
+    canvas.addEventListener("lostpointercapture", end);
+    canvas.addEventListener("contextmenu", (e) => e.preventDefault());
+    canvas.addEventListener(
+      "wheel",
+      (e) => {
+        e.preventDefault();
+        this.applyGesture(PointerGestures.wheel(e.deltaY, e.deltaMode));
+      },
+      { passive: false },
+    );
+    window.addEventListener("keydown", (e) => {
+      if (this.help.visible) return;
+      const target = e.target instanceof HTMLElement ? e.target : null;
+      const editable = target !== null && (target.isContentEditable || ["INPUT", "SELECT", "TEXTAREA"].includes(target.tagName));
+      const command = commandForKey({ key: e.key, ctrlKey: e.ctrlKey, metaKey: e.metaKey, altKey: e.altKey, targetIsEditable: editable });
+      if (command === null) return;
+      // Buttons keep Space/Enter; everything else is ours.
+      e.preventDefault();
+      this.run(command);
+    });
+    this.dom.panelToggle.addEventListener("click", () => this.setPanelVisible(this.dom.app.classList.contains("panel-hidden")));
+  }
+
+  private bindResize(): void {
+    const debounced = debounce(() => this.sendViewport(), kResizeDebounceMs);
+    new ResizeObserver(debounced).observe(this.dom.canvas);
+    window.addEventListener("resize", debounced);
+  }
+
+  private setPanelVisible(visible: boolean): void {
+    this.dom.app.classList.toggle("panel-hidden", !visible);
+    this.dom.panelToggle.setAttribute("aria-expanded", String(visible));
+  }
+
+  // ---- commands (keyboard and panel) ----
+
+  private run(command: Command): void {
+    const camera = this.store.state.camera;
+    const views: Partial<Record<Command, StandardView>> = {
+      "view-top": "top",
+      "view-bottom": "bottom",
+      "view-front": "front",
+      "view-back": "back",
+      "view-left": "left",
+      "view-right": "right",
+      "reset-view": "top",
+    };
+    const standard = views[command];
+    if (standard !== undefined) {
+      this.standardView(standard);
+      return;
+    }
+    switch (command) {
+      case "help":
+        this.help.toggle();
+        break;
+      case "toggle-panel":
+        this.setPanelVisible(this.dom.app.classList.contains("panel-hidden"));
+        break;
+      case "toggle-mode":
+        this.editView({ mode: this.store.state.scene?.view.mode === "mip" ? "dvr" : "mip" });
+        break;
+      case "toggle-projection":
+        this.setProjection(camera.projection === "perspective" ? "orthographic" : "perspective");
+        break;
+      case "orbit-left":
+        this.changeCamera(orbit(camera, -kKeyOrbitRad, 0));
+        break;
+      case "orbit-right":
+        this.changeCamera(orbit(camera, kKeyOrbitRad, 0));
+        break;
+      case "orbit-up":
+        this.changeCamera(orbit(camera, 0, -kKeyOrbitRad));
+        break;
+      case "orbit-down":
+        this.changeCamera(orbit(camera, 0, kKeyOrbitRad));
+        break;
+      case "zoom-in":
+        this.changeCamera(zoom(camera, kKeyZoom));
+        break;
+      case "zoom-out":
+        this.changeCamera(zoom(camera, 1 / kKeyZoom));
+        break;
+      case "next-channel":
+        this.store.selectChannel(this.store.state.selectedChannel + 1);
+        break;
+      case "previous-channel":
+        this.store.selectChannel(this.store.state.selectedChannel - 1);
+        break;
+      case "toggle-channel": {
+        const i = this.store.state.selectedChannel;
+        const c = this.store.state.scene?.channels[i];
+        if (c !== undefined) this.editChannel(i, { visible: !c.visible });
+        break;
+      }
+      case "save-image":
+        void this.saveImage();
+        break;
+      case "copy-link":
+        void this.copyLink();
+        break;
+      default:
+        break;
+    }
+  }
+
+  private panelActions() {
+    return {
+      editChannel: (index: number, change: Partial<ChannelParams>) => this.editChannel(index, change),
+      selectChannel: (index: number) => this.store.selectChannel(index),
+      editView: (change: Partial<ViewParams>) => this.editView(change),
+      setProjection: (p: Projection) => this.setProjection(p),
+      standardView: (v: StandardView) => this.standardView(v),
+      saveImage: () => void this.saveImage(),
+      copyLink: () => void this.copyLink(),
+    };
+  }
+
+  private editChannel(index: number, change: Partial<ChannelParams>): void {
+    const params = this.store.editChannel(index, change, performance.now());
+    if (params !== null) this.outbound.put(`channel:${index}`, { kind: "channel", index, params });
+  }
+
+  private editView(change: Partial<ViewParams>): void {
+    const view = this.store.editView(change, performance.now());
+    // SetViewParams replaces the camera too; a pending Camera message would be older, so drop it.
+    if (view !== null) this.outbound.put("view", { kind: "view", view, camera: this.store.state.camera });
+  }
+
+  private setProjection(projection: Projection): void {
+    const camera = cloneCamera(this.store.state.camera);
+    if (camera.projection === projection) return;
+    // Keep the framing: the same visible height at the target in both projections.
+    const height = viewHeightAtTarget(camera);
+    camera.projection = projection;
+    if (projection === "perspective") camera.distance = height / 2 / Math.tan(((camera.fovYDeg * Math.PI) / 180) / 2);
+    else camera.orthoHeightUm = height;
+    this.changeCamera(camera);
+  }
+
+  private standardView(view: StandardView): void {
+    const dataset = this.store.state.dataset;
+    if (dataset === null) return;
+    const canvas = this.dom.canvas;
+    const aspect = canvas.clientWidth / Math.max(canvas.clientHeight, 1);
+    const current = this.store.state.camera;
+    const camera = standardCamera(view, datasetExtentUm(dataset), aspect, current.projection, current.fovYDeg);
+    this.changeCamera({ ...camera, viewId: current.viewId });
+  }
+
+  private async saveImage(): Promise<void> {
+    const blob = await this.frames.toPngBlob();
+    if (blob === null) {
+      this.store.showError("", "no image to save yet", performance.now());
+      return;
+    }
+    const link = document.createElement("a");
+    link.href = URL.createObjectURL(blob);
+    const stamp = new Date().toISOString().replace(/[:.]/g, "-");
+    link.download = `fluocast-${stamp}.png`;
+    link.click();
+    setTimeout(() => URL.revokeObjectURL(link.href), 10_000);
+  }
+
+  private async copyLink(): Promise<void> {
+    try {
+      await navigator.clipboard.writeText(location.href);
+      this.store.showError("", "session link copied", performance.now());
+    } catch {
+      this.store.showError("", `session link: ${location.href}`, performance.now());
+    }
+  }
+}
