@@ -1,6 +1,9 @@
+find_package(PNG REQUIRED)
+
 add_library(fluocast_render
   default_scene.cpp
   frame_setup.cpp
+  image_file.cpp
   image_pool.cpp
   readback.cpp
   render_thread.cpp
@@ -11,4 +14,4 @@ target_include_directories(fluocast_render PUBLIC ${PROJECT_SOURCE_DIR}/server)
 target_compile_features(fluocast_render PUBLIC cxx_std_20)
 target_link_libraries(fluocast_render
   PUBLIC fluocast::core Threads::Threads
-  PRIVATE fluocast::gpu fluocast::warnings)
+  PRIVATE fluocast::gpu PNG::PNG fluocast::warnings)

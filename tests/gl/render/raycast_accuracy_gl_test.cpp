@@ -1,0 +1,126 @@
+// GPU ray caster vs its CPU twin (tests/reference/render/, double precision) on the small demo:
+// MIP and DVR, orthographic and perspective, anisotropic voxels, non-default transfer functions,
+// gradients (boundary, shading) and depth cueing. Bounds are on RGBA8 output in 8-bit units.
+#include <cstdio>
+#include <functional>
+#include <string>
+
+#include "gl_test_support.hpp"
+#include "reference/render/reference_raycaster.hpp"
+
+namespace fluocast::render {
+namespace {
+
+using testing::CapturedLog;
+using testing::render_sync;
+
+struct AccuracyCase {
+  std::string name;
+  core::RenderMode mode = core::RenderMode::kDvr;
+  core::Projection projection = core::Projection::kOrthographic;
+  glm::dvec3 voxel_size{0.4, 0.4, 1.2};
+  double yaw = 0.0;    // orbit from the top view (radians)
+  double pitch = 0.0;
+  std::function<void(core::Scene&)> tweak;
+  // Bounds: PSNR of the RGB image and fraction of values off by more than 8 levels.
+  double min_psnr_db = 40.0;
+  double max_fraction_over = 0.002;
+};
+
+class RaycastAccuracy : public ::testing::TestWithParam<AccuracyCase> {
+ protected:
+  static void SetUpTestSuite() {
+    log_ = std::make_shared<CapturedLog>();
+    thread_ = testing::start_thread(log_);
+  }
+  static void TearDownTestSuite() {
+    thread_.reset();
+    log_.reset();
+  }
+  static inline std::shared_ptr<CapturedLog> log_;
+  static inline std::unique_ptr<RenderThread> thread_;
+};
+
+TEST_P(RaycastAccuracy, GpuMatchesTheCpuTwin) {
+  ASSERT_NE(thread_, nullptr);
+  const AccuracyCase& c = GetParam();
+  core::DemoOptions options;
+  options.dims = {40, 40, 12};
+  options.voxel_size_um = c.voxel_size;
+  auto dataset = core::make_demo_dataset(options);
+  auto tp = dataset->timepoint(0);
+  ASSERT_TRUE(tp.ok());
+  const int width = 56;
+  const int height = 48;
+  core::Scene scene = make_default_scene(dataset->info(), double(width) / height, core::StandardView::kTop, c.projection);
+  scene.view.mode = c.mode;
+  if (c.yaw != 0.0 || c.pitch != 0.0) core::orbit(scene.view.camera, c.yaw, c.pitch);
+  if (c.tweak) c.tweak(scene);
+
+  auto gpu = render_sync(*thread_, tp.value(), scene, width, height);
+  ASSERT_TRUE(gpu.ok()) << gpu.error().message;
+  const auto cpu = reference::render_reference(*tp.value(), scene, width, height);
+  const auto diff = reference::compare_rgba8(gpu.value()->rgba, cpu.rgba);
+  double mean_level = 0.0;
+  for (std::size_t i = 0; i < cpu.rgba.size(); ++i) {
+    if (i % 4 != 3) mean_level += cpu.rgba[i];
+  }
+  mean_level /= cpu.rgba.size() * 0.75;
+  std::printf("[accuracy] %-28s mean_abs %.3f max_abs %.0f psnr %.1f dB over8 %.4f (mean level %.1f)\n", c.name.c_str(),
+              diff.mean_abs, diff.max_abs, diff.psnr_db, diff.fraction_over, mean_level);
+  RecordProperty("psnr_db", std::to_string(diff.psnr_db));
+  RecordProperty("mean_abs", std::to_string(diff.mean_abs));
+  EXPECT_GT(mean_level, 2.0) << "the scene should not be blank (the comparison would be empty)";
+  EXPECT_GE(diff.psnr_db, c.min_psnr_db);
+  EXPECT_LE(diff.fraction_over, c.max_fraction_over);
+  EXPECT_LE(diff.mean_abs, 0.5);
+  EXPECT_EQ(thread_->stats().gl_errors, 0u);
+  EXPECT_FALSE(log_->contains("GL error"));
+}
+
+std::vector<AccuracyCase> cases() {
+  std::vector<AccuracyCase> v;
+  v.push_back({.name = "mip_ortho_top", .mode = core::RenderMode::kMip});
+  v.push_back({.name = "dvr_ortho_top"});
+  v.push_back({.name = "dvr_ortho_oblique", .yaw = 0.6, .pitch = 0.9});
+  v.push_back({.name = "mip_perspective_oblique", .mode = core::RenderMode::kMip,
+               .projection = core::Projection::kPerspective, .yaw = -0.7, .pitch = 0.5});
+  v.push_back({.name = "dvr_perspective_oblique", .projection = core::Projection::kPerspective, .yaw = 1.1, .pitch = -0.4});
+  v.push_back({.name = "dvr_anisotropic_1_to_6", .voxel_size = {0.2, 0.2, 1.2}, .yaw = 0.3, .pitch = 1.2});
+  v.push_back({.name = "dvr_tf_window_gamma", .yaw = 0.4, .pitch = 0.4, .tweak = [](core::Scene& s) {
+                 for (auto& ch : s.channels) {
+                   ch.low_threshold = 0.15f;
+                   ch.high_threshold = 0.8f;
+                   ch.soft_threshold = 0.1f;
+                   ch.offset_low = 0.05f;
+                   ch.offset_high = 0.6f;
+                   ch.gamma = 1.8f;
+                   ch.alpha_power = 2.0f;
+                   ch.luminance = 1.5f;
+                 }
+                 s.channels[1].invert = true;
+                 s.channels[1].alpha = 0.4f;
+                 s.view.sample_distance_voxels = 0.8f;
+                 s.view.background = {0.1f, 0.1f, 0.2f};
+               }});
+  v.push_back({.name = "dvr_shading_boundary", .yaw = 0.5, .pitch = 0.7, .tweak = [](core::Scene& s) {
+                 s.channels[0].shading = true;
+                 s.channels[0].shading_strength = 0.8f;
+                 s.channels[1].boundary_low = 0.3f;
+                 s.channels[2].boundary_high = 0.3f;
+               }});
+  v.push_back({.name = "mip_boundary", .mode = core::RenderMode::kMip, .tweak = [](core::Scene& s) {
+                 s.channels[0].boundary_low = 0.4f;
+               }});
+  v.push_back({.name = "dvr_depth_cue", .yaw = 0.2, .pitch = 1.0, .tweak = [](core::Scene& s) {
+                 s.view.depth_cue = 0.8f;
+                 s.view.background = {0.3f, 0.3f, 0.3f};
+               }});
+  return v;
+}
+
+INSTANTIATE_TEST_SUITE_P(Render, RaycastAccuracy, ::testing::ValuesIn(cases()),
+                         [](const ::testing::TestParamInfo<AccuracyCase>& info) { return info.param.name; });
+
+}  // namespace
+}  // namespace fluocast::render

@@ -1,0 +1,100 @@
+#include "render/frame_setup.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+
+#include "core/demo_dataset.hpp"
+#include "render/default_scene.hpp"
+
+namespace fluocast::render {
+namespace {
+
+class FrameSetupTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    core::DemoOptions options;
+    options.dims = {16, 16, 4};
+    options.voxel_size_um = {0.5, 0.5, 2.0};
+    dataset_ = core::make_demo_dataset(options);
+    timepoint_ = dataset_->timepoint(0).value();
+    scene_ = make_default_scene(dataset_->info(), 2.0);
+  }
+  std::shared_ptr<core::Dataset> dataset_;
+  std::shared_ptr<const core::Timepoint> timepoint_;
+  core::Scene scene_;
+};
+
+TEST_F(FrameSetupTest, BoxAndStepFollowTheVoxelSpacing) {
+  auto f = make_frame_setup(timepoint_.get(), scene_, 200, 100);
+  ASSERT_TRUE(f.ok()) << f.error().message;
+  EXPECT_FLOAT_EQ(f->extent.x, 8.0f);
+  EXPECT_FLOAT_EQ(f->extent.z, 8.0f);
+  EXPECT_FLOAT_EQ(f->box_lo.x, -4.0f);
+  EXPECT_FLOAT_EQ(f->box_hi.z, 4.0f);
+  // Step = sample distance (0.5 voxel) of the finest axis (0.5 µm).
+  EXPECT_FLOAT_EQ(f->step_um, 0.25f);
+  EXPECT_FLOAT_EQ(f->step_ratio, 0.5f);
+  EXPECT_GE(f->max_steps * f->step_um, std::sqrt(3.0f) * 8.0f);
+  // Orthographic half extents keep the aspect ratio.
+  EXPECT_FLOAT_EQ(f->half_view.x, 2.0f * f->half_view.y);
+  EXPECT_EQ(f->cast_channels.size(), 3u);
+  EXPECT_FALSE(f->gradients);
+}
+
+TEST_F(FrameSetupTest, PacksTheTransferFunctionWithTheIntensityScale) {
+  scene_.channels[1].invert = true;
+  scene_.channels[1].gamma = 2.0f;
+  scene_.channels[1].shading = true;
+  auto f = make_frame_setup(timepoint_.get(), scene_, 10, 10);
+  ASSERT_TRUE(f.ok());
+  const GpuChannelTf& tf = f->channel_block[1];
+  EXPECT_FLOAT_EQ(tf.color_scale[3], static_cast<float>(timepoint_->channels[1]->intensity_scale()));
+  EXPECT_GT(tf.color_scale[3], 10.0f) << "12-bit data is scaled up (SPEC §1)";
+  EXPECT_EQ(tf.window[3], 1.0f);
+  EXPECT_EQ(tf.tone[2], 2.0f);
+  EXPECT_EQ(tf.emission[2], scene_.channels[1].shading_strength);
+  EXPECT_TRUE(f->gradients) << "shading needs gradients";
+}
+
+TEST_F(FrameSetupTest, BoundaryTermIsIdentityAtDefaults) {
+  core::ChannelParams p;
+  EXPECT_FALSE(boundary_active(p));
+  p.boundary_low = 0.1f;
+  EXPECT_TRUE(boundary_active(p));
+}
+
+TEST_F(FrameSetupTest, SkipsHiddenAndTransparentChannels) {
+  scene_.channels[0].visible = false;
+  scene_.channels[2].alpha = 0.0f;
+  auto f = make_frame_setup(timepoint_.get(), scene_, 10, 10);
+  ASSERT_TRUE(f.ok());
+  EXPECT_EQ(f->cast_channels, std::vector<int>{1});
+  EXPECT_EQ(f->skipped_channels, 2);
+}
+
+TEST_F(FrameSetupTest, RejectsBadJobsWithClearErrors) {
+  EXPECT_EQ(make_frame_setup(timepoint_.get(), scene_, 0, 10).error().code, core::ErrorCode::kInvalidArgument);
+  EXPECT_EQ(make_frame_setup(timepoint_.get(), scene_, 10, kMaxImageSize + 1).error().code, core::ErrorCode::kInvalidArgument);
+  EXPECT_EQ(make_frame_setup(nullptr, scene_, 10, 10).error().code, core::ErrorCode::kInvalidArgument);
+  core::Timepoint empty;
+  EXPECT_EQ(make_frame_setup(&empty, scene_, 10, 10).error().code, core::ErrorCode::kInvalidArgument);
+  core::Scene inf = scene_;
+  inf.view.camera.distance = std::numeric_limits<double>::infinity();
+  inf.view.camera.target.x = std::numeric_limits<double>::quiet_NaN();
+  auto bad_camera = make_frame_setup(timepoint_.get(), inf, 10, 10);
+  ASSERT_FALSE(bad_camera.ok());
+  EXPECT_NE(bad_camera.error().message.find("target"), std::string::npos) << bad_camera.error().message;
+  core::Timepoint many;
+  core::Scene many_scene;
+  for (int c = 0; c < kMaxChannels + 1; ++c) {
+    many.channels.push_back(timepoint_->channels[0]);
+    many_scene.channels.emplace_back();
+  }
+  many_scene.view = scene_.view;
+  EXPECT_EQ(make_frame_setup(&many, many_scene, 10, 10).error().code, core::ErrorCode::kUnsupported);
+}
+
+}  // namespace
+}  // namespace fluocast::render
