@@ -460,7 +460,7 @@ export class FluocastApp {
   private async saveImage(): Promise<void> {
     const blob = await this.frames.toPngBlob();
     if (blob === null) {
-      this.store.showError("", "no image to save yet", performance.now());
+      this.store.showInfo("no image to save yet", performance.now());
       return;
     }
     const link = document.createElement("a");
@@ -474,9 +474,9 @@ export class FluocastApp {
   private async copyLink(): Promise<void> {
     try {
       await navigator.clipboard.writeText(location.href);
-      this.store.showError("", "session link copied", performance.now());
+      this.store.showInfo("session link copied", performance.now());
     } catch {
-      this.store.showError("", `session link: ${location.href}`, performance.now());
+      this.store.showInfo(`session link: ${location.href}`, performance.now());
     }
   }
 }

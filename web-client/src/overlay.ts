@@ -66,6 +66,7 @@ export class Overlay {
     this.toast.hidden = error === null;
     if (error === null) return;
     this.toast.textContent = error.code ? `${error.message} (${error.code})` : error.message;
+    this.toast.classList.toggle("info", error.level === "info");
     this.toastTimer = setTimeout(() => this.onToastExpired(), kToastMs);
   }
 }

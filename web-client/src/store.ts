@@ -21,6 +21,7 @@ export interface QualityState {
 }
 
 export interface ErrorNotice {
+  level: "error" | "info";
   code: string;
   message: string;
   atMs: number;
@@ -172,7 +173,12 @@ export class ClientStore {
   }
 
   showError(code: string, message: string, nowMs: number): void {
-    this.patch({ error: { code, message, atMs: nowMs } });
+    this.patch({ error: { level: "error", code, message, atMs: nowMs } });
+  }
+
+  // A short confirmation in the same place (e.g. "link copied"); not an error.
+  showInfo(message: string, nowMs: number): void {
+    this.patch({ error: { level: "info", code: "", message, atMs: nowMs } });
   }
 
   clearError(): void {
