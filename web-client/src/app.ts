@@ -73,6 +73,7 @@ export class FluocastApp {
   private credentials: SessionCredentials | null;
   private welcomed = false;
   private viewport: PixelSize | null = null;
+  private helloViewport: PixelSize | null = null;
   private lastFrame: { tier: string; width: number; height: number; renderMs: number; encodeMs: number } | null = null;
 
   constructor(private readonly dom: AppElements) {
@@ -109,6 +110,7 @@ export class FluocastApp {
     this.frames.resetSequence();
     this.store.setConnection("connecting");
     const size = this.measureViewport();
+    this.helloViewport = size;
     this.connection.send({
       hello: {
         sessionId: this.credentials?.sessionId ?? "",
@@ -162,8 +164,8 @@ export class FluocastApp {
     this.welcomed = true;
     this.connection.markHealthy();
     this.store.setConnection("open");
-    // The server sizes frames from the Viewport; resend it in case Hello's copy was ignored.
-    this.viewport = null;
+    // Hello carried the viewport; send another only if the canvas changed meanwhile.
+    this.viewport = this.helloViewport;
     this.sendViewport();
   }
 
@@ -257,6 +259,7 @@ export class FluocastApp {
   }
 
   private changeCamera(camera: CameraState): void {
+    if (this.store.state.role === "viewer") return; // the server refuses viewers' camera moves
     this.store.setCamera(camera, performance.now());
     this.outbound.put("camera", { kind: "camera", camera: this.store.state.camera });
   }

@@ -58,6 +58,7 @@ export class WorkbenchPanel {
   private readonly depthCue: SliderControl;
   private readonly background = el("input", { type: "color", id: "background-color", "data-control": "background" });
   private readonly sessionInfo = el("dl", { "data-info": "session" });
+  private readonly editable: HTMLFieldSetElement;
 
   constructor(
     root: HTMLElement,
@@ -104,8 +105,10 @@ export class WorkbenchPanel {
     const copy = el("button", { type: "button", "data-control": "copy-link", title: "Copy session link (l)" }, ["Copy session link"]);
     copy.addEventListener("click", () => actions.copyLink());
 
-    root.append(
-      el("h1", { class: "sr-only" }, ["fluocast workbench"]),
+    // Viewers may look but not change the scene: one disabled fieldset switches every control off.
+    this.editable = el("fieldset", { class: "editable" });
+    root.append(el("h1", { class: "sr-only" }, ["fluocast workbench"]), this.editable);
+    this.editable.append(
       section("Dataset", "dataset", [this.datasetInfo]),
       section("Channels", "channels", [this.channelList]),
       section("Channel properties", "channel-properties", [
@@ -122,15 +125,18 @@ export class WorkbenchPanel {
         el("div", { class: "check" }, [this.background, el("label", { for: "background-color" }, ["Background"])]),
       ]),
       section("View", "view", [el("div", { class: "button-row" }, viewButtons)]),
-      section("Output and sharing", "output", [el("div", { class: "button-row" }, [save, copy]), this.sessionInfo]),
     );
+    root.append(section("Output and sharing", "output", [el("div", { class: "button-row" }, [save, copy]), this.sessionInfo]));
   }
 
   render(state: Readonly<ClientState>, changed: ReadonlySet<StateKey>): void {
     if (changed.has("dataset") || changed.has("renderer") || changed.has("serverVersion")) this.renderDataset(state);
     if (changed.has("scene") || changed.has("selectedChannel") || changed.has("dataset")) this.renderScene(state);
     if (changed.has("camera")) this.projection.set(state.camera.projection);
-    if (changed.has("sessionId") || changed.has("role")) this.renderSession(state);
+    if (changed.has("sessionId") || changed.has("role")) {
+      this.renderSession(state);
+      this.editable.disabled = state.role === "viewer";
+    }
   }
 
   private renderDataset(state: Readonly<ClientState>): void {

@@ -1,0 +1,118 @@
+// Issue #7 end to end: each workbench panel's main control changes the server's scene and the
+// streamed image; the scene survives a reload (it lives on the server, not in the page); the main
+// layouts are saved as screenshots.
+import assert from "node:assert/strict";
+import { mkdirSync } from "node:fs";
+import { resolve } from "node:path";
+import { after, before, describe, it } from "node:test";
+import { launchBrowser } from "./lib/browser.mjs";
+import { signatureDistance, waitForChange, waitForNonblankFrame, waitForQuiet } from "./lib/canvas.mjs";
+import { artifactDir, startServer } from "./lib/server.mjs";
+
+const control = (name) => `[data-control="${name}"]`;
+
+describe("workbench panels", { timeout: 300_000 }, () => {
+  let server;
+  let browser;
+
+  before(async () => {
+    mkdirSync(artifactDir, { recursive: true });
+    server = await startServer();
+    browser = await launchBrowser({ width: 1280, height: 800 });
+    await browser.page.goto(`${server.url}/`);
+    await waitForNonblankFrame(browser.page);
+  });
+
+  after(async () => {
+    await browser?.close();
+    await server?.stop();
+  });
+
+  // Runs `act`, then expects a new frame that differs from the settled image before it.
+  async function expectImageChange(what, act, minDistance = 1) {
+    const { page } = browser;
+    const before = await waitForQuiet(page);
+    await act(page);
+    const changed = await waitForChange(page, before, { minDistance }).catch((e) => {
+      throw new Error(`${what}: ${e.message}`);
+    });
+    assert.ok(signatureDistance(before, changed) >= minDistance, what);
+    return changed;
+  }
+
+  it("lists the demo dataset and its channels", async () => {
+    const { page } = browser;
+    await page.locator('[data-info="dataset"]').getByText("voxels").waitFor();
+    const rows = await page.locator(".channel-row").count();
+    assert.ok(rows >= 1, `channel rows: ${rows}`);
+    await page.screenshot({ path: resolve(artifactDir, "workbench-layout.png") });
+  });
+
+  it("channel visibility hides and shows a channel", async () => {
+    await expectImageChange("hiding channel 1", (p) => p.locator(control("channel-0-visible")).uncheck());
+    await expectImageChange("showing channel 1", (p) => p.locator(control("channel-0-visible")).check());
+  });
+
+  it("channel colour recolours the image", async () => {
+    await expectImageChange("recolouring channel 1", (p) => p.locator(control("channel-0-color")).fill("#ff00ff"));
+  });
+
+  it("transfer-function sliders change the image (pointer-free: value entry and keyboard)", async () => {
+    const { page } = browser;
+    await page.locator(control("channel-0-select")).click();
+    await expectImageChange("raising gamma", (p) => p.locator(control("channel-gamma")).fill("2.5"));
+    await expectImageChange("raising the low threshold", async (p) => {
+      const entry = p.locator(control("channel-lowThreshold-value"));
+      await entry.fill("0.3");
+      await entry.press("Enter");
+    });
+    await expectImageChange("lowering opacity by keyboard", async (p) => {
+      await p.locator(control("channel-alpha")).focus();
+      for (let i = 0; i < 40; ++i) await p.keyboard.press("ArrowLeft");
+    });
+  });
+
+  it("render mode switches between DVR and MIP", async () => {
+    await expectImageChange("MIP", (p) => p.locator(control("mode-mip")).check());
+  });
+
+  it("standard views and projection move the camera", async () => {
+    await expectImageChange("front view", (p) => p.locator(control("view-front")).click());
+    await expectImageChange("perspective", (p) => p.locator(control("projection-perspective")).check());
+    await expectImageChange("top view (keyboard 1)", async (p) => {
+      await p.locator("#view").focus();
+      await p.keyboard.press("1");
+    });
+  });
+
+  it("background colour changes the image", async () => {
+    await expectImageChange("background", (p) => p.locator(control("background")).fill("#203040"));
+  });
+
+  it("the scene lives on the server: a reload shows the edited state", async () => {
+    const { page } = browser;
+    await waitForQuiet(page);
+    await page.reload();
+    await waitForNonblankFrame(page);
+    await page.locator(control("mode-mip")).waitFor();
+    assert.equal(await page.locator(control("mode-mip")).isChecked(), true, "MIP survives reload");
+    assert.equal(await page.locator(control("projection-perspective")).isChecked(), true, "perspective survives reload");
+    const gamma = Number(await page.locator(control("channel-gamma-value")).inputValue());
+    assert.ok(Math.abs(gamma - 2.5) < 0.01, `gamma after reload: ${gamma}`);
+  });
+
+  it("saves the layouts: panel hidden and help card", async () => {
+    const { page } = browser;
+    await page.locator("#view").focus();
+    await page.keyboard.press("p");
+    await waitForQuiet(page);
+    await page.screenshot({ path: resolve(artifactDir, "workbench-fullview.png") });
+    await page.keyboard.press("p");
+    await page.keyboard.press("?");
+    assert.equal(await page.locator("#help").isVisible(), true);
+    await page.screenshot({ path: resolve(artifactDir, "workbench-help.png") });
+    await page.keyboard.press("Escape");
+    assert.equal(await page.locator("#help").isVisible(), false);
+    assert.deepEqual(browser.problems, []);
+  });
+});
