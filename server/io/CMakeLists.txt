@@ -1,0 +1,24 @@
+find_package(TIFF REQUIRED)
+find_package(ZLIB REQUIRED)
+find_package(tinyxml2 REQUIRED)
+
+add_library(fluocast_io
+  file_sequence.cpp
+  imagej_metadata.cpp
+  ini_file.cpp
+  lsm_metadata.cpp
+  nrrd_header.cpp
+  nrrd_reader.cpp
+  oif_reader.cpp
+  ole_file.cpp
+  ome_metadata.cpp
+  open_dataset.cpp
+  plane_source.cpp
+  text_utils.cpp
+  tiff_file.cpp
+  tiff_reader.cpp)
+add_library(fluocast::io ALIAS fluocast_io)
+target_compile_features(fluocast_io PUBLIC cxx_std_20)
+target_link_libraries(fluocast_io
+  PUBLIC fluocast::core
+  PRIVATE TIFF::TIFF ZLIB::ZLIB tinyxml2::tinyxml2 Threads::Threads fluocast::warnings)

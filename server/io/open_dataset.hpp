@@ -1,0 +1,34 @@
+#pragma once
+// The io module's entry point: open any supported microscopy file or folder as a core::Dataset.
+//
+// open_dataset() detects the format from the file's bytes (and, for folders and OIF, from names),
+// reads the metadata of every timepoint and, by default, the data of the first one (to find the
+// true data maximum, SPEC §1). Later timepoints are read on request through the Dataset's
+// TimepointSource, which is thread-safe. Errors name the file's basename, never a full path.
+#include <cstddef>
+#include <memory>
+#include <string>
+
+#include "core/dataset.hpp"
+#include "core/result.hpp"
+
+namespace fluocast::io {
+
+struct OpenOptions {
+  // Largest single timepoint (all channels) a reader may allocate; larger files are refused.
+  std::size_t max_volume_bytes = std::size_t{8} << 30;
+  // Read timepoint 0 while opening so DatasetInfo::significant_bits reflects the true maximum.
+  bool read_first_timepoint = true;
+  // Upper bounds on declared axis lengths, checked before anything is allocated.
+  int max_channels = 64;
+  int max_timepoints = 100000;
+  // Which Image of a multi-image file (OME-TIFF) to open.
+  int series = 0;
+};
+
+// Formats are recognized from the first bytes (TIFF, OLE2, NRRD) and, for OIF, the extension.
+// A folder is a stack of numbered 2D sections or a time series (one file per timepoint).
+
+core::Result<std::shared_ptr<core::Dataset>> open_dataset(const std::string& path, const OpenOptions& options = {});
+
+}  // namespace fluocast::io

@@ -1,0 +1,78 @@
+#include "io/plane_source.hpp"
+
+#include <algorithm>
+#include <map>
+
+namespace fluocast::io {
+
+TiffPlaneSource::TiffPlaneSource(core::DatasetInfo info, TiffLayout layout, std::size_t max_volume_bytes)
+    : info_(std::move(info)), layout_(std::move(layout)), max_volume_bytes_(max_volume_bytes) {}
+
+core::Result<std::shared_ptr<const core::Timepoint>> TiffPlaneSource::read(int t) {
+  const int channels = info_.channel_count;
+  const int depth = info_.dims.z;
+  if (t < 0 || t >= info_.timepoint_count) {
+    return core::make_error(core::ErrorCode::kInvalidArgument, "timepoint " + std::to_string(t) + " does not exist");
+  }
+  auto bytes = core::checked_volume_bytes(glm::i64vec3(info_.dims), channels, info_.type, max_volume_bytes_);
+  if (!bytes) return bytes.error();
+
+  std::vector<std::shared_ptr<core::Volume>> volumes;
+  for (int c = 0; c < channels; ++c) {
+    volumes.push_back(std::make_shared<core::Volume>(info_.dims, info_.type, info_.voxel_size_um));
+  }
+  const std::size_t plane_bytes =
+      static_cast<std::size_t>(info_.dims.x) * info_.dims.y * core::bytes_per_voxel(info_.type);
+
+  // Group planes by file, then by page, so each file is opened and each page decoded once.
+  struct Target { int sample; int channel; int z; };
+  std::map<int, std::map<std::pair<std::uint64_t, int>, std::vector<Target>>> by_file;
+  for (int c = 0; c < channels; ++c) {
+    for (int z = 0; z < depth; ++z) {
+      const auto index = (static_cast<std::size_t>(t) * channels + c) * depth + z;
+      const PlaneRef& ref = layout_.planes.at(index);
+      by_file[ref.file][{ref.ifd_offset, ref.ifd_index}].push_back({ref.sample, c, z});
+    }
+  }
+  for (const auto& [file_index, pages] : by_file) {
+    auto file = TiffFile::open(layout_.files.at(static_cast<std::size_t>(file_index)), max_volume_bytes_);
+    if (!file) return file.error();
+    for (const auto& [page_key, targets] : pages) {
+      const auto [offset, index] = page_key;
+      auto moved = offset != 0 ? file->set_directory_offset(offset) : file->set_directory(index);
+      if (!moved) return moved.error();
+      auto page = file->page();
+      if (!page) return page.error();
+      auto type = page->data_type();
+      if (!type) return file->error(type.error().code, type.error().message);
+      if (static_cast<int>(page->width) != info_.dims.x || static_cast<int>(page->height) != info_.dims.y ||
+          type.value() != info_.type) {
+        return file->error(core::ErrorCode::kCorruptData,
+                           "a page is " + std::to_string(page->width) + "x" + std::to_string(page->height) + " " +
+                               core::data_type_name(type.value()) + " but the dataset is " +
+                               std::to_string(info_.dims.x) + "x" + std::to_string(info_.dims.y) + " " +
+                               core::data_type_name(info_.type));
+      }
+      std::vector<std::byte*> outputs(page->samples, nullptr);
+      for (const Target& target : targets) {
+        if (target.sample >= page->samples) {
+          return file->error(core::ErrorCode::kCorruptData, "a page has fewer samples than channels");
+        }
+        outputs[static_cast<std::size_t>(target.sample)] =
+            volumes[static_cast<std::size_t>(target.channel)]->bytes().data() +
+            static_cast<std::size_t>(target.z) * plane_bytes;
+      }
+      auto status = file->read_page(*page, outputs);
+      if (!status) return status.error();
+    }
+  }
+  auto timepoint = std::make_shared<core::Timepoint>();
+  timepoint->index = t;
+  for (auto& volume : volumes) {
+    volume->compute_range();
+    timepoint->channels.push_back(std::move(volume));
+  }
+  return std::shared_ptr<const core::Timepoint>(std::move(timepoint));
+}
+
+}  // namespace fluocast::io
