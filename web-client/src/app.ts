@@ -40,6 +40,7 @@ import { deviceViewport, sameSize, type PixelSize } from "./viewport";
 const kProtocolVersion = 1;
 const kResizeDebounceMs = 150;
 const kQualityRefreshMs = 250;
+const kPingIntervalMs = 2000;
 const kKeyOrbitRad = (5 * Math.PI) / 180;
 const kKeyZoom = 1.15;
 
@@ -74,6 +75,7 @@ export class FluocastApp {
   private welcomed = false;
   private viewport: PixelSize | null = null;
   private helloViewport: PixelSize | null = null;
+  private roundTripMs: number | null = null;
   private lastFrame: { tier: string; width: number; height: number; renderMs: number; encodeMs: number } | null = null;
 
   constructor(private readonly dom: AppElements) {
@@ -100,6 +102,9 @@ export class FluocastApp {
     this.bindResize();
     if (window.innerWidth < 900) this.setPanelVisible(false);
     setInterval(() => this.refreshQuality(), kQualityRefreshMs);
+    setInterval(() => {
+      if (this.welcomed) this.connection.send({ ping: { clientTimeMs: Date.now() } });
+    }, kPingIntervalMs);
     this.connection.connect();
   }
 
@@ -142,6 +147,9 @@ export class FluocastApp {
         break;
       case "error":
         if (message.error) this.onError(message.error);
+        break;
+      case "pong":
+        if (message.pong) this.roundTripMs = Math.max(0, Date.now() - u64(message.pong.clientTimeMs));
         break;
       default:
         break;
@@ -220,6 +228,7 @@ export class FluocastApp {
       height: f?.height ?? 0,
       renderMs: f?.renderMs ?? 0,
       encodeMs: f?.encodeMs ?? 0,
+      roundTripMs: this.roundTripMs,
     });
   }
 
@@ -337,6 +346,18 @@ export class FluocastApp {
     const debounced = debounce(() => this.sendViewport(), kResizeDebounceMs);
     new ResizeObserver(debounced).observe(this.dom.canvas);
     window.addEventListener("resize", debounced);
+    // Moving the window to a screen with another pixel ratio changes the render size too.
+    const watchPixelRatio = () => {
+      matchMedia(`(resolution: ${window.devicePixelRatio}dppx)`).addEventListener(
+        "change",
+        () => {
+          debounced();
+          watchPixelRatio();
+        },
+        { once: true },
+      );
+    };
+    watchPixelRatio();
   }
 
   private setPanelVisible(visible: boolean): void {

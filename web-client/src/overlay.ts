@@ -34,8 +34,9 @@ export class Overlay {
   private renderQuality(state: Readonly<ClientState>): void {
     const q = state.quality;
     const latency = q.latencyMs === null ? "—" : `${Math.round(q.latencyMs)} ms`;
+    const rtt = q.roundTripMs === null ? "—" : `${Math.round(q.roundTripMs)} ms`;
     this.quality.textContent =
-      `${q.fps.toFixed(1)} fps  latency ${latency}\n` +
+      `${q.fps.toFixed(1)} fps  latency ${latency}  rtt ${rtt}\n` +
       `${q.kilobytesPerFrame.toFixed(1)} kB/frame  ${Math.round(q.kilobitsPerSecond)} kbit/s\n` +
       `${q.tier}  ${q.width}×${q.height}\n` +
       `render ${q.renderMs.toFixed(1)} ms  encode ${q.encodeMs.toFixed(1)} ms`;

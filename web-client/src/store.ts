@@ -18,6 +18,7 @@ export interface QualityState {
   height: number;
   renderMs: number;
   encodeMs: number;
+  roundTripMs: number | null; // WebSocket ping round trip
 }
 
 export interface ErrorNotice {
@@ -60,7 +61,7 @@ export function initialState(): ClientState {
     scene: null,
     camera: defaultCamera(),
     selectedChannel: 0,
-    quality: { fps: 0, latencyMs: null, kilobytesPerFrame: 0, kilobitsPerSecond: 0, tier: "—", width: 0, height: 0, renderMs: 0, encodeMs: 0 },
+    quality: { fps: 0, latencyMs: null, kilobytesPerFrame: 0, kilobitsPerSecond: 0, tier: "—", width: 0, height: 0, renderMs: 0, encodeMs: 0, roundTripMs: null },
     error: null,
   };
 }
