@@ -1,0 +1,18 @@
+# Paint selection (SPEC §6): brush projection, GPU morphological diffusion, masks, channel calcs.
+add_library(fluocast_segment
+  brick_list.cpp
+  brush.cpp
+  brush_engine.cpp
+  channel_calc.cpp
+  gpu_volumes.cpp
+  mask_history.cpp
+  mask_stats.cpp
+  seed_growth.cpp
+  stroke_raster.cpp
+  view_projection.cpp)
+add_library(fluocast::segment ALIAS fluocast_segment)
+target_include_directories(fluocast_segment PUBLIC ${PROJECT_SOURCE_DIR}/server)
+target_compile_features(fluocast_segment PUBLIC cxx_std_20)
+target_link_libraries(fluocast_segment
+  PUBLIC fluocast::core fluocast::gpu
+  PRIVATE fluocast::warnings)

@@ -1,0 +1,455 @@
+#include "segment/brush_engine.hpp"
+
+#include <algorithm>
+#include <array>
+#include <string>
+#include <utility>
+
+#include <glm/vector_relational.hpp>
+
+#include "segment/brick_list.hpp"
+#include "segment/stroke_raster.hpp"
+#include "segment/view_projection.hpp"
+
+namespace fluocast::segment {
+
+namespace {
+
+core::Error gl_failure(const char* what) {
+  return core::make_error(core::ErrorCode::kGpu, std::string(what) + " failed (GL error " +
+                                                     std::to_string(gpu::take_gl_error()) + ")");
+}
+
+glm::vec3 to_vec3(glm::dvec3 v) { return glm::vec3(v); }
+
+}  // namespace
+
+std::vector<float> pack_channel_tf(const core::ChannelParams& tf, double intensity_scale) {
+  const bool boundary_on = !(tf.boundary_low == 0.0f && tf.boundary_high == tf.boundary_max);
+  return {
+      tf.color.r, tf.color.g, tf.color.b, static_cast<float>(intensity_scale),
+      tf.low_threshold, tf.high_threshold, tf.soft_threshold, tf.invert ? 1.0f : 0.0f,
+      tf.boundary_low, tf.boundary_high, tf.boundary_max, boundary_on ? 1.0f : 0.0f,
+      tf.offset_low, tf.offset_high, tf.gamma, tf.alpha_power,
+      tf.luminance, tf.alpha, tf.shading ? tf.shading_strength : 0.0f, tf.shininess,
+  };
+}
+
+// ---- StrokeJob ----
+
+StrokeJob::StrokeJob(StrokeJob&& other) noexcept
+    : engine_(std::exchange(other.engine_, nullptr)),
+      mask_(std::exchange(other.mask_, nullptr)),
+      type_(other.type_),
+      progress_(other.progress_),
+      brick_count_(other.brick_count_) {}
+
+StrokeJob& StrokeJob::operator=(StrokeJob&& other) noexcept {
+  if (this != &other) {
+    release();
+    engine_ = std::exchange(other.engine_, nullptr);
+    mask_ = std::exchange(other.mask_, nullptr);
+    type_ = other.type_;
+    progress_ = other.progress_;
+    brick_count_ = other.brick_count_;
+  }
+  return *this;
+}
+
+StrokeJob::~StrokeJob() { release(); }
+
+void StrokeJob::release() {
+  if (engine_ != nullptr) engine_->busy_ = false;
+  engine_ = nullptr;
+  mask_ = nullptr;
+}
+
+void StrokeJob::cancel() {
+  release();
+  progress_.done = true;
+}
+
+core::Result<StrokeProgress> StrokeJob::run(int max_iterations) {
+  if (engine_ == nullptr) return core::make_error(core::ErrorCode::kCancelled, "stroke job is no longer active");
+  if (max_iterations < 1) return core::make_error(core::ErrorCode::kInvalidArgument, "a slice needs >= 1 iteration");
+  const int left = progress_.iterations_total - progress_.iterations_done;
+  const int slice = std::min(max_iterations, left);
+  for (int i = 0; i < slice; ++i) {
+    const bool last = i + 1 == slice;
+    const std::uint32_t changed = engine_->run_iteration(last && engine_->options_.stop_when_converged);
+    ++progress_.iterations_done;
+    if (last && engine_->options_.stop_when_converged) {
+      progress_.last_changed_voxels = changed;
+      if (changed == 0) progress_.converged = true;
+    }
+  }
+  if (GLenum e = gpu::take_gl_error(); e != GL_NO_ERROR) {
+    cancel();
+    return core::make_error(core::ErrorCode::kGpu, "diffusion pass failed (GL error " + std::to_string(e) + ")");
+  }
+  if (progress_.converged || progress_.iterations_done >= progress_.iterations_total) progress_.done = true;
+  return progress_;
+}
+
+core::Result<StrokeResult> StrokeJob::finish(const core::Volume* channel) {
+  if (engine_ == nullptr) return core::make_error(core::ErrorCode::kCancelled, "stroke job is no longer active");
+  if (!progress_.done) return core::make_error(core::ErrorCode::kInvalidArgument, "stroke job has iterations left");
+  const core::Volume before = mask_->host();
+  if (auto s = engine_->combine_into(*mask_, type_); !s) {
+    cancel();
+    return s.error();
+  }
+  mask_->read_back();
+  StrokeResult result;
+  result.iterations = progress_.iterations_done;
+  result.converged = progress_.converged;
+  result.active_bricks = brick_count_;
+  auto stats = compute_mask_stats(mask_->host(), channel);
+  auto changed = count_changed_voxels(before, mask_->host());
+  release();
+  if (!stats) return stats.error();
+  if (!changed) return changed.error();
+  result.stats = *stats;
+  result.changed_voxels = *changed;
+  return result;
+}
+
+// ---- BrushEngine ----
+
+struct BrushEngine::SeedPass {
+  const ChannelTexture* channel = nullptr;
+  const core::ChannelParams* tf = nullptr;
+  const BrushSettings* brush = nullptr;
+  const std::vector<ClipPlane>* clip_planes = nullptr;
+  const ViewProjection* view = nullptr;  // null: batch growth, no stroke
+  bool make_seeds = false;
+  bool use_weights = false;
+};
+
+BrushEngine::BrushEngine(Programs programs, EngineOptions options) : programs_(programs), options_(options) {}
+
+BrushEngine::~BrushEngine() = default;
+
+core::Result<std::unique_ptr<BrushEngine>> BrushEngine::create(gpu::ShaderLibrary& shaders, EngineOptions options) {
+  Programs p;
+  auto seed = shaders.program({{{GL_COMPUTE_SHADER, "segment/brush_seed.comp.glsl"}}, {}});
+  if (!seed) return seed.error();
+  p.seed = *seed;
+  std::vector<std::string> diffuse_defines;
+  if (options.update == DiffusionUpdate::kInPlace) diffuse_defines.push_back("IN_PLACE 1");
+  auto diffuse = shaders.program({{{GL_COMPUTE_SHADER, "segment/diffuse.comp.glsl"}}, diffuse_defines});
+  if (!diffuse) return diffuse.error();
+  p.diffuse = *diffuse;
+  auto erase = shaders.program({{{GL_COMPUTE_SHADER, "segment/erase_combine.comp.glsl"}}, {}});
+  if (!erase) return erase.error();
+  p.erase = *erase;
+
+  auto engine = std::unique_ptr<BrushEngine>(new BrushEngine(p, options));
+  engine->counter_ = gpu::Buffer::create();
+  glNamedBufferStorage(engine->counter_.id(), sizeof(std::uint32_t), nullptr,
+                       GL_DYNAMIC_STORAGE_BIT | GL_MAP_READ_BIT);
+  engine->tf_block_ = gpu::Buffer::create();
+  glNamedBufferStorage(engine->tf_block_.id(), 20 * sizeof(float), nullptr, GL_DYNAMIC_STORAGE_BIT);
+  engine->bricks_ = gpu::Buffer::create();
+  engine->nearest_ = gpu::Sampler::create();
+  glSamplerParameteri(engine->nearest_.id(), GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+  glSamplerParameteri(engine->nearest_.id(), GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+  if (gpu::take_gl_error() != GL_NO_ERROR) return gl_failure("segment engine set-up");
+  return engine;
+}
+
+core::Status BrushEngine::prepare_scratch(glm::ivec3 dims) {
+  if (dims != dims_) {
+    for (auto& w : work_) {
+      w = gpu::Texture::create(GL_TEXTURE_3D);
+      glTextureStorage3D(w.id(), 1, GL_R8, dims.x, dims.y, dims.z);
+    }
+    stop_ = gpu::Texture::create(GL_TEXTURE_3D);
+    glTextureStorage3D(stop_.id(), 1, GL_R16, dims.x, dims.y, dims.z);
+    dims_ = dims;
+    if (GLenum e = gpu::take_gl_error(); e != GL_NO_ERROR) {
+      dims_ = glm::ivec3(0);
+      return core::make_error(core::ErrorCode::kResourceExhausted,
+                              "not enough GPU memory for the segmentation scratch volumes (GL error " +
+                                  std::to_string(e) + ")");
+    }
+  }
+  current_ = 0;
+  return {};
+}
+
+void BrushEngine::upload_bricks(const std::vector<glm::ivec3>& bricks) {
+  brick_count_ = bricks.size();
+  if (bricks.empty()) return;
+  std::vector<glm::ivec4> packed;
+  packed.reserve(bricks.size());
+  for (const auto& b : bricks) packed.emplace_back(b, 0);
+  const std::size_t bytes = packed.size() * sizeof(glm::ivec4);
+  if (bytes > bricks_capacity_) {
+    bricks_ = gpu::Buffer::create();
+    glNamedBufferStorage(bricks_.id(), static_cast<GLsizeiptr>(bytes), nullptr, GL_DYNAMIC_STORAGE_BIT);
+    bricks_capacity_ = bytes;
+  }
+  glNamedBufferSubData(bricks_.id(), 0, static_cast<GLsizeiptr>(bytes), packed.data());
+}
+
+void BrushEngine::dispatch_bricks() const {
+  if (brick_count_ == 0) return;
+  constexpr std::size_t kRow = 65535;  // the minimum GL guarantees per dispatch dimension
+  const auto x = static_cast<GLuint>(std::min(brick_count_, kRow));
+  const auto y = static_cast<GLuint>((brick_count_ + kRow - 1) / kRow);
+  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, bricks_.id());
+  glDispatchCompute(x, y, 1);
+}
+
+void BrushEngine::run_seed_pass(const SeedPass& pass) {
+  const GLuint prog = programs_.seed->id();
+  const auto& u = *programs_.seed;
+  const VolumeFrame& frame = pass.channel->frame();
+  const BrushSettings& brush = *pass.brush;
+  glUseProgram(prog);
+  const auto tf = pack_channel_tf(*pass.tf, pass.channel->intensity_scale());
+  glNamedBufferSubData(tf_block_.id(), 0, static_cast<GLsizeiptr>(tf.size() * sizeof(float)), tf.data());
+  glBindBufferBase(GL_UNIFORM_BUFFER, 0, tf_block_.id());
+
+  glBindTextureUnit(0, pass.channel->id());
+  glBindSampler(0, nearest_.id());
+  glBindTextureUnit(1, stroke_.id());
+  glBindSampler(1, nearest_.id());
+  glBindTextureUnit(2, weights_.id());
+  glBindSampler(2, nearest_.id());
+  glBindImageTexture(0, work_[0].id(), 0, GL_TRUE, 0, GL_WRITE_ONLY, GL_R8);
+  glBindImageTexture(1, work_[1].id(), 0, GL_TRUE, 0, GL_WRITE_ONLY, GL_R8);
+  glBindImageTexture(2, stop_.id(), 0, GL_TRUE, 0, GL_WRITE_ONLY, GL_R16);
+
+  glProgramUniform1i(prog, u.uniform("u_brick_count"), static_cast<GLint>(brick_count_));
+  glProgramUniform3i(prog, u.uniform("u_dims"), frame.dims.x, frame.dims.y, frame.dims.z);
+  const glm::vec3 spacing = to_vec3(frame.spacing_um);
+  const glm::vec3 extent = to_vec3(frame.extent_um());
+  glProgramUniform3f(prog, u.uniform("u_spacing"), spacing.x, spacing.y, spacing.z);
+  glProgramUniform3f(prog, u.uniform("u_extent"), extent.x, extent.y, extent.z);
+  glProgramUniform1i(prog, u.uniform("u_use_stroke"), pass.view != nullptr ? 1 : 0);
+  glProgramUniform1i(prog, u.uniform("u_make_seeds"), pass.make_seeds ? 1 : 0);
+  glProgramUniform1i(prog, u.uniform("u_use_weights"), pass.use_weights ? 1 : 0);
+  const bool boundary_on = !(pass.tf->boundary_low == 0.0f && pass.tf->boundary_high == pass.tf->boundary_max);
+  glProgramUniform1i(prog, u.uniform("u_need_gradient"), boundary_on || brush.edge_falloff > 0.0 ? 1 : 0);
+  if (pass.view != nullptr) {
+    const ViewProjection& v = *pass.view;
+    const glm::vec3 eye = to_vec3(v.eye());
+    const glm::vec3 right = to_vec3(v.right());
+    const glm::vec3 up = to_vec3(v.up());
+    const glm::vec3 fwd = to_vec3(v.forward());
+    const glm::vec2 half = glm::vec2(v.half_view());
+    glProgramUniform1i(prog, u.uniform("u_perspective"), v.perspective() ? 1 : 0);
+    glProgramUniform3f(prog, u.uniform("u_eye"), eye.x, eye.y, eye.z);
+    glProgramUniform3f(prog, u.uniform("u_right"), right.x, right.y, right.z);
+    glProgramUniform3f(prog, u.uniform("u_up"), up.x, up.y, up.z);
+    glProgramUniform3f(prog, u.uniform("u_forward"), fwd.x, fwd.y, fwd.z);
+    glProgramUniform2f(prog, u.uniform("u_half_view"), half.x, half.y);
+    glProgramUniform2i(prog, u.uniform("u_viewport"), v.viewport().width, v.viewport().height);
+  }
+  std::array<glm::vec4, kMaxClipPlanes> planes{};
+  const auto& clips = *pass.clip_planes;
+  for (std::size_t i = 0; i < clips.size() && i < kMaxClipPlanes; ++i) {
+    planes[i] = glm::vec4(to_vec3(clips[i].normal), static_cast<float>(clips[i].offset));
+  }
+  glProgramUniform4fv(prog, u.uniform("u_clip"), static_cast<GLsizei>(kMaxClipPlanes), &planes[0].x);
+  glProgramUniform1i(prog, u.uniform("u_clip_count"), static_cast<GLint>(std::min(clips.size(), kMaxClipPlanes)));
+  glProgramUniform1f(prog, u.uniform("u_seed_threshold"), static_cast<float>(brush.seed_threshold));
+  glProgramUniform1f(prog, u.uniform("u_value_falloff"), static_cast<float>(brush.value_falloff));
+  glProgramUniform1f(prog, u.uniform("u_edge_falloff"), static_cast<float>(brush.edge_falloff));
+  glProgramUniform1f(prog, u.uniform("u_edge_threshold"), static_cast<float>(brush.edge_threshold));
+  glProgramUniform1i(prog, u.uniform("u_cutoff"), brush.three_sigma_cutoff ? 1 : 0);
+  dispatch_bricks();
+  glMemoryBarrier(GL_SHADER_IMAGE_ACCESS_BARRIER_BIT | GL_TEXTURE_FETCH_BARRIER_BIT);
+}
+
+std::uint32_t BrushEngine::run_iteration(bool read_counter) {
+  const GLuint prog = programs_.diffuse->id();
+  const auto& u = *programs_.diffuse;
+  glUseProgram(prog);
+  glProgramUniform1i(prog, u.uniform("u_brick_count"), static_cast<GLint>(brick_count_));
+  glProgramUniform3i(prog, u.uniform("u_dims"), dims_.x, dims_.y, dims_.z);
+  const std::uint32_t zero = 0;
+  glClearNamedBufferSubData(counter_.id(), GL_R32UI, 0, sizeof(zero), GL_RED_INTEGER, GL_UNSIGNED_INT, &zero);
+  glBindBufferBase(GL_ATOMIC_COUNTER_BUFFER, 0, counter_.id());
+  const bool in_place = options_.update == DiffusionUpdate::kInPlace;
+  if (in_place) {
+    glBindImageTexture(0, work_[current_].id(), 0, GL_TRUE, 0, GL_READ_WRITE, GL_R8);
+  } else {
+    glBindImageTexture(0, work_[current_].id(), 0, GL_TRUE, 0, GL_READ_ONLY, GL_R8);
+    glBindImageTexture(1, work_[1 - current_].id(), 0, GL_TRUE, 0, GL_WRITE_ONLY, GL_R8);
+  }
+  glBindImageTexture(2, stop_.id(), 0, GL_TRUE, 0, GL_READ_ONLY, GL_R16);
+  dispatch_bricks();
+  glMemoryBarrier(GL_SHADER_IMAGE_ACCESS_BARRIER_BIT | GL_ATOMIC_COUNTER_BARRIER_BIT |
+                  GL_BUFFER_UPDATE_BARRIER_BIT);
+  if (!in_place) current_ = 1 - current_;
+  if (!read_counter) return 1;
+  std::uint32_t changed = 0;
+  glGetNamedBufferSubData(counter_.id(), 0, sizeof(changed), &changed);
+  return changed;
+}
+
+core::Status BrushEngine::combine_into(MaskVolume& mask, BrushType type) {
+  const glm::ivec3 d = dims_;
+  glMemoryBarrier(GL_TEXTURE_UPDATE_BARRIER_BIT | GL_SHADER_IMAGE_ACCESS_BARRIER_BIT);
+  if (type == BrushType::kErase) {
+    const GLuint prog = programs_.erase->id();
+    const auto& u = *programs_.erase;
+    glUseProgram(prog);
+    glProgramUniform1i(prog, u.uniform("u_brick_count"), static_cast<GLint>(brick_count_));
+    glProgramUniform3i(prog, u.uniform("u_dims"), d.x, d.y, d.z);
+    glBindImageTexture(0, mask.texture_id(), 0, GL_TRUE, 0, GL_READ_WRITE, GL_R8);
+    glBindImageTexture(1, work_[current_].id(), 0, GL_TRUE, 0, GL_READ_ONLY, GL_R8);
+    dispatch_bricks();
+  } else {
+    // Select started from an empty work mask, append/diffuse from a copy of the mask: either way
+    // the newest iterate is the whole new mask.
+    glCopyImageSubData(work_[current_].id(), GL_TEXTURE_3D, 0, 0, 0, 0, mask.texture_id(), GL_TEXTURE_3D, 0, 0, 0, 0,
+                       d.x, d.y, d.z);
+  }
+  glMemoryBarrier(GL_TEXTURE_UPDATE_BARRIER_BIT | GL_SHADER_IMAGE_ACCESS_BARRIER_BIT);
+  if (gpu::take_gl_error() != GL_NO_ERROR) return gl_failure("combining the stroke into the mask");
+  return {};
+}
+
+namespace {
+
+core::Status check_inputs(const MaskVolume& mask, const ChannelTexture& channel, const core::ChannelParams& tf) {
+  if (channel.id() == 0 || mask.texture_id() == 0) {
+    return core::make_error(core::ErrorCode::kInvalidArgument, "channel or mask volume is empty");
+  }
+  if (mask.frame().dims != channel.frame().dims) {
+    return core::make_error(core::ErrorCode::kInvalidArgument, "mask and channel dimensions differ");
+  }
+  if (auto s = core::validate(tf); !s) return s;
+  return {};
+}
+
+}  // namespace
+
+core::Result<StrokeJob> BrushEngine::begin_stroke(MaskVolume& mask, const ChannelTexture& channel,
+                                                  const core::ChannelParams& tf, const StrokeRequest& request) {
+  if (auto s = check_inputs(mask, channel, tf); !s) return s.error();
+  auto raster = rasterize_stroke(request);  // validates the request
+  if (!raster) return raster.error();
+  if (busy_) return core::make_error(core::ErrorCode::kUnsupported, "another stroke is still running");
+  const VolumeFrame& frame = channel.frame();
+  const ViewProjection view(request.camera, request.viewport);
+  const auto bricks = bricks_under_stroke(frame, view, *raster, request.clip_planes);
+  if (auto s = prepare_scratch(frame.dims); !s) return s.error();
+
+  // Work masks start empty (select, erase) or as the current mask (append, diffuse).
+  const bool from_mask = request.type == BrushType::kAppend || request.type == BrushType::kDiffuse;
+  for (auto& w : work_) {
+    if (from_mask) {
+      glCopyImageSubData(mask.texture_id(), GL_TEXTURE_3D, 0, 0, 0, 0, w.id(), GL_TEXTURE_3D, 0, 0, 0, 0,
+                         frame.dims.x, frame.dims.y, frame.dims.z);
+    } else {
+      const std::uint8_t zero = 0;
+      glClearTexImage(w.id(), 0, GL_RED, GL_UNSIGNED_BYTE, &zero);
+    }
+  }
+
+  const glm::ivec2 size{request.viewport.width, request.viewport.height};
+  if (size != stroke_size_) {
+    stroke_ = gpu::Texture::create(GL_TEXTURE_2D);
+    glTextureStorage2D(stroke_.id(), 1, GL_R8UI, size.x, size.y);
+    stroke_size_ = size;
+  }
+  glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+  glTextureSubImage2D(stroke_.id(), 0, 0, 0, size.x, size.y, GL_RED_INTEGER, GL_UNSIGNED_BYTE, raster->cells().data());
+  const glm::ivec2 wsize = request.weight_map ? size : glm::ivec2(1);
+  if (wsize != weights_size_) {
+    weights_ = gpu::Texture::create(GL_TEXTURE_2D);
+    glTextureStorage2D(weights_.id(), 1, GL_R32F, wsize.x, wsize.y);
+    weights_size_ = wsize;
+  }
+  const float one = 1.0f;
+  glTextureSubImage2D(weights_.id(), 0, 0, 0, wsize.x, wsize.y, GL_RED, GL_FLOAT,
+                      request.weight_map ? request.weight_map->weights.data() : &one);
+
+  upload_bricks(bricks);
+  SeedPass pass;
+  pass.channel = &channel;
+  pass.tf = &tf;
+  pass.brush = &request.brush;
+  pass.clip_planes = &request.clip_planes;
+  pass.view = &view;
+  pass.make_seeds = request.type != BrushType::kDiffuse;
+  pass.use_weights = request.weight_map.has_value();
+  run_seed_pass(pass);
+  if (gpu::take_gl_error() != GL_NO_ERROR) return gl_failure("stroke seed pass");
+
+  StrokeJob job;
+  job.engine_ = this;
+  job.mask_ = &mask;
+  job.type_ = request.type;
+  job.brick_count_ = bricks.size();
+  job.progress_.iterations_total =
+      bricks.empty() ? 0 : effective_iterations(request.brush, raster->max_outer_radius_px(), view, frame);
+  job.progress_.done = job.progress_.iterations_total == 0;
+  busy_ = true;
+  return job;
+}
+
+core::Result<StrokeJob> BrushEngine::begin_seed_growth(MaskVolume& mask, const ChannelTexture& channel,
+                                                       const core::ChannelParams& tf,
+                                                       const SeedGrowthRequest& request) {
+  if (auto s = check_inputs(mask, channel, tf); !s) return s.error();
+  if (auto s = validate(request.brush); !s) return s.error();
+  if (request.seeds.empty()) return core::make_error(core::ErrorCode::kInvalidArgument, "no seed points");
+  const VolumeFrame& frame = channel.frame();
+  for (const auto& s : request.seeds) {
+    if (glm::any(glm::lessThan(s, glm::ivec3(0))) || glm::any(glm::greaterThanEqual(s, frame.dims))) {
+      return core::make_error(core::ErrorCode::kInvalidArgument,
+                              "seed " + std::to_string(s.x) + "," + std::to_string(s.y) + "," + std::to_string(s.z) +
+                                  " lies outside the volume");
+    }
+  }
+  if (request.clip_planes.size() > kMaxClipPlanes) {
+    return core::make_error(core::ErrorCode::kInvalidArgument, "at most 6 clip planes");
+  }
+  if (busy_) return core::make_error(core::ErrorCode::kUnsupported, "another stroke is still running");
+  if (auto s = prepare_scratch(frame.dims); !s) return s.error();
+  const std::uint8_t zero = 0;
+  const std::uint8_t full = 255;
+  for (auto& w : work_) {
+    glClearTexImage(w.id(), 0, GL_RED, GL_UNSIGNED_BYTE, &zero);
+    for (const auto& s : request.seeds) {
+      glTextureSubImage3D(w.id(), 0, s.x, s.y, s.z, 1, 1, 1, GL_RED, GL_UNSIGNED_BYTE, &full);
+    }
+  }
+  if (weights_size_ != glm::ivec2(1)) {
+    weights_ = gpu::Texture::create(GL_TEXTURE_2D);
+    glTextureStorage2D(weights_.id(), 1, GL_R32F, 1, 1);
+    weights_size_ = glm::ivec2(1);
+  }
+  if (!stroke_) {  // bound but unused without a stroke
+    stroke_ = gpu::Texture::create(GL_TEXTURE_2D);
+    glTextureStorage2D(stroke_.id(), 1, GL_R8UI, 1, 1);
+    stroke_size_ = glm::ivec2(1);
+  }
+  const auto bricks = bricks_inside_clip(frame, request.clip_planes);
+  upload_bricks(bricks);
+  SeedPass pass;
+  pass.channel = &channel;
+  pass.tf = &tf;
+  pass.brush = &request.brush;
+  pass.clip_planes = &request.clip_planes;
+  run_seed_pass(pass);
+  if (gpu::take_gl_error() != GL_NO_ERROR) return gl_failure("seed growth set-up");
+
+  StrokeJob job;
+  job.engine_ = this;
+  job.mask_ = &mask;
+  job.type_ = BrushType::kSelect;
+  job.brick_count_ = bricks.size();
+  job.progress_.iterations_total = bricks.empty() ? 0 : request.brush.iterations;
+  job.progress_.done = job.progress_.iterations_total == 0;
+  busy_ = true;
+  return job;
+}
+
+}  // namespace fluocast::segment
