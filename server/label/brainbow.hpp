@@ -1,0 +1,120 @@
+#pragma once
+// Synthetic Brainbow (thesis §5.2, SPEC §7) on the CPU: shuffled initial IDs, then merge passes of
+// Alg. 5.4 (a voxel takes the largest ID in its 3×3×3 neighbourhood when M > noise) with the size
+// constraint of Alg. 5.5 (voxels whose component had more than `size_limit` voxels when the pass
+// began stay fixed).
+//
+// Deviation from the thesis, on purpose: the thesis updates IDs in place in a GPU framebuffer
+// feedback loop, which is nondeterministic. Here every iteration reads one ID buffer and writes the
+// other (synchronous, "ping-pong"), so a seed reproduces a run bit for bit on any GPU and on the CPU,
+// and IDs travel exactly one voxel per iteration in every direction. (An in-place parity-ordered
+// variant was tried: deterministic too, but its direction-dependent speed shifted cell boundaries;
+// on the touching-cells test scene mean IoU fell from 0.90 to 0.66.) The GPU job does the same.
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include "core/result.hpp"
+#include "core/volume.hpp"
+#include "label/feature_measure.hpp"
+#include "label/id_shuffle.hpp"
+#include "label/label_volume.hpp"
+
+namespace fluocast::label {
+
+struct MergePass {
+  MeasureParams measure;
+  int iterations = 200;
+  // 0: no constraint (Alg. 5.4). > 0: Alg. 5.5's B = "component larger than size_limit voxels".
+  std::uint64_t size_limit = 0;
+  // Iterations between recounts of the component sizes behind B. 1 (default): B follows the
+  // growing components, so the small fragments between two large cells are shared out between
+  // them instead of one cell's ID flooding them all (Fig. 5.6d). 0: sizes only at the pass start.
+  int size_recount_interval = 1;
+};
+
+struct BrainbowParams {
+  std::uint32_t seed = 1;
+  // Voxels with normalized intensity below this are background (ID 0) and never receive an ID.
+  float foreground_threshold = 0.1f;
+  std::vector<MergePass> passes;
+};
+
+// The thesis' two-pass setting of Fig. 5.7: σ = 0.5 × 200, then σ = 1.0 × 200 with size 100.
+std::vector<MergePass> thesis_brainbow_passes();
+// The cell setting of Fig. 5.14 (cell measure, 50 then 15 iterations with size 30).
+std::vector<MergePass> thesis_cell_passes();
+
+constexpr int kMaxIterationsPerPass = 100000;
+constexpr std::size_t kMaxPasses = 16;
+
+core::Status validate(const BrainbowParams& params);
+
+// Shuffled IDs (Alg. 5.3) where intensity ≥ threshold, 0 elsewhere.
+core::Result<LabelVolume> initial_ids(std::span<const float> intensity, glm::ivec3 dims, glm::dvec3 spacing_um,
+                                      float foreground_threshold);
+
+// Voxels per ID, indexed by the ID's origin voxel (IDs are shuffled grid positions, so the
+// table has one entry per voxel: no hash map and no N-sized table). The GLSL twin counts with atomics.
+std::vector<std::uint32_t> count_ids(const LabelVolume& ids, const ShuffleGrid& grid);
+inline std::size_t origin_index(const ShuffleGrid& grid, std::uint32_t id) {
+  const glm::ivec3 o = grid.origin_of(id);
+  const glm::ivec3 d = grid.dims();
+  return (static_cast<std::size_t>(o.z) * d.y + o.y) * d.x + o.x;
+}
+
+// Alg. 5.5's B, evaluated per visit: a voxel is fixed while its *current* ID had more than `limit`
+// voxels at the last count (recounted every iteration by default), so a voxel that joined a large
+// component stays with it. And in
+// the neighbourhood maximum, IDs of large components rank above all small ones: the fragments
+// between two cells join the nearer cell, and the two fronts meet at the boundary (Fig. 5.6d)
+// instead of the cell with the larger ID winning every fragment.
+struct SizeConstraint {
+  const ShuffleGrid* grid = nullptr;
+  std::span<const std::uint32_t> counts;
+  std::uint64_t limit = 0;
+  bool frozen(std::uint32_t id) const { return counts[origin_index(*grid, id)] > limit; }
+};
+
+// One synchronous iteration: reads source, writes every voxel of target (resized to match).
+// constraint may be null. Returns the number of voxels that changed.
+std::uint64_t merge_iteration(const LabelVolume& source, LabelVolume& target, std::span<const float> measure,
+                              const SizeConstraint* constraint, std::uint32_t seed, std::uint32_t iteration);
+
+// A resumable job: step() runs a bounded slice of iterations so a caller can interleave it with
+// other work, report progress and cancel by simply not calling it again.
+class BrainbowCpu {
+ public:
+  static core::Result<BrainbowCpu> create(const core::Volume& volume, BrainbowParams params);
+  static core::Result<BrainbowCpu> create(std::vector<float> intensity, glm::ivec3 dims, glm::dvec3 spacing_um,
+                                          BrainbowParams params);
+
+  JobProgress step(int max_iterations);
+  JobProgress progress() const;
+  const LabelVolume& labels() const { return ids_; }
+  LabelVolume take_labels() { return std::move(ids_); }
+
+ private:
+  BrainbowCpu(std::vector<float> intensity, ShuffleGrid grid, BrainbowParams params, LabelVolume ids);
+  void begin_pass();
+
+  std::vector<float> intensity_;
+  ShuffleGrid grid_;
+  BrainbowParams params_;
+  LabelVolume ids_;
+  LabelVolume scratch_;
+  std::vector<float> measure_;
+  std::vector<std::uint32_t> counts_;
+  std::size_t pass_ = 0;
+  int pass_iteration_ = 0;
+  int since_recount_ = 0;
+  int done_ = 0;
+  int total_ = 0;
+  bool pass_ready_ = false;
+};
+
+// Whole run; on_progress is called after every slice of `slice_iterations` (false → kCancelled).
+core::Result<LabelVolume> run_brainbow_cpu(const core::Volume& volume, const BrainbowParams& params,
+                                           const ProgressCallback& on_progress = {}, int slice_iterations = 10);
+
+}  // namespace fluocast::label

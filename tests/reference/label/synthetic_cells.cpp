@@ -1,0 +1,72 @@
+#include "synthetic_cells.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+
+namespace fluocast::label::reference {
+
+CellScene make_touching_cells(glm::ivec3 dims, int nx, int ny, int nz, std::uint32_t seed) {
+  CellScene scene;
+  scene.dims = dims;
+  scene.seed = seed;
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> jitter(-0.08, 0.08);
+  const glm::dvec3 cell{double(dims.x) / nx, double(dims.y) / ny, double(dims.z) / nz};
+  for (int k = 0; k < nz; ++k)
+    for (int j = 0; j < ny; ++j)
+      for (int i = 0; i < nx; ++i) {
+        Cell c;
+        c.centre = glm::dvec3((i + 0.5 + jitter(rng)) * cell.x, (j + 0.5 + jitter(rng)) * cell.y, (k + 0.5) * cell.z);
+        // Slightly larger than half the spacing so neighbours overlap (touch).
+        c.radius = 0.55 * std::min(cell.x, cell.y);
+        scene.cells.push_back(c);
+      }
+  scene.z_squash = std::min(1.0, 0.55 * cell.z / (0.55 * std::min(cell.x, cell.y)));
+  return scene;
+}
+
+Rendered render_cells(const CellScene& scene) {
+  const glm::ivec3 d = scene.dims;
+  Rendered out{core::Volume(d, core::DataType::kU8, scene.spacing_um), LabelVolume(d, scene.spacing_um)};
+  std::mt19937 rng(scene.seed * 7919u + 1u);
+  std::uniform_real_distribution<double> noise(-1.0, 1.0);
+  auto voxels = out.volume.as<std::uint8_t>();
+  std::size_t i = 0;
+  for (int z = 0; z < d.z; ++z)
+    for (int y = 0; y < d.y; ++y)
+      for (int x = 0; x < d.x; ++x, ++i) {
+        double best = 0.0;
+        int best_cell = -1;
+        for (std::size_t c = 0; c < scene.cells.size(); ++c) {
+          const Cell& cell = scene.cells[c];
+          const glm::dvec3 p = glm::dvec3(x, y, z) - cell.centre;
+          const double r = std::sqrt(p.x * p.x + p.y * p.y + (p.z / scene.z_squash) * (p.z / scene.z_squash)) / cell.radius;
+          if (r >= 1.0) continue;
+          const double profile = std::cos(r * 1.5707963267948966);  // 1 at the centre, 0 at the rim
+          if (profile > best) {
+            best = profile;
+            best_cell = static_cast<int>(c);
+          }
+        }
+        double value = best > 0.0 ? 0.15 + 0.8 * best : 0.0;
+        if (scene.noise_amplitude > 0.0) value += scene.noise_amplitude * noise(rng);
+        voxels[i] = static_cast<std::uint8_t>(std::clamp(value, 0.0, 1.0) * 255.0 + 0.5);
+        if (best_cell >= 0) out.truth.ids[i] = static_cast<std::uint32_t>(best_cell + 1);
+      }
+  out.volume.compute_range();
+  return out;
+}
+
+CellScene moved(const CellScene& scene, double max_step, std::uint32_t seed) {
+  CellScene next = scene;
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> step(-max_step, max_step);
+  for (Cell& c : next.cells) {
+    c.centre.x = std::clamp(c.centre.x + step(rng), 0.0, double(scene.dims.x - 1));
+    c.centre.y = std::clamp(c.centre.y + step(rng), 0.0, double(scene.dims.y - 1));
+  }
+  return next;
+}
+
+}  // namespace fluocast::label::reference
