@@ -3,8 +3,10 @@ find_package(ZLIB REQUIRED)
 find_package(tinyxml2 REQUIRED)
 
 add_library(fluocast_io
+  dataset_store.cpp
   file_sequence.cpp
   imagej_metadata.cpp
+  io_thread_pool.cpp
   ini_file.cpp
   lsm_metadata.cpp
   nrrd_header.cpp
@@ -15,6 +17,7 @@ add_library(fluocast_io
   open_dataset.cpp
   plane_source.cpp
   text_utils.cpp
+  timepoint_cache.cpp
   tiff_file.cpp
   tiff_reader.cpp)
 add_library(fluocast::io ALIAS fluocast_io)
