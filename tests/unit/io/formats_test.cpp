@@ -1,0 +1,284 @@
+// NRRD, Olympus OIF/OIB, folders (sections, time series) and bad input of every kind.
+#include <gtest/gtest.h>
+#include <zlib.h>
+
+#include "io/nrrd_header.hpp"
+#include "io/open_dataset.hpp"
+#include "tiff_writer.hpp"
+
+namespace fluocast::io {
+namespace {
+
+using test::TempDir;
+using test::TiffSpec;
+using test::write_tiff;
+
+std::string gzip(const std::string& raw) {
+  z_stream z{};
+  deflateInit2(&z, 6, Z_DEFLATED, 16 + MAX_WBITS, 8, Z_DEFAULT_STRATEGY);
+  std::string out(compressBound(static_cast<uLong>(raw.size())) + 64, '\0');
+  z.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(raw.data()));
+  z.avail_in = static_cast<uInt>(raw.size());
+  z.next_out = reinterpret_cast<Bytef*>(out.data());
+  z.avail_out = static_cast<uInt>(out.size());
+  deflate(&z, Z_FINISH);
+  out.resize(z.total_out);
+  deflateEnd(&z);
+  return out;
+}
+
+// 4x3x2 u16 values v = x + 10y + 100z (+1000 per channel / timepoint block).
+std::string u16_block(int blocks, bool big_endian) {
+  std::string raw;
+  for (int b = 0; b < blocks; ++b)
+    for (int z = 0; z < 2; ++z)
+      for (int y = 0; y < 3; ++y)
+        for (int x = 0; x < 4; ++x) {
+          const auto v = static_cast<std::uint16_t>(b * 1000 + x + 10 * y + 100 * z);
+          raw += big_endian ? static_cast<char>(v >> 8) : static_cast<char>(v & 255);
+          raw += big_endian ? static_cast<char>(v & 255) : static_cast<char>(v >> 8);
+        }
+  return raw;
+}
+
+TEST(Nrrd, RawGzipEndianAndTime) {
+  TempDir dir;
+  const std::string header = "NRRD0004\n# comment\ntype: unsigned short\ndimension: 4\nsizes: 4 3 2 2\n"
+                             "kinds: domain domain domain time\nspacings: 0.5 0.5 2 NaN\n";
+  test::write_bytes(dir / "raw.nrrd", header + "encoding: raw\nendian: little\n\n" + u16_block(2, false));
+  test::write_bytes(dir / "gz.nrrd", header + "encoding: gzip\nendian: big\n\n" + gzip(u16_block(2, true)));
+  for (const char* name : {"raw.nrrd", "gz.nrrd"}) {
+    auto d = open_dataset((dir / name).string());
+    ASSERT_TRUE(d.ok()) << d.error().message;
+    const auto& info = d.value()->info();
+    EXPECT_EQ(info.format, "nrrd");
+    EXPECT_EQ(info.dims, glm::ivec3(4, 3, 2));
+    EXPECT_EQ(info.timepoint_count, 2);
+    EXPECT_EQ(info.voxel_size_um, glm::dvec3(0.5, 0.5, 2.0));
+    EXPECT_TRUE(info.voxel_size_from_file);
+    auto tp = d.value()->timepoint(1);
+    ASSERT_TRUE(tp.ok()) << tp.error().message;
+    EXPECT_EQ(tp.value()->channels[0]->raw(3, 2, 1), 1000 + 3 + 20 + 100) << name;
+  }
+}
+
+TEST(Nrrd, InterleavedChannelsAndSpaceDirections) {
+  TempDir dir;
+  std::string raw;
+  for (int i = 0; i < 4 * 3 * 2; ++i) raw += {static_cast<char>(i), static_cast<char>(200 - i)};
+  test::write_bytes(dir / "rgb.nrrd", "NRRD0005\ntype: uint8\ndimension: 4\nsizes: 2 4 3 2\nkinds: vector domain domain domain\n"
+                                      "space dimension: 3\nspace directions: none (0.001,0,0) (0,0.001,0) (0,0,0.003)\n"
+                                      "space units: \"mm\" \"mm\" \"mm\"\nencoding: raw\n\n" + raw);
+  auto d = open_dataset((dir / "rgb.nrrd").string());
+  ASSERT_TRUE(d.ok()) << d.error().message;
+  EXPECT_EQ(d.value()->info().channel_count, 2);
+  EXPECT_NEAR(d.value()->info().voxel_size_um.x, 1.0, 1e-9);
+  EXPECT_NEAR(d.value()->info().voxel_size_um.z, 3.0, 1e-9);
+  auto tp = d.value()->timepoint(0);
+  ASSERT_TRUE(tp.ok());
+  EXPECT_EQ(tp.value()->channels[0]->raw(1, 0, 0), 1);
+  EXPECT_EQ(tp.value()->channels[1]->raw(1, 0, 0), 199);
+}
+
+TEST(Nrrd, TruncatedAndAbsurdHeadersFailCleanly) {
+  TempDir dir;
+  test::write_bytes(dir / "short.nrrd", "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 4 4 4\nencoding: raw\n\n" + std::string(10, 'x'));
+  auto s = open_dataset((dir / "short.nrrd").string());
+  ASSERT_FALSE(s.ok());
+  EXPECT_EQ(s.error().code, core::ErrorCode::kCorruptData);
+  EXPECT_NE(s.error().message.find("short.nrrd: the data is truncated"), std::string::npos) << s.error().message;
+
+  test::write_bytes(dir / "huge.nrrd", "NRRD0004\ntype: uint16\ndimension: 3\nsizes: 100000 100000 100000\nencoding: raw\n\n");
+  auto h = open_dataset((dir / "huge.nrrd").string());
+  ASSERT_FALSE(h.ok());
+  EXPECT_EQ(h.error().code, core::ErrorCode::kResourceExhausted);  // refused before allocating
+
+  test::write_bytes(dir / "gzcut.nrrd", "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 64 64 64\nencoding: gzip\n\n" +
+                                         gzip(std::string(64 * 64 * 64, 'a')).substr(0, 40));
+  auto g = open_dataset((dir / "gzcut.nrrd").string());
+  ASSERT_FALSE(g.ok());
+  EXPECT_EQ(g.error().code, core::ErrorCode::kCorruptData);
+
+  EXPECT_FALSE(parse_nrrd_header("NRRD0004\ntype: uint8\ndimension: 3\nsizes: 4 4\n\n").ok());
+  EXPECT_FALSE(parse_nrrd_header("NRRD0004\ntype: int64\ndimension: 3\nsizes: 4 4 4\n\n").ok());
+  EXPECT_FALSE(parse_nrrd_header("NRRD0004\ntype: uint8\ndimension: 3\nsizes: 4 4 4\n").ok());  // no blank line
+  EXPECT_FALSE(parse_nrrd_header("NRRD0004\ntype: uint8\ndimension: 3\nsizes: 4 -4 4\n\n").ok());
+}
+
+// ---- Olympus OIF ----
+std::string utf16le(const std::string& ascii) {
+  std::string out("\xff\xfe", 2);
+  for (char c : ascii) {
+    out += c == '\n' ? '\r' : c;
+    out += '\0';
+    if (c == '\n') out += std::string("\n\0", 2);
+  }
+  return out;
+}
+
+std::string oif_text(int channels, int z, int t) {
+  std::string s;
+  const char* codes[] = {"X", "Y", "C", "Z", "T"};
+  const int sizes[] = {8, 6, channels, z, t};
+  for (int i = 0; i < 5; ++i) {
+    s += "[Axis " + std::to_string(i) + " Parameters Common]\nAxisCode=\"" + codes[i] + "\"\nMaxSize=" + std::to_string(sizes[i]) + "\n";
+    if (i == 3) s += "StartPosition=1000.0\nEndPosition=3000.0\nUnitName=\"nm\"\n";
+    if (i == 4) s += "Interval=500\nUnitName=\"ms\"\n";
+  }
+  s += "[Reference Image Parameter]\nWidthConvertValue=0.3\nWidthUnit=\"um\"\nHeightConvertValue=0.3\nHeightUnit=\"um\"\nValidBitCounts=12\n";
+  for (int c = 1; c <= channels; ++c) {
+    s += "[Channel " + std::to_string(c) + " Parameters]\nCH Name=\"CH" + std::to_string(c) + "\"\nExcitationWavelength=" +
+         (c == 1 ? "488" : "633") + "\nEmissionWavelength=" + (c == 1 ? "520" : "0") + "\n";
+  }
+  return utf16le(s);
+}
+
+TEST(Oif, IniFolderAndCalibration) {
+  TempDir dir;
+  test::write_bytes(dir / "cell.oif", oif_text(2, 3, 2));
+  std::filesystem::create_directories(dir / "cell.oif.files");
+  for (int c = 1; c <= 2; ++c)
+    for (int z = 1; z <= 3; ++z)
+      for (int t = 1; t <= 2; ++t) {
+        TiffSpec s;
+        s.pages = 1;
+        s.value = [=](int, int, int x, int y) { return c * 1000 + z * 100 + t * 10 + x + y; };
+        char name[64];
+        std::snprintf(name, sizeof name, "s_C%03dZ%03dT%03d.tif", c, z, t);
+        write_tiff(dir / "cell.oif.files" / name, s);
+      }
+  test::write_bytes(dir / "cell.oif.files" / "s_C001.pty", "junk");
+  auto d = open_dataset((dir / "cell.oif").string());
+  ASSERT_TRUE(d.ok()) << d.error().message;
+  const auto& info = d.value()->info();
+  EXPECT_EQ(info.format, "oif");
+  EXPECT_EQ(info.dims, glm::ivec3(8, 6, 3));
+  EXPECT_EQ(info.channel_count, 2);
+  EXPECT_EQ(info.timepoint_count, 2);
+  EXPECT_NEAR(info.voxel_size_um.x, 0.3, 1e-12);
+  EXPECT_NEAR(info.voxel_size_um.z, 1.0, 1e-12);  // 2000 nm over 2 steps
+  EXPECT_DOUBLE_EQ(info.time_interval_s, 0.5);
+  EXPECT_EQ(info.significant_bits, 12);
+  EXPECT_EQ(info.channels[0].name, "CH1");
+  EXPECT_DOUBLE_EQ(*info.channels[0].emission_nm, 520.0);
+  EXPECT_FALSE(info.channels[1].emission_nm.has_value());
+  EXPECT_EQ(info.channels[1].color, glm::vec3(1, 0, 1));  // 633 nm: far red shown as magenta
+  auto tp = d.value()->timepoint(1);
+  ASSERT_TRUE(tp.ok()) << tp.error().message;
+  EXPECT_EQ(tp.value()->channels[1]->raw(2, 1, 2), 2000 + 300 + 20 + 3);
+
+  std::filesystem::remove(dir / "cell.oif.files" / "s_C002Z002T002.tif");
+  auto missing = open_dataset((dir / "cell.oif").string());
+  ASSERT_FALSE(missing.ok());
+  EXPECT_NE(missing.error().message.find("C002Z002T002"), std::string::npos) << missing.error().message;
+}
+
+// ---- folders ----
+TEST(Folder, NumberedSectionsInNaturalOrder) {
+  TempDir dir;
+  for (int z = 1; z <= 12; ++z) {
+    TiffSpec s;
+    s.pages = 1;
+    s.value = [z](int, int, int x, int) { return z * 10 + x; };
+    write_tiff(dir / ("section" + std::to_string(z) + ".tif"), s);
+  }
+  test::write_bytes(dir / "notes.txt", "not an image");
+  auto d = open_dataset(dir.path().string());
+  ASSERT_TRUE(d.ok()) << d.error().message;
+  EXPECT_EQ(d.value()->info().format, "tiff-sequence");
+  EXPECT_EQ(d.value()->info().dims.z, 12);
+  auto tp = d.value()->timepoint(0);
+  ASSERT_TRUE(tp.ok());
+  for (int z = 0; z < 12; ++z) EXPECT_EQ(tp.value()->channels[0]->raw(1, 0, z), (z + 1) * 10 + 1);
+}
+
+TEST(Folder, TimeSeriesByUnderscoreTAndMismatchedFile) {
+  TempDir dir;
+  for (int t : {1, 2, 10}) {
+    TiffSpec s;
+    s.pages = 3;
+    s.value = [t](int p, int, int x, int) { return t * 100 + p * 10 + x; };
+    write_tiff(dir / ("embryo_T" + std::to_string(t) + "_ch0.tif"), s);
+  }
+  auto d = open_dataset(dir.path().string());
+  ASSERT_TRUE(d.ok()) << d.error().message;
+  EXPECT_EQ(d.value()->info().timepoint_count, 3);
+  EXPECT_EQ(d.value()->info().dims.z, 3);
+  auto last = d.value()->timepoint(2);
+  ASSERT_TRUE(last.ok()) << last.error().message;
+  EXPECT_EQ(last.value()->index, 2);
+  EXPECT_EQ(last.value()->channels[0]->raw(4, 0, 2), 1000 + 20 + 4);  // T10 sorts after T2
+
+  TiffSpec other;
+  other.pages = 2;  // a different depth
+  write_tiff(dir / "embryo_T2_ch0.tif", other);
+  auto bad = d.value()->timepoint(1);
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.error().message.find("embryo_T2_ch0.tif"), std::string::npos);
+  EXPECT_TRUE(d.value()->timepoint(2).ok());  // other timepoints unaffected
+}
+
+TEST(Folder, LeadingTNumbers) {
+  TempDir dir;
+  for (int t : {0, 1}) {
+    TiffSpec s;
+    s.value = [t](int, int, int, int) { return t + 5; };
+    write_tiff(dir / ("t" + std::to_string(t) + ".tif"), s);
+  }
+  auto d = open_dataset(dir.path().string());
+  ASSERT_TRUE(d.ok()) << d.error().message;
+  EXPECT_EQ(d.value()->info().timepoint_count, 2);
+  EXPECT_EQ(d.value()->timepoint(1).value()->channels[0]->raw(0, 0, 0), 6);
+}
+
+// ---- bad input ----
+TEST(BadInput, TruncatedCorruptEmptyAndMissingFiles) {
+  TempDir dir;
+  TiffSpec s;
+  s.width = 64;
+  s.height = 64;
+  s.pages = 4;
+  write_tiff(dir / "whole.tif", s);
+  const std::string bytes = test::read_bytes(dir / "whole.tif");
+  // Cut inside the pixel data, and cut inside the IFD chain.
+  test::write_bytes(dir / "cut_data.tif", bytes.substr(0, bytes.size() / 3));
+  test::write_bytes(dir / "cut_head.tif", bytes.substr(0, 6));
+  test::write_bytes(dir / "junk.tif", std::string("II*\0", 4) + std::string(200, '\x7f'));
+  test::write_bytes(dir / "empty.tif", "");
+  test::write_bytes(dir / "ole.oib", std::string("\xD0\xCF\x11\xE0\xA1\xB1\x1A\xE1", 8) + std::string(600, '\0'));
+  test::write_bytes(dir / "text.oif", "hello");
+  for (const char* name : {"cut_data.tif", "cut_head.tif", "junk.tif", "empty.tif", "ole.oib", "text.oif", "none.tif"}) {
+    auto d = open_dataset((dir / name).string());
+    ASSERT_FALSE(d.ok()) << name;
+    EXPECT_NE(d.error().message.find(name), std::string::npos) << d.error().message;
+    EXPECT_EQ(d.error().message.find(dir.path().string()), std::string::npos) << "leaks the folder: " << d.error().message;
+  }
+  EXPECT_EQ(open_dataset((dir / "none.tif").string()).error().code, core::ErrorCode::kNotFound);
+}
+
+TEST(BadInput, AbsurdDeclaredSizesAreRefusedBeforeAllocating) {
+  TempDir dir;
+  TiffSpec s;
+  s.pages = 1;
+  s.description = "<OME xmlns=\"http://www.openmicroscopy.org/Schemas/OME/2016-06\"><Image><Pixels DimensionOrder=\"XYZCT\" "
+                  "Type=\"uint16\" SizeX=\"8\" SizeY=\"6\" SizeZ=\"2000000000\" SizeC=\"1\" SizeT=\"1\"><TiffData/></Pixels></Image></OME>";
+  write_tiff(dir / "huge.ome.tif", s);
+  auto d = open_dataset((dir / "huge.ome.tif").string());
+  ASSERT_FALSE(d.ok());
+  EXPECT_EQ(d.error().code, core::ErrorCode::kResourceExhausted);
+
+  TiffSpec big;
+  big.width = 256;
+  big.height = 256;
+  big.pages = 4;
+  write_tiff(dir / "limit.tif", big);
+  OpenOptions small;
+  small.max_volume_bytes = 100 * 1024;  // --max-volume-mb cap
+  auto capped = open_dataset((dir / "limit.tif").string(), small);
+  ASSERT_FALSE(capped.ok());
+  EXPECT_EQ(capped.error().code, core::ErrorCode::kResourceExhausted);
+  EXPECT_NE(capped.error().message.find("limit.tif"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace fluocast::io
