@@ -1,13 +1,268 @@
-// `fluocast render`: headless batch rendering of one view to a PNG (issue #2).
+// `fluocast render`: headless rendering of one view with the same engine as `serve`, to PNG or
+// JPEG. The demo or a dataset file; standard views; MIP or DVR; optional exact top-view fit
+// (pixel (i,j) <-> voxel (i,j)).
+#include <algorithm>
+#include <cctype>
+#include <charconv>
+#include <cmath>
+#include <fstream>
+#include <optional>
 #include <ostream>
+#include <string>
 
 #include "app/commands.hpp"
+#include "core/demo_dataset.hpp"
+#include "io/open_dataset.hpp"
+#include "render/default_scene.hpp"
+#include "render/frame_setup.hpp"
+#include "render/frame_benchmark.hpp"
+#include "render/image_file.hpp"
+#include "stream/jpeg_encoder.hpp"
 
 namespace fluocast::app {
 
-int run_render(Args /*args*/, std::ostream& /*out*/, std::ostream& err) {
-  err << "fluocast render: not available yet in this build (render module in progress)\n";
-  return 1;
+namespace {
+
+constexpr const char* kRenderUsage =
+    "usage: fluocast render (--demo | --dataset PATH) --out FILE.png|FILE.jpg [options]\n"
+    "  --demo                 the built-in procedural dataset (256x256x64, 3 channels)\n"
+    "  --dataset PATH         a microscopy file or folder (TIFF, OME-TIFF, LSM, OIB/OIF, NRRD)\n"
+    "  --timepoint T          timepoint to render (default 0)\n"
+    "  --channel K            show only channel K (default: all channels)\n"
+    "  --mode mip|dvr         render mode (default dvr)\n"
+    "  --view top|bottom|front|back|left|right   standard view (default top)\n"
+    "  --projection ortho|perspective            (default ortho)\n"
+    "  --fit exact            orthographic top view covering exactly the x-y extent;\n"
+    "                         default size = dims, pixel (i,j) = voxel (i,j)\n"
+    "  --width W --height H   image size in pixels (default 1024 x 1024)\n"
+    "  --sample-distance V    ray step in voxels of the finest axis (default 0.5)\n"
+    "  --quality Q            JPEG quality 1..100 (default 95, 4:4:4)\n"
+    "  --out FILE             .png (RGBA8) or .jpg/.jpeg\n";
+
+std::optional<int> parse_int(std::string_view s) {
+  int v = 0;
+  auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+  if (ec != std::errc() || end != s.data() + s.size()) return std::nullopt;
+  return v;
+}
+
+std::optional<double> parse_double(std::string_view s) {
+  try {
+    std::size_t used = 0;
+    const double v = std::stod(std::string(s), &used);
+    if (used != s.size()) return std::nullopt;
+    return v;
+  } catch (...) {
+    return std::nullopt;
+  }
+}
+
+std::optional<core::StandardView> parse_view(std::string_view s) {
+  if (s == "top") return core::StandardView::kTop;
+  if (s == "bottom") return core::StandardView::kBottom;
+  if (s == "front") return core::StandardView::kFront;
+  if (s == "back") return core::StandardView::kBack;
+  if (s == "left" || s == "side") return core::StandardView::kLeft;
+  if (s == "right") return core::StandardView::kRight;
+  return std::nullopt;
+}
+
+bool ends_with(const std::string& s, std::string_view suffix) {
+  if (s.size() < suffix.size()) return false;
+  for (std::size_t i = 0; i < suffix.size(); ++i) {
+    if (std::tolower(static_cast<unsigned char>(s[s.size() - suffix.size() + i])) != suffix[i]) return false;
+  }
+  return true;
+}
+
+struct RenderArgs {
+  bool demo = false;
+  std::string dataset;
+  int timepoint = 0;
+  std::optional<int> channel;
+  core::RenderMode mode = core::RenderMode::kDvr;
+  core::StandardView view = core::StandardView::kTop;
+  core::Projection projection = core::Projection::kOrthographic;
+  bool fit_exact = false;
+  std::optional<int> width;
+  std::optional<int> height;
+  float sample_distance = 0.5f;
+  int quality = 95;
+  std::string out;
+};
+
+// Parses `args`; on failure writes the reason to err and returns nullopt.
+std::optional<RenderArgs> parse(Args args, std::ostream& err) {
+  RenderArgs r;
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    const std::string_view a = args[i];
+    auto value = [&]() -> std::optional<std::string_view> {
+      if (i + 1 >= args.size()) {
+        err << "fluocast render: " << a << " needs a value\n";
+        return std::nullopt;
+      }
+      return args[++i];
+    };
+    auto bad = [&](std::string_view v) {
+      err << "fluocast render: invalid value '" << v << "' for " << a << "\n";
+      return std::nullopt;
+    };
+    if (a == "--demo") {
+      r.demo = true;
+    } else if (a == "--help" || a == "-h") {
+      err << kRenderUsage;
+      return std::nullopt;
+    } else if (a == "--dataset" || a == "--out" || a == "--mode" || a == "--view" || a == "--projection" || a == "--fit" ||
+               a == "--timepoint" || a == "--channel" || a == "--width" || a == "--height" || a == "--sample-distance" ||
+               a == "--quality") {
+      auto v = value();
+      if (!v) return std::nullopt;
+      if (a == "--dataset") {
+        r.dataset = std::string(*v);
+      } else if (a == "--out") {
+        r.out = std::string(*v);
+      } else if (a == "--mode") {
+        if (*v == "mip") r.mode = core::RenderMode::kMip;
+        else if (*v == "dvr") r.mode = core::RenderMode::kDvr;
+        else return bad(*v);
+      } else if (a == "--view") {
+        auto view = parse_view(*v);
+        if (!view) return bad(*v);
+        r.view = *view;
+      } else if (a == "--projection") {
+        if (*v == "ortho" || *v == "orthographic") r.projection = core::Projection::kOrthographic;
+        else if (*v == "perspective") r.projection = core::Projection::kPerspective;
+        else return bad(*v);
+      } else if (a == "--fit") {
+        if (*v != "exact") return bad(*v);
+        r.fit_exact = true;
+      } else if (a == "--sample-distance") {
+        auto d = parse_double(*v);
+        if (!d || !(*d >= 0.05 && *d <= 10.0)) return bad(*v);
+        r.sample_distance = static_cast<float>(*d);
+      } else {
+        auto n = parse_int(*v);
+        if (!n) return bad(*v);
+        if (a == "--timepoint") r.timepoint = *n;
+        else if (a == "--channel") r.channel = *n;
+        else if (a == "--width") r.width = *n;
+        else if (a == "--height") r.height = *n;
+        else if (a == "--quality") r.quality = *n;
+        if ((a == "--width" || a == "--height") && !(*n >= 1 && *n <= render::kMaxImageSize)) return bad(*v);
+        if (a == "--quality" && !(*n >= 1 && *n <= 100)) return bad(*v);
+        if ((a == "--timepoint" || a == "--channel") && *n < 0) return bad(*v);
+      }
+    } else {
+      err << "fluocast render: unknown option '" << a << "'\n" << kRenderUsage;
+      return std::nullopt;
+    }
+  }
+  if (r.demo == !r.dataset.empty()) {
+    err << "fluocast render: give exactly one of --demo and --dataset PATH\n" << kRenderUsage;
+    return std::nullopt;
+  }
+  if (r.out.empty() || !(ends_with(r.out, ".png") || ends_with(r.out, ".jpg") || ends_with(r.out, ".jpeg"))) {
+    err << "fluocast render: --out must name a .png, .jpg or .jpeg file\n";
+    return std::nullopt;
+  }
+  if (r.fit_exact && (r.view != core::StandardView::kTop || r.projection != core::Projection::kOrthographic)) {
+    err << "fluocast render: --fit exact needs --view top and an orthographic projection\n";
+    return std::nullopt;
+  }
+  return r;
+}
+
+}  // namespace
+
+int run_render(Args args, std::ostream& out, std::ostream& err) {
+  auto parsed = parse(args, err);
+  if (!parsed) return 2;
+  const RenderArgs& a = *parsed;
+
+  std::shared_ptr<core::Dataset> dataset;
+  if (a.demo) {
+    dataset = core::make_demo_dataset();
+  } else {
+    auto opened = io::open_dataset(a.dataset);
+    if (!opened) {
+      err << "fluocast render: " << opened.error().message << "\n";
+      return 1;
+    }
+    dataset = std::move(opened.value());
+  }
+  const core::DatasetInfo& info = dataset->info();
+  if (a.timepoint >= info.timepoint_count) {
+    err << "fluocast render: timepoint " << a.timepoint << " does not exist (the dataset has " << info.timepoint_count << ")\n";
+    return 1;
+  }
+  if (a.channel && *a.channel >= info.channel_count) {
+    err << "fluocast render: channel " << *a.channel << " does not exist (the dataset has " << info.channel_count << ")\n";
+    return 1;
+  }
+  auto timepoint = dataset->timepoint(a.timepoint);
+  if (!timepoint) {
+    err << "fluocast render: " << timepoint.error().message << "\n";
+    return 1;
+  }
+  int width = a.width.value_or(a.fit_exact ? info.dims.x : 1024);
+  int height = a.height.value_or(a.fit_exact ? info.dims.y : 1024);
+  if (a.fit_exact && !a.width && a.height) width = std::max(1, static_cast<int>(std::lround(double(height) * info.dims.x / info.dims.y)));
+  if (a.fit_exact && a.width && !a.height) height = std::max(1, static_cast<int>(std::lround(double(width) * info.dims.y / info.dims.x)));
+  const double aspect = static_cast<double>(width) / height;
+  core::Scene scene = render::make_default_scene(info, aspect, a.view, a.projection);
+  scene.view.mode = a.mode;
+  scene.view.sample_distance_voxels = a.sample_distance;
+  if (a.fit_exact) {
+    // Exactly the x-y extent: ortho height = box height (the aspect gives the width).
+    scene.view.camera.ortho_height_um = render::dataset_extent_um(info).y;
+  }
+  if (a.channel) {
+    for (int c = 0; c < info.channel_count; ++c) scene.channels[static_cast<std::size_t>(c)].visible = c == *a.channel;
+  }
+
+  render::RenderThreadOptions options;
+  options.log = [&err](std::string_view line) { err << line << "\n"; };
+  auto thread = render::RenderThread::start(options);
+  if (!thread) {
+    err << "fluocast render: " << thread.error().message << "\n";
+    return 1;
+  }
+  auto image = render::render_blocking(*thread.value(), timepoint.value(), scene, width, height);
+  if (!image) {
+    err << "fluocast render: " << image.error().message << "\n";
+    return 1;
+  }
+  const render::RenderedImage& img = *image.value();
+  if (ends_with(a.out, ".png")) {
+    if (auto s = render::write_png_rgba8(a.out, img.width, img.height, img.rgba, img.bottom_up); !s) {
+      err << "fluocast render: " << s.error().message << "\n";
+      return 1;
+    }
+  } else {
+    auto encoder = stream::JpegEncoder::create();
+    if (!encoder) {
+      err << "fluocast render: " << encoder.error().message << "\n";
+      return 1;
+    }
+    stream::EncodeParams params;
+    params.quality = a.quality;
+    params.subsampling = stream::Subsampling::k444;
+    auto encoded = encoder->encode(stream::ImageView{img.width, img.height, img.bottom_up, img.rgba}, params);
+    if (!encoded) {
+      err << "fluocast render: " << encoded.error().message << "\n";
+      return 1;
+    }
+    std::ofstream file(a.out, std::ios::binary);
+    file.write(encoded->jpeg->data(), static_cast<std::streamsize>(encoded->jpeg->size()));
+    if (!file) {
+      err << "fluocast render: cannot write " << a.out << "\n";
+      return 1;
+    }
+  }
+  out << "wrote " << a.out << " (" << img.width << "x" << img.height << ", "
+      << (a.mode == core::RenderMode::kMip ? "mip" : "dvr") << ", " << img.render_ms << " ms on "
+      << thread.value()->gpu_info().renderer << ")\n";
+  return 0;
 }
 
 }  // namespace fluocast::app

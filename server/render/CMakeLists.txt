@@ -2,6 +2,7 @@ find_package(PNG REQUIRED)
 
 add_library(fluocast_render
   default_scene.cpp
+  frame_benchmark.cpp
   frame_setup.cpp
   image_file.cpp
   image_pool.cpp
