@@ -272,7 +272,7 @@ std::uint32_t BrushEngine::run_iteration(bool read_counter) {
   glProgramUniform3i(prog, u.uniform("u_dims"), dims_.x, dims_.y, dims_.z);
   const std::uint32_t zero = 0;
   glClearNamedBufferSubData(counter_.id(), GL_R32UI, 0, sizeof(zero), GL_RED_INTEGER, GL_UNSIGNED_INT, &zero);
-  glBindBufferBase(GL_ATOMIC_COUNTER_BUFFER, 0, counter_.id());
+  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 1, counter_.id());
   const bool in_place = options_.update == DiffusionUpdate::kInPlace;
   if (in_place) {
     glBindImageTexture(0, work_[current_].id(), 0, GL_TRUE, 0, GL_READ_WRITE, GL_R8);
@@ -282,8 +282,7 @@ std::uint32_t BrushEngine::run_iteration(bool read_counter) {
   }
   glBindImageTexture(2, stop_.id(), 0, GL_TRUE, 0, GL_READ_ONLY, GL_R16);
   dispatch_bricks();
-  glMemoryBarrier(GL_SHADER_IMAGE_ACCESS_BARRIER_BIT | GL_ATOMIC_COUNTER_BARRIER_BIT |
-                  GL_BUFFER_UPDATE_BARRIER_BIT);
+  glMemoryBarrier(GL_SHADER_IMAGE_ACCESS_BARRIER_BIT | GL_SHADER_STORAGE_BARRIER_BIT | GL_BUFFER_UPDATE_BARRIER_BIT);
   if (!in_place) current_ = 1 - current_;
   if (!read_counter) return 1;
   std::uint32_t changed = 0;

@@ -13,27 +13,53 @@ layout(r8, binding = 0) uniform readonly image3D u_src;
 layout(r8, binding = 1) uniform writeonly image3D u_dst;
 #endif
 layout(r16, binding = 2) uniform readonly image3D u_stop;
-layout(binding = 0, offset = 0) uniform atomic_uint u_changed;
+// Voxels this iteration changed (convergence test): summed per work group first, so the global
+// atomic is hit once per brick instead of once per voxel.
+layout(std430, binding = 1) buffer Changed {
+  uint u_changed;
+};
+shared uint group_changed;
+
+// The brick and a one-voxel halo, staged once per work group: 10³ loads instead of 27 per voxel.
+shared float tile[1000];
+
+int tile_index(ivec3 t) { return (t.z * 10 + t.y) * 10 + t.x; }
 
 void main() {
-  ivec3 v;
-  if (!brick_voxel(v)) return;
-  float u = imageLoad(u_src, v).r;
-  float g = imageLoad(u_stop, v).r;
-  if (!(g > 0.0) || u >= 1.0) {
-#ifndef IN_PLACE
-    imageStore(u_dst, v, vec4(u));
-#endif
-    return;
+  // The brick index is uniform across the group, so this return and the barriers are safe.
+  int brick = int(gl_WorkGroupID.y * gl_NumWorkGroups.x + gl_WorkGroupID.x);
+  if (brick >= u_brick_count) return;
+  ivec3 origin = u_bricks[brick].xyz;
+  if (gl_LocalInvocationIndex == 0u) group_changed = 0u;
+  for (uint i = gl_LocalInvocationIndex; i < 1000u; i += 512u) {
+    ivec3 t = ivec3(int(i % 10u), int((i / 10u) % 10u), int(i / 100u));
+    // Clamping repeats border voxels, which leaves the neighbourhood maximum unchanged.
+    tile[i] = imageLoad(u_src, clamp(origin + t - 1, ivec3(0), u_dims - 1)).r;
   }
-  float d = u;
-  ivec3 lo = max(v - 1, ivec3(0));
-  ivec3 hi = min(v + 1, u_dims - 1);
-  for (int z = lo.z; z <= hi.z; ++z)
-    for (int y = lo.y; y <= hi.y; ++y)
-      for (int x = lo.x; x <= hi.x; ++x) d = max(d, imageLoad(u_src, ivec3(x, y, z)).r);
-  float next = quantize_u8(min(u + g * (d - u), d));
-  next = max(next, u);
-  if (floor(next * 255.0 + 0.5) != floor(u * 255.0 + 0.5)) atomicCounterIncrement(u_changed);
-  imageStore(u_dst, v, vec4(next));
+  memoryBarrierShared();
+  barrier();
+
+  ivec3 local = ivec3(gl_LocalInvocationID);
+  ivec3 v = origin + local;
+  if (all(lessThan(v, u_dims))) {
+    float u = tile[tile_index(local + 1)];
+    float g = imageLoad(u_stop, v).r;
+    float next = u;
+    if (g > 0.0 && u < 1.0) {
+      float d = u;
+      for (int z = 0; z < 3; ++z)
+        for (int y = 0; y < 3; ++y)
+          for (int x = 0; x < 3; ++x) d = max(d, tile[tile_index(local + ivec3(x, y, z))]);
+      next = max(quantize_u8(min(u + g * (d - u), d)), u);
+      if (floor(next * 255.0 + 0.5) != floor(u * 255.0 + 0.5)) atomicAdd(group_changed, 1u);
+    }
+#ifdef IN_PLACE
+    if (next != u) imageStore(u_dst, v, vec4(next));
+#else
+    imageStore(u_dst, v, vec4(next));
+#endif
+  }
+  memoryBarrierShared();
+  barrier();
+  if (gl_LocalInvocationIndex == 0u && group_changed != 0u) atomicAdd(u_changed, group_changed);
 }

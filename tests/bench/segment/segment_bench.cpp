@@ -1,0 +1,196 @@
+// segment_bench: speed and accuracy of the GPU paint selection (SPEC §6, issue #6 item 9).
+// Per cubic region size n (the stroke's outer region covers the whole n³ volume):
+//   - seed pass time, diffusion iterations/s and voxels/s on the GPU (Jacobi and in place),
+//   - stroke-to-mask latency: begin → iterations → combine → read back + statistics,
+//   - the same diffusion on the CPU twin with all hardware threads (the straightforward
+//     multithreaded implementation), iterations/s and voxels/s,
+//   - accuracy: voxels where the GPU mask differs from the twin's (any / by > 1 u8 step / selection).
+// Usage: segment_bench [--sizes 64,128,256] [--iterations N] [--out file.json]
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "gpu/egl_context.hpp"
+#include "reference/segment/paint_reference.hpp"
+#include "reference/segment/synthetic_tubes.hpp"
+#include "segment/brush_engine.hpp"
+
+namespace {
+
+using namespace fluocast;
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+struct Options {
+  std::vector<int> sizes{64, 128};
+  int iterations = 8;
+  std::string out = "segment_bench.json";
+};
+
+bool parse(int argc, char** argv, Options& o) {
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (i + 1 >= argc) return false;
+    const std::string v = argv[++i];
+    if (a == "--sizes") {
+      o.sizes.clear();
+      std::stringstream ss(v);
+      std::string part;
+      while (std::getline(ss, part, ',')) {
+        const int n = std::atoi(part.c_str());
+        if (n < 8 || n > 1024) return false;
+        o.sizes.push_back(n);
+      }
+    } else if (a == "--iterations") {
+      o.iterations = std::atoi(v.c_str());
+      if (o.iterations < 1 || o.iterations > segment::kMaxIterations) return false;
+    } else if (a == "--out") {
+      o.out = v;
+    } else {
+      return false;
+    }
+  }
+  return !o.sizes.empty();
+}
+
+struct GpuRun {
+  double seed_ms = 0.0;
+  double diffuse_s = 0.0;
+  double finish_ms = 0.0;
+  double total_ms = 0.0;
+  int iterations = 0;
+  std::size_t active_voxels = 0;
+  core::Volume mask;
+};
+
+GpuRun run_gpu(segment::BrushEngine& engine, const segment::ChannelTexture& channel, segment::MaskVolume& mask,
+               const segment::StrokeRequest& stroke) {
+  GpuRun r;
+  glFinish();
+  const auto t0 = Clock::now();
+  auto job = engine.begin_stroke(mask, channel, {}, stroke);
+  if (!job) {
+    std::fprintf(stderr, "stroke failed: %s\n", job.error().message.c_str());
+    std::exit(1);
+  }
+  glFinish();
+  r.seed_ms = seconds_since(t0) * 1e3;
+  const auto t1 = Clock::now();
+  while (!job->done()) {
+    if (!job->run(4)) std::exit(1);
+  }
+  glFinish();
+  r.diffuse_s = seconds_since(t1);
+  r.iterations = job->progress().iterations_done;
+  const auto t2 = Clock::now();
+  auto result = job->finish();
+  if (!result) std::exit(1);
+  r.finish_ms = seconds_since(t2) * 1e3;
+  r.total_ms = seconds_since(t0) * 1e3;
+  r.active_voxels = result->active_bricks * 512;
+  r.mask = mask.host();
+  return r;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Options options;
+  if (!parse(argc, argv, options)) {
+    std::fprintf(stderr, "usage: segment_bench [--sizes 64,128,256] [--iterations N] [--out file.json]\n");
+    return 2;
+  }
+  auto ctx = gpu::EglContext::create();
+  if (!ctx) {
+    std::fprintf(stderr, "no GL context: %s\n", ctx.error().message.c_str());
+    return 1;
+  }
+  gpu::ShaderLibrary shaders;
+  auto jacobi = segment::BrushEngine::create(shaders, {segment::DiffusionUpdate::kJacobi, false});
+  auto in_place = segment::BrushEngine::create(shaders, {segment::DiffusionUpdate::kInPlace, false});
+  if (!jacobi || !in_place) {
+    std::fprintf(stderr, "engine: %s\n", (!jacobi ? jacobi.error() : in_place.error()).message.c_str());
+    return 1;
+  }
+  const int threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  std::ostringstream json;
+  json << "{\n  \"benchmark\": \"segment\",\n  \"renderer\": \"" << (*ctx)->info().renderer << "\",\n"
+       << "  \"cpu_threads\": " << threads << ",\n  \"iterations\": " << options.iterations << ",\n  \"regions\": [";
+  bool first = true;
+  for (int n : options.sizes) {
+    const glm::ivec3 dims{n};
+    // Tubes across the region with noisy dim background; the soft value falloff keeps most voxels
+    // active (g > 0), the worst case for the diffusion loop.
+    const auto tubes = reference::make_tube_volume(
+        dims, {{n * 0.3, n * 0.5, n / 16.0 + 1, 0, n - 1}, {n * 0.7, n * 0.5, n / 16.0 + 1, 0, n - 1}}, 0.8, 0.1, 0.05);
+    segment::BrushSettings brush;
+    brush.inner_radius_px = 6;
+    brush.outer_radius_px = 2048;  // the outer region is the whole volume
+    brush.seed_threshold = 0.3;
+    brush.value_falloff = 0.2;
+    brush.three_sigma_cutoff = false;
+    brush.iterations = options.iterations;
+    brush.scale_iterations_with_size = false;
+    const auto stroke = reference::stroke_over_voxels(tubes.volume, core::StandardView::kTop,
+                                                      core::Projection::kOrthographic, {256, 256},
+                                                      {{n * 0.3, 0.0, n * 0.5}, {n * 0.3, n - 1.0, n * 0.5}}, brush);
+    auto channel = segment::ChannelTexture::upload(tubes.volume);
+    if (!channel) return 1;
+    auto mask = segment::MaskVolume::create(channel->frame());
+    if (!mask) return 1;
+    run_gpu(**jacobi, *channel, *mask, stroke);  // warm-up: shader compile, allocations
+    const GpuRun gj = run_gpu(**jacobi, *channel, *mask, stroke);
+    const GpuRun gi = run_gpu(**in_place, *channel, *mask, stroke);
+
+    const core::Volume empty(dims, core::DataType::kU8, tubes.volume.spacing_um());
+    const auto field = reference::stroke_field(tubes.volume, {}, stroke);
+    core::Volume cpu_mask = empty;
+    {
+      auto v = cpu_mask.as<std::uint8_t>();
+      for (std::size_t i = 0; i < v.size(); ++i) v[i] = field.seed[i] ? 255 : 0;
+    }
+    const auto tc = Clock::now();
+    const auto run = reference::diffuse(cpu_mask, field, options.iterations, threads);
+    const double cpu_s = seconds_since(tc);
+
+    const std::size_t voxels = tubes.volume.voxel_count();
+    const std::size_t differ = reference::count_differing(gj.mask, cpu_mask, 0);
+    const std::size_t differ1 = reference::count_differing(gj.mask, cpu_mask, 1);
+    const std::size_t sel = reference::count_selection_differing(gj.mask, cpu_mask);
+    const double gpu_ips = gj.iterations / gj.diffuse_s;
+    const double inplace_ips = gi.iterations / gi.diffuse_s;
+    const double cpu_ips = run.iterations / cpu_s;
+    std::printf("%4d^3: seed %.1f ms | GPU jacobi %.2f it/s (%.1f Mvox/s), in place %.2f it/s | CPU x%d %.2f it/s "
+                "(%.1f Mvox/s) | stroke->mask %.1f ms (readback+stats %.1f ms) | differ %zu/%zu\n",
+                n, gj.seed_ms, gpu_ips, gpu_ips * gj.active_voxels / 1e6, inplace_ips, threads, cpu_ips,
+                cpu_ips * voxels / 1e6, gj.total_ms, gj.finish_ms, differ, voxels);
+    json << (first ? "\n" : ",\n") << "    {\"size\": " << n << ", \"voxels\": " << voxels
+         << ", \"active_voxels\": " << gj.active_voxels << ",\n"
+         << "     \"gpu_seed_pass_ms\": " << gj.seed_ms << ",\n"
+         << "     \"gpu_jacobi\": {\"iterations\": " << gj.iterations << ", \"iterations_per_s\": " << gpu_ips
+         << ", \"voxels_per_s\": " << gpu_ips * gj.active_voxels << "},\n"
+         << "     \"gpu_in_place\": {\"iterations\": " << gi.iterations << ", \"iterations_per_s\": " << inplace_ips
+         << ", \"voxels_per_s\": " << inplace_ips * gi.active_voxels << "},\n"
+         << "     \"cpu_twin\": {\"threads\": " << threads << ", \"iterations\": " << run.iterations
+         << ", \"iterations_per_s\": " << cpu_ips << ", \"voxels_per_s\": " << cpu_ips * voxels << "},\n"
+         << "     \"stroke_to_mask_ms\": " << gj.total_ms << ", \"finish_readback_stats_ms\": " << gj.finish_ms << ",\n"
+         << "     \"accuracy_vs_twin\": {\"voxels_differing\": " << differ << ", \"voxels_differing_over_1_step\": "
+         << differ1 << ", \"selection_differing\": " << sel << ", \"fraction_differing\": "
+         << static_cast<double>(differ) / voxels << "}}";
+    first = false;
+  }
+  json << "\n  ]\n}\n";
+  std::ofstream out(options.out);
+  out << json.str();
+  if (!out) {
+    std::fprintf(stderr, "cannot write %s\n", options.out.c_str());
+    return 1;
+  }
+  std::printf("wrote %s\n", options.out.c_str());
+  return 0;
+}
