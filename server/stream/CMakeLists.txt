@@ -4,7 +4,8 @@ pkg_check_modules(TURBOJPEG REQUIRED IMPORTED_TARGET libturbojpeg)
 add_library(fluocast_stream
   encoder_pool.cpp
   frame_deduplicator.cpp
-  jpeg_encoder.cpp)
+  jpeg_encoder.cpp
+  quality_controller.cpp)
 add_library(fluocast::stream ALIAS fluocast_stream)
 target_compile_features(fluocast_stream PUBLIC cxx_std_20)
 target_link_libraries(fluocast_stream

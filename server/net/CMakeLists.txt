@@ -1,0 +1,10 @@
+add_library(fluocast_net
+  server.cpp
+  static_files.cpp
+  ws_connection.cpp)
+add_library(fluocast::net ALIAS fluocast_net)
+target_compile_features(fluocast_net PUBLIC cxx_std_20)
+# Beast and Asio are header-only; Boost::headers comes through session.
+target_link_libraries(fluocast_net
+  PUBLIC fluocast::session fluocast::core
+  PRIVATE fluocast::warnings)

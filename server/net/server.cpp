@@ -1,0 +1,322 @@
+#include "net/server.hpp"
+
+#include <algorithm>
+#include <cctype>
+#include <optional>
+#include <string>
+#include <string_view>
+
+#include <boost/asio/ip/tcp.hpp>
+#include <boost/asio/strand.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/http.hpp>
+#include <boost/beast/websocket/rfc6455.hpp>
+
+#include "net/address_limiter.hpp"
+#include "net/static_files.hpp"
+#include "net/ws_connection.hpp"
+#include "session/log.hpp"
+
+namespace fluocast::net {
+
+namespace asio = boost::asio;
+namespace beast = boost::beast;
+namespace http = beast::http;
+using tcp = asio::ip::tcp;
+
+namespace {
+
+std::string json_escape(std::string_view text) {
+  std::string out;
+  out.reserve(text.size() + 2);
+  for (unsigned char c : text) {
+    switch (c) {
+      case '"': out += "\\\""; break;
+      case '\\': out += "\\\\"; break;
+      case '\n': out += "\\n"; break;
+      case '\r': out += "\\r"; break;
+      case '\t': out += "\\t"; break;
+      default:
+        if (c < 0x20) {
+          static constexpr char kHex[] = "0123456789abcdef";
+          out += "\\u00";
+          out += kHex[c >> 4];
+          out += kHex[c & 0xF];
+        } else {
+          out += static_cast<char>(c);
+        }
+    }
+  }
+  return out;
+}
+
+std::string lower(std::string_view text) {
+  std::string out(text);
+  std::transform(out.begin(), out.end(), out.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return out;
+}
+
+std::string_view path_of(std::string_view target) { return target.substr(0, target.find_first_of("?#")); }
+
+}  // namespace
+
+struct Server::Impl : std::enable_shared_from_this<Server::Impl> {
+  Impl(asio::io_context& io_context, ServerOptions server_options, session::SessionRegistry& session_registry)
+      : io(io_context),
+        options(std::move(server_options)),
+        registry(session_registry),
+        acceptor(asio::make_strand(io_context)),
+        limiter(std::make_shared<AddressLimiter>(options.max_connections_per_address)) {}
+
+  void do_accept();
+  http::message_generator handle(const http::request<http::string_body>& request) const;
+  http::message_generator text_response(const http::request<http::string_body>& request, http::status status,
+                                        std::string_view content_type, std::string body) const;
+  bool origin_allowed(const http::request<http::string_body>& request) const;
+
+  asio::io_context& io;
+  const ServerOptions options;
+  session::SessionRegistry& registry;
+  std::optional<StaticFiles> static_files;
+  tcp::acceptor acceptor;
+  std::shared_ptr<AddressLimiter> limiter;
+  std::uint16_t port = 0;
+};
+
+namespace {
+
+class HttpConnection : public std::enable_shared_from_this<HttpConnection> {
+ public:
+  HttpConnection(tcp::socket&& socket, std::shared_ptr<Server::Impl> server, std::unique_ptr<AddressLimiter::Slot> slot)
+      : stream_(std::move(socket)), server_(std::move(server)), slot_(std::move(slot)) {}
+
+  void run() {
+    asio::dispatch(stream_.get_executor(), [self = shared_from_this()] { self->do_read(); });
+  }
+
+ private:
+  void do_read() {
+    parser_.emplace();
+    parser_->body_limit(server_->options.max_request_body);
+    parser_->header_limit(16 * 1024);
+    stream_.expires_after(server_->options.http_timeout);
+    http::async_read(stream_, buffer_, *parser_, [self = shared_from_this()](beast::error_code ec, std::size_t) {
+      self->on_read(ec);
+    });
+  }
+
+  void on_read(beast::error_code ec) {
+    if (ec == http::error::end_of_stream) {
+      stream_.socket().shutdown(tcp::socket::shutdown_send, ec);
+      return;
+    }
+    if (ec) {
+      if (ec != beast::error::timeout && ec != asio::error::operation_aborted && ec != asio::error::connection_reset) {
+        // Malformed requests get a 400 where the parser got far enough to know it was HTTP.
+        if (ec.category() == http::make_error_code(http::error::bad_target).category()) {
+          http::request<http::string_body> bad;
+          write(server_->text_response(bad, http::status::bad_request, "text/plain", "bad request\n"), false);
+        }
+      }
+      return;
+    }
+    auto request = parser_->release();
+    if (beast::websocket::is_upgrade(request)) {
+      if (path_of(request.target()) != "/ws") {
+        write(server_->text_response(request, http::status::not_found, "text/plain", "no websocket here\n"), false);
+        return;
+      }
+      if (!server_->origin_allowed(request)) {
+        session::log(session::LogLevel::kWarning, "net", "websocket origin refused",
+                     {{"origin", std::string(request[http::field::origin])}});
+        write(server_->text_response(request, http::status::forbidden, "text/plain", "origin not allowed\n"), false);
+        return;
+      }
+      stream_.expires_never();
+      auto ws = std::make_shared<WsConnection>(stream_.release_socket(), server_->registry, server_->options.websocket,
+                                               std::move(slot_));
+      ws->run(std::move(request));
+      return;
+    }
+    const bool keep_alive = request.keep_alive();
+    write(server_->handle(request), keep_alive);
+  }
+
+  void write(http::message_generator message, bool keep_alive) {
+    beast::async_write(stream_, std::move(message),
+                       [self = shared_from_this(), keep_alive](beast::error_code ec, std::size_t) {
+                         if (ec) return;
+                         if (!keep_alive) {
+                           self->stream_.socket().shutdown(tcp::socket::shutdown_send, ec);
+                           return;
+                         }
+                         self->do_read();
+                       });
+  }
+
+  beast::tcp_stream stream_;
+  beast::flat_buffer buffer_{16 * 1024};
+  std::optional<http::request_parser<http::string_body>> parser_;
+  std::shared_ptr<Server::Impl> server_;
+  std::unique_ptr<AddressLimiter::Slot> slot_;
+};
+
+}  // namespace
+
+void Server::Impl::do_accept() {
+  acceptor.async_accept(asio::make_strand(io), [self = shared_from_this()](beast::error_code ec, tcp::socket socket) {
+    if (ec) {
+      if (ec == asio::error::operation_aborted) return;  // stopped
+      session::log(session::LogLevel::kWarning, "net", "accept failed", {{"detail", ec.message()}});
+      self->do_accept();
+      return;
+    }
+    beast::error_code remote_ec;
+    const auto remote = socket.remote_endpoint(remote_ec);
+    const std::string address = remote_ec ? std::string("unknown") : remote.address().to_string();
+    auto slot = self->limiter->try_acquire(address);
+    if (!slot) {
+      session::log(session::LogLevel::kWarning, "net", "too many connections from one address", {{"address", address}});
+      socket.close(remote_ec);
+    } else {
+      std::make_shared<HttpConnection>(std::move(socket), self, std::move(slot))->run();
+    }
+    self->do_accept();
+  });
+}
+
+bool Server::Impl::origin_allowed(const http::request<http::string_body>& request) const {
+  const auto origin_field = request.find(http::field::origin);
+  if (origin_field == request.end()) return true;
+  const std::string origin = lower(origin_field->value());
+  if (!options.allowed_origins.empty()) {
+    return std::any_of(options.allowed_origins.begin(), options.allowed_origins.end(),
+                       [&](const std::string& allowed) { return lower(allowed) == origin; });
+  }
+  // Same host: the Origin's authority must equal the Host header.
+  const auto scheme_end = origin.find("://");
+  if (scheme_end == std::string::npos) return false;
+  const std::string authority = origin.substr(scheme_end + 3);
+  return !authority.empty() && authority == lower(request[http::field::host]);
+}
+
+http::message_generator Server::Impl::text_response(const http::request<http::string_body>& request,
+                                                    http::status status, std::string_view content_type,
+                                                    std::string body) const {
+  http::response<http::string_body> response{status, request.version() == 0 ? 11 : request.version()};
+  response.set(http::field::server, "fluocast");
+  response.set(http::field::content_type, content_type);
+  response.set(http::field::cache_control, "no-store");
+  response.set("X-Content-Type-Options", "nosniff");
+  response.keep_alive(request.keep_alive());
+  response.body() = std::move(body);
+  response.prepare_payload();
+  if (request.method() == http::verb::head) response.body().clear();
+  return response;
+}
+
+http::message_generator Server::Impl::handle(const http::request<http::string_body>& request) const {
+  const std::string_view path = path_of(request.target());
+  if (request.method() != http::verb::get && request.method() != http::verb::head) {
+    return text_response(request, http::status::method_not_allowed, "text/plain", "method not allowed\n");
+  }
+  if (path == "/healthz") {
+    std::string body = "{\"status\":\"ok\",\"version\":\"" + json_escape(options.health.version) + "\",\"platform\":\"" +
+                       json_escape(options.health.platform) + "\",\"vendor\":\"" + json_escape(options.health.vendor) +
+                       "\",\"renderer\":\"" + json_escape(options.health.renderer) +
+                       "\",\"sessions\":" + std::to_string(registry.session_count()) +
+                       ",\"clients\":" + std::to_string(registry.client_count()) + "}\n";
+    return text_response(request, http::status::ok, "application/json", std::move(body));
+  }
+  if (path == "/ws") {
+    return text_response(request, http::status::upgrade_required, "text/plain", "WebSocket upgrade required\n");
+  }
+  if (!static_files) {
+    return text_response(request, http::status::service_unavailable, "text/plain",
+                         "fluocast: the web client is not built (run `npm run build` in web-client/)\n");
+  }
+  auto file = static_files->resolve(request.target());
+  if (!file) {
+    const bool escape = file.error().code == core::ErrorCode::kPermissionDenied;
+    const bool malformed = file.error().code == core::ErrorCode::kInvalidArgument;
+    return text_response(request,
+                         escape      ? http::status::forbidden
+                         : malformed ? http::status::bad_request
+                                     : http::status::not_found,
+                         "text/plain", escape ? "forbidden\n" : malformed ? "bad request\n" : "not found\n");
+  }
+  http::file_body::value_type body;
+  beast::error_code ec;
+  body.open(file->c_str(), beast::file_mode::scan, ec);
+  if (ec) return text_response(request, http::status::not_found, "text/plain", "not found\n");
+  const auto size = body.size();
+  const std::string file_name = file->filename().string();
+  const std::string_view type = StaticFiles::mime_type(file_name);
+  auto set_headers = [&](auto& response) {
+    response.set(http::field::server, "fluocast");
+    response.set(http::field::content_type, type);
+    response.set("X-Content-Type-Options", "nosniff");
+    // Vite names assets by content hash; the HTML must always be revalidated.
+    response.set(http::field::cache_control,
+                 file_name == "index.html" ? "no-cache" : "public, max-age=3600");
+    response.content_length(size);
+    response.keep_alive(request.keep_alive());
+  };
+  if (request.method() == http::verb::head) {
+    http::response<http::empty_body> response{http::status::ok, request.version()};
+    set_headers(response);
+    return response;
+  }
+  http::response<http::file_body> response{std::piecewise_construct, std::make_tuple(std::move(body)),
+                                           std::make_tuple(http::status::ok, request.version())};
+  set_headers(response);
+  return response;
+}
+
+core::Result<std::unique_ptr<Server>> Server::start(asio::io_context& io, ServerOptions options,
+                                                    session::SessionRegistry& registry) {
+  std::optional<StaticFiles> static_files;
+  if (options.web_root) {
+    auto files = StaticFiles::open(*options.web_root);
+    if (!files) return core::make_error(core::ErrorCode::kNotFound, "web root is not a directory");
+    static_files = std::move(*files);
+  }
+  beast::error_code ec;
+  const auto address = asio::ip::make_address(options.bind_address, ec);
+  if (ec) {
+    return core::make_error(core::ErrorCode::kInvalidArgument, "bind address is not an IP address: " + options.bind_address);
+  }
+  auto impl = std::make_shared<Impl>(io, std::move(options), registry);
+  impl->static_files = std::move(static_files);
+  const tcp::endpoint endpoint(address, impl->options.port);
+  impl->acceptor.open(endpoint.protocol(), ec);
+  if (!ec) impl->acceptor.set_option(asio::socket_base::reuse_address(true), ec);
+  if (!ec) impl->acceptor.bind(endpoint, ec);
+  if (!ec) impl->acceptor.listen(asio::socket_base::max_listen_connections, ec);
+  if (ec) {
+    return core::make_error(core::ErrorCode::kIo, "cannot listen on " + impl->options.bind_address + ":" +
+                                                      std::to_string(impl->options.port) + ": " + ec.message());
+  }
+  impl->port = impl->acceptor.local_endpoint().port();
+  impl->do_accept();
+  return std::unique_ptr<Server>(new Server(std::move(impl)));
+}
+
+Server::~Server() { stop(); }
+
+std::uint16_t Server::port() const { return impl_->port; }
+
+std::string Server::url() const {
+  const auto address = impl_->acceptor.local_endpoint().address();
+  const std::string host = address.is_v6() ? "[" + address.to_string() + "]" : address.to_string();
+  return "http://" + host + ":" + std::to_string(impl_->port);
+}
+
+void Server::stop() {
+  asio::post(impl_->acceptor.get_executor(), [impl = impl_] {
+    beast::error_code ignored;
+    impl->acceptor.close(ignored);
+  });
+}
+
+}  // namespace fluocast::net

@@ -1,0 +1,18 @@
+find_package(Boost 1.81 REQUIRED CONFIG)
+
+add_library(fluocast_session
+  client.cpp
+  log.cpp
+  scene_codec.cpp
+  session.cpp
+  session_registry.cpp
+  tokens.cpp
+  wire_format.cpp)
+add_library(fluocast::session ALIAS fluocast_session)
+target_compile_features(fluocast_session PUBLIC cxx_std_20)
+# RenderThread is an interface (tests substitute a fake); render/ also gives the default scene.
+# Asio comes header-only from Boost.
+target_link_libraries(fluocast_session
+  PUBLIC fluocast::core fluocast::render fluocast::protocol fluocast::stream Boost::headers Threads::Threads
+  PRIVATE fluocast::warnings)
+target_compile_definitions(fluocast_session PUBLIC BOOST_ASIO_NO_DEPRECATED)

@@ -1,0 +1,183 @@
+#include "session/scene_codec.hpp"
+
+#include "core/volume.hpp"
+
+namespace fluocast::session {
+
+namespace v1 = fluocast::v1;
+
+namespace {
+
+glm::vec3 color_from_proto(const v1::Color& c) { return {c.r(), c.g(), c.b()}; }
+
+void color_to_proto(const glm::vec3& c, v1::Color* out) {
+  out->set_r(c.r);
+  out->set_g(c.g);
+  out->set_b(c.b);
+}
+
+}  // namespace
+
+core::Result<core::Camera> camera_from_proto(const v1::Camera& m, const core::Camera& current) {
+  core::Camera camera = current;
+  camera.target = {m.target().x(), m.target().y(), m.target().z()};
+  camera.orientation = glm::dquat(m.orientation().w(), m.orientation().x(), m.orientation().y(), m.orientation().z());
+  camera.distance = m.distance();
+  camera.fov_y_deg = m.fov_y_deg();
+  camera.ortho_height_um = m.ortho_height_um();
+  switch (m.projection()) {
+    case v1::PROJECTION_ORTHOGRAPHIC: camera.projection = core::Projection::kOrthographic; break;
+    case v1::PROJECTION_PERSPECTIVE: camera.projection = core::Projection::kPerspective; break;
+    case v1::PROJECTION_UNSPECIFIED: break;
+    default: return core::make_error(core::ErrorCode::kInvalidArgument, "camera projection is unknown");
+  }
+  if (auto status = core::validate(camera); !status) return status.error();
+  // Re-normalize within the accepted tolerance so rounding in clients never accumulates.
+  camera.orientation = glm::normalize(camera.orientation);
+  return camera;
+}
+
+void camera_to_proto(const core::Camera& c, std::uint32_t view_id, v1::Camera* out) {
+  out->set_view_id(view_id);
+  auto* t = out->mutable_target();
+  t->set_x(c.target.x);
+  t->set_y(c.target.y);
+  t->set_z(c.target.z);
+  auto* q = out->mutable_orientation();
+  q->set_w(c.orientation.w);
+  q->set_x(c.orientation.x);
+  q->set_y(c.orientation.y);
+  q->set_z(c.orientation.z);
+  out->set_distance(c.distance);
+  out->set_fov_y_deg(c.fov_y_deg);
+  out->set_ortho_height_um(c.ortho_height_um);
+  out->set_projection(c.projection == core::Projection::kPerspective ? v1::PROJECTION_PERSPECTIVE
+                                                                     : v1::PROJECTION_ORTHOGRAPHIC);
+}
+
+core::Result<core::ChannelParams> channel_params_from_proto(const v1::ChannelParams& m) {
+  core::ChannelParams p;
+  p.visible = m.visible();
+  p.color = color_from_proto(m.color());
+  p.invert = m.invert();
+  p.low_threshold = m.low_threshold();
+  p.high_threshold = m.high_threshold();
+  p.soft_threshold = m.soft_threshold();
+  p.boundary_low = m.boundary_low();
+  p.boundary_high = m.boundary_high();
+  p.boundary_max = m.boundary_max();
+  p.offset_low = m.offset_low();
+  p.offset_high = m.offset_high();
+  p.gamma = m.gamma();
+  p.alpha_power = m.alpha_power();
+  p.luminance = m.luminance();
+  p.alpha = m.alpha();
+  p.shading = m.shading();
+  p.shading_strength = m.shading_strength();
+  p.shininess = m.shininess();
+  if (auto status = core::validate(p); !status) return status.error();
+  return p;
+}
+
+void channel_params_to_proto(const core::ChannelParams& p, v1::ChannelParams* out) {
+  out->set_visible(p.visible);
+  color_to_proto(p.color, out->mutable_color());
+  out->set_invert(p.invert);
+  out->set_low_threshold(p.low_threshold);
+  out->set_high_threshold(p.high_threshold);
+  out->set_soft_threshold(p.soft_threshold);
+  out->set_boundary_low(p.boundary_low);
+  out->set_boundary_high(p.boundary_high);
+  out->set_boundary_max(p.boundary_max);
+  out->set_offset_low(p.offset_low);
+  out->set_offset_high(p.offset_high);
+  out->set_gamma(p.gamma);
+  out->set_alpha_power(p.alpha_power);
+  out->set_luminance(p.luminance);
+  out->set_alpha(p.alpha);
+  out->set_shading(p.shading);
+  out->set_shading_strength(p.shading_strength);
+  out->set_shininess(p.shininess);
+}
+
+core::Result<core::ViewParams> view_params_from_proto(const v1::ViewParams& m, const core::ViewParams& current) {
+  core::ViewParams v = current;
+  switch (m.mode()) {
+    case v1::RENDER_MODE_DVR: v.mode = core::RenderMode::kDvr; break;
+    case v1::RENDER_MODE_MIP: v.mode = core::RenderMode::kMip; break;
+    case v1::RENDER_MODE_UNSPECIFIED: break;
+    default: return core::make_error(core::ErrorCode::kInvalidArgument, "view mode is unknown");
+  }
+  v.sample_distance_voxels = m.sample_distance_voxels();
+  v.background = color_from_proto(m.background());
+  v.depth_cue = m.depth_cue();
+  auto camera = camera_from_proto(m.camera(), current.camera);
+  if (!camera) return camera.error();
+  v.camera = *camera;
+  if (auto status = core::validate(v); !status) return status.error();
+  return v;
+}
+
+void view_params_to_proto(const core::ViewParams& v, std::uint32_t view_id, v1::ViewParams* out) {
+  out->set_view_id(view_id);
+  out->set_mode(v.mode == core::RenderMode::kMip ? v1::RENDER_MODE_MIP : v1::RENDER_MODE_DVR);
+  out->set_sample_distance_voxels(v.sample_distance_voxels);
+  color_to_proto(v.background, out->mutable_background());
+  out->set_depth_cue(v.depth_cue);
+  camera_to_proto(v.camera, view_id, out->mutable_camera());
+}
+
+void scene_to_proto(const core::Scene& scene, const std::string& dataset_name, v1::Scene* out) {
+  out->set_revision(scene.revision);
+  out->set_dataset(dataset_name);
+  out->set_timepoint(static_cast<std::uint32_t>(scene.timepoint));
+  out->clear_channels();
+  for (const auto& channel : scene.channels) channel_params_to_proto(channel, out->add_channels());
+  view_params_to_proto(scene.view, 0, out->mutable_view());
+}
+
+core::Result<core::Scene> scene_from_proto(const v1::Scene& m, int channel_count) {
+  if (m.channels_size() != channel_count) {
+    return core::make_error(core::ErrorCode::kInvalidArgument,
+                            "scene has " + std::to_string(m.channels_size()) + " channels, dataset has " +
+                                std::to_string(channel_count));
+  }
+  core::Scene scene;
+  scene.revision = m.revision();
+  scene.timepoint = static_cast<int>(m.timepoint());
+  for (const auto& channel : m.channels()) {
+    auto params = channel_params_from_proto(channel);
+    if (!params) return params.error();
+    scene.channels.push_back(*params);
+  }
+  auto view = view_params_from_proto(m.view(), core::ViewParams{});
+  if (!view) return view.error();
+  scene.view = *view;
+  return scene;
+}
+
+void dataset_info_to_proto(const core::DatasetInfo& info, v1::DatasetInfo* out) {
+  out->set_name(info.name);
+  out->set_format(info.format);
+  out->set_size_x(static_cast<std::uint32_t>(info.dims.x));
+  out->set_size_y(static_cast<std::uint32_t>(info.dims.y));
+  out->set_size_z(static_cast<std::uint32_t>(info.dims.z));
+  out->set_channel_count(static_cast<std::uint32_t>(info.channel_count));
+  out->set_timepoint_count(static_cast<std::uint32_t>(info.timepoint_count));
+  out->set_dtype(core::data_type_name(info.type));
+  out->set_significant_bits(static_cast<std::uint32_t>(info.significant_bits));
+  auto* voxel = out->mutable_voxel_size_um();
+  voxel->set_x(info.voxel_size_um.x);
+  voxel->set_y(info.voxel_size_um.y);
+  voxel->set_z(info.voxel_size_um.z);
+  out->set_voxel_size_from_file(info.voxel_size_from_file);
+  for (const auto& channel : info.channels) {
+    auto* c = out->add_channels();
+    c->set_name(channel.name);
+    c->set_excitation_nm(channel.excitation_nm.value_or(0.0));
+    c->set_emission_nm(channel.emission_nm.value_or(0.0));
+    color_to_proto(channel.color, c->mutable_color());
+  }
+}
+
+}  // namespace fluocast::session

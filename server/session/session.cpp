@@ -1,0 +1,566 @@
+#include "session/session.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <utility>
+
+#include <boost/asio/post.hpp>
+
+#include "render/default_scene.hpp"
+#include "session/log.hpp"
+#include "session/scene_codec.hpp"
+#include "session/tokens.hpp"
+
+namespace fluocast::session {
+
+namespace v1 = fluocast::v1;
+namespace asio = boost::asio;
+
+namespace {
+
+constexpr std::uint32_t kViewId = 0;  // one view per session for now
+constexpr auto kEncodeRetryDelay = std::chrono::milliseconds(5);
+constexpr auto kRenderRetryDelay = std::chrono::milliseconds(10);
+
+core::Error invalid(std::string message) {
+  return core::make_error(core::ErrorCode::kInvalidArgument, std::move(message));
+}
+
+core::Scene initial_scene(const SessionDataset& dataset, int width, int height) {
+  core::Scene scene = render::make_default_scene(dataset.dataset->info(), static_cast<double>(width) / height);
+  scene.revision = 1;
+  return scene;
+}
+
+v1::QualityTier tier_to_proto(stream::QualityTier tier) {
+  return tier == stream::QualityTier::kInteractive ? v1::QUALITY_TIER_INTERACTIVE : v1::QUALITY_TIER_STILL;
+}
+
+bool same_camera(const core::Camera& a, const core::Camera& b) {
+  return a.target == b.target && a.orientation == b.orientation && a.distance == b.distance &&
+         a.fov_y_deg == b.fov_y_deg && a.ortho_height_um == b.ortho_height_um && a.projection == b.projection;
+}
+
+bool same_channel(const core::ChannelParams& a, const core::ChannelParams& b) {
+  return a.visible == b.visible && a.color == b.color && a.invert == b.invert && a.low_threshold == b.low_threshold &&
+         a.high_threshold == b.high_threshold && a.soft_threshold == b.soft_threshold &&
+         a.boundary_low == b.boundary_low && a.boundary_high == b.boundary_high && a.boundary_max == b.boundary_max &&
+         a.offset_low == b.offset_low && a.offset_high == b.offset_high && a.gamma == b.gamma &&
+         a.alpha_power == b.alpha_power && a.luminance == b.luminance && a.alpha == b.alpha &&
+         a.shading == b.shading && a.shading_strength == b.shading_strength && a.shininess == b.shininess;
+}
+
+bool same_view(const core::ViewParams& a, const core::ViewParams& b) {
+  return a.mode == b.mode && a.sample_distance_voxels == b.sample_distance_voxels && a.background == b.background &&
+         a.depth_cue == b.depth_cue && same_camera(a.camera, b.camera);
+}
+
+}  // namespace
+
+const char* role_name(Role role) {
+  switch (role) {
+    case Role::kOwner: return "owner";
+    case Role::kController: return "controller";
+    case Role::kViewer: return "viewer";
+  }
+  return "viewer";
+}
+
+v1::Role role_to_proto(Role role) {
+  switch (role) {
+    case Role::kOwner: return v1::ROLE_OWNER;
+    case Role::kController: return v1::ROLE_CONTROLLER;
+    case Role::kViewer: return v1::ROLE_VIEWER;
+  }
+  return v1::ROLE_VIEWER;
+}
+
+// ---- InputMarks ----
+
+void Session::InputMarks::push(InputMark mark) {
+  if (size_ == kCapacity) {
+    // Merge the two oldest marks: the frame that would have reflected the older one now reports
+    // the one before it, a slight under-report only when a client floods inputs.
+    const std::size_t second = (head_ + 1) % kCapacity;
+    marks_[second].version = std::max(marks_[second].version, marks_[head_].version);
+    head_ = second;
+    --size_;
+  }
+  marks_[(head_ + size_) % kCapacity] = mark;
+  ++size_;
+}
+
+std::uint64_t Session::InputMarks::reflected_by(std::uint64_t version, std::uint64_t fallback) {
+  std::uint64_t seq = fallback;
+  while (size_ > 0 && marks_[head_].version <= version) {
+    seq = marks_[head_].seq;
+    head_ = (head_ + 1) % kCapacity;
+    --size_;
+  }
+  return seq;
+}
+
+// ---- construction ----
+
+std::shared_ptr<Session> Session::create(std::string id, SessionTokens tokens, std::uint64_t render_key,
+                                         SessionDataset dataset, Executor executor, SessionServices services,
+                                         SessionOptions options) {
+  return std::shared_ptr<Session>(new Session(std::move(id), std::move(tokens), render_key, std::move(dataset),
+                                              std::move(executor), std::move(services), std::move(options)));
+}
+
+Session::Session(std::string id, SessionTokens tokens, std::uint64_t render_key, SessionDataset dataset,
+                 Executor executor, SessionServices services, SessionOptions options)
+    : id_(std::move(id)),
+      tokens_(std::move(tokens)),
+      render_key_(render_key),
+      dataset_(std::move(dataset)),
+      strand_(asio::make_strand(executor)),
+      services_(std::move(services)),
+      options_(std::move(options)),
+      resolution_(options_.quality.min_scale),
+      width_(options_.default_width),
+      height_(options_.default_height),
+      still_timer_(strand_),
+      encode_retry_timer_(strand_),
+      render_retry_timer_(strand_) {
+  scene_ = initial_scene(dataset_, width_, height_);
+  tier_ = stream::QualityTier::kStill;
+}
+
+Session::~Session() = default;
+
+std::optional<Role> Session::role_for_token(std::string_view token) const {
+  // Compare against every role so the time taken does not reveal which (if any) matched.
+  const bool owner = tokens_equal(token, tokens_.owner);
+  const bool controller = tokens_equal(token, tokens_.controller);
+  const bool viewer = tokens_equal(token, tokens_.viewer);
+  if (token.empty()) return std::nullopt;
+  if (owner) return Role::kOwner;
+  if (controller) return Role::kController;
+  if (viewer) return Role::kViewer;
+  return std::nullopt;
+}
+
+void Session::join(JoinRequest request) {
+  asio::post(strand_, [self = shared_from_this(), request = std::move(request)]() mutable {
+    self->do_join(std::move(request));
+  });
+}
+
+void Session::leave(ClientId id) {
+  asio::post(strand_, [self = shared_from_this(), id] { self->do_leave(id); });
+}
+
+void Session::handle(ClientId id, v1::ClientMessage message) {
+  asio::post(strand_, [self = shared_from_this(), id, message = std::move(message)]() mutable {
+    self->do_handle(id, std::move(message));
+  });
+}
+
+void Session::close() {
+  asio::post(strand_, [self = shared_from_this()] { self->do_close(); });
+}
+
+SessionStats Session::stats() const {
+  SessionStats s;
+  s.renders_submitted = renders_submitted_.load();
+  s.frames_encoded = frames_encoded_.load();
+  s.frames_sent = frames_sent_.load();
+  s.duplicate_frames = duplicate_frames_.load();
+  s.frames_superseded = frames_superseded_.load();
+  s.clients = client_count_.load();
+  return s;
+}
+
+// ---- strand: clients ----
+
+Session::ClientState* Session::find_client(ClientId id) {
+  for (auto& client : clients_) {
+    if (client.id == id) return &client;
+  }
+  return nullptr;
+}
+
+void Session::send_control(ClientState& client, OutboundMessage message) { client.sink->send(std::move(message)); }
+
+void Session::send_error(ClientState& client, core::Error error, std::uint64_t request_seq) {
+  send_control(client, error_message(error, request_seq));
+}
+
+void Session::do_join(JoinRequest request) {
+  if (closed_) {
+    request.sink->send(error_message(core::make_error(core::ErrorCode::kNotFound, "session closed"), request.hello_seq));
+    return;
+  }
+  if (clients_.size() >= options_.max_clients) {
+    request.sink->send(error_message(
+        core::make_error(core::ErrorCode::kResourceExhausted, "session has too many clients"), request.hello_seq));
+    return;
+  }
+  ClientState& client = clients_.emplace_back();
+  client.id = request.id;
+  client.sink = std::move(request.sink);
+  client.role = request.role;
+  client.name = std::move(request.name);
+  client_count_.store(clients_.size());
+
+  v1::ServerMessage welcome_message;
+  auto* welcome = welcome_message.mutable_welcome();
+  welcome->set_session_id(id_);
+  welcome->set_token(request.token);
+  welcome->set_role(role_to_proto(client.role));
+  welcome->set_server_version(services_.server_version);
+  if (services_.renderer != nullptr) {
+    const auto& gpu = services_.renderer->gpu_info();
+    welcome->set_renderer(gpu.vendor + " / " + gpu.renderer);
+  }
+  dataset_info_to_proto(dataset_.dataset->info(), welcome->mutable_dataset());
+  scene_to_proto(scene_, dataset_.name, welcome->mutable_scene());
+  welcome->set_protocol_version(1);
+  send_control(client, control_message(welcome_message));
+  log(LogLevel::kInfo, "session", "client joined",
+      {{"session", id_}, {"client", std::to_string(client.id)}, {"role", role_name(client.role)}, {"name", client.name}});
+
+  const ClientId id = client.id;
+  if (request.viewport) {
+    v1::Viewport viewport;
+    viewport.set_view_id(kViewId);
+    viewport.set_width(request.viewport->first);
+    viewport.set_height(request.viewport->second);
+    apply_viewport(client, request.hello_seq, viewport);
+  }
+  // A late joiner sees the current picture at once; `client` may have moved, so look it up again.
+  if (ClientState* joined = find_client(id); joined != nullptr && last_frame_) {
+    send_frame(*joined, *last_frame_, 0);
+  }
+  request_render();
+}
+
+void Session::do_leave(ClientId id) {
+  auto it = std::find_if(clients_.begin(), clients_.end(), [&](const ClientState& c) { return c.id == id; });
+  if (it == clients_.end()) return;
+  log(LogLevel::kInfo, "session", "client left", {{"session", id_}, {"client", std::to_string(id)}});
+  const bool had_viewport = it->viewport.has_value();
+  clients_.erase(it);
+  client_count_.store(clients_.size());
+  if (had_viewport) update_render_size();
+}
+
+void Session::do_close() {
+  if (closed_) return;
+  closed_ = true;
+  still_timer_.cancel();
+  encode_retry_timer_.cancel();
+  render_retry_timer_.cancel();
+  if (services_.renderer != nullptr) services_.renderer->forget(render_key_);
+  for (auto& client : clients_) client.sink->close();
+  clients_.clear();
+  client_count_.store(0);
+  pending_encode_.reset();
+}
+
+void Session::do_handle(ClientId id, v1::ClientMessage message) {
+  ClientState* client = find_client(id);
+  if (client == nullptr || closed_) return;
+  const std::uint64_t seq = message.seq();
+  switch (message.msg_case()) {
+    case v1::ClientMessage::kCamera: apply_camera(*client, seq, message.camera()); break;
+    case v1::ClientMessage::kSetChannelParams: apply_channel_params(*client, seq, message.set_channel_params()); break;
+    case v1::ClientMessage::kSetViewParams: apply_view_params(*client, seq, message.set_view_params()); break;
+    case v1::ClientMessage::kViewport: apply_viewport(*client, seq, message.viewport()); break;
+    case v1::ClientMessage::kFrameAck: acknowledge(*client, message.frame_ack()); break;
+    case v1::ClientMessage::kPing: {
+      v1::ServerMessage pong;
+      pong.mutable_pong()->set_client_time_ms(message.ping().client_time_ms());
+      send_control(*client, control_message(pong));
+      break;
+    }
+    case v1::ClientMessage::kHello: send_error(*client, invalid("already joined a session"), seq); break;
+    case v1::ClientMessage::MSG_NOT_SET: send_error(*client, invalid("message has no content"), seq); break;
+  }
+}
+
+// ---- strand: scene changes ----
+
+void Session::apply_camera(ClientState& client, std::uint64_t seq, const v1::Camera& message) {
+  if (!may_change_scene(client.role)) {
+    return send_error(client, core::make_error(core::ErrorCode::kPermissionDenied, "viewers cannot move the camera"), seq);
+  }
+  if (message.view_id() != kViewId) {
+    return send_error(client, core::make_error(core::ErrorCode::kNotFound, "no such view"), seq);
+  }
+  auto camera = camera_from_proto(message, scene_.view.camera);
+  if (!camera) return send_error(client, camera.error(), seq);
+  if (same_camera(*camera, scene_.view.camera)) return;
+  scene_.view.camera = *camera;
+  note_change(&client, seq, true);
+}
+
+void Session::apply_channel_params(ClientState& client, std::uint64_t seq, const v1::SetChannelParams& set) {
+  if (!may_change_scene(client.role)) {
+    return send_error(client, core::make_error(core::ErrorCode::kPermissionDenied, "viewers cannot change channels"), seq);
+  }
+  if (set.channel_index() >= scene_.channels.size()) {
+    return send_error(client, core::make_error(core::ErrorCode::kNotFound, "no such channel"), seq);
+  }
+  auto params = channel_params_from_proto(set.params());
+  if (!params) return send_error(client, params.error(), seq);
+  auto& channel = scene_.channels[set.channel_index()];
+  if (same_channel(*params, channel)) return;
+  channel = *params;
+  note_change(&client, seq, true);
+}
+
+void Session::apply_view_params(ClientState& client, std::uint64_t seq, const v1::SetViewParams& set) {
+  if (!may_change_scene(client.role)) {
+    return send_error(client, core::make_error(core::ErrorCode::kPermissionDenied, "viewers cannot change the view"), seq);
+  }
+  if (set.params().view_id() != kViewId) {
+    return send_error(client, core::make_error(core::ErrorCode::kNotFound, "no such view"), seq);
+  }
+  auto view = view_params_from_proto(set.params(), scene_.view);
+  if (!view) return send_error(client, view.error(), seq);
+  if (same_view(*view, scene_.view)) return;
+  scene_.view = *view;
+  note_change(&client, seq, true);
+}
+
+void Session::apply_viewport(ClientState& client, std::uint64_t seq, const v1::Viewport& viewport) {
+  if (viewport.view_id() != kViewId) {
+    return send_error(client, core::make_error(core::ErrorCode::kNotFound, "no such view"), seq);
+  }
+  const auto max = static_cast<std::uint32_t>(options_.max_viewport);
+  if (viewport.width() == 0 || viewport.height() == 0 || viewport.width() > max || viewport.height() > max) {
+    return send_error(client, invalid("viewport must be between 1 and " + std::to_string(max) + " pixels per side"), seq);
+  }
+  client.viewport = std::pair<int, int>(static_cast<int>(viewport.width()), static_cast<int>(viewport.height()));
+  client.viewport_order = ++viewport_counter_;
+  const int old_width = width_;
+  const int old_height = height_;
+  update_render_size();
+  if (width_ != old_width || height_ != old_height) {
+    // The image changes but the scene does not: a new version, no new revision.
+    version_++;
+    client.unreflected.push({version_, seq});
+    if (options_.quality.tier_switching) {
+      tier_ = stream::QualityTier::kInteractive;
+      arm_still_timer();
+    }
+    request_render();
+  }
+}
+
+void Session::update_render_size() {
+  // The newest viewport of a client that may steer the view wins; viewers' sizes count only when
+  // nobody else has one (a viewer's small window must not shrink everyone's picture).
+  const ClientState* chosen = nullptr;
+  for (const auto& c : clients_) {
+    if (!c.viewport) continue;
+    if (chosen == nullptr) {
+      chosen = &c;
+      continue;
+    }
+    const bool c_steers = may_change_scene(c.role);
+    const bool chosen_steers = may_change_scene(chosen->role);
+    if ((c_steers && !chosen_steers) || (c_steers == chosen_steers && c.viewport_order > chosen->viewport_order)) {
+      chosen = &c;
+    }
+  }
+  if (chosen == nullptr) return;
+  double w = chosen->viewport->first;
+  double h = chosen->viewport->second;
+  const double cap = options_.max_render_size;
+  const double shrink = std::min({1.0, cap / w, cap / h});
+  width_ = std::max(1, static_cast<int>(std::lround(w * shrink)));
+  height_ = std::max(1, static_cast<int>(std::lround(h * shrink)));
+}
+
+void Session::note_change(ClientState* client, std::uint64_t seq, bool is_input) {
+  scene_.revision++;
+  version_++;
+  if (client != nullptr) client->unreflected.push({version_, seq});
+  if (is_input && options_.quality.tier_switching) {
+    tier_ = stream::QualityTier::kInteractive;
+    arm_still_timer();
+  }
+  broadcast_scene_state(client != nullptr ? client->id : 0);
+  request_render();
+}
+
+void Session::broadcast_scene_state(ClientId except) {
+  if (clients_.size() < 2) return;
+  v1::ServerMessage message;
+  scene_to_proto(scene_, dataset_.name, message.mutable_scene_state()->mutable_scene());
+  const OutboundMessage state = control_message(message);
+  for (auto& client : clients_) {
+    if (client.id != except) send_control(client, state);
+  }
+}
+
+void Session::arm_still_timer() {
+  still_timer_.expires_after(options_.quality.still_delay);
+  still_timer_.async_wait([weak = weak_from_this()](const boost::system::error_code& ec) {
+    if (ec) return;  // re-armed by newer input, or the session closed
+    auto self = weak.lock();
+    if (!self || self->closed_ || self->tier_ == stream::QualityTier::kStill) return;
+    self->tier_ = stream::QualityTier::kStill;
+    self->version_++;
+    self->request_render();
+  });
+}
+
+void Session::acknowledge(ClientState& client, const v1::FrameAck& ack) {
+  if (ack.view_id() != kViewId) return;
+  // Acks are cumulative: a frame replaced in a transport queue is never acked by itself.
+  int kept = 0;
+  for (int i = 0; i < client.in_flight_count; ++i) {
+    if (client.in_flight[i] > ack.seq()) client.in_flight[kept++] = client.in_flight[i];
+  }
+  client.in_flight_count = kept;
+  if (client.pending && client.in_flight_count < options_.max_unacked_frames) {
+    FrameParts frame = std::move(*client.pending);
+    client.pending.reset();
+    send_frame(client, frame, client.pending_input_seq);
+  }
+}
+
+// ---- strand: render -> encode -> fan-out ----
+
+void Session::request_render() {
+  if (closed_ || clients_.empty() || render_in_flight_ || rendered_version_ == version_) return;
+  if (services_.renderer == nullptr || !dataset_.timepoint) return;
+  RenderMeta meta;
+  meta.version = version_;
+  meta.scene_revision = scene_.revision;
+  meta.tier = tier_;
+  meta.scale = tier_ == stream::QualityTier::kInteractive ? resolution_.scale() : 1.0;
+
+  render::RenderJob job;
+  job.timepoint = dataset_.timepoint;
+  job.scene = scene_;
+  job.width = std::max(1, static_cast<int>(std::lround(width_ * meta.scale)));
+  job.height = std::max(1, static_cast<int>(std::lround(height_ * meta.scale)));
+  job.on_done = [weak = weak_from_this(), meta](core::Result<std::shared_ptr<const render::RenderedImage>> result) {
+    auto self = weak.lock();
+    if (!self) return;
+    asio::post(self->strand_, [self, meta, result = std::move(result)]() mutable {
+      self->on_rendered(meta, std::move(result));
+    });
+  };
+  render_in_flight_ = true;
+  rendered_version_ = version_;
+  renders_submitted_++;
+  services_.renderer->submit(render_key_, std::move(job));
+}
+
+void Session::on_rendered(RenderMeta meta, core::Result<std::shared_ptr<const render::RenderedImage>> result) {
+  render_in_flight_ = false;
+  if (closed_) return;
+  if (!result && result.error().code == core::ErrorCode::kResourceExhausted) {
+    // The render queue is full (many busy sessions): try again shortly with the newest state.
+    rendered_version_ = 0;
+    render_retry_timer_.expires_after(kRenderRetryDelay);
+    render_retry_timer_.async_wait([weak = weak_from_this()](const boost::system::error_code& ec) {
+      if (ec) return;
+      if (auto self = weak.lock()) self->request_render();
+    });
+    return;
+  }
+  if (!result) {
+    log(LogLevel::kError, "session", "render failed", {{"session", id_}, {"detail", result.error().message}});
+    for (auto& client : clients_) {
+      send_error(client, core::make_error(core::ErrorCode::kGpu, "rendering failed"), 0);
+    }
+  } else {
+    pending_encode_ = PendingEncode{std::move(*result), meta};  // latest wins
+    try_encode();
+  }
+  request_render();
+}
+
+void Session::try_encode() {
+  if (closed_ || encode_in_flight_ || !pending_encode_ || services_.encoders == nullptr) return;
+  const PendingEncode& pending = *pending_encode_;
+  stream::EncodeTask task;
+  task.image = stream::ImageView{pending.image->width, pending.image->height, pending.image->bottom_up,
+                                 pending.image->rgba};
+  task.params = pending.meta.tier == stream::QualityTier::kInteractive ? options_.quality.interactive
+                                                                        : options_.quality.still;
+  task.keepalive = pending.image;
+  task.on_done = [weak = weak_from_this(), meta = pending.meta, image = pending.image](
+                     core::Result<stream::EncodedFrame> result) mutable {
+    auto self = weak.lock();
+    if (!self) return;
+    asio::post(self->strand_, [self, meta, image = std::move(image), result = std::move(result)]() mutable {
+      self->on_encoded(meta, std::move(image), std::move(result));
+    });
+  };
+  if (!services_.encoders->try_submit(std::move(task))) {
+    // The shared pool is full (other sessions are busy): retry shortly, keeping the newest image.
+    encode_retry_timer_.expires_after(kEncodeRetryDelay);
+    encode_retry_timer_.async_wait([weak = weak_from_this()](const boost::system::error_code& ec) {
+      if (ec) return;
+      if (auto self = weak.lock()) self->try_encode();
+    });
+    return;
+  }
+  encode_in_flight_ = true;
+  pending_encode_.reset();
+}
+
+void Session::on_encoded(RenderMeta meta, std::shared_ptr<const render::RenderedImage> image,
+                         core::Result<stream::EncodedFrame> result) {
+  encode_in_flight_ = false;
+  if (closed_) return;
+  if (!result) {
+    log(LogLevel::kError, "session", "encode failed", {{"session", id_}, {"detail", result.error().message}});
+  } else if (meta.version > fanned_version_) {
+    frames_encoded_++;
+    const double frame_ms = image->render_ms + result->encode_ms;
+    if (meta.tier == stream::QualityTier::kInteractive) {
+      resolution_.record(frame_ms, meta.scale, options_.quality.frame_budget_ms);
+    }
+    fanned_version_ = meta.version;
+    if (dedup_.is_duplicate(result->jpeg)) {
+      duplicate_frames_++;
+    } else {
+      FrameMeta frame;
+      frame.view_id = kViewId;
+      frame.seq = ++frame_seq_;
+      frame.scene_revision = meta.scene_revision;
+      frame.tier = tier_to_proto(meta.tier);
+      frame.width = static_cast<std::uint32_t>(result->width);
+      frame.height = static_cast<std::uint32_t>(result->height);
+      frame.render_ms = static_cast<float>(image->render_ms);
+      frame.encode_ms = static_cast<float>(result->encode_ms);
+      frame.jpeg_quality = static_cast<std::uint32_t>(result->quality);
+      last_frame_ = make_frame_parts(frame, result->jpeg);
+      fan_out(*last_frame_);
+    }
+  }
+  try_encode();
+}
+
+void Session::fan_out(const FrameParts& frame) {
+  for (auto& client : clients_) {
+    client.reflected_seq = client.unreflected.reflected_by(fanned_version_, client.reflected_seq);
+    if (client.in_flight_count < options_.max_unacked_frames) {
+      send_frame(client, frame, client.reflected_seq);
+    } else {
+      if (client.pending) frames_superseded_++;
+      client.pending = frame;
+      client.pending_input_seq = client.reflected_seq;
+    }
+  }
+}
+
+void Session::send_frame(ClientState& client, const FrameParts& frame, std::uint64_t input_seq) {
+  if (client.in_flight_count < static_cast<int>(client.in_flight.size())) {
+    client.in_flight[client.in_flight_count++] = frame.meta.seq;
+  }
+  frames_sent_++;
+  client.sink->send(frame_message(frame, input_seq));
+}
+
+}  // namespace fluocast::session

@@ -1,0 +1,233 @@
+#pragma once
+// One shared viewing session: a Scene, its clients and their roles, and the frame loop
+// (DESIGN.md "Frame flow"). Every public method posts onto the session's strand, so scene state
+// needs no lock; the render thread and the encoder pool hand results back by posting too.
+//
+// Frame loop, per session:
+//   input (camera / params / viewport) -> validate -> apply -> version++ -> request_render()
+//   request_render: at most one render in flight; it always draws the newest state, so camera
+//     messages that arrive meanwhile coalesce (latest wins).
+//   render done -> at most one encode in flight (+ one pending, latest wins) on the EncoderPool
+//   encode done -> identical bytes are dropped -> fan out: each client has at most
+//     `max_unacked_frames` in flight; beyond that it keeps only the newest frame, sent on ack.
+//   Tiers: input switches to the interactive tier (resolution scaled to the frame budget); after
+//     `still_delay` without input the still tier renders at full size and high quality.
+#include <array>
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <boost/asio/any_io_executor.hpp>
+#include <boost/asio/steady_timer.hpp>
+#include <boost/asio/strand.hpp>
+
+#include "core/dataset.hpp"
+#include "core/scene.hpp"
+#include "fluocast/v1/fluocast.pb.h"
+#include "render/render_thread.hpp"
+#include "session/outbound_message.hpp"
+#include "session/wire_format.hpp"
+#include "stream/encoder_pool.hpp"
+#include "stream/frame_deduplicator.hpp"
+#include "stream/quality_controller.hpp"
+
+namespace fluocast::session {
+
+using ClientId = std::uint64_t;
+
+enum class Role : std::uint8_t { kOwner, kController, kViewer };
+const char* role_name(Role role);
+fluocast::v1::Role role_to_proto(Role role);
+inline bool may_change_scene(Role role) { return role != Role::kViewer; }
+
+struct SessionTokens {
+  std::string owner;
+  std::string controller;
+  std::string viewer;
+};
+
+struct SessionOptions {
+  int max_unacked_frames = 2;
+  int max_render_size = 4096;  // larger viewports are scaled down (aspect kept)
+  int max_viewport = 16384;    // larger declared sizes are rejected as invalid
+  int default_width = 512;
+  int default_height = 512;
+  std::size_t max_clients = 64;
+  stream::QualitySettings quality;
+};
+
+// What every session borrows from the process; both must outlive the sessions.
+struct SessionServices {
+  render::RenderThread* renderer = nullptr;
+  stream::EncoderPool* encoders = nullptr;
+  std::string server_version;
+};
+
+struct SessionDataset {
+  std::shared_ptr<core::Dataset> dataset;
+  std::string name;  // "demo" or the data-root-relative path shown to clients
+  std::shared_ptr<const core::Timepoint> timepoint;
+};
+
+struct JoinRequest {
+  ClientId id = 0;
+  std::shared_ptr<ClientSink> sink;
+  Role role = Role::kViewer;
+  std::string token;  // echoed in Welcome so the client can build its share URL
+  std::string name;
+  std::optional<std::pair<std::uint32_t, std::uint32_t>> viewport;
+  std::uint64_t hello_seq = 0;
+};
+
+struct SessionStats {
+  std::uint64_t renders_submitted = 0;
+  std::uint64_t frames_encoded = 0;
+  std::uint64_t frames_sent = 0;
+  std::uint64_t duplicate_frames = 0;
+  std::uint64_t frames_superseded = 0;  // replaced for a client whose ack window was full
+  std::size_t clients = 0;
+};
+
+class Session : public std::enable_shared_from_this<Session> {
+ public:
+  using Executor = boost::asio::any_io_executor;
+
+  static std::shared_ptr<Session> create(std::string id, SessionTokens tokens, std::uint64_t render_key,
+                                         SessionDataset dataset, Executor executor, SessionServices services,
+                                         SessionOptions options);
+  ~Session();
+  Session(const Session&) = delete;
+  Session& operator=(const Session&) = delete;
+
+  const std::string& id() const { return id_; }
+  const SessionTokens& tokens() const { return tokens_; }
+  // The role a token grants in this session (constant-time compares), or nothing.
+  std::optional<Role> role_for_token(std::string_view token) const;
+
+  void join(JoinRequest request);
+  void leave(ClientId id);
+  // Any ClientMessage except Hello (the Client handles that before joining).
+  void handle(ClientId id, fluocast::v1::ClientMessage message);
+  // Stops rendering and timers; clients are dropped. Idempotent.
+  void close();
+
+  SessionStats stats() const;
+
+ private:
+  struct InputMark {
+    std::uint64_t version = 0;
+    std::uint64_t seq = 0;
+  };
+  // Inputs of one client not yet reflected by a fanned-out frame (bounded; oldest merge).
+  class InputMarks {
+   public:
+    void push(InputMark mark);
+    // Pops every mark with version <= `version`; returns the newest popped seq or `fallback`.
+    std::uint64_t reflected_by(std::uint64_t version, std::uint64_t fallback);
+
+   private:
+    static constexpr std::size_t kCapacity = 32;
+    std::array<InputMark, kCapacity> marks_{};
+    std::size_t head_ = 0;
+    std::size_t size_ = 0;
+  };
+  struct ClientState {
+    ClientId id = 0;
+    std::shared_ptr<ClientSink> sink;
+    Role role = Role::kViewer;
+    std::string name;
+    std::array<std::uint64_t, 8> in_flight{};  // frame seqs sent and not yet acknowledged
+    int in_flight_count = 0;
+    std::optional<FrameParts> pending;  // newest frame held back by a full ack window
+    std::uint64_t pending_input_seq = 0;
+    InputMarks unreflected;
+    std::uint64_t reflected_seq = 0;
+    std::optional<std::pair<int, int>> viewport;
+    std::uint64_t viewport_order = 0;
+  };
+  struct RenderMeta {
+    std::uint64_t version = 0;
+    std::uint64_t scene_revision = 0;
+    stream::QualityTier tier = stream::QualityTier::kStill;
+    double scale = 1.0;
+  };
+  struct PendingEncode {
+    std::shared_ptr<const render::RenderedImage> image;
+    RenderMeta meta;
+  };
+
+  Session(std::string id, SessionTokens tokens, std::uint64_t render_key, SessionDataset dataset, Executor executor,
+          SessionServices services, SessionOptions options);
+
+  // --- on the strand ---
+  void do_join(JoinRequest request);
+  void do_leave(ClientId id);
+  void do_handle(ClientId id, fluocast::v1::ClientMessage message);
+  void do_close();
+  ClientState* find_client(ClientId id);
+  void send_error(ClientState& client, core::Error error, std::uint64_t request_seq);
+  void send_control(ClientState& client, OutboundMessage message);
+  void broadcast_scene_state(ClientId except);
+
+  void apply_camera(ClientState& client, std::uint64_t seq, const fluocast::v1::Camera& camera);
+  void apply_channel_params(ClientState& client, std::uint64_t seq, const fluocast::v1::SetChannelParams& set);
+  void apply_view_params(ClientState& client, std::uint64_t seq, const fluocast::v1::SetViewParams& set);
+  void apply_viewport(ClientState& client, std::uint64_t seq, const fluocast::v1::Viewport& viewport);
+  void acknowledge(ClientState& client, const fluocast::v1::FrameAck& ack);
+  // Called after an applied change from `client` (nullptr: no client, e.g. the still timer).
+  void note_change(ClientState* client, std::uint64_t seq, bool is_input);
+  void update_render_size();
+  void arm_still_timer();
+
+  void request_render();
+  void on_rendered(RenderMeta meta, core::Result<std::shared_ptr<const render::RenderedImage>> result);
+  void try_encode();
+  void on_encoded(RenderMeta meta, std::shared_ptr<const render::RenderedImage> image,
+                  core::Result<stream::EncodedFrame> result);
+  void fan_out(const FrameParts& frame);
+  void send_frame(ClientState& client, const FrameParts& frame, std::uint64_t input_seq);
+
+  const std::string id_;
+  const SessionTokens tokens_;
+  const std::uint64_t render_key_;
+  const SessionDataset dataset_;
+  boost::asio::strand<Executor> strand_;
+  const SessionServices services_;
+  const SessionOptions options_;
+
+  // Strand-only state.
+  core::Scene scene_;
+  std::vector<ClientState> clients_;
+  std::uint64_t version_ = 1;           // image state: bumps on scene, viewport and tier changes
+  std::uint64_t rendered_version_ = 0;  // version of the newest submitted render
+  std::uint64_t fanned_version_ = 0;    // version of the newest fanned-out frame
+  bool render_in_flight_ = false;
+  bool encode_in_flight_ = false;
+  std::optional<PendingEncode> pending_encode_;
+  stream::QualityTier tier_ = stream::QualityTier::kStill;
+  stream::ResolutionController resolution_;
+  int width_;
+  int height_;
+  std::uint64_t viewport_counter_ = 0;
+  std::uint64_t frame_seq_ = 0;
+  std::optional<FrameParts> last_frame_;
+  stream::FrameDeduplicator dedup_;
+  boost::asio::steady_timer still_timer_;
+  boost::asio::steady_timer encode_retry_timer_;
+  boost::asio::steady_timer render_retry_timer_;
+  bool closed_ = false;
+
+  // Readable from any thread.
+  std::atomic<std::uint64_t> renders_submitted_{0};
+  std::atomic<std::uint64_t> frames_encoded_{0};
+  std::atomic<std::uint64_t> frames_sent_{0};
+  std::atomic<std::uint64_t> duplicate_frames_{0};
+  std::atomic<std::uint64_t> frames_superseded_{0};
+  std::atomic<std::size_t> client_count_{0};
+};
+
+}  // namespace fluocast::session
