@@ -1,5 +1,12 @@
 find_package(TIFF REQUIRED)
 find_package(ZLIB REQUIRED)
 fluocast_add_gtest(NAME io_tests LABELS unit
-  SOURCES tiff_readers_test.cpp formats_test.cpp
+  SOURCES tiff_readers_test.cpp formats_test.cpp store_test.cpp real_files_test.cpp
   LIBS fluocast::io TIFF::TIFF ZLIB::ZLIB)
+# Real files live in shared/ beside the repository (FLUOCAST_REAL_DATA overrides); absent -> skipped.
+target_compile_definitions(io_tests PRIVATE FLUOCAST_REAL_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data/real")
+
+# The info command is compiled into its test directly (the app module links it into the binary).
+fluocast_add_gtest(NAME io_info_tests LABELS unit
+  SOURCES info_command_test.cpp ${PROJECT_SOURCE_DIR}/server/app/info_command.cpp
+  LIBS fluocast::io TIFF::TIFF)

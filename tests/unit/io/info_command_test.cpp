@@ -1,0 +1,59 @@
+// `fluocast info`: JSON fields, text output, exit codes (0 ok, 1 bad input, 2 usage).
+#include <gtest/gtest.h>
+
+#include <sstream>
+#include <string_view>
+#include <vector>
+
+#include "app/commands.hpp"
+#include "tiff_writer.hpp"
+
+namespace fluocast::app {
+namespace {
+
+int run(std::vector<std::string_view> args, std::string& out, std::string& err) {
+  std::ostringstream o, e;
+  const int rc = run_info(args, o, e);
+  out = o.str();
+  err = e.str();
+  return rc;
+}
+
+TEST(InfoCommand, JsonReportsEveryField) {
+  io::test::TempDir dir;
+  io::test::TiffSpec s;
+  s.pages = 5;
+  s.description = "ImageJ=1.54f\nimages=5\nslices=5\nunit=micron\nspacing=2\n";
+  s.x_resolution = s.y_resolution = 2.0f;
+  s.value = [](int, int, int x, int) { return x == 7 ? 1000 : 1; };
+  io::test::write_tiff(dir / "stack.tif", s);
+  const std::string path = (dir / "stack.tif").string();
+  std::string out, err;
+  ASSERT_EQ(run({path, "--json"}, out, err), 0) << err;
+  for (const char* field : {"\"format\": \"imagej\"", "\"dims\": {\"x\": 8, \"y\": 6, \"z\": 5, \"c\": 1, \"t\": 1}",
+                            "\"dtype\": \"u16\"", "\"significant_bits\": 10",
+                            "\"voxel_size_um\": {\"x\": 0.5, \"y\": 0.5, \"z\": 2, \"from_file\": true}",
+                            "\"name\": \"Channel 1\", \"excitation_nm\": null, \"emission_nm\": null, \"color\": \"#ffffff\"",
+                            "\"timepoints\": 1", "\"bytes\": 480"}) {
+    EXPECT_NE(out.find(field), std::string::npos) << "missing " << field << " in\n" << out;
+  }
+  ASSERT_EQ(run({path}, out, err), 0);
+  EXPECT_NE(out.find("(from file)"), std::string::npos);
+}
+
+TEST(InfoCommand, ExitCodes) {
+  io::test::TempDir dir;
+  io::test::write_bytes(dir / "junk.tif", "II*\0garbage");
+  std::string out, err;
+  EXPECT_EQ(run({(dir / "junk.tif").string()}, out, err), 1);
+  EXPECT_NE(err.find("junk.tif"), std::string::npos);
+  EXPECT_EQ(err.find(dir.path().string()), std::string::npos) << err;
+  EXPECT_EQ(run({}, out, err), 2);
+  EXPECT_EQ(run({"a", "b"}, out, err), 2);
+  EXPECT_EQ(run({"a", "--bogus"}, out, err), 2);
+  EXPECT_EQ(run({"a", "--max-volume-mb", "x"}, out, err), 2);
+  EXPECT_EQ(run({(dir / "nothing").string()}, out, err), 1);
+}
+
+}  // namespace
+}  // namespace fluocast::app
