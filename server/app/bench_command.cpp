@@ -23,6 +23,7 @@ namespace {
 constexpr const char* kBenchUsage =
     "usage: fluocast bench [render] (--demo | --dataset PATH) [options]\n"
     "  --demo                 the built-in procedural dataset (default when no --dataset)\n"
+    "  --demo-dims XxYxZ      demo size (default 256x256x64)\n"
     "  --dataset PATH         a microscopy file or folder\n"
     "  --width W --height H   one image size (default: 512x512 and 1024x1024)\n"
     "  --mode mip|dvr         render mode (default dvr)\n"
@@ -42,8 +43,11 @@ std::optional<T> parse_number(std::string_view s) {
 
 }  // namespace
 
+std::optional<glm::ivec3> parse_demo_dims(std::string_view s);  // render_command.cpp
+
 int run_bench(Args args, std::ostream& out, std::ostream& err) {
   bool demo = false;
+  core::DemoOptions demo_options;
   std::string dataset_path;
   std::optional<int> width;
   std::optional<int> height;
@@ -75,6 +79,11 @@ int run_bench(Args args, std::ostream& out, std::ostream& err) {
       dataset_path = std::string(v);
     } else if (a == "--out") {
       out_path = std::string(v);
+    } else if (a == "--demo-dims") {
+      auto dims = parse_demo_dims(v);
+      ok = dims.has_value();
+      if (ok) demo_options.dims = *dims;
+      demo = true;
     } else if (a == "--mode") {
       ok = v == "mip" || v == "dvr";
       mode = v == "mip" ? core::RenderMode::kMip : core::RenderMode::kDvr;
@@ -118,7 +127,7 @@ int run_bench(Args args, std::ostream& out, std::ostream& err) {
 
   std::shared_ptr<core::Dataset> dataset;
   if (dataset_path.empty()) {
-    dataset = core::make_demo_dataset();
+    dataset = core::make_demo_dataset(demo_options);
   } else {
     auto opened = io::open_dataset(dataset_path);
     if (!opened) {

@@ -26,6 +26,7 @@ namespace {
 constexpr const char* kRenderUsage =
     "usage: fluocast render (--demo | --dataset PATH) --out FILE.png|FILE.jpg [options]\n"
     "  --demo                 the built-in procedural dataset (256x256x64, 3 channels)\n"
+    "  --demo-dims XxYxZ      a smaller or larger demo (quick previews, tests)\n"
     "  --dataset PATH         a microscopy file or folder (TIFF, OME-TIFF, LSM, OIB/OIF, NRRD)\n"
     "  --timepoint T          timepoint to render (default 0)\n"
     "  --channel K            show only channel K (default: all channels)\n"
@@ -57,6 +58,28 @@ std::optional<double> parse_double(std::string_view s) {
   }
 }
 
+}  // namespace
+
+// "XxYxZ" with each axis in 2..2048; shared with `fluocast bench`.
+std::optional<glm::ivec3> parse_demo_dims(std::string_view s) {
+  glm::ivec3 d{0};
+  int axis = 0;
+  std::size_t start = 0;
+  for (std::size_t i = 0; i <= s.size(); ++i) {
+    if (i == s.size() || s[i] == 'x') {
+      if (axis > 2) return std::nullopt;
+      auto n = parse_int(s.substr(start, i - start));
+      if (!n || *n < 2 || *n > 2048) return std::nullopt;
+      d[axis++] = *n;
+      start = i + 1;
+    }
+  }
+  if (axis != 3) return std::nullopt;
+  return d;
+}
+
+namespace {
+
 std::optional<core::StandardView> parse_view(std::string_view s) {
   if (s == "top") return core::StandardView::kTop;
   if (s == "bottom") return core::StandardView::kBottom;
@@ -77,6 +100,7 @@ bool ends_with(const std::string& s, std::string_view suffix) {
 
 struct RenderArgs {
   bool demo = false;
+  core::DemoOptions demo_options;
   std::string dataset;
   int timepoint = 0;
   std::optional<int> channel;
@@ -114,11 +138,16 @@ std::optional<RenderArgs> parse(Args args, std::ostream& err) {
       return std::nullopt;
     } else if (a == "--dataset" || a == "--out" || a == "--mode" || a == "--view" || a == "--projection" || a == "--fit" ||
                a == "--timepoint" || a == "--channel" || a == "--width" || a == "--height" || a == "--sample-distance" ||
-               a == "--quality") {
+               a == "--quality" || a == "--demo-dims") {
       auto v = value();
       if (!v) return std::nullopt;
       if (a == "--dataset") {
         r.dataset = std::string(*v);
+      } else if (a == "--demo-dims") {
+        auto dims = parse_demo_dims(*v);
+        if (!dims) return bad(*v);
+        r.demo = true;
+        r.demo_options.dims = *dims;
       } else if (a == "--out") {
         r.out = std::string(*v);
       } else if (a == "--mode") {
@@ -181,7 +210,7 @@ int run_render(Args args, std::ostream& out, std::ostream& err) {
 
   std::shared_ptr<core::Dataset> dataset;
   if (a.demo) {
-    dataset = core::make_demo_dataset();
+    dataset = core::make_demo_dataset(a.demo_options);
   } else {
     auto opened = io::open_dataset(a.dataset);
     if (!opened) {

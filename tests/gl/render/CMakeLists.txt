@@ -3,3 +3,15 @@ fluocast_add_gtest(NAME render_gl_tests LABELS gl
   SOURCES render_thread_gl_test.cpp raycast_accuracy_gl_test.cpp
   LIBS fluocast::render fluocast::gpu fluocast::reference_render
   TIMEOUT 300)
+
+# `fluocast render` / `fluocast bench` end to end: the command sources are compiled in directly.
+if(TARGET fluocast::io)
+  find_package(PNG REQUIRED)
+  fluocast_add_gtest(NAME render_command_gl_tests LABELS gl
+    SOURCES commands_gl_test.cpp
+            ${PROJECT_SOURCE_DIR}/server/app/render_command.cpp
+            ${PROJECT_SOURCE_DIR}/server/app/bench_command.cpp
+    LIBS fluocast::render fluocast::stream fluocast::io PNG::PNG
+    TIMEOUT 300)
+  target_include_directories(render_command_gl_tests PRIVATE ${PROJECT_SOURCE_DIR}/server)
+endif()
