@@ -22,6 +22,11 @@ core::Error gl_failure(const char* what) {
 
 glm::vec3 to_vec3(glm::dvec3 v) { return glm::vec3(v); }
 
+void set_nearest(const gpu::Texture& t) {
+  glTextureParameteri(t.id(), GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+  glTextureParameteri(t.id(), GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+}
+
 }  // namespace
 
 std::vector<float> pack_channel_tf(const core::ChannelParams& tf, double intensity_scale) {
@@ -151,9 +156,6 @@ core::Result<std::unique_ptr<BrushEngine>> BrushEngine::create(gpu::ShaderLibrar
   engine->tf_block_ = gpu::Buffer::create();
   glNamedBufferStorage(engine->tf_block_.id(), 20 * sizeof(float), nullptr, GL_DYNAMIC_STORAGE_BIT);
   engine->bricks_ = gpu::Buffer::create();
-  engine->nearest_ = gpu::Sampler::create();
-  glSamplerParameteri(engine->nearest_.id(), GL_TEXTURE_MIN_FILTER, GL_NEAREST);
-  glSamplerParameteri(engine->nearest_.id(), GL_TEXTURE_MAG_FILTER, GL_NEAREST);
   if (gpu::take_gl_error() != GL_NO_ERROR) return gl_failure("segment engine set-up");
   return engine;
 }
@@ -212,12 +214,10 @@ void BrushEngine::run_seed_pass(const SeedPass& pass) {
   glNamedBufferSubData(tf_block_.id(), 0, static_cast<GLsizeiptr>(tf.size() * sizeof(float)), tf.data());
   glBindBufferBase(GL_UNIFORM_BUFFER, 0, tf_block_.id());
 
+  // texelFetch only; no sampler objects, so no state is left that would change the renderer's sampling.
   glBindTextureUnit(0, pass.channel->id());
-  glBindSampler(0, nearest_.id());
   glBindTextureUnit(1, stroke_.id());
-  glBindSampler(1, nearest_.id());
   glBindTextureUnit(2, weights_.id());
-  glBindSampler(2, nearest_.id());
   glBindImageTexture(0, work_[0].id(), 0, GL_TRUE, 0, GL_WRITE_ONLY, GL_R8);
   glBindImageTexture(1, work_[1].id(), 0, GL_TRUE, 0, GL_WRITE_ONLY, GL_R8);
   glBindImageTexture(2, stop_.id(), 0, GL_TRUE, 0, GL_WRITE_ONLY, GL_R16);
@@ -262,6 +262,7 @@ void BrushEngine::run_seed_pass(const SeedPass& pass) {
   glProgramUniform1i(prog, u.uniform("u_cutoff"), brush.three_sigma_cutoff ? 1 : 0);
   dispatch_bricks();
   glMemoryBarrier(GL_SHADER_IMAGE_ACCESS_BARRIER_BIT | GL_TEXTURE_FETCH_BARRIER_BIT);
+  glUseProgram(0);
 }
 
 std::uint32_t BrushEngine::run_iteration(bool read_counter) {
@@ -283,6 +284,7 @@ std::uint32_t BrushEngine::run_iteration(bool read_counter) {
   glBindImageTexture(2, stop_.id(), 0, GL_TRUE, 0, GL_READ_ONLY, GL_R16);
   dispatch_bricks();
   glMemoryBarrier(GL_SHADER_IMAGE_ACCESS_BARRIER_BIT | GL_SHADER_STORAGE_BARRIER_BIT | GL_BUFFER_UPDATE_BARRIER_BIT);
+  glUseProgram(0);
   if (!in_place) current_ = 1 - current_;
   if (!read_counter) return 1;
   std::uint32_t changed = 0;
@@ -302,6 +304,7 @@ core::Status BrushEngine::combine_into(MaskVolume& mask, BrushType type) {
     glBindImageTexture(0, mask.texture_id(), 0, GL_TRUE, 0, GL_READ_WRITE, GL_R8);
     glBindImageTexture(1, work_[current_].id(), 0, GL_TRUE, 0, GL_READ_ONLY, GL_R8);
     dispatch_bricks();
+    glUseProgram(0);
   } else {
     // Select started from an empty work mask, append/diffuse from a copy of the mask: either way
     // the newest iterate is the whole new mask.
@@ -355,6 +358,7 @@ core::Result<StrokeJob> BrushEngine::begin_stroke(MaskVolume& mask, const Channe
   if (size != stroke_size_) {
     stroke_ = gpu::Texture::create(GL_TEXTURE_2D);
     glTextureStorage2D(stroke_.id(), 1, GL_R8UI, size.x, size.y);
+    set_nearest(stroke_);  // integer textures are incomplete with linear filtering
     stroke_size_ = size;
   }
   glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
@@ -363,6 +367,7 @@ core::Result<StrokeJob> BrushEngine::begin_stroke(MaskVolume& mask, const Channe
   if (wsize != weights_size_) {
     weights_ = gpu::Texture::create(GL_TEXTURE_2D);
     glTextureStorage2D(weights_.id(), 1, GL_R32F, wsize.x, wsize.y);
+    set_nearest(weights_);
     weights_size_ = wsize;
   }
   const float one = 1.0f;
@@ -423,11 +428,13 @@ core::Result<StrokeJob> BrushEngine::begin_seed_growth(MaskVolume& mask, const C
   if (weights_size_ != glm::ivec2(1)) {
     weights_ = gpu::Texture::create(GL_TEXTURE_2D);
     glTextureStorage2D(weights_.id(), 1, GL_R32F, 1, 1);
+    set_nearest(weights_);
     weights_size_ = glm::ivec2(1);
   }
   if (!stroke_) {  // bound but unused without a stroke
     stroke_ = gpu::Texture::create(GL_TEXTURE_2D);
     glTextureStorage2D(stroke_.id(), 1, GL_R8UI, 1, 1);
+    set_nearest(stroke_);
     stroke_size_ = glm::ivec2(1);
   }
   const auto bricks = bricks_inside_clip(frame, request.clip_planes);

@@ -144,7 +144,6 @@ class BrushEngine {
   std::size_t bricks_capacity_ = 0;
   gpu::Buffer counter_;
   gpu::Buffer tf_block_;
-  gpu::Sampler nearest_;
 };
 
 // The SPEC §2 transfer-function block (std140 ChannelTf of shaders/transfer_function.glsl).

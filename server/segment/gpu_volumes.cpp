@@ -32,6 +32,8 @@ core::Result<ChannelTexture> ChannelTexture::upload(const core::Volume& volume) 
   ChannelTexture out;
   out.owned_ = gpu::Texture::create(GL_TEXTURE_3D);
   glTextureStorage3D(out.owned_.id(), 1, internal, dims.x, dims.y, dims.z);
+  glTextureParameteri(out.owned_.id(), GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+  glTextureParameteri(out.owned_.id(), GL_TEXTURE_MAG_FILTER, GL_NEAREST);
   glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
   glTextureSubImage3D(out.owned_.id(), 0, 0, 0, 0, dims.x, dims.y, dims.z, GL_RED, type, volume.bytes().data());
   if (GLenum e = gpu::take_gl_error(); e != GL_NO_ERROR) {
