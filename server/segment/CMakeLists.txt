@@ -8,6 +8,7 @@ add_library(fluocast_segment
   mask_history.cpp
   mask_stats.cpp
   seed_growth.cpp
+  segment_command.cpp
   stroke_raster.cpp
   view_projection.cpp)
 add_library(fluocast::segment ALIAS fluocast_segment)

@@ -124,3 +124,55 @@ TEST(SeedParsing, AcceptsTripletsAndRejectsTheRest) {
 
 }  // namespace
 }  // namespace fluocast::segment
+
+#include "segment/segment_command.hpp"
+
+namespace fluocast::segment {
+namespace {
+
+core::Result<SegmentCommand> parse(std::vector<std::string_view> args) { return parse_segment_command(args); }
+
+TEST(SegmentCommand, ParsesTheIssueExample) {
+  auto c = parse({"--dataset", "stacks/brain.tif", "--channel", "1", "--seed", "10,20,3", "--seed", "11,20,3",
+                  "--threshold", "0.25", "--falloff", "0.01", "--iterations", "40", "--out", "mask.tif"});
+  ASSERT_TRUE(c.ok()) << c.error().message;
+  EXPECT_EQ(c->dataset, "stacks/brain.tif");
+  EXPECT_EQ(c->channel, 1);
+  EXPECT_EQ(c->out, "mask.tif");
+  ASSERT_EQ(c->request.seeds.size(), 2u);
+  EXPECT_EQ(c->request.seeds[1], glm::ivec3(11, 20, 3));
+  EXPECT_DOUBLE_EQ(c->request.brush.seed_threshold, 0.25);
+  EXPECT_DOUBLE_EQ(c->request.brush.value_falloff, 0.01);
+  EXPECT_EQ(c->request.brush.iterations, 40);
+  auto d = parse({"--dataset", "a", "--channel", "0", "--seed", "1,2,3", "--out", "m.tif"});
+  ASSERT_TRUE(d.ok());
+  EXPECT_EQ(d->request.brush.iterations, kDefaultBatchIterations);
+}
+
+TEST(SegmentCommand, RejectsBadArguments) {
+  const std::vector<std::vector<std::string_view>> bad = {
+      {},
+      {"--dataset", "a", "--channel", "0", "--out", "m.tif"},                       // no seed
+      {"--dataset", "a", "--seed", "1,2,3", "--out", "m.tif"},                       // no channel
+      {"--channel", "0", "--seed", "1,2,3", "--out", "m.tif"},                       // no dataset
+      {"--dataset", "a", "--channel", "0", "--seed", "1,2,3"},                       // no out
+      {"--dataset", "a", "--channel", "x", "--seed", "1,2,3", "--out", "m"},         // bad int
+      {"--dataset", "a", "--channel", "-1", "--seed", "1,2,3", "--out", "m"},        // negative
+      {"--dataset", "a", "--channel", "0", "--seed", "1,2", "--out", "m"},           // bad seed
+      {"--dataset", "a", "--channel", "0", "--seed", "1,2,3", "--out", "m", "--threshold", "nan"},
+      {"--dataset", "a", "--channel", "0", "--seed", "1,2,3", "--out", "m", "--threshold", "2"},  // range
+      {"--dataset", "a", "--channel", "0", "--seed", "1,2,3", "--out", "m", "--iterations", "5000"},
+      {"--dataset", "a", "--channel", "0", "--seed", "1,2,3", "--out", "m", "--bogus", "1"},
+      {"--dataset", "a", "--channel", "0", "--seed", "1,2,3", "--out"},              // missing value
+  };
+  for (const auto& args : bad) {
+    auto c = parse(args);
+    EXPECT_FALSE(c.ok()) << (args.empty() ? "(none)" : std::string(args.back()));
+    if (!c.ok()) {
+      EXPECT_EQ(c.error().code, core::ErrorCode::kInvalidArgument);
+    }
+  }
+}
+
+}  // namespace
+}  // namespace fluocast::segment
