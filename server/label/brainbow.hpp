@@ -27,10 +27,11 @@ struct MergePass {
   int iterations = 200;
   // 0: no constraint (Alg. 5.4). > 0: Alg. 5.5's B = "component larger than size_limit voxels".
   std::uint64_t size_limit = 0;
-  // Iterations between recounts of the component sizes behind B. 1 (default): B follows the
-  // growing components, so the small fragments between two large cells are shared out between
-  // them instead of one cell's ID flooding them all (Fig. 5.6d). 0: sizes only at the pass start.
-  int size_recount_interval = 1;
+  // Iterations between recounts of the component sizes behind B. 0 (default, as in Alg. 5.5):
+  // sizes from the start of the pass, so the fragments of pass 1 never count as large while they
+  // merge among themselves. > 0: recount every n iterations (slower; small fragments that grow
+  // past the limit then freeze too, which on the test scenes hurt: two-cell IoU 0.99 → 0.65).
+  int size_recount_interval = 0;
 };
 
 struct BrainbowParams {
@@ -64,7 +65,7 @@ inline std::size_t origin_index(const ShuffleGrid& grid, std::uint32_t id) {
 }
 
 // Alg. 5.5's B, evaluated per visit: a voxel is fixed while its *current* ID had more than `limit`
-// voxels at the last count (recounted every iteration by default), so a voxel that joined a large
+// voxels at the last count (the start of the pass by default), so a voxel that joined a large
 // component stays with it. And in
 // the neighbourhood maximum, IDs of large components rank above all small ones: the fragments
 // between two cells join the nearer cell, and the two fronts meet at the boundary (Fig. 5.6d)

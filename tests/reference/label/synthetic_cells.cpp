@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <random>
 
 namespace fluocast::label::reference {
@@ -59,14 +60,57 @@ Rendered render_cells(const CellScene& scene) {
 }
 
 CellScene moved(const CellScene& scene, double max_step, std::uint32_t seed) {
+  // Tissue-like motion: a common drift plus a small jitter per cell, so neighbours keep roughly
+  // their distance (cells do not interpenetrate) while every cell moves.
   CellScene next = scene;
   std::mt19937 rng(seed);
   std::uniform_real_distribution<double> step(-max_step, max_step);
+  std::uniform_real_distribution<double> jitter(-0.25 * max_step, 0.25 * max_step);
+  const glm::dvec3 drift(step(rng), step(rng), 0.0);
   for (Cell& c : next.cells) {
-    c.centre.x = std::clamp(c.centre.x + step(rng), 0.0, double(scene.dims.x - 1));
-    c.centre.y = std::clamp(c.centre.y + step(rng), 0.0, double(scene.dims.y - 1));
+    c.centre.x = std::clamp(c.centre.x + drift.x + jitter(rng), 0.0, double(scene.dims.x - 1));
+    c.centre.y = std::clamp(c.centre.y + drift.y + jitter(rng), 0.0, double(scene.dims.y - 1));
   }
   return next;
+}
+
+TruthMatch match_to_truth(const LabelVolume& labels, const LabelVolume& truth) {
+  std::map<std::pair<std::uint32_t, std::uint32_t>, std::uint64_t> inter;
+  std::map<std::uint32_t, std::uint64_t> n_truth, n_label;
+  for (std::size_t i = 0; i < labels.ids.size(); ++i) {
+    const std::uint32_t t = truth.ids[i], l = labels.ids[i];
+    if (t) ++n_truth[t];
+    if (l) ++n_label[l];
+    if (t && l) ++inter[{t, l}];
+  }
+  TruthMatch m;
+  m.label_count = n_label.size();
+  m.truth_count = n_truth.size();
+  m.min_iou = n_truth.empty() ? 0.0 : 1.0;
+  for (auto [t, n] : n_truth) {
+    double best = 0.0;
+    for (auto it = inter.lower_bound({t, 0}); it != inter.end() && it->first.first == t; ++it) {
+      const double v = double(it->second);
+      best = std::max(best, v / (double(n) + double(n_label[it->first.second]) - v));
+    }
+    m.mean_iou += best;
+    m.min_iou = std::min(m.min_iou, best);
+    if (best >= 0.8) ++m.cells_above_08;
+  }
+  if (!n_truth.empty()) m.mean_iou /= double(n_truth.size());
+  return m;
+}
+
+std::vector<MergePass> cell_scene_passes() {
+  MergePass strict;
+  strict.measure.kind = MeasureKind::kCell;
+  strict.measure.cell = {1.0f, 0.2f, 0.7f, 0.0f, 0.4f, 0.7f};
+  strict.iterations = 60;
+  MergePass fill = strict;
+  fill.measure.cell.k1 = 1.0f;
+  fill.iterations = 100;
+  fill.size_limit = 60;
+  return {strict, fill};
 }
 
 }  // namespace fluocast::label::reference

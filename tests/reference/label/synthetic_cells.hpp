@@ -7,6 +7,7 @@
 #include <glm/vec3.hpp>
 
 #include "core/volume.hpp"
+#include "label/brainbow.hpp"
 #include "label/label_volume.hpp"
 
 namespace fluocast::label::reference {
@@ -34,7 +35,22 @@ struct Rendered {
 };
 Rendered render_cells(const CellScene& scene);
 
-// Moves every cell by a seeded random step of at most max_step voxels (keeps cells inside).
+// Per truth cell the best IoU of any label; count = distinct nonzero labels.
+struct TruthMatch {
+  std::size_t label_count = 0;
+  std::size_t truth_count = 0;
+  double mean_iou = 0.0;
+  double min_iou = 0.0;
+  std::size_t cells_above_08 = 0;  // truth cells whose best IoU ≥ 0.8
+};
+TruthMatch match_to_truth(const LabelVolume& labels, const LabelVolume& truth);
+
+// Brainbow passes that segment these cells (cell measure, found on this scene family; see the
+// label README): strict intensity falloff first, then a permissive pass with a size constraint.
+std::vector<MergePass> cell_scene_passes();
+
+// Moves every cell by a seeded common drift of at most max_step voxels per axis plus a jitter of a
+// quarter of that (centres stay inside the volume).
 CellScene moved(const CellScene& scene, double max_step, std::uint32_t seed);
 
 }  // namespace fluocast::label::reference

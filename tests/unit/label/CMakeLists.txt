@@ -1,0 +1,3 @@
+fluocast_add_gtest(NAME label_tests LABELS unit
+  SOURCES id_shuffle_test.cpp brainbow_test.cpp components_test.cpp palette_test.cpp tracking_test.cpp
+  LIBS fluocast::label fluocast::label_reference)
