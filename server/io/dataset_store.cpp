@@ -80,7 +80,7 @@ int StoredDataset::prefetch(int from, int count, bool loop) {
       t %= total;
     }
     if (t < 0 || cache_->contains({id_, t})) continue;
-    auto [future, promise] = claim(t);
+    Promise promise = claim(t).second;  // a named variable: lambdas cannot capture bindings in clang 14
     if (!promise) continue;  // already in flight
     if (!pool->try_post([self, t, promise] { self->perform(t, promise); })) {
       abandon(t, promise);

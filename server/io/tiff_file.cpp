@@ -107,28 +107,38 @@ core::Result<TiffFile> TiffFile::open(const TiffInput& input, std::size_t max_al
 
 bool TiffFile::big_tiff() const { return TIFFIsBigTIFF(tif_.get()) != 0; }
 
-core::Result<std::vector<std::uint64_t>> TiffFile::directory_offsets(int max_directories) {
-  std::vector<std::uint64_t> offsets;
+core::Result<std::vector<std::pair<std::uint64_t, TiffPage>>> TiffFile::pages(int max_directories) {
+  std::vector<std::pair<std::uint64_t, TiffPage>> pages;
   if (!TIFFSetDirectory(tif_.get(), 0)) return error(core::ErrorCode::kCorruptData, "cannot read the first page");
   while (true) {
-    offsets.push_back(TIFFCurrentDirOffset(tif_.get()));
-    if (static_cast<int>(offsets.size()) > max_directories) {
-      return error(core::ErrorCode::kResourceExhausted,
-                   "holds more than " + std::to_string(max_directories) + " pages");
+    auto p = page();
+    if (!p) return p.error();
+    pages.emplace_back(TIFFCurrentDirOffset(tif_.get()), std::move(p).value());
+    if (static_cast<int>(pages.size()) > max_directories) {
+      return error(core::ErrorCode::kResourceExhausted, "holds more than " + std::to_string(max_directories) + " pages");
     }
     if (TIFFLastDirectory(tif_.get())) break;
     if (!TIFFReadDirectory(tif_.get())) {
       // A broken link after valid pages: keep what was readable only if libtiff saw no error.
       if (!state_->last_error.empty()) {
-        return error(core::ErrorCode::kCorruptData, "page " + std::to_string(offsets.size()) + " is unreadable");
+        return error(core::ErrorCode::kCorruptData, "page " + std::to_string(pages.size()) + " is unreadable");
       }
       break;
     }
   }
   state_->last_error.clear();
-  if (!TIFFSetSubDirectory(tif_.get(), offsets.front())) {
+  if (!TIFFSetSubDirectory(tif_.get(), pages.front().first)) {
     return error(core::ErrorCode::kCorruptData, "cannot return to the first page");
   }
+  return pages;
+}
+
+core::Result<std::vector<std::uint64_t>> TiffFile::directory_offsets(int max_directories) {
+  auto all = pages(max_directories);
+  if (!all) return all.error();
+  std::vector<std::uint64_t> offsets;
+  offsets.reserve(all->size());
+  for (const auto& [offset, p] : all.value()) offsets.push_back(offset);
   return offsets;
 }
 

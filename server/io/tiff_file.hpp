@@ -11,6 +11,7 @@
 #include <optional>
 #include <span>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "core/result.hpp"
@@ -64,6 +65,8 @@ class TiffFile {
   // Offsets of every IFD in the main chain, in order (walks the chain once; libtiff guards
   // against loops). Readers keep these and jump straight to a page with set_directory_offset.
   core::Result<std::vector<std::uint64_t>> directory_offsets(int max_directories);
+  // The same walk, also describing every page (one pass over the IFDs instead of two).
+  core::Result<std::vector<std::pair<std::uint64_t, TiffPage>>> pages(int max_directories);
   std::uint64_t current_directory_offset() const;
   core::Status set_directory_offset(std::uint64_t offset);
   core::Status set_directory(int index);

@@ -27,17 +27,24 @@ core::Error file_error(const std::string& name, core::ErrorCode code, const std:
 struct OpenedTiff {
   TiffFile file;
   std::vector<std::uint64_t> offsets;
+  std::vector<TiffPage> pages;  // one per offset
   TiffPage first;
 };
 
 core::Result<OpenedTiff> open_tiff(const TiffInput& input, std::size_t max_bytes) {
   auto file = TiffFile::open(input, max_bytes);
   if (!file) return file.error();
-  auto offsets = file->directory_offsets(kMaxPages);
-  if (!offsets) return offsets.error();
-  auto first = file->page();
+  auto pages = file->pages(kMaxPages);
+  if (!pages) return pages.error();
+  OpenedTiff opened{std::move(file).value(), {}, {}, pages->front().second};
+  for (auto& [offset, page] : pages.value()) {
+    opened.offsets.push_back(offset);
+    opened.pages.push_back(std::move(page));
+  }
+  // The first page's tags (ImageDescription, LSM info) are read from the current directory.
+  auto first = opened.file.set_directory_offset(opened.offsets.front());
   if (!first) return first.error();
-  return OpenedTiff{std::move(file).value(), std::move(offsets).value(), std::move(first).value()};
+  return opened;
 }
 
 // The size and type of the dataset's planes; every page used must match (checked again on read).
@@ -111,12 +118,9 @@ core::DatasetInfo base_info(const std::string& name, const char* format, const T
 core::Result<std::vector<std::uint64_t>> image_pages(OpenedTiff& tiff) {
   std::vector<std::uint64_t> pages;
   for (std::size_t i = 0; i < tiff.offsets.size(); ++i) {
-    auto moved = tiff.file.set_directory_offset(tiff.offsets[i]);
-    if (!moved) return moved.error();
-    auto page = tiff.file.page();
-    if (!page) return page.error();
-    if (page->subfile_type & 1u) continue;
-    auto same = check_same_layout(tiff.file, tiff.first, page.value(), static_cast<int>(i));
+    const TiffPage& page = tiff.pages[i];
+    if (page.subfile_type & 1u) continue;
+    auto same = check_same_layout(tiff.file, tiff.first, page, static_cast<int>(i));
     if (!same) return same.error();
     pages.push_back(tiff.offsets[i]);
   }
