@@ -3,9 +3,9 @@
 add_executable(render_bench render_bench.cpp)
 target_link_libraries(render_bench PRIVATE fluocast::render fluocast::stream fluocast::warnings)
 set_target_properties(render_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
-# ctest: a quarter-size demo so the run stays ~20 s on llvmpipe; run the binary without
-# --demo-dims for the full 256x256x64 demo figures.
-add_test(NAME render_bench COMMAND render_bench --frames 2 --seconds 2 --demo-dims 128x128x32
+# ctest: a small demo at small sizes so the run stays well under 20 s on a shared llvmpipe; run
+# the binary without --demo-dims/--sizes for the full 256x256x64 demo at 512² and 1024².
+add_test(NAME render_bench COMMAND render_bench --frames 2 --seconds 1 --demo-dims 64x64x16 --sizes 128,256
          --out ${CMAKE_BINARY_DIR}/bench/render_bench.json)
 set_tests_properties(render_bench PROPERTIES LABELS bench TIMEOUT 300)
 file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/bench)

@@ -1,7 +1,8 @@
 // Render + JPEG encode benchmark of the built-in demo (issue #2 point 11): render ms, encode ms
-// and bytes per frame at 512² and 1024², DVR and MIP, as JSON (stdout or --out FILE). Bounded
+// and bytes per frame at 512² and 1024² (default), DVR and MIP, as JSON (stdout or --out FILE). Bounded
 // for llvmpipe: few frames and a time budget per configuration; ctest runs it on a smaller demo.
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <iostream>
@@ -20,6 +21,7 @@ int main(int argc, char** argv) {
   int frames = 5;
   double seconds = 4.0;
   core::DemoOptions demo;  // full size by default
+  std::vector<int> sizes{512, 1024};
   for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--out") == 0 && i + 1 < argc) {
       out_path = argv[++i];
@@ -27,6 +29,19 @@ int main(int argc, char** argv) {
       frames = std::max(1, std::atoi(argv[++i]));
     } else if (std::strcmp(argv[i], "--seconds") == 0 && i + 1 < argc) {
       seconds = std::atof(argv[++i]);
+    } else if (std::strcmp(argv[i], "--sizes") == 0 && i + 1 < argc) {
+      sizes.clear();
+      const char* p = argv[++i];
+      while (*p != '\0') {
+        char* end = nullptr;
+        const long n = std::strtol(p, &end, 10);
+        if (end == p || n < 1 || n > 8192 || (*end != ',' && *end != '\0')) {
+          std::cerr << "render_bench: --sizes wants a comma-separated list of sizes in 1..8192\n";
+          return 2;
+        }
+        sizes.push_back(static_cast<int>(n));
+        p = *end == ',' ? end + 1 : end;
+      }
     } else if (std::strcmp(argv[i], "--demo-dims") == 0 && i + 1 < argc) {
       int x = 0, y = 0, z = 0;
       if (std::sscanf(argv[++i], "%dx%dx%d", &x, &y, &z) != 3 || x < 2 || y < 2 || z < 2 || x > 1024 || y > 1024 || z > 1024) {
@@ -35,7 +50,7 @@ int main(int argc, char** argv) {
       }
       demo.dims = {x, y, z};
     } else {
-      std::cerr << "usage: render_bench [--out FILE] [--frames N] [--seconds S per configuration] [--demo-dims XxYxZ]\n";
+      std::cerr << "usage: render_bench [--out FILE] [--frames N] [--seconds S per configuration] [--demo-dims XxYxZ] [--sizes 512,1024]\n";
       return 2;
     }
   }
@@ -67,7 +82,7 @@ int main(int argc, char** argv) {
   };
   std::vector<render::BenchmarkResult> results;
   for (core::RenderMode mode : {core::RenderMode::kDvr, core::RenderMode::kMip}) {
-    for (int size : {512, 1024}) {
+    for (int size : sizes) {
       core::Scene scene = render::make_default_scene(dataset->info(), 1.0);
       scene.view.mode = mode;
       core::orbit(scene.view.camera, 0.3, 0.5);  // oblique: rays cross more of the box than from the top
