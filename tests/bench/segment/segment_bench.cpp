@@ -5,7 +5,7 @@
 //   - the same diffusion on the CPU twin with all hardware threads (the straightforward
 //     multithreaded implementation), iterations/s and voxels/s,
 //   - accuracy: voxels where the GPU mask differs from the twin's (any / by > 1 u8 step / selection).
-// Usage: segment_bench [--sizes 64,128,256] [--iterations N] [--out file.json]
+// Usage: segment_bench [--sizes 64,128,256] [--iterations N] [--out file.json] [--shader-dir DIR]
 #include <chrono>
 #include <cstdio>
 #include <fstream>
@@ -30,6 +30,7 @@ struct Options {
   std::vector<int> sizes{64, 128};
   int iterations = 8;
   std::string out = "segment_bench.json";
+  std::string shader_dir;  // dev override (compare shader variants without rebuilding)
 };
 
 bool parse(int argc, char** argv, Options& o) {
@@ -51,6 +52,8 @@ bool parse(int argc, char** argv, Options& o) {
       if (o.iterations < 1 || o.iterations > segment::kMaxIterations) return false;
     } else if (a == "--out") {
       o.out = v;
+    } else if (a == "--shader-dir") {
+      o.shader_dir = v;
     } else {
       return false;
     }
@@ -110,7 +113,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "no GL context: %s\n", ctx.error().message.c_str());
     return 1;
   }
-  gpu::ShaderLibrary shaders;
+  gpu::ShaderLibrary shaders(options.shader_dir);
   auto jacobi = segment::BrushEngine::create(shaders, {segment::DiffusionUpdate::kJacobi, false});
   auto in_place = segment::BrushEngine::create(shaders, {segment::DiffusionUpdate::kInPlace, false});
   if (!jacobi || !in_place) {
@@ -147,6 +150,15 @@ int main(int argc, char** argv) {
     const GpuRun gj = run_gpu(**jacobi, *channel, *mask, stroke);
     const GpuRun gi = run_gpu(**in_place, *channel, *mask, stroke);
 
+    // A typical interactive stroke: FluoRender's default brush (r1 10 px, r2 30 px, N = 10 scaled
+    // with the brush) dragged along tube A on a 512² view: only the bricks under it run.
+    segment::BrushSettings typical_brush;
+    typical_brush.seed_threshold = 0.3;
+    const auto typical_stroke = reference::stroke_over_voxels(
+        tubes.volume, core::StandardView::kTop, core::Projection::kOrthographic, {512, 512},
+        {{n * 0.3, n * 0.4, n * 0.5}, {n * 0.3, n * 0.6, n * 0.5}}, typical_brush);
+    const GpuRun typical = run_gpu(**jacobi, *channel, *mask, typical_stroke);
+
     const core::Volume empty(dims, core::DataType::kU8, tubes.volume.spacing_um());
     const auto field = reference::stroke_field(tubes.volume, {}, stroke);
     core::Volume cpu_mask = empty;
@@ -166,9 +178,11 @@ int main(int argc, char** argv) {
     const double inplace_ips = gi.iterations / gi.diffuse_s;
     const double cpu_ips = run.iterations / cpu_s;
     std::printf("%4d^3: seed %.1f ms | GPU jacobi %.2f it/s (%.1f Mvox/s), in place %.2f it/s | CPU x%d %.2f it/s "
-                "(%.1f Mvox/s) | stroke->mask %.1f ms (readback+stats %.1f ms) | differ %zu/%zu\n",
+                "(%.1f Mvox/s) | stroke->mask %.1f ms (readback+stats %.1f ms) | differ %zu/%zu\n"
+                "        typical stroke: %zu active voxels (%.1f%%), %d iterations, stroke->mask %.1f ms\n",
                 n, gj.seed_ms, gpu_ips, gpu_ips * gj.active_voxels / 1e6, inplace_ips, threads, cpu_ips,
-                cpu_ips * voxels / 1e6, gj.total_ms, gj.finish_ms, differ, voxels);
+                cpu_ips * voxels / 1e6, gj.total_ms, gj.finish_ms, differ, voxels, typical.active_voxels,
+                100.0 * typical.active_voxels / voxels, typical.iterations, typical.total_ms);
     json << (first ? "\n" : ",\n") << "    {\"size\": " << n << ", \"voxels\": " << voxels
          << ", \"active_voxels\": " << gj.active_voxels << ",\n"
          << "     \"gpu_seed_pass_ms\": " << gj.seed_ms << ",\n"
@@ -178,6 +192,8 @@ int main(int argc, char** argv) {
          << ", \"voxels_per_s\": " << inplace_ips * gi.active_voxels << "},\n"
          << "     \"cpu_twin\": {\"threads\": " << threads << ", \"iterations\": " << run.iterations
          << ", \"iterations_per_s\": " << cpu_ips << ", \"voxels_per_s\": " << cpu_ips * voxels << "},\n"
+         << "     \"typical_stroke\": {\"active_voxels\": " << typical.active_voxels << ", \"iterations\": "
+         << typical.iterations << ", \"stroke_to_mask_ms\": " << typical.total_ms << "},\n"
          << "     \"stroke_to_mask_ms\": " << gj.total_ms << ", \"finish_readback_stats_ms\": " << gj.finish_ms << ",\n"
          << "     \"accuracy_vs_twin\": {\"voxels_differing\": " << differ << ", \"voxels_differing_over_1_step\": "
          << differ1 << ", \"selection_differing\": " << sel << ", \"fraction_differing\": "
