@@ -7,8 +7,10 @@ add_library(fluocast_label
   brainbow.cpp
   components.cpp
   palette.cpp
-  tracking.cpp)
+  tracking.cpp
+  gpu_label_job.cpp)
 add_library(fluocast::label ALIAS fluocast_label)
 target_include_directories(fluocast_label PUBLIC ${PROJECT_SOURCE_DIR}/server)
 target_compile_features(fluocast_label PUBLIC cxx_std_20)
-target_link_libraries(fluocast_label PUBLIC fluocast::core PRIVATE fluocast::warnings)
+target_link_libraries(fluocast_label PUBLIC fluocast::core fluocast::gpu PRIVATE fluocast::warnings)
+

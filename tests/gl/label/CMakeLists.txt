@@ -1,0 +1,6 @@
+# GPU label jobs (Brainbow, connected components) against the CPU engine and twins on small
+# volumes (label gl: needs EGL; llvmpipe is enough).
+fluocast_add_gtest(NAME label_gl_tests LABELS gl
+  SOURCES label_gl_test.cpp
+  LIBS fluocast::label fluocast::label_reference
+  TIMEOUT 600)
