@@ -1,5 +1,6 @@
 # libFuzzer targets for the io readers (clang only): configure with -DFLUOCAST_BUILD_FUZZERS=ON
-# and CMAKE_CXX_COMPILER=clang++. ctest -L fuzz runs each for a few seconds from a seed corpus.
+# and CMAKE_CXX_COMPILER=clang++, plus CMAKE_CXX_FLAGS=-fsanitize=fuzzer-no-link,address so the
+# readers themselves are instrumented. ctest -L fuzz runs each for a few seconds from a seed corpus.
 if(NOT FLUOCAST_BUILD_FUZZERS)
   return()
 endif()

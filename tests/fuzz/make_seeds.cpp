@@ -9,7 +9,7 @@
 #include <vector>
 
 namespace {
-void tiff(const std::filesystem::path& p, int samples, bool tiled, const char* description) {
+void write_seed_tiff(const std::filesystem::path& p, int samples, bool tiled, const char* description) {
   TIFF* t = TIFFOpen(p.c_str(), "w");
   for (int page = 0; page < 2; ++page) {
     TIFFSetField(t, TIFFTAG_IMAGEWIDTH, 16);
@@ -39,11 +39,11 @@ int main(int argc, char** argv) {
   if (argc < 2) return 2;
   const std::filesystem::path dir = argv[1];
   std::filesystem::create_directories(dir);
-  tiff(dir / "plain.tif", 1, false, nullptr);
-  tiff(dir / "tiled.tif", 1, true, nullptr);
-  tiff(dir / "rgb.tif", 3, false, nullptr);
-  tiff(dir / "imagej.tif", 1, false, "ImageJ=1.54f\nimages=2\nchannels=2\nslices=1\nunit=\\u00B5m\nspacing=0.5\n");
-  tiff(dir / "ome.tif", 1, false,
+  write_seed_tiff(dir / "plain.tif", 1, false, nullptr);
+  write_seed_tiff(dir / "tiled.tif", 1, true, nullptr);
+  write_seed_tiff(dir / "rgb.tif", 3, false, nullptr);
+  write_seed_tiff(dir / "imagej.tif", 1, false, "ImageJ=1.54f\nimages=2\nchannels=2\nslices=1\nunit=\\u00B5m\nspacing=0.5\n");
+  write_seed_tiff(dir / "ome.tif", 1, false,
        "<OME><Image><Pixels DimensionOrder=\"XYZCT\" Type=\"uint8\" SizeX=\"16\" SizeY=\"16\" SizeZ=\"2\" "
        "SizeC=\"1\" SizeT=\"1\" PhysicalSizeX=\"0.2\"><Channel Name=\"a\" ExcitationWavelength=\"488\"/>"
        "<TiffData IFD=\"0\" PlaneCount=\"2\"/></Pixels></Image></OME>");
