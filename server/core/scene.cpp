@@ -62,7 +62,21 @@ Status validate(const ViewParams& v) {
   FLUOCAST_CHECK(v.background.g, 0.0, 1.0);
   FLUOCAST_CHECK(v.background.b, 0.0, 1.0);
   FLUOCAST_CHECK(v.depth_cue, 0.0, 1.0);
+  if (auto s = validate(v.clip); !s) return s;
   return validate(v.camera);
+}
+
+Status validate(const ClipParams& c) {
+  for (int i = 0; i < 3; ++i) {
+    FLUOCAST_CHECK(c.low[i], 0.0, 1.0);
+    FLUOCAST_CHECK(c.high[i], 0.0, 1.0);
+    if (c.low[i] > c.high[i]) return make_error(ErrorCode::kInvalidArgument, "clip low plane must not exceed the high plane");
+  }
+  for (int i = 0; i < 4; ++i) FLUOCAST_CHECK(c.rotation[i], -1.0001, 1.0001);
+  const double norm = std::sqrt(c.rotation.w * c.rotation.w + c.rotation.x * c.rotation.x + c.rotation.y * c.rotation.y +
+                                c.rotation.z * c.rotation.z);
+  if (std::abs(norm - 1.0) > 1e-3) return make_error(ErrorCode::kInvalidArgument, "clip rotation must be a unit quaternion");
+  return {};
 }
 
 #undef FLUOCAST_CHECK

@@ -37,12 +37,23 @@ struct ChannelParams {
   float shininess = 10.0f;
 };
 
+// SPEC §5 clipping: six axis-aligned planes given as fractions of the dataset box per axis
+// (0 = the low face, 1 = the high face), optionally rotated as a set about the box centre
+// ("align to view" copies the camera orientation). One-slice mode = two opposite planes one
+// voxel apart.
+struct ClipParams {
+  glm::vec3 low{0.0f};
+  glm::vec3 high{1.0f};
+  glm::dquat rotation{1, 0, 0, 0};  // plane-set-to-world rotation
+};
+
 struct ViewParams {
   RenderMode mode = RenderMode::kDvr;
   float sample_distance_voxels = 0.5f;  // step along the ray, in voxels of the finest axis
   glm::vec3 background{0.0f};
   float depth_cue = 0.0f;               // fog strength, 0 = off
   Camera camera;
+  ClipParams clip;
 };
 
 struct Scene {
@@ -57,5 +68,6 @@ struct Scene {
 Status validate(const ChannelParams& params);
 Status validate(const ViewParams& params);
 Status validate(const Camera& camera);
+Status validate(const ClipParams& clip);
 
 }  // namespace fluocast::core

@@ -11,6 +11,12 @@ core::Scene make_default_scene(const core::DatasetInfo& info, double aspect,
                                core::StandardView view = core::StandardView::kTop,
                                core::Projection projection = core::Projection::kOrthographic);
 
+// SPEC §5 one-slice mode: the two planes of `axis` (0 x, 1 y, 2 z) one voxel apart around voxel
+// `index` (clamped to the volume), the other axes unclipped.
+core::ClipParams one_slice_clip(int axis, int index, glm::ivec3 dims);
+// "Align to view": the plane set takes the camera's orientation, so its z planes face the viewer.
+void align_clip_to_view(core::ClipParams& clip, const core::Camera& camera);
+
 // The dataset box in µm (dims × voxel size), centred at the origin in world space.
 glm::dvec3 dataset_extent_um(const core::DatasetInfo& info);
 

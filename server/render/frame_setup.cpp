@@ -5,6 +5,7 @@
 #include <string>
 
 #include <glm/geometric.hpp>
+#include <glm/gtc/quaternion.hpp>
 #include <glm/trigonometric.hpp>
 
 namespace fluocast::render {
@@ -82,6 +83,10 @@ core::Result<FrameSetup> make_frame_setup(const core::Timepoint* timepoint, cons
   f.extent = glm::vec3(extent);
   f.box_lo = glm::vec3(-extent * 0.5);
   f.box_hi = glm::vec3(extent * 0.5);
+  const core::ClipParams& clip = scene.view.clip;
+  f.clip_from_world = glm::mat3(glm::mat3_cast(glm::conjugate(glm::normalize(clip.rotation))));
+  f.clip_lo = glm::vec3(-extent * 0.5 + glm::dvec3(clip.low) * extent);
+  f.clip_hi = glm::vec3(-extent * 0.5 + glm::dvec3(clip.high) * extent);
   // Reference step (Δs₀ of SPEC §2): one voxel of the finest axis, so opacity per µm does not
   // change with the sample distance.
   const double finest = std::min({spacing.x, spacing.y, spacing.z});

@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <vector>
 
+#include <glm/mat3x3.hpp>
 #include <glm/vec2.hpp>
 #include <glm/vec3.hpp>
 
@@ -42,6 +43,9 @@ struct FrameSetup {
   glm::vec3 extent{0.0f};   // box size in µm, centred at the origin
   glm::vec3 box_lo{0.0f};
   glm::vec3 box_hi{0.0f};
+  glm::mat3 clip_from_world{1.0f};  // inverse rotation of the clipping plane set
+  glm::vec3 clip_lo{0.0f};          // clipping planes in the plane set's frame (µm)
+  glm::vec3 clip_hi{0.0f};
   glm::vec3 spacing{1.0f};
   glm::ivec3 dims{0};
   float step_um = 0.0f;

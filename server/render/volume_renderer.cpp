@@ -131,6 +131,9 @@ core::Status VolumeRenderer::draw(const FrameSetup& f, const std::vector<gpu::Te
   glProgramUniform3fv(rp.id(), rp.uniform("u_box_lo"), 1, glm::value_ptr(f.box_lo));
   glProgramUniform3fv(rp.id(), rp.uniform("u_box_hi"), 1, glm::value_ptr(f.box_hi));
   glProgramUniform3fv(rp.id(), rp.uniform("u_extent"), 1, glm::value_ptr(f.extent));
+  glProgramUniformMatrix3fv(rp.id(), rp.uniform("u_clip_from_world"), 1, GL_FALSE, glm::value_ptr(f.clip_from_world));
+  glProgramUniform3fv(rp.id(), rp.uniform("u_clip_lo"), 1, glm::value_ptr(f.clip_lo));
+  glProgramUniform3fv(rp.id(), rp.uniform("u_clip_hi"), 1, glm::value_ptr(f.clip_hi));
   glProgramUniform1i(rp.id(), rp.uniform("u_channel_count"), cast);
   glProgramUniform1f(rp.id(), rp.uniform("u_step"), f.step_um);
   glProgramUniform1f(rp.id(), rp.uniform("u_step_ratio"), f.step_ratio);

@@ -116,6 +116,19 @@ std::vector<AccuracyCase> cases() {
                  s.view.depth_cue = 0.8f;
                  s.view.background = {0.3f, 0.3f, 0.3f};
                }});
+  v.push_back({.name = "dvr_clip_axis_aligned", .yaw = 0.5, .pitch = 0.8, .tweak = [](core::Scene& s) {
+                 s.view.clip.low = {0.3f, 0.0f, 0.2f};
+                 s.view.clip.high = {1.0f, 0.7f, 0.6f};
+               }});
+  v.push_back({.name = "mip_clip_rotated_to_view", .mode = core::RenderMode::kMip, .yaw = -0.4, .pitch = 0.6,
+               .tweak = [](core::Scene& s) {
+                 align_clip_to_view(s.view.clip, s.view.camera);
+                 s.view.clip.low = {0.1f, 0.25f, 0.4f};
+                 s.view.clip.high = {0.8f, 0.9f, 0.6f};
+               }});
+  v.push_back({.name = "mip_one_slice", .mode = core::RenderMode::kMip, .tweak = [](core::Scene& s) {
+                 s.view.clip = one_slice_clip(2, 5, {40, 40, 12});
+               }});
   return v;
 }
 

@@ -153,6 +153,40 @@ TEST_F(RenderThreadGl, StorageTypesShareOneIntensityAxis) {
   }
 }
 
+TEST_F(RenderThreadGl, ClippingPlanesCutTheVolume) {
+  core::Scene s = scene();
+  s.view.mode = core::RenderMode::kMip;
+  s.view.clip.low.x = 0.5f;  // keep the +x half: the right half of the top view
+  const int size = 32;
+  auto image = render_sync(*thread_, timepoint_, s, size, size);
+  ASSERT_TRUE(image.ok()) << image.error().message;
+  long left = 0;
+  long right = 0;
+  for (int y = 0; y < size; ++y) {
+    for (int x = 0; x < size; ++x) {
+      const std::size_t p = static_cast<std::size_t>(y) * size + x;
+      const int v = image.value()->rgba[p * 4] + image.value()->rgba[p * 4 + 1] + image.value()->rgba[p * 4 + 2];
+      // The default top view frames the box with a 10% margin: columns < 14 are x < 0.
+      if (x < 14) left += v;
+      if (x > 17) right += v;
+    }
+  }
+  EXPECT_EQ(left, 0);
+  EXPECT_GT(right, 1000);
+  core::Scene bad = s;
+  bad.view.clip.low.y = 0.8f;
+  bad.view.clip.high.y = 0.2f;
+  auto refused = render_sync(*thread_, timepoint_, bad, size, size);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(refused.error().code, core::ErrorCode::kInvalidArgument);
+  core::Scene empty_slab = s;
+  empty_slab.view.clip.low.z = 0.5f;
+  empty_slab.view.clip.high.z = 0.5f;  // zero thickness: nothing left, background only
+  auto nothing = render_sync(*thread_, timepoint_, empty_slab, size, size);
+  ASSERT_TRUE(nothing.ok());
+  for (std::size_t p = 0; p < std::size_t{size} * size; ++p) ASSERT_EQ(nothing.value()->rgba[p * 4], 0);
+}
+
 TEST_F(RenderThreadGl, UploadsEachTimepointOnceAndEvictsItWhenGone) {
   core::Scene s = scene();
   ASSERT_TRUE(render_sync(*thread_, timepoint_, s, 16, 16).ok());

@@ -5,6 +5,7 @@
 #include <limits>
 
 #include <glm/geometric.hpp>
+#include <glm/gtc/quaternion.hpp>
 #include <glm/trigonometric.hpp>
 
 namespace fluocast::reference {
@@ -102,6 +103,10 @@ ReferenceImage render_reference(const core::Timepoint& timepoint, const core::Sc
   const glm::dvec3 lo = -extent * 0.5;
   const glm::dvec3 hi = extent * 0.5;
   const bool mip = scene.view.mode == core::RenderMode::kMip;
+  const core::ClipParams& clip = scene.view.clip;
+  const glm::dmat3 clip_from_world = glm::mat3_cast(glm::conjugate(glm::normalize(clip.rotation)));
+  const glm::dvec3 clip_lo = lo + glm::dvec3(clip.low) * extent;
+  const glm::dvec3 clip_hi = lo + glm::dvec3(clip.high) * extent;
   const core::Camera& cam = scene.view.camera;
   const bool perspective = cam.projection == core::Projection::kPerspective;
   const glm::dvec3 eye = cam.eye();
@@ -163,13 +168,17 @@ ReferenceImage render_reference(const core::Timepoint& timepoint, const core::Sc
       }
       double t_near = -std::numeric_limits<double>::infinity();
       double t_far = std::numeric_limits<double>::infinity();
-      for (int a = 0; a < 3; ++a) {
-        const double inv = 1.0 / dir[a];
-        const double t0 = (lo[a] - origin[a]) * inv;
-        const double t1 = (hi[a] - origin[a]) * inv;
-        t_near = std::max(t_near, std::min(t0, t1));
-        t_far = std::min(t_far, std::max(t0, t1));
-      }
+      auto slab = [&](glm::dvec3 o, glm::dvec3 d, glm::dvec3 box_lo, glm::dvec3 box_hi) {
+        for (int a = 0; a < 3; ++a) {
+          const double inv = 1.0 / d[a];
+          const double t0 = (box_lo[a] - o[a]) * inv;
+          const double t1 = (box_hi[a] - o[a]) * inv;
+          t_near = std::max(t_near, std::min(t0, t1));
+          t_far = std::min(t_far, std::max(t0, t1));
+        }
+      };
+      slab(origin, dir, lo, hi);
+      slab(clip_from_world * origin, clip_from_world * dir, clip_lo, clip_hi);
       if (perspective) t_near = std::max(t_near, 0.0);
       glm::dvec4 acc(0.0);
       if (t_far > t_near) {
