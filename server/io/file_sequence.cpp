@@ -125,8 +125,14 @@ core::Result<ReaderOutput> read_folder(const fs::path& folder, const OpenOptions
   }
   if (ec) return core::make_error(core::ErrorCode::kIo, name + ": the folder cannot be listed");
   if (files.empty()) return core::make_error(core::ErrorCode::kNotFound, name + ": the folder holds no supported files");
-  std::sort(files.begin(), files.end(),
-            [](const fs::path& a, const fs::path& b) { return natural_less(a.filename().string(), b.filename().string()); });
+  {
+    // Sort by precomputed names: path::filename() allocates, and a comparison sort calls it often.
+    std::vector<std::pair<std::string, fs::path>> named;
+    named.reserve(files.size());
+    for (auto& f : files) named.emplace_back(f.filename().string(), std::move(f));
+    std::sort(named.begin(), named.end(), [](const auto& a, const auto& b) { return natural_less(a.first, b.first); });
+    for (std::size_t i = 0; i < named.size(); ++i) files[i] = std::move(named[i].second);
+  }
   // Files of the first file's extension only (a folder may also hold notes or thumbnails).
   const std::string ext = to_lower(files.front().extension().string());
   std::erase_if(files, [&](const fs::path& f) { return to_lower(f.extension().string()) != ext; });

@@ -93,7 +93,8 @@ core::Result<TiffFile> TiffFile::open(const TiffInput& input, std::size_t max_al
       return core::make_error(e == ENOENT ? core::ErrorCode::kNotFound : core::ErrorCode::kIo,
                               state->name + ": cannot open (" + std::strerror(e) + ")");
     }
-    raw = TIFFFdOpenExt(fd, state->name.c_str(), "r", options.get());
+    // "m": plain read() into our buffers; mapping each file costs a page fault per 4 KiB.
+    raw = TIFFFdOpenExt(fd, state->name.c_str(), "rm", options.get());
     if (!raw) ::close(fd);
   }
   if (!raw) {

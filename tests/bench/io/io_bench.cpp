@@ -45,9 +45,16 @@ void write_timepoint(const fs::path& path, int t) {
   TIFFClose(tif);
 }
 
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
+// Best of `runs` timings of f().
+template <typename F>
+double best_of(int runs, F f) {
+  double best = 1e30;
+  for (int i = 0; i < runs; ++i) {
+    auto start = Clock::now();
+    if (!f()) return -1.0;
+    best = std::min(best, seconds_since(start));
+  }
+  return best;
 }
 
 }  // namespace
@@ -63,9 +70,10 @@ int main(int argc, char** argv) {
   write_timepoint(single / "embryo_T0.tif", 0);
   const double tp_mib = kWidth * kHeight * kDepth * 2 / kMiB;
 
-  // Open times (median of 5): metadata of every timepoint + data of the first.
+  // Open times (best of 11, alternating): metadata of every timepoint + data of the first.
+  // Best-of because other processes on a shared machine only ever add time.
   std::vector<double> open_one, open_series;
-  for (int i = 0; i < 5; ++i) {
+  for (int i = 0; i < 11; ++i) {
     auto s0 = Clock::now();
     auto a = fluocast::io::open_dataset(single.string());
     open_one.push_back(seconds_since(s0));
@@ -77,52 +85,76 @@ int main(int argc, char** argv) {
 
   // Raw sequential read of the same files.
   std::vector<char> buffer(8 << 20);
-  auto raw_start = Clock::now();
   std::uint64_t raw_bytes = 0;
-  for (int t = 0; t < kSeries; ++t) {
-    std::ifstream in(series / ("embryo_T" + std::to_string(t) + ".tif"), std::ios::binary);
-    while (in.read(buffer.data(), static_cast<std::streamsize>(buffer.size())) || in.gcount() > 0) raw_bytes += static_cast<std::uint64_t>(in.gcount());
-  }
-  const double raw_s = seconds_since(raw_start);
+  const double raw_s = best_of(3, [&] {
+    raw_bytes = 0;
+    for (int t = 0; t < kSeries; ++t) {
+      std::ifstream in(series / ("embryo_T" + std::to_string(t) + ".tif"), std::ios::binary);
+      while (in.read(buffer.data(), static_cast<std::streamsize>(buffer.size())) || in.gcount() > 0) {
+        raw_bytes += static_cast<std::uint64_t>(in.gcount());
+      }
+    }
+    return true;
+  });
+
+  // Time to first timepoint through the store (open + timepoint 0), best of 3.
+  const double time_to_first_s = best_of(3, [&] {
+    fluocast::io::DatasetStore store;
+    auto ds = store.open(series.string());
+    return ds.ok() && ds.value()->timepoint(0).ok();
+  });
 
   // Playback from disk: a cache too small to hit, every timepoint decoded.
-  fluocast::io::StoreOptions cold_options;
-  cold_options.cache_bytes = 1;  // keeps nothing
-  fluocast::io::DatasetStore cold(cold_options);
-  auto first_start = Clock::now();
-  auto cold_ds = cold.open(series.string());
-  const double time_to_first_s = seconds_since(first_start);
-  if (!cold_ds) { std::cerr << cold_ds.error().message << "\n"; return 1; }
-  auto disk_start = Clock::now();
-  for (int t = 0; t < kSeries; ++t) {
-    if (!cold_ds.value()->timepoint(t)) { std::cerr << "read failed\n"; return 1; }
-  }
-  const double disk_s = seconds_since(disk_start);
+  const double disk_s = best_of(3, [&] {
+    fluocast::io::StoreOptions cold_options;
+    cold_options.cache_bytes = 1;  // keeps nothing
+    fluocast::io::DatasetStore cold(cold_options);
+    auto ds = cold.open(series.string());
+    if (!ds) return false;
+    for (int t = 0; t < kSeries; ++t) {
+      if (!ds.value()->timepoint(t)) return false;
+    }
+    return true;
+  });
 
-  // Playback with prefetch (2 I/O threads, 4 ahead) into a cache that holds the series.
-  fluocast::io::StoreOptions warm_options;
-  warm_options.cache_bytes = std::size_t{512} << 20;
-  fluocast::io::DatasetStore warm(warm_options);
-  auto warm_ds = warm.open(series.string());
-  if (!warm_ds) return 1;
-  auto prefetch_start = Clock::now();
-  for (int t = 0; t < kSeries; ++t) {
-    warm_ds.value()->prefetch(t, 4, false);
-    if (!warm_ds.value()->timepoint(t)) return 1;
+  // Playback with prefetch (4 ahead) into a cache that holds the series, then from the cache.
+  auto playback = [&](int threads, double& prefetch_s, double& cache_s, std::uint64_t& hits, std::uint64_t& misses) {
+    prefetch_s = best_of(3, [&] {
+      fluocast::io::StoreOptions options;
+      options.cache_bytes = std::size_t{512} << 20;
+      options.io_threads = threads;
+      fluocast::io::DatasetStore store(options);
+      auto ds = store.open(series.string());
+      if (!ds) return false;
+      for (int t = 0; t < kSeries; ++t) {
+        ds.value()->prefetch(t, 4, false);
+        if (!ds.value()->timepoint(t)) return false;
+      }
+      cache_s = best_of(3, [&] {
+        for (int t = 0; t < kSeries; ++t) {
+          if (!ds.value()->timepoint(t)) return false;
+        }
+        return true;
+      });
+      hits = store.stats().hits;
+      misses = store.stats().misses;
+      return true;
+    });
+  };
+  double prefetch1_s = 0, prefetch2_s = 0, cache_s = 0;
+  std::uint64_t hits = 0, misses = 0;
+  playback(1, prefetch1_s, cache_s, hits, misses);
+  playback(2, prefetch2_s, cache_s, hits, misses);
+  if (raw_s < 0 || time_to_first_s < 0 || disk_s < 0 || prefetch1_s < 0 || prefetch2_s < 0) {
+    std::cerr << "a read failed\n";
+    return 1;
   }
-  const double prefetch_s = seconds_since(prefetch_start);
-  // Second pass: everything is in the cache.
-  auto cache_start = Clock::now();
-  for (int t = 0; t < kSeries; ++t) {
-    if (!warm_ds.value()->timepoint(t)) return 1;
-  }
-  const double cache_s = seconds_since(cache_start);
-  const auto stats = warm.stats();
 
   std::error_code ec;
   fs::remove_all(root, ec);
 
-  const double one = median(open_one), many = median(open_series);
+  const double one = *std::min_element(open_one.begin(), open_one.end());
+  const double many = *std::min_element(open_series.begin(), open_series.end());
   std::ofstream json(out_path);
   char text[2048];
   std::snprintf(text, sizeof text,
@@ -132,14 +164,15 @@ int main(int argc, char** argv) {
                 "  \"time_to_first_timepoint_ms\": %.3f,\n"
                 "  \"raw_sequential_read_mib_s\": %.1f,\n"
                 "  \"playback_disk_timepoints_s\": %.1f,\n  \"playback_disk_mib_s\": %.1f,\n"
-                "  \"playback_prefetch_timepoints_s\": %.1f,\n  \"playback_prefetch_mib_s\": %.1f,\n"
+                "  \"playback_prefetch_1_thread_mib_s\": %.1f,\n"
+                "  \"playback_prefetch_2_threads_timepoints_s\": %.1f,\n  \"playback_prefetch_2_threads_mib_s\": %.1f,\n"
                 "  \"playback_cache_timepoints_s\": %.1f,\n  \"playback_cache_mib_s\": %.1f,\n"
                 "  \"cache_hits\": %llu,\n  \"cache_misses\": %llu,\n"
-                "  \"note\": \"files freshly written: disk figures are page-cache reads plus decode\"\n}\n",
+                "  \"note\": \"files freshly written: disk figures are page-cache reads plus decode; each figure is the best of several runs\"\n}\n",
                 kWidth, kHeight, kDepth, tp_mib, one * 1e3, kSeries, many * 1e3, many / one, time_to_first_s * 1e3,
-                raw_bytes / kMiB / raw_s, kSeries / disk_s, kSeries * tp_mib / disk_s, kSeries / prefetch_s,
-                kSeries * tp_mib / prefetch_s, kSeries / cache_s, kSeries * tp_mib / cache_s,
-                static_cast<unsigned long long>(stats.hits), static_cast<unsigned long long>(stats.misses));
+                raw_bytes / kMiB / raw_s, kSeries / disk_s, kSeries * tp_mib / disk_s, kSeries * tp_mib / prefetch1_s,
+                kSeries / prefetch2_s, kSeries * tp_mib / prefetch2_s, kSeries / cache_s, kSeries * tp_mib / cache_s,
+                static_cast<unsigned long long>(hits), static_cast<unsigned long long>(misses));
   json << text;
   std::cout << text;
   return 0;
