@@ -1,0 +1,59 @@
+#include "app/cli.hpp"
+
+#include <array>
+#include <string_view>
+
+namespace fluocast::app {
+
+namespace {
+
+struct Command {
+  std::string_view name;
+  std::string_view summary;
+  int (*run)(Args, std::ostream&, std::ostream&);
+};
+
+constexpr std::array kCommands{
+    Command{"serve", "start the render server (HTTP + WebSocket); see fluocast serve --help", &run_serve},
+    Command{"info", "print a dataset's metadata (fluocast info PATH [--json])", &run_info},
+    Command{"render", "render one view of a dataset to a PNG, headless", &run_render},
+    Command{"bench", "benchmark the renderer (fluocast bench render ...)", &run_bench},
+};
+
+void print_help(std::ostream& out) {
+  out << "usage: fluocast <command> [options]\n"
+         "       fluocast --version | --help\n\n"
+         "fluocast renders confocal microscopy volumes offscreen and streams them to browsers.\n\n"
+         "commands:\n";
+  for (const auto& command : kCommands) {
+    std::string left = "  " + std::string(command.name);
+    left.resize(12, ' ');
+    out << left << command.summary << "\n";
+  }
+  out << "\nRun `fluocast <command> --help` for the options of a command and their defaults.\n";
+}
+
+}  // namespace
+
+int run_cli(Args args, std::ostream& out, std::ostream& err) {
+  if (args.empty()) {
+    print_help(err);
+    return 2;
+  }
+  const std::string_view first = args.front();
+  if (first == "--help" || first == "-h" || first == "help") {
+    print_help(out);
+    return 0;
+  }
+  if (first == "--version" || first == "-V") {
+    out << "fluocast " << FLUOCAST_VERSION << "\n";
+    return 0;
+  }
+  for (const auto& command : kCommands) {
+    if (command.name == first) return command.run(args.subspan(1), out, err);
+  }
+  err << "fluocast: unknown command '" << first << "' (see fluocast --help)\n";
+  return 2;
+}
+
+}  // namespace fluocast::app

@@ -1,0 +1,171 @@
+// `fluocast serve`: wires the engine together and runs it until SIGINT/SIGTERM.
+// Order matters: the io_context outlives everything that posts into it; at shutdown the network
+// stops first, then the render thread and the encoders (their late callbacks only post into the
+// stopped io_context), then the sessions.
+#include <algorithm>
+#include <chrono>
+#include <filesystem>
+#include <iostream>
+#include <memory>
+#include <ostream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <boost/asio/io_context.hpp>
+#include <boost/asio/signal_set.hpp>
+
+#include "app/commands.hpp"
+#include "app/serve_options.hpp"
+#include "core/demo_dataset.hpp"
+#include "io/open_dataset.hpp"
+#include "net/server.hpp"
+#include "render/render_thread.hpp"
+#include "session/log.hpp"
+#include "session/session_registry.hpp"
+#include "stream/encoder_pool.hpp"
+
+namespace fluocast::app {
+
+namespace {
+
+using session::LogLevel;
+using session::log;
+
+session::RegistryOptions registry_options(const ServeOptions& o) {
+  session::RegistryOptions options;
+  options.max_sessions = static_cast<std::size_t>(o.max_sessions);
+  options.session.max_clients = static_cast<std::size_t>(o.max_clients_per_session);
+  options.session.quality.frame_budget_ms = o.frame_budget_ms;
+  options.session.quality.still_delay = std::chrono::milliseconds(o.still_delay_ms);
+  options.session.quality.tier_switching = o.adaptive_quality;
+  return options;
+}
+
+// The demo, or a dataset under the data root: the resolved path (symlinks followed) must stay
+// inside the root, and clients only ever see the root-relative name.
+core::Result<session::SessionDataset> open_served_dataset(const ServeOptions& options) {
+  const auto start = std::chrono::steady_clock::now();
+  session::SessionDataset served;
+  if (options.demo) {
+    core::DemoOptions demo;
+    demo.dims = options.demo_size;
+    served.dataset = core::make_demo_dataset(demo);
+    served.name = "demo";
+  } else {
+    std::error_code ec;
+    const auto root = std::filesystem::canonical(*options.data_root, ec);
+    if (ec) return core::make_error(core::ErrorCode::kNotFound, "--data-root is not accessible");
+    const auto path = std::filesystem::weakly_canonical(root / options.dataset, ec);
+    const auto [root_end, path_it] = std::mismatch(root.begin(), root.end(), path.begin(), path.end());
+    if (ec || root_end != root.end()) {
+      return core::make_error(core::ErrorCode::kPermissionDenied, "--dataset must lie inside --data-root");
+    }
+    auto opened = io::open_dataset(path.string());
+    if (!opened) return opened.error();
+    served.dataset = *opened;
+    served.name = options.dataset;
+  }
+  auto timepoint = served.dataset->timepoint(0);
+  if (!timepoint) return timepoint.error();
+  served.timepoint = *timepoint;
+  const auto& info = served.dataset->info();
+  const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  log(LogLevel::kInfo, "app", "dataset ready",
+      {{"dataset", served.name},
+       {"dims", std::to_string(info.dims.x) + "x" + std::to_string(info.dims.y) + "x" + std::to_string(info.dims.z)},
+       {"channels", std::to_string(info.channel_count)},
+       {"ms", std::to_string(static_cast<int>(ms))}});
+  return served;
+}
+
+}  // namespace
+
+int run_serve(Args args, std::ostream& out, std::ostream& err) {
+  auto parsed = parse_serve_options(args);
+  if (!parsed) {
+    err << "fluocast serve: " << parsed.error().message << "\n";
+    return 2;
+  }
+  const ServeOptions& options = *parsed;
+  if (options.help) {
+    print_serve_help(out);
+    return 0;
+  }
+  auto dataset = open_served_dataset(options);
+  if (!dataset) {
+    err << "fluocast serve: " << dataset.error().message << "\n";
+    return 1;
+  }
+
+  render::RenderThreadOptions render_options;
+  render_options.egl_platform = options.egl_platform;
+  render_options.log = [](std::string_view line) { log(LogLevel::kInfo, "render", line); };
+  auto renderer = render::RenderThread::start(render_options);
+  if (!renderer) {
+    err << "fluocast serve: cannot start the renderer: " << renderer.error().message << "\n";
+    return 1;
+  }
+  const auto& gpu = (*renderer)->gpu_info();
+  log(LogLevel::kInfo, "app", "renderer ready",
+      {{"egl_platform", gpu.platform}, {"gl_vendor", gpu.vendor}, {"gl_renderer", gpu.renderer}, {"gl_version", gpu.version}});
+
+  auto encoders = stream::EncoderPool::start({.threads = options.encoder_threads, .queue_capacity = 32});
+  if (!encoders) {
+    err << "fluocast serve: cannot start the encoders: " << encoders.error().message << "\n";
+    return 1;
+  }
+
+  boost::asio::io_context io(options.io_threads);
+  session::SessionServices services;
+  services.renderer = renderer->get();
+  services.encoders = encoders->get();
+  services.server_version = FLUOCAST_VERSION;
+  auto registry = std::make_unique<session::SessionRegistry>(io.get_executor(), services, *dataset,
+                                                             registry_options(options));
+
+  net::ServerOptions server_options;
+  server_options.bind_address = options.bind;
+  server_options.port = options.port;
+  std::error_code ec;
+  if (std::filesystem::is_directory(options.web_root, ec)) {
+    server_options.web_root = options.web_root;
+  } else if (options.web_root_explicit) {
+    err << "fluocast serve: --web-root is not a directory\n";
+    return 2;
+  } else {
+    log(LogLevel::kWarning, "app", "web client not built; GET / explains how to build it");
+  }
+  server_options.health = {FLUOCAST_VERSION, gpu.platform, gpu.vendor, gpu.renderer};
+  server_options.allowed_origins = options.allowed_origins;
+  auto server = net::Server::start(io, std::move(server_options), *registry);
+  if (!server) {
+    err << "fluocast serve: " << server.error().message << "\n";
+    return 1;
+  }
+  // Tests and scripts parse exactly this line.
+  out << "fluocast listening on " << (*server)->url() << std::endl;
+
+  boost::asio::signal_set signals(io, SIGINT, SIGTERM);
+  signals.async_wait([&](const boost::system::error_code& signal_ec, int signal_number) {
+    if (signal_ec) return;
+    log(LogLevel::kInfo, "app", "shutting down", {{"signal", std::to_string(signal_number)}});
+    (*server)->stop();
+    registry->close_all();
+    io.stop();
+  });
+
+  std::vector<std::thread> threads;
+  for (int i = 1; i < options.io_threads; ++i) threads.emplace_back([&io] { io.run(); });
+  io.run();
+  for (auto& thread : threads) thread.join();
+
+  server->reset();
+  renderer->reset();
+  encoders->reset();
+  registry.reset();
+  log(LogLevel::kInfo, "app", "stopped");
+  return 0;
+}
+
+}  // namespace fluocast::app

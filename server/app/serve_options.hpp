@@ -1,0 +1,46 @@
+#pragma once
+// `fluocast serve` options: one table drives parsing, validation and --help (every option with
+// its default), so the help text cannot drift from what the parser accepts.
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <ostream>
+#include <string>
+#include <vector>
+
+#include <glm/vec3.hpp>
+
+#include "app/commands.hpp"
+#include "core/result.hpp"
+
+namespace fluocast::app {
+
+struct ServeOptions {
+  std::uint16_t port = 8080;
+  std::string bind = "127.0.0.1";
+  bool demo = false;
+  glm::ivec3 demo_size{256, 256, 64};
+  std::optional<std::filesystem::path> data_root;
+  std::string dataset;  // path relative to data_root
+  std::filesystem::path web_root;  // default: the source tree's web-client/dist
+  bool web_root_explicit = false;  // a missing explicit --web-root is an error; the default only warns
+  int io_threads = 2;
+  int encoder_threads = 2;
+  double frame_budget_ms = 33.0;
+  int still_delay_ms = 150;
+  bool adaptive_quality = true;
+  int max_sessions = 256;
+  int max_clients_per_session = 64;
+  std::vector<std::string> allowed_origins;
+  std::string egl_platform;  // "" automatic
+  bool help = false;
+};
+
+std::filesystem::path default_web_root();
+
+// Parses `fluocast serve` arguments. Errors name the option and the accepted values.
+core::Result<ServeOptions> parse_serve_options(Args args);
+
+void print_serve_help(std::ostream& out);
+
+}  // namespace fluocast::app

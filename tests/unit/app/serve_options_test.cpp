@@ -1,0 +1,92 @@
+#include "app/serve_options.hpp"
+
+#include <sstream>
+#include <string_view>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "app/cli.hpp"
+
+namespace fluocast::app {
+namespace {
+
+core::Result<ServeOptions> parse(std::vector<std::string_view> args) { return parse_serve_options(args); }
+
+TEST(ServeOptions, DefaultsAndValues) {
+  auto o = parse({"--demo"});
+  ASSERT_TRUE(o.ok()) << o.error().message;
+  EXPECT_EQ(o->port, 8080);
+  EXPECT_EQ(o->bind, "127.0.0.1");
+  EXPECT_EQ(o->demo_size, glm::ivec3(256, 256, 64));
+  EXPECT_EQ(o->web_root, default_web_root());
+  EXPECT_FALSE(o->web_root_explicit);
+  auto p = parse({"--demo", "--port", "0", "--bind=0.0.0.0", "--demo-size", "64x32x16", "--still-delay-ms", "200",
+                  "--frame-budget-ms=20", "--no-adaptive", "--allow-origin", "https://lab.example"});
+  ASSERT_TRUE(p.ok()) << p.error().message;
+  EXPECT_EQ(p->port, 0);
+  EXPECT_EQ(p->bind, "0.0.0.0");
+  EXPECT_EQ(p->demo_size, glm::ivec3(64, 32, 16));
+  EXPECT_EQ(p->still_delay_ms, 200);
+  EXPECT_EQ(p->frame_budget_ms, 20.0);
+  EXPECT_FALSE(p->adaptive_quality);
+  ASSERT_EQ(p->allowed_origins.size(), 1u);
+}
+
+TEST(ServeOptions, BadOptionsGiveClearErrors) {
+  auto expect_error = [](std::vector<std::string_view> args, std::string_view fragment) {
+    auto o = parse_serve_options(args);
+    ASSERT_FALSE(o.ok()) << "accepted: " << (args.empty() ? "" : args.back());
+    EXPECT_NE(o.error().message.find(fragment), std::string::npos) << o.error().message;
+  };
+  expect_error({"--demo", "--port", "65536"}, "--port");
+  expect_error({"--demo", "--port", "80x"}, "--port");
+  expect_error({"--demo", "--port"}, "needs a value");
+  expect_error({"--demo", "--bogus"}, "unknown option '--bogus'");
+  expect_error({"--demo", "--demo-size", "64x64"}, "--demo-size");
+  expect_error({"--demo", "--demo-size", "4x64x64"}, "--demo-size");
+  expect_error({"--demo", "--bind", "localhost; rm"}, "--bind");
+  expect_error({"--demo", "--web-root", "/definitely/not/here"}, "--web-root");
+  expect_error({"--demo", "--data-root", "/definitely/not/here"}, "--data-root");
+  expect_error({"--demo=yes"}, "takes no value");
+  expect_error({}, "nothing to show");
+  expect_error({"--dataset", "a.tif"}, "--data-root");
+}
+
+TEST(ServeOptions, HelpListsEveryOptionWithItsDefault) {
+  std::ostringstream out;
+  print_serve_help(out);
+  const std::string help = out.str();
+  for (const char* option : {"--port N", "--bind ADDRESS", "--demo ", "--demo-size", "--data-root DIR", "--dataset",
+                             "--web-root DIR", "--threads", "--encoder-threads", "--frame-budget-ms",
+                             "--still-delay-ms", "--no-adaptive", "--allow-origin", "--egl-platform", "--help"}) {
+    EXPECT_NE(help.find(option), std::string::npos) << option;
+  }
+  EXPECT_NE(help.find("(default: 8080)"), std::string::npos);
+  EXPECT_NE(help.find("(default: 127.0.0.1)"), std::string::npos);
+  EXPECT_NE(help.find(default_web_root().string()), std::string::npos);
+  auto o = parse({"--help"});
+  ASSERT_TRUE(o.ok());
+  EXPECT_TRUE(o->help);
+}
+
+TEST(Cli, VersionHelpAndUnknownCommands) {
+  std::ostringstream out, err;
+  std::vector<std::string_view> version{"--version"};
+  EXPECT_EQ(run_cli(version, out, err), 0);
+  EXPECT_EQ(out.str().rfind("fluocast ", 0), 0u);
+  out.str("");
+  std::vector<std::string_view> help{"--help"};
+  EXPECT_EQ(run_cli(help, out, err), 0);
+  for (const char* command : {"serve", "info", "render", "bench"}) EXPECT_NE(out.str().find(command), std::string::npos);
+  std::vector<std::string_view> unknown{"frobnicate"};
+  EXPECT_EQ(run_cli(unknown, out, err), 2);
+  EXPECT_NE(err.str().find("unknown command 'frobnicate'"), std::string::npos);
+  err.str("");
+  std::vector<std::string_view> bad_serve{"serve", "--port", "-1"};
+  EXPECT_EQ(run_cli(bad_serve, out, err), 2);
+  EXPECT_NE(err.str().find("--port"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace fluocast::app
