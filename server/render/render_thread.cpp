@@ -205,6 +205,11 @@ class GlRenderThread final : public RenderThread {
         note_gl_error();
         return fail(job, drawn.error());
       }
+      if (options_.check_float_image) {
+        const std::size_t bad = gl.renderer->count_nonfinite_in_last_float_image();
+        std::lock_guard lock(stats_mutex_);
+        stats_.nonfinite_values += bad;
+      }
       const int slot = gl.readback->free_slot();
       if (auto s = gl.readback->start(slot, gl.renderer->output_framebuffer(), job.width, job.height); !s) {
         note_gl_error();

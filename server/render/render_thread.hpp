@@ -61,6 +61,9 @@ struct RenderThreadOptions {
   std::size_t max_pending_keys = 1024;  // bound of the pending map (one job per key)
   bool debug_context = false;  // KHR_debug context; GL debug messages go to `log`
   std::string egl_platform;    // "" automatic, "device" or "surfaceless"
+  // Tests: read the float image back after every volume pass and count non-finite values
+  // (RenderStats::nonfinite_values). Synchronous and slow; never in production.
+  bool check_float_image = false;
   // Where the render thread writes its few log lines (GL vendor/renderer once, GL debug messages);
   // empty = stderr. Called on the render thread.
   std::function<void(std::string_view)> log;
@@ -75,6 +78,7 @@ struct RenderStats {
   std::uint64_t texture_evictions = 0; // cached timepoints dropped from GPU memory
   std::uint64_t channels_skipped = 0;  // hidden or fully transparent channels not ray cast
   std::uint64_t gl_errors = 0;         // frames after which glGetError reported something
+  std::uint64_t nonfinite_values = 0;  // NaN/Inf in float images (only with check_float_image)
   std::size_t texture_bytes = 0;       // GPU bytes held by cached volume textures now
 };
 

@@ -1,6 +1,7 @@
 #include "render/volume_renderer.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <string>
 
@@ -66,7 +67,10 @@ core::Result<VolumeRenderer::Targets*> VolumeRenderer::targets_for(int width, in
       return &targets_.front();
     }
   }
-  if (targets_.size() >= kMaxTargets) targets_.pop_back();
+  if (targets_.size() >= kMaxTargets) {
+    if (last_targets_ == &targets_.back()) last_targets_ = nullptr;
+    targets_.pop_back();
+  }
   Targets t;
   t.width = width;
   t.height = height;
@@ -165,8 +169,22 @@ core::Status VolumeRenderer::draw(const FrameSetup& f, const std::vector<gpu::Te
   glBindFramebuffer(GL_DRAW_FRAMEBUFFER, 0);
   glBindVertexArray(0);
   output_framebuffer_ = (*targets)->output_fb.id();
+  last_targets_ = *targets;
   if (const GLenum err = gpu::take_gl_error(); err != GL_NO_ERROR) return gpu_error("drawing the frame failed", err);
   return {};
+}
+
+std::size_t VolumeRenderer::count_nonfinite_in_last_float_image() {
+  if (last_targets_ == nullptr) return 0;
+  const Targets& t = *last_targets_;
+  float_scratch_.resize(static_cast<std::size_t>(t.width) * static_cast<std::size_t>(t.height) * 4u);
+  glGetTextureImage(t.color_f32.id(), 0, GL_RGBA, GL_FLOAT, static_cast<GLsizei>(float_scratch_.size() * sizeof(float)),
+                    float_scratch_.data());
+  std::size_t bad = 0;
+  for (float v : float_scratch_) {
+    if (!std::isfinite(v)) ++bad;
+  }
+  return bad;
 }
 
 }  // namespace fluocast::render

@@ -24,6 +24,8 @@ class VolumeRenderer {
   // RGBA8 image is in output_framebuffer(), bottom row first.
   core::Status draw(const FrameSetup& frame, const std::vector<gpu::Texture>& textures);
   GLuint output_framebuffer() const { return output_framebuffer_; }
+  // NaN/Inf values in the float image of the last draw (a synchronous readback: tests only).
+  std::size_t count_nonfinite_in_last_float_image();
 
   std::size_t target_count() const { return targets_.size(); }
 
@@ -47,6 +49,8 @@ class VolumeRenderer {
   gpu::Sampler volume_sampler_;
   std::list<Targets> targets_;  // most recently used first
   GLuint output_framebuffer_ = 0;
+  Targets* last_targets_ = nullptr;
+  std::vector<float> float_scratch_;
 };
 
 }  // namespace fluocast::render

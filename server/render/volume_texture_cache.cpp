@@ -1,5 +1,7 @@
 #include "render/volume_texture_cache.hpp"
 
+#include <algorithm>
+#include <cmath>
 #include <string>
 
 namespace fluocast::render {
@@ -34,7 +36,21 @@ core::Result<gpu::Texture> upload(const core::Volume& volume) {
   auto texture = gpu::Texture::create(GL_TEXTURE_3D);
   glTextureStorage3D(texture.id(), 1, fmt.internal_format, d.x, d.y, d.z);
   glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
-  glTextureSubImage3D(texture.id(), 0, 0, 0, 0, d.x, d.y, d.z, fmt.format, fmt.type, volume.bytes().data());
+  const void* pixels = volume.bytes().data();
+  std::vector<float> finite;
+  if (volume.type() == core::DataType::kF32) {
+    // Filtering mixes neighbours, so one NaN/Inf voxel would poison its whole neighbourhood:
+    // upload NaN and -Inf as 0 and +Inf as the largest finite value (a one-off copy, only when
+    // the data holds such values).
+    auto values = volume.as<const float>();
+    if (std::any_of(values.begin(), values.end(), [](float v) { return !std::isfinite(v); })) {
+      finite.assign(values.begin(), values.end());
+      const float top = static_cast<float>(std::max(volume.max_value(), 0.0));
+      for (float& v : finite) v = finite_voxel(v, top);
+      pixels = finite.data();
+    }
+  }
+  glTextureSubImage3D(texture.id(), 0, 0, 0, 0, d.x, d.y, d.z, fmt.format, fmt.type, pixels);
   glTextureParameteri(texture.id(), GL_TEXTURE_MIN_FILTER, GL_LINEAR);
   glTextureParameteri(texture.id(), GL_TEXTURE_MAG_FILTER, GL_LINEAR);
   glTextureParameteri(texture.id(), GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);

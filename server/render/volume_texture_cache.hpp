@@ -4,6 +4,7 @@
 // the Timepoint's identity; an entry holds only a weak_ptr, so it never keeps host data alive and
 // is evicted once the Timepoint is gone, or least-recently-used first when over the byte budget.
 // GL thread only.
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <memory>
@@ -15,6 +16,13 @@
 #include "gpu/gl_objects.hpp"
 
 namespace fluocast::render {
+
+// How float voxels reach the GPU: NaN and -Inf as 0, +Inf as `max_finite` (the CPU twin mirrors it).
+inline float finite_voxel(float v, float max_finite) {
+  if (std::isnan(v)) return 0.0f;
+  if (std::isinf(v)) return v > 0.0f ? max_finite : 0.0f;
+  return v;
+}
 
 class VolumeTextureCache {
  public:

@@ -14,7 +14,13 @@ namespace {
 
 double pow_safe(double b, double e) { return b > 0.0 ? std::exp2(e * std::log2(b)) : 0.0; }
 
-double stored_value(const core::Volume& v, int x, int y, int z) { return v.normalized(x, y, z); }
+// Float voxels as the renderer uploads them: NaN and -Inf -> 0, +Inf -> the largest finite value.
+double stored_value(const core::Volume& v, int x, int y, int z) {
+  const double r = v.normalized(x, y, z);
+  if (v.type() != core::DataType::kF32 || std::isfinite(r)) return r;
+  if (std::isnan(r) || r < 0.0) return 0.0;
+  return std::max(v.max_value(), 0.0);
+}
 
 }  // namespace
 
@@ -38,7 +44,6 @@ double sample_trilinear(const core::Volume& volume, glm::dvec3 tc) {
     const int z = (corner & 4) ? i1[2] : i0[2];
     const double w = ((corner & 1) ? f[0] : 1.0 - f[0]) * ((corner & 2) ? f[1] : 1.0 - f[1]) *
                      ((corner & 4) ? f[2] : 1.0 - f[2]);
-    if (w == 0.0) continue;
     value += w * stored_value(volume, x, y, z);
   }
   return value;
