@@ -4,6 +4,7 @@
 
 #include "io/nrrd_header.hpp"
 #include "io/open_dataset.hpp"
+#include "ole_writer.hpp"
 #include "tiff_writer.hpp"
 
 namespace fluocast::io {
@@ -116,10 +117,10 @@ std::string utf16le(const std::string& ascii) {
   return out;
 }
 
-std::string oif_text(int channels, int z, int t) {
+std::string oif_text(int channels, int z, int t, int x = 8, int y = 6) {
   std::string s;
   const char* codes[] = {"X", "Y", "C", "Z", "T"};
-  const int sizes[] = {8, 6, channels, z, t};
+  const int sizes[] = {x, y, channels, z, t};
   for (int i = 0; i < 5; ++i) {
     s += "[Axis " + std::to_string(i) + " Parameters Common]\nAxisCode=\"" + codes[i] + "\"\nMaxSize=" + std::to_string(sizes[i]) + "\n";
     if (i == 3) s += "StartPosition=1000.0\nEndPosition=3000.0\nUnitName=\"nm\"\n";
@@ -171,6 +172,80 @@ TEST(Oif, IniFolderAndCalibration) {
   auto missing = open_dataset((dir / "cell.oif").string());
   ASSERT_FALSE(missing.ok());
   EXPECT_NE(missing.error().message.find("C002Z002T002"), std::string::npos) << missing.error().message;
+}
+
+// ---- Olympus OIB, built at test time with the OLE2 writer ----
+// Planes of `size` x `size` pixels: 8x6 planes land in the mini stream, 48x48 in regular sectors.
+std::string make_oib(const TempDir& dir, int size, bool drop_one_plane = false) {
+  std::vector<std::pair<std::string, std::string>> streams;
+  std::string info = "[OibSaveInfo]\nVersion=2.0.0.0\nMainFileName=Stream00000\nStream00000=cell.oif\n"
+                     "Storage00001=cell.oif.files\n";
+  int n = 1;
+  for (int c = 1; c <= 2; ++c)
+    for (int z = 1; z <= 2; ++z)
+      for (int t = 1; t <= 2; ++t) {
+        TiffSpec s;
+        s.width = s.height = size;
+        s.pages = 1;
+        s.value = [=](int, int, int x, int y) { return c * 1000 + z * 100 + t * 10 + (x + y) % 10; };
+        write_tiff(dir / "plane.tif", s);
+        char key[32], file[64];
+        std::snprintf(key, sizeof key, "Stream%05d", n++);
+        std::snprintf(file, sizeof file, "s_C%03dZ%03dT%03d.tif", c, z, t);
+        if (drop_one_plane && c == 2 && z == 2 && t == 1) continue;
+        info += std::string(key) + "=Storage00001/" + file + "\n";
+        streams.emplace_back(std::string("Storage00001/") + key, test::read_bytes(dir / "plane.tif"));
+      }
+  streams.emplace_back("OibInfo.txt", utf16le(info));
+  streams.emplace_back("Stream00000", oif_text(2, 2, 2, size, size));
+  return test::write_ole(streams);
+}
+
+TEST(Oib, GeneratedCompoundFilesSmallAndLargeStreams) {
+  TempDir dir;
+  for (int size : {8, 48}) {
+    test::write_bytes(dir / "cell.oib", make_oib(dir, size));
+    auto d = open_dataset((dir / "cell.oib").string());
+    ASSERT_TRUE(d.ok()) << d.error().message;
+    const auto& info = d.value()->info();
+    EXPECT_EQ(info.format, "oib");
+    EXPECT_EQ(info.dims, glm::ivec3(size, size, 2));
+    EXPECT_EQ(info.channel_count, 2);
+    EXPECT_EQ(info.timepoint_count, 2);
+    EXPECT_NEAR(info.voxel_size_um.z, 2.0, 1e-12);  // 2000 nm over one step
+    EXPECT_EQ(info.channels[1].name, "CH2");
+    auto tp = d.value()->timepoint(1);
+    ASSERT_TRUE(tp.ok()) << tp.error().message;
+    EXPECT_EQ(tp.value()->channels[1]->raw(3, 4, 1), 2000 + 200 + 20 + 7);
+  }
+}
+
+TEST(Oib, CorruptCompoundFilesFailCleanly) {
+  TempDir dir;
+  const std::string good = make_oib(dir, 48);
+  auto expect_error = [&](const std::string& bytes, const char* what) {
+    test::write_bytes(dir / "bad.oib", bytes);
+    auto d = open_dataset((dir / "bad.oib").string());
+    ASSERT_FALSE(d.ok()) << what;
+    EXPECT_NE(d.error().message.find("bad.oib"), std::string::npos) << what << ": " << d.error().message;
+  };
+  for (double f : {0.1, 0.5, 0.9}) expect_error(good.substr(0, static_cast<std::size_t>(good.size() * f)), "truncated");
+  std::string wild_dir = good;
+  const std::uint32_t outside = 0x00FFFFFF;
+  std::memcpy(wild_dir.data() + 0x30, &outside, 4);
+  expect_error(wild_dir, "directory outside the file");
+  std::string many_fat = good;
+  const std::uint32_t huge = 0x7FFFFFFF;
+  std::memcpy(many_fat.data() + 0x2C, &huge, 4);
+  expect_error(many_fat, "absurd FAT sector count");
+  // A FAT chain that loops: the first data sector points at itself.
+  std::string loop = good;
+  std::uint32_t fat_sector = 0;
+  std::memcpy(&fat_sector, good.data() + 0x4C, 4);
+  const std::uint32_t self = 0;
+  std::memcpy(loop.data() + 512 + fat_sector * 512, &self, 4);
+  expect_error(loop, "looping chain");
+  expect_error(make_oib(dir, 48, /*drop_one_plane=*/true), "missing plane");
 }
 
 // ---- folders ----
