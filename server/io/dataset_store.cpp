@@ -102,21 +102,44 @@ core::Result<std::shared_ptr<StoredDataset>> DatasetStore::open(const std::strin
   std::error_code ec;
   const fs::path canonical = fs::weakly_canonical(fs::path(path), ec);
   const std::string key = ec ? path : canonical.string();
-  // Opens are serialized: each reads metadata and one timepoint, and the same path opened
-  // twice at once must still yield one copy.
-  std::lock_guard lock(mutex_);
-  if (auto it = open_.find(key); it != open_.end()) {
-    if (auto existing = it->second.lock()) return existing;
+  std::promise<OpenResult> promise;
+  {
+    std::unique_lock lock(mutex_);
+    if (auto it = open_.find(key); it != open_.end()) {
+      if (auto existing = it->second.lock()) return existing;
+    }
+    if (auto it = opening_.find(key); it != opening_.end()) {
+      auto pending = it->second;  // a copy: the entry is erased when that open finishes
+      lock.unlock();
+      return pending.get();
+    }
+    opening_.emplace(key, promise.get_future().share());
   }
-  auto dataset = open_dataset(key, options_.open);
-  if (!dataset) return dataset.error();
-  auto stored = std::make_shared<StoredDataset>(next_id_++, key, std::move(dataset).value(), cache_, pool_);
-  stored->self_ = stored;
-  // Timepoint 0 was read while opening: cache it so the first frame needs no second read.
-  if (auto first = stored->dataset_->timepoint(0)) cache_->insert({stored->id_, 0}, first.value());
-  std::erase_if(open_, [](const auto& entry) { return entry.second.expired(); });
-  open_[key] = stored;
-  return stored;
+  // Read outside the lock: opening reads metadata and one timepoint.
+  OpenResult result = [&]() -> OpenResult {
+    auto dataset = open_dataset(key, options_.open);
+    if (!dataset) return dataset.error();
+    std::uint64_t id = 0;
+    {
+      std::lock_guard lock(mutex_);
+      id = next_id_++;
+    }
+    auto stored = std::make_shared<StoredDataset>(id, key, std::move(dataset).value(), cache_, pool_);
+    stored->self_ = stored;
+    // Timepoint 0 was read while opening: cache it so the first frame needs no second read.
+    if (auto first = stored->dataset_->timepoint(0)) cache_->insert({stored->id_, 0}, first.value());
+    return stored;
+  }();
+  {
+    std::lock_guard lock(mutex_);
+    if (result) {
+      std::erase_if(open_, [](const auto& entry) { return entry.second.expired(); });
+      open_[key] = result.value();
+    }
+    opening_.erase(key);
+  }
+  promise.set_value(result);
+  return result;
 }
 
 DatasetStore::Stats DatasetStore::stats() const {

@@ -84,8 +84,12 @@ class DatasetStore {
  private:
   StoreOptions options_;
   std::shared_ptr<TimepointCache> cache_;
+  using OpenResult = core::Result<std::shared_ptr<StoredDataset>>;
   mutable std::mutex mutex_;
   std::map<std::string, std::weak_ptr<StoredDataset>> open_;
+  // Opens in progress: a second request for the same path waits for the first; other paths
+  // open concurrently.
+  std::map<std::string, std::shared_future<OpenResult>> opening_;
   std::uint64_t next_id_ = 1;
   std::shared_ptr<IoThreadPool> pool_;  // last: destroyed (joined) first
 };

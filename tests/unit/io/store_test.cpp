@@ -46,6 +46,26 @@ TEST(DatasetStore, OneCopyPerCanonicalPath) {
   EXPECT_FALSE(store.open((dir / "missing").string()).ok());
 }
 
+TEST(DatasetStore, ConcurrentOpensOfOnePathYieldOneDataset) {
+  TempDir dir;
+  write_series(dir, 2);
+  DatasetStore store;
+  std::vector<std::thread> threads;
+  std::vector<std::shared_ptr<StoredDataset>> keep(6);
+  for (int i = 0; i < 6; ++i) {
+    threads.emplace_back([&, i] {
+      auto d = store.open(dir.path().string());
+      if (d) keep[static_cast<std::size_t>(i)] = d.value();
+    });
+  }
+  for (auto& t : threads) t.join();
+  for (const auto& d : keep) {
+    ASSERT_NE(d, nullptr);
+    EXPECT_EQ(d.get(), keep[0].get());
+  }
+  EXPECT_EQ(store.stats().open_datasets, 1u);
+}
+
 TEST(DatasetStore, LazyReadsAndLruUnderBudget) {
   TempDir dir;
   write_series(dir, 6);
