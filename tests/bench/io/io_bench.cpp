@@ -23,22 +23,26 @@ using Clock = std::chrono::steady_clock;
 
 namespace {
 
-constexpr int kWidth = 128, kHeight = 128, kDepth = 16, kSeries = 200;
+// One measured layout: timepoint size and series length.
+struct Config {
+  const char* label;
+  int width, height, depth, series;
+};
 constexpr double kMiB = 1024.0 * 1024.0;
 
 double seconds_since(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
 
-void write_timepoint(const fs::path& path, int t) {
+void write_timepoint(const Config& cfg, const fs::path& path, int t) {
   TIFF* tif = TIFFOpen(path.c_str(), "w");
-  std::vector<std::uint16_t> plane(static_cast<std::size_t>(kWidth) * kHeight);
-  for (int z = 0; z < kDepth; ++z) {
+  std::vector<std::uint16_t> plane(static_cast<std::size_t>(cfg.width) * cfg.height);
+  for (int z = 0; z < cfg.depth; ++z) {
     for (std::size_t i = 0; i < plane.size(); ++i) plane[i] = static_cast<std::uint16_t>((i * 7 + z * 13 + t) & 4095);
-    TIFFSetField(tif, TIFFTAG_IMAGEWIDTH, kWidth);
-    TIFFSetField(tif, TIFFTAG_IMAGELENGTH, kHeight);
+    TIFFSetField(tif, TIFFTAG_IMAGEWIDTH, cfg.width);
+    TIFFSetField(tif, TIFFTAG_IMAGELENGTH, cfg.height);
     TIFFSetField(tif, TIFFTAG_BITSPERSAMPLE, 16);
     TIFFSetField(tif, TIFFTAG_SAMPLESPERPIXEL, 1);
     TIFFSetField(tif, TIFFTAG_PHOTOMETRIC, PHOTOMETRIC_MINISBLACK);
-    TIFFSetField(tif, TIFFTAG_ROWSPERSTRIP, kHeight);
+    TIFFSetField(tif, TIFFTAG_ROWSPERSTRIP, cfg.height);
     TIFFWriteEncodedStrip(tif, 0, plane.data(), static_cast<tmsize_t>(plane.size() * 2));
     TIFFWriteDirectory(tif);
   }
@@ -59,28 +63,28 @@ double best_of(int runs, F f) {
 
 }  // namespace
 
-int main(int argc, char** argv) {
-  const std::string out_path = argc > 1 ? argv[1] : "io_bench.json";
+// Runs every measurement on one layout and returns its JSON object.
+std::string run(const Config& cfg) {
   std::random_device rd;
   const fs::path root = fs::temp_directory_path() / ("fluocast_io_bench_" + std::to_string(rd()));
   const fs::path series = root / "series", single = root / "single";
   fs::create_directories(series);
   fs::create_directories(single);
-  for (int t = 0; t < kSeries; ++t) write_timepoint(series / ("embryo_T" + std::to_string(t) + ".tif"), t);
-  write_timepoint(single / "embryo_T0.tif", 0);
-  const double tp_mib = kWidth * kHeight * kDepth * 2 / kMiB;
+  for (int t = 0; t < cfg.series; ++t) write_timepoint(cfg, series / ("embryo_T" + std::to_string(t) + ".tif"), t);
+  write_timepoint(cfg, single / "embryo_T0.tif", 0);
+  const double tp_mib = cfg.width * cfg.height * cfg.depth * 2 / kMiB;
 
-  // Open times (best of 11, alternating): metadata of every timepoint + data of the first.
+  // Open times (best of 7, alternating): metadata of every timepoint + data of the first.
   // Best-of because other processes on a shared machine only ever add time.
   std::vector<double> open_one, open_series;
-  for (int i = 0; i < 11; ++i) {
+  for (int i = 0; i < 7; ++i) {
     auto s0 = Clock::now();
     auto a = fluocast::io::open_dataset(single.string());
     open_one.push_back(seconds_since(s0));
     auto s1 = Clock::now();
     auto b = fluocast::io::open_dataset(series.string());
     open_series.push_back(seconds_since(s1));
-    if (!a || !b) { std::cerr << "open failed\n"; return 1; }
+    if (!a || !b) return {};
   }
 
   // Raw sequential read of the same files.
@@ -88,7 +92,7 @@ int main(int argc, char** argv) {
   std::uint64_t raw_bytes = 0;
   const double raw_s = best_of(3, [&] {
     raw_bytes = 0;
-    for (int t = 0; t < kSeries; ++t) {
+    for (int t = 0; t < cfg.series; ++t) {
       std::ifstream in(series / ("embryo_T" + std::to_string(t) + ".tif"), std::ios::binary);
       while (in.read(buffer.data(), static_cast<std::streamsize>(buffer.size())) || in.gcount() > 0) {
         raw_bytes += static_cast<std::uint64_t>(in.gcount());
@@ -111,7 +115,7 @@ int main(int argc, char** argv) {
     fluocast::io::DatasetStore cold(cold_options);
     auto ds = cold.open(series.string());
     if (!ds) return false;
-    for (int t = 0; t < kSeries; ++t) {
+    for (int t = 0; t < cfg.series; ++t) {
       if (!ds.value()->timepoint(t)) return false;
     }
     return true;
@@ -126,12 +130,12 @@ int main(int argc, char** argv) {
       fluocast::io::DatasetStore store(options);
       auto ds = store.open(series.string());
       if (!ds) return false;
-      for (int t = 0; t < kSeries; ++t) {
+      for (int t = 0; t < cfg.series; ++t) {
         ds.value()->prefetch(t, 4, false);
         if (!ds.value()->timepoint(t)) return false;
       }
       cache_s = best_of(3, [&] {
-        for (int t = 0; t < kSeries; ++t) {
+        for (int t = 0; t < cfg.series; ++t) {
           if (!ds.value()->timepoint(t)) return false;
         }
         return true;
@@ -146,8 +150,7 @@ int main(int argc, char** argv) {
   playback(1, prefetch1_s, cache_s, hits, misses);
   playback(2, prefetch2_s, cache_s, hits, misses);
   if (raw_s < 0 || time_to_first_s < 0 || disk_s < 0 || prefetch1_s < 0 || prefetch2_s < 0) {
-    std::cerr << "a read failed\n";
-    return 1;
+    return {};
   }
 
   std::error_code ec;
@@ -155,10 +158,9 @@ int main(int argc, char** argv) {
 
   const double one = *std::min_element(open_one.begin(), open_one.end());
   const double many = *std::min_element(open_series.begin(), open_series.end());
-  std::ofstream json(out_path);
-  char text[2048];
+  char text[4096];
   std::snprintf(text, sizeof text,
-                "{\n  \"timepoint\": {\"x\": %d, \"y\": %d, \"z\": %d, \"dtype\": \"u16\", \"mib\": %.3f},\n"
+                "{\n  \"label\": \"%s\",\n  \"timepoint\": {\"x\": %d, \"y\": %d, \"z\": %d, \"dtype\": \"u16\", \"mib\": %.3f},\n"
                 "  \"open_1_timepoint_ms\": %.3f,\n  \"open_%d_timepoints_ms\": %.3f,\n"
                 "  \"open_ratio\": %.3f,\n  \"open_ratio_goal\": 1.5,\n"
                 "  \"time_to_first_timepoint_ms\": %.3f,\n"
@@ -166,14 +168,32 @@ int main(int argc, char** argv) {
                 "  \"playback_disk_timepoints_s\": %.1f,\n  \"playback_disk_mib_s\": %.1f,\n"
                 "  \"playback_prefetch_1_thread_mib_s\": %.1f,\n"
                 "  \"playback_prefetch_2_threads_timepoints_s\": %.1f,\n  \"playback_prefetch_2_threads_mib_s\": %.1f,\n"
-                "  \"playback_cache_timepoints_s\": %.1f,\n  \"playback_cache_mib_s\": %.1f,\n"
+                "  \"playback_cache_lookup_us\": %.3f,\n"
                 "  \"cache_hits\": %llu,\n  \"cache_misses\": %llu,\n"
                 "  \"note\": \"files freshly written: disk figures are page-cache reads plus decode; each figure is the best of several runs\"\n}\n",
-                kWidth, kHeight, kDepth, tp_mib, one * 1e3, kSeries, many * 1e3, many / one, time_to_first_s * 1e3,
-                raw_bytes / kMiB / raw_s, kSeries / disk_s, kSeries * tp_mib / disk_s, kSeries * tp_mib / prefetch1_s,
-                kSeries / prefetch2_s, kSeries * tp_mib / prefetch2_s, kSeries / cache_s, kSeries * tp_mib / cache_s,
+                cfg.label, cfg.width, cfg.height, cfg.depth, tp_mib, one * 1e3, cfg.series, many * 1e3, many / one, time_to_first_s * 1e3,
+                raw_bytes / kMiB / raw_s, cfg.series / disk_s, cfg.series * tp_mib / disk_s, cfg.series * tp_mib / prefetch1_s,
+                cfg.series / prefetch2_s, cfg.series * tp_mib / prefetch2_s, cache_s / cfg.series * 1e6,
                 static_cast<unsigned long long>(hits), static_cast<unsigned long long>(misses));
-  json << text;
-  std::cout << text;
+  return text;
+}
+
+int main(int argc, char** argv) {
+  const std::string out_path = argc > 1 ? argv[1] : "io_bench.json";
+  // Many small timepoints (per-file overhead, the 200-timepoint open goal) and a few large
+  // ones (closer to confocal stacks: decode and copy bandwidth).
+  const Config configs[] = {{"series_200_small", 128, 128, 16, 200}, {"series_8_large", 256, 256, 32, 8}};
+  std::string json = "[\n";
+  for (const Config& cfg : configs) {
+    const std::string result = run(cfg);
+    if (result.empty()) {
+      std::cerr << "io_bench: a read failed (" << cfg.label << ")\n";
+      return 1;
+    }
+    json += (json.size() > 2 ? ",\n" : "") + result;
+  }
+  json += "]\n";
+  std::ofstream(out_path) << json;
+  std::cout << json;
   return 0;
 }
