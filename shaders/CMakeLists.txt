@@ -6,6 +6,7 @@ set(FLUOCAST_SHADER_FILES
   ray_setup.glsl
   raycast.frag.glsl
   finish.frag.glsl
+  tone.glsl
 )
 # Modules with their own shader folders (shaders/segment/, shaders/label/) append to the list in
 # their files.cmake, with paths relative to shaders/ ("segment/diffuse.comp.glsl").

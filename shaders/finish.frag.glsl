@@ -1,12 +1,15 @@
-// Float image -> displayable RGBA8: composite the premultiplied volume image over the background
-// and clamp (the unorm conversion rounds to nearest). 2D passes on the float image go before this.
+// Float image -> displayable RGBA8: the view-level tone mapping (SPEC §4), then the premultiplied
+// image over the background, clamped (the unorm conversion rounds to nearest).
+#include "tone.glsl"
+
 layout(location = 0) out vec4 o_color;
 
 uniform sampler2D u_image;
 uniform vec3 u_background;
+uniform vec2 u_view_tone;  // 1/gamma, f(L)
 
 void main() {
   vec4 c = texelFetch(u_image, ivec2(gl_FragCoord.xy), 0);
-  vec3 rgb = c.rgb + (1.0 - clamp(c.a, 0.0, 1.0)) * u_background;
+  vec3 rgb = tone_map(c.rgb, u_view_tone.x, u_view_tone.y) + (1.0 - clamp(c.a, 0.0, 1.0)) * u_background;
   o_color = vec4(clamp(rgb, 0.0, 1.0), 1.0);
 }

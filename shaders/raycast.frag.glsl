@@ -1,15 +1,19 @@
-// The volume pass: one ray per pixel through every visible channel of the box (SPEC §2, depth
-// mode of §3: all channels blended per step). Writes premultiplied RGBA (no background) into the
+// The volume pass: one ray per pixel through the visible channels of the box (SPEC §2). Depth
+// mode (§3) casts all channels in one pass, blended per step; composite and layered modes run one
+// pass per channel, each tone-mapped (§4) and blended into the view image by the GL blender. Writes premultiplied RGBA (no background) into the
 // RGBA32F target; the finish pass composites the background. Variants: MODE_MIP (else DVR front to
 // back with early termination), GRADIENTS (central differences, only when boundary extraction or
 // shading needs them). tests/reference/render/ mirrors this file in double precision.
 #include "ray_setup.glsl"
 #include "transfer_function.glsl"
+#include "tone.glsl"
 
 layout(location = 0) out vec4 o_color;
 
 uniform sampler3D u_volumes[MAX_CHANNELS];
-uniform int u_channel_count;   // visible, non-transparent channels packed first
+uniform int u_channel_first;   // this pass casts block channels [first, first + count): all of them in
+uniform int u_channel_count;   // depth mode, one per pass in composite/layered mode
+uniform vec2 u_layer_tone;     // per-channel 2D tone of this pass's image: 1/gamma, f(L)
 uniform float u_step;          // µm between samples
 uniform float u_step_ratio;    // u_step / reference step (one voxel of the finest axis)
 uniform int u_max_steps;
@@ -45,7 +49,7 @@ void main() {
   float t_near;
   float t_far;
   vec4 acc = vec4(0.0);
-  if (!intersect_box(origin, dir, t_near, t_far)) {
+  if (!intersect_box(origin, dir, t_near, t_far)) {  // outside the box or clipped away
     o_color = acc;
     return;
   }
@@ -60,7 +64,7 @@ void main() {
     vec3 p = origin + dir * (t_near + s);
     vec3 tc = to_texture(p);
 #ifdef MODE_MIP
-    for (int c = 0; c < u_channel_count; ++c) {
+    for (int c = u_channel_first; c < u_channel_first + u_channel_count; ++c) {
       float g = 0.0;
 #ifdef GRADIENTS
       if (u_channels[c].boundary.w > 0.5) g = length(channel_gradient(c, tc));
@@ -70,7 +74,7 @@ void main() {
 #else
     vec3 rgb = vec3(0.0);
     float keep = 1.0;  // product of (1 - alpha) over the channels at this sample
-    for (int c = 0; c < u_channel_count; ++c) {
+    for (int c = u_channel_first; c < u_channel_first + u_channel_count; ++c) {
       ChannelTf ch = u_channels[c];
       float x = channel_x(c, tc);
       vec3 grad = vec3(0.0);
@@ -93,11 +97,12 @@ void main() {
 #endif
   }
 #ifdef MODE_MIP
-  for (int c = 0; c < u_channel_count; ++c) {
+  for (int c = u_channel_first; c < u_channel_first + u_channel_count; ++c) {
     ChannelTf ch = u_channels[c];
     acc.rgb += ch.color_scale.rgb * (ch.emission.x * ch.emission.y * t_max[c]);
     acc.a = max(acc.a, ch.emission.y * t_max[c]);
   }
 #endif
+  acc.rgb = tone_map(acc.rgb, u_layer_tone.x, u_layer_tone.y);
   o_color = acc;
 }

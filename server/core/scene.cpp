@@ -36,6 +36,7 @@ Status validate(const ChannelParams& p) {
   FLUOCAST_CHECK(p.alpha, 0.0, 1.0);
   FLUOCAST_CHECK(p.shading_strength, 0.0, 1.0);
   FLUOCAST_CHECK(p.shininess, 0.0, 1000.0);
+  if (auto s = validate(p.tone); !s) return s;
   if (p.low_threshold > p.high_threshold) {
     return make_error(ErrorCode::kInvalidArgument, "low_threshold must not exceed high_threshold");
   }
@@ -63,7 +64,14 @@ Status validate(const ViewParams& v) {
   FLUOCAST_CHECK(v.background.b, 0.0, 1.0);
   FLUOCAST_CHECK(v.depth_cue, 0.0, 1.0);
   if (auto s = validate(v.clip); !s) return s;
+  if (auto s = validate(v.tone); !s) return s;
   return validate(v.camera);
+}
+
+Status validate(const ToneParams& t) {
+  FLUOCAST_CHECK(t.gamma, 0.05, 20.0);
+  FLUOCAST_CHECK(t.luminance, 0.0, 1.99);  // f(L) = 1/(2 - L) grows without bound as L -> 2
+  return {};
 }
 
 Status validate(const ClipParams& c) {

@@ -15,6 +15,18 @@ namespace fluocast::core {
 
 enum class RenderMode : std::uint8_t { kDvr, kMip };
 
+// SPEC §3 multichannel modes: depth = all channels in one ray loop, blended per step; composite =
+// each channel cast alone, images added; layered = each channel cast alone, images stacked "over"
+// in channel order (later channels on top).
+enum class ChannelMix : std::uint8_t { kDepth, kComposite, kLayered };
+
+// SPEC §4 2D tone mapping of a float image: c_out = (c^(1/gamma)) * f(luminance), with
+// f(L) = L for L <= 1 and 1/(2 - L) above (L < 2).
+struct ToneParams {
+  float gamma = 1.0f;
+  float luminance = 1.0f;
+};
+
 // SPEC §2, per channel. All values are on the normalized intensity axis x = scale * r in [0,1].
 struct ChannelParams {
   bool visible = true;
@@ -35,6 +47,7 @@ struct ChannelParams {
   bool shading = false;
   float shading_strength = 0.5f;
   float shininess = 10.0f;
+  ToneParams tone;  // per-channel 2D pass (composite and layered modes, where each channel has an image)
 };
 
 // SPEC §5 clipping: six axis-aligned planes given as fractions of the dataset box per axis
@@ -54,6 +67,9 @@ struct ViewParams {
   float depth_cue = 0.0f;               // fog strength, 0 = off
   Camera camera;
   ClipParams clip;
+  ChannelMix channel_mix = ChannelMix::kDepth;
+  ToneParams tone;  // view-level 2D pass
+
 };
 
 struct Scene {
@@ -69,5 +85,6 @@ Status validate(const ChannelParams& params);
 Status validate(const ViewParams& params);
 Status validate(const Camera& camera);
 Status validate(const ClipParams& clip);
+Status validate(const ToneParams& tone);
 
 }  // namespace fluocast::core

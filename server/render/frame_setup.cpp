@@ -14,6 +14,12 @@ namespace {
 core::Error invalid(std::string message) { return core::make_error(core::ErrorCode::kInvalidArgument, std::move(message)); }
 }  // namespace
 
+float luminance_factor(float l) { return l <= 1.0f ? l : 1.0f / std::max(2.0f - l, 1e-3f); }
+
+namespace {
+glm::vec2 tone_uniform(const core::ToneParams& t) { return {1.0f / t.gamma, luminance_factor(t.luminance)}; }
+}  // namespace
+
 bool boundary_active(const core::ChannelParams& p) {
   return p.boundary_low > 0.0f || p.boundary_high != p.boundary_max;
 }
@@ -95,6 +101,8 @@ core::Result<FrameSetup> make_frame_setup(const core::Timepoint* timepoint, cons
   const double diagonal = glm::length(extent);
   f.max_steps = static_cast<int>(std::min<double>(kMaxSteps, std::ceil(diagonal / f.step_um) + 1.0));
   f.background = scene.view.background;
+  f.channel_mix = scene.view.channel_mix;
+  f.view_tone = tone_uniform(scene.view.tone);
   f.depth_cue = scene.view.depth_cue;
   const double centre_depth = glm::dot(-cam.eye(), cam.forward());
   f.depth_range = glm::vec2(static_cast<float>(centre_depth - diagonal * 0.5), static_cast<float>(centre_depth + diagonal * 0.5));
@@ -111,6 +119,7 @@ core::Result<FrameSetup> make_frame_setup(const core::Timepoint* timepoint, cons
     }
     f.cast_channels.push_back(static_cast<int>(c));
     f.channel_block.push_back(pack_channel(p, channels[c]->intensity_scale()));
+    f.layer_tone.push_back(tone_uniform(p.tone));
     const bool shading = p.shading && p.shading_strength > 0.0f && !f.mip;
     if (boundary_active(p) || shading) f.gradients = true;
   }

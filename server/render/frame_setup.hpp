@@ -54,6 +54,9 @@ struct FrameSetup {
   glm::vec3 background{0.0f};
   float depth_cue = 0.0f;
   glm::vec2 depth_range{0.0f, 1.0f};
+  core::ChannelMix channel_mix = core::ChannelMix::kDepth;
+  std::vector<glm::vec2> layer_tone;    // per cast channel: 1/gamma, f(L) (composite/layered)
+  glm::vec2 view_tone{1.0f, 1.0f};      // view-level 2D tone: 1/gamma, f(L)
   bool gradients = false;               // some cast channel needs gradients
   std::vector<int> cast_channels;       // timepoint channel indices, in block order
   std::vector<GpuChannelTf> channel_block;
@@ -62,6 +65,9 @@ struct FrameSetup {
 
 // The transfer-function parameters of one channel in shader layout (scale: Volume::intensity_scale()).
 GpuChannelTf pack_channel(const core::ChannelParams& params, double intensity_scale);
+// SPEC §4 luminance factor f(L) = L for L <= 1, 1/(2 - L) above.
+float luminance_factor(float luminance);
+
 // True when the SPEC §2 boundary term is not the identity (so gradients are needed).
 bool boundary_active(const core::ChannelParams& params);
 

@@ -138,7 +138,6 @@ core::Status VolumeRenderer::draw(const FrameSetup& f, const std::vector<gpu::Te
   glProgramUniformMatrix3fv(rp.id(), rp.uniform("u_clip_from_world"), 1, GL_FALSE, glm::value_ptr(f.clip_from_world));
   glProgramUniform3fv(rp.id(), rp.uniform("u_clip_lo"), 1, glm::value_ptr(f.clip_lo));
   glProgramUniform3fv(rp.id(), rp.uniform("u_clip_hi"), 1, glm::value_ptr(f.clip_hi));
-  glProgramUniform1i(rp.id(), rp.uniform("u_channel_count"), cast);
   glProgramUniform1f(rp.id(), rp.uniform("u_step"), f.step_um);
   glProgramUniform1f(rp.id(), rp.uniform("u_step_ratio"), f.step_ratio);
   glProgramUniform1i(rp.id(), rp.uniform("u_max_steps"), f.max_steps);
@@ -148,7 +147,32 @@ core::Status VolumeRenderer::draw(const FrameSetup& f, const std::vector<gpu::Te
   glProgramUniform3fv(rp.id(), rp.uniform("u_background"), 1, glm::value_ptr(f.background));
   glProgramUniform1f(rp.id(), rp.uniform("u_depth_cue"), f.depth_cue);
   glProgramUniform2fv(rp.id(), rp.uniform("u_depth_range"), 1, glm::value_ptr(f.depth_range));
-  glDrawArrays(GL_TRIANGLES, 0, 3);
+  if (f.channel_mix == core::ChannelMix::kDepth || cast == 0) {
+    // One pass over every channel; no per-channel image, so no per-channel tone.
+    glProgramUniform1i(rp.id(), rp.uniform("u_channel_first"), 0);
+    glProgramUniform1i(rp.id(), rp.uniform("u_channel_count"), cast);
+    glProgramUniform2f(rp.id(), rp.uniform("u_layer_tone"), 1.0f, 1.0f);
+    glDrawArrays(GL_TRIANGLES, 0, 3);
+  } else {
+    // One pass per channel, blended into the view image: added (composite) or "over" with later
+    // channels on top (layered). Colour is premultiplied in both; alpha always combines as "over".
+    static constexpr GLfloat kClear[4] = {0.0f, 0.0f, 0.0f, 0.0f};
+    glClearNamedFramebufferfv((*targets)->volume_fb.id(), GL_COLOR, 0, kClear);
+    glEnable(GL_BLEND);
+    glBlendEquation(GL_FUNC_ADD);
+    if (f.channel_mix == core::ChannelMix::kComposite) {
+      glBlendFuncSeparate(GL_ONE, GL_ONE, GL_ONE, GL_ONE_MINUS_SRC_ALPHA);
+    } else {
+      glBlendFuncSeparate(GL_ONE, GL_ONE_MINUS_SRC_ALPHA, GL_ONE, GL_ONE_MINUS_SRC_ALPHA);
+    }
+    glProgramUniform1i(rp.id(), rp.uniform("u_channel_count"), 1);
+    for (int i = 0; i < cast; ++i) {
+      glProgramUniform1i(rp.id(), rp.uniform("u_channel_first"), i);
+      glProgramUniform2fv(rp.id(), rp.uniform("u_layer_tone"), 1, glm::value_ptr(f.layer_tone[static_cast<std::size_t>(i)]));
+      glDrawArrays(GL_TRIANGLES, 0, 3);
+    }
+    glDisable(GL_BLEND);
+  }
 
   // Finish pass: float image -> RGBA8 over the background.
   const gpu::ShaderProgram& fp = *finish.value();
@@ -158,6 +182,7 @@ core::Status VolumeRenderer::draw(const FrameSetup& f, const std::vector<gpu::Te
   glBindSampler(0, 0);
   glProgramUniform1i(fp.id(), fp.uniform("u_image"), 0);
   glProgramUniform3fv(fp.id(), fp.uniform("u_background"), 1, glm::value_ptr(f.background));
+  glProgramUniform2fv(fp.id(), fp.uniform("u_view_tone"), 1, glm::value_ptr(f.view_tone));
   glDrawArrays(GL_TRIANGLES, 0, 3);
 
   // Leave no state that could outlive an object destroyed later.

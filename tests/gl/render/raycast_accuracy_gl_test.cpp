@@ -129,6 +129,30 @@ std::vector<AccuracyCase> cases() {
   v.push_back({.name = "mip_one_slice", .mode = core::RenderMode::kMip, .tweak = [](core::Scene& s) {
                  s.view.clip = one_slice_clip(2, 5, {40, 40, 12});
                }});
+  v.push_back({.name = "dvr_composite", .yaw = 0.3, .pitch = 0.7, .tweak = [](core::Scene& s) {
+                 s.view.channel_mix = core::ChannelMix::kComposite;
+               }});
+  v.push_back({.name = "dvr_layered_with_channel_tone", .yaw = -0.5, .pitch = 0.4, .tweak = [](core::Scene& s) {
+                 s.view.channel_mix = core::ChannelMix::kLayered;
+                 s.channels[0].tone = {.gamma = 2.0f, .luminance = 1.6f};
+                 s.channels[2].tone = {.gamma = 0.7f, .luminance = 0.8f};
+                 s.view.background = {0.2f, 0.2f, 0.2f};
+               }});
+  v.push_back({.name = "mip_composite_perspective", .mode = core::RenderMode::kMip,
+               .projection = core::Projection::kPerspective, .yaw = 0.8, .pitch = 0.3, .tweak = [](core::Scene& s) {
+                 s.view.channel_mix = core::ChannelMix::kComposite;
+                 s.channels[1].tone = {.gamma = 1.5f, .luminance = 1.2f};
+               }});
+  v.push_back({.name = "mip_layered", .mode = core::RenderMode::kMip, .yaw = 0.1, .pitch = 0.2, .tweak = [](core::Scene& s) {
+                 s.view.channel_mix = core::ChannelMix::kLayered;
+               }});
+  v.push_back({.name = "dvr_view_tone_gamma_luminance", .yaw = 0.6, .pitch = 0.6, .tweak = [](core::Scene& s) {
+                 s.view.tone = {.gamma = 2.2f, .luminance = 1.7f};
+               }});
+  v.push_back({.name = "mip_view_tone_dim", .mode = core::RenderMode::kMip, .tweak = [](core::Scene& s) {
+                 s.view.tone = {.gamma = 0.6f, .luminance = 0.5f};
+                 s.view.background = {0.1f, 0.0f, 0.1f};
+               }});
   return v;
 }
 

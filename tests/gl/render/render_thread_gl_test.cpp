@@ -153,6 +153,45 @@ TEST_F(RenderThreadGl, StorageTypesShareOneIntensityAxis) {
   }
 }
 
+TEST_F(RenderThreadGl, ChannelMixModesDifferWhereChannelsOverlap) {
+  core::Scene s = scene();
+  std::vector<std::vector<std::uint8_t>> images;
+  for (auto mix : {core::ChannelMix::kDepth, core::ChannelMix::kComposite, core::ChannelMix::kLayered}) {
+    s.view.channel_mix = mix;
+    auto image = render_sync(*thread_, timepoint_, s, 32, 32);
+    ASSERT_TRUE(image.ok()) << image.error().message;
+    images.push_back(image.value()->rgba);
+  }
+  EXPECT_NE(images[0], images[1]);
+  EXPECT_NE(images[1], images[2]);
+  // Composite adds whole channel images: at least as bright as layered's "over" everywhere.
+  for (std::size_t i = 0; i < images[1].size(); ++i) ASSERT_GE(images[1][i] + 1, images[2][i]) << i;
+  // With one visible channel the three modes agree.
+  for (std::size_t c = 1; c < s.channels.size(); ++c) s.channels[c].visible = false;
+  std::vector<std::vector<std::uint8_t>> single;
+  for (auto mix : {core::ChannelMix::kDepth, core::ChannelMix::kComposite, core::ChannelMix::kLayered}) {
+    s.view.channel_mix = mix;
+    auto image = render_sync(*thread_, timepoint_, s, 32, 32);
+    ASSERT_TRUE(image.ok());
+    single.push_back(image.value()->rgba);
+  }
+  for (std::size_t i = 0; i < single[0].size(); ++i) {
+    ASSERT_LE(std::abs(single[0][i] - single[1][i]), 1) << i;
+    ASSERT_EQ(single[1][i], single[2][i]) << i;
+  }
+}
+
+TEST_F(RenderThreadGl, ToneParametersAreValidated) {
+  core::Scene s = scene();
+  s.view.tone.luminance = 2.0f;  // f(L) = 1/(2 - L) is unbounded at 2
+  auto r = render_sync(*thread_, timepoint_, s, 8, 8);
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.error().code, core::ErrorCode::kInvalidArgument);
+  s = scene();
+  s.channels[2].tone.gamma = 0.0f;
+  EXPECT_FALSE(render_sync(*thread_, timepoint_, s, 8, 8).ok());
+}
+
 TEST_F(RenderThreadGl, ClippingPlanesCutTheVolume) {
   core::Scene s = scene();
   s.view.mode = core::RenderMode::kMip;

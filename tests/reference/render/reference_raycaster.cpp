@@ -94,12 +94,20 @@ double tf_shade(const TfChannel& c, glm::dvec3 grad, glm::dvec3 to_eye) {
   return (1.0 - k) + k * (d + 0.5 * pow_safe(d, c.params.shininess));
 }
 
-ReferenceImage render_reference(const core::Timepoint& timepoint, const core::Scene& scene, int width, int height) {
-  ReferenceImage out;
-  out.width = width;
-  out.height = height;
-  out.premultiplied.assign(static_cast<std::size_t>(width) * height, glm::dvec4(0.0));
-  out.rgba.assign(static_cast<std::size_t>(width) * height * 4, 0);
+namespace {
+
+// SPEC §4: c^(1/gamma) * f(L) on premultiplied colour, f(L) = L (L <= 1) or 1/(2 - L).
+glm::dvec3 tone_map(glm::dvec3 c, const core::ToneParams& tone) {
+  const double inv_gamma = 1.0 / static_cast<double>(tone.gamma);
+  const double l = tone.luminance;
+  const double factor = l <= 1.0 ? l : 1.0 / std::max(2.0 - l, 1e-3);
+  return glm::dvec3(pow_safe(c.r, inv_gamma), pow_safe(c.g, inv_gamma), pow_safe(c.b, inv_gamma)) * factor;
+}
+
+// The volume pass over the timepoint channels `cast` (depth mode: all of them at once).
+std::vector<glm::dvec4> cast_channels(const core::Timepoint& timepoint, const core::Scene& scene, int width, int height,
+                                      const std::vector<std::size_t>& cast) {
+  std::vector<glm::dvec4> image(static_cast<std::size_t>(width) * height, glm::dvec4(0.0));
 
   const core::Volume& first = *timepoint.channels.front();
   const glm::dvec3 spacing = first.spacing_um();
@@ -139,9 +147,8 @@ ReferenceImage render_reference(const core::Timepoint& timepoint, const core::Sc
 
   std::vector<TfChannel> tfs;
   std::vector<const core::Volume*> volumes;
-  for (std::size_t c = 0; c < timepoint.channels.size(); ++c) {
+  for (std::size_t c : cast) {
     const core::ChannelParams& p = scene.channels[c];
-    if (!p.visible || p.alpha <= 0.0f) continue;
     TfChannel tf;
     tf.color = glm::dvec3(p.color);
     tf.scale = static_cast<float>(timepoint.channels[c]->intensity_scale());  // the GPU gets a float
@@ -230,12 +237,48 @@ ReferenceImage render_reference(const core::Timepoint& timepoint, const core::Sc
           }
         }
       }
-      const std::size_t idx = static_cast<std::size_t>(j) * width + i;
-      out.premultiplied[idx] = acc;
-      const glm::dvec3 rgb = glm::clamp(glm::dvec3(acc) + (1.0 - std::clamp(acc.a, 0.0, 1.0)) * bg, 0.0, 1.0);
-      for (int k = 0; k < 3; ++k) out.rgba[idx * 4 + k] = static_cast<std::uint8_t>(std::lround(rgb[k] * 255.0));
-      out.rgba[idx * 4 + 3] = 255;
+      image[static_cast<std::size_t>(j) * width + i] = acc;
     }
+  }
+  return image;
+}
+
+}  // namespace
+
+ReferenceImage render_reference(const core::Timepoint& timepoint, const core::Scene& scene, int width, int height) {
+  ReferenceImage out;
+  out.width = width;
+  out.height = height;
+  const std::size_t pixels = static_cast<std::size_t>(width) * height;
+  out.rgba.assign(pixels * 4, 0);
+  std::vector<std::size_t> visible;
+  for (std::size_t c = 0; c < timepoint.channels.size(); ++c) {
+    if (scene.channels[c].visible && scene.channels[c].alpha > 0.0f) visible.push_back(c);
+  }
+  if (scene.view.channel_mix == core::ChannelMix::kDepth || visible.empty()) {
+    out.premultiplied = cast_channels(timepoint, scene, width, height, visible);
+  } else {
+    // One image per channel, tone-mapped, then added (composite) or stacked "over" in channel
+    // order, later on top (layered); alpha combines as "over" in both.
+    out.premultiplied.assign(pixels, glm::dvec4(0.0));
+    for (std::size_t c : visible) {
+      const auto layer = cast_channels(timepoint, scene, width, height, {c});
+      for (std::size_t p = 0; p < pixels; ++p) {
+        const glm::dvec3 rgb = tone_map(glm::dvec3(layer[p]), scene.channels[c].tone);
+        const double a = layer[p].a;
+        glm::dvec4& dst = out.premultiplied[p];
+        const double keep = scene.view.channel_mix == core::ChannelMix::kComposite ? 1.0 : 1.0 - a;
+        dst = glm::dvec4(rgb + glm::dvec3(dst) * keep, a + dst.a * (1.0 - a));
+      }
+    }
+  }
+  const glm::dvec3 bg(scene.view.background);
+  for (std::size_t p = 0; p < pixels; ++p) {
+    const glm::dvec4& acc = out.premultiplied[p];
+    const glm::dvec3 rgb =
+        glm::clamp(tone_map(glm::dvec3(acc), scene.view.tone) + (1.0 - std::clamp(acc.a, 0.0, 1.0)) * bg, 0.0, 1.0);
+    for (int k = 0; k < 3; ++k) out.rgba[p * 4 + k] = static_cast<std::uint8_t>(std::lround(rgb[k] * 255.0));
+    out.rgba[p * 4 + 3] = 255;
   }
   return out;
 }
