@@ -8,7 +8,8 @@ add_library(fluocast_label
   components.cpp
   palette.cpp
   tracking.cpp
-  gpu_label_job.cpp)
+  gpu_label_job.cpp
+  batch.cpp)
 add_library(fluocast::label ALIAS fluocast_label)
 target_include_directories(fluocast_label PUBLIC ${PROJECT_SOURCE_DIR}/server)
 target_compile_features(fluocast_label PUBLIC cxx_std_20)

@@ -1,3 +1,3 @@
 fluocast_add_gtest(NAME label_tests LABELS unit
-  SOURCES id_shuffle_test.cpp brainbow_test.cpp components_test.cpp palette_test.cpp tracking_test.cpp
+  SOURCES id_shuffle_test.cpp brainbow_test.cpp components_test.cpp palette_test.cpp tracking_test.cpp batch_test.cpp
   LIBS fluocast::label fluocast::label_reference)

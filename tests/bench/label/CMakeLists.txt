@@ -1,0 +1,12 @@
+# Label benchmark (label `bench`): Brainbow colorization time against volume size (GPU job and CPU
+# engine), accuracy against ground truth, GPU connected components against CPU union-find, and
+# tracking link recovery, as JSON in the build tree.
+add_executable(label_bench label_bench.cpp)
+target_link_libraries(label_bench PRIVATE fluocast::label fluocast::label_reference fluocast::warnings)
+set_target_properties(label_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+# ctest: small sizes and few iterations so the run stays well under 20 s on llvmpipe. On a GPU run
+# `label_bench --thesis` for the thesis' 512×512×85 with its 2 × 200 iterations (Fig. 5.7).
+add_test(NAME label_bench COMMAND label_bench --sizes 64x64x16,128x128x32 --iterations 20
+         --out ${CMAKE_BINARY_DIR}/bench/label_bench.json)
+set_tests_properties(label_bench PROPERTIES LABELS bench TIMEOUT 300)
+file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/bench)
