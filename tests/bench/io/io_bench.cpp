@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdlib>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -27,6 +28,7 @@ namespace {
 struct Config {
   const char* label;
   int width, height, depth, series;
+  int runs = 3;  // best of `runs` per figure
 };
 constexpr double kMiB = 1024.0 * 1024.0;
 
@@ -74,10 +76,10 @@ std::string run(const Config& cfg) {
   write_timepoint(cfg, single / "embryo_T0.tif", 0);
   const double tp_mib = cfg.width * cfg.height * cfg.depth * 2 / kMiB;
 
-  // Open times (best of 7, alternating): metadata of every timepoint + data of the first.
+  // Open times (best of 2*runs+1, alternating): metadata of every timepoint + data of the first.
   // Best-of because other processes on a shared machine only ever add time.
   std::vector<double> open_one, open_series;
-  for (int i = 0; i < 7; ++i) {
+  for (int i = 0; i < 2 * cfg.runs + 1; ++i) {
     auto s0 = Clock::now();
     auto a = fluocast::io::open_dataset(single.string());
     open_one.push_back(seconds_since(s0));
@@ -90,7 +92,7 @@ std::string run(const Config& cfg) {
   // Raw sequential read of the same files.
   std::vector<char> buffer(8 << 20);
   std::uint64_t raw_bytes = 0;
-  const double raw_s = best_of(3, [&] {
+  const double raw_s = best_of(cfg.runs, [&] {
     raw_bytes = 0;
     for (int t = 0; t < cfg.series; ++t) {
       std::ifstream in(series / ("embryo_T" + std::to_string(t) + ".tif"), std::ios::binary);
@@ -102,14 +104,14 @@ std::string run(const Config& cfg) {
   });
 
   // Time to first timepoint through the store (open + timepoint 0), best of 3.
-  const double time_to_first_s = best_of(3, [&] {
+  const double time_to_first_s = best_of(cfg.runs, [&] {
     fluocast::io::DatasetStore store;
     auto ds = store.open(series.string());
     return ds.ok() && ds.value()->timepoint(0).ok();
   });
 
   // Playback from disk: a cache too small to hit, every timepoint decoded.
-  const double disk_s = best_of(3, [&] {
+  const double disk_s = best_of(cfg.runs, [&] {
     fluocast::io::StoreOptions cold_options;
     cold_options.cache_bytes = 1;  // keeps nothing
     fluocast::io::DatasetStore cold(cold_options);
@@ -123,7 +125,7 @@ std::string run(const Config& cfg) {
 
   // Playback with prefetch (4 ahead) into a cache that holds the series, then from the cache.
   auto playback = [&](int threads, double& prefetch_s, double& cache_s, std::uint64_t& hits, std::uint64_t& misses) {
-    prefetch_s = best_of(3, [&] {
+    prefetch_s = best_of(cfg.runs, [&] {
       fluocast::io::StoreOptions options;
       options.cache_bytes = std::size_t{512} << 20;
       options.io_threads = threads;
@@ -134,7 +136,7 @@ std::string run(const Config& cfg) {
         ds.value()->prefetch(t, 4, false);
         if (!ds.value()->timepoint(t)) return false;
       }
-      cache_s = best_of(3, [&] {
+      cache_s = best_of(cfg.runs, [&] {
         for (int t = 0; t < cfg.series; ++t) {
           if (!ds.value()->timepoint(t)) return false;
         }
@@ -179,10 +181,12 @@ std::string run(const Config& cfg) {
 }
 
 int main(int argc, char** argv) {
+  // io_bench [OUT.json] [RUNS]: RUNS (default 3) repetitions per figure, the best kept.
   const std::string out_path = argc > 1 ? argv[1] : "io_bench.json";
+  const int runs = argc > 2 ? std::max(1, std::atoi(argv[2])) : 3;
   // Many small timepoints (per-file overhead, the 200-timepoint open goal) and a few large
   // ones (closer to confocal stacks: decode and copy bandwidth).
-  const Config configs[] = {{"series_200_small", 128, 128, 16, 200}, {"series_8_large", 256, 256, 32, 8}};
+  const Config configs[] = {{"series_200_small", 128, 128, 16, 200, runs}, {"series_8_large", 256, 256, 32, 8, runs}};
   std::string json = "[\n";
   for (const Config& cfg : configs) {
     const std::string result = run(cfg);
