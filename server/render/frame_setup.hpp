@@ -27,6 +27,7 @@ struct GpuChannelTf {
   std::array<float, 4> boundary{};
   std::array<float, 4> tone{};
   std::array<float, 4> emission{};
+  bool operator==(const GpuChannelTf&) const = default;
 };
 static_assert(sizeof(GpuChannelTf) == 80);
 
@@ -61,6 +62,9 @@ struct FrameSetup {
   std::vector<int> cast_channels;       // timepoint channel indices, in block order
   std::vector<GpuChannelTf> channel_block;
   int skipped_channels = 0;             // hidden or fully transparent
+  // Everything the image depends on besides the volume data, so equal set-ups of the same
+  // timepoint give equal images (the render thread reuses the previous frame then).
+  bool operator==(const FrameSetup&) const = default;
 };
 
 // The transfer-function parameters of one channel in shader layout (scale: Volume::intensity_scale()).

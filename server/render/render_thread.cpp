@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cstdio>
 #include <deque>
+#include <map>
 #include <exception>
 #include <future>
 #include <mutex>
@@ -24,6 +25,8 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 constexpr std::size_t kPooledImages = 8;
+constexpr std::size_t kMaxForgotten = 4096;
+constexpr std::size_t kMaxRememberedFrames = 64;
 constexpr std::uint64_t kFenceWaitNs = 100'000'000;  // one wait slice
 constexpr int kFenceWaitSlices = 300;                // 30 s before a frame is declared lost
 
@@ -55,9 +58,18 @@ struct GlState {
 };
 
 struct InFlight {
+  std::uint64_t key = 0;
   RenderJob job;
+  FrameSetup frame;
   int slot = -1;
   Clock::time_point start;
+};
+
+// The last frame of one key, to answer an identical job without GPU work.
+struct LastFrame {
+  std::weak_ptr<const core::Timepoint> timepoint;
+  FrameSetup frame;
+  std::shared_ptr<const RenderedImage> image;
 };
 
 class GlRenderThread final : public RenderThread {
@@ -101,7 +113,11 @@ class GlRenderThread final : public RenderThread {
     }
   }
 
-  void forget(std::uint64_t key) override { queue_.forget(key); }
+  void forget(std::uint64_t key) override {
+    queue_.forget(key);
+    std::lock_guard lock(forgotten_mutex_);
+    if (forgotten_.size() < kMaxForgotten) forgotten_.push_back(key);
+  }
 
   RenderStats stats() const override {
     std::lock_guard lock(stats_mutex_);
@@ -148,6 +164,7 @@ class GlRenderThread final : public RenderThread {
     // Shutdown: in-flight frames are dropped; GlState's destructor frees GL objects, then EGL.
     for (auto& f : in_flight_) gl.readback->cancel(f.slot);
     in_flight_.clear();
+    last_frames_.clear();
     if (options_.debug_context) glDebugMessageCallback(nullptr, nullptr);
   }
 
@@ -158,7 +175,8 @@ class GlRenderThread final : public RenderThread {
         auto next = queue_.pop(/*wait=*/in_flight_.empty());
         if (queue_.closed()) return;
         if (next) {
-          begin(gl, std::move(next->second));
+          drop_forgotten_frames();
+          begin(gl, next->first, std::move(next->second));
           started_one = true;
         }
       }
@@ -192,12 +210,46 @@ class GlRenderThread final : public RenderThread {
     if (on_done) on_done(std::move(error));
   }
 
-  void begin(GlState& gl, RenderJob job) {
+  // Drops the remembered frames of keys forgotten since the last job (their images are pooled memory).
+  void drop_forgotten_frames() {
+    std::vector<std::uint64_t> keys;
+    {
+      std::lock_guard lock(forgotten_mutex_);
+      keys.swap(forgotten_);
+    }
+    for (std::uint64_t key : keys) last_frames_.erase(key);
+  }
+
+  // Answers `job` with a copy of its key's previous frame when nothing it depends on changed.
+  bool reuse_last_frame(std::uint64_t key, RenderJob& job, const FrameSetup& frame, Clock::time_point start) {
+    auto it = last_frames_.find(key);
+    if (it == last_frames_.end()) return false;
+    const LastFrame& last = it->second;
+    const bool same_timepoint = !last.timepoint.expired() && last.timepoint.lock() == job.timepoint;
+    if (!same_timepoint || !(last.frame == frame)) return false;
+    auto image = pool_->acquire(last.image->width, last.image->height);
+    image->rgba = last.image->rgba;  // same size: no reallocation
+    image->bottom_up = last.image->bottom_up;
+    image->scene_revision = job.scene.revision;
+    image->render_ms = ms_since(start);
+    {
+      std::lock_guard lock(stats_mutex_);
+      ++stats_.frames;
+      ++stats_.frames_reused;
+    }
+    auto on_done = std::move(job.on_done);
+    job = RenderJob{};
+    on_done(std::shared_ptr<const RenderedImage>(std::move(image)));
+    return true;
+  }
+
+  void begin(GlState& gl, std::uint64_t key, RenderJob job) {
     if (!job.on_done) return;  // nobody waits for it
     const auto start = Clock::now();
     try {
       auto frame = make_frame_setup(job.timepoint.get(), job.scene, job.width, job.height);
       if (!frame) return fail(job, frame.error());
+      if (in_flight_.empty() && reuse_last_frame(key, job, frame.value(), start)) return;
       auto textures = gl.textures->textures(job.timepoint);
       if (!textures) return fail(job, textures.error());
       gl.textures->evict(job.timepoint.get());
@@ -222,7 +274,7 @@ class GlRenderThread final : public RenderThread {
         stats_.texture_evictions = gl.textures->evictions();
         stats_.texture_bytes = gl.textures->bytes();
       }
-      in_flight_.push_back(InFlight{std::move(job), slot, start});
+      in_flight_.push_back(InFlight{key, std::move(job), std::move(frame.value()), slot, start});
     } catch (const std::exception& e) {
       fail(job, core::make_error(core::ErrorCode::kResourceExhausted, std::string("rendering failed: ") + e.what()));
     }
@@ -235,13 +287,19 @@ class GlRenderThread final : public RenderThread {
     image.value()->bottom_up = true;
     image.value()->scene_revision = done.job.scene.revision;
     image.value()->render_ms = ms_since(done.start);
+    std::shared_ptr<const RenderedImage> finished(std::move(image.value()));
+    if (!queue_.closed()) {
+      // Bounded even if a caller never forgets its keys.
+      if (last_frames_.size() >= kMaxRememberedFrames && !last_frames_.contains(done.key)) last_frames_.erase(last_frames_.begin());
+      last_frames_[done.key] = LastFrame{done.job.timepoint, std::move(done.frame), finished};
+    }
     {
       std::lock_guard lock(stats_mutex_);
       ++stats_.frames;
     }
     auto on_done = std::move(done.job.on_done);
     done.job = RenderJob{};
-    on_done(std::shared_ptr<const RenderedImage>(std::move(image.value())));
+    on_done(std::move(finished));
   }
 
   void note_gl_error() {
@@ -254,6 +312,9 @@ class GlRenderThread final : public RenderThread {
   std::shared_ptr<ImagePool> pool_;
   GpuInfo info_;
   std::deque<InFlight> in_flight_;  // render thread only; at most Readback::kSlots
+  std::map<std::uint64_t, LastFrame> last_frames_;  // render thread only; one per key
+  std::mutex forgotten_mutex_;
+  std::vector<std::uint64_t> forgotten_;  // keys forgotten by other threads, bounded
   mutable std::mutex stats_mutex_;
   RenderStats stats_;
   std::thread thread_;

@@ -10,6 +10,8 @@
 //   busy session cannot starve another.
 // - on_done runs on the render thread: it must only hand the image off (post to a strand, push
 //   to an encoder queue), never block.
+// - A job whose timepoint and derived frame set-up equal the previous frame of the same key is
+//   answered with a copy of that frame (new scene_revision, no GPU work; RenderStats::frames_reused).
 // - The destructor stops the thread, destroys GL objects in order and terminates EGL. Pending and
 //   in-flight jobs are dropped without calling their on_done.
 // - A job submitted while `max_pending_keys` other keys are already pending is refused: its
@@ -77,6 +79,7 @@ struct RenderStats {
   std::uint64_t texture_uploads = 0;   // channel volumes uploaded to 3D textures
   std::uint64_t texture_evictions = 0; // cached timepoints dropped from GPU memory
   std::uint64_t channels_skipped = 0;  // hidden or fully transparent channels not ray cast
+  std::uint64_t frames_reused = 0;     // jobs identical to their key's previous frame: no GPU work
   std::uint64_t gl_errors = 0;         // frames after which glGetError reported something
   std::uint64_t nonfinite_values = 0;  // NaN/Inf in float images (only with check_float_image)
   std::size_t texture_bytes = 0;       // GPU bytes held by cached volume textures now

@@ -192,6 +192,36 @@ TEST_F(RenderThreadGl, ToneParametersAreValidated) {
   EXPECT_FALSE(render_sync(*thread_, timepoint_, s, 8, 8).ok());
 }
 
+TEST_F(RenderThreadGl, AnUnchangedSceneIsNotRenderedAgain) {
+  core::Scene s = scene();
+  s.revision = 1;
+  auto first = render_sync(*thread_, timepoint_, s, 24, 24, /*key=*/7);
+  ASSERT_TRUE(first.ok());
+  EXPECT_EQ(thread_->stats().frames_reused, 0u);
+  s.revision = 2;  // a new revision with the same content (e.g. a repeated camera message)
+  auto second = render_sync(*thread_, timepoint_, s, 24, 24, 7);
+  ASSERT_TRUE(second.ok());
+  EXPECT_EQ(thread_->stats().frames_reused, 1u);
+  EXPECT_EQ(second.value()->scene_revision, 2u);
+  EXPECT_EQ(second.value()->rgba, first.value()->rgba);
+  EXPECT_NE(second.value().get(), first.value().get()) << "a copy: the first image may still be in use";
+  // The reused frame equals a fresh render of the same scene (another key renders it anew).
+  auto fresh = render_sync(*thread_, timepoint_, s, 24, 24, 8);
+  ASSERT_TRUE(fresh.ok());
+  EXPECT_EQ(thread_->stats().frames_reused, 1u);
+  EXPECT_EQ(fresh.value()->rgba, second.value()->rgba);
+  // Any change that matters renders again: camera, size, timepoint; and forget() drops the memory.
+  core::orbit(s.view.camera, 0.1, 0.0);
+  ASSERT_TRUE(render_sync(*thread_, timepoint_, s, 24, 24, 7).ok());
+  ASSERT_TRUE(render_sync(*thread_, timepoint_, s, 24, 20, 7).ok());
+  auto copy = std::make_shared<core::Timepoint>(*timepoint_);
+  ASSERT_TRUE(render_sync(*thread_, copy, s, 24, 20, 7).ok());
+  EXPECT_EQ(thread_->stats().frames_reused, 1u);
+  thread_->forget(7);
+  ASSERT_TRUE(render_sync(*thread_, copy, s, 24, 20, 7).ok());
+  EXPECT_EQ(thread_->stats().frames_reused, 1u);
+}
+
 TEST_F(RenderThreadGl, ClippingPlanesCutTheVolume) {
   core::Scene s = scene();
   s.view.mode = core::RenderMode::kMip;
@@ -384,6 +414,7 @@ TEST_F(RenderThreadGl, ABusyKeyDoesNotStarveAnother) {
     j.timepoint = tp;
     j.scene = s;
     j.scene.revision = rev;
+    core::orbit(j.scene.view.camera, 0.05 * static_cast<double>(rev), 0.0);  // a new frame each time
     j.width = 8;
     j.height = 8;
     j.on_done = resubmit;
