@@ -81,11 +81,13 @@ core::Result<StrokeProgress> StrokeJob::run(int max_iterations) {
   const int slice = std::min(max_iterations, left);
   for (int i = 0; i < slice; ++i) {
     const bool last = i + 1 == slice;
-    const std::uint32_t changed = engine_->run_iteration(last && engine_->options_.stop_when_converged);
+    const bool read = last && engine_->options_.stop_when_converged;
+    const auto counts = engine_->run_iteration(read);
     ++progress_.iterations_done;
-    if (last && engine_->options_.stop_when_converged) {
-      progress_.last_changed_voxels = changed;
-      if (changed == 0) progress_.converged = true;
+    if (read) {
+      progress_.last_changed_voxels = counts.changed_voxels;
+      progress_.last_bricks_run = counts.bricks_run;
+      if (counts.changed_voxels == 0) progress_.converged = true;
     }
   }
   if (GLenum e = gpu::take_gl_error(); e != GL_NO_ERROR) {
@@ -151,7 +153,7 @@ core::Result<std::unique_ptr<BrushEngine>> BrushEngine::create(gpu::ShaderLibrar
 
   auto engine = std::unique_ptr<BrushEngine>(new BrushEngine(p, options));
   engine->counter_ = gpu::Buffer::create();
-  glNamedBufferStorage(engine->counter_.id(), sizeof(std::uint32_t), nullptr,
+  glNamedBufferStorage(engine->counter_.id(), 2 * sizeof(std::uint32_t), nullptr,
                        GL_DYNAMIC_STORAGE_BIT | GL_MAP_READ_BIT);
   engine->tf_block_ = gpu::Buffer::create();
   glNamedBufferStorage(engine->tf_block_.id(), 20 * sizeof(float), nullptr, GL_DYNAMIC_STORAGE_BIT);
@@ -168,6 +170,12 @@ core::Status BrushEngine::prepare_scratch(glm::ivec3 dims) {
     }
     stop_ = gpu::Texture::create(GL_TEXTURE_3D);
     glTextureStorage3D(stop_.id(), 1, GL_R16, dims.x, dims.y, dims.z);
+    grid_ = brick_grid(dims);
+    const auto flag_bytes = static_cast<GLsizeiptr>(sizeof(std::uint32_t)) * grid_.x * grid_.y * grid_.z;
+    for (auto& f : brick_flags_) {
+      f = gpu::Buffer::create();
+      glNamedBufferStorage(f.id(), flag_bytes, nullptr, GL_DYNAMIC_STORAGE_BIT);
+    }
     dims_ = dims;
     if (GLenum e = gpu::take_gl_error(); e != GL_NO_ERROR) {
       dims_ = glm::ivec3(0);
@@ -177,6 +185,10 @@ core::Status BrushEngine::prepare_scratch(glm::ivec3 dims) {
     }
   }
   current_ = 0;
+  // Every brick counts as changed before the first iteration.
+  const std::uint32_t one = 1;
+  flags_before_ = 0;
+  glClearNamedBufferData(brick_flags_[0].id(), GL_R32UI, GL_RED_INTEGER, GL_UNSIGNED_INT, &one);
   return {};
 }
 
@@ -265,15 +277,20 @@ void BrushEngine::run_seed_pass(const SeedPass& pass) {
   glUseProgram(0);
 }
 
-std::uint32_t BrushEngine::run_iteration(bool read_counter) {
+BrushEngine::IterationCounts BrushEngine::run_iteration(bool read_counter) {
   const GLuint prog = programs_.diffuse->id();
   const auto& u = *programs_.diffuse;
   glUseProgram(prog);
   glProgramUniform1i(prog, u.uniform("u_brick_count"), static_cast<GLint>(brick_count_));
   glProgramUniform3i(prog, u.uniform("u_dims"), dims_.x, dims_.y, dims_.z);
   const std::uint32_t zero = 0;
-  glClearNamedBufferSubData(counter_.id(), GL_R32UI, 0, sizeof(zero), GL_RED_INTEGER, GL_UNSIGNED_INT, &zero);
+  glClearNamedBufferData(counter_.id(), GL_R32UI, GL_RED_INTEGER, GL_UNSIGNED_INT, &zero);
   glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 1, counter_.id());
+  glClearNamedBufferData(brick_flags_[1 - flags_before_].id(), GL_R32UI, GL_RED_INTEGER, GL_UNSIGNED_INT, &zero);
+  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 2, brick_flags_[flags_before_].id());
+  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 3, brick_flags_[1 - flags_before_].id());
+  glProgramUniform3i(prog, u.uniform("u_grid"), grid_.x, grid_.y, grid_.z);
+  glProgramUniform1i(prog, u.uniform("u_skip_settled"), options_.skip_settled_bricks ? 1 : 0);
   const bool in_place = options_.update == DiffusionUpdate::kInPlace;
   if (in_place) {
     glBindImageTexture(0, work_[current_].id(), 0, GL_TRUE, 0, GL_READ_WRITE, GL_R8);
@@ -285,11 +302,12 @@ std::uint32_t BrushEngine::run_iteration(bool read_counter) {
   dispatch_bricks();
   glMemoryBarrier(GL_SHADER_IMAGE_ACCESS_BARRIER_BIT | GL_SHADER_STORAGE_BARRIER_BIT | GL_BUFFER_UPDATE_BARRIER_BIT);
   glUseProgram(0);
+  flags_before_ = 1 - flags_before_;
   if (!in_place) current_ = 1 - current_;
-  if (!read_counter) return 1;
-  std::uint32_t changed = 0;
-  glGetNamedBufferSubData(counter_.id(), 0, sizeof(changed), &changed);
-  return changed;
+  if (!read_counter) return IterationCounts{1, 0};
+  std::uint32_t counts[2] = {0, 0};
+  glGetNamedBufferSubData(counter_.id(), 0, sizeof(counts), counts);
+  return IterationCounts{counts[0], counts[1]};
 }
 
 core::Status BrushEngine::combine_into(MaskVolume& mask, BrushType type) {

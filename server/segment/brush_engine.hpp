@@ -32,6 +32,9 @@ struct EngineOptions {
   DiffusionUpdate update = DiffusionUpdate::kJacobi;
   // Stop early once an iteration changes no voxel (checked once per run() slice).
   bool stop_when_converged = true;
+  // Skip bricks whose brick neighbourhood did not change in the previous iteration (exact: the
+  // result is the same, only faster once most of the region has settled).
+  bool skip_settled_bricks = true;
 };
 
 // Batch growth from 3D seed points (`fluocast segment`): no stroke, the whole unclipped volume is
@@ -46,6 +49,7 @@ struct StrokeProgress {
   int iterations_done = 0;
   int iterations_total = 0;
   std::uint32_t last_changed_voxels = 0;  // voxels the last iteration of the slice changed
+  std::uint32_t last_bricks_run = 0;      // bricks it ran (the rest were skipped as settled)
   bool converged = false;
   bool done = false;
   double fraction() const {
@@ -124,7 +128,11 @@ class BrushEngine {
   core::Status prepare_scratch(glm::ivec3 dims);
   void upload_bricks(const std::vector<glm::ivec3>& bricks);
   void run_seed_pass(const SeedPass& pass);
-  std::uint32_t run_iteration(bool read_counter);
+  struct IterationCounts {
+    std::uint32_t changed_voxels = 0;
+    std::uint32_t bricks_run = 0;
+  };
+  IterationCounts run_iteration(bool read_counter);
   void dispatch_bricks() const;
   core::Status combine_into(MaskVolume& mask, BrushType type);
 
@@ -143,6 +151,9 @@ class BrushEngine {
   gpu::Buffer bricks_;
   std::size_t bricks_capacity_ = 0;
   gpu::Buffer counter_;
+  gpu::Buffer brick_flags_[2];  // per grid brick: changed in the previous / current iteration
+  int flags_before_ = 0;
+  glm::ivec3 grid_{0};
   gpu::Buffer tf_block_;
 };
 

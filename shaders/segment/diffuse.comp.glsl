@@ -16,9 +16,25 @@ layout(r16, binding = 2) uniform readonly image3D u_stop;
 // Voxels this iteration changed (convergence test): summed per work group first, so the global
 // atomic is hit once per brick instead of once per voxel.
 layout(std430, binding = 1) buffer Changed {
-  uint u_changed;
+  uint u_changed;      // voxels
+  uint u_bricks_run;   // bricks not skipped as settled
 };
 shared uint group_changed;
+
+// Settled-brick skipping: one flag per brick of the grid, "changed in the previous iteration" (read)
+// and "changed in this one" (written). A brick whose 3×3×3 brick neighbourhood did not change last
+// iteration would compute exactly what it holds already (its input is the same as last time, and
+// under Jacobi both work masks hold last iteration's output there), so it is skipped.
+layout(std430, binding = 2) readonly buffer ChangedBefore {
+  uint u_changed_before[];
+};
+layout(std430, binding = 3) writeonly buffer ChangedNow {
+  uint u_changed_now[];
+};
+uniform ivec3 u_grid;
+uniform int u_skip_settled;
+
+int brick_flag_index(ivec3 b) { return (b.z * u_grid.y + b.y) * u_grid.x + b.x; }
 
 // The brick and a one-voxel halo, staged once per work group: 10³ loads instead of 27 per voxel.
 shared float tile[1000];
@@ -30,7 +46,20 @@ void main() {
   int brick = int(gl_WorkGroupID.y * gl_NumWorkGroups.x + gl_WorkGroupID.x);
   if (brick >= u_brick_count) return;
   ivec3 origin = u_bricks[brick].xyz;
-  if (gl_LocalInvocationIndex == 0u) group_changed = 0u;
+  ivec3 cell = origin / 8;
+  if (u_skip_settled != 0) {
+    bool unsettled = false;
+    ivec3 lo = max(cell - 1, ivec3(0));
+    ivec3 hi = min(cell + 1, u_grid - 1);
+    for (int z = lo.z; z <= hi.z; ++z)
+      for (int y = lo.y; y <= hi.y; ++y)
+        for (int x = lo.x; x <= hi.x; ++x) unsettled = unsettled || u_changed_before[brick_flag_index(ivec3(x, y, z))] != 0u;
+    if (!unsettled) return;  // the same answer for every invocation of the group
+  }
+  if (gl_LocalInvocationIndex == 0u) {
+    group_changed = 0u;
+    atomicAdd(u_bricks_run, 1u);
+  }
   for (uint i = gl_LocalInvocationIndex; i < 1000u; i += 512u) {
     ivec3 t = ivec3(int(i % 10u), int((i / 10u) % 10u), int(i / 100u));
     // Clamping repeats border voxels, which leaves the neighbourhood maximum unchanged.
@@ -61,5 +90,8 @@ void main() {
   }
   memoryBarrierShared();
   barrier();
-  if (gl_LocalInvocationIndex == 0u && group_changed != 0u) atomicAdd(u_changed, group_changed);
+  if (gl_LocalInvocationIndex == 0u) {
+    u_changed_now[brick_flag_index(cell)] = group_changed != 0u ? 1u : 0u;
+    if (group_changed != 0u) atomicAdd(u_changed, group_changed);
+  }
 }

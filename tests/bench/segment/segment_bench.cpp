@@ -5,7 +5,9 @@
 //   - the same diffusion on the CPU twin with all hardware threads (the straightforward
 //     multithreaded implementation), iterations/s and voxels/s,
 //   - accuracy: voxels where the GPU mask differs from the twin's (any / by > 1 u8 step / selection).
-// Usage: segment_bench [--sizes 64,128,256] [--iterations N] [--out file.json] [--shader-dir DIR]
+// Usage: segment_bench [--sizes 64,128,256] [--growth-sizes 64,128] [--iterations N] [--out file.json]
+//                      [--shader-dir DIR]
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <fstream>
@@ -31,6 +33,7 @@ struct Options {
   int iterations = 8;
   std::string out = "segment_bench.json";
   std::string shader_dir;  // dev override (compare shader variants without rebuilding)
+  std::vector<int> growth_sizes;  // sizes that also run the long seed-growth scenario
 };
 
 bool parse(int argc, char** argv, Options& o) {
@@ -38,14 +41,15 @@ bool parse(int argc, char** argv, Options& o) {
     const std::string a = argv[i];
     if (i + 1 >= argc) return false;
     const std::string v = argv[++i];
-    if (a == "--sizes") {
-      o.sizes.clear();
+    if (a == "--sizes" || a == "--growth-sizes") {
+      auto& list = a == "--sizes" ? o.sizes : o.growth_sizes;
+      list.clear();
       std::stringstream ss(v);
       std::string part;
       while (std::getline(ss, part, ',')) {
         const int n = std::atoi(part.c_str());
         if (n < 8 || n > 1024) return false;
-        o.sizes.push_back(n);
+        list.push_back(n);
       }
     } else if (a == "--iterations") {
       o.iterations = std::atoi(v.c_str());
@@ -100,6 +104,26 @@ GpuRun run_gpu(segment::BrushEngine& engine, const segment::ChannelTexture& chan
   return r;
 }
 
+// Batch growth from one seed at the end of tube A, n iterations: the front travels the tube, and
+// behind and ahead of it bricks settle — the case settled-brick skipping is for.
+double growth_seconds(segment::BrushEngine& engine, const segment::ChannelTexture& channel, segment::MaskVolume& mask,
+                      int n, int& iterations) {
+  segment::SeedGrowthRequest g;
+  g.brush.seed_threshold = 0.3;
+  g.brush.iterations = n;
+  g.seeds = {{static_cast<int>(n * 0.3), 0, n / 2}};
+  glFinish();
+  const auto t0 = Clock::now();
+  auto job = engine.begin_seed_growth(mask, channel, {}, g);
+  if (!job) std::exit(1);
+  while (!job->done()) {
+    if (!job->run(8)) std::exit(1);
+  }
+  iterations = job->progress().iterations_done;
+  if (!job->finish()) std::exit(1);
+  return seconds_since(t0);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -114,9 +138,11 @@ int main(int argc, char** argv) {
     return 1;
   }
   gpu::ShaderLibrary shaders(options.shader_dir);
-  auto jacobi = segment::BrushEngine::create(shaders, {segment::DiffusionUpdate::kJacobi, false});
-  auto in_place = segment::BrushEngine::create(shaders, {segment::DiffusionUpdate::kInPlace, false});
-  if (!jacobi || !in_place) {
+  // Convergence checks off so every run does the same number of iterations.
+  auto jacobi = segment::BrushEngine::create(shaders, {segment::DiffusionUpdate::kJacobi, false, true});
+  auto in_place = segment::BrushEngine::create(shaders, {segment::DiffusionUpdate::kInPlace, false, true});
+  auto no_skip = segment::BrushEngine::create(shaders, {segment::DiffusionUpdate::kJacobi, false, false});
+  if (!jacobi || !in_place || !no_skip) {
     std::fprintf(stderr, "engine: %s\n", (!jacobi ? jacobi.error() : in_place.error()).message.c_str());
     return 1;
   }
@@ -158,6 +184,24 @@ int main(int argc, char** argv) {
         tubes.volume, core::StandardView::kTop, core::Projection::kOrthographic, {512, 512},
         {{n * 0.3, n * 0.4, n * 0.5}, {n * 0.3, n * 0.6, n * 0.5}}, typical_brush);
     const GpuRun typical = run_gpu(**jacobi, *channel, *mask, typical_stroke);
+    const GpuRun typical_no_skip = run_gpu(**no_skip, *channel, *mask, typical_stroke);
+    const GpuRun gn = run_gpu(**no_skip, *channel, *mask, stroke);
+
+    // Growth runs on a cleaner copy (dim background below the 3σ cut-off, g = 0 there), as with
+    // FluoRender's default falloff on real data; only for sizes listed in --growth-sizes.
+    int growth_iterations = 0;
+    double growth_skip_s = 0.0;
+    double growth_no_skip_s = 0.0;
+    if (std::find(options.growth_sizes.begin(), options.growth_sizes.end(), n) != options.growth_sizes.end()) {
+      const auto clean = reference::make_tube_volume(
+          dims, {{n * 0.3, n * 0.5, n / 16.0 + 1, 0, n - 1}, {n * 0.7, n * 0.5, n / 16.0 + 1, 0, n - 1}}, 0.8, 0.04, 0.03);
+      auto clean_channel = segment::ChannelTexture::upload(clean.volume);
+      if (!clean_channel) return 1;
+      growth_skip_s = growth_seconds(**jacobi, *clean_channel, *mask, n, growth_iterations);
+      growth_no_skip_s = growth_seconds(**no_skip, *clean_channel, *mask, n, growth_iterations);
+      std::printf("%4d^3: seed growth along a tube, %d iterations: %.2f s with settled-brick skipping, %.2f s without\n",
+                n, growth_iterations, growth_skip_s, growth_no_skip_s);
+    }
 
     const core::Volume empty(dims, core::DataType::kU8, tubes.volume.spacing_um());
     const auto field = reference::stroke_field(tubes.volume, {}, stroke);
@@ -179,21 +223,29 @@ int main(int argc, char** argv) {
     const double cpu_ips = run.iterations / cpu_s;
     std::printf("%4d^3: seed %.1f ms | GPU jacobi %.2f it/s (%.1f Mvox/s), in place %.2f it/s | CPU x%d %.2f it/s "
                 "(%.1f Mvox/s) | stroke->mask %.1f ms (readback+stats %.1f ms) | differ %zu/%zu\n"
-                "        typical stroke: %zu active voxels (%.1f%%), %d iterations, stroke->mask %.1f ms\n",
+                "        typical stroke: %zu active voxels (%.1f%%), %d iterations, stroke->mask %.1f ms "
+                "(%.1f ms without settled-brick skipping; full region without: %.2f it/s)\n",
                 n, gj.seed_ms, gpu_ips, gpu_ips * gj.active_voxels / 1e6, inplace_ips, threads, cpu_ips,
                 cpu_ips * voxels / 1e6, gj.total_ms, gj.finish_ms, differ, voxels, typical.active_voxels,
-                100.0 * typical.active_voxels / voxels, typical.iterations, typical.total_ms);
+                100.0 * typical.active_voxels / voxels, typical.iterations, typical.total_ms, typical_no_skip.total_ms,
+                gn.iterations / gn.diffuse_s);
     json << (first ? "\n" : ",\n") << "    {\"size\": " << n << ", \"voxels\": " << voxels
          << ", \"active_voxels\": " << gj.active_voxels << ",\n"
          << "     \"gpu_seed_pass_ms\": " << gj.seed_ms << ",\n"
          << "     \"gpu_jacobi\": {\"iterations\": " << gj.iterations << ", \"iterations_per_s\": " << gpu_ips
          << ", \"voxels_per_s\": " << gpu_ips * gj.active_voxels << "},\n"
+         << "     \"gpu_jacobi_without_skipping\": {\"iterations\": " << gn.iterations << ", \"iterations_per_s\": "
+         << gn.iterations / gn.diffuse_s << ", \"voxels_per_s\": " << gn.iterations / gn.diffuse_s * gn.active_voxels
+         << "},\n"
          << "     \"gpu_in_place\": {\"iterations\": " << gi.iterations << ", \"iterations_per_s\": " << inplace_ips
          << ", \"voxels_per_s\": " << inplace_ips * gi.active_voxels << "},\n"
          << "     \"cpu_twin\": {\"threads\": " << threads << ", \"iterations\": " << run.iterations
          << ", \"iterations_per_s\": " << cpu_ips << ", \"voxels_per_s\": " << cpu_ips * voxels << "},\n"
          << "     \"typical_stroke\": {\"active_voxels\": " << typical.active_voxels << ", \"iterations\": "
-         << typical.iterations << ", \"stroke_to_mask_ms\": " << typical.total_ms << "},\n"
+         << typical.iterations << ", \"stroke_to_mask_ms\": " << typical.total_ms
+         << ", \"stroke_to_mask_ms_without_skipping\": " << typical_no_skip.total_ms << "},\n"
+         << "     \"seed_growth_along_tube\": {\"iterations\": " << growth_iterations << ", \"seconds\": "
+         << growth_skip_s << ", \"seconds_without_skipping\": " << growth_no_skip_s << "},\n"
          << "     \"stroke_to_mask_ms\": " << gj.total_ms << ", \"finish_readback_stats_ms\": " << gj.finish_ms << ",\n"
          << "     \"accuracy_vs_twin\": {\"voxels_differing\": " << differ << ", \"voxels_differing_over_1_step\": "
          << differ1 << ", \"selection_differing\": " << sel << ", \"fraction_differing\": "

@@ -462,3 +462,49 @@ TEST(SegmentGlLifetime, EngineAndVolumesReleaseEveryGlObject) {
 
 }  // namespace
 }  // namespace fluocast::segment
+
+namespace fluocast::segment {
+namespace {
+
+TEST_F(SegmentGl, SettledBrickSkippingIsExactAndSkips) {
+  // A front travelling along a tube from one seed: bricks behind and ahead of it settle.
+  const auto tubes = make_tube_volume(kDims, {{20, 16, 4, 0, 63}});
+  SeedGrowthRequest g;
+  g.brush.seed_threshold = 0.3;
+  g.brush.iterations = 48;
+  g.seeds = {{20, 0, 16}};
+  EngineOptions no_skip_options;
+  no_skip_options.skip_settled_bricks = false;
+  auto no_skip = BrushEngine::create(*shaders_, no_skip_options);
+  ASSERT_TRUE(no_skip.ok());
+  auto channel = ChannelTexture::upload(tubes.volume);
+  ASSERT_TRUE(channel.ok());
+  std::vector<core::Volume> masks;
+  std::vector<std::uint32_t> bricks_run;
+  std::size_t listed = 0;
+  for (BrushEngine* engine : {engine_.get(), no_skip->get()}) {
+    auto mask = MaskVolume::create(channel->frame());
+    ASSERT_TRUE(mask.ok());
+    auto job = engine->begin_seed_growth(*mask, *channel, {}, g);
+    ASSERT_TRUE(job.ok());
+    while (!job->done()) {
+      auto p = job->run(1);
+      ASSERT_TRUE(p.ok());
+      if (engine == engine_.get()) bricks_run.push_back(p->last_bricks_run);
+    }
+    auto r = job->finish();
+    ASSERT_TRUE(r.ok());
+    listed = r->active_bricks;
+    masks.push_back(mask->host());
+  }
+  EXPECT_EQ(reference::count_differing(masks[0], masks[1]), 0u);
+  ASSERT_GE(bricks_run.size(), 40u);
+  std::printf("bricks listed %zu; run at iteration 1: %u, 20: %u, 40: %u\n", listed, bricks_run[0], bricks_run[19],
+              bricks_run[39]);
+  EXPECT_EQ(bricks_run[0], listed);
+  EXPECT_LT(bricks_run[39], listed / 4);
+  EXPECT_GT(reference::selected_fraction(masks[0], tubes.truth[0]), 0.6);
+}
+
+}  // namespace
+}  // namespace fluocast::segment
