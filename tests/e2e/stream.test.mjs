@@ -8,14 +8,14 @@ import { launchBrowser } from "./lib/browser.mjs";
 import { sampleCanvas, signatureDistance, waitFor, waitForChange, waitForNonblankFrame, waitForQuiet } from "./lib/canvas.mjs";
 import { artifactDir, startServer } from "./lib/server.mjs";
 
-describe("streaming view", { timeout: 240_000 }, () => {
+describe("streaming view", { timeout: 600_000 }, () => {
   let server;
   let browser;
 
   before(async () => {
     mkdirSync(artifactDir, { recursive: true });
     server = await startServer();
-    browser = await launchBrowser({ width: 1280, height: 800 });
+    browser = await launchBrowser({ width: 800, height: 500 });
   });
 
   after(async () => {
@@ -79,7 +79,7 @@ describe("streaming view", { timeout: 240_000 }, () => {
 
   it("resizing the window makes the server render at the new size", async () => {
     const { page } = browser;
-    await page.setViewportSize({ width: 900, height: 600 });
+    await page.setViewportSize({ width: 700, height: 440 });
     const resized = await waitFor(
       async () => {
         const s = await sampleCanvas(page);
@@ -93,7 +93,7 @@ describe("streaming view", { timeout: 240_000 }, () => {
         const text = (await page.locator("#quality").textContent()) ?? "";
         return text.includes(`${resized.width}×${resized.height}`) ? text : null;
       },
-      { what: `a ${resized.width}×${resized.height} frame`, timeoutMs: 30_000 },
+      { what: `a ${resized.width}×${resized.height} frame` },
     );
     assert.ok(quality);
   });

@@ -11,14 +11,14 @@ import { artifactDir, startServer } from "./lib/server.mjs";
 
 const control = (name) => `[data-control="${name}"]`;
 
-describe("workbench panels", { timeout: 300_000 }, () => {
+describe("workbench panels", { timeout: 600_000 }, () => {
   let server;
   let browser;
 
   before(async () => {
     mkdirSync(artifactDir, { recursive: true });
     server = await startServer();
-    browser = await launchBrowser({ width: 1280, height: 800 });
+    browser = await launchBrowser({ width: 1000, height: 640 });
     await browser.page.goto(`${server.url}/`);
     await waitForNonblankFrame(browser.page);
   });

@@ -199,8 +199,11 @@ export class FluocastApp {
         const now = performance.now();
         this.frameRate.record(now, jpeg.byteLength);
         this.latency.onFrame(u64(frame.inputSeq), now);
+        const tier = qualityTierName(frame.tier);
+        // Exposed for automation: the e2e tests wait for the still tier before comparing images.
+        this.dom.canvas.dataset["tier"] = tier;
         this.lastFrame = {
-          tier: qualityTierName(frame.tier),
+          tier,
           width: frame.width ?? 0,
           height: frame.height ?? 0,
           renderMs: frame.renderMs ?? 0,

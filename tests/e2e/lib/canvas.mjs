@@ -1,5 +1,8 @@
 // Reading the view canvas from the page: pixel statistics and waiting for frames.
 
+// llvmpipe on a busy 2-core machine can take seconds per frame: waits are generous but bounded.
+export const kSlowMs = Number(process.env.FLUOCAST_E2E_WAIT_MS ?? 120_000);
+
 // Samples a grid of pixels of #view and returns summary numbers plus a coarse signature that
 // changes when the image changes.
 export async function sampleCanvas(page) {
@@ -28,6 +31,7 @@ export async function sampleCanvas(page) {
       height,
       frames: Number(canvas.dataset.frames ?? 0),
       frameSeq: Number(canvas.dataset.frameSeq ?? -1),
+      tier: canvas.dataset.tier ?? "",
       nonblankFraction: nonblank / (grid * grid),
       mean: sum / (grid * grid * 3),
       signature,
@@ -43,7 +47,7 @@ export function signatureDistance(a, b) {
   return d / a.signature.length;
 }
 
-export async function waitFor(predicate, { timeoutMs = 30_000, intervalMs = 100, what = "condition" } = {}) {
+export async function waitFor(predicate, { timeoutMs = kSlowMs, intervalMs = 100, what = "condition" } = {}) {
   const deadline = Date.now() + timeoutMs;
   let last;
   while (Date.now() < deadline) {
@@ -55,7 +59,7 @@ export async function waitFor(predicate, { timeoutMs = 30_000, intervalMs = 100,
 }
 
 // Waits until a frame newer than `afterFrames` is drawn and the image has content.
-export async function waitForNonblankFrame(page, { afterFrames = 0, timeoutMs = 60_000 } = {}) {
+export async function waitForNonblankFrame(page, { afterFrames = 0, timeoutMs = kSlowMs } = {}) {
   return waitFor(
     async () => {
       const s = await sampleCanvas(page);
@@ -66,7 +70,7 @@ export async function waitForNonblankFrame(page, { afterFrames = 0, timeoutMs = 
 }
 
 // Waits until the image differs from `before` by at least `minDistance`.
-export async function waitForChange(page, before, { minDistance = 2, timeoutMs = 30_000 } = {}) {
+export async function waitForChange(page, before, { minDistance = 2, timeoutMs = kSlowMs } = {}) {
   return waitFor(
     async () => {
       const s = await sampleCanvas(page);
@@ -76,8 +80,9 @@ export async function waitForChange(page, before, { minDistance = 2, timeoutMs =
   );
 }
 
-// Waits for the stream to settle (no new frame for `quietMs`), e.g. after the still tier arrived.
-export async function waitForQuiet(page, { quietMs = 600, timeoutMs = 30_000 } = {}) {
+// Waits for the stream to settle: the newest frame is the still (full-quality) tier and no new
+// frame came for `quietMs`. Any frame after that was caused by what the test does next.
+export async function waitForQuiet(page, { quietMs = 500, timeoutMs = kSlowMs } = {}) {
   let last = await sampleCanvas(page);
   let since = Date.now();
   return waitFor(
@@ -88,8 +93,9 @@ export async function waitForQuiet(page, { quietMs = 600, timeoutMs = 30_000 } =
         since = Date.now();
         return null;
       }
-      return Date.now() - since >= quietMs ? s : null;
+      const still = s.tier === "still" || s.tier === "—";
+      return s.frames > 0 && still && Date.now() - since >= quietMs ? s : null;
     },
-    { timeoutMs, what: "the stream to settle" },
+    { timeoutMs, what: "the stream to settle on a still frame" },
   );
 }

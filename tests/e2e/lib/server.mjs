@@ -18,8 +18,12 @@ const kMaxLogChars = 64 * 1024;
 // Options the binary accepts, read from `--help`, so the tests use a reduced demo volume where
 // the server offers one and still run against a server that does not.
 async function helpText() {
+  return (await runForText(["serve", "--help"])) + (await runForText(["--help"]));
+}
+
+function runForText(args) {
   return new Promise((ok) => {
-    const child = spawn(serverBinary, ["serve", "--help"], { stdio: ["ignore", "pipe", "pipe"] });
+    const child = spawn(serverBinary, args, { stdio: ["ignore", "pipe", "pipe"] });
     let text = "";
     child.stdout.on("data", (d) => (text += d));
     child.stderr.on("data", (d) => (text += d));
@@ -32,13 +36,14 @@ async function helpText() {
   });
 }
 
-export async function startServer(extraArgs = []) {
+// demoSize: "XxYxZ" for servers with --demo-size (small by default: llvmpipe is slow).
+export async function startServer({ extraArgs = [], demoSize = process.env.FLUOCAST_E2E_DEMO_SIZE ?? "64x64x16" } = {}) {
   if (!existsSync(serverBinary)) throw new Error(`server binary missing: ${serverBinary} (build first)`);
   if (!existsSync(resolve(webRoot, "index.html"))) throw new Error(`web client not built: ${webRoot}`);
   const help = await helpText();
   const args = ["serve", "--demo", "--port", "0", "--bind", "127.0.0.1", "--web-root", webRoot];
   // A smaller demo keeps llvmpipe frames fast on a shared 2-core machine.
-  if (help.includes("--demo-size")) args.push("--demo-size", process.env.FLUOCAST_E2E_DEMO_SIZE ?? "128x128x32");
+  if (help.includes("--demo-size") && demoSize) args.push("--demo-size", demoSize);
   args.push(...extraArgs);
   const child = spawn(serverBinary, args, { stdio: ["ignore", "pipe", "pipe"], env: { ...process.env } });
   let log = "";
