@@ -141,6 +141,10 @@ core::Result<ReaderOutput> read_nrrd(const fs::path& path, const OpenOptions& op
   auto parsed = parse_nrrd_header(head);
   if (!parsed) return nrrd_error(name, parsed.error().code, parsed.error().message);
   NrrdHeader header = std::move(parsed).value();
+  constexpr long long kMaxAxis = 1 << 30;  // dims are ints downstream
+  if (header.size_x > kMaxAxis || header.size_y > kMaxAxis || header.size_z > kMaxAxis) {
+    return nrrd_error(name, core::ErrorCode::kResourceExhausted, "declared dimensions are absurdly large");
+  }
   auto counts = core::checked_volume_bytes({header.size_x, header.size_y, header.size_z}, header.channels, header.type,
                                            options.max_volume_bytes);
   if (!counts) return nrrd_error(name, counts.error().code, counts.error().message);

@@ -93,6 +93,10 @@ TEST(Nrrd, TruncatedAndAbsurdHeadersFailCleanly) {
   auto h = open_dataset((dir / "huge.nrrd").string());
   ASSERT_FALSE(h.ok());
   EXPECT_EQ(h.error().code, core::ErrorCode::kResourceExhausted);  // refused before allocating
+  test::write_bytes(dir / "long.nrrd", "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 4294967296 1 1\nencoding: raw\n\n");
+  auto l = open_dataset((dir / "long.nrrd").string());
+  ASSERT_FALSE(l.ok());
+  EXPECT_EQ(l.error().code, core::ErrorCode::kResourceExhausted);  // 4 GiB fits the byte cap but not an int axis
 
   test::write_bytes(dir / "gzcut.nrrd", "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 64 64 64\nencoding: gzip\n\n" +
                                          gzip(std::string(64 * 64 * 64, 'a')).substr(0, 40));
