@@ -22,15 +22,15 @@ fc_as_root() {
   fi
 }
 
-# The Debian packages of deploy/apt-packages.txt that are not installed yet.
+# The Debian packages of deploy/apt-packages.txt that are not installed yet (one dpkg-query call).
 fc_missing_apt_packages() {
-  local package
-  while read -r package; do
-    [ -n "$package" ] || continue
-    if ! dpkg-query -W -f='${Status}' "$package" 2>/dev/null | grep -q 'install ok installed'; then
-      printf '%s\n' "$package"
-    fi
-  done < <(sed -e 's/#.*//' -e 's/[[:space:]]//g' "$FLUOCAST_ROOT/deploy/apt-packages.txt")
+  local wanted installed package
+  mapfile -t wanted < <(sed -e 's/#.*//' -e 's/[[:space:]]//g' -e '/^$/d' "$FLUOCAST_ROOT/deploy/apt-packages.txt")
+  [ "${#wanted[@]}" -gt 0 ] || return 0
+  installed="$(dpkg-query -W -f='${Package} ${db:Status-Abbrev}\n' "${wanted[@]}" 2>/dev/null | awk '$2 == "ii" {print $1}')"
+  for package in "${wanted[@]}"; do
+    grep -qxF "$package" <<<"$installed" || printf '%s\n' "$package"
+  done
 }
 
 fc_install_packages() {
