@@ -212,7 +212,8 @@ core::Result<ReaderOutput> read_oib(const fs::path& path, const OpenOptions& opt
   if (!main_stream) return core::make_error(core::ErrorCode::kCorruptData, name + ": OibInfo.txt names no main file");
   // Each "StreamNNNNN=Storage00001/s_C001.tif" lives at "Storage00001/StreamNNNNN".
   std::map<std::string, TiffInput> tiffs;
-  for (const auto& [stream, stream_size] : ole->streams()) {
+  for (const auto& entry : ole->streams()) {
+    const std::string& stream = entry.first;
     const auto slash = stream.rfind('/');
     const std::string key = slash == std::string::npos ? stream : stream.substr(slash + 1);
     auto original = oib_info->get("OibSaveInfo", key);
@@ -221,7 +222,6 @@ core::Result<ReaderOutput> read_oib(const fs::path& path, const OpenOptions& opt
     const std::string file = oslash == std::string::npos ? *original : original->substr(oslash + 1);
     const std::string stream_path = stream;
     tiffs[file] = TiffInput{{}, [ole, stream_path]() { return ole->read_stream(stream_path); }, name + ":" + file};
-    (void)stream_size;
   }
   auto main = ole->read_stream(*main_stream);
   if (!main) return main.error();

@@ -297,11 +297,10 @@ core::Result<ReaderOutput> read_ome(OpenedTiff& tiff, const TiffInput& input, co
       file_pages.push_back(std::move(offsets).value());
       file_index[block.file_name] = file;
     }
-    const long long first = plane_of(std::min<long long>(block.first_z, Z - 1), std::min<long long>(block.first_c, C - 1),
-                                     std::min<long long>(block.first_t, T - 1));
     if (block.first_z >= Z || block.first_c >= C || block.first_t >= T) {
       return file_error(name, core::ErrorCode::kCorruptData, "a TiffData block starts outside the image");
     }
+    const long long first = plane_of(block.first_z, block.first_c, block.first_t);
     const auto& pages = file_pages[static_cast<std::size_t>(file)];
     long long count = block.plane_count ? *block.plane_count
                       : block.ifd_given ? 1
