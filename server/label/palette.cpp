@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <array>
+#include <string>
 #include <unordered_map>
 
 #include "label/noise.hpp"
@@ -44,6 +45,18 @@ Rgb8 hashed_color(std::uint32_t id, std::uint32_t seed) { return kPalette[hashed
 Rgb8 ColorTable::color_of(std::uint32_t id) const {
   auto it = std::lower_bound(entries.begin(), entries.end(), id, [](const ColorEntry& e, std::uint32_t v) { return e.id < v; });
   return it != entries.end() && it->id == id ? it->rgb : Rgb8{0};
+}
+
+core::Result<std::vector<Rgb8>> dense_color_lookup(const ColorTable& table, std::uint32_t max_entries) {
+  const std::uint32_t largest = table.entries.empty() ? 0 : table.entries.back().id;
+  if (largest >= max_entries) {
+    return core::make_error(core::ErrorCode::kResourceExhausted,
+                            "largest label ID " + std::to_string(largest) + " is too large for a dense colour lookup; "
+                            "compact the IDs first");
+  }
+  std::vector<Rgb8> lookup(static_cast<std::size_t>(largest) + 1, Rgb8{0});
+  for (const auto& e : table.entries) lookup[e.id] = e.rgb;
+  return lookup;
 }
 
 std::vector<std::pair<std::uint32_t, std::uint32_t>> adjacent_ids(const LabelVolume& labels) {

@@ -32,6 +32,10 @@ struct ColorTable {
   Rgb8 color_of(std::uint32_t id) const;  // black for unknown IDs and 0
 };
 
+// A lookup indexed by ID (entry 0 black) for the renderer's colour buffer: use it on compact IDs
+// (compact_ids(), track IDs). Errors when the largest ID exceeds max_entries.
+core::Result<std::vector<Rgb8>> dense_color_lookup(const ColorTable& table, std::uint32_t max_entries = 1u << 24);
+
 // Pairs of IDs that touch (26-neighbourhood), each pair once with a < b, sorted.
 std::vector<std::pair<std::uint32_t, std::uint32_t>> adjacent_ids(const LabelVolume& labels);
 

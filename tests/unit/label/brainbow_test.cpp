@@ -233,6 +233,41 @@ TEST(Brainbow, RejectsBadInput) {
   EXPECT_FALSE(run_brainbow_cpu(core::Volume{}, one_pass(MeasureKind::kGradient, 1)).ok());
 }
 
+TEST(Brainbow, RandomAndExtremeParametersKeepInvariants) {
+  // Whatever the parameters: background stays background, foreground keeps an ID, every ID is one
+  // of the initial IDs, and without a size constraint no voxel's ID ever decreases.
+  std::mt19937 rng(99);
+  std::uniform_real_distribution<float> log_k(-6.0f, 3.0f);
+  const glm::ivec3 d{14, 11, 5};
+  const auto v = random_intensity(d, 12);
+  const auto grid = ShuffleGrid::create(d).value();
+  for (int trial = 0; trial < 20; ++trial) {
+    MeasureParams mp;
+    mp.kind = trial % 2 ? MeasureKind::kCell : MeasureKind::kGradient;
+    mp.sigma = std::pow(10.0f, log_k(rng));
+    mp.cell = {std::pow(10.0f, log_k(rng) / 3), std::pow(10.0f, log_k(rng)), std::pow(10.0f, log_k(rng)),
+               std::pow(10.0f, log_k(rng)) - 1.0f, std::pow(10.0f, log_k(rng)), std::pow(10.0f, log_k(rng))};
+    auto m = compute_measure(v, d, mp);
+    ASSERT_TRUE(m.ok()) << m.error().message;
+    for (float x : *m) ASSERT_TRUE(std::isfinite(x) && x >= 0.0f && x <= 1.0f);
+    const LabelVolume start = initial_ids(v, d, {1, 1, 1}, 0.3f).value();
+    const std::set<std::uint32_t> initial(start.ids.begin(), start.ids.end());
+    const std::uint64_t limit = trial % 3 == 0 ? 4 : 0;
+    LabelVolume ids = start, next;
+    for (std::uint32_t it = 0; it < 6; ++it) {
+      const auto counts = count_ids(ids, grid);
+      const SizeConstraint c{&grid, counts, limit};
+      merge_iteration(ids, next, *m, limit ? &c : nullptr, trial, it);
+      for (std::size_t i = 0; i < ids.ids.size(); ++i) {
+        ASSERT_EQ(next.ids[i] == 0, start.ids[i] == 0);
+        ASSERT_TRUE(initial.contains(next.ids[i]));
+        if (limit == 0) ASSERT_GE(next.ids[i], ids.ids[i]);
+      }
+      std::swap(ids, next);
+    }
+  }
+}
+
 TEST(Brainbow, TouchingCellsMatchGroundTruth) {
   for (std::uint32_t seed : {3u, 11u}) {
     auto scene = reference::make_touching_cells({48, 48, 16}, 4, 4, 1, seed);

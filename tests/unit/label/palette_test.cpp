@@ -50,6 +50,12 @@ TEST(Palette, ColorizeModulatesByIntensity) {
   EXPECT_EQ((*flat)[6], 200);
   core::Volume wrong({2, 1, 1}, core::DataType::kU8);
   EXPECT_FALSE(colorize(l, t, &wrong).ok());
+  auto dense = dense_color_lookup(t);
+  ASSERT_TRUE(dense.ok());
+  ASSERT_EQ(dense->size(), 8u);
+  EXPECT_EQ((*dense)[7], Rgb8(200, 100, 50));
+  EXPECT_EQ((*dense)[0], Rgb8(0));
+  EXPECT_EQ(dense_color_lookup(t, 7).error().code, core::ErrorCode::kResourceExhausted);
   EXPECT_EQ(t.color_of(0), Rgb8(0));
   EXPECT_EQ(t.color_of(8), Rgb8(0));
 }
