@@ -150,6 +150,12 @@ core::Result<std::unique_ptr<BrushEngine>> BrushEngine::create(gpu::ShaderLibrar
   auto erase = shaders.program({{{GL_COMPUTE_SHADER, "segment/erase_combine.comp.glsl"}}, {}});
   if (!erase) return erase.error();
   p.erase = *erase;
+  auto select = shaders.program({{{GL_COMPUTE_SHADER, "segment/select_bricks.comp.glsl"}}, {}});
+  if (!select) return select.error();
+  p.select_bricks = *select;
+  auto finalize = shaders.program({{{GL_COMPUTE_SHADER, "segment/select_bricks.comp.glsl"}}, {"FINALIZE 1"}});
+  if (!finalize) return finalize.error();
+  p.finalize_bricks = *finalize;
 
   auto engine = std::unique_ptr<BrushEngine>(new BrushEngine(p, options));
   engine->counter_ = gpu::Buffer::create();
@@ -203,6 +209,9 @@ void BrushEngine::upload_bricks(const std::vector<glm::ivec3>& bricks) {
     bricks_ = gpu::Buffer::create();
     glNamedBufferStorage(bricks_.id(), static_cast<GLsizeiptr>(bytes), nullptr, GL_DYNAMIC_STORAGE_BIT);
     bricks_capacity_ = bytes;
+    active_ = gpu::Buffer::create();
+    glNamedBufferStorage(active_.id(), static_cast<GLsizeiptr>(4 * sizeof(std::uint32_t) + bricks.size() * sizeof(std::uint32_t)),
+                         nullptr, GL_DYNAMIC_STORAGE_BIT);
   }
   glNamedBufferSubData(bricks_.id(), 0, static_cast<GLsizeiptr>(bytes), packed.data());
 }
@@ -214,6 +223,23 @@ void BrushEngine::dispatch_bricks() const {
   const auto y = static_cast<GLuint>((brick_count_ + kRow - 1) / kRow);
   glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, bricks_.id());
   glDispatchCompute(x, y, 1);
+}
+
+void BrushEngine::select_unsettled_bricks() {
+  const std::uint32_t zeros[4] = {0, 0, 0, 0};
+  glClearNamedBufferSubData(active_.id(), GL_R32UI, 0, sizeof(zeros), GL_RED_INTEGER, GL_UNSIGNED_INT, zeros);
+  const GLuint select = programs_.select_bricks->id();
+  glUseProgram(select);
+  glProgramUniform1i(select, programs_.select_bricks->uniform("u_brick_count"), static_cast<GLint>(brick_count_));
+  glProgramUniform3i(select, programs_.select_bricks->uniform("u_grid"), grid_.x, grid_.y, grid_.z);
+  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, bricks_.id());
+  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 2, brick_flags_[flags_before_].id());
+  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 4, active_.id());
+  glDispatchCompute(static_cast<GLuint>((brick_count_ + 63) / 64), 1, 1);
+  glMemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT);
+  glUseProgram(programs_.finalize_bricks->id());
+  glDispatchCompute(1, 1, 1);
+  glMemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT | GL_COMMAND_BARRIER_BIT);
 }
 
 void BrushEngine::run_seed_pass(const SeedPass& pass) {
@@ -278,19 +304,21 @@ void BrushEngine::run_seed_pass(const SeedPass& pass) {
 }
 
 BrushEngine::IterationCounts BrushEngine::run_iteration(bool read_counter) {
+  const std::uint32_t zero = 0;
+  const bool skip = options_.skip_settled_bricks && brick_count_ > 0;
+  if (skip) select_unsettled_bricks();
   const GLuint prog = programs_.diffuse->id();
   const auto& u = *programs_.diffuse;
   glUseProgram(prog);
   glProgramUniform1i(prog, u.uniform("u_brick_count"), static_cast<GLint>(brick_count_));
   glProgramUniform3i(prog, u.uniform("u_dims"), dims_.x, dims_.y, dims_.z);
-  const std::uint32_t zero = 0;
   glClearNamedBufferData(counter_.id(), GL_R32UI, GL_RED_INTEGER, GL_UNSIGNED_INT, &zero);
   glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 1, counter_.id());
   glClearNamedBufferData(brick_flags_[1 - flags_before_].id(), GL_R32UI, GL_RED_INTEGER, GL_UNSIGNED_INT, &zero);
-  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 2, brick_flags_[flags_before_].id());
   glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 3, brick_flags_[1 - flags_before_].id());
   glProgramUniform3i(prog, u.uniform("u_grid"), grid_.x, grid_.y, grid_.z);
-  glProgramUniform1i(prog, u.uniform("u_skip_settled"), options_.skip_settled_bricks ? 1 : 0);
+  glProgramUniform1i(prog, u.uniform("u_skip_settled"), skip ? 1 : 0);
+  if (skip) glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 4, active_.id());
   const bool in_place = options_.update == DiffusionUpdate::kInPlace;
   if (in_place) {
     glBindImageTexture(0, work_[current_].id(), 0, GL_TRUE, 0, GL_READ_WRITE, GL_R8);
@@ -299,7 +327,14 @@ BrushEngine::IterationCounts BrushEngine::run_iteration(bool read_counter) {
     glBindImageTexture(1, work_[1 - current_].id(), 0, GL_TRUE, 0, GL_WRITE_ONLY, GL_R8);
   }
   glBindImageTexture(2, stop_.id(), 0, GL_TRUE, 0, GL_READ_ONLY, GL_R16);
-  dispatch_bricks();
+  if (skip) {
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, bricks_.id());
+    glBindBuffer(GL_DISPATCH_INDIRECT_BUFFER, active_.id());
+    glDispatchComputeIndirect(0);
+    glBindBuffer(GL_DISPATCH_INDIRECT_BUFFER, 0);
+  } else {
+    dispatch_bricks();
+  }
   glMemoryBarrier(GL_SHADER_IMAGE_ACCESS_BARRIER_BIT | GL_SHADER_STORAGE_BARRIER_BIT | GL_BUFFER_UPDATE_BARRIER_BIT);
   glUseProgram(0);
   flags_before_ = 1 - flags_before_;

@@ -121,6 +121,8 @@ class BrushEngine {
     const gpu::ShaderProgram* seed = nullptr;
     const gpu::ShaderProgram* diffuse = nullptr;
     const gpu::ShaderProgram* erase = nullptr;
+    const gpu::ShaderProgram* select_bricks = nullptr;
+    const gpu::ShaderProgram* finalize_bricks = nullptr;
   };
   BrushEngine(Programs programs, EngineOptions options);
 
@@ -134,6 +136,7 @@ class BrushEngine {
   };
   IterationCounts run_iteration(bool read_counter);
   void dispatch_bricks() const;
+  void select_unsettled_bricks();
   core::Status combine_into(MaskVolume& mask, BrushType type);
 
   Programs programs_;
@@ -150,6 +153,7 @@ class BrushEngine {
   glm::ivec2 weights_size_{0};
   gpu::Buffer bricks_;
   std::size_t bricks_capacity_ = 0;
+  gpu::Buffer active_;  // indirect dispatch arguments + the unsettled bricks of this iteration
   gpu::Buffer counter_;
   gpu::Buffer brick_flags_[2];  // per grid brick: changed in the previous / current iteration
   int flags_before_ = 0;

@@ -17,19 +17,21 @@ layout(r16, binding = 2) uniform readonly image3D u_stop;
 // atomic is hit once per brick instead of once per voxel.
 layout(std430, binding = 1) buffer Changed {
   uint u_changed;      // voxels
-  uint u_bricks_run;   // bricks not skipped as settled
+  uint u_bricks_run;   // bricks run (not skipped as settled)
 };
 shared uint group_changed;
 
-// Settled-brick skipping: one flag per brick of the grid, "changed in the previous iteration" (read)
-// and "changed in this one" (written). A brick whose 3×3×3 brick neighbourhood did not change last
-// iteration would compute exactly what it holds already (its input is the same as last time, and
-// under Jacobi both work masks hold last iteration's output there), so it is skipped.
-layout(std430, binding = 2) readonly buffer ChangedBefore {
-  uint u_changed_before[];
-};
+// Settled-brick skipping (segment/select_bricks.comp.glsl): with u_skip_settled the work groups
+// run only the listed unsettled bricks, and each records whether it changed for the next round.
 layout(std430, binding = 3) writeonly buffer ChangedNow {
   uint u_changed_now[];
+};
+layout(std430, binding = 4) readonly buffer ActiveList {
+  uint u_groups_x;
+  uint u_groups_y;
+  uint u_groups_z;
+  uint u_active_count;
+  uint u_active[];
 };
 uniform ivec3 u_grid;
 uniform int u_skip_settled;
@@ -43,19 +45,15 @@ int tile_index(ivec3 t) { return (t.z * 10 + t.y) * 10 + t.x; }
 
 void main() {
   // The brick index is uniform across the group, so this return and the barriers are safe.
-  int brick = int(gl_WorkGroupID.y * gl_NumWorkGroups.x + gl_WorkGroupID.x);
+  int group = int(gl_WorkGroupID.y * gl_NumWorkGroups.x + gl_WorkGroupID.x);
+  int brick = group;
+  if (u_skip_settled != 0) {
+    if (group >= int(u_active_count)) return;
+    brick = int(u_active[group]);
+  }
   if (brick >= u_brick_count) return;
   ivec3 origin = u_bricks[brick].xyz;
   ivec3 cell = origin / 8;
-  if (u_skip_settled != 0) {
-    bool unsettled = false;
-    ivec3 lo = max(cell - 1, ivec3(0));
-    ivec3 hi = min(cell + 1, u_grid - 1);
-    for (int z = lo.z; z <= hi.z; ++z)
-      for (int y = lo.y; y <= hi.y; ++y)
-        for (int x = lo.x; x <= hi.x; ++x) unsettled = unsettled || u_changed_before[brick_flag_index(ivec3(x, y, z))] != 0u;
-    if (!unsettled) return;  // the same answer for every invocation of the group
-  }
   if (gl_LocalInvocationIndex == 0u) {
     group_changed = 0u;
     atomicAdd(u_bricks_run, 1u);

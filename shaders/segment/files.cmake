@@ -4,4 +4,5 @@ list(APPEND FLUOCAST_SHADER_FILES
   segment/brush_seed.comp.glsl
   segment/diffuse.comp.glsl
   segment/erase_combine.comp.glsl
+  segment/select_bricks.comp.glsl
 )

@@ -1,6 +1,8 @@
 // segment_bench: speed and accuracy of the GPU paint selection (SPEC §6, issue #6 item 9).
 // Per cubic region size n (the stroke's outer region covers the whole n³ volume):
-//   - seed pass time, diffusion iterations/s and voxels/s on the GPU (Jacobi and in place),
+//   - seed pass time, diffusion iterations/s and effective voxels/s (listed voxels × iterations/s;
+//     settled bricks are skipped) on the GPU: Jacobi, in place, Jacobi without skipping,
+//   - a typical default-brush stroke and a long seed growth, with and without settled-brick skipping,
 //   - stroke-to-mask latency: begin → iterations → combine → read back + statistics,
 //   - the same diffusion on the CPU twin with all hardware threads (the straightforward
 //     multithreaded implementation), iterations/s and voxels/s,
@@ -147,9 +149,26 @@ int main(int argc, char** argv) {
     return 1;
   }
   const int threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  // Fixed cost of one iteration (dispatch, barriers, counter clear): one 8³ brick, 64 iterations.
+  double per_iteration_overhead_ms = 0.0;
+  {
+    const auto tiny = reference::make_tube_volume({8, 8, 8}, {{4, 4, 2, 0, 7}});
+    auto channel = segment::ChannelTexture::upload(tiny.volume);
+    auto mask = segment::MaskVolume::create(channel->frame());
+    segment::BrushSettings b;
+    b.iterations = 64;
+    b.scale_iterations_with_size = false;
+    const auto stroke = reference::stroke_over_voxels(tiny.volume, core::StandardView::kTop,
+                                                      core::Projection::kOrthographic, {64, 64}, {{4, 4, 4}}, b);
+    run_gpu(**no_skip, *channel, *mask, stroke);
+    const GpuRun r = run_gpu(**no_skip, *channel, *mask, stroke);
+    per_iteration_overhead_ms = r.diffuse_s * 1e3 / r.iterations;
+    std::printf("per-iteration fixed cost (one brick): %.3f ms\n", per_iteration_overhead_ms);
+  }
   std::ostringstream json;
   json << "{\n  \"benchmark\": \"segment\",\n  \"renderer\": \"" << (*ctx)->info().renderer << "\",\n"
-       << "  \"cpu_threads\": " << threads << ",\n  \"iterations\": " << options.iterations << ",\n  \"regions\": [";
+       << "  \"cpu_threads\": " << threads << ",\n  \"per_iteration_fixed_cost_ms\": " << per_iteration_overhead_ms
+       << ",\n  \"iterations\": " << options.iterations << ",\n  \"regions\": [";
   bool first = true;
   for (int n : options.sizes) {
     const glm::ivec3 dims{n};
