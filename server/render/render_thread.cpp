@@ -146,7 +146,10 @@ class GlRenderThread final : public RenderThread {
       glDebugMessageCallback(on_gl_debug, &options_.log);
     }
     gl.shaders = std::make_unique<gpu::ShaderLibrary>(options_.shader_dir);
-    auto renderer = VolumeRenderer::create(*gl.shaders);
+    VolumeRenderer::Options renderer_options;
+    renderer_options.skip_empty_space = options_.skip_empty_space;
+    renderer_options.count_skipped_samples = options_.count_skipped_samples;
+    auto renderer = VolumeRenderer::create(*gl.shaders, renderer_options);
     if (!renderer) {
       started.set_value(renderer.error());
       return;
@@ -256,6 +259,11 @@ class GlRenderThread final : public RenderThread {
       if (auto drawn = gl.renderer->draw(frame.value(), *textures.value()); !drawn) {
         note_gl_error();
         return fail(job, drawn.error());
+      }
+      if (options_.count_skipped_samples) {
+        const std::uint64_t skipped = gl.renderer->last_skipped_samples();
+        std::lock_guard lock(stats_mutex_);
+        stats_.samples_skipped += skipped;
       }
       if (options_.check_float_image) {
         const std::size_t bad = gl.renderer->count_nonfinite_in_last_float_image();

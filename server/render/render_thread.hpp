@@ -66,6 +66,10 @@ struct RenderThreadOptions {
   // Tests: read the float image back after every volume pass and count non-finite values
   // (RenderStats::nonfinite_values). Synchronous and slow; never in production.
   bool check_float_image = false;
+  // Empty-space skipping over per-brick min/max (exact: the image does not change). Off only to
+  // measure it. count_skipped_samples (tests) counts skipped samples with a shader atomic.
+  bool skip_empty_space = true;
+  bool count_skipped_samples = false;
   // Where the render thread writes its few log lines (GL vendor/renderer once, GL debug messages);
   // empty = stderr. Called on the render thread.
   std::function<void(std::string_view)> log;
@@ -80,6 +84,7 @@ struct RenderStats {
   std::uint64_t texture_evictions = 0; // cached timepoints dropped from GPU memory
   std::uint64_t channels_skipped = 0;  // hidden or fully transparent channels not ray cast
   std::uint64_t frames_reused = 0;     // jobs identical to their key's previous frame: no GPU work
+  std::uint64_t samples_skipped = 0;   // ray samples in empty bricks (only with count_skipped_samples)
   std::uint64_t gl_errors = 0;         // frames after which glGetError reported something
   std::uint64_t nonfinite_values = 0;  // NaN/Inf in float images (only with check_float_image)
   std::size_t texture_bytes = 0;       // GPU bytes held by cached volume textures now

@@ -25,8 +25,12 @@ std::string max_channels_define() { return "MAX_CHANNELS " + std::to_string(kMax
 
 }  // namespace
 
-core::Result<std::unique_ptr<VolumeRenderer>> VolumeRenderer::create(gpu::ShaderLibrary& shaders) {
-  std::unique_ptr<VolumeRenderer> r(new VolumeRenderer(shaders));
+core::Result<std::unique_ptr<VolumeRenderer>> VolumeRenderer::create(gpu::ShaderLibrary& shaders, Options options) {
+  std::unique_ptr<VolumeRenderer> r(new VolumeRenderer(shaders, options));
+  if (options.count_skipped_samples) {
+    r->skip_counter_ = gpu::Buffer::create();
+    glNamedBufferStorage(r->skip_counter_.id(), sizeof(GLuint), nullptr, GL_DYNAMIC_STORAGE_BIT);
+  }
   r->empty_vao_ = gpu::VertexArray::create();
   r->channel_ubo_ = gpu::Buffer::create();
   glNamedBufferStorage(r->channel_ubo_.id(), sizeof(GpuChannelTf) * kMaxChannels, nullptr, GL_DYNAMIC_STORAGE_BIT);
@@ -51,6 +55,11 @@ core::Result<const gpu::ShaderProgram*> VolumeRenderer::raycast_program(bool mip
   desc.defines.push_back(max_channels_define());
   if (mip) desc.defines.push_back("MODE_MIP");
   if (gradients) desc.defines.push_back("GRADIENTS");
+  if (options_.skip_empty_space) {
+    desc.defines.push_back("SKIP_EMPTY");
+    desc.defines.push_back("BRICK_SIZE " + std::to_string(kBrickSize));
+    if (options_.count_skipped_samples) desc.defines.push_back("COUNT_SKIPS");
+  }
   return shaders_.program(desc);
 }
 
@@ -96,7 +105,7 @@ core::Result<VolumeRenderer::Targets*> VolumeRenderer::targets_for(int width, in
   return &targets_.front();
 }
 
-core::Status VolumeRenderer::draw(const FrameSetup& f, const std::vector<gpu::Texture>& textures) {
+core::Status VolumeRenderer::draw(const FrameSetup& f, const std::vector<ChannelTexture>& textures) {
   auto targets = targets_for(f.width, f.height);
   if (!targets) return targets.error();
   auto raycast = raycast_program(f.mip, f.gradients);
@@ -119,8 +128,24 @@ core::Status VolumeRenderer::draw(const FrameSetup& f, const std::vector<gpu::Te
   }
   glBindBufferBase(GL_UNIFORM_BUFFER, 0, channel_ubo_.id());
   for (int i = 0; i < cast; ++i) {
-    glBindTextureUnit(static_cast<GLuint>(i), textures[static_cast<std::size_t>(f.cast_channels[static_cast<std::size_t>(i)])].id());
+    const ChannelTexture& channel = textures[static_cast<std::size_t>(f.cast_channels[static_cast<std::size_t>(i)])];
+    glBindTextureUnit(static_cast<GLuint>(i), channel.volume.id());
     glBindSampler(static_cast<GLuint>(i), volume_sampler_.id());
+    if (options_.skip_empty_space) glBindTextureUnit(static_cast<GLuint>(kMaxChannels + i), channel.bricks.id());
+  }
+  if (options_.skip_empty_space) {
+    static constexpr GLint kBrickUnits[kMaxChannels] = {kMaxChannels + 0, kMaxChannels + 1, kMaxChannels + 2, kMaxChannels + 3,
+                                                        kMaxChannels + 4, kMaxChannels + 5, kMaxChannels + 6, kMaxChannels + 7};
+    glProgramUniform1iv(rp.id(), rp.uniform("u_bricks"), kMaxChannels, kBrickUnits);
+    const glm::vec3 dims(f.dims);
+    glProgramUniform3fv(rp.id(), rp.uniform("u_dims"), 1, glm::value_ptr(dims));
+    const glm::ivec3 brick_dims = textures.empty() ? glm::ivec3(1) : textures.front().brick_dims;
+    glProgramUniform3iv(rp.id(), rp.uniform("u_brick_dims"), 1, glm::value_ptr(brick_dims));
+    if (skip_counter_) {
+      const GLuint zero = 0;
+      glNamedBufferSubData(skip_counter_.id(), 0, sizeof zero, &zero);
+      glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 1, skip_counter_.id());
+    }
   }
   // Sampler i reads unit i; slots past u_channel_count are never sampled.
   static constexpr GLint kUnits[kMaxChannels] = {0, 1, 2, 3, 4, 5, 6, 7};
@@ -189,7 +214,9 @@ core::Status VolumeRenderer::draw(const FrameSetup& f, const std::vector<gpu::Te
   for (int i = 0; i < std::max(cast, 1); ++i) {
     glBindTextureUnit(static_cast<GLuint>(i), 0);
     glBindSampler(static_cast<GLuint>(i), 0);
+    glBindTextureUnit(static_cast<GLuint>(kMaxChannels + i), 0);
   }
+  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 1, 0);
   glUseProgram(0);
   glBindFramebuffer(GL_DRAW_FRAMEBUFFER, 0);
   glBindVertexArray(0);
@@ -197,6 +224,13 @@ core::Status VolumeRenderer::draw(const FrameSetup& f, const std::vector<gpu::Te
   last_targets_ = *targets;
   if (const GLenum err = gpu::take_gl_error(); err != GL_NO_ERROR) return gpu_error("drawing the frame failed", err);
   return {};
+}
+
+std::uint64_t VolumeRenderer::last_skipped_samples() {
+  if (!skip_counter_) return 0;
+  GLuint count = 0;
+  glGetNamedBufferSubData(skip_counter_.id(), 0, sizeof count, &count);
+  return count;
 }
 
 std::size_t VolumeRenderer::count_nonfinite_in_last_float_image() {

@@ -12,17 +12,24 @@
 #include "gpu/gl_objects.hpp"
 #include "gpu/shader_library.hpp"
 #include "render/frame_setup.hpp"
+#include "render/volume_texture_cache.hpp"
 
 namespace fluocast::render {
 
 class VolumeRenderer {
  public:
   // Compiles the default variants up front so a broken shader fails start-up, not the first frame.
-  static core::Result<std::unique_ptr<VolumeRenderer>> create(gpu::ShaderLibrary& shaders);
+  struct Options {
+    bool skip_empty_space = true;     // occupancy-grid skipping (exact: same image)
+    bool count_skipped_samples = false;  // tests: an atomic counter in the shader, read back per frame
+  };
+  static core::Result<std::unique_ptr<VolumeRenderer>> create(gpu::ShaderLibrary& shaders, Options options);
 
   // Renders `frame` with the channel textures (indexed by timepoint channel); on success the
   // RGBA8 image is in output_framebuffer(), bottom row first.
-  core::Status draw(const FrameSetup& frame, const std::vector<gpu::Texture>& textures);
+  core::Status draw(const FrameSetup& frame, const std::vector<ChannelTexture>& textures);
+  // Samples skipped in the last draw (0 unless count_skipped_samples).
+  std::uint64_t last_skipped_samples();
   GLuint output_framebuffer() const { return output_framebuffer_; }
   // NaN/Inf values in the float image of the last draw (a synchronous readback: tests only).
   std::size_t count_nonfinite_in_last_float_image();
@@ -38,12 +45,14 @@ class VolumeRenderer {
     gpu::Texture color_u8;
     gpu::Framebuffer output_fb;
   };
-  explicit VolumeRenderer(gpu::ShaderLibrary& shaders) : shaders_(shaders) {}
+  VolumeRenderer(gpu::ShaderLibrary& shaders, Options options) : shaders_(shaders), options_(options) {}
   core::Result<Targets*> targets_for(int width, int height);
   core::Result<const gpu::ShaderProgram*> raycast_program(bool mip, bool gradients);
   core::Result<const gpu::ShaderProgram*> finish_program();
 
   gpu::ShaderLibrary& shaders_;
+  Options options_;
+  gpu::Buffer skip_counter_;
   gpu::VertexArray empty_vao_;
   gpu::Buffer channel_ubo_;
   gpu::Sampler volume_sampler_;

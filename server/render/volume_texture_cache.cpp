@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <string>
 
 namespace fluocast::render {
@@ -21,6 +22,29 @@ TextureFormat format_of(core::DataType type) {
     case core::DataType::kF32: return {GL_R32F, GL_RED, GL_FLOAT};
   }
   return {GL_R8, GL_RED, GL_UNSIGNED_BYTE};
+}
+
+float stored_at(const core::Volume& v, std::size_t i, float max_finite) {
+  switch (v.type()) {
+    case core::DataType::kU8: return static_cast<float>(v.as<const std::uint8_t>()[i]) / 255.0f;
+    case core::DataType::kU16: return static_cast<float>(v.as<const std::uint16_t>()[i]) / 65535.0f;
+    case core::DataType::kF32: return finite_voxel(v.as<const float>()[i], max_finite);
+  }
+  return 0.0f;
+}
+
+core::Result<gpu::Texture> upload_bricks(const core::Volume& volume, glm::ivec3& brick_dims) {
+  const std::vector<float> min_max = brick_min_max(volume, brick_dims);
+  auto texture = gpu::Texture::create(GL_TEXTURE_3D);
+  glTextureStorage3D(texture.id(), 1, GL_RG32F, brick_dims.x, brick_dims.y, brick_dims.z);
+  glPixelStorei(GL_UNPACK_ALIGNMENT, 4);
+  glTextureSubImage3D(texture.id(), 0, 0, 0, 0, brick_dims.x, brick_dims.y, brick_dims.z, GL_RG, GL_FLOAT, min_max.data());
+  glTextureParameteri(texture.id(), GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+  glTextureParameteri(texture.id(), GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+  if (const GLenum err = gpu::take_gl_error(); err != GL_NO_ERROR) {
+    return core::make_error(core::ErrorCode::kGpu, "uploading an occupancy grid failed (GL error " + std::to_string(err) + ")");
+  }
+  return texture;
 }
 
 core::Result<gpu::Texture> upload(const core::Volume& volume) {
@@ -64,7 +88,37 @@ core::Result<gpu::Texture> upload(const core::Volume& volume) {
 
 }  // namespace
 
-core::Result<const std::vector<gpu::Texture>*> VolumeTextureCache::textures(
+std::vector<float> brick_min_max(const core::Volume& volume, glm::ivec3& brick_dims) {
+  const glm::ivec3 d = volume.dims();
+  brick_dims = (d + (kBrickSize - 1)) / kBrickSize;
+  std::vector<float> out(static_cast<std::size_t>(brick_dims.x) * brick_dims.y * brick_dims.z * 2);
+  for (std::size_t i = 0; i < out.size(); i += 2) {
+    out[i] = std::numeric_limits<float>::infinity();
+    out[i + 1] = -std::numeric_limits<float>::infinity();
+  }
+  const float max_finite = static_cast<float>(std::max(volume.max_value(), 0.0));
+  // Voxel v is read by samples in bricks floor((v - 1) / 8) .. floor(v / 8) (its filter support).
+  for (int z = 0; z < d.z; ++z) {
+    const int bz0 = std::max(0, (z - 1) / kBrickSize), bz1 = std::min(brick_dims.z - 1, z / kBrickSize);
+    for (int y = 0; y < d.y; ++y) {
+      const int by0 = std::max(0, (y - 1) / kBrickSize), by1 = std::min(brick_dims.y - 1, y / kBrickSize);
+      for (int x = 0; x < d.x; ++x) {
+        const int bx0 = std::max(0, (x - 1) / kBrickSize), bx1 = std::min(brick_dims.x - 1, x / kBrickSize);
+        const float v = stored_at(volume, volume.index(x, y, z), max_finite);
+        for (int bz = bz0; bz <= bz1; ++bz)
+          for (int by = by0; by <= by1; ++by)
+            for (int bx = bx0; bx <= bx1; ++bx) {
+              const std::size_t b = ((static_cast<std::size_t>(bz) * brick_dims.y + by) * brick_dims.x + bx) * 2;
+              out[b] = std::min(out[b], v);
+              out[b + 1] = std::max(out[b + 1], v);
+            }
+      }
+    }
+  }
+  return out;
+}
+
+core::Result<const std::vector<ChannelTexture>*> VolumeTextureCache::textures(
     const std::shared_ptr<const core::Timepoint>& timepoint) {
   ++clock_;
   auto it = entries_.find(timepoint.get());
@@ -79,8 +133,14 @@ core::Result<const std::vector<gpu::Texture>*> VolumeTextureCache::textures(
     for (const auto& volume : timepoint->channels) {
       auto texture = upload(*volume);
       if (!texture) return texture.error();
-      entry.textures.push_back(std::move(texture.value()));
-      entry.bytes += volume->byte_size();
+      ChannelTexture channel;
+      channel.volume = std::move(texture.value());
+      auto bricks = upload_bricks(*volume, channel.brick_dims);
+      if (!bricks) return bricks.error();
+      channel.bricks = std::move(bricks.value());
+      entry.bytes += volume->byte_size() + static_cast<std::size_t>(channel.brick_dims.x) * channel.brick_dims.y *
+                                               channel.brick_dims.z * 2 * sizeof(float);
+      entry.textures.push_back(std::move(channel));
       ++uploads_;
     }
     bytes_ += entry.bytes;

@@ -24,13 +24,28 @@ inline float finite_voxel(float v, float max_finite) {
   return v;
 }
 
+// Voxels per occupancy brick edge (empty-space skipping).
+inline constexpr int kBrickSize = 8;
+
+// One channel on the GPU: the volume, and per brick of kBrickSize³ voxels the min and max stored
+// value (RG32F, normalized like the volume texture) of every voxel trilinear filtering can read
+// from inside that brick.
+struct ChannelTexture {
+  gpu::Texture volume;
+  gpu::Texture bricks;
+  glm::ivec3 brick_dims{0};
+};
+
+// Brick min/max of one volume (exposed for tests): bricks(b) covers voxels [8b, 8b + 8] per axis.
+std::vector<float> brick_min_max(const core::Volume& volume, glm::ivec3& brick_dims);
+
 class VolumeTextureCache {
  public:
   explicit VolumeTextureCache(std::size_t budget_bytes) : budget_bytes_(budget_bytes) {}
 
   // One texture per channel of `timepoint` (uploading any that are missing), or an error when
   // a volume is too large for the GL limits.
-  core::Result<const std::vector<gpu::Texture>*> textures(const std::shared_ptr<const core::Timepoint>& timepoint);
+  core::Result<const std::vector<ChannelTexture>*> textures(const std::shared_ptr<const core::Timepoint>& timepoint);
 
   // Drops entries whose Timepoint has expired, then least-recently-used ones above the budget
   // (never `keep`, the one in use).
@@ -44,7 +59,7 @@ class VolumeTextureCache {
  private:
   struct Entry {
     std::weak_ptr<const core::Timepoint> owner;
-    std::vector<gpu::Texture> textures;
+    std::vector<ChannelTexture> textures;
     std::size_t bytes = 0;
     std::uint64_t last_use = 0;
   };

@@ -4,6 +4,7 @@
 #include <atomic>
 #include <cmath>
 #include <condition_variable>
+#include <cstdio>
 #include <limits>
 #include <thread>
 
@@ -261,7 +262,7 @@ TEST_F(RenderThreadGl, UploadsEachTimepointOnceAndEvictsItWhenGone) {
   ASSERT_TRUE(render_sync(*thread_, timepoint_, s, 16, 16).ok());
   ASSERT_TRUE(render_sync(*thread_, timepoint_, s, 16, 16).ok());
   EXPECT_EQ(thread_->stats().texture_uploads, 3u);
-  EXPECT_EQ(thread_->stats().texture_bytes, 3u * 48 * 48 * 16 * 2);
+  EXPECT_EQ(thread_->stats().texture_bytes, 3u * (48 * 48 * 16 * 2 + 6 * 6 * 2 * 2 * sizeof(float)));  // volumes + brick grids
   // A copy is a different Timepoint: uploaded once more; the first one goes once released.
   auto copy = std::make_shared<core::Timepoint>(*timepoint_);
   std::weak_ptr<const core::Timepoint> first = timepoint_;
@@ -271,7 +272,7 @@ TEST_F(RenderThreadGl, UploadsEachTimepointOnceAndEvictsItWhenGone) {
   ASSERT_TRUE(render_sync(*thread_, copy, s, 16, 16).ok());
   EXPECT_EQ(thread_->stats().texture_uploads, 6u);
   EXPECT_EQ(thread_->stats().texture_evictions, 1u);
-  EXPECT_EQ(thread_->stats().texture_bytes, 3u * 48 * 48 * 16 * 2);
+  EXPECT_EQ(thread_->stats().texture_bytes, 3u * (48 * 48 * 16 * 2 + 6 * 6 * 2 * 2 * sizeof(float)));  // volumes + brick grids
 }
 
 TEST_F(RenderThreadGl, HiddenAndTransparentChannelsAreSkipped) {
@@ -439,6 +440,50 @@ TEST_F(RenderThreadGl, ABusyKeyDoesNotStarveAnother) {
   EXPECT_GE(busy_before_other, 0);
   EXPECT_LE(busy_before_other, 3) << "key 2 waited behind key 1's frames";
   thread_.reset();  // join before `resubmit` and friends go out of scope
+}
+
+// Empty-space skipping: with thresholds that make most of the demo transparent, many samples are
+// skipped, and the image equals the one rendered without skipping.
+TEST(EmptySpaceSkipping, SkipsSamplesAndKeepsTheImage) {
+  auto log = std::make_shared<CapturedLog>();
+  RenderThreadOptions counting;
+  counting.count_skipped_samples = true;
+  auto skipping = start_thread(log, counting);
+  RenderThreadOptions off;
+  off.skip_empty_space = false;
+  auto plain = start_thread(log, off);
+  ASSERT_TRUE(skipping && plain);
+  auto dataset = small_demo();
+  auto tp = dataset->timepoint(0).value();
+  for (core::RenderMode mode : {core::RenderMode::kDvr, core::RenderMode::kMip}) {
+    for (bool invert : {false, true}) {
+      core::Scene s = make_default_scene(dataset->info(), 1.0);
+      core::orbit(s.view.camera, 0.4, 0.7);
+      s.view.mode = mode;
+      for (auto& ch : s.channels) {
+        ch.low_threshold = 0.3f;
+        ch.soft_threshold = 0.05f;
+      }
+      s.channels[1].invert = invert;
+      s.channels[2].offset_low = 0.5f;  // below o_low t is 0: skippable too
+      const auto before = skipping->stats().samples_skipped;
+      auto a = render_sync(*skipping, tp, s, 40, 40);
+      auto b = render_sync(*plain, tp, s, 40, 40);
+      ASSERT_TRUE(a.ok() && b.ok());
+      const auto skipped = skipping->stats().samples_skipped - before;
+      std::printf("[skip] %s invert=%d: %llu samples skipped\n", mode == core::RenderMode::kMip ? "mip" : "dvr", invert,
+                  static_cast<unsigned long long>(skipped));
+      if (!invert) EXPECT_GT(skipped, 2000u);
+      EXPECT_EQ(a.value()->rgba, b.value()->rgba);
+    }
+  }
+  // At the SPEC defaults (no threshold) the noisy demo has no empty brick: nothing is skipped.
+  core::Scene defaults = make_default_scene(dataset->info(), 1.0);
+  const auto before = skipping->stats().samples_skipped;
+  ASSERT_TRUE(render_sync(*skipping, tp, defaults, 16, 16).ok());
+  EXPECT_EQ(skipping->stats().samples_skipped, before);
+  EXPECT_EQ(skipping->stats().gl_errors, 0u);
+  EXPECT_FALSE(log->contains("GL error"));
 }
 
 TEST(RenderThreadTeardown, LeavesNoGlObjectsBehind) {

@@ -7,6 +7,7 @@
 
 #include "core/demo_dataset.hpp"
 #include "render/default_scene.hpp"
+#include "render/volume_texture_cache.hpp"
 
 namespace fluocast::render {
 namespace {
@@ -94,6 +95,25 @@ TEST_F(FrameSetupTest, RejectsBadJobsWithClearErrors) {
   }
   many_scene.view = scene_.view;
   EXPECT_EQ(make_frame_setup(&many, many_scene, 10, 10).error().code, core::ErrorCode::kUnsupported);
+}
+
+TEST(BrickMinMax, CoversEveryVoxelFilteringReadsFromInsideABrick) {
+  core::Volume v({17, 9, 1}, core::DataType::kU8);
+  auto data = v.as<std::uint8_t>();
+  data[v.index(8, 0, 0)] = 255;  // first voxel of brick 1: also read by samples in brick 0
+  data[v.index(16, 8, 0)] = 51;  // the last voxel: brick (2, 1, 0) only
+  v.compute_range();
+  glm::ivec3 bricks{0};
+  const auto mm = brick_min_max(v, bricks);
+  EXPECT_EQ(bricks, glm::ivec3(3, 2, 1));
+  auto max_at = [&](int x, int y) { return mm[(static_cast<std::size_t>(y) * bricks.x + x) * 2 + 1]; };
+  EXPECT_FLOAT_EQ(max_at(0, 0), 1.0f);
+  EXPECT_FLOAT_EQ(max_at(1, 0), 1.0f);
+  EXPECT_FLOAT_EQ(max_at(2, 0), 0.2f) << "voxel (16, 8) is the upper filter neighbour of samples in brick (2, 0)";
+  EXPECT_FLOAT_EQ(max_at(2, 1), 0.2f);
+  EXPECT_FLOAT_EQ(max_at(1, 1), 0.2f);
+  EXPECT_FLOAT_EQ(max_at(0, 1), 0.0f) << "neither voxel is read from brick (0, 1)";
+  EXPECT_FLOAT_EQ(mm[0], 0.0f);
 }
 
 }  // namespace
