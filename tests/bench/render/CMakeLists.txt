@@ -9,3 +9,14 @@ add_test(NAME render_bench COMMAND render_bench --frames 2 --seconds 1 --demo-di
          --out ${CMAKE_BINARY_DIR}/bench/render_bench.json)
 set_tests_properties(render_bench PROPERTIES LABELS bench TIMEOUT 300)
 file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/bench)
+
+# Speed against error: sample distance vs PSNR, JPEG quality vs bytes/PSNR, empty-space skipping.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(TURBOJPEG_BENCH REQUIRED IMPORTED_TARGET libturbojpeg)
+add_executable(quality_bench quality_bench.cpp)
+target_link_libraries(quality_bench PRIVATE fluocast::render fluocast::stream fluocast::reference_render
+                      PkgConfig::TURBOJPEG_BENCH fluocast::warnings)
+set_target_properties(quality_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+add_test(NAME render_quality_bench COMMAND quality_bench --size 96 --frames 2 --demo-dims 64x64x16
+         --out ${CMAKE_BINARY_DIR}/bench/render_quality_bench.json)
+set_tests_properties(render_quality_bench PROPERTIES LABELS bench TIMEOUT 300)
