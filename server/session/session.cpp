@@ -228,7 +228,7 @@ void Session::do_join(JoinRequest request) {
     viewport.set_view_id(kViewId);
     viewport.set_width(request.viewport->first);
     viewport.set_height(request.viewport->second);
-    apply_viewport(client, request.hello_seq, viewport);
+    apply_viewport(client, request.hello_seq, viewport, false);
   }
   // A late joiner sees the current picture at once; `client` may have moved, so look it up again.
   if (ClientState* joined = find_client(id); joined != nullptr && last_frame_) {
@@ -326,7 +326,8 @@ void Session::apply_view_params(ClientState& client, std::uint64_t seq, const v1
   note_change(&client, seq, true);
 }
 
-void Session::apply_viewport(ClientState& client, std::uint64_t seq, const v1::Viewport& viewport) {
+void Session::apply_viewport(ClientState& client, std::uint64_t seq, const v1::Viewport& viewport,
+                             bool interactive) {
   if (viewport.view_id() != kViewId) {
     return send_error(client, core::make_error(core::ErrorCode::kNotFound, "no such view"), seq);
   }
@@ -343,7 +344,7 @@ void Session::apply_viewport(ClientState& client, std::uint64_t seq, const v1::V
     // The image changes but the scene does not: a new version, no new revision.
     version_++;
     client.unreflected.push({version_, seq});
-    if (options_.quality.tier_switching) {
+    if (interactive && options_.quality.tier_switching) {
       tier_ = stream::QualityTier::kInteractive;
       arm_still_timer();
     }

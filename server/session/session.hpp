@@ -176,7 +176,10 @@ class Session : public std::enable_shared_from_this<Session> {
   void apply_camera(ClientState& client, std::uint64_t seq, const fluocast::v1::Camera& camera);
   void apply_channel_params(ClientState& client, std::uint64_t seq, const fluocast::v1::SetChannelParams& set);
   void apply_view_params(ClientState& client, std::uint64_t seq, const fluocast::v1::SetViewParams& set);
-  void apply_viewport(ClientState& client, std::uint64_t seq, const fluocast::v1::Viewport& viewport);
+  // `interactive`: a resize in progress (interactive tier until it settles); false for the size
+  // announced in Hello, which renders the still at once.
+  void apply_viewport(ClientState& client, std::uint64_t seq, const fluocast::v1::Viewport& viewport,
+                      bool interactive = true);
   void acknowledge(ClientState& client, const fluocast::v1::FrameAck& ack);
   // Called after an applied change from `client` (nullptr: no client, e.g. the still timer).
   void note_change(ClientState* client, std::uint64_t seq, bool is_input);

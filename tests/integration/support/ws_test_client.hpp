@@ -1,0 +1,58 @@
+#pragma once
+// Test-side clients of a running fluocast server, with Beast kept out of this header so each
+// test file compiles quickly: a WebSocket client speaking the protobuf protocol (messages are
+// read by a background async read into a queue; receive() waits with a timeout) and a raw HTTP
+// GET that sends the target byte for byte (traversal tests need exactly that).
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/result.hpp"
+#include "fluocast/v1/fluocast.pb.h"
+
+namespace fluocast::test {
+
+class WsTestClient {
+ public:
+  // Connects and completes the WebSocket handshake; `origin` empty sends no Origin header.
+  static core::Result<std::unique_ptr<WsTestClient>> connect(const std::string& host, std::uint16_t port,
+                                                             const std::string& origin = "",
+                                                             const std::string& target = "/ws");
+  ~WsTestClient();
+  WsTestClient(const WsTestClient&) = delete;
+  WsTestClient& operator=(const WsTestClient&) = delete;
+
+  bool send(const fluocast::v1::ClientMessage& message);
+  bool send_bytes(const std::string& bytes, bool binary = true);
+  // The next message, or nothing after `timeout` (the connection stays usable).
+  std::optional<fluocast::v1::ServerMessage> receive(std::chrono::milliseconds timeout);
+  // Receives until `match` accepts a message and returns it; other messages are handed to
+  // `skipped` (when given) and otherwise dropped.
+  std::optional<fluocast::v1::ServerMessage> receive_until(
+      const std::function<bool(const fluocast::v1::ServerMessage&)>& match, std::chrono::milliseconds timeout,
+      const std::function<void(const fluocast::v1::ServerMessage&)>& skipped = {});
+  bool is_open() const;
+  std::size_t bytes_received() const;
+
+  struct Impl;
+
+ private:
+  explicit WsTestClient(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+struct HttpResult {
+  int status = 0;
+  std::string content_type;
+  std::string body;
+};
+
+// GET `raw_target` with optional extra header lines ("Name: value").
+core::Result<HttpResult> http_get(const std::string& host, std::uint16_t port, const std::string& raw_target,
+                                  const std::vector<std::string>& headers = {});
+
+}  // namespace fluocast::test
