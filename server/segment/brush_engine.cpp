@@ -5,6 +5,7 @@
 #include <string>
 #include <utility>
 
+#include <glm/common.hpp>
 #include <glm/vector_relational.hpp>
 
 #include "segment/brick_list.hpp"
@@ -47,7 +48,9 @@ StrokeJob::StrokeJob(StrokeJob&& other) noexcept
       mask_(std::exchange(other.mask_, nullptr)),
       type_(other.type_),
       progress_(other.progress_),
-      brick_count_(other.brick_count_) {}
+      brick_count_(other.brick_count_),
+      region_lo_(other.region_lo_),
+      region_size_(other.region_size_) {}
 
 StrokeJob& StrokeJob::operator=(StrokeJob&& other) noexcept {
   if (this != &other) {
@@ -57,6 +60,8 @@ StrokeJob& StrokeJob::operator=(StrokeJob&& other) noexcept {
     type_ = other.type_;
     progress_ = other.progress_;
     brick_count_ = other.brick_count_;
+    region_lo_ = other.region_lo_;
+    region_size_ = other.region_size_;
   }
   return *this;
 }
@@ -106,7 +111,8 @@ core::Result<StrokeResult> StrokeJob::finish(const core::Volume* channel) {
     cancel();
     return s.error();
   }
-  mask_->read_back();
+  // Only the listed bricks can differ from before (a replacing stroke also cleared the rest).
+  mask_->read_back_region(region_lo_, region_size_, type_ == BrushType::kSelect);
   StrokeResult result;
   result.iterations = progress_.iterations_done;
   result.converged = progress_.converged;
@@ -200,7 +206,17 @@ core::Status BrushEngine::prepare_scratch(glm::ivec3 dims) {
 
 void BrushEngine::upload_bricks(const std::vector<glm::ivec3>& bricks) {
   brick_count_ = bricks.size();
+  region_lo_ = glm::ivec3(0);
+  region_size_ = glm::ivec3(0);
   if (bricks.empty()) return;
+  glm::ivec3 lo = bricks.front();
+  glm::ivec3 hi = bricks.front();
+  for (const auto& b : bricks) {
+    lo = glm::min(lo, b);
+    hi = glm::max(hi, b);
+  }
+  region_lo_ = lo;
+  region_size_ = glm::min(hi + kBrickSize, dims_) - lo;
   std::vector<glm::ivec4> packed;
   packed.reserve(bricks.size());
   for (const auto& b : bricks) packed.emplace_back(b, 0);
@@ -444,6 +460,8 @@ core::Result<StrokeJob> BrushEngine::begin_stroke(MaskVolume& mask, const Channe
   job.mask_ = &mask;
   job.type_ = request.type;
   job.brick_count_ = bricks.size();
+  job.region_lo_ = region_lo_;
+  job.region_size_ = region_size_;
   job.progress_.iterations_total =
       bricks.empty() ? 0 : effective_iterations(request.brush, raster->max_outer_radius_px(), view, frame);
   job.progress_.done = job.progress_.iterations_total == 0;
@@ -505,6 +523,8 @@ core::Result<StrokeJob> BrushEngine::begin_seed_growth(MaskVolume& mask, const C
   job.mask_ = &mask;
   job.type_ = BrushType::kSelect;
   job.brick_count_ = bricks.size();
+  job.region_lo_ = region_lo_;
+  job.region_size_ = region_size_;
   job.progress_.iterations_total = bricks.empty() ? 0 : request.brush.iterations;
   job.progress_.done = job.progress_.iterations_total == 0;
   busy_ = true;

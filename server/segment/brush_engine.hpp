@@ -94,6 +94,8 @@ class StrokeJob {
   BrushType type_ = BrushType::kSelect;
   StrokeProgress progress_;
   std::size_t brick_count_ = 0;
+  glm::ivec3 region_lo_{0};    // voxel box holding the listed bricks
+  glm::ivec3 region_size_{0};
 };
 
 class BrushEngine {
@@ -144,6 +146,8 @@ class BrushEngine {
   bool busy_ = false;
   glm::ivec3 dims_{0};
   std::size_t brick_count_ = 0;
+  glm::ivec3 region_lo_{0};
+  glm::ivec3 region_size_{0};
   gpu::Texture work_[2];  // R8 work masks; work_[current_] holds the newest iterate
   int current_ = 0;
   gpu::Texture stop_;     // R16 stopping function g

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <string>
 
+#include <glm/common.hpp>
+
 namespace fluocast::segment {
 
 namespace {
@@ -93,6 +95,35 @@ void MaskVolume::read_back() {
   glPixelStorei(GL_PACK_ALIGNMENT, 1);
   glGetTextureImage(texture_.id(), 0, GL_RED, GL_UNSIGNED_BYTE, static_cast<GLsizei>(host_.byte_size()),
                     host_.bytes().data());
+}
+
+}  // namespace fluocast::segment
+
+namespace fluocast::segment {
+
+void MaskVolume::read_back_region(glm::ivec3 lo, glm::ivec3 size, bool zero_outside) {
+  const glm::ivec3 d = frame_.dims;
+  lo = glm::clamp(lo, glm::ivec3(0), d);
+  size = glm::clamp(size, glm::ivec3(0), d - lo);
+  if (zero_outside) std::fill(host_.bytes().begin(), host_.bytes().end(), std::byte{0});
+  if (size.x == 0 || size.y == 0 || size.z == 0) return;
+  if (size == d) {
+    read_back();
+    return;
+  }
+  staging_.resize(static_cast<std::size_t>(size.x) * size.y * size.z);
+  glMemoryBarrier(GL_TEXTURE_UPDATE_BARRIER_BIT);
+  glPixelStorei(GL_PACK_ALIGNMENT, 1);
+  glGetTextureSubImage(texture_.id(), 0, lo.x, lo.y, lo.z, size.x, size.y, size.z, GL_RED, GL_UNSIGNED_BYTE,
+                       static_cast<GLsizei>(staging_.size()), staging_.data());
+  auto out = host_.as<std::uint8_t>();
+  std::size_t src = 0;
+  for (int z = 0; z < size.z; ++z) {
+    for (int y = 0; y < size.y; ++y, src += static_cast<std::size_t>(size.x)) {
+      std::copy_n(staging_.begin() + static_cast<std::ptrdiff_t>(src), size.x,
+                  out.begin() + static_cast<std::ptrdiff_t>(host_.index(lo.x, lo.y + y, lo.z + z)));
+    }
+  }
 }
 
 }  // namespace fluocast::segment

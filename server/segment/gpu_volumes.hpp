@@ -3,6 +3,7 @@
 // selection mask (R8, 0..255 = u in [0,1], FluoRender's mask format). Created, used and destroyed
 // on the GL thread only; other modules see plain data (core::Volume copies).
 #include <cstdint>
+#include <vector>
 
 #include "core/result.hpp"
 #include "core/volume.hpp"
@@ -49,11 +50,15 @@ class MaskVolume {
   core::Status clear();
   // Reads the texture back into host() (after a stroke finishes).
   void read_back();
+  // Reads only the box [lo, lo + size) back; with zero_outside the rest of host() becomes 0
+  // (a replacing stroke cleared it on the GPU), otherwise it is kept (the stroke did not touch it).
+  void read_back_region(glm::ivec3 lo, glm::ivec3 size, bool zero_outside);
 
  private:
   gpu::Texture texture_;
   VolumeFrame frame_;
   core::Volume host_;
+  std::vector<std::uint8_t> staging_;  // reused by read_back_region
 };
 
 }  // namespace fluocast::segment

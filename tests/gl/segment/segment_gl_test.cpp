@@ -82,6 +82,10 @@ GpuStroke run_gpu(BrushEngine& engine, const core::Volume& channel, const core::
     last_fraction = p->fraction();
   }
   auto result = job->finish(&channel);
+  // finish() reads back only the stroke's region: the host mirror must still equal the texture.
+  const core::Volume mirrored = mask->host();
+  mask->read_back();
+  EXPECT_EQ(reference::count_differing(mirrored, mask->host()), 0u);
   return {std::move(result), mask->host()};
 }
 
@@ -203,6 +207,7 @@ const TwinCase kCases[] = {
        for (auto& p : r.points) p.position.x += 0.35;  // over tube B
      }},
     {.name = "erase_everything", .type = BrushType::kErase, .prior_everything = true},
+    {.name = "select_replaces_everything", .prior_everything = true},
 };
 
 INSTANTIATE_TEST_SUITE_P(Cases, SegmentTwin, ::testing::ValuesIn(kCases),
