@@ -3,9 +3,9 @@
 // pass per channel, each tone-mapped (§4) and blended into the view image by the GL blender. Writes premultiplied RGBA (no background) into the
 // RGBA32F target; the finish pass composites the background. Variants: MODE_MIP (else DVR front to
 // back with early termination), GRADIENTS (central differences, only when boundary extraction or
-// shading needs them), SKIP_EMPTY (empty-space skipping over an occupancy grid of brick min/max
-// values: whole bricks in which every cast channel's TF is zero are stepped over, keeping the
-// sample positions, so the image is unchanged), COUNT_SKIPS (tests: count skipped samples).
+// shading needs them), SKIP_EMPTY (empty-space skipping over an occupancy grid: whole bricks in
+// which every cast channel's TF is zero are stepped over, keeping the sample positions, so the
+// image is unchanged), COUNT_SKIPS (tests: count skipped samples).
 // tests/reference/render/ mirrors this file in double precision (without skipping).
 #include "ray_setup.glsl"
 #include "transfer_function.glsl"
@@ -27,29 +27,14 @@ uniform float u_depth_cue;     // fog strength, 0 = off
 uniform vec2 u_depth_range;    // eye depth (µm, along the view axis) mapped to 0 and 1
 
 #ifdef SKIP_EMPTY
-uniform sampler3D u_bricks[MAX_CHANNELS];  // RG: min, max stored value per brick
-uniform vec3 u_dims;                       // voxels
+// Per brick of BRICK_SIZE³ voxels: 1 when some cast channel of this pass may be non-transparent
+// there under the current transfer functions (computed on the CPU per frame from brick min/max).
+uniform usampler3D u_occupancy;
+uniform vec3 u_dims;           // voxels
 uniform ivec3 u_brick_dims;
 #ifdef COUNT_SKIPS
 layout(std430, binding = 1) buffer SkipCounter { uint u_skipped_samples; };
 #endif
-
-// True when the TF is 0 for every value filtering can produce inside brick b (SPEC §2 order: the
-// window test comes first; at or below o_low t is 0 too, unless boundary extraction may raise x).
-bool channel_empty(int c, ivec3 b) {
-  ChannelTf ch = u_channels[c];
-  vec2 range = texelFetch(u_bricks[c], b, 0).rg;
-  float lo_x = tf_scaled(ch, range.x);
-  float hi_x = tf_scaled(ch, range.y);
-  if (ch.window.w > 0.5) {
-    float flipped = 1.0 - hi_x;
-    hi_x = 1.0 - lo_x;
-    lo_x = flipped;
-  }
-  const float margin = 1e-5;  // filtering rounding
-  if (hi_x < ch.window.x - ch.window.z - margin || lo_x > ch.window.y + ch.window.z + margin) return true;
-  return ch.boundary.w < 0.5 && hi_x + margin <= ch.tone.x;
-}
 #endif
 
 float channel_x(int c, vec3 tc) { return tf_scaled(u_channels[c], texture(u_volumes[c], tc).r); }
@@ -98,9 +83,7 @@ void main() {
 #ifdef SKIP_EMPTY
     ivec3 b = clamp(ivec3(floor((tc * u_dims - 0.5) / float(BRICK_SIZE))), ivec3(0), u_brick_dims - 1);
     if (b != known_occupied) {
-      bool empty = true;
-      for (int c = u_channel_first; c < u_channel_first + u_channel_count && empty; ++c) empty = channel_empty(c, b);
-      if (!empty) {
+      if (texelFetch(u_occupancy, b, 0).r != 0u) {
         known_occupied = b;
       } else {
         // Step to the first sample past the brick's filter region (voxel coordinates [8b, 8b + 8)).

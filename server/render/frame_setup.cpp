@@ -20,6 +20,23 @@ namespace {
 glm::vec2 tone_uniform(const core::ToneParams& t) { return {1.0f / t.gamma, luminance_factor(t.luminance)}; }
 }  // namespace
 
+bool transparent_range(const GpuChannelTf& tf, float min_stored, float max_stored) {
+  const float scale = tf.color_scale[3];
+  auto scaled = [scale](float stored) { return std::clamp(scale * stored, 0.0f, 1.0f); };
+  float lo_x = scaled(min_stored);
+  float hi_x = scaled(max_stored);
+  if (tf.window[3] > 0.5f) {
+    const float flipped = 1.0f - hi_x;
+    hi_x = 1.0f - lo_x;
+    lo_x = flipped;
+  }
+  constexpr float kMargin = 1e-4f;  // filtering rounding on the GPU
+  const float low = tf.window[0] - tf.window[2];
+  const float high = tf.window[1] + tf.window[2];
+  if (hi_x < low - kMargin || lo_x > high + kMargin) return true;
+  return tf.boundary[3] < 0.5f && hi_x + kMargin <= tf.tone[0];
+}
+
 bool boundary_active(const core::ChannelParams& p) {
   return p.boundary_low > 0.0f || p.boundary_high != p.boundary_max;
 }

@@ -69,6 +69,11 @@ struct FrameSetup {
 
 // The transfer-function parameters of one channel in shader layout (scale: Volume::intensity_scale()).
 GpuChannelTf pack_channel(const core::ChannelParams& params, double intensity_scale);
+// True when the transfer function is 0 for every stored value in [min_stored, max_stored] (SPEC §2
+// order: the window test comes first; at or below o_low t is 0 too unless boundary extraction may
+// raise x). Used per brick for empty-space skipping; conservative by a small margin.
+bool transparent_range(const GpuChannelTf& tf, float min_stored, float max_stored);
+
 // SPEC §4 luminance factor f(L) = L for L <= 1, 1/(2 - L) above.
 float luminance_factor(float luminance);
 

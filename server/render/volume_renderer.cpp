@@ -131,12 +131,9 @@ core::Status VolumeRenderer::draw(const FrameSetup& f, const std::vector<Channel
     const ChannelTexture& channel = textures[static_cast<std::size_t>(f.cast_channels[static_cast<std::size_t>(i)])];
     glBindTextureUnit(static_cast<GLuint>(i), channel.volume.id());
     glBindSampler(static_cast<GLuint>(i), volume_sampler_.id());
-    if (options_.skip_empty_space) glBindTextureUnit(static_cast<GLuint>(kMaxChannels + i), channel.bricks.id());
   }
   if (options_.skip_empty_space) {
-    static constexpr GLint kBrickUnits[kMaxChannels] = {kMaxChannels + 0, kMaxChannels + 1, kMaxChannels + 2, kMaxChannels + 3,
-                                                        kMaxChannels + 4, kMaxChannels + 5, kMaxChannels + 6, kMaxChannels + 7};
-    glProgramUniform1iv(rp.id(), rp.uniform("u_bricks"), kMaxChannels, kBrickUnits);
+    glProgramUniform1i(rp.id(), rp.uniform("u_occupancy"), kMaxChannels);
     const glm::vec3 dims(f.dims);
     glProgramUniform3fv(rp.id(), rp.uniform("u_dims"), 1, glm::value_ptr(dims));
     const glm::ivec3 brick_dims = textures.empty() ? glm::ivec3(1) : textures.front().brick_dims;
@@ -177,6 +174,7 @@ core::Status VolumeRenderer::draw(const FrameSetup& f, const std::vector<Channel
     glProgramUniform1i(rp.id(), rp.uniform("u_channel_first"), 0);
     glProgramUniform1i(rp.id(), rp.uniform("u_channel_count"), cast);
     glProgramUniform2f(rp.id(), rp.uniform("u_layer_tone"), 1.0f, 1.0f);
+    if (options_.skip_empty_space) upload_occupancy(f, textures, 0, cast);
     glDrawArrays(GL_TRIANGLES, 0, 3);
   } else {
     // One pass per channel, blended into the view image: added (composite) or "over" with later
@@ -194,6 +192,7 @@ core::Status VolumeRenderer::draw(const FrameSetup& f, const std::vector<Channel
     for (int i = 0; i < cast; ++i) {
       glProgramUniform1i(rp.id(), rp.uniform("u_channel_first"), i);
       glProgramUniform2fv(rp.id(), rp.uniform("u_layer_tone"), 1, glm::value_ptr(f.layer_tone[static_cast<std::size_t>(i)]));
+      if (options_.skip_empty_space) upload_occupancy(f, textures, i, 1);
       glDrawArrays(GL_TRIANGLES, 0, 3);
     }
     glDisable(GL_BLEND);
@@ -214,8 +213,8 @@ core::Status VolumeRenderer::draw(const FrameSetup& f, const std::vector<Channel
   for (int i = 0; i < std::max(cast, 1); ++i) {
     glBindTextureUnit(static_cast<GLuint>(i), 0);
     glBindSampler(static_cast<GLuint>(i), 0);
-    glBindTextureUnit(static_cast<GLuint>(kMaxChannels + i), 0);
   }
+  glBindTextureUnit(static_cast<GLuint>(kMaxChannels), 0);
   glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 1, 0);
   glUseProgram(0);
   glBindFramebuffer(GL_DRAW_FRAMEBUFFER, 0);
@@ -224,6 +223,32 @@ core::Status VolumeRenderer::draw(const FrameSetup& f, const std::vector<Channel
   last_targets_ = *targets;
   if (const GLenum err = gpu::take_gl_error(); err != GL_NO_ERROR) return gpu_error("drawing the frame failed", err);
   return {};
+}
+
+void VolumeRenderer::upload_occupancy(const FrameSetup& f, const std::vector<ChannelTexture>& textures, int first,
+                                      int count) {
+  const glm::ivec3 dims = textures.empty() ? glm::ivec3(1) : textures.front().brick_dims;
+  if (!occupancy_ || dims != occupancy_dims_) {
+    occupancy_ = gpu::Texture::create(GL_TEXTURE_3D);
+    glTextureStorage3D(occupancy_.id(), 1, GL_R8UI, dims.x, dims.y, dims.z);
+    // Integer textures are incomplete (read as 0) with the default linear filters.
+    glTextureParameteri(occupancy_.id(), GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+    glTextureParameteri(occupancy_.id(), GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+    occupancy_dims_ = dims;
+  }
+  const std::size_t bricks = static_cast<std::size_t>(dims.x) * dims.y * dims.z;
+  occupancy_scratch_.assign(bricks, 0);  // capacity is kept: no allocation in steady state
+  for (int i = first; i < first + count; ++i) {
+    const GpuChannelTf& tf = f.channel_block[static_cast<std::size_t>(i)];
+    const auto& min_max = textures[static_cast<std::size_t>(f.cast_channels[static_cast<std::size_t>(i)])].brick_min_max;
+    for (std::size_t b = 0; b < bricks; ++b) {
+      if (occupancy_scratch_[b] == 0 && !transparent_range(tf, min_max[b * 2], min_max[b * 2 + 1])) occupancy_scratch_[b] = 1;
+    }
+  }
+  glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+  glTextureSubImage3D(occupancy_.id(), 0, 0, 0, 0, dims.x, dims.y, dims.z, GL_RED_INTEGER, GL_UNSIGNED_BYTE,
+                      occupancy_scratch_.data());
+  glBindTextureUnit(static_cast<GLuint>(kMaxChannels), occupancy_.id());
 }
 
 std::uint64_t VolumeRenderer::last_skipped_samples() {

@@ -53,6 +53,11 @@ class VolumeRenderer {
   gpu::ShaderLibrary& shaders_;
   Options options_;
   gpu::Buffer skip_counter_;
+  gpu::Texture occupancy_;
+  glm::ivec3 occupancy_dims_{0};
+  std::vector<std::uint8_t> occupancy_scratch_;
+  // Uploads the occupancy grid of block channels [first, first + count) for this frame's TFs.
+  void upload_occupancy(const FrameSetup& frame, const std::vector<ChannelTexture>& textures, int first, int count);
   gpu::VertexArray empty_vao_;
   gpu::Buffer channel_ubo_;
   gpu::Sampler volume_sampler_;

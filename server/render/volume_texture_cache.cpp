@@ -33,20 +33,6 @@ float stored_at(const core::Volume& v, std::size_t i, float max_finite) {
   return 0.0f;
 }
 
-core::Result<gpu::Texture> upload_bricks(const core::Volume& volume, glm::ivec3& brick_dims) {
-  const std::vector<float> min_max = brick_min_max(volume, brick_dims);
-  auto texture = gpu::Texture::create(GL_TEXTURE_3D);
-  glTextureStorage3D(texture.id(), 1, GL_RG32F, brick_dims.x, brick_dims.y, brick_dims.z);
-  glPixelStorei(GL_UNPACK_ALIGNMENT, 4);
-  glTextureSubImage3D(texture.id(), 0, 0, 0, 0, brick_dims.x, brick_dims.y, brick_dims.z, GL_RG, GL_FLOAT, min_max.data());
-  glTextureParameteri(texture.id(), GL_TEXTURE_MIN_FILTER, GL_NEAREST);
-  glTextureParameteri(texture.id(), GL_TEXTURE_MAG_FILTER, GL_NEAREST);
-  if (const GLenum err = gpu::take_gl_error(); err != GL_NO_ERROR) {
-    return core::make_error(core::ErrorCode::kGpu, "uploading an occupancy grid failed (GL error " + std::to_string(err) + ")");
-  }
-  return texture;
-}
-
 core::Result<gpu::Texture> upload(const core::Volume& volume) {
   GLint max_size = 0;
   glGetIntegerv(GL_MAX_3D_TEXTURE_SIZE, &max_size);
@@ -135,11 +121,8 @@ core::Result<const std::vector<ChannelTexture>*> VolumeTextureCache::textures(
       if (!texture) return texture.error();
       ChannelTexture channel;
       channel.volume = std::move(texture.value());
-      auto bricks = upload_bricks(*volume, channel.brick_dims);
-      if (!bricks) return bricks.error();
-      channel.bricks = std::move(bricks.value());
-      entry.bytes += volume->byte_size() + static_cast<std::size_t>(channel.brick_dims.x) * channel.brick_dims.y *
-                                               channel.brick_dims.z * 2 * sizeof(float);
+      channel.brick_min_max = brick_min_max(*volume, channel.brick_dims);
+      entry.bytes += volume->byte_size();
       entry.textures.push_back(std::move(channel));
       ++uploads_;
     }

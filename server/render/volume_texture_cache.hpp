@@ -27,12 +27,12 @@ inline float finite_voxel(float v, float max_finite) {
 // Voxels per occupancy brick edge (empty-space skipping).
 inline constexpr int kBrickSize = 8;
 
-// One channel on the GPU: the volume, and per brick of kBrickSize³ voxels the min and max stored
-// value (RG32F, normalized like the volume texture) of every voxel trilinear filtering can read
-// from inside that brick.
+// One channel on the GPU: the volume texture, plus (host side) per brick of kBrickSize³ voxels the
+// min and max stored value (normalized like the texture) of every voxel trilinear filtering can
+// read from inside that brick; the renderer turns them into an occupancy grid per frame.
 struct ChannelTexture {
   gpu::Texture volume;
-  gpu::Texture bricks;
+  std::vector<float> brick_min_max;  // (min, max) per brick, x fastest
   glm::ivec3 brick_dims{0};
 };
 

@@ -262,7 +262,7 @@ TEST_F(RenderThreadGl, UploadsEachTimepointOnceAndEvictsItWhenGone) {
   ASSERT_TRUE(render_sync(*thread_, timepoint_, s, 16, 16).ok());
   ASSERT_TRUE(render_sync(*thread_, timepoint_, s, 16, 16).ok());
   EXPECT_EQ(thread_->stats().texture_uploads, 3u);
-  EXPECT_EQ(thread_->stats().texture_bytes, 3u * (48 * 48 * 16 * 2 + 6 * 6 * 2 * 2 * sizeof(float)));  // volumes + brick grids
+  EXPECT_EQ(thread_->stats().texture_bytes, 3u * 48 * 48 * 16 * 2);
   // A copy is a different Timepoint: uploaded once more; the first one goes once released.
   auto copy = std::make_shared<core::Timepoint>(*timepoint_);
   std::weak_ptr<const core::Timepoint> first = timepoint_;
@@ -272,7 +272,7 @@ TEST_F(RenderThreadGl, UploadsEachTimepointOnceAndEvictsItWhenGone) {
   ASSERT_TRUE(render_sync(*thread_, copy, s, 16, 16).ok());
   EXPECT_EQ(thread_->stats().texture_uploads, 6u);
   EXPECT_EQ(thread_->stats().texture_evictions, 1u);
-  EXPECT_EQ(thread_->stats().texture_bytes, 3u * (48 * 48 * 16 * 2 + 6 * 6 * 2 * 2 * sizeof(float)));  // volumes + brick grids
+  EXPECT_EQ(thread_->stats().texture_bytes, 3u * 48 * 48 * 16 * 2);
 }
 
 TEST_F(RenderThreadGl, HiddenAndTransparentChannelsAreSkipped) {

@@ -97,6 +97,24 @@ TEST_F(FrameSetupTest, RejectsBadJobsWithClearErrors) {
   EXPECT_EQ(make_frame_setup(&many, many_scene, 10, 10).error().code, core::ErrorCode::kUnsupported);
 }
 
+TEST(TransparentRange, FollowsTheWindowInversionAndOffsets) {
+  core::ChannelParams p;
+  p.low_threshold = 0.3f;
+  p.soft_threshold = 0.1f;
+  const GpuChannelTf tf = pack_channel(p, 2.0);  // x = 2 * stored
+  EXPECT_TRUE(transparent_range(tf, 0.0f, 0.09f));   // x <= 0.18 < 0.3 - 0.1
+  EXPECT_FALSE(transparent_range(tf, 0.0f, 0.11f));  // reaches the soft band
+  p.invert = true;
+  const GpuChannelTf inverted = pack_channel(p, 2.0);
+  EXPECT_FALSE(transparent_range(inverted, 0.0f, 0.09f)) << "inverted: dark voxels are bright";
+  EXPECT_TRUE(transparent_range(inverted, 0.45f, 0.5f));  // 1 - x in [0, 0.1]
+  core::ChannelParams offsets;
+  offsets.offset_low = 0.5f;
+  EXPECT_TRUE(transparent_range(pack_channel(offsets, 1.0), 0.0f, 0.45f));
+  offsets.boundary_low = 0.2f;  // boundary extraction may raise x above o_low
+  EXPECT_FALSE(transparent_range(pack_channel(offsets, 1.0), 0.0f, 0.45f));
+}
+
 TEST(BrickMinMax, CoversEveryVoxelFilteringReadsFromInsideABrick) {
   core::Volume v({17, 9, 1}, core::DataType::kU8);
   auto data = v.as<std::uint8_t>();
