@@ -3,6 +3,7 @@
 // gradients (boundary, shading) and depth cueing. Bounds are on RGBA8 output in 8-bit units.
 #include <cstdio>
 #include <functional>
+#include <set>
 #include <string>
 
 #include "gl_test_support.hpp"
@@ -154,6 +155,51 @@ std::vector<AccuracyCase> cases() {
                  s.view.background = {0.1f, 0.0f, 0.1f};
                }});
   return v;
+}
+
+// Thesis Fig. 3.5: a transfer function pre-quantized into an 8-bit table loses the low-intensity
+// detail of deep data that the per-sample evaluation keeps. 12-bit data whose structure lives in
+// the lowest 16 levels, gamma 4: on the fly every level stays distinct; through a 256-entry
+// table indexed by the quantized value they collapse to two.
+TEST(OnTheFlyTransferFunction, KeepsLowIntensityDetailThatAQuantizedTableLoses) {
+  auto log = std::make_shared<CapturedLog>();
+  auto thread = testing::start_thread(log);
+  ASSERT_NE(thread, nullptr);
+  const int n = 32;
+  auto volume = std::make_shared<core::Volume>(glm::ivec3{n, n, 1}, core::DataType::kU16);
+  auto data = volume->as<std::uint16_t>();
+  for (int y = 0; y < n; ++y)
+    for (int x = 0; x < n; ++x) data[volume->index(x, y, 0)] = static_cast<std::uint16_t>(x / 2);  // 0..15
+  data[volume->index(n - 1, n - 1, 0)] = 4095;  // the 12-bit maximum: scale = 65535 / 4095
+  volume->compute_range();
+  auto tp = std::make_shared<core::Timepoint>();
+  tp->channels.push_back(volume);
+  core::Scene scene;
+  scene.channels.resize(1);
+  scene.channels[0].gamma = 4.0f;
+  scene.view.mode = core::RenderMode::kMip;
+  scene.view.camera = core::standard_camera(core::StandardView::kTop, {n, n, 1}, 1.0, core::Projection::kOrthographic);
+  scene.view.camera.ortho_height_um = n;  // exact fit: pixel (i, j) is voxel (i, j)
+  auto gpu = render_sync(*thread, tp, scene, n, n);
+  ASSERT_TRUE(gpu.ok()) << gpu.error().message;
+  const auto twin = reference::render_reference(*tp, scene, n, n);
+  EXPECT_LE(reference::compare_rgba8(gpu.value()->rgba, twin.rgba).max_abs, 1.0);
+
+  reference::TfChannel tf;
+  tf.params = scene.channels[0];
+  tf.scale = volume->intensity_scale();
+  std::set<int> on_the_fly;
+  std::set<int> quantized;
+  const int row = n / 2;  // away from the bright corner voxel
+  for (int x = 0; x < n - 2; ++x) {
+    on_the_fly.insert(gpu.value()->rgba[(static_cast<std::size_t>(row) * n + x) * 4]);
+    const double value = tf.scale * data[volume->index(x, row, 0)] / 65535.0;
+    const double table_index = std::round(value * 255.0) / 255.0;  // the 8-bit table lookup
+    quantized.insert(static_cast<int>(std::lround(reference::tf_value(tf, table_index, 0.0) * 255.0)));
+  }
+  std::printf("[fig 3.5] distinct levels: on the fly %zu, 8-bit table %zu\n", on_the_fly.size(), quantized.size());
+  EXPECT_GE(on_the_fly.size(), 14u);
+  EXPECT_LE(quantized.size(), 2u);
 }
 
 INSTANTIATE_TEST_SUITE_P(Render, RaycastAccuracy, ::testing::ValuesIn(cases()),
