@@ -77,6 +77,21 @@ describe("streaming view", { timeout: 600_000 }, () => {
     assert.deepEqual(problems.filter((p) => !p.includes("favicon")), []);
   });
 
+  it("a link with unknown credentials starts a fresh session instead of failing", async () => {
+    const { page } = browser;
+    await page.goto(`${server.url}/?session=no-such-session&token=wrong&keep=1`);
+    await waitForNonblankFrame(page);
+    const url = new URL(
+      await waitFor(async () => {
+        const u = new URL(page.url());
+        return u.searchParams.get("session") && u.searchParams.get("session") !== "no-such-session" ? page.url() : null;
+      }, { what: "a new session in the URL" }),
+    );
+    assert.ok(url.searchParams.get("token"));
+    assert.notEqual(url.searchParams.get("token"), "wrong");
+    assert.equal(url.searchParams.get("keep"), "1", "other query parameters survive");
+  });
+
   it("resizing the window makes the server render at the new size", async () => {
     const { page } = browser;
     await page.setViewportSize({ width: 700, height: 440 });
