@@ -513,3 +513,44 @@ TEST_F(SegmentGl, SettledBrickSkippingIsExactAndSkips) {
 
 }  // namespace
 }  // namespace fluocast::segment
+
+// Real confocal data (skipped when the shared sample folder is absent): a nucleus, 16-bit.
+#include <filesystem>
+
+#include "io/open_dataset.hpp"
+
+namespace fluocast::segment {
+namespace {
+
+TEST_F(SegmentGl, RealConfocalNucleusMatchesTheTwin) {
+  const std::string path = "/work/shared/data/real/neubias/xyzc_16bit__dna_conf_wf.tif";
+  if (!std::filesystem::exists(path)) GTEST_SKIP() << "real sample data not available";
+  auto dataset = io::open_dataset(path);
+  ASSERT_TRUE(dataset.ok()) << dataset.error().message;
+  auto tp = (*dataset)->timepoint(0);
+  ASSERT_TRUE(tp.ok()) << tp.error().message;
+  const core::Volume& confocal = *(*tp)->channels.at(0);
+  // Paint across the middle of the top view with FluoRender's default brush; TF as a user would
+  // set it for this stack (threshold the background away, brighten).
+  core::ChannelParams tf;
+  tf.low_threshold = 0.1f;
+  tf.gamma = 0.8f;
+  BrushSettings b;
+  b.seed_threshold = 0.4;
+  const glm::dvec3 c = glm::dvec3(confocal.dims()) * 0.5;
+  const auto stroke = stroke_over_voxels(confocal, core::StandardView::kTop, core::Projection::kPerspective, {256, 256},
+                                         {c - glm::dvec3(10, 0, 0), c + glm::dvec3(10, 0, 0)}, b);
+  const core::Volume empty = empty_mask(confocal);
+  auto cpu = reference::paint_stroke(confocal, tf, stroke, empty, 2);
+  ASSERT_TRUE(cpu.ok());
+  auto gpu = run_gpu(*engine_, confocal, tf, stroke, empty);
+  ASSERT_TRUE(gpu.result.ok()) << gpu.result.error().message;
+  expect_close(gpu.mask, cpu->mask, "real_nucleus");
+  std::printf("real nucleus: %zu voxels selected (%.1f µm³), %d iterations, converged %d\n",
+              gpu.result->stats.selected_voxels, gpu.result->stats.selected_volume_um3, gpu.result->iterations,
+              gpu.result->converged ? 1 : 0);
+  EXPECT_GT(gpu.result->stats.selected_voxels, 1000u);
+}
+
+}  // namespace
+}  // namespace fluocast::segment
