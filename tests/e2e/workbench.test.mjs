@@ -101,6 +101,13 @@ describe("workbench panels", { timeout: 600_000 }, () => {
     assert.ok(Math.abs(gamma - 2.5) < 0.01, `gamma after reload: ${gamma}`);
   });
 
+  it("reset channel restores the transfer-function defaults", async () => {
+    const { page } = browser;
+    await expectImageChange("resetting channel 1", (p) => p.locator(control("channel-reset")).click());
+    assert.equal(Number(await page.locator(control("channel-gamma-value")).inputValue()), 1);
+    assert.equal(Number(await page.locator(control("channel-lowThreshold-value")).inputValue()), 0);
+  });
+
   it("saves the layouts: panel hidden and help card", async () => {
     const { page } = browser;
     await page.locator("#view").focus();

@@ -194,7 +194,8 @@ export class FluocastApp {
     const seq = u64(frame.seq);
     const jpeg = frame.jpeg ?? new Uint8Array();
     try {
-      const drawn = await this.frames.present(jpeg, seq);
+      // One view per session for now (the protocol allows more): other views are acked, not drawn.
+      const drawn = viewId === 0 && (await this.frames.present(jpeg, seq));
       if (drawn) {
         const now = performance.now();
         this.frameRate.record(now, jpeg.byteLength);

@@ -2,7 +2,7 @@
 // render settings, standard views, output and sharing. Every control calls an action; every value
 // shown comes from the store (render()).
 import { kStandardViews, type Projection, type StandardView } from "../camera";
-import type { ChannelParams, RenderMode, ViewParams } from "../protocol";
+import { defaultChannelParams, type ChannelParams, type RenderMode, type ViewParams } from "../protocol";
 import type { ClientState, StateKey } from "../store";
 import { hexToRgb, rgbToHex } from "./color";
 import { checkbox, el, radioGroup, section, slider, type CheckControl, type SliderControl } from "./controls";
@@ -51,6 +51,7 @@ export class WorkbenchPanel {
   private readonly channelTitle = el("div", { class: "muted", "data-info": "selected-channel" });
   private readonly channelSliders = new Map<NumericChannelKey, SliderControl>();
   private readonly invert: CheckControl;
+  private readonly resetChannel: HTMLButtonElement;
   private readonly shading: CheckControl;
   private readonly mode;
   private readonly projection;
@@ -72,6 +73,14 @@ export class WorkbenchPanel {
         slider({ ...s, name: `channel-${s.key}`, onChange: (v) => actions.editChannel(selected(), { [s.key]: v }) }),
       );
     }
+    const reset = el("button", { type: "button", "data-control": "channel-reset", title: "Transfer function back to the defaults (colour and visibility kept)" }, ["Reset channel"]);
+    reset.addEventListener("click", () => {
+      const { visible, color, ...defaults } = defaultChannelParams();
+      void visible;
+      void color;
+      actions.editChannel(selected(), defaults);
+    });
+    this.resetChannel = reset;
     this.invert = checkbox("Invert", "channel-invert", (v) => actions.editChannel(selected(), { invert: v }));
     this.shading = checkbox("Shading", "channel-shading", (v) => actions.editChannel(selected(), { shading: v }));
     this.mode = radioGroup<RenderMode>("Render mode", "mode", [
@@ -116,6 +125,7 @@ export class WorkbenchPanel {
         ...[...this.channelSliders.values()].map((s) => s.element),
         this.invert.element,
         this.shading.element,
+        el("div", { class: "button-row" }, [this.resetChannel]),
       ]),
       section("Render", "render", [
         this.mode.element,
