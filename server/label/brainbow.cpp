@@ -82,8 +82,19 @@ std::vector<std::uint32_t> count_ids(const LabelVolume& ids, const ShuffleGrid& 
   return counts;
 }
 
+void strip_large_marks(LabelVolume& ids) {
+  for (auto& id : ids.ids) id &= ~kLargeIdMark;
+}
+
+void mark_large_ids(LabelVolume& ids, const ShuffleGrid& grid, std::uint64_t limit) {
+  strip_large_marks(ids);
+  const auto counts = count_ids(ids, grid);
+  for (auto& id : ids.ids)
+    if (id != 0 && counts[origin_index(grid, id)] > limit) id |= kLargeIdMark;
+}
+
 std::uint64_t merge_iteration(const LabelVolume& source, LabelVolume& target, std::span<const float> measure,
-                              const SizeConstraint* constraint, std::uint32_t seed, std::uint32_t iteration) {
+                              std::uint32_t seed, std::uint32_t iteration) {
   const glm::ivec3 d = source.dims;
   target.dims = d;
   target.spacing_um = source.spacing_um;
@@ -100,38 +111,18 @@ std::uint64_t merge_iteration(const LabelVolume& source, LabelVolume& target, st
       for (int x = 0; x < d.x; ++x, ++i) {
         const std::uint32_t own = ids[i];
         out[i] = own;
-        if (own == 0) continue;
+        if (own == 0 || (own & kLargeIdMark) != 0) continue;
         if (!(measure[i] > noise4(static_cast<std::uint32_t>(x), static_cast<std::uint32_t>(y),
                                   static_cast<std::uint32_t>(z), iteration, seed))) {
           continue;
         }
-        if (constraint != nullptr && constraint->frozen(own)) continue;
         const int x0 = std::max(x - 1, 0), x1 = std::min(x + 1, d.x - 1);
         std::uint32_t best = own;
-        if (constraint == nullptr) {
-          for (int zz = z0; zz <= z1; ++zz)
-            for (int yy = y0; yy <= y1; ++yy) {
-              const std::uint32_t* row = ids + zz * sz + yy * sy;
-              for (int xx = x0; xx <= x1; ++xx) best = std::max(best, row[xx]);
-            }
-        } else {
-          // IDs of large components outrank all others, so a fragment next to a cell joins the
-          // cell rather than a fragment that happens to hold a larger ID (see SizeConstraint).
-          std::uint64_t best_key = own;
-          for (int zz = z0; zz <= z1; ++zz)
-            for (int yy = y0; yy <= y1; ++yy) {
-              const std::uint32_t* row = ids + zz * sz + yy * sy;
-              for (int xx = x0; xx <= x1; ++xx) {
-                const std::uint32_t id = row[xx];
-                if (id == 0 || id == own) continue;
-                const std::uint64_t key = constraint->frozen(id) ? (std::uint64_t{1} << 32) | id : id;
-                if (key > best_key) {
-                  best_key = key;
-                  best = id;
-                }
-              }
-            }
-        }
+        for (int zz = z0; zz <= z1; ++zz)
+          for (int yy = y0; yy <= y1; ++yy) {
+            const std::uint32_t* row = ids + zz * sz + yy * sy;
+            for (int xx = x0; xx <= x1; ++xx) best = std::max(best, row[xx]);
+          }
         if (best != own) {
           out[i] = best;
           ++changed;
@@ -166,13 +157,20 @@ core::Result<BrainbowCpu> BrainbowCpu::create(std::vector<float> intensity, glm:
 void BrainbowCpu::begin_pass() {
   const MergePass& pass = params_.passes[pass_];
   measure_ = std::move(compute_measure(intensity_, ids_.dims, pass.measure).value());  // validated in create()
-  if (pass.size_limit > 0) {
-    counts_ = count_ids(ids_, grid_);
-  } else {
-    counts_.clear();
-  }
+  if (pass.size_limit > 0) mark_large_ids(ids_, grid_, pass.size_limit);
   since_recount_ = 0;
   pass_ready_ = true;
+}
+
+LabelVolume BrainbowCpu::labels() const {
+  LabelVolume out = ids_;
+  strip_large_marks(out);
+  return out;
+}
+
+LabelVolume BrainbowCpu::take_labels() {
+  strip_large_marks(ids_);
+  return std::move(ids_);
 }
 
 JobProgress BrainbowCpu::progress() const {
@@ -189,6 +187,7 @@ JobProgress BrainbowCpu::step(int max_iterations) {
   while (pass_ < params_.passes.size() && budget > 0) {
     const MergePass& pass = params_.passes[pass_];
     if (pass_iteration_ >= pass.iterations) {
+      if (pass.size_limit > 0) strip_large_marks(ids_);
       ++pass_;
       pass_iteration_ = 0;
       pass_ready_ = false;
@@ -196,13 +195,11 @@ JobProgress BrainbowCpu::step(int max_iterations) {
     }
     if (!pass_ready_) begin_pass();
     if (pass.size_limit > 0 && pass.size_recount_interval > 0 && since_recount_ >= pass.size_recount_interval) {
-      counts_ = count_ids(ids_, grid_);
+      mark_large_ids(ids_, grid_, pass.size_limit);
       since_recount_ = 0;
     }
     ++since_recount_;
-    const SizeConstraint constraint{&grid_, counts_, pass.size_limit};
-    merge_iteration(ids_, scratch_, measure_, pass.size_limit > 0 ? &constraint : nullptr, params_.seed,
-                    static_cast<std::uint32_t>(done_));
+    merge_iteration(ids_, scratch_, measure_, params_.seed, static_cast<std::uint32_t>(done_));
     std::swap(ids_, scratch_);
     ++pass_iteration_;
     ++done_;
@@ -210,6 +207,7 @@ JobProgress BrainbowCpu::step(int max_iterations) {
   }
   // Skip trailing zero-iteration passes so `finished` is exact.
   while (pass_ < params_.passes.size() && pass_iteration_ >= params_.passes[pass_].iterations) {
+    if (params_.passes[pass_].size_limit > 0) strip_large_marks(ids_);
     ++pass_;
     pass_iteration_ = 0;
     pass_ready_ = false;

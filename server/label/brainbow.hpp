@@ -55,32 +55,29 @@ core::Status validate(const BrainbowParams& params);
 core::Result<LabelVolume> initial_ids(std::span<const float> intensity, glm::ivec3 dims, glm::dvec3 spacing_um,
                                       float foreground_threshold);
 
-// Voxels per ID, indexed by the ID's origin voxel (IDs are shuffled grid positions, so the
-// table has one entry per voxel: no hash map and no N-sized table). The GLSL twin counts with atomics.
+// Alg. 5.5's B travels in the IDs: during a size-constrained pass the IDs of components larger than
+// the limit carry this bit (shuffled IDs use at most 30 bits). A voxel with a marked ID is fixed,
+// and because marked IDs compare larger than every unmarked one, the neighbourhood maximum prefers
+// a large component's ID: the fragments between two cells join the adjacent cell instead of the
+// cell with the larger ID winning them all (Fig. 5.6d). No per-neighbour size lookup is needed.
+inline constexpr std::uint32_t kLargeIdMark = 0x80000000u;
+
+// Voxels per ID (marks ignored), indexed by the ID's origin voxel (IDs are shuffled grid
+// positions, so one entry per voxel: no hash map and no N-sized table). GLSL twin: count.comp.glsl.
 std::vector<std::uint32_t> count_ids(const LabelVolume& ids, const ShuffleGrid& grid);
 inline std::size_t origin_index(const ShuffleGrid& grid, std::uint32_t id) {
-  const glm::ivec3 o = grid.origin_of(id);
+  const glm::ivec3 o = grid.origin_of(id & ~kLargeIdMark);
   const glm::ivec3 d = grid.dims();
   return (static_cast<std::size_t>(o.z) * d.y + o.y) * d.x + o.x;
 }
-
-// Alg. 5.5's B, evaluated per visit: a voxel is fixed while its *current* ID had more than `limit`
-// voxels at the last count (the start of the pass by default), so a voxel that joined a large
-// component stays with it. And in
-// the neighbourhood maximum, IDs of large components rank above all small ones: the fragments
-// between two cells join the nearer cell, and the two fronts meet at the boundary (Fig. 5.6d)
-// instead of the cell with the larger ID winning every fragment.
-struct SizeConstraint {
-  const ShuffleGrid* grid = nullptr;
-  std::span<const std::uint32_t> counts;
-  std::uint64_t limit = 0;
-  bool frozen(std::uint32_t id) const { return counts[origin_index(*grid, id)] > limit; }
-};
+// Clears all marks, counts, and marks the IDs with more than limit voxels (mark.comp.glsl).
+void mark_large_ids(LabelVolume& ids, const ShuffleGrid& grid, std::uint64_t limit);
+void strip_large_marks(LabelVolume& ids);
 
 // One synchronous iteration: reads source, writes every voxel of target (resized to match).
-// constraint may be null. Returns the number of voxels that changed.
+// Voxels whose ID is marked stay fixed. Returns the number of voxels that changed.
 std::uint64_t merge_iteration(const LabelVolume& source, LabelVolume& target, std::span<const float> measure,
-                              const SizeConstraint* constraint, std::uint32_t seed, std::uint32_t iteration);
+                              std::uint32_t seed, std::uint32_t iteration);
 
 // A resumable job: step() runs a bounded slice of iterations so a caller can interleave it with
 // other work, report progress and cancel by simply not calling it again.
@@ -92,8 +89,9 @@ class BrainbowCpu {
 
   JobProgress step(int max_iterations);
   JobProgress progress() const;
-  const LabelVolume& labels() const { return ids_; }
-  LabelVolume take_labels() { return std::move(ids_); }
+  // The current IDs (marks of a running size-constrained pass removed).
+  LabelVolume labels() const;
+  LabelVolume take_labels();
 
  private:
   BrainbowCpu(std::vector<float> intensity, ShuffleGrid grid, BrainbowParams params, LabelVolume ids);
@@ -105,7 +103,6 @@ class BrainbowCpu {
   LabelVolume ids_;
   LabelVolume scratch_;
   std::vector<float> measure_;
-  std::vector<std::uint32_t> counts_;
   std::size_t pass_ = 0;
   int pass_iteration_ = 0;
   int since_recount_ = 0;

@@ -189,23 +189,43 @@ core::Status GpuLabelJob::begin_pass() {
     measure_valid_ = true;
   }
   if (pass.size_limit > 0) {
-    const std::uint32_t zero = 0;
-    glClearNamedBufferData(counts_.id(), GL_R32UI, GL_RED_INTEGER, GL_UNSIGNED_INT, &zero);
-    auto count = compute_program(*shaders_, "label/count.comp.glsl");
-    if (!count) return count.error();
-    set_grid_uniforms(**count, grid_);
-    bind_image(0, ids_[current_], GL_READ_ONLY, GL_R32UI);
-    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, counts_.id());
-    (void)dispatch(**count);
+    if (auto s = mark_large(pass.size_limit); !s) return s;
   }
+  since_recount_ = 0;
   pass_ready_ = true;
   return check_gl("Brainbow pass set-up");
+}
+
+core::Status GpuLabelJob::mark_large(std::uint64_t size_limit) {
+  const std::uint32_t zero = 0;
+  glClearNamedBufferData(counts_.id(), GL_R32UI, GL_RED_INTEGER, GL_UNSIGNED_INT, &zero);
+  auto count = compute_program(*shaders_, "label/count.comp.glsl");
+  if (!count) return count.error();
+  set_grid_uniforms(**count, grid_);
+  bind_image(0, ids_[current_], GL_READ_ONLY, GL_R32UI);
+  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, counts_.id());
+  (void)dispatch(**count);
+  auto mark = compute_program(*shaders_, "label/mark.comp.glsl");
+  if (!mark) return mark.error();
+  set_grid_uniforms(**mark, grid_);
+  glProgramUniform1ui((*mark)->id(), (*mark)->uniform("u_size_limit"),
+                      static_cast<GLuint>(std::min<std::uint64_t>(size_limit, 0xffffffffu)));
+  bind_image(0, ids_[current_], GL_READ_WRITE, GL_R32UI);
+  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, counts_.id());
+  return dispatch(**mark);
+}
+
+core::Status GpuLabelJob::strip_marks() {
+  auto strip = compute_program(*shaders_, "label/mark.comp.glsl", {"STRIP_ONLY"});
+  if (!strip) return strip.error();
+  set_grid_uniforms(**strip, grid_);
+  bind_image(0, ids_[current_], GL_READ_WRITE, GL_R32UI);
+  return dispatch(**strip);
 }
 
 core::Status GpuLabelJob::merge_once(const MergePass& pass) {
   std::vector<std::string> defines;
   if (pass.measure.kind == MeasureKind::kConstant) defines.push_back("MEASURE_ONE");
-  if (pass.size_limit > 0) defines.push_back("SIZE_CONSTRAINT");
   if (components_mode_) defines.push_back("COUNT_CHANGES");
   auto merge = compute_program(*shaders_, "label/merge.comp.glsl", defines);
   if (!merge) return merge.error();
@@ -213,12 +233,9 @@ core::Status GpuLabelJob::merge_once(const MergePass& pass) {
   set_grid_uniforms(m, grid_);
   glProgramUniform1ui(m.id(), m.uniform("u_seed"), params_.seed);
   glProgramUniform1ui(m.id(), m.uniform("u_iteration"), static_cast<GLuint>(done_));
-  const std::uint64_t limit = std::min<std::uint64_t>(pass.size_limit, 0xffffffffu);
-  glProgramUniform1ui(m.id(), m.uniform("u_size_limit"), static_cast<GLuint>(limit));
   bind_image(0, ids_[current_], GL_READ_ONLY, GL_R32UI);
   bind_image(1, ids_[1 - current_], GL_WRITE_ONLY, GL_R32UI);
   bind_image(2, measure_, GL_READ_ONLY, GL_R32F);
-  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, counts_.id());
   glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 1, changed_.id());
   (void)dispatch(m);
   current_ = 1 - current_;
@@ -241,6 +258,9 @@ core::Result<JobProgress> GpuLabelJob::step(int max_iterations) {
   while (!converged_ && pass_ < params_.passes.size() && budget > 0) {
     const MergePass& pass = params_.passes[pass_];
     if (pass_iteration_ >= pass.iterations) {
+      if (pass.size_limit > 0) {
+        if (auto s = strip_marks(); !s) return s.error();
+      }
       ++pass_;
       pass_iteration_ = 0;
       pass_ready_ = false;
@@ -249,6 +269,11 @@ core::Result<JobProgress> GpuLabelJob::step(int max_iterations) {
     if (!pass_ready_) {
       if (auto s = begin_pass(); !s) return s.error();
     }
+    if (pass.size_limit > 0 && pass.size_recount_interval > 0 && since_recount_ >= pass.size_recount_interval) {
+      if (auto s = mark_large(pass.size_limit); !s) return s.error();
+      since_recount_ = 0;
+    }
+    ++since_recount_;
     if (components_mode_ && done_ % kConvergenceWindow == 0) {
       const std::uint32_t zero = 0;
       glClearNamedBufferData(changed_.id(), GL_R32UI, GL_RED_INTEGER, GL_UNSIGNED_INT, &zero);
@@ -264,6 +289,9 @@ core::Result<JobProgress> GpuLabelJob::step(int max_iterations) {
     }
   }
   while (pass_ < params_.passes.size() && pass_iteration_ >= params_.passes[pass_].iterations) {
+    if (params_.passes[pass_].size_limit > 0) {
+      if (auto s = strip_marks(); !s) return s.error();
+    }
     ++pass_;
     pass_iteration_ = 0;
     pass_ready_ = false;
@@ -284,6 +312,7 @@ core::Result<LabelVolume> GpuLabelJob::read_labels() const {
   glGetTextureImage(ids_[current_].id(), 0, GL_RED_INTEGER, GL_UNSIGNED_INT,
                     static_cast<GLsizei>(out.ids.size() * 4), out.ids.data());
   if (auto s = check_gl("reading labels"); !s) return s.error();
+  strip_large_marks(out);  // mid-pass reads
   return out;
 }
 

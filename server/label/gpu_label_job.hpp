@@ -48,6 +48,8 @@ class GpuLabelJob {
   core::Status begin_pass();
   core::Status dispatch(const gpu::ShaderProgram& program) const;
   core::Status merge_once(const MergePass& pass);
+  core::Status strip_marks();
+  core::Status mark_large(std::uint64_t size_limit);
 
   gpu::ShaderLibrary* shaders_;
   ShuffleGrid grid_;
@@ -67,6 +69,7 @@ class GpuLabelJob {
 
   std::size_t pass_ = 0;
   int pass_iteration_ = 0;
+  int since_recount_ = 0;
   int done_ = 0;
   int total_ = 0;
   bool pass_ready_ = false;

@@ -24,10 +24,10 @@ core::Result<ShuffleGrid> ShuffleGrid::create(glm::ivec3 dims) {
     return core::make_error(core::ErrorCode::kInvalidArgument, "ID shuffling needs positive dimensions");
   }
   const glm::ivec3 bits{bits_for_extent(dims.x), bits_for_extent(dims.y), bits_for_extent(dims.z)};
-  if (bits.x + bits.y + bits.z > 31) {
+  if (bits.x + bits.y + bits.z > 30) {  // bit 31 marks large components (brainbow.hpp)
     return core::make_error(core::ErrorCode::kResourceExhausted,
                             "volume too large for 32-bit shuffled IDs (padded grid needs " +
-                                std::to_string(bits.x + bits.y + bits.z) + " bits, at most 31)");
+                                std::to_string(bits.x + bits.y + bits.z) + " bits, at most 30)");
   }
   return ShuffleGrid(dims, bits);
 }

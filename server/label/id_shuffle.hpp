@@ -20,7 +20,8 @@ std::uint32_t reverse_bits(std::uint32_t value, int bits);
 
 class ShuffleGrid {
  public:
-  // Needs positive dims and at most 31 padded bits in total (IDs must fit a uint32 with 0 free).
+  // Needs positive dims and at most 30 padded bits in total (IDs fit a uint32 with 0 free and
+  // bit 31 left for the size-constraint mark).
   static core::Result<ShuffleGrid> create(glm::ivec3 dims);
 
   glm::ivec3 dims() const { return dims_; }

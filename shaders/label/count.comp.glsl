@@ -7,6 +7,6 @@ layout(std430, binding = 0) buffer Counts { uint counts[]; };
 void main() {
   ivec3 p = ivec3(gl_GlobalInvocationID);
   if (outside(p)) return;
-  uint id = imageLoad(u_ids, p).r;
+  uint id = imageLoad(u_ids, p).r & 0x7fffffffu;  // ignore the large-component mark
   if (id != 0u) atomicAdd(counts[origin_index(id)], 1u);
 }

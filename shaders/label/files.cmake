@@ -6,4 +6,5 @@ list(APPEND FLUOCAST_SHADER_FILES
   label/measure.comp.glsl
   label/count.comp.glsl
   label/merge.comp.glsl
+  label/mark.comp.glsl
 )

@@ -62,7 +62,12 @@ TEST_F(LabelGl, InitialIdsMergeAndSizeCountsMatchCpuExactly) {
   second.measure.cell.k1 = 0.5f;
   second.iterations = 10;
   second.size_limit = 25;
-  p.passes = {first, second};
+  MergePass third = second;  // recounting variant
+  third.size_recount_interval = 3;
+  third.iterations = 7;
+  MergePass fourth = first;  // an unconstrained pass after constrained ones: marks must be gone
+  fourth.iterations = 4;
+  p.passes = {first, second, third, fourth};
 
   auto job = GpuLabelJob::create_brainbow(*shaders_, cells.volume, p);
   ASSERT_TRUE(job.ok()) << job.error().message;
@@ -81,18 +86,23 @@ TEST_F(LabelGl, InitialIdsMergeAndSizeCountsMatchCpuExactly) {
     float worst = 0.0f;
     for (std::size_t i = 0; i < measure.size(); ++i) worst = std::max(worst, std::abs(measure[i] - cpu_measure[i]));
     EXPECT_LT(worst, 1e-5f) << "pass " << pass << " measure";
-    const auto counts = count_ids(cpu, grid);
-    const SizeConstraint constraint{&grid, counts, p.passes[pass].size_limit};
-    const SizeConstraint* c = p.passes[pass].size_limit ? &constraint : nullptr;
-    merge_iteration(cpu, next, measure, c, p.seed, iteration++);
-    std::swap(cpu, next);
-    ASSERT_EQ(job->read_labels()->ids, cpu.ids) << "first iteration of pass " << pass;
-    auto progress = job->step(p.passes[pass].iterations - 1);
-    ASSERT_TRUE(progress.ok());
-    for (int i = 1; i < p.passes[pass].iterations; ++i) {
-      merge_iteration(cpu, next, measure, c, p.seed, iteration++);
+    const std::uint64_t limit = p.passes[pass].size_limit;
+    const int interval = p.passes[pass].size_recount_interval;
+    auto stripped = [](LabelVolume l) {
+      strip_large_marks(l);
+      return l.ids;
+    };
+    for (int i = 0; i < p.passes[pass].iterations; ++i) {
+      // The engine's schedule: sizes at the pass start, then every `interval` iterations.
+      if (limit && (i == 0 || (interval > 0 && i % interval == 0))) mark_large_ids(cpu, grid, limit);
+      merge_iteration(cpu, next, measure, p.seed, iteration++);
       std::swap(cpu, next);
+      if (i == 0) {
+        ASSERT_EQ(job->read_labels()->ids, stripped(cpu)) << "first iteration of pass " << pass;
+        ASSERT_TRUE(job->step(p.passes[pass].iterations - 1).ok());
+      }
     }
+    strip_large_marks(cpu);
     ASSERT_EQ(job->read_labels()->ids, cpu.ids) << "end of pass " << pass;
   }
   EXPECT_TRUE(job->progress().finished);

@@ -116,11 +116,11 @@ TEST(Merge, IterationMatchesReferenceTwinExactly) {
   LabelVolume engine = *ids, next;
   LabelVolume twin = *ids;
   for (std::uint32_t it = 0; it < 12; ++it) {
-    const std::uint64_t limit = it < 6 ? 0 : 5;  // second half under a size constraint
-    const auto counts = count_ids(engine, *grid);
-    const SizeConstraint constraint{&grid.value(), counts, limit};
-    merge_iteration(engine, next, m, limit ? &constraint : nullptr, 9, it);
+    const std::uint64_t limit = it < 6 ? 0 : 5;  // second half under a size constraint, recounted
+    if (limit) mark_large_ids(engine, *grid, limit);
+    merge_iteration(engine, next, m, 9, it);
     std::swap(engine, next);
+    strip_large_marks(engine);
     twin = reference::merge_iteration(twin, m, reference::id_sizes(twin), limit, 9, it);
     ASSERT_EQ(engine.ids, twin.ids) << "iteration " << it;
   }
@@ -162,6 +162,7 @@ TEST(Brainbow, SlicedStepsEqualOneRunAndProgressIsMonotone) {
   EXPECT_EQ(progress.iterations_done, 14);
   EXPECT_DOUBLE_EQ(progress.fraction(), 1.0);
   EXPECT_EQ(job->labels().ids, whole->ids);
+  for (auto id : whole->ids) EXPECT_EQ(id & kLargeIdMark, 0u);
 }
 
 TEST(Brainbow, CancelReturnsCancelled) {
@@ -255,9 +256,10 @@ TEST(Brainbow, RandomAndExtremeParametersKeepInvariants) {
     const std::uint64_t limit = trial % 3 == 0 ? 4 : 0;
     LabelVolume ids = start, next;
     for (std::uint32_t it = 0; it < 6; ++it) {
-      const auto counts = count_ids(ids, grid);
-      const SizeConstraint c{&grid, counts, limit};
-      merge_iteration(ids, next, *m, limit ? &c : nullptr, trial, it);
+      if (limit) mark_large_ids(ids, grid, limit);
+      merge_iteration(ids, next, *m, trial, it);
+      strip_large_marks(ids);
+      strip_large_marks(next);
       for (std::size_t i = 0; i < ids.ids.size(); ++i) {
         ASSERT_EQ(next.ids[i] == 0, start.ids[i] == 0);
         ASSERT_TRUE(initial.contains(next.ids[i]));

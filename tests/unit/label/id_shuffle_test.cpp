@@ -75,11 +75,12 @@ TEST(IdShuffle, LargestIdsSitOnACoarseLattice) {
 TEST(IdShuffle, RejectsBadSizes) {
   EXPECT_EQ(ShuffleGrid::create({0, 4, 4}).error().code, core::ErrorCode::kInvalidArgument);
   EXPECT_EQ(ShuffleGrid::create({4, -1, 4}).error().code, core::ErrorCode::kInvalidArgument);
-  // 2048 × 2048 × 1024 pads to 2^32 IDs: one more than a uint32 holds with 0 reserved.
-  auto too_big = ShuffleGrid::create({2048, 2048, 1024});
+  // 2048 × 2048 × 512 pads to 2^31 IDs; bit 31 is the size-constraint mark, so 2^30 is the most.
+  auto too_big = ShuffleGrid::create({2048, 2048, 512});
   ASSERT_FALSE(too_big.ok());
   EXPECT_EQ(too_big.error().code, core::ErrorCode::kResourceExhausted);
-  EXPECT_TRUE(ShuffleGrid::create({2048, 2048, 512}).ok());
+  EXPECT_TRUE(ShuffleGrid::create({2048, 2048, 256}).ok());
+  EXPECT_TRUE(ShuffleGrid::create({1500, 1000, 200}).ok());
 }
 
 TEST(Noise, SeededUniformAndReproducible) {
