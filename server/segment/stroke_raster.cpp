@@ -70,16 +70,34 @@ core::Result<StrokeRaster> rasterize_stroke(const StrokeRequest& request) {
     for (std::size_t i = 0; i + 1 < stamps.size(); ++i) paint_segment(stamps[i], stamps[i + 1], w, h, raster.cells_);
   }
 
-  raster.summed_.assign(static_cast<std::size_t>(w + 1) * (h + 1), 0);
+  // Occupancy per tile (a tile is covered when any of its pixels is); a summed-area table over
+  // tiles answers rectangle queries in O(1) with bounded memory even for an 8192² view.
+  const double pixels = static_cast<double>(w) * h;
+  const int t = std::max(1, static_cast<int>(std::ceil(std::sqrt(pixels / (1 << 20)))));
+  raster.tile_px_ = t;
+  raster.tiles_x_ = (w + t - 1) / t;
+  raster.tiles_y_ = (h + t - 1) / t;
+  const int tx = raster.tiles_x_;
+  const int ty = raster.tiles_y_;
+  std::vector<std::uint8_t> tiles(static_cast<std::size_t>(tx) * ty, 0);
+  std::size_t covered = 0;
   for (int y = 0; y < h; ++y) {
-    std::uint32_t row = 0;
     for (int x = 0; x < w; ++x) {
-      row += raster.cells_[static_cast<std::size_t>(y) * w + x] != 0 ? 1u : 0u;
-      raster.summed_[static_cast<std::size_t>(y + 1) * (w + 1) + x + 1] =
-          raster.summed_[static_cast<std::size_t>(y) * (w + 1) + x + 1] + row;
+      if (raster.cells_[static_cast<std::size_t>(y) * w + x] == 0) continue;
+      ++covered;
+      tiles[static_cast<std::size_t>(y / t) * tx + x / t] = 1;
     }
   }
-  raster.covered_pixels_ = raster.summed_.back();
+  raster.covered_pixels_ = covered;
+  raster.summed_.assign(static_cast<std::size_t>(tx + 1) * (ty + 1), 0);
+  for (int y = 0; y < ty; ++y) {
+    std::uint32_t row = 0;
+    for (int x = 0; x < tx; ++x) {
+      row += tiles[static_cast<std::size_t>(y) * tx + x];
+      raster.summed_[static_cast<std::size_t>(y + 1) * (tx + 1) + x + 1] =
+          raster.summed_[static_cast<std::size_t>(y) * (tx + 1) + x + 1] + row;
+    }
+  }
   return raster;
 }
 
@@ -88,9 +106,13 @@ bool StrokeRaster::any_covered(int x0, int y0, int x1, int y1) const {
   y0 = std::max(y0, 0);
   x1 = std::min(x1, width_ - 1);
   y1 = std::min(y1, height_ - 1);
-  if (x0 > x1 || y0 > y1) return false;
-  const auto at = [&](int x, int y) { return summed_[static_cast<std::size_t>(y) * (width_ + 1) + x]; };
-  return at(x1 + 1, y1 + 1) - at(x0, y1 + 1) - at(x1 + 1, y0) + at(x0, y0) > 0;
+  if (x0 > x1 || y0 > y1 || covered_pixels_ == 0) return false;
+  const int t0x = x0 / tile_px_;
+  const int t0y = y0 / tile_px_;
+  const int t1x = x1 / tile_px_;
+  const int t1y = y1 / tile_px_;
+  const auto at = [&](int x, int y) { return summed_[static_cast<std::size_t>(y) * (tiles_x_ + 1) + x]; };
+  return at(t1x + 1, t1y + 1) - at(t0x, t1y + 1) - at(t1x + 1, t0y) + at(t0x, t0y) > 0;
 }
 
 }  // namespace fluocast::segment

@@ -19,8 +19,12 @@ class StrokeRaster {
   // Row 0 at the top.
   Coverage at(int x, int y) const { return static_cast<Coverage>(cells_[static_cast<std::size_t>(y) * width_ + x]); }
   const std::vector<std::uint8_t>& cells() const { return cells_; }
-  // True when any pixel of [x0,x1]×[y0,y1] (inclusive, clamped to the view) is covered.
+  // Conservative: true when any pixel of [x0,x1]×[y0,y1] (inclusive, clamped to the view) may be
+  // covered; answered on square tiles (1 px up to ~1 M pixels, coarser beyond so the table stays
+  // ≤ ~4 MB), so it can say true for a rectangle that only touches a covered tile, never false
+  // for one holding a covered pixel.
   bool any_covered(int x0, int y0, int x1, int y1) const;
+  int tile_px() const { return tile_px_; }
   // Bounding box of covered pixels; empty() when nothing is covered.
   bool empty() const { return covered_pixels_ == 0; }
   std::size_t covered_pixels() const { return covered_pixels_; }
@@ -32,7 +36,10 @@ class StrokeRaster {
   int width_ = 0;
   int height_ = 0;
   std::vector<std::uint8_t> cells_;
-  std::vector<std::uint32_t> summed_;  // (w+1)×(h+1) summed-area table of covered pixels
+  int tile_px_ = 1;
+  int tiles_x_ = 0;
+  int tiles_y_ = 0;
+  std::vector<std::uint32_t> summed_;  // summed-area table of covered tiles, (tiles_x+1)×(tiles_y+1)
   std::size_t covered_pixels_ = 0;
   double max_outer_radius_px_ = 0.0;
 };

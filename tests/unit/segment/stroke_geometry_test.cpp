@@ -197,3 +197,29 @@ TEST(BrickCulling, ClipPlanesDropWholeBricks) {
 
 }  // namespace
 }  // namespace fluocast::segment
+
+namespace fluocast::segment {
+namespace {
+
+TEST(StrokeRaster, HugeViewsUseCoarseTilesAndStayConservative) {
+  StrokeRequest r;
+  r.viewport = {8192, 8192};
+  r.camera = core::standard_camera(core::StandardView::kTop, {64, 64, 32}, 1.0, core::Projection::kOrthographic);
+  r.brush.inner_radius_px = 2;
+  r.brush.outer_radius_px = 3;
+  r.points = {{{0.5, 0.5}, 0.5}};
+  auto raster = rasterize_stroke(r);
+  ASSERT_TRUE(raster.ok());
+  EXPECT_EQ(raster->tile_px(), 8);
+  EXPECT_TRUE(raster->any_covered(4096, 4096, 4096, 4096));
+  EXPECT_TRUE(raster->any_covered(4090, 4090, 4091, 4091));  // same tile as covered pixels: may say yes
+  EXPECT_FALSE(raster->any_covered(0, 0, 4000, 4000));
+  auto small = request_for(core::Projection::kOrthographic, {64, 64, 32}, {640, 480});
+  small.points = {{{0.5, 0.5}, 0.5}};
+  auto fine = rasterize_stroke(small);
+  ASSERT_TRUE(fine.ok());
+  EXPECT_EQ(fine->tile_px(), 1);
+}
+
+}  // namespace
+}  // namespace fluocast::segment
