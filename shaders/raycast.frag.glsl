@@ -5,7 +5,8 @@
 // back with early termination), GRADIENTS (central differences, only when boundary extraction or
 // shading needs them), SKIP_EMPTY (empty-space skipping over an occupancy grid: whole bricks in
 // which every cast channel's TF is zero are stepped over, keeping the sample positions, so the
-// image is unchanged), COUNT_SKIPS (tests: count skipped samples).
+// image is unchanged), COUNT_SKIPS (tests: count skipped samples), MODE_RAW_MIP (the raw maximum
+// stored value of the channel bound to unit 0, for figures).
 // tests/reference/render/ mirrors this file in double precision (without skipping).
 #include "ray_setup.glsl"
 #include "transfer_function.glsl"
@@ -74,6 +75,17 @@ void main() {
 #endif
 #ifdef SKIP_EMPTY
   ivec3 known_occupied = ivec3(-1);
+#endif
+#ifdef MODE_RAW_MIP
+  // Raw maximum projection of one channel: stored values, no transfer function.
+  float raw_max = 0.0;
+  for (int i = 0; i < u_max_steps; ++i) {
+    float s = (float(i) + 0.5) * u_step;
+    if (s >= span) break;
+    raw_max = max(raw_max, texture(u_volumes[0], to_texture(origin + dir * (t_near + s))).r);
+  }
+  o_color = vec4(raw_max, raw_max, raw_max, 1.0);
+  return;
 #endif
   for (int i = 0; i < u_max_steps; ++i) {
     float s = (float(i) + 0.5) * u_step;

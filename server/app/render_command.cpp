@@ -9,6 +9,7 @@
 #include <optional>
 #include <ostream>
 #include <string>
+#include <vector>
 
 #include "app/commands.hpp"
 #include "core/demo_dataset.hpp"
@@ -37,6 +38,10 @@ constexpr const char* kRenderUsage =
     "                         default size = dims, pixel (i,j) = voxel (i,j)\n"
     "  --width W --height H   image size in pixels (default 1024 x 1024)\n"
     "  --sample-distance V    ray step in voxels of the finest axis (default 0.5)\n"
+    "  --raw                  16-bit PNG of the raw maximum voxel values of --channel K (default 0)\n"
+    "                         along the view axis: no transfer function, no tone mapping; samples\n"
+    "                         one per voxel along the axis, so with --view top --fit exact pixel\n"
+    "                         (i,j) is the max-projection of voxel column (i,j)\n"
     "  --quality Q            JPEG quality 1..100 (default 95, 4:4:4)\n"
     "  --out FILE             .png (RGBA8) or .jpg/.jpeg\n";
 
@@ -110,7 +115,8 @@ struct RenderArgs {
   bool fit_exact = false;
   std::optional<int> width;
   std::optional<int> height;
-  float sample_distance = 0.5f;
+  std::optional<float> sample_distance;
+  bool raw = false;
   int quality = 95;
   std::string out;
 };
@@ -133,6 +139,8 @@ std::optional<RenderArgs> parse(Args args, std::ostream& err) {
     };
     if (a == "--demo") {
       r.demo = true;
+    } else if (a == "--raw") {
+      r.raw = true;
     } else if (a == "--help" || a == "-h") {
       err << kRenderUsage;
       return std::nullopt;
@@ -194,6 +202,10 @@ std::optional<RenderArgs> parse(Args args, std::ostream& err) {
     err << "fluocast render: --out must name a .png, .jpg or .jpeg file\n";
     return std::nullopt;
   }
+  if (r.raw && !ends_with(r.out, ".png")) {
+    err << "fluocast render: --raw writes a 16-bit PNG; --out must end in .png\n";
+    return std::nullopt;
+  }
   if (r.fit_exact && (r.view != core::StandardView::kTop || r.projection != core::Projection::kOrthographic)) {
     err << "fluocast render: --fit exact needs --view top and an orthographic projection\n";
     return std::nullopt;
@@ -240,7 +252,18 @@ int run_render(Args args, std::ostream& out, std::ostream& err) {
   const double aspect = static_cast<double>(width) / height;
   core::Scene scene = render::make_default_scene(info, aspect, a.view, a.projection);
   scene.view.mode = a.mode;
-  scene.view.sample_distance_voxels = a.sample_distance;
+  const glm::dvec3 spacing = info.voxel_size_um;
+  const double finest = std::min({spacing.x, spacing.y, spacing.z});
+  if (a.sample_distance) {
+    scene.view.sample_distance_voxels = *a.sample_distance;
+  } else if (a.raw) {
+    // One sample per voxel along the view axis, starting half a voxel inside the face: every
+    // sample of an axis-aligned view sits on voxel centres.
+    const bool along_z = a.view == core::StandardView::kTop || a.view == core::StandardView::kBottom;
+    const bool along_y = a.view == core::StandardView::kFront || a.view == core::StandardView::kBack;
+    const double axis_spacing = along_z ? spacing.z : along_y ? spacing.y : spacing.x;
+    scene.view.sample_distance_voxels = static_cast<float>(std::clamp(axis_spacing / finest, 0.05, 10.0));
+  }
   if (a.fit_exact) {
     // Exactly the x-y extent: ortho height = box height (the aspect gives the width).
     scene.view.camera.ortho_height_um = render::dataset_extent_um(info).y;
@@ -256,13 +279,26 @@ int run_render(Args args, std::ostream& out, std::ostream& err) {
     err << "fluocast render: " << thread.error().message << "\n";
     return 1;
   }
-  auto image = render::render_blocking(*thread.value(), timepoint.value(), scene, width, height);
+  const int raw_channel = a.raw ? a.channel.value_or(0) : -1;
+  auto image = render::render_blocking(*thread.value(), timepoint.value(), scene, width, height, 0, raw_channel);
   if (!image) {
     err << "fluocast render: " << image.error().message << "\n";
     return 1;
   }
   const render::RenderedImage& img = *image.value();
-  if (ends_with(a.out, ".png")) {
+  if (a.raw) {
+    // Back to storage units: u8 0..255, u16 0..65535, f32 rounded and clamped to 0..65535.
+    const core::DataType type = timepoint.value()->channels[static_cast<std::size_t>(raw_channel)]->type();
+    const double to_storage = type == core::DataType::kU8 ? 255.0 : type == core::DataType::kU16 ? 65535.0 : 1.0;
+    std::vector<std::uint16_t> values(img.raw.size());
+    for (std::size_t i = 0; i < values.size(); ++i) {
+      values[i] = static_cast<std::uint16_t>(std::clamp(std::lround(img.raw[i] * to_storage), 0L, 65535L));
+    }
+    if (auto s = render::write_png_gray16(a.out, img.width, img.height, values, img.bottom_up); !s) {
+      err << "fluocast render: " << s.error().message << "\n";
+      return 1;
+    }
+  } else if (ends_with(a.out, ".png")) {
     if (auto s = render::write_png_rgba8(a.out, img.width, img.height, img.rgba, img.bottom_up); !s) {
       err << "fluocast render: " << s.error().message << "\n";
       return 1;

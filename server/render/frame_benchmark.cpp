@@ -52,7 +52,7 @@ std::string number(double v) {
 core::Result<std::shared_ptr<const RenderedImage>> render_blocking(RenderThread& thread,
                                                                    std::shared_ptr<const core::Timepoint> timepoint,
                                                                    const core::Scene& scene, int width, int height,
-                                                                   std::uint64_t key) {
+                                                                   std::uint64_t key, int raw_max_channel) {
   using ImageResult = core::Result<std::shared_ptr<const RenderedImage>>;
   auto promise = std::make_shared<std::promise<ImageResult>>();
   auto future = promise->get_future();
@@ -61,6 +61,7 @@ core::Result<std::shared_ptr<const RenderedImage>> render_blocking(RenderThread&
   job.scene = scene;
   job.width = width;
   job.height = height;
+  job.raw_max_channel = raw_max_channel;
   job.on_done = [promise](ImageResult r) { promise->set_value(std::move(r)); };
   thread.submit(key, std::move(job));
   return future.get();

@@ -48,7 +48,7 @@ struct BenchmarkResult {
 core::Result<std::shared_ptr<const RenderedImage>> render_blocking(RenderThread& thread,
                                                                    std::shared_ptr<const core::Timepoint> timepoint,
                                                                    const core::Scene& scene, int width, int height,
-                                                                   std::uint64_t key = 0);
+                                                                   std::uint64_t key = 0, int raw_max_channel = -1);
 
 core::Result<BenchmarkResult> run_frame_benchmark(RenderThread& thread, const std::shared_ptr<const core::Timepoint>& timepoint,
                                                   const core::Scene& scene, const BenchmarkOptions& options);

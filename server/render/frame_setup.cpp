@@ -52,7 +52,7 @@ GpuChannelTf pack_channel(const core::ChannelParams& p, double intensity_scale) 
 }
 
 core::Result<FrameSetup> make_frame_setup(const core::Timepoint* timepoint, const core::Scene& scene, int width,
-                                          int height) {
+                                          int height, int raw_channel) {
   if (width <= 0 || height <= 0 || width > kMaxImageSize || height > kMaxImageSize) {
     return invalid("image size " + std::to_string(width) + "x" + std::to_string(height) + " is outside 1.." +
                    std::to_string(kMaxImageSize));
@@ -82,7 +82,12 @@ core::Result<FrameSetup> make_frame_setup(const core::Timepoint* timepoint, cons
     return invalid("voxel spacing must be positive and finite");
   }
 
+  if (raw_channel >= static_cast<int>(channels.size())) {
+    return invalid("raw projection of channel " + std::to_string(raw_channel) + ", but the timepoint has " +
+                   std::to_string(channels.size()) + " channels");
+  }
   FrameSetup f;
+  f.raw_channel = raw_channel < 0 ? -1 : raw_channel;
   f.width = width;
   f.height = height;
   f.mip = scene.view.mode == core::RenderMode::kMip;

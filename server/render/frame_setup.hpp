@@ -59,6 +59,7 @@ struct FrameSetup {
   std::vector<glm::vec2> layer_tone;    // per cast channel: 1/gamma, f(L) (composite/layered)
   glm::vec2 view_tone{1.0f, 1.0f};      // view-level 2D tone: 1/gamma, f(L)
   bool gradients = false;               // some cast channel needs gradients
+  int raw_channel = -1;                 // >= 0: raw maximum projection of this timepoint channel
   std::vector<int> cast_channels;       // timepoint channel indices, in block order
   std::vector<GpuChannelTf> channel_block;
   int skipped_channels = 0;             // hidden or fully transparent
@@ -82,6 +83,6 @@ bool boundary_active(const core::ChannelParams& params);
 
 // Checks the job (sizes, channels, parameters) and derives the frame set-up, or a clear error.
 core::Result<FrameSetup> make_frame_setup(const core::Timepoint* timepoint, const core::Scene& scene, int width,
-                                          int height);
+                                          int height, int raw_channel = -1);
 
 }  // namespace fluocast::render

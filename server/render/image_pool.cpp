@@ -23,6 +23,7 @@ std::shared_ptr<RenderedImage> ImagePool::acquire(int width, int height) {
   image->bottom_up = true;
   image->render_ms = 0.0;
   image->scene_revision = 0;
+  image->raw.clear();
   image->rgba.resize(static_cast<std::size_t>(width) * static_cast<std::size_t>(height) * 4u);
   std::weak_ptr<ImagePool> pool = weak_from_this();
   return std::shared_ptr<RenderedImage>(image.release(), [pool](RenderedImage* released) {

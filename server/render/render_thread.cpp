@@ -63,6 +63,7 @@ struct InFlight {
   FrameSetup frame;
   int slot = -1;
   Clock::time_point start;
+  std::vector<float> raw;  // raw projection jobs only
 };
 
 // The last frame of one key, to answer an identical job without GPU work.
@@ -235,6 +236,7 @@ class GlRenderThread final : public RenderThread {
     image->bottom_up = last.image->bottom_up;
     image->scene_revision = job.scene.revision;
     image->render_ms = ms_since(start);
+    image->raw = last.image->raw;
     {
       std::lock_guard lock(stats_mutex_);
       ++stats_.frames;
@@ -250,7 +252,7 @@ class GlRenderThread final : public RenderThread {
     if (!job.on_done) return;  // nobody waits for it
     const auto start = Clock::now();
     try {
-      auto frame = make_frame_setup(job.timepoint.get(), job.scene, job.width, job.height);
+      auto frame = make_frame_setup(job.timepoint.get(), job.scene, job.width, job.height, job.raw_max_channel);
       if (!frame) return fail(job, frame.error());
       if (in_flight_.empty() && reuse_last_frame(key, job, frame.value(), start)) return;
       auto textures = gl.textures->textures(job.timepoint);
@@ -270,6 +272,8 @@ class GlRenderThread final : public RenderThread {
         std::lock_guard lock(stats_mutex_);
         stats_.nonfinite_values += bad;
       }
+      std::vector<float> raw;
+      if (frame->raw_channel >= 0) gl.renderer->read_last_float_red(raw);  // batch path: synchronous
       const int slot = gl.readback->free_slot();
       if (auto s = gl.readback->start(slot, gl.renderer->output_framebuffer(), job.width, job.height); !s) {
         note_gl_error();
@@ -282,7 +286,7 @@ class GlRenderThread final : public RenderThread {
         stats_.texture_evictions = gl.textures->evictions();
         stats_.texture_bytes = gl.textures->bytes();
       }
-      in_flight_.push_back(InFlight{key, std::move(job), std::move(frame.value()), slot, start});
+      in_flight_.push_back(InFlight{key, std::move(job), std::move(frame.value()), slot, start, std::move(raw)});
     } catch (const std::exception& e) {
       fail(job, core::make_error(core::ErrorCode::kResourceExhausted, std::string("rendering failed: ") + e.what()));
     }
@@ -295,6 +299,7 @@ class GlRenderThread final : public RenderThread {
     image.value()->bottom_up = true;
     image.value()->scene_revision = done.job.scene.revision;
     image.value()->render_ms = ms_since(done.start);
+    image.value()->raw = std::move(done.raw);
     std::shared_ptr<const RenderedImage> finished(std::move(image.value()));
     if (!queue_.closed()) {
       // Bounded even if a caller never forgets its keys.

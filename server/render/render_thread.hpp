@@ -47,6 +47,10 @@ struct RenderedImage {
   std::vector<std::uint8_t> rgba;
   double render_ms = 0.0;  // GPU work from job start to readback complete
   std::uint64_t scene_revision = 0;
+  // Jobs with raw_max_channel >= 0 only: per pixel (same row order) the maximum stored value of
+  // that channel along the ray, normalized like Volume::normalized (u8/255, u16/65535, f32 raw),
+  // with no transfer function or tone mapping. Empty otherwise.
+  std::vector<float> raw;
 };
 
 struct RenderJob {
@@ -54,6 +58,9 @@ struct RenderJob {
   core::Scene scene;                                 // snapshot of the scene to draw
   int width = 0;
   int height = 0;
+  // >= 0: also produce RenderedImage::raw, the raw maximum projection of this channel (batch
+  // figures, `fluocast render --raw`); the RGBA image is then that projection in grey.
+  int raw_max_channel = -1;
   std::function<void(core::Result<std::shared_ptr<const RenderedImage>>)> on_done;
 };
 

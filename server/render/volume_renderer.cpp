@@ -49,10 +49,14 @@ core::Result<std::unique_ptr<VolumeRenderer>> VolumeRenderer::create(gpu::Shader
   return r;
 }
 
-core::Result<const gpu::ShaderProgram*> VolumeRenderer::raycast_program(bool mip, bool gradients) {
+core::Result<const gpu::ShaderProgram*> VolumeRenderer::raycast_program(bool mip, bool gradients, bool raw) {
   gpu::ProgramDesc desc;
   desc.stages = {{GL_VERTEX_SHADER, "fullscreen.vert.glsl"}, {GL_FRAGMENT_SHADER, "raycast.frag.glsl"}};
   desc.defines.push_back(max_channels_define());
+  if (raw) {
+    desc.defines.push_back("MODE_RAW_MIP");
+    return shaders_.program(desc);
+  }
   if (mip) desc.defines.push_back("MODE_MIP");
   if (gradients) desc.defines.push_back("GRADIENTS");
   if (options_.skip_empty_space) {
@@ -108,7 +112,8 @@ core::Result<VolumeRenderer::Targets*> VolumeRenderer::targets_for(int width, in
 core::Status VolumeRenderer::draw(const FrameSetup& f, const std::vector<ChannelTexture>& textures) {
   auto targets = targets_for(f.width, f.height);
   if (!targets) return targets.error();
-  auto raycast = raycast_program(f.mip, f.gradients);
+  const bool raw = f.raw_channel >= 0;
+  auto raycast = raycast_program(f.mip, f.gradients, raw);
   if (!raycast) return raycast.error();
   auto finish = finish_program();
   if (!finish) return finish.error();
@@ -122,17 +127,18 @@ core::Status VolumeRenderer::draw(const FrameSetup& f, const std::vector<Channel
   // Volume pass.
   glBindFramebuffer(GL_DRAW_FRAMEBUFFER, (*targets)->volume_fb.id());
   glUseProgram(rp.id());
-  const int cast = static_cast<int>(f.cast_channels.size());
+  const int cast = raw ? 1 : static_cast<int>(f.cast_channels.size());
   if (cast > 0) {
     glNamedBufferSubData(channel_ubo_.id(), 0, static_cast<GLsizeiptr>(sizeof(GpuChannelTf) * cast), f.channel_block.data());
   }
   glBindBufferBase(GL_UNIFORM_BUFFER, 0, channel_ubo_.id());
   for (int i = 0; i < cast; ++i) {
-    const ChannelTexture& channel = textures[static_cast<std::size_t>(f.cast_channels[static_cast<std::size_t>(i)])];
+    const ChannelTexture& channel =
+        textures[static_cast<std::size_t>(raw ? f.raw_channel : f.cast_channels[static_cast<std::size_t>(i)])];
     glBindTextureUnit(static_cast<GLuint>(i), channel.volume.id());
     glBindSampler(static_cast<GLuint>(i), volume_sampler_.id());
   }
-  if (options_.skip_empty_space) {
+  if (options_.skip_empty_space && !raw) {
     glProgramUniform1i(rp.id(), rp.uniform("u_occupancy"), kMaxChannels);
     const glm::vec3 dims(f.dims);
     glProgramUniform3fv(rp.id(), rp.uniform("u_dims"), 1, glm::value_ptr(dims));
@@ -169,7 +175,9 @@ core::Status VolumeRenderer::draw(const FrameSetup& f, const std::vector<Channel
   glProgramUniform3fv(rp.id(), rp.uniform("u_background"), 1, glm::value_ptr(f.background));
   glProgramUniform1f(rp.id(), rp.uniform("u_depth_cue"), f.depth_cue);
   glProgramUniform2fv(rp.id(), rp.uniform("u_depth_range"), 1, glm::value_ptr(f.depth_range));
-  if (f.channel_mix == core::ChannelMix::kDepth || cast == 0) {
+  if (raw) {
+    glDrawArrays(GL_TRIANGLES, 0, 3);
+  } else if (f.channel_mix == core::ChannelMix::kDepth || cast == 0) {
     // One pass over every channel; no per-channel image, so no per-channel tone.
     glProgramUniform1i(rp.id(), rp.uniform("u_channel_first"), 0);
     glProgramUniform1i(rp.id(), rp.uniform("u_channel_count"), cast);
@@ -249,6 +257,15 @@ void VolumeRenderer::upload_occupancy(const FrameSetup& f, const std::vector<Cha
   glTextureSubImage3D(occupancy_.id(), 0, 0, 0, 0, dims.x, dims.y, dims.z, GL_RED_INTEGER, GL_UNSIGNED_BYTE,
                       occupancy_scratch_.data());
   glBindTextureUnit(static_cast<GLuint>(kMaxChannels), occupancy_.id());
+}
+
+void VolumeRenderer::read_last_float_red(std::vector<float>& out) {
+  out.clear();
+  if (last_targets_ == nullptr) return;
+  const Targets& t = *last_targets_;
+  out.resize(static_cast<std::size_t>(t.width) * static_cast<std::size_t>(t.height));
+  glPixelStorei(GL_PACK_ALIGNMENT, 4);
+  glGetTextureImage(t.color_f32.id(), 0, GL_RED, GL_FLOAT, static_cast<GLsizei>(out.size() * sizeof(float)), out.data());
 }
 
 std::uint64_t VolumeRenderer::last_skipped_samples() {

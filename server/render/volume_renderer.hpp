@@ -28,6 +28,8 @@ class VolumeRenderer {
   // Renders `frame` with the channel textures (indexed by timepoint channel); on success the
   // RGBA8 image is in output_framebuffer(), bottom row first.
   core::Status draw(const FrameSetup& frame, const std::vector<ChannelTexture>& textures);
+  // The red channel of the last draw's float image (raw projections), rows bottom-up.
+  void read_last_float_red(std::vector<float>& out);
   // Samples skipped in the last draw (0 unless count_skipped_samples).
   std::uint64_t last_skipped_samples();
   GLuint output_framebuffer() const { return output_framebuffer_; }
@@ -47,7 +49,7 @@ class VolumeRenderer {
   };
   VolumeRenderer(gpu::ShaderLibrary& shaders, Options options) : shaders_(shaders), options_(options) {}
   core::Result<Targets*> targets_for(int width, int height);
-  core::Result<const gpu::ShaderProgram*> raycast_program(bool mip, bool gradients);
+  core::Result<const gpu::ShaderProgram*> raycast_program(bool mip, bool gradients, bool raw = false);
   core::Result<const gpu::ShaderProgram*> finish_program();
 
   gpu::ShaderLibrary& shaders_;

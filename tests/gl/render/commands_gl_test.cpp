@@ -3,6 +3,7 @@
 #include <png.h>
 
 #include <cstdio>
+#include <algorithm>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -13,6 +14,7 @@
 #include <gtest/gtest.h>
 
 #include "app/commands.hpp"
+#include "core/demo_dataset.hpp"
 
 namespace fluocast::app {
 namespace {
@@ -88,6 +90,38 @@ TEST_F(Commands, FitExactTopViewMapsPixelsToVoxels) {
   Png png = read_png(out);
   EXPECT_EQ(png.width, 36);
   EXPECT_EQ(png.height, 20);
+}
+
+// --raw with an exact top view is a numpy-style max projection along z of the stored values.
+TEST_F(Commands, RawTopViewEqualsTheMaximumProjection) {
+  const std::string out = path("raw.png");
+  auto r = run(run_render, {"--demo-dims", "24x16x6", "--raw", "--channel", "1", "--view", "top", "--fit", "exact",
+                            "--out", out});
+  ASSERT_EQ(r.rc, 0) << r.err;
+  png_image image;
+  std::memset(&image, 0, sizeof image);
+  image.version = PNG_IMAGE_VERSION;
+  ASSERT_NE(png_image_begin_read_from_file(&image, out.c_str()), 0);
+  image.format = PNG_FORMAT_LINEAR_Y;
+  std::vector<std::uint16_t> values(PNG_IMAGE_SIZE(image) / 2);
+  ASSERT_NE(png_image_finish_read(&image, nullptr, values.data(), 0, nullptr), 0);
+  ASSERT_EQ(image.width, 24u);
+  ASSERT_EQ(image.height, 16u);
+  core::DemoOptions options;
+  options.dims = {24, 16, 6};
+  auto dataset = core::make_demo_dataset(options);
+  const core::Volume& v = *dataset->timepoint(0).value()->channels[1];
+  int mismatches = 0;
+  for (int y = 0; y < 16; ++y) {
+    for (int x = 0; x < 24; ++x) {
+      double expected = 0.0;
+      for (int z = 0; z < 6; ++z) expected = std::max(expected, v.raw(x, y, z));
+      // PNG rows run top-down; the top view's rows follow +y from the image top.
+      if (values[static_cast<std::size_t>(y) * 24 + x] != static_cast<std::uint16_t>(expected)) ++mismatches;
+    }
+  }
+  EXPECT_EQ(mismatches, 0);
+  EXPECT_EQ(run(run_render, {"--demo", "--raw", "--out", path("raw.jpg")}).rc, 2) << "raw needs a PNG";
 }
 
 TEST_F(Commands, RenderWritesAJpeg) {
