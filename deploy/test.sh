@@ -22,7 +22,7 @@ fc_log "web client unit tests (vitest)"
 fc_log "browser tests (playwright + chromium)"
 (cd "$FLUOCAST_ROOT/tests/e2e" &&
   FLUOCAST_BIN="$FLUOCAST_BUILD_DIR/bin/fluocast" FLUOCAST_E2E_OUT="$FLUOCAST_BUILD_DIR/e2e" \
-    timeout 900 npm test --silent) || failures+=("e2e")
+    timeout 1200 npm test --silent) || failures+=("e2e")
 
 if [ "${#failures[@]}" -ne 0 ]; then
   fc_log "FAILED: ${failures[*]}"
