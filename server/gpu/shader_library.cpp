@@ -28,7 +28,7 @@ std::string ProgramDesc::key() const {
 }
 
 GLint ShaderProgram::uniform(const char* name) const {
-  auto it = locations_.find(name);
+  auto it = locations_.find(std::string_view(name));
   if (it != locations_.end()) return it->second;
   const GLint loc = glGetUniformLocation(program_.id(), name);
   locations_.emplace(name, loc);

@@ -34,8 +34,13 @@ class ShaderProgram {
   GLint uniform(const char* name) const;
 
  private:
+  // Heterogeneous lookup: finding a name does not build a std::string (no allocation per frame).
+  struct NameHash {
+    using is_transparent = void;
+    std::size_t operator()(std::string_view name) const { return std::hash<std::string_view>{}(name); }
+  };
   Program program_;
-  mutable std::unordered_map<std::string, GLint> locations_;
+  mutable std::unordered_map<std::string, GLint, NameHash, std::equal_to<>> locations_;
 };
 
 class ShaderLibrary {

@@ -31,6 +31,31 @@ struct GpuChannelTf {
 };
 static_assert(sizeof(GpuChannelTf) == 80);
 
+// A vector with fixed capacity and no heap storage: frame set-ups are built for every job, so they
+// must not allocate (STYLE.md: no per-frame allocations on hot paths).
+template <typename T, std::size_t N>
+class FixedVector {
+ public:
+  void push_back(const T& value) { items_[size_++] = value; }  // callers check capacity first
+  std::size_t size() const { return size_; }
+  bool empty() const { return size_ == 0; }
+  const T& operator[](std::size_t i) const { return items_[i]; }
+  const T* data() const { return items_.data(); }
+  const T* begin() const { return items_.data(); }
+  const T* end() const { return items_.data() + size_; }
+  bool operator==(const FixedVector& other) const {
+    if (size_ != other.size_) return false;
+    for (std::size_t i = 0; i < size_; ++i) {
+      if (!(items_[i] == other.items_[i])) return false;
+    }
+    return true;
+  }
+
+ private:
+  std::array<T, N> items_{};
+  std::size_t size_ = 0;
+};
+
 struct FrameSetup {
   int width = 0;
   int height = 0;
@@ -56,12 +81,12 @@ struct FrameSetup {
   float depth_cue = 0.0f;
   glm::vec2 depth_range{0.0f, 1.0f};
   core::ChannelMix channel_mix = core::ChannelMix::kDepth;
-  std::vector<glm::vec2> layer_tone;    // per cast channel: 1/gamma, f(L) (composite/layered)
+  FixedVector<glm::vec2, kMaxChannels> layer_tone;  // per cast channel: 1/gamma, f(L) (composite/layered)
   glm::vec2 view_tone{1.0f, 1.0f};      // view-level 2D tone: 1/gamma, f(L)
   bool gradients = false;               // some cast channel needs gradients
   int raw_channel = -1;                 // >= 0: raw maximum projection of this timepoint channel
-  std::vector<int> cast_channels;       // timepoint channel indices, in block order
-  std::vector<GpuChannelTf> channel_block;
+  FixedVector<int, kMaxChannels> cast_channels;  // timepoint channel indices, in block order
+  FixedVector<GpuChannelTf, kMaxChannels> channel_block;
   int skipped_channels = 0;             // hidden or fully transparent
   // Everything the image depends on besides the volume data, so equal set-ups of the same
   // timepoint give equal images (the render thread reuses the previous frame then).

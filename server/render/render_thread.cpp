@@ -2,7 +2,6 @@
 
 #include <chrono>
 #include <cstdio>
-#include <deque>
 #include <map>
 #include <exception>
 #include <future>
@@ -163,6 +162,7 @@ class GlRenderThread final : public RenderThread {
     info_ = GpuInfo{ci.platform, ci.vendor, ci.renderer, ci.version};
     options_.log("render: OpenGL " + ci.version + " | " + ci.vendor + " | " + ci.renderer + " (EGL " + ci.platform +
                  ", " + ci.egl_vendor + ")");
+    in_flight_.reserve(Readback::kSlots);
     started.set_value(core::Status{});
     loop(gl);
     // Shutdown: in-flight frames are dropped; GlState's destructor frees GL objects, then EGL.
@@ -192,7 +192,7 @@ class GlRenderThread final : public RenderThread {
       for (int i = 0; must_wait && !ready && i < kFenceWaitSlices; ++i) ready = gl.readback->ready(oldest.slot, kFenceWaitNs);
       if (!ready && !must_wait) continue;
       InFlight done = std::move(in_flight_.front());
-      in_flight_.pop_front();
+      in_flight_.erase(in_flight_.begin());
       if (!ready) {
         gl.readback->cancel(done.slot);
         fail(done.job, core::make_error(core::ErrorCode::kGpu, "the GPU did not finish a frame in time"));
@@ -324,7 +324,7 @@ class GlRenderThread final : public RenderThread {
   JobQueue<RenderJob> queue_;
   std::shared_ptr<ImagePool> pool_;
   GpuInfo info_;
-  std::deque<InFlight> in_flight_;  // render thread only; at most Readback::kSlots
+  std::vector<InFlight> in_flight_;  // render thread only; at most Readback::kSlots, reserved up front
   std::map<std::uint64_t, LastFrame> last_frames_;  // render thread only; one per key
   std::mutex forgotten_mutex_;
   std::vector<std::uint64_t> forgotten_;  // keys forgotten by other threads, bounded

@@ -50,6 +50,14 @@ core::Result<std::unique_ptr<VolumeRenderer>> VolumeRenderer::create(gpu::Shader
 }
 
 core::Result<const gpu::ShaderProgram*> VolumeRenderer::raycast_program(bool mip, bool gradients, bool raw) {
+  const std::size_t variant = (mip ? 1u : 0u) | (gradients ? 2u : 0u) | (raw ? 4u : 0u);
+  if (raycast_programs_[variant] != nullptr) return raycast_programs_[variant];
+  auto program = compile_raycast(mip, gradients, raw);
+  if (program) raycast_programs_[variant] = program.value();
+  return program;
+}
+
+core::Result<const gpu::ShaderProgram*> VolumeRenderer::compile_raycast(bool mip, bool gradients, bool raw) {
   gpu::ProgramDesc desc;
   desc.stages = {{GL_VERTEX_SHADER, "fullscreen.vert.glsl"}, {GL_FRAGMENT_SHADER, "raycast.frag.glsl"}};
   desc.defines.push_back(max_channels_define());
@@ -68,9 +76,12 @@ core::Result<const gpu::ShaderProgram*> VolumeRenderer::raycast_program(bool mip
 }
 
 core::Result<const gpu::ShaderProgram*> VolumeRenderer::finish_program() {
+  if (finish_program_ != nullptr) return finish_program_;
   gpu::ProgramDesc desc;
   desc.stages = {{GL_VERTEX_SHADER, "fullscreen.vert.glsl"}, {GL_FRAGMENT_SHADER, "finish.frag.glsl"}};
-  return shaders_.program(desc);
+  auto program = shaders_.program(desc);
+  if (program) finish_program_ = program.value();
+  return program;
 }
 
 core::Result<VolumeRenderer::Targets*> VolumeRenderer::targets_for(int width, int height) {

@@ -3,6 +3,7 @@
 // an RGBA8 target that readback copies from. Owns the programs' uniform buffer, the empty vertex
 // array of the fullscreen triangle and a few render targets by size (so sessions of different
 // sizes served round-robin do not reallocate every frame). GL thread only.
+#include <array>
 #include <cstdint>
 #include <list>
 #include <memory>
@@ -50,10 +51,15 @@ class VolumeRenderer {
   VolumeRenderer(gpu::ShaderLibrary& shaders, Options options) : shaders_(shaders), options_(options) {}
   core::Result<Targets*> targets_for(int width, int height);
   core::Result<const gpu::ShaderProgram*> raycast_program(bool mip, bool gradients, bool raw = false);
+  core::Result<const gpu::ShaderProgram*> compile_raycast(bool mip, bool gradients, bool raw);
   core::Result<const gpu::ShaderProgram*> finish_program();
 
   gpu::ShaderLibrary& shaders_;
   Options options_;
+  // Compiled variants by (mip, gradients, raw) bits and the finish program, looked up once:
+  // assembling a ProgramDesc per frame would allocate on the hot path.
+  std::array<const gpu::ShaderProgram*, 8> raycast_programs_{};
+  const gpu::ShaderProgram* finish_program_ = nullptr;
   gpu::Buffer skip_counter_;
   gpu::Texture occupancy_;
   glm::ivec3 occupancy_dims_{0};

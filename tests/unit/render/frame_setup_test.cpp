@@ -71,7 +71,8 @@ TEST_F(FrameSetupTest, SkipsHiddenAndTransparentChannels) {
   scene_.channels[2].alpha = 0.0f;
   auto f = make_frame_setup(timepoint_.get(), scene_, 10, 10);
   ASSERT_TRUE(f.ok());
-  EXPECT_EQ(f->cast_channels, std::vector<int>{1});
+  ASSERT_EQ(f->cast_channels.size(), 1u);
+  EXPECT_EQ(f->cast_channels[0], 1);
   EXPECT_EQ(f->skipped_channels, 2);
 }
 
