@@ -42,7 +42,7 @@ std::string json_string(std::string_view s) {
 std::string number(double v) {
   if (!std::isfinite(v)) return "null";
   std::ostringstream s;
-  s << std::setprecision(10) << v;
+  s << std::setprecision(12) << v;
   return s.str();
 }
 
