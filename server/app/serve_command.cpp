@@ -14,6 +14,7 @@
 
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/signal_set.hpp>
+#include <boost/asio/steady_timer.hpp>
 
 #include "app/commands.hpp"
 #include "app/serve_options.hpp"
@@ -23,6 +24,7 @@
 #include "render/render_thread.hpp"
 #include "session/log.hpp"
 #include "session/session_registry.hpp"
+#include "session/session_store.hpp"
 #include "stream/encoder_pool.hpp"
 
 namespace fluocast::app {
@@ -116,13 +118,25 @@ int run_serve(Args args, std::ostream& out, std::ostream& err) {
     return 1;
   }
 
+  std::unique_ptr<session::SessionStore> store;
+  if (options.state_dir) {
+    auto opened = session::SessionStore::open(*options.state_dir);
+    if (!opened) {
+      err << "fluocast serve: --state-dir: " << opened.error().message << "\n";
+      return 1;
+    }
+    store = std::move(*opened);
+  }
+
   boost::asio::io_context io(options.io_threads);
   session::SessionServices services;
   services.renderer = renderer->get();
   services.encoders = encoders->get();
   services.server_version = FLUOCAST_VERSION;
+  services.store = store.get();
   auto registry = std::make_unique<session::SessionRegistry>(io.get_executor(), services, *dataset,
                                                              registry_options(options));
+  registry->restore();
 
   net::ServerOptions server_options;
   server_options.bind_address = options.bind;
@@ -147,12 +161,14 @@ int run_serve(Args args, std::ostream& out, std::ostream& err) {
   out << "fluocast listening on " << (*server)->url() << std::endl;
 
   boost::asio::signal_set signals(io, SIGINT, SIGTERM);
+  boost::asio::steady_timer drain(io);
   signals.async_wait([&](const boost::system::error_code& signal_ec, int signal_number) {
     if (signal_ec) return;
     log(LogLevel::kInfo, "app", "shutting down", {{"signal", std::to_string(signal_number)}});
     (*server)->stop();
-    registry->close_all();
-    io.stop();
+    registry->close_all();  // each session saves its scene and closes its clients on its strand
+    drain.expires_after(std::chrono::milliseconds(200));
+    drain.async_wait([&](const boost::system::error_code&) { io.stop(); });
   });
 
   std::vector<std::thread> threads;
@@ -164,6 +180,7 @@ int run_serve(Args args, std::ostream& out, std::ostream& err) {
   renderer->reset();
   encoders->reset();
   registry.reset();
+  store.reset();  // writes what is still queued
   log(LogLevel::kInfo, "app", "stopped");
   return 0;
 }

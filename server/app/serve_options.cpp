@@ -109,6 +109,12 @@ const std::vector<OptionSpec>& option_table() {
          o.web_root_explicit = true;
          return {};
        }},
+      {"--state-dir", "DIR", "none", "save sessions here (atomically) and restore them at start",
+       [](ServeOptions& o, std::string_view v) -> core::Status {
+         if (v.empty()) return bad("--state-dir", "a directory path");
+         o.state_dir = std::filesystem::path(v);
+         return {};
+       }},
       {"--threads", "N", "2", "network threads (1..64)",
        [](ServeOptions& o, std::string_view v) -> core::Status {
          auto n = parse_int<int>(v, 1, 64);

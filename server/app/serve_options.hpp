@@ -22,6 +22,7 @@ struct ServeOptions {
   glm::ivec3 demo_size{256, 256, 64};
   std::optional<std::filesystem::path> data_root;
   std::string dataset;  // path relative to data_root
+  std::optional<std::filesystem::path> state_dir;  // persistence; created when missing
   std::filesystem::path web_root;  // default: the source tree's web-client/dist
   bool web_root_explicit = false;  // a missing explicit --web-root is an error; the default only warns
   int io_threads = 2;

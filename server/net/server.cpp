@@ -73,6 +73,8 @@ struct Server::Impl : std::enable_shared_from_this<Server::Impl> {
   http::message_generator text_response(const http::request<http::string_body>& request, http::status status,
                                         std::string_view content_type, std::string body) const;
   bool origin_allowed(const http::request<http::string_body>& request) const;
+  std::string metrics() const;
+  http::message_generator api(const http::request<http::string_body>& request, std::string_view path) const;
 
   asio::io_context& io;
   const ServerOptions options;
@@ -215,6 +217,53 @@ http::message_generator Server::Impl::text_response(const http::request<http::st
   return response;
 }
 
+std::string Server::Impl::metrics() const {
+  const auto totals = registry.totals();
+  std::string out;
+  auto metric = [&](const char* name, const char* type, const char* help, std::uint64_t value) {
+    out += std::string("# HELP ") + name + " " + help + "\n# TYPE " + name + " " + type + "\n" + name + " " +
+           std::to_string(value) + "\n";
+  };
+  metric("fluocast_sessions", "gauge", "Live sessions.", registry.session_count());
+  metric("fluocast_clients", "gauge", "Connected clients in sessions.", totals.clients);
+  metric("fluocast_renders_submitted_total", "counter", "Render jobs submitted by live sessions.",
+         totals.renders_submitted);
+  metric("fluocast_frames_encoded_total", "counter", "Frames encoded by live sessions.", totals.frames_encoded);
+  metric("fluocast_frames_sent_total", "counter", "Frames handed to client connections.", totals.frames_sent);
+  metric("fluocast_frames_duplicate_total", "counter", "Encoded frames not sent because the bytes were unchanged.",
+         totals.duplicate_frames);
+  metric("fluocast_frames_dropped_total", "counter",
+         "Frames replaced by a newer one for a client whose ack window was full.", totals.frames_superseded);
+  return out;
+}
+
+// GET /api/sessions/ID/links with `Authorization: Bearer OWNER_TOKEN`: the viewer and controller
+// share links. Unknown sessions and wrong tokens get the same 404, so ids cannot be probed.
+http::message_generator Server::Impl::api(const http::request<http::string_body>& request,
+                                          std::string_view path) const {
+  constexpr std::string_view kPrefix = "/api/sessions/";
+  constexpr std::string_view kSuffix = "/links";
+  auto not_found = [&] {
+    return text_response(request, http::status::not_found, "application/json", "{\"error\":\"not_found\"}\n");
+  };
+  if (!path.starts_with(kPrefix) || !path.ends_with(kSuffix) || path.size() <= kPrefix.size() + kSuffix.size()) {
+    return not_found();
+  }
+  const std::string_view id = path.substr(kPrefix.size(), path.size() - kPrefix.size() - kSuffix.size());
+  const std::string_view authorization = request[http::field::authorization];
+  constexpr std::string_view kBearer = "Bearer ";
+  if (!authorization.starts_with(kBearer)) {
+    return text_response(request, http::status::unauthorized, "application/json", "{\"error\":\"unauthorized\"}\n");
+  }
+  auto ticket = registry.find(id, authorization.substr(kBearer.size()));
+  if (!ticket || ticket->role != session::Role::kOwner) return not_found();
+  const std::string base = "http://" + std::string(request[http::field::host]) + "/?session=" + std::string(id) + "&token=";
+  const auto& tokens = ticket->session->tokens();
+  return text_response(request, http::status::ok, "application/json",
+                       "{\"viewer\":\"" + json_escape(base + tokens.viewer) + "\",\"controller\":\"" +
+                           json_escape(base + tokens.controller) + "\"}\n");
+}
+
 http::message_generator Server::Impl::handle(const http::request<http::string_body>& request) const {
   const std::string_view path = path_of(request.target());
   if (request.method() != http::verb::get && request.method() != http::verb::head) {
@@ -228,6 +277,8 @@ http::message_generator Server::Impl::handle(const http::request<http::string_bo
                        ",\"clients\":" + std::to_string(registry.client_count()) + "}\n";
     return text_response(request, http::status::ok, "application/json", std::move(body));
   }
+  if (path == "/metrics") return text_response(request, http::status::ok, "text/plain; version=0.0.4", metrics());
+  if (path.starts_with("/api/")) return api(request, path);
   if (path == "/ws") {
     return text_response(request, http::status::upgrade_required, "text/plain", "WebSocket upgrade required\n");
   }

@@ -6,6 +6,7 @@ add_library(fluocast_session
   scene_codec.cpp
   session.cpp
   session_registry.cpp
+  session_store.cpp
   tokens.cpp
   wire_format.cpp)
 add_library(fluocast::session ALIAS fluocast_session)

@@ -104,13 +104,15 @@ std::uint64_t Session::InputMarks::reflected_by(std::uint64_t version, std::uint
 
 std::shared_ptr<Session> Session::create(std::string id, SessionTokens tokens, std::uint64_t render_key,
                                          SessionDataset dataset, Executor executor, SessionServices services,
-                                         SessionOptions options) {
+                                         SessionOptions options, std::optional<core::Scene> scene) {
   return std::shared_ptr<Session>(new Session(std::move(id), std::move(tokens), render_key, std::move(dataset),
-                                              std::move(executor), std::move(services), std::move(options)));
+                                              std::move(executor), std::move(services), std::move(options),
+                                              std::move(scene)));
 }
 
 Session::Session(std::string id, SessionTokens tokens, std::uint64_t render_key, SessionDataset dataset,
-                 Executor executor, SessionServices services, SessionOptions options)
+                 Executor executor, SessionServices services, SessionOptions options,
+                 std::optional<core::Scene> scene)
     : id_(std::move(id)),
       tokens_(std::move(tokens)),
       render_key_(render_key),
@@ -123,8 +125,9 @@ Session::Session(std::string id, SessionTokens tokens, std::uint64_t render_key,
       height_(options_.default_height),
       still_timer_(strand_),
       encode_retry_timer_(strand_),
-      render_retry_timer_(strand_) {
-  scene_ = initial_scene(dataset_, width_, height_);
+      render_retry_timer_(strand_),
+      save_timer_(strand_) {
+  scene_ = scene ? std::move(*scene) : initial_scene(dataset_, width_, height_);
   tier_ = stream::QualityTier::kStill;
 }
 
@@ -249,7 +252,9 @@ void Session::do_leave(ClientId id) {
 
 void Session::do_close() {
   if (closed_) return;
+  save_now();
   closed_ = true;
+  save_timer_.cancel();
   still_timer_.cancel();
   encode_retry_timer_.cancel();
   render_retry_timer_.cancel();
@@ -386,7 +391,33 @@ void Session::note_change(ClientState* client, std::uint64_t seq, bool is_input)
     arm_still_timer();
   }
   broadcast_scene_state(client != nullptr ? client->id : 0);
+  schedule_save();
   request_render();
+}
+
+void Session::schedule_save() {
+  if (services_.store == nullptr || save_scheduled_) return;
+  save_scheduled_ = true;
+  save_timer_.expires_after(options_.save_delay);
+  save_timer_.async_wait([weak = weak_from_this()](const boost::system::error_code& ec) {
+    if (ec) return;
+    if (auto self = weak.lock()) self->save_now();
+  });
+}
+
+void Session::save_now() {
+  save_scheduled_ = false;
+  if (services_.store == nullptr || closed_) return;
+  v1::SavedSession saved;
+  saved.set_session_id(id_);
+  saved.set_owner_token(tokens_.owner);
+  saved.set_controller_token(tokens_.controller);
+  saved.set_viewer_token(tokens_.viewer);
+  scene_to_proto(scene_, dataset_.name, saved.mutable_scene());
+  saved.set_saved_unix_ms(static_cast<std::uint64_t>(
+      std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch())
+          .count()));
+  services_.store->save(std::move(saved));  // written by the store's thread, latest wins
 }
 
 void Session::broadcast_scene_state(ClientId except) {

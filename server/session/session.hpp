@@ -30,6 +30,7 @@
 #include "fluocast/v1/fluocast.pb.h"
 #include "render/render_thread.hpp"
 #include "session/outbound_message.hpp"
+#include "session/session_store.hpp"
 #include "session/wire_format.hpp"
 #include "stream/encoder_pool.hpp"
 #include "stream/frame_deduplicator.hpp"
@@ -58,6 +59,9 @@ struct SessionOptions {
   int default_height = 512;
   std::size_t max_clients = 64;
   stream::QualitySettings quality;
+  // With a store: the scene is saved this long after the first unsaved change (a long drag
+  // does not postpone it), and at close. A crash loses at most this interval.
+  std::chrono::milliseconds save_delay{250};
 };
 
 // What every session borrows from the process; both must outlive the sessions.
@@ -65,6 +69,7 @@ struct SessionServices {
   render::RenderThread* renderer = nullptr;
   stream::EncoderPool* encoders = nullptr;
   std::string server_version;
+  SessionStore* store = nullptr;  // optional persistence (--state-dir)
 };
 
 struct SessionDataset {
@@ -98,7 +103,7 @@ class Session : public std::enable_shared_from_this<Session> {
 
   static std::shared_ptr<Session> create(std::string id, SessionTokens tokens, std::uint64_t render_key,
                                          SessionDataset dataset, Executor executor, SessionServices services,
-                                         SessionOptions options);
+                                         SessionOptions options, std::optional<core::Scene> scene = std::nullopt);
   ~Session();
   Session(const Session&) = delete;
   Session& operator=(const Session&) = delete;
@@ -161,7 +166,9 @@ class Session : public std::enable_shared_from_this<Session> {
   };
 
   Session(std::string id, SessionTokens tokens, std::uint64_t render_key, SessionDataset dataset, Executor executor,
-          SessionServices services, SessionOptions options);
+          SessionServices services, SessionOptions options, std::optional<core::Scene> scene);
+  void schedule_save();
+  void save_now();
 
   // --- on the strand ---
   void do_join(JoinRequest request);
@@ -222,6 +229,8 @@ class Session : public std::enable_shared_from_this<Session> {
   boost::asio::steady_timer still_timer_;
   boost::asio::steady_timer encode_retry_timer_;
   boost::asio::steady_timer render_retry_timer_;
+  boost::asio::steady_timer save_timer_;
+  bool save_scheduled_ = false;
   bool closed_ = false;
 
   // Readable from any thread.

@@ -1,6 +1,7 @@
 #include "session/session_registry.hpp"
 
 #include "session/log.hpp"
+#include "session/scene_codec.hpp"
 #include "session/tokens.hpp"
 
 namespace fluocast::session {
@@ -45,6 +46,50 @@ std::shared_ptr<Session> SessionRegistry::find_by_id(std::string_view id) const 
   std::lock_guard lock(mutex_);
   auto it = sessions_.find(std::string(id));
   return it == sessions_.end() ? nullptr : it->second;
+}
+
+std::size_t SessionRegistry::restore() {
+  if (services_.store == nullptr) return 0;
+  std::vector<std::string> unreadable;
+  auto saved_sessions = services_.store->load_all(&unreadable);
+  for (const auto& name : unreadable) log(LogLevel::kWarning, "session", "unreadable state file skipped", {{"file", name}});
+  std::size_t restored = 0;
+  for (auto& saved : saved_sessions) {
+    if (saved.scene().dataset() != dataset_.name) {
+      log(LogLevel::kWarning, "session", "saved session is for another dataset, skipped", {{"session", saved.session_id()}});
+      continue;
+    }
+    auto scene = scene_from_proto(saved.scene(), dataset_.dataset->info().channel_count);
+    if (!scene) {
+      log(LogLevel::kWarning, "session", "saved session has an invalid scene, skipped",
+          {{"session", saved.session_id()}, {"detail", scene.error().message}});
+      continue;
+    }
+    std::lock_guard lock(mutex_);
+    if (sessions_.size() >= options_.max_sessions || sessions_.count(saved.session_id()) != 0) continue;
+    auto session = Session::create(saved.session_id(),
+                                   SessionTokens{saved.owner_token(), saved.controller_token(), saved.viewer_token()},
+                                   next_render_key_++, dataset_, executor_, services_, options_.session, std::move(*scene));
+    sessions_.emplace(saved.session_id(), std::move(session));
+    ++restored;
+  }
+  if (restored > 0) log(LogLevel::kInfo, "session", "sessions restored", {{"count", std::to_string(restored)}});
+  return restored;
+}
+
+SessionStats SessionRegistry::totals() const {
+  std::lock_guard lock(mutex_);
+  SessionStats total;
+  for (const auto& [id, session] : sessions_) {
+    const auto s = session->stats();
+    total.renders_submitted += s.renders_submitted;
+    total.frames_encoded += s.frames_encoded;
+    total.frames_sent += s.frames_sent;
+    total.duplicate_frames += s.duplicate_frames;
+    total.frames_superseded += s.frames_superseded;
+    total.clients += s.clients;
+  }
+  return total;
 }
 
 std::size_t SessionRegistry::session_count() const {

@@ -39,7 +39,12 @@ class SessionRegistry {
   core::Result<JoinTicket> find(std::string_view id, std::string_view token) const;
   std::shared_ptr<Session> find_by_id(std::string_view id) const;
 
+  // Recreates the sessions saved in the services' store (same ids, tokens and scene). Saved
+  // sessions of another dataset or with invalid scenes are skipped and logged. Returns how many.
+  std::size_t restore();
+
   std::size_t session_count() const;
+  SessionStats totals() const;  // summed over live sessions
   std::size_t client_count() const;
   // Closes every session (shutdown).
   void close_all();

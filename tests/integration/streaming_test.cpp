@@ -70,7 +70,9 @@ class Streaming : public ::testing::Test {
     server_ = std::move(*server).release();
   }
   static void TearDownTestSuite() {
-    if (server_ != nullptr) EXPECT_EQ(server_->stop(), 0);  // clean shutdown on SIGTERM
+    if (server_ != nullptr) {
+      EXPECT_EQ(server_->stop(), 0);  // clean shutdown on SIGTERM
+    }
     delete server_;
     server_ = nullptr;
   }

@@ -88,6 +88,14 @@ int ServerProcess::stop() {
   return -1;
 }
 
+void ServerProcess::kill_hard() {
+  if (stopped_) return;
+  ::kill(pid_, SIGKILL);
+  ::waitpid(pid_, nullptr, 0);
+  stopped_ = true;
+  status_ = -1;
+}
+
 ServerProcess::~ServerProcess() { stop(); }
 
 }  // namespace fluocast::test

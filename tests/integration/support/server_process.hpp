@@ -27,6 +27,8 @@ class ServerProcess {
   bool running();
   // SIGTERM and wait; returns the exit status (or -1).
   int stop();
+  // SIGKILL and wait: a crash, nothing gets to clean up.
+  void kill_hard();
 
  private:
   ServerProcess(pid_t pid, std::string url, std::uint16_t port) : pid_(pid), url_(std::move(url)), port_(port) {}

@@ -1,0 +1,12 @@
+# Input-to-frame latency over loopback against the real binary (label `bench`): JSON into the
+# build tree. The ctest run uses a small demo and few inputs so it stays short on llvmpipe; run
+# the binary by hand with --demo-size 256x256x64 --size 512x512 for the full configuration.
+add_executable(net_latency_bench latency_bench.cpp)
+target_link_libraries(net_latency_bench PRIVATE fluocast_test_net_support fluocast::warnings)
+target_compile_definitions(net_latency_bench PRIVATE FLUOCAST_BINARY="$<TARGET_FILE:fluocast>")
+set_target_properties(net_latency_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+add_dependencies(net_latency_bench fluocast)
+add_test(NAME net_latency_bench COMMAND net_latency_bench --demo-size 64x64x16 --size 128x128 --inputs 24 --clients 1,4
+         --out ${CMAKE_BINARY_DIR}/bench/net_latency_bench.json)
+set_tests_properties(net_latency_bench PROPERTIES LABELS bench TIMEOUT 300)
+file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/bench)
