@@ -106,24 +106,68 @@ core::Result<StrokeProgress> StrokeJob::run(int max_iterations) {
 core::Result<StrokeResult> StrokeJob::finish(const core::Volume* channel) {
   if (engine_ == nullptr) return core::make_error(core::ErrorCode::kCancelled, "stroke job is no longer active");
   if (!progress_.done) return core::make_error(core::ErrorCode::kInvalidArgument, "stroke job has iterations left");
-  const core::Volume before = mask_->host();
+  if (channel != nullptr && channel->dims() != mask_->frame().dims) {
+    return core::make_error(core::ErrorCode::kInvalidArgument, "mask and channel dimensions differ");
+  }
+  // Only the listed bricks' box can change (a replacing stroke also clears the rest), so the host
+  // mirror, the changed-voxel count and the statistics are updated from that box alone: the cost
+  // follows the stroke, not the volume.
+  const core::Volume& host = mask_->host_;
+  const glm::ivec3 dims = mask_->frame().dims;
+  const bool replace = type_ == BrushType::kSelect;
+  const MaskSums total_before = mask_->sums_ && (channel == nullptr || mask_->sums_have_intensity_)
+                                    ? *mask_->sums_
+                                    : sum_mask_region(host, channel, glm::ivec3(0), dims);
+  const MaskSums region_before = sum_mask_region(host, channel, region_lo_, region_size_);
+  std::vector<std::uint8_t> previous;  // the box before the stroke
+  previous.reserve(static_cast<std::size_t>(region_size_.x) * region_size_.y * region_size_.z);
+  const auto values = host.as<const std::uint8_t>();
+  for (int z = 0; z < region_size_.z; ++z)
+    for (int y = 0; y < region_size_.y; ++y) {
+      const std::size_t row = host.index(region_lo_.x, region_lo_.y + y, region_lo_.z + z);
+      previous.insert(previous.end(), values.begin() + static_cast<std::ptrdiff_t>(row),
+                      values.begin() + static_cast<std::ptrdiff_t>(row + static_cast<std::size_t>(region_size_.x)));
+    }
+
   if (auto s = engine_->combine_into(*mask_, type_); !s) {
     cancel();
     return s.error();
   }
-  // Only the listed bricks can differ from before (a replacing stroke also cleared the rest).
-  mask_->read_back_region(region_lo_, region_size_, type_ == BrushType::kSelect);
+  mask_->read_back_region(region_lo_, region_size_, replace);
+
+  const MaskSums region_after = sum_mask_region(host, channel, region_lo_, region_size_);
+  std::size_t changed = replace ? total_before.nonzero - region_before.nonzero : 0;  // cleared outside the box
+  std::size_t k = 0;
+  for (int z = 0; z < region_size_.z; ++z)
+    for (int y = 0; y < region_size_.y; ++y) {
+      const std::size_t row = host.index(region_lo_.x, region_lo_.y + y, region_lo_.z + z);
+      for (int x = 0; x < region_size_.x; ++x, ++k) changed += previous[k] != values[row + static_cast<std::size_t>(x)];
+    }
+
+  MaskSums total_after;
+  if (replace) {
+    total_after = region_after;
+  } else if (type_ == BrushType::kErase) {
+    total_after = sum_mask_region(host, channel, glm::ivec3(0), dims);  // the bounding box may shrink
+  } else {  // append / diffuse only raise values, so the old bounding box stays valid
+    total_after.selected = total_before.selected - region_before.selected + region_after.selected;
+    total_after.nonzero = total_before.nonzero - region_before.nonzero + region_after.nonzero;
+    total_after.value_sum = total_before.value_sum - region_before.value_sum + region_after.value_sum;
+    total_after.intensity_sum = total_before.intensity_sum - region_before.intensity_sum + region_after.intensity_sum;
+    total_after.lo = glm::min(total_before.lo, region_after.lo);
+    total_after.hi = glm::max(total_before.hi, region_after.hi);
+  }
+  if (channel == nullptr) total_after.intensity_sum = 0.0;  // no mean intensity without a channel
+  mask_->sums_ = total_after;
+  mask_->sums_have_intensity_ = channel != nullptr;
+
   StrokeResult result;
   result.iterations = progress_.iterations_done;
   result.converged = progress_.converged;
   result.active_bricks = brick_count_;
-  auto stats = compute_mask_stats(mask_->host(), channel);
-  auto changed = count_changed_voxels(before, mask_->host());
+  result.stats = stats_from_sums(total_after, mask_->frame().spacing_um);
+  result.changed_voxels = changed;
   release();
-  if (!stats) return stats.error();
-  if (!changed) return changed.error();
-  result.stats = *stats;
-  result.changed_voxels = *changed;
   return result;
 }
 

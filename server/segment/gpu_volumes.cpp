@@ -74,6 +74,7 @@ core::Status MaskVolume::upload(const core::Volume& mask) {
                       GL_UNSIGNED_BYTE, mask.bytes().data());
   host_ = mask;
   host_.set_spacing_um(frame_.spacing_um);
+  sums_.reset();
   if (GLenum e = gpu::take_gl_error(); e != GL_NO_ERROR) {
     return core::make_error(core::ErrorCode::kGpu, "mask upload failed (GL error " + std::to_string(e) + ")");
   }
@@ -84,6 +85,8 @@ core::Status MaskVolume::clear() {
   const std::uint8_t zero = 0;
   glClearTexImage(texture_.id(), 0, GL_RED, GL_UNSIGNED_BYTE, &zero);
   std::fill(host_.bytes().begin(), host_.bytes().end(), std::byte{0});
+  sums_ = MaskSums{};
+  sums_have_intensity_ = true;
   if (GLenum e = gpu::take_gl_error(); e != GL_NO_ERROR) {
     return core::make_error(core::ErrorCode::kGpu, "mask clear failed (GL error " + std::to_string(e) + ")");
   }
@@ -91,6 +94,7 @@ core::Status MaskVolume::clear() {
 }
 
 void MaskVolume::read_back() {
+  sums_.reset();
   glMemoryBarrier(GL_TEXTURE_UPDATE_BARRIER_BIT);
   glPixelStorei(GL_PACK_ALIGNMENT, 1);
   glGetTextureImage(texture_.id(), 0, GL_RED, GL_UNSIGNED_BYTE, static_cast<GLsizei>(host_.byte_size()),
@@ -102,6 +106,7 @@ void MaskVolume::read_back() {
 namespace fluocast::segment {
 
 void MaskVolume::read_back_region(glm::ivec3 lo, glm::ivec3 size, bool zero_outside) {
+  sums_.reset();
   const glm::ivec3 d = frame_.dims;
   lo = glm::clamp(lo, glm::ivec3(0), d);
   size = glm::clamp(size, glm::ivec3(0), d - lo);

@@ -3,6 +3,7 @@
 // selection mask (R8, 0..255 = u in [0,1], FluoRender's mask format). Created, used and destroyed
 // on the GL thread only; other modules see plain data (core::Volume copies).
 #include <cstdint>
+#include <optional>
 #include <vector>
 
 #include "core/result.hpp"
@@ -12,6 +13,8 @@
 #include "segment/view_projection.hpp"
 
 namespace fluocast::segment {
+
+class StrokeJob;
 
 // The channel volume as a 3D texture (R8 / R16 unorm / R32F), sampled with texelFetch.
 class ChannelTexture {
@@ -57,6 +60,11 @@ class MaskVolume {
  private:
   gpu::Texture texture_;
   VolumeFrame frame_;
+  // Sums of host(), kept up to date by strokes (see StrokeJob::finish); empty when unknown.
+  std::optional<MaskSums> sums_;
+  bool sums_have_intensity_ = false;
+  friend class StrokeJob;
+
   core::Volume host_;
   std::vector<std::uint8_t> staging_;  // reused by read_back_region
 };

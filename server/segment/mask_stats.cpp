@@ -15,42 +15,51 @@ core::Status check_mask(const core::Volume& mask) {
 }
 }  // namespace
 
+MaskSums sum_mask_region(const core::Volume& mask, const core::Volume* channel, glm::ivec3 lo, glm::ivec3 size) {
+  MaskSums sums;
+  const glm::ivec3 d = mask.dims();
+  lo = glm::clamp(lo, glm::ivec3(0), d);
+  const glm::ivec3 hi = glm::clamp(lo + size, glm::ivec3(0), d);
+  const auto values = mask.as<const std::uint8_t>();
+  const double scale = channel != nullptr ? channel->intensity_scale() : 1.0;
+  for (int z = lo.z; z < hi.z; ++z) {
+    for (int y = lo.y; y < hi.y; ++y) {
+      std::size_t i = mask.index(lo.x, y, z);
+      for (int x = lo.x; x < hi.x; ++x, ++i) {
+        const std::uint8_t v = values[i];
+        if (v == 0) continue;
+        ++sums.nonzero;
+        sums.value_sum += v;
+        if (v < kSelectedLevel) continue;
+        ++sums.selected;
+        sums.lo = glm::min(sums.lo, glm::ivec3(x, y, z));
+        sums.hi = glm::max(sums.hi, glm::ivec3(x, y, z));
+        if (channel != nullptr) sums.intensity_sum += channel->normalized(x, y, z) * scale;
+      }
+    }
+  }
+  return sums;
+}
+
+MaskStats stats_from_sums(const MaskSums& sums, glm::dvec3 s) {
+  MaskStats stats;
+  stats.selected_voxels = sums.selected;
+  stats.mask_sum = static_cast<double>(sums.value_sum) / 255.0;
+  stats.selected_volume_um3 = static_cast<double>(sums.selected) * s.x * s.y * s.z;
+  if (sums.selected > 0) {
+    stats.bbox_lo = sums.lo;
+    stats.bbox_hi = sums.hi;
+    stats.mean_intensity = sums.intensity_sum / static_cast<double>(sums.selected);
+  }
+  return stats;
+}
+
 core::Result<MaskStats> compute_mask_stats(const core::Volume& mask, const core::Volume* channel) {
   if (auto s = check_mask(mask); !s) return s.error();
   if (channel != nullptr && channel->dims() != mask.dims()) {
     return core::make_error(core::ErrorCode::kInvalidArgument, "mask and channel dimensions differ");
   }
-  MaskStats stats;
-  const auto values = mask.as<const std::uint8_t>();
-  const glm::ivec3 d = mask.dims();
-  const double scale = channel != nullptr ? channel->intensity_scale() : 1.0;
-  double intensity_sum = 0.0;
-  glm::ivec3 lo{d};
-  glm::ivec3 hi{-1};
-  std::size_t i = 0;
-  std::uint64_t sum = 0;
-  for (int z = 0; z < d.z; ++z) {
-    for (int y = 0; y < d.y; ++y) {
-      for (int x = 0; x < d.x; ++x, ++i) {
-        const std::uint8_t v = values[i];
-        sum += v;
-        if (v < kSelectedLevel) continue;
-        ++stats.selected_voxels;
-        lo = glm::min(lo, glm::ivec3(x, y, z));
-        hi = glm::max(hi, glm::ivec3(x, y, z));
-        if (channel != nullptr) intensity_sum += channel->normalized(x, y, z) * scale;
-      }
-    }
-  }
-  stats.mask_sum = static_cast<double>(sum) / 255.0;
-  const glm::dvec3 s = mask.spacing_um();
-  stats.selected_volume_um3 = static_cast<double>(stats.selected_voxels) * s.x * s.y * s.z;
-  if (stats.selected_voxels > 0) {
-    stats.bbox_lo = lo;
-    stats.bbox_hi = hi;
-    stats.mean_intensity = intensity_sum / static_cast<double>(stats.selected_voxels);
-  }
-  return stats;
+  return stats_from_sums(sum_mask_region(mask, channel, glm::ivec3(0), mask.dims()), mask.spacing_um());
 }
 
 core::Result<std::size_t> count_changed_voxels(const core::Volume& before, const core::Volume& after) {

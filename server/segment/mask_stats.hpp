@@ -3,6 +3,7 @@
 // session's Progress/SelectionState messages.
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 
 #include <glm/vec3.hpp>
 
@@ -25,6 +26,20 @@ struct MaskStats {
   double mean_intensity = 0.0;
   bool empty() const { return selected_voxels == 0; }
 };
+
+// Additive sums over a box of a mask, from which MaskStats follow; strokes update them per region
+// instead of rescanning the whole volume.
+struct MaskSums {
+  std::size_t selected = 0;
+  std::size_t nonzero = 0;
+  std::uint64_t value_sum = 0;
+  double intensity_sum = 0.0;  // Σ normalized intensity of selected voxels (0 without a channel)
+  glm::ivec3 lo{std::numeric_limits<int>::max()};
+  glm::ivec3 hi{-1};
+};
+// The box is clamped to the volume; `channel` may be null (dims must match the mask's).
+MaskSums sum_mask_region(const core::Volume& mask, const core::Volume* channel, glm::ivec3 lo, glm::ivec3 size);
+MaskStats stats_from_sums(const MaskSums& sums, glm::dvec3 spacing_um);
 
 // `channel` may be null; when given its dims must match.
 core::Result<MaskStats> compute_mask_stats(const core::Volume& mask, const core::Volume* channel = nullptr);

@@ -554,3 +554,63 @@ TEST_F(SegmentGl, RealConfocalNucleusMatchesTheTwin) {
 
 }  // namespace
 }  // namespace fluocast::segment
+
+namespace fluocast::segment {
+namespace {
+
+void expect_same_stats(const MaskStats& a, const MaskStats& b, const std::string& what) {
+  EXPECT_EQ(a.selected_voxels, b.selected_voxels) << what;
+  EXPECT_NEAR(a.mask_sum, b.mask_sum, 1e-9) << what;
+  EXPECT_NEAR(a.selected_volume_um3, b.selected_volume_um3, 1e-9) << what;
+  EXPECT_NEAR(a.mean_intensity, b.mean_intensity, 1e-9) << what;
+  if (!b.empty()) {
+    EXPECT_EQ(a.bbox_lo, b.bbox_lo) << what;
+    EXPECT_EQ(a.bbox_hi, b.bbox_hi) << what;
+  }
+}
+
+TEST_F(SegmentGl, IncrementalStatisticsMatchAFullRecountOverAStrokeSequence) {
+  const auto tubes = make_tube_volume(kDims, {{20, 16, 4, 4, 59}, {44, 16, 4, 4, 59}}, 0.8, 0.04, 0.05, false,
+                                      {0.5, 0.5, 1.5});
+  auto channel = ChannelTexture::upload(tubes.volume);
+  ASSERT_TRUE(channel.ok());
+  auto mask = MaskVolume::create(channel->frame());
+  ASSERT_TRUE(mask.ok());
+  BrushSettings b;
+  b.seed_threshold = 0.3;
+  b.outer_radius_px = 20;
+  const auto top = [&](std::vector<glm::dvec3> at, BrushType type) {
+    return stroke_over_voxels(tubes.volume, core::StandardView::kTop, core::Projection::kOrthographic, kView, at, b, type);
+  };
+  const std::vector<std::pair<std::string, StrokeRequest>> strokes = {
+      {"select A", top({{20, 10, 16}, {20, 30, 16}}, BrushType::kSelect)},
+      {"append B", top({{44, 20, 16}, {44, 40, 16}}, BrushType::kAppend)},
+      {"diffuse A", top({{20, 30, 16}, {20, 58, 16}}, BrushType::kDiffuse)},
+      {"append B without channel", top({{44, 40, 16}, {44, 58, 16}}, BrushType::kAppend)},
+      {"erase part of A", top({{20, 12, 16}}, BrushType::kErase)},
+      {"select B again", top({{44, 30, 16}}, BrushType::kSelect)},
+  };
+  for (const auto& [name, stroke] : strokes) {
+    const bool with_channel = name.find("without") == std::string::npos;
+    const core::Volume before = mask->host();
+    auto job = engine_->begin_stroke(*mask, *channel, {}, stroke);
+    ASSERT_TRUE(job.ok()) << name;
+    while (!job->done()) ASSERT_TRUE(job->run(8).ok());
+    auto r = job->finish(with_channel ? &tubes.volume : nullptr);
+    ASSERT_TRUE(r.ok()) << name;
+    auto full = compute_mask_stats(mask->host(), with_channel ? &tubes.volume : nullptr);
+    ASSERT_TRUE(full.ok());
+    expect_same_stats(r->stats, *full, name);
+    auto changed = count_changed_voxels(before, mask->host());
+    ASSERT_TRUE(changed.ok());
+    EXPECT_EQ(r->changed_voxels, *changed) << name;
+    EXPECT_GT(r->changed_voxels, 0u) << name;
+  }
+  // Checked once at the end: read_back() drops the cached sums the strokes above build on.
+  const core::Volume mirrored = mask->host();
+  mask->read_back();
+  EXPECT_EQ(reference::count_differing(mirrored, mask->host()), 0u);
+}
+
+}  // namespace
+}  // namespace fluocast::segment
