@@ -7,6 +7,7 @@ set(FLUOCAST_SHADER_FILES
   raycast.frag.glsl
   finish.frag.glsl
   tone.glsl
+  colormap.glsl
 )
 # Modules with their own shader folders (shaders/segment/, shaders/label/) append to the list in
 # their files.cmake, with paths relative to shaders/ ("segment/diffuse.comp.glsl").

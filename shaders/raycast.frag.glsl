@@ -11,6 +11,7 @@
 #include "ray_setup.glsl"
 #include "transfer_function.glsl"
 #include "tone.glsl"
+#include "colormap.glsl"
 
 layout(location = 0) out vec4 o_color;
 
@@ -26,6 +27,7 @@ uniform vec3 u_spacing;        // µm per voxel
 uniform vec3 u_background;
 uniform float u_depth_cue;     // fog strength, 0 = off
 uniform vec2 u_depth_range;    // eye depth (µm, along the view axis) mapped to 0 and 1
+uniform int u_colormap;        // MIP only: 0 = channel colours, else a colormap of the first channel's t
 
 #ifdef SKIP_EMPTY
 // Per brick of BRICK_SIZE³ voxels: 1 when some cast channel of this pass may be non-transparent
@@ -147,10 +149,15 @@ void main() {
 #endif
   }
 #ifdef MODE_MIP
-  for (int c = u_channel_first; c < u_channel_first + u_channel_count; ++c) {
-    ChannelTf ch = u_channels[c];
-    acc.rgb += ch.color_scale.rgb * (ch.emission.x * ch.emission.y * t_max[c]);
-    acc.a = max(acc.a, ch.emission.y * t_max[c]);
+  if (u_colormap != 0 && u_channel_count > 0) {
+    float v = t_max[u_channel_first];
+    acc = vec4(colormap(u_colormap, v), v > 0.0 ? 1.0 : 0.0);
+  } else {
+    for (int c = u_channel_first; c < u_channel_first + u_channel_count; ++c) {
+      ChannelTf ch = u_channels[c];
+      acc.rgb += ch.color_scale.rgb * (ch.emission.x * ch.emission.y * t_max[c]);
+      acc.a = max(acc.a, ch.emission.y * t_max[c]);
+    }
   }
 #endif
   acc.rgb = tone_map(acc.rgb, u_layer_tone.x, u_layer_tone.y);

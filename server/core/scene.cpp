@@ -65,6 +65,13 @@ Status validate(const ViewParams& v) {
   FLUOCAST_CHECK(v.depth_cue, 0.0, 1.0);
   if (auto s = validate(v.clip); !s) return s;
   if (auto s = validate(v.tone); !s) return s;
+  if (static_cast<int>(v.colormap) > static_cast<int>(Colormap::kMonochrome)) {
+    return make_error(ErrorCode::kInvalidArgument, "unknown colormap");
+  }
+  if (static_cast<int>(v.channel_mix) > static_cast<int>(ChannelMix::kLayered) ||
+      static_cast<int>(v.mode) > static_cast<int>(RenderMode::kMip)) {
+    return make_error(ErrorCode::kInvalidArgument, "unknown render or channel mode");
+  }
   return validate(v.camera);
 }
 

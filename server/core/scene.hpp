@@ -60,6 +60,9 @@ struct ClipParams {
   glm::dquat rotation{1, 0, 0, 0};  // plane-set-to-world rotation
 };
 
+// SPEC §4 colour-mapped MIP (MIP mode only): the first visible channel's MIP value through a map.
+enum class Colormap : std::uint8_t { kNone, kRainbow, kHot, kCool, kDiverging, kMonochrome };
+
 struct ViewParams {
   RenderMode mode = RenderMode::kDvr;
   float sample_distance_voxels = 0.5f;  // step along the ray, in voxels of the finest axis
@@ -69,6 +72,7 @@ struct ViewParams {
   ClipParams clip;
   ChannelMix channel_mix = ChannelMix::kDepth;
   ToneParams tone;  // view-level 2D pass
+  Colormap colormap = Colormap::kNone;
 
 };
 

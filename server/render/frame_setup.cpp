@@ -124,6 +124,9 @@ core::Result<FrameSetup> make_frame_setup(const core::Timepoint* timepoint, cons
   f.max_steps = static_cast<int>(std::min<double>(kMaxSteps, std::ceil(diagonal / f.step_um) + 1.0));
   f.background = scene.view.background;
   f.channel_mix = scene.view.channel_mix;
+  f.colormap = f.mip ? static_cast<int>(scene.view.colormap) : 0;
+  // A colormap shows one channel's values: one pass over that channel, whatever the mix mode.
+  if (f.colormap != 0) f.channel_mix = core::ChannelMix::kDepth;
   f.view_tone = tone_uniform(scene.view.tone);
   f.depth_cue = scene.view.depth_cue;
   const double centre_depth = glm::dot(-cam.eye(), cam.forward());

@@ -85,6 +85,7 @@ struct FrameSetup {
   glm::vec2 view_tone{1.0f, 1.0f};      // view-level 2D tone: 1/gamma, f(L)
   bool gradients = false;               // some cast channel needs gradients
   int raw_channel = -1;                 // >= 0: raw maximum projection of this timepoint channel
+  int colormap = 0;                     // core::Colormap, MIP only
   FixedVector<int, kMaxChannels> cast_channels;  // timepoint channel indices, in block order
   FixedVector<GpuChannelTf, kMaxChannels> channel_block;
   int skipped_channels = 0;             // hidden or fully transparent

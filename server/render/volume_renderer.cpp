@@ -186,6 +186,7 @@ core::Status VolumeRenderer::draw(const FrameSetup& f, const std::vector<Channel
   glProgramUniform3fv(rp.id(), rp.uniform("u_background"), 1, glm::value_ptr(f.background));
   glProgramUniform1f(rp.id(), rp.uniform("u_depth_cue"), f.depth_cue);
   glProgramUniform2fv(rp.id(), rp.uniform("u_depth_range"), 1, glm::value_ptr(f.depth_range));
+  glProgramUniform1i(rp.id(), rp.uniform("u_colormap"), f.colormap);
   if (raw) {
     glDrawArrays(GL_TRIANGLES, 0, 3);
   } else if (f.channel_mix == core::ChannelMix::kDepth || cast == 0) {

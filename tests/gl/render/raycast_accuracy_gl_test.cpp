@@ -154,6 +154,15 @@ std::vector<AccuracyCase> cases() {
                  s.view.tone = {.gamma = 0.6f, .luminance = 0.5f};
                  s.view.background = {0.1f, 0.0f, 0.1f};
                }});
+  for (auto [name, map] : {std::pair{"mip_colormap_rainbow", core::Colormap::kRainbow}, {"mip_colormap_hot", core::Colormap::kHot},
+                           {"mip_colormap_cool", core::Colormap::kCool}, {"mip_colormap_diverging", core::Colormap::kDiverging},
+                           {"mip_colormap_monochrome", core::Colormap::kMonochrome}}) {
+    v.push_back({.name = name, .mode = core::RenderMode::kMip, .yaw = 0.3, .pitch = 0.4, .tweak = [map](core::Scene& s) {
+                   s.view.colormap = map;
+                   s.channels[0].visible = false;  // the colormap shows the first visible channel (1)
+                   s.view.background = {0.1f, 0.1f, 0.1f};
+                 }});
+  }
   return v;
 }
 

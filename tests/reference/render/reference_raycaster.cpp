@@ -104,6 +104,27 @@ glm::dvec3 tone_map(glm::dvec3 c, const core::ToneParams& tone) {
   return glm::dvec3(pow_safe(c.r, inv_gamma), pow_safe(c.g, inv_gamma), pow_safe(c.b, inv_gamma)) * factor;
 }
 
+}  // namespace
+
+glm::dvec3 reference_colormap(core::Colormap map, double v) {
+  v = std::clamp(v, 0.0, 1.0);
+  auto clamp01 = [](glm::dvec3 c) { return glm::clamp(c, 0.0, 1.0); };
+  switch (map) {
+    case core::Colormap::kRainbow: {
+      const double x = v * 4.0;
+      return clamp01({x - 2.0, x < 2.0 ? x : 4.0 - x, 2.0 - x});
+    }
+    case core::Colormap::kHot: return clamp01({3.0 * v, 3.0 * v - 1.0, 3.0 * v - 2.0});
+    case core::Colormap::kCool: return {v, 1.0 - v, 1.0};
+    case core::Colormap::kDiverging: return v < 0.5 ? glm::dvec3(2.0 * v, 2.0 * v, 1.0) : glm::dvec3(1.0, 2.0 - 2.0 * v, 2.0 - 2.0 * v);
+    case core::Colormap::kMonochrome:
+    case core::Colormap::kNone: break;
+  }
+  return glm::dvec3(v);
+}
+
+namespace {
+
 // The volume pass over the timepoint channels `cast` (depth mode: all of them at once).
 std::vector<glm::dvec4> cast_channels(const core::Timepoint& timepoint, const core::Scene& scene, int width, int height,
                                       const std::vector<std::size_t>& cast) {
@@ -229,7 +250,10 @@ std::vector<glm::dvec4> cast_channels(const core::Timepoint& timepoint, const co
             if (acc.a >= 0.995) break;
           }
         }
-        if (mip) {
+        if (mip && scene.view.colormap != core::Colormap::kNone && !tfs.empty()) {
+          const double v = t_max[0];
+          acc = glm::dvec4(reference_colormap(scene.view.colormap, v), v > 0.0 ? 1.0 : 0.0);
+        } else if (mip) {
           for (std::size_t c = 0; c < tfs.size(); ++c) {
             const auto& p = tfs[c].params;
             acc += glm::dvec4(tfs[c].color * (p.luminance * p.alpha * t_max[c]), 0.0);
@@ -255,7 +279,8 @@ ReferenceImage render_reference(const core::Timepoint& timepoint, const core::Sc
   for (std::size_t c = 0; c < timepoint.channels.size(); ++c) {
     if (scene.channels[c].visible && scene.channels[c].alpha > 0.0f) visible.push_back(c);
   }
-  if (scene.view.channel_mix == core::ChannelMix::kDepth || visible.empty()) {
+  const bool colormapped = scene.view.mode == core::RenderMode::kMip && scene.view.colormap != core::Colormap::kNone;
+  if (scene.view.channel_mix == core::ChannelMix::kDepth || visible.empty() || colormapped) {
     out.premultiplied = cast_channels(timepoint, scene, width, height, visible);
   } else {
     // One image per channel, tone-mapped, then added (composite) or stacked "over" in channel

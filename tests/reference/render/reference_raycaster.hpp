@@ -40,6 +40,9 @@ double tf_value(const TfChannel& c, double x, double gradient_magnitude);
 double tf_alpha(const TfChannel& c, double t, double step_ratio);
 double tf_shade(const TfChannel& c, glm::dvec3 gradient, glm::dvec3 to_eye);
 
+// SPEC §4 colormaps of shaders/colormap.glsl.
+glm::dvec3 reference_colormap(core::Colormap map, double v);
+
 // Image comparison figures on RGB (alpha ignored), 8-bit units.
 struct ImageDiff {
   double mean_abs = 0.0;
