@@ -1,5 +1,6 @@
 #include "label/gpu_label_job.hpp"
 
+#include <cstdio>
 #include <string>
 
 #include "label/components.hpp"
@@ -139,7 +140,7 @@ core::Result<GpuLabelJob> GpuLabelJob::create_components(gpu::ShaderLibrary& sha
   job.components_mode_ = true;
   job.components_limit_ = limit;
   if (auto s = job.allocate(false); !s) return s.error();
-  // The mask travels in the measure texture's place: an R32UI image read once by init_ids.
+  // The mask is uploaded once as R32UI, read by init_ids, and released when create returns.
   gpu::Texture mask_texture = make_texture_3d(GL_R32UI, mask.dims);
   glTextureSubImage3D(mask_texture.id(), 0, 0, 0, 0, mask.dims.x, mask.dims.y, mask.dims.z, GL_RED_INTEGER,
                       GL_UNSIGNED_INT, mask.ids.data());

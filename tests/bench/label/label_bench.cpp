@@ -1,4 +1,4 @@
-// label_bench [--sizes WxHxD,...] [--iterations N] [--thesis] [--no-cpu] [--out file.json]
+// label_bench [--sizes WxHxD,...] [--iterations N] [--thesis] [--no-cpu] [--only-colorization] [--out file.json]
 // Times Synthetic Brainbow (thesis Fig. 5.7 passes: σ 0.5 then σ 1.0 with size 100, each pass cut to
 // N iterations) on the demo dataset's blob channel at each size, on the GL job and the CPU engine;
 // --thesis adds the thesis' 512×512×85 × 2 × 200 iterations (2.81 s on a 2012 Radeon HD 7970).
@@ -85,6 +85,7 @@ int main(int argc, char** argv) {
   int iterations = 40;
   bool thesis = false;
   bool cpu = true;
+  bool only_colorization = false;  // skip accuracy, components and tracking (large sizes)
   std::string out_path = "label_bench.json";
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -110,10 +111,12 @@ int main(int argc, char** argv) {
       thesis = true;
     } else if (a == "--no-cpu") {
       cpu = false;
+    } else if (a == "--only-colorization") {
+      only_colorization = true;
     } else if (a == "--out" && i + 1 < argc) {
       out_path = argv[++i];
     } else {
-      std::fprintf(stderr, "usage: label_bench [--sizes WxHxD,...] [--iterations N] [--thesis] [--no-cpu] [--out f]\n");
+      std::fprintf(stderr, "usage: label_bench [--sizes WxHxD,...] [--iterations N] [--thesis] [--no-cpu] [--only-colorization] [--out f]\n");
       return 2;
     }
   }
@@ -173,6 +176,13 @@ int main(int argc, char** argv) {
     const double s = time_gpu(shaders, *v, thesis_params(200), nullptr);
     json << ", \"measured_gpu_s\": " << s;
     std::printf("thesis size on GPU: %.3f s\n", s);
+  }
+  if (only_colorization) {
+    json << "}\n}\n";
+    std::ofstream out(out_path);
+    out << json.str();
+    std::printf("%s", json.str().c_str());
+    return out ? 0 : 1;
   }
   json << "},\n";
 

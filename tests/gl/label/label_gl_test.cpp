@@ -159,6 +159,27 @@ TEST_F(LabelGl, DegenerateMasks) {
   }
 }
 
+TEST_F(LabelGl, BrainbowOnDegenerateVolumesEqualsCpu) {
+  BrainbowParams p;
+  p.seed = 8;
+  p.passes = reference::cell_scene_passes();
+  for (auto& pass : p.passes) pass.iterations = 6;
+  std::vector<core::Volume> volumes;
+  volumes.emplace_back(glm::ivec3{1, 1, 1}, core::DataType::kU8);
+  volumes.back().as<std::uint8_t>()[0] = 255;
+  volumes.emplace_back(glm::ivec3{19, 13, 1}, core::DataType::kU16);  // one slice, all foreground
+  for (auto& v : volumes.back().as<std::uint16_t>()) v = 3000;
+  volumes.emplace_back(glm::ivec3{9, 9, 9}, core::DataType::kU8);  // all background
+  for (auto& v : volumes) {
+    v.compute_range();
+    auto job = GpuLabelJob::create_brainbow(*shaders_, v, p);
+    ASSERT_TRUE(job.ok()) << job.error().message;
+    while (!job->step(100)->finished) {
+    }
+    EXPECT_EQ(job->read_labels()->ids, run_brainbow_cpu(v, p)->ids) << "dims " << v.dims().x << "x" << v.dims().y;
+  }
+}
+
 TEST_F(LabelGl, BadInputIsAnError) {
   BrainbowParams p;
   p.passes = reference::cell_scene_passes();
