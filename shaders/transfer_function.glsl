@@ -49,13 +49,13 @@ float tf_value(ChannelTf c, float x, float g) {
     x *= f;
   }
   float u = clamp((x - c.tone.x) / max(c.tone.y - c.tone.x, 1e-6), 0.0, 1.0);
-  return tf_pow(u, 1.0 / c.tone.z);
+  return c.tone.z == 1.0 ? u : tf_pow(u, 1.0 / c.tone.z);  // the default gamma needs no pow
 }
 
 // Opacity of one step: a = t^p, corrected for the step length (ratio = step / reference step).
 float tf_alpha(ChannelTf c, float t, float step_ratio) {
-  float a = clamp(tf_pow(t, c.tone.w), 0.0, 1.0);
-  return 1.0 - tf_pow(1.0 - a, step_ratio);
+  float a = clamp(c.tone.w == 1.0 ? t : tf_pow(t, c.tone.w), 0.0, 1.0);
+  return step_ratio == 1.0 ? a : 1.0 - tf_pow(1.0 - a, step_ratio);
 }
 
 // Headlight Phong-like factor on the gradient; 1 where the gradient vanishes (no normal).

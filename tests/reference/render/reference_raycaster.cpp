@@ -78,12 +78,12 @@ double tf_value(const TfChannel& c, double x, double g) {
     x *= factor;
   }
   const double u = std::clamp((x - p.offset_low) / std::max<double>(p.offset_high - p.offset_low, 1e-6), 0.0, 1.0);
-  return pow_safe(u, 1.0 / p.gamma);
+  return p.gamma == 1.0f ? u : pow_safe(u, 1.0 / p.gamma);
 }
 
 double tf_alpha(const TfChannel& c, double t, double step_ratio) {
-  const double a = std::clamp(pow_safe(t, c.params.alpha_power), 0.0, 1.0);
-  return 1.0 - pow_safe(1.0 - a, step_ratio);
+  const double a = std::clamp(c.params.alpha_power == 1.0f ? t : pow_safe(t, c.params.alpha_power), 0.0, 1.0);
+  return step_ratio == 1.0 ? a : 1.0 - pow_safe(1.0 - a, step_ratio);
 }
 
 double tf_shade(const TfChannel& c, glm::dvec3 grad, glm::dvec3 to_eye) {
