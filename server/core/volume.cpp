@@ -31,6 +31,18 @@ Volume::Volume(glm::ivec3 dims, DataType type, glm::dvec3 spacing_um)
   bytes_.resize(voxel_count() * bytes_per_voxel(type));
 }
 
+Volume::Volume(glm::ivec3 dims, DataType type, glm::dvec3 spacing_um, std::vector<std::byte> storage)
+    : dims_(dims), type_(type), spacing_um_(spacing_um), bytes_(std::move(storage)) {
+  bytes_.resize(voxel_count() * bytes_per_voxel(type));
+}
+
+std::vector<std::byte> Volume::release_bytes() {
+  dims_ = glm::ivec3(0);
+  std::vector<std::byte> out;
+  out.swap(bytes_);
+  return out;
+}
+
 std::size_t Volume::voxel_count() const {
   return static_cast<std::size_t>(std::max(dims_.x, 0)) * static_cast<std::size_t>(std::max(dims_.y, 0)) *
          static_cast<std::size_t>(std::max(dims_.z, 0));

@@ -21,6 +21,11 @@ class Volume {
   Volume() = default;
   // Allocates zeroed storage. Callers validate sizes first (see checked_voxel_count).
   Volume(glm::ivec3 dims, DataType type, glm::dvec3 spacing_um = {1.0, 1.0, 1.0});
+  // Adopts `storage` (a recycled buffer), resized to fit: existing bytes are kept, not zeroed, so
+  // the caller must write every voxel. Lets readers reuse memory of evicted timepoints.
+  Volume(glm::ivec3 dims, DataType type, glm::dvec3 spacing_um, std::vector<std::byte> storage);
+  // Hands the storage back for recycling; the volume is left without data.
+  std::vector<std::byte> release_bytes();
 
   glm::ivec3 dims() const { return dims_; }
   DataType type() const { return type_; }

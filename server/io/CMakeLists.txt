@@ -3,6 +3,7 @@ find_package(ZLIB REQUIRED)
 find_package(tinyxml2 REQUIRED)
 
 add_library(fluocast_io
+  buffer_pool.cpp
   data_roots.cpp
   dataset_store.cpp
   file_sequence.cpp

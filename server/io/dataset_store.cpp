@@ -3,6 +3,7 @@
 #include <filesystem>
 #include <system_error>
 
+#include "io/buffer_pool.hpp"
 #include "io/io_thread_pool.hpp"
 #include "io/timepoint_cache.hpp"
 
@@ -94,6 +95,7 @@ int StoredDataset::prefetch(int from, int count, bool loop) {
 DatasetStore::DatasetStore(StoreOptions options)
     : options_(std::move(options)),
       cache_(std::make_shared<TimepointCache>(options_.cache_bytes)),
+      buffers_(options_.recycle_bytes > 0 ? std::make_shared<BufferPool>(options_.recycle_bytes) : nullptr),
       pool_(std::make_shared<IoThreadPool>(options_.io_threads, options_.max_queued_reads)) {}
 
 DatasetStore::~DatasetStore() = default;
@@ -117,7 +119,9 @@ core::Result<std::shared_ptr<StoredDataset>> DatasetStore::open(const std::strin
   }
   // Read outside the lock: opening reads metadata and one timepoint.
   OpenResult result = [&]() -> OpenResult {
-    auto dataset = open_dataset(key, options_.open);
+    OpenOptions open_options = options_.open;
+    open_options.buffers = buffers_;
+    auto dataset = open_dataset(key, open_options);
     if (!dataset) return dataset.error();
     std::uint64_t id = 0;
     {
@@ -151,6 +155,7 @@ DatasetStore::Stats DatasetStore::stats() const {
   s.hits = c.hits;
   s.misses = c.misses;
   s.evictions = c.evictions;
+  s.recycled_buffers = buffers_ ? buffers_->reused() : 0;
   std::lock_guard lock(mutex_);
   for (const auto& [key, weak] : open_) s.open_datasets += weak.expired() ? 0 : 1;
   return s;

@@ -18,6 +18,7 @@
 
 namespace fluocast::io {
 
+class BufferPool;
 class IoThreadPool;
 class TimepointCache;
 
@@ -26,6 +27,8 @@ struct StoreOptions {
   int io_threads = 2;
   std::size_t max_queued_reads = 64;  // bounded: extra prefetch requests are dropped
   OpenOptions open;
+  // Idle voxel buffers kept for reuse by later reads (0 disables recycling).
+  std::size_t recycle_bytes = std::size_t{256} << 20;
 };
 
 class StoredDataset {
@@ -78,12 +81,14 @@ class DatasetStore {
   struct Stats {
     std::size_t cached_bytes = 0, cached_timepoints = 0, budget_bytes = 0, open_datasets = 0;
     std::uint64_t hits = 0, misses = 0, evictions = 0;
+    std::size_t recycled_buffers = 0;
   };
   Stats stats() const;
 
  private:
   StoreOptions options_;
   std::shared_ptr<TimepointCache> cache_;
+  std::shared_ptr<BufferPool> buffers_;
   using OpenResult = core::Result<std::shared_ptr<StoredDataset>>;
   mutable std::mutex mutex_;
   std::map<std::string, std::weak_ptr<StoredDataset>> open_;

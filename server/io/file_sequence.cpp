@@ -172,7 +172,7 @@ core::Result<ReaderOutput> read_folder(const fs::path& folder, const OpenOptions
     }
     ReaderOutput out;
     out.declared_bits = first->declared_bits;
-    out.source = std::make_unique<TiffPlaneSource>(info, std::move(layout), options.max_volume_bytes);
+    out.source = std::make_unique<TiffPlaneSource>(info, std::move(layout), options.max_volume_bytes, options.buffers);
     out.info = std::move(info);
     return out;
   }

@@ -10,6 +10,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "io/buffer_pool.hpp"
 #include "io/nrrd_header.hpp"
 #include "io/reader.hpp"
 #include "io/text_utils.hpp"
@@ -73,9 +74,9 @@ core::Status read_gzip(std::ifstream& in, std::uint64_t at, std::uint64_t skip, 
 class NrrdSource final : public core::TimepointSource {
  public:
   NrrdSource(core::DatasetInfo info, NrrdHeader header, fs::path data_path, std::uint64_t data_offset,
-             std::size_t max_bytes)
+             std::size_t max_bytes, std::shared_ptr<BufferPool> buffers)
       : info_(std::move(info)), header_(std::move(header)), data_path_(std::move(data_path)),
-        data_offset_(data_offset), max_bytes_(max_bytes) {}
+        data_offset_(data_offset), max_bytes_(max_bytes), buffers_(std::move(buffers)) {}
 
   core::Result<std::shared_ptr<const core::Timepoint>> read(int t) override {
     if (t < 0 || t >= info_.timepoint_count) {
@@ -106,7 +107,7 @@ class NrrdSource final : public core::TimepointSource {
     auto timepoint = std::make_shared<core::Timepoint>();
     timepoint->index = t;
     for (int c = 0; c < channels; ++c) {
-      auto volume = std::make_shared<core::Volume>(info_.dims, info_.type, info_.voxel_size_um);
+      auto volume = make_volume(buffers_, info_.dims, info_.type, info_.voxel_size_um);  // fully written below
       std::byte* dst = volume->bytes().data();
       if (header_.channels_interleaved && channels > 1) {
         for (std::size_t v = 0; v < voxels; ++v) {
@@ -127,6 +128,7 @@ class NrrdSource final : public core::TimepointSource {
   fs::path data_path_;
   std::uint64_t data_offset_;
   std::size_t max_bytes_;
+  std::shared_ptr<BufferPool> buffers_;
 };
 
 }  // namespace
@@ -187,7 +189,8 @@ core::Result<ReaderOutput> read_nrrd(const fs::path& path, const OpenOptions& op
   set_voxel_size(info, header.spacing_um[0], header.spacing_um[1], header.spacing_um[2]);
   finish_channels(info);
   ReaderOutput out;
-  out.source = std::make_unique<NrrdSource>(info, header, data_path, data_offset, options.max_volume_bytes);
+  out.source = std::make_unique<NrrdSource>(info, header, data_path, data_offset, options.max_volume_bytes,
+                                            options.buffers);
   out.info = std::move(info);
   return out;
 }

@@ -14,6 +14,8 @@
 
 namespace fluocast::io {
 
+class BufferPool;
+
 struct OpenOptions {
   // Largest single timepoint (all channels) a reader may allocate; larger files are refused.
   std::size_t max_volume_bytes = std::size_t{8} << 30;
@@ -24,6 +26,8 @@ struct OpenOptions {
   int max_timepoints = 100000;
   // Which Image of a multi-image file (OME-TIFF) to open.
   int series = 0;
+  // Where timepoint buffers come from; null = fresh allocations (DatasetStore sets one).
+  std::shared_ptr<BufferPool> buffers;
 };
 
 // Formats are recognized from the first bytes (TIFF, OLE2, NRRD) and, for OIF, the extension.

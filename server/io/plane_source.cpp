@@ -5,8 +5,10 @@
 
 namespace fluocast::io {
 
-TiffPlaneSource::TiffPlaneSource(core::DatasetInfo info, TiffLayout layout, std::size_t max_volume_bytes)
-    : info_(std::move(info)), layout_(std::move(layout)), max_volume_bytes_(max_volume_bytes) {}
+TiffPlaneSource::TiffPlaneSource(core::DatasetInfo info, TiffLayout layout, std::size_t max_volume_bytes,
+                                 std::shared_ptr<BufferPool> buffers)
+    : info_(std::move(info)), layout_(std::move(layout)), max_volume_bytes_(max_volume_bytes),
+      buffers_(std::move(buffers)) {}
 
 core::Result<std::shared_ptr<const core::Timepoint>> TiffPlaneSource::read(int t) {
   const int channels = info_.channel_count;
@@ -19,7 +21,8 @@ core::Result<std::shared_ptr<const core::Timepoint>> TiffPlaneSource::read(int t
 
   std::vector<std::shared_ptr<core::Volume>> volumes;
   for (int c = 0; c < channels; ++c) {
-    volumes.push_back(std::make_shared<core::Volume>(info_.dims, info_.type, info_.voxel_size_um));
+    // Every voxel is written below (pages cover whole planes), so a recycled buffer is fine.
+    volumes.push_back(make_volume(buffers_, info_.dims, info_.type, info_.voxel_size_um));
   }
   const std::size_t plane_bytes =
       static_cast<std::size_t>(info_.dims.x) * info_.dims.y * core::bytes_per_voxel(info_.type);

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "core/dataset.hpp"
+#include "io/buffer_pool.hpp"
 #include "io/tiff_file.hpp"
 
 namespace fluocast::io {
@@ -24,13 +25,15 @@ struct TiffLayout {
 
 class TiffPlaneSource final : public core::TimepointSource {
  public:
-  TiffPlaneSource(core::DatasetInfo info, TiffLayout layout, std::size_t max_volume_bytes);
+  TiffPlaneSource(core::DatasetInfo info, TiffLayout layout, std::size_t max_volume_bytes,
+                  std::shared_ptr<BufferPool> buffers = nullptr);
   core::Result<std::shared_ptr<const core::Timepoint>> read(int t) override;
 
  private:
   core::DatasetInfo info_;
   TiffLayout layout_;
   std::size_t max_volume_bytes_;
+  std::shared_ptr<BufferPool> buffers_;
 };
 
 }  // namespace fluocast::io

@@ -131,7 +131,7 @@ core::Result<ReaderOutput> finish(core::DatasetInfo info, TiffLayout layout, con
                                   std::optional<int> declared_bits = std::nullopt) {
   ReaderOutput out;
   out.declared_bits = declared_bits;
-  out.source = std::make_unique<TiffPlaneSource>(info, std::move(layout), options.max_volume_bytes);
+  out.source = std::make_unique<TiffPlaneSource>(info, std::move(layout), options.max_volume_bytes, options.buffers);
   out.info = std::move(info);
   return out;
 }

@@ -146,6 +146,31 @@ TEST(DatasetStore, BadTimepointIsAnErrorAndOthersStillWork) {
   EXPECT_TRUE(d.value()->timepoint(2).ok());
 }
 
+TEST(DatasetStore, RecycledBuffersHoldOnlyTheNewTimepoint) {
+  TempDir dir;
+  for (int t = 0; t < 6; ++t) {
+    TiffSpec s;
+    s.width = s.height = 16;
+    s.pages = 4;
+    s.value = [t](int p, int, int x, int y) { return t * 1000 + p * 100 + x * 5 + y; };
+    test::write_tiff(dir / ("cells_T" + std::to_string(t) + ".tif"), s);
+  }
+  StoreOptions options;
+  options.cache_bytes = kTimepointBytes;  // one timepoint: every read evicts the previous one
+  DatasetStore store(options);
+  auto d = store.open(dir.path().string());
+  ASSERT_TRUE(d.ok());
+  for (int t = 1; t < 6; ++t) {
+    auto tp = d.value()->timepoint(t);
+    ASSERT_TRUE(tp.ok());
+    const core::Volume& v = *tp.value()->channels[0];
+    for (int z = 0; z < 4; ++z)
+      for (int y = 0; y < 16; ++y)
+        for (int x = 0; x < 16; ++x) ASSERT_EQ(v.raw(x, y, z), t * 1000 + z * 100 + x * 5 + y) << "t=" << t;
+  }
+  EXPECT_GE(store.stats().recycled_buffers, 3u);  // evicted buffers were reused, not reallocated
+}
+
 TEST(TimepointCache, OversizedEntriesAreNotKept) {
   TimepointCache cache(100);
   auto tp = std::make_shared<core::Timepoint>();
