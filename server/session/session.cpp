@@ -21,6 +21,7 @@ namespace {
 constexpr std::uint32_t kViewId = 0;  // one view per session for now
 constexpr auto kEncodeRetryDelay = std::chrono::milliseconds(5);
 constexpr auto kRenderRetryDelay = std::chrono::milliseconds(10);
+constexpr float kMaxSampleDistance = 10.0f;  // core::validate's upper bound
 
 core::Error invalid(std::string message) {
   return core::make_error(core::ErrorCode::kInvalidArgument, std::move(message));
@@ -471,6 +472,12 @@ void Session::request_render() {
   render::RenderJob job;
   job.timepoint = dataset_.timepoint;
   job.scene = scene_;
+  if (meta.tier == stream::QualityTier::kInteractive) {
+    // Fewer samples per ray while the view moves; the still restores full sampling.
+    job.scene.view.sample_distance_voxels =
+        std::min(kMaxSampleDistance, job.scene.view.sample_distance_voxels *
+                                         static_cast<float>(options_.quality.interactive_step_factor));
+  }
   job.width = std::max(1, static_cast<int>(std::lround(width_ * meta.scale)));
   job.height = std::max(1, static_cast<int>(std::lround(height_ * meta.scale)));
   job.on_done = [weak = weak_from_this(), meta](core::Result<std::shared_ptr<const render::RenderedImage>> result) {

@@ -20,6 +20,9 @@ core::Status validate(const QualitySettings& s) {
     return bad("JPEG quality must be in [1, 100]");
   }
   if (!std::isfinite(s.min_scale) || s.min_scale < 0.05 || s.min_scale > 1.0) return bad("min scale must be in [0.05, 1]");
+  if (!std::isfinite(s.interactive_step_factor) || s.interactive_step_factor < 1.0 || s.interactive_step_factor > 8.0) {
+    return bad("interactive step factor must be in [1, 8]");
+  }
   return {};
 }
 

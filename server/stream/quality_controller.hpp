@@ -21,6 +21,8 @@ struct QualitySettings {
   EncodeParams interactive{70, Subsampling::k420};
   EncodeParams still{95, Subsampling::k444};
   double min_scale = 0.25;
+  // Interactive frames also step this much farther along each ray (fewer samples per pixel).
+  double interactive_step_factor = 2.0;
 };
 
 core::Status validate(const QualitySettings& settings);

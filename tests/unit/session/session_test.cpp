@@ -278,6 +278,8 @@ TEST(Session, StillTierFollowsTheInteractiveTierAfterTheIdleDelay) {
   c.send(ack_message(2, c.sink->frames()[0].seq()));
   c.send(camera_message(3, 0.6));
   ASSERT_TRUE(h.pump_until([&] { return h.renderer.pending_count() == 1; }));
+  const float full_step = core::ViewParams{}.sample_distance_voxels;
+  EXPECT_FLOAT_EQ(h.renderer.peek_pending()->scene.view.sample_distance_voxels, 2.0f * full_step);
   h.render_and_deliver([&] { return c.sink->frames().size() == 2; });
   ASSERT_EQ(c.sink->frames().size(), 2u);
   const auto interactive = c.sink->frames()[1];
@@ -286,6 +288,7 @@ TEST(Session, StillTierFollowsTheInteractiveTierAfterTheIdleDelay) {
   c.send(ack_message(4, interactive.seq()));
   // After the idle delay the session renders the still without any input.
   ASSERT_TRUE(h.pump_until([&] { return h.renderer.pending_count() == 1; }));
+  EXPECT_FLOAT_EQ(h.renderer.peek_pending()->scene.view.sample_distance_voxels, full_step);
   h.render_and_deliver([&] { return c.sink->frames().size() == 3; });
   ASSERT_EQ(c.sink->frames().size(), 3u);
   const auto still = c.sink->frames()[2];

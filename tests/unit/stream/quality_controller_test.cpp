@@ -63,6 +63,9 @@ TEST(QualitySettings, ValidationRejectsOutOfRangeValues) {
   s = {};
   s.still_delay = std::chrono::milliseconds(-1);
   EXPECT_FALSE(validate(s).ok());
+  s = {};
+  s.interactive_step_factor = 0.5;
+  EXPECT_FALSE(validate(s).ok());
 }
 
 }  // namespace
