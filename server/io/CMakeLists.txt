@@ -21,7 +21,8 @@ add_library(fluocast_io
   text_utils.cpp
   timepoint_cache.cpp
   tiff_file.cpp
-  tiff_reader.cpp)
+  tiff_reader.cpp
+  tiff_writer.cpp)
 add_library(fluocast::io ALIAS fluocast_io)
 target_compile_features(fluocast_io PUBLIC cxx_std_20)
 target_link_libraries(fluocast_io
