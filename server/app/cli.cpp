@@ -18,6 +18,9 @@ constexpr std::array kCommands{
     Command{"info", "print a dataset's metadata (fluocast info PATH [--json])", &run_info},
     Command{"render", "render one view of a dataset to a PNG, headless", &run_render},
     Command{"bench", "benchmark the renderer (fluocast bench render ...)", &run_bench},
+    Command{"segment", "grow a selection from seed voxels on the GPU, write an 8-bit mask TIFF", &run_segment},
+    Command{"brainbow", "Synthetic Brainbow labels of a channel as a 32-bit label TIFF", &run_brainbow},
+    Command{"track", "label every timepoint and link cells through time, write tracks CSV", &run_track},
 };
 
 void print_help(std::ostream& out) {

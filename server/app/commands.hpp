@@ -13,5 +13,8 @@ int run_serve(Args args, std::ostream& out, std::ostream& err);   // fluocast se
 int run_info(Args args, std::ostream& out, std::ostream& err);    // fluocast info PATH [--json]
 int run_render(Args args, std::ostream& out, std::ostream& err);  // fluocast render ...
 int run_bench(Args args, std::ostream& out, std::ostream& err);   // fluocast bench render ...
+int run_segment(Args args, std::ostream& out, std::ostream& err);   // fluocast segment ... (mask from seeds)
+int run_brainbow(Args args, std::ostream& out, std::ostream& err);  // fluocast brainbow ... (label TIFF)
+int run_track(Args args, std::ostream& out, std::ostream& err);     // fluocast track ... (tracks CSV)
 
 }  // namespace fluocast::app

@@ -101,7 +101,9 @@ TEST_P(WriteTiffRoundTrip, ValuesAndVoxelSizeExact) {
   EXPECT_TRUE(info.voxel_size_from_file);
   EXPECT_EQ(info.voxel_size_um.x, 0.25);
   EXPECT_EQ(info.voxel_size_um.y, 0.5);
-  if (c.dims.z > 1) EXPECT_EQ(info.voxel_size_um.z, 1.7);
+  if (c.dims.z > 1) {
+    EXPECT_EQ(info.voxel_size_um.z, 1.7);
+  }
   ASSERT_EQ(back->dims(), c.dims);
   ASSERT_EQ(back->byte_size(), original.byte_size());
   EXPECT_EQ(std::memcmp(back->bytes().data(), original.bytes().data(), original.byte_size()), 0);
@@ -135,7 +137,7 @@ TEST(WriteTiff, FloatNonFiniteValuesSurvive) {
   f[0] = std::numeric_limits<float>::quiet_NaN();
   f[1] = std::numeric_limits<float>::infinity();
   f[2] = -0.0f;
-  f[3] = 3.5e38f;
+  f[3] = 3.0e38f;
   ASSERT_TRUE(write_tiff(dir / "f.tif", v).ok());
   auto back = read_back(dir / "f.tif");
   ASSERT_TRUE(back);
