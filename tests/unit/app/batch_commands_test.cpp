@@ -156,7 +156,7 @@ TEST(SegmentCommand, SeedSelectsItsBlobAndNotTheOther) {
   const Blob a{{10, 12, 6}, 5.0, 200}, b{{29, 12, 6}, 5.0, 200};  // 9 dim voxels between them
   write_input(dir / "two.tif", blobs_volume(dims, {a, b}));
   const CliRun r = fluocast_cli(dir, {"segment", "--dataset", (dir / "two.tif").string(), "--channel", "0", "--seed",
-                                   "10,12,6", "--threshold", "0.2", "--out", (dir / "mask.tif").string()});
+                                   "10,12,6", "--threshold", "0.2", "--falloff", "0", "--out", (dir / "mask.tif").string()});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.out.find("selected"), std::string::npos) << r.out;
 
@@ -326,7 +326,7 @@ TEST(TrackCommand, OneTrackPerMovingBlob) {
     write_input(dir / "series" / ("cells_T" + std::to_string(t + 1) + ".tif"), blobs_volume(dims, blobs));
   }
   const CliRun r = fluocast_cli(dir, {"track", "--dataset", (dir / "series").string(), "--channel", "0", "--cpu",
-                                   "--events-csv", (dir / "events.csv").string(), "--out",
+                                   "--preset", "thesis", "--events-csv", (dir / "events.csv").string(), "--out",
                                    (dir / "tracks.csv").string()});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.out.find("3 tracks over 3 timepoints"), std::string::npos) << r.out;
