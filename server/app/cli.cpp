@@ -1,5 +1,7 @@
 #include "app/cli.hpp"
 
+#include "app/serve_options.hpp"
+
 #include <array>
 #include <string_view>
 
@@ -33,7 +35,10 @@ void print_help(std::ostream& out) {
     left.resize(12, ' ');
     out << left << command.summary << "\n";
   }
-  out << "\nRun `fluocast <command> --help` for the options of a command and their defaults.\n";
+  // The server is what most people start, so its options (with defaults) are listed right here.
+  out << "\nfluocast serve options:\n";
+  print_serve_options(out);
+  out << "\nRun `fluocast <command> --help` for the options of the other commands and their defaults.\n";
 }
 
 }  // namespace

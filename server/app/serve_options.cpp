@@ -239,6 +239,10 @@ void print_serve_help(std::ostream& out) {
   out << "usage: fluocast serve [options]\n"
          "Starts the render server: HTTP + WebSocket on one port, frames rendered offscreen (EGL).\n\n"
          "options:\n";
+  print_serve_options(out);
+}
+
+void print_serve_options(std::ostream& out) {
   for (const auto& spec : option_table()) {
     std::string left = "  " + std::string(spec.name);
     if (!spec.value_name.empty()) left += " " + std::string(spec.value_name);

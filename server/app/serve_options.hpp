@@ -43,5 +43,7 @@ std::filesystem::path default_web_root();
 core::Result<ServeOptions> parse_serve_options(Args args);
 
 void print_serve_help(std::ostream& out);
+// The option table alone (one line per option with its default), shared with `fluocast --help`.
+void print_serve_options(std::ostream& out);
 
 }  // namespace fluocast::app

@@ -79,6 +79,12 @@ TEST(Cli, VersionHelpAndUnknownCommands) {
   std::vector<std::string_view> help{"--help"};
   EXPECT_EQ(run_cli(help, out, err), 0);
   for (const char* command : {"serve", "info", "render", "bench"}) EXPECT_NE(out.str().find(command), std::string::npos);
+  // `fluocast --help` itself lists the server's options with their defaults (issue #2).
+  for (const char* option : {"--port N", "--bind ADDRESS", "--demo ", "--data-root DIR", "--web-root DIR"}) {
+    EXPECT_NE(out.str().find(option), std::string::npos) << option;
+  }
+  EXPECT_NE(out.str().find("(default: 8080)"), std::string::npos);
+  EXPECT_NE(out.str().find("(default: 127.0.0.1)"), std::string::npos);
   std::vector<std::string_view> unknown{"frobnicate"};
   EXPECT_EQ(run_cli(unknown, out, err), 2);
   EXPECT_NE(err.str().find("unknown command 'frobnicate'"), std::string::npos);
