@@ -18,6 +18,13 @@ void color_to_proto(const glm::vec3& c, v1::Color* out) {
 
 }  // namespace
 
+core::ToneParams tone_from_proto(const v1::ToneParams& m) { return {m.gamma(), m.luminance()}; }
+
+void tone_to_proto(const core::ToneParams& t, v1::ToneParams* out) {
+  out->set_gamma(t.gamma);
+  out->set_luminance(t.luminance);
+}
+
 core::Result<core::Camera> camera_from_proto(const v1::Camera& m, const core::Camera& current) {
   core::Camera camera = current;
   camera.target = {m.target().x(), m.target().y(), m.target().z()};
@@ -75,6 +82,7 @@ core::Result<core::ChannelParams> channel_params_from_proto(const v1::ChannelPar
   p.shading = m.shading();
   p.shading_strength = m.shading_strength();
   p.shininess = m.shininess();
+  if (m.has_tone()) p.tone = tone_from_proto(m.tone());
   if (auto status = core::validate(p); !status) return status.error();
   return p;
 }
@@ -98,6 +106,7 @@ void channel_params_to_proto(const core::ChannelParams& p, v1::ChannelParams* ou
   out->set_shading(p.shading);
   out->set_shading_strength(p.shading_strength);
   out->set_shininess(p.shininess);
+  tone_to_proto(p.tone, out->mutable_tone());
 }
 
 core::Result<core::ViewParams> view_params_from_proto(const v1::ViewParams& m, const core::ViewParams& current) {
@@ -114,6 +123,28 @@ core::Result<core::ViewParams> view_params_from_proto(const v1::ViewParams& m, c
   auto camera = camera_from_proto(m.camera(), current.camera);
   if (!camera) return camera.error();
   v.camera = *camera;
+  switch (m.channel_mix()) {
+    case v1::CHANNEL_MIX_UNSPECIFIED: break;
+    case v1::CHANNEL_MIX_DEPTH: v.channel_mix = core::ChannelMix::kDepth; break;
+    case v1::CHANNEL_MIX_COMPOSITE: v.channel_mix = core::ChannelMix::kComposite; break;
+    case v1::CHANNEL_MIX_LAYERED: v.channel_mix = core::ChannelMix::kLayered; break;
+    default: return core::make_error(core::ErrorCode::kInvalidArgument, "view channel_mix is unknown");
+  }
+  if (m.colormap() != v1::COLORMAP_UNSPECIFIED) {
+    if (m.colormap() < v1::COLORMAP_NONE || m.colormap() > v1::COLORMAP_MONOCHROME) {
+      return core::make_error(core::ErrorCode::kInvalidArgument, "view colormap is unknown");
+    }
+    v.colormap = static_cast<core::Colormap>(m.colormap() - v1::COLORMAP_NONE);
+  }
+  if (m.has_tone()) v.tone = tone_from_proto(m.tone());
+  if (m.has_clip()) {
+    const auto& c = m.clip();
+    v.clip.low = glm::vec3(c.low().x(), c.low().y(), c.low().z());
+    v.clip.high = glm::vec3(c.high().x(), c.high().y(), c.high().z());
+    // An absent rotation means "axis aligned", not a zero quaternion.
+    v.clip.rotation = c.has_rotation() ? glm::dquat(c.rotation().w(), c.rotation().x(), c.rotation().y(), c.rotation().z())
+                                       : glm::dquat(1, 0, 0, 0);
+  }
   if (auto status = core::validate(v); !status) return status.error();
   return v;
 }
@@ -125,6 +156,22 @@ void view_params_to_proto(const core::ViewParams& v, std::uint32_t view_id, v1::
   color_to_proto(v.background, out->mutable_background());
   out->set_depth_cue(v.depth_cue);
   camera_to_proto(v.camera, view_id, out->mutable_camera());
+  out->set_channel_mix(v.channel_mix == core::ChannelMix::kComposite ? v1::CHANNEL_MIX_COMPOSITE
+                       : v.channel_mix == core::ChannelMix::kLayered ? v1::CHANNEL_MIX_LAYERED
+                                                                     : v1::CHANNEL_MIX_DEPTH);
+  out->set_colormap(static_cast<v1::Colormap>(static_cast<int>(v.colormap) + v1::COLORMAP_NONE));
+  tone_to_proto(v.tone, out->mutable_tone());
+  auto* clip = out->mutable_clip();
+  clip->mutable_low()->set_x(v.clip.low.x);
+  clip->mutable_low()->set_y(v.clip.low.y);
+  clip->mutable_low()->set_z(v.clip.low.z);
+  clip->mutable_high()->set_x(v.clip.high.x);
+  clip->mutable_high()->set_y(v.clip.high.y);
+  clip->mutable_high()->set_z(v.clip.high.z);
+  clip->mutable_rotation()->set_w(v.clip.rotation.w);
+  clip->mutable_rotation()->set_x(v.clip.rotation.x);
+  clip->mutable_rotation()->set_y(v.clip.rotation.y);
+  clip->mutable_rotation()->set_z(v.clip.rotation.z);
 }
 
 void scene_to_proto(const core::Scene& scene, const std::string& dataset_name, v1::Scene* out) {

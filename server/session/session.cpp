@@ -48,12 +48,15 @@ bool same_channel(const core::ChannelParams& a, const core::ChannelParams& b) {
          a.boundary_low == b.boundary_low && a.boundary_high == b.boundary_high && a.boundary_max == b.boundary_max &&
          a.offset_low == b.offset_low && a.offset_high == b.offset_high && a.gamma == b.gamma &&
          a.alpha_power == b.alpha_power && a.luminance == b.luminance && a.alpha == b.alpha &&
-         a.shading == b.shading && a.shading_strength == b.shading_strength && a.shininess == b.shininess;
+         a.shading == b.shading && a.shading_strength == b.shading_strength && a.shininess == b.shininess &&
+         a.tone.gamma == b.tone.gamma && a.tone.luminance == b.tone.luminance;
 }
 
 bool same_view(const core::ViewParams& a, const core::ViewParams& b) {
   return a.mode == b.mode && a.sample_distance_voxels == b.sample_distance_voxels && a.background == b.background &&
-         a.depth_cue == b.depth_cue && same_camera(a.camera, b.camera);
+         a.depth_cue == b.depth_cue && same_camera(a.camera, b.camera) && a.channel_mix == b.channel_mix &&
+         a.colormap == b.colormap && a.tone.gamma == b.tone.gamma && a.tone.luminance == b.tone.luminance &&
+         a.clip.low == b.clip.low && a.clip.high == b.clip.high && a.clip.rotation == b.clip.rotation;
 }
 
 }  // namespace
@@ -313,6 +316,7 @@ void Session::apply_channel_params(ClientState& client, std::uint64_t seq, const
   auto params = channel_params_from_proto(set.params());
   if (!params) return send_error(client, params.error(), seq);
   auto& channel = scene_.channels[set.channel_index()];
+  if (!set.params().has_tone()) params->tone = channel.tone;  // a client that does not send tone keeps it
   if (same_channel(*params, channel)) return;
   channel = *params;
   note_change(&client, seq, true);

@@ -168,6 +168,65 @@ TEST(SceneCodec, SceneRoundTripsThroughTheProtocol) {
   EXPECT_FALSE(session::scene_from_proto(message, 3).ok());
 }
 
+TEST(SceneCodec, MixColormapToneAndClippingTravelAndAbsentFieldsKeepTheCurrentValues) {
+  core::ViewParams view;
+  view.mode = core::RenderMode::kMip;
+  view.channel_mix = core::ChannelMix::kLayered;
+  view.colormap = core::Colormap::kHot;
+  view.tone = {2.2f, 1.5f};
+  view.clip.low = {0.1f, 0.2f, 0.0f};
+  view.clip.high = {0.9f, 0.8f, 0.5f};
+  view.clip.rotation = glm::normalize(glm::dquat(0.8, 0.2, 0.1, 0.3));
+  v1::ViewParams message;
+  session::view_params_to_proto(view, 0, &message);
+  auto back = session::view_params_from_proto(round_trip(message), core::ViewParams{});
+  ASSERT_TRUE(back.ok()) << back.error().message;
+  EXPECT_EQ(back->channel_mix, core::ChannelMix::kLayered);
+  EXPECT_EQ(back->colormap, core::Colormap::kHot);
+  EXPECT_EQ(back->tone.gamma, 2.2f);
+  EXPECT_EQ(back->tone.luminance, 1.5f);
+  EXPECT_EQ(back->clip.low, view.clip.low);
+  EXPECT_EQ(back->clip.high, view.clip.high);
+  EXPECT_NEAR(back->clip.rotation.z, view.clip.rotation.z, 1e-12);
+
+  // A client that knows none of these fields (older web client) leaves them as they are.
+  v1::ViewParams plain = message;
+  plain.clear_channel_mix();
+  plain.clear_colormap();
+  plain.clear_tone();
+  plain.clear_clip();
+  auto kept = session::view_params_from_proto(plain, view);
+  ASSERT_TRUE(kept.ok()) << kept.error().message;
+  EXPECT_EQ(kept->channel_mix, core::ChannelMix::kLayered);
+  EXPECT_EQ(kept->colormap, core::Colormap::kHot);
+  EXPECT_EQ(kept->tone.gamma, 2.2f);
+  EXPECT_EQ(kept->clip.high, view.clip.high);
+
+  // Out-of-range values are refused, naming the problem.
+  v1::ViewParams bad = message;
+  bad.mutable_tone()->set_gamma(std::nanf(""));
+  EXPECT_FALSE(session::view_params_from_proto(bad, view).ok());
+  bad = message;
+  bad.mutable_clip()->mutable_low()->set_x(0.95);  // low above high
+  EXPECT_FALSE(session::view_params_from_proto(bad, view).ok());
+  bad = message;
+  bad.set_colormap(static_cast<v1::Colormap>(42));
+  EXPECT_FALSE(session::view_params_from_proto(bad, view).ok());
+  bad = message;
+  bad.set_channel_mix(static_cast<v1::ChannelMix>(9));
+  EXPECT_FALSE(session::view_params_from_proto(bad, view).ok());
+
+  // Per-channel tone travels with the channel.
+  core::ChannelParams channel;
+  channel.tone = {0.5f, 0.7f};
+  v1::ChannelParams channel_message;
+  session::channel_params_to_proto(channel, &channel_message);
+  auto channel_back = session::channel_params_from_proto(round_trip(channel_message));
+  ASSERT_TRUE(channel_back.ok()) << channel_back.error().message;
+  EXPECT_EQ(channel_back->tone.gamma, 0.5f);
+  EXPECT_EQ(channel_back->tone.luminance, 0.7f);
+}
+
 TEST(SceneCodec, UnspecifiedProjectionKeepsTheCurrentOneAndBadValuesFail) {
   core::Camera current;
   current.projection = core::Projection::kPerspective;
