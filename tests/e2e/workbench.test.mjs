@@ -89,6 +89,24 @@ describe("workbench panels", { timeout: 600_000 }, () => {
     await expectImageChange("background", (p) => p.locator(control("background")).fill("#203040"));
   });
 
+  it("colormap, view tone and clipping change the image (issue #4 controls end to end)", async () => {
+    const { page } = browser;
+    // The view is in MIP mode here (render-mode test above), where the colormap applies.
+    await expectImageChange("hot colormap", (p) => p.locator(control("colormap-hot")).check());
+    await expectImageChange("view gamma", async (p) => {
+      const entry = p.locator(control("tone-gamma-value"));
+      await entry.fill("2");
+      await entry.press("Enter");
+    });
+    await expectImageChange("clipping x to the lower half", async (p) => {
+      const entry = p.locator(control("clip-x-high-value"));
+      await entry.fill("0.5");
+      await entry.press("Enter");
+    });
+    assert.equal(Number(await page.locator(control("clip-x-high-value")).inputValue()), 0.5);
+    await expectImageChange("colormap off", (p) => p.locator(control("colormap-none")).check());
+  });
+
   it("the scene lives on the server: a reload shows the edited state", async () => {
     const { page } = browser;
     await waitForQuiet(page);

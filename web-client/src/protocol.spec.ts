@@ -80,6 +80,35 @@ describe("state conversions", () => {
     expect(viewFromProto({ mode: pb.RenderMode.RENDER_MODE_DVR }).mode).toBe("dvr");
   });
 
+  it("carries channel mix, colormap, view tone and clipping, and leaves them out when unknown", () => {
+    const camera = defaultCamera();
+    const plain = viewToProto({ mode: "dvr", sampleDistanceVoxels: 1, background: { r: 0, g: 0, b: 0 }, depthCue: 0 }, camera);
+    expect(plain.channelMix).toBeUndefined();
+    expect(plain.colormap).toBeUndefined();
+    expect(plain.tone).toBeUndefined();
+    expect(plain.clip).toBeUndefined();
+    const clip = { low: { x: 0.1, y: 0, z: 0.2 }, high: { x: 0.9, y: 1, z: 0.5 }, rotation: { w: 1, x: 0, y: 0, z: 0 } };
+    const wire = viewToProto(
+      { mode: "mip", sampleDistanceVoxels: 1, background: { r: 0, g: 0, b: 0 }, depthCue: 0,
+        channelMix: "layered", colormap: "hot", toneGamma: 2, toneLuminance: 1.5, clip },
+      camera,
+    );
+    expect(wire.channelMix).toBe(pb.ChannelMix.CHANNEL_MIX_LAYERED);
+    expect(wire.colormap).toBe(pb.Colormap.COLORMAP_HOT);
+    const back = viewFromProto(pb.ViewParams.decode(pb.ViewParams.encode(wire).finish()));
+    expect(back.channelMix).toBe("layered");
+    expect(back.colormap).toBe("hot");
+    expect(back.toneGamma).toBe(2);
+    expect(back.toneLuminance).toBe(1.5);
+    expect(back.clip?.low.x).toBeCloseTo(0.1, 6);
+    expect(back.clip?.high.z).toBeCloseTo(0.5, 6);
+    // An older server sends none of them: the client shows the defaults.
+    const old = viewFromProto({ mode: pb.RenderMode.RENDER_MODE_DVR });
+    expect(old.channelMix).toBe("depth");
+    expect(old.colormap).toBe("none");
+    expect(old.clip?.high).toEqual({ x: 1, y: 1, z: 1 });
+  });
+
   it("reads a scene and a dataset", () => {
     const scene = sceneFromProto({
       revision: 9,

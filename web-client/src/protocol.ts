@@ -67,11 +67,29 @@ export interface ChannelParams {
 
 export type RenderMode = "dvr" | "mip";
 
+export type ChannelMix = "depth" | "composite" | "layered";
+export type Colormap = "none" | "rainbow" | "hot" | "cool" | "diverging" | "monochrome";
+
+// SPEC §5: per axis the kept slab [low, high] as fractions of the box; the rotation is kept as
+// the server sent it (the panel edits the planes, not the rotation).
+export interface ClipBox {
+  low: Vec3;
+  high: Vec3;
+  rotation: Quat;
+}
+
 export interface ViewParams {
   mode: RenderMode;
   sampleDistanceVoxels: number;
   background: Rgb;
   depthCue: number;
+  // Optional so a view made before these existed stays valid; absent fields are not sent, and the
+  // server keeps its value.
+  channelMix?: ChannelMix;
+  colormap?: Colormap;
+  toneGamma?: number;
+  toneLuminance?: number;
+  clip?: ClipBox;
 }
 
 export interface ChannelInfo {
@@ -195,8 +213,11 @@ export function channelFromProto(p: pb.IChannelParams | null | undefined): Chann
   };
 }
 
+const kChannelMixes: readonly ChannelMix[] = ["depth", "composite", "layered"];
+const kColormaps: readonly Colormap[] = ["none", "rainbow", "hot", "cool", "diverging", "monochrome"];
+
 export function viewToProto(v: ViewParams, camera: CameraState): pb.IViewParams {
-  return {
+  const out: pb.IViewParams = {
     viewId: camera.viewId,
     mode: v.mode === "mip" ? pb.RenderMode.RENDER_MODE_MIP : pb.RenderMode.RENDER_MODE_DVR,
     sampleDistanceVoxels: v.sampleDistanceVoxels,
@@ -204,6 +225,14 @@ export function viewToProto(v: ViewParams, camera: CameraState): pb.IViewParams 
     depthCue: v.depthCue,
     camera: cameraToProto(camera),
   };
+  // Enum values follow the lists above, after UNSPECIFIED (= keep the server's value).
+  if (v.channelMix !== undefined) out.channelMix = kChannelMixes.indexOf(v.channelMix) + 1;
+  if (v.colormap !== undefined) out.colormap = kColormaps.indexOf(v.colormap) + 1;
+  if (v.toneGamma !== undefined && v.toneLuminance !== undefined) {
+    out.tone = { gamma: v.toneGamma, luminance: v.toneLuminance };
+  }
+  if (v.clip !== undefined) out.clip = { low: { ...v.clip.low }, high: { ...v.clip.high }, rotation: { ...v.clip.rotation } };
+  return out;
 }
 
 export function viewFromProto(p: pb.IViewParams | null | undefined): ViewParams {
@@ -212,6 +241,13 @@ export function viewFromProto(p: pb.IViewParams | null | undefined): ViewParams 
     sampleDistanceVoxels: p?.sampleDistanceVoxels || 0.5,
     background: rgb(p?.background, { r: 0, g: 0, b: 0 }),
     depthCue: p?.depthCue ?? 0,
+    channelMix: kChannelMixes[(p?.channelMix ?? 0) - 1] ?? "depth",
+    colormap: kColormaps[(p?.colormap ?? 0) - 1] ?? "none",
+    toneGamma: p?.tone ? p.tone.gamma || 1 : 1,
+    toneLuminance: p?.tone ? p.tone.luminance ?? 1 : 1,
+    clip: p?.clip
+      ? { low: vec3(p.clip.low), high: p.clip.high ? vec3(p.clip.high) : { x: 1, y: 1, z: 1 }, rotation: quat(p.clip.rotation) }
+      : { low: { x: 0, y: 0, z: 0 }, high: { x: 1, y: 1, z: 1 }, rotation: { w: 1, x: 0, y: 0, z: 0 } },
   };
 }
 

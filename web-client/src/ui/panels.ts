@@ -2,7 +2,7 @@
 // render settings, standard views, output and sharing. Every control calls an action; every value
 // shown comes from the store (render()).
 import { kStandardViews, type Projection, type StandardView } from "../camera";
-import { defaultChannelParams, type ChannelParams, type RenderMode, type ViewParams } from "../protocol";
+import { defaultChannelParams, type ChannelMix, type ChannelParams, type Colormap, type RenderMode, type ViewParams } from "../protocol";
 import type { ClientState, StateKey } from "../store";
 import { hexToRgb, rgbToHex } from "./color";
 import { checkbox, el, radioGroup, section, slider, type CheckControl, type SliderControl } from "./controls";
@@ -57,6 +57,11 @@ export class WorkbenchPanel {
   private readonly projection;
   private readonly sampleDistance: SliderControl;
   private readonly depthCue: SliderControl;
+  private readonly channelMix;
+  private readonly colormap;
+  private readonly toneGamma: SliderControl;
+  private readonly toneLuminance: SliderControl;
+  private readonly clipSliders: { axis: "x" | "y" | "z"; end: "low" | "high"; control: SliderControl }[] = [];
   private readonly background = el("input", { type: "color", id: "background-color", "data-control": "background" });
   private readonly sessionInfo = el("dl", { "data-info": "session" });
   private readonly editable: HTMLFieldSetElement;
@@ -99,6 +104,47 @@ export class WorkbenchPanel {
       label: "Depth cue", name: "depth-cue", min: 0, max: 1, step: 0.01, digits: 2,
       onChange: (v) => actions.editView({ depthCue: v }),
     });
+    this.channelMix = radioGroup<ChannelMix>("Channel mix", "channel-mix", [
+      { value: "depth", label: "Depth" },
+      { value: "composite", label: "Composite" },
+      { value: "layered", label: "Layered" },
+    ], (channelMix) => actions.editView({ channelMix }));
+    this.colormap = radioGroup<Colormap>("Colormap (MIP)", "colormap", [
+      { value: "none", label: "Off" },
+      { value: "rainbow", label: "Rainbow" },
+      { value: "hot", label: "Hot" },
+      { value: "cool", label: "Cool" },
+      { value: "diverging", label: "Diverging" },
+      { value: "monochrome", label: "Mono" },
+    ], (colormap) => actions.editView({ colormap }));
+    const view = () => this.getState().scene?.view;
+    this.toneGamma = slider({
+      label: "View gamma", name: "tone-gamma", min: 0.1, max: 4, step: 0.01, digits: 2,
+      onChange: (v) => actions.editView({ toneGamma: v, toneLuminance: view()?.toneLuminance ?? 1 }),
+    });
+    this.toneLuminance = slider({
+      label: "View luminance", name: "tone-luminance", min: 0, max: 1.9, step: 0.01, digits: 2,
+      onChange: (v) => actions.editView({ toneGamma: view()?.toneGamma ?? 1, toneLuminance: v }),
+    });
+    for (const axis of ["x", "y", "z"] as const) {
+      for (const end of ["low", "high"] as const) {
+        const control = slider({
+          label: `Clip ${axis} ${end === "low" ? "min" : "max"}`, name: `clip-${axis}-${end}`, min: 0, max: 1, step: 0.01, digits: 2,
+          onChange: (v) => {
+            const current = view()?.clip ?? { low: { x: 0, y: 0, z: 0 }, high: { x: 1, y: 1, z: 1 }, rotation: { w: 1, x: 0, y: 0, z: 0 } };
+            const clip = { low: { ...current.low }, high: { ...current.high }, rotation: { ...current.rotation } };
+            clip[end][axis] = v;
+            // Keep the slab non-empty-ordered: the server refuses low > high.
+            if (clip.low[axis] > clip.high[axis]) {
+              if (end === "low") clip.high[axis] = v;
+              else clip.low[axis] = v;
+            }
+            actions.editView({ clip });
+          },
+        });
+        this.clipSliders.push({ axis, end, control });
+      }
+    }
     this.background.addEventListener("input", () => {
       const c = hexToRgb(this.background.value);
       if (c !== null) actions.editView({ background: c });
@@ -134,6 +180,13 @@ export class WorkbenchPanel {
         this.depthCue.element,
         el("div", { class: "check" }, [this.background, el("label", { for: "background-color" }, ["Background"])]),
       ]),
+      section("Channel mix and tone", "tone", [
+        this.channelMix.element,
+        this.colormap.element,
+        this.toneGamma.element,
+        this.toneLuminance.element,
+      ]),
+      section("Clipping", "clipping", this.clipSliders.map((s) => s.control.element)),
       section("View", "view", [el("div", { class: "button-row" }, viewButtons)]),
     );
     root.append(section("Output and sharing", "output", [el("div", { class: "button-row" }, [save, copy]), this.sessionInfo]));
@@ -191,6 +244,12 @@ export class WorkbenchPanel {
     this.mode.set(scene.view.mode);
     this.sampleDistance.set(scene.view.sampleDistanceVoxels);
     this.depthCue.set(scene.view.depthCue);
+    this.channelMix.set(scene.view.channelMix ?? "depth");
+    this.colormap.set(scene.view.colormap ?? "none");
+    this.toneGamma.set(scene.view.toneGamma ?? 1);
+    this.toneLuminance.set(scene.view.toneLuminance ?? 1);
+    const clip = scene.view.clip;
+    for (const { axis, end, control } of this.clipSliders) control.set(clip ? clip[end][axis] : end === "low" ? 0 : 1);
     if (document.activeElement !== this.background) this.background.value = rgbToHex(scene.view.background);
   }
 
