@@ -88,6 +88,28 @@ core::Status finish_common(CommonOptions& o) {
   return validate(o.params);
 }
 
+// The option loop both commands share: --cpu, then NAME VALUE pairs tried against the common
+// options first and then the command's own (`own` returns false for an unknown option).
+template <typename OwnOption>
+core::Status parse_options(std::span<const std::string_view> args, CommonOptions& common, OwnOption own) {
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    const std::string_view name = args[i];
+    if (name == "--cpu") {
+      common.cpu = true;
+      continue;
+    }
+    if (i + 1 >= args.size()) return invalid("missing value after " + std::string(name));
+    const std::string_view value = args[++i];
+    auto handled = parse_common(name, value, common);
+    if (!handled) return handled.error();
+    if (*handled) continue;
+    auto known = own(name, value);
+    if (!known) return known.error();
+    if (!*known) return invalid("unknown option " + std::string(name));
+  }
+  return finish_common(common);
+}
+
 }  // namespace
 
 core::Result<MergePass> parse_pass(std::string_view spec) {
@@ -142,17 +164,7 @@ core::Result<MergePass> parse_pass(std::string_view spec) {
 core::Result<BrainbowCommand> parse_brainbow_command(std::span<const std::string_view> args) {
   BrainbowCommand cmd;
   CommonOptions common;
-  for (std::size_t i = 0; i < args.size(); ++i) {
-    const std::string_view name = args[i];
-    if (name == "--cpu") {
-      common.cpu = true;
-      continue;
-    }
-    if (i + 1 >= args.size()) return invalid("missing value after " + std::string(name));
-    const std::string_view value = args[++i];
-    auto handled = parse_common(name, value, common);
-    if (!handled) return handled.error();
-    if (*handled) continue;
+  auto parsed = parse_options(args, common, [&](std::string_view name, std::string_view value) -> core::Result<bool> {
     if (name == "--out") {
       cmd.out = std::string(value);
     } else if (name == "--components-csv") {
@@ -162,10 +174,11 @@ core::Result<BrainbowCommand> parse_brainbow_command(std::span<const std::string
       if (!v) return v.error();
       cmd.timepoint = *v;
     } else {
-      return invalid("unknown option " + std::string(name));
+      return false;
     }
-  }
-  if (auto s = finish_common(common); !s) return s.error();
+    return true;
+  });
+  if (!parsed) return parsed.error();
   if (cmd.out.empty()) return invalid("--out is required");
   cmd.dataset = common.dataset;
   cmd.channel = common.channel;
@@ -178,17 +191,7 @@ core::Result<TrackCommand> parse_track_command(std::span<const std::string_view>
   TrackCommand cmd;
   CommonOptions common;
   common.params.passes = thesis_cell_passes();
-  for (std::size_t i = 0; i < args.size(); ++i) {
-    const std::string_view name = args[i];
-    if (name == "--cpu") {
-      common.cpu = true;
-      continue;
-    }
-    if (i + 1 >= args.size()) return invalid("missing value after " + std::string(name));
-    const std::string_view value = args[++i];
-    auto handled = parse_common(name, value, common);
-    if (!handled) return handled.error();
-    if (*handled) continue;
+  auto parsed = parse_options(args, common, [&](std::string_view name, std::string_view value) -> core::Result<bool> {
     if (name == "--out") {
       cmd.out = std::string(value);
     } else if (name == "--events-csv") {
@@ -202,10 +205,11 @@ core::Result<TrackCommand> parse_track_command(std::span<const std::string_view>
       if (!v) return v.error();
       cmd.track.min_overlap_voxels = std::max<std::uint64_t>(*v, 1);
     } else {
-      return invalid("unknown option " + std::string(name));
+      return false;
     }
-  }
-  if (auto s = finish_common(common); !s) return s.error();
+    return true;
+  });
+  if (!parsed) return parsed.error();
   if (cmd.out.empty()) return invalid("--out is required");
   if (cmd.last_timepoint >= 0 && cmd.last_timepoint < cmd.first_timepoint) return invalid("--last is before --first");
   cmd.dataset = common.dataset;
