@@ -103,30 +103,6 @@ v1::ClientMessage hello(std::uint64_t seq, const std::string& id = "", const std
   return m;
 }
 
-v1::ClientMessage ack(std::uint64_t seq, const v1::Frame& frame) {
-  v1::ClientMessage m;
-  m.set_seq(seq);
-  m.mutable_frame_ack()->set_view_id(frame.view_id());
-  m.mutable_frame_ack()->set_seq(frame.seq());
-  return m;
-}
-
-// The welcome camera turned by `yaw` about its own up axis.
-v1::ClientMessage turned_camera(std::uint64_t seq, const v1::Camera& start, double yaw) {
-  v1::ClientMessage m;
-  m.set_seq(seq);
-  *m.mutable_camera() = start;
-  const auto& q = start.orientation();
-  // q * rotation(yaw about y): (w1w2 - v1.v2, w1 v2 + w2 v1 + v1 x v2) with v2 = (0, s, 0).
-  const double c = std::cos(yaw / 2), s = std::sin(yaw / 2);
-  auto* o = m.mutable_camera()->mutable_orientation();
-  o->set_w(q.w() * c - q.y() * s);
-  o->set_x(q.x() * c - q.z() * s);
-  o->set_y(q.y() * c + q.w() * s);
-  o->set_z(q.z() * c + q.x() * s);
-  return m;
-}
-
 TEST_F(Streaming, HealthzReportsOkAndTheRenderer) {
   auto r = http_get("127.0.0.1", server_->port(), "/healthz");
   ASSERT_TRUE(r.ok()) << r.error().message;
@@ -185,13 +161,13 @@ TEST_F(Streaming, HelloFrameCameraChangeDifferentFrame) {
   EXPECT_EQ(image->width, 96);
   EXPECT_EQ(image->height, 64);
   EXPECT_GT(lit_pixels(*image), 96 * 64 / 20) << "the demo volume should cover part of the view";
-  ASSERT_TRUE(client->send(ack(2, frame)));
+  ASSERT_TRUE(client->send(make_frame_ack(2, frame)));
 
-  ASSERT_TRUE(client->send(turned_camera(3, welcome->welcome().scene().view().camera(), 0.9)));
+  ASSERT_TRUE(client->send(make_turned_camera(3, welcome->welcome().scene().view().camera(), 0.9)));
   auto turned = client->receive_until(
       [](const v1::ServerMessage& m) { return m.has_frame() && m.frame().input_seq() >= 3; }, 60s,
       [&](const v1::ServerMessage& m) {
-        if (m.has_frame()) client->send(ack(2, m.frame()));
+        if (m.has_frame()) client->send(make_frame_ack(2, m.frame()));
       });
   ASSERT_TRUE(turned) << "no frame reflecting the camera change";
   EXPECT_GT(turned->frame().scene_revision(), frame.scene_revision());

@@ -61,28 +61,6 @@ std::string json(const Summary& s) {
   return o.str();
 }
 
-v1::ClientMessage camera(std::uint64_t seq, const v1::Camera& start, double yaw) {
-  v1::ClientMessage m;
-  m.set_seq(seq);
-  *m.mutable_camera() = start;
-  const auto& q = start.orientation();
-  const double c = std::cos(yaw / 2), s = std::sin(yaw / 2);
-  auto* o = m.mutable_camera()->mutable_orientation();
-  o->set_w(q.w() * c - q.y() * s);
-  o->set_x(q.x() * c - q.z() * s);
-  o->set_y(q.y() * c + q.w() * s);
-  o->set_z(q.z() * c + q.x() * s);
-  return m;
-}
-
-v1::ClientMessage ack(std::uint64_t seq, const v1::Frame& f) {
-  v1::ClientMessage m;
-  m.set_seq(seq);
-  m.mutable_frame_ack()->set_view_id(f.view_id());
-  m.mutable_frame_ack()->set_seq(f.seq());
-  return m;
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -156,7 +134,7 @@ int main(int argc, char** argv) {
     return 1;
   }
   const v1::Camera start = welcome->welcome().scene().view().camera();
-  client->send(ack(seq++, first->frame()));
+  client->send(fluocast::test::make_frame_ack(seq++, first->frame()));
 
   std::map<std::string, std::vector<double>> render_ms, encode_ms, bytes;
   std::size_t frames = 0;
@@ -166,7 +144,7 @@ int main(int argc, char** argv) {
     encode_ms[tier].push_back(f.encode_ms());
     bytes[tier].push_back(static_cast<double>(f.jpeg().size()));
     ++frames;
-    client->send(ack(seq++, f));
+    client->send(fluocast::test::make_frame_ack(seq++, f));
   };
 
   // Isolated inputs: each one waits for its frame, then for the still that follows.
@@ -177,7 +155,7 @@ int main(int argc, char** argv) {
     yaw += 0.05;
     const std::uint64_t input = seq++;
     const auto sent = Clock::now();
-    client->send(camera(input, start, yaw));
+    client->send(fluocast::test::make_turned_camera(input, start, yaw));
     auto frame = client->receive_until(
         [&](const v1::ServerMessage& m) { return m.has_frame() && m.frame().input_seq() >= input; }, 60s,
         [&](const v1::ServerMessage& m) {
@@ -229,7 +207,7 @@ int main(int argc, char** argv) {
           auto m = c->receive(50ms);
           if (m && m->has_frame()) {
             watcher_frames[static_cast<std::size_t>(w)]++;
-            c->send(ack(watcher_seq++, m->frame()));
+            c->send(fluocast::test::make_frame_ack(watcher_seq++, m->frame()));
           }
         }
       });
@@ -249,7 +227,7 @@ int main(int argc, char** argv) {
         yaw += 0.03;
         const std::uint64_t input = seq++;
         outstanding[input] = Clock::now();
-        client->send(camera(input, start, yaw));
+        client->send(fluocast::test::make_turned_camera(input, start, yaw));
         ++sent_inputs;
         next_input += period;
       }

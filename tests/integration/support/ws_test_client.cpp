@@ -1,5 +1,7 @@
 #include "ws_test_client.hpp"
 
+#include <cmath>
+
 #include <deque>
 
 #include <boost/asio/connect.hpp>
@@ -149,6 +151,29 @@ core::Result<HttpResult> http_get(const std::string& host, std::uint16_t port, c
   result.content_type = std::string(response[beast::http::field::content_type]);
   result.body = response.body();
   return result;
+}
+
+fluocast::v1::ClientMessage make_frame_ack(std::uint64_t seq, const fluocast::v1::Frame& frame) {
+  fluocast::v1::ClientMessage m;
+  m.set_seq(seq);
+  m.mutable_frame_ack()->set_view_id(frame.view_id());
+  m.mutable_frame_ack()->set_seq(frame.seq());
+  return m;
+}
+
+fluocast::v1::ClientMessage make_turned_camera(std::uint64_t seq, const fluocast::v1::Camera& start, double yaw) {
+  fluocast::v1::ClientMessage m;
+  m.set_seq(seq);
+  *m.mutable_camera() = start;
+  const auto& q = start.orientation();
+  // q * rotation(yaw about y): (w1w2 - v1.v2, w1 v2 + w2 v1 + v1 x v2) with v2 = (0, s, 0).
+  const double c = std::cos(yaw / 2), s = std::sin(yaw / 2);
+  auto* o = m.mutable_camera()->mutable_orientation();
+  o->set_w(q.w() * c - q.y() * s);
+  o->set_x(q.x() * c - q.z() * s);
+  o->set_y(q.y() * c + q.w() * s);
+  o->set_z(q.z() * c + q.x() * s);
+  return m;
 }
 
 }  // namespace fluocast::test

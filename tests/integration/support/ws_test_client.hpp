@@ -55,4 +55,9 @@ struct HttpResult {
 core::Result<HttpResult> http_get(const std::string& host, std::uint16_t port, const std::string& raw_target,
                                   const std::vector<std::string>& headers = {});
 
+// FrameAck for `frame`, sent as client message `seq`.
+fluocast::v1::ClientMessage make_frame_ack(std::uint64_t seq, const fluocast::v1::Frame& frame);
+// Camera message: `start` turned by `yaw` radians about its own up axis.
+fluocast::v1::ClientMessage make_turned_camera(std::uint64_t seq, const fluocast::v1::Camera& start, double yaw);
+
 }  // namespace fluocast::test
