@@ -1,8 +1,13 @@
 find_package(TIFF REQUIRED)
 find_package(ZLIB REQUIRED)
 find_package(tinyxml2 REQUIRED)
+find_package(Boost 1.81 REQUIRED CONFIG)  # Boost.JSON, header-only (compiled in boost_json.cpp)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(BLOSC REQUIRED IMPORTED_TARGET blosc)
+pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
 
 add_library(fluocast_io
+  boost_json.cpp
   buffer_pool.cpp
   data_roots.cpp
   dataset_store.cpp
@@ -16,15 +21,19 @@ add_library(fluocast_io
   oif_reader.cpp
   ole_file.cpp
   ome_metadata.cpp
+  ome_zarr_reader.cpp
   open_dataset.cpp
   plane_source.cpp
   text_utils.cpp
   timepoint_cache.cpp
   tiff_file.cpp
   tiff_reader.cpp
-  tiff_writer.cpp)
+  tiff_writer.cpp
+  zarr_array.cpp
+  zarr_metadata.cpp)
 add_library(fluocast::io ALIAS fluocast_io)
 target_compile_features(fluocast_io PUBLIC cxx_std_20)
 target_link_libraries(fluocast_io
   PUBLIC fluocast::core
-  PRIVATE TIFF::TIFF ZLIB::ZLIB tinyxml2::tinyxml2 Threads::Threads fluocast::warnings)
+  PRIVATE TIFF::TIFF ZLIB::ZLIB tinyxml2::tinyxml2 Boost::headers PkgConfig::BLOSC PkgConfig::ZSTD Threads::Threads
+          fluocast::warnings)

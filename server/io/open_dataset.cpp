@@ -6,6 +6,7 @@
 #include <mutex>
 #include <system_error>
 
+#include "io/ome_zarr.hpp"
 #include "io/reader.hpp"
 #include "io/text_utils.hpp"
 #include "io/tiff_file.hpp"
@@ -86,7 +87,7 @@ core::Result<ReaderOutput> read_file(const fs::path& path, const OpenOptions& op
   if (ext == ".oif") return read_oif(path, options);
   if (got == 0) return core::make_error(core::ErrorCode::kCorruptData, name + ": the file is empty");
   return core::make_error(core::ErrorCode::kUnsupported,
-                          name + ": unrecognized format (supported: TIFF, ImageJ, OME-TIFF, LSM, OIB, OIF, NRRD)");
+                          name + ": unrecognized format (supported: TIFF, ImageJ, OME-TIFF, LSM, OIB, OIF, NRRD; OME-Zarr folders)");
 }
 
 core::Result<std::shared_ptr<core::Dataset>> open_dataset(const std::string& path_text, const OpenOptions& options) {
@@ -95,7 +96,9 @@ core::Result<std::shared_ptr<core::Dataset>> open_dataset(const std::string& pat
   const auto status = fs::status(path, ec);
   const std::string name = path.filename().empty() ? path.parent_path().filename().string() : path.filename().string();
   if (ec || !fs::exists(status)) return core::make_error(core::ErrorCode::kNotFound, name + ": no such file or folder");
-  auto read = fs::is_directory(status) ? read_folder(path, options) : read_file(path, options);
+  auto read = !fs::is_directory(status) ? read_file(path, options)
+              : is_zarr_folder(path)      ? read_ome_zarr(path, options)
+                                          : read_folder(path, options);
   if (!read) return read.error();
   ReaderOutput out = std::move(read).value();
   core::DatasetInfo& info = out.info;

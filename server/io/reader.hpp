@@ -22,6 +22,8 @@ core::Result<ReaderOutput> read_tiff_family(const std::filesystem::path& path, c
 core::Result<ReaderOutput> read_oib(const std::filesystem::path& path, const OpenOptions& options);
 core::Result<ReaderOutput> read_oif(const std::filesystem::path& path, const OpenOptions& options);
 core::Result<ReaderOutput> read_nrrd(const std::filesystem::path& path, const OpenOptions& options);
+// OME-Zarr image group, bioformats2raw folder or plain zarr v2 array (a folder with .zattrs/.zarray).
+core::Result<ReaderOutput> read_ome_zarr(const std::filesystem::path& path, const OpenOptions& options);
 core::Result<ReaderOutput> read_folder(const std::filesystem::path& path, const OpenOptions& options);
 // Any single file (format detected from its first bytes and name).
 core::Result<ReaderOutput> read_file(const std::filesystem::path& path, const OpenOptions& options);

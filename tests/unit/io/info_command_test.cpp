@@ -7,6 +7,7 @@
 
 #include "app/commands.hpp"
 #include "tiff_writer.hpp"
+#include "zarr_writer.hpp"
 
 namespace fluocast::app {
 namespace {
@@ -53,6 +54,30 @@ TEST(InfoCommand, ExitCodes) {
   EXPECT_EQ(run({"a", "--bogus"}, out, err), 2);
   EXPECT_EQ(run({"a", "--max-volume-mb", "x"}, out, err), 2);
   EXPECT_EQ(run({(dir / "nothing").string()}, out, err), 1);
+}
+
+TEST(InfoCommand, OmeZarrFolder) {
+  io::test::TempDir dir;
+  io::test::ZarrSpec spec;
+  spec.shape = {3, 2, 4, 6, 8};  // t, c, z, y, x
+  spec.chunks = {1, 1, 4, 3, 3};
+  spec.compressor = "zstd";
+  spec.value = [](const std::vector<std::int64_t>& i) { return static_cast<double>(i[4] == 7 ? 3000 : 1); };
+  io::test::write_ome_zarr(dir / "cells.ome.zarr", spec, 2, {2.0, 0.5, 0.5}, true,
+                           R"(, "omero": {"channels": [{"label": "nuclei", "color": "0000FF"}, {"label": "membrane"}]})");
+  std::string out, err;
+  ASSERT_EQ(run({(dir / "cells.ome.zarr").string(), "--json"}, out, err), 0) << err;
+  for (const char* field : {"\"format\": \"ome-zarr\"", "\"dims\": {\"x\": 8, \"y\": 6, \"z\": 4, \"c\": 2, \"t\": 3}",
+                            "\"dtype\": \"u16\"", "\"significant_bits\": 12",
+                            "\"voxel_size_um\": {\"x\": 0.5, \"y\": 0.5, \"z\": 2, \"from_file\": true}",
+                            "\"name\": \"nuclei\"", "\"color\": \"#0000ff\"", "\"timepoints\": 3"}) {
+    EXPECT_NE(out.find(field), std::string::npos) << "missing " << field << " in\n" << out;
+  }
+  // A broken chunk of timepoint 0 fails the command with a message naming the chunk, not the folder.
+  io::test::write_bytes(dir / "cells.ome.zarr" / "0" / "0.0.0.0.0", "garbage");
+  EXPECT_EQ(run({(dir / "cells.ome.zarr").string()}, out, err), 1);
+  EXPECT_NE(err.find("chunk 0.0.0.0.0"), std::string::npos) << err;
+  EXPECT_EQ(err.find(dir.path().string()), std::string::npos) << err;
 }
 
 }  // namespace

@@ -1,0 +1,54 @@
+#pragma once
+// OME-Zarr v0.4 images (and plain zarr v2 arrays) in a local directory store. An image is one
+// multiscale: every resolution level is a ZarrArray with the same t/c axes and smaller x/y/z.
+// Reads are boxes of one (level, t, c), so callers that need a brick read only its chunks.
+#include <filesystem>
+#include <memory>
+#include <span>
+#include <vector>
+
+#include <glm/vec3.hpp>
+
+#include "core/dataset.hpp"
+#include "core/result.hpp"
+#include "io/open_dataset.hpp"
+#include "io/zarr_array.hpp"
+
+namespace fluocast::io {
+
+struct OmeZarrLevel {
+  ZarrArray array;
+  glm::ivec3 dims{0};        // x, y, z voxels
+  glm::dvec3 voxel_um{1.0};  // physical size of one voxel at this level
+};
+
+class OmeZarrImage {
+ public:
+  // `path` is the image group (a folder with .zattrs holding "multiscales"), a bioformats2raw
+  // folder holding image groups 0, 1, ... (options.series picks one), or a plain zarr array.
+  static core::Result<std::shared_ptr<OmeZarrImage>> open(const std::filesystem::path& path, const OpenOptions& options);
+
+  const core::DatasetInfo& info() const { return info_; }
+  const std::vector<OmeZarrLevel>& levels() const { return levels_; }
+
+  // Voxels [origin, origin + size) (x, y, z) of channel c at timepoint t and `level`, x fastest.
+  core::Status read_box(int level, int t, int c, glm::ivec3 origin, glm::ivec3 size, std::span<std::byte> out) const;
+  // A whole channel volume of one level (validated against max_volume_bytes).
+  core::Result<std::shared_ptr<core::Volume>> read_volume(int level, int t, int c,
+                                                          const std::shared_ptr<BufferPool>& buffers) const;
+
+  std::uint64_t chunks_read() const;
+
+ private:
+  OmeZarrImage() = default;
+  core::DatasetInfo info_;
+  std::vector<OmeZarrLevel> levels_;
+  // Index of each axis in the arrays' shape, -1 when the arrays lack it.
+  int t_axis_ = -1, c_axis_ = -1, z_axis_ = -1, y_axis_ = -1, x_axis_ = -1;
+  std::size_t max_volume_bytes_ = 0;
+};
+
+// True when `dir` looks like a zarr store (a .zattrs, .zarray or .zgroup inside).
+bool is_zarr_folder(const std::filesystem::path& dir);
+
+}  // namespace fluocast::io

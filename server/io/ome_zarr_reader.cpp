@@ -1,0 +1,273 @@
+// OME-Zarr (v0.1-v0.4 multiscales, local directory store) and plain zarr v2 arrays.
+#include <algorithm>
+#include <fstream>
+#include <system_error>
+
+#include <glm/common.hpp>
+#include <glm/vector_relational.hpp>
+
+#include "io/buffer_pool.hpp"
+#include "io/ome_zarr.hpp"
+#include "io/reader.hpp"
+
+namespace fluocast::io {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+core::Error corrupt(const std::string& message) { return core::make_error(core::ErrorCode::kCorruptData, message); }
+
+std::optional<std::string> read_small_text(const fs::path& path) {
+  std::error_code ec;
+  const auto size = fs::file_size(path, ec);
+  if (ec || size > (std::uintmax_t{16} << 20)) return std::nullopt;
+  std::ifstream in(path, std::ios::binary);
+  std::string text(static_cast<std::size_t>(size), '\0');
+  if (!in.read(text.data(), static_cast<std::streamsize>(text.size()))) return std::nullopt;
+  return text;
+}
+
+bool has_multiscales(const fs::path& dir) {
+  const auto text = read_small_text(dir / ".zattrs");
+  return text && text->find("\"multiscales\"") != std::string::npos;
+}
+
+// Reads each timepoint's channels from level 0 and, for the renderer's pyramid, the coarser
+// levels the file stores.
+class ZarrTimepointSource final : public core::TimepointSource {
+ public:
+  ZarrTimepointSource(std::shared_ptr<const OmeZarrImage> image, std::shared_ptr<BufferPool> buffers)
+      : image_(std::move(image)), buffers_(std::move(buffers)) {}
+
+  core::Result<std::shared_ptr<const core::Timepoint>> read(int t) override {
+    const core::DatasetInfo& info = image_->info();
+    if (t < 0 || t >= info.timepoint_count) {
+      return core::make_error(core::ErrorCode::kInvalidArgument, "timepoint " + std::to_string(t) + " does not exist");
+    }
+    auto timepoint = std::make_shared<core::Timepoint>();
+    timepoint->index = t;
+    for (int c = 0; c < info.channel_count; ++c) {
+      auto volume = image_->read_volume(0, t, c, buffers_);
+      if (!volume) return volume.error();
+      volume.value()->compute_range();
+      timepoint->channels.push_back(std::move(volume.value()));
+    }
+    return std::shared_ptr<const core::Timepoint>(std::move(timepoint));
+  }
+
+ private:
+  std::shared_ptr<const OmeZarrImage> image_;
+  std::shared_ptr<BufferPool> buffers_;
+};
+
+}  // namespace
+
+bool is_zarr_folder(const fs::path& dir) {
+  std::error_code ec;
+  return fs::is_regular_file(dir / ".zattrs", ec) || fs::is_regular_file(dir / ".zarray", ec) ||
+         fs::is_regular_file(dir / ".zgroup", ec);
+}
+
+core::Result<std::shared_ptr<OmeZarrImage>> OmeZarrImage::open(const fs::path& path, const OpenOptions& options) {
+  std::error_code ec;
+  fs::path group = path;
+  // bioformats2raw layout: the top group lists no multiscales; images are the groups 0, 1, ...
+  if (!fs::is_regular_file(group / ".zarray", ec) && !has_multiscales(group)) {
+    const fs::path series = group / std::to_string(options.series);
+    if (has_multiscales(series)) {
+      group = series;
+    } else if (!fs::is_regular_file(group / ".zattrs", ec)) {
+      return corrupt("a zarr group without .zattrs (no OME multiscales and no array)");
+    } else {
+      return corrupt(".zattrs: no \"multiscales\" list (not an OME-Zarr image)");
+    }
+  }
+  std::shared_ptr<OmeZarrImage> image(new OmeZarrImage());
+  image->max_volume_bytes_ = options.max_volume_bytes;
+  OmeMultiscales ms;
+  const bool plain_array = fs::is_regular_file(group / ".zarray", ec);
+  if (plain_array) {
+    auto array = ZarrArray::open(group, "array");
+    if (!array) return array.error();
+    auto axes = default_axes(array->rank());
+    if (!axes) return axes.error();
+    ms.axes = std::move(axes.value());
+    ms.levels.push_back(ZarrLevel{".", std::vector<double>(ms.axes.size(), 1.0)});
+    image->info_.format = "zarr";
+  } else {
+    const auto text = read_small_text(group / ".zattrs");
+    if (!text) return corrupt(".zattrs cannot be read");
+    // Axes fix the rank; without them the first level's array does.
+    auto parsed = parse_ome_multiscales(*text, 0);
+    if (!parsed) return parsed.error();
+    if (parsed->axes.empty()) {
+      const std::string first_path = parsed->levels.front().path;
+      auto first = ZarrArray::open(group / first_path, first_path);
+      if (!first) return first.error();
+      parsed = parse_ome_multiscales(*text, first->rank());
+      if (!parsed) return parsed.error();
+    }
+    ms = std::move(parsed.value());
+    image->info_.format = "ome-zarr";
+  }
+
+  const auto& axes = ms.axes;
+  for (std::size_t i = 0; i < axes.size(); ++i) {
+    const int index = static_cast<int>(i);
+    if (axes[i].kind == AxisKind::kTime) image->t_axis_ = index;
+    else if (axes[i].kind == AxisKind::kChannel) image->c_axis_ = index;
+    else if (axes[i].name == "z") image->z_axis_ = index;
+    else if (axes[i].name == "y") image->y_axis_ = index;
+    else if (axes[i].name == "x") image->x_axis_ = index;
+  }
+  if (image->x_axis_ < 0 || image->y_axis_ < 0) return core::make_error(core::ErrorCode::kUnsupported, "the image has no x and y axes");
+
+  for (std::size_t l = 0; l < ms.levels.size(); ++l) {
+    const ZarrLevel& level = ms.levels[l];
+    auto array = plain_array ? ZarrArray::open(group, "array") : ZarrArray::open(group / level.path, level.path);
+    if (!array) return array.error();
+    if (array->rank() != static_cast<int>(axes.size())) {
+      return corrupt("array \"" + level.path + "\" has " + std::to_string(array->rank()) + " axes, the multiscale " +
+                     std::to_string(axes.size()));
+    }
+    const auto& shape = array->meta().shape;
+    const auto extent = [&](int axis) { return axis < 0 ? std::int64_t{1} : shape[static_cast<std::size_t>(axis)]; };
+    if (extent(image->x_axis_) > (1 << 20) || extent(image->y_axis_) > (1 << 20) || extent(image->z_axis_) > (1 << 20)) {
+      return core::make_error(core::ErrorCode::kResourceExhausted, "array \"" + level.path + "\" is too large per axis");
+    }
+    const glm::ivec3 dims(static_cast<int>(extent(image->x_axis_)), static_cast<int>(extent(image->y_axis_)),
+                          static_cast<int>(extent(image->z_axis_)));
+    OmeZarrLevel out{std::move(array.value()), dims, glm::dvec3(1.0)};
+    if (!image->levels_.empty()) {
+      const OmeZarrLevel& base = image->levels_.front();
+      const auto base_extent = [&](int axis) {
+        return axis < 0 ? std::int64_t{1} : base.array.meta().shape[static_cast<std::size_t>(axis)];
+      };
+      const auto level_extent = [&](int axis) {
+        return axis < 0 ? std::int64_t{1} : out.array.meta().shape[static_cast<std::size_t>(axis)];
+      };
+      if (out.array.meta().type != base.array.meta().type || level_extent(image->t_axis_) != base_extent(image->t_axis_) ||
+          level_extent(image->c_axis_) != base_extent(image->c_axis_)) {
+        return corrupt("resolution level \"" + level.path + "\" differs from level 0 in dtype, channels or timepoints");
+      }
+      if (glm::any(glm::greaterThan(out.dims, base.dims))) {
+        return corrupt("resolution level \"" + level.path + "\" is larger than level 0");
+      }
+    }
+    image->levels_.push_back(std::move(out));
+  }
+
+  core::DatasetInfo& info = image->info_;
+  const OmeZarrLevel& base = image->levels_.front();
+  const auto& shape = base.array.meta().shape;
+  info.name = ms.name;
+  info.dims = base.dims;
+  info.type = base.array.meta().type;
+  info.channel_count = image->c_axis_ < 0 ? 1 : static_cast<int>(std::min<std::int64_t>(shape[image->c_axis_], 1 << 20));
+  info.timepoint_count = image->t_axis_ < 0 ? 1 : static_cast<int>(std::min<std::int64_t>(shape[image->t_axis_], 1 << 30));
+  if (info.channel_count > options.max_channels) {
+    return corrupt(std::to_string(info.channel_count) + " channels exceed the limit of " + std::to_string(options.max_channels));
+  }
+  if (info.timepoint_count > options.max_timepoints) {
+    return corrupt(std::to_string(info.timepoint_count) + " timepoints exceed the limit of " +
+                   std::to_string(options.max_timepoints));
+  }
+  if (auto bytes = core::checked_volume_bytes(glm::i64vec3(info.dims), 1, info.type, options.max_volume_bytes); !bytes) {
+    return bytes.error();
+  }
+  // Voxel size: level 0's scale on x/y/z in each axis's unit (no unit: µm, as NGFF tools write).
+  const auto um = [&](int axis) -> std::optional<double> {
+    if (axis < 0) return std::nullopt;
+    const ZarrAxis& a = axes[static_cast<std::size_t>(axis)];
+    if (plain_array) return std::nullopt;
+    return ms.levels.front().scale[static_cast<std::size_t>(axis)] * a.um_per_unit.value_or(1.0);
+  };
+  set_voxel_size(info, um(image->x_axis_), um(image->y_axis_), um(image->z_axis_));
+  for (std::size_t l = 0; l < image->levels_.size(); ++l) {
+    OmeZarrLevel& level = image->levels_[l];
+    if (plain_array) {
+      level.voxel_um = info.voxel_size_um;
+      continue;
+    }
+    // Each level's physical voxel from its own scale when valid, else by the size ratio.
+    const glm::dvec3 ratio = glm::dvec3(base.dims) / glm::dvec3(glm::max(level.dims, glm::ivec3(1)));
+    const auto scaled = [&](int axis, double fallback) {
+      const auto v = um(axis);
+      return info.voxel_size_from_file && v ? ms.levels[l].scale[static_cast<std::size_t>(axis)] *
+                                                  axes[static_cast<std::size_t>(axis)].um_per_unit.value_or(1.0)
+                                            : fallback;
+    };
+    level.voxel_um = glm::dvec3(scaled(image->x_axis_, info.voxel_size_um.x * ratio.x),
+                                scaled(image->y_axis_, info.voxel_size_um.y * ratio.y),
+                                image->z_axis_ < 0 ? info.voxel_size_um.z : scaled(image->z_axis_, info.voxel_size_um.z * ratio.z));
+  }
+  for (int c = 0; c < info.channel_count; ++c) {
+    core::ChannelInfo channel;
+    if (static_cast<std::size_t>(c) < ms.channels.size()) channel.name = ms.channels[static_cast<std::size_t>(c)].label;
+    info.channels.push_back(std::move(channel));
+  }
+  std::vector<std::optional<glm::vec3>> colors;
+  for (const OmeChannel& c : ms.channels) {
+    if (c.rgb) {
+      colors.push_back(glm::vec3(static_cast<float>((*c.rgb >> 16) & 255) / 255.0f,
+                                 static_cast<float>((*c.rgb >> 8) & 255) / 255.0f, static_cast<float>(*c.rgb & 255) / 255.0f));
+    } else {
+      colors.push_back(std::nullopt);
+    }
+  }
+  finish_channels(info, colors);
+  return image;
+}
+
+core::Status OmeZarrImage::read_box(int level, int t, int c, glm::ivec3 origin, glm::ivec3 size, std::span<std::byte> out) const {
+  if (level < 0 || level >= static_cast<int>(levels_.size())) {
+    return core::make_error(core::ErrorCode::kInvalidArgument, "no resolution level " + std::to_string(level));
+  }
+  const ZarrArray& array = levels_[static_cast<std::size_t>(level)].array;
+  std::vector<std::int64_t> o(static_cast<std::size_t>(array.rank()), 0), s(static_cast<std::size_t>(array.rank()), 1);
+  const auto set = [&](int axis, std::int64_t at, std::int64_t n) {
+    if (axis >= 0) {
+      o[static_cast<std::size_t>(axis)] = at;
+      s[static_cast<std::size_t>(axis)] = n;
+    }
+  };
+  set(t_axis_, t, 1);
+  set(c_axis_, c, 1);
+  set(z_axis_, origin.z, size.z);
+  set(y_axis_, origin.y, size.y);
+  set(x_axis_, origin.x, size.x);
+  // OME-Zarr orders axes t, c, z, y, x, so the box in array order is already x fastest.
+  return array.read_box(o, s, out);
+}
+
+core::Result<std::shared_ptr<core::Volume>> OmeZarrImage::read_volume(int level, int t, int c,
+                                                                      const std::shared_ptr<BufferPool>& buffers) const {
+  if (level < 0 || level >= static_cast<int>(levels_.size())) {
+    return core::make_error(core::ErrorCode::kInvalidArgument, "no resolution level " + std::to_string(level));
+  }
+  const OmeZarrLevel& l = levels_[static_cast<std::size_t>(level)];
+  auto bytes = core::checked_volume_bytes(glm::i64vec3(l.dims), 1, info_.type, max_volume_bytes_);
+  if (!bytes) return bytes.error();
+  // read_box writes every voxel (missing chunks as fill_value), so a recycled buffer is fine.
+  auto volume = make_volume(buffers, l.dims, info_.type, l.voxel_um);
+  if (auto s = read_box(level, t, c, glm::ivec3(0), l.dims, volume->bytes()); !s) return s.error();
+  return volume;
+}
+
+std::uint64_t OmeZarrImage::chunks_read() const {
+  std::uint64_t n = 0;
+  for (const auto& l : levels_) n += l.array.chunks_read();
+  return n;
+}
+
+core::Result<ReaderOutput> read_ome_zarr(const fs::path& path, const OpenOptions& options) {
+  auto image = OmeZarrImage::open(path, options);
+  if (!image) return image.error();
+  ReaderOutput out;
+  out.info = image.value()->info();
+  out.source = std::make_unique<ZarrTimepointSource>(std::move(image.value()), options.buffers);
+  return out;
+}
+
+}  // namespace fluocast::io
