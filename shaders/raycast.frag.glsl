@@ -6,7 +6,8 @@
 // shading needs them), SKIP_EMPTY (empty-space skipping over an occupancy grid: whole bricks in
 // which every cast channel's TF is zero are stepped over, keeping the sample positions, so the
 // image is unchanged), COUNT_SKIPS (tests: count skipped samples), MODE_RAW_MIP (the raw maximum
-// stored value of the channel bound to unit 0, for figures).
+// stored value of the channel bound to unit 0, for figures), OVERLAYS (per-channel selection masks
+// tint the selected voxels, SPEC §6; frames without overlays use the variants without it).
 // tests/reference/render/ mirrors this file in double precision (without skipping).
 #include "ray_setup.glsl"
 #include "transfer_function.glsl"
@@ -38,6 +39,19 @@ uniform ivec3 u_brick_dims;
 #ifdef COUNT_SKIPS
 layout(std430, binding = 1) buffer SkipCounter { uint u_skipped_samples; };
 #endif
+#endif
+
+#ifdef OVERLAYS
+// Selection masks (R8: u in [0,1], SPEC §6) in slots; u_mask_slot maps a block channel to its slot
+// (-1: none). A voxel's colour moves towards the channel's complementary hue (u_mask_tint) by the
+// filtered mask value, so the selection shows right after a stroke without changing opacity.
+uniform sampler3D u_masks[MAX_MASKS];
+uniform int u_mask_slot[MAX_CHANNELS];
+uniform vec3 u_mask_tint[MAX_CHANNELS];
+float selection_u(int c, vec3 tc) {
+  int slot = u_mask_slot[c];
+  return slot < 0 ? 0.0 : clamp(texture(u_masks[slot], tc).r, 0.0, 1.0);
+}
 #endif
 
 float channel_x(int c, vec3 tc) { return tf_scaled(u_channels[c], texture(u_volumes[c], tc).r); }
@@ -74,6 +88,10 @@ void main() {
 #ifdef MODE_MIP
   float t_max[MAX_CHANNELS];
   for (int c = 0; c < MAX_CHANNELS; ++c) t_max[c] = 0.0;
+#ifdef OVERLAYS
+  float sel_max[MAX_CHANNELS];  // max of t·u: the selected share of the projection
+  for (int c = 0; c < MAX_CHANNELS; ++c) sel_max[c] = 0.0;
+#endif
 #endif
 #ifdef SKIP_EMPTY
   ivec3 known_occupied = ivec3(-1);
@@ -121,7 +139,11 @@ void main() {
 #ifdef GRADIENTS
       if (u_channels[c].boundary.w > 0.5) g = length(channel_gradient(c, tc));
 #endif
-      t_max[c] = max(t_max[c], tf_value(u_channels[c], channel_x(c, tc), g));
+      float t = tf_value(u_channels[c], channel_x(c, tc), g);
+      t_max[c] = max(t_max[c], t);
+#ifdef OVERLAYS
+      if (t > 0.0) sel_max[c] = max(sel_max[c], t * selection_u(c, tc));
+#endif
     }
 #else
     vec3 rgb = vec3(0.0);
@@ -136,7 +158,11 @@ void main() {
       float t = tf_value(ch, x, length(grad));
       if (t <= 0.0) continue;
       float a = tf_alpha(ch, t, u_step_ratio) * ch.emission.y;
-      rgb += ch.color_scale.rgb * (ch.emission.x * a * t * tf_shade(ch, grad, -dir));
+      vec3 color = ch.color_scale.rgb;
+#ifdef OVERLAYS
+      color = mix(color, u_mask_tint[c], selection_u(c, tc));
+#endif
+      rgb += color * (ch.emission.x * a * t * tf_shade(ch, grad, -dir));
       keep *= 1.0 - a;
     }
     float a_step = 1.0 - keep;
@@ -155,7 +181,11 @@ void main() {
   } else {
     for (int c = u_channel_first; c < u_channel_first + u_channel_count; ++c) {
       ChannelTf ch = u_channels[c];
+#ifdef OVERLAYS
+      acc.rgb += (ch.color_scale.rgb * (t_max[c] - sel_max[c]) + u_mask_tint[c] * sel_max[c]) * (ch.emission.x * ch.emission.y);
+#else
       acc.rgb += ch.color_scale.rgb * (ch.emission.x * ch.emission.y * t_max[c]);
+#endif
       acc.a = max(acc.a, ch.emission.y * t_max[c]);
     }
   }

@@ -51,6 +51,47 @@ GpuChannelTf pack_channel(const core::ChannelParams& p, double intensity_scale) 
   return tf;
 }
 
+glm::vec3 selection_tint(glm::vec3 c) {
+  const float hi = std::max({c.r, c.g, c.b});
+  const float lo = std::min({c.r, c.g, c.b});
+  float hue = 0.0f;  // in sixths of the circle
+  if (hi > lo) {
+    const float range = hi - lo;
+    if (hi == c.r) {
+      hue = std::fmod((c.g - c.b) / range + 6.0f, 6.0f);
+    } else if (hi == c.g) {
+      hue = (c.b - c.r) / range + 2.0f;
+    } else {
+      hue = (c.r - c.g) / range + 4.0f;
+    }
+  }
+  const float opposite = std::fmod(hue + 3.0f, 6.0f);
+  // Piecewise-linear HSV -> RGB at S = V = 1.
+  auto component = [opposite](float n) {
+    const float k = std::fmod(n + opposite, 6.0f);
+    return 1.0f - std::clamp(std::min(k, 4.0f - k), 0.0f, 1.0f);
+  };
+  return {component(5.0f), component(3.0f), component(1.0f)};
+}
+
+void apply_overlays(FrameSetup& f, const std::vector<bool>& has_mask, std::uint64_t overlay_revision) {
+  if (f.raw_channel >= 0) return;
+  bool any = false;
+  for (int c : f.cast_channels) any = any || (static_cast<std::size_t>(c) < has_mask.size() && has_mask[c]);
+  if (!any) return;
+  f.overlays = true;
+  f.overlay_revision = overlay_revision;
+  for (std::size_t i = 0; i < f.cast_channels.size(); ++i) {
+    const int c = f.cast_channels[i];
+    const bool masked = static_cast<std::size_t>(c) < has_mask.size() && has_mask[c] &&
+                        f.mask_channels.size() < static_cast<std::size_t>(kMaxMasks);
+    if (masked) f.mask_channels.push_back(c);
+    f.mask_slot.push_back(masked ? static_cast<int>(f.mask_channels.size()) - 1 : -1);
+    const auto& rgb = f.channel_block[i].color_scale;
+    f.mask_tint.push_back(selection_tint(glm::vec3(rgb[0], rgb[1], rgb[2])));
+  }
+}
+
 core::Result<FrameSetup> make_frame_setup(const core::Timepoint* timepoint, const core::Scene& scene, int width,
                                           int height, int raw_channel) {
   if (width <= 0 || height <= 0 || width > kMaxImageSize || height > kMaxImageSize) {

@@ -19,6 +19,7 @@ namespace fluocast::render {
 inline constexpr int kMaxChannels = 8;        // channels ray cast together (MAX_CHANNELS in GLSL)
 inline constexpr int kMaxImageSize = 8192;    // per side
 inline constexpr int kMaxSteps = 16384;       // per ray
+inline constexpr int kMaxMasks = 4;           // channels with a selection tint per pass (MAX_MASKS in GLSL)
 
 // std140 image of `ChannelTf` in shaders/transfer_function.glsl (five vec4, stride 80 bytes).
 struct GpuChannelTf {
@@ -89,6 +90,14 @@ struct FrameSetup {
   FixedVector<int, kMaxChannels> cast_channels;  // timepoint channel indices, in block order
   FixedVector<GpuChannelTf, kMaxChannels> channel_block;
   int skipped_channels = 0;             // hidden or fully transparent
+  // Overlays (SPEC §6 selection tint), filled by apply_overlays: per cast channel the mask slot
+  // (-1 none) and the tint colour; `overlays` selects the shader variant. `overlay_revision`
+  // changes whenever an overlay's content does, so an equal set-up still means an equal image.
+  bool overlays = false;
+  FixedVector<int, kMaxChannels> mask_slot;
+  FixedVector<glm::vec3, kMaxChannels> mask_tint;
+  FixedVector<int, kMaxMasks> mask_channels;  // timepoint channel of each mask slot
+  std::uint64_t overlay_revision = 0;
   // Everything the image depends on besides the volume data, so equal set-ups of the same
   // timepoint give equal images (the render thread reuses the previous frame then).
   bool operator==(const FrameSetup&) const = default;
@@ -106,6 +115,15 @@ float luminance_factor(float luminance);
 
 // True when the SPEC §2 boundary term is not the identity (so gradients are needed).
 bool boundary_active(const core::ChannelParams& params);
+
+// FluoRender's selection colour for a channel colour: the opposite hue at full saturation and
+// value (a grey channel has hue 0 and gets cyan).
+glm::vec3 selection_tint(glm::vec3 channel_color);
+
+// Marks the cast channels whose timepoint channel has a selection mask (`has_mask[c]`, indexed by
+// timepoint channel) with a mask slot and tint; at most kMaxMasks per frame (later ones are drawn
+// untinted). No mask at all leaves `frame` as it was (same variant, same image).
+void apply_overlays(FrameSetup& frame, const std::vector<bool>& has_mask, std::uint64_t overlay_revision);
 
 // Checks the job (sizes, channels, parameters) and derives the frame set-up, or a clear error.
 core::Result<FrameSetup> make_frame_setup(const core::Timepoint* timepoint, const core::Scene& scene, int width,

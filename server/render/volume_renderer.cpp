@@ -12,6 +12,7 @@ namespace fluocast::render {
 namespace {
 
 constexpr std::size_t kMaxTargets = 4;
+constexpr GLint kFirstMaskUnit = kMaxChannels + 1;  // after the channels and the occupancy grid
 
 core::Error gpu_error(const std::string& what, GLenum err) {
   return core::make_error(core::ErrorCode::kGpu, what + " (GL error 0x" + [&] {
@@ -49,15 +50,18 @@ core::Result<std::unique_ptr<VolumeRenderer>> VolumeRenderer::create(gpu::Shader
   return r;
 }
 
-core::Result<const gpu::ShaderProgram*> VolumeRenderer::raycast_program(bool mip, bool gradients, bool raw) {
-  const std::size_t variant = (mip ? 1u : 0u) | (gradients ? 2u : 0u) | (raw ? 4u : 0u);
+core::Result<const gpu::ShaderProgram*> VolumeRenderer::raycast_program(bool mip, bool gradients, bool raw,
+                                                                        bool overlays) {
+  overlays = overlays && !raw;
+  const std::size_t variant = (mip ? 1u : 0u) | (gradients ? 2u : 0u) | (raw ? 4u : 0u) | (overlays ? 8u : 0u);
   if (raycast_programs_[variant] != nullptr) return raycast_programs_[variant];
-  auto program = compile_raycast(mip, gradients, raw);
+  auto program = compile_raycast(mip, gradients, raw, overlays);
   if (program) raycast_programs_[variant] = program.value();
   return program;
 }
 
-core::Result<const gpu::ShaderProgram*> VolumeRenderer::compile_raycast(bool mip, bool gradients, bool raw) {
+core::Result<const gpu::ShaderProgram*> VolumeRenderer::compile_raycast(bool mip, bool gradients, bool raw,
+                                                                        bool overlays) {
   gpu::ProgramDesc desc;
   desc.stages = {{GL_VERTEX_SHADER, "fullscreen.vert.glsl"}, {GL_FRAGMENT_SHADER, "raycast.frag.glsl"}};
   desc.defines.push_back(max_channels_define());
@@ -67,6 +71,10 @@ core::Result<const gpu::ShaderProgram*> VolumeRenderer::compile_raycast(bool mip
   }
   if (mip) desc.defines.push_back("MODE_MIP");
   if (gradients) desc.defines.push_back("GRADIENTS");
+  if (overlays) {
+    desc.defines.push_back("OVERLAYS");
+    desc.defines.push_back("MAX_MASKS " + std::to_string(kMaxMasks));
+  }
   if (options_.skip_empty_space) {
     desc.defines.push_back("SKIP_EMPTY");
     desc.defines.push_back("BRICK_SIZE " + std::to_string(kBrickSize));
@@ -120,11 +128,12 @@ core::Result<VolumeRenderer::Targets*> VolumeRenderer::targets_for(int width, in
   return &targets_.front();
 }
 
-core::Status VolumeRenderer::draw(const FrameSetup& f, const std::vector<ChannelTexture>& textures) {
+core::Status VolumeRenderer::draw(const FrameSetup& f, const std::vector<ChannelTexture>& textures,
+                                  const std::vector<OverlayTextures>& overlays) {
   auto targets = targets_for(f.width, f.height);
   if (!targets) return targets.error();
   const bool raw = f.raw_channel >= 0;
-  auto raycast = raycast_program(f.mip, f.gradients, raw);
+  auto raycast = raycast_program(f.mip, f.gradients, raw, f.overlays);
   if (!raycast) return raycast.error();
   auto finish = finish_program();
   if (!finish) return finish.error();
@@ -187,6 +196,7 @@ core::Status VolumeRenderer::draw(const FrameSetup& f, const std::vector<Channel
   glProgramUniform1f(rp.id(), rp.uniform("u_depth_cue"), f.depth_cue);
   glProgramUniform2fv(rp.id(), rp.uniform("u_depth_range"), 1, glm::value_ptr(f.depth_range));
   glProgramUniform1i(rp.id(), rp.uniform("u_colormap"), f.colormap);
+  if (f.overlays && !raw) bind_overlays(rp, f, overlays);
   if (raw) {
     glDrawArrays(GL_TRIANGLES, 0, 3);
   } else if (f.channel_mix == core::ChannelMix::kDepth || cast == 0) {
@@ -235,6 +245,12 @@ core::Status VolumeRenderer::draw(const FrameSetup& f, const std::vector<Channel
     glBindSampler(static_cast<GLuint>(i), 0);
   }
   glBindTextureUnit(static_cast<GLuint>(kMaxChannels), 0);
+  if (f.overlays) {
+    for (int slot = 0; slot < kMaxMasks; ++slot) {
+      glBindTextureUnit(static_cast<GLuint>(kFirstMaskUnit + slot), 0);
+      glBindSampler(static_cast<GLuint>(kFirstMaskUnit + slot), 0);
+    }
+  }
   glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 1, 0);
   glUseProgram(0);
   glBindFramebuffer(GL_DRAW_FRAMEBUFFER, 0);
@@ -243,6 +259,33 @@ core::Status VolumeRenderer::draw(const FrameSetup& f, const std::vector<Channel
   last_targets_ = *targets;
   if (const GLenum err = gpu::take_gl_error(); err != GL_NO_ERROR) return gpu_error("drawing the frame failed", err);
   return {};
+}
+
+void VolumeRenderer::bind_overlays(const gpu::ShaderProgram& rp, const FrameSetup& f,
+                                   const std::vector<OverlayTextures>& overlays) {
+  // Units: channels 0..kMaxChannels-1, the occupancy grid kMaxChannels, then the mask slots.
+  static constexpr GLint kMaskUnits[kMaxMasks] = {kFirstMaskUnit, kFirstMaskUnit + 1, kFirstMaskUnit + 2,
+                                                  kFirstMaskUnit + 3};
+  GLint slots[kMaxChannels];
+  GLfloat tints[kMaxChannels * 3] = {};
+  for (int i = 0; i < kMaxChannels; ++i) slots[i] = -1;
+  for (std::size_t i = 0; i < f.mask_slot.size(); ++i) {
+    const int slot = f.mask_slot[i];
+    const int channel = slot >= 0 ? f.mask_channels[static_cast<std::size_t>(slot)] : -1;
+    // A mask that is gone by now (the caller dropped it) is drawn untinted rather than unbound.
+    const GLuint texture = channel >= 0 && static_cast<std::size_t>(channel) < overlays.size()
+                               ? overlays[static_cast<std::size_t>(channel)].selection_mask
+                               : 0;
+    if (texture != 0) {
+      slots[i] = slot;
+      glBindTextureUnit(static_cast<GLuint>(kFirstMaskUnit + slot), texture);
+      glBindSampler(static_cast<GLuint>(kFirstMaskUnit + slot), volume_sampler_.id());
+    }
+    for (int k = 0; k < 3; ++k) tints[i * 3 + k] = f.mask_tint[i][k];
+  }
+  glProgramUniform1iv(rp.id(), rp.uniform("u_masks"), kMaxMasks, kMaskUnits);
+  glProgramUniform1iv(rp.id(), rp.uniform("u_mask_slot"), kMaxChannels, slots);
+  glProgramUniform3fv(rp.id(), rp.uniform("u_mask_tint"), kMaxChannels, tints);
 }
 
 void VolumeRenderer::upload_occupancy(const FrameSetup& f, const std::vector<ChannelTexture>& textures, int first,

@@ -17,6 +17,12 @@
 
 namespace fluocast::render {
 
+// What is drawn over one channel (GL names owned elsewhere; 0 = none). Selection masks are R8
+// (u in [0,1], segment::MaskVolume), tinted in the channel's complementary hue (SPEC §6).
+struct OverlayTextures {
+  GLuint selection_mask = 0;
+};
+
 class VolumeRenderer {
  public:
   // Compiles the default variants up front so a broken shader fails start-up, not the first frame.
@@ -27,8 +33,11 @@ class VolumeRenderer {
   static core::Result<std::unique_ptr<VolumeRenderer>> create(gpu::ShaderLibrary& shaders, Options options);
 
   // Renders `frame` with the channel textures (indexed by timepoint channel); on success the
-  // RGBA8 image is in output_framebuffer(), bottom row first.
-  core::Status draw(const FrameSetup& frame, const std::vector<ChannelTexture>& textures);
+  // RGBA8 image is in output_framebuffer(), bottom row first. With frame.overlays, `overlays`
+  // holds the GL textures drawn over the channels (indexed by timepoint channel, owned by the
+  // caller and alive during the call).
+  core::Status draw(const FrameSetup& frame, const std::vector<ChannelTexture>& textures,
+                    const std::vector<OverlayTextures>& overlays = {});
   // The red channel of the last draw's float image (raw projections), rows bottom-up.
   void read_last_float_red(std::vector<float>& out);
   // Samples skipped in the last draw (0 unless count_skipped_samples).
@@ -50,15 +59,18 @@ class VolumeRenderer {
   };
   VolumeRenderer(gpu::ShaderLibrary& shaders, Options options) : shaders_(shaders), options_(options) {}
   core::Result<Targets*> targets_for(int width, int height);
-  core::Result<const gpu::ShaderProgram*> raycast_program(bool mip, bool gradients, bool raw = false);
-  core::Result<const gpu::ShaderProgram*> compile_raycast(bool mip, bool gradients, bool raw);
+  core::Result<const gpu::ShaderProgram*> raycast_program(bool mip, bool gradients, bool raw = false,
+                                                          bool overlays = false);
+  core::Result<const gpu::ShaderProgram*> compile_raycast(bool mip, bool gradients, bool raw, bool overlays);
+  void bind_overlays(const gpu::ShaderProgram& program, const FrameSetup& frame,
+                     const std::vector<OverlayTextures>& overlays);
   core::Result<const gpu::ShaderProgram*> finish_program();
 
   gpu::ShaderLibrary& shaders_;
   Options options_;
-  // Compiled variants by (mip, gradients, raw) bits and the finish program, looked up once:
+  // Compiled variants by (mip, gradients, raw, overlays) bits and the finish program, looked up once:
   // assembling a ProgramDesc per frame would allocate on the hot path.
-  std::array<const gpu::ShaderProgram*, 8> raycast_programs_{};
+  std::array<const gpu::ShaderProgram*, 16> raycast_programs_{};
   const gpu::ShaderProgram* finish_program_ = nullptr;
   gpu::Buffer skip_counter_;
   gpu::Texture occupancy_;

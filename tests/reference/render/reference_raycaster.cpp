@@ -127,7 +127,7 @@ namespace {
 
 // The volume pass over the timepoint channels `cast` (depth mode: all of them at once).
 std::vector<glm::dvec4> cast_channels(const core::Timepoint& timepoint, const core::Scene& scene, int width, int height,
-                                      const std::vector<std::size_t>& cast) {
+                                      const std::vector<std::size_t>& cast, const ReferenceOverlays* overlays) {
   std::vector<glm::dvec4> image(static_cast<std::size_t>(width) * height, glm::dvec4(0.0));
 
   const core::Volume& first = *timepoint.channels.front();
@@ -168,7 +168,13 @@ std::vector<glm::dvec4> cast_channels(const core::Timepoint& timepoint, const co
 
   std::vector<TfChannel> tfs;
   std::vector<const core::Volume*> volumes;
+  std::vector<const core::Volume*> masks;
+  std::vector<glm::dvec3> tints;
   for (std::size_t c : cast) {
+    const core::Volume* mask = nullptr;
+    if (overlays != nullptr && c < overlays->selection_masks.size()) mask = overlays->selection_masks[c];
+    masks.push_back(mask);
+    tints.push_back(reference_selection_tint(glm::dvec3(scene.channels[c].color)));
     const core::ChannelParams& p = scene.channels[c];
     TfChannel tf;
     tf.color = glm::dvec3(p.color);
@@ -180,6 +186,9 @@ std::vector<glm::dvec4> cast_channels(const core::Timepoint& timepoint, const co
   }
   const glm::dvec3 texel = 1.0 / dims;
   auto channel_x = [&](std::size_t c, glm::dvec3 tc) { return tf_scaled(tfs[c], sample_trilinear(*volumes[c], tc)); };
+  auto selection_u = [&](std::size_t c, glm::dvec3 tc) {
+    return masks[c] == nullptr ? 0.0 : std::clamp(sample_trilinear(*masks[c], tc), 0.0, 1.0);
+  };
   auto gradient = [&](std::size_t c, glm::dvec3 tc) {
     const glm::dvec3 dx(texel.x, 0, 0), dy(0, texel.y, 0), dz(0, 0, texel.z);
     const glm::dvec3 diff(channel_x(c, tc + dx) - channel_x(c, tc - dx), channel_x(c, tc + dy) - channel_x(c, tc - dy),
@@ -217,6 +226,7 @@ std::vector<glm::dvec4> cast_channels(const core::Timepoint& timepoint, const co
       if (t_far > t_near) {
         const double span = t_far - t_near;
         std::vector<double> t_max(tfs.size(), 0.0);
+        std::vector<double> sel_max(tfs.size(), 0.0);
         for (int s_i = 0; s_i < max_steps; ++s_i) {
           const double s = (s_i + 0.5) * step;
           if (s >= span) break;
@@ -225,7 +235,9 @@ std::vector<glm::dvec4> cast_channels(const core::Timepoint& timepoint, const co
           if (mip) {
             for (std::size_t c = 0; c < tfs.size(); ++c) {
               const double g = tfs[c].boundary ? glm::length(gradient(c, tc)) : 0.0;
-              t_max[c] = std::max(t_max[c], tf_value(tfs[c], channel_x(c, tc), g));
+              const double t = tf_value(tfs[c], channel_x(c, tc), g);
+              t_max[c] = std::max(t_max[c], t);
+              if (t > 0.0) sel_max[c] = std::max(sel_max[c], t * selection_u(c, tc));
             }
             continue;
           }
@@ -237,7 +249,8 @@ std::vector<glm::dvec4> cast_channels(const core::Timepoint& timepoint, const co
             const double t = tf_value(tfs[c], channel_x(c, tc), glm::length(grad));
             if (t <= 0.0) continue;
             const double a = tf_alpha(tfs[c], t, step_ratio) * tfs[c].params.alpha;
-            rgb += tfs[c].color * (tfs[c].params.luminance * a * t * tf_shade(tfs[c], grad, -dir));
+            const glm::dvec3 color = glm::mix(tfs[c].color, tints[c], selection_u(c, tc));
+            rgb += color * (tfs[c].params.luminance * a * t * tf_shade(tfs[c], grad, -dir));
             keep *= 1.0 - a;
           }
           const double a_step = 1.0 - keep;
@@ -256,7 +269,8 @@ std::vector<glm::dvec4> cast_channels(const core::Timepoint& timepoint, const co
         } else if (mip) {
           for (std::size_t c = 0; c < tfs.size(); ++c) {
             const auto& p = tfs[c].params;
-            acc += glm::dvec4(tfs[c].color * (p.luminance * p.alpha * t_max[c]), 0.0);
+            const glm::dvec3 color = tfs[c].color * (t_max[c] - sel_max[c]) + tints[c] * sel_max[c];
+            acc += glm::dvec4(color * static_cast<double>(p.luminance * p.alpha), 0.0);
             acc.a = std::max(acc.a, p.alpha * t_max[c]);
           }
         }
@@ -269,7 +283,31 @@ std::vector<glm::dvec4> cast_channels(const core::Timepoint& timepoint, const co
 
 }  // namespace
 
-ReferenceImage render_reference(const core::Timepoint& timepoint, const core::Scene& scene, int width, int height) {
+glm::dvec3 reference_selection_tint(glm::dvec3 rgb) {
+  const double hi = std::max({rgb.r, rgb.g, rgb.b});
+  const double lo = std::min({rgb.r, rgb.g, rgb.b});
+  const double range = hi - lo;
+  double hue = 0.0;  // degrees
+  if (range > 0.0) {
+    if (hi == rgb.r) {
+      hue = 60.0 * std::fmod((rgb.g - rgb.b) / range + 6.0, 6.0);
+    } else if (hi == rgb.g) {
+      hue = 60.0 * ((rgb.b - rgb.r) / range + 2.0);
+    } else {
+      hue = 60.0 * ((rgb.r - rgb.g) / range + 4.0);
+    }
+  }
+  const double opposite = std::fmod(hue + 180.0, 360.0);
+  // HSV (opposite, 1, 1) to RGB.
+  auto channel = [&](double n) {
+    const double k = std::fmod(n + opposite / 60.0, 6.0);
+    return 1.0 - std::max(0.0, std::min({k, 4.0 - k, 1.0}));
+  };
+  return {channel(5.0), channel(3.0), channel(1.0)};
+}
+
+ReferenceImage render_reference(const core::Timepoint& timepoint, const core::Scene& scene, int width, int height,
+                                const ReferenceOverlays* overlays) {
   ReferenceImage out;
   out.width = width;
   out.height = height;
@@ -281,13 +319,13 @@ ReferenceImage render_reference(const core::Timepoint& timepoint, const core::Sc
   }
   const bool colormapped = scene.view.mode == core::RenderMode::kMip && scene.view.colormap != core::Colormap::kNone;
   if (scene.view.channel_mix == core::ChannelMix::kDepth || visible.empty() || colormapped) {
-    out.premultiplied = cast_channels(timepoint, scene, width, height, visible);
+    out.premultiplied = cast_channels(timepoint, scene, width, height, visible, overlays);
   } else {
     // One image per channel, tone-mapped, then added (composite) or stacked "over" in channel
     // order, later on top (layered); alpha combines as "over" in both.
     out.premultiplied.assign(pixels, glm::dvec4(0.0));
     for (std::size_t c : visible) {
-      const auto layer = cast_channels(timepoint, scene, width, height, {c});
+      const auto layer = cast_channels(timepoint, scene, width, height, {c}, overlays);
       for (std::size_t p = 0; p < pixels; ++p) {
         const glm::dvec3 rgb = tone_map(glm::dvec3(layer[p]), scene.channels[c].tone);
         const double a = layer[p].a;

@@ -21,9 +21,20 @@ struct ReferenceImage {
   std::vector<std::uint8_t> rgba;         // finish pass: over the background, clamped, rounded
 };
 
+// Per timepoint channel: its selection mask (u8, u = value / 255, the channel's dims) or null.
+// Selected voxels take the channel's complementary hue in proportion to u (SPEC §6).
+struct ReferenceOverlays {
+  std::vector<const core::Volume*> selection_masks;
+};
+
 // Renders `scene` of `timepoint` at width x height. Preconditions (checked by the caller's test):
 // a valid scene with one ChannelParams per channel, channels of equal dims and spacing.
-ReferenceImage render_reference(const core::Timepoint& timepoint, const core::Scene& scene, int width, int height);
+ReferenceImage render_reference(const core::Timepoint& timepoint, const core::Scene& scene, int width, int height,
+                                const ReferenceOverlays* overlays = nullptr);
+
+// FluoRender's selection colour: the hue opposite the channel colour's, fully saturated and bright
+// (a grey channel, hue 0, gets cyan). Written independently of render/'s version.
+glm::dvec3 reference_selection_tint(glm::dvec3 channel_color);
 
 // Trilinear sample of the normalized stored value at texture coordinate tc (GL conventions).
 double sample_trilinear(const core::Volume& volume, glm::dvec3 tc);
