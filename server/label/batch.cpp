@@ -69,7 +69,8 @@ core::Result<bool> parse_common(std::string_view name, std::string_view value, C
   } else if (name == "--preset") {
     if (value == "thesis") o.params.passes = thesis_brainbow_passes();
     else if (value == "cells") o.params.passes = thesis_cell_passes();
-    else return invalid("--preset must be 'thesis' or 'cells'");
+    else if (value == "tracking") o.params.passes = tracking_passes();
+    else return invalid("--preset must be 'thesis', 'cells' or 'tracking'");
   } else if (name == "--pass") {
     auto p = parse_pass(value);
     if (!p) return p.error();
@@ -190,7 +191,7 @@ core::Result<BrainbowCommand> parse_brainbow_command(std::span<const std::string
 core::Result<TrackCommand> parse_track_command(std::span<const std::string_view> args) {
   TrackCommand cmd;
   CommonOptions common;
-  common.params.passes = thesis_cell_passes();
+  common.params.passes = tracking_passes();
   auto parsed = parse_options(args, common, [&](std::string_view name, std::string_view value) -> core::Result<bool> {
     if (name == "--out") {
       cmd.out = std::string(value);

@@ -1,7 +1,7 @@
 #pragma once
 // What the app's batch commands call (issue #8 item 6); parsing lives here so app/ only wires I/O:
 //   fluocast brainbow --dataset PATH --channel K [--timepoint T] [--seed S] [--threshold R]
-//                     [--preset thesis|cells] [--pass SPEC]... [--cpu] [--components-csv FILE]
+//                     [--preset thesis|cells|tracking] [--pass SPEC]... [--cpu] [--components-csv FILE]
 //                     --out labels.tif
 //   fluocast track    --dataset PATH --channel K [--first T] [--last T] [--seed S] [--threshold R]
 //                     [--preset ...] [--pass SPEC]... [--min-overlap N] [--cpu]
@@ -10,7 +10,8 @@
 //   gradient:sigma=0.5:iterations=200[:size=100]
 //   cell:t1=1:k1=0.2:k2=0.7:t3=0:k3=0.4:k4=0.7:iterations=60[:size=60]
 //   constant:iterations=N   (plain ID propagation)
-// --pass replaces the preset's passes (given in order). The default preset is "thesis" (Fig. 5.7).
+// --pass replaces the preset's passes (given in order). Default preset: "thesis" (Fig. 5.7) for
+// brainbow, "tracking" (tracking_passes(), whole cells) for track.
 #include <functional>
 #include <span>
 #include <string>

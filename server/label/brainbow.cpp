@@ -32,6 +32,25 @@ std::vector<MergePass> thesis_cell_passes() {
   return {first, second};
 }
 
+std::vector<MergePass> tracking_passes() {
+  MergePass strict;
+  strict.measure.kind = MeasureKind::kCell;
+  strict.measure.cell = {1.0f, 0.2f, 0.7f, 0.0f, 0.4f, 0.7f};
+  strict.iterations = 60;
+  MergePass fill = strict;
+  fill.measure.cell.k1 = 1.0f;
+  fill.iterations = 100;
+  fill.size_limit = 60;
+  // Rim voxels of bright solid blobs have a tiny M (steep gradient, m3·m4 ≈ 0.01) and stay
+  // singletons through both passes; plain propagation with the size constraint lets every
+  // fragment of at most 20 voxels join the adjacent cell (marked IDs outrank) in a few steps.
+  MergePass absorb;
+  absorb.measure.kind = MeasureKind::kConstant;
+  absorb.iterations = 6;
+  absorb.size_limit = 20;
+  return {strict, fill, absorb};
+}
+
 core::Status validate(const BrainbowParams& p) {
   if (!std::isfinite(p.foreground_threshold) || p.foreground_threshold < 0.0f || p.foreground_threshold > 1.0f) {
     return core::make_error(core::ErrorCode::kInvalidArgument, "foreground threshold must be in [0, 1]");

@@ -45,6 +45,14 @@ struct BrainbowParams {
 std::vector<MergePass> thesis_brainbow_passes();
 // The cell setting of Fig. 5.14 (cell measure, 50 then 15 iterations with size 30).
 std::vector<MergePass> thesis_cell_passes();
+// The default for tracking (and the live "tracking" preset): whole cells whether they are solid,
+// dim or textured. Fig. 5.14's k1 = 0.01/0.1 around t1 = 1 all but stops merging in any voxel
+// darker than the brightest value (a solid blob at 80 % brightness fragmented into hundreds of
+// pieces); here a strict pass with k1 = 0.2 separates cells at their dips, a permissive pass
+// (k1 = 1) with a size constraint fills them, and 6 steps of plain propagation with size 20 let
+// left-over rim fragments join their cell. Checked on solid, dim and noisy moving cells
+// (tests/unit/label/tracking_preset_test.cpp).
+std::vector<MergePass> tracking_passes();
 
 constexpr int kMaxIterationsPerPass = 100000;
 constexpr std::size_t kMaxPasses = 16;

@@ -5,3 +5,7 @@ fluocast_add_gtest(NAME label_tests LABELS unit
 fluocast_add_gtest(NAME label_real_data_tests LABELS unit
   SOURCES real_data_test.cpp
   LIBS fluocast::label fluocast::io)
+# The default tracking preset on solid, dim and noisy moving cells (issue #8 notes).
+fluocast_add_gtest(NAME label_preset_tests LABELS unit
+  SOURCES tracking_preset_test.cpp
+  LIBS fluocast::label fluocast::label_reference)

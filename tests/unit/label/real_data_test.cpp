@@ -54,5 +54,33 @@ TEST(RealData, ConfocalNucleusBrainbowAndComponents) {
               static_cast<unsigned long long>(largest->voxels), largest->volume_um3, labels.count());
 }
 
+// The tracking default on the real nucleus (one cell): one label holds most of the foreground,
+// where Fig. 5.14's printed settings leave it in pieces.
+TEST(RealData, TrackingPresetKeepsTheNucleusWhole) {
+  if (!std::filesystem::exists(kNucleus)) GTEST_SKIP() << "real data folder absent";
+  auto dataset = io::open_dataset(kNucleus);
+  ASSERT_TRUE(dataset.ok()) << dataset.error().message;
+  const core::Volume& confocal = *(*(*dataset)->timepoint(0))->channels[0];
+  BrainbowParams p;
+  p.foreground_threshold = 0.25f;
+  auto largest_share = [&](const std::vector<MergePass>& passes, std::size_t* count) {
+    p.passes = passes;
+    auto labels = run_brainbow_cpu(confocal, p);
+    EXPECT_TRUE(labels.ok());
+    const auto table = analyze_components(*labels).value();
+    std::uint64_t largest = 0;
+    for (const auto& c : table.components) largest = std::max(largest, c.voxels);
+    *count = table.count();
+    return double(largest) / double(std::max<std::uint64_t>(table.foreground_voxels, 1));
+  };
+  std::size_t old_count = 0, new_count = 0;
+  const double old_share = largest_share(thesis_cell_passes(), &old_count);
+  const double new_share = largest_share(tracking_passes(), &new_count);
+  std::printf("nucleus: cells preset %zu labels (largest %.2f), tracking preset %zu labels (largest %.2f)\n", old_count,
+              old_share, new_count, new_share);
+  EXPECT_GE(new_share, 0.8);
+  EXPECT_GT(new_share, old_share);
+}
+
 }  // namespace
 }  // namespace fluocast::label
