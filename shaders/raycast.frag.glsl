@@ -7,7 +7,8 @@
 // which every cast channel's TF is zero are stepped over, keeping the sample positions, so the
 // image is unchanged), COUNT_SKIPS (tests: count skipped samples), MODE_RAW_MIP (the raw maximum
 // stored value of the channel bound to unit 0, for figures), OVERLAYS (per-channel selection masks
-// tint the selected voxels, SPEC §6; frames without overlays use the variants without it).
+// tint the selected voxels, SPEC §6; frames without overlays use the variants without it), LABELS
+// (with OVERLAYS: one channel drawn in label colours x its intensity, SPEC §7; see below).
 // tests/reference/render/ mirrors this file in double precision (without skipping).
 #include "ray_setup.glsl"
 #include "transfer_function.glsl"
@@ -54,6 +55,28 @@ float selection_u(int c, vec3 tc) {
 }
 #endif
 
+#ifdef LABELS
+// Labels (SPEC §7, issue #8): compact IDs (R32UI, nearest: IDs never blend) and their bright
+// fluorescent colours; the labelled block channel u_label_channel draws colour(id) x its transfer
+// function value, and only where a label is (0 = background stays dark). With a highlighted ID the
+// others are dimmed. u_label_mip_shaded (MIP mode): the colour of the label at the ray's maximum,
+// shaded by the intensity gradient there, so noisy stacks read as surfaces. CPU twin: colorize().
+uniform usampler3D u_labels;
+uniform samplerBuffer u_label_colors;
+uniform int u_label_channel;
+uniform uint u_label_highlight;
+uniform int u_label_mip_shaded;
+uniform float u_label_dimming;
+uint label_id(vec3 tc) {
+  ivec3 dims = textureSize(u_labels, 0);
+  return texelFetch(u_labels, clamp(ivec3(floor(tc * vec3(dims))), ivec3(0), dims - 1), 0).r;
+}
+vec3 label_rgb(uint id) {
+  vec3 rgb = texelFetch(u_label_colors, int(id)).rgb;
+  return (u_label_highlight != 0u && id != u_label_highlight) ? rgb * u_label_dimming : rgb;
+}
+#endif
+
 float channel_x(int c, vec3 tc) { return tf_scaled(u_channels[c], texture(u_volumes[c], tc).r); }
 
 #ifdef GRADIENTS
@@ -91,6 +114,10 @@ void main() {
 #ifdef OVERLAYS
   float sel_max[MAX_CHANNELS];  // max of t·u: the selected share of the projection
   for (int c = 0; c < MAX_CHANNELS; ++c) sel_max[c] = 0.0;
+#endif
+#ifdef LABELS
+  uint label_at_max = 0u;  // label of the sample holding the labelled channel's maximum
+  float label_shade = 1.0;
 #endif
 #endif
 #ifdef SKIP_EMPTY
@@ -140,6 +167,22 @@ void main() {
       if (u_channels[c].boundary.w > 0.5) g = length(channel_gradient(c, tc));
 #endif
       float t = tf_value(u_channels[c], channel_x(c, tc), g);
+#ifdef LABELS
+      if (c == u_label_channel) {
+        uint id = t > t_max[c] ? label_id(tc) : 0u;
+        if (id != 0u) {
+          t_max[c] = t;
+          label_at_max = id;
+          if (u_label_mip_shaded != 0) {
+            vec3 grad = channel_gradient(c, tc);
+            float len = length(grad);
+            float d = len > 1e-6 ? abs(dot(grad / len, -dir)) : 1.0;
+            label_shade = 0.35 + 0.65 * d + 0.3 * tf_pow(d, 12.0);
+          }
+        }
+        continue;
+      }
+#endif
       t_max[c] = max(t_max[c], t);
 #ifdef OVERLAYS
       if (t > 0.0) sel_max[c] = max(sel_max[c], t * selection_u(c, tc));
@@ -162,6 +205,13 @@ void main() {
 #ifdef OVERLAYS
       color = mix(color, u_mask_tint[c], selection_u(c, tc));
 #endif
+#ifdef LABELS
+      if (c == u_label_channel) {
+        uint id = label_id(tc);
+        if (id == 0u) continue;
+        color = label_rgb(id);
+      }
+#endif
       rgb += color * (ch.emission.x * a * t * tf_shade(ch, grad, -dir));
       keep *= 1.0 - a;
     }
@@ -181,6 +231,13 @@ void main() {
   } else {
     for (int c = u_channel_first; c < u_channel_first + u_channel_count; ++c) {
       ChannelTf ch = u_channels[c];
+#ifdef LABELS
+      if (c == u_label_channel) {
+        acc.rgb += label_rgb(label_at_max) * (label_shade * ch.emission.x * ch.emission.y * t_max[c]);
+        acc.a = max(acc.a, ch.emission.y * t_max[c]);
+        continue;
+      }
+#endif
 #ifdef OVERLAYS
       acc.rgb += (ch.color_scale.rgb * (t_max[c] - sel_max[c]) + u_mask_tint[c] * sel_max[c]) * (ch.emission.x * ch.emission.y);
 #else

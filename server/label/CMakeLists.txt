@@ -9,6 +9,8 @@ add_library(fluocast_label
   palette.cpp
   tracking.cpp
   gpu_label_job.cpp
+  label_textures.cpp
+  live_run.cpp
   batch.cpp)
 add_library(fluocast::label ALIAS fluocast_label)
 target_include_directories(fluocast_label PUBLIC ${PROJECT_SOURCE_DIR}/server)

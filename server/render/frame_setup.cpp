@@ -92,6 +92,27 @@ void apply_overlays(FrameSetup& f, const std::vector<bool>& has_mask, std::uint6
   }
 }
 
+void apply_label_overlay(FrameSetup& f, int channel, std::uint32_t highlighted, bool mip_shaded,
+                         std::uint64_t revision) {
+  if (f.raw_channel >= 0) return;
+  for (std::size_t i = 0; i < f.cast_channels.size(); ++i) {
+    if (f.cast_channels[i] != channel) continue;
+    if (!f.overlays) {
+      // No selection masks this frame: every block channel untinted.
+      f.overlays = true;
+      for (std::size_t k = 0; k < f.cast_channels.size(); ++k) {
+        f.mask_slot.push_back(-1);
+        f.mask_tint.push_back(glm::vec3(0.0f));
+      }
+    }
+    f.label_block = static_cast<int>(i);
+    f.label_highlight = highlighted;
+    f.label_mip_shaded = mip_shaded;
+    f.overlay_revision = f.overlay_revision * 1000003u + revision;  // both contents count
+    return;
+  }
+}
+
 core::Result<FrameSetup> make_frame_setup(const core::Timepoint* timepoint, const core::Scene& scene, int width,
                                           int height, int raw_channel) {
   if (width <= 0 || height <= 0 || width > kMaxImageSize || height > kMaxImageSize) {

@@ -98,6 +98,12 @@ struct FrameSetup {
   FixedVector<glm::vec3, kMaxChannels> mask_tint;
   FixedVector<int, kMaxMasks> mask_channels;  // timepoint channel of each mask slot
   std::uint64_t overlay_revision = 0;
+  // Labels (SPEC §7, issue #8), filled by apply_label_overlay: the block channel drawn in label
+  // colours x its intensity (-1 none; implies `overlays`), the highlighted ID (0 none: others are
+  // dimmed otherwise) and MIP + shading (the maximum along the ray, shaded by its gradient).
+  int label_block = -1;
+  std::uint32_t label_highlight = 0;
+  bool label_mip_shaded = false;
   // Everything the image depends on besides the volume data, so equal set-ups of the same
   // timepoint give equal images (the render thread reuses the previous frame then).
   bool operator==(const FrameSetup&) const = default;
@@ -124,6 +130,13 @@ glm::vec3 selection_tint(glm::vec3 channel_color);
 // timepoint channel) with a mask slot and tint; at most kMaxMasks per frame (later ones are drawn
 // untinted). No mask at all leaves `frame` as it was (same variant, same image).
 void apply_overlays(FrameSetup& frame, const std::vector<bool>& has_mask, std::uint64_t overlay_revision);
+
+// Draws timepoint channel `channel` in label colours when it is cast (else leaves `frame` as it
+// was). `revision` must change whenever the label volume or its colours do.
+void apply_label_overlay(FrameSetup& frame, int channel, std::uint32_t highlighted, bool mip_shaded,
+                         std::uint64_t revision);
+// How much a non-highlighted label is dimmed while one is highlighted (shader and twins).
+inline constexpr float kLabelDimming = 0.25f;
 
 // Checks the job (sizes, channels, parameters) and derives the frame set-up, or a clear error.
 core::Result<FrameSetup> make_frame_setup(const core::Timepoint* timepoint, const core::Scene& scene, int width,

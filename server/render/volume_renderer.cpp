@@ -13,6 +13,17 @@ namespace {
 
 constexpr std::size_t kMaxTargets = 4;
 constexpr GLint kFirstMaskUnit = kMaxChannels + 1;  // after the channels and the occupancy grid
+constexpr GLint kLabelUnit = kFirstMaskUnit + kMaxMasks;  // then the label IDs and their colours
+constexpr GLint kLabelColorUnit = kLabelUnit + 1;
+
+// The label textures of the frame's label channel, or nullptr when the caller has none (then the
+// frame is drawn without labels rather than with an unbound sampler).
+const OverlayTextures* label_textures(const FrameSetup& f, const std::vector<OverlayTextures>& overlays) {
+  if (f.label_block < 0 || static_cast<std::size_t>(f.label_block) >= f.cast_channels.size()) return nullptr;
+  const auto channel = static_cast<std::size_t>(f.cast_channels[static_cast<std::size_t>(f.label_block)]);
+  if (channel >= overlays.size() || overlays[channel].labels == 0 || overlays[channel].label_colors == 0) return nullptr;
+  return &overlays[channel];
+}
 
 core::Error gpu_error(const std::string& what, GLenum err) {
   return core::make_error(core::ErrorCode::kGpu, what + " (GL error 0x" + [&] {
@@ -51,17 +62,20 @@ core::Result<std::unique_ptr<VolumeRenderer>> VolumeRenderer::create(gpu::Shader
 }
 
 core::Result<const gpu::ShaderProgram*> VolumeRenderer::raycast_program(bool mip, bool gradients, bool raw,
-                                                                        bool overlays) {
+                                                                        bool overlays, bool labels) {
   overlays = overlays && !raw;
-  const std::size_t variant = (mip ? 1u : 0u) | (gradients ? 2u : 0u) | (raw ? 4u : 0u) | (overlays ? 8u : 0u);
+  labels = labels && overlays;
+  gradients = gradients || labels;  // MIP + shading shades by the gradient at the maximum
+  const std::size_t variant =
+      (mip ? 1u : 0u) | (gradients ? 2u : 0u) | (raw ? 4u : 0u) | (overlays ? 8u : 0u) | (labels ? 16u : 0u);
   if (raycast_programs_[variant] != nullptr) return raycast_programs_[variant];
-  auto program = compile_raycast(mip, gradients, raw, overlays);
+  auto program = compile_raycast(mip, gradients, raw, overlays, labels);
   if (program) raycast_programs_[variant] = program.value();
   return program;
 }
 
 core::Result<const gpu::ShaderProgram*> VolumeRenderer::compile_raycast(bool mip, bool gradients, bool raw,
-                                                                        bool overlays) {
+                                                                        bool overlays, bool labels) {
   gpu::ProgramDesc desc;
   desc.stages = {{GL_VERTEX_SHADER, "fullscreen.vert.glsl"}, {GL_FRAGMENT_SHADER, "raycast.frag.glsl"}};
   desc.defines.push_back(max_channels_define());
@@ -74,6 +88,7 @@ core::Result<const gpu::ShaderProgram*> VolumeRenderer::compile_raycast(bool mip
   if (overlays) {
     desc.defines.push_back("OVERLAYS");
     desc.defines.push_back("MAX_MASKS " + std::to_string(kMaxMasks));
+    if (labels) desc.defines.push_back("LABELS");
   }
   if (options_.skip_empty_space) {
     desc.defines.push_back("SKIP_EMPTY");
@@ -133,7 +148,8 @@ core::Status VolumeRenderer::draw(const FrameSetup& f, const std::vector<Channel
   auto targets = targets_for(f.width, f.height);
   if (!targets) return targets.error();
   const bool raw = f.raw_channel >= 0;
-  auto raycast = raycast_program(f.mip, f.gradients, raw, f.overlays);
+  const bool labels = !raw && f.overlays && label_textures(f, overlays) != nullptr;
+  auto raycast = raycast_program(f.mip, f.gradients, raw, f.overlays, labels);
   if (!raycast) return raycast.error();
   auto finish = finish_program();
   if (!finish) return finish.error();
@@ -197,6 +213,7 @@ core::Status VolumeRenderer::draw(const FrameSetup& f, const std::vector<Channel
   glProgramUniform2fv(rp.id(), rp.uniform("u_depth_range"), 1, glm::value_ptr(f.depth_range));
   glProgramUniform1i(rp.id(), rp.uniform("u_colormap"), f.colormap);
   if (f.overlays && !raw) bind_overlays(rp, f, overlays);
+  if (labels) bind_labels(rp, f, overlays);
   if (raw) {
     glDrawArrays(GL_TRIANGLES, 0, 3);
   } else if (f.channel_mix == core::ChannelMix::kDepth || cast == 0) {
@@ -251,6 +268,10 @@ core::Status VolumeRenderer::draw(const FrameSetup& f, const std::vector<Channel
       glBindSampler(static_cast<GLuint>(kFirstMaskUnit + slot), 0);
     }
   }
+  if (labels) {
+    glBindTextureUnit(static_cast<GLuint>(kLabelUnit), 0);
+    glBindTextureUnit(static_cast<GLuint>(kLabelColorUnit), 0);
+  }
   glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 1, 0);
   glUseProgram(0);
   glBindFramebuffer(GL_DRAW_FRAMEBUFFER, 0);
@@ -286,6 +307,24 @@ void VolumeRenderer::bind_overlays(const gpu::ShaderProgram& rp, const FrameSetu
   glProgramUniform1iv(rp.id(), rp.uniform("u_masks"), kMaxMasks, kMaskUnits);
   glProgramUniform1iv(rp.id(), rp.uniform("u_mask_slot"), kMaxChannels, slots);
   glProgramUniform3fv(rp.id(), rp.uniform("u_mask_tint"), kMaxChannels, tints);
+}
+
+bool VolumeRenderer::bind_labels(const gpu::ShaderProgram& rp, const FrameSetup& f,
+                                 const std::vector<OverlayTextures>& overlays) {
+  const OverlayTextures* t = label_textures(f, overlays);
+  if (t == nullptr) return false;
+  // Integer IDs are fetched with texelFetch (no sampler filtering); the colours are a buffer texture.
+  glBindTextureUnit(static_cast<GLuint>(kLabelUnit), t->labels);
+  glBindSampler(static_cast<GLuint>(kLabelUnit), 0);
+  glBindTextureUnit(static_cast<GLuint>(kLabelColorUnit), t->label_colors);
+  glBindSampler(static_cast<GLuint>(kLabelColorUnit), 0);
+  glProgramUniform1i(rp.id(), rp.uniform("u_labels"), kLabelUnit);
+  glProgramUniform1i(rp.id(), rp.uniform("u_label_colors"), kLabelColorUnit);
+  glProgramUniform1i(rp.id(), rp.uniform("u_label_channel"), f.label_block);
+  glProgramUniform1ui(rp.id(), rp.uniform("u_label_highlight"), f.label_highlight);
+  glProgramUniform1i(rp.id(), rp.uniform("u_label_mip_shaded"), f.label_mip_shaded ? 1 : 0);
+  glProgramUniform1f(rp.id(), rp.uniform("u_label_dimming"), kLabelDimming);
+  return true;
 }
 
 void VolumeRenderer::upload_occupancy(const FrameSetup& f, const std::vector<ChannelTexture>& textures, int first,

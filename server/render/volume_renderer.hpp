@@ -21,6 +21,10 @@ namespace fluocast::render {
 // (u in [0,1], segment::MaskVolume), tinted in the channel's complementary hue (SPEC §6).
 struct OverlayTextures {
   GLuint selection_mask = 0;
+  // Labels (SPEC §7): R32UI compact IDs (nearest, 0 = background) and a GL_TEXTURE_BUFFER of
+  // RGBA8 colours indexed by ID; drawn for FrameSetup::label_block's channel.
+  GLuint labels = 0;
+  GLuint label_colors = 0;
 };
 
 class VolumeRenderer {
@@ -60,17 +64,21 @@ class VolumeRenderer {
   VolumeRenderer(gpu::ShaderLibrary& shaders, Options options) : shaders_(shaders), options_(options) {}
   core::Result<Targets*> targets_for(int width, int height);
   core::Result<const gpu::ShaderProgram*> raycast_program(bool mip, bool gradients, bool raw = false,
-                                                          bool overlays = false);
-  core::Result<const gpu::ShaderProgram*> compile_raycast(bool mip, bool gradients, bool raw, bool overlays);
+                                                          bool overlays = false, bool labels = false);
+  core::Result<const gpu::ShaderProgram*> compile_raycast(bool mip, bool gradients, bool raw, bool overlays,
+                                                          bool labels);
+  // Binds the label texture and colours; false when the caller has none for the frame's channel.
+  bool bind_labels(const gpu::ShaderProgram& program, const FrameSetup& frame,
+                   const std::vector<OverlayTextures>& overlays);
   void bind_overlays(const gpu::ShaderProgram& program, const FrameSetup& frame,
                      const std::vector<OverlayTextures>& overlays);
   core::Result<const gpu::ShaderProgram*> finish_program();
 
   gpu::ShaderLibrary& shaders_;
   Options options_;
-  // Compiled variants by (mip, gradients, raw, overlays) bits and the finish program, looked up once:
+  // Compiled variants by (mip, gradients, raw, overlays, labels) bits and the finish program, looked up once:
   // assembling a ProgramDesc per frame would allocate on the hot path.
-  std::array<const gpu::ShaderProgram*, 16> raycast_programs_{};
+  std::array<const gpu::ShaderProgram*, 32> raycast_programs_{};
   const gpu::ShaderProgram* finish_program_ = nullptr;
   gpu::Buffer skip_counter_;
   gpu::Texture occupancy_;

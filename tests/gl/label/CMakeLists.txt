@@ -4,3 +4,8 @@ fluocast_add_gtest(NAME label_gl_tests LABELS gl
   SOURCES label_gl_test.cpp
   LIBS fluocast::label fluocast::label_reference
   TIMEOUT 600)
+# Labels in the live ray caster (LABELS variant) against label::colorize().
+fluocast_add_gtest(NAME label_render_gl_tests LABELS gl
+  SOURCES label_render_gl_test.cpp
+  LIBS fluocast::label fluocast::render fluocast::gpu
+  TIMEOUT 120)

@@ -1,0 +1,83 @@
+#pragma once
+// What the live service runs for issue #8 on the render thread: Synthetic Brainbow of one volume,
+// or tracking over a range of timepoints (Brainbow per timepoint, then ID matching), advanced by
+// step(budget_ms) between frames. Each step issues GPU iterations until the budget is spent (timed
+// with glFinish, so the budget is real GPU time and a frame never waits long behind a label job);
+// finish() does the CPU analysis: compact IDs (Brainbow) or track IDs, per-ID statistics and the
+// neighbour-distinct colour table. Cancelling = destroying the run (on the GL thread).
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "core/result.hpp"
+#include "core/volume.hpp"
+#include "gpu/shader_library.hpp"
+#include "label/batch.hpp"
+#include "label/components.hpp"
+#include "label/gpu_label_job.hpp"
+#include "label/palette.hpp"
+#include "label/tracking.hpp"
+
+namespace fluocast::label {
+
+// Live tracking keeps every timepoint's labels (to show any of them); beyond this it is refused
+// with a pointer to `fluocast track`.
+inline constexpr std::uint64_t kMaxLiveTrackingBytes = 1ull << 30;
+
+struct LiveLabelResult {
+  bool tracking = false;
+  int first_timepoint = 0;
+  int last_timepoint = 0;
+  std::vector<LabelVolume> labels;         // per timepoint of the range: IDs 1..K (0 = background)
+  std::vector<ComponentTable> components;  // per timepoint, intensities from that timepoint
+  ColorTable colors;                       // one table for all timepoints (a track keeps its colour)
+  std::vector<Rgb8> lookup;                // dense, indexed by ID
+  DatasetTracks tracks;                    // tracking only
+};
+
+struct LiveProgress {
+  double fraction = 0.0;
+  int timepoint = 0;  // the timepoint being labelled
+  bool finished = false;
+};
+
+class LiveLabelRun {
+ public:
+  // Loads timepoint t's channel volume (called on the GL thread, once per timepoint).
+  using VolumeSource = std::function<core::Result<std::shared_ptr<const core::Volume>>(int t)>;
+
+  static core::Result<LiveLabelRun> brainbow(gpu::ShaderLibrary& shaders, std::shared_ptr<const core::Volume> volume,
+                                             int timepoint, BrainbowParams params);
+  static core::Result<LiveLabelRun> tracking(gpu::ShaderLibrary& shaders, VolumeSource source, int first, int last,
+                                             BrainbowParams params, TrackParams track);
+
+  LiveLabelRun(LiveLabelRun&&) noexcept = default;
+  LiveLabelRun& operator=(LiveLabelRun&&) noexcept = default;
+
+  core::Result<LiveProgress> step(double budget_ms);
+  // After step() reported finished: the analysed result (the run is spent afterwards).
+  core::Result<LiveLabelResult> finish();
+
+ private:
+  LiveLabelRun() = default;
+  core::Status start_timepoint();
+  core::Status end_timepoint();
+
+  gpu::ShaderLibrary* shaders_ = nullptr;
+  VolumeSource source_;
+  BrainbowParams params_;
+  bool tracking_ = false;
+  int first_ = 0;
+  int last_ = 0;
+  int t_ = 0;
+  int iterations_per_step_ = 1;
+  std::shared_ptr<const core::Volume> volume_;  // of timepoint t_
+  std::unique_ptr<GpuLabelJob> job_;
+  std::unique_ptr<Tracker> tracker_;
+  LiveLabelResult result_;
+  bool finished_ = false;
+};
+
+}  // namespace fluocast::label
