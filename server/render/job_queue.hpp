@@ -51,7 +51,8 @@ class JobQueue {
   // nothing is pending and wait is false).
   std::optional<std::pair<std::uint64_t, Job>> pop(bool wait) {
     std::unique_lock lock(mutex_);
-    if (wait) ready_.wait(lock, [&] { return closed_ || !pending_.empty(); });
+    if (wait) ready_.wait(lock, [&] { return closed_ || woken_ || !pending_.empty(); });
+    woken_ = false;
     if (closed_ || pending_.empty()) return std::nullopt;
     auto it = has_last_ ? pending_.upper_bound(last_key_) : pending_.begin();
     if (it == pending_.end()) it = pending_.begin();
@@ -60,6 +61,15 @@ class JobQueue {
     last_key_ = out.first;
     has_last_ = true;
     return out;
+  }
+
+  // Makes a waiting (or the next) pop return even when nothing is pending: other work arrived.
+  void wake() {
+    {
+      std::lock_guard lock(mutex_);
+      woken_ = true;
+    }
+    ready_.notify_all();
   }
 
   // Wakes every waiter; later pushes are refused and pending jobs are dropped.
@@ -93,6 +103,7 @@ class JobQueue {
   std::uint64_t last_key_ = 0;
   bool has_last_ = false;
   bool closed_ = false;
+  bool woken_ = false;
   std::uint64_t replaced_ = 0;
 };
 

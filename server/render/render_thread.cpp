@@ -1,6 +1,7 @@
 #include "render/render_thread.hpp"
 
 #include <chrono>
+#include <deque>
 #include <cstdio>
 #include <map>
 #include <exception>
@@ -11,6 +12,7 @@
 #include "gpu/egl_context.hpp"
 #include "gpu/gl_objects.hpp"
 #include "gpu/shader_library.hpp"
+#include "render/compute.hpp"
 #include "render/frame_setup.hpp"
 #include "render/image_pool.hpp"
 #include "render/job_queue.hpp"
@@ -72,6 +74,13 @@ struct LastFrame {
   std::shared_ptr<const RenderedImage> image;
 };
 
+// A key's compute state on the render thread: queued/running jobs, resources, overlays.
+struct ComputeKey {
+  std::deque<ComputeJob> jobs;  // front = running
+  std::map<std::string, std::unique_ptr<GpuResource>, std::less<>> resources;
+  std::vector<ChannelOverlay> overlays;  // by channel
+};
+
 class GlRenderThread final : public RenderThread {
  public:
   explicit GlRenderThread(RenderThreadOptions options)
@@ -117,6 +126,37 @@ class GlRenderThread final : public RenderThread {
     queue_.forget(key);
     std::lock_guard lock(forgotten_mutex_);
     if (forgotten_.size() < kMaxForgotten) forgotten_.push_back(key);
+  }
+
+  void submit_compute(std::uint64_t key, ComputeJob job) override {
+    const char* refusal = nullptr;
+    {
+      std::lock_guard lock(compute_mutex_);
+      auto count = compute_counts_.find(key);
+      if (queue_.closed()) {
+        refusal = "the renderer is shutting down";
+      } else if (count == compute_counts_.end() && compute_counts_.size() >= options_.max_pending_keys) {
+        refusal = "too many views waiting for the renderer";
+      } else if (count != compute_counts_.end() && count->second >= options_.max_compute_jobs_per_key) {
+        refusal = "too many jobs queued for this session";
+      } else {
+        ++compute_counts_[key];
+        compute_inbox_.emplace_back(key, std::move(job));
+      }
+    }
+    if (refusal != nullptr) {
+      if (job.on_done) job.on_done(core::make_error(core::ErrorCode::kResourceExhausted, refusal));
+      return;
+    }
+    queue_.wake();
+  }
+
+  void cancel_compute(std::uint64_t key) override {
+    {
+      std::lock_guard lock(compute_mutex_);
+      if (compute_cancels_.size() < kMaxForgotten) compute_cancels_.push_back(key);
+    }
+    queue_.wake();
   }
 
   RenderStats stats() const override {
@@ -169,6 +209,7 @@ class GlRenderThread final : public RenderThread {
     for (auto& f : in_flight_) gl.readback->cancel(f.slot);
     in_flight_.clear();
     last_frames_.clear();
+    compute_.clear();  // jobs dropped at shutdown get no on_done; resources die with the context current
     if (options_.debug_context) glDebugMessageCallback(nullptr, nullptr);
   }
 
@@ -176,7 +217,7 @@ class GlRenderThread final : public RenderThread {
     while (true) {
       bool started_one = false;
       if (gl.readback->free_slot() >= 0) {
-        auto next = queue_.pop(/*wait=*/in_flight_.empty());
+        auto next = queue_.pop(/*wait=*/in_flight_.empty() && !has_compute_work());
         if (queue_.closed()) return;
         if (next) {
           drop_forgotten_frames();
@@ -184,9 +225,11 @@ class GlRenderThread final : public RenderThread {
           started_one = true;
         }
       }
+      // One compute slice per turn, so frames and compute take turns.
+      const bool computed = run_compute_slice(gl);
       if (in_flight_.empty()) continue;
       // Complete the oldest frame: wait for it when nothing new could be started meanwhile.
-      const bool must_wait = !started_one || gl.readback->free_slot() < 0;
+      const bool must_wait = (!started_one && !computed) || gl.readback->free_slot() < 0;
       InFlight& oldest = in_flight_.front();
       bool ready = gl.readback->ready(oldest.slot, 0);
       for (int i = 0; must_wait && !ready && i < kFenceWaitSlices; ++i) ready = gl.readback->ready(oldest.slot, kFenceWaitNs);
@@ -221,7 +264,131 @@ class GlRenderThread final : public RenderThread {
       std::lock_guard lock(forgotten_mutex_);
       keys.swap(forgotten_);
     }
-    for (std::uint64_t key : keys) last_frames_.erase(key);
+    for (std::uint64_t key : keys) {
+      last_frames_.erase(key);
+      cancel_compute_jobs(key);
+      compute_.erase(key);  // resources are destroyed here, on the GL thread
+    }
+  }
+
+  bool has_compute_work() const {
+    for (const auto& [key, state] : compute_) {
+      if (!state.jobs.empty()) return true;
+    }
+    return false;
+  }
+
+  // Moves newly submitted jobs in and applies cancellations (render thread).
+  void take_compute_inbox() {
+    std::vector<std::pair<std::uint64_t, ComputeJob>> inbox;
+    std::vector<std::uint64_t> cancels;
+    {
+      std::lock_guard lock(compute_mutex_);
+      if (compute_inbox_.empty() && compute_cancels_.empty()) return;
+      inbox.swap(compute_inbox_);
+      cancels.swap(compute_cancels_);
+    }
+    for (auto& [key, job] : inbox) compute_[key].jobs.push_back(std::move(job));
+    for (std::uint64_t key : cancels) cancel_compute_jobs(key);
+  }
+
+  void cancel_compute_jobs(std::uint64_t key) {
+    auto it = compute_.find(key);
+    if (it == compute_.end() || it->second.jobs.empty()) return;
+    std::deque<ComputeJob> jobs;
+    jobs.swap(it->second.jobs);
+    for (auto& job : jobs) {
+      auto on_done = std::move(job.on_done);
+      job = ComputeJob{};
+      finish_compute(key, /*cancelled=*/true);
+      if (on_done) on_done(core::make_error(core::ErrorCode::kCancelled, "cancelled"));
+    }
+  }
+
+  void finish_compute(std::uint64_t key, bool cancelled) {
+    {
+      std::lock_guard lock(compute_mutex_);
+      auto count = compute_counts_.find(key);
+      if (count != compute_counts_.end() && --count->second == 0) compute_counts_.erase(count);
+    }
+    std::lock_guard lock(stats_mutex_);
+    ++(cancelled ? stats_.compute_jobs_cancelled : stats_.compute_jobs_done);
+  }
+
+  class KeyContext final : public ComputeContext {
+   public:
+    KeyContext(GlState& gl, std::uint64_t key, ComputeKey& state) : gl_(gl), key_(key), state_(state) {}
+    std::uint64_t key() const override { return key_; }
+    gpu::ShaderLibrary& shaders() override { return *gl_.shaders; }
+    core::Result<GLuint> channel_texture(const std::shared_ptr<const core::Timepoint>& timepoint, int channel) override {
+      if (!timepoint) return core::make_error(core::ErrorCode::kInvalidArgument, "no timepoint");
+      auto textures = gl_.textures->textures(timepoint);
+      if (!textures) return textures.error();
+      if (channel < 0 || static_cast<std::size_t>(channel) >= textures.value()->size()) {
+        return core::make_error(core::ErrorCode::kInvalidArgument, "no such channel");
+      }
+      return (*textures.value())[static_cast<std::size_t>(channel)].volume.id();
+    }
+    GpuResource* resource(std::string_view name) override {
+      auto it = state_.resources.find(name);
+      return it == state_.resources.end() ? nullptr : it->second.get();
+    }
+    void put_resource(std::string_view name, std::unique_ptr<GpuResource> resource) override {
+      if (!resource) {
+        if (auto it = state_.resources.find(name); it != state_.resources.end()) state_.resources.erase(it);
+        return;
+      }
+      state_.resources.insert_or_assign(std::string(name), std::move(resource));
+    }
+    void set_overlay(int channel, const ChannelOverlay& overlay) override {
+      if (channel < 0) return;
+      const auto index = static_cast<std::size_t>(channel);
+      if (state_.overlays.size() <= index) state_.overlays.resize(index + 1);
+      state_.overlays[index] = overlay;
+    }
+
+   private:
+    GlState& gl_;
+    std::uint64_t key_;
+    ComputeKey& state_;
+  };
+
+  // Runs one slice of the next key's front job (round-robin over keys); false when idle.
+  bool run_compute_slice(GlState& gl) {
+    drop_forgotten_frames();
+    take_compute_inbox();
+    if (!has_compute_work()) return false;
+    auto it = compute_.upper_bound(last_compute_key_);
+    for (std::size_t tries = 0; tries <= compute_.size(); ++tries) {
+      if (it == compute_.end()) it = compute_.begin();
+      if (!it->second.jobs.empty()) break;
+      ++it;
+    }
+    const std::uint64_t key = it->first;
+    ComputeKey& state = it->second;
+    last_compute_key_ = key;
+    last_frames_.erase(key);  // the slice may change what this key's frames show
+    KeyContext context(gl, key, state);
+    core::Result<bool> outcome = false;
+    try {
+      outcome = state.jobs.front().slice(context);
+    } catch (const std::exception& e) {
+      outcome = core::make_error(core::ErrorCode::kInternal, std::string("compute failed: ") + e.what());
+    }
+    if (gpu::take_gl_error() != GL_NO_ERROR) note_gl_error();
+    {
+      std::lock_guard lock(stats_mutex_);
+      ++stats_.compute_slices;
+      stats_.texture_uploads = gl.textures->uploads();
+      stats_.texture_bytes = gl.textures->bytes();
+    }
+    if (outcome && !outcome.value()) return true;
+    // Finished or failed: destroy the job (its captures) before telling anyone.
+    auto on_done = std::move(state.jobs.front().on_done);
+    state.jobs.pop_front();
+    finish_compute(key, /*cancelled=*/false);
+    if (on_done) on_done(outcome ? core::Status{} : core::Status{outcome.error()});
+    return true;
   }
 
   // Answers `job` with a copy of its key's previous frame when nothing it depends on changed.
@@ -326,6 +493,12 @@ class GlRenderThread final : public RenderThread {
   GpuInfo info_;
   std::vector<InFlight> in_flight_;  // render thread only; at most Readback::kSlots, reserved up front
   std::map<std::uint64_t, LastFrame> last_frames_;  // render thread only; one per key
+  std::map<std::uint64_t, ComputeKey> compute_;     // render thread only
+  std::uint64_t last_compute_key_ = 0;
+  std::mutex compute_mutex_;  // guards the three below
+  std::vector<std::pair<std::uint64_t, ComputeJob>> compute_inbox_;
+  std::vector<std::uint64_t> compute_cancels_;  // bounded like forgotten_
+  std::map<std::uint64_t, std::size_t> compute_counts_;  // queued + running jobs per key
   std::mutex forgotten_mutex_;
   std::vector<std::uint64_t> forgotten_;  // keys forgotten by other threads, bounded
   mutable std::mutex stats_mutex_;

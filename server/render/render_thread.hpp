@@ -17,6 +17,11 @@
 // - A job submitted while `max_pending_keys` other keys are already pending is refused: its
 //   on_done gets kResourceExhausted at once, on the caller's thread (the one exception to the
 //   render-thread rule; the queue stays bounded).
+// - submit_compute(key, job): compute work (render/compute.hpp) run in slices between frames;
+//   a key's jobs run in order, keys take turns. At most `max_compute_jobs_per_key` queued per
+//   key (and `max_pending_keys` keys); beyond that on_done gets kResourceExhausted at once on the
+//   caller's thread. cancel_compute(key) and forget(key) drop the key's queued and running jobs
+//   (on_done gets kCancelled on the render thread); forget also destroys the key's GPU resources.
 #include <cstddef>
 #include <cstdint>
 #include <functional>
@@ -64,10 +69,23 @@ struct RenderJob {
   std::function<void(core::Result<std::shared_ptr<const RenderedImage>>)> on_done;
 };
 
+class ComputeContext;  // render/compute.hpp (GL types; render-thread code only)
+
+// Called repeatedly on the render thread until it returns true (finished) or an error.
+using ComputeSlice = std::function<core::Result<bool>(ComputeContext&)>;
+
+struct ComputeJob {
+  ComputeSlice slice;
+  // Called once on the render thread: ok after the slice reported true, the slice's error, or
+  // kCancelled (cancel_compute / forget). Not called for jobs dropped at shutdown. Hand off only.
+  std::function<void(core::Status)> on_done;
+};
+
 struct RenderThreadOptions {
   std::string shader_dir;      // dev override: load shaders from here instead of the embedded table
   std::size_t gpu_budget_mb = 0;  // 0 = no explicit budget
   std::size_t max_pending_keys = 1024;  // bound of the pending map (one job per key)
+  std::size_t max_compute_jobs_per_key = 64;
   bool debug_context = false;  // KHR_debug context; GL debug messages go to `log`
   std::string egl_platform;    // "" automatic, "device" or "surfaceless"
   // Tests: read the float image back after every volume pass and count non-finite values
@@ -95,6 +113,9 @@ struct RenderStats {
   std::uint64_t gl_errors = 0;         // frames after which glGetError reported something
   std::uint64_t nonfinite_values = 0;  // NaN/Inf in float images (only with check_float_image)
   std::size_t texture_bytes = 0;       // GPU bytes held by cached volume textures now
+  std::uint64_t compute_slices = 0;    // compute slice calls
+  std::uint64_t compute_jobs_done = 0; // compute jobs that finished (ok or with an error)
+  std::uint64_t compute_jobs_cancelled = 0;
 };
 
 class RenderThread {
@@ -109,6 +130,8 @@ class RenderThread {
   // Drops the pending job of `key`; called when a session closes.
   virtual void forget(std::uint64_t key) = 0;
   virtual RenderStats stats() const = 0;
+  virtual void submit_compute(std::uint64_t key, ComputeJob job) = 0;
+  virtual void cancel_compute(std::uint64_t key) = 0;
 
  protected:
   RenderThread() = default;

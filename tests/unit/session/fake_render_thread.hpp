@@ -55,6 +55,20 @@ class FakeRenderThread : public render::RenderThread {
     pending_.erase(key);
   }
 
+  // No GL here: compute jobs are refused at once (tests of compute use the real thread).
+  void submit_compute(std::uint64_t /*key*/, render::ComputeJob job) override {
+    {
+      std::lock_guard lock(mutex_);
+      ++compute_refused_;
+    }
+    if (job.on_done) job.on_done(core::make_error(core::ErrorCode::kUnsupported, "the fake renderer runs no compute jobs"));
+  }
+  void cancel_compute(std::uint64_t /*key*/) override {}
+  std::uint64_t compute_refused() const {
+    std::lock_guard lock(mutex_);
+    return compute_refused_;
+  }
+
   render::RenderStats stats() const override {
     std::lock_guard lock(mutex_);
     render::RenderStats s;
@@ -152,6 +166,7 @@ class FakeRenderThread : public render::RenderThread {
   std::uint64_t submitted_ = 0;
   std::uint64_t replaced_ = 0;
   std::uint64_t frames_ = 0;
+  std::uint64_t compute_refused_ = 0;
   bool stopping_ = false;
   std::thread worker_;
 };

@@ -1,0 +1,60 @@
+#pragma once
+// Compute work on the render thread (DESIGN.md "Threads"): paint strokes, Brainbow and other long
+// GL jobs run there in slices, interleaved with frames, so views stay interactive while a job runs.
+//
+// A ComputeJob is a slice function called repeatedly on the render thread, between frames, until
+// it returns true (finished) or an error; each call should do a bounded amount of GPU work (tens
+// of ms). Jobs of one key run one at a time in submission order; keys take turns. What a job
+// keeps between slices and between jobs (masks, label volumes, engines) lives in the key's
+// resources, which the render thread destroys — with the GL context current — when the key is
+// forgotten or the thread stops. Overlays a job publishes per channel are for the ray caster to
+// draw over that key's frames; any slice of a key makes its next frame a fresh render.
+//
+// This header carries GL types: only code that runs on the render thread (render/, segment/,
+// label/) includes it. Sessions hold the type-erased jobs built by those modules.
+#include <cstdint>
+#include <memory>
+#include <string_view>
+
+#include "core/dataset.hpp"
+#include "core/result.hpp"
+#include "gpu/gl_objects.hpp"
+#include "gpu/shader_library.hpp"
+#include "render/render_thread.hpp"
+
+namespace fluocast::render {
+
+// Something a key keeps on the render thread across slices and jobs.
+class GpuResource {
+ public:
+  virtual ~GpuResource() = default;
+};
+
+// What the ray caster draws over one channel of one key's frames.
+struct ChannelOverlay {
+  GLuint selection_mask = 0;  // R8 unorm, same dims as the channel; >= 0.5 = selected; 0 = none
+  GLuint labels = 0;          // R32UI label IDs, same dims as the channel; 0 = none
+  GLuint label_colors = 0;    // buffer with one RGBA32F colour per compact label ID
+  std::uint32_t highlighted_label = 0;  // 0 = none
+  bool empty() const { return selection_mask == 0 && labels == 0; }
+};
+
+class ComputeContext {
+ public:
+  virtual ~ComputeContext() = default;
+  virtual std::uint64_t key() const = 0;
+  virtual gpu::ShaderLibrary& shaders() = 0;
+  // The renderer's 3D texture of `channel` of `timepoint` (uploaded now if it is not resident).
+  // Valid during this slice only: the cache may evict it before the next one.
+  virtual core::Result<GLuint> channel_texture(const std::shared_ptr<const core::Timepoint>& timepoint,
+                                               int channel) = 0;
+  // The key's resource named `name`, or null.
+  virtual GpuResource* resource(std::string_view name) = 0;
+  // Stores (or replaces, destroying the old one) the key's resource `name`; null erases it.
+  virtual void put_resource(std::string_view name, std::unique_ptr<GpuResource> resource) = 0;
+  // Publishes what the ray caster draws over `channel` for this key (an empty overlay clears it).
+  // Its textures must stay alive (owned by a resource) until it is replaced or cleared.
+  virtual void set_overlay(int channel, const ChannelOverlay& overlay) = 0;
+};
+
+}  // namespace fluocast::render
