@@ -69,7 +69,9 @@ class ComputeGl : public ::testing::Test {
     ASSERT_NE(thread_, nullptr);
   }
   void TearDown() override {
-    if (thread_) EXPECT_EQ(thread_->stats().gl_errors, 0u);
+    if (thread_) {
+      EXPECT_EQ(thread_->stats().gl_errors, 0u);
+    }
   }
   std::shared_ptr<CapturedLog> log_;
   std::unique_ptr<RenderThread> thread_;
