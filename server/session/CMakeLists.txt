@@ -2,6 +2,7 @@ find_package(Boost 1.81 REQUIRED CONFIG)
 
 add_library(fluocast_session
   client.cpp
+  label_codec.cpp
   log.cpp
   scene_codec.cpp
   session.cpp
@@ -14,6 +15,6 @@ target_compile_features(fluocast_session PUBLIC cxx_std_20)
 # RenderThread is an interface (tests substitute a fake); render/ also gives the default scene.
 # Asio comes header-only from Boost.
 target_link_libraries(fluocast_session
-  PUBLIC fluocast::core fluocast::render fluocast::protocol fluocast::stream Boost::headers Threads::Threads
+  PUBLIC fluocast::core fluocast::render fluocast::label fluocast::protocol fluocast::stream Boost::headers Threads::Threads
   PRIVATE fluocast::warnings)
 target_compile_definitions(fluocast_session PUBLIC BOOST_ASIO_NO_DEPRECATED)
