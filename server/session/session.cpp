@@ -241,6 +241,7 @@ void Session::do_join(JoinRequest request) {
   if (ClientState* joined = find_client(id); joined != nullptr && last_frame_) {
     send_frame(*joined, *last_frame_, 0);
   }
+  if (ClientState* joined = find_client(id); joined != nullptr && labels_.set.id != 0) send_label_state(*joined, true);
   request_render();
 }
 
@@ -262,6 +263,7 @@ void Session::do_close() {
   still_timer_.cancel();
   encode_retry_timer_.cancel();
   render_retry_timer_.cancel();
+  if (labels_.job.cancelled) labels_.job.cancelled->store(true);
   if (services_.renderer != nullptr) services_.renderer->forget(render_key_);
   for (auto& client : clients_) client.sink->close();
   clients_.clear();
@@ -285,6 +287,12 @@ void Session::do_handle(ClientId id, v1::ClientMessage message) {
       send_control(*client, control_message(pong));
       break;
     }
+    case v1::ClientMessage::kRunBrainbow:
+    case v1::ClientMessage::kRunTracking:
+    case v1::ClientMessage::kHighlightComponent:
+    case v1::ClientMessage::kSetLabelDisplay:
+    case v1::ClientMessage::kRequestComponents:
+    case v1::ClientMessage::kRequestLabelCsv: handle_label_message(*client, seq, message); break;
     case v1::ClientMessage::kHello: send_error(*client, invalid("already joined a session"), seq); break;
     case v1::ClientMessage::MSG_NOT_SET: send_error(*client, invalid("message has no content"), seq); break;
   }

@@ -29,6 +29,7 @@
 #include "core/scene.hpp"
 #include "fluocast/v1/fluocast.pb.h"
 #include "render/render_thread.hpp"
+#include "session/label_state.hpp"
 #include "session/outbound_message.hpp"
 #include "session/session_store.hpp"
 #include "session/wire_format.hpp"
@@ -201,6 +202,23 @@ class Session : public std::enable_shared_from_this<Session> {
   void fan_out(const FrameParts& frame);
   void send_frame(ClientState& client, const FrameParts& frame, std::uint64_t input_seq);
 
+  // --- labels (issue #8, label_handler.cpp) ---
+  void handle_label_message(ClientState& client, std::uint64_t seq, const fluocast::v1::ClientMessage& message);
+  void run_label_job(ClientState& client, std::uint64_t seq, const fluocast::v1::RunBrainbow* brainbow,
+                     const fluocast::v1::RunTracking* tracking);
+  bool cancel_label_job(std::uint64_t job_id);  // false: not a label job of this session
+  void fail_label_job(std::uint64_t job_id, const core::Error& error);
+  void finish_label_job(std::uint64_t job_id, label::LiveLabelResult result, std::size_t displayed);
+  void label_display_changed();
+  void send_label_progress(std::uint64_t job_id, double fraction, int timepoint, bool finished,
+                           const std::string& message, fluocast::v1::JobState state);
+  void send_label_state(ClientState& client, bool with_first_page);
+  core::Status check_label_set(std::uint64_t label_set_id) const;
+  void highlight_component(ClientState& client, std::uint64_t seq, const fluocast::v1::HighlightComponent& h);
+  void set_label_display(ClientState& client, std::uint64_t seq, const fluocast::v1::SetLabelDisplay& d);
+  void send_component_page(ClientState& client, std::uint64_t seq, const fluocast::v1::RequestComponents& r);
+  void send_label_csv(ClientState& client, std::uint64_t seq, const fluocast::v1::RequestLabelCsv& r);
+
   const std::string id_;
   const SessionTokens tokens_;
   const std::uint64_t render_key_;
@@ -232,6 +250,7 @@ class Session : public std::enable_shared_from_this<Session> {
   boost::asio::steady_timer save_timer_;
   bool save_scheduled_ = false;
   bool closed_ = false;
+  LabelState labels_;
 
   // Readable from any thread.
   std::atomic<std::uint64_t> renders_submitted_{0};

@@ -35,6 +35,7 @@ import { readSession, webSocketUrl, withoutSession, withSession, type SessionCre
 import { FrameRateMeter, InputLatencyMeter } from "./stats";
 import { ClientStore } from "./store";
 import { WorkbenchPanel } from "./ui/panels";
+import { LabelsController } from "./ui/labels_controller";
 import { deviceViewport, sameSize, type PixelSize } from "./viewport";
 
 const kProtocolVersion = 1;
@@ -71,6 +72,7 @@ export class FluocastApp {
   private readonly outbound: LatestPerKey<Outbound>;
   private readonly overlay: Overlay;
   private readonly help: HelpCard;
+  private readonly labels: LabelsController;
   private credentials: SessionCredentials | null;
   private welcomed = false;
   private viewport: PixelSize | null = null;
@@ -91,9 +93,19 @@ export class FluocastApp {
     this.overlay = new Overlay(dom.quality, dom.scaleBar, dom.connection, dom.toast, dom.canvas, () => this.store.clearError());
     this.help = new HelpCard(dom.help);
     const panel = new WorkbenchPanel(dom.panel, this.panelActions(), () => this.store.state);
+    this.labels = new LabelsController({
+      send: (m) => {
+        if (this.welcomed) this.connection.send(m);
+      },
+      changeCamera: (c) => this.changeCamera(c),
+      state: () => this.store.state,
+      showError: (m) => this.store.showError("invalid_argument", m, performance.now()),
+    });
+    dom.panel.append(this.labels.element);
     this.store.subscribe((state, changed) => {
       panel.render(state, changed);
       this.overlay.render(state, changed);
+      if (["role", "dataset", "scene", "selectedChannel"].some((k) => changed.has(k as keyof typeof state))) this.labels.refresh();
     });
   }
 
@@ -152,6 +164,7 @@ export class FluocastApp {
         if (message.pong) this.roundTripMs = Math.max(0, Date.now() - u64(message.pong.clientTimeMs));
         break;
       default:
+        this.labels.onMessage(message);
         break;
     }
   }

@@ -17,6 +17,8 @@
 #include "label/brainbow.hpp"
 #include "label/components.hpp"
 #include "label/gpu_label_job.hpp"
+#include "label/label_textures.hpp"
+#include "label/live_run.hpp"
 #include "label/tracking.hpp"
 #include "reference_label.hpp"
 #include "synthetic_cells.hpp"
@@ -278,8 +280,42 @@ int main(int argc, char** argv) {
       }
     json << "  \"tracking\": {\"timepoints\": " << timepoints << ", \"cells\": " << scene.cells.size()
          << ", \"true_links\": " << links << ", \"recovered_links\": " << recovered << ", \"tracks\": " << r.tracks.size()
-         << ", \"matching_optimal\": " << (r.optimal ? "true" : "false") << ", \"track_s\": " << track_s << "}\n}\n";
+         << ", \"matching_optimal\": " << (r.optimal ? "true" : "false") << ", \"track_s\": " << track_s << "},\n";
     std::printf("tracking: %d of %d links\n", recovered, links);
+  }
+  // 5. The live service's path (issue #8): LiveLabelRun in 12 ms GPU slices between frames, the
+  // CPU analysis at the end (compact IDs, components, colours) and the label texture upload.
+  {
+    auto scene = reference::make_touching_cells({64, 64, 16}, 4, 4, 1, 5);
+    scene.noise_amplitude = 0.03;
+    auto volume = std::make_shared<const core::Volume>(reference::render_cells(scene).volume);
+    BrainbowParams p;
+    p.passes = tracking_passes();
+    const auto t0 = Clock::now();
+    auto run = LiveLabelRun::brainbow(shaders, volume, 0, p).value();
+    int slices = 0;
+    double worst_slice_ms = 0.0;
+    while (true) {
+      const auto s0 = Clock::now();
+      auto progress = run.step(12.0).value();
+      worst_slice_ms = std::max(worst_slice_ms, seconds_since(s0) * 1000.0);
+      ++slices;
+      if (progress.finished) break;
+    }
+    const double slices_s = seconds_since(t0);
+    const auto a0 = Clock::now();
+    auto result = run.finish().value();
+    const double analysis_s = seconds_since(a0);
+    const auto u0 = Clock::now();
+    auto textures = LabelTextures::upload(result.labels[0], result.lookup).value();
+    glFinish();
+    const double upload_ms = seconds_since(u0) * 1000.0;
+    json << "  \"live\": {\"dims\": \"64x64x16\", \"passes\": \"tracking preset\", \"slice_budget_ms\": 12, \"slices\": "
+         << slices << ", \"worst_slice_ms\": " << worst_slice_ms << ", \"labeling_s\": " << slices_s
+         << ", \"analysis_s\": " << analysis_s << ", \"texture_upload_ms\": " << upload_ms
+         << ", \"components\": " << result.components[0].count() << "}\n}\n";
+    std::printf("live: %d slices (worst %.1f ms), %.2f s labelling, %.3f s analysis, %.1f ms upload, %zu components\n",
+                slices, worst_slice_ms, slices_s, analysis_s, upload_ms, result.components[0].count());
   }
   std::ofstream out(out_path);
   out << json.str();

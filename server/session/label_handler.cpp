@@ -1,0 +1,424 @@
+// Issue #8 in the live service: RunBrainbow / RunTracking as compute jobs on the render thread
+// (label::LiveLabelRun, a bounded slice between frames), JobProgress while they run, CancelJob,
+// and the finished label set: LabelState + paged ComponentList + Tracks to every client,
+// highlight and display settings (drawn by the ray caster's LABELS variant), CSV downloads.
+#include <algorithm>
+#include <chrono>
+#include <utility>
+
+#include <boost/asio/post.hpp>
+
+#include "label/label_textures.hpp"
+#include "render/compute.hpp"
+#include "session/label_codec.hpp"
+#include "session/log.hpp"
+#include "session/session.hpp"
+
+namespace fluocast::session {
+
+namespace v1 = fluocast::v1;
+namespace asio = boost::asio;
+
+namespace {
+
+constexpr double kSliceBudgetMs = 12.0;  // GPU time per slice between frames
+constexpr auto kProgressInterval = std::chrono::milliseconds(150);
+std::atomic<std::uint64_t> next_label_set_id{1};
+
+core::Error invalid(std::string message) {
+  return core::make_error(core::ErrorCode::kInvalidArgument, std::move(message));
+}
+
+// The GL side of one label set, kept under the session's render key until the next set replaces
+// it or the key is forgotten (destroyed on the GL thread either way).
+struct LabelGpuResource final : render::GpuResource {
+  LabelGpuResource(std::uint64_t id, int c, label::LabelTextures t) : set_id(id), channel(c), textures(std::move(t)) {}
+  std::uint64_t set_id;
+  int channel;
+  label::LabelTextures textures;
+};
+
+// Publishes the label set's overlay on its channel (keeping that channel's selection mask).
+void publish_labels(render::ComputeContext& ctx, const LabelGpuResource& r, bool show, std::uint32_t highlighted,
+                    bool mip_shaded) {
+  render::ChannelOverlay overlay = ctx.overlay(r.channel);
+  overlay.labels = show ? r.textures.ids_texture() : 0;
+  overlay.label_colors = show ? r.textures.colors_texture() : 0;
+  overlay.highlighted_label = highlighted;
+  overlay.label_mip_shaded = mip_shaded;
+  ctx.set_overlay(r.channel, overlay);
+}
+
+constexpr const char* kLabelResource = "labels";
+
+}  // namespace
+
+void Session::handle_label_message(ClientState& client, std::uint64_t seq, const v1::ClientMessage& message) {
+  switch (message.msg_case()) {
+    case v1::ClientMessage::kRunBrainbow: return run_label_job(client, seq, &message.run_brainbow(), nullptr);
+    case v1::ClientMessage::kRunTracking: return run_label_job(client, seq, nullptr, &message.run_tracking());
+    case v1::ClientMessage::kHighlightComponent: return highlight_component(client, seq, message.highlight_component());
+    case v1::ClientMessage::kSetLabelDisplay: return set_label_display(client, seq, message.set_label_display());
+    case v1::ClientMessage::kRequestComponents: return send_component_page(client, seq, message.request_components());
+    case v1::ClientMessage::kRequestLabelCsv: return send_label_csv(client, seq, message.request_label_csv());
+    default: return;
+  }
+}
+
+void Session::run_label_job(ClientState& client, std::uint64_t seq, const v1::RunBrainbow* brainbow,
+                            const v1::RunTracking* tracking) {
+  if (!may_change_scene(client.role)) {
+    return send_error(client, core::make_error(core::ErrorCode::kPermissionDenied, "viewers cannot run label jobs"), seq);
+  }
+  if (services_.renderer == nullptr) {
+    return send_error(client, core::make_error(core::ErrorCode::kUnsupported, "this server has no renderer"), seq);
+  }
+  if (labels_.job.job_id != 0) {
+    return send_error(client, core::make_error(core::ErrorCode::kResourceExhausted,
+                                               "a label job is already running; cancel it or wait for it"), seq);
+  }
+  const core::DatasetInfo& info = dataset_.dataset->info();
+  const std::uint32_t channel = brainbow ? brainbow->channel_index() : tracking->channel_index();
+  if (channel >= static_cast<std::uint32_t>(info.channel_count)) {
+    return send_error(client, core::make_error(core::ErrorCode::kNotFound, "no such channel"), seq);
+  }
+  auto params = brainbow_params_from_proto(brainbow ? brainbow->params() : tracking->params(),
+                                           brainbow ? LabelPresetUse::kBrainbow : LabelPresetUse::kTracking);
+  if (!params) return send_error(client, params.error(), seq);
+  const auto timepoints = static_cast<std::uint32_t>(info.timepoint_count);
+  int first = 0;
+  int last = 0;
+  if (brainbow) {
+    if (brainbow->timepoint() >= timepoints) return send_error(client, invalid("no such timepoint"), seq);
+    first = last = static_cast<int>(brainbow->timepoint());
+  } else {
+    if (tracking->first_timepoint() >= tracking->last_timepoint() || tracking->last_timepoint() >= timepoints) {
+      return send_error(client, invalid("tracking needs first < last within 0.." + std::to_string(timepoints - 1)), seq);
+    }
+    first = static_cast<int>(tracking->first_timepoint());
+    last = static_cast<int>(tracking->last_timepoint());
+  }
+  label::TrackParams track;
+  if (tracking) track.min_overlap_voxels = std::max<std::uint64_t>(tracking->min_overlap_voxels(), 1);
+
+  LabelJob& job = labels_.job;
+  job.job_id = next_label_set_id.fetch_add(1);
+  job.tracking = tracking != nullptr;
+  job.channel = static_cast<int>(channel);
+  job.first_timepoint = first;
+  job.last_timepoint = last;
+  job.cancelled = std::make_shared<std::atomic<bool>>(false);
+  job.last_progress = {};
+
+  // Everything the render thread needs, owned by the slice (destroyed there).
+  struct Work {
+    std::optional<label::LiveLabelRun> run;
+    std::shared_ptr<core::Dataset> dataset;
+    std::shared_ptr<const core::Timepoint> timepoint;  // the shown one, for Brainbow
+    label::BrainbowParams params;
+    label::TrackParams track;
+    int channel = 0;
+    int first = 0;
+    int last = 0;
+    bool tracking = false;
+    bool mip_shaded = false;
+    std::shared_ptr<std::atomic<bool>> cancelled;
+  };
+  auto work = std::make_shared<Work>();
+  work->dataset = dataset_.dataset;
+  work->timepoint = first == scene_.timepoint ? dataset_.timepoint : nullptr;
+  work->params = std::move(*params);
+  work->track = track;
+  work->channel = static_cast<int>(channel);
+  work->first = first;
+  work->last = last;
+  work->tracking = tracking != nullptr;
+  work->cancelled = job.cancelled;
+  work->mip_shaded = labels_.set.id != 0 && labels_.set.mip_shaded;
+  const std::uint64_t job_id = job.job_id;
+  const int shown = std::clamp(scene_.timepoint, first, last);
+
+  render::ComputeJob compute;
+  compute.slice = [work, weak = weak_from_this(), job_id, shown](render::ComputeContext& ctx) -> core::Result<bool> {
+    if (work->cancelled->load()) {
+      work->run.reset();
+      return true;
+    }
+    auto volume_at = [work](int t) -> core::Result<std::shared_ptr<const core::Volume>> {
+      std::shared_ptr<const core::Timepoint> tp = work->timepoint && work->timepoint->index == t ? work->timepoint : nullptr;
+      if (!tp) {
+        auto loaded = work->dataset->timepoint(t);
+        if (!loaded) return loaded.error();
+        tp = std::move(*loaded);
+      }
+      if (static_cast<std::size_t>(work->channel) >= tp->channels.size() || !tp->channels[work->channel]) {
+        return core::make_error(core::ErrorCode::kCorruptData, "timepoint " + std::to_string(t) + " lacks the channel");
+      }
+      return tp->channels[static_cast<std::size_t>(work->channel)];
+    };
+    if (!work->run) {
+      core::Result<label::LiveLabelRun> run =
+          work->tracking ? label::LiveLabelRun::tracking(ctx.shaders(), volume_at, work->first, work->last,
+                                                         work->params, work->track)
+                         : [&]() -> core::Result<label::LiveLabelRun> {
+                             auto v = volume_at(work->first);
+                             if (!v) return v.error();
+                             return label::LiveLabelRun::brainbow(ctx.shaders(), *v, work->first, work->params);
+                           }();
+      if (!run) return run.error();
+      work->run.emplace(std::move(*run));
+    }
+    auto progress = work->run->step(kSliceBudgetMs);
+    if (!progress) return progress.error();
+    if (!progress->finished) {
+      if (auto self = weak.lock()) {
+        asio::post(self->strand_, [self, job_id, p = *progress] {
+          if (self->labels_.job.job_id != job_id) return;  // cancelled meanwhile
+          self->send_label_progress(job_id, p.fraction, p.timepoint, false, "", v1::JOB_STATE_RUNNING);
+        });
+      }
+      return false;
+    }
+    auto result = work->run->finish();
+    work->run.reset();
+    if (!result) return result.error();
+    // Upload the shown timepoint's labels and colours; they replace the previous set's.
+    const std::size_t index = static_cast<std::size_t>(shown - result->first_timepoint);
+    auto textures = label::LabelTextures::upload(result->labels[index], result->lookup);
+    if (!textures) return textures.error();
+    // The previous set's overlay goes first: its textures die with the replaced resource.
+    if (auto* old = dynamic_cast<LabelGpuResource*>(ctx.resource(kLabelResource)); old != nullptr) {
+      publish_labels(ctx, *old, false, 0, false);
+    }
+    auto resource = std::make_unique<LabelGpuResource>(job_id, work->channel, std::move(*textures));
+    publish_labels(ctx, *resource, true, 0, work->mip_shaded);
+    ctx.put_resource(kLabelResource, std::move(resource));
+    auto self = weak.lock();
+    if (!self) return true;
+    asio::post(self->strand_, [self, job_id, index, result = std::make_shared<label::LiveLabelResult>(std::move(*result))] {
+      self->finish_label_job(job_id, std::move(*result), index);
+    });
+    return true;
+  };
+  compute.on_done = [weak = weak_from_this(), job_id](core::Status status) {
+    if (status) return;  // success is reported by the slice itself
+    auto self = weak.lock();
+    if (!self) return;
+    asio::post(self->strand_, [self, job_id, error = status.error()] { self->fail_label_job(job_id, error); });
+  };
+  labels_.job.request_seq = seq;
+  labels_.job.client_id = client.id;
+  send_label_progress(job.job_id, 0.0, first, false, "", v1::JOB_STATE_QUEUED);
+  services_.renderer->submit_compute(render_key_, std::move(compute));
+}
+
+bool Session::cancel_label_job(std::uint64_t job_id) {
+  if (job_id == 0 || labels_.job.job_id != job_id) return false;
+  // The slice sees the flag and ends at its next call (the key's other compute jobs, e.g. paint
+  // strokes, keep running: no cancel_compute).
+  labels_.job.cancelled->store(true);
+  send_label_progress(job_id, 0.0, labels_.job.first_timepoint, true, "cancelled", v1::JOB_STATE_CANCELLED);
+  labels_.job = LabelJob{};
+  return true;
+}
+
+void Session::fail_label_job(std::uint64_t job_id, const core::Error& error) {
+  if (labels_.job.job_id != job_id) return;
+  log(LogLevel::kWarn, "session", "label job failed", {{"session", id_}, {"detail", error.message}});
+  // Clients see the cause without internals (no paths reach label errors).
+  send_label_progress(job_id, 0.0, labels_.job.first_timepoint, true, error.message, v1::JOB_STATE_FAILED);
+  labels_.job = LabelJob{};
+}
+
+void Session::finish_label_job(std::uint64_t job_id, label::LiveLabelResult result, std::size_t displayed) {
+  if (closed_ || labels_.job.job_id != job_id) return;  // cancelled meanwhile
+  const LabelJob job = labels_.job;
+  send_label_progress(job_id, 1.0, job.last_timepoint, true, "", v1::JOB_STATE_DONE);
+  labels_.job = LabelJob{};
+  LabelSet& set = labels_.set;
+  const bool mip_shaded = set.id != 0 && set.mip_shaded;  // the display choice outlives a re-run
+  set = LabelSet{};
+  set.id = job_id;
+  set.job_id = job_id;
+  set.channel = job.channel;
+  set.result = std::move(result);
+  set.displayed = displayed;
+  set.mip_shaded = mip_shaded;
+  set.revision = job_id;
+  for (auto& client : clients_) send_label_state(client, true);
+  label_display_changed();
+}
+
+void Session::label_display_changed() {
+  // The overlay lives on the render thread: a one-slice compute job publishes the set's display
+  // settings there (after any running job of the key), then the next frame shows them.
+  const LabelSet& set = labels_.set;
+  if (services_.renderer == nullptr || set.id == 0) return;
+  render::ComputeJob job;
+  job.slice = [id = set.id, show = set.show, highlighted = set.highlighted,
+               mip = set.mip_shaded](render::ComputeContext& ctx) -> core::Result<bool> {
+    auto* r = dynamic_cast<LabelGpuResource*>(ctx.resource(kLabelResource));
+    if (r != nullptr && r->set_id == id) publish_labels(ctx, *r, show, highlighted, mip);  // else superseded
+    return true;
+  };
+  job.on_done = [weak = weak_from_this()](core::Status) {
+    auto self = weak.lock();
+    if (!self) return;
+    asio::post(self->strand_, [self] {
+      if (self->closed_) return;
+      self->version_++;
+      self->request_render();
+    });
+  };
+  services_.renderer->submit_compute(render_key_, std::move(job));
+}
+
+void Session::send_label_progress(std::uint64_t job_id, double fraction, int timepoint, bool finished,
+                                  const std::string& message, v1::JobState state) {
+  const auto now = std::chrono::steady_clock::now();
+  LabelJob& job = labels_.job;
+  if (!finished && job.job_id == job_id && fraction > 0.0 && now - job.last_progress < kProgressInterval) return;
+  if (job.job_id == job_id) job.last_progress = now;
+  v1::ServerMessage m;
+  v1::JobProgress* p = m.mutable_job_progress();
+  p->set_job_id(job_id);
+  p->set_kind(job.tracking ? "tracking" : "brainbow");
+  p->set_title(job.tracking ? "Tracking channel " + std::to_string(job.channel + 1) + ", t " +
+                                  std::to_string(job.first_timepoint) + "–" + std::to_string(job.last_timepoint)
+                            : "Brainbow of channel " + std::to_string(job.channel + 1));
+  p->set_state(finished ? state : v1::JOB_STATE_RUNNING);
+  p->set_fraction(static_cast<float>(std::clamp(fraction, 0.0, 1.0)));
+  p->set_message(message.empty() ? "timepoint " + std::to_string(timepoint) : message);
+  p->set_cancellable(!finished);
+  p->set_request_seq(job.request_seq);
+  p->set_client_id(job.client_id);
+  const OutboundMessage out = control_message(m);
+  for (auto& client : clients_) send_control(client, out);
+}
+
+void Session::send_label_state(ClientState& client, bool with_first_page) {
+  const LabelSet& set = labels_.set;
+  v1::ServerMessage m;
+  v1::LabelState* s = m.mutable_label_state();
+  s->set_label_set_id(set.id);
+  if (set.id != 0) {
+    s->set_kind(set.result.tracking ? v1::LABEL_SET_KIND_TRACKING : v1::LABEL_SET_KIND_BRAINBOW);
+    s->set_channel_index(static_cast<std::uint32_t>(set.channel));
+    s->set_first_timepoint(static_cast<std::uint32_t>(set.result.first_timepoint));
+    s->set_last_timepoint(static_cast<std::uint32_t>(set.result.last_timepoint));
+    s->set_displayed_timepoint(static_cast<std::uint32_t>(set.displayed_timepoint()));
+    s->set_component_count(static_cast<std::uint32_t>(set.result.components[set.displayed].count()));
+    s->set_show_labels(set.show);
+    s->set_render(set.mip_shaded ? v1::LABEL_RENDER_MIP_SHADED : v1::LABEL_RENDER_DVR);
+    s->set_highlighted_component(set.highlighted);
+    s->set_job_id(set.job_id);
+  }
+  send_control(client, control_message(m));
+  if (!with_first_page || set.id == 0) return;
+  v1::ServerMessage page;
+  v1::ComponentList* list = page.mutable_component_list();
+  list->set_label_set_id(set.id);
+  list->set_channel_index(static_cast<std::uint32_t>(set.channel));
+  list->set_timepoint(static_cast<std::uint32_t>(set.displayed_timepoint()));
+  component_page_to_proto(set.result.components[set.displayed], set.result.colors, v1::COMPONENT_SORT_VOXELS, 0,
+                          kMaxComponentPage, list);
+  send_control(client, control_message(page));
+  if (set.result.tracking) {
+    v1::ServerMessage tracks;
+    tracks.mutable_tracks()->set_label_set_id(set.id);
+    tracks_to_proto(set.result.tracks.tracks, set.result.tracks.points, set.result.tracks.events,
+                    set.result.tracks.optimal, tracks.mutable_tracks());
+    send_control(client, control_message(tracks));
+  }
+}
+
+core::Status Session::check_label_set(std::uint64_t label_set_id) const {
+  if (labels_.set.id == 0 || label_set_id != labels_.set.id) {
+    return core::make_error(core::ErrorCode::kNotFound, "no such label set (run Brainbow first)");
+  }
+  return {};
+}
+
+void Session::highlight_component(ClientState& client, std::uint64_t seq, const v1::HighlightComponent& h) {
+  if (!may_change_scene(client.role)) {
+    return send_error(client, core::make_error(core::ErrorCode::kPermissionDenied, "viewers cannot highlight"), seq);
+  }
+  if (auto s = check_label_set(h.label_set_id()); !s) return send_error(client, s.error(), seq);
+  LabelSet& set = labels_.set;
+  if (h.component_id() != 0 && set.result.components[set.displayed].find(h.component_id()) == nullptr) {
+    return send_error(client, core::make_error(core::ErrorCode::kNotFound, "no such component"), seq);
+  }
+  if (set.highlighted == h.component_id()) return;
+  set.highlighted = h.component_id();
+  for (auto& c : clients_) send_label_state(c, false);
+  label_display_changed();
+}
+
+void Session::set_label_display(ClientState& client, std::uint64_t seq, const v1::SetLabelDisplay& d) {
+  if (!may_change_scene(client.role)) {
+    return send_error(client, core::make_error(core::ErrorCode::kPermissionDenied, "viewers cannot change labels"), seq);
+  }
+  if (auto s = check_label_set(d.label_set_id()); !s) return send_error(client, s.error(), seq);
+  if (d.render() != v1::LABEL_RENDER_UNSPECIFIED && d.render() != v1::LABEL_RENDER_DVR &&
+      d.render() != v1::LABEL_RENDER_MIP_SHADED) {
+    return send_error(client, invalid("unknown label rendering"), seq);
+  }
+  LabelSet& set = labels_.set;
+  const bool mip = d.render() == v1::LABEL_RENDER_UNSPECIFIED ? set.mip_shaded : d.render() == v1::LABEL_RENDER_MIP_SHADED;
+  if (set.show == d.show_labels() && set.mip_shaded == mip) return;
+  set.show = d.show_labels();
+  set.mip_shaded = mip;
+  for (auto& c : clients_) send_label_state(c, false);
+  label_display_changed();
+}
+
+void Session::send_component_page(ClientState& client, std::uint64_t seq, const v1::RequestComponents& r) {
+  if (auto s = check_label_set(r.label_set_id()); !s) return send_error(client, s.error(), seq);
+  if (r.sort() != v1::COMPONENT_SORT_UNSPECIFIED && r.sort() != v1::COMPONENT_SORT_VOXELS &&
+      r.sort() != v1::COMPONENT_SORT_ID) {
+    return send_error(client, invalid("unknown component order"), seq);
+  }
+  const LabelSet& set = labels_.set;
+  v1::ServerMessage m;
+  v1::ComponentList* list = m.mutable_component_list();
+  list->set_label_set_id(set.id);
+  list->set_channel_index(static_cast<std::uint32_t>(set.channel));
+  list->set_timepoint(static_cast<std::uint32_t>(set.displayed_timepoint()));
+  list->set_request_seq(seq);
+  component_page_to_proto(set.result.components[set.displayed], set.result.colors, r.sort(), r.offset(), r.limit(), list);
+  send_control(client, control_message(m));
+}
+
+void Session::send_label_csv(ClientState& client, std::uint64_t seq, const v1::RequestLabelCsv& r) {
+  if (auto s = check_label_set(r.label_set_id()); !s) return send_error(client, s.error(), seq);
+  const LabelSet& set = labels_.set;
+  std::string csv;
+  std::string name;
+  switch (r.kind()) {
+    case v1::LABEL_CSV_KIND_COMPONENTS:
+      csv = label::components_csv(set.result.components[set.displayed]);
+      name = "components_t" + std::to_string(set.displayed_timepoint()) + ".csv";
+      break;
+    case v1::LABEL_CSV_KIND_TRACKS:
+      if (!set.result.tracking) return send_error(client, invalid("this label set has no tracks"), seq);
+      csv = label::tracks_csv(set.result.tracks.points);
+      name = "tracks.csv";
+      break;
+    case v1::LABEL_CSV_KIND_TRACK_EVENTS:
+      if (!set.result.tracking) return send_error(client, invalid("this label set has no tracks"), seq);
+      csv = label::track_events_csv(set.result.tracks.events);
+      name = "track_events.csv";
+      break;
+    default: return send_error(client, invalid("unknown CSV kind"), seq);
+  }
+  v1::ServerMessage m;
+  v1::LabelCsv* out = m.mutable_label_csv();
+  out->set_label_set_id(set.id);
+  out->set_kind(r.kind());
+  out->set_filename(name);
+  out->set_request_seq(seq);
+  csv_to_proto(std::move(csv), out);
+  send_control(client, control_message(m));
+}
+
+}  // namespace fluocast::session

@@ -1,0 +1,46 @@
+#pragma once
+// A session's label state for issue #8 (strand-only plain data): the running label job, if any,
+// and the finished label set the clients see (per-timepoint labels, components, colours, tracks,
+// and how they are shown). The GL textures live on the render thread under the session's key.
+#include <atomic>
+#include <chrono>
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "label/live_run.hpp"
+
+namespace fluocast::session {
+
+struct LabelJob {
+  std::uint64_t job_id = 0;  // 0 = none running
+  bool tracking = false;
+  int channel = 0;
+  int first_timepoint = 0;
+  int last_timepoint = 0;
+  // Set by a cancel; the render thread's slices check it and stop (the GL objects die there).
+  std::shared_ptr<std::atomic<bool>> cancelled;
+  std::chrono::steady_clock::time_point last_progress{};
+  std::uint64_t request_seq = 0;  // the ClientMessage that started it
+  std::uint64_t client_id = 0;
+};
+
+struct LabelSet {
+  std::uint64_t id = 0;  // 0 = none
+  std::uint64_t job_id = 0;
+  int channel = 0;
+  label::LiveLabelResult result;
+  std::size_t displayed = 0;  // index into result.labels / result.components
+  bool show = true;
+  bool mip_shaded = false;
+  std::uint32_t highlighted = 0;
+  std::uint64_t revision = 0;  // bumps when the uploaded labels or colours change
+  int displayed_timepoint() const { return result.first_timepoint + static_cast<int>(displayed); }
+};
+
+struct LabelState {
+  LabelJob job;
+  LabelSet set;
+};
+
+}  // namespace fluocast::session

@@ -1,0 +1,266 @@
+// Issue #8 end to end over the WebSocket: the real fluocast serving a TIFF of 16 touching cells
+// (written with io's writer). Brainbow gives a ComponentList of 16 ± 10 %; a highlight changes
+// the frame; CSV downloads; cancel stops a job; a viewer is refused; bad parameters give Error and
+// start nothing. Tracking on a served three-timepoint series of moving blobs gives three tracks.
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "io/tiff_writer.hpp"
+#include "server_process.hpp"
+#include "synthetic_cells.hpp"
+#include "ws_test_client.hpp"
+
+namespace fluocast::test {
+namespace {
+
+namespace v1 = fluocast::v1;
+namespace fs = std::filesystem;
+using namespace std::chrono_literals;
+
+constexpr auto kJobTimeout = 120s;  // llvmpipe on a loaded machine
+
+struct Joined {
+  std::unique_ptr<WsTestClient> client;
+  v1::Welcome welcome;
+  std::uint64_t seq = 10;
+  bool send(v1::ClientMessage m) {
+    m.set_seq(++seq);
+    return client->send(m);
+  }
+};
+
+Joined join(const ServerProcess& server, const std::string& id = "", const std::string& token = "") {
+  Joined j;
+  auto client = WsTestClient::connect("127.0.0.1", server.port());
+  EXPECT_TRUE(client.ok());
+  if (!client.ok()) return j;
+  j.client = std::move(*client);
+  v1::ClientMessage hello;
+  hello.set_seq(1);
+  hello.mutable_hello()->set_session_id(id);
+  hello.mutable_hello()->set_token(token);
+  hello.mutable_hello()->mutable_viewport()->set_width(48);
+  hello.mutable_hello()->mutable_viewport()->set_height(48);
+  j.client->send(hello);
+  auto welcome = j.client->receive_until([](const v1::ServerMessage& m) { return m.has_welcome() || m.has_error(); }, 30s);
+  EXPECT_TRUE(welcome && welcome->has_welcome()) << (welcome ? welcome->DebugString() : "no reply");
+  if (welcome && welcome->has_welcome()) j.welcome = welcome->welcome();
+  return j;
+}
+
+// Acks every frame it passes so the server keeps sending; returns the newest frame seen.
+struct FrameWatch {
+  std::optional<v1::Frame> last;
+  void operator()(Joined& j, const v1::ServerMessage& m) {
+    if (!m.has_frame()) return;
+    last = m.frame();
+    j.client->send(make_frame_ack(++j.seq, m.frame()));
+  }
+};
+
+std::optional<v1::ServerMessage> wait_for(Joined& j, const std::function<bool(const v1::ServerMessage&)>& match,
+                                          std::chrono::milliseconds timeout, FrameWatch* frames = nullptr) {
+  return j.client->receive_until(match, timeout, [&](const v1::ServerMessage& m) {
+    if (frames != nullptr) (*frames)(j, m);
+    else if (m.has_frame()) j.client->send(make_frame_ack(++j.seq, m.frame()));
+  });
+}
+
+v1::ClientMessage run_brainbow(v1::LabelPreset preset) {
+  v1::ClientMessage m;
+  auto* r = m.mutable_run_brainbow();
+  r->set_channel_index(0);
+  r->set_timepoint(0);
+  r->mutable_params()->set_seed(5);
+  r->mutable_params()->set_preset(preset);
+  return m;
+}
+
+class LiveLabels : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    root_ = fs::path(FLUOCAST_TEST_TMP) / ("label-data-" + std::to_string(::getpid()));
+    fs::create_directories(root_ / "series");
+    auto scene = label::reference::make_touching_cells({48, 48, 12}, 4, 4, 1, 21);
+    scene.noise_amplitude = 0.03;
+    ASSERT_TRUE(io::write_tiff(root_ / "cells.tif", label::reference::render_cells(scene).volume).ok());
+    // Three blobs drifting ~1 voxel per timepoint, as _T1.._T3 files of one series.
+    auto blobs = label::reference::make_touching_cells({40, 40, 8}, 3, 1, 1, 4);
+    for (auto& c : blobs.cells) c.radius *= 0.7;  // apart, not touching
+    for (int t = 0; t < 3; ++t) {
+      ASSERT_TRUE(io::write_tiff(root_ / "series" / ("blobs_T" + std::to_string(t + 1) + ".tif"),
+                                 label::reference::render_cells(blobs).volume).ok());
+      for (auto& c : blobs.cells) c.centre += glm::dvec3(1.0, 0.5, 0.0);
+    }
+    auto server = ServerProcess::start(FLUOCAST_BINARY, args("cells.tif"));
+    ASSERT_TRUE(server.ok()) << server.error().message;
+    server_ = std::move(*server).release();
+  }
+  static void TearDownTestSuite() {
+    delete server_;
+    server_ = nullptr;
+    fs::remove_all(root_);
+  }
+  static std::vector<std::string> args(const std::string& dataset) {
+    return {"serve", "--data-root", root_.string(), "--dataset", dataset, "--port", "0", "--bind", "127.0.0.1",
+            "--still-delay-ms", "50"};
+  }
+  void SetUp() override { ASSERT_NE(server_, nullptr); }
+
+  static inline fs::path root_;
+  static inline ServerProcess* server_ = nullptr;
+};
+
+TEST_F(LiveLabels, BrainbowListsTheCellsAndHighlightChangesTheFrame) {
+  Joined owner = join(*server_);
+  FrameWatch frames;
+  ASSERT_TRUE(wait_for(owner, [](const v1::ServerMessage& m) { return m.has_frame(); }, 60s));
+  ASSERT_TRUE(owner.send(run_brainbow(v1::LABEL_PRESET_TRACKING)));
+  auto list = wait_for(owner, [](const v1::ServerMessage& m) { return m.has_component_list() || m.has_error(); },
+                       kJobTimeout, &frames);
+  ASSERT_TRUE(list && list->has_component_list()) << (list ? list->DebugString() : "no component list");
+  const v1::ComponentList& cl = list->component_list();
+  EXPECT_NEAR(double(cl.total_components()), 16.0, 1.6);
+  ASSERT_GT(cl.components_size(), 0);
+  EXPECT_EQ(cl.components_size(), static_cast<int>(cl.total_components()));
+  for (int i = 1; i < cl.components_size(); ++i) EXPECT_GE(cl.components(i - 1).voxels(), cl.components(i).voxels());
+  const v1::ComponentStats& largest = cl.components(0);
+  EXPECT_GT(largest.volume_um3(), 0.0);
+  EXPECT_GT(largest.color().r() + largest.color().g() + largest.color().b(), 0.5f);
+
+  // The labelled still, then the highlighted one: different pictures.
+  auto labelled = wait_for(owner, [](const v1::ServerMessage& m) { return m.has_frame() && m.frame().tier() == v1::QUALITY_TIER_STILL; }, 60s);
+  ASSERT_TRUE(labelled);
+  owner.client->send(make_frame_ack(++owner.seq, labelled->frame()));
+  v1::ClientMessage highlight;
+  highlight.mutable_highlight_component()->set_label_set_id(cl.label_set_id());
+  highlight.mutable_highlight_component()->set_component_id(largest.id());
+  ASSERT_TRUE(owner.send(highlight));
+  auto state = wait_for(owner, [](const v1::ServerMessage& m) { return m.has_label_state(); }, 30s);
+  ASSERT_TRUE(state);
+  EXPECT_EQ(state->label_state().highlighted_component(), largest.id());
+  auto highlighted = wait_for(owner, [](const v1::ServerMessage& m) { return m.has_frame(); }, 60s);
+  ASSERT_TRUE(highlighted);
+  EXPECT_NE(highlighted->frame().jpeg(), labelled->frame().jpeg());
+
+  // Components CSV: header + one row per component.
+  v1::ClientMessage csv;
+  csv.mutable_request_label_csv()->set_label_set_id(cl.label_set_id());
+  csv.mutable_request_label_csv()->set_kind(v1::LABEL_CSV_KIND_COMPONENTS);
+  ASSERT_TRUE(owner.send(csv));
+  auto file = wait_for(owner, [](const v1::ServerMessage& m) { return m.has_label_csv() || m.has_error(); }, 30s);
+  ASSERT_TRUE(file && file->has_label_csv()) << (file ? file->DebugString() : "no csv");
+  const std::string& text = file->label_csv().csv();
+  EXPECT_EQ(text.rfind("id,voxels,volume_um3,", 0), 0u);
+  EXPECT_EQ(static_cast<std::uint32_t>(std::count(text.begin(), text.end(), '\n')), cl.total_components() + 1);
+
+  // A second page past the end is empty but well-formed; an unknown label set is an Error.
+  v1::ClientMessage page;
+  page.mutable_request_components()->set_label_set_id(cl.label_set_id());
+  page.mutable_request_components()->set_offset(1000);
+  ASSERT_TRUE(owner.send(page));
+  auto empty = wait_for(owner, [](const v1::ServerMessage& m) { return m.has_component_list(); }, 30s);
+  ASSERT_TRUE(empty);
+  EXPECT_EQ(empty->component_list().components_size(), 0);
+  page.mutable_request_components()->set_label_set_id(cl.label_set_id() + 999);
+  ASSERT_TRUE(owner.send(page));
+  auto missing = wait_for(owner, [](const v1::ServerMessage& m) { return m.has_error(); }, 30s);
+  ASSERT_TRUE(missing);
+  EXPECT_EQ(missing->error().code(), "not_found");
+}
+
+TEST_F(LiveLabels, CancelStopsTheJobAndViewersAndBadParametersAreRefused) {
+  Joined owner = join(*server_);
+  // A long job: 4000 iterations of plain propagation.
+  v1::ClientMessage slow = run_brainbow(v1::LABEL_PRESET_UNSPECIFIED);
+  auto* pass = slow.mutable_run_brainbow()->mutable_params()->add_passes();
+  pass->set_measure(v1::LABEL_MEASURE_CONSTANT);
+  pass->set_iterations(4000);
+  ASSERT_TRUE(owner.send(slow));
+  auto progress = wait_for(owner, [](const v1::ServerMessage& m) { return m.has_job_progress() || m.has_error(); }, 30s);
+  ASSERT_TRUE(progress && progress->has_job_progress()) << (progress ? progress->DebugString() : "no progress");
+  const std::uint64_t job = progress->job_progress().job_id();
+  // While it runs a second job is refused.
+  ASSERT_TRUE(owner.send(run_brainbow(v1::LABEL_PRESET_THESIS)));
+  auto busy = wait_for(owner, [](const v1::ServerMessage& m) { return m.has_error(); }, 30s);
+  ASSERT_TRUE(busy);
+  EXPECT_EQ(busy->error().code(), "resource_exhausted");
+  v1::ClientMessage cancel;
+  cancel.mutable_cancel_job()->set_job_id(job);
+  ASSERT_TRUE(owner.send(cancel));
+  auto done = wait_for(owner, [job](const v1::ServerMessage& m) {
+    return m.has_job_progress() && m.job_progress().job_id() == job && m.job_progress().done();
+  }, 30s);
+  ASSERT_TRUE(done);
+  EXPECT_LT(done->job_progress().fraction(), 1.0f);
+  // Nothing of the cancelled job arrives, and the session takes a new job at once.
+  auto late = wait_for(owner, [](const v1::ServerMessage& m) { return m.has_component_list(); }, 1500ms);
+  EXPECT_FALSE(late);
+
+  // A viewer (token from the share links) is refused; so are bad parameters, which start nothing.
+  auto links = http_get("127.0.0.1", server_->port(), "/api/sessions/" + owner.welcome.session_id() + "/links",
+                        {"Authorization: Bearer " + owner.welcome.token()});
+  ASSERT_TRUE(links.ok() && links->status == 200);
+  const auto viewer_at = links->body.find("\"viewer\":\"");
+  ASSERT_NE(viewer_at, std::string::npos);
+  const auto token_at = links->body.find("&token=", viewer_at) + 7;
+  Joined viewer = join(*server_, owner.welcome.session_id(), links->body.substr(token_at, 32));
+  ASSERT_EQ(viewer.welcome.role(), v1::ROLE_VIEWER);
+  ASSERT_TRUE(viewer.send(run_brainbow(v1::LABEL_PRESET_THESIS)));
+  auto denied = wait_for(viewer, [](const v1::ServerMessage& m) { return m.has_error(); }, 30s);
+  ASSERT_TRUE(denied);
+  EXPECT_EQ(denied->error().code(), "permission_denied");
+
+  v1::ClientMessage bad = run_brainbow(v1::LABEL_PRESET_THESIS);
+  bad.mutable_run_brainbow()->mutable_params()->set_foreground_threshold(2.0f);
+  ASSERT_TRUE(owner.send(bad));
+  auto invalid = wait_for(owner, [](const v1::ServerMessage& m) { return m.has_error() || m.has_job_progress(); }, 30s);
+  ASSERT_TRUE(invalid);
+  ASSERT_TRUE(invalid->has_error()) << invalid->DebugString();
+  EXPECT_EQ(invalid->error().code(), "invalid_argument");
+  bad = run_brainbow(v1::LABEL_PRESET_THESIS);
+  bad.mutable_run_brainbow()->set_channel_index(7);
+  ASSERT_TRUE(owner.send(bad));
+  auto channel = wait_for(owner, [](const v1::ServerMessage& m) { return m.has_error() || m.has_job_progress(); }, 30s);
+  ASSERT_TRUE(channel && channel->has_error());
+  EXPECT_EQ(channel->error().code(), "not_found");
+  v1::ClientMessage track;
+  track.mutable_run_tracking()->set_first_timepoint(0);
+  track.mutable_run_tracking()->set_last_timepoint(3);  // the file has one timepoint
+  ASSERT_TRUE(owner.send(track));
+  auto range = wait_for(owner, [](const v1::ServerMessage& m) { return m.has_error() || m.has_job_progress(); }, 30s);
+  ASSERT_TRUE(range && range->has_error());
+  EXPECT_EQ(range->error().code(), "invalid_argument");
+}
+
+TEST_F(LiveLabels, TrackingASeriesGivesOneTrackPerBlob) {
+  auto series = ServerProcess::start(FLUOCAST_BINARY, args("series"));
+  ASSERT_TRUE(series.ok()) << series.error().message;
+  Joined owner = join(**series);
+  ASSERT_EQ(owner.welcome.dataset().timepoint_count(), 3u);
+  v1::ClientMessage track;
+  track.mutable_run_tracking()->set_first_timepoint(0);
+  track.mutable_run_tracking()->set_last_timepoint(2);
+  ASSERT_TRUE(owner.send(track));
+  auto tracks = wait_for(owner, [](const v1::ServerMessage& m) { return m.has_tracks() || m.has_error(); }, kJobTimeout);
+  ASSERT_TRUE(tracks && tracks->has_tracks()) << (tracks ? tracks->DebugString() : "no tracks");
+  EXPECT_EQ(tracks->tracks().track_count(), 3u);
+  EXPECT_EQ(tracks->tracks().point_count(), 9u);
+  EXPECT_EQ(tracks->tracks().births() + tracks->tracks().deaths() + tracks->tracks().splits() + tracks->tracks().merges(),
+            3u) << "three births at t = 0 and nothing else";
+  v1::ClientMessage csv;
+  csv.mutable_request_label_csv()->set_label_set_id(tracks->tracks().label_set_id());
+  csv.mutable_request_label_csv()->set_kind(v1::LABEL_CSV_KIND_TRACKS);
+  ASSERT_TRUE(owner.send(csv));
+  auto file = wait_for(owner, [](const v1::ServerMessage& m) { return m.has_label_csv() || m.has_error(); }, 30s);
+  ASSERT_TRUE(file && file->has_label_csv());
+  EXPECT_EQ(file->label_csv().csv().rfind("track_id,t,x_um,y_um,z_um,voxels\n", 0), 0u);
+}
+
+}  // namespace
+}  // namespace fluocast::test
