@@ -11,9 +11,10 @@ add_library(fluocast_label
   gpu_label_job.cpp
   label_textures.cpp
   live_run.cpp
+  live_job.cpp
   batch.cpp)
 add_library(fluocast::label ALIAS fluocast_label)
 target_include_directories(fluocast_label PUBLIC ${PROJECT_SOURCE_DIR}/server)
 target_compile_features(fluocast_label PUBLIC cxx_std_20)
-target_link_libraries(fluocast_label PUBLIC fluocast::core fluocast::gpu PRIVATE fluocast::warnings)
+target_link_libraries(fluocast_label PUBLIC fluocast::core fluocast::gpu fluocast::render PRIVATE fluocast::warnings)
 

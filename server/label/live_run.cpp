@@ -131,7 +131,7 @@ core::Result<LiveLabelResult> LiveLabelRun::finish() {
   result_.colors = std::move(*colors);
   result_.lookup = std::move(*lookup);
   if (tracking_) {
-    DatasetTracks& out = result_.tracks;
+    LiveTracks& out = result_.tracks;
     out.tracks = tracker_->tracks();
     out.points = tracker_->points();
     out.events = tracker_->events();

@@ -14,9 +14,9 @@
 #include "core/result.hpp"
 #include "core/volume.hpp"
 #include "gpu/shader_library.hpp"
-#include "label/batch.hpp"
 #include "label/components.hpp"
 #include "label/gpu_label_job.hpp"
+#include "label/live_result.hpp"
 #include "label/palette.hpp"
 #include "label/tracking.hpp"
 
@@ -25,23 +25,6 @@ namespace fluocast::label {
 // Live tracking keeps every timepoint's labels (to show any of them); beyond this it is refused
 // with a pointer to `fluocast track`.
 inline constexpr std::uint64_t kMaxLiveTrackingBytes = 1ull << 30;
-
-struct LiveLabelResult {
-  bool tracking = false;
-  int first_timepoint = 0;
-  int last_timepoint = 0;
-  std::vector<LabelVolume> labels;         // per timepoint of the range: IDs 1..K (0 = background)
-  std::vector<ComponentTable> components;  // per timepoint, intensities from that timepoint
-  ColorTable colors;                       // one table for all timepoints (a track keeps its colour)
-  std::vector<Rgb8> lookup;                // dense, indexed by ID
-  DatasetTracks tracks;                    // tracking only
-};
-
-struct LiveProgress {
-  double fraction = 0.0;
-  int timepoint = 0;  // the timepoint being labelled
-  bool finished = false;
-};
 
 class LiveLabelRun {
  public:

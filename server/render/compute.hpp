@@ -34,8 +34,9 @@ class GpuResource {
 struct ChannelOverlay {
   GLuint selection_mask = 0;  // R8 unorm, same dims as the channel; >= 0.5 = selected; 0 = none
   GLuint labels = 0;          // R32UI label IDs, same dims as the channel; 0 = none
-  GLuint label_colors = 0;    // buffer with one RGBA32F colour per compact label ID
+  GLuint label_colors = 0;    // GL_TEXTURE_BUFFER texture, one RGBA8 colour per label ID (label::LabelTextures)
   std::uint32_t highlighted_label = 0;  // 0 = none
+  bool label_mip_shaded = false;        // labels in MIP mode: shaded by the gradient at the maximum
   bool empty() const { return selection_mask == 0 && labels == 0; }
 };
 
@@ -55,6 +56,8 @@ class ComputeContext {
   // Publishes what the ray caster draws over `channel` for this key (an empty overlay clears it).
   // Its textures must stay alive (owned by a resource) until it is replaced or cleared.
   virtual void set_overlay(int channel, const ChannelOverlay& overlay) = 0;
+  // What is published for `channel` now (empty when nothing), so a job changes only its part.
+  virtual ChannelOverlay overlay(int channel) const = 0;
 };
 
 }  // namespace fluocast::render

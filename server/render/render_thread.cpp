@@ -346,6 +346,10 @@ class GlRenderThread final : public RenderThread {
       if (state_.overlays.size() <= index) state_.overlays.resize(index + 1);
       state_.overlays[index] = overlay;
     }
+    ChannelOverlay overlay(int channel) const override {
+      if (channel < 0 || static_cast<std::size_t>(channel) >= state_.overlays.size()) return {};
+      return state_.overlays[static_cast<std::size_t>(channel)];
+    }
 
    private:
     GlState& gl_;
@@ -415,17 +419,36 @@ class GlRenderThread final : public RenderThread {
     return true;
   }
 
+  // Labels (issue #8): the key's published label overlay becomes the frame's LABELS pass and
+  // overlay_textures_ (by channel; its capacity is kept, so no allocation per frame).
+  void apply_key_labels(std::uint64_t key, FrameSetup& frame) {
+    overlay_textures_.clear();
+    auto it = compute_.find(key);
+    if (it == compute_.end()) return;
+    const auto& overlays = it->second.overlays;
+    for (std::size_t c = 0; c < overlays.size(); ++c) {
+      const ChannelOverlay& o = overlays[c];
+      if (o.labels == 0 || o.label_colors == 0) continue;
+      overlay_textures_.resize(overlays.size());
+      overlay_textures_[c].labels = o.labels;
+      overlay_textures_[c].label_colors = o.label_colors;
+      apply_label_overlay(frame, static_cast<int>(c), o.highlighted_label, o.label_mip_shaded, o.labels);
+      return;  // one labelled channel per frame (the ray caster binds one label volume)
+    }
+  }
+
   void begin(GlState& gl, std::uint64_t key, RenderJob job) {
     if (!job.on_done) return;  // nobody waits for it
     const auto start = Clock::now();
     try {
       auto frame = make_frame_setup(job.timepoint.get(), job.scene, job.width, job.height, job.raw_max_channel);
       if (!frame) return fail(job, frame.error());
+      apply_key_labels(key, frame.value());
       if (in_flight_.empty() && reuse_last_frame(key, job, frame.value(), start)) return;
       auto textures = gl.textures->textures(job.timepoint);
       if (!textures) return fail(job, textures.error());
       gl.textures->evict(job.timepoint.get());
-      if (auto drawn = gl.renderer->draw(frame.value(), *textures.value()); !drawn) {
+      if (auto drawn = gl.renderer->draw(frame.value(), *textures.value(), overlay_textures_); !drawn) {
         note_gl_error();
         return fail(job, drawn.error());
       }
@@ -494,6 +517,7 @@ class GlRenderThread final : public RenderThread {
   std::vector<InFlight> in_flight_;  // render thread only; at most Readback::kSlots, reserved up front
   std::map<std::uint64_t, LastFrame> last_frames_;  // render thread only; one per key
   std::map<std::uint64_t, ComputeKey> compute_;     // render thread only
+  std::vector<OverlayTextures> overlay_textures_;   // render thread only: this frame's overlays
   std::uint64_t last_compute_key_ = 0;
   std::mutex compute_mutex_;  // guards the three below
   std::vector<std::pair<std::uint64_t, ComputeJob>> compute_inbox_;

@@ -3,6 +3,7 @@ find_package(Boost 1.81 REQUIRED CONFIG)
 add_library(fluocast_session
   client.cpp
   label_codec.cpp
+  label_handler.cpp
   log.cpp
   scene_codec.cpp
   session.cpp

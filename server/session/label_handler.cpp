@@ -8,8 +8,7 @@
 
 #include <boost/asio/post.hpp>
 
-#include "label/label_textures.hpp"
-#include "render/compute.hpp"
+#include "label/live_job.hpp"
 #include "session/label_codec.hpp"
 #include "session/log.hpp"
 #include "session/session.hpp"
@@ -28,28 +27,6 @@ std::atomic<std::uint64_t> next_label_set_id{1};
 core::Error invalid(std::string message) {
   return core::make_error(core::ErrorCode::kInvalidArgument, std::move(message));
 }
-
-// The GL side of one label set, kept under the session's render key until the next set replaces
-// it or the key is forgotten (destroyed on the GL thread either way).
-struct LabelGpuResource final : render::GpuResource {
-  LabelGpuResource(std::uint64_t id, int c, label::LabelTextures t) : set_id(id), channel(c), textures(std::move(t)) {}
-  std::uint64_t set_id;
-  int channel;
-  label::LabelTextures textures;
-};
-
-// Publishes the label set's overlay on its channel (keeping that channel's selection mask).
-void publish_labels(render::ComputeContext& ctx, const LabelGpuResource& r, bool show, std::uint32_t highlighted,
-                    bool mip_shaded) {
-  render::ChannelOverlay overlay = ctx.overlay(r.channel);
-  overlay.labels = show ? r.textures.ids_texture() : 0;
-  overlay.label_colors = show ? r.textures.colors_texture() : 0;
-  overlay.highlighted_label = highlighted;
-  overlay.label_mip_shaded = mip_shaded;
-  ctx.set_overlay(r.channel, overlay);
-}
-
-constexpr const char* kLabelResource = "labels";
 
 }  // namespace
 
@@ -110,98 +87,39 @@ void Session::run_label_job(ClientState& client, std::uint64_t seq, const v1::Ru
   job.cancelled = std::make_shared<std::atomic<bool>>(false);
   job.last_progress = {};
 
-  // Everything the render thread needs, owned by the slice (destroyed there).
-  struct Work {
-    std::optional<label::LiveLabelRun> run;
-    std::shared_ptr<core::Dataset> dataset;
-    std::shared_ptr<const core::Timepoint> timepoint;  // the shown one, for Brainbow
-    label::BrainbowParams params;
-    label::TrackParams track;
-    int channel = 0;
-    int first = 0;
-    int last = 0;
-    bool tracking = false;
-    bool mip_shaded = false;
-    std::shared_ptr<std::atomic<bool>> cancelled;
-  };
-  auto work = std::make_shared<Work>();
-  work->dataset = dataset_.dataset;
-  work->timepoint = first == scene_.timepoint ? dataset_.timepoint : nullptr;
-  work->params = std::move(*params);
-  work->track = track;
-  work->channel = static_cast<int>(channel);
-  work->first = first;
-  work->last = last;
-  work->tracking = tracking != nullptr;
-  work->cancelled = job.cancelled;
-  work->mip_shaded = labels_.set.id != 0 && labels_.set.mip_shaded;
+  label::LiveJobRequest request;
+  request.set_id = job.job_id;
+  request.dataset = dataset_.dataset;
+  request.loaded = dataset_.timepoint;
+  request.channel = static_cast<int>(channel);
+  request.first_timepoint = first;
+  request.last_timepoint = last;
+  request.shown_timepoint = std::clamp(scene_.timepoint, first, last);
+  request.tracking = tracking != nullptr;
+  request.mip_shaded = labels_.set.id != 0 && labels_.set.mip_shaded;  // the display choice outlives a re-run
+  request.params = std::move(*params);
+  request.track = track;
+  request.slice_budget_ms = kSliceBudgetMs;
+  request.cancelled = job.cancelled;
   const std::uint64_t job_id = job.job_id;
-  const int shown = std::clamp(scene_.timepoint, first, last);
-
-  render::ComputeJob compute;
-  compute.slice = [work, weak = weak_from_this(), job_id, shown](render::ComputeContext& ctx) -> core::Result<bool> {
-    if (work->cancelled->load()) {
-      work->run.reset();
-      return true;
-    }
-    auto volume_at = [work](int t) -> core::Result<std::shared_ptr<const core::Volume>> {
-      std::shared_ptr<const core::Timepoint> tp = work->timepoint && work->timepoint->index == t ? work->timepoint : nullptr;
-      if (!tp) {
-        auto loaded = work->dataset->timepoint(t);
-        if (!loaded) return loaded.error();
-        tp = std::move(*loaded);
-      }
-      if (static_cast<std::size_t>(work->channel) >= tp->channels.size() || !tp->channels[work->channel]) {
-        return core::make_error(core::ErrorCode::kCorruptData, "timepoint " + std::to_string(t) + " lacks the channel");
-      }
-      return tp->channels[static_cast<std::size_t>(work->channel)];
-    };
-    if (!work->run) {
-      core::Result<label::LiveLabelRun> run =
-          work->tracking ? label::LiveLabelRun::tracking(ctx.shaders(), volume_at, work->first, work->last,
-                                                         work->params, work->track)
-                         : [&]() -> core::Result<label::LiveLabelRun> {
-                             auto v = volume_at(work->first);
-                             if (!v) return v.error();
-                             return label::LiveLabelRun::brainbow(ctx.shaders(), *v, work->first, work->params);
-                           }();
-      if (!run) return run.error();
-      work->run.emplace(std::move(*run));
-    }
-    auto progress = work->run->step(kSliceBudgetMs);
-    if (!progress) return progress.error();
-    if (!progress->finished) {
-      if (auto self = weak.lock()) {
-        asio::post(self->strand_, [self, job_id, p = *progress] {
-          if (self->labels_.job.job_id != job_id) return;  // cancelled meanwhile
-          self->send_label_progress(job_id, p.fraction, p.timepoint, false, "", v1::JOB_STATE_RUNNING);
-        });
-      }
-      return false;
-    }
-    auto result = work->run->finish();
-    work->run.reset();
-    if (!result) return result.error();
-    // Upload the shown timepoint's labels and colours; they replace the previous set's.
-    const std::size_t index = static_cast<std::size_t>(shown - result->first_timepoint);
-    auto textures = label::LabelTextures::upload(result->labels[index], result->lookup);
-    if (!textures) return textures.error();
-    // The previous set's overlay goes first: its textures die with the replaced resource.
-    if (auto* old = dynamic_cast<LabelGpuResource*>(ctx.resource(kLabelResource)); old != nullptr) {
-      publish_labels(ctx, *old, false, 0, false);
-    }
-    auto resource = std::make_unique<LabelGpuResource>(job_id, work->channel, std::move(*textures));
-    publish_labels(ctx, *resource, true, 0, work->mip_shaded);
-    ctx.put_resource(kLabelResource, std::move(resource));
+  label::LiveJobCallbacks callbacks;
+  callbacks.on_progress = [weak = weak_from_this(), job_id](const label::LiveProgress& p) {
     auto self = weak.lock();
-    if (!self) return true;
-    asio::post(self->strand_, [self, job_id, index, result = std::make_shared<label::LiveLabelResult>(std::move(*result))] {
-      self->finish_label_job(job_id, std::move(*result), index);
+    if (!self) return;
+    asio::post(self->strand_, [self, job_id, p] {
+      if (self->labels_.job.job_id != job_id) return;  // cancelled meanwhile
+      self->send_label_progress(job_id, p.fraction, p.timepoint, false, "", v1::JOB_STATE_RUNNING);
     });
-    return true;
   };
-  compute.on_done = [weak = weak_from_this(), job_id](core::Status status) {
-    if (status) return;  // success is reported by the slice itself
+  callbacks.on_finished = [weak = weak_from_this(), job_id](label::LiveLabelResult result, std::size_t shown) {
+    auto self = weak.lock();
+    if (!self) return;
+    asio::post(self->strand_, [self, job_id, shown, result = std::make_shared<label::LiveLabelResult>(std::move(result))] {
+      self->finish_label_job(job_id, std::move(*result), shown);
+    });
+  };
+  callbacks.on_done = [weak = weak_from_this(), job_id](core::Status status) {
+    if (status) return;  // success is reported by on_finished
     auto self = weak.lock();
     if (!self) return;
     asio::post(self->strand_, [self, job_id, error = status.error()] { self->fail_label_job(job_id, error); });
@@ -209,7 +127,7 @@ void Session::run_label_job(ClientState& client, std::uint64_t seq, const v1::Ru
   labels_.job.request_seq = seq;
   labels_.job.client_id = client.id;
   send_label_progress(job.job_id, 0.0, first, false, "", v1::JOB_STATE_QUEUED);
-  services_.renderer->submit_compute(render_key_, std::move(compute));
+  services_.renderer->submit_compute(render_key_, label::make_live_label_job(std::move(request), std::move(callbacks)));
 }
 
 bool Session::cancel_label_job(std::uint64_t job_id) {
@@ -224,7 +142,7 @@ bool Session::cancel_label_job(std::uint64_t job_id) {
 
 void Session::fail_label_job(std::uint64_t job_id, const core::Error& error) {
   if (labels_.job.job_id != job_id) return;
-  log(LogLevel::kWarn, "session", "label job failed", {{"session", id_}, {"detail", error.message}});
+  log(LogLevel::kWarning, "session", "label job failed", {{"session", id_}, {"detail", error.message}});
   // Clients see the cause without internals (no paths reach label errors).
   send_label_progress(job_id, 0.0, labels_.job.first_timepoint, true, error.message, v1::JOB_STATE_FAILED);
   labels_.job = LabelJob{};
@@ -254,13 +172,7 @@ void Session::label_display_changed() {
   // settings there (after any running job of the key), then the next frame shows them.
   const LabelSet& set = labels_.set;
   if (services_.renderer == nullptr || set.id == 0) return;
-  render::ComputeJob job;
-  job.slice = [id = set.id, show = set.show, highlighted = set.highlighted,
-               mip = set.mip_shaded](render::ComputeContext& ctx) -> core::Result<bool> {
-    auto* r = dynamic_cast<LabelGpuResource*>(ctx.resource(kLabelResource));
-    if (r != nullptr && r->set_id == id) publish_labels(ctx, *r, show, highlighted, mip);  // else superseded
-    return true;
-  };
+  auto job = label::make_label_display_job(label::LabelDisplay{set.id, set.show, set.highlighted, set.mip_shaded}, {});
   job.on_done = [weak = weak_from_this()](core::Status) {
     auto self = weak.lock();
     if (!self) return;

@@ -8,7 +8,7 @@
 #include <memory>
 #include <string>
 
-#include "label/live_run.hpp"
+#include "label/live_result.hpp"
 
 namespace fluocast::session {
 

@@ -293,6 +293,13 @@ void Session::do_handle(ClientId id, v1::ClientMessage message) {
     case v1::ClientMessage::kSetLabelDisplay:
     case v1::ClientMessage::kRequestComponents:
     case v1::ClientMessage::kRequestLabelCsv: handle_label_message(*client, seq, message); break;
+    case v1::ClientMessage::kCancelJob:
+      if (!may_change_scene(client->role)) {
+        send_error(*client, core::make_error(core::ErrorCode::kPermissionDenied, "viewers cannot cancel jobs"), seq);
+      } else if (!cancel_label_job(message.cancel_job().job_id())) {
+        send_error(*client, core::make_error(core::ErrorCode::kNotFound, "no such job"), seq);
+      }
+      break;
     case v1::ClientMessage::kHello: send_error(*client, invalid("already joined a session"), seq); break;
     case v1::ClientMessage::MSG_NOT_SET: send_error(*client, invalid("message has no content"), seq); break;
   }

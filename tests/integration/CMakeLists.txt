@@ -11,3 +11,11 @@ fluocast_add_gtest(NAME integration_tests LABELS integration TIMEOUT 300
 target_compile_definitions(integration_tests PRIVATE FLUOCAST_BINARY="$<TARGET_FILE:fluocast>"
   FLUOCAST_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}")
 add_dependencies(integration_tests fluocast)
+
+# Issue #8 over the WebSocket: live Brainbow, components, highlight, CSV, cancel, tracking.
+fluocast_add_gtest(NAME label_integration_tests LABELS integration TIMEOUT 600
+  SOURCES label_test.cpp
+  LIBS fluocast_test_net_support fluocast::core fluocast::protocol fluocast::io fluocast::label_reference)
+target_compile_definitions(label_integration_tests PRIVATE FLUOCAST_BINARY="$<TARGET_FILE:fluocast>"
+  FLUOCAST_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}")
+add_dependencies(label_integration_tests fluocast)

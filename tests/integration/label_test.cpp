@@ -194,7 +194,8 @@ TEST_F(LiveLabels, CancelStopsTheJobAndViewersAndBadParametersAreRefused) {
   cancel.mutable_cancel_job()->set_job_id(job);
   ASSERT_TRUE(owner.send(cancel));
   auto done = wait_for(owner, [job](const v1::ServerMessage& m) {
-    return m.has_job_progress() && m.job_progress().job_id() == job && m.job_progress().done();
+    return m.has_job_progress() && m.job_progress().job_id() == job &&
+           m.job_progress().state() == v1::JOB_STATE_CANCELLED;
   }, 30s);
   ASSERT_TRUE(done);
   EXPECT_LT(done->job_progress().fraction(), 1.0f);

@@ -95,8 +95,9 @@ export class LabelsController {
   }
 
   private save(csv: pb.ILabelCsv): void {
-    const bytes = csv.csv ?? new Uint8Array();
-    const blob = new Blob([bytes], { type: "text/csv" });
+    // A copy into a plain ArrayBuffer (the decoded field may view a shared buffer).
+    const bytes = new Uint8Array(csv.csv ?? new Uint8Array());
+    const blob = new Blob([bytes.buffer as ArrayBuffer], { type: "text/csv" });
     const link = document.createElement("a");
     link.href = URL.createObjectURL(blob);
     link.download = csv.filename || `${csvKindName(csv.kind)}.csv`;

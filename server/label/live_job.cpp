@@ -1,0 +1,129 @@
+#include "label/live_job.hpp"
+
+#include <algorithm>
+#include <optional>
+#include <utility>
+
+#include "label/label_textures.hpp"
+#include "label/live_run.hpp"
+#include "render/compute.hpp"
+
+namespace fluocast::label {
+
+namespace {
+
+constexpr const char* kLabelResource = "labels";
+
+// The GL side of one label set, kept under the key until the next set replaces it or the key is
+// forgotten (destroyed on the GL thread either way).
+struct LabelGpuResource final : render::GpuResource {
+  LabelGpuResource(std::uint64_t id, int c, LabelTextures t) : set_id(id), channel(c), textures(std::move(t)) {}
+  std::uint64_t set_id;
+  int channel;
+  LabelTextures textures;
+};
+
+// Publishes (or hides) the set's labels on its channel, keeping that channel's selection mask.
+void publish(render::ComputeContext& ctx, const LabelGpuResource& r, const LabelDisplay& d) {
+  render::ChannelOverlay overlay = ctx.overlay(r.channel);
+  overlay.labels = d.show ? r.textures.ids_texture() : 0;
+  overlay.label_colors = d.show ? r.textures.colors_texture() : 0;
+  overlay.highlighted_label = d.highlighted;
+  overlay.label_mip_shaded = d.mip_shaded;
+  ctx.set_overlay(r.channel, overlay);
+}
+
+struct Work {
+  LiveJobRequest request;
+  LiveJobCallbacks callbacks;
+  std::optional<LiveLabelRun> run;
+
+  core::Result<std::shared_ptr<const core::Volume>> volume_at(int t) const {
+    std::shared_ptr<const core::Timepoint> tp = request.loaded && request.loaded->index == t ? request.loaded : nullptr;
+    if (!tp) {
+      auto loaded = request.dataset->timepoint(t);
+      if (!loaded) return loaded.error();
+      tp = std::move(*loaded);
+    }
+    const auto c = static_cast<std::size_t>(request.channel);
+    if (c >= tp->channels.size() || !tp->channels[c]) {
+      return core::make_error(core::ErrorCode::kCorruptData, "timepoint " + std::to_string(t) + " lacks the channel");
+    }
+    return tp->channels[c];
+  }
+
+  core::Status start(gpu::ShaderLibrary& shaders) {
+    const LiveJobRequest& r = request;
+    if (!r.dataset) return core::make_error(core::ErrorCode::kInvalidArgument, "no dataset to label");
+    core::Result<LiveLabelRun> created = core::make_error(core::ErrorCode::kInternal, "not started");
+    if (r.tracking) {
+      created = LiveLabelRun::tracking(shaders, [this](int t) { return volume_at(t); }, r.first_timepoint,
+                                       r.last_timepoint, r.params, r.track);
+    } else {
+      auto volume = volume_at(r.first_timepoint);
+      if (!volume) return volume.error();
+      created = LiveLabelRun::brainbow(shaders, *volume, r.first_timepoint, r.params);
+    }
+    if (!created) return created.error();
+    run.emplace(std::move(*created));
+    return {};
+  }
+
+  core::Result<bool> slice(render::ComputeContext& ctx) {
+    if (request.cancelled && request.cancelled->load()) {
+      run.reset();
+      return true;
+    }
+    if (!run) {
+      if (auto s = start(ctx.shaders()); !s) return s.error();
+    }
+    auto progress = run->step(request.slice_budget_ms);
+    if (!progress) return progress.error();
+    if (!progress->finished) {
+      if (callbacks.on_progress) callbacks.on_progress(*progress);
+      return false;
+    }
+    auto result = run->finish();
+    run.reset();
+    if (!result) return result.error();
+    const std::size_t shown = static_cast<std::size_t>(
+        std::clamp(request.shown_timepoint, result->first_timepoint, result->last_timepoint) - result->first_timepoint);
+    auto textures = LabelTextures::upload(result->labels[shown], result->lookup);
+    if (!textures) return textures.error();
+    // The previous set's overlay goes first: its textures die with the replaced resource.
+    if (auto* old = dynamic_cast<LabelGpuResource*>(ctx.resource(kLabelResource)); old != nullptr) {
+      publish(ctx, *old, LabelDisplay{old->set_id, false, 0, false});
+    }
+    auto resource = std::make_unique<LabelGpuResource>(request.set_id, request.channel, std::move(*textures));
+    publish(ctx, *resource, LabelDisplay{request.set_id, true, 0, request.mip_shaded});
+    ctx.put_resource(kLabelResource, std::move(resource));
+    if (callbacks.on_finished) callbacks.on_finished(std::move(*result), shown);
+    return true;
+  }
+};
+
+}  // namespace
+
+render::ComputeJob make_live_label_job(LiveJobRequest request, LiveJobCallbacks callbacks) {
+  auto work = std::make_shared<Work>();
+  work->request = std::move(request);
+  auto on_done = std::move(callbacks.on_done);
+  work->callbacks = std::move(callbacks);
+  render::ComputeJob job;
+  job.slice = [work](render::ComputeContext& ctx) { return work->slice(ctx); };
+  job.on_done = std::move(on_done);
+  return job;
+}
+
+render::ComputeJob make_label_display_job(LabelDisplay display, std::function<void(core::Status)> on_done) {
+  render::ComputeJob job;
+  job.slice = [display](render::ComputeContext& ctx) -> core::Result<bool> {
+    auto* r = dynamic_cast<LabelGpuResource*>(ctx.resource(kLabelResource));
+    if (r != nullptr && r->set_id == display.set_id) publish(ctx, *r, display);  // else superseded
+    return true;
+  };
+  job.on_done = std::move(on_done);
+  return job;
+}
+
+}  // namespace fluocast::label

@@ -1,0 +1,54 @@
+#pragma once
+// The live service's label jobs as render-thread compute jobs (render/compute.hpp), built here so
+// the session holds only type-erased jobs and plain data: a Brainbow/tracking run in 12 ms GPU
+// slices whose result (labels, components, colours, tracks) is handed back as plain data while the
+// shown timepoint's LabelTextures stay on the render thread as the key's "labels" resource and
+// channel overlay; and a one-slice job that changes how that label set is shown.
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <memory>
+
+#include "core/dataset.hpp"
+#include "label/brainbow.hpp"
+#include "label/live_result.hpp"
+#include "label/tracking.hpp"
+#include "render/render_thread.hpp"
+
+namespace fluocast::label {
+
+struct LiveJobRequest {
+  std::uint64_t set_id = 0;  // names the label set; display jobs for older sets do nothing
+  std::shared_ptr<core::Dataset> dataset;
+  std::shared_ptr<const core::Timepoint> loaded;  // a timepoint already in memory (used when in range)
+  int channel = 0;
+  int first_timepoint = 0;
+  int last_timepoint = 0;  // == first for Brainbow
+  int shown_timepoint = 0;  // whose labels are uploaded for display
+  bool tracking = false;
+  bool mip_shaded = false;
+  BrainbowParams params;
+  TrackParams track;
+  double slice_budget_ms = 12.0;
+  // Set from any thread: the job ends at its next slice (other compute jobs of the key go on).
+  std::shared_ptr<std::atomic<bool>> cancelled;
+};
+
+struct LiveJobCallbacks {
+  // On the render thread; hand off only (post to a strand).
+  std::function<void(const LiveProgress&)> on_progress;
+  std::function<void(LiveLabelResult result, std::size_t shown_index)> on_finished;
+  std::function<void(core::Status)> on_done;  // the compute job's end (ok also after a cancel)
+};
+
+render::ComputeJob make_live_label_job(LiveJobRequest request, LiveJobCallbacks callbacks);
+
+struct LabelDisplay {
+  std::uint64_t set_id = 0;
+  bool show = true;
+  std::uint32_t highlighted = 0;  // 0 = none
+  bool mip_shaded = false;
+};
+render::ComputeJob make_label_display_job(LabelDisplay display, std::function<void(core::Status)> on_done);
+
+}  // namespace fluocast::label
