@@ -252,8 +252,14 @@ TEST_F(LiveLabels, TrackingASeriesGivesOneTrackPerBlob) {
   ASSERT_TRUE(tracks && tracks->has_tracks()) << (tracks ? tracks->DebugString() : "no tracks");
   EXPECT_EQ(tracks->tracks().track_count(), 3u);
   EXPECT_EQ(tracks->tracks().point_count(), 9u);
+  // Cells present from the start are no births; nothing is born, dies, splits or merges later.
   EXPECT_EQ(tracks->tracks().births() + tracks->tracks().deaths() + tracks->tracks().splits() + tracks->tracks().merges(),
-            3u) << "three births at t = 0 and nothing else";
+            0u);
+  ASSERT_EQ(tracks->tracks().tracks_size(), 3);
+  for (const auto& t : tracks->tracks().tracks()) {
+    EXPECT_EQ(t.first_t(), 0u);
+    EXPECT_EQ(t.last_t(), 2u);
+  }
   v1::ClientMessage csv;
   csv.mutable_request_label_csv()->set_label_set_id(tracks->tracks().label_set_id());
   csv.mutable_request_label_csv()->set_kind(v1::LABEL_CSV_KIND_TRACKS);
