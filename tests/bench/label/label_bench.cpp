@@ -171,7 +171,7 @@ int main(int argc, char** argv) {
     std::printf("%s", line);
   }
   const double thesis_voxel_iterations = 512.0 * 512.0 * 85.0 * 400.0;
-  json << "  ],\n  \"thesis_512x512x85_400_iterations\": {\"reference_s\": 2.81, \"reference_device\": \"AMD Radeon HD 7970 (2012)\", "
+  json << "  ]},\n  \"thesis_512x512x85_400_iterations\": {\"reference_s\": 2.81, \"reference_device\": \"AMD Radeon HD 7970 (2012)\", "
        << "\"extrapolated_gpu_s\": " << (best_gpu_rate > 0 ? thesis_voxel_iterations / best_gpu_rate : -1.0);
   if (thesis) {
     auto v = demo_blobs({512, 512, 85});
