@@ -325,8 +325,9 @@ TEST(TrackCommand, OneTrackPerMovingBlob) {
     for (std::size_t i = 0; i < start.size(); ++i) blobs.push_back({start[i] + step[i] * double(t), 3.5, 200});
     write_input(dir / "series" / ("cells_T" + std::to_string(t + 1) + ".tif"), blobs_volume(dims, blobs));
   }
+  // The default preset (tracking_passes) keeps these solid blobs whole (Fig. 5.14's did not).
   const CliRun r = fluocast_cli(dir, {"track", "--dataset", (dir / "series").string(), "--channel", "0", "--cpu",
-                                   "--preset", "thesis", "--events-csv", (dir / "events.csv").string(), "--out",
+                                   "--events-csv", (dir / "events.csv").string(), "--out",
                                    (dir / "tracks.csv").string()});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.out.find("3 tracks over 3 timepoints"), std::string::npos) << r.out;
