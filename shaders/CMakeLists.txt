@@ -8,6 +8,9 @@ set(FLUOCAST_SHADER_FILES
   finish.frag.glsl
   tone.glsl
   colormap.glsl
+  image2d.glsl
+  compose.frag.glsl
+  downsample.frag.glsl
 )
 # Modules with their own shader folders (shaders/segment/, shaders/label/) append to the list in
 # their files.cmake, with paths relative to shaders/ ("segment/diffuse.comp.glsl").

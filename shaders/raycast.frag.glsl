@@ -9,6 +9,10 @@
 // stored value of the channel bound to unit 0, for figures), OVERLAYS (per-channel selection masks
 // tint the selected voxels, SPEC §6; frames without overlays use the variants without it), LABELS
 // (with OVERLAYS: one channel drawn in label colours x its intensity, SPEC §7; see below).
+// MODE_AUX (the overlay pass of SPEC §4:
+// DVR front to back over the pass's channels writing (sum w shade, sum w, sum w depth) with w the
+// opacity weights and shade the headlight term at full strength; needs GRADIENTS).
+// 2D tone mapping is not done here: layer images go through compose.frag.glsl.
 // tests/reference/render/ mirrors this file in double precision (without skipping).
 #include "ray_setup.glsl"
 #include "transfer_function.glsl"
@@ -20,7 +24,6 @@ layout(location = 0) out vec4 o_color;
 uniform sampler3D u_volumes[MAX_CHANNELS];
 uniform int u_channel_first;   // this pass casts block channels [first, first + count): all of them in
 uniform int u_channel_count;   // depth mode, one per pass in composite/layered mode
-uniform vec2 u_layer_tone;     // per-channel 2D tone of this pass's image: 1/gamma, f(L)
 uniform float u_step;          // µm between samples
 uniform float u_step_ratio;    // u_step / reference step (one voxel of the finest axis)
 uniform int u_max_steps;
@@ -88,6 +91,13 @@ vec3 channel_gradient(int c, vec3 tc) {
   vec3 diff = vec3(channel_x(c, tc + dx) - channel_x(c, tc - dx), channel_x(c, tc + dy) - channel_x(c, tc - dy),
                    channel_x(c, tc + dz) - channel_x(c, tc - dz));
   return diff / (2.0 * u_spacing);
+}
+// The overlay pass's shading: the headlight term of tf_shade at full strength; 1 without a normal.
+float headlight(vec3 grad, vec3 to_eye, float shininess) {
+  float len = length(grad);
+  if (!(len > 1e-6)) return 1.0;
+  float d = abs(dot(grad / len, to_eye));
+  return d + 0.5 * tf_pow(d, shininess);
 }
 bool needs_gradient(ChannelTf c) { return c.boundary.w > 0.5 || c.emission.z > 0.0; }
 #endif
@@ -160,6 +170,32 @@ void main() {
       }
     }
 #endif
+#ifdef MODE_AUX
+    {
+      float keep = 1.0;
+      float shade_sum = 0.0;
+      float a_sum = 0.0;
+      for (int c = u_channel_first; c < u_channel_first + u_channel_count; ++c) {
+        ChannelTf ch = u_channels[c];
+        vec3 grad = channel_gradient(c, tc);
+        float t = tf_value(ch, channel_x(c, tc), length(grad));
+        if (t <= 0.0) continue;
+        float a = tf_alpha(ch, t, u_step_ratio) * ch.emission.y;
+        shade_sum += a * headlight(grad, -dir, ch.emission.w);
+        a_sum += a;
+        keep *= 1.0 - a;
+      }
+      float a_step = 1.0 - keep;
+      if (a_step > 0.0) {
+        float w = (1.0 - acc.y) * a_step;
+        acc.x += w * shade_sum / a_sum;
+        acc.y += w;
+        acc.z += w * depth_01(p);
+        if (acc.y >= 0.995) break;
+      }
+      continue;
+    }
+#endif
 #ifdef MODE_MIP
     for (int c = u_channel_first; c < u_channel_first + u_channel_count; ++c) {
       float g = 0.0;
@@ -224,7 +260,7 @@ void main() {
     }
 #endif
   }
-#ifdef MODE_MIP
+#if defined(MODE_MIP) && !defined(MODE_AUX)
   if (u_colormap != 0 && u_channel_count > 0) {
     float v = t_max[u_channel_first];
     acc = vec4(colormap(u_colormap, v), v > 0.0 ? 1.0 : 0.0);
@@ -247,6 +283,5 @@ void main() {
     }
   }
 #endif
-  acc.rgb = tone_map(acc.rgb, u_layer_tone.x, u_layer_tone.y);
   o_color = acc;
 }

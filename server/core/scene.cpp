@@ -1,5 +1,6 @@
 #include "core/scene.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -63,6 +64,9 @@ Status validate(const ViewParams& v) {
   FLUOCAST_CHECK(v.background.g, 0.0, 1.0);
   FLUOCAST_CHECK(v.background.b, 0.0, 1.0);
   FLUOCAST_CHECK(v.depth_cue, 0.0, 1.0);
+  FLUOCAST_CHECK(v.shading_overlay, 0.0, 1.0);
+  FLUOCAST_CHECK(v.shadow_overlay, 0.0, 1.0);
+  FLUOCAST_CHECK(v.shadow_direction_deg, -360.0, 360.0);
   if (auto s = validate(v.clip); !s) return s;
   if (auto s = validate(v.tone); !s) return s;
   if (static_cast<int>(v.colormap) > static_cast<int>(Colormap::kMonochrome)) {
@@ -78,6 +82,7 @@ Status validate(const ViewParams& v) {
 Status validate(const ToneParams& t) {
   FLUOCAST_CHECK(t.gamma, 0.05, 20.0);
   FLUOCAST_CHECK(t.luminance, 0.0, 1.99);  // f(L) = 1/(2 - L) grows without bound as L -> 2
+  FLUOCAST_CHECK(t.equalization, 0.0, 1.0);
   return {};
 }
 
@@ -95,5 +100,92 @@ Status validate(const ClipParams& c) {
 }
 
 #undef FLUOCAST_CHECK
+
+Status validate_groups(const std::vector<ChannelGroup>& groups, int channel_count) {
+  if (groups.size() > static_cast<std::size_t>(kMaxGroups)) {
+    return make_error(ErrorCode::kInvalidArgument, "at most " + std::to_string(kMaxGroups) + " channel groups");
+  }
+  std::vector<bool> used(static_cast<std::size_t>(std::max(channel_count, 0)), false);
+  for (const auto& g : groups) {
+    if (g.name.size() > 64) return make_error(ErrorCode::kInvalidArgument, "group names are at most 64 bytes");
+    if (static_cast<int>(g.mix) > static_cast<int>(ChannelMix::kLayered)) {
+      return make_error(ErrorCode::kInvalidArgument, "group mode is unknown");
+    }
+    if ((g.sync & ~static_cast<std::uint32_t>(kSyncAll)) != 0) {
+      return make_error(ErrorCode::kInvalidArgument, "group sync holds unknown fields");
+    }
+    if (auto s = validate(g.tone); !s) return s;
+    for (int c : g.channels) {
+      if (c < 0 || c >= channel_count) {
+        return make_error(ErrorCode::kInvalidArgument, "group channel " + std::to_string(c) + " does not exist");
+      }
+      if (used[static_cast<std::size_t>(c)]) {
+        return make_error(ErrorCode::kInvalidArgument, "channel " + std::to_string(c) + " is in more than one group");
+      }
+      used[static_cast<std::size_t>(c)] = true;
+    }
+  }
+  return {};
+}
+
+const ChannelGroup* group_of(const std::vector<ChannelGroup>& groups, int channel) {
+  for (const auto& g : groups) {
+    for (int c : g.channels) {
+      if (c == channel) return &g;
+    }
+  }
+  return nullptr;
+}
+
+namespace {
+void copy_synced(std::uint32_t sync, const ChannelParams& from, ChannelParams& to) {
+  if (sync & kSyncThreshold) {
+    to.low_threshold = from.low_threshold;
+    to.high_threshold = from.high_threshold;
+    to.soft_threshold = from.soft_threshold;
+  }
+  if (sync & kSyncBoundary) {
+    to.boundary_low = from.boundary_low;
+    to.boundary_high = from.boundary_high;
+    to.boundary_max = from.boundary_max;
+  }
+  if (sync & kSyncOffsets) {
+    to.offset_low = from.offset_low;
+    to.offset_high = from.offset_high;
+  }
+  if (sync & kSyncGamma) to.gamma = from.gamma;
+  if (sync & kSyncAlphaPower) to.alpha_power = from.alpha_power;
+  if (sync & kSyncLuminance) to.luminance = from.luminance;
+  if (sync & kSyncAlpha) to.alpha = from.alpha;
+  if (sync & kSyncShading) {
+    to.shading = from.shading;
+    to.shading_strength = from.shading_strength;
+    to.shininess = from.shininess;
+  }
+  if (sync & kSyncTone) to.tone = from.tone;
+  if (sync & kSyncInvert) to.invert = from.invert;
+  if (sync & kSyncVisible) to.visible = from.visible;
+}
+}  // namespace
+
+std::vector<int> apply_channel_params(Scene& scene, int channel, const ChannelParams& params) {
+  std::vector<int> changed;
+  if (channel < 0 || channel >= static_cast<int>(scene.channels.size())) return changed;
+  scene.channels[static_cast<std::size_t>(channel)] = params;
+  changed.push_back(channel);
+  const ChannelGroup* group = group_of(scene.groups, channel);
+  if (group == nullptr || group->sync == 0) return changed;
+  for (int c : group->channels) {
+    if (c == channel) continue;
+    ChannelParams& other = scene.channels[static_cast<std::size_t>(c)];
+    ChannelParams updated = other;
+    copy_synced(group->sync, params, updated);
+    // The copied fields may break the member's own invariants (low > high): keep it then.
+    if (!validate(updated)) continue;
+    other = updated;
+    changed.push_back(c);
+  }
+  return changed;
+}
 
 }  // namespace fluocast::core

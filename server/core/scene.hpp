@@ -22,9 +22,13 @@ enum class ChannelMix : std::uint8_t { kDepth, kComposite, kLayered };
 
 // SPEC §4 2D tone mapping of a float image: c_out = (c^(1/gamma)) * f(luminance), with
 // f(L) = L for L <= 1 and 1/(2 - L) above (L < 2).
+// Scale-space equalization (blend t in [0,1], 0 = off) runs in the same pass: c_eq = sum_i v_i c / c_i
+// over a low-pass pyramid, then a Reinhard-style compression, each blended by t (render/README.md).
 struct ToneParams {
   float gamma = 1.0f;
   float luminance = 1.0f;
+  float equalization = 0.0f;
+  bool operator==(const ToneParams&) const = default;
 };
 
 // SPEC §2, per channel. All values are on the normalized intensity axis x = scale * r in [0,1].
@@ -73,14 +77,50 @@ struct ViewParams {
   ChannelMix channel_mix = ChannelMix::kDepth;
   ToneParams tone;  // view-level 2D pass
   Colormap colormap = Colormap::kNone;
-
+  // SPEC §4 overlays on the view image, modulating brightness only: the shading overlay (MIP only)
+  // multiplies in the shading of a separate DVR pass; the shadow overlay darkens pixels whose
+  // opacity-weighted depth lies behind the blurred depth of the neighbourhood toward the light.
+  float shading_overlay = 0.0f;     // strength in [0,1], 0 = off
+  float shadow_overlay = 0.0f;      // strength in [0,1], 0 = off
+  float shadow_direction_deg = 135.0f;  // direction toward the light in the image plane (0 = +x, 90 = +y)
 };
+
+// SPEC §3 parameter families a group can keep in sync (bit flags of ChannelGroup::sync).
+enum SyncField : std::uint32_t {
+  kSyncThreshold = 1u << 0,  // low/high/soft threshold
+  kSyncBoundary = 1u << 1,   // boundary extraction
+  kSyncOffsets = 1u << 2,    // saturation offsets
+  kSyncGamma = 1u << 3,      // 3D gamma
+  kSyncAlphaPower = 1u << 4,
+  kSyncLuminance = 1u << 5,
+  kSyncAlpha = 1u << 6,
+  kSyncShading = 1u << 7,    // shading on/off, strength, shininess
+  kSyncTone = 1u << 8,       // the channel's 2D tone mapping
+  kSyncInvert = 1u << 9,
+  kSyncVisible = 1u << 10,
+  kSyncAll = (1u << 11) - 1,
+};
+
+// SPEC §3 groups: any channels with their own multichannel mode and 2D tone; group images
+// combine with the view-level mode (ViewParams::channel_mix). A channel in no group forms a group
+// of its own, so a scene without groups renders exactly as channels combined by the view mode.
+// In view-level depth mode every visible channel is cast in one ray loop (groups then only sync).
+struct ChannelGroup {
+  std::string name;
+  std::vector<int> channels;  // channel indices, in layer order (later on top)
+  ChannelMix mix = ChannelMix::kDepth;
+  ToneParams tone;
+  std::uint32_t sync = 0;     // SyncField bits: a change to one member's synced fields applies to all
+  bool operator==(const ChannelGroup&) const = default;
+};
+inline constexpr int kMaxGroups = 8;
 
 struct Scene {
   std::uint64_t revision = 0;
   int timepoint = 0;
   std::vector<ChannelParams> channels;
   ViewParams view;
+  std::vector<ChannelGroup> groups;
 };
 
 // Checks ranges and finiteness of every field (NaN or out of range -> kInvalidArgument naming the
@@ -90,5 +130,14 @@ Status validate(const ViewParams& params);
 Status validate(const Camera& camera);
 Status validate(const ClipParams& clip);
 Status validate(const ToneParams& tone);
+// Groups against `channel_count` channels: indices in range, no channel in two groups, at most
+// kMaxGroups groups, names at most 64 bytes, known mix modes and sync bits.
+Status validate_groups(const std::vector<ChannelGroup>& groups, int channel_count);
+
+// The group holding `channel`, or nullptr.
+const ChannelGroup* group_of(const std::vector<ChannelGroup>& groups, int channel);
+// Replaces channel `channel`'s parameters with `params` and copies the fields its group syncs to
+// the group's other members (SPEC §3 parameter sync). Returns the channels that changed.
+std::vector<int> apply_channel_params(Scene& scene, int channel, const ChannelParams& params);
 
 }  // namespace fluocast::core

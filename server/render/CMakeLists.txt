@@ -6,6 +6,7 @@ add_library(fluocast_render
   frame_setup.cpp
   image_file.cpp
   image_pool.cpp
+  layer_cache.cpp
   readback.cpp
   render_thread.cpp
   volume_renderer.cpp

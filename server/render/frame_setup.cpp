@@ -17,7 +17,9 @@ core::Error invalid(std::string message) { return core::make_error(core::ErrorCo
 float luminance_factor(float l) { return l <= 1.0f ? l : 1.0f / std::max(2.0f - l, 1e-3f); }
 
 namespace {
-glm::vec2 tone_uniform(const core::ToneParams& t) { return {1.0f / t.gamma, luminance_factor(t.luminance)}; }
+glm::vec3 tone_uniform(const core::ToneParams& t) {
+  return {1.0f / t.gamma, luminance_factor(t.luminance), t.equalization};
+}
 }  // namespace
 
 bool transparent_range(const GpuChannelTf& tf, float min_stored, float max_stored) {
@@ -139,6 +141,7 @@ core::Result<FrameSetup> make_frame_setup(const core::Timepoint* timepoint, cons
     if (auto s = core::validate(scene.channels[c]); !s) return s.error();
   }
   if (auto s = core::validate(scene.view); !s) return s.error();
+  if (auto s = core::validate_groups(scene.groups, static_cast<int>(channels.size())); !s) return s.error();
   const glm::dvec3 spacing = first->spacing_um();
   if (!(spacing.x > 0.0 && spacing.y > 0.0 && spacing.z > 0.0) || !std::isfinite(spacing.x + spacing.y + spacing.z)) {
     return invalid("voxel spacing must be positive and finite");
@@ -194,23 +197,108 @@ core::Result<FrameSetup> make_frame_setup(const core::Timepoint* timepoint, cons
   const double centre_depth = glm::dot(-cam.eye(), cam.forward());
   f.depth_range = glm::vec2(static_cast<float>(centre_depth - diagonal * 0.5), static_cast<float>(centre_depth + diagonal * 0.5));
 
-  for (std::size_t c = 0; c < channels.size(); ++c) {
-    const core::ChannelParams& p = scene.channels[c];
+  const bool shadow = scene.view.shadow_overlay > 0.0f;
+  f.shading_overlay = f.mip ? scene.view.shading_overlay : 0.0f;
+  f.shadow_overlay = scene.view.shadow_overlay;
+  if (shadow) {
+    const double a = glm::radians(static_cast<double>(scene.view.shadow_direction_deg));
+    f.shadow_direction = glm::vec2(static_cast<float>(std::cos(a)), static_cast<float>(std::sin(a)));
+  }
+
+  // Cast order follows the groups (SPEC §3): a group is emitted at its first member in channel
+  // order, with its channels in the group's order; a channel in no group is a group of its own.
+  const bool cast_all_at_once = f.channel_mix == core::ChannelMix::kDepth;
+  std::array<bool, core::kMaxGroups> emitted{};
+  auto add_channel = [&](int c) -> core::Status {
+    const core::ChannelParams& p = scene.channels[static_cast<std::size_t>(c)];
     if (!p.visible || p.alpha <= 0.0f) {
       ++f.skipped_channels;
-      continue;
+      return {};
     }
     if (static_cast<int>(f.cast_channels.size()) == kMaxChannels) {
       return core::make_error(core::ErrorCode::kUnsupported,
                               "more than " + std::to_string(kMaxChannels) + " visible channels in one view");
     }
-    f.cast_channels.push_back(static_cast<int>(c));
-    f.channel_block.push_back(pack_channel(p, channels[c]->intensity_scale()));
-    f.layer_tone.push_back(tone_uniform(p.tone));
+    f.cast_channels.push_back(c);
+    f.channel_block.push_back(pack_channel(p, channels[static_cast<std::size_t>(c)]->intensity_scale()));
     const bool shading = p.shading && p.shading_strength > 0.0f && !f.mip;
     if (boundary_active(p) || shading) f.gradients = true;
+    return {};
+  };
+  for (std::size_t c = 0; c < channels.size(); ++c) {
+    const int channel = static_cast<int>(c);
+    const core::ChannelGroup* group = core::group_of(scene.groups, channel);
+    const int first = static_cast<int>(f.cast_channels.size());
+    GroupSetup g;
+    if (group == nullptr) {
+      if (auto s = add_channel(channel); !s) return s.error();
+      if (static_cast<int>(f.cast_channels.size()) == first) continue;
+      if (!cast_all_at_once) {
+        g.first_layer = static_cast<int>(f.layers.size());
+        g.layer_count = 1;
+        f.layers.push_back(LayerSetup{first, 1, tone_uniform(scene.channels[c].tone)});
+        f.groups.push_back(g);
+      }
+      continue;
+    }
+    const auto index = static_cast<std::size_t>(group - scene.groups.data());
+    if (emitted[index]) continue;
+    emitted[index] = true;
+    for (int member : group->channels) {
+      if (auto s = add_channel(member); !s) return s.error();
+    }
+    const int count = static_cast<int>(f.cast_channels.size()) - first;
+    if (count == 0 || cast_all_at_once) continue;
+    g.mix = group->mix;
+    g.tone = tone_uniform(group->tone);
+    g.first_layer = static_cast<int>(f.layers.size());
+    if (group->mix == core::ChannelMix::kDepth) {
+      f.layers.push_back(LayerSetup{first, count, glm::vec3(1.0f, 1.0f, 0.0f)});
+    } else {
+      for (int i = first; i < first + count; ++i) {
+        const auto member = static_cast<std::size_t>(f.cast_channels[static_cast<std::size_t>(i)]);
+        f.layers.push_back(LayerSetup{i, 1, tone_uniform(scene.channels[member].tone)});
+      }
+    }
+    g.layer_count = static_cast<int>(f.layers.size()) - g.first_layer;
+    f.groups.push_back(g);
+  }
+  if (cast_all_at_once && !f.cast_channels.empty()) {
+    // View-level depth mode (and colormapped MIP): every visible channel in one ray loop.
+    f.layers.push_back(LayerSetup{0, static_cast<int>(f.cast_channels.size()), glm::vec3(1.0f, 1.0f, 0.0f)});
+    GroupSetup g;
+    g.layer_count = 1;
+    f.groups.push_back(g);
   }
   return f;
+}
+
+FrameSetup layer_signature(const FrameSetup& frame, int first, int count) {
+  FrameSetup s = frame;
+  s.channel_mix = core::ChannelMix::kDepth;
+  s.layers = {};
+  s.groups = {};
+  s.view_tone = glm::vec3(1.0f, 1.0f, 0.0f);
+  s.shading_overlay = 0.0f;
+  s.shadow_overlay = 0.0f;
+  s.shadow_direction = glm::vec2(0.0f);
+  s.skipped_channels = 0;
+  // The gradient variant only decides whether gradients can be computed; a channel that needs
+  // none gives the same samples either way.
+  s.gradients = false;
+  s.cast_channels = {};
+  s.channel_block = {};
+  if (count < 0) {
+    s.cast_channels = frame.cast_channels;
+    s.channel_block = frame.channel_block;
+    s.shading_overlay = 1.0f;  // marks the overlay pass apart from a layer of all channels
+    return s;
+  }
+  for (int i = first; i < first + count; ++i) {
+    s.cast_channels.push_back(frame.cast_channels[static_cast<std::size_t>(i)]);
+    s.channel_block.push_back(frame.channel_block[static_cast<std::size_t>(i)]);
+  }
+  return s;
 }
 
 }  // namespace fluocast::render

@@ -57,6 +57,26 @@ class FixedVector {
   std::size_t size_ = 0;
 };
 
+// SPEC §3/§4 pass structure of a frame. A layer is one ray-cast pass over block channels
+// [first, first + count) into its own float image, then tone-mapped (`tone`: 1/gamma, f(L),
+// equalization) and blended into its group's image; each group image is tone-mapped and blended
+// into the view image with the view-level mode; the view image gets the view tone and overlays.
+struct LayerSetup {
+  int first = 0;
+  int count = 0;
+  glm::vec3 tone{1.0f, 1.0f, 0.0f};
+  bool operator==(const LayerSetup&) const = default;
+};
+struct GroupSetup {
+  core::ChannelMix mix = core::ChannelMix::kDepth;  // how its layers combine (depth: one layer)
+  glm::vec3 tone{1.0f, 1.0f, 0.0f};
+  int first_layer = 0;
+  int layer_count = 0;
+  bool operator==(const GroupSetup&) const = default;
+};
+
+inline bool tone_is_identity(glm::vec3 tone) { return tone.x == 1.0f && tone.y == 1.0f && tone.z == 0.0f; }
+
 struct FrameSetup {
   int width = 0;
   int height = 0;
@@ -81,9 +101,14 @@ struct FrameSetup {
   glm::vec3 background{0.0f};
   float depth_cue = 0.0f;
   glm::vec2 depth_range{0.0f, 1.0f};
-  core::ChannelMix channel_mix = core::ChannelMix::kDepth;
-  FixedVector<glm::vec2, kMaxChannels> layer_tone;  // per cast channel: 1/gamma, f(L) (composite/layered)
-  glm::vec2 view_tone{1.0f, 1.0f};      // view-level 2D tone: 1/gamma, f(L)
+  core::ChannelMix channel_mix = core::ChannelMix::kDepth;  // view level: how group images combine
+  FixedVector<LayerSetup, kMaxChannels> layers;
+  FixedVector<GroupSetup, kMaxChannels> groups;
+  glm::vec3 view_tone{1.0f, 1.0f, 0.0f};  // view-level 2D tone: 1/gamma, f(L), equalization
+  float shading_overlay = 0.0f;           // SPEC §4 overlays (see core::ViewParams)
+  float shadow_overlay = 0.0f;
+  glm::vec2 shadow_direction{0.0f};       // unit vector toward the light, image plane
+  bool needs_aux() const { return (mip && shading_overlay > 0.0f) || shadow_overlay > 0.0f; }
   bool gradients = false;               // some cast channel needs gradients
   int raw_channel = -1;                 // >= 0: raw maximum projection of this timepoint channel
   int colormap = 0;                     // core::Colormap, MIP only
@@ -108,6 +133,13 @@ struct FrameSetup {
   // timepoint give equal images (the render thread reuses the previous frame then).
   bool operator==(const FrameSetup&) const = default;
 };
+
+// The part of `frame` a ray-cast layer image depends on, as a comparable FrameSetup: the 2D
+// fields (tones, groups, overlays, mix) are neutral and the channel lists hold only block channels
+// [first, first + count). Two frames whose signatures for a layer are equal (same timepoint) give
+// the same layer image, so a 2D-only change reruns only the 2D passes (RenderStats::layers_reused).
+// count < 0: every cast channel (the overlay pass).
+FrameSetup layer_signature(const FrameSetup& frame, int first, int count);
 
 // The transfer-function parameters of one channel in shader layout (scale: Volume::intensity_scale()).
 GpuChannelTf pack_channel(const core::ChannelParams& params, double intensity_scale);

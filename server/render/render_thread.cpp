@@ -189,12 +189,14 @@ class GlRenderThread final : public RenderThread {
     VolumeRenderer::Options renderer_options;
     renderer_options.skip_empty_space = options_.skip_empty_space;
     renderer_options.count_skipped_samples = options_.count_skipped_samples;
+    renderer_options.layer_cache_bytes = options_.layer_cache_mb * 1024u * 1024u;
     auto renderer = VolumeRenderer::create(*gl.shaders, renderer_options);
     if (!renderer) {
       started.set_value(renderer.error());
       return;
     }
     gl.renderer = std::move(renderer.value());
+    renderer_ = gl.renderer.get();
     gl.textures = std::make_unique<VolumeTextureCache>(options_.gpu_budget_mb * 1024u * 1024u);
     gl.readback = std::make_unique<Readback>();
 
@@ -205,6 +207,7 @@ class GlRenderThread final : public RenderThread {
     in_flight_.reserve(Readback::kSlots);
     started.set_value(core::Status{});
     loop(gl);
+    renderer_ = nullptr;
     // Shutdown: in-flight frames are dropped; GlState's destructor frees GL objects, then EGL.
     for (auto& f : in_flight_) gl.readback->cancel(f.slot);
     in_flight_.clear();
@@ -266,6 +269,7 @@ class GlRenderThread final : public RenderThread {
     }
     for (std::uint64_t key : keys) {
       last_frames_.erase(key);
+      if (renderer_ != nullptr) renderer_->forget(key);  // its cached layer images
       cancel_compute_jobs(key);
       compute_.erase(key);  // resources are destroyed here, on the GL thread
     }
@@ -448,7 +452,7 @@ class GlRenderThread final : public RenderThread {
       auto textures = gl.textures->textures(job.timepoint);
       if (!textures) return fail(job, textures.error());
       gl.textures->evict(job.timepoint.get());
-      if (auto drawn = gl.renderer->draw(frame.value(), *textures.value(), overlay_textures_); !drawn) {
+      if (auto drawn = gl.renderer->draw(key, job.timepoint, frame.value(), *textures.value(), overlay_textures_); !drawn) {
         note_gl_error();
         return fail(job, drawn.error());
       }
@@ -475,6 +479,11 @@ class GlRenderThread final : public RenderThread {
         stats_.texture_uploads = gl.textures->uploads();
         stats_.texture_evictions = gl.textures->evictions();
         stats_.texture_bytes = gl.textures->bytes();
+        const auto& counts = gl.renderer->last_counts();
+        stats_.layers_cast += static_cast<std::uint64_t>(counts.layers_cast);
+        stats_.layers_reused += static_cast<std::uint64_t>(counts.layers_reused);
+        if (counts.layers_cast == 0 && counts.layers_reused > 0) ++stats_.frames_2d_only;
+        stats_.layer_cache_bytes = gl.renderer->layer_cache_bytes();
       }
       in_flight_.push_back(InFlight{key, std::move(job), std::move(frame.value()), slot, start, std::move(raw)});
     } catch (const std::exception& e) {
@@ -528,6 +537,7 @@ class GlRenderThread final : public RenderThread {
   mutable std::mutex stats_mutex_;
   RenderStats stats_;
   std::thread thread_;
+  VolumeRenderer* renderer_ = nullptr;  // render thread only: gl.renderer while the loop runs
 };
 
 }  // namespace

@@ -95,6 +95,9 @@ struct RenderThreadOptions {
   // measure it. count_skipped_samples (tests) counts skipped samples with a shader atomic.
   bool skip_empty_space = true;
   bool count_skipped_samples = false;
+  // Float layer images kept between frames (2D-only changes and unchanged layers are not re-cast).
+  // At most this much plus one frame's layers; 0 keeps only the latest frame's.
+  std::size_t layer_cache_mb = 256;
   // Where the render thread writes its few log lines (GL vendor/renderer once, GL debug messages);
   // empty = stderr. Called on the render thread.
   std::function<void(std::string_view)> log;
@@ -116,6 +119,10 @@ struct RenderStats {
   std::uint64_t compute_slices = 0;    // compute slice calls
   std::uint64_t compute_jobs_done = 0; // compute jobs that finished (ok or with an error)
   std::uint64_t compute_jobs_cancelled = 0;
+  std::uint64_t layers_cast = 0;       // ray-cast passes (layers and overlay passes)
+  std::uint64_t layers_reused = 0;     // layer images taken from the cache instead of re-cast
+  std::uint64_t frames_2d_only = 0;    // frames that ran only 2D passes (every layer reused)
+  std::size_t layer_cache_bytes = 0;   // GPU bytes held by cached layer images now
 };
 
 class RenderThread {

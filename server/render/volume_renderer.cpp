@@ -53,29 +53,40 @@ core::Result<std::unique_ptr<VolumeRenderer>> VolumeRenderer::create(gpu::Shader
   glSamplerParameteri(r->volume_sampler_.id(), GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
   glSamplerParameteri(r->volume_sampler_.id(), GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
   glSamplerParameteri(r->volume_sampler_.id(), GL_TEXTURE_WRAP_R, GL_CLAMP_TO_EDGE);
+  r->image_sampler_ = gpu::Sampler::create();
+  glSamplerParameteri(r->image_sampler_.id(), GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+  glSamplerParameteri(r->image_sampler_.id(), GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+  glSamplerParameteri(r->image_sampler_.id(), GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+  glSamplerParameteri(r->image_sampler_.id(), GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
   for (bool mip : {false, true}) {
     if (auto p = r->raycast_program(mip, false); !p) return p.error();
   }
   if (auto p = r->finish_program(); !p) return p.error();
+  if (auto p = r->simple_program("compose.frag.glsl", r->compose_program_); !p) return p.error();
+  if (auto p = r->simple_program("downsample.frag.glsl", r->downsample_program_); !p) return p.error();
   if (const GLenum err = gpu::take_gl_error(); err != GL_NO_ERROR) return gpu_error("renderer set-up failed", err);
   return r;
 }
 
 core::Result<const gpu::ShaderProgram*> VolumeRenderer::raycast_program(bool mip, bool gradients, bool raw,
-                                                                        bool overlays, bool labels) {
-  overlays = overlays && !raw;
+                                                                        bool overlays, bool labels, bool aux) {
+  overlays = overlays && !raw && !aux;
   labels = labels && overlays;
   gradients = gradients || labels;  // MIP + shading shades by the gradient at the maximum
-  const std::size_t variant =
-      (mip ? 1u : 0u) | (gradients ? 2u : 0u) | (raw ? 4u : 0u) | (overlays ? 8u : 0u) | (labels ? 16u : 0u);
+  if (aux) {
+    mip = false;
+    gradients = true;
+  }
+  const std::size_t variant = (mip ? 1u : 0u) | (gradients ? 2u : 0u) | (raw ? 4u : 0u) | (overlays ? 8u : 0u) |
+                              (labels ? 16u : 0u) | (aux ? 32u : 0u);
   if (raycast_programs_[variant] != nullptr) return raycast_programs_[variant];
-  auto program = compile_raycast(mip, gradients, raw, overlays, labels);
+  auto program = compile_raycast(mip, gradients, raw, overlays, labels, aux);
   if (program) raycast_programs_[variant] = program.value();
   return program;
 }
 
 core::Result<const gpu::ShaderProgram*> VolumeRenderer::compile_raycast(bool mip, bool gradients, bool raw,
-                                                                        bool overlays, bool labels) {
+                                                                        bool overlays, bool labels, bool aux) {
   gpu::ProgramDesc desc;
   desc.stages = {{GL_VERTEX_SHADER, "fullscreen.vert.glsl"}, {GL_FRAGMENT_SHADER, "raycast.frag.glsl"}};
   desc.defines.push_back(max_channels_define());
@@ -84,6 +95,7 @@ core::Result<const gpu::ShaderProgram*> VolumeRenderer::compile_raycast(bool mip
     return shaders_.program(desc);
   }
   if (mip) desc.defines.push_back("MODE_MIP");
+  if (aux) desc.defines.push_back("MODE_AUX");
   if (gradients) desc.defines.push_back("GRADIENTS");
   if (overlays) {
     desc.defines.push_back("OVERLAYS");
@@ -104,6 +116,16 @@ core::Result<const gpu::ShaderProgram*> VolumeRenderer::finish_program() {
   desc.stages = {{GL_VERTEX_SHADER, "fullscreen.vert.glsl"}, {GL_FRAGMENT_SHADER, "finish.frag.glsl"}};
   auto program = shaders_.program(desc);
   if (program) finish_program_ = program.value();
+  return program;
+}
+
+core::Result<const gpu::ShaderProgram*> VolumeRenderer::simple_program(const char* fragment,
+                                                                       const gpu::ShaderProgram*& slot) {
+  if (slot != nullptr) return slot;
+  gpu::ProgramDesc desc;
+  desc.stages = {{GL_VERTEX_SHADER, "fullscreen.vert.glsl"}, {GL_FRAGMENT_SHADER, fragment}};
+  auto program = shaders_.program(desc);
+  if (program) slot = program.value();
   return program;
 }
 
@@ -143,49 +165,7 @@ core::Result<VolumeRenderer::Targets*> VolumeRenderer::targets_for(int width, in
   return &targets_.front();
 }
 
-core::Status VolumeRenderer::draw(const FrameSetup& f, const std::vector<ChannelTexture>& textures,
-                                  const std::vector<OverlayTextures>& overlays) {
-  auto targets = targets_for(f.width, f.height);
-  if (!targets) return targets.error();
-  const bool raw = f.raw_channel >= 0;
-  const bool labels = !raw && f.overlays && label_textures(f, overlays) != nullptr;
-  auto raycast = raycast_program(f.mip, f.gradients, raw, f.overlays, labels);
-  if (!raycast) return raycast.error();
-  auto finish = finish_program();
-  if (!finish) return finish.error();
-  const gpu::ShaderProgram& rp = *raycast.value();
-
-  glViewport(0, 0, f.width, f.height);
-  glDisable(GL_DEPTH_TEST);
-  glDisable(GL_BLEND);
-  glBindVertexArray(empty_vao_.id());
-
-  // Volume pass.
-  glBindFramebuffer(GL_DRAW_FRAMEBUFFER, (*targets)->volume_fb.id());
-  glUseProgram(rp.id());
-  const int cast = raw ? 1 : static_cast<int>(f.cast_channels.size());
-  if (cast > 0) {
-    glNamedBufferSubData(channel_ubo_.id(), 0, static_cast<GLsizeiptr>(sizeof(GpuChannelTf) * cast), f.channel_block.data());
-  }
-  glBindBufferBase(GL_UNIFORM_BUFFER, 0, channel_ubo_.id());
-  for (int i = 0; i < cast; ++i) {
-    const ChannelTexture& channel =
-        textures[static_cast<std::size_t>(raw ? f.raw_channel : f.cast_channels[static_cast<std::size_t>(i)])];
-    glBindTextureUnit(static_cast<GLuint>(i), channel.volume.id());
-    glBindSampler(static_cast<GLuint>(i), volume_sampler_.id());
-  }
-  if (options_.skip_empty_space && !raw) {
-    glProgramUniform1i(rp.id(), rp.uniform("u_occupancy"), kMaxChannels);
-    const glm::vec3 dims(f.dims);
-    glProgramUniform3fv(rp.id(), rp.uniform("u_dims"), 1, glm::value_ptr(dims));
-    const glm::ivec3 brick_dims = textures.empty() ? glm::ivec3(1) : textures.front().brick_dims;
-    glProgramUniform3iv(rp.id(), rp.uniform("u_brick_dims"), 1, glm::value_ptr(brick_dims));
-    if (skip_counter_) {
-      const GLuint zero = 0;
-      glNamedBufferSubData(skip_counter_.id(), 0, sizeof zero, &zero);
-      glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 1, skip_counter_.id());
-    }
-  }
+void VolumeRenderer::set_cast_uniforms(const gpu::ShaderProgram& rp, const FrameSetup& f) {
   // Sampler i reads unit i; slots past u_channel_count are never sampled.
   static constexpr GLint kUnits[kMaxChannels] = {0, 1, 2, 3, 4, 5, 6, 7};
   glProgramUniform1iv(rp.id(), rp.uniform("u_volumes"), kMaxChannels, kUnits);
@@ -212,72 +192,262 @@ core::Status VolumeRenderer::draw(const FrameSetup& f, const std::vector<Channel
   glProgramUniform1f(rp.id(), rp.uniform("u_depth_cue"), f.depth_cue);
   glProgramUniform2fv(rp.id(), rp.uniform("u_depth_range"), 1, glm::value_ptr(f.depth_range));
   glProgramUniform1i(rp.id(), rp.uniform("u_colormap"), f.colormap);
-  if (f.overlays && !raw) bind_overlays(rp, f, overlays);
+}
+
+core::Status VolumeRenderer::cast(const FrameSetup& f, const std::vector<ChannelTexture>& textures,
+                                  const std::vector<OverlayTextures>& overlays, GLuint framebuffer, int first, int count,
+                                  bool aux) {
+  const bool raw = f.raw_channel >= 0;
+  const bool with_overlays = f.overlays && !raw && !aux;
+  const bool labels = with_overlays && label_textures(f, overlays) != nullptr;
+  auto program = raycast_program(f.mip, f.gradients, raw, with_overlays, labels, aux);
+  if (!program) return program.error();
+  const gpu::ShaderProgram& rp = *program.value();
+  glBindFramebuffer(GL_DRAW_FRAMEBUFFER, framebuffer);
+  glDisable(GL_BLEND);
+  glUseProgram(rp.id());
+  set_cast_uniforms(rp, f);
+  if (with_overlays) bind_overlays(rp, f, overlays);
   if (labels) bind_labels(rp, f, overlays);
-  if (raw) {
-    glDrawArrays(GL_TRIANGLES, 0, 3);
-  } else if (f.channel_mix == core::ChannelMix::kDepth || cast == 0) {
-    // One pass over every channel; no per-channel image, so no per-channel tone.
-    glProgramUniform1i(rp.id(), rp.uniform("u_channel_first"), 0);
-    glProgramUniform1i(rp.id(), rp.uniform("u_channel_count"), cast);
-    glProgramUniform2f(rp.id(), rp.uniform("u_layer_tone"), 1.0f, 1.0f);
-    if (options_.skip_empty_space) upload_occupancy(f, textures, 0, cast);
-    glDrawArrays(GL_TRIANGLES, 0, 3);
-  } else {
-    // One pass per channel, blended into the view image: added (composite) or "over" with later
-    // channels on top (layered). Colour is premultiplied in both; alpha always combines as "over".
-    static constexpr GLfloat kClear[4] = {0.0f, 0.0f, 0.0f, 0.0f};
-    glClearNamedFramebufferfv((*targets)->volume_fb.id(), GL_COLOR, 0, kClear);
-    glEnable(GL_BLEND);
-    glBlendEquation(GL_FUNC_ADD);
-    if (f.channel_mix == core::ChannelMix::kComposite) {
-      glBlendFuncSeparate(GL_ONE, GL_ONE, GL_ONE, GL_ONE_MINUS_SRC_ALPHA);
-    } else {
-      glBlendFuncSeparate(GL_ONE, GL_ONE_MINUS_SRC_ALPHA, GL_ONE, GL_ONE_MINUS_SRC_ALPHA);
+  if (options_.skip_empty_space && !raw) {
+    glProgramUniform1i(rp.id(), rp.uniform("u_occupancy"), kMaxChannels);
+    const glm::vec3 dims(f.dims);
+    glProgramUniform3fv(rp.id(), rp.uniform("u_dims"), 1, glm::value_ptr(dims));
+    const glm::ivec3 brick_dims = textures.empty() ? glm::ivec3(1) : textures.front().brick_dims;
+    glProgramUniform3iv(rp.id(), rp.uniform("u_brick_dims"), 1, glm::value_ptr(brick_dims));
+    if (skip_counter_) glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 1, skip_counter_.id());
+    upload_occupancy(f, textures, first, count);
+  }
+  glProgramUniform1i(rp.id(), rp.uniform("u_channel_first"), first);
+  glProgramUniform1i(rp.id(), rp.uniform("u_channel_count"), count);
+  glDrawArrays(GL_TRIANGLES, 0, 3);
+  ++counts_.layers_cast;
+  return {};
+}
+
+core::Status VolumeRenderer::build_pyramid(GLuint source, int width, int height, FloatTarget* pyramid, int levels) {
+  auto& dp = *downsample_program_;
+  glDisable(GL_BLEND);
+  glUseProgram(dp.id());
+  glProgramUniform1i(dp.id(), dp.uniform("u_source"), 0);
+  glBindSampler(0, 0);
+  GLuint from = source;
+  for (int level = 1; level <= levels; ++level) {
+    const int w = std::max(1, width >> level);
+    const int h = std::max(1, height >> level);
+    FloatTarget& t = pyramid[level - 1];
+    if (t.width != w || t.height != h) {
+      auto made = make_float_target(w, h);
+      if (!made) return made.error();
+      t = std::move(made.value());
     }
-    glProgramUniform1i(rp.id(), rp.uniform("u_channel_count"), 1);
-    for (int i = 0; i < cast; ++i) {
-      glProgramUniform1i(rp.id(), rp.uniform("u_channel_first"), i);
-      glProgramUniform2fv(rp.id(), rp.uniform("u_layer_tone"), 1, glm::value_ptr(f.layer_tone[static_cast<std::size_t>(i)]));
-      if (options_.skip_empty_space) upload_occupancy(f, textures, i, 1);
-      glDrawArrays(GL_TRIANGLES, 0, 3);
+    glBindFramebuffer(GL_DRAW_FRAMEBUFFER, t.framebuffer.id());
+    glViewport(0, 0, w, h);
+    glBindTextureUnit(0, from);
+    glDrawArrays(GL_TRIANGLES, 0, 3);
+    from = t.texture.id();
+  }
+  glBindTextureUnit(0, 0);
+  return {};
+}
+
+core::Status VolumeRenderer::compose(Targets& t, GLuint source, glm::vec3 tone, const gpu::ShaderProgram& program) {
+  // The destination framebuffer and blend state are set by the caller; equalization needs the
+  // pyramid of the source, which is built first (it rebinds the framebuffer, so it is restored).
+  GLint destination = 0;
+  glGetIntegerv(GL_DRAW_FRAMEBUFFER_BINDING, &destination);
+  const bool blend = glIsEnabled(GL_BLEND) == GL_TRUE;
+  if (tone.z > 0.0f) {
+    if (auto s = build_pyramid(source, t.width, t.height, t.pyramid.data(), kPyramidLevels); !s) return s;
+    glBindFramebuffer(GL_DRAW_FRAMEBUFFER, static_cast<GLuint>(destination));
+    glViewport(0, 0, t.width, t.height);
+    if (blend) glEnable(GL_BLEND);
+  }
+  const GLuint id = program.id();
+  glUseProgram(id);
+  glBindTextureUnit(0, source);
+  glBindSampler(0, 0);
+  glProgramUniform1i(id, program.uniform("u_image"), 0);
+  static constexpr GLint kLevelUnits[kPyramidLevels] = {1, 2, 3, 4, 5};
+  glProgramUniform1iv(id, program.uniform("u_levels"), kPyramidLevels, kLevelUnits);
+  for (int i = 0; i < kPyramidLevels; ++i) {
+    glBindTextureUnit(static_cast<GLuint>(kLevelUnits[i]), tone.z > 0.0f ? t.pyramid[static_cast<std::size_t>(i)].texture.id() : 0);
+    glBindSampler(static_cast<GLuint>(kLevelUnits[i]), image_sampler_.id());
+  }
+  glProgramUniform3fv(id, program.uniform("u_tone"), 1, glm::value_ptr(tone));
+  glProgramUniform2f(id, program.uniform("u_size"), static_cast<float>(t.width), static_cast<float>(t.height));
+  glDrawArrays(GL_TRIANGLES, 0, 3);
+  return {};
+}
+
+void VolumeRenderer::set_blend(core::ChannelMix mix) {
+  // Colour is premultiplied: added (composite) or "over" with later images on top (layered);
+  // alpha always combines as "over".
+  glEnable(GL_BLEND);
+  glBlendEquation(GL_FUNC_ADD);
+  if (mix == core::ChannelMix::kComposite) {
+    glBlendFuncSeparate(GL_ONE, GL_ONE, GL_ONE, GL_ONE_MINUS_SRC_ALPHA);
+  } else {
+    glBlendFuncSeparate(GL_ONE, GL_ONE_MINUS_SRC_ALPHA, GL_ONE, GL_ONE_MINUS_SRC_ALPHA);
+  }
+}
+
+core::Status VolumeRenderer::draw(std::uint64_t key, const std::shared_ptr<const core::Timepoint>& timepoint,
+                                  const FrameSetup& f, const std::vector<ChannelTexture>& textures,
+                                  const std::vector<OverlayTextures>& overlays) {
+  counts_ = {};
+  ++frame_number_;
+  auto targets = targets_for(f.width, f.height);
+  if (!targets) return targets.error();
+  Targets& t = **targets;
+  auto finish = finish_program();
+  if (!finish) return finish.error();
+  const bool raw = f.raw_channel >= 0;
+
+  glViewport(0, 0, f.width, f.height);
+  glDisable(GL_DEPTH_TEST);
+  glDisable(GL_BLEND);
+  glBindVertexArray(empty_vao_.id());
+  const int cast_count = raw ? 1 : static_cast<int>(f.cast_channels.size());
+  if (cast_count > 0) {
+    glNamedBufferSubData(channel_ubo_.id(), 0, static_cast<GLsizeiptr>(sizeof(GpuChannelTf) * cast_count),
+                         f.channel_block.data());
+  }
+  glBindBufferBase(GL_UNIFORM_BUFFER, 0, channel_ubo_.id());
+  for (int i = 0; i < cast_count; ++i) {
+    const ChannelTexture& channel =
+        textures[static_cast<std::size_t>(raw ? f.raw_channel : f.cast_channels[static_cast<std::size_t>(i)])];
+    glBindTextureUnit(static_cast<GLuint>(i), channel.volume.id());
+    glBindSampler(static_cast<GLuint>(i), volume_sampler_.id());
+  }
+  if (skip_counter_) {
+    const GLuint zero = 0;
+    glNamedBufferSubData(skip_counter_.id(), 0, sizeof zero, &zero);
+  }
+
+  static constexpr GLfloat kClear[4] = {0.0f, 0.0f, 0.0f, 0.0f};
+  core::Status status;
+  if (raw) {
+    status = cast(f, textures, overlays, t.volume_fb.id(), 0, 1, false);
+  } else {
+    // 1. Layer images: cast, or reused from the cache when nothing they depend on changed.
+    std::array<GLuint, kMaxChannels> layer_images{};
+    for (std::size_t l = 0; l < f.layers.size() && status; ++l) {
+      const LayerSetup& layer = f.layers[l];
+      const FrameSetup signature = layer_signature(f, layer.first, layer.count);
+      bool hit = false;
+      auto entry = layers_.acquire(key, static_cast<int>(l), f.width, f.height, signature, timepoint, frame_number_, hit);
+      if (!entry) return entry.error();
+      layer_images[l] = entry.value()->target.texture.id();
+      if (hit) {
+        ++counts_.layers_reused;
+        continue;
+      }
+      status = cast(f, textures, overlays, entry.value()->target.framebuffer.id(), layer.first, layer.count, false);
+      if (status) LayerCache::fill(*entry.value(), signature, timepoint);
+    }
+    // 2. The overlay pass (SPEC §4), cached the same way.
+    GLuint aux_image = 0;
+    if (status && f.needs_aux() && cast_count > 0) {
+      const FrameSetup signature = layer_signature(f, 0, -1);
+      bool hit = false;
+      auto entry = layers_.acquire(key, LayerCache::kOverlaySlot, f.width, f.height, signature, timepoint, frame_number_, hit);
+      if (!entry) return entry.error();
+      aux_image = entry.value()->target.texture.id();
+      if (hit) {
+        ++counts_.layers_reused;
+      } else {
+        status = cast(f, textures, overlays, entry.value()->target.framebuffer.id(), 0, cast_count, true);
+        if (status) LayerCache::fill(*entry.value(), signature, timepoint);
+      }
+      if (status && f.shadow_overlay > 0.0f) {
+        status = build_pyramid(aux_image, f.width, f.height, t.aux_pyramid.data(), kShadowLevel);
+      }
+    }
+    // 3. 2D passes: layers -> group images -> the view image.
+    glViewport(0, 0, f.width, f.height);
+    glClearNamedFramebufferfv(t.volume_fb.id(), GL_COLOR, 0, kClear);
+    const gpu::ShaderProgram& cp = *compose_program_;
+    for (std::size_t g = 0; g < f.groups.size() && status; ++g) {
+      const GroupSetup& group = f.groups[g];
+      if (group.layer_count == 1 && tone_is_identity(group.tone)) {
+        // A group of one layer without its own tone: straight into the view image.
+        glBindFramebuffer(GL_DRAW_FRAMEBUFFER, t.volume_fb.id());
+        set_blend(f.channel_mix);
+        status = compose(t, layer_images[static_cast<std::size_t>(group.first_layer)],
+                         f.layers[static_cast<std::size_t>(group.first_layer)].tone, cp);
+        continue;
+      }
+      if (!t.group) {
+        auto made = make_float_target(f.width, f.height);
+        if (!made) return made.error();
+        t.group = std::make_unique<FloatTarget>(std::move(made.value()));
+      }
+      glClearNamedFramebufferfv(t.group->framebuffer.id(), GL_COLOR, 0, kClear);
+      for (int l = group.first_layer; l < group.first_layer + group.layer_count && status; ++l) {
+        glBindFramebuffer(GL_DRAW_FRAMEBUFFER, t.group->framebuffer.id());
+        set_blend(group.mix);
+        status = compose(t, layer_images[static_cast<std::size_t>(l)], f.layers[static_cast<std::size_t>(l)].tone, cp);
+      }
+      if (!status) break;
+      glBindFramebuffer(GL_DRAW_FRAMEBUFFER, t.volume_fb.id());
+      set_blend(f.channel_mix);
+      status = compose(t, t.group->texture.id(), group.tone, cp);
     }
     glDisable(GL_BLEND);
+    // 4. Finish: view tone, overlays, background.
+    if (status) {
+      const gpu::ShaderProgram& fp = *finish.value();
+      glBindFramebuffer(GL_DRAW_FRAMEBUFFER, t.output_fb.id());
+      glUseProgram(fp.id());
+      glProgramUniform3fv(fp.id(), fp.uniform("u_background"), 1, glm::value_ptr(f.background));
+      const bool overlays = aux_image != 0;
+      glProgramUniform1f(fp.id(), fp.uniform("u_shading_overlay"), overlays ? f.shading_overlay : 0.0f);
+      glProgramUniform1f(fp.id(), fp.uniform("u_shadow_overlay"), overlays ? f.shadow_overlay : 0.0f);
+      const float offset_px = static_cast<float>(1 << kShadowLevel);
+      const glm::vec2 offset = f.shadow_direction * offset_px / glm::vec2(f.width, f.height);
+      glProgramUniform2fv(fp.id(), fp.uniform("u_shadow_offset"), 1, glm::value_ptr(offset));
+      glProgramUniform1i(fp.id(), fp.uniform("u_aux"), 6);
+      glProgramUniform1i(fp.id(), fp.uniform("u_aux_blur"), 7);
+      glBindTextureUnit(6, aux_image);
+      glBindSampler(6, 0);
+      glBindTextureUnit(7, overlays && f.shadow_overlay > 0.0f ? t.aux_pyramid[kShadowLevel - 1].texture.id() : 0);
+      glBindSampler(7, image_sampler_.id());
+      status = compose(t, t.color_f32.id(), f.view_tone, fp);
+    }
   }
-
-  // Finish pass: float image -> RGBA8 over the background.
-  const gpu::ShaderProgram& fp = *finish.value();
-  glBindFramebuffer(GL_DRAW_FRAMEBUFFER, (*targets)->output_fb.id());
-  glUseProgram(fp.id());
-  glBindTextureUnit(0, (*targets)->color_f32.id());
-  glBindSampler(0, 0);
-  glProgramUniform1i(fp.id(), fp.uniform("u_image"), 0);
-  glProgramUniform3fv(fp.id(), fp.uniform("u_background"), 1, glm::value_ptr(f.background));
-  glProgramUniform2fv(fp.id(), fp.uniform("u_view_tone"), 1, glm::value_ptr(f.view_tone));
-  glDrawArrays(GL_TRIANGLES, 0, 3);
+  if (status && raw) {
+    const gpu::ShaderProgram& fp = *finish.value();
+    glBindFramebuffer(GL_DRAW_FRAMEBUFFER, t.output_fb.id());
+    glUseProgram(fp.id());
+    glProgramUniform3fv(fp.id(), fp.uniform("u_background"), 1, glm::value_ptr(f.background));
+    glProgramUniform1f(fp.id(), fp.uniform("u_shading_overlay"), 0.0f);
+    glProgramUniform1f(fp.id(), fp.uniform("u_shadow_overlay"), 0.0f);
+    status = compose(t, t.color_f32.id(), glm::vec3(1.0f, 1.0f, 0.0f), fp);
+  }
 
   // Leave no state that could outlive an object destroyed later.
-  for (int i = 0; i < std::max(cast, 1); ++i) {
-    glBindTextureUnit(static_cast<GLuint>(i), 0);
-    glBindSampler(static_cast<GLuint>(i), 0);
+  for (GLuint unit = 0; unit <= static_cast<GLuint>(kMaxChannels); ++unit) {
+    glBindTextureUnit(unit, 0);
+    glBindSampler(unit, 0);
   }
-  glBindTextureUnit(static_cast<GLuint>(kMaxChannels), 0);
   if (f.overlays) {
     for (int slot = 0; slot < kMaxMasks; ++slot) {
       glBindTextureUnit(static_cast<GLuint>(kFirstMaskUnit + slot), 0);
       glBindSampler(static_cast<GLuint>(kFirstMaskUnit + slot), 0);
     }
-  }
-  if (labels) {
     glBindTextureUnit(static_cast<GLuint>(kLabelUnit), 0);
     glBindTextureUnit(static_cast<GLuint>(kLabelColorUnit), 0);
   }
   glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 1, 0);
+  glDisable(GL_BLEND);
   glUseProgram(0);
   glBindFramebuffer(GL_DRAW_FRAMEBUFFER, 0);
   glBindVertexArray(0);
-  output_framebuffer_ = (*targets)->output_fb.id();
-  last_targets_ = *targets;
+  layers_.trim(frame_number_);
+  if (!status) return status;
+  output_framebuffer_ = t.output_fb.id();
+  last_targets_ = &t;
   if (const GLenum err = gpu::take_gl_error(); err != GL_NO_ERROR) return gpu_error("drawing the frame failed", err);
   return {};
 }

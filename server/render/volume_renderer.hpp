@@ -1,6 +1,7 @@
 #pragma once
-// The GL side of one frame: the ray-casting pass into an RGBA32F target and the finish pass into
-// an RGBA8 target that readback copies from. Owns the programs' uniform buffer, the empty vertex
+// The GL side of one frame (SPEC §3/§4): ray-cast layer images (RGBA32F, cached per key in a
+// LayerCache), the 2D passes that tone-map them into group and view images, the overlay pass,
+// and the finish pass into an RGBA8 target that readback copies from. Owns the programs' uniform buffer, the empty vertex
 // array of the fullscreen triangle and a few render targets by size (so sessions of different
 // sizes served round-robin do not reallocate every frame). GL thread only.
 #include <array>
@@ -13,6 +14,7 @@
 #include "gpu/gl_objects.hpp"
 #include "gpu/shader_library.hpp"
 #include "render/frame_setup.hpp"
+#include "render/layer_cache.hpp"
 #include "render/volume_texture_cache.hpp"
 
 namespace fluocast::render {
@@ -33,15 +35,25 @@ class VolumeRenderer {
   struct Options {
     bool skip_empty_space = true;     // occupancy-grid skipping (exact: same image)
     bool count_skipped_samples = false;  // tests: an atomic counter in the shader, read back per frame
+    std::size_t layer_cache_bytes = 256u << 20;  // float layer images kept between frames
+  };
+  // What the last draw did (RenderStats counters).
+  struct DrawCounts {
+    int layers_cast = 0;    // ray-cast passes run (layers and the overlay pass)
+    int layers_reused = 0;  // cached layer images used instead
   };
   static core::Result<std::unique_ptr<VolumeRenderer>> create(gpu::ShaderLibrary& shaders, Options options);
 
   // Renders `frame` with the channel textures (indexed by timepoint channel); on success the
   // RGBA8 image is in output_framebuffer(), bottom row first. With frame.overlays, `overlays`
   // holds the GL textures drawn over the channels (indexed by timepoint channel, owned by the
-  // caller and alive during the call).
-  core::Status draw(const FrameSetup& frame, const std::vector<ChannelTexture>& textures,
-                    const std::vector<OverlayTextures>& overlays = {});
+  // caller and alive during the call). `key` and `timepoint` identify the cached layer images
+  // (different keys never share them).
+  core::Status draw(std::uint64_t key, const std::shared_ptr<const core::Timepoint>& timepoint, const FrameSetup& frame,
+                    const std::vector<ChannelTexture>& textures, const std::vector<OverlayTextures>& overlays = {});
+  const DrawCounts& last_counts() const { return counts_; }
+  void forget(std::uint64_t key) { layers_.forget(key); }
+  std::size_t layer_cache_bytes() const { return layers_.bytes(); }
   // The red channel of the last draw's float image (raw projections), rows bottom-up.
   void read_last_float_red(std::vector<float>& out);
   // Samples skipped in the last draw (0 unless count_skipped_samples).
@@ -53,33 +65,53 @@ class VolumeRenderer {
   std::size_t target_count() const { return targets_.size(); }
 
  private:
+  static constexpr int kPyramidLevels = 5;
+  static constexpr int kShadowLevel = 2;  // blur of the shadow overlay: 4x4 pixel means
   struct Targets {
     int width = 0;
     int height = 0;
-    gpu::Texture color_f32;
+    gpu::Texture color_f32;  // the view image
     gpu::Framebuffer volume_fb;
     gpu::Texture color_u8;
     gpu::Framebuffer output_fb;
+    std::unique_ptr<FloatTarget> group;  // group image (groups of several layers with a tone)
+    std::array<FloatTarget, kPyramidLevels> pyramid;      // equalization (allocated on first use)
+    std::array<FloatTarget, kShadowLevel> aux_pyramid;    // shadow blur (allocated on first use)
   };
-  VolumeRenderer(gpu::ShaderLibrary& shaders, Options options) : shaders_(shaders), options_(options) {}
+  VolumeRenderer(gpu::ShaderLibrary& shaders, Options options)
+      : shaders_(shaders), options_(options), layers_(options.layer_cache_bytes) {}
+  core::Status cast(const FrameSetup& f, const std::vector<ChannelTexture>& textures,
+                    const std::vector<OverlayTextures>& overlays, GLuint framebuffer, int first, int count, bool aux);
+  // Builds `levels` pyramid levels of `source` into `pyramid` (allocating them for this size once).
+  core::Status build_pyramid(GLuint source, int width, int height, FloatTarget* pyramid, int levels);
+  // Draws `source` through a 2D pass (tone = 1/gamma, f(L), equalization) into the bound target.
+  core::Status compose(Targets& t, GLuint source, glm::vec3 tone, const gpu::ShaderProgram& program);
+  void set_blend(core::ChannelMix mix);
+  void set_cast_uniforms(const gpu::ShaderProgram& program, const FrameSetup& f);
   core::Result<Targets*> targets_for(int width, int height);
   core::Result<const gpu::ShaderProgram*> raycast_program(bool mip, bool gradients, bool raw = false,
-                                                          bool overlays = false, bool labels = false);
+                                                          bool overlays = false, bool labels = false, bool aux = false);
   core::Result<const gpu::ShaderProgram*> compile_raycast(bool mip, bool gradients, bool raw, bool overlays,
-                                                          bool labels);
+                                                          bool labels, bool aux);
   // Binds the label texture and colours; false when the caller has none for the frame's channel.
   bool bind_labels(const gpu::ShaderProgram& program, const FrameSetup& frame,
                    const std::vector<OverlayTextures>& overlays);
   void bind_overlays(const gpu::ShaderProgram& program, const FrameSetup& frame,
                      const std::vector<OverlayTextures>& overlays);
   core::Result<const gpu::ShaderProgram*> finish_program();
+  core::Result<const gpu::ShaderProgram*> simple_program(const char* fragment, const gpu::ShaderProgram*& slot);
 
   gpu::ShaderLibrary& shaders_;
   Options options_;
   // Compiled variants by (mip, gradients, raw, overlays, labels) bits and the finish program, looked up once:
   // assembling a ProgramDesc per frame would allocate on the hot path.
-  std::array<const gpu::ShaderProgram*, 32> raycast_programs_{};
+  std::array<const gpu::ShaderProgram*, 64> raycast_programs_{};
   const gpu::ShaderProgram* finish_program_ = nullptr;
+  const gpu::ShaderProgram* compose_program_ = nullptr;
+  const gpu::ShaderProgram* downsample_program_ = nullptr;
+  LayerCache layers_;
+  std::uint64_t frame_number_ = 0;
+  DrawCounts counts_;
   gpu::Buffer skip_counter_;
   gpu::Texture occupancy_;
   glm::ivec3 occupancy_dims_{0};
@@ -89,6 +121,7 @@ class VolumeRenderer {
   gpu::VertexArray empty_vao_;
   gpu::Buffer channel_ubo_;
   gpu::Sampler volume_sampler_;
+  gpu::Sampler image_sampler_;  // bilinear, clamp to edge: pyramid levels
   std::list<Targets> targets_;  // most recently used first
   GLuint output_framebuffer_ = 0;
   Targets* last_targets_ = nullptr;
