@@ -286,6 +286,8 @@ FrameSetup layer_signature(const FrameSetup& frame, int first, int count) {
   // The gradient variant only decides whether gradients can be computed; a channel that needs
   // none gives the same samples either way.
   s.gradients = false;
+  // The background enters the cast only through depth cueing.
+  if (s.depth_cue == 0.0f) s.background = glm::vec3(0.0f);
   s.cast_channels = {};
   s.channel_block = {};
   if (count < 0) {

@@ -154,6 +154,53 @@ std::vector<AccuracyCase> cases() {
                  s.view.tone = {.gamma = 0.6f, .luminance = 0.5f};
                  s.view.background = {0.1f, 0.0f, 0.1f};
                }});
+  // SPEC §3 groups: a depth group with its own tone composited with an ungrouped channel; a
+  // composite group with member and group tones stacked "over" at view level.
+  v.push_back({.name = "dvr_depth_group_in_composite_view", .yaw = 0.4, .pitch = 0.5, .tweak = [](core::Scene& s) {
+                 s.view.channel_mix = core::ChannelMix::kComposite;
+                 s.groups.push_back({.name = "a", .channels = {2, 0}, .mix = core::ChannelMix::kDepth,
+                                     .tone = {.gamma = 1.6f, .luminance = 1.3f}});
+               }});
+  v.push_back({.name = "mip_composite_group_in_layered_view", .mode = core::RenderMode::kMip, .yaw = -0.3, .pitch = 0.6,
+               .tweak = [](core::Scene& s) {
+                 s.view.channel_mix = core::ChannelMix::kLayered;
+                 s.channels[1].tone = {.gamma = 0.8f, .luminance = 1.2f};
+                 s.groups.push_back({.name = "b", .channels = {1, 2}, .mix = core::ChannelMix::kComposite,
+                                     .tone = {.gamma = 1.2f, .luminance = 0.9f}});
+                 s.view.background = {0.15f, 0.1f, 0.05f};
+               }});
+  v.push_back({.name = "dvr_layered_group_of_all", .yaw = 0.7, .pitch = -0.2, .tweak = [](core::Scene& s) {
+                 s.view.channel_mix = core::ChannelMix::kComposite;
+                 s.groups.push_back({.name = "all", .channels = {0, 1, 2}, .mix = core::ChannelMix::kLayered});
+               }});
+  // SPEC §4 scale-space equalization per channel, per group and per view.
+  v.push_back({.name = "dvr_channel_equalization", .yaw = 0.2, .pitch = 0.3, .tweak = [](core::Scene& s) {
+                 s.view.channel_mix = core::ChannelMix::kComposite;
+                 s.channels[1].tone = {.gamma = 1.0f, .luminance = 1.0f, .equalization = 0.8f};
+               }});
+  v.push_back({.name = "mip_group_equalization", .mode = core::RenderMode::kMip, .yaw = 0.5, .pitch = 0.5,
+               .tweak = [](core::Scene& s) {
+                 s.view.channel_mix = core::ChannelMix::kComposite;
+                 s.groups.push_back({.name = "eq", .channels = {0, 1}, .mix = core::ChannelMix::kDepth,
+                                     .tone = {.gamma = 1.0f, .luminance = 1.0f, .equalization = 0.6f}});
+               }});
+  v.push_back({.name = "dvr_view_equalization", .yaw = -0.6, .pitch = 0.5, .tweak = [](core::Scene& s) {
+                 s.view.tone = {.gamma = 1.3f, .luminance = 1.1f, .equalization = 1.0f};
+               }});
+  // SPEC §4 overlays: shading for MIP, screen-space shadow.
+  v.push_back({.name = "mip_shading_overlay", .mode = core::RenderMode::kMip, .yaw = 0.6, .pitch = 0.4,
+               .tweak = [](core::Scene& s) { s.view.shading_overlay = 0.8f; }});
+  v.push_back({.name = "dvr_shadow_overlay", .yaw = 0.3, .pitch = 0.6, .tweak = [](core::Scene& s) {
+                 s.view.shadow_overlay = 0.9f;
+                 s.view.shadow_direction_deg = 135.0f;
+               }});
+  v.push_back({.name = "mip_colormap_shading_and_shadow", .mode = core::RenderMode::kMip, .yaw = -0.4, .pitch = 0.7,
+               .tweak = [](core::Scene& s) {
+                 s.view.colormap = core::Colormap::kHot;
+                 s.view.shading_overlay = 0.5f;
+                 s.view.shadow_overlay = 0.7f;
+                 s.view.shadow_direction_deg = -30.0f;
+               }});
   for (auto [name, map] : {std::pair{"mip_colormap_rainbow", core::Colormap::kRainbow}, {"mip_colormap_hot", core::Colormap::kHot},
                            {"mip_colormap_cool", core::Colormap::kCool}, {"mip_colormap_diverging", core::Colormap::kDiverging},
                            {"mip_colormap_monochrome", core::Colormap::kMonochrome}}) {

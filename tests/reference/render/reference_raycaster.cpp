@@ -126,8 +126,11 @@ glm::dvec3 reference_colormap(core::Colormap map, double v) {
 namespace {
 
 // The volume pass over the timepoint channels `cast` (depth mode: all of them at once).
+// aux: the SPEC §4 overlay pass instead: (sum w shade, sum w, sum w depth01, 0) with w the
+// front-to-back opacity weights and shade the full-strength headlight term.
 std::vector<glm::dvec4> cast_channels(const core::Timepoint& timepoint, const core::Scene& scene, int width, int height,
-                                      const std::vector<std::size_t>& cast, const ReferenceOverlays* overlays) {
+                                      const std::vector<std::size_t>& cast, const ReferenceOverlays* overlays,
+                                      bool aux = false) {
   std::vector<glm::dvec4> image(static_cast<std::size_t>(width) * height, glm::dvec4(0.0));
 
   const core::Volume& first = *timepoint.channels.front();
@@ -136,7 +139,7 @@ std::vector<glm::dvec4> cast_channels(const core::Timepoint& timepoint, const co
   const glm::dvec3 extent = dims * spacing;
   const glm::dvec3 lo = -extent * 0.5;
   const glm::dvec3 hi = extent * 0.5;
-  const bool mip = scene.view.mode == core::RenderMode::kMip;
+  const bool mip = scene.view.mode == core::RenderMode::kMip && !aux;
   const core::ClipParams& clip = scene.view.clip;
   const glm::dmat3 clip_from_world = glm::mat3_cast(glm::conjugate(glm::normalize(clip.rotation)));
   const glm::dvec3 clip_lo = lo + glm::dvec3(clip.low) * extent;
@@ -232,6 +235,36 @@ std::vector<glm::dvec4> cast_channels(const core::Timepoint& timepoint, const co
           if (s >= span) break;
           const glm::dvec3 p = origin + dir * (t_near + s);
           const glm::dvec3 tc = p / extent + 0.5;
+          if (aux) {
+            double keep = 1.0;
+            double shade_sum = 0.0;
+            double a_sum = 0.0;
+            for (std::size_t c = 0; c < tfs.size(); ++c) {
+              const glm::dvec3 grad = gradient(c, tc);
+              const double t = tf_value(tfs[c], channel_x(c, tc), glm::length(grad));
+              if (t <= 0.0) continue;
+              const double a = tf_alpha(tfs[c], t, step_ratio) * tfs[c].params.alpha;
+              const double len = glm::length(grad);
+              double shade = 1.0;
+              if (len > 1e-6) {
+                const double d = std::abs(glm::dot(grad / len, -dir));
+                shade = d + 0.5 * pow_safe(d, tfs[c].params.shininess);
+              }
+              shade_sum += a * shade;
+              a_sum += a;
+              keep *= 1.0 - a;
+            }
+            const double a_step = 1.0 - keep;
+            if (a_step > 0.0) {
+              const double w = (1.0 - acc.y) * a_step;
+              const double d01 = std::clamp((glm::dot(p - eye, fwd) - depth_near) / std::max(depth_far - depth_near, 1e-6), 0.0, 1.0);
+              acc.x += w * shade_sum / a_sum;
+              acc.y += w;
+              acc.z += w * d01;
+              if (acc.y >= 0.995) break;
+            }
+            continue;
+          }
           if (mip) {
             for (std::size_t c = 0; c < tfs.size(); ++c) {
               const double g = tfs[c].boundary ? glm::length(gradient(c, tc)) : 0.0;
@@ -306,6 +339,102 @@ glm::dvec3 reference_selection_tint(glm::dvec3 rgb) {
   return {channel(5.0), channel(3.0), channel(1.0)};
 }
 
+namespace {
+
+using Image = std::vector<glm::dvec4>;
+
+// Bilinear sample of a w x h image at texture coordinate uv, clamp to edge (GL conventions).
+glm::dvec4 sample_bilinear(const Image& img, int w, int h, glm::dvec2 uv) {
+  const double u = uv.x * w - 0.5;
+  const double v = uv.y * h - 0.5;
+  const double fu = std::floor(u);
+  const double fv = std::floor(v);
+  const double a = u - fu;
+  const double b = v - fv;
+  auto at = [&](double x, double y) {
+    const int xi = std::clamp(static_cast<int>(x), 0, w - 1);
+    const int yi = std::clamp(static_cast<int>(y), 0, h - 1);
+    return img[static_cast<std::size_t>(yi) * w + xi];
+  };
+  const double x0 = std::clamp(fu, -1.0, static_cast<double>(w));
+  const double y0 = std::clamp(fv, -1.0, static_cast<double>(h));
+  return (1 - a) * (1 - b) * at(x0, y0) + a * (1 - b) * at(x0 + 1, y0) + (1 - a) * b * at(x0, y0 + 1) +
+         a * b * at(x0 + 1, y0 + 1);
+}
+
+struct Level {
+  int w = 0;
+  int h = 0;
+  Image pixels;
+};
+
+// Levels 1..count: 2x2 box means, sizes halved and rounded down (at least 1).
+std::vector<Level> pyramid(const Image& image, int width, int height, int count) {
+  std::vector<Level> levels;
+  const Image* from = &image;
+  int fw = width;
+  for (int k = 1; k <= count; ++k) {
+    Level l;
+    l.w = std::max(1, width >> k);
+    l.h = std::max(1, height >> k);
+    l.pixels.resize(static_cast<std::size_t>(l.w) * l.h);
+    for (int y = 0; y < l.h; ++y) {
+      for (int x = 0; x < l.w; ++x) {
+        glm::dvec4 sum(0.0);
+        for (int dy = 0; dy < 2; ++dy) {
+          for (int dx = 0; dx < 2; ++dx) sum += (*from)[static_cast<std::size_t>(2 * y + dy) * fw + (2 * x + dx)];
+        }
+        l.pixels[static_cast<std::size_t>(y) * l.w + x] = 0.25 * sum;
+      }
+    }
+    levels.push_back(std::move(l));
+    from = &levels.back().pixels;
+    fw = levels.back().w;
+  }
+  return levels;
+}
+
+// SPEC §4 in one pass: scale-space equalization, then gamma and luminance.
+Image tone_pass(const Image& image, int width, int height, const core::ToneParams& tone) {
+  static constexpr double kWeights[5] = {0.43, 0.26, 0.17, 0.10, 0.04};
+  constexpr double kFloor = 1.0 / 255.0;
+  const double t = tone.equalization;
+  std::vector<Level> levels;
+  if (t > 0.0) levels = pyramid(image, width, height, 5);
+  Image out(image.size());
+  for (int y = 0; y < height; ++y) {
+    for (int x = 0; x < width; ++x) {
+      const std::size_t i = static_cast<std::size_t>(y) * width + x;
+      glm::dvec3 c(image[i]);
+      if (t > 0.0) {
+        const glm::dvec2 uv((x + 0.5) / width, (y + 0.5) / height);
+        glm::dvec3 eq(0.0);
+        for (int k = 0; k < 5; ++k) {
+          const auto& l = levels[static_cast<std::size_t>(k)];
+          eq += kWeights[k] * c / (glm::dvec3(sample_bilinear(l.pixels, l.w, l.h, uv)) + kFloor);
+        }
+        const glm::dvec3 e = glm::mix(c, eq, t);
+        c = glm::mix(e, e / (e + 1.0), t);
+      }
+      out[i] = glm::dvec4(tone_map(c, tone), image[i].a);
+    }
+  }
+  return out;
+}
+
+// Premultiplied src into dst: added (composite) or "over" (layered); alpha always "over".
+void blend_into(Image& dst, const Image& src, core::ChannelMix mix) {
+  for (std::size_t p = 0; p < dst.size(); ++p) {
+    const double a = src[p].a;
+    const double keep = mix == core::ChannelMix::kComposite ? 1.0 : 1.0 - a;
+    dst[p] = glm::dvec4(glm::dvec3(src[p]) + glm::dvec3(dst[p]) * keep, a + dst[p].a * (1.0 - a));
+  }
+}
+
+bool cast_visible(const core::Scene& scene, std::size_t c) { return scene.channels[c].visible && scene.channels[c].alpha > 0.0f; }
+
+}  // namespace
+
 ReferenceImage render_reference(const core::Timepoint& timepoint, const core::Scene& scene, int width, int height,
                                 const ReferenceOverlays* overlays) {
   ReferenceImage out;
@@ -315,33 +444,88 @@ ReferenceImage render_reference(const core::Timepoint& timepoint, const core::Sc
   out.rgba.assign(pixels * 4, 0);
   std::vector<std::size_t> visible;
   for (std::size_t c = 0; c < timepoint.channels.size(); ++c) {
-    if (scene.channels[c].visible && scene.channels[c].alpha > 0.0f) visible.push_back(c);
+    if (cast_visible(scene, c)) visible.push_back(c);
   }
-  const bool colormapped = scene.view.mode == core::RenderMode::kMip && scene.view.colormap != core::Colormap::kNone;
+  const bool mip = scene.view.mode == core::RenderMode::kMip;
+  const bool colormapped = mip && scene.view.colormap != core::Colormap::kNone;
   if (scene.view.channel_mix == core::ChannelMix::kDepth || visible.empty() || colormapped) {
     out.premultiplied = cast_channels(timepoint, scene, width, height, visible, overlays);
   } else {
-    // One image per channel, tone-mapped, then added (composite) or stacked "over" in channel
-    // order, later on top (layered); alpha combines as "over" in both.
+    // SPEC §3: groups render within (their mode, then their tone) and combine with the view mode;
+    // a channel in no group is a group of its own with the channel's tone.
     out.premultiplied.assign(pixels, glm::dvec4(0.0));
-    for (std::size_t c : visible) {
-      const auto layer = cast_channels(timepoint, scene, width, height, {c}, overlays);
-      for (std::size_t p = 0; p < pixels; ++p) {
-        const glm::dvec3 rgb = tone_map(glm::dvec3(layer[p]), scene.channels[c].tone);
-        const double a = layer[p].a;
-        glm::dvec4& dst = out.premultiplied[p];
-        const double keep = scene.view.channel_mix == core::ChannelMix::kComposite ? 1.0 : 1.0 - a;
-        dst = glm::dvec4(rgb + glm::dvec3(dst) * keep, a + dst.a * (1.0 - a));
+    std::vector<bool> done(scene.groups.size(), false);
+    for (std::size_t c = 0; c < timepoint.channels.size(); ++c) {
+      const core::ChannelGroup* group = nullptr;
+      std::size_t gi = 0;
+      for (; gi < scene.groups.size(); ++gi) {
+        const auto& members = scene.groups[gi].channels;
+        if (std::find(members.begin(), members.end(), static_cast<int>(c)) != members.end()) {
+          group = &scene.groups[gi];
+          break;
+        }
       }
+      if (group == nullptr) {
+        if (!cast_visible(scene, c)) continue;
+        const Image layer = tone_pass(cast_channels(timepoint, scene, width, height, {c}, overlays), width, height, scene.channels[c].tone);
+        blend_into(out.premultiplied, layer, scene.view.channel_mix);
+        continue;
+      }
+      if (done[gi]) continue;
+      done[gi] = true;
+      std::vector<std::size_t> members;
+      for (int m : group->channels) {
+        if (cast_visible(scene, static_cast<std::size_t>(m))) members.push_back(static_cast<std::size_t>(m));
+      }
+      if (members.empty()) continue;
+      Image group_image;
+      if (group->mix == core::ChannelMix::kDepth) {
+        group_image = cast_channels(timepoint, scene, width, height, members, overlays);
+      } else {
+        group_image.assign(pixels, glm::dvec4(0.0));
+        for (std::size_t m : members) {
+          blend_into(group_image,
+                     tone_pass(cast_channels(timepoint, scene, width, height, {m}, overlays), width, height, scene.channels[m].tone),
+                     group->mix);
+        }
+      }
+      blend_into(out.premultiplied, tone_pass(group_image, width, height, group->tone), scene.view.channel_mix);
+    }
+  }
+  const Image view = tone_pass(out.premultiplied, width, height, scene.view.tone);
+  // SPEC §4 overlays (brightness only), from the overlay pass over every visible channel.
+  const double shading_overlay = mip ? scene.view.shading_overlay : 0.0;
+  const double shadow_overlay = scene.view.shadow_overlay;
+  Image aux;
+  Level blur;
+  glm::dvec2 offset(0.0);
+  if ((shading_overlay > 0.0 || shadow_overlay > 0.0) && !visible.empty()) {
+    aux = cast_channels(timepoint, scene, width, height, visible, nullptr, true);
+    if (shadow_overlay > 0.0) {
+      blur = pyramid(aux, width, height, 2).back();
+      // toward the light by 4 pixels (the blur's scale); the GPU gets float angles.
+      const double a = glm::radians(static_cast<double>(scene.view.shadow_direction_deg));
+      offset = glm::dvec2(static_cast<float>(std::cos(a)), static_cast<float>(std::sin(a))) * 4.0 /
+               glm::dvec2(width, height);
     }
   }
   const glm::dvec3 bg(scene.view.background);
-  for (std::size_t p = 0; p < pixels; ++p) {
-    const glm::dvec4& acc = out.premultiplied[p];
-    const glm::dvec3 rgb =
-        glm::clamp(tone_map(glm::dvec3(acc), scene.view.tone) + (1.0 - std::clamp(acc.a, 0.0, 1.0)) * bg, 0.0, 1.0);
-    for (int k = 0; k < 3; ++k) out.rgba[p * 4 + k] = static_cast<std::uint8_t>(std::lround(rgb[k] * 255.0));
-    out.rgba[p * 4 + 3] = 255;
+  for (int y = 0; y < height; ++y) {
+    for (int x = 0; x < width; ++x) {
+      const std::size_t p = static_cast<std::size_t>(y) * width + x;
+      const glm::dvec4& acc = view[p];
+      double k = 1.0;
+      if (!aux.empty() && aux[p].y > 1e-4) {
+        if (shading_overlay > 0.0) k *= glm::mix(1.0, aux[p].x / aux[p].y, shading_overlay);
+        if (shadow_overlay > 0.0) {
+          const glm::dvec4 b = sample_bilinear(blur.pixels, blur.w, blur.h, glm::dvec2((x + 0.5) / width, (y + 0.5) / height) + offset);
+          if (b.y > 1e-4) k *= 1.0 - shadow_overlay * std::clamp((aux[p].z / aux[p].y - b.z / b.y) * 20.0, 0.0, 1.0);
+        }
+      }
+      const glm::dvec3 rgb = glm::clamp(glm::dvec3(acc) * k + (1.0 - std::clamp(acc.a, 0.0, 1.0)) * bg, 0.0, 1.0);
+      for (int c = 0; c < 3; ++c) out.rgba[p * 4 + c] = static_cast<std::uint8_t>(std::lround(rgb[c] * 255.0));
+      out.rgba[p * 4 + 3] = 255;
+    }
   }
   return out;
 }
