@@ -6,6 +6,7 @@
 #include <charconv>
 #include <cmath>
 #include <fstream>
+#include <sstream>
 #include <optional>
 #include <ostream>
 #include <string>
@@ -18,6 +19,7 @@
 #include "render/frame_setup.hpp"
 #include "render/frame_benchmark.hpp"
 #include "render/image_file.hpp"
+#include "session/scene_json.hpp"
 #include "stream/jpeg_encoder.hpp"
 
 namespace fluocast::app {
@@ -43,6 +45,10 @@ constexpr const char* kRenderUsage =
     "                         one per voxel along the axis, so with --view top --fit exact pixel\n"
     "                         (i,j) is the max-projection of voxel column (i,j)\n"
     "  --quality Q            JPEG quality 1..100 (default 95, 4:4:4)\n"
+    "  --scene FILE.json      the Scene in protobuf JSON (as --print-scene writes it): its channels,\n"
+    "                         groups, view and camera; --mode, --view, --channel, --timepoint and\n"
+    "                         --sample-distance given explicitly still override it\n"
+    "  --print-scene          write the scene that would be rendered as JSON to stdout (no --out)\n"
     "  --out FILE             .png (RGBA8) or .jpg/.jpeg\n";
 
 std::optional<int> parse_int(std::string_view s) {
@@ -119,6 +125,11 @@ struct RenderArgs {
   bool raw = false;
   int quality = 95;
   std::string out;
+  std::string scene_file;
+  bool print_scene = false;
+  bool mode_given = false;
+  bool view_given = false;
+  bool timepoint_given = false;
 };
 
 // Parses `args`; on failure writes the reason to err and returns nullopt.
@@ -141,16 +152,23 @@ std::optional<RenderArgs> parse(Args args, std::ostream& err) {
       r.demo = true;
     } else if (a == "--raw") {
       r.raw = true;
+    } else if (a == "--print-scene") {
+      r.print_scene = true;
     } else if (a == "--help" || a == "-h") {
       err << kRenderUsage;
       return std::nullopt;
     } else if (a == "--dataset" || a == "--out" || a == "--mode" || a == "--view" || a == "--projection" || a == "--fit" ||
                a == "--timepoint" || a == "--channel" || a == "--width" || a == "--height" || a == "--sample-distance" ||
-               a == "--quality" || a == "--demo-dims") {
+               a == "--quality" || a == "--demo-dims" || a == "--scene") {
       auto v = value();
       if (!v) return std::nullopt;
+      r.mode_given |= a == "--mode";
+      r.view_given |= a == "--view" || a == "--projection" || a == "--fit";
+      r.timepoint_given |= a == "--timepoint";
       if (a == "--dataset") {
         r.dataset = std::string(*v);
+      } else if (a == "--scene") {
+        r.scene_file = std::string(*v);
       } else if (a == "--demo-dims") {
         auto dims = parse_demo_dims(*v);
         if (!dims) return bad(*v);
@@ -198,6 +216,7 @@ std::optional<RenderArgs> parse(Args args, std::ostream& err) {
     err << "fluocast render: give exactly one of --demo and --dataset PATH\n" << kRenderUsage;
     return std::nullopt;
   }
+  if (r.print_scene && r.out.empty()) return r;
   if (r.out.empty() || !(ends_with(r.out, ".png") || ends_with(r.out, ".jpg") || ends_with(r.out, ".jpeg"))) {
     err << "fluocast render: --out must name a .png, .jpg or .jpeg file\n";
     return std::nullopt;
@@ -232,15 +251,32 @@ int run_render(Args args, std::ostream& out, std::ostream& err) {
     dataset = std::move(opened.value());
   }
   const core::DatasetInfo& info = dataset->info();
-  if (a.timepoint >= info.timepoint_count) {
-    err << "fluocast render: timepoint " << a.timepoint << " does not exist (the dataset has " << info.timepoint_count << ")\n";
+  std::optional<core::Scene> file_scene;
+  if (!a.scene_file.empty()) {
+    std::ifstream in(a.scene_file, std::ios::binary);
+    std::ostringstream text;
+    if (in) text << in.rdbuf();
+    if (!in || in.bad()) {
+      err << "fluocast render: cannot read the scene file " << a.scene_file << "\n";
+      return 1;
+    }
+    auto parsed_scene = session::scene_from_json(text.str(), info.channel_count);
+    if (!parsed_scene) {
+      err << "fluocast render: " << a.scene_file << ": " << parsed_scene.error().message << "\n";
+      return 1;
+    }
+    file_scene = std::move(parsed_scene.value());
+  }
+  const int timepoint_index = file_scene && !a.timepoint_given ? file_scene->timepoint : a.timepoint;
+  if (timepoint_index >= info.timepoint_count) {
+    err << "fluocast render: timepoint " << timepoint_index << " does not exist (the dataset has " << info.timepoint_count << ")\n";
     return 1;
   }
   if (a.channel && *a.channel >= info.channel_count) {
     err << "fluocast render: channel " << *a.channel << " does not exist (the dataset has " << info.channel_count << ")\n";
     return 1;
   }
-  auto timepoint = dataset->timepoint(a.timepoint);
+  auto timepoint = dataset->timepoint(timepoint_index);
   if (!timepoint) {
     err << "fluocast render: " << timepoint.error().message << "\n";
     return 1;
@@ -251,7 +287,15 @@ int run_render(Args args, std::ostream& out, std::ostream& err) {
   if (a.fit_exact && a.width && !a.height) height = std::max(1, static_cast<int>(std::lround(double(width) * info.dims.y / info.dims.x)));
   const double aspect = static_cast<double>(width) / height;
   core::Scene scene = render::make_default_scene(info, aspect, a.view, a.projection);
-  scene.view.mode = a.mode;
+  if (file_scene) {
+    const core::Camera standard = scene.view.camera;
+    scene = *file_scene;
+    scene.timepoint = timepoint_index;
+    if (a.view_given) scene.view.camera = standard;
+    if (a.mode_given) scene.view.mode = a.mode;
+  } else {
+    scene.view.mode = a.mode;
+  }
   const glm::dvec3 spacing = info.voxel_size_um;
   const double finest = std::min({spacing.x, spacing.y, spacing.z});
   if (a.sample_distance) {
@@ -270,6 +314,11 @@ int run_render(Args args, std::ostream& out, std::ostream& err) {
   }
   if (a.channel) {
     for (int c = 0; c < info.channel_count; ++c) scene.channels[static_cast<std::size_t>(c)].visible = c == *a.channel;
+  }
+
+  if (a.print_scene) {
+    out << session::scene_to_json(scene, a.demo ? "demo" : a.dataset) << "\n";
+    if (a.out.empty()) return 0;
   }
 
   render::RenderThreadOptions options;

@@ -1,6 +1,9 @@
 #include "render/default_scene.hpp"
 
 #include <algorithm>
+#include <array>
+#include <cmath>
+#include <vector>
 
 namespace fluocast::render {
 
@@ -18,6 +21,55 @@ core::ClipParams one_slice_clip(int axis, int index, glm::ivec3 dims) {
 
 void align_clip_to_view(core::ClipParams& clip, const core::Camera& camera) {
   clip.rotation = glm::normalize(camera.orientation);
+}
+
+float noise_floor_threshold(const core::Volume& volume) {
+  constexpr int kBins = 4096;
+  constexpr std::size_t kMaxSamples = 2u << 20;
+  const std::size_t n = volume.voxel_count();
+  if (n == 0) return 0.0f;
+  const std::size_t stride = std::max<std::size_t>(1, (n + kMaxSamples - 1) / kMaxSamples);
+  const double scale = volume.intensity_scale();
+  const glm::ivec3 d = volume.dims();
+  std::vector<std::uint32_t> histogram(kBins, 0);
+  std::size_t count = 0;
+  int max_bin = 0;
+  for (std::size_t i = 0; i < n; i += stride) {
+    const int x = static_cast<int>(i % static_cast<std::size_t>(d.x));
+    const int y = static_cast<int>((i / static_cast<std::size_t>(d.x)) % static_cast<std::size_t>(d.y));
+    const int z = static_cast<int>(i / (static_cast<std::size_t>(d.x) * static_cast<std::size_t>(d.y)));
+    const double v = scale * volume.normalized(x, y, z);
+    if (!std::isfinite(v)) continue;
+    const int bin = std::clamp(static_cast<int>(v * kBins), 0, kBins - 1);
+    ++histogram[static_cast<std::size_t>(bin)];
+    max_bin = std::max(max_bin, bin);
+    ++count;
+  }
+  if (count == 0) return 0.0f;
+  auto bin_at_rank = [&](const std::vector<std::uint32_t>& h, std::size_t rank) {
+    std::size_t seen = 0;
+    for (int b = 0; b < kBins; ++b) {
+      seen += h[static_cast<std::size_t>(b)];
+      if (seen > rank) return b;
+    }
+    return kBins - 1;
+  };
+  const int median = bin_at_rank(histogram, count / 2);
+  std::vector<std::uint32_t> deviation(kBins, 0);
+  for (int b = 0; b < kBins; ++b) deviation[static_cast<std::size_t>(std::abs(b - median))] += histogram[static_cast<std::size_t>(b)];
+  const int mad = bin_at_rank(deviation, count / 2);
+  const double sigma = 1.4826 * (mad + 0.5) / kBins;  // at least half a bin
+  const double low = (median + 0.5) / kBins + 4.0 * sigma;
+  if (low >= static_cast<double>(max_bin) / kBins) return 0.0f;  // would hide the whole channel
+  return static_cast<float>(std::min(low, 0.5));
+}
+
+void apply_noise_floor_thresholds(core::Scene& scene, const core::Timepoint& timepoint) {
+  for (std::size_t c = 0; c < scene.channels.size() && c < timepoint.channels.size(); ++c) {
+    if (timepoint.channels[c] == nullptr) continue;
+    auto& p = scene.channels[c];
+    p.low_threshold = std::min(noise_floor_threshold(*timepoint.channels[c]), p.high_threshold);
+  }
 }
 
 core::Scene make_default_scene(const core::DatasetInfo& info, double aspect, core::StandardView view,

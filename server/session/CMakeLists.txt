@@ -5,7 +5,9 @@ add_library(fluocast_session
   label_codec.cpp
   label_handler.cpp
   log.cpp
+  render_handler.cpp
   scene_codec.cpp
+  scene_json.cpp
   session.cpp
   session_registry.cpp
   session_store.cpp

@@ -18,11 +18,68 @@ void color_to_proto(const glm::vec3& c, v1::Color* out) {
 
 }  // namespace
 
-core::ToneParams tone_from_proto(const v1::ToneParams& m) { return {m.gamma(), m.luminance()}; }
+core::ToneParams tone_from_proto(const v1::ToneParams& m) { return {m.gamma(), m.luminance(), m.equalization()}; }
 
 void tone_to_proto(const core::ToneParams& t, v1::ToneParams* out) {
   out->set_gamma(t.gamma);
   out->set_luminance(t.luminance);
+  out->set_equalization(t.equalization);
+}
+
+namespace {
+core::Result<core::ChannelMix> mix_from_proto(v1::ChannelMix mix, core::ChannelMix current, const char* what) {
+  switch (mix) {
+    case v1::CHANNEL_MIX_UNSPECIFIED: return current;
+    case v1::CHANNEL_MIX_DEPTH: return core::ChannelMix::kDepth;
+    case v1::CHANNEL_MIX_COMPOSITE: return core::ChannelMix::kComposite;
+    case v1::CHANNEL_MIX_LAYERED: return core::ChannelMix::kLayered;
+    default: return core::make_error(core::ErrorCode::kInvalidArgument, std::string(what) + " is unknown");
+  }
+}
+v1::ChannelMix mix_to_proto(core::ChannelMix mix) {
+  return mix == core::ChannelMix::kComposite ? v1::CHANNEL_MIX_COMPOSITE
+         : mix == core::ChannelMix::kLayered ? v1::CHANNEL_MIX_LAYERED
+                                             : v1::CHANNEL_MIX_DEPTH;
+}
+}  // namespace
+
+core::Result<std::vector<core::ChannelGroup>> groups_from_proto(
+    const google::protobuf::RepeatedPtrField<v1::ChannelGroup>& groups, int channel_count) {
+  std::vector<core::ChannelGroup> out;
+  if (groups.size() > core::kMaxGroups) {
+    return core::make_error(core::ErrorCode::kInvalidArgument, "at most " + std::to_string(core::kMaxGroups) + " channel groups");
+  }
+  for (const auto& g : groups) {
+    core::ChannelGroup group;
+    group.name = g.name();
+    if (g.channels_size() > channel_count) {
+      return core::make_error(core::ErrorCode::kInvalidArgument, "a group lists more channels than the dataset has");
+    }
+    for (std::uint32_t c : g.channels()) {
+      // Checked as int by validate_groups; huge values must not wrap into range.
+      group.channels.push_back(c > static_cast<std::uint32_t>(channel_count) ? channel_count : static_cast<int>(c));
+    }
+    auto mix = mix_from_proto(g.mix(), core::ChannelMix::kDepth, "group mode");
+    if (!mix) return mix.error();
+    group.mix = *mix;
+    if (g.has_tone()) group.tone = tone_from_proto(g.tone());
+    group.sync = g.sync();
+    out.push_back(std::move(group));
+  }
+  if (auto status = core::validate_groups(out, channel_count); !status) return status.error();
+  return out;
+}
+
+void groups_to_proto(const std::vector<core::ChannelGroup>& groups, google::protobuf::RepeatedPtrField<v1::ChannelGroup>* out) {
+  out->Clear();
+  for (const auto& g : groups) {
+    auto* m = out->Add();
+    m->set_name(g.name);
+    for (int c : g.channels) m->add_channels(static_cast<std::uint32_t>(c));
+    m->set_mix(mix_to_proto(g.mix));
+    tone_to_proto(g.tone, m->mutable_tone());
+    m->set_sync(g.sync);
+  }
 }
 
 core::Result<core::Camera> camera_from_proto(const v1::Camera& m, const core::Camera& current) {
@@ -137,6 +194,11 @@ core::Result<core::ViewParams> view_params_from_proto(const v1::ViewParams& m, c
     v.colormap = static_cast<core::Colormap>(m.colormap() - v1::COLORMAP_NONE);
   }
   if (m.has_tone()) v.tone = tone_from_proto(m.tone());
+  if (m.has_overlays()) {
+    v.shading_overlay = m.overlays().shading();
+    v.shadow_overlay = m.overlays().shadow();
+    v.shadow_direction_deg = m.overlays().shadow_direction_deg();
+  }
   if (m.has_clip()) {
     const auto& c = m.clip();
     v.clip.low = glm::vec3(c.low().x(), c.low().y(), c.low().z());
@@ -161,6 +223,10 @@ void view_params_to_proto(const core::ViewParams& v, std::uint32_t view_id, v1::
                                                                      : v1::CHANNEL_MIX_DEPTH);
   out->set_colormap(static_cast<v1::Colormap>(static_cast<int>(v.colormap) + v1::COLORMAP_NONE));
   tone_to_proto(v.tone, out->mutable_tone());
+  auto* overlays = out->mutable_overlays();
+  overlays->set_shading(v.shading_overlay);
+  overlays->set_shadow(v.shadow_overlay);
+  overlays->set_shadow_direction_deg(v.shadow_direction_deg);
   auto* clip = out->mutable_clip();
   clip->mutable_low()->set_x(v.clip.low.x);
   clip->mutable_low()->set_y(v.clip.low.y);
@@ -181,6 +247,7 @@ void scene_to_proto(const core::Scene& scene, const std::string& dataset_name, v
   out->clear_channels();
   for (const auto& channel : scene.channels) channel_params_to_proto(channel, out->add_channels());
   view_params_to_proto(scene.view, 0, out->mutable_view());
+  groups_to_proto(scene.groups, out->mutable_groups());
 }
 
 core::Result<core::Scene> scene_from_proto(const v1::Scene& m, int channel_count) {
@@ -200,6 +267,9 @@ core::Result<core::Scene> scene_from_proto(const v1::Scene& m, int channel_count
   auto view = view_params_from_proto(m.view(), core::ViewParams{});
   if (!view) return view.error();
   scene.view = *view;
+  auto groups = groups_from_proto(m.groups(), channel_count);
+  if (!groups) return groups.error();
+  scene.groups = std::move(*groups);
   return scene;
 }
 

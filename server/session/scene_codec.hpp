@@ -5,6 +5,7 @@
 // current value.
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "core/camera.hpp"
 #include "core/dataset.hpp"
@@ -27,6 +28,12 @@ void view_params_to_proto(const core::ViewParams& params, std::uint32_t view_id,
 void scene_to_proto(const core::Scene& scene, const std::string& dataset_name, fluocast::v1::Scene* out);
 // For saved sessions: the channel count must match the dataset's.
 core::Result<core::Scene> scene_from_proto(const fluocast::v1::Scene& message, int channel_count);
+
+// SPEC §3 groups, validated against `channel_count` as a whole.
+core::Result<std::vector<core::ChannelGroup>> groups_from_proto(
+    const google::protobuf::RepeatedPtrField<fluocast::v1::ChannelGroup>& groups, int channel_count);
+void groups_to_proto(const std::vector<core::ChannelGroup>& groups,
+                     google::protobuf::RepeatedPtrField<fluocast::v1::ChannelGroup>* out);
 
 void dataset_info_to_proto(const core::DatasetInfo& info, fluocast::v1::DatasetInfo* out);
 

@@ -29,6 +29,7 @@ core::Error invalid(std::string message) {
 
 core::Scene initial_scene(const SessionDataset& dataset, int width, int height) {
   core::Scene scene = render::make_default_scene(dataset.dataset->info(), static_cast<double>(width) / height);
+  if (dataset.timepoint) render::apply_noise_floor_thresholds(scene, *dataset.timepoint);  // no fog from the noise floor
   scene.revision = 1;
   return scene;
 }
@@ -49,13 +50,14 @@ bool same_channel(const core::ChannelParams& a, const core::ChannelParams& b) {
          a.offset_low == b.offset_low && a.offset_high == b.offset_high && a.gamma == b.gamma &&
          a.alpha_power == b.alpha_power && a.luminance == b.luminance && a.alpha == b.alpha &&
          a.shading == b.shading && a.shading_strength == b.shading_strength && a.shininess == b.shininess &&
-         a.tone.gamma == b.tone.gamma && a.tone.luminance == b.tone.luminance;
+         a.tone == b.tone;
 }
 
 bool same_view(const core::ViewParams& a, const core::ViewParams& b) {
   return a.mode == b.mode && a.sample_distance_voxels == b.sample_distance_voxels && a.background == b.background &&
          a.depth_cue == b.depth_cue && same_camera(a.camera, b.camera) && a.channel_mix == b.channel_mix &&
-         a.colormap == b.colormap && a.tone.gamma == b.tone.gamma && a.tone.luminance == b.tone.luminance &&
+         a.colormap == b.colormap && a.tone == b.tone && a.shading_overlay == b.shading_overlay &&
+         a.shadow_overlay == b.shadow_overlay && a.shadow_direction_deg == b.shadow_direction_deg &&
          a.clip.low == b.clip.low && a.clip.high == b.clip.high && a.clip.rotation == b.clip.rotation;
 }
 
@@ -280,6 +282,7 @@ void Session::do_handle(ClientId id, v1::ClientMessage message) {
     case v1::ClientMessage::kSetChannelParams: apply_channel_params(*client, seq, message.set_channel_params()); break;
     case v1::ClientMessage::kSetViewParams: apply_view_params(*client, seq, message.set_view_params()); break;
     case v1::ClientMessage::kViewport: apply_viewport(*client, seq, message.viewport()); break;
+    case v1::ClientMessage::kSetGroups: apply_groups(*client, seq, message.set_groups()); break;
     case v1::ClientMessage::kFrameAck: acknowledge(*client, message.frame_ack()); break;
     case v1::ClientMessage::kPing: {
       v1::ServerMessage pong;
@@ -333,7 +336,7 @@ void Session::apply_channel_params(ClientState& client, std::uint64_t seq, const
   auto& channel = scene_.channels[set.channel_index()];
   if (!set.params().has_tone()) params->tone = channel.tone;  // a client that does not send tone keeps it
   if (same_channel(*params, channel)) return;
-  channel = *params;
+  core::apply_channel_params(scene_, static_cast<int>(set.channel_index()), *params);  // + group sync (SPEC §3)
   note_change(&client, seq, true);
 }
 

@@ -184,6 +184,7 @@ class Session : public std::enable_shared_from_this<Session> {
   void apply_camera(ClientState& client, std::uint64_t seq, const fluocast::v1::Camera& camera);
   void apply_channel_params(ClientState& client, std::uint64_t seq, const fluocast::v1::SetChannelParams& set);
   void apply_view_params(ClientState& client, std::uint64_t seq, const fluocast::v1::SetViewParams& set);
+  void apply_groups(ClientState& client, std::uint64_t seq, const fluocast::v1::SetGroups& set);  // render_handler.cpp
   // `interactive`: a resize in progress (interactive tier until it settles); false for the size
   // announced in Hello, which renders the still at once.
   void apply_viewport(ClientState& client, std::uint64_t seq, const fluocast::v1::Viewport& viewport,

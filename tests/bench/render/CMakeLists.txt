@@ -20,3 +20,13 @@ set_target_properties(quality_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_
 add_test(NAME render_quality_bench COMMAND quality_bench --size 96 --frames 2 --demo-dims 64x64x16
          --out ${CMAKE_BINARY_DIR}/bench/render_quality_bench.json)
 set_tests_properties(render_quality_bench PROPERTIES LABELS bench TIMEOUT 300)
+
+# The plot script on the quality JSON (text tables when matplotlib is absent).
+find_package(Python3 COMPONENTS Interpreter)
+if(Python3_Interpreter_FOUND)
+  set_tests_properties(render_quality_bench PROPERTIES FIXTURES_SETUP render_quality_json)
+  add_test(NAME render_plot_bench COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tests/bench/plot_bench.py
+           ${CMAKE_BINARY_DIR}/bench/render_quality_bench.json --text)
+  set_tests_properties(render_plot_bench PROPERTIES LABELS bench FIXTURES_REQUIRED render_quality_json
+                       PASS_REGULAR_EXPRESSION "resolution scale")
+endif()

@@ -2,7 +2,12 @@
 //  - sample distance 0.25..4 voxels: render ms and PSNR against a reference at 1/16 voxel
 //    (1/8 of the default 0.5-voxel step), DVR and MIP;
 //  - JPEG quality 30..100 at 4:2:0 and 4:4:4: bytes, encode ms, PSNR of the decoded frame;
-//  - empty-space skipping on a thresholded scene: ms with and without, and whether the images match.
+//  - empty-space skipping on a thresholded scene: ms with and without, and whether the images match;
+//  - interactive resolution scales 0.25..1: render ms and PSNR of the frame upscaled (bilinear, as
+//    the browser stretches it) against the same 1/16-voxel reference, DVR and MIP;
+//  - skips: a 2D-only update (view tone) and a one-channel change in composite mode against a
+//    full frame (camera turn).
+// tests/bench/plot_bench.py turns the JSON into plots (or a text table without matplotlib).
 // Bounded for llvmpipe by --size and --demo-dims (ctest runs it small).
 #include <turbojpeg.h>
 
@@ -41,13 +46,15 @@ std::string num(double v) {
   return buf;
 }
 
-// Median render ms of `frames` renders of `scene`, alternating two keys so no frame is a reuse.
+// Median render ms of `frames` renders of `scene`, each under a new key so no frame reuses a
+// previous frame or cached layer images (a full cast every time).
 core::Result<double> time_scene(render::RenderThread& thread, const std::shared_ptr<const core::Timepoint>& tp,
-                                core::Scene scene, int size, int frames, Image* last) {
+                                core::Scene scene, int size, int frames, Image* last, int height = 0) {
+  static std::uint64_t next_key = 100;
   std::vector<double> ms;
   for (int i = 0; i < frames + 1; ++i) {
     scene.revision = static_cast<std::uint64_t>(i);
-    auto image = render::render_blocking(thread, tp, scene, size, size, static_cast<std::uint64_t>(100 + i % 2));
+    auto image = render::render_blocking(thread, tp, scene, size, height > 0 ? height : size, next_key++);
     if (!image) return image.error();
     if (i > 0) ms.push_back(image.value()->render_ms);  // the first absorbs upload and compile
     if (last) *last = image.value();
@@ -65,6 +72,49 @@ core::Result<std::vector<std::uint8_t>> decode(const std::string& jpeg, int widt
   tjDestroy(h);
   if (rc != 0) return core::make_error(core::ErrorCode::kCorruptData, "JPEG decode failed");
   return rgba;
+}
+
+// Bilinear upscale of a bottom-up RGBA8 image to width x height (pixel centres aligned, clamp to
+// edge), as a browser stretches a smaller interactive frame.
+std::vector<std::uint8_t> upscale(const render::RenderedImage& img, int width, int height) {
+  std::vector<std::uint8_t> out(static_cast<std::size_t>(width) * height * 4);
+  for (int y = 0; y < height; ++y) {
+    const double v = std::clamp((y + 0.5) * img.height / height - 0.5, 0.0, img.height - 1.0);
+    const int y0 = static_cast<int>(v);
+    const int y1 = std::min(y0 + 1, img.height - 1);
+    const double b = v - y0;
+    for (int x = 0; x < width; ++x) {
+      const double u = std::clamp((x + 0.5) * img.width / width - 0.5, 0.0, img.width - 1.0);
+      const int x0 = static_cast<int>(u);
+      const int x1 = std::min(x0 + 1, img.width - 1);
+      const double a = u - x0;
+      for (int c = 0; c < 4; ++c) {
+        auto at = [&](int xx, int yy) { return img.rgba[(static_cast<std::size_t>(yy) * img.width + xx) * 4 + c]; };
+        const double value = (1 - a) * (1 - b) * at(x0, y0) + a * (1 - b) * at(x1, y0) + (1 - a) * b * at(x0, y1) + a * b * at(x1, y1);
+        out[(static_cast<std::size_t>(y) * width + x) * 4 + c] = static_cast<std::uint8_t>(std::lround(value));
+      }
+    }
+  }
+  return out;
+}
+
+// Median ms of `frames` updates on one key, each first rendering `base` then `changed(i)`; only the
+// second render of each pair is timed.
+template <typename Change>
+core::Result<double> time_update(render::RenderThread& thread, const std::shared_ptr<const core::Timepoint>& tp,
+                                 core::Scene base, Change changed, int size, int frames, std::uint64_t key) {
+  std::vector<double> ms;
+  std::uint64_t revision = 1;
+  for (int i = 0; i < frames + 1; ++i) {
+    base.revision = revision++;
+    if (auto r = render::render_blocking(thread, tp, base, size, size, key); !r) return r.error();
+    core::Scene next = changed(base, i);
+    next.revision = revision++;
+    auto image = render::render_blocking(thread, tp, next, size, size, key);
+    if (!image) return image.error();
+    if (i > 0) ms.push_back(image.value()->render_ms);
+  }
+  return median(ms);
 }
 
 }  // namespace
@@ -193,7 +243,60 @@ int main(int argc, char** argv) {
                  ms_with.value(), ms_without.value());
     first = false;
   }
-  json << "\n  ]\n}\n";
+  json << "\n  ],\n";
+
+  // 4. Interactive resolution scales against error (same reference as 1.).
+  json << "  \"resolution_scale\": [";
+  first = true;
+  for (core::RenderMode mode : {core::RenderMode::kDvr, core::RenderMode::kMip}) {
+    core::Scene s = render::make_default_scene(dataset->info(), 1.0);
+    s.view.mode = mode;
+    core::orbit(s.view.camera, 0.3, 0.5);
+    s.view.sample_distance_voxels = 0.0625f;
+    Image reference;
+    if (auto r = time_scene(*thread.value(), tp, s, size, 1, &reference); !r) return fail(r.error());
+    s.view.sample_distance_voxels = 0.5f;
+    for (double scale : {0.25, 0.375, 0.5, 0.75, 1.0}) {
+      const int scaled = std::max(1, static_cast<int>(std::lround(size * scale)));
+      Image image;
+      auto ms = time_scene(*thread.value(), tp, s, scaled, frames, &image);
+      if (!ms) return fail(ms.error());
+      const auto diff = reference::compare_rgba8(upscale(*image, size, size), reference->rgba);
+      json << (first ? "\n" : ",\n") << "    {\"mode\": \"" << (mode == core::RenderMode::kMip ? "mip" : "dvr")
+           << "\", \"scale\": " << num(scale) << ", \"pixels\": " << scaled << ", \"render_ms\": " << num(ms.value())
+           << ", \"psnr_db\": " << num(diff.psnr_db) << "}";
+      std::fprintf(stderr, "%s scale %.3f (%d px): %.1f ms, PSNR %.1f dB\n", mode == core::RenderMode::kMip ? "mip" : "dvr",
+                   scale, scaled, ms.value(), diff.psnr_db);
+      first = false;
+    }
+  }
+  json << "\n  ],\n";
+
+  // 5. Skips: 2D-only update and one re-cast layer against a full frame.
+  core::Scene base = render::make_default_scene(dataset->info(), 1.0);
+  core::orbit(base.view.camera, 0.3, 0.5);
+  base.view.channel_mix = core::ChannelMix::kComposite;
+  auto full = time_update(*thread.value(), tp, base, [](core::Scene s, int i) {
+    core::orbit(s.view.camera, 0.01 * (i + 1), 0.0);
+    return s;
+  }, size, frames, 90001);
+  auto tone_only = time_update(*thread.value(), tp, base, [](core::Scene s, int i) {
+    s.view.tone.gamma = 1.2f + 0.1f * static_cast<float>(i);
+    return s;
+  }, size, frames, 90002);
+  auto one_layer = time_update(*thread.value(), tp, base, [](core::Scene s, int i) {
+    s.channels[1].low_threshold = 0.05f + 0.01f * static_cast<float>(i);
+    return s;
+  }, size, frames, 90003);
+  if (!full) return fail(full.error());
+  if (!tone_only) return fail(tone_only.error());
+  if (!one_layer) return fail(one_layer.error());
+  json << "  \"skips\": {\"mode\": \"dvr composite, 3 channels\", \"full_frame_ms\": " << num(full.value())
+       << ", \"two_d_only_ms\": " << num(tone_only.value()) << ", \"one_layer_recast_ms\": " << num(one_layer.value())
+       << ", \"two_d_speedup\": " << num(full.value() / tone_only.value())
+       << ", \"one_layer_speedup\": " << num(full.value() / one_layer.value()) << "}\n}\n";
+  std::fprintf(stderr, "skips: full %.1f ms, 2D-only %.1f ms, one layer %.1f ms\n", full.value(), tone_only.value(),
+               one_layer.value());
 
   if (out_path.empty()) {
     std::cout << json.str();

@@ -12,7 +12,7 @@ if(TARGET fluocast::io)
     SOURCES commands_gl_test.cpp
             ${PROJECT_SOURCE_DIR}/server/app/render_command.cpp
             ${PROJECT_SOURCE_DIR}/server/app/bench_command.cpp
-    LIBS fluocast::render fluocast::stream fluocast::io PNG::PNG
+    LIBS fluocast::render fluocast::stream fluocast::io fluocast::session PNG::PNG
     TIMEOUT 300)
   target_include_directories(render_command_gl_tests PRIVATE ${PROJECT_SOURCE_DIR}/server)
 endif()

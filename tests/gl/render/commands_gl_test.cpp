@@ -172,5 +172,49 @@ TEST_F(Commands, BenchPrintsJsonWithRenderEncodeAndBytes) {
   EXPECT_EQ(run(run_bench, {"--frames", "0"}).rc, 2);
 }
 
+TEST_F(Commands, RenderTakesASceneInProtobufJson) {
+  // --print-scene writes the complete scene; edited and given back with --scene it is rendered.
+  auto printed = run(run_render, {"--demo-dims", "40x40x12", "--mode", "mip", "--width", "32", "--height", "32", "--print-scene"});
+  ASSERT_EQ(printed.rc, 0) << printed.err;
+  ASSERT_NE(printed.out.find("\"channels\""), std::string::npos);
+  const std::string plain_png = path("plain.png");
+  ASSERT_EQ(run(run_render, {"--demo-dims", "40x40x12", "--mode", "mip", "--width", "32", "--height", "32", "--out", plain_png}).rc, 0);
+  const std::string scene_path = path("scene.json");
+  {
+    std::ofstream(scene_path) << printed.out;
+  }
+  const std::string same_png = path("same.png");
+  auto same = run(run_render, {"--demo-dims", "40x40x12", "--scene", scene_path.c_str(), "--width", "32", "--height", "32", "--out", same_png});
+  ASSERT_EQ(same.rc, 0) << same.err;
+  EXPECT_EQ(read_png(same_png).rgba, read_png(plain_png).rgba) << "the printed scene is the scene rendered";
+  // Hide channel 0 and 1 in the file: the image changes.
+  std::string edited = printed.out;
+  for (int k = 0; k < 2; ++k) {
+    const auto at = edited.find("\"visible\": true");
+    ASSERT_NE(at, std::string::npos);
+    edited.replace(at, std::strlen("\"visible\": true"), "\"visible\": false");
+  }
+  {
+    std::ofstream(scene_path) << edited;
+  }
+  const std::string edited_png = path("edited.png");
+  auto r = run(run_render, {"--demo-dims", "40x40x12", "--scene", scene_path.c_str(), "--width", "32", "--height", "32", "--out", edited_png});
+  ASSERT_EQ(r.rc, 0) << r.err;
+  EXPECT_NE(read_png(edited_png).rgba, read_png(plain_png).rgba);
+  // Bad files: a clear message, exit 1, no image.
+  for (const char* bad : {"{not json", "{\"chanels\": []}", "{\"channels\": [{}]}"}) {
+    {
+      std::ofstream(scene_path) << bad;
+    }
+    const std::string bad_png = path("bad.png");
+    auto b = run(run_render, {"--demo-dims", "40x40x12", "--scene", scene_path.c_str(), "--out", bad_png});
+    EXPECT_EQ(b.rc, 1) << bad;
+    EXPECT_NE(b.err.find("scene"), std::string::npos) << b.err;
+    EXPECT_FALSE(std::filesystem::exists(bad_png));
+  }
+  auto missing = run(run_render, {"--demo-dims", "40x40x12", "--scene", path("nope.json").c_str(), "--out", path("x.png").c_str()});
+  EXPECT_EQ(missing.rc, 1);
+}
+
 }  // namespace
 }  // namespace fluocast::app
