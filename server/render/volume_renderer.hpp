@@ -51,6 +51,12 @@ class VolumeRenderer {
   // (different keys never share them).
   core::Status draw(std::uint64_t key, const std::shared_ptr<const core::Timepoint>& timepoint, const FrameSetup& frame,
                     const std::vector<ChannelTexture>& textures, const std::vector<OverlayTextures>& overlays = {});
+  // Without a key (tests, one-off draws): never reuses a cached layer image.
+  core::Status draw(const FrameSetup& frame, const std::vector<ChannelTexture>& textures,
+                    const std::vector<OverlayTextures>& overlays = {}) {
+    return draw(kUncachedKey, nullptr, frame, textures, overlays);
+  }
+  static constexpr std::uint64_t kUncachedKey = ~std::uint64_t{0};
   const DrawCounts& last_counts() const { return counts_; }
   void forget(std::uint64_t key) { layers_.forget(key); }
   std::size_t layer_cache_bytes() const { return layers_.bytes(); }
