@@ -376,6 +376,7 @@ class GlRenderThread final : public RenderThread {
     ComputeKey& state = it->second;
     last_compute_key_ = key;
     last_frames_.erase(key);  // the slice may change what this key's frames show
+    if (renderer_ != nullptr) renderer_->forget(key);  // ... and its cached layer images
     KeyContext context(gl, key, state);
     core::Result<bool> outcome = false;
     try {
