@@ -19,7 +19,7 @@
 #include "app/commands.hpp"
 #include "app/serve_options.hpp"
 #include "core/demo_dataset.hpp"
-#include "io/open_dataset.hpp"
+#include "session/dataset_catalog.hpp"
 #include "net/server.hpp"
 #include "render/render_thread.hpp"
 #include "session/log.hpp"
@@ -41,36 +41,40 @@ session::RegistryOptions registry_options(const ServeOptions& o) {
   options.session.quality.frame_budget_ms = o.frame_budget_ms;
   options.session.quality.still_delay = std::chrono::milliseconds(o.still_delay_ms);
   options.session.quality.tier_switching = o.adaptive_quality;
+  options.session.prefetch_timepoints = o.prefetch_timepoints;
   return options;
 }
 
-// The demo, or a dataset under the data root: the resolved path (symlinks followed) must stay
-// inside the root, and clients only ever see the root-relative name.
-core::Result<session::SessionDataset> open_served_dataset(const ServeOptions& options) {
+// The data roots' catalog (none without --data-root): every dataset a client can open goes
+// through its shared DatasetStore (one copy per file, LRU under --cache-mb).
+core::Result<std::unique_ptr<session::DatasetCatalog>> open_catalog(const ServeOptions& options) {
+  if (options.data_roots.empty()) return std::unique_ptr<session::DatasetCatalog>();
+  session::CatalogOptions catalog;
+  catalog.roots = options.data_roots;
+  catalog.store.cache_bytes = options.cache_mb << 20;
+  catalog.store.open.max_volume_bytes = options.max_volume_mb << 20;
+  return session::DatasetCatalog::create(std::move(catalog));
+}
+
+// The demo, or a dataset under a data root (resolved by the catalog: nothing outside a root),
+// and clients only ever see the root-relative name.
+core::Result<session::SessionDataset> open_served_dataset(const ServeOptions& options,
+                                                          session::DatasetCatalog* catalog) {
   const auto start = std::chrono::steady_clock::now();
   session::SessionDataset served;
-  if (options.demo) {
+  if (options.dataset.empty() || catalog == nullptr) {
     core::DemoOptions demo;
     demo.dims = options.demo_size;
     served.dataset = core::make_demo_dataset(demo);
     served.name = "demo";
+    auto timepoint = served.dataset->timepoint(0);
+    if (!timepoint) return timepoint.error();
+    served.timepoint = *timepoint;
   } else {
-    std::error_code ec;
-    const auto root = std::filesystem::canonical(*options.data_root, ec);
-    if (ec) return core::make_error(core::ErrorCode::kNotFound, "--data-root is not accessible");
-    const auto path = std::filesystem::weakly_canonical(root / options.dataset, ec);
-    const auto [root_end, path_it] = std::mismatch(root.begin(), root.end(), path.begin(), path.end());
-    if (ec || root_end != root.end()) {
-      return core::make_error(core::ErrorCode::kPermissionDenied, "--dataset must lie inside --data-root");
-    }
-    auto opened = io::open_dataset(path.string());
-    if (!opened) return opened.error();
-    served.dataset = *opened;
-    served.name = options.dataset;
+    auto opened = catalog->open(options.dataset);
+    if (!opened) return core::make_error(opened.error().code, "--dataset: " + opened.error().message);
+    served = std::move(*opened);
   }
-  auto timepoint = served.dataset->timepoint(0);
-  if (!timepoint) return timepoint.error();
-  served.timepoint = *timepoint;
   const auto& info = served.dataset->info();
   const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
   log(LogLevel::kInfo, "app", "dataset ready",
@@ -94,7 +98,12 @@ int run_serve(Args args, std::ostream& out, std::ostream& err) {
     print_serve_help(out);
     return 0;
   }
-  auto dataset = open_served_dataset(options);
+  auto catalog = open_catalog(options);
+  if (!catalog) {
+    err << "fluocast serve: --data-root: " << catalog.error().message << "\n";
+    return 1;
+  }
+  auto dataset = open_served_dataset(options, catalog->get());
   if (!dataset) {
     err << "fluocast serve: " << dataset.error().message << "\n";
     return 1;
@@ -134,6 +143,7 @@ int run_serve(Args args, std::ostream& out, std::ostream& err) {
   services.encoders = encoders->get();
   services.server_version = FLUOCAST_VERSION;
   services.store = store.get();
+  services.catalog = catalog->get();
   auto registry = std::make_unique<session::SessionRegistry>(io.get_executor(), services, *dataset,
                                                              registry_options(options));
   registry->restore();
@@ -152,6 +162,7 @@ int run_serve(Args args, std::ostream& out, std::ostream& err) {
   }
   server_options.health = {FLUOCAST_VERSION, gpu.platform, gpu.vendor, gpu.renderer};
   server_options.allowed_origins = options.allowed_origins;
+  server_options.datasets = catalog->get();
   auto server = net::Server::start(io, std::move(server_options), *registry);
   if (!server) {
     err << "fluocast serve: " << server.error().message << "\n";
@@ -181,6 +192,7 @@ int run_serve(Args args, std::ostream& out, std::ostream& err) {
   encoders->reset();
   registry.reset();
   store.reset();  // writes what is still queued
+  catalog->reset();  // after the sessions: joins its readers, then frees the cache
   log(LogLevel::kInfo, "app", "stopped");
   return 0;
 }

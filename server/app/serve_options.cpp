@@ -90,14 +90,36 @@ const std::vector<OptionSpec>& option_table() {
          o.demo_size = dims;
          return {};
        }},
-      {"--data-root", "DIR", "none", "directory that datasets may be loaded from (nothing outside it)",
+      {"--data-root", "DIR", "none", "directory datasets may be listed and opened from, nothing outside it (repeatable)",
        [](ServeOptions& o, std::string_view v) -> core::Status {
          std::filesystem::path dir;
          if (auto s = existing_directory("--data-root", v, dir); !s) return s;
-         o.data_root = dir;
+         if (o.data_roots.size() >= 64) return bad("--data-root", "at most 64 roots");
+         o.data_roots.push_back(dir);
          return {};
        }},
-      {"--dataset", "PATH", "none", "dataset to serve, relative to --data-root (instead of --demo)",
+      {"--cache-mb", "MB", "2048", "host memory for decoded timepoints, shared by all sessions (LRU; 16..1048576)",
+       [](ServeOptions& o, std::string_view v) -> core::Status {
+         auto n = parse_int<std::size_t>(v, 16, 1048576);
+         if (!n) return bad("--cache-mb", "an integer in [16, 1048576]");
+         o.cache_mb = *n;
+         return {};
+       }},
+      {"--max-volume-mb", "MB", "8192", "largest single timepoint a file may declare (1..1048576)",
+       [](ServeOptions& o, std::string_view v) -> core::Status {
+         auto n = parse_int<std::size_t>(v, 1, 1048576);
+         if (!n) return bad("--max-volume-mb", "an integer in [1, 1048576]");
+         o.max_volume_mb = *n;
+         return {};
+       }},
+      {"--prefetch", "N", "4", "timepoints read ahead during playback (0..64; 0 = none)",
+       [](ServeOptions& o, std::string_view v) -> core::Status {
+         auto n = parse_int<int>(v, 0, 64);
+         if (!n) return bad("--prefetch", "an integer in [0, 64]");
+         o.prefetch_timepoints = *n;
+         return {};
+       }},
+      {"--dataset", "PATH", "demo", "dataset new sessions start with, relative to a --data-root",
        [](ServeOptions& o, std::string_view v) -> core::Status {
          if (v.empty()) return bad("--dataset", "a path relative to --data-root");
          o.dataset = std::string(v);
@@ -225,12 +247,12 @@ core::Result<ServeOptions> parse_serve_options(Args args) {
   if (options.demo && !options.dataset.empty()) {
     return core::make_error(core::ErrorCode::kInvalidArgument, "--demo and --dataset exclude each other");
   }
-  if (!options.dataset.empty() && !options.data_root) {
+  if (!options.dataset.empty() && options.data_roots.empty()) {
     return core::make_error(core::ErrorCode::kInvalidArgument, "--dataset needs --data-root");
   }
-  if (!options.help && !options.demo && options.dataset.empty()) {
+  if (!options.help && !options.demo && options.dataset.empty() && options.data_roots.empty()) {
     return core::make_error(core::ErrorCode::kInvalidArgument,
-                            "nothing to show: pass --demo, or --data-root DIR --dataset PATH");
+                            "nothing to show: pass --demo, or --data-root DIR [--dataset PATH]");
   }
   return options;
 }

@@ -20,8 +20,11 @@ struct ServeOptions {
   std::string bind = "127.0.0.1";
   bool demo = false;
   glm::ivec3 demo_size{256, 256, 64};
-  std::optional<std::filesystem::path> data_root;
-  std::string dataset;  // path relative to data_root
+  std::vector<std::filesystem::path> data_roots;  // --data-root, repeatable
+  std::string dataset;  // path relative to a data root (default: the demo)
+  std::size_t cache_mb = 2048;         // host LRU of decoded timepoints
+  std::size_t max_volume_mb = 8192;    // largest single timepoint a reader may allocate
+  int prefetch_timepoints = 4;         // read ahead of playback
   std::optional<std::filesystem::path> state_dir;  // persistence; created when missing
   std::filesystem::path web_root;  // default: the source tree's web-client/dist
   bool web_root_explicit = false;  // a missing explicit --web-root is an error; the default only warns

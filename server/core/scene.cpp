@@ -86,6 +86,11 @@ Status validate(const ToneParams& t) {
   return {};
 }
 
+Status validate(const PlaybackParams& p) {
+  FLUOCAST_CHECK(p.fps, 0.1, 60.0);
+  return {};
+}
+
 Status validate(const ClipParams& c) {
   for (int i = 0; i < 3; ++i) {
     FLUOCAST_CHECK(c.low[i], 0.0, 1.0);

@@ -115,12 +115,21 @@ struct ChannelGroup {
 };
 inline constexpr int kMaxGroups = 8;
 
+// Time series playback: while playing, the session advances `timepoint` at `fps` (0.1..60),
+// wrapping to 0 after the last timepoint when `loop`, else stopping there.
+struct PlaybackParams {
+  bool playing = false;
+  float fps = 10.0f;
+  bool loop = true;
+};
+
 struct Scene {
   std::uint64_t revision = 0;
   int timepoint = 0;
   std::vector<ChannelParams> channels;
   ViewParams view;
   std::vector<ChannelGroup> groups;
+  PlaybackParams playback;
 };
 
 // Checks ranges and finiteness of every field (NaN or out of range -> kInvalidArgument naming the
@@ -139,5 +148,6 @@ const ChannelGroup* group_of(const std::vector<ChannelGroup>& groups, int channe
 // Replaces channel `channel`'s parameters with `params` and copies the fields its group syncs to
 // the group's other members (SPEC §3 parameter sync). Returns the channels that changed.
 std::vector<int> apply_channel_params(Scene& scene, int channel, const ChannelParams& params);
+Status validate(const PlaybackParams& playback);
 
 }  // namespace fluocast::core

@@ -35,6 +35,8 @@ class StoredDataset {
  public:
   const core::DatasetInfo& info() const { return dataset_->info(); }
   const std::string& canonical_path() const { return path_; }
+  // The underlying dataset (its info; reads through it bypass the cache, so use timepoint()).
+  const std::shared_ptr<core::Dataset>& dataset() const { return dataset_; }
 
   // The timepoint from the cache, from a read already in flight, or read now. Blocks.
   core::Result<std::shared_ptr<const core::Timepoint>> timepoint(int t);

@@ -141,7 +141,41 @@ class HttpConnection : public std::enable_shared_from_this<HttpConnection> {
       return;
     }
     const bool keep_alive = request.keep_alive();
+    if (path_of(request.target()) == "/api/datasets") return list_datasets(std::move(request));
     write(server_->handle(request), keep_alive);
+  }
+
+  // GET /api/datasets: the listing reads file metadata, so it runs on the catalog's thread and
+  // the response is written from this connection's strand when it is ready. Any role's token of
+  // any live session may list (dataset names are not public).
+  void list_datasets(http::request<http::string_body> request) {
+    const bool keep_alive = request.keep_alive();
+    auto reply = [&](http::status status, std::string body) {
+      write(server_->text_response(request, status, "application/json", std::move(body)), keep_alive);
+    };
+    if (request.method() != http::verb::get) return reply(http::status::method_not_allowed, "{\"error\":\"method_not_allowed\"}\n");
+    constexpr std::string_view kBearer = "Bearer ";
+    const std::string_view authorization = request[http::field::authorization];
+    if (!authorization.starts_with(kBearer) || !server_->registry.token_is_valid(authorization.substr(kBearer.size()))) {
+      return reply(http::status::unauthorized, "{\"error\":\"unauthorized\"}\n");
+    }
+    if (server_->options.datasets == nullptr) {
+      return reply(http::status::ok, session::listing_to_json(session::CatalogListing{}));
+    }
+    auto shared_request = std::make_shared<http::request<http::string_body>>(std::move(request));
+    const bool queued = server_->options.datasets->list_async(
+        [self = shared_from_this(), shared_request, keep_alive](session::CatalogListing listing) {
+          std::string body = session::listing_to_json(listing);
+          asio::post(self->stream_.get_executor(), [self, shared_request, keep_alive, body = std::move(body)]() mutable {
+            self->write(self->server_->text_response(*shared_request, http::status::ok, "application/json", std::move(body)),
+                        keep_alive);
+          });
+        });
+    if (!queued) {
+      write(server_->text_response(*shared_request, http::status::service_unavailable, "application/json",
+                                   "{\"error\":\"busy\"}\n"),
+            keep_alive);
+    }
   }
 
   void write(http::message_generator message, bool keep_alive) {

@@ -17,6 +17,7 @@
 
 #include "core/result.hpp"
 #include "session/client.hpp"
+#include "session/dataset_catalog.hpp"
 #include "session/session_registry.hpp"
 
 namespace fluocast::net {
@@ -49,6 +50,9 @@ struct ServerOptions {
   // Requests without Origin (non-browser clients) are allowed: tokens still guard the sessions.
   std::vector<std::string> allowed_origins;
   std::size_t max_connections_per_address = 64;
+  // GET /api/datasets (with a valid session token) lists the data roots; null = no data roots.
+  // Must outlive the server.
+  session::DatasetCatalog* datasets = nullptr;
 };
 
 class Server {

@@ -4,6 +4,8 @@ add_library(fluocast_session
   client.cpp
   label_codec.cpp
   label_handler.cpp
+  dataset_catalog.cpp
+  dataset_handler.cpp
   log.cpp
   render_handler.cpp
   scene_codec.cpp
@@ -11,6 +13,7 @@ add_library(fluocast_session
   session.cpp
   session_registry.cpp
   session_store.cpp
+  time_handler.cpp
   tokens.cpp
   wire_format.cpp)
 add_library(fluocast::session ALIAS fluocast_session)
@@ -18,6 +21,6 @@ target_compile_features(fluocast_session PUBLIC cxx_std_20)
 # RenderThread is an interface (tests substitute a fake); render/ also gives the default scene.
 # Asio comes header-only from Boost.
 target_link_libraries(fluocast_session
-  PUBLIC fluocast::core fluocast::render fluocast::label fluocast::protocol fluocast::stream Boost::headers Threads::Threads
+  PUBLIC fluocast::core fluocast::io fluocast::render fluocast::label fluocast::protocol fluocast::stream Boost::headers Threads::Threads
   PRIVATE fluocast::warnings)
 target_compile_definitions(fluocast_session PUBLIC BOOST_ASIO_NO_DEPRECATED)

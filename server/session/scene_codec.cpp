@@ -248,6 +248,7 @@ void scene_to_proto(const core::Scene& scene, const std::string& dataset_name, v
   for (const auto& channel : scene.channels) channel_params_to_proto(channel, out->add_channels());
   view_params_to_proto(scene.view, 0, out->mutable_view());
   groups_to_proto(scene.groups, out->mutable_groups());
+  playback_to_proto(scene.playback, out->mutable_playback());
 }
 
 core::Result<core::Scene> scene_from_proto(const v1::Scene& m, int channel_count) {
@@ -270,7 +271,27 @@ core::Result<core::Scene> scene_from_proto(const v1::Scene& m, int channel_count
   auto groups = groups_from_proto(m.groups(), channel_count);
   if (!groups) return groups.error();
   scene.groups = std::move(*groups);
+  if (m.has_playback()) {
+    auto playback = playback_from_proto(m.playback(), core::PlaybackParams{});
+    if (!playback) return playback.error();
+    scene.playback = *playback;
+  }
   return scene;
+}
+
+core::Result<core::PlaybackParams> playback_from_proto(const v1::Playback& m, const core::PlaybackParams& current) {
+  core::PlaybackParams playback;
+  playback.playing = m.playing();
+  playback.loop = m.loop();
+  playback.fps = m.fps() == 0.0f ? current.fps : m.fps();
+  if (auto s = core::validate(playback); !s) return s.error();
+  return playback;
+}
+
+void playback_to_proto(const core::PlaybackParams& playback, v1::Playback* out) {
+  out->set_playing(playback.playing);
+  out->set_fps(playback.fps);
+  out->set_loop(playback.loop);
 }
 
 void dataset_info_to_proto(const core::DatasetInfo& info, v1::DatasetInfo* out) {

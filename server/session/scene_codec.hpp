@@ -34,6 +34,10 @@ core::Result<std::vector<core::ChannelGroup>> groups_from_proto(
     const google::protobuf::RepeatedPtrField<fluocast::v1::ChannelGroup>& groups, int channel_count);
 void groups_to_proto(const std::vector<core::ChannelGroup>& groups,
                      google::protobuf::RepeatedPtrField<fluocast::v1::ChannelGroup>* out);
+// Playback: fps 0 keeps `current`'s rate; the result is validated (fps 0.1..60).
+core::Result<core::PlaybackParams> playback_from_proto(const fluocast::v1::Playback& message,
+                                                       const core::PlaybackParams& current);
+void playback_to_proto(const core::PlaybackParams& playback, fluocast::v1::Playback* out);
 
 void dataset_info_to_proto(const core::DatasetInfo& info, fluocast::v1::DatasetInfo* out);
 

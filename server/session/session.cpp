@@ -132,9 +132,18 @@ Session::Session(std::string id, SessionTokens tokens, std::uint64_t render_key,
       still_timer_(strand_),
       encode_retry_timer_(strand_),
       render_retry_timer_(strand_),
-      save_timer_(strand_) {
+      save_timer_(strand_),
+      playback_timer_(strand_),
+      timepoint_retry_timer_(strand_) {
   scene_ = scene ? std::move(*scene) : initial_scene(dataset_, width_, height_);
   tier_ = stream::QualityTier::kStill;
+  // A restored scene may show a later timepoint than the one loaded: load it on first join.
+  const int count = dataset_.dataset->info().timepoint_count;
+  const int saved_timepoint = scene_.timepoint;
+  scene_.timepoint = dataset_.timepoint ? dataset_.timepoint->index : 0;
+  if (saved_timepoint != scene_.timepoint && saved_timepoint >= 0 && saved_timepoint < count) {
+    wanted_timepoint_ = saved_timepoint;
+  }
 }
 
 Session::~Session() = default;
@@ -228,6 +237,7 @@ void Session::do_join(JoinRequest request) {
   scene_to_proto(scene_, dataset_.name, welcome->mutable_scene());
   welcome->set_protocol_version(1);
   send_control(client, control_message(welcome_message));
+  resume_time_on_join();
   log(LogLevel::kInfo, "session", "client joined",
       {{"session", id_}, {"client", std::to_string(client.id)}, {"role", role_name(client.role)}, {"name", client.name}});
 
@@ -266,6 +276,8 @@ void Session::do_close() {
   encode_retry_timer_.cancel();
   render_retry_timer_.cancel();
   if (labels_.job.cancelled) labels_.job.cancelled->store(true);
+  playback_timer_.cancel();
+  timepoint_retry_timer_.cancel();
   if (services_.renderer != nullptr) services_.renderer->forget(render_key_);
   for (auto& client : clients_) client.sink->close();
   clients_.clear();
@@ -303,6 +315,10 @@ void Session::do_handle(ClientId id, v1::ClientMessage message) {
         send_error(*client, core::make_error(core::ErrorCode::kNotFound, "no such job"), seq);
       }
       break;
+    case v1::ClientMessage::kListDatasets: list_datasets(*client, seq); break;
+    case v1::ClientMessage::kOpenDataset: open_dataset(*client, seq, message.open_dataset()); break;
+    case v1::ClientMessage::kSetTimepoint: set_timepoint(*client, seq, message.set_timepoint()); break;
+    case v1::ClientMessage::kPlayback: apply_playback(*client, seq, message.playback()); break;
     case v1::ClientMessage::kHello: send_error(*client, invalid("already joined a session"), seq); break;
     case v1::ClientMessage::MSG_NOT_SET: send_error(*client, invalid("message has no content"), seq); break;
   }
@@ -490,6 +506,7 @@ void Session::request_render() {
   meta.scene_revision = scene_.revision;
   meta.tier = tier_;
   meta.scale = tier_ == stream::QualityTier::kInteractive ? resolution_.scale() : 1.0;
+  meta.timepoint = scene_.timepoint;
 
   render::RenderJob job;
   job.timepoint = dataset_.timepoint;
@@ -596,6 +613,7 @@ void Session::on_encoded(RenderMeta meta, std::shared_ptr<const render::Rendered
       frame.render_ms = static_cast<float>(image->render_ms);
       frame.encode_ms = static_cast<float>(result->encode_ms);
       frame.jpeg_quality = static_cast<std::uint32_t>(result->quality);
+      frame.timepoint = static_cast<std::uint32_t>(meta.timepoint);
       last_frame_ = make_frame_parts(frame, result->jpeg);
       fan_out(*last_frame_);
     }

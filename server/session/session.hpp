@@ -28,6 +28,7 @@
 #include "core/dataset.hpp"
 #include "core/scene.hpp"
 #include "fluocast/v1/fluocast.pb.h"
+#include "io/dataset_store.hpp"
 #include "render/render_thread.hpp"
 #include "session/label_state.hpp"
 #include "session/outbound_message.hpp"
@@ -40,6 +41,7 @@
 namespace fluocast::session {
 
 using ClientId = std::uint64_t;
+class DatasetCatalog;
 
 enum class Role : std::uint8_t { kOwner, kController, kViewer };
 const char* role_name(Role role);
@@ -63,6 +65,8 @@ struct SessionOptions {
   // With a store: the scene is saved this long after the first unsaved change (a long drag
   // does not postpone it), and at close. A crash loses at most this interval.
   std::chrono::milliseconds save_delay{250};
+  // Timepoints read ahead of playback (0: none, each is read when it is due).
+  int prefetch_timepoints = 4;
 };
 
 // What every session borrows from the process; both must outlive the sessions.
@@ -71,12 +75,16 @@ struct SessionServices {
   stream::EncoderPool* encoders = nullptr;
   std::string server_version;
   SessionStore* store = nullptr;  // optional persistence (--state-dir)
+  DatasetCatalog* catalog = nullptr;  // optional: --data-root datasets (ListDatasets, OpenDataset)
 };
 
 struct SessionDataset {
   std::shared_ptr<core::Dataset> dataset;
   std::string name;  // "demo" or the data-root-relative path shown to clients
   std::shared_ptr<const core::Timepoint> timepoint;
+  // Set for datasets opened through the catalog: timepoints come from its cache, read off the
+  // strand. Without it the dataset must be in memory (demo, tests).
+  std::shared_ptr<io::StoredDataset> stored;
 };
 
 struct JoinRequest {
@@ -160,6 +168,7 @@ class Session : public std::enable_shared_from_this<Session> {
     std::uint64_t scene_revision = 0;
     stream::QualityTier tier = stream::QualityTier::kStill;
     double scale = 1.0;
+    int timepoint = 0;
   };
   struct PendingEncode {
     std::shared_ptr<const render::RenderedImage> image;
@@ -219,11 +228,32 @@ class Session : public std::enable_shared_from_this<Session> {
   void set_label_display(ClientState& client, std::uint64_t seq, const fluocast::v1::SetLabelDisplay& d);
   void send_component_page(ClientState& client, std::uint64_t seq, const fluocast::v1::RequestComponents& r);
   void send_label_csv(ClientState& client, std::uint64_t seq, const fluocast::v1::RequestLabelCsv& r);
+  // --- datasets and time (dataset_handler.cpp, time_handler.cpp), on the strand ---
+  void list_datasets(ClientState& client, std::uint64_t seq);
+  void open_dataset(ClientState& client, std::uint64_t seq, const fluocast::v1::OpenDataset& open);
+  void on_dataset_opened(ClientId requester, std::uint64_t seq, core::Result<SessionDataset> opened);
+  void set_timepoint(ClientState& client, std::uint64_t seq, const fluocast::v1::SetTimepoint& set);
+  void apply_playback(ClientState& client, std::uint64_t seq, const fluocast::v1::Playback& playback);
+  // Shows timepoint t as soon as its data is in memory: at once when cached, else after a read
+  // on the catalog's pool (the newest wish wins; at most one read in flight per session).
+  void want_timepoint(int t, ClientId requester);
+  void load_wanted_timepoint();
+  void on_timepoint_loaded(std::uint64_t generation, int t,
+                           core::Result<std::shared_ptr<const core::Timepoint>> result);
+  void show_timepoint(int t, std::shared_ptr<const core::Timepoint> data);
+  std::shared_ptr<const core::Timepoint> cached_timepoint(int t) const;
+  void prefetch_after(int t);
+  void start_playback_clock();
+  void arm_playback_timer();
+  void on_playback_tick();
+  void stop_playback(std::string_view reason);
+  void broadcast_scene_to_all(bool with_dataset);
+  void resume_time_on_join();
 
   const std::string id_;
   const SessionTokens tokens_;
   const std::uint64_t render_key_;
-  const SessionDataset dataset_;
+  SessionDataset dataset_;  // strand only (OpenDataset replaces it)
   boost::asio::strand<Executor> strand_;
   const SessionServices services_;
   const SessionOptions options_;
@@ -252,6 +282,16 @@ class Session : public std::enable_shared_from_this<Session> {
   bool save_scheduled_ = false;
   bool closed_ = false;
   LabelState labels_;
+  // Datasets and time (strand only).
+  std::optional<int> wanted_timepoint_;  // not yet loaded; shown once it is
+  ClientId wanted_by_ = 0;                // who asked (0: playback or restore)
+  bool timepoint_load_in_flight_ = false;
+  bool dataset_open_in_flight_ = false;
+  std::uint64_t dataset_generation_ = 0;  // bumps on OpenDataset: older reads are ignored
+  boost::asio::steady_timer playback_timer_;
+  boost::asio::steady_timer timepoint_retry_timer_;
+  bool playback_timer_armed_ = false;
+  std::chrono::steady_clock::time_point next_tick_{};
 
   // Readable from any thread.
   std::atomic<std::uint64_t> renders_submitted_{0};

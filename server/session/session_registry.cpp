@@ -1,5 +1,6 @@
 #include "session/session_registry.hpp"
 
+#include "session/dataset_catalog.hpp"
 #include "session/log.hpp"
 #include "session/scene_codec.hpp"
 #include "session/tokens.hpp"
@@ -48,6 +49,15 @@ std::shared_ptr<Session> SessionRegistry::find_by_id(std::string_view id) const 
   return it == sessions_.end() ? nullptr : it->second;
 }
 
+bool SessionRegistry::token_is_valid(std::string_view token) const {
+  if (token.empty()) return false;
+  std::lock_guard lock(mutex_);
+  bool valid = false;
+  // No early exit: the time taken does not depend on which session (if any) matched.
+  for (const auto& [id, session] : sessions_) valid = session->role_for_token(token).has_value() || valid;
+  return valid;
+}
+
 std::size_t SessionRegistry::restore() {
   if (services_.store == nullptr) return 0;
   std::vector<std::string> unreadable;
@@ -55,11 +65,20 @@ std::size_t SessionRegistry::restore() {
   for (const auto& name : unreadable) log(LogLevel::kWarning, "session", "unreadable state file skipped", {{"file", name}});
   std::size_t restored = 0;
   for (auto& saved : saved_sessions) {
+    SessionDataset dataset = dataset_;
     if (saved.scene().dataset() != dataset_.name) {
-      log(LogLevel::kWarning, "session", "saved session is for another dataset, skipped", {{"session", saved.session_id()}});
-      continue;
+      // A session that had opened another dataset reopens it (start-up: blocking is fine).
+      auto reopened = services_.catalog != nullptr
+                          ? services_.catalog->open(saved.scene().dataset())
+                          : core::Result<SessionDataset>(core::make_error(core::ErrorCode::kNotFound, "no data roots"));
+      if (!reopened) {
+        log(LogLevel::kWarning, "session", "saved session's dataset cannot be opened, skipped",
+            {{"session", saved.session_id()}, {"detail", reopened.error().message}});
+        continue;
+      }
+      dataset = std::move(*reopened);
     }
-    auto scene = scene_from_proto(saved.scene(), dataset_.dataset->info().channel_count);
+    auto scene = scene_from_proto(saved.scene(), dataset.dataset->info().channel_count);
     if (!scene) {
       log(LogLevel::kWarning, "session", "saved session has an invalid scene, skipped",
           {{"session", saved.session_id()}, {"detail", scene.error().message}});
@@ -69,7 +88,7 @@ std::size_t SessionRegistry::restore() {
     if (sessions_.size() >= options_.max_sessions || sessions_.count(saved.session_id()) != 0) continue;
     auto session = Session::create(saved.session_id(),
                                    SessionTokens{saved.owner_token(), saved.controller_token(), saved.viewer_token()},
-                                   next_render_key_++, dataset_, executor_, services_, options_.session, std::move(*scene));
+                                   next_render_key_++, std::move(dataset), executor_, services_, options_.session, std::move(*scene));
     sessions_.emplace(saved.session_id(), std::move(session));
     ++restored;
   }

@@ -38,6 +38,8 @@ class SessionRegistry {
   // kPermissionDenied for an unknown id or a wrong token (the same answer, so ids cannot be probed).
   core::Result<JoinTicket> find(std::string_view id, std::string_view token) const;
   std::shared_ptr<Session> find_by_id(std::string_view id) const;
+  // True when `token` grants any role in any live session (the dataset listing API needs one).
+  bool token_is_valid(std::string_view token) const;
 
   // Recreates the sessions saved in the services' store (same ids, tokens and scene). Saved
   // sessions of another dataset or with invalid scenes are skipped and logged. Returns how many.

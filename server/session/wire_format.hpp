@@ -29,6 +29,7 @@ struct FrameMeta {
   float render_ms = 0.0f;
   float encode_ms = 0.0f;
   std::uint32_t jpeg_quality = 0;
+  std::uint32_t timepoint = 0;
 };
 
 // One encoded frame, ready to be addressed to any number of clients.

@@ -6,8 +6,8 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(TURBOJPEG_INTEGRATION REQUIRED IMPORTED_TARGET libturbojpeg)
 
 fluocast_add_gtest(NAME integration_tests LABELS integration TIMEOUT 300
-  SOURCES streaming_test.cpp persistence_test.cpp isolation_test.cpp
-  LIBS fluocast_test_net_support fluocast::core fluocast::protocol PkgConfig::TURBOJPEG_INTEGRATION)
+  SOURCES streaming_test.cpp persistence_test.cpp isolation_test.cpp time_series_test.cpp
+  LIBS fluocast_test_net_support fluocast::core fluocast::io fluocast::protocol PkgConfig::TURBOJPEG_INTEGRATION)
 target_compile_definitions(integration_tests PRIVATE FLUOCAST_BINARY="$<TARGET_FILE:fluocast>"
   FLUOCAST_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}")
 add_dependencies(integration_tests fluocast)

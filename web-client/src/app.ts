@@ -23,19 +23,24 @@ import {
   channelToProto,
   datasetExtentUm,
   datasetFromProto,
+  datasetListFromProto,
   pb,
+  playbackToProto,
   qualityTierName,
   sceneFromProto,
   u64,
   viewToProto,
   type ChannelParams,
+  type Playback,
   type ViewParams,
 } from "./protocol";
 import { readSession, webSocketUrl, withoutSession, withSession, type SessionCredentials } from "./session_url";
 import { FrameRateMeter, InputLatencyMeter } from "./stats";
 import { ClientStore } from "./store";
+import { DatasetBrowser } from "./ui/dataset_browser";
 import { WorkbenchPanel } from "./ui/panels";
 import { LabelsController } from "./ui/labels_controller";
+import { TimeControls } from "./ui/time_controls";
 import { deviceViewport, sameSize, type PixelSize } from "./viewport";
 
 const kProtocolVersion = 1;
@@ -48,7 +53,9 @@ const kKeyZoom = 1.15;
 type Outbound =
   | { kind: "camera"; camera: CameraState }
   | { kind: "channel"; index: number; params: ChannelParams }
-  | { kind: "view"; view: ViewParams; camera: CameraState };
+  | { kind: "view"; view: ViewParams; camera: CameraState }
+  | { kind: "seek"; timepoint: number }
+  | { kind: "playback"; playback: Playback };
 
 export interface AppElements {
   app: HTMLElement;
@@ -102,10 +109,14 @@ export class FluocastApp {
       showError: (m) => this.store.showError("invalid_argument", m, performance.now()),
     });
     dom.panel.append(this.labels.element);
+    const time = new TimeControls(dom.panel, this.timeActions(), () => this.store.state);
+    const browser = new DatasetBrowser(dom.panel, this.browserActions());
     this.store.subscribe((state, changed) => {
       panel.render(state, changed);
       this.overlay.render(state, changed);
       if (["role", "dataset", "scene", "selectedChannel"].some((k) => changed.has(k as keyof typeof state))) this.labels.refresh();
+      time.render(state, changed);
+      browser.render(state, changed);
     });
   }
 
@@ -155,8 +166,17 @@ export class FluocastApp {
         if (message.frame) void this.onFrame(message.frame);
         break;
       case "sceneState":
-        if (message.sceneState?.scene) this.store.applySceneState(sceneFromProto(message.sceneState.scene), performance.now());
+        if (message.sceneState?.dataset && message.sceneState.scene) {
+          this.store.applyDatasetChange(datasetFromProto(message.sceneState.dataset), sceneFromProto(message.sceneState.scene));
+        } else if (message.sceneState?.scene) {
+          this.store.applySceneState(sceneFromProto(message.sceneState.scene), performance.now());
+        }
         break;
+      case "datasetList": {
+        const list = datasetListFromProto(message.datasetList);
+        this.store.setDatasetList(list.entries, list.truncated);
+        break;
+      }
       case "error":
         if (message.error) this.onError(message.error);
         break;
@@ -188,6 +208,7 @@ export class FluocastApp {
     // Hello carried the viewport; send another only if the canvas changed meanwhile.
     this.viewport = this.helloViewport;
     this.sendViewport();
+    this.connection.send({ listDatasets: {} });
   }
 
   private onError(e: pb.IError): void {
@@ -210,6 +231,7 @@ export class FluocastApp {
       // One view per session for now (the protocol allows more): other views are acked, not drawn.
       const drawn = viewId === 0 && (await this.frames.present(jpeg, seq));
       if (drawn) {
+        this.store.setShownTimepoint(frame.timepoint ?? 0);
         const now = performance.now();
         this.frameRate.record(now, jpeg.byteLength);
         this.latency.onFrame(u64(frame.inputSeq), now);
@@ -267,6 +289,12 @@ export class FluocastApp {
         break;
       case "view":
         this.sendInput({ setViewParams: { params: viewToProto(item.view, item.camera) } });
+        break;
+      case "seek":
+        this.sendInput({ setTimepoint: { timepoint: item.timepoint } });
+        break;
+      case "playback":
+        this.sendInput({ playback: playbackToProto(item.playback) });
         break;
     }
   }
@@ -463,6 +491,30 @@ export class FluocastApp {
       standardView: (v: StandardView) => this.standardView(v),
       saveImage: () => void this.saveImage(),
       copyLink: () => void this.copyLink(),
+    };
+  }
+
+  private timeActions() {
+    return {
+      seek: (timepoint: number) => {
+        const t = this.store.seek(timepoint, performance.now());
+        if (t !== null) this.outbound.put("seek", { kind: "seek", timepoint: t });
+      },
+      setPlayback: (change: Partial<Playback>) => {
+        const playback = this.store.editPlayback(change, performance.now());
+        if (playback !== null) this.outbound.put("playback", { kind: "playback", playback });
+      },
+    };
+  }
+
+  private browserActions() {
+    return {
+      refresh: () => {
+        if (this.welcomed) this.connection.send({ listDatasets: {} });
+      },
+      open: (path: string) => {
+        if (this.welcomed) this.sendInput({ openDataset: { path } });
+      },
     };
   }
 

@@ -112,6 +112,13 @@ export interface DatasetInfo {
   channels: ChannelInfo[];
 }
 
+// Time series playback (part of the scene): fps 0.1..60.
+export interface Playback {
+  playing: boolean;
+  fps: number;
+  loop: boolean;
+}
+
 export interface SceneSnapshot {
   revision: number;
   dataset: string;
@@ -119,6 +126,15 @@ export interface SceneSnapshot {
   channels: ChannelParams[];
   view: ViewParams;
   camera: CameraState;
+  playback?: Playback; // absent from servers without time series support: paused
+}
+
+// One dataset under the server's data roots (ListDatasets / GET /api/datasets).
+export interface DatasetEntry {
+  path: string; // root-relative: what OpenDataset takes
+  folder: boolean;
+  info: DatasetInfo | null; // null when the server could not read its metadata
+  error: string;
 }
 
 // SPEC §2 defaults (the same as core::ChannelParams), used when a field is missing.
@@ -259,6 +275,27 @@ export function sceneFromProto(p: pb.IScene | null | undefined): SceneSnapshot {
     channels: (p?.channels ?? []).map((c) => channelFromProto(c)),
     view: viewFromProto(p?.view),
     camera: cameraFromProto(p?.view?.camera),
+    playback: playbackFromProto(p?.playback),
+  };
+}
+
+export function playbackFromProto(p: pb.IPlayback | null | undefined): Playback {
+  return { playing: p?.playing ?? false, fps: p?.fps || 10, loop: p?.loop ?? true };
+}
+
+export function playbackToProto(p: Playback): pb.IPlayback {
+  return { playing: p.playing, fps: p.fps, loop: p.loop };
+}
+
+export function datasetListFromProto(p: pb.IDatasetList | null | undefined): { entries: DatasetEntry[]; truncated: boolean } {
+  return {
+    entries: (p?.entries ?? []).map((e) => ({
+      path: e.path ?? "",
+      folder: e.folder ?? false,
+      info: e.error ? null : datasetFromProto(e.info),
+      error: e.error ?? "",
+    })),
+    truncated: p?.truncated ?? false,
   };
 }
 

@@ -4,7 +4,7 @@
 // from the server replaces the scene, except for parameters the user edited moments ago (their
 // newer value is still on its way to the server).
 import { cloneCamera, defaultCamera, type CameraState } from "./camera";
-import type { ChannelParams, DatasetInfo, SceneSnapshot, ViewParams } from "./protocol";
+import type { ChannelParams, DatasetEntry, DatasetInfo, Playback, SceneSnapshot, ViewParams } from "./protocol";
 
 export type ConnectionStatus = "connecting" | "open" | "closed";
 
@@ -41,6 +41,11 @@ export interface ClientState {
   selectedChannel: number;
   quality: QualityState;
   error: ErrorNotice | null;
+  // Datasets and time (issue #3): the server's listing (null until asked) and the timepoint of
+  // the newest frame shown (the scene's timepoint is what the server has loaded last).
+  datasets: DatasetEntry[] | null;
+  datasetsTruncated: boolean;
+  shownTimepoint: number;
 }
 
 export type StateKey = keyof ClientState;
@@ -63,6 +68,9 @@ export function initialState(): ClientState {
     selectedChannel: 0,
     quality: { fps: 0, latencyMs: null, kilobytesPerFrame: 0, kilobitsPerSecond: 0, tier: "—", width: 0, height: 0, renderMs: 0, encodeMs: 0, roundTripMs: null },
     error: null,
+    datasets: null,
+    datasetsTruncated: false,
+    shownTimepoint: 0,
   };
 }
 
@@ -82,6 +90,7 @@ export class ClientStore {
   private readonly channelEditedAt = new Map<number, number>();
   private viewEditedAt = -Infinity;
   private cameraEditedAt = -Infinity;
+  private timeEditedAt = -Infinity;
 
   get state(): Readonly<ClientState> {
     return this.current;
@@ -126,6 +135,10 @@ export class ClientStore {
         if (editedAt !== undefined && nowMs - editedAt < kLocalEditHoldMs && mine !== undefined) merged.channels[i] = mine;
       });
       if (nowMs - this.viewEditedAt < kLocalEditHoldMs) merged.view = local.view;
+      if (nowMs - this.timeEditedAt < kLocalEditHoldMs) {
+        merged.timepoint = local.timepoint;
+        if (local.playback !== undefined) merged.playback = local.playback;
+      }
     }
     const changes: Partial<ClientState> = { scene: merged };
     if (nowMs - this.cameraEditedAt >= kLocalEditHoldMs) changes.camera = cloneCamera(scene.camera);
@@ -184,6 +197,50 @@ export class ClientStore {
 
   clearError(): void {
     if (this.current.error !== null) this.patch({ error: null });
+  }
+
+  // ---- datasets and time ----
+
+  setDatasetList(entries: DatasetEntry[], truncated: boolean): void {
+    this.patch({ datasets: entries, datasetsTruncated: truncated });
+  }
+
+  // The session switched datasets (OpenDataset by anyone): the new data and its fresh scene
+  // replace everything, like a Welcome.
+  applyDatasetChange(dataset: DatasetInfo, scene: SceneSnapshot): void {
+    this.channelEditedAt.clear();
+    this.viewEditedAt = -Infinity;
+    this.cameraEditedAt = -Infinity;
+    this.timeEditedAt = -Infinity;
+    const selected = Math.min(this.current.selectedChannel, Math.max(0, scene.channels.length - 1));
+    this.patch({ dataset, scene, camera: cloneCamera(scene.camera), selectedChannel: selected, shownTimepoint: scene.timepoint });
+  }
+
+  setShownTimepoint(timepoint: number): void {
+    if (timepoint !== this.current.shownTimepoint) this.patch({ shownTimepoint: timepoint });
+  }
+
+  // Optimistic seek; returns the clamped timepoint to send, or null without a dataset.
+  seek(timepoint: number, nowMs: number): number | null {
+    const scene = this.current.scene;
+    const count = this.current.dataset?.timepointCount ?? 0;
+    if (scene === null || count < 1) return null;
+    const t = Math.min(Math.max(Math.round(timepoint), 0), count - 1);
+    this.timeEditedAt = nowMs;
+    this.patch({ scene: { ...scene, timepoint: t } });
+    return t;
+  }
+
+  // Optimistic playback change; returns the full playback state to send (fps clamped 0.1..60).
+  editPlayback(change: Partial<Playback>, nowMs: number): Playback | null {
+    const scene = this.current.scene;
+    if (scene === null) return null;
+    const old = scene.playback ?? { playing: false, fps: 10, loop: true };
+    const merged = { ...old, ...change };
+    const playback: Playback = { ...merged, fps: Math.min(Math.max(Number.isFinite(merged.fps) ? merged.fps : old.fps, 0.1), 60) };
+    this.timeEditedAt = nowMs;
+    this.patch({ scene: { ...scene, playback } });
+    return playback;
   }
 
   private patch(changes: Partial<ClientState>): void {

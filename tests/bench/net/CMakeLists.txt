@@ -10,3 +10,14 @@ add_test(NAME net_latency_bench COMMAND net_latency_bench --demo-size 64x64x16 -
          --out ${CMAKE_BINARY_DIR}/bench/net_latency_bench.json)
 set_tests_properties(net_latency_bench PROPERTIES LABELS bench TIMEOUT 300)
 file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/bench)
+
+# Time-series playback from disk (issue #3): a series larger than --cache-mb, without and with
+# prefetch. Short in ctest; raise --timepoints/--size/--seconds by hand for a fuller picture.
+add_executable(net_playback_bench playback_bench.cpp)
+target_link_libraries(net_playback_bench PRIVATE fluocast_test_net_support fluocast::io fluocast::warnings)
+target_compile_definitions(net_playback_bench PRIVATE FLUOCAST_BINARY="$<TARGET_FILE:fluocast>")
+set_target_properties(net_playback_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+add_dependencies(net_playback_bench fluocast)
+add_test(NAME net_playback_bench COMMAND net_playback_bench --timepoints 40 --size 64x64x128 --cache-mb 16 --fps 60
+         --seconds 3 --prefetch 0,4 --out ${CMAKE_BINARY_DIR}/bench/net_playback_bench.json)
+set_tests_properties(net_playback_bench PROPERTIES LABELS bench TIMEOUT 300)

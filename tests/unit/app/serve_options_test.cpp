@@ -1,6 +1,11 @@
 #include "app/serve_options.hpp"
 
+#include <unistd.h>
+
+#include <filesystem>
 #include <sstream>
+#include <string>
+#include <utility>
 #include <string_view>
 #include <vector>
 
@@ -53,13 +58,50 @@ TEST(ServeOptions, BadOptionsGiveClearErrors) {
   expect_error({"--dataset", "a.tif"}, "--data-root");
 }
 
+TEST(ServeOptions, DataRootsRepeatAndCacheOptionsParse) {
+  const auto temp = std::filesystem::temp_directory_path();
+  const auto a = temp / ("fluocast-roots-a-" + std::to_string(::getpid()));
+  const auto b = temp / ("fluocast-roots-b-" + std::to_string(::getpid()));
+  std::filesystem::create_directories(a);
+  std::filesystem::create_directories(b);
+  const std::string sa = a.string(), sb = b.string();
+  auto o = parse({"--data-root", sa, "--data-root=" + sb, "--cache-mb", "64", "--prefetch", "0", "--max-volume-mb=100"});
+  ASSERT_TRUE(o.ok()) << o.error().message;
+  ASSERT_EQ(o->data_roots.size(), 2u);
+  EXPECT_EQ(o->data_roots[0], a);
+  EXPECT_EQ(o->data_roots[1], b);
+  EXPECT_EQ(o->cache_mb, 64u);
+  EXPECT_EQ(o->prefetch_timepoints, 0);
+  EXPECT_EQ(o->max_volume_mb, 100u);
+  EXPECT_TRUE(o->dataset.empty()) << "without --dataset sessions start on the demo";
+  auto defaults = parse({"--data-root", sa, "--dataset", "x.tif"});
+  ASSERT_TRUE(defaults.ok()) << defaults.error().message;
+  EXPECT_EQ(defaults->cache_mb, 2048u);
+  EXPECT_EQ(defaults->prefetch_timepoints, 4);
+  EXPECT_EQ(defaults->dataset, "x.tif");
+  for (auto [args, fragment] : std::vector<std::pair<std::vector<std::string>, std::string>>{
+           {{"--data-root", sa, "--cache-mb", "0"}, "--cache-mb"},
+           {{"--data-root", sa, "--cache-mb", "lots"}, "--cache-mb"},
+           {{"--data-root", sa, "--prefetch", "65"}, "--prefetch"},
+           {{"--data-root", sa, "--prefetch", "-1"}, "--prefetch"},
+           {{"--data-root", sa, "--max-volume-mb", "0"}, "--max-volume-mb"},
+           {{"--data-root", sa, "--data-root", (a / "missing").string()}, "--data-root"}}) {
+    std::vector<std::string_view> views(args.begin(), args.end());
+    auto bad = parse_serve_options(views);
+    ASSERT_FALSE(bad.ok()) << fragment;
+    EXPECT_NE(bad.error().message.find(fragment), std::string::npos) << bad.error().message;
+  }
+  std::filesystem::remove_all(a);
+  std::filesystem::remove_all(b);
+}
+
 TEST(ServeOptions, HelpListsEveryOptionWithItsDefault) {
   std::ostringstream out;
   print_serve_help(out);
   const std::string help = out.str();
   for (const char* option : {"--port N", "--bind ADDRESS", "--demo ", "--demo-size", "--data-root DIR", "--dataset",
                              "--web-root DIR", "--threads", "--encoder-threads", "--frame-budget-ms",
-                             "--still-delay-ms", "--no-adaptive", "--allow-origin", "--egl-platform", "--help"}) {
+                             "--still-delay-ms", "--no-adaptive", "--cache-mb MB", "--prefetch N", "--max-volume-mb", "--allow-origin", "--egl-platform", "--help"}) {
     EXPECT_NE(help.find(option), std::string::npos) << option;
   }
   EXPECT_NE(help.find("(default: 8080)"), std::string::npos);

@@ -1,0 +1,101 @@
+// Session: ListDatasets and OpenDataset. Listing and opening read the disk, so both run on the
+// catalog's pool and post back to the strand; a failed open leaves the session's dataset, scene
+// and frames exactly as they were.
+#include <boost/asio/post.hpp>
+
+#include "render/default_scene.hpp"
+#include "session/dataset_catalog.hpp"
+#include "session/log.hpp"
+#include "session/scene_codec.hpp"
+#include "session/session.hpp"
+
+namespace fluocast::session {
+
+namespace v1 = fluocast::v1;
+namespace asio = boost::asio;
+
+void Session::list_datasets(ClientState& client, std::uint64_t seq) {
+  if (services_.catalog == nullptr) {
+    // No --data-root: there is nothing to list.
+    v1::ServerMessage reply;
+    reply.mutable_dataset_list();
+    return send_control(client, control_message(reply));
+  }
+  const ClientId id = client.id;
+  const bool queued = services_.catalog->list_async([weak = weak_from_this(), id](CatalogListing listing) {
+    auto self = weak.lock();
+    if (!self) return;
+    v1::ServerMessage reply;
+    listing_to_proto(listing, reply.mutable_dataset_list());
+    asio::post(self->strand_, [self, id, reply = std::move(reply)] {
+      if (ClientState* c = self->find_client(id); c != nullptr && !self->closed_) {
+        self->send_control(*c, control_message(reply));
+      }
+    });
+  });
+  if (!queued) {
+    send_error(client, core::make_error(core::ErrorCode::kResourceExhausted, "the server is busy; list again shortly"), seq);
+  }
+}
+
+void Session::open_dataset(ClientState& client, std::uint64_t seq, const v1::OpenDataset& open) {
+  if (!may_change_scene(client.role)) {
+    return send_error(client, core::make_error(core::ErrorCode::kPermissionDenied, "viewers cannot open datasets"), seq);
+  }
+  if (services_.catalog == nullptr) {
+    return send_error(client, core::make_error(core::ErrorCode::kNotFound, "this server has no data roots"), seq);
+  }
+  if (open.path().empty() || open.path().size() > 4096) {
+    return send_error(client, core::make_error(core::ErrorCode::kInvalidArgument, "dataset path must be 1..4096 bytes"),
+                      seq);
+  }
+  if (dataset_open_in_flight_) {
+    return send_error(client, core::make_error(core::ErrorCode::kResourceExhausted, "another dataset is being opened"),
+                      seq);
+  }
+  const ClientId id = client.id;
+  const bool queued = services_.catalog->open_async(
+      open.path(), [weak = weak_from_this(), id, seq](core::Result<SessionDataset> opened) {
+        auto self = weak.lock();
+        if (!self) return;
+        asio::post(self->strand_, [self, id, seq, opened = std::move(opened)]() mutable {
+          self->on_dataset_opened(id, seq, std::move(opened));
+        });
+      });
+  if (!queued) {
+    return send_error(client, core::make_error(core::ErrorCode::kResourceExhausted, "the server is busy; open again shortly"),
+                      seq);
+  }
+  dataset_open_in_flight_ = true;
+}
+
+void Session::on_dataset_opened(ClientId requester, std::uint64_t seq, core::Result<SessionDataset> opened) {
+  dataset_open_in_flight_ = false;
+  if (closed_) return;
+  if (!opened) {
+    log(LogLevel::kInfo, "session", "dataset open refused", {{"session", id_}, {"detail", opened.error().message}});
+    if (ClientState* client = find_client(requester); client != nullptr) send_error(*client, opened.error(), seq);
+    return;
+  }
+  dataset_ = std::move(*opened);
+  dataset_generation_++;
+  wanted_timepoint_.reset();
+  wanted_by_ = 0;
+  playback_timer_.cancel();
+  playback_timer_armed_ = false;
+  // A fresh scene for the new data (default channel parameters, framing camera); the revision
+  // keeps counting, and the playback rate and loop setting carry over (paused).
+  core::Scene scene = render::make_default_scene(dataset_.dataset->info(), static_cast<double>(width_) / height_);
+  scene.revision = scene_.revision + 1;
+  scene.timepoint = dataset_.timepoint ? dataset_.timepoint->index : 0;
+  scene.playback = scene_.playback;
+  scene.playback.playing = false;
+  scene_ = std::move(scene);
+  version_++;
+  log(LogLevel::kInfo, "session", "dataset opened", {{"session", id_}, {"dataset", dataset_.name}});
+  broadcast_scene_to_all(true);
+  schedule_save();
+  request_render();
+}
+
+}  // namespace fluocast::session

@@ -1,0 +1,233 @@
+// Session: time series (SetTimepoint, Playback). A timepoint becomes the scene's only once its
+// data is in memory, so a frame never shows a timepoint that is still being read: when the disk
+// is slower than the playback rate, playback waits for the read (and renders skip timepoints
+// when the GPU is slower, since the newest state always wins). Reads run on the catalog's pool
+// and post back; the strand never waits on disk.
+#include <algorithm>
+#include <chrono>
+
+#include <boost/asio/post.hpp>
+
+#include "session/dataset_catalog.hpp"
+#include "session/log.hpp"
+#include "session/scene_codec.hpp"
+#include "session/session.hpp"
+
+namespace fluocast::session {
+
+namespace v1 = fluocast::v1;
+namespace asio = boost::asio;
+
+namespace {
+constexpr auto kReadRetryDelay = std::chrono::milliseconds(20);
+}
+
+std::shared_ptr<const core::Timepoint> Session::cached_timepoint(int t) const {
+  if (dataset_.timepoint && dataset_.timepoint->index == t) return dataset_.timepoint;
+  if (dataset_.stored) return dataset_.stored->cached(t);
+  return nullptr;
+}
+
+void Session::set_timepoint(ClientState& client, std::uint64_t seq, const v1::SetTimepoint& set) {
+  if (!may_change_scene(client.role)) {
+    return send_error(client, core::make_error(core::ErrorCode::kPermissionDenied, "viewers cannot change the timepoint"), seq);
+  }
+  const int count = dataset_.dataset->info().timepoint_count;
+  if (set.timepoint() >= static_cast<std::uint32_t>(count)) {
+    return send_error(client, core::make_error(core::ErrorCode::kInvalidArgument,
+                                               "timepoint " + std::to_string(set.timepoint()) + " is outside 0.." +
+                                                   std::to_string(count - 1)),
+                      seq);
+  }
+  if (options_.quality.tier_switching) {
+    // Scrubbing is interactive input: cheaper frames until the slider rests.
+    tier_ = stream::QualityTier::kInteractive;
+    arm_still_timer();
+  }
+  want_timepoint(static_cast<int>(set.timepoint()), client.id);
+}
+
+void Session::apply_playback(ClientState& client, std::uint64_t seq, const v1::Playback& message) {
+  if (!may_change_scene(client.role)) {
+    return send_error(client, core::make_error(core::ErrorCode::kPermissionDenied, "viewers cannot control playback"), seq);
+  }
+  auto playback = playback_from_proto(message, scene_.playback);
+  if (!playback) return send_error(client, playback.error(), seq);
+  if (playback->playing && dataset_.dataset->info().timepoint_count < 2) {
+    return send_error(client, core::make_error(core::ErrorCode::kInvalidArgument, "the dataset has a single timepoint"),
+                      seq);
+  }
+  const core::PlaybackParams old = scene_.playback;
+  if (playback->playing == old.playing && playback->fps == old.fps && playback->loop == old.loop) return;
+  scene_.playback = *playback;
+  scene_.revision++;
+  broadcast_scene_state(client.id);
+  schedule_save();
+  if (!playback->playing) {
+    playback_timer_.cancel();
+    playback_timer_armed_ = false;
+  } else if (!old.playing || playback->fps != old.fps) {
+    // Play at the end of a non-looping series starts over.
+    if (!old.playing && !playback->loop && scene_.timepoint + 1 >= dataset_.dataset->info().timepoint_count) {
+      want_timepoint(0, client.id);
+    }
+    start_playback_clock();
+  }
+}
+
+void Session::start_playback_clock() {
+  playback_timer_.cancel();
+  playback_timer_armed_ = false;
+  next_tick_ = std::chrono::steady_clock::now();
+  prefetch_after(scene_.timepoint);
+  arm_playback_timer();
+}
+
+void Session::arm_playback_timer() {
+  if (closed_ || !scene_.playback.playing || playback_timer_armed_) return;
+  const auto period = std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+      std::chrono::duration<double>(1.0 / scene_.playback.fps));
+  // Drift-free while on time; after a stall the next tick is one period from now (no burst).
+  next_tick_ = std::max(next_tick_ + period, std::chrono::steady_clock::now());
+  playback_timer_armed_ = true;
+  playback_timer_.expires_at(next_tick_);
+  playback_timer_.async_wait([weak = weak_from_this()](const boost::system::error_code& ec) {
+    if (ec) return;
+    if (auto self = weak.lock()) {
+      self->playback_timer_armed_ = false;
+      self->on_playback_tick();
+    }
+  });
+}
+
+void Session::on_playback_tick() {
+  if (closed_ || !scene_.playback.playing || clients_.empty()) return;  // resumes on the next join
+  const int count = dataset_.dataset->info().timepoint_count;
+  if (wanted_timepoint_) {
+    // The previous timepoint is still being read (disk slower than the rate): wait for it.
+    load_wanted_timepoint();
+    arm_playback_timer();
+    return;
+  }
+  int next = scene_.timepoint + 1;
+  if (next >= count) {
+    if (!scene_.playback.loop) return stop_playback("end of the series");
+    next = 0;
+  }
+  want_timepoint(next, 0);
+  arm_playback_timer();
+}
+
+void Session::stop_playback(std::string_view reason) {
+  if (!scene_.playback.playing) return;
+  scene_.playback.playing = false;
+  scene_.revision++;
+  playback_timer_.cancel();
+  playback_timer_armed_ = false;
+  log(LogLevel::kInfo, "session", "playback stopped", {{"session", id_}, {"reason", std::string(reason)}});
+  broadcast_scene_to_all(false);
+  schedule_save();
+}
+
+void Session::want_timepoint(int t, ClientId requester) {
+  if (t == scene_.timepoint && !wanted_timepoint_) return;
+  if (auto data = cached_timepoint(t)) {
+    wanted_timepoint_.reset();
+    const bool announce = requester != 0;
+    show_timepoint(t, std::move(data));
+    if (announce) broadcast_scene_state(requester);
+    return;
+  }
+  wanted_timepoint_ = t;
+  wanted_by_ = requester;
+  load_wanted_timepoint();
+}
+
+void Session::load_wanted_timepoint() {
+  if (!wanted_timepoint_ || timepoint_load_in_flight_ || closed_) return;
+  const int t = *wanted_timepoint_;
+  if (!dataset_.stored) {
+    // In-memory datasets (demo, tests) answer at once.
+    auto result = dataset_.dataset->timepoint(t);
+    return on_timepoint_loaded(dataset_generation_, t, std::move(result));
+  }
+  if (services_.catalog == nullptr) {
+    return on_timepoint_loaded(dataset_generation_, t,
+                               core::make_error(core::ErrorCode::kInternal, "no reader for this dataset"));
+  }
+  timepoint_load_in_flight_ = true;
+  const bool queued = services_.catalog->read_async(
+      dataset_.stored, t,
+      [weak = weak_from_this(), generation = dataset_generation_, t](
+          core::Result<std::shared_ptr<const core::Timepoint>> result) {
+        auto self = weak.lock();
+        if (!self) return;
+        asio::post(self->strand_, [self, generation, t, result = std::move(result)]() mutable {
+          self->timepoint_load_in_flight_ = false;
+          self->on_timepoint_loaded(generation, t, std::move(result));
+        });
+      });
+  if (!queued) {
+    // The read pool is saturated (many sessions seeking at once): try again shortly.
+    timepoint_load_in_flight_ = false;
+    timepoint_retry_timer_.expires_after(kReadRetryDelay);
+    timepoint_retry_timer_.async_wait([weak = weak_from_this()](const boost::system::error_code& ec) {
+      if (ec) return;
+      if (auto self = weak.lock()) self->load_wanted_timepoint();
+    });
+  }
+}
+
+void Session::on_timepoint_loaded(std::uint64_t generation, int t,
+                                  core::Result<std::shared_ptr<const core::Timepoint>> result) {
+  if (closed_) return;
+  if (generation != dataset_generation_ || wanted_timepoint_ != t) {
+    load_wanted_timepoint();  // stale (another dataset, or a newer seek): the newest wish next
+    return;
+  }
+  const ClientId requester = wanted_by_;
+  wanted_timepoint_.reset();
+  wanted_by_ = 0;
+  if (!result) {
+    log(LogLevel::kWarning, "session", "timepoint read failed",
+        {{"session", id_}, {"timepoint", std::to_string(t)}, {"detail", result.error().message}});
+    const core::Error error = core::make_error(result.error().code, "timepoint " + std::to_string(t) +
+                                                                        " could not be read: " + result.error().message);
+    for (auto& client : clients_) send_error(client, error, 0);
+    stop_playback("read error");
+    return;
+  }
+  show_timepoint(t, std::move(*result));
+  if (requester != 0) broadcast_scene_state(requester);
+}
+
+void Session::show_timepoint(int t, std::shared_ptr<const core::Timepoint> data) {
+  dataset_.timepoint = std::move(data);
+  scene_.timepoint = t;
+  scene_.revision++;
+  version_++;
+  schedule_save();
+  request_render();
+  if (scene_.playback.playing) prefetch_after(t);
+}
+
+void Session::prefetch_after(int t) {
+  if (!dataset_.stored || options_.prefetch_timepoints <= 0) return;
+  dataset_.stored->prefetch(t, options_.prefetch_timepoints, scene_.playback.loop);
+}
+
+void Session::resume_time_on_join() {
+  load_wanted_timepoint();  // a restored session's saved timepoint
+  if (scene_.playback.playing && !playback_timer_armed_) start_playback_clock();
+}
+
+void Session::broadcast_scene_to_all(bool with_dataset) {
+  v1::ServerMessage message;
+  auto* state = message.mutable_scene_state();
+  scene_to_proto(scene_, dataset_.name, state->mutable_scene());
+  if (with_dataset) dataset_info_to_proto(dataset_.dataset->info(), state->mutable_dataset());
+  const OutboundMessage out = control_message(message);
+  for (auto& client : clients_) send_control(client, out);
+}
+
+}  // namespace fluocast::session
