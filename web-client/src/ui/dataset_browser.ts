@@ -24,7 +24,7 @@ export class DatasetBrowser {
     const rows = browserRows(state);
     if (state.datasets === null) this.note.textContent = "not listed yet";
     else if (rows.length === 0) this.note.textContent = "no datasets under the server's data roots";
-    else this.note.textContent = state.datasetsTruncated ? `first ${rows.length} datasets` : `${rows.length} datasets`;
+    else this.note.textContent = state.datasetsTruncated ? `first ${rows.length} datasets` : `${rows.length} dataset${rows.length === 1 ? "" : "s"}`;
     this.list.replaceChildren(
       ...rows.map((row) => {
         const open = el("button", { type: "button", "data-control": "dataset-open", title: `Open ${row.title}` }, [row.current ? "Shown" : "Open"]);
