@@ -169,7 +169,9 @@ TEST_F(TimeSeries, PlaybackShowsEveryTimepointInOrderAndStopsAtTheEnd) {
   ASSERT_TRUE(stopped) << "playback did not stop at the end of a non-looping series";
   EXPECT_EQ(stopped->scene_state().scene().timepoint(), static_cast<std::uint32_t>(kTimepoints - 1));
   // The last frame may still be on its way.
-  if (seen.empty() || seen.back() != kTimepoints - 1) receive_acking(owner, [](const auto& m) { return is_frame_at(m, kTimepoints - 1); }, 30s, &seen);
+  if (seen.empty() || seen.back() != kTimepoints - 1) {
+    receive_acking(owner, [](const auto& m) { return is_frame_at(m, kTimepoints - 1); }, 30s, &seen);
+  }
   ASSERT_FALSE(seen.empty());
   EXPECT_EQ(seen.back(), static_cast<std::uint32_t>(kTimepoints - 1));
   for (std::size_t i = 1; i < seen.size(); ++i) EXPECT_LE(seen[i - 1], seen[i]) << "frames went back in time";
@@ -237,8 +239,12 @@ TEST_F(TimeSeries, ListsAndOpensDatasetsAndRefusesBadPaths) {
   std::set<std::string> paths;
   for (const auto& e : listed->dataset_list().entries()) {
     paths.insert(e.path());
-    if (e.path() == "series") EXPECT_EQ(e.info().timepoint_count(), static_cast<std::uint32_t>(kTimepoints));
-    if (e.path() == "broken.tif") EXPECT_FALSE(e.error().empty());
+    if (e.path() == "series") {
+      EXPECT_EQ(e.info().timepoint_count(), static_cast<std::uint32_t>(kTimepoints));
+    }
+    if (e.path() == "broken.tif") {
+      EXPECT_FALSE(e.error().empty());
+    }
   }
   EXPECT_EQ(paths, (std::set<std::string>{"broken.tif", "series", "single.tif"}));
 
