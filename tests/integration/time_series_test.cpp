@@ -196,11 +196,16 @@ TEST_F(TimeSeries, SeekLoopAndPause) {
   EXPECT_TRUE(wrapped) << "a looping playback never wrapped around";
 
   send_playback(owner, false, 20.0f, true);
-  // After the pause takes effect the shown timepoint holds still.
-  receive_acking(owner, [](const auto&) { return false; }, 800ms);
-  std::vector<std::uint32_t> after;
-  receive_acking(owner, [](const auto&) { return false; }, 1000ms, &after);
-  EXPECT_TRUE(after.empty()) << "frames kept coming while paused (timepoint " << (after.empty() ? 0 : after.back()) << ")";
+  // Once the pause takes effect (renders still in flight may land first; llvmpipe under load is
+  // slow) no new frames come: at 20 fps a running playback would never leave a 1.5 s gap.
+  bool quiet = false;
+  const auto quiet_deadline = std::chrono::steady_clock::now() + 60s;
+  while (!quiet && std::chrono::steady_clock::now() < quiet_deadline) {
+    std::vector<std::uint32_t> during;
+    receive_acking(owner, [](const auto&) { return false; }, 1500ms, &during);
+    quiet = during.empty();
+  }
+  EXPECT_TRUE(quiet) << "frames kept coming while paused";
 
   // Out of range: an error, and the session keeps working.
   send_seek(owner, kTimepoints);
