@@ -2,15 +2,18 @@ find_package(Boost 1.81 REQUIRED CONFIG)
 
 add_library(fluocast_session
   client.cpp
+  independent_view.cpp
   label_codec.cpp
   label_handler.cpp
   dataset_catalog.cpp
   dataset_handler.cpp
   log.cpp
+  metrics.cpp
   render_handler.cpp
   scene_codec.cpp
   scene_json.cpp
   session.cpp
+  session_control.cpp
   session_registry.cpp
   session_store.cpp
   time_handler.cpp

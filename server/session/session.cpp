@@ -96,10 +96,13 @@ void Session::InputMarks::push(InputMark mark) {
   ++size_;
 }
 
-std::uint64_t Session::InputMarks::reflected_by(std::uint64_t version, std::uint64_t fallback) {
+std::uint64_t Session::InputMarks::reflected_by(std::uint64_t version, std::uint64_t fallback,
+                                               std::int64_t* oldest_received_ns) {
   std::uint64_t seq = fallback;
+  if (oldest_received_ns != nullptr) *oldest_received_ns = 0;
   while (size_ > 0 && marks_[head_].version <= version) {
     seq = marks_[head_].seq;
+    if (oldest_received_ns != nullptr && *oldest_received_ns == 0) *oldest_received_ns = marks_[head_].received_ns;
     head_ = (head_ + 1) % kCapacity;
     --size_;
   }
@@ -134,7 +137,8 @@ Session::Session(std::string id, SessionTokens tokens, std::uint64_t render_key,
       render_retry_timer_(strand_),
       save_timer_(strand_),
       playback_timer_(strand_),
-      timepoint_retry_timer_(strand_) {
+      timepoint_retry_timer_(strand_),
+      quality_(options_.quality) {
   scene_ = scene ? std::move(*scene) : initial_scene(dataset_, width_, height_);
   tier_ = stream::QualityTier::kStill;
   // A restored scene may show a later timepoint than the one loaded: load it on first join.
@@ -236,6 +240,7 @@ void Session::do_join(JoinRequest request) {
   dataset_info_to_proto(dataset_.dataset->info(), welcome->mutable_dataset());
   scene_to_proto(scene_, dataset_.name, welcome->mutable_scene());
   welcome->set_protocol_version(1);
+  welcome->set_client_id(client.id);
   send_control(client, control_message(welcome_message));
   resume_time_on_join();
   log(LogLevel::kInfo, "session", "client joined",
@@ -254,6 +259,8 @@ void Session::do_join(JoinRequest request) {
     send_frame(*joined, *last_frame_, 0);
   }
   if (ClientState* joined = find_client(id); joined != nullptr && labels_.set.id != 0) send_label_state(*joined, true);
+  if (ClientState* joined = find_client(id); joined != nullptr) send_quality(*joined);
+  broadcast_presence();
   request_render();
 }
 
@@ -262,9 +269,12 @@ void Session::do_leave(ClientId id) {
   if (it == clients_.end()) return;
   log(LogLevel::kInfo, "session", "client left", {{"session", id_}, {"client", std::to_string(id)}});
   const bool had_viewport = it->viewport.has_value();
+  close_own_view(*it);
+  if (presenter_ == id) presenter_ = 0;
   clients_.erase(it);
   client_count_.store(clients_.size());
   if (had_viewport) update_render_size();
+  broadcast_presence();
 }
 
 void Session::do_close() {
@@ -279,7 +289,10 @@ void Session::do_close() {
   playback_timer_.cancel();
   timepoint_retry_timer_.cancel();
   if (services_.renderer != nullptr) services_.renderer->forget(render_key_);
-  for (auto& client : clients_) client.sink->close();
+  for (auto& client : clients_) {
+    close_own_view(client);
+    client.sink->close();
+  }
   clients_.clear();
   client_count_.store(0);
   pending_encode_.reset();
@@ -319,6 +332,12 @@ void Session::do_handle(ClientId id, v1::ClientMessage message) {
     case v1::ClientMessage::kOpenDataset: open_dataset(*client, seq, message.open_dataset()); break;
     case v1::ClientMessage::kSetTimepoint: set_timepoint(*client, seq, message.set_timepoint()); break;
     case v1::ClientMessage::kPlayback: apply_playback(*client, seq, message.playback()); break;
+    case v1::ClientMessage::kGrantControl:
+    case v1::ClientMessage::kRevokeControl:
+    case v1::ClientMessage::kTakeControl:
+    case v1::ClientMessage::kSetPresenter:
+    case v1::ClientMessage::kSetFollow:
+    case v1::ClientMessage::kClientSettings: handle_session_control(*client, message); break;
     case v1::ClientMessage::kHello: send_error(*client, invalid("already joined a session"), seq); break;
     case v1::ClientMessage::MSG_NOT_SET: send_error(*client, invalid("message has no content"), seq); break;
   }
@@ -327,9 +346,11 @@ void Session::do_handle(ClientId id, v1::ClientMessage message) {
 // ---- strand: scene changes ----
 
 void Session::apply_camera(ClientState& client, std::uint64_t seq, const v1::Camera& message) {
+  if (move_own_camera(client, seq, message)) return;
   if (!may_change_scene(client.role)) {
     return send_error(client, core::make_error(core::ErrorCode::kPermissionDenied, "viewers cannot move the camera"), seq);
   }
+  if (auto allowed = may_move_shared_camera(client); !allowed) return send_error(client, allowed.error(), seq);
   if (message.view_id() != kViewId) {
     return send_error(client, core::make_error(core::ErrorCode::kNotFound, "no such view"), seq);
   }
@@ -365,6 +386,13 @@ void Session::apply_view_params(ClientState& client, std::uint64_t seq, const v1
   }
   auto view = view_params_from_proto(set.params(), scene_.view);
   if (!view) return send_error(client, view.error(), seq);
+  if (client.own_view) {
+    // An independent client's camera is its own; the rest of the view is shared.
+    if (!same_camera(view->camera, client.own_view->camera())) client.own_view->set_camera(seq, view->camera);
+    view->camera = scene_.view.camera;
+  } else if (!same_camera(view->camera, scene_.view.camera)) {
+    if (auto allowed = may_move_shared_camera(client); !allowed) return send_error(client, allowed.error(), seq);
+  }
   if (same_view(*view, scene_.view)) return;
   scene_.view = *view;
   note_change(&client, seq, true);
@@ -381,14 +409,16 @@ void Session::apply_viewport(ClientState& client, std::uint64_t seq, const v1::V
   }
   client.viewport = std::pair<int, int>(static_cast<int>(viewport.width()), static_cast<int>(viewport.height()));
   client.viewport_order = ++viewport_counter_;
+  if (client.own_view) return client.own_view->set_viewport(seq, client.viewport->first, client.viewport->second);
   const int old_width = width_;
   const int old_height = height_;
   update_render_size();
   if (width_ != old_width || height_ != old_height) {
     // The image changes but the scene does not: a new version, no new revision.
     version_++;
-    client.unreflected.push({version_, seq});
-    if (interactive && options_.quality.tier_switching) {
+    // Hello's size is no interaction: it stays out of the input-to-frame histogram.
+    client.unreflected.push({version_, seq, interactive ? steady_now_ns() : 0});
+    if (interactive && quality_.tier_switching) {
       tier_ = stream::QualityTier::kInteractive;
       arm_still_timer();
     }
@@ -401,7 +431,7 @@ void Session::update_render_size() {
   // nobody else has one (a viewer's small window must not shrink everyone's picture).
   const ClientState* chosen = nullptr;
   for (const auto& c : clients_) {
-    if (!c.viewport) continue;
+    if (!c.viewport || c.own_view) continue;  // an independent client's size is its own
     if (chosen == nullptr) {
       chosen = &c;
       continue;
@@ -424,11 +454,12 @@ void Session::update_render_size() {
 void Session::note_change(ClientState* client, std::uint64_t seq, bool is_input) {
   scene_.revision++;
   version_++;
-  if (client != nullptr) client->unreflected.push({version_, seq});
-  if (is_input && options_.quality.tier_switching) {
+  if (client != nullptr) client->unreflected.push({version_, seq, steady_now_ns()});
+  if (is_input && quality_.tier_switching) {
     tier_ = stream::QualityTier::kInteractive;
     arm_still_timer();
   }
+  notify_independent_views(client, seq, is_input);
   broadcast_scene_state(client != nullptr ? client->id : 0);
   schedule_save();
   request_render();
@@ -470,7 +501,7 @@ void Session::broadcast_scene_state(ClientId except) {
 }
 
 void Session::arm_still_timer() {
-  still_timer_.expires_after(options_.quality.still_delay);
+  still_timer_.expires_after(quality_.still_delay);
   still_timer_.async_wait([weak = weak_from_this()](const boost::system::error_code& ec) {
     if (ec) return;  // re-armed by newer input, or the session closed
     auto self = weak.lock();
@@ -483,16 +514,23 @@ void Session::arm_still_timer() {
 
 void Session::acknowledge(ClientState& client, const v1::FrameAck& ack) {
   if (ack.view_id() != kViewId) return;
+  if (client.own_view) return client.own_view->acknowledge(ack);
   // Acks are cumulative: a frame replaced in a transport queue is never acked by itself.
+  const std::int64_t now_ns = steady_now_ns();
   int kept = 0;
   for (int i = 0; i < client.in_flight_count; ++i) {
-    if (client.in_flight[i] > ack.seq()) client.in_flight[kept++] = client.in_flight[i];
+    if (client.in_flight[i] > ack.seq()) {
+      client.in_flight_input_ns[kept] = client.in_flight_input_ns[i];
+      client.in_flight[kept++] = client.in_flight[i];
+    } else if (client.in_flight_input_ns[i] != 0 && services_.metrics) {
+      services_.metrics->input_to_frame_ms.observe(static_cast<double>(now_ns - client.in_flight_input_ns[i]) / 1e6);
+    }
   }
   client.in_flight_count = kept;
   if (client.pending && client.in_flight_count < options_.max_unacked_frames) {
     FrameParts frame = std::move(*client.pending);
     client.pending.reset();
-    send_frame(client, frame, client.pending_input_seq);
+    send_frame(client, frame, client.pending_input_seq, std::exchange(client.pending_input_ns, 0));
   }
 }
 
@@ -515,7 +553,7 @@ void Session::request_render() {
     // Fewer samples per ray while the view moves; the still restores full sampling.
     job.scene.view.sample_distance_voxels =
         std::min(kMaxSampleDistance, job.scene.view.sample_distance_voxels *
-                                         static_cast<float>(options_.quality.interactive_step_factor));
+                                         static_cast<float>(quality_.interactive_step_factor));
   }
   job.width = std::max(1, static_cast<int>(std::lround(width_ * meta.scale)));
   job.height = std::max(1, static_cast<int>(std::lround(height_ * meta.scale)));
@@ -563,8 +601,7 @@ void Session::try_encode() {
   stream::EncodeTask task;
   task.image = stream::ImageView{pending.image->width, pending.image->height, pending.image->bottom_up,
                                  pending.image->rgba};
-  task.params = pending.meta.tier == stream::QualityTier::kInteractive ? options_.quality.interactive
-                                                                        : options_.quality.still;
+  task.params = pending.meta.tier == stream::QualityTier::kInteractive ? quality_.interactive : quality_.still;
   task.keepalive = pending.image;
   task.on_done = [weak = weak_from_this(), meta = pending.meta, image = pending.image](
                      core::Result<stream::EncodedFrame> result) mutable {
@@ -597,7 +634,12 @@ void Session::on_encoded(RenderMeta meta, std::shared_ptr<const render::Rendered
     frames_encoded_++;
     const double frame_ms = image->render_ms + result->encode_ms;
     if (meta.tier == stream::QualityTier::kInteractive) {
-      resolution_.record(frame_ms, meta.scale, options_.quality.frame_budget_ms);
+      resolution_.record(frame_ms, meta.scale, quality_.frame_budget_ms);
+    }
+    if (services_.metrics) {
+      services_.metrics->render_ms.observe(image->render_ms);
+      services_.metrics->encode_ms.observe(result->encode_ms);
+      services_.metrics->frame_bytes.observe(static_cast<double>(result->jpeg->size()));
     }
     fanned_version_ = meta.version;
     if (dedup_.is_duplicate(result->jpeg)) {
@@ -623,19 +665,24 @@ void Session::on_encoded(RenderMeta meta, std::shared_ptr<const render::Rendered
 
 void Session::fan_out(const FrameParts& frame) {
   for (auto& client : clients_) {
-    client.reflected_seq = client.unreflected.reflected_by(fanned_version_, client.reflected_seq);
+    if (client.own_view) continue;  // looking around independently: frames come from its own view
+    std::int64_t input_ns = 0;
+    client.reflected_seq = client.unreflected.reflected_by(fanned_version_, client.reflected_seq, &input_ns);
     if (client.in_flight_count < options_.max_unacked_frames) {
-      send_frame(client, frame, client.reflected_seq);
+      send_frame(client, frame, client.reflected_seq, input_ns);
     } else {
       if (client.pending) frames_superseded_++;
       client.pending = frame;
       client.pending_input_seq = client.reflected_seq;
+      if (client.pending_input_ns == 0) client.pending_input_ns = input_ns;  // the oldest unshown input
     }
   }
 }
 
-void Session::send_frame(ClientState& client, const FrameParts& frame, std::uint64_t input_seq) {
+void Session::send_frame(ClientState& client, const FrameParts& frame, std::uint64_t input_seq,
+                         std::int64_t input_received_ns) {
   if (client.in_flight_count < static_cast<int>(client.in_flight.size())) {
+    client.in_flight_input_ns[client.in_flight_count] = input_received_ns;
     client.in_flight[client.in_flight_count++] = frame.meta.seq;
   }
   frames_sent_++;

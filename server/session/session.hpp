@@ -31,6 +31,8 @@
 #include "io/dataset_store.hpp"
 #include "render/render_thread.hpp"
 #include "session/label_state.hpp"
+#include "session/independent_view.hpp"
+#include "session/metrics.hpp"
 #include "session/outbound_message.hpp"
 #include "session/session_store.hpp"
 #include "session/wire_format.hpp"
@@ -67,6 +69,9 @@ struct SessionOptions {
   std::chrono::milliseconds save_delay{250};
   // Timepoints read ahead of playback (0: none, each is read when it is due).
   int prefetch_timepoints = 4;
+  // Clients looking around on their own camera (each costs its own renders); beyond this
+  // SetFollow{independent} gets resource_exhausted.
+  std::size_t max_independent_views = 4;
 };
 
 // What every session borrows from the process; both must outlive the sessions.
@@ -76,6 +81,7 @@ struct SessionServices {
   std::string server_version;
   SessionStore* store = nullptr;  // optional persistence (--state-dir)
   DatasetCatalog* catalog = nullptr;  // optional: --data-root datasets (ListDatasets, OpenDataset)
+  std::shared_ptr<SessionMetrics> metrics;  // optional latency/size histograms (GET /metrics)
 };
 
 struct SessionDataset {
@@ -135,13 +141,16 @@ class Session : public std::enable_shared_from_this<Session> {
   struct InputMark {
     std::uint64_t version = 0;
     std::uint64_t seq = 0;
+    std::int64_t received_ns = 0;  // arrival on the steady clock (input-to-frame histogram)
   };
   // Inputs of one client not yet reflected by a fanned-out frame (bounded; oldest merge).
   class InputMarks {
    public:
     void push(InputMark mark);
     // Pops every mark with version <= `version`; returns the newest popped seq or `fallback`.
-    std::uint64_t reflected_by(std::uint64_t version, std::uint64_t fallback);
+    // `oldest_received_ns` (when given) gets the oldest popped mark's arrival, 0 if none popped.
+    std::uint64_t reflected_by(std::uint64_t version, std::uint64_t fallback,
+                               std::int64_t* oldest_received_ns = nullptr);
 
    private:
     static constexpr std::size_t kCapacity = 32;
@@ -162,6 +171,11 @@ class Session : public std::enable_shared_from_this<Session> {
     std::uint64_t reflected_seq = 0;
     std::optional<std::pair<int, int>> viewport;
     std::uint64_t viewport_order = 0;
+    // sessions (issue #5): arrival of the input each in-flight frame first shows (0: none), and
+    // the client's own view while it looks around independently (null: it follows).
+    std::array<std::int64_t, 8> in_flight_input_ns{};
+    std::int64_t pending_input_ns = 0;
+    std::shared_ptr<IndependentView> own_view;
   };
   struct RenderMeta {
     std::uint64_t version = 0;
@@ -210,7 +224,28 @@ class Session : public std::enable_shared_from_this<Session> {
   void on_encoded(RenderMeta meta, std::shared_ptr<const render::RenderedImage> image,
                   core::Result<stream::EncodedFrame> result);
   void fan_out(const FrameParts& frame);
-  void send_frame(ClientState& client, const FrameParts& frame, std::uint64_t input_seq);
+  void send_frame(ClientState& client, const FrameParts& frame, std::uint64_t input_seq,
+                  std::int64_t input_received_ns = 0);
+
+  // --- sessions (issue #5), session_control.cpp: hand-over, presenter, presence, follow /
+  // independent views, client quality settings ---
+  void handle_session_control(ClientState& client, const fluocast::v1::ClientMessage& message);
+  void grant_control(ClientState& client, std::uint64_t seq, ClientId target_id);
+  void revoke_control(ClientState& client, std::uint64_t seq, ClientId target_id);
+  void take_control(ClientState& client);
+  void set_presenter(ClientState& client, std::uint64_t seq, ClientId target_id);
+  void set_follow(ClientState& client, std::uint64_t seq, bool independent);
+  void apply_client_settings(ClientState& client, std::uint64_t seq, const fluocast::v1::ClientSettings& settings);
+  void send_quality(ClientState& client);
+  void broadcast_presence();
+  void after_role_change();
+  // Camera input of `client`: its own view's camera when independent; returns true if handled.
+  bool move_own_camera(ClientState& client, std::uint64_t seq, const fluocast::v1::Camera& message);
+  // Whether `client` may move the shared camera (while a presenter is set, only the presenter).
+  core::Status may_move_shared_camera(const ClientState& client) const;
+  void notify_independent_views(const ClientState* source, std::uint64_t seq, bool is_input);
+  void close_own_view(ClientState& client);
+  std::size_t independent_view_count() const;
 
   // --- labels (issue #8, label_handler.cpp) ---
   void handle_label_message(ClientState& client, std::uint64_t seq, const fluocast::v1::ClientMessage& message);
@@ -292,6 +327,8 @@ class Session : public std::enable_shared_from_this<Session> {
   boost::asio::steady_timer timepoint_retry_timer_;
   bool playback_timer_armed_ = false;
   std::chrono::steady_clock::time_point next_tick_{};
+  stream::QualitySettings quality_;  // the shared view's settings (ClientSettings may change them)
+  ClientId presenter_ = 0;           // 0: none (any controller moves the shared camera)
 
   // Readable from any thread.
   std::atomic<std::uint64_t> renders_submitted_{0};

@@ -12,7 +12,10 @@ SessionRegistry::SessionRegistry(Session::Executor executor, SessionServices ser
     : executor_(std::move(executor)),
       services_(std::move(services)),
       dataset_(std::move(dataset)),
-      options_(std::move(options)) {}
+      options_(std::move(options)) {
+  // Every session of the process feeds one set of histograms (GET /metrics).
+  if (!services_.metrics) services_.metrics = std::make_shared<SessionMetrics>();
+}
 
 SessionRegistry::~SessionRegistry() { close_all(); }
 

@@ -48,6 +48,8 @@ class SessionRegistry {
   std::size_t session_count() const;
   SessionStats totals() const;  // summed over live sessions
   std::size_t client_count() const;
+  // Render / encode / input-to-frame / frame-size histograms of all sessions (never null).
+  const SessionMetrics& metrics() const { return *services_.metrics; }
   // Closes every session (shutdown).
   void close_all();
 

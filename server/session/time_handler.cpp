@@ -206,6 +206,7 @@ void Session::show_timepoint(int t, std::shared_ptr<const core::Timepoint> data)
   scene_.timepoint = t;
   scene_.revision++;
   version_++;
+  notify_independent_views(nullptr, 0, false);  // clients looking around see the new timepoint too
   schedule_save();
   request_render();
   if (scene_.playback.playing) prefetch_after(t);

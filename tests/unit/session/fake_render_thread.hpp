@@ -107,6 +107,25 @@ class FakeRenderThread : public render::RenderThread {
     return copy;
   }
 
+  // The pending jobs' keys, ascending (manual mode).
+  std::vector<std::uint64_t> pending_keys() const {
+    std::lock_guard lock(mutex_);
+    std::vector<std::uint64_t> keys;
+    for (const auto& [key, job] : pending_) keys.push_back(key);
+    return keys;
+  }
+  // The scene and size of the pending job of `key` (manual mode).
+  std::optional<render::RenderJob> peek_pending(std::uint64_t key) const {
+    std::lock_guard lock(mutex_);
+    auto it = pending_.find(key);
+    if (it == pending_.end()) return std::nullopt;
+    render::RenderJob copy;
+    copy.scene = it->second.scene;
+    copy.width = it->second.width;
+    copy.height = it->second.height;
+    return copy;
+  }
+
   static std::vector<std::uint8_t> synthetic_pixels(const render::RenderJob& job) {
     std::vector<std::uint8_t> px(static_cast<std::size_t>(job.width) * job.height * 4);
     const auto& q = job.scene.view.camera.orientation;
