@@ -41,6 +41,9 @@ import { DatasetBrowser } from "./ui/dataset_browser";
 import { WorkbenchPanel } from "./ui/panels";
 import { LabelsController } from "./ui/labels_controller";
 import { TimeControls } from "./ui/time_controls";
+import { actionMessage, mayMoveCamera, presenceFromProto, qualityFromProto, settingsMessage, type QualitySettings, type RoleName } from "./presence";
+import { PresencePanel } from "./ui/presence_panel";
+import { QualityPanel } from "./ui/quality_panel";
 import { deviceViewport, sameSize, type PixelSize } from "./viewport";
 
 const kProtocolVersion = 1;
@@ -111,8 +114,17 @@ export class FluocastApp {
     dom.panel.append(this.labels.element);
     const time = new TimeControls(dom.panel, this.timeActions(), () => this.store.state);
     const browser = new DatasetBrowser(dom.panel, this.browserActions());
+    const people = new PresencePanel({
+      participant: (action, clientId) => this.connection.send(actionMessage(action, clientId)),
+      takeControl: () => this.connection.send({ takeControl: {} }),
+      setIndependent: (independent) => this.connection.send({ setFollow: { independent } }),
+    });
+    const quality = new QualityPanel({ changeQuality: (change) => this.changeViewQuality(change) });
+    dom.panel.append(people.element, quality.element);
     this.store.subscribe((state, changed) => {
       panel.render(state, changed);
+      people.render(state, changed);
+      quality.render(state, changed);
       this.overlay.render(state, changed);
       if (["role", "dataset", "scene", "selectedChannel"].some((k) => changed.has(k as keyof typeof state))) this.labels.refresh();
       time.render(state, changed);
@@ -183,6 +195,12 @@ export class FluocastApp {
       case "pong":
         if (message.pong) this.roundTripMs = Math.max(0, Date.now() - u64(message.pong.clientTimeMs));
         break;
+      case "presence":
+        if (message.presence) this.store.applyPresence(presenceFromProto(message.presence));
+        break;
+      case "clientSettings":
+        if (message.clientSettings) this.store.setViewQuality(qualityFromProto(message.clientSettings));
+        break;
       default:
         this.labels.onMessage(message);
         break;
@@ -200,6 +218,7 @@ export class FluocastApp {
       renderer: w.renderer ?? "",
       dataset: datasetFromProto(w.dataset),
       scene: sceneFromProto(w.scene),
+      clientId: u64(w.clientId),
     });
     history.replaceState(history.state, "", withSession(location.href, this.credentials));
     this.welcomed = true;
@@ -313,7 +332,9 @@ export class FluocastApp {
   }
 
   private changeCamera(camera: CameraState): void {
-    if (this.store.state.role === "viewer") return; // the server refuses viewers' camera moves
+    const s = this.store.state;
+    // The server refuses camera moves from viewers and, while someone presents, from the others.
+    if (!mayMoveCamera(s.role as RoleName, this.store.independent, s.presence?.presenterId ?? 0, s.clientId)) return;
     this.store.setCamera(camera, performance.now());
     this.outbound.put("camera", { kind: "camera", camera: this.store.state.camera });
   }
@@ -516,6 +537,12 @@ export class FluocastApp {
         if (this.welcomed) this.sendInput({ openDataset: { path } });
       },
     };
+  }
+
+  private changeViewQuality(change: Partial<QualitySettings>): void {
+    const checked = settingsMessage(change);
+    if (checked.ok) this.connection.send({ clientSettings: checked.message });
+    else this.store.showError("invalid_argument", checked.error, performance.now());
   }
 
   private editChannel(index: number, change: Partial<ChannelParams>): void {

@@ -4,6 +4,7 @@
 // from the server replaces the scene, except for parameters the user edited moments ago (their
 // newer value is still on its way to the server).
 import { cloneCamera, defaultCamera, type CameraState } from "./camera";
+import { self, type PresenceState, type QualitySettings, type RoleName } from "./presence";
 import type { ChannelParams, DatasetEntry, DatasetInfo, Playback, SceneSnapshot, ViewParams } from "./protocol";
 
 export type ConnectionStatus = "connecting" | "open" | "closed";
@@ -46,6 +47,10 @@ export interface ClientState {
   datasets: DatasetEntry[] | null;
   datasetsTruncated: boolean;
   shownTimepoint: number;
+  // Issue #5: this connection's id, who is connected, and the settings of the view we look at.
+  clientId: number;
+  presence: PresenceState | null;
+  viewQuality: QualitySettings | null;
 }
 
 export type StateKey = keyof ClientState;
@@ -71,6 +76,9 @@ export function initialState(): ClientState {
     datasets: null,
     datasetsTruncated: false,
     shownTimepoint: 0,
+    clientId: 0,
+    presence: null,
+    viewQuality: null,
   };
 }
 
@@ -82,6 +90,7 @@ export interface WelcomeData {
   renderer: string;
   dataset: DatasetInfo;
   scene: SceneSnapshot;
+  clientId?: number;
 }
 
 export class ClientStore {
@@ -121,6 +130,8 @@ export class ClientStore {
       camera: cloneCamera(w.scene.camera),
       selectedChannel: selected,
       error: null,
+      clientId: w.clientId ?? 0,
+      presence: null,
     });
   }
 
@@ -141,7 +152,8 @@ export class ClientStore {
       }
     }
     const changes: Partial<ClientState> = { scene: merged };
-    if (nowMs - this.cameraEditedAt >= kLocalEditHoldMs) changes.camera = cloneCamera(scene.camera);
+    // An independent client keeps its own camera; the shared one stays in `scene`.
+    if (nowMs - this.cameraEditedAt >= kLocalEditHoldMs && !this.independent) changes.camera = cloneCamera(scene.camera);
     this.patch(changes);
   }
 
@@ -180,6 +192,29 @@ export class ClientStore {
     const count = this.current.scene?.channels.length ?? 0;
     if (index < 0 || index >= count || index === this.current.selectedChannel) return;
     this.patch({ selectedChannel: index });
+  }
+
+  // True while this client looks around on its own camera.
+  get independent(): boolean {
+    return self(this.current.presence, this.current.clientId)?.independent ?? false;
+  }
+
+  // The server's presence list; our own entry carries our current role (hand-over changes it).
+  applyPresence(presence: PresenceState): void {
+    const wasIndependent = this.independent;
+    const mine = self(presence, this.current.clientId);
+    const changes: Partial<ClientState> = { presence };
+    if (mine !== null && mine.role !== "" && mine.role !== (this.current.role as RoleName)) changes.role = mine.role;
+    // Back to following: show the shared camera at once.
+    if (wasIndependent && mine !== null && !mine.independent && this.current.scene !== null) {
+      changes.camera = cloneCamera(this.current.scene.camera);
+      this.cameraEditedAt = -Infinity;
+    }
+    this.patch(changes);
+  }
+
+  setViewQuality(viewQuality: QualitySettings): void {
+    this.patch({ viewQuality });
   }
 
   setQuality(quality: QualityState): void {
