@@ -163,6 +163,8 @@ int run_serve(Args args, std::ostream& out, std::ostream& err) {
   server_options.health = {FLUOCAST_VERSION, gpu.platform, gpu.vendor, gpu.renderer};
   server_options.allowed_origins = options.allowed_origins;
   server_options.datasets = catalog->get();
+  server_options.tls_cert = options.tls_cert;
+  server_options.tls_key = options.tls_key;
   auto server = net::Server::start(io, std::move(server_options), *registry);
   if (!server) {
     err << "fluocast serve: " << server.error().message << "\n";

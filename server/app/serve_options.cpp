@@ -137,6 +137,18 @@ const std::vector<OptionSpec>& option_table() {
          o.state_dir = std::filesystem::path(v);
          return {};
        }},
+      {"--tls-cert", "FILE", "none", "PEM certificate chain: serve HTTPS/wss directly (with --tls-key)",
+       [](ServeOptions& o, std::string_view v) -> core::Status {
+         if (v.empty()) return bad("--tls-cert", "a PEM file path");
+         o.tls_cert = std::filesystem::path(v);
+         return {};
+       }},
+      {"--tls-key", "FILE", "none", "PEM private key of --tls-cert",
+       [](ServeOptions& o, std::string_view v) -> core::Status {
+         if (v.empty()) return bad("--tls-key", "a PEM file path");
+         o.tls_key = std::filesystem::path(v);
+         return {};
+       }},
       {"--threads", "N", "2", "network threads (1..64)",
        [](ServeOptions& o, std::string_view v) -> core::Status {
          auto n = parse_int<int>(v, 1, 64);
@@ -246,6 +258,9 @@ core::Result<ServeOptions> parse_serve_options(Args args) {
   }
   if (options.demo && !options.dataset.empty()) {
     return core::make_error(core::ErrorCode::kInvalidArgument, "--demo and --dataset exclude each other");
+  }
+  if (options.tls_cert.has_value() != options.tls_key.has_value()) {
+    return core::make_error(core::ErrorCode::kInvalidArgument, "--tls-cert and --tls-key go together");
   }
   if (!options.dataset.empty() && options.data_roots.empty()) {
     return core::make_error(core::ErrorCode::kInvalidArgument, "--dataset needs --data-root");

@@ -26,6 +26,8 @@ struct ServeOptions {
   std::size_t max_volume_mb = 8192;    // largest single timepoint a reader may allocate
   int prefetch_timepoints = 4;         // read ahead of playback
   std::optional<std::filesystem::path> state_dir;  // persistence; created when missing
+  std::optional<std::filesystem::path> tls_cert;   // direct TLS (with tls_key); nginx in front is preferred
+  std::optional<std::filesystem::path> tls_key;
   std::filesystem::path web_root;  // default: the source tree's web-client/dist
   bool web_root_explicit = false;  // a missing explicit --web-root is an error; the default only warns
   int io_threads = 2;

@@ -5,11 +5,14 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <type_traits>
 
 #include <boost/asio/ip/tcp.hpp>
+#include <boost/asio/ssl/context.hpp>
 #include <boost/asio/strand.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
+#include <boost/beast/ssl/ssl_stream.hpp>
 #include <boost/beast/websocket/rfc6455.hpp>
 
 #include "net/address_limiter.hpp"
@@ -80,6 +83,7 @@ struct Server::Impl : std::enable_shared_from_this<Server::Impl> {
   const ServerOptions options;
   session::SessionRegistry& registry;
   std::optional<StaticFiles> static_files;
+  std::optional<asio::ssl::context> tls;  // set when --tls-cert/--tls-key are given
   tcp::acceptor acceptor;
   std::shared_ptr<AddressLimiter> limiter;
   std::uint16_t port = 0;
@@ -87,29 +91,56 @@ struct Server::Impl : std::enable_shared_from_this<Server::Impl> {
 
 namespace {
 
-class HttpConnection : public std::enable_shared_from_this<HttpConnection> {
+using TlsStream = beast::ssl_stream<beast::tcp_stream>;
+
+// One HTTP connection over plain TCP (Stream = tcp_stream) or direct TLS (Stream = TlsStream).
+template <class Stream>
+class HttpConnection : public std::enable_shared_from_this<HttpConnection<Stream>> {
+  static constexpr bool kTls = std::is_same_v<Stream, TlsStream>;
+
  public:
-  HttpConnection(tcp::socket&& socket, std::shared_ptr<Server::Impl> server, std::unique_ptr<AddressLimiter::Slot> slot)
-      : stream_(std::move(socket)), server_(std::move(server)), slot_(std::move(slot)) {}
+  template <class... StreamArgs>
+  HttpConnection(std::shared_ptr<Server::Impl> server, std::unique_ptr<AddressLimiter::Slot> slot, StreamArgs&&... args)
+      : stream_(std::forward<StreamArgs>(args)...), server_(std::move(server)), slot_(std::move(slot)) {}
 
   void run() {
-    asio::dispatch(stream_.get_executor(), [self = shared_from_this()] { self->do_read(); });
+    asio::dispatch(stream_.get_executor(), [self = this->shared_from_this()] {
+      if constexpr (kTls) {
+        beast::get_lowest_layer(self->stream_).expires_after(self->server_->options.http_timeout);
+        self->stream_.async_handshake(asio::ssl::stream_base::server, [self](beast::error_code ec) {
+          if (ec) return;  // not TLS, or a failed handshake: nothing to answer over
+          self->do_read();
+        });
+      } else {
+        self->do_read();
+      }
+    });
   }
 
  private:
+  void shutdown_send() {
+    beast::error_code ec;
+    if constexpr (kTls) {
+      beast::get_lowest_layer(stream_).expires_after(std::chrono::seconds(5));
+      stream_.async_shutdown([self = this->shared_from_this()](beast::error_code) {});
+    } else {
+      stream_.socket().shutdown(tcp::socket::shutdown_send, ec);
+    }
+  }
+
   void do_read() {
     parser_.emplace();
     parser_->body_limit(server_->options.max_request_body);
     parser_->header_limit(16 * 1024);
-    stream_.expires_after(server_->options.http_timeout);
-    http::async_read(stream_, buffer_, *parser_, [self = shared_from_this()](beast::error_code ec, std::size_t) {
+    beast::get_lowest_layer(stream_).expires_after(server_->options.http_timeout);
+    http::async_read(stream_, buffer_, *parser_, [self = this->shared_from_this()](beast::error_code ec, std::size_t) {
       self->on_read(ec);
     });
   }
 
   void on_read(beast::error_code ec) {
     if (ec == http::error::end_of_stream) {
-      stream_.socket().shutdown(tcp::socket::shutdown_send, ec);
+      shutdown_send();
       return;
     }
     if (ec) {
@@ -134,10 +165,16 @@ class HttpConnection : public std::enable_shared_from_this<HttpConnection> {
         write(server_->text_response(request, http::status::forbidden, "text/plain", "origin not allowed\n"), false);
         return;
       }
-      stream_.expires_never();
-      auto ws = std::make_shared<WsConnection>(stream_.release_socket(), server_->registry, server_->options.websocket,
-                                               std::move(slot_));
-      ws->run(std::move(request));
+      beast::get_lowest_layer(stream_).expires_never();
+      if constexpr (kTls) {
+        auto ws = std::make_shared<TlsWsConnection>(std::move(stream_), server_->registry, server_->options.websocket,
+                                                    std::move(slot_));
+        ws->run(std::move(request));
+      } else {
+        auto ws = std::make_shared<WsConnection>(beast::tcp_stream(stream_.release_socket()), server_->registry,
+                                                 server_->options.websocket, std::move(slot_));
+        ws->run(std::move(request));
+      }
       return;
     }
     const bool keep_alive = request.keep_alive();
@@ -180,17 +217,17 @@ class HttpConnection : public std::enable_shared_from_this<HttpConnection> {
 
   void write(http::message_generator message, bool keep_alive) {
     beast::async_write(stream_, std::move(message),
-                       [self = shared_from_this(), keep_alive](beast::error_code ec, std::size_t) {
+                       [self = this->shared_from_this(), keep_alive](beast::error_code ec, std::size_t) {
                          if (ec) return;
                          if (!keep_alive) {
-                           self->stream_.socket().shutdown(tcp::socket::shutdown_send, ec);
+                           self->shutdown_send();
                            return;
                          }
                          self->do_read();
                        });
   }
 
-  beast::tcp_stream stream_;
+  Stream stream_;
   beast::flat_buffer buffer_{16 * 1024};
   std::optional<http::request_parser<http::string_body>> parser_;
   std::shared_ptr<Server::Impl> server_;
@@ -214,8 +251,10 @@ void Server::Impl::do_accept() {
     if (!slot) {
       session::log(session::LogLevel::kWarning, "net", "too many connections from one address", {{"address", address}});
       socket.close(remote_ec);
+    } else if (self->tls) {
+      std::make_shared<HttpConnection<TlsStream>>(self, std::move(slot), std::move(socket), *self->tls)->run();
     } else {
-      std::make_shared<HttpConnection>(std::move(socket), self, std::move(slot))->run();
+      std::make_shared<HttpConnection<beast::tcp_stream>>(self, std::move(slot), std::move(socket))->run();
     }
     self->do_accept();
   });
@@ -291,7 +330,10 @@ http::message_generator Server::Impl::api(const http::request<http::string_body>
   }
   auto ticket = registry.find(id, authorization.substr(kBearer.size()));
   if (!ticket || ticket->role != session::Role::kOwner) return not_found();
-  const std::string base = "http://" + std::string(request[http::field::host]) + "/?session=" + std::string(id) + "&token=";
+  // Behind a TLS-terminating proxy (docs/deployment.md) the links must say https too.
+  const bool https = tls.has_value() || lower(request["X-Forwarded-Proto"]) == "https";
+  const std::string base = (https ? "https://" : "http://") + std::string(request[http::field::host]) +
+                           "/?session=" + std::string(id) + "&token=";
   const auto& tokens = ticket->session->tokens();
   return text_response(request, http::status::ok, "application/json",
                        "{\"viewer\":\"" + json_escape(base + tokens.viewer) + "\",\"controller\":\"" +
@@ -371,8 +413,26 @@ core::Result<std::unique_ptr<Server>> Server::start(asio::io_context& io, Server
   if (ec) {
     return core::make_error(core::ErrorCode::kInvalidArgument, "bind address is not an IP address: " + options.bind_address);
   }
+  if (options.tls_cert.has_value() != options.tls_key.has_value()) {
+    return core::make_error(core::ErrorCode::kInvalidArgument, "--tls-cert and --tls-key go together");
+  }
+  std::optional<asio::ssl::context> tls;
+  if (options.tls_cert) {
+    tls.emplace(asio::ssl::context::tls_server);
+    tls->set_options(asio::ssl::context::default_workarounds | asio::ssl::context::no_sslv2 |
+                     asio::ssl::context::no_sslv3 | asio::ssl::context::no_tlsv1 | asio::ssl::context::no_tlsv1_1);
+    beast::error_code tls_ec;
+    tls->use_certificate_chain_file(options.tls_cert->string(), tls_ec);
+    if (tls_ec) return core::make_error(core::ErrorCode::kInvalidArgument, "--tls-cert: not a readable PEM certificate chain");
+    tls->use_private_key_file(options.tls_key->string(), asio::ssl::context::pem, tls_ec);
+    if (tls_ec) return core::make_error(core::ErrorCode::kInvalidArgument, "--tls-key: not a readable PEM private key");
+    if (SSL_CTX_check_private_key(tls->native_handle()) != 1) {
+      return core::make_error(core::ErrorCode::kInvalidArgument, "--tls-key does not match --tls-cert");
+    }
+  }
   auto impl = std::make_shared<Impl>(io, std::move(options), registry);
   impl->static_files = std::move(static_files);
+  impl->tls = std::move(tls);
   const tcp::endpoint endpoint(address, impl->options.port);
   impl->acceptor.open(endpoint.protocol(), ec);
   if (!ec) impl->acceptor.set_option(asio::socket_base::reuse_address(true), ec);
@@ -394,7 +454,7 @@ std::uint16_t Server::port() const { return impl_->port; }
 std::string Server::url() const {
   const auto address = impl_->acceptor.local_endpoint().address();
   const std::string host = address.is_v6() ? "[" + address.to_string() + "]" : address.to_string();
-  return "http://" + host + ":" + std::to_string(impl_->port);
+  return (impl_->tls ? "https://" : "http://") + host + ":" + std::to_string(impl_->port);
 }
 
 void Server::stop() {

@@ -53,6 +53,10 @@ struct ServerOptions {
   // GET /api/datasets (with a valid session token) lists the data roots; null = no data roots.
   // Must outlive the server.
   session::DatasetCatalog* datasets = nullptr;
+  // Direct TLS (both or neither): every connection speaks HTTPS / wss. nginx in front is the
+  // recommended set-up (docs/deployment.md); this is for a single host without one.
+  std::optional<std::filesystem::path> tls_cert;  // PEM certificate chain
+  std::optional<std::filesystem::path> tls_key;   // PEM private key
 };
 
 class Server {
@@ -64,7 +68,7 @@ class Server {
   Server& operator=(const Server&) = delete;
 
   std::uint16_t port() const;
-  std::string url() const;  // http://address:port
+  std::string url() const;  // http://address:port (https:// with TLS)
   // Stops accepting new connections (existing ones end with the io_context).
   void stop();
 

@@ -9,6 +9,7 @@
 #include <boost/asio/post.hpp>
 #include <boost/beast/core/buffers_to_string.hpp>
 #include <boost/beast/websocket.hpp>
+#include <boost/beast/websocket/ssl.hpp>
 
 #include "session/log.hpp"
 
@@ -27,14 +28,17 @@ bool is_expected_close(const beast::error_code& ec) {
 }
 }  // namespace
 
-WsConnection::WsConnection(asio::ip::tcp::socket&& socket, session::SessionRegistry& registry,
-                           const WebSocketLimits& limits, std::unique_ptr<AddressLimiter::Slot> slot)
-    : ws_(std::move(socket)), limits_(limits), registry_(registry), slot_(std::move(slot)) {}
+template <class Stream>
+BasicWsConnection<Stream>::BasicWsConnection(Stream&& stream, session::SessionRegistry& registry,
+                                             const WebSocketLimits& limits, std::unique_ptr<AddressLimiter::Slot> slot)
+    : ws_(std::move(stream)), limits_(limits), registry_(registry), slot_(std::move(slot)) {}
 
-WsConnection::~WsConnection() = default;
+template <class Stream>
+BasicWsConnection<Stream>::~BasicWsConnection() = default;
 
-void WsConnection::run(beast::http::request<beast::http::string_body> request) {
-  client_ = std::make_unique<session::Client>(registry_, weak_from_this(), limits_.client);
+template <class Stream>
+void BasicWsConnection<Stream>::run(beast::http::request<beast::http::string_body> request) {
+  client_ = std::make_unique<session::Client>(registry_, this->weak_from_this(), limits_.client);
   websocket::stream_base::timeout timeout = websocket::stream_base::timeout::suggested(beast::role_type::server);
   timeout.idle_timeout = limits_.idle_timeout;
   timeout.keep_alive_pings = true;
@@ -44,12 +48,13 @@ void WsConnection::run(beast::http::request<beast::http::string_body> request) {
   ws_.read_message_max(limits_.close_message_bytes);
   ws_.binary(true);
   // Get off the HTTP connection's call stack before the handshake.
-  asio::dispatch(ws_.get_executor(), [self = shared_from_this(), request = std::move(request)]() mutable {
+  asio::dispatch(ws_.get_executor(), [self = this->shared_from_this(), request = std::move(request)]() mutable {
     self->ws_.async_accept(request, [self](beast::error_code ec) { self->on_accept(ec); });
   });
 }
 
-void WsConnection::on_accept(beast::error_code ec) {
+template <class Stream>
+void BasicWsConnection<Stream>::on_accept(beast::error_code ec) {
   if (ec) {
     session::log(session::LogLevel::kInfo, "net", "websocket handshake failed", {{"detail", ec.message()}});
     shut_down("handshake failed");
@@ -58,13 +63,15 @@ void WsConnection::on_accept(beast::error_code ec) {
   do_read();
 }
 
-void WsConnection::do_read() {
-  ws_.async_read_some(buffer_, kReadChunk, [self = shared_from_this()](beast::error_code ec, std::size_t bytes) {
+template <class Stream>
+void BasicWsConnection<Stream>::do_read() {
+  ws_.async_read_some(buffer_, kReadChunk, [self = this->shared_from_this()](beast::error_code ec, std::size_t bytes) {
     self->on_read(ec, bytes);
   });
 }
 
-void WsConnection::on_read(beast::error_code ec, std::size_t bytes) {
+template <class Stream>
+void BasicWsConnection<Stream>::on_read(beast::error_code ec, std::size_t bytes) {
   if (ec) {
     if (!is_expected_close(ec)) {
       session::log(session::LogLevel::kInfo, "net", "websocket read ended", {{"detail", ec.message()}});
@@ -94,17 +101,20 @@ void WsConnection::on_read(beast::error_code ec, std::size_t bytes) {
   if (!closed_) do_read();
 }
 
-void WsConnection::send(session::OutboundMessage message) {
-  asio::post(ws_.get_executor(), [self = shared_from_this(), message = std::move(message)]() mutable {
+template <class Stream>
+void BasicWsConnection<Stream>::send(session::OutboundMessage message) {
+  asio::post(ws_.get_executor(), [self = this->shared_from_this(), message = std::move(message)]() mutable {
     self->enqueue(std::move(message));
   });
 }
 
-void WsConnection::close() {
-  asio::post(ws_.get_executor(), [self = shared_from_this()] { self->shut_down("closed by server"); });
+template <class Stream>
+void BasicWsConnection<Stream>::close() {
+  asio::post(ws_.get_executor(), [self = this->shared_from_this()] { self->shut_down("closed by server"); });
 }
 
-void WsConnection::enqueue(session::OutboundMessage message) {
+template <class Stream>
+void BasicWsConnection<Stream>::enqueue(session::OutboundMessage message) {
   if (closed_) return;
   if (message.kind == session::OutboundMessage::Kind::kFrame) {
     // Latest wins: replace a frame of the same view that is queued but not being written.
@@ -132,7 +142,8 @@ void WsConnection::enqueue(session::OutboundMessage message) {
   if (!writing_) do_write();
 }
 
-void WsConnection::do_write() {
+template <class Stream>
+void BasicWsConnection<Stream>::do_write() {
   writing_ = true;
   const auto& front = queue_.front();
   const std::array<asio::const_buffer, 3> buffers{
@@ -140,12 +151,13 @@ void WsConnection::do_write() {
       front.parts[0] ? asio::buffer(*front.parts[0]) : asio::const_buffer(),
       front.parts[1] ? asio::buffer(*front.parts[1]) : asio::const_buffer(),
   };
-  ws_.async_write(buffers, [self = shared_from_this()](beast::error_code ec, std::size_t bytes) {
+  ws_.async_write(buffers, [self = this->shared_from_this()](beast::error_code ec, std::size_t bytes) {
     self->on_write(ec, bytes);
   });
 }
 
-void WsConnection::on_write(beast::error_code ec, std::size_t /*bytes*/) {
+template <class Stream>
+void BasicWsConnection<Stream>::on_write(beast::error_code ec, std::size_t /*bytes*/) {
   writing_ = false;
   if (ec) {
     if (!is_expected_close(ec)) {
@@ -162,7 +174,8 @@ void WsConnection::on_write(beast::error_code ec, std::size_t /*bytes*/) {
   if (!queue_.empty() && !closed_) do_write();
 }
 
-void WsConnection::shut_down(const char* /*reason*/) {
+template <class Stream>
+void BasicWsConnection<Stream>::shut_down(const char* /*reason*/) {
   if (closed_) return;
   closed_ = true;
   if (client_) client_->on_closed();
@@ -176,5 +189,8 @@ void WsConnection::shut_down(const char* /*reason*/) {
     queued_bytes_ = 0;
   }
 }
+
+template class BasicWsConnection<beast::tcp_stream>;
+template class BasicWsConnection<beast::ssl_stream<beast::tcp_stream>>;
 
 }  // namespace fluocast::net

@@ -4,6 +4,8 @@
 // the bound is disconnected rather than buffered without limit); a queued frame is replaced by a
 // newer frame of the same view (latest wins). Reads go through read_some so an oversized message
 // is discarded chunk by chunk and answered with an Error instead of killing the connection.
+// The same class serves plain TCP and direct TLS (--tls-cert/--tls-key): `Stream` is the layer
+// below the WebSocket (instantiated in ws_connection.cpp for exactly those two).
 #include <cstddef>
 #include <deque>
 #include <memory>
@@ -11,6 +13,7 @@
 #include <boost/asio/ip/tcp.hpp>
 #include <boost/beast/core/flat_buffer.hpp>
 #include <boost/beast/core/tcp_stream.hpp>
+#include <boost/beast/ssl/ssl_stream.hpp>
 #include <boost/beast/http/message.hpp>
 #include <boost/beast/http/string_body.hpp>
 #include <boost/beast/websocket/stream.hpp>
@@ -21,11 +24,12 @@
 
 namespace fluocast::net {
 
-class WsConnection : public session::ClientSink, public std::enable_shared_from_this<WsConnection> {
+template <class Stream>
+class BasicWsConnection : public session::ClientSink, public std::enable_shared_from_this<BasicWsConnection<Stream>> {
  public:
-  WsConnection(boost::asio::ip::tcp::socket&& socket, session::SessionRegistry& registry,
-               const WebSocketLimits& limits, std::unique_ptr<AddressLimiter::Slot> slot);
-  ~WsConnection() override;
+  BasicWsConnection(Stream&& stream, session::SessionRegistry& registry, const WebSocketLimits& limits,
+                    std::unique_ptr<AddressLimiter::Slot> slot);
+  ~BasicWsConnection() override;
 
   // Completes the upgrade for `request` and starts reading.
   void run(boost::beast::http::request<boost::beast::http::string_body> request);
@@ -42,7 +46,7 @@ class WsConnection : public session::ClientSink, public std::enable_shared_from_
   void on_write(boost::beast::error_code ec, std::size_t bytes);
   void shut_down(const char* reason);
 
-  boost::beast::websocket::stream<boost::beast::tcp_stream> ws_;
+  boost::beast::websocket::stream<Stream> ws_;
   const WebSocketLimits limits_;
   session::SessionRegistry& registry_;
   std::unique_ptr<AddressLimiter::Slot> slot_;
@@ -56,5 +60,8 @@ class WsConnection : public session::ClientSink, public std::enable_shared_from_
   bool writing_ = false;
   bool closed_ = false;
 };
+
+using WsConnection = BasicWsConnection<boost::beast::tcp_stream>;
+using TlsWsConnection = BasicWsConnection<boost::beast::ssl_stream<boost::beast::tcp_stream>>;
 
 }  // namespace fluocast::net

@@ -159,7 +159,13 @@ void Session::set_follow(ClientState& client, std::uint64_t seq, bool independen
     client.in_flight_count = 0;
     client.pending.reset();
     client.pending_input_ns = 0;
-    if (last_frame_) send_frame(client, *last_frame_, client.reflected_seq);
+    // Re-addressed with a new seq: the client drew its own view's newer seqs meanwhile, and
+    // clients drop frames older than the newest they drew.
+    if (last_frame_) {
+      FrameMeta meta = last_frame_->meta;
+      meta.seq = ++frame_seq_;
+      send_frame(client, make_frame_parts(meta, last_frame_->jpeg), client.reflected_seq);
+    }
     send_quality(client);
     update_render_size();
     broadcast_presence();

@@ -38,7 +38,7 @@ core::Result<std::unique_ptr<ServerProcess>> ServerProcess::start(const std::str
     return core::make_error(core::ErrorCode::kIo, "cannot start " + binary);
   }
   // Read stdout until the listening line (or exit / timeout).
-  const std::regex listening(R"(fluocast listening on (http://([0-9.]+|\[[0-9a-f:]+\]):([0-9]+)))");
+  const std::regex listening(R"(fluocast listening on (https?://([0-9.]+|\[[0-9a-f:]+\]):([0-9]+)))");
   std::string out;
   const auto deadline = std::chrono::steady_clock::now() + timeout;
   std::smatch match;

@@ -24,6 +24,7 @@ class ServerProcess {
 
   const std::string& url() const { return url_; }
   std::uint16_t port() const { return port_; }
+  pid_t pid() const { return pid_; }  // e.g. to read its CPU time from /proc
   bool running();
   // SIGTERM and wait; returns the exit status (or -1).
   int stop();

@@ -268,6 +268,7 @@ TEST(SessionControl, AnIndependentClientTurnsItsOwnCameraWithoutChangingTheOther
   m.guest.send(back);
   ASSERT_TRUE(h.pump_until([&] { return m.guest.sink->frames().size() == 5; }));
   EXPECT_EQ(m.guest.sink->frames()[4].jpeg(), m.owner.sink->frames().back().jpeg());
+  EXPECT_GT(m.guest.sink->frames()[4].seq(), m.guest.sink->frames()[3].seq());  // clients drop older seqs
   EXPECT_FALSE(entry_for(*last_presence(*m.owner.sink), m.guest_id)->independent());
 }
 
