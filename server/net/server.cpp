@@ -307,6 +307,7 @@ std::string Server::Impl::metrics() const {
          totals.duplicate_frames);
   metric("fluocast_frames_dropped_total", "counter",
          "Frames replaced by a newer one for a client whose ack window was full.", totals.frames_superseded);
+  registry.metrics().write_prometheus(out);  // render / encode / input-to-frame / size histograms
   return out;
 }
 
