@@ -97,8 +97,12 @@ describe("shared session roles, hand-over and independent views", { timeout: 600
     assert.ok(signatureDistance(ownBefore, ownTurned) >= 2);
     await new Promise((r) => setTimeout(r, 1500));
     const othersAfter = await Promise.all([waitForQuiet(owner), waitForQuiet(viewer)]);
-    assert.ok(signatureDistance(shared[0], othersAfter[0]) < 1, "the independent camera moved the owner's view");
-    assert.ok(signatureDistance(shared[2], othersAfter[1]) < 1, "the independent camera moved the viewer's view");
+    // A turn changes the image by >= 2 (see above); the shared view may be re-rendered meanwhile
+    // (the independent client's size stops counting for it), which differs by less.
+    const ownerMoved = signatureDistance(shared[0], othersAfter[0]);
+    const viewerMoved = signatureDistance(shared[2], othersAfter[1]);
+    assert.ok(ownerMoved < 2, `the independent camera moved the owner's view (${ownerMoved.toFixed(2)})`);
+    assert.ok(viewerMoved < 2, `the independent camera moved the viewer's view (${viewerMoved.toFixed(2)})`);
     await second.screenshot({ path: resolve(artifactDir, "sessions-independent.png") });
 
     // Following again shows the shared view.
