@@ -201,7 +201,7 @@ class HttpConnection : public std::enable_shared_from_this<HttpConnection<Stream
     }
     auto shared_request = std::make_shared<http::request<http::string_body>>(std::move(request));
     const bool queued = server_->options.datasets->list_async(
-        [self = shared_from_this(), shared_request, keep_alive](session::CatalogListing listing) {
+        [self = this->shared_from_this(), shared_request, keep_alive](session::CatalogListing listing) {
           std::string body = session::listing_to_json(listing);
           asio::post(self->stream_.get_executor(), [self, shared_request, keep_alive, body = std::move(body)]() mutable {
             self->write(self->server_->text_response(*shared_request, http::status::ok, "application/json", std::move(body)),
