@@ -24,6 +24,7 @@
 #include "render/render_thread.hpp"
 #include "session/log.hpp"
 #include "session/session_registry.hpp"
+#include "session/mask_store.hpp"
 #include "session/session_store.hpp"
 #include "stream/encoder_pool.hpp"
 
@@ -136,6 +137,15 @@ int run_serve(Args args, std::ostream& out, std::ostream& err) {
     }
     store = std::move(*opened);
   }
+  std::unique_ptr<session::MaskStore> masks;
+  if (options.state_dir) {
+    auto opened = session::MaskStore::open(std::filesystem::path(*options.state_dir) / "masks");
+    if (!opened) {
+      err << "fluocast serve: --state-dir: " << opened.error().message << "\n";
+      return 1;
+    }
+    masks = std::move(*opened);
+  }
 
   boost::asio::io_context io(options.io_threads);
   session::SessionServices services;
@@ -144,6 +154,7 @@ int run_serve(Args args, std::ostream& out, std::ostream& err) {
   services.server_version = FLUOCAST_VERSION;
   services.store = store.get();
   services.catalog = catalog->get();
+  services.masks = masks.get();
   auto registry = std::make_unique<session::SessionRegistry>(io.get_executor(), services, *dataset,
                                                              registry_options(options));
   registry->restore();
@@ -195,6 +206,7 @@ int run_serve(Args args, std::ostream& out, std::ostream& err) {
   registry.reset();
   store.reset();  // writes what is still queued
   catalog->reset();  // after the sessions: joins its readers, then frees the cache
+  masks.reset();
   log(LogLevel::kInfo, "app", "stopped");
   return 0;
 }

@@ -5,6 +5,7 @@ add_library(fluocast_segment
   brush_engine.cpp
   channel_calc.cpp
   gpu_volumes.cpp
+  live_selection.cpp
   mask_history.cpp
   mask_stats.cpp
   seed_growth.cpp
@@ -15,5 +16,5 @@ add_library(fluocast::segment ALIAS fluocast_segment)
 target_include_directories(fluocast_segment PUBLIC ${PROJECT_SOURCE_DIR}/server)
 target_compile_features(fluocast_segment PUBLIC cxx_std_20)
 target_link_libraries(fluocast_segment
-  PUBLIC fluocast::core fluocast::gpu
+  PUBLIC fluocast::core fluocast::gpu fluocast::render
   PRIVATE fluocast::warnings)

@@ -9,9 +9,12 @@ add_library(fluocast_session
   dataset_handler.cpp
   log.cpp
   metrics.cpp
+  mask_store.cpp
   render_handler.cpp
   scene_codec.cpp
   scene_json.cpp
+  selection_codec.cpp
+  selection_handler.cpp
   session.cpp
   session_control.cpp
   session_registry.cpp
@@ -24,6 +27,7 @@ target_compile_features(fluocast_session PUBLIC cxx_std_20)
 # RenderThread is an interface (tests substitute a fake); render/ also gives the default scene.
 # Asio comes header-only from Boost.
 target_link_libraries(fluocast_session
-  PUBLIC fluocast::core fluocast::io fluocast::render fluocast::label fluocast::protocol fluocast::stream Boost::headers Threads::Threads
+  PUBLIC fluocast::core fluocast::io fluocast::render fluocast::label fluocast::protocol fluocast::stream fluocast::segment
+         Boost::headers Threads::Threads
   PRIVATE fluocast::warnings)
 target_compile_definitions(fluocast_session PUBLIC BOOST_ASIO_NO_DEPRECATED)

@@ -114,9 +114,11 @@ std::uint64_t Session::InputMarks::reflected_by(std::uint64_t version, std::uint
 std::shared_ptr<Session> Session::create(std::string id, SessionTokens tokens, std::uint64_t render_key,
                                          SessionDataset dataset, Executor executor, SessionServices services,
                                          SessionOptions options, std::optional<core::Scene> scene) {
-  return std::shared_ptr<Session>(new Session(std::move(id), std::move(tokens), render_key, std::move(dataset),
-                                              std::move(executor), std::move(services), std::move(options),
-                                              std::move(scene)));
+  std::shared_ptr<Session> session(new Session(std::move(id), std::move(tokens), render_key, std::move(dataset),
+                                               std::move(executor), std::move(services), std::move(options),
+                                               std::move(scene)));
+  asio::post(session->strand_, [session] { session->start_selection(); });
+  return session;
 }
 
 Session::Session(std::string id, SessionTokens tokens, std::uint64_t render_key, SessionDataset dataset,
@@ -138,7 +140,9 @@ Session::Session(std::string id, SessionTokens tokens, std::uint64_t render_key,
       save_timer_(strand_),
       playback_timer_(strand_),
       timepoint_retry_timer_(strand_),
-      quality_(options_.quality) {
+      quality_(options_.quality),
+      mask_save_timer_(strand_) {
+  dataset_channels_ = static_cast<int>(dataset_.timepoint ? dataset_.timepoint->channels.size() : 0);
   scene_ = scene ? std::move(*scene) : initial_scene(dataset_, width_, height_);
   tier_ = stream::QualityTier::kStill;
   // A restored scene may show a later timepoint than the one loaded: load it on first join.
@@ -280,8 +284,10 @@ void Session::do_leave(ClientId id) {
 void Session::do_close() {
   if (closed_) return;
   save_now();
+  save_masks_now();
   closed_ = true;
   save_timer_.cancel();
+  mask_save_timer_.cancel();
   still_timer_.cancel();
   encode_retry_timer_.cancel();
   render_retry_timer_.cancel();
@@ -338,6 +344,11 @@ void Session::do_handle(ClientId id, v1::ClientMessage message) {
     case v1::ClientMessage::kSetPresenter:
     case v1::ClientMessage::kSetFollow:
     case v1::ClientMessage::kClientSettings: handle_session_control(*client, message); break;
+    case v1::ClientMessage::kBrush: handle_brush(*client, seq, message.brush()); break;
+    case v1::ClientMessage::kSelectionCommand: handle_selection_command(*client, seq, message.selection_command()); break;
+    case v1::ClientMessage::kChannelCalculation:
+      handle_channel_calculation(*client, seq, message.channel_calculation());
+      break;
     case v1::ClientMessage::kHello: send_error(*client, invalid("already joined a session"), seq); break;
     case v1::ClientMessage::MSG_NOT_SET: send_error(*client, invalid("message has no content"), seq); break;
   }
@@ -484,6 +495,8 @@ void Session::save_now() {
   saved.set_controller_token(tokens_.controller);
   saved.set_viewer_token(tokens_.viewer);
   scene_to_proto(scene_, dataset_.name, saved.mutable_scene());
+  // Derived channels live only as long as the process (the saved scene matches the dataset).
+  if (saved.scene().channels_size() > dataset_channels_) saved.mutable_scene()->mutable_channels()->Truncate(dataset_channels_);
   saved.set_saved_unix_ms(static_cast<std::uint64_t>(
       std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch())
           .count()));

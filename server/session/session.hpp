@@ -40,6 +40,10 @@
 #include "stream/frame_deduplicator.hpp"
 #include "stream/quality_controller.hpp"
 
+namespace fluocast::segment {
+struct SelectionOutcome;
+}
+
 namespace fluocast::session {
 
 using ClientId = std::uint64_t;
@@ -72,9 +76,15 @@ struct SessionOptions {
   // Clients looking around on their own camera (each costs its own renders); beyond this
   // SetFollow{independent} gets resource_exhausted.
   std::size_t max_independent_views = 4;
+  // Paint selection: masks are saved this long after a stroke (strokes in a burst write once),
+  // and at close; at most this many selection jobs (strokes, undo, ...) queued per session.
+  std::chrono::milliseconds mask_save_delay{500};
+  std::size_t max_selection_jobs = 16;
 };
 
 // What every session borrows from the process; both must outlive the sessions.
+class MaskStore;
+
 struct SessionServices {
   render::RenderThread* renderer = nullptr;
   stream::EncoderPool* encoders = nullptr;
@@ -82,6 +92,7 @@ struct SessionServices {
   SessionStore* store = nullptr;  // optional persistence (--state-dir)
   DatasetCatalog* catalog = nullptr;  // optional: --data-root datasets (ListDatasets, OpenDataset)
   std::shared_ptr<SessionMetrics> metrics;  // optional latency/size histograms (GET /metrics)
+  MaskStore* masks = nullptr;     // optional selection-mask persistence (--state-dir/masks)
 };
 
 struct SessionDataset {
@@ -284,6 +295,28 @@ class Session : public std::enable_shared_from_this<Session> {
   void stop_playback(std::string_view reason);
   void broadcast_scene_to_all(bool with_dataset);
   void resume_time_on_join();
+  // ---- paint selection (selection_handler.cpp, issue #6) ----
+  struct SelectionJobMeta {
+    std::uint64_t job_id = 0;
+    ClientId client = 0;
+    std::uint64_t seq = 0;
+    std::uint64_t stroke_id = 0;
+    int channel = 0;
+    std::string title;
+    bool reply_only = false;  // a query: SelectionState to the asking client only
+  };
+  void start_selection();  // restores stored masks (posted once by create)
+  void handle_brush(ClientState& client, std::uint64_t seq, const fluocast::v1::Brush& brush);
+  void handle_selection_command(ClientState& client, std::uint64_t seq, const fluocast::v1::SelectionCommand& command);
+  void handle_channel_calculation(ClientState& client, std::uint64_t seq,
+                                  const fluocast::v1::ChannelCalculation& calculation);
+  void send_job_progress(const SelectionJobMeta& meta, int state, double fraction, const std::string& message);
+  void on_selection_done(const SelectionJobMeta& meta, core::Result<segment::SelectionOutcome> result);
+  void export_selection(ClientState& client, std::uint64_t seq, int channel);
+  void add_derived_channel(ClientState& client, std::uint64_t seq, std::shared_ptr<const core::Volume> volume,
+                           std::string name);
+  void schedule_mask_save();
+  void save_masks_now();
 
   const std::string id_;
   const SessionTokens tokens_;
@@ -329,6 +362,15 @@ class Session : public std::enable_shared_from_this<Session> {
   std::chrono::steady_clock::time_point next_tick_{};
   stream::QualitySettings quality_;  // the shared view's settings (ClientSettings may change them)
   ClientId presenter_ = 0;           // 0: none (any controller moves the shared camera)
+  // Paint selection (strand only): the newest host copy of each channel's mask, which of them
+  // still need saving, queued selection jobs, job ids (unique within the session).
+  std::vector<std::shared_ptr<const core::Volume>> selection_masks_;
+  std::vector<bool> masks_dirty_;
+  std::size_t selection_jobs_ = 0;
+  std::uint64_t next_job_id_ = std::uint64_t{1} << 40;  // apart from label job ids (JobProgress ids)
+  int dataset_channels_ = 0;  // channels of the dataset itself; later ones are derived
+  boost::asio::steady_timer mask_save_timer_;
+  bool mask_save_scheduled_ = false;
 
   // Readable from any thread.
   std::atomic<std::uint64_t> renders_submitted_{0};

@@ -44,6 +44,7 @@ import { TimeControls } from "./ui/time_controls";
 import { actionMessage, mayMoveCamera, presenceFromProto, qualityFromProto, settingsMessage, type QualitySettings, type RoleName } from "./presence";
 import { PresencePanel } from "./ui/presence_panel";
 import { QualityPanel } from "./ui/quality_panel";
+import { SelectionController } from "./ui/selection_controller";
 import { deviceViewport, sameSize, type PixelSize } from "./viewport";
 
 const kProtocolVersion = 1;
@@ -89,6 +90,7 @@ export class FluocastApp {
   private helloViewport: PixelSize | null = null;
   private roundTripMs: number | null = null;
   private lastFrame: { tier: string; width: number; height: number; renderMs: number; encodeMs: number } | null = null;
+  private readonly selection: SelectionController;
 
   constructor(private readonly dom: AppElements) {
     this.frames = new FrameView(dom.canvas);
@@ -121,11 +123,21 @@ export class FluocastApp {
     });
     const quality = new QualityPanel({ changeQuality: (change) => this.changeViewQuality(change) });
     dom.panel.append(people.element, quality.element);
+    this.selection = new SelectionController({
+      panel: dom.panel,
+      canvas: dom.canvas,
+      send: (m) => this.sendInput(m),
+      state: () => this.store.state,
+      camera: () => cameraToProto(this.store.state.camera),
+      viewport: () => this.viewport ?? this.measureViewport(),
+      info: (text) => this.store.showInfo(text, performance.now()),
+    });
     this.store.subscribe((state, changed) => {
       panel.render(state, changed);
       people.render(state, changed);
       quality.render(state, changed);
       this.overlay.render(state, changed);
+      this.selection.render(state);
       if (["role", "dataset", "scene", "selectedChannel"].some((k) => changed.has(k as keyof typeof state))) this.labels.refresh();
       time.render(state, changed);
       browser.render(state, changed);
@@ -189,6 +201,12 @@ export class FluocastApp {
         this.store.setDatasetList(list.entries, list.truncated);
         break;
       }
+      case "selectionState":
+        if (message.selectionState) this.selection.onSelectionState(message.selectionState);
+        break;
+      case "selectionExport":
+        if (message.selectionExport) this.selection.onExport(message.selectionExport);
+        break;
       case "error":
         if (message.error) this.onError(message.error);
         break;
@@ -373,16 +391,20 @@ export class FluocastApp {
     canvas.addEventListener("pointerdown", (e) => {
       canvas.setPointerCapture(e.pointerId);
       canvas.focus({ preventScroll: true });
-      this.gestures.down(sample(e));
       e.preventDefault();
+      if (this.selection.pointerDown(e)) return; // paint mode: the stroke, not the camera
+      this.gestures.down(sample(e));
     });
     canvas.addEventListener("pointermove", (e) => {
+      if (this.selection.pointerMove(e)) return;
       const events = typeof e.getCoalescedEvents === "function" ? e.getCoalescedEvents() : [];
       for (const ev of events.length > 0 ? events : [e]) {
         for (const action of this.gestures.move(sample(ev))) this.applyGesture(action);
       }
     });
-    const end = (e: PointerEvent) => this.gestures.up(e.pointerId);
+    const end = (e: PointerEvent) => {
+      if (!this.selection.pointerUp(e)) this.gestures.up(e.pointerId);
+    };
     canvas.addEventListener("pointerup", end);
     canvas.addEventListener("pointercancel", end);
     canvas.addEventListener("lostpointercapture", end);
@@ -399,6 +421,10 @@ export class FluocastApp {
       if (this.help.visible) return;
       const target = e.target instanceof HTMLElement ? e.target : null;
       const editable = target !== null && (target.isContentEditable || ["INPUT", "SELECT", "TEXTAREA"].includes(target.tagName));
+      if (this.selection.key(e, editable)) {
+        e.preventDefault();
+        return;
+      }
       const command = commandForKey({ key: e.key, ctrlKey: e.ctrlKey, metaKey: e.metaKey, altKey: e.altKey, targetIsEditable: editable });
       if (command === null) return;
       // Buttons keep Space/Enter; everything else is ours.

@@ -1,0 +1,114 @@
+#include "session/mask_store.hpp"
+
+#include <algorithm>
+
+#include "io/open_dataset.hpp"
+#include "io/tiff_writer.hpp"
+#include "session/log.hpp"
+#include "session/session_store.hpp"
+
+namespace fluocast::session {
+
+namespace fs = std::filesystem;
+
+core::Result<std::unique_ptr<MaskStore>> MaskStore::open(const fs::path& directory) {
+  std::error_code ec;
+  fs::create_directories(directory, ec);
+  if (ec || !fs::is_directory(directory, ec)) {
+    return core::make_error(core::ErrorCode::kIo, "cannot create the mask folder in the state directory");
+  }
+  fs::permissions(directory, fs::perms::owner_all, fs::perm_options::replace, ec);
+  return std::unique_ptr<MaskStore>(new MaskStore(directory));
+}
+
+MaskStore::MaskStore(fs::path directory) : directory_(std::move(directory)) {
+  writer_ = std::thread([this] { run(); });
+}
+
+MaskStore::~MaskStore() {
+  {
+    std::lock_guard lock(mutex_);
+    stopping_ = true;
+  }
+  wake_.notify_all();
+  writer_.join();
+}
+
+fs::path MaskStore::path_for(const std::string& session_id, int channel) const {
+  return directory_ / (session_id + ".c" + std::to_string(channel) + ".tif");
+}
+
+void MaskStore::save(const std::string& session_id, int channel, std::shared_ptr<const core::Volume> mask) {
+  if (!is_valid_session_id(session_id) || channel < 0) return;
+  {
+    std::lock_guard lock(mutex_);
+    pending_[{session_id, channel}] = std::move(mask);
+  }
+  wake_.notify_all();
+}
+
+core::Result<core::Volume> MaskStore::load(const std::string& session_id, int channel, glm::ivec3 dims) const {
+  if (!is_valid_session_id(session_id) || channel < 0) {
+    return core::make_error(core::ErrorCode::kInvalidArgument, "bad session id");
+  }
+  const fs::path path = path_for(session_id, channel);
+  std::error_code ec;
+  if (!fs::exists(path, ec)) return core::make_error(core::ErrorCode::kNotFound, "no stored mask");
+  auto dataset = io::open_dataset(path.string());
+  if (!dataset) return dataset.error();
+  auto tp = (*dataset)->timepoint(0);
+  if (!tp) return tp.error();
+  if ((*tp)->channels.size() != 1) return core::make_error(core::ErrorCode::kInvalidArgument, "stored mask is not one channel");
+  const core::Volume& v = *(*tp)->channels.front();
+  if (v.type() != core::DataType::kU8 || v.dims() != dims) {
+    return core::make_error(core::ErrorCode::kInvalidArgument, "stored mask does not match the dataset");
+  }
+  core::Volume copy(v.dims(), core::DataType::kU8, v.spacing_um());
+  std::copy(v.bytes().begin(), v.bytes().end(), copy.bytes().begin());
+  return copy;
+}
+
+void MaskStore::flush() {
+  std::unique_lock lock(mutex_);
+  idle_.wait(lock, [this] { return pending_.empty() && !writing_; });
+}
+
+std::uint64_t MaskStore::writes() const {
+  std::lock_guard lock(mutex_);
+  return writes_;
+}
+
+void MaskStore::run() {
+  std::unique_lock lock(mutex_);
+  while (true) {
+    wake_.wait(lock, [this] { return stopping_ || !pending_.empty(); });
+    if (pending_.empty()) {
+      if (stopping_) return;
+      continue;
+    }
+    auto node = pending_.extract(pending_.begin());
+    writing_ = true;
+    lock.unlock();
+    const fs::path path = path_for(node.key().first, node.key().second);
+    const auto& mask = node.mapped();
+    const bool empty = !mask || std::all_of(mask->bytes().begin(), mask->bytes().end(),
+                                            [](std::byte b) { return b == std::byte{0}; });
+    core::Status status;
+    if (empty) {
+      std::error_code ec;
+      fs::remove(path, ec);
+    } else {
+      status = io::write_tiff(path, *mask);
+    }
+    if (!status) {
+      log(LogLevel::kError, "session", "saving a mask failed",
+          {{"session", node.key().first}, {"detail", status.error().message}});
+    }
+    lock.lock();
+    writing_ = false;
+    ++writes_;
+    if (pending_.empty()) idle_.notify_all();
+  }
+}
+
+}  // namespace fluocast::session

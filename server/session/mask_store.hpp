@@ -1,0 +1,55 @@
+#pragma once
+// Persistence of selection masks in the state directory (--state-dir/masks): one Deflate-compressed
+// 8-bit TIFF per session and channel (`<session>.c<k>.tif`, io::write_tiff: written to a temporary
+// file, fsynced and renamed, so a crash leaves the old or the new mask, never a torn one). Saves go
+// to one writer thread, latest wins per file, so no io or render thread waits for the disk; an
+// empty mask removes the file.
+#include <condition_variable>
+#include <cstdint>
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <utility>
+
+#include "core/result.hpp"
+#include "core/volume.hpp"
+
+namespace fluocast::session {
+
+class MaskStore {
+ public:
+  // Creates the directory (mode 0700) when missing.
+  static core::Result<std::unique_ptr<MaskStore>> open(const std::filesystem::path& directory);
+  ~MaskStore();  // writes what is still pending, then joins the writer
+  MaskStore(const MaskStore&) = delete;
+  MaskStore& operator=(const MaskStore&) = delete;
+
+  // Queues the mask of (session, channel); null or all-zero removes the stored one. Thread-safe.
+  void save(const std::string& session_id, int channel, std::shared_ptr<const core::Volume> mask);
+  // The stored mask (u8), kNotFound when there is none, another error when it is unreadable or
+  // does not have `dims`.
+  core::Result<core::Volume> load(const std::string& session_id, int channel, glm::ivec3 dims) const;
+  // Blocks until every queued save is on disk.
+  void flush();
+  std::uint64_t writes() const;
+
+ private:
+  explicit MaskStore(std::filesystem::path directory);
+  std::filesystem::path path_for(const std::string& session_id, int channel) const;
+  void run();
+
+  const std::filesystem::path directory_;
+  mutable std::mutex mutex_;
+  std::condition_variable wake_;
+  std::condition_variable idle_;
+  std::map<std::pair<std::string, int>, std::shared_ptr<const core::Volume>> pending_;
+  bool writing_ = false;
+  bool stopping_ = false;
+  std::uint64_t writes_ = 0;
+  std::thread writer_;
+};
+
+}  // namespace fluocast::session

@@ -1,0 +1,398 @@
+// Paint selection in the session (issue #6, SPEC §6): Brush strokes, selection commands and
+// channel calculations. Strokes and mask commands run as compute jobs on the render thread
+// (segment/live_selection.hpp); this file validates, keeps the newest host copy of each mask
+// (persistence, export, extract), reports JobProgress and SelectionState and asks for a fresh
+// frame. Member functions of Session: everything here runs on the session's strand.
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <random>
+#include <string>
+
+#include <boost/asio/post.hpp>
+
+#include "io/tiff_writer.hpp"
+#include "segment/channel_calc.hpp"
+#include "segment/live_selection.hpp"
+#include "segment/mask_stats.hpp"
+#include "session/log.hpp"
+#include "session/mask_store.hpp"
+#include "session/scene_codec.hpp"
+#include "session/selection_codec.hpp"
+#include "session/session.hpp"
+
+namespace fluocast::session {
+
+namespace v1 = fluocast::v1;
+namespace asio = boost::asio;
+
+namespace {
+
+constexpr std::uint32_t kSelectionViewId = 0;
+constexpr std::size_t kMaxExportBytes = 16u << 20;  // stays well inside the transport's backlog bound
+constexpr int kMaxDerivedChannels = 8;
+
+core::Error denied(const char* what) { return core::make_error(core::ErrorCode::kPermissionDenied, what); }
+
+const char* action_title(v1::SelectionCommand::Action action) {
+  switch (action) {
+    case v1::SelectionCommand::ACTION_UNDO: return "Undo selection";
+    case v1::SelectionCommand::ACTION_REDO: return "Redo selection";
+    case v1::SelectionCommand::ACTION_CLEAR: return "Clear selection";
+    default: return "Selection";
+  }
+}
+
+}  // namespace
+
+void Session::start_selection() {
+  if (closed_ || services_.masks == nullptr || services_.renderer == nullptr || !dataset_.timepoint) return;
+  const auto& channels = dataset_.timepoint->channels;
+  for (int c = 0; c < static_cast<int>(channels.size()); ++c) {
+    auto stored = services_.masks->load(id_, c, channels[static_cast<std::size_t>(c)]->dims());
+    if (!stored) {
+      if (stored.error().code != core::ErrorCode::kNotFound) {
+        log(LogLevel::kWarning, "session", "stored mask skipped",
+            {{"session", id_}, {"channel", std::to_string(c)}, {"detail", stored.error().message}});
+      }
+      continue;
+    }
+    SelectionJobMeta meta;
+    meta.job_id = next_job_id_++;
+    meta.channel = c;
+    meta.title = "Restore selection";
+    segment::MaskCommandSpec spec;
+    spec.timepoint = dataset_.timepoint;
+    spec.channel = c;
+    spec.command = segment::MaskCommand::kRestore;
+    spec.restore = std::make_shared<const core::Volume>(std::move(*stored));
+    ++selection_jobs_;
+    services_.renderer->submit_compute(
+        render_key_, segment::make_mask_command_job(std::move(spec), [weak = weak_from_this(), meta](auto result) {
+          if (auto self = weak.lock()) {
+            asio::post(self->strand_, [self, meta, result = std::move(result)]() mutable {
+              self->on_selection_done(meta, std::move(result));
+            });
+          }
+        }));
+  }
+}
+
+void Session::send_job_progress(const SelectionJobMeta& meta, int state, double fraction, const std::string& message) {
+  if (meta.reply_only) return;
+  v1::ServerMessage m;
+  auto* p = m.mutable_job_progress();
+  p->set_job_id(meta.job_id);
+  p->set_kind(meta.title == "Stroke" ? "stroke" : "selection");
+  p->set_title(meta.title);
+  p->set_state(static_cast<v1::JobState>(state));
+  p->set_fraction(static_cast<float>(fraction));
+  p->set_message(message);
+  p->set_cancellable(state == v1::JOB_STATE_RUNNING || state == v1::JOB_STATE_QUEUED);
+  p->set_request_seq(meta.seq);
+  p->set_client_id(meta.client);
+  const OutboundMessage out = control_message(m);
+  for (auto& client : clients_) send_control(client, out);
+}
+
+void Session::handle_brush(ClientState& client, std::uint64_t seq, const v1::Brush& brush) {
+  if (!may_change_scene(client.role)) return send_error(client, denied("viewers cannot paint selections"), seq);
+  if (brush.view_id() != kSelectionViewId) {
+    return send_error(client, core::make_error(core::ErrorCode::kNotFound, "no such view"), seq);
+  }
+  if (services_.renderer == nullptr || !dataset_.timepoint) {
+    return send_error(client, core::make_error(core::ErrorCode::kUnsupported, "no renderer"), seq);
+  }
+  const auto& channels = dataset_.timepoint->channels;
+  if (brush.channel_index() >= channels.size() || brush.channel_index() >= scene_.channels.size()) {
+    return send_error(client, core::make_error(core::ErrorCode::kNotFound, "no such channel"), seq);
+  }
+  if (selection_jobs_ >= options_.max_selection_jobs) {
+    return send_error(client, core::make_error(core::ErrorCode::kResourceExhausted, "too many strokes waiting"), seq);
+  }
+  const core::Volume& volume = *channels[brush.channel_index()];
+  StrokeContext context{&scene_, volume.dims(), volume.spacing_um(), width_, height_};
+  auto request = stroke_from_proto(brush, context);
+  if (!request) return send_error(client, request.error(), seq);
+
+  SelectionJobMeta meta;
+  meta.job_id = next_job_id_++;
+  meta.client = client.id;
+  meta.seq = seq;
+  meta.stroke_id = brush.stroke_id();
+  meta.channel = static_cast<int>(brush.channel_index());
+  meta.title = "Stroke";
+  segment::StrokeSpec spec;
+  spec.timepoint = dataset_.timepoint;
+  spec.channel = meta.channel;
+  spec.tf = scene_.channels[brush.channel_index()];
+  spec.request = std::move(*request);
+  ++selection_jobs_;
+  send_job_progress(meta, v1::JOB_STATE_QUEUED, 0.0, "");
+  auto weak = weak_from_this();
+  services_.renderer->submit_compute(
+      render_key_,
+      segment::make_stroke_job(
+          std::move(spec),
+          [weak, meta](const segment::SelectionProgress& progress) {
+            if (auto self = weak.lock()) {
+              asio::post(self->strand_, [self, meta, fraction = progress.fraction()] {
+                if (!self->closed_) self->send_job_progress(meta, v1::JOB_STATE_RUNNING, fraction, "");
+              });
+            }
+          },
+          [weak, meta](core::Result<segment::SelectionOutcome> result) {
+            if (auto self = weak.lock()) {
+              asio::post(self->strand_, [self, meta, result = std::move(result)]() mutable {
+                self->on_selection_done(meta, std::move(result));
+              });
+            }
+          }));
+}
+
+void Session::on_selection_done(const SelectionJobMeta& meta, core::Result<segment::SelectionOutcome> result) {
+  if (selection_jobs_ > 0) --selection_jobs_;
+  if (closed_) return;
+  ClientState* client = find_client(meta.client);
+  if (!result) {
+    const bool cancelled = result.error().code == core::ErrorCode::kCancelled;
+    send_job_progress(meta, cancelled ? v1::JOB_STATE_CANCELLED : v1::JOB_STATE_FAILED, 0.0,
+                      cancelled ? "cancelled" : result.error().message);
+    if (!cancelled && client != nullptr) send_error(*client, result.error(), meta.seq);
+    return;
+  }
+  segment::SelectionOutcome& out = *result;
+  const auto c = static_cast<std::size_t>(out.channel);
+  if (selection_masks_.size() <= c) {
+    selection_masks_.resize(c + 1);
+    masks_dirty_.resize(c + 1, false);
+  }
+  const bool changed = !meta.reply_only;
+  if (changed) {
+    selection_masks_[c] = out.mask;
+    masks_dirty_[c] = true;
+  }
+  send_job_progress(meta, v1::JOB_STATE_DONE, 1.0, "");
+
+  SelectionSummary summary;
+  summary.channel_index = static_cast<std::uint32_t>(out.channel);
+  summary.stroke_id = meta.stroke_id;
+  summary.stats = out.stats;
+  summary.iterations = out.iterations;
+  summary.converged = out.converged;
+  summary.undo_steps = out.undo_steps;
+  summary.redo_steps = out.redo_steps;
+  v1::ServerMessage state;
+  selection_state_to_proto(summary, state.mutable_selection_state());
+  const OutboundMessage message = control_message(state);
+  if (meta.reply_only) {
+    if (client != nullptr) send_control(*client, message);
+    return;
+  }
+  for (auto& each : clients_) send_control(each, message);
+  schedule_mask_save();
+  // The image changes (the tint), the scene does not: a new version, no new revision.
+  version_++;
+  if (client != nullptr) client->unreflected.push({version_, meta.seq});
+  request_render();
+}
+
+void Session::handle_selection_command(ClientState& client, std::uint64_t seq, const v1::SelectionCommand& command) {
+  using Action = v1::SelectionCommand;
+  const bool query = command.action() == Action::ACTION_QUERY || command.action() == Action::ACTION_EXPORT_TIFF;
+  if (!query && !may_change_scene(client.role)) return send_error(client, denied("viewers cannot change selections"), seq);
+  if (services_.renderer == nullptr || !dataset_.timepoint) {
+    return send_error(client, core::make_error(core::ErrorCode::kUnsupported, "no renderer"), seq);
+  }
+  const auto& channels = dataset_.timepoint->channels;
+  if (command.channel_index() >= channels.size()) {
+    return send_error(client, core::make_error(core::ErrorCode::kNotFound, "no such channel"), seq);
+  }
+  const int channel = static_cast<int>(command.channel_index());
+  const auto mask_of = [&]() -> std::shared_ptr<const core::Volume> {
+    return static_cast<std::size_t>(channel) < selection_masks_.size() ? selection_masks_[static_cast<std::size_t>(channel)]
+                                                                       : nullptr;
+  };
+  segment::MaskCommand mask_command = segment::MaskCommand::kQuery;
+  switch (command.action()) {
+    case Action::ACTION_UNDO: mask_command = segment::MaskCommand::kUndo; break;
+    case Action::ACTION_REDO: mask_command = segment::MaskCommand::kRedo; break;
+    case Action::ACTION_CLEAR: mask_command = segment::MaskCommand::kClear; break;
+    case Action::ACTION_QUERY: mask_command = segment::MaskCommand::kQuery; break;
+    case Action::ACTION_CANCEL_STROKE:
+      // Cancels this session's running and queued compute work; each job reports CANCELLED.
+      services_.renderer->cancel_compute(render_key_);
+      return;
+    case Action::ACTION_EXPORT_TIFF: return export_selection(client, seq, channel);
+    case Action::ACTION_EXTRACT_TO_CHANNEL:
+    case Action::ACTION_DELETE_FROM_CHANNEL: {
+      auto mask = mask_of();
+      if (!mask) return send_error(client, core::make_error(core::ErrorCode::kNotFound, "the channel has no selection"), seq);
+      const core::Volume& volume = *channels[static_cast<std::size_t>(channel)];
+      const bool extract = command.action() == Action::ACTION_EXTRACT_TO_CHANNEL;
+      auto derived = extract ? segment::extract_selection(volume, *mask) : segment::delete_selection(volume, *mask);
+      if (!derived) return send_error(client, derived.error(), seq);
+      const std::string base = static_cast<std::size_t>(channel) < dataset_.dataset->info().channels.size()
+                                   ? dataset_.dataset->info().channels[static_cast<std::size_t>(channel)].name
+                                   : "channel " + std::to_string(channel);
+      return add_derived_channel(client, seq, std::make_shared<const core::Volume>(std::move(*derived)),
+                                 base + (extract ? " (selection)" : " (selection removed)"));
+    }
+    default:
+      return send_error(client, core::make_error(core::ErrorCode::kInvalidArgument, "unknown selection action"), seq);
+  }
+  if (selection_jobs_ >= options_.max_selection_jobs) {
+    return send_error(client, core::make_error(core::ErrorCode::kResourceExhausted, "too many selection jobs waiting"), seq);
+  }
+  SelectionJobMeta meta;
+  meta.job_id = next_job_id_++;
+  meta.client = client.id;
+  meta.seq = seq;
+  meta.channel = channel;
+  meta.title = action_title(command.action());
+  meta.reply_only = mask_command == segment::MaskCommand::kQuery;
+  segment::MaskCommandSpec spec;
+  spec.timepoint = dataset_.timepoint;
+  spec.channel = channel;
+  spec.command = mask_command;
+  ++selection_jobs_;
+  services_.renderer->submit_compute(
+      render_key_, segment::make_mask_command_job(std::move(spec), [weak = weak_from_this(), meta](auto result) {
+        if (auto self = weak.lock()) {
+          asio::post(self->strand_, [self, meta, result = std::move(result)]() mutable {
+            self->on_selection_done(meta, std::move(result));
+          });
+        }
+      }));
+}
+
+void Session::export_selection(ClientState& client, std::uint64_t seq, int channel) {
+  const auto c = static_cast<std::size_t>(channel);
+  auto mask = c < selection_masks_.size() ? selection_masks_[c] : nullptr;
+  auto stats = mask ? segment::compute_mask_stats(*mask) : core::Result<segment::MaskStats>(segment::MaskStats{});
+  if (!mask || !stats || stats->empty()) {
+    return send_error(client, core::make_error(core::ErrorCode::kNotFound, "the channel has no selection"), seq);
+  }
+  auto binary = segment::binarize_mask(*mask);
+  if (!binary) return send_error(client, binary.error(), seq);
+  // io writes files (atomically); a private temporary file is the way to the bytes.
+  std::error_code ec;
+  std::random_device random;
+  const auto path = std::filesystem::temp_directory_path(ec) /
+                    ("fluocast-export-" + id_ + "-" + std::to_string(random()) + ".tif");
+  if (ec) return send_error(client, core::make_error(core::ErrorCode::kIo, "no temporary folder for the export"), seq);
+  auto written = io::write_tiff(path, *binary);
+  std::string bytes;
+  if (written) {
+    std::ifstream in(path, std::ios::binary);
+    bytes.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  }
+  std::filesystem::remove(path, ec);
+  if (!written) return send_error(client, written.error(), seq);
+  if (bytes.empty()) return send_error(client, core::make_error(core::ErrorCode::kIo, "the export could not be read"), seq);
+  if (bytes.size() > kMaxExportBytes) {
+    return send_error(client,
+                      core::make_error(core::ErrorCode::kResourceExhausted,
+                                       "the mask is too large to download; use `fluocast segment` for masks this size"),
+                      seq);
+  }
+  v1::ServerMessage m;
+  auto* e = m.mutable_selection_export();
+  e->set_channel_index(static_cast<std::uint32_t>(channel));
+  e->set_file_name("selection-c" + std::to_string(channel) + ".tif");
+  e->set_tiff(std::move(bytes));
+  e->set_selected_voxels(stats->selected_voxels);
+  send_control(client, control_message(m));
+}
+
+void Session::handle_channel_calculation(ClientState& client, std::uint64_t seq, const v1::ChannelCalculation& calc) {
+  if (!may_change_scene(client.role)) return send_error(client, denied("viewers cannot add channels"), seq);
+  if (!dataset_.timepoint) return send_error(client, core::make_error(core::ErrorCode::kUnsupported, "no dataset"), seq);
+  auto op = channel_op_from_proto(calc.op());
+  if (!op) return send_error(client, op.error(), seq);
+  const auto& channels = dataset_.timepoint->channels;
+  const bool unary = *op == segment::ChannelOp::kInvert;
+  if (calc.channel_a() >= channels.size() || (!unary && calc.channel_b() >= channels.size())) {
+    return send_error(client, core::make_error(core::ErrorCode::kNotFound, "no such channel"), seq);
+  }
+  if (calc.name().size() > 128) {
+    return send_error(client, core::make_error(core::ErrorCode::kInvalidArgument, "channel name is too long"), seq);
+  }
+  const core::Volume* b = unary ? nullptr : channels[calc.channel_b()].get();
+  auto result = segment::calculate(*op, *channels[calc.channel_a()], b);
+  if (!result) return send_error(client, result.error(), seq);
+  result->compute_range();
+  std::string name = calc.name();
+  if (name.empty()) {
+    name = std::string(segment::channel_op_name(*op)) + "(" + std::to_string(calc.channel_a()) +
+           (unary ? "" : ", " + std::to_string(calc.channel_b())) + ")";
+  }
+  add_derived_channel(client, seq, std::make_shared<const core::Volume>(std::move(*result)), std::move(name));
+}
+
+void Session::add_derived_channel(ClientState& client, std::uint64_t seq, std::shared_ptr<const core::Volume> volume,
+                                  std::string name) {
+  const core::DatasetInfo& info = dataset_.dataset->info();
+  if (info.timepoint_count > 1) {
+    return send_error(client,
+                      core::make_error(core::ErrorCode::kUnsupported, "new channels need a dataset with one timepoint"),
+                      seq);
+  }
+  if (static_cast<int>(dataset_.timepoint->channels.size()) - dataset_channels_ >= kMaxDerivedChannels) {
+    return send_error(client, core::make_error(core::ErrorCode::kResourceExhausted, "too many derived channels"), seq);
+  }
+  auto timepoint = std::make_shared<core::Timepoint>(*dataset_.timepoint);
+  timepoint->channels.push_back(volume);
+  core::DatasetInfo grown = info;
+  grown.channel_count = static_cast<int>(timepoint->channels.size());
+  core::ChannelInfo channel_info;
+  channel_info.name = std::move(name);
+  channel_info.color = core::default_channel_color(grown.channel_count - 1, grown.channel_count);
+  grown.channels.push_back(channel_info);
+  std::shared_ptr<const core::Timepoint> shared = timepoint;
+  dataset_.dataset = core::Dataset::from_timepoints(grown, {shared});
+  dataset_.timepoint = shared;
+  core::ChannelParams params;
+  params.color = channel_info.color;
+  int visible = 0;
+  for (const auto& p : scene_.channels) visible += p.visible && p.alpha > 0.0f ? 1 : 0;
+  params.visible = visible < 8;  // the ray caster casts at most 8 channels at once
+  scene_.channels.push_back(params);
+  log(LogLevel::kInfo, "session", "channel added", {{"session", id_}, {"name", channel_info.name}});
+  // Every client (the sender included) needs the new DatasetInfo and scene.
+  v1::ServerMessage m;
+  auto* state = m.mutable_scene_state();
+  dataset_info_to_proto(grown, state->mutable_dataset());
+  scene_.revision++;
+  scene_to_proto(scene_, dataset_.name, state->mutable_scene());
+  const OutboundMessage out = control_message(m);
+  for (auto& each : clients_) send_control(each, out);
+  version_++;
+  client.unreflected.push({version_, seq});
+  schedule_save();
+  request_render();
+}
+
+void Session::schedule_mask_save() {
+  if (services_.masks == nullptr || mask_save_scheduled_) return;
+  mask_save_scheduled_ = true;
+  mask_save_timer_.expires_after(options_.mask_save_delay);
+  mask_save_timer_.async_wait([weak = weak_from_this()](const boost::system::error_code& ec) {
+    if (ec) return;
+    if (auto self = weak.lock()) self->save_masks_now();
+  });
+}
+
+void Session::save_masks_now() {
+  mask_save_scheduled_ = false;
+  if (services_.masks == nullptr || closed_) return;
+  // Only the dataset's own channels: derived channels do not survive a restart.
+  for (std::size_t c = 0; c < masks_dirty_.size() && c < static_cast<std::size_t>(dataset_channels_); ++c) {
+    if (!masks_dirty_[c]) continue;
+    masks_dirty_[c] = false;
+    services_.masks->save(id_, static_cast<int>(c), selection_masks_[c]);
+  }
+}
+
+}  // namespace fluocast::session

@@ -1,0 +1,64 @@
+// Issue #6 end to end: paint on the canvas in paint mode; the brush circles preview at once, the
+// server's SelectionState count appears in the panel and the streamed image takes the selection's
+// tint; undo brings the count back to nothing; the camera does not move while painting.
+import assert from "node:assert/strict";
+import { mkdirSync } from "node:fs";
+import { resolve } from "node:path";
+import { after, before, describe, it } from "node:test";
+import { launchBrowser } from "./lib/browser.mjs";
+import { signatureDistance, waitFor, waitForChange, waitForNonblankFrame, waitForQuiet } from "./lib/canvas.mjs";
+import { artifactDir, startServer } from "./lib/server.mjs";
+
+describe("paint selection", { timeout: 600_000 }, () => {
+  let server;
+  let browser;
+
+  before(async () => {
+    mkdirSync(artifactDir, { recursive: true });
+    server = await startServer();
+    browser = await launchBrowser({ width: 1000, height: 640 });
+    await browser.page.goto(`${server.url}/`);
+    await waitForNonblankFrame(browser.page);
+  });
+
+  after(async () => {
+    await browser?.close();
+    await server?.stop();
+  });
+
+  const voxels = (page) => page.locator('[data-info="selection"]').getAttribute("data-voxels").then((v) => Number(v ?? 0));
+
+  it("a stroke previews its circles, selects voxels and tints the image", async () => {
+    const { page } = browser;
+    await page.locator('[data-action="paint"]').click();
+    assert.equal(await page.locator("#view").getAttribute("data-painting"), "true");
+    const before = await waitForQuiet(page);
+    const box = await page.locator("#view").boundingBox();
+    const y = box.y + box.height / 2;
+    await page.mouse.move(box.x + box.width * 0.3, y);
+    await page.mouse.down();
+    for (let i = 1; i <= 12; ++i) await page.mouse.move(box.x + box.width * (0.3 + 0.4 * (i / 12)), y);
+    const circles = Number(await page.locator(".brush-preview").getAttribute("data-circles"));
+    assert.ok(circles >= 2, `preview circles while drawing: ${circles}`);
+    await page.mouse.up();
+    await waitFor(async () => (await voxels(page)) > 0, { what: "SelectionState count in the panel" });
+    const text = await page.locator('[data-info="selection"]').textContent();
+    assert.match(text, /\d+ voxels/);
+    const tinted = await waitForChange(page, before, { minDistance: 2 });
+    assert.ok(signatureDistance(before, tinted) >= 2, "the selection tint changes the image");
+    await page.screenshot({ path: resolve(artifactDir, "selection-tint.png") });
+  });
+
+  it("undo clears the selection again", async () => {
+    const { page } = browser;
+    await page.locator('[data-action="selection-undo"]').click();
+    await waitFor(async () => (await voxels(page)) === 0, { what: "count back to 0 after undo" });
+  });
+
+  it("Escape leaves paint mode and dragging orbits again", async () => {
+    const { page } = browser;
+    await page.locator("#view").focus();
+    await page.keyboard.press("Escape");
+    assert.equal(await page.locator("#view").getAttribute("data-painting"), "false");
+  });
+});

@@ -1,0 +1,293 @@
+// Paint selection over the WebSocket (issue #6) against the real server on a small demo volume:
+// a stroke selects voxels and the next frame shows the tint, erase removes some, undo/redo restore
+// exact counts, viewers and bad strokes are refused with nothing changed, the mask survives a
+// restart with --state-dir, and export returns an 8-bit TIFF.
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+#include <limits>
+#include <thread>
+
+#include <gtest/gtest.h>
+#include <turbojpeg.h>
+
+#include "server_process.hpp"
+#include "ws_test_client.hpp"
+
+namespace fluocast::test {
+namespace {
+
+namespace v1 = fluocast::v1;
+using namespace std::chrono_literals;
+
+constexpr int kView = 64;
+
+std::vector<std::string> serve_args(const std::filesystem::path& state_dir) {
+  return {"serve", "--demo", "--demo-size", "48x48x16", "--port", "0", "--bind", "127.0.0.1", "--state-dir",
+          state_dir.string()};
+}
+
+std::vector<std::uint8_t> decode_rgb(const std::string& jpeg, int& width, int& height) {
+  tjhandle handle = tjInitDecompress();
+  int subsampling = 0;
+  int colorspace = 0;
+  std::vector<std::uint8_t> rgb;
+  auto* data = reinterpret_cast<const unsigned char*>(jpeg.data());
+  if (tjDecompressHeader3(handle, data, static_cast<unsigned long>(jpeg.size()), &width, &height, &subsampling,
+                          &colorspace) == 0) {
+    rgb.resize(static_cast<std::size_t>(width) * height * 3);
+    tjDecompress2(handle, data, static_cast<unsigned long>(jpeg.size()), rgb.data(), width, 0, height, TJPF_RGB, 0);
+  }
+  tjDestroy(handle);
+  return rgb;
+}
+
+// A joined client that acknowledges every frame it sees and remembers the newest one.
+struct Peer {
+  std::unique_ptr<WsTestClient> client;
+  v1::Welcome welcome;
+  std::uint64_t seq = 10;
+  std::optional<v1::Frame> last_frame;
+  std::vector<v1::JobProgress> progress;
+
+  void note(const v1::ServerMessage& m) {
+    if (m.has_frame()) {
+      client->send(make_frame_ack(++seq, m.frame()));
+      last_frame = m.frame();
+    }
+    if (m.has_job_progress()) progress.push_back(m.job_progress());
+  }
+  std::optional<v1::ServerMessage> until(const std::function<bool(const v1::ServerMessage&)>& match,
+                                         std::chrono::milliseconds timeout = 90s) {
+    auto m = client->receive_until(
+        [&](const v1::ServerMessage& msg) {
+          if (match(msg)) return true;
+          note(msg);
+          return false;
+        },
+        timeout);
+    if (m) note(*m);
+    return m;
+  }
+  std::optional<v1::SelectionState> state_of_stroke(std::uint64_t stroke_id) {
+    auto m = until([&](const v1::ServerMessage& msg) {
+      return (msg.has_selection_state() && msg.selection_state().stroke_id() == stroke_id) || msg.has_error();
+    });
+    if (!m || !m->has_selection_state()) {
+      ADD_FAILURE() << "no SelectionState for stroke " << stroke_id << ": " << (m ? m->DebugString() : "timeout");
+      return std::nullopt;
+    }
+    return m->selection_state();
+  }
+  std::optional<v1::Error> error() {
+    auto m = until([](const v1::ServerMessage& msg) { return msg.has_error() || msg.has_selection_state(); }, 30s);
+    if (!m || !m->has_error()) return std::nullopt;
+    return m->error();
+  }
+  void command(v1::SelectionCommand::Action action, std::uint32_t channel = 0) {
+    v1::ClientMessage m;
+    m.set_seq(++seq);
+    m.mutable_selection_command()->set_channel_index(channel);
+    m.mutable_selection_command()->set_action(action);
+    ASSERT_TRUE(client->send(m));
+  }
+  // The next SelectionState after `action` (stroke id 0).
+  std::optional<v1::SelectionState> after(v1::SelectionCommand::Action action) {
+    command(action);
+    return state_of_stroke(0);
+  }
+};
+
+Peer join(const ServerProcess& server, const std::string& id = "", const std::string& token = "") {
+  Peer p;
+  auto client = WsTestClient::connect("127.0.0.1", server.port());
+  EXPECT_TRUE(client.ok());
+  if (!client.ok()) return p;
+  p.client = std::move(*client);
+  v1::ClientMessage hello;
+  hello.set_seq(1);
+  hello.mutable_hello()->set_session_id(id);
+  hello.mutable_hello()->set_token(token);
+  hello.mutable_hello()->mutable_viewport()->set_width(kView);
+  hello.mutable_hello()->mutable_viewport()->set_height(kView);
+  p.client->send(hello);
+  auto welcome = p.until([](const v1::ServerMessage& m) { return m.has_welcome() || m.has_error(); }, 30s);
+  EXPECT_TRUE(welcome && welcome->has_welcome()) << (welcome ? welcome->DebugString() : "no reply");
+  if (welcome && welcome->has_welcome()) p.welcome = welcome->welcome();
+  return p;
+}
+
+v1::ClientMessage stroke(Peer& p, std::uint64_t stroke_id, v1::BrushType type, double x0, double x1, double r1 = 6,
+                         double r2 = 16) {
+  v1::ClientMessage m;
+  m.set_seq(++p.seq);
+  auto* b = m.mutable_brush();
+  b->set_channel_index(0);
+  b->set_type(type);
+  b->set_stroke_id(stroke_id);
+  b->mutable_settings()->set_inner_radius_px(static_cast<float>(r1));
+  b->mutable_settings()->set_outer_radius_px(static_cast<float>(r2));
+  b->mutable_settings()->set_seed_threshold(0.05f);
+  b->mutable_settings()->set_iterations(12);
+  b->mutable_settings()->set_scale_iterations_with_size(false);
+  *b->mutable_camera() = p.welcome.scene().view().camera();
+  b->mutable_viewport()->set_width(kView);
+  b->mutable_viewport()->set_height(kView);
+  for (int i = 0; i <= 8; ++i) {
+    auto* pt = b->add_points();
+    pt->set_x(static_cast<float>(x0 + (x1 - x0) * i / 8.0));
+    pt->set_y(0.5f);
+    pt->set_pressure(0.5f);
+  }
+  return m;
+}
+
+class Selection : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    state_dir_ = std::filesystem::path(FLUOCAST_TEST_TMP) / ("selection-" + std::to_string(::getpid()) + "-" +
+                                                             ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    std::filesystem::remove_all(state_dir_);
+  }
+  void TearDown() override { std::filesystem::remove_all(state_dir_); }
+  std::filesystem::path state_dir_;
+};
+
+TEST_F(Selection, StrokesEraseUndoRedoRefusalsAndRestart) {
+  std::string id, token;
+  std::uint64_t kept = 0;
+  {
+    auto server = ServerProcess::start(FLUOCAST_BINARY, serve_args(state_dir_));
+    ASSERT_TRUE(server.ok()) << server.error().message;
+    auto owner = join(**server);
+    id = owner.welcome.session_id();
+    token = owner.welcome.token();
+    ASSERT_TRUE(owner.until([](const v1::ServerMessage& m) { return m.has_frame(); }));
+    // Wait for the still frame (a stroke's frame is compared with it).
+    ASSERT_TRUE(owner.until([](const v1::ServerMessage& m) {
+      return m.has_frame() && m.frame().tier() == v1::QUALITY_TIER_STILL;
+    }, 60s) || owner.last_frame);
+    const std::string before_jpeg = owner.last_frame->jpeg();
+
+    // A stroke across the middle selects voxels.
+    ASSERT_TRUE(owner.client->send(stroke(owner, 1, v1::BRUSH_TYPE_SELECT, 0.2, 0.8)));
+    auto first = owner.state_of_stroke(1);
+    ASSERT_TRUE(first);
+    EXPECT_GT(first->selected_voxels(), 0u);
+    EXPECT_GT(first->selected_volume_um3(), 0.0);
+    EXPECT_EQ(first->undo_steps(), 1u);
+    bool saw_done = false;
+    for (const auto& p : owner.progress) saw_done = saw_done || (p.kind() == "stroke" && p.state() == v1::JOB_STATE_DONE);
+    EXPECT_TRUE(saw_done) << "JobProgress DONE for the stroke";
+
+    // The next frame shows the tint.
+    auto tinted = owner.until([](const v1::ServerMessage& m) { return m.has_frame(); }, 60s);
+    ASSERT_TRUE(tinted);
+    int w0 = 0, h0 = 0, w1 = 0, h1 = 0;
+    const auto a = decode_rgb(before_jpeg, w0, h0);
+    const auto b = decode_rgb(tinted->frame().jpeg(), w1, h1);
+    ASSERT_EQ(a.size(), b.size());
+    std::size_t changed = 0;
+    for (std::size_t i = 0; i < a.size(); i += 3) {
+      const int d = std::abs(a[i] - b[i]) + std::abs(a[i + 1] - b[i + 1]) + std::abs(a[i + 2] - b[i + 2]);
+      changed += d > 48 ? 1 : 0;
+    }
+    EXPECT_GT(changed, a.size() / 3 / 100) << "at least 1% of the pixels take the selection colour";
+
+    // Erase over the left half removes part of it.
+    ASSERT_TRUE(owner.client->send(stroke(owner, 2, v1::BRUSH_TYPE_ERASE, 0.2, 0.5)));
+    auto erased = owner.state_of_stroke(2);
+    ASSERT_TRUE(erased);
+    EXPECT_LT(erased->selected_voxels(), first->selected_voxels());
+
+    // Undo and redo restore exact counts.
+    auto undone = owner.after(v1::SelectionCommand::ACTION_UNDO);
+    ASSERT_TRUE(undone);
+    EXPECT_EQ(undone->selected_voxels(), first->selected_voxels());
+    EXPECT_EQ(undone->redo_steps(), 1u);
+    auto redone = owner.after(v1::SelectionCommand::ACTION_REDO);
+    ASSERT_TRUE(redone);
+    EXPECT_EQ(redone->selected_voxels(), erased->selected_voxels());
+    kept = redone->selected_voxels();
+
+    // Bad strokes: an Error and nothing changes.
+    auto nan_stroke = stroke(owner, 3, v1::BRUSH_TYPE_SELECT, 0.2, 0.8);
+    nan_stroke.mutable_brush()->mutable_points(2)->set_x(std::numeric_limits<float>::quiet_NaN());
+    auto no_points = stroke(owner, 4, v1::BRUSH_TYPE_SELECT, 0.2, 0.8);
+    no_points.mutable_brush()->clear_points();
+    auto bad_radii = stroke(owner, 5, v1::BRUSH_TYPE_SELECT, 0.2, 0.8, 20, 10);
+    for (auto* bad : {&nan_stroke, &no_points, &bad_radii}) {
+      ASSERT_TRUE(owner.client->send(*bad));
+      auto error = owner.error();
+      ASSERT_TRUE(error) << bad->brush().stroke_id();
+      EXPECT_EQ(error->code(), "invalid_argument");
+      EXPECT_EQ(error->request_seq(), bad->seq());
+    }
+    auto unchanged = owner.after(v1::SelectionCommand::ACTION_QUERY);
+    ASSERT_TRUE(unchanged);
+    EXPECT_EQ(unchanged->selected_voxels(), kept);
+    EXPECT_EQ(unchanged->undo_steps(), redone->undo_steps());
+
+    // Viewers cannot paint.
+    auto links = http_get("127.0.0.1", (*server)->port(), "/api/sessions/" + id + "/links", {"Authorization: Bearer " + token});
+    ASSERT_TRUE(links.ok());
+    const auto token_at = links->body.find("&token=") + 7;
+    auto viewer = join(**server, id, links->body.substr(token_at, 32));
+    ASSERT_EQ(viewer.welcome.role(), v1::ROLE_VIEWER);
+    ASSERT_TRUE(viewer.client->send(stroke(viewer, 6, v1::BRUSH_TYPE_SELECT, 0.2, 0.8)));
+    auto denied = viewer.error();
+    ASSERT_TRUE(denied);
+    EXPECT_EQ(denied->code(), "permission_denied");
+
+    // Export: an 8-bit TIFF comes back to the asking client.
+    owner.command(v1::SelectionCommand::ACTION_EXPORT_TIFF);
+    auto exported = owner.until([](const v1::ServerMessage& m) { return m.has_selection_export() || m.has_error(); });
+    ASSERT_TRUE(exported && exported->has_selection_export()) << (exported ? exported->DebugString() : "timeout");
+    EXPECT_EQ(exported->selection_export().selected_voxels(), kept);
+    ASSERT_GT(exported->selection_export().tiff().size(), 8u);
+    EXPECT_TRUE(exported->selection_export().tiff().rfind("II*", 0) == 0 || exported->selection_export().tiff().rfind("MM", 0) == 0);
+    EXPECT_EQ((*server)->stop(), 0);
+  }
+  // The mask survives the restart.
+  auto server = ServerProcess::start(FLUOCAST_BINARY, serve_args(state_dir_));
+  ASSERT_TRUE(server.ok());
+  auto again = join(**server, id, token);
+  ASSERT_EQ(again.welcome.session_id(), id);
+  auto restored = again.after(v1::SelectionCommand::ACTION_QUERY);
+  ASSERT_TRUE(restored);
+  EXPECT_EQ(restored->selected_voxels(), kept);
+}
+
+TEST_F(Selection, ChannelCalculationAddsAChannelForEveryClient) {
+  auto server = ServerProcess::start(FLUOCAST_BINARY, serve_args(state_dir_));
+  ASSERT_TRUE(server.ok()) << server.error().message;
+  auto owner = join(**server);
+  const int channels = owner.welcome.scene().channels_size();
+  ASSERT_GE(channels, 2);
+  v1::ClientMessage calc;
+  calc.set_seq(++owner.seq);
+  calc.mutable_channel_calculation()->set_op(v1::CHANNEL_OP_MIN);
+  calc.mutable_channel_calculation()->set_channel_a(0);
+  calc.mutable_channel_calculation()->set_channel_b(1);
+  calc.mutable_channel_calculation()->set_name("colocalization");
+  ASSERT_TRUE(owner.client->send(calc));
+  auto state = owner.until([](const v1::ServerMessage& m) { return m.has_scene_state() || m.has_error(); });
+  ASSERT_TRUE(state && state->has_scene_state()) << (state ? state->DebugString() : "timeout");
+  EXPECT_EQ(state->scene_state().scene().channels_size(), channels + 1);
+  ASSERT_EQ(state->scene_state().dataset().channels_size(), channels + 1);
+  EXPECT_EQ(state->scene_state().dataset().channels(channels).name(), "colocalization");
+
+  // A bad calculation changes nothing.
+  calc.set_seq(++owner.seq);
+  calc.mutable_channel_calculation()->set_channel_b(99);
+  ASSERT_TRUE(owner.client->send(calc));
+  auto error = owner.error();
+  ASSERT_TRUE(error);
+  EXPECT_EQ(error->code(), "not_found");
+  // The new channel renders: frames keep coming.
+  EXPECT_TRUE(owner.until([](const v1::ServerMessage& m) { return m.has_frame(); }, 60s));
+}
+
+}  // namespace
+}  // namespace fluocast::test

@@ -1,0 +1,219 @@
+// Brush / ChannelCalculation / SelectionState translation (session/selection_codec): defaults for
+// absent settings, camera and viewport fallbacks, clip planes from the scene, and every bad value
+// refused before the engine sees it. Plus MaskStore round trips.
+#include <cmath>
+#include <filesystem>
+#include <limits>
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include "render/default_scene.hpp"
+#include "session/mask_store.hpp"
+#include "session/scene_codec.hpp"
+#include "session/selection_codec.hpp"
+
+namespace fluocast::session {
+namespace {
+
+namespace v1 = fluocast::v1;
+
+core::Scene test_scene() {
+  core::DatasetInfo info;
+  info.dims = {32, 24, 8};
+  info.channel_count = 1;
+  info.timepoint_count = 1;
+  info.voxel_size_um = {0.5, 0.5, 2.0};
+  info.channels.resize(1);
+  return render::make_default_scene(info, 1.0);
+}
+
+v1::Brush good_brush() {
+  v1::Brush b;
+  b.set_type(v1::BRUSH_TYPE_APPEND);
+  b.set_stroke_id(9);
+  auto* p = b.add_points();
+  p->set_x(0.25f);
+  p->set_y(0.75f);
+  p->set_pressure(0.8f);
+  return b;
+}
+
+struct Fixture {
+  core::Scene scene = test_scene();
+  StrokeContext context{&scene, {32, 24, 8}, {0.5, 0.5, 2.0}, 320, 240};
+};
+
+TEST(StrokeFromProto, AbsentSettingsTakeTheDefaultsAndTheSessionsViewport) {
+  Fixture f;
+  auto r = stroke_from_proto(good_brush(), f.context);
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  const segment::BrushSettings defaults;
+  EXPECT_EQ(r->type, segment::BrushType::kAppend);
+  EXPECT_EQ(r->brush.inner_radius_px, defaults.inner_radius_px);
+  EXPECT_EQ(r->brush.outer_radius_px, defaults.outer_radius_px);
+  EXPECT_EQ(r->brush.value_falloff, defaults.value_falloff);
+  EXPECT_EQ(r->brush.iterations, defaults.iterations);
+  EXPECT_EQ(r->viewport.width, 320);
+  EXPECT_EQ(r->viewport.height, 240);
+  ASSERT_EQ(r->points.size(), 1u);
+  EXPECT_DOUBLE_EQ(r->points[0].position.x, 0.25);
+  EXPECT_DOUBLE_EQ(r->points[0].position.y, 0.75);
+  EXPECT_NEAR(r->points[0].pressure, 0.8, 1e-6);
+  EXPECT_EQ(r->camera.distance, f.scene.view.camera.distance);
+  EXPECT_TRUE(r->clip_planes.empty()) << "the full clip box cuts nothing";
+}
+
+TEST(StrokeFromProto, GivenSettingsCameraAndViewportWin) {
+  Fixture f;
+  v1::Brush b = good_brush();
+  b.set_type(v1::BRUSH_TYPE_ERASE);
+  b.mutable_settings()->set_inner_radius_px(4);
+  b.mutable_settings()->set_outer_radius_px(12);
+  b.mutable_settings()->set_seed_threshold(0.3f);
+  b.mutable_settings()->set_value_falloff(0.0f);  // 0 differs from "absent"
+  b.mutable_settings()->set_iterations(40);
+  b.mutable_settings()->set_pressure_scales_size(false);
+  camera_to_proto(f.scene.view.camera, 0, b.mutable_camera());
+  b.mutable_camera()->set_distance(77.0);
+  b.mutable_viewport()->set_width(64);
+  b.mutable_viewport()->set_height(48);
+  auto r = stroke_from_proto(b, f.context);
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  EXPECT_EQ(r->type, segment::BrushType::kErase);
+  EXPECT_FLOAT_EQ(static_cast<float>(r->brush.inner_radius_px), 4.0f);
+  EXPECT_FLOAT_EQ(static_cast<float>(r->brush.seed_threshold), 0.3f);
+  EXPECT_EQ(r->brush.value_falloff, 0.0);
+  EXPECT_EQ(r->brush.iterations, 40);
+  EXPECT_FALSE(r->brush.pressure_scales_size);
+  EXPECT_EQ(r->camera.distance, 77.0);
+  EXPECT_EQ(r->viewport.width, 64);
+  EXPECT_EQ(r->viewport.height, 48);
+}
+
+TEST(StrokeFromProto, BadValuesAreRefused) {
+  Fixture f;
+  auto expect_invalid = [&](v1::Brush b, const char* what) {
+    auto r = stroke_from_proto(b, f.context);
+    ASSERT_FALSE(r.ok()) << what;
+    EXPECT_EQ(r.error().code, core::ErrorCode::kInvalidArgument) << what;
+  };
+  v1::Brush b = good_brush();
+  b.set_type(v1::BRUSH_TYPE_UNSPECIFIED);
+  expect_invalid(b, "unspecified type");
+  b = good_brush();
+  b.clear_points();
+  expect_invalid(b, "no points");
+  b = good_brush();
+  b.mutable_points(0)->set_x(std::numeric_limits<float>::quiet_NaN());
+  expect_invalid(b, "NaN point");
+  b = good_brush();
+  b.mutable_points(0)->set_y(2.5f);
+  expect_invalid(b, "point outside the view");
+  b = good_brush();
+  b.mutable_points(0)->set_pressure(-0.1f);
+  expect_invalid(b, "negative pressure");
+  b = good_brush();
+  b.mutable_settings()->set_inner_radius_px(20);
+  b.mutable_settings()->set_outer_radius_px(10);
+  expect_invalid(b, "r2 < r1");
+  b = good_brush();
+  b.mutable_settings()->set_iterations(5000000);
+  expect_invalid(b, "too many iterations");
+  b = good_brush();
+  b.mutable_settings()->set_seed_threshold(std::numeric_limits<float>::infinity());
+  expect_invalid(b, "infinite threshold");
+  b = good_brush();
+  b.mutable_viewport()->set_width(0);
+  b.mutable_viewport()->set_height(100);
+  expect_invalid(b, "zero-width viewport");
+  b = good_brush();
+  camera_to_proto(f.scene.view.camera, 0, b.mutable_camera());
+  b.mutable_camera()->set_distance(std::numeric_limits<double>::quiet_NaN());
+  expect_invalid(b, "NaN camera");
+  b = good_brush();
+  for (int i = 0; i < 10001; ++i) *b.add_points() = b.points(0);
+  expect_invalid(b, "too many points");
+}
+
+TEST(ClipPlanes, MatchTheRenderersClipBox) {
+  core::ClipParams clip;
+  clip.low = {0.25f, 0.0f, 0.0f};
+  clip.high = {1.0f, 0.5f, 1.0f};
+  const glm::ivec3 dims{32, 24, 8};
+  const glm::dvec3 spacing{0.5, 0.5, 2.0};
+  const auto planes = clip_planes(clip, dims, spacing);
+  ASSERT_EQ(planes.size(), 2u);
+  const glm::dvec3 extent = glm::dvec3(dims) * spacing;  // 16 x 12 x 16 µm, centred
+  auto kept = [&](glm::dvec3 p) {
+    for (const auto& plane : planes) {
+      if (glm::dot(plane.normal, p) + plane.offset < 0.0) return false;
+    }
+    return true;
+  };
+  EXPECT_TRUE(kept({0.0, -1.0, 0.0}));
+  EXPECT_FALSE(kept({-extent.x * 0.3, -1.0, 0.0})) << "left of x = 25%";
+  EXPECT_FALSE(kept({0.0, 1.0, 0.0})) << "above y = 50%";
+  // A rotated plane set always yields six planes.
+  clip.rotation = glm::angleAxis(0.3f, glm::vec3(0, 0, 1));
+  EXPECT_EQ(clip_planes(clip, dims, spacing).size(), 6u);
+}
+
+TEST(ChannelOpFromProto, MapsEveryOpAndRefusesUnspecified) {
+  EXPECT_EQ(*channel_op_from_proto(v1::CHANNEL_OP_ADD), segment::ChannelOp::kAdd);
+  EXPECT_EQ(*channel_op_from_proto(v1::CHANNEL_OP_SUBTRACT), segment::ChannelOp::kSubtract);
+  EXPECT_EQ(*channel_op_from_proto(v1::CHANNEL_OP_DIVIDE), segment::ChannelOp::kDivide);
+  EXPECT_EQ(*channel_op_from_proto(v1::CHANNEL_OP_MIN), segment::ChannelOp::kMin);
+  EXPECT_EQ(*channel_op_from_proto(v1::CHANNEL_OP_INVERT), segment::ChannelOp::kInvert);
+  EXPECT_FALSE(channel_op_from_proto(v1::CHANNEL_OP_UNSPECIFIED).ok());
+}
+
+TEST(SelectionStateToProto, CarriesStatisticsAndOmitsTheBoxWhenEmpty) {
+  SelectionSummary s;
+  s.channel_index = 2;
+  s.stroke_id = 5;
+  s.stats.selected_voxels = 10;
+  s.stats.selected_volume_um3 = 5.0;
+  s.stats.bbox_lo = {1, 2, 3};
+  s.stats.bbox_hi = {4, 5, 6};
+  s.undo_steps = 3;
+  v1::SelectionState m;
+  selection_state_to_proto(s, &m);
+  EXPECT_EQ(m.channel_index(), 2u);
+  EXPECT_EQ(m.stroke_id(), 5u);
+  EXPECT_EQ(m.selected_voxels(), 10u);
+  EXPECT_EQ(m.bbox_hi().z(), 6.0);
+  EXPECT_EQ(m.undo_steps(), 3u);
+  SelectionSummary empty;
+  v1::SelectionState e;
+  selection_state_to_proto(empty, &e);
+  EXPECT_FALSE(e.has_bbox_lo());
+}
+
+TEST(MaskStore, SavesLoadsAndRemovesMasks) {
+  const auto dir = std::filesystem::path(::testing::TempDir()) / ("masks-" + std::to_string(::getpid()));
+  std::filesystem::remove_all(dir);
+  auto store = MaskStore::open(dir);
+  ASSERT_TRUE(store.ok());
+  const std::string id = "0123456789abcdef0123456789abcdef";
+  auto mask = std::make_shared<core::Volume>(glm::ivec3{8, 6, 4}, core::DataType::kU8, glm::dvec3{0.5, 0.5, 2.0});
+  mask->as<std::uint8_t>()[mask->index(3, 2, 1)] = 255;
+  mask->as<std::uint8_t>()[mask->index(4, 2, 1)] = 100;
+  (*store)->save(id, 1, mask);
+  (*store)->flush();
+  auto loaded = (*store)->load(id, 1, {8, 6, 4});
+  ASSERT_TRUE(loaded.ok()) << loaded.error().message;
+  EXPECT_TRUE(std::equal(loaded->bytes().begin(), loaded->bytes().end(), mask->bytes().begin()));
+  EXPECT_EQ((*store)->load(id, 0, {8, 6, 4}).error().code, core::ErrorCode::kNotFound);
+  EXPECT_FALSE((*store)->load(id, 1, {8, 6, 5}).ok()) << "other dims are refused";
+  EXPECT_FALSE((*store)->load("../escape", 1, {8, 6, 4}).ok());
+  // An empty mask removes the file.
+  (*store)->save(id, 1, std::make_shared<core::Volume>(glm::ivec3{8, 6, 4}, core::DataType::kU8));
+  (*store)->flush();
+  EXPECT_EQ((*store)->load(id, 1, {8, 6, 4}).error().code, core::ErrorCode::kNotFound);
+  store->reset();
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace fluocast::session
