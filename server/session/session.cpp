@@ -496,7 +496,9 @@ void Session::save_now() {
   saved.set_viewer_token(tokens_.viewer);
   scene_to_proto(scene_, dataset_.name, saved.mutable_scene());
   // Derived channels live only as long as the process (the saved scene matches the dataset).
-  if (saved.scene().channels_size() > dataset_channels_) saved.mutable_scene()->mutable_channels()->Truncate(dataset_channels_);
+  if (const int extra = saved.scene().channels_size() - dataset_channels_; extra > 0) {
+    saved.mutable_scene()->mutable_channels()->DeleteSubrange(dataset_channels_, extra);
+  }
   saved.set_saved_unix_ms(static_cast<std::uint64_t>(
       std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch())
           .count()));
