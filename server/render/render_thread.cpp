@@ -426,11 +426,22 @@ class GlRenderThread final : public RenderThread {
 
   // Labels (issue #8): the key's published label overlay becomes the frame's LABELS pass and
   // overlay_textures_ (by channel; its capacity is kept, so no allocation per frame).
-  void apply_key_labels(std::uint64_t key, FrameSetup& frame) {
-    overlay_textures_.clear();
+  // The key's overlays for this frame: selection masks first (SPEC §6 tint, apply_overlays), then
+  // at most one labelled channel. No overlay leaves the frame (and its shader variant) as it was.
+  void apply_key_overlays(std::uint64_t key, FrameSetup& frame) {
+    overlay_textures_.clear();  // capacity is kept: no allocation in steady state
     auto it = compute_.find(key);
     if (it == compute_.end()) return;
     const auto& overlays = it->second.overlays;
+    has_mask_.assign(overlays.size(), false);
+    bool any_mask = false;
+    for (std::size_t c = 0; c < overlays.size(); ++c) {
+      if (overlays[c].selection_mask == 0) continue;
+      has_mask_[c] = any_mask = true;
+      overlay_textures_.resize(overlays.size());
+      overlay_textures_[c].selection_mask = overlays[c].selection_mask;
+    }
+    if (any_mask) apply_overlays(frame, has_mask_, 0);
     for (std::size_t c = 0; c < overlays.size(); ++c) {
       const ChannelOverlay& o = overlays[c];
       if (o.labels == 0 || o.label_colors == 0) continue;
@@ -448,7 +459,7 @@ class GlRenderThread final : public RenderThread {
     try {
       auto frame = make_frame_setup(job.timepoint.get(), job.scene, job.width, job.height, job.raw_max_channel);
       if (!frame) return fail(job, frame.error());
-      apply_key_labels(key, frame.value());
+      apply_key_overlays(key, frame.value());
       if (in_flight_.empty() && reuse_last_frame(key, job, frame.value(), start)) return;
       auto textures = gl.textures->textures(job.timepoint);
       if (!textures) return fail(job, textures.error());
@@ -528,6 +539,7 @@ class GlRenderThread final : public RenderThread {
   std::map<std::uint64_t, LastFrame> last_frames_;  // render thread only; one per key
   std::map<std::uint64_t, ComputeKey> compute_;     // render thread only
   std::vector<OverlayTextures> overlay_textures_;   // render thread only: this frame's overlays
+  std::vector<bool> has_mask_;                      // render thread only: scratch of apply_key_overlays
   std::uint64_t last_compute_key_ = 0;
   std::mutex compute_mutex_;  // guards the three below
   std::vector<std::pair<std::uint64_t, ComputeJob>> compute_inbox_;

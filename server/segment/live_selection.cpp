@@ -68,9 +68,10 @@ std::shared_ptr<const core::Volume> host_copy(const core::Volume& v) {
 }
 
 void publish(render::ComputeContext& ctx, int channel, const MaskVolume& mask, const MaskStats& stats) {
-  render::ChannelOverlay overlay;
+  // Only the selection field: what other jobs (labels) draw over the channel stays.
+  render::ChannelOverlay overlay = ctx.overlay(channel);
   // An empty selection draws nothing: frames go back to the plain ray caster.
-  if (!stats.empty()) overlay.selection_mask = mask.texture_id();
+  overlay.selection_mask = stats.empty() ? 0 : mask.texture_id();
   ctx.set_overlay(channel, overlay);
 }
 
