@@ -164,10 +164,12 @@ TEST_F(Selection, StrokesEraseUndoRedoRefusalsAndRestart) {
     id = owner.welcome.session_id();
     token = owner.welcome.token();
     ASSERT_TRUE(owner.until([](const v1::ServerMessage& m) { return m.has_frame(); }));
-    // Wait for the still frame (a stroke's frame is compared with it).
-    ASSERT_TRUE(owner.until([](const v1::ServerMessage& m) {
-      return m.has_frame() && m.frame().tier() == v1::QUALITY_TIER_STILL;
-    }, 60s) || owner.last_frame);
+    // The still frame (a stroke's frame is compared with it).
+    if (owner.last_frame->tier() != v1::QUALITY_TIER_STILL) {
+      ASSERT_TRUE(owner.until([](const v1::ServerMessage& m) {
+        return m.has_frame() && m.frame().tier() == v1::QUALITY_TIER_STILL;
+      }, 60s));
+    }
     const std::string before_jpeg = owner.last_frame->jpeg();
 
     // A stroke across the middle selects voxels.
