@@ -424,9 +424,7 @@ class GlRenderThread final : public RenderThread {
     return true;
   }
 
-  // Labels (issue #8): the key's published label overlay becomes the frame's LABELS pass and
-  // overlay_textures_ (by channel; its capacity is kept, so no allocation per frame).
-  // The key's overlays for this frame: selection masks first (SPEC §6 tint, apply_overlays), then
+  // The key's overlays for this frame (overlay_textures_, by channel): selection masks first (SPEC §6 tint, apply_overlays), then
   // at most one labelled channel. No overlay leaves the frame (and its shader variant) as it was.
   void apply_key_overlays(std::uint64_t key, FrameSetup& frame) {
     overlay_textures_.clear();  // capacity is kept: no allocation in steady state
