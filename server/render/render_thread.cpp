@@ -424,8 +424,9 @@ class GlRenderThread final : public RenderThread {
     return true;
   }
 
-  // The key's overlays for this frame (overlay_textures_, by channel): selection masks first (SPEC §6 tint, apply_overlays), then
-  // at most one labelled channel. No overlay leaves the frame (and its shader variant) as it was.
+  // The key's overlays for this frame (overlay_textures_, by channel): selection masks first
+  // (SPEC §6 tint, apply_overlays), then at most one labelled channel (issue #8). No overlay
+  // leaves the frame (and its shader variant) as it was.
   void apply_key_overlays(std::uint64_t key, FrameSetup& frame) {
     overlay_textures_.clear();  // capacity is kept: no allocation in steady state
     auto it = compute_.find(key);
