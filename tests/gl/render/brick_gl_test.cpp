@@ -216,11 +216,9 @@ namespace {
 // and bricks) draw levels, and the coarse image resembles the full one.
 TEST(Multiresolution, InteractiveDrawsACoarserLevelStillsFullResolution) {
   auto log = std::make_shared<CapturedLog>();
-  RenderThreadOptions whole;
-  whole.multiresolution_min_voxels = 0;  // the 128x128x32 test volume is below the default
-  RenderThreadOptions bricked = whole;
+  RenderThreadOptions bricked;
   bricked.brick_size = 16;
-  for (RenderThreadOptions options : {whole, bricked}) {
+  for (RenderThreadOptions options : {RenderThreadOptions{}, bricked}) {
     auto thread = testing::start_thread(log, options);
     ASSERT_NE(thread, nullptr);
     core::DemoOptions demo;
