@@ -1,6 +1,9 @@
 find_package(PNG REQUIRED)
 
 add_library(fluocast_render
+  brick_cache.cpp
+  brick_layout.cpp
+  brick_renderer.cpp
   default_scene.cpp
   frame_benchmark.cpp
   frame_setup.cpp

@@ -13,6 +13,7 @@
 #include "gpu/gl_objects.hpp"
 #include "gpu/shader_library.hpp"
 #include "render/compute.hpp"
+#include "render/brick_renderer.hpp"
 #include "render/frame_setup.hpp"
 #include "render/image_pool.hpp"
 #include "render/job_queue.hpp"
@@ -55,6 +56,7 @@ struct GlState {
   std::unique_ptr<gpu::ShaderLibrary> shaders;
   std::unique_ptr<VolumeRenderer> renderer;
   std::unique_ptr<VolumeTextureCache> textures;
+  std::unique_ptr<BrickRenderer> bricks;  // volumes over the texture limit or the budget (issue #9)
   std::unique_ptr<Readback> readback;
 };
 
@@ -198,6 +200,12 @@ class GlRenderThread final : public RenderThread {
     gl.renderer = std::move(renderer.value());
     renderer_ = gl.renderer.get();
     gl.textures = std::make_unique<VolumeTextureCache>(options_.gpu_budget_mb * 1024u * 1024u);
+    auto bricks = BrickRenderer::create(*gl.shaders, {options_.gpu_budget_mb * 1024u * 1024u, options_.brick_size});
+    if (!bricks) {
+      started.set_value(bricks.error());
+      return;
+    }
+    gl.bricks = std::move(bricks.value());
     gl.readback = std::make_unique<Readback>();
 
     const auto& ci = gl.context->info();
@@ -460,6 +468,7 @@ class GlRenderThread final : public RenderThread {
       if (!frame) return fail(job, frame.error());
       apply_key_overlays(key, frame.value());
       if (in_flight_.empty() && reuse_last_frame(key, job, frame.value(), start)) return;
+      if (gl.bricks->wants(*job.timepoint)) return begin_bricked(gl, key, std::move(job), std::move(frame.value()), start);
       auto textures = gl.textures->textures(job.timepoint);
       if (!textures) return fail(job, textures.error());
       gl.textures->evict(job.timepoint.get());
@@ -500,6 +509,42 @@ class GlRenderThread final : public RenderThread {
     } catch (const std::exception& e) {
       fail(job, core::make_error(core::ErrorCode::kResourceExhausted, std::string("rendering failed: ") + e.what()));
     }
+  }
+
+  // The bricked path (render/brick_renderer.hpp): same frame set-up, bricks instead of whole textures.
+  void begin_bricked(GlState& gl, std::uint64_t key, RenderJob job, FrameSetup frame, Clock::time_point start) {
+    if (auto drawn = gl.bricks->draw(frame, job.timepoint); !drawn) {
+      note_gl_error();
+      return fail(job, drawn.error());
+    }
+    std::vector<float> raw;
+    if (frame.raw_channel >= 0) gl.bricks->read_last_float_red(raw);
+    const int slot = gl.readback->free_slot();
+    if (auto s = gl.readback->start(slot, gl.bricks->output_framebuffer(), job.width, job.height); !s) {
+      note_gl_error();
+      return fail(job, s.error());
+    }
+    {
+      std::lock_guard lock(stats_mutex_);
+      stats_.channels_skipped += static_cast<std::uint64_t>(frame.skipped_channels);
+      note_brick_stats(*gl.bricks);
+    }
+    in_flight_.push_back(InFlight{key, std::move(job), std::move(frame), slot, start, std::move(raw)});
+  }
+
+  // Caller holds stats_mutex_.
+  void note_brick_stats(const BrickRenderer& bricks) {
+    const BrickCacheStats c = bricks.cache_stats();
+    const BrickFrameStats& f = bricks.frame_stats();
+    stats_.brick_uploads = c.uploads;
+    stats_.brick_evictions = c.evictions;
+    stats_.brick_upload_bytes = c.upload_bytes;
+    stats_.brick_bytes = c.bytes;
+    stats_.brick_peak_bytes = c.peak_bytes;
+    stats_.brick_over_budget = c.over_budget;
+    stats_.bricked_frames = f.bricked_frames;
+    stats_.bricks_drawn = f.bricks_drawn;
+    stats_.bricks_culled = f.bricks_culled;
   }
 
   void complete(GlState& gl, InFlight done) {

@@ -98,6 +98,10 @@ struct RenderThreadOptions {
   // Float layer images kept between frames (2D-only changes and unchanged layers are not re-cast).
   // At most this much plus one frame's layers; 0 keeps only the latest frame's.
   std::size_t layer_cache_mb = 256;
+  // Bricking (issue #9): volumes over GL_MAX_3D_TEXTURE_SIZE or over gpu_budget_mb are drawn as
+  // bricks kept in a GPU LRU under the budget. > 0 forces bricks of this core edge for every
+  // volume (tests on llvmpipe use small volumes split into many bricks).
+  int brick_size = 0;
   // Where the render thread writes its few log lines (GL vendor/renderer once, GL debug messages);
   // empty = stderr. Called on the render thread.
   std::function<void(std::string_view)> log;
@@ -123,6 +127,16 @@ struct RenderStats {
   std::uint64_t layers_reused = 0;     // layer images taken from the cache instead of re-cast
   std::uint64_t frames_2d_only = 0;    // frames that ran only 2D passes (every layer reused)
   std::size_t layer_cache_bytes = 0;   // GPU bytes held by cached layer images now
+  // Bricked rendering (render/brick_renderer.hpp).
+  std::uint64_t bricked_frames = 0;     // frames drawn brick by brick
+  std::uint64_t bricks_drawn = 0;       // brick passes
+  std::uint64_t bricks_culled = 0;      // bricks empty under the TF or off screen: neither uploaded nor drawn
+  std::uint64_t brick_uploads = 0;      // bricks uploaded to the GPU
+  std::uint64_t brick_evictions = 0;    // bricks dropped by the LRU (budget) or with their volume
+  std::uint64_t brick_upload_bytes = 0; // bytes uploaded as bricks, total
+  std::uint64_t brick_over_budget = 0;  // uploads that had to exceed the budget (one brick's channels > budget)
+  std::size_t brick_bytes = 0;          // GPU bytes held by bricks now
+  std::size_t brick_peak_bytes = 0;     // most GPU bytes ever held by bricks
 };
 
 class RenderThread {

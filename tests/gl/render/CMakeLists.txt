@@ -5,6 +5,12 @@ fluocast_add_gtest(NAME render_gl_tests LABELS gl
   LIBS fluocast::render fluocast::gpu fluocast::reference_render
   TIMEOUT 300)
 
+# Bricking, multiresolution and budgets (issue #9).
+fluocast_add_gtest(NAME render_brick_gl_tests LABELS gl
+  SOURCES brick_gl_test.cpp
+  LIBS fluocast::render fluocast::gpu fluocast::reference_render
+  TIMEOUT 300)
+
 # `fluocast render` / `fluocast bench` end to end: the command sources are compiled in directly.
 if(TARGET fluocast::io)
   find_package(PNG REQUIRED)

@@ -1,0 +1,84 @@
+#pragma once
+// GPU copies of bricks (render/brick_layout.hpp) under a byte budget, least recently used first
+// out. Keyed by the host Volume's identity (held weakly: an entry never keeps host data alive and
+// is dropped once its volume is gone), the layout's core size and the brick index. Bricks are
+// uploaded straight from the host volume with GL unpack strides (no staging copy except for
+// floats, whose NaN/Inf are mapped like the whole-volume path). Bricks acquired since the last
+// next_brick() are pinned (they are bound for the pass being drawn); everything else may be
+// evicted to make room, even bricks drawn earlier in the same frame (GL keeps a deleted texture
+// alive until the commands using it have run). GL thread only.
+#include <cstddef>
+#include <cstdint>
+#include <list>
+#include <memory>
+#include <unordered_map>
+#include <vector>
+
+#include "core/result.hpp"
+#include "core/volume.hpp"
+#include "gpu/gl_objects.hpp"
+#include "render/brick_layout.hpp"
+
+namespace fluocast::render {
+
+struct BrickCacheStats {
+  std::uint64_t uploads = 0;       // bricks uploaded
+  std::uint64_t evictions = 0;     // bricks dropped (budget or expired volume)
+  std::uint64_t upload_bytes = 0;  // bytes uploaded over the cache's life
+  std::uint64_t over_budget = 0;   // acquisitions that had to exceed the budget (pinned bricks alone exceed it)
+  std::size_t bytes = 0;           // resident now
+  std::size_t peak_bytes = 0;      // most ever resident
+  std::size_t entries = 0;
+};
+
+class BrickCache {
+ public:
+  explicit BrickCache(std::size_t budget_bytes) : budget_bytes_(budget_bytes) {}
+  BrickCache(const BrickCache&) = delete;
+  BrickCache& operator=(const BrickCache&) = delete;
+
+  // The texture of brick `brick` of `volume` under `layout`, uploaded when missing.
+  core::Result<GLuint> acquire(const std::shared_ptr<const core::Volume>& volume, const BrickLayout& layout, int brick);
+  // Unpins the bricks acquired so far (call before acquiring the next brick's channels).
+  void next_brick() { ++generation_; }
+  // Drops bricks whose volume is gone.
+  void drop_expired();
+
+  BrickCacheStats stats() const;
+  std::size_t budget_bytes() const { return budget_bytes_; }
+
+ private:
+  struct Key {
+    const core::Volume* volume = nullptr;
+    int core_size = 0;
+    int brick = 0;
+    bool operator==(const Key&) const = default;
+  };
+  struct KeyHash {
+    std::size_t operator()(const Key& k) const {
+      return std::hash<const void*>()(k.volume) ^ (static_cast<std::size_t>(k.brick) * 0x9E3779B97F4A7C15ull) ^
+             static_cast<std::size_t>(k.core_size);
+    }
+  };
+  struct Entry {
+    std::weak_ptr<const core::Volume> owner;
+    gpu::Texture texture;
+    std::size_t bytes = 0;
+    std::uint64_t generation = 0;
+    std::list<Key>::iterator recency;
+  };
+  using Map = std::unordered_map<Key, Entry, KeyHash>;
+  void erase(Map::iterator it);
+  // Evicts unpinned bricks, oldest first, until `incoming` more bytes fit; false if they cannot.
+  bool make_room(std::size_t incoming);
+  core::Result<gpu::Texture> upload(const core::Volume& volume, const Brick& brick);
+
+  std::size_t budget_bytes_;  // 0 = unlimited
+  Map entries_;
+  std::list<Key> lru_;  // front = most recent
+  std::uint64_t generation_ = 1;
+  BrickCacheStats stats_;
+  std::vector<float> float_scratch_;  // float bricks with NaN/Inf mapped (capacity kept)
+};
+
+}  // namespace fluocast::render

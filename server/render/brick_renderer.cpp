@@ -1,0 +1,373 @@
+#include "render/brick_renderer.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <string>
+
+#include <glm/geometric.hpp>
+#include <glm/gtc/type_ptr.hpp>
+
+namespace fluocast::render {
+
+namespace {
+
+constexpr std::size_t kMaxTargets = 4;
+constexpr std::size_t kMaxVolumes = 32;  // layouts remembered (one per channel volume)
+
+core::Error gl_failure(const std::string& what, GLenum err) {
+  return core::make_error(core::ErrorCode::kGpu, what + " (GL error " + std::to_string(err) + ")");
+}
+
+}  // namespace
+
+core::Result<std::unique_ptr<BrickRenderer>> BrickRenderer::create(gpu::ShaderLibrary& shaders, BrickRendererOptions options) {
+  std::unique_ptr<BrickRenderer> r(new BrickRenderer(shaders, options));
+  glGetIntegerv(GL_MAX_3D_TEXTURE_SIZE, &r->max_texture_size_);
+  r->empty_vao_ = gpu::VertexArray::create();
+  r->channel_ubo_ = gpu::Buffer::create();
+  glNamedBufferStorage(r->channel_ubo_.id(), sizeof(GpuChannelTf) * kMaxChannels, nullptr, GL_DYNAMIC_STORAGE_BIT);
+  r->sampler_ = gpu::Sampler::create();
+  glSamplerParameteri(r->sampler_.id(), GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+  glSamplerParameteri(r->sampler_.id(), GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+  for (GLenum wrap : {GL_TEXTURE_WRAP_S, GL_TEXTURE_WRAP_T, GL_TEXTURE_WRAP_R}) {
+    glSamplerParameteri(r->sampler_.id(), wrap, GL_CLAMP_TO_EDGE);
+  }
+  for (bool mip : {false, true}) {
+    if (auto p = r->program(mip, false, false); !p) return p.error();
+  }
+  gpu::ProgramDesc resolve;
+  resolve.stages = {{GL_VERTEX_SHADER, "fullscreen.vert.glsl"}, {GL_FRAGMENT_SHADER, "brick_resolve.frag.glsl"}};
+  resolve.defines.push_back("MAX_CHANNELS " + std::to_string(kMaxChannels));
+  auto resolve_program = shaders.program(resolve);
+  if (!resolve_program) return resolve_program.error();
+  r->resolve_ = resolve_program.value();
+  gpu::ProgramDesc finish;
+  finish.stages = {{GL_VERTEX_SHADER, "fullscreen.vert.glsl"}, {GL_FRAGMENT_SHADER, "finish.frag.glsl"}};
+  auto finish_program = shaders.program(finish);
+  if (!finish_program) return finish_program.error();
+  r->finish_ = finish_program.value();
+  if (const GLenum err = gpu::take_gl_error(); err != GL_NO_ERROR) return gl_failure("brick renderer set-up failed", err);
+  return r;
+}
+
+core::Result<const gpu::ShaderProgram*> BrickRenderer::program(bool mip, bool gradients, bool raw) {
+  const std::size_t variant = (mip ? 1u : 0u) | (gradients ? 2u : 0u) | (raw ? 4u : 0u);
+  if (programs_[variant] != nullptr) return programs_[variant];
+  gpu::ProgramDesc desc;
+  desc.stages = {{GL_VERTEX_SHADER, "fullscreen.vert.glsl"}, {GL_FRAGMENT_SHADER, "brick_raycast.frag.glsl"}};
+  desc.defines.push_back("MAX_CHANNELS " + std::to_string(kMaxChannels));
+  if (raw) {
+    desc.defines.push_back("MODE_RAW_MIP");
+  } else {
+    if (mip) desc.defines.push_back("MODE_MIP");
+    if (gradients) desc.defines.push_back("GRADIENTS");
+  }
+  auto p = shaders_.program(desc);
+  if (p) programs_[variant] = p.value();
+  return p;
+}
+
+bool BrickRenderer::wants(const core::Timepoint& timepoint) const {
+  if (timepoint.channels.empty() || !timepoint.channels.front()) return false;
+  if (options_.forced_core > 0) return true;
+  const core::Volume& v = *timepoint.channels.front();
+  return needs_bricking(v.dims(), core::bytes_per_voxel(v.type()), static_cast<int>(timepoint.channels.size()),
+                        max_texture_size_, options_.budget_bytes);
+}
+
+core::Result<BrickRenderer::Targets*> BrickRenderer::targets_for(int width, int height) {
+  for (auto it = targets_.begin(); it != targets_.end(); ++it) {
+    if (it->width == width && it->height == height) {
+      targets_.splice(targets_.begin(), targets_, it);
+      return &targets_.front();
+    }
+  }
+  if (targets_.size() >= kMaxTargets) {
+    if (last_targets_ == &targets_.back()) last_targets_ = nullptr;
+    targets_.pop_back();
+  }
+  Targets t;
+  t.width = width;
+  t.height = height;
+  const auto make = [&](gpu::Texture& texture, gpu::Framebuffer& fb, GLenum format) {
+    texture = gpu::Texture::create(GL_TEXTURE_2D);
+    glTextureStorage2D(texture.id(), 1, format, width, height);
+    glTextureParameteri(texture.id(), GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+    glTextureParameteri(texture.id(), GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+    fb = gpu::Framebuffer::create();
+    glNamedFramebufferTexture(fb.id(), GL_COLOR_ATTACHMENT0, texture.id(), 0);
+    return glCheckNamedFramebufferStatus(fb.id(), GL_FRAMEBUFFER) == GL_FRAMEBUFFER_COMPLETE;
+  };
+  if (!make(t.view_f32, t.view_fb, GL_RGBA32F) || !make(t.scratch_f32, t.scratch_fb, GL_RGBA32F) ||
+      !make(t.color_u8, t.output_fb, GL_RGBA8)) {
+    gpu::take_gl_error();
+    return core::make_error(core::ErrorCode::kGpu, "bricked render targets are incomplete");
+  }
+  if (const GLenum err = gpu::take_gl_error(); err != GL_NO_ERROR) return gl_failure("allocating render targets failed", err);
+  targets_.push_front(std::move(t));
+  return &targets_.front();
+}
+
+const BrickRenderer::VolumeBricks& BrickRenderer::bricks_of(const std::shared_ptr<const core::Volume>& volume) {
+  auto it = volumes_.find(volume.get());
+  if (it != volumes_.end() && it->second.owner.expired()) {
+    volumes_.erase(it);
+    it = volumes_.end();
+  }
+  if (it == volumes_.end()) {
+    if (volumes_.size() >= kMaxVolumes) {
+      auto oldest = std::min_element(volumes_.begin(), volumes_.end(),
+                                     [](const auto& a, const auto& b) { return a.second.last_use < b.second.last_use; });
+      volumes_.erase(oldest);
+    }
+    VolumeBricks vb;
+    vb.owner = volume;
+    const int core = choose_brick_core(volume->dims(), core::bytes_per_voxel(volume->type()), max_texture_size_,
+                                       options_.budget_bytes, options_.forced_core);
+    vb.layout = make_brick_layout(volume->dims(), core);
+    vb.ranges = brick_value_ranges(*volume, vb.layout);
+    it = volumes_.emplace(volume.get(), std::move(vb)).first;
+  }
+  it->second.last_use = ++clock_;
+  return it->second;
+}
+
+bool BrickRenderer::screen_rect(const FrameSetup& f, const Brick& b, glm::ivec4& rect) const {
+  const glm::vec3 dims(f.dims);
+  const glm::vec3 lo = (glm::vec3(b.core_lo) / dims - 0.5f) * f.extent;
+  const glm::vec3 hi = (glm::vec3(b.core_hi) / dims - 0.5f) * f.extent;
+  glm::vec2 min_px(3.0e38f), max_px(-3.0e38f);
+  for (int corner = 0; corner < 8; ++corner) {
+    const glm::vec3 p((corner & 1) ? hi.x : lo.x, (corner & 2) ? hi.y : lo.y, (corner & 4) ? hi.z : lo.z);
+    const glm::vec3 v = p - f.eye;
+    glm::vec2 ndc;
+    if (f.perspective) {
+      const float depth = glm::dot(v, f.forward);
+      if (depth <= 1e-4f) {  // a corner at or behind the eye: the brick may cover the whole view
+        rect = {0, 0, f.width, f.height};
+        return true;
+      }
+      ndc = glm::vec2(glm::dot(v, f.right), glm::dot(v, f.up)) / (depth * f.half_view);
+    } else {
+      ndc = glm::vec2(glm::dot(v, f.right), glm::dot(v, f.up)) / f.half_view;
+    }
+    const glm::vec2 px = (ndc * 0.5f + 0.5f) * glm::vec2(f.width, f.height);
+    min_px = glm::min(min_px, px);
+    max_px = glm::max(max_px, px);
+  }
+  const int x0 = std::max(0, static_cast<int>(std::floor(min_px.x)) - 1);
+  const int y0 = std::max(0, static_cast<int>(std::floor(min_px.y)) - 1);
+  const int x1 = std::min(f.width, static_cast<int>(std::ceil(max_px.x)) + 1);
+  const int y1 = std::min(f.height, static_cast<int>(std::ceil(max_px.y)) + 1);
+  if (x1 <= x0 || y1 <= y0) return false;
+  rect = {x0, y0, x1 - x0, y1 - y0};
+  return true;
+}
+
+core::Status BrickRenderer::draw_bricks(const gpu::ShaderProgram& rp, const FrameSetup& f, const core::Timepoint&,
+                                        int first, int count, bool cull) {
+  const BrickLayout& layout = block_bricks_[static_cast<std::size_t>(first)]->layout;
+  for (int index : order_) {
+    const Brick& brick = layout.bricks[static_cast<std::size_t>(index)];
+    if (cull) {
+      bool empty = true;
+      for (int i = first; i < first + count && empty; ++i) {
+        const auto& ranges = block_bricks_[static_cast<std::size_t>(i)]->ranges;
+        empty = transparent_range(f.channel_block[static_cast<std::size_t>(i)], ranges[static_cast<std::size_t>(index) * 2],
+                                  ranges[static_cast<std::size_t>(index) * 2 + 1]);
+      }
+      if (empty) {
+        ++frame_stats_.bricks_culled;
+        continue;
+      }
+    }
+    glm::ivec4 rect;
+    if (!screen_rect(f, brick, rect)) {
+      ++frame_stats_.bricks_culled;
+      continue;
+    }
+    cache_.next_brick();
+    for (int i = first; i < first + count; ++i) {
+      auto texture = cache_.acquire(block_volumes_[static_cast<std::size_t>(i)], layout, index);
+      if (!texture) return texture.error();
+      glBindTextureUnit(static_cast<GLuint>(i), texture.value());
+      glBindSampler(static_cast<GLuint>(i), sampler_.id());
+    }
+    const glm::vec3 core_lo(brick.core_lo), core_hi(brick.core_hi), tex_lo(brick.tex_lo), tex_size(brick.tex_size());
+    glProgramUniform3fv(rp.id(), rp.uniform("u_core_lo"), 1, glm::value_ptr(core_lo));
+    glProgramUniform3fv(rp.id(), rp.uniform("u_core_hi"), 1, glm::value_ptr(core_hi));
+    glProgramUniform3fv(rp.id(), rp.uniform("u_tex_lo"), 1, glm::value_ptr(tex_lo));
+    glProgramUniform3fv(rp.id(), rp.uniform("u_tex_size"), 1, glm::value_ptr(tex_size));
+    glScissor(rect.x, rect.y, rect.z, rect.w);
+    glDrawArrays(GL_TRIANGLES, 0, 3);
+    ++frame_stats_.bricks_drawn;
+  }
+  return {};
+}
+
+core::Status BrickRenderer::draw(const FrameSetup& f, const std::shared_ptr<const core::Timepoint>& timepoint) {
+  auto targets = targets_for(f.width, f.height);
+  if (!targets) return targets.error();
+  const bool raw = f.raw_channel >= 0;
+  auto raycast = program(f.mip, f.gradients, raw);
+  if (!raycast) return raycast.error();
+  const gpu::ShaderProgram& rp = *raycast.value();
+  const int cast = raw ? 1 : static_cast<int>(f.cast_channels.size());
+  cache_.drop_expired();
+  for (int i = 0; i < cast; ++i) {
+    const int channel = raw ? f.raw_channel : f.cast_channels[static_cast<std::size_t>(i)];
+    block_volumes_[static_cast<std::size_t>(i)] = timepoint->channels[static_cast<std::size_t>(channel)];
+    block_bricks_[static_cast<std::size_t>(i)] = &bricks_of(block_volumes_[static_cast<std::size_t>(i)]);
+  }
+  ++frame_stats_.bricked_frames;
+
+  glViewport(0, 0, f.width, f.height);
+  glDisable(GL_DEPTH_TEST);
+  glBindVertexArray(empty_vao_.id());
+  if (cast > 0 && !raw) {
+    glNamedBufferSubData(channel_ubo_.id(), 0, static_cast<GLsizeiptr>(sizeof(GpuChannelTf) * cast), f.channel_block.data());
+  }
+  glBindBufferBase(GL_UNIFORM_BUFFER, 0, channel_ubo_.id());
+  static constexpr GLint kUnits[kMaxChannels] = {0, 1, 2, 3, 4, 5, 6, 7};
+  static constexpr GLfloat kClear[4] = {0.0f, 0.0f, 0.0f, 0.0f};
+  glProgramUniform1iv(rp.id(), rp.uniform("u_volumes"), kMaxChannels, kUnits);
+  glProgramUniform2f(rp.id(), rp.uniform("u_viewport"), static_cast<float>(f.width), static_cast<float>(f.height));
+  glProgramUniform1i(rp.id(), rp.uniform("u_perspective"), f.perspective ? 1 : 0);
+  glProgramUniform3fv(rp.id(), rp.uniform("u_eye"), 1, glm::value_ptr(f.eye));
+  glProgramUniform3fv(rp.id(), rp.uniform("u_right"), 1, glm::value_ptr(f.right));
+  glProgramUniform3fv(rp.id(), rp.uniform("u_up"), 1, glm::value_ptr(f.up));
+  glProgramUniform3fv(rp.id(), rp.uniform("u_forward"), 1, glm::value_ptr(f.forward));
+  glProgramUniform2fv(rp.id(), rp.uniform("u_half_view"), 1, glm::value_ptr(f.half_view));
+  glProgramUniform3fv(rp.id(), rp.uniform("u_box_lo"), 1, glm::value_ptr(f.box_lo));
+  glProgramUniform3fv(rp.id(), rp.uniform("u_box_hi"), 1, glm::value_ptr(f.box_hi));
+  glProgramUniform3fv(rp.id(), rp.uniform("u_extent"), 1, glm::value_ptr(f.extent));
+  glProgramUniformMatrix3fv(rp.id(), rp.uniform("u_clip_from_world"), 1, GL_FALSE, glm::value_ptr(f.clip_from_world));
+  glProgramUniform3fv(rp.id(), rp.uniform("u_clip_lo"), 1, glm::value_ptr(f.clip_lo));
+  glProgramUniform3fv(rp.id(), rp.uniform("u_clip_hi"), 1, glm::value_ptr(f.clip_hi));
+  glProgramUniform1f(rp.id(), rp.uniform("u_step"), f.step_um);
+  glProgramUniform1f(rp.id(), rp.uniform("u_step_ratio"), f.step_ratio);
+  glProgramUniform1i(rp.id(), rp.uniform("u_max_steps"), f.max_steps);
+  glProgramUniform3fv(rp.id(), rp.uniform("u_spacing"), 1, glm::value_ptr(f.spacing));
+  glProgramUniform3fv(rp.id(), rp.uniform("u_background"), 1, glm::value_ptr(f.background));
+  glProgramUniform1f(rp.id(), rp.uniform("u_depth_cue"), f.depth_cue);
+  glProgramUniform2fv(rp.id(), rp.uniform("u_depth_range"), 1, glm::value_ptr(f.depth_range));
+  const glm::vec3 dims(f.dims);
+  glProgramUniform3fv(rp.id(), rp.uniform("u_dims"), 1, glm::value_ptr(dims));
+
+  // Visibility order of the bricks for this camera (eye and view direction in voxel units).
+  if (cast > 0) {
+    const BrickLayout& layout = block_bricks_[0]->layout;
+    order_.resize(layout.bricks.size());
+    std::iota(order_.begin(), order_.end(), 0);
+    const glm::vec3 eye_voxel = (f.eye / f.extent + 0.5f) * dims;
+    sort_front_to_back(layout, f.perspective, eye_voxel, f.forward * f.spacing, order_);
+  }
+
+  Targets& t = **targets;
+  glClearNamedFramebufferfv(t.view_fb.id(), GL_COLOR, 0, kClear);
+  const gpu::ShaderProgram& resolve = *resolve_;
+  glProgramUniform1i(resolve.id(), resolve.uniform("u_image"), 0);
+  // Resolves the scratch image into the view image with the current blend state.
+  const auto resolve_scratch = [&](bool mip, int channel, glm::vec2 tone) {
+    glDisable(GL_SCISSOR_TEST);
+    glBindFramebuffer(GL_DRAW_FRAMEBUFFER, t.view_fb.id());
+    glUseProgram(resolve.id());
+    glBindTextureUnit(0, t.scratch_f32.id());
+    glBindSampler(0, 0);
+    glProgramUniform1i(resolve.id(), resolve.uniform("u_mip"), mip ? 1 : 0);
+    glProgramUniform1i(resolve.id(), resolve.uniform("u_channel"), channel);
+    glProgramUniform1i(resolve.id(), resolve.uniform("u_colormap"), f.colormap);
+    glProgramUniform2fv(resolve.id(), resolve.uniform("u_layer_tone"), 1, glm::value_ptr(tone));
+    glDrawArrays(GL_TRIANGLES, 0, 3);
+  };
+  const auto mix_blend = [&](bool depth_mip) {
+    glEnable(GL_BLEND);
+    if (depth_mip) {
+      glBlendEquationSeparate(GL_FUNC_ADD, GL_MAX);
+      glBlendFunc(GL_ONE, GL_ONE);
+    } else if (f.channel_mix == core::ChannelMix::kComposite) {
+      glBlendEquation(GL_FUNC_ADD);
+      glBlendFuncSeparate(GL_ONE, GL_ONE, GL_ONE, GL_ONE_MINUS_SRC_ALPHA);
+    } else {
+      glBlendEquation(GL_FUNC_ADD);
+      glBlendFuncSeparate(GL_ONE, GL_ONE_MINUS_SRC_ALPHA, GL_ONE, GL_ONE_MINUS_SRC_ALPHA);
+    }
+  };
+  const auto brick_pass = [&](GLuint fb, int first, int count, bool mip_or_raw) -> core::Status {
+    glBindFramebuffer(GL_DRAW_FRAMEBUFFER, fb);
+    glUseProgram(rp.id());
+    glProgramUniform1i(rp.id(), rp.uniform("u_channel_first"), first);
+    glProgramUniform1i(rp.id(), rp.uniform("u_channel_count"), count);
+    glEnable(GL_BLEND);
+    if (mip_or_raw) {
+      glBlendEquation(GL_MAX);
+    } else {
+      glBlendEquation(GL_FUNC_ADD);
+      glBlendFunc(GL_ONE_MINUS_DST_ALPHA, GL_ONE);  // front to back: the new brick goes under
+    }
+    glEnable(GL_SCISSOR_TEST);
+    auto s = draw_bricks(rp, f, *timepoint, first, count, !raw);
+    glDisable(GL_SCISSOR_TEST);
+    return s;
+  };
+
+  core::Status status;
+  const bool depth_mix = f.channel_mix == core::ChannelMix::kDepth;
+  if (cast == 0) {
+    // Nothing visible: the view stays transparent.
+  } else if (raw) {
+    status = brick_pass(t.view_fb.id(), 0, 1, true);
+  } else if (!f.mip && depth_mix) {
+    status = brick_pass(t.view_fb.id(), 0, cast, false);
+  } else {
+    // One accumulated image per channel, resolved into the view like the unbricked passes.
+    const int channels = f.mip && f.colormap != 0 ? 1 : cast;
+    for (int i = 0; i < channels && status; ++i) {
+      glClearNamedFramebufferfv(t.scratch_fb.id(), GL_COLOR, 0, kClear);
+      status = brick_pass(t.scratch_fb.id(), i, 1, f.mip);
+      if (!status) break;
+      mix_blend(f.mip && depth_mix);
+      resolve_scratch(f.mip, i, depth_mix ? glm::vec2(1.0f) : f.layer_tone[static_cast<std::size_t>(i)]);
+    }
+  }
+  glDisable(GL_BLEND);
+  glBlendEquation(GL_FUNC_ADD);
+
+  if (status) {
+    const gpu::ShaderProgram& fp = *finish_;
+    glBindFramebuffer(GL_DRAW_FRAMEBUFFER, t.output_fb.id());
+    glUseProgram(fp.id());
+    glBindTextureUnit(0, t.view_f32.id());
+    glBindSampler(0, 0);
+    glProgramUniform1i(fp.id(), fp.uniform("u_image"), 0);
+    glProgramUniform3fv(fp.id(), fp.uniform("u_background"), 1, glm::value_ptr(f.background));
+    glProgramUniform2fv(fp.id(), fp.uniform("u_view_tone"), 1, glm::value_ptr(f.view_tone));
+    glDrawArrays(GL_TRIANGLES, 0, 3);
+  }
+
+  for (int i = 0; i < kMaxChannels; ++i) {
+    glBindTextureUnit(static_cast<GLuint>(i), 0);
+    glBindSampler(static_cast<GLuint>(i), 0);
+  }
+  for (auto& v : block_volumes_) v.reset();  // never keep host data alive between frames
+  glUseProgram(0);
+  glBindFramebuffer(GL_DRAW_FRAMEBUFFER, 0);
+  glBindVertexArray(0);
+  output_framebuffer_ = t.output_fb.id();
+  last_targets_ = &t;
+  if (!status) return status;
+  if (const GLenum err = gpu::take_gl_error(); err != GL_NO_ERROR) return gl_failure("drawing bricks failed", err);
+  return {};
+}
+
+void BrickRenderer::read_last_float_red(std::vector<float>& out) {
+  out.clear();
+  if (last_targets_ == nullptr) return;
+  out.resize(static_cast<std::size_t>(last_targets_->width) * static_cast<std::size_t>(last_targets_->height));
+  glPixelStorei(GL_PACK_ALIGNMENT, 4);
+  glGetTextureImage(last_targets_->view_f32.id(), 0, GL_RED, GL_FLOAT, static_cast<GLsizei>(out.size() * sizeof(float)),
+                    out.data());
+}
+
+}  // namespace fluocast::render

@@ -1,0 +1,103 @@
+#pragma once
+// Renders volumes too large for one 3D texture or for the GPU budget: the volume is split into
+// bricks (brick_layout.hpp) kept in a budget-bounded GPU LRU (brick_cache.hpp), and drawn with one
+// pass per brick in front-to-back order (each pass covers only the brick's screen rectangle).
+// Bricks that are empty under the frame's transfer functions are neither uploaded nor drawn. The
+// image equals the unbricked ray caster's up to early ray termination (which stops per brick
+// here) and float rounding. Measured choice over a one-pass page table: per-brick passes need no
+// page-table indirection per sample, keep the existing sample positions exactly, and let the
+// cache evict bricks already drawn in the same frame, so any budget >= one brick per channel
+// renders. GL thread only.
+#include <array>
+#include <cstdint>
+#include <list>
+#include <memory>
+#include <unordered_map>
+#include <vector>
+
+#include "core/dataset.hpp"
+#include "core/result.hpp"
+#include "gpu/gl_objects.hpp"
+#include "gpu/shader_library.hpp"
+#include "render/brick_cache.hpp"
+#include "render/brick_layout.hpp"
+#include "render/frame_setup.hpp"
+
+namespace fluocast::render {
+
+struct BrickRendererOptions {
+  std::size_t budget_bytes = 0;  // GPU bytes for bricks (0 = unlimited)
+  int forced_core = 0;           // > 0: brick every volume with this core edge (tests, benchmarks)
+};
+
+struct BrickFrameStats {
+  std::uint64_t bricked_frames = 0;
+  std::uint64_t bricks_drawn = 0;   // brick passes drawn
+  std::uint64_t bricks_culled = 0;  // empty under the TF (or off screen): not uploaded, not drawn
+};
+
+class BrickRenderer {
+ public:
+  static core::Result<std::unique_ptr<BrickRenderer>> create(gpu::ShaderLibrary& shaders, BrickRendererOptions options);
+
+  // Whether `timepoint` must (or, with forced_core, should) be drawn bricked.
+  bool wants(const core::Timepoint& timepoint) const;
+  // Draws `frame` of `timepoint`; the RGBA8 result is in output_framebuffer(), bottom row first.
+  core::Status draw(const FrameSetup& frame, const std::shared_ptr<const core::Timepoint>& timepoint);
+  GLuint output_framebuffer() const { return output_framebuffer_; }
+  void read_last_float_red(std::vector<float>& out);
+
+  BrickCacheStats cache_stats() const { return cache_.stats(); }
+  const BrickFrameStats& frame_stats() const { return frame_stats_; }
+  int max_texture_size() const { return max_texture_size_; }
+
+ private:
+  BrickRenderer(gpu::ShaderLibrary& shaders, BrickRendererOptions options)
+      : shaders_(shaders), options_(options), cache_(options.budget_bytes) {}
+  struct Targets {
+    int width = 0;
+    int height = 0;
+    gpu::Texture view_f32;
+    gpu::Framebuffer view_fb;
+    gpu::Texture scratch_f32;
+    gpu::Framebuffer scratch_fb;
+    gpu::Texture color_u8;
+    gpu::Framebuffer output_fb;
+  };
+  // Layout and per-brick value ranges of one channel volume (computed once per volume).
+  struct VolumeBricks {
+    std::weak_ptr<const core::Volume> owner;
+    BrickLayout layout;
+    std::vector<float> ranges;
+    std::uint64_t last_use = 0;
+  };
+  core::Result<Targets*> targets_for(int width, int height);
+  core::Result<const gpu::ShaderProgram*> program(bool mip, bool gradients, bool raw);
+  const VolumeBricks& bricks_of(const std::shared_ptr<const core::Volume>& volume);
+  // Draws the bricks of block channels [first, first + count) into the bound framebuffer.
+  core::Status draw_bricks(const gpu::ShaderProgram& rp, const FrameSetup& f, const core::Timepoint& tp, int first,
+                           int count, bool cull);
+  bool screen_rect(const FrameSetup& f, const Brick& b, glm::ivec4& rect) const;
+
+  gpu::ShaderLibrary& shaders_;
+  BrickRendererOptions options_;
+  BrickCache cache_;
+  int max_texture_size_ = 0;
+  std::array<const gpu::ShaderProgram*, 8> programs_{};
+  const gpu::ShaderProgram* resolve_ = nullptr;
+  const gpu::ShaderProgram* finish_ = nullptr;
+  gpu::VertexArray empty_vao_;
+  gpu::Buffer channel_ubo_;
+  gpu::Sampler sampler_;
+  std::list<Targets> targets_;
+  Targets* last_targets_ = nullptr;
+  GLuint output_framebuffer_ = 0;
+  std::unordered_map<const core::Volume*, VolumeBricks> volumes_;
+  std::uint64_t clock_ = 0;
+  std::vector<int> order_;  // visibility order, storage reused per frame
+  std::array<const VolumeBricks*, kMaxChannels> block_bricks_{};
+  std::array<std::shared_ptr<const core::Volume>, kMaxChannels> block_volumes_{};
+  BrickFrameStats frame_stats_;
+};
+
+}  // namespace fluocast::render

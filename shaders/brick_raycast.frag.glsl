@@ -1,0 +1,121 @@
+// The volume pass of one brick (render/brick_renderer.cpp): the same rays, sample positions and
+// optics as raycast.frag.glsl, restricted to the samples whose position lies in this brick's core
+// box, read from the brick's texture (core + apron, so filtering and gradients are seamless).
+// Sample i of a ray sits at t_near + (i + 0.5) * step with t_near of the whole (clipped) volume,
+// so every sample belongs to exactly one brick and bricks tile each ray without gaps. Bricks are
+// drawn front to back; DVR output is premultiplied and blended "under" (ONE_MINUS_DST_ALPHA, ONE),
+// MIP outputs t of one channel in .r (blended with MAX) and is resolved by brick_resolve.frag.glsl.
+// Variants: MODE_MIP, GRADIENTS, MODE_RAW_MIP (raw stored maximum of the channel on unit 0).
+#include "ray_setup.glsl"
+#include "transfer_function.glsl"
+
+layout(location = 0) out vec4 o_color;
+
+uniform sampler3D u_volumes[MAX_CHANNELS];  // this brick's texture per block channel
+uniform int u_channel_first;
+uniform int u_channel_count;
+uniform float u_step;
+uniform float u_step_ratio;
+uniform int u_max_steps;
+uniform vec3 u_spacing;
+uniform vec3 u_background;
+uniform float u_depth_cue;
+uniform vec2 u_depth_range;
+uniform vec3 u_dims;       // voxels of the whole volume
+uniform vec3 u_core_lo;    // this brick's owned voxels [lo, hi)
+uniform vec3 u_core_hi;
+uniform vec3 u_tex_lo;     // first voxel stored in the brick texture
+uniform vec3 u_tex_size;   // voxels stored per axis
+
+vec3 brick_tc(vec3 p) { return ((p / u_extent + 0.5) * u_dims - u_tex_lo) / u_tex_size; }
+
+float channel_x(int c, vec3 tc) { return tf_scaled(u_channels[c], texture(u_volumes[c], tc).r); }
+
+#ifdef GRADIENTS
+vec3 channel_gradient(int c, vec3 tc) {
+  vec3 texel = 1.0 / u_tex_size;
+  vec3 dx = vec3(texel.x, 0.0, 0.0);
+  vec3 dy = vec3(0.0, texel.y, 0.0);
+  vec3 dz = vec3(0.0, 0.0, texel.z);
+  vec3 diff = vec3(channel_x(c, tc + dx) - channel_x(c, tc - dx), channel_x(c, tc + dy) - channel_x(c, tc - dy),
+                   channel_x(c, tc + dz) - channel_x(c, tc - dz));
+  return diff / (2.0 * u_spacing);
+}
+bool needs_gradient(ChannelTf c) { return c.boundary.w > 0.5 || c.emission.z > 0.0; }
+#endif
+
+float depth_01(vec3 p) {
+  return clamp((dot(p - u_eye, u_forward) - u_depth_range.x) / max(u_depth_range.y - u_depth_range.x, 1e-6), 0.0, 1.0);
+}
+
+void main() {
+  vec3 origin;
+  vec3 dir;
+  make_ray(gl_FragCoord.xy, origin, dir);
+  float t_near;
+  float t_far;
+  o_color = vec4(0.0);
+  if (!intersect_box(origin, dir, t_near, t_far)) return;
+  // This brick's piece of the ray: its core box, computed from the same integer voxel bounds the
+  // neighbours use, so a shared face gives bit-identical ray parameters on both sides.
+  float b_near = -3.0e38;
+  float b_far = 3.0e38;
+  slab(origin, dir, (u_core_lo / u_dims - 0.5) * u_extent, (u_core_hi / u_dims - 0.5) * u_extent, b_near, b_far);
+  float seg0 = max(t_near, b_near);
+  float seg1 = min(t_far, b_far);
+  if (seg1 <= seg0) return;
+  int first = max(0, int(ceil((seg0 - t_near) / u_step - 0.5)));
+  int last = min(u_max_steps, int(ceil((seg1 - t_near) / u_step - 0.5)));  // exclusive
+#ifdef MODE_RAW_MIP
+  float raw_max = 0.0;
+  for (int i = first; i < last; ++i) {
+    vec3 p = origin + dir * (t_near + (float(i) + 0.5) * u_step);
+    raw_max = max(raw_max, texture(u_volumes[0], brick_tc(p)).r);
+  }
+  o_color = vec4(raw_max, raw_max, raw_max, 1.0);
+  return;
+#else
+#ifdef MODE_MIP
+  float t_max = 0.0;
+  int c = u_channel_first;
+  for (int i = first; i < last; ++i) {
+    vec3 tc = brick_tc(origin + dir * (t_near + (float(i) + 0.5) * u_step));
+    float g = 0.0;
+#ifdef GRADIENTS
+    if (u_channels[c].boundary.w > 0.5) g = length(channel_gradient(c, tc));
+#endif
+    t_max = max(t_max, tf_value(u_channels[c], channel_x(c, tc), g));
+  }
+  o_color = vec4(t_max, 0.0, 0.0, 0.0);
+#else
+  vec4 acc = vec4(0.0);
+  for (int i = first; i < last; ++i) {
+    vec3 p = origin + dir * (t_near + (float(i) + 0.5) * u_step);
+    vec3 tc = brick_tc(p);
+    vec3 rgb = vec3(0.0);
+    float keep = 1.0;
+    for (int c = u_channel_first; c < u_channel_first + u_channel_count; ++c) {
+      ChannelTf ch = u_channels[c];
+      float x = channel_x(c, tc);
+      vec3 grad = vec3(0.0);
+#ifdef GRADIENTS
+      if (needs_gradient(ch)) grad = channel_gradient(c, tc);
+#endif
+      float t = tf_value(ch, x, length(grad));
+      if (t <= 0.0) continue;
+      float a = tf_alpha(ch, t, u_step_ratio) * ch.emission.y;
+      rgb += ch.color_scale.rgb * (ch.emission.x * a * t * tf_shade(ch, grad, -dir));
+      keep *= 1.0 - a;
+    }
+    float a_step = 1.0 - keep;
+    if (a_step > 0.0) {
+      if (u_depth_cue > 0.0) rgb = mix(rgb, u_background * a_step, u_depth_cue * depth_01(p));
+      acc.rgb += (1.0 - acc.a) * rgb;
+      acc.a += (1.0 - acc.a) * a_step;
+      if (acc.a >= 0.995) break;
+    }
+  }
+  o_color = acc;
+#endif
+#endif
+}

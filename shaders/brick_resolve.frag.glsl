@@ -1,0 +1,32 @@
+// Turns one accumulated bricked image into its contribution to the view image, as the end of
+// raycast.frag.glsl does for a whole ray: DVR (u_mip 0) applies the pass's tone mapping to the
+// premultiplied colour; MIP (u_mip 1) turns the maximum t of channel u_channel (in .r) into
+// colour (or a colormap), then tone maps. The GL blender adds it to the view image like the
+// unbricked passes (depth: colour added and alpha max; composite; layered).
+#include "transfer_function.glsl"
+#include "tone.glsl"
+#include "colormap.glsl"
+
+layout(location = 0) out vec4 o_color;
+
+uniform sampler2D u_image;
+uniform int u_mip;
+uniform int u_channel;
+uniform int u_colormap;
+uniform vec2 u_layer_tone;
+
+void main() {
+  vec4 c = texelFetch(u_image, ivec2(gl_FragCoord.xy), 0);
+  vec4 acc = c;
+  if (u_mip != 0) {
+    float t = c.r;
+    ChannelTf ch = u_channels[u_channel];
+    if (u_colormap != 0) {
+      acc = vec4(colormap(u_colormap, t), t > 0.0 ? 1.0 : 0.0);
+    } else {
+      acc = vec4(ch.color_scale.rgb * (ch.emission.x * ch.emission.y * t), ch.emission.y * t);
+    }
+  }
+  acc.rgb = tone_map(acc.rgb, u_layer_tone.x, u_layer_tone.y);
+  o_color = acc;
+}

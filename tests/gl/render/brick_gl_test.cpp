@@ -1,0 +1,208 @@
+// Bricked rendering (issue #9): a volume forced into many small bricks renders like the whole
+// volume (every mode, projection, mix, gradients, clipping); a volume twice the GPU budget renders
+// with the budget respected (brick LRU counters); bricks empty under the TF are never uploaded.
+#include <cstdio>
+#include <functional>
+#include <string>
+
+#include "gl_test_support.hpp"
+#include "reference/render/reference_raycaster.hpp"
+#include "render/brick_layout.hpp"
+
+namespace fluocast::render {
+namespace {
+
+using testing::CapturedLog;
+using testing::render_sync;
+
+struct BrickCase {
+  std::string name;
+  core::RenderMode mode = core::RenderMode::kDvr;
+  core::Projection projection = core::Projection::kOrthographic;
+  double yaw = 0.0;
+  double pitch = 0.0;
+  std::function<void(core::Scene&)> tweak;
+};
+
+class BrickedEqualsWhole : public ::testing::TestWithParam<BrickCase> {
+ protected:
+  static void SetUpTestSuite() {
+    log_ = std::make_shared<CapturedLog>();
+    whole_ = testing::start_thread(log_);
+    RenderThreadOptions bricked;
+    bricked.brick_size = 16;  // 64x64x32 -> 4 x 4 x 2 bricks
+    bricked_ = testing::start_thread(log_, bricked);
+  }
+  static void TearDownTestSuite() {
+    whole_.reset();
+    bricked_.reset();
+    log_.reset();
+  }
+  static inline std::shared_ptr<CapturedLog> log_;
+  static inline std::unique_ptr<RenderThread> whole_;
+  static inline std::unique_ptr<RenderThread> bricked_;
+};
+
+TEST_P(BrickedEqualsWhole, SameImageWithinTolerance) {
+  ASSERT_NE(whole_, nullptr);
+  ASSERT_NE(bricked_, nullptr);
+  const BrickCase& c = GetParam();
+  core::DemoOptions options;
+  options.dims = {64, 64, 32};
+  auto dataset = core::make_demo_dataset(options);
+  auto tp = dataset->timepoint(0);
+  ASSERT_TRUE(tp.ok());
+  const int width = 64, height = 56;
+  core::Scene scene = make_default_scene(dataset->info(), double(width) / height, core::StandardView::kTop, c.projection);
+  scene.view.mode = c.mode;
+  if (c.yaw != 0.0 || c.pitch != 0.0) core::orbit(scene.view.camera, c.yaw, c.pitch);
+  if (c.tweak) c.tweak(scene);
+  const auto before = bricked_->stats();
+  auto whole = render_sync(*whole_, tp.value(), scene, width, height);
+  auto bricked = render_sync(*bricked_, tp.value(), scene, width, height);
+  ASSERT_TRUE(whole.ok()) << whole.error().message;
+  ASSERT_TRUE(bricked.ok()) << bricked.error().message;
+  const auto after = bricked_->stats();
+  EXPECT_EQ(after.bricked_frames, before.bricked_frames + 1);
+  EXPECT_GT(after.bricks_drawn, before.bricks_drawn);
+  EXPECT_EQ(whole_->stats().bricked_frames, 0u);
+  const auto diff = reference::compare_rgba8(bricked.value()->rgba, whole.value()->rgba);
+  double level = 0.0;
+  for (std::size_t i = 0; i < whole.value()->rgba.size(); ++i) level += i % 4 != 3 ? whole.value()->rgba[i] : 0;
+  level /= whole.value()->rgba.size() * 0.75;
+  std::printf("[bricks] %-24s mean_abs %.3f max_abs %.0f psnr %.1f dB over8 %.4f (level %.1f, %llu passes)\n",
+              c.name.c_str(), diff.mean_abs, diff.max_abs, diff.psnr_db, diff.fraction_over, level,
+              static_cast<unsigned long long>(after.bricks_drawn - before.bricks_drawn));
+  EXPECT_GT(level, 2.0) << "blank scene";
+  EXPECT_GE(diff.psnr_db, 40.0);
+  EXPECT_LE(diff.mean_abs, 0.5);
+  EXPECT_LE(diff.fraction_over, 0.002);
+  EXPECT_EQ(bricked_->stats().gl_errors, 0u);
+  EXPECT_FALSE(log_->contains("GL error"));
+}
+
+std::vector<BrickCase> cases() {
+  std::vector<BrickCase> v;
+  v.push_back({.name = "dvr_top"});
+  v.push_back({.name = "dvr_oblique", .yaw = 0.5, .pitch = 0.6});
+  v.push_back({.name = "dvr_perspective", .projection = core::Projection::kPerspective, .yaw = -0.7, .pitch = 0.4});
+  v.push_back({.name = "mip_oblique", .mode = core::RenderMode::kMip, .yaw = 0.3, .pitch = 0.9});
+  v.push_back({.name = "dvr_shading", .yaw = 0.4, .pitch = 0.7, .tweak = [](core::Scene& s) {
+                 for (auto& ch : s.channels) {
+                   ch.shading = true;
+                   ch.shading_strength = 0.8f;
+                 }
+               }});
+  v.push_back({.name = "dvr_composite", .yaw = 0.3, .pitch = 0.5,
+               .tweak = [](core::Scene& s) { s.view.channel_mix = core::ChannelMix::kComposite; }});
+  v.push_back({.name = "dvr_layered_tone", .yaw = -0.4, .pitch = 0.5, .tweak = [](core::Scene& s) {
+                 s.view.channel_mix = core::ChannelMix::kLayered;
+                 s.channels[0].tone.gamma = 1.6f;
+               }});
+  v.push_back({.name = "mip_composite", .mode = core::RenderMode::kMip, .yaw = 0.2, .pitch = 0.3,
+               .tweak = [](core::Scene& s) { s.view.channel_mix = core::ChannelMix::kComposite; }});
+  v.push_back({.name = "mip_colormap", .mode = core::RenderMode::kMip, .yaw = 0.6, .pitch = 0.2,
+               .tweak = [](core::Scene& s) { s.view.colormap = core::Colormap::kHot; }});
+  v.push_back({.name = "dvr_clip_depth_cue", .yaw = 0.5, .pitch = 0.8, .tweak = [](core::Scene& s) {
+                 s.view.clip.low = {0.2f, 0.0f, 0.3f};
+                 s.view.clip.high = {1.0f, 0.7f, 0.9f};
+                 s.view.depth_cue = 0.6f;
+               }});
+  return v;
+}
+
+INSTANTIATE_TEST_SUITE_P(Modes, BrickedEqualsWhole, ::testing::ValuesIn(cases()),
+                         [](const ::testing::TestParamInfo<BrickCase>& info) { return info.param.name; });
+
+// A 128x128x64 u16 volume (2 MiB) under a 1 MiB budget is bricked automatically; the LRU keeps the
+// resident bricks under the budget while every frame still draws the whole volume.
+TEST(Bricking, VolumeTwiceTheBudgetRendersWithinIt) {
+  auto log = std::make_shared<CapturedLog>();
+  RenderThreadOptions budgeted;
+  budgeted.gpu_budget_mb = 1;
+  auto thread = testing::start_thread(log, budgeted);
+  auto whole_thread = testing::start_thread(log);
+  ASSERT_NE(thread, nullptr);
+  ASSERT_NE(whole_thread, nullptr);
+  core::DemoOptions options;
+  options.dims = {128, 128, 64};
+  auto dataset = core::make_demo_dataset(options);
+  core::DatasetInfo info = dataset->info();
+  auto tp = dataset->timepoint(0);
+  ASSERT_TRUE(tp.ok());
+  // One channel: 2 MiB of u16, twice the budget.
+  auto single = std::make_shared<core::Timepoint>();
+  single->channels.push_back(tp.value()->channels[0]);
+  info.channel_count = 1;
+  info.channels.resize(1);
+  ASSERT_EQ(single->channels[0]->byte_size(), std::size_t{2} << 20);
+  core::Scene scene = make_default_scene(info, 1.0);
+  core::orbit(scene.view.camera, 0.4, 0.5);
+  std::shared_ptr<const core::Timepoint> frame_tp = single;
+  for (int frame = 0; frame < 3; ++frame) {
+    core::orbit(scene.view.camera, 0.2, 0.0);
+    ++scene.revision;
+    auto image = render_sync(*thread, frame_tp, scene, 48, 48);
+    ASSERT_TRUE(image.ok()) << image.error().message;
+    auto whole = render_sync(*whole_thread, frame_tp, scene, 48, 48);
+    ASSERT_TRUE(whole.ok()) << whole.error().message;
+    const auto diff = reference::compare_rgba8(image.value()->rgba, whole.value()->rgba);
+    EXPECT_LE(diff.mean_abs, 0.5) << "frame " << frame;
+  }
+  const RenderStats s = thread->stats();
+  std::printf("[budget] frames %llu bricks drawn %llu uploads %llu evictions %llu peak %zu B (budget %d B)\n",
+              static_cast<unsigned long long>(s.bricked_frames), static_cast<unsigned long long>(s.bricks_drawn),
+              static_cast<unsigned long long>(s.brick_uploads), static_cast<unsigned long long>(s.brick_evictions),
+              s.brick_peak_bytes, 1 << 20);
+  EXPECT_EQ(s.bricked_frames, 3u);
+  EXPECT_LE(s.brick_peak_bytes, std::size_t{1} << 20);
+  EXPECT_LE(s.brick_bytes, std::size_t{1} << 20);
+  EXPECT_GT(s.brick_evictions, 0u) << "the volume cannot be resident at once";
+  EXPECT_GT(s.brick_upload_bytes, std::uint64_t{1} << 20);
+  EXPECT_EQ(s.brick_over_budget, 0u);
+  EXPECT_EQ(s.texture_bytes, 0u) << "no whole-volume texture";
+  EXPECT_EQ(s.gl_errors, 0u);
+}
+
+// Data in one corner only: bricks whose values are all under the low threshold are culled before
+// upload, and the image still equals the whole-volume render.
+TEST(Bricking, EmptyBricksAreNeverUploaded) {
+  auto log = std::make_shared<CapturedLog>();
+  RenderThreadOptions bricked;
+  bricked.brick_size = 16;
+  auto thread = testing::start_thread(log, bricked);
+  auto whole_thread = testing::start_thread(log);
+  ASSERT_NE(thread, nullptr);
+  auto volume = std::make_shared<core::Volume>(glm::ivec3(64, 64, 32), core::DataType::kU8, glm::dvec3(0.5));
+  for (int z = 0; z < 12; ++z)
+    for (int y = 0; y < 20; ++y)
+      for (int x = 0; x < 20; ++x) volume->as<std::uint8_t>()[volume->index(x, y, z)] = static_cast<std::uint8_t>(80 + 5 * ((x + y + z) % 30));
+  volume->compute_range();
+  auto tp = std::make_shared<core::Timepoint>();
+  tp->channels.push_back(volume);
+  core::DatasetInfo info;
+  info.dims = volume->dims();
+  info.channel_count = 1;
+  info.voxel_size_um = glm::dvec3(0.5);
+  info.channels.resize(1);
+  core::Scene scene = make_default_scene(info, 1.0);
+  core::orbit(scene.view.camera, 0.3, 0.6);
+  scene.channels[0].low_threshold = 0.1f;
+  std::shared_ptr<const core::Timepoint> frame_tp = tp;
+  auto image = render_sync(*thread, frame_tp, scene, 48, 48);
+  auto whole = render_sync(*whole_thread, frame_tp, scene, 48, 48);
+  ASSERT_TRUE(image.ok()) << image.error().message;
+  ASSERT_TRUE(whole.ok()) << whole.error().message;
+  const RenderStats s = thread->stats();
+  const BrickLayout layout = make_brick_layout(volume->dims(), 16);
+  // Data in x,y < 20 and z < 12 (+ a 2-voxel apron): bricks (0..1, 0..1, 0) hold it.
+  EXPECT_EQ(s.brick_uploads, 4u) << "of " << layout.bricks.size() << " bricks";
+  EXPECT_EQ(s.bricks_drawn, 4u);
+  EXPECT_EQ(s.bricks_culled, layout.bricks.size() - 4u);
+  const auto diff = reference::compare_rgba8(image.value()->rgba, whole.value()->rgba);
+  EXPECT_LE(diff.mean_abs, 0.5);
+  EXPECT_GE(diff.psnr_db, 40.0);
+}
+
+}  // namespace
+}  // namespace fluocast::render
