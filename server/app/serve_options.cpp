@@ -170,6 +170,13 @@ const std::vector<OptionSpec>& option_table() {
          o.frame_budget_ms = *n;
          return {};
        }},
+      {"--gpu-budget-mb", "MB", "0 (no budget)", "GPU memory for volume data; larger volumes are drawn as bricks in an LRU",
+       [](ServeOptions& o, std::string_view v) -> core::Status {
+         auto n = parse_int<int>(v, 0, 1 << 20);
+         if (!n) return bad("--gpu-budget-mb", "an integer in [0, 1048576]");
+         o.gpu_budget_mb = static_cast<std::size_t>(*n);
+         return {};
+       }},
       {"--still-delay-ms", "MS", "150", "idle time after the last input before the still frame",
        [](ServeOptions& o, std::string_view v) -> core::Status {
          auto n = parse_int<int>(v, 0, 60000);

@@ -1,6 +1,7 @@
 #pragma once
 // `fluocast serve` options: one table drives parsing, validation and --help (every option with
 // its default), so the help text cannot drift from what the parser accepts.
+#include <cstddef>
 #include <cstdint>
 #include <filesystem>
 #include <optional>
@@ -39,6 +40,7 @@ struct ServeOptions {
   int max_clients_per_session = 64;
   std::vector<std::string> allowed_origins;
   std::string egl_platform;  // "" automatic
+  std::size_t gpu_budget_mb = 0;  // 0 = no budget (issue #9: bricking above it)
   bool help = false;
 };
 

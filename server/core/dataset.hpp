@@ -43,6 +43,9 @@ struct DatasetInfo {
 struct Timepoint {
   int index = 0;
   std::vector<std::shared_ptr<const Volume>> channels;
+  // Coarser resolution levels stored in the file (OME-Zarr multiscales), finest first, each with
+  // every channel; empty when the file has none (the renderer then builds its own pyramid).
+  std::vector<std::vector<std::shared_ptr<const Volume>>> levels;
 };
 
 class TimepointSource {

@@ -53,6 +53,18 @@ class ZarrTimepointSource final : public core::TimepointSource {
       volume.value()->compute_range();
       timepoint->channels.push_back(std::move(volume.value()));
     }
+    // The file's coarser levels travel with the timepoint: the renderer's interactive tier uses
+    // them instead of building its own pyramid.
+    for (int level = 1; level < static_cast<int>(image_->levels().size()); ++level) {
+      std::vector<std::shared_ptr<const core::Volume>> channels;
+      for (int c = 0; c < info.channel_count; ++c) {
+        auto volume = image_->read_volume(level, t, c, buffers_);
+        if (!volume) return volume.error();
+        volume.value()->compute_range();
+        channels.push_back(std::move(volume.value()));
+      }
+      timepoint->levels.push_back(std::move(channels));
+    }
     return std::shared_ptr<const core::Timepoint>(std::move(timepoint));
   }
 

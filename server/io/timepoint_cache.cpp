@@ -5,6 +5,9 @@ namespace fluocast::io {
 std::size_t TimepointCache::size_of(const core::Timepoint& tp) {
   std::size_t bytes = 0;
   for (const auto& channel : tp.channels) bytes += channel ? channel->byte_size() : 0;
+  for (const auto& level : tp.levels) {
+    for (const auto& channel : level) bytes += channel ? channel->byte_size() : 0;
+  }
   return bytes;
 }
 

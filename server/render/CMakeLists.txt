@@ -10,6 +10,7 @@ add_library(fluocast_render
   image_file.cpp
   image_pool.cpp
   layer_cache.cpp
+  level_pyramid.cpp
   readback.cpp
   render_thread.cpp
   volume_renderer.cpp

@@ -38,6 +38,7 @@ template <typename T, std::size_t N>
 class FixedVector {
  public:
   void push_back(const T& value) { items_[size_++] = value; }  // callers check capacity first
+  void set(std::size_t i, const T& value) { items_[i] = value; }
   std::size_t size() const { return size_; }
   bool empty() const { return size_ == 0; }
   const T& operator[](std::size_t i) const { return items_[i]; }

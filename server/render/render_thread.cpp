@@ -15,6 +15,7 @@
 #include "render/compute.hpp"
 #include "render/brick_renderer.hpp"
 #include "render/frame_setup.hpp"
+#include "render/level_pyramid.hpp"
 #include "render/image_pool.hpp"
 #include "render/job_queue.hpp"
 #include "render/readback.hpp"
@@ -57,6 +58,7 @@ struct GlState {
   std::unique_ptr<VolumeRenderer> renderer;
   std::unique_ptr<VolumeTextureCache> textures;
   std::unique_ptr<BrickRenderer> bricks;  // volumes over the texture limit or the budget (issue #9)
+  std::unique_ptr<PyramidBuilder> pyramids;  // multiresolution levels, built off this thread
   std::unique_ptr<Readback> readback;
 };
 
@@ -67,6 +69,7 @@ struct InFlight {
   int slot = -1;
   Clock::time_point start;
   std::vector<float> raw;  // raw projection jobs only
+  int level = 0;           // pyramid level drawn
 };
 
 // The last frame of one key, to answer an identical job without GPU work.
@@ -206,6 +209,7 @@ class GlRenderThread final : public RenderThread {
       return;
     }
     gl.bricks = std::move(bricks.value());
+    if (options_.multiresolution) gl.pyramids = std::make_unique<PyramidBuilder>();
     gl.readback = std::make_unique<Readback>();
 
     const auto& ci = gl.context->info();
@@ -421,6 +425,7 @@ class GlRenderThread final : public RenderThread {
     image->scene_revision = job.scene.revision;
     image->render_ms = ms_since(start);
     image->raw = last.image->raw;
+    image->level = last.image->level;
     {
       std::lock_guard lock(stats_mutex_);
       ++stats_.frames;
@@ -466,13 +471,16 @@ class GlRenderThread final : public RenderThread {
     try {
       auto frame = make_frame_setup(job.timepoint.get(), job.scene, job.width, job.height, job.raw_max_channel);
       if (!frame) return fail(job, frame.error());
+      // Multiresolution: the interactive tier draws the pyramid level matching the pixel footprint.
+      std::shared_ptr<const core::Timepoint> shown = job.timepoint;
+      const int level = choose_level(gl, job, frame.value(), shown);
       apply_key_overlays(key, frame.value());
       if (in_flight_.empty() && reuse_last_frame(key, job, frame.value(), start)) return;
-      if (gl.bricks->wants(*job.timepoint)) return begin_bricked(gl, key, std::move(job), std::move(frame.value()), start);
-      auto textures = gl.textures->textures(job.timepoint);
+      if (gl.bricks->wants(*shown)) return begin_bricked(gl, key, std::move(job), std::move(frame.value()), start, shown, level);
+      auto textures = gl.textures->textures(shown);
       if (!textures) return fail(job, textures.error());
-      gl.textures->evict(job.timepoint.get());
-      if (auto drawn = gl.renderer->draw(key, job.timepoint, frame.value(), *textures.value(), overlay_textures_); !drawn) {
+      gl.textures->evict(shown.get());
+      if (auto drawn = gl.renderer->draw(key, shown, frame.value(), *textures.value(), overlay_textures_); !drawn) {
         note_gl_error();
         return fail(job, drawn.error());
       }
@@ -505,15 +513,16 @@ class GlRenderThread final : public RenderThread {
         if (counts.layers_cast == 0 && counts.layers_reused > 0) ++stats_.frames_2d_only;
         stats_.layer_cache_bytes = gl.renderer->layer_cache_bytes();
       }
-      in_flight_.push_back(InFlight{key, std::move(job), std::move(frame.value()), slot, start, std::move(raw)});
+      in_flight_.push_back(InFlight{key, std::move(job), std::move(frame.value()), slot, start, std::move(raw), level});
     } catch (const std::exception& e) {
       fail(job, core::make_error(core::ErrorCode::kResourceExhausted, std::string("rendering failed: ") + e.what()));
     }
   }
 
   // The bricked path (render/brick_renderer.hpp): same frame set-up, bricks instead of whole textures.
-  void begin_bricked(GlState& gl, std::uint64_t key, RenderJob job, FrameSetup frame, Clock::time_point start) {
-    if (auto drawn = gl.bricks->draw(frame, job.timepoint); !drawn) {
+  void begin_bricked(GlState& gl, std::uint64_t key, RenderJob job, FrameSetup frame, Clock::time_point start,
+                     const std::shared_ptr<const core::Timepoint>& timepoint, int level) {
+    if (auto drawn = gl.bricks->draw(frame, timepoint); !drawn) {
       note_gl_error();
       return fail(job, drawn.error());
     }
@@ -529,7 +538,28 @@ class GlRenderThread final : public RenderThread {
       stats_.channels_skipped += static_cast<std::uint64_t>(frame.skipped_channels);
       note_brick_stats(*gl.bricks);
     }
-    in_flight_.push_back(InFlight{key, std::move(job), std::move(frame), slot, start, std::move(raw)});
+    in_flight_.push_back(InFlight{key, std::move(job), std::move(frame), slot, start, std::move(raw), level});
+  }
+
+  // Requests the pyramid of every timepoint shown (built in the background, or the file's levels)
+  // and, for interactive jobs once it is ready, switches `frame`/`drawn` to the level whose voxels
+  // match the pixel footprint. Returns the level drawn (0 = full resolution).
+  int choose_level(GlState& gl, const RenderJob& job, FrameSetup& frame, std::shared_ptr<const core::Timepoint>& drawn) {
+    if (!gl.pyramids || job.raw_max_channel >= 0) return 0;
+    auto pyramid = gl.pyramids->find_or_request(job.timepoint);
+    if (!pyramid || !job.interactive) return 0;
+    const int level = level_for_footprint(*pyramid, job.scene.view.camera, job.height);
+    if (level <= 0) return 0;
+    const auto& coarse_tp = pyramid->levels[static_cast<std::size_t>(level)];
+    auto coarse = make_level_frame_setup(frame, *coarse_tp, job.scene, job.width, job.height);
+    if (!coarse) return 0;
+    frame = std::move(coarse.value());
+    drawn = coarse_tp;
+    {
+      std::lock_guard lock(stats_mutex_);
+      ++stats_.coarse_frames;
+    }
+    return level;
   }
 
   // Caller holds stats_mutex_.
@@ -555,6 +585,7 @@ class GlRenderThread final : public RenderThread {
     image.value()->scene_revision = done.job.scene.revision;
     image.value()->render_ms = ms_since(done.start);
     image.value()->raw = std::move(done.raw);
+    image.value()->level = done.level;
     std::shared_ptr<const RenderedImage> finished(std::move(image.value()));
     if (!queue_.closed()) {
       // Bounded even if a caller never forgets its keys.

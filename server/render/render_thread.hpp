@@ -56,6 +56,7 @@ struct RenderedImage {
   // that channel along the ray, normalized like Volume::normalized (u8/255, u16/65535, f32 raw),
   // with no transfer function or tone mapping. Empty otherwise.
   std::vector<float> raw;
+  int level = 0;  // pyramid level drawn: 0 = full resolution (always for stills)
 };
 
 struct RenderJob {
@@ -66,6 +67,8 @@ struct RenderJob {
   // >= 0: also produce RenderedImage::raw, the raw maximum projection of this channel (batch
   // figures, `fluocast render --raw`); the RGBA image is then that projection in grey.
   int raw_max_channel = -1;
+  // Interactive tier: may draw a coarser pyramid level (RenderedImage::level says which).
+  bool interactive = false;
   std::function<void(core::Result<std::shared_ptr<const RenderedImage>>)> on_done;
 };
 
@@ -102,6 +105,9 @@ struct RenderThreadOptions {
   // bricks kept in a GPU LRU under the budget. > 0 forces bricks of this core edge for every
   // volume (tests on llvmpipe use small volumes split into many bricks).
   int brick_size = 0;
+  // Multiresolution (issue #9): a 2x pyramid per timepoint (the file's levels, else built in the
+  // background); interactive jobs draw the level matching the pixel footprint.
+  bool multiresolution = true;
   // Where the render thread writes its few log lines (GL vendor/renderer once, GL debug messages);
   // empty = stderr. Called on the render thread.
   std::function<void(std::string_view)> log;
@@ -137,6 +143,7 @@ struct RenderStats {
   std::uint64_t brick_over_budget = 0;  // uploads that had to exceed the budget (one brick's channels > budget)
   std::size_t brick_bytes = 0;          // GPU bytes held by bricks now
   std::size_t brick_peak_bytes = 0;     // most GPU bytes ever held by bricks
+  std::uint64_t coarse_frames = 0;      // interactive frames drawn from a coarser pyramid level
 };
 
 class RenderThread {

@@ -570,6 +570,7 @@ void Session::request_render() {
         std::min(kMaxSampleDistance, job.scene.view.sample_distance_voxels *
                                          static_cast<float>(quality_.interactive_step_factor));
   }
+  job.interactive = meta.tier == stream::QualityTier::kInteractive;  // may draw a coarser level
   job.width = std::max(1, static_cast<int>(std::lround(width_ * meta.scale)));
   job.height = std::max(1, static_cast<int>(std::lround(height_ * meta.scale)));
   job.on_done = [weak = weak_from_this(), meta](core::Result<std::shared_ptr<const render::RenderedImage>> result) {
@@ -671,6 +672,7 @@ void Session::on_encoded(RenderMeta meta, std::shared_ptr<const render::Rendered
       frame.encode_ms = static_cast<float>(result->encode_ms);
       frame.jpeg_quality = static_cast<std::uint32_t>(result->quality);
       frame.timepoint = static_cast<std::uint32_t>(meta.timepoint);
+      frame.resolution_level = static_cast<std::uint32_t>(std::max(image->level, 0));
       last_frame_ = make_frame_parts(frame, result->jpeg);
       fan_out(*last_frame_);
     }

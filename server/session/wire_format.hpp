@@ -30,6 +30,7 @@ struct FrameMeta {
   float encode_ms = 0.0f;
   std::uint32_t jpeg_quality = 0;
   std::uint32_t timepoint = 0;
+  std::uint32_t resolution_level = 0;  // pyramid level shown (issue #9)
 };
 
 // One encoded frame, ready to be addressed to any number of clients.

@@ -22,3 +22,16 @@ if(TARGET fluocast::io)
     TIMEOUT 300)
   target_include_directories(render_command_gl_tests PRIVATE ${PROJECT_SOURCE_DIR}/server)
 endif()
+
+# Out of core: an OME-Zarr series through the DatasetStore and a budgeted render thread (issue #9).
+if(TARGET fluocast::io)
+  find_package(PkgConfig REQUIRED)
+  pkg_check_modules(LARGE_DATA_CODECS REQUIRED IMPORTED_TARGET blosc libzstd)
+  find_package(ZLIB REQUIRED)
+  find_package(TIFF REQUIRED)
+  fluocast_add_gtest(NAME large_data_gl_tests LABELS gl
+    SOURCES large_data_gl_test.cpp
+    LIBS fluocast::render fluocast::io PkgConfig::LARGE_DATA_CODECS ZLIB::ZLIB TIFF::TIFF
+    TIMEOUT 300)
+  target_include_directories(large_data_gl_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/unit/io)
+endif()

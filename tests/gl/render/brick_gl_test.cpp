@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <functional>
 #include <string>
+#include <thread>
 
 #include "gl_test_support.hpp"
 #include "reference/render/reference_raycaster.hpp"
@@ -202,6 +203,67 @@ TEST(Bricking, EmptyBricksAreNeverUploaded) {
   const auto diff = reference::compare_rgba8(image.value()->rgba, whole.value()->rgba);
   EXPECT_LE(diff.mean_abs, 0.5);
   EXPECT_GE(diff.psnr_db, 40.0);
+}
+
+}  // namespace
+}  // namespace fluocast::render
+
+namespace fluocast::render {
+namespace {
+
+// Interactive jobs draw the pyramid level matching the pixel footprint once the background build
+// is done (RenderedImage::level > 0); stills stay at full resolution; both paths (whole textures
+// and bricks) draw levels, and the coarse image resembles the full one.
+TEST(Multiresolution, InteractiveDrawsACoarserLevelStillsFullResolution) {
+  auto log = std::make_shared<CapturedLog>();
+  RenderThreadOptions bricked;
+  bricked.brick_size = 16;
+  for (RenderThreadOptions options : {RenderThreadOptions{}, bricked}) {
+    auto thread = testing::start_thread(log, options);
+    ASSERT_NE(thread, nullptr);
+    core::DemoOptions demo;
+    demo.dims = {128, 128, 32};
+    demo.voxel_size_um = {0.5, 0.5, 0.5};
+    auto dataset = core::make_demo_dataset(demo);
+    auto tp = dataset->timepoint(0);
+    ASSERT_TRUE(tp.ok());
+    core::Scene scene = make_default_scene(dataset->info(), 1.0, core::StandardView::kTop);
+    core::orbit(scene.view.camera, 0.3, 0.4);
+    scene.view.mode = core::RenderMode::kMip;
+    const int size = 32;  // 64 µm box over 32 pixels: 2 µm per pixel, 4 base voxels
+    auto still = render_sync(*thread, tp.value(), scene, size, size);
+    ASSERT_TRUE(still.ok()) << still.error().message;
+    EXPECT_EQ(still.value()->level, 0);
+    std::shared_ptr<const RenderedImage> coarse;
+    for (int attempt = 0; attempt < 200; ++attempt) {
+      ++scene.revision;
+      auto promise = std::make_shared<std::promise<testing::ImageResult>>();
+      auto future = promise->get_future();
+      RenderJob job;
+      job.timepoint = tp.value();
+      job.scene = scene;
+      job.width = job.height = size;
+      job.interactive = true;
+      job.on_done = [promise](testing::ImageResult r) { promise->set_value(std::move(r)); };
+      thread->submit(1, std::move(job));
+      auto result = future.get();
+      ASSERT_TRUE(result.ok()) << result.error().message;
+      if (result.value()->level > 0) {
+        coarse = result.value();
+        break;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    ASSERT_NE(coarse, nullptr) << "the pyramid never became ready";
+    EXPECT_EQ(coarse->level, 2);  // 2 µm pixels: level 2 has 2 µm voxels
+    EXPECT_GE(thread->stats().coarse_frames, 1u);
+    const auto diff = reference::compare_rgba8(coarse->rgba, still.value()->rgba);
+    std::printf("[levels] %s level %d vs full: mean_abs %.2f psnr %.1f dB\n", options.brick_size ? "bricked" : "whole",
+                coarse->level, diff.mean_abs, diff.psnr_db);
+    // Averaging lowers noisy MIP peaks: similar, not equal (20.7 dB on llvmpipe).
+    EXPECT_GE(diff.psnr_db, 17.0);
+    EXPECT_EQ(thread->stats().gl_errors, 0u);
+  }
 }
 
 }  // namespace

@@ -36,6 +36,10 @@ TEST(ServeOptions, DefaultsAndValues) {
   EXPECT_EQ(p->frame_budget_ms, 20.0);
   EXPECT_FALSE(p->adaptive_quality);
   ASSERT_EQ(p->allowed_origins.size(), 1u);
+  EXPECT_EQ(o->gpu_budget_mb, 0u);
+  auto g = parse({"--demo", "--gpu-budget-mb", "512"});
+  ASSERT_TRUE(g.ok()) << g.error().message;
+  EXPECT_EQ(g->gpu_budget_mb, 512u);
 }
 
 TEST(ServeOptions, BadOptionsGiveClearErrors) {
@@ -54,6 +58,7 @@ TEST(ServeOptions, BadOptionsGiveClearErrors) {
   expect_error({"--demo", "--web-root", "/definitely/not/here"}, "--web-root");
   expect_error({"--demo", "--data-root", "/definitely/not/here"}, "--data-root");
   expect_error({"--demo=yes"}, "takes no value");
+  expect_error({"--demo", "--gpu-budget-mb", "-1"}, "--gpu-budget-mb");
   expect_error({}, "nothing to show");
   expect_error({"--dataset", "a.tif"}, "--data-root");
 }
@@ -101,7 +106,7 @@ TEST(ServeOptions, HelpListsEveryOptionWithItsDefault) {
   const std::string help = out.str();
   for (const char* option : {"--port N", "--bind ADDRESS", "--demo ", "--demo-size", "--data-root DIR", "--dataset",
                              "--web-root DIR", "--threads", "--encoder-threads", "--frame-budget-ms",
-                             "--still-delay-ms", "--no-adaptive", "--cache-mb MB", "--prefetch N", "--max-volume-mb", "--allow-origin", "--egl-platform", "--help"}) {
+                             "--still-delay-ms", "--gpu-budget-mb", "--no-adaptive", "--cache-mb MB", "--prefetch N", "--max-volume-mb", "--allow-origin", "--egl-platform", "--help"}) {
     EXPECT_NE(help.find(option), std::string::npos) << option;
   }
   EXPECT_NE(help.find("(default: 8080)"), std::string::npos);

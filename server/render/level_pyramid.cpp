@@ -1,0 +1,223 @@
+#include "render/level_pyramid.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include <glm/common.hpp>
+#include <glm/vector_relational.hpp>
+
+#include "core/camera.hpp"
+
+namespace fluocast::render {
+
+glm::ivec3 pyramid_factors(glm::dvec3 voxel_um, glm::ivec3 dims) {
+  const double finest = std::min({voxel_um.x, voxel_um.y, voxel_um.z});
+  glm::ivec3 f(1);
+  for (int a = 0; a < 3; ++a) {
+    // Halve an axis unless its voxel is already at least twice the finest one (anisotropy).
+    if (dims[a] > 1 && voxel_um[a] < 2.0 * finest) f[a] = 2;
+  }
+  return f;
+}
+
+namespace {
+
+template <typename T>
+void average_blocks(const core::Volume& in, core::Volume& out, glm::ivec3 factor) {
+  const auto src = in.as<const T>();
+  auto dst = out.as<T>();
+  const glm::ivec3 d = in.dims(), o = out.dims();
+  for (int z = 0; z < o.z; ++z) {
+    const int z0 = z * factor.z, z1 = std::min(z0 + factor.z, d.z);
+    for (int y = 0; y < o.y; ++y) {
+      const int y0 = y * factor.y, y1 = std::min(y0 + factor.y, d.y);
+      for (int x = 0; x < o.x; ++x) {
+        const int x0 = x * factor.x, x1 = std::min(x0 + factor.x, d.x);
+        double sum = 0.0;
+        int n = 0;
+        for (int zz = z0; zz < z1; ++zz)
+          for (int yy = y0; yy < y1; ++yy)
+            for (int xx = x0; xx < x1; ++xx) {
+              const double v = static_cast<double>(src[in.index(xx, yy, zz)]);
+              if constexpr (std::is_floating_point_v<T>) {
+                if (!std::isfinite(v)) continue;  // as the GPU path: non-finite values carry no signal
+              }
+              sum += v;
+              ++n;
+            }
+        const double mean = n > 0 ? sum / n : 0.0;
+        if constexpr (std::is_floating_point_v<T>) {
+          dst[out.index(x, y, z)] = static_cast<T>(mean);
+        } else {
+          dst[out.index(x, y, z)] = static_cast<T>(std::lround(mean));
+        }
+      }
+    }
+  }
+}
+
+}  // namespace
+
+std::shared_ptr<core::Volume> downsample(const core::Volume& volume, glm::ivec3 factor) {
+  const glm::ivec3 dims = (volume.dims() + factor - 1) / factor;
+  const glm::dvec3 extent = glm::dvec3(volume.dims()) * volume.spacing_um();
+  auto out = std::make_shared<core::Volume>(dims, volume.type(), extent / glm::dvec3(dims));
+  out->set_significant_bits(volume.significant_bits());
+  switch (volume.type()) {
+    case core::DataType::kU8: average_blocks<std::uint8_t>(volume, *out, factor); break;
+    case core::DataType::kU16: average_blocks<std::uint16_t>(volume, *out, factor); break;
+    case core::DataType::kF32: average_blocks<float>(volume, *out, factor); break;
+  }
+  out->compute_range();
+  return out;
+}
+
+std::shared_ptr<LevelPyramid> build_pyramid(std::shared_ptr<const core::Timepoint> base, int min_side, int max_levels) {
+  auto pyramid = std::make_shared<LevelPyramid>();
+  pyramid->levels.push_back(base);
+  if (!base || base->channels.empty()) return pyramid;
+  while (static_cast<int>(pyramid->levels.size()) < max_levels) {
+    const core::Timepoint& above = *pyramid->levels.back();
+    const core::Volume& first = *above.channels.front();
+    const glm::ivec3 d = first.dims();
+    if (std::max({d.x, d.y, d.z}) <= min_side) break;
+    const glm::ivec3 factor = pyramid_factors(first.spacing_um(), d);
+    if (factor == glm::ivec3(1)) break;
+    auto level = std::make_shared<core::Timepoint>();
+    level->index = base->index;
+    for (const auto& channel : above.channels) level->channels.push_back(downsample(*channel, factor));
+    pyramid->levels.push_back(std::move(level));
+  }
+  return pyramid;
+}
+
+std::shared_ptr<LevelPyramid> pyramid_from_file(const std::shared_ptr<const core::Timepoint>& base) {
+  if (!base || base->levels.empty()) return nullptr;
+  auto pyramid = std::make_shared<LevelPyramid>();
+  pyramid->from_file = true;
+  pyramid->levels.push_back(base);
+  const glm::dvec3 extent = glm::dvec3(base->channels.front()->dims()) * base->channels.front()->spacing_um();
+  for (const auto& channels : base->levels) {
+    if (channels.size() != base->channels.size() || channels.empty() || !channels.front()) break;
+    auto level = std::make_shared<core::Timepoint>();
+    level->index = base->index;
+    level->channels = channels;
+    // Levels are drawn over the base box (make_level_frame_setup), so a level whose box differs
+    // by more than one of its voxels (floor-rounded odd sizes) is not a level of this image.
+    for (const auto& c : channels) {
+      if (c->dims() != channels.front()->dims()) return pyramid;
+      const glm::dvec3 diff = glm::abs(glm::dvec3(c->dims()) * c->spacing_um() - extent);
+      if (glm::any(glm::greaterThan(diff, c->spacing_um() * 1.0001))) return pyramid;
+    }
+    pyramid->levels.push_back(std::move(level));
+  }
+  return pyramid;
+}
+
+int level_for_footprint(const LevelPyramid& pyramid, const core::Camera& camera, int height) {
+  if (height <= 0 || pyramid.levels.size() < 2) return 0;
+  const double pixel_um = core::view_height_at_target(camera) / static_cast<double>(height);
+  int chosen = 0;
+  for (std::size_t l = 1; l < pyramid.levels.size(); ++l) {
+    const core::Volume& v = *pyramid.levels[l]->channels.front();
+    // The box is the same at every level: its voxel is extent / dims.
+    const glm::dvec3 voxel = v.spacing_um();
+    if (std::min({voxel.x, voxel.y, voxel.z}) <= pixel_um * 1.0001) chosen = static_cast<int>(l);
+  }
+  return chosen;
+}
+
+core::Result<FrameSetup> make_level_frame_setup(const FrameSetup& base, const core::Timepoint& level,
+                                                const core::Scene& scene, int width, int height) {
+  auto f = make_frame_setup(&level, scene, width, height);
+  if (!f) return f;
+  if (f->cast_channels.size() != base.cast_channels.size()) {
+    return core::make_error(core::ErrorCode::kInternal, "a resolution level differs in channels from its base");
+  }
+  // Same box (levels are drawn over the base's, whatever rounding their sizes had) and clipping.
+  f->extent = base.extent;
+  f->box_lo = base.box_lo;
+  f->box_hi = base.box_hi;
+  f->clip_lo = base.clip_lo;
+  f->clip_hi = base.clip_hi;
+  f->spacing = base.extent / glm::vec3(f->dims);
+  // Opacity per µm of the base: the reference step stays one voxel of the base's finest axis.
+  f->step_ratio = f->step_um / (base.step_um / base.step_ratio);
+  // Intensities normalized like the base (averaging lowers a level's maximum).
+  for (std::size_t i = 0; i < base.channel_block.size(); ++i) {
+    GpuChannelTf tf = f->channel_block[i];
+    tf.color_scale[3] = base.channel_block[i].color_scale[3];
+    f->channel_block.set(i, tf);
+  }
+  return f;
+}
+
+PyramidBuilder::PyramidBuilder(std::size_t max_pyramids) : max_pyramids_(std::max<std::size_t>(max_pyramids, 1)) {
+  thread_ = std::thread([this] { run(); });
+}
+
+PyramidBuilder::~PyramidBuilder() {
+  {
+    std::lock_guard lock(mutex_);
+    stop_ = true;
+  }
+  wake_.notify_all();
+  thread_.join();
+}
+
+std::uint64_t PyramidBuilder::built() const {
+  std::lock_guard lock(mutex_);
+  return built_;
+}
+
+void PyramidBuilder::store(const std::shared_ptr<const core::Timepoint>& base, std::shared_ptr<const LevelPyramid> pyramid) {
+  // Caller holds mutex_.
+  std::erase_if(done_, [](const auto& e) { return e.second.base.expired(); });
+  while (done_.size() >= max_pyramids_) {
+    auto oldest = std::min_element(done_.begin(), done_.end(),
+                                   [](const auto& a, const auto& b) { return a.second.last_use < b.second.last_use; });
+    done_.erase(oldest);
+  }
+  done_[base.get()] = Entry{base, std::move(pyramid), ++clock_};
+}
+
+std::shared_ptr<const LevelPyramid> PyramidBuilder::find_or_request(const std::shared_ptr<const core::Timepoint>& base) {
+  if (!base) return nullptr;
+  std::lock_guard lock(mutex_);
+  if (auto it = done_.find(base.get()); it != done_.end()) {
+    if (it->second.base.lock() == base) {
+      it->second.last_use = ++clock_;
+      return it->second.pyramid;
+    }
+    done_.erase(it);
+  }
+  if (auto file = pyramid_from_file(base)) {
+    store(base, file);
+    return file;
+  }
+  if (building_ != base.get() && pending_.lock() != base) {
+    pending_ = base;
+    wake_.notify_one();
+  }
+  return nullptr;
+}
+
+void PyramidBuilder::run() {
+  std::unique_lock lock(mutex_);
+  while (true) {
+    wake_.wait(lock, [this] { return stop_ || !pending_.expired(); });
+    if (stop_) return;
+    std::shared_ptr<const core::Timepoint> base = pending_.lock();
+    pending_.reset();
+    if (!base) continue;
+    building_ = base.get();
+    lock.unlock();
+    std::shared_ptr<const LevelPyramid> pyramid = build_pyramid(base);
+    lock.lock();
+    building_ = nullptr;
+    ++built_;
+    store(base, std::move(pyramid));
+  }
+}
+
+}  // namespace fluocast::render

@@ -1,0 +1,90 @@
+#pragma once
+// Multiresolution (issue #9): a 2x pyramid of a timepoint, each level a Timepoint of its own so
+// every render path (whole textures or bricks) draws it unchanged. Anisotropy-aware: an axis is
+// halved only while its voxel is finer than twice the finest axis (z of a confocal stack with
+// 0.4 x 0.4 x 1.2 µm voxels stays until x/y catch up). Levels keep the dataset box: level spacing =
+// base extent / level dims. Levels come from the file (Timepoint::levels, OME-Zarr multiscales)
+// or are built on a background thread (PyramidBuilder) while the full resolution is shown.
+#include <condition_variable>
+#include <cstddef>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+#include <glm/vec3.hpp>
+
+#include "core/dataset.hpp"
+#include "core/result.hpp"
+#include "core/scene.hpp"
+#include "render/frame_setup.hpp"
+
+namespace fluocast::render {
+
+// Per-axis factors (1 or 2) for the level below one with these voxel sizes and dims.
+glm::ivec3 pyramid_factors(glm::dvec3 voxel_um, glm::ivec3 dims);
+// One level down: box average over each factor block (blocks clipped at the far border), rounded
+// to nearest for integer types; dims = ceil(dims / factor); spacing keeps the box extent.
+std::shared_ptr<core::Volume> downsample(const core::Volume& volume, glm::ivec3 factor);
+
+struct LevelPyramid {
+  // levels[0] is the base timepoint itself; levels[l] has every channel at level l.
+  std::vector<std::shared_ptr<const core::Timepoint>> levels;
+  bool from_file = false;
+};
+
+// Levels until the largest side is at most `min_side` voxels (or `max_levels` levels in all).
+std::shared_ptr<LevelPyramid> build_pyramid(std::shared_ptr<const core::Timepoint> base, int min_side = 32,
+                                            int max_levels = 8);
+// The file's levels (Timepoint::levels) as a pyramid, or null when it has none.
+std::shared_ptr<LevelPyramid> pyramid_from_file(const std::shared_ptr<const core::Timepoint>& base);
+
+// The coarsest level whose finest voxel is no larger than one pixel of a `height`-pixel view of
+// `camera` (so interactive frames sample about one voxel per pixel); 0 when none is coarser.
+int level_for_footprint(const LevelPyramid& pyramid, const core::Camera& camera, int height);
+
+// The frame set-up of `level` (a coarser copy of the timepoint `base` was made from) for the same
+// scene: the level's sampling (steps of its finest voxel), over the base's box, with the base's
+// intensity scales and opacity per µm, so only the resolution changes between tiers.
+core::Result<FrameSetup> make_level_frame_setup(const FrameSetup& base, const core::Timepoint& level,
+                                                const core::Scene& scene, int width, int height);
+
+// Builds pyramids off the render thread, one at a time; the most recent request wins (a bounded
+// single slot). Finished pyramids are kept while their base timepoint lives (at most
+// `max_pyramids`). find() never blocks on a build. Thread-safe.
+class PyramidBuilder {
+ public:
+  explicit PyramidBuilder(std::size_t max_pyramids = 8);
+  ~PyramidBuilder();
+  PyramidBuilder(const PyramidBuilder&) = delete;
+  PyramidBuilder& operator=(const PyramidBuilder&) = delete;
+
+  // The pyramid of `base` when ready (file levels are ready at once); otherwise schedules a build
+  // and returns null.
+  std::shared_ptr<const LevelPyramid> find_or_request(const std::shared_ptr<const core::Timepoint>& base);
+  std::uint64_t built() const;
+
+ private:
+  struct Entry {
+    std::weak_ptr<const core::Timepoint> base;
+    std::shared_ptr<const LevelPyramid> pyramid;
+    std::uint64_t last_use = 0;
+  };
+  void run();
+  void store(const std::shared_ptr<const core::Timepoint>& base, std::shared_ptr<const LevelPyramid> pyramid);
+
+  const std::size_t max_pyramids_;
+  mutable std::mutex mutex_;
+  std::condition_variable wake_;
+  std::map<const core::Timepoint*, Entry> done_;
+  std::weak_ptr<const core::Timepoint> pending_;
+  const core::Timepoint* building_ = nullptr;
+  std::uint64_t clock_ = 0;
+  std::uint64_t built_ = 0;
+  bool stop_ = false;
+  std::thread thread_;  // last: started after everything it uses
+};
+
+}  // namespace fluocast::render

@@ -1,0 +1,85 @@
+// Out of core (issue #9 point 6, last item): playing an OME-Zarr time series several times larger
+// than the host cache budget through the DatasetStore and a render thread with a GPU budget: the
+// host cache never holds more than its budget, timepoints that left it are really freed (nothing
+// keeps the whole series in RAM), the file's multiscale levels reach the renderer, and the GPU
+// side stays within its budget (bricked, counters).
+#include <cstdio>
+#include <memory>
+#include <vector>
+
+#include "gl_test_support.hpp"
+#include "io/dataset_store.hpp"
+#include "zarr_writer.hpp"
+
+namespace fluocast::render {
+namespace {
+
+using testing::CapturedLog;
+using testing::render_sync;
+
+TEST(LargeData, PlayingASeriesLargerThanTheHostBudgetStaysWithinBothBudgets) {
+  io::test::TempDir dir;
+  io::test::ZarrSpec spec;
+  spec.shape = {12, 1, 32, 128, 128};  // 12 timepoints of 128x128x32 u16 = 1 MiB each
+  spec.chunks = {1, 1, 16, 64, 64};
+  spec.compressor = "blosc";
+  spec.value = [](const std::vector<std::int64_t>& i) {
+    const auto d = [](std::int64_t v, std::int64_t c) { return static_cast<double>((v - c) * (v - c)); };
+    return std::max(0.0, 3000.0 - 4.0 * (d(i[4], 40 + 5 * i[0]) + d(i[3], 64) + 4.0 * d(i[2], 16)));
+  };
+  io::test::write_ome_zarr(dir / "series.ome.zarr", spec, 2, {1.0, 0.5, 0.5}, false);
+
+  io::StoreOptions store_options;
+  store_options.cache_bytes = std::size_t{3} << 20;  // 3 MiB (with levels: 2 timepoints) of a 15 MiB series
+  store_options.recycle_bytes = 0;
+  io::DatasetStore store(store_options);
+  auto dataset = store.open((dir / "series.ome.zarr").string());
+  ASSERT_TRUE(dataset.ok()) << dataset.error().message;
+  const core::DatasetInfo& info = dataset.value()->info();
+  ASSERT_EQ(info.timepoint_count, 12);
+  const std::uint64_t series_bytes = info.total_bytes();
+  ASSERT_GT(series_bytes, 3 * store_options.cache_bytes);
+
+  auto log = std::make_shared<CapturedLog>();
+  RenderThreadOptions render_options;
+  render_options.gpu_budget_mb = 1;  // one timepoint is 1 MiB: bricked under the budget
+  auto thread = testing::start_thread(log, render_options);
+  ASSERT_NE(thread, nullptr);
+  core::Scene scene = make_default_scene(info, 1.0);
+  scene.view.mode = core::RenderMode::kMip;
+  std::vector<std::weak_ptr<const core::Timepoint>> played;
+  for (int loop = 0; loop < 2; ++loop) {
+    for (int t = 0; t < info.timepoint_count; ++t) {
+      auto tp = dataset.value()->timepoint(t);
+      ASSERT_TRUE(tp.ok()) << tp.error().message;
+      dataset.value()->prefetch(t, 1, true);
+      EXPECT_EQ(tp.value()->levels.size(), 1u) << "the file's level 1 travels with the timepoint";
+      ++scene.revision;
+      auto image = render_sync(*thread, tp.value(), scene, 40, 40);
+      ASSERT_TRUE(image.ok()) << image.error().message;
+      played.push_back(tp.value());
+      const auto s = store.stats();
+      EXPECT_LE(s.cached_bytes, store_options.cache_bytes) << "t " << t;
+      const RenderStats r = thread->stats();
+      EXPECT_LE(r.brick_bytes, std::size_t{1} << 20);
+    }
+  }
+  // Everything the cache dropped is gone from memory: at most the cached timepoints (and the one
+  // the renderer's last frame remembers) are alive.
+  std::size_t alive = 0;
+  for (const auto& w : played) alive += w.expired() ? 0 : 1;
+  const auto s = store.stats();
+  std::printf("[out-of-core] series %llu B, cache budget %zu B, cached %zu B (%zu timepoints), evictions %llu, alive %zu\n",
+              static_cast<unsigned long long>(series_bytes), store_options.cache_bytes, s.cached_bytes,
+              s.cached_timepoints, static_cast<unsigned long long>(s.evictions), alive);
+  EXPECT_GT(s.evictions, 10u);
+  EXPECT_LE(alive, s.cached_timepoints + 2);
+  const RenderStats r = thread->stats();
+  EXPECT_EQ(r.bricked_frames, 24u);
+  EXPECT_LE(r.brick_peak_bytes, std::size_t{1} << 20);
+  EXPECT_EQ(r.brick_over_budget, 0u);
+  EXPECT_EQ(r.gl_errors, 0u);
+}
+
+}  // namespace
+}  // namespace fluocast::render
