@@ -178,6 +178,13 @@ void PyramidBuilder::store(const std::shared_ptr<const core::Timepoint>& base, s
                                    [](const auto& a, const auto& b) { return a.second.last_use < b.second.last_use; });
     done_.erase(oldest);
   }
+  // The stored copy must not keep the base alive (levels[0] is the base): the entry holds the base
+  // weakly and goes once the base does; callers get levels >= 1 only from find_or_request().
+  if (pyramid && !pyramid->levels.empty() && pyramid->levels.front()) {
+    auto coarse_only = std::make_shared<LevelPyramid>(*pyramid);
+    coarse_only->levels.front().reset();
+    pyramid = std::move(coarse_only);
+  }
   done_[base.get()] = Entry{base, std::move(pyramid), ++clock_};
 }
 
@@ -193,7 +200,7 @@ std::shared_ptr<const LevelPyramid> PyramidBuilder::find_or_request(const std::s
   }
   if (auto file = pyramid_from_file(base)) {
     store(base, file);
-    return file;
+    return done_[base.get()].pyramid;
   }
   if (building_ != base.get() && pending_.lock() != base) {
     pending_ = base;

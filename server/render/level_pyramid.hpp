@@ -30,7 +30,8 @@ glm::ivec3 pyramid_factors(glm::dvec3 voxel_um, glm::ivec3 dims);
 std::shared_ptr<core::Volume> downsample(const core::Volume& volume, glm::ivec3 factor);
 
 struct LevelPyramid {
-  // levels[0] is the base timepoint itself; levels[l] has every channel at level l.
+  // levels[0] is the base timepoint itself (null in pyramids handed out by PyramidBuilder, which
+  // never keeps a base alive); levels[l] has every channel at level l.
   std::vector<std::shared_ptr<const core::Timepoint>> levels;
   bool from_file = false;
 };

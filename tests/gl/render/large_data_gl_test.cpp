@@ -20,8 +20,8 @@ using testing::render_sync;
 TEST(LargeData, PlayingASeriesLargerThanTheHostBudgetStaysWithinBothBudgets) {
   io::test::TempDir dir;
   io::test::ZarrSpec spec;
-  spec.shape = {12, 1, 32, 128, 128};  // 12 timepoints of 128x128x32 u16 = 1 MiB each
-  spec.chunks = {1, 1, 16, 64, 64};
+  spec.shape = {12, 1, 40, 128, 128};  // 12 timepoints of 128x128x40 u16 = 1.25 MiB each
+  spec.chunks = {1, 1, 20, 64, 64};
   spec.compressor = "blosc";
   spec.value = [](const std::vector<std::int64_t>& i) {
     const auto d = [](std::int64_t v, std::int64_t c) { return static_cast<double>((v - c) * (v - c)); };
@@ -30,7 +30,7 @@ TEST(LargeData, PlayingASeriesLargerThanTheHostBudgetStaysWithinBothBudgets) {
   io::test::write_ome_zarr(dir / "series.ome.zarr", spec, 2, {1.0, 0.5, 0.5}, false);
 
   io::StoreOptions store_options;
-  store_options.cache_bytes = std::size_t{3} << 20;  // 3 MiB (with levels: 2 timepoints) of a 15 MiB series
+  store_options.cache_bytes = std::size_t{3} << 20;  // 3 MiB (1.5625 MiB per timepoint with its level)
   store_options.recycle_bytes = 0;
   io::DatasetStore store(store_options);
   auto dataset = store.open((dir / "series.ome.zarr").string());
@@ -42,7 +42,7 @@ TEST(LargeData, PlayingASeriesLargerThanTheHostBudgetStaysWithinBothBudgets) {
 
   auto log = std::make_shared<CapturedLog>();
   RenderThreadOptions render_options;
-  render_options.gpu_budget_mb = 1;  // one timepoint is 1 MiB: bricked under the budget
+  render_options.gpu_budget_mb = 1;  // one timepoint is 1.25 MiB: bricked under the budget
   auto thread = testing::start_thread(log, render_options);
   ASSERT_NE(thread, nullptr);
   core::Scene scene = make_default_scene(info, 1.0);
