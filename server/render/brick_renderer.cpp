@@ -43,7 +43,7 @@ core::Result<std::unique_ptr<BrickRenderer>> BrickRenderer::create(gpu::ShaderLi
   if (!resolve_program) return resolve_program.error();
   r->resolve_ = resolve_program.value();
   gpu::ProgramDesc finish;
-  finish.stages = {{GL_VERTEX_SHADER, "fullscreen.vert.glsl"}, {GL_FRAGMENT_SHADER, "finish.frag.glsl"}};
+  finish.stages = {{GL_VERTEX_SHADER, "fullscreen.vert.glsl"}, {GL_FRAGMENT_SHADER, "brick_finish.frag.glsl"}};
   auto finish_program = shaders.program(finish);
   if (!finish_program) return finish_program.error();
   r->finish_ = finish_program.value();
@@ -66,6 +66,21 @@ core::Result<const gpu::ShaderProgram*> BrickRenderer::program(bool mip, bool gr
   auto p = shaders_.program(desc);
   if (p) programs_[variant] = p.value();
   return p;
+}
+
+bool BrickRenderer::supports(const FrameSetup& f) {
+  if (f.overlays || f.label_block >= 0 || f.needs_aux() || f.view_tone.z != 0.0f) return false;
+  // Several groups are drawn as their layers blended with the view mix: exact when each group is
+  // one layer with an identity group tone (composite/layered views of ungrouped channels).
+  for (const GroupSetup& g : f.groups) {
+    if (!tone_is_identity(g.tone) || (f.groups.size() > 1 && g.layer_count != 1)) return false;
+  }
+  for (const LayerSetup& l : f.layers) {
+    // Equalization needs the layer pyramid of the unbricked path; a multi-channel MIP layer is
+    // resolved per channel, exact only without a layer tone.
+    if (l.tone.z != 0.0f || (f.mip && l.count > 1 && !tone_is_identity(l.tone))) return false;
+  }
+  return true;
 }
 
 bool BrickRenderer::wants(const core::Timepoint& timepoint) const {
@@ -281,12 +296,13 @@ core::Status BrickRenderer::draw(const FrameSetup& f, const std::shared_ptr<cons
     glProgramUniform2fv(resolve.id(), resolve.uniform("u_layer_tone"), 1, glm::value_ptr(tone));
     glDrawArrays(GL_TRIANGLES, 0, 3);
   };
+  const core::ChannelMix group_mix = f.groups.size() == 1 ? f.groups[0].mix : f.channel_mix;
   const auto mix_blend = [&](bool depth_mip) {
     glEnable(GL_BLEND);
     if (depth_mip) {
       glBlendEquationSeparate(GL_FUNC_ADD, GL_MAX);
       glBlendFunc(GL_ONE, GL_ONE);
-    } else if (f.channel_mix == core::ChannelMix::kComposite) {
+    } else if (group_mix == core::ChannelMix::kComposite) {
       glBlendEquation(GL_FUNC_ADD);
       glBlendFuncSeparate(GL_ONE, GL_ONE, GL_ONE, GL_ONE_MINUS_SRC_ALPHA);
     } else {
@@ -313,22 +329,36 @@ core::Status BrickRenderer::draw(const FrameSetup& f, const std::shared_ptr<cons
   };
 
   core::Status status;
-  const bool depth_mix = f.channel_mix == core::ChannelMix::kDepth;
+  const bool one_plain_layer = f.layers.size() <= 1 && (f.layers.empty() || tone_is_identity(f.layers[0].tone));
   if (cast == 0) {
     // Nothing visible: the view stays transparent.
   } else if (raw) {
     status = brick_pass(t.view_fb.id(), 0, 1, true);
-  } else if (!f.mip && depth_mix) {
+  } else if (!f.mip && one_plain_layer) {
     status = brick_pass(t.view_fb.id(), 0, cast, false);
   } else {
-    // One accumulated image per channel, resolved into the view like the unbricked passes.
-    const int channels = f.mip && f.colormap != 0 ? 1 : cast;
-    for (int i = 0; i < channels && status; ++i) {
-      glClearNamedFramebufferfv(t.scratch_fb.id(), GL_COLOR, 0, kClear);
-      status = brick_pass(t.scratch_fb.id(), i, 1, f.mip);
-      if (!status) break;
-      mix_blend(f.mip && depth_mix);
-      resolve_scratch(f.mip, i, depth_mix ? glm::vec2(1.0f) : f.layer_tone[static_cast<std::size_t>(i)]);
+    // One accumulated image per layer (MIP: per channel), resolved into the view like the
+    // unbricked layer passes: tone mapped, then blended with the group's mix.
+    for (std::size_t l = 0; l < f.layers.size() && status; ++l) {
+      const LayerSetup& layer = f.layers[l];
+      const glm::vec2 tone(layer.tone.x, layer.tone.y);
+      if (!f.mip) {
+        glClearNamedFramebufferfv(t.scratch_fb.id(), GL_COLOR, 0, kClear);
+        status = brick_pass(t.scratch_fb.id(), layer.first, layer.count, false);
+        if (!status) break;
+        mix_blend(false);
+        resolve_scratch(false, layer.first, tone);
+        continue;
+      }
+      const int channels = f.colormap != 0 ? 1 : layer.count;
+      for (int c = layer.first; c < layer.first + channels && status; ++c) {
+        glClearNamedFramebufferfv(t.scratch_fb.id(), GL_COLOR, 0, kClear);
+        status = brick_pass(t.scratch_fb.id(), c, 1, true);
+        if (!status) break;
+        // Channels of one layer add (alpha max) as in the single-pass MIP; layers use the group mix.
+        mix_blend(layer.count > 1 || group_mix == core::ChannelMix::kDepth);
+        resolve_scratch(true, c, tone);
+      }
     }
   }
   glDisable(GL_BLEND);
@@ -342,7 +372,8 @@ core::Status BrickRenderer::draw(const FrameSetup& f, const std::shared_ptr<cons
     glBindSampler(0, 0);
     glProgramUniform1i(fp.id(), fp.uniform("u_image"), 0);
     glProgramUniform3fv(fp.id(), fp.uniform("u_background"), 1, glm::value_ptr(f.background));
-    glProgramUniform2fv(fp.id(), fp.uniform("u_view_tone"), 1, glm::value_ptr(f.view_tone));
+    const glm::vec2 view_tone(f.view_tone.x, f.view_tone.y);
+    glProgramUniform2fv(fp.id(), fp.uniform("u_view_tone"), 1, glm::value_ptr(view_tone));
     glDrawArrays(GL_TRIANGLES, 0, 3);
   }
 

@@ -40,6 +40,10 @@ class BrickRenderer {
  public:
   static core::Result<std::unique_ptr<BrickRenderer>> create(gpu::ShaderLibrary& shaders, BrickRendererOptions options);
 
+  // Whether the bricked path can draw `frame`: one channel group, no equalization, overlays,
+  // labels or overlay passes (those frames use the whole-volume path, which refuses volumes over
+  // the texture limit with a clear error).
+  static bool supports(const FrameSetup& frame);
   // Whether `timepoint` must (or, with forced_core, should) be drawn bricked.
   bool wants(const core::Timepoint& timepoint) const;
   // Draws `frame` of `timepoint`; the RGBA8 result is in output_framebuffer(), bottom row first.

@@ -476,7 +476,7 @@ class GlRenderThread final : public RenderThread {
       const int level = choose_level(gl, job, frame.value(), shown);
       apply_key_overlays(key, frame.value());
       if (in_flight_.empty() && reuse_last_frame(key, job, frame.value(), start)) return;
-      if (gl.bricks->wants(*shown)) return begin_bricked(gl, key, std::move(job), std::move(frame.value()), start, shown, level);
+      if (gl.bricks->wants(*shown) && BrickRenderer::supports(frame.value())) return begin_bricked(gl, key, std::move(job), std::move(frame.value()), start, shown, level);
       auto textures = gl.textures->textures(shown);
       if (!textures) return fail(job, textures.error());
       gl.textures->evict(shown.get());
