@@ -545,7 +545,8 @@ class GlRenderThread final : public RenderThread {
   // and, for interactive jobs once it is ready, switches `frame`/`drawn` to the level whose voxels
   // match the pixel footprint. Returns the level drawn (0 = full resolution).
   int choose_level(GlState& gl, const RenderJob& job, FrameSetup& frame, std::shared_ptr<const core::Timepoint>& drawn) {
-    if (!gl.pyramids || job.raw_max_channel >= 0) return 0;
+    if (!gl.pyramids || job.raw_max_channel >= 0 || job.timepoint->channels.empty()) return 0;
+    if (job.timepoint->channels.front()->voxel_count() < options_.multiresolution_min_voxels) return 0;
     auto pyramid = gl.pyramids->find_or_request(job.timepoint);
     if (!pyramid || !job.interactive) return 0;
     const int level = level_for_footprint(*pyramid, job.scene.view.camera, job.height);

@@ -108,6 +108,9 @@ struct RenderThreadOptions {
   // Multiresolution (issue #9): a 2x pyramid per timepoint (the file's levels, else built in the
   // background); interactive jobs draw the level matching the pixel footprint.
   bool multiresolution = true;
+  // Only volumes of at least this many voxels get a pyramid (small ones render fast anyway, and
+  // a build in progress briefly holds its timepoint).
+  std::size_t multiresolution_min_voxels = std::size_t{1} << 21;
   // Where the render thread writes its few log lines (GL vendor/renderer once, GL debug messages);
   // empty = stderr. Called on the render thread.
   std::function<void(std::string_view)> log;

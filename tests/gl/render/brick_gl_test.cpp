@@ -216,9 +216,11 @@ namespace {
 // and bricks) draw levels, and the coarse image resembles the full one.
 TEST(Multiresolution, InteractiveDrawsACoarserLevelStillsFullResolution) {
   auto log = std::make_shared<CapturedLog>();
-  RenderThreadOptions bricked;
+  RenderThreadOptions whole;
+  whole.multiresolution_min_voxels = 0;  // the 128x128x32 test volume is below the default
+  RenderThreadOptions bricked = whole;
   bricked.brick_size = 16;
-  for (RenderThreadOptions options : {RenderThreadOptions{}, bricked}) {
+  for (RenderThreadOptions options : {whole, bricked}) {
     auto thread = testing::start_thread(log, options);
     ASSERT_NE(thread, nullptr);
     core::DemoOptions demo;
