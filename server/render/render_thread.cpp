@@ -472,11 +472,16 @@ class GlRenderThread final : public RenderThread {
       auto frame = make_frame_setup(job.timepoint.get(), job.scene, job.width, job.height, job.raw_max_channel);
       if (!frame) return fail(job, frame.error());
       // Multiresolution: the interactive tier draws the pyramid level matching the pixel footprint.
-      std::shared_ptr<const core::Timepoint> shown = job.timepoint;
-      const int level = choose_level(gl, job, frame.value(), shown);
+      // Only a coarse level is held here, never a second reference to the job's timepoint: reuse and
+      // failure release the job before telling the caller, who may then expect the timepoint freed.
+      std::shared_ptr<const core::Timepoint> coarse;
+      const int level = choose_level(gl, job, frame.value(), coarse);
       apply_key_overlays(key, frame.value());
       if (in_flight_.empty() && reuse_last_frame(key, job, frame.value(), start)) return;
-      if (gl.bricks->wants(*shown) && BrickRenderer::supports(frame.value())) return begin_bricked(gl, key, std::move(job), std::move(frame.value()), start, shown, level);
+      const std::shared_ptr<const core::Timepoint>& shown = coarse ? coarse : job.timepoint;
+      if (gl.bricks->wants(*shown) && BrickRenderer::supports(frame.value())) {
+        return begin_bricked(gl, key, std::move(job), std::move(frame.value()), start, std::move(coarse), level);
+      }
       auto textures = gl.textures->textures(shown);
       if (!textures) return fail(job, textures.error());
       gl.textures->evict(shown.get());
@@ -520,9 +525,10 @@ class GlRenderThread final : public RenderThread {
   }
 
   // The bricked path (render/brick_renderer.hpp): same frame set-up, bricks instead of whole textures.
+  // `coarse`: the pyramid level drawn, null for the job's own timepoint (full resolution).
   void begin_bricked(GlState& gl, std::uint64_t key, RenderJob job, FrameSetup frame, Clock::time_point start,
-                     const std::shared_ptr<const core::Timepoint>& timepoint, int level) {
-    if (auto drawn = gl.bricks->draw(frame, timepoint); !drawn) {
+                     std::shared_ptr<const core::Timepoint> coarse, int level) {
+    if (auto drawn = gl.bricks->draw(frame, coarse ? coarse : job.timepoint); !drawn) {
       note_gl_error();
       return fail(job, drawn.error());
     }
@@ -542,9 +548,10 @@ class GlRenderThread final : public RenderThread {
   }
 
   // Requests the pyramid of every timepoint shown (built in the background, or the file's levels)
-  // and, for interactive jobs once it is ready, switches `frame`/`drawn` to the level whose voxels
-  // match the pixel footprint. Returns the level drawn (0 = full resolution).
-  int choose_level(GlState& gl, const RenderJob& job, FrameSetup& frame, std::shared_ptr<const core::Timepoint>& drawn) {
+  // and, for interactive jobs once it is ready, switches `frame` to the level whose voxels
+  // match the pixel footprint, setting `coarse` to that level. Returns the level drawn (0 = full
+  // resolution, `coarse` left null).
+  int choose_level(GlState& gl, const RenderJob& job, FrameSetup& frame, std::shared_ptr<const core::Timepoint>& coarse) {
     if (!gl.pyramids || job.raw_max_channel >= 0 || job.timepoint->channels.empty()) return 0;
     if (job.timepoint->channels.front()->voxel_count() < options_.multiresolution_min_voxels) return 0;
     auto pyramid = gl.pyramids->find_or_request(job.timepoint);
@@ -552,10 +559,10 @@ class GlRenderThread final : public RenderThread {
     const int level = level_for_footprint(*pyramid, job.scene.view.camera, job.height);
     if (level <= 0) return 0;
     const auto& coarse_tp = pyramid->levels[static_cast<std::size_t>(level)];
-    auto coarse = make_level_frame_setup(frame, *coarse_tp, job.scene, job.width, job.height);
-    if (!coarse) return 0;
-    frame = std::move(coarse.value());
-    drawn = coarse_tp;
+    auto coarse_frame = make_level_frame_setup(frame, *coarse_tp, job.scene, job.width, job.height);
+    if (!coarse_frame) return 0;
+    frame = std::move(coarse_frame.value());
+    coarse = coarse_tp;
     {
       std::lock_guard lock(stats_mutex_);
       ++stats_.coarse_frames;
