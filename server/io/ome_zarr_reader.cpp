@@ -220,7 +220,7 @@ core::Result<std::shared_ptr<OmeZarrImage>> OmeZarrImage::open(const fs::path& p
     info.channels.push_back(std::move(channel));
   }
   std::vector<std::optional<glm::vec3>> colors;
-  for (const OmeChannel& c : ms.channels) {
+  for (const OmeroChannel& c : ms.channels) {
     if (c.rgb) {
       colors.push_back(glm::vec3(static_cast<float>((*c.rgb >> 16) & 255) / 255.0f,
                                  static_cast<float>((*c.rgb >> 8) & 255) / 255.0f, static_cast<float>(*c.rgb & 255) / 255.0f));

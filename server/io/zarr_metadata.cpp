@@ -356,7 +356,7 @@ core::Result<OmeMultiscales> parse_ome_multiscales(std::string_view text, int ra
   if (const json::value* omero = root.if_contains("omero"); omero != nullptr && omero->is_object()) {
     if (const json::value* channels = omero->as_object().if_contains("channels"); channels != nullptr && channels->is_array()) {
       for (const json::value& c : channels->as_array()) {
-        OmeChannel channel;
+        OmeroChannel channel;
         if (c.is_object()) {
           if (auto label = as_text(c.as_object().if_contains("label"))) channel.label = std::string(*label);
           if (auto color = as_text(c.as_object().if_contains("color"))) channel.rgb = parse_hex_color(*color);

@@ -47,7 +47,7 @@ struct ZarrLevel {
   std::vector<double> scale;   // per axis, dataset and multiscale transforms combined (1 when absent)
 };
 
-struct OmeChannel {
+struct OmeroChannel {
   std::string label;
   std::optional<std::uint32_t> rgb;  // 0xRRGGBB from omero.channels[].color
 };
@@ -55,7 +55,7 @@ struct OmeChannel {
 struct OmeMultiscales {
   std::vector<ZarrAxis> axes;
   std::vector<ZarrLevel> levels;  // finest first
-  std::vector<OmeChannel> channels;
+  std::vector<OmeroChannel> channels;
   std::string name;
 };
 
