@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 
 #include <glm/common.hpp>
 #include <glm/vector_relational.hpp>
@@ -72,21 +73,38 @@ std::shared_ptr<core::Volume> downsample(const core::Volume& volume, glm::ivec3 
   return out;
 }
 
-std::shared_ptr<LevelPyramid> build_pyramid(std::shared_ptr<const core::Timepoint> base, int min_side, int max_levels) {
+namespace {
+
+// Per-axis factors for the level below `above`, or none when `above` is the last level.
+std::optional<glm::ivec3> next_factor(const core::Timepoint& above, int min_side) {
+  const core::Volume& first = *above.channels.front();
+  const glm::ivec3 d = first.dims();
+  if (std::max({d.x, d.y, d.z}) <= min_side) return std::nullopt;
+  const glm::ivec3 factor = pyramid_factors(first.spacing_um(), d);
+  if (factor == glm::ivec3(1)) return std::nullopt;
+  return factor;
+}
+
+}  // namespace
+
+std::shared_ptr<LevelPyramid> build_pyramid(std::shared_ptr<const core::Timepoint> base, int min_side, int max_levels,
+                                            const std::function<void(const LevelPyramid&)>& on_level) {
   auto pyramid = std::make_shared<LevelPyramid>();
   pyramid->levels.push_back(base);
   if (!base || base->channels.empty()) return pyramid;
-  while (static_cast<int>(pyramid->levels.size()) < max_levels) {
+  std::optional<glm::ivec3> factor = next_factor(*base, min_side);
+  while (factor && static_cast<int>(pyramid->levels.size()) < max_levels) {
     const core::Timepoint& above = *pyramid->levels.back();
-    const core::Volume& first = *above.channels.front();
-    const glm::ivec3 d = first.dims();
-    if (std::max({d.x, d.y, d.z}) <= min_side) break;
-    const glm::ivec3 factor = pyramid_factors(first.spacing_um(), d);
-    if (factor == glm::ivec3(1)) break;
     auto level = std::make_shared<core::Timepoint>();
     level->index = base->index;
-    for (const auto& channel : above.channels) level->channels.push_back(downsample(*channel, factor));
+    for (const auto& channel : above.channels) level->channels.push_back(downsample(*channel, *factor));
+    factor = next_factor(*level, min_side);
     pyramid->levels.push_back(std::move(level));
+    if (on_level && factor && static_cast<int>(pyramid->levels.size()) < max_levels) {
+      pyramid->complete = false;
+      on_level(*pyramid);
+      pyramid->complete = true;
+    }
   }
   return pyramid;
 }
@@ -219,7 +237,12 @@ void PyramidBuilder::run() {
     if (!base) continue;
     building_ = base.get();
     lock.unlock();
-    std::shared_ptr<const LevelPyramid> pyramid = build_pyramid(base);
+    // Each finished level is published at once (the base is alive: `base` holds it meanwhile).
+    auto publish = [this, &base](const LevelPyramid& so_far) {
+      std::lock_guard publish_lock(mutex_);
+      store(base, std::make_shared<LevelPyramid>(so_far));
+    };
+    std::shared_ptr<const LevelPyramid> pyramid = build_pyramid(base, 32, 8, publish);
     lock.lock();
     building_ = nullptr;
     ++built_;

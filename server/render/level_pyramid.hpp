@@ -8,6 +8,7 @@
 #include <condition_variable>
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -34,11 +35,14 @@ struct LevelPyramid {
   // never keeps a base alive); levels[l] has every channel at level l.
   std::vector<std::shared_ptr<const core::Timepoint>> levels;
   bool from_file = false;
+  bool complete = true;  // false while PyramidBuilder is still adding coarser levels
 };
 
 // Levels until the largest side is at most `min_side` voxels (or `max_levels` levels in all).
+// `on_level`, when set, sees the pyramid so far (complete = false) after each level but the last.
 std::shared_ptr<LevelPyramid> build_pyramid(std::shared_ptr<const core::Timepoint> base, int min_side = 32,
-                                            int max_levels = 8);
+                                            int max_levels = 8,
+                                            const std::function<void(const LevelPyramid&)>& on_level = {});
 // The file's levels (Timepoint::levels) as a pyramid, or null when it has none.
 std::shared_ptr<LevelPyramid> pyramid_from_file(const std::shared_ptr<const core::Timepoint>& base);
 
@@ -53,8 +57,10 @@ core::Result<FrameSetup> make_level_frame_setup(const FrameSetup& base, const co
                                                 const core::Scene& scene, int width, int height);
 
 // Builds pyramids off the render thread, one at a time; the most recent request wins (a bounded
-// single slot). Finished pyramids are kept while their base timepoint lives (at most
-// `max_pyramids`). find() never blocks on a build. Thread-safe.
+// single slot). Levels are published as they are built (finest first, `complete` false until the
+// last), so the interactive tier can use level 1 while coarser ones are still being made.
+// Pyramids are kept while their base timepoint lives (at most `max_pyramids`).
+// find_or_request() never blocks on a build. Thread-safe.
 class PyramidBuilder {
  public:
   explicit PyramidBuilder(std::size_t max_pyramids = 8);
@@ -62,8 +68,8 @@ class PyramidBuilder {
   PyramidBuilder(const PyramidBuilder&) = delete;
   PyramidBuilder& operator=(const PyramidBuilder&) = delete;
 
-  // The pyramid of `base` when ready (file levels are ready at once); otherwise schedules a build
-  // and returns null.
+  // The pyramid of `base` as far as it is built (file levels are ready at once), or null before
+  // its first coarser level exists; schedules a build when none is under way.
   std::shared_ptr<const LevelPyramid> find_or_request(const std::shared_ptr<const core::Timepoint>& base);
   std::uint64_t built() const;
 

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <algorithm>
 #include <random>
 #include <thread>
 
@@ -107,6 +108,30 @@ TEST(LevelPyramid, LevelFrameSetupKeepsBoxScaleAndOpacity) {
   }
 }
 
+// Levels are handed out as they are made, finest first: every view but the last is incomplete and
+// one level longer than the one before, and the final pyramid is the same as without a callback.
+TEST(LevelPyramid, PublishesEachLevelAsItIsBuilt) {
+  auto tp = std::make_shared<core::Timepoint>();
+  tp->channels.push_back(random_volume({128, 64, 16}, core::DataType::kU8, {1.0, 1.0, 1.0}));
+  std::vector<std::size_t> sizes;
+  auto pyramid = build_pyramid(tp, 8, 8, [&](const LevelPyramid& so_far) {
+    EXPECT_FALSE(so_far.complete);
+    EXPECT_EQ(so_far.levels.front(), tp);
+    sizes.push_back(so_far.levels.size());
+  });
+  EXPECT_TRUE(pyramid->complete);
+  ASSERT_EQ(pyramid->levels.size(), 5u);  // 128, 64, 32, 16, 8 voxels along x
+  EXPECT_EQ(sizes, (std::vector<std::size_t>{2, 3, 4}));
+  auto plain = build_pyramid(tp, 8);
+  ASSERT_EQ(plain->levels.size(), pyramid->levels.size());
+  for (std::size_t l = 1; l < plain->levels.size(); ++l) {
+    const core::Volume& a = *plain->levels[l]->channels.front();
+    const core::Volume& b = *pyramid->levels[l]->channels.front();
+    ASSERT_EQ(a.dims(), b.dims());
+    EXPECT_TRUE(std::ranges::equal(a.bytes(), b.bytes())) << "level " << l;
+  }
+}
+
 TEST(PyramidBuilder, BuildsInTheBackgroundAndPrefersFileLevels) {
   PyramidBuilder builder;
   auto tp = std::make_shared<core::Timepoint>();
@@ -114,11 +139,16 @@ TEST(PyramidBuilder, BuildsInTheBackgroundAndPrefersFileLevels) {
   std::shared_ptr<const core::Timepoint> base = tp;
   EXPECT_EQ(builder.find_or_request(base), nullptr);
   std::shared_ptr<const LevelPyramid> pyramid;
-  for (int i = 0; i < 500 && !pyramid; ++i) {
+  for (int i = 0; i < 500 && !(pyramid && pyramid->complete); ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
     pyramid = builder.find_or_request(base);
+    if (pyramid) {
+      EXPECT_GE(pyramid->levels.size(), 2u) << "a published pyramid has at least one coarser level";
+    }
   }
   ASSERT_NE(pyramid, nullptr);
+  EXPECT_TRUE(pyramid->complete);
+  EXPECT_EQ(pyramid->levels.front(), nullptr) << "the builder never keeps the base alive";
   EXPECT_FALSE(pyramid->from_file);
   EXPECT_GE(pyramid->levels.size(), 2u);
   EXPECT_EQ(builder.built(), 1u);
