@@ -12,7 +12,6 @@ TiffPlaneSource::TiffPlaneSource(core::DatasetInfo info, TiffLayout layout, std:
 
 core::Result<std::shared_ptr<const core::Timepoint>> TiffPlaneSource::read(int t) {
   const int channels = info_.channel_count;
-  const int depth = info_.dims.z;
   if (t < 0 || t >= info_.timepoint_count) {
     return core::make_error(core::ErrorCode::kInvalidArgument, "timepoint " + std::to_string(t) + " does not exist");
   }
@@ -24,8 +23,43 @@ core::Result<std::shared_ptr<const core::Timepoint>> TiffPlaneSource::read(int t
     // Every voxel is written below (pages cover whole planes), so a recycled buffer is fine.
     volumes.push_back(make_volume(buffers_, info_.dims, info_.type, info_.voxel_size_um));
   }
-  const std::size_t plane_bytes =
-      static_cast<std::size_t>(info_.dims.x) * info_.dims.y * core::bytes_per_voxel(info_.type);
+  if (auto status = read_planes(t, nullptr, info_.dims, volumes); !status) return status.error();
+  auto timepoint = std::make_shared<core::Timepoint>();
+  timepoint->index = t;
+  for (auto& volume : volumes) {
+    volume->compute_range();
+    timepoint->channels.push_back(std::move(volume));
+  }
+  // Reduced resolutions: optional, so one that cannot be read leaves the renderer to build its
+  // own levels instead of failing the timepoint.
+  const glm::dvec3 extent = glm::dvec3(info_.dims) * info_.voxel_size_um;
+  for (const TiffLevel& level : layout_.levels) {
+    const glm::ivec3 dims{level.width, level.height, info_.dims.z};
+    std::vector<std::shared_ptr<core::Volume>> reduced;
+    for (int c = 0; c < channels; ++c) {
+      reduced.push_back(std::make_shared<core::Volume>(dims, info_.type, extent / glm::dvec3(dims)));
+    }
+    if (!read_planes(t, &level, dims, reduced)) {
+      timepoint->levels.clear();
+      break;
+    }
+    std::vector<std::shared_ptr<const core::Volume>> level_channels;
+    for (int c = 0; c < channels; ++c) {
+      auto& volume = reduced[static_cast<std::size_t>(c)];
+      volume->set_significant_bits(timepoint->channels[static_cast<std::size_t>(c)]->significant_bits());
+      volume->compute_range();
+      level_channels.push_back(std::move(volume));
+    }
+    timepoint->levels.push_back(std::move(level_channels));
+  }
+  return std::shared_ptr<const core::Timepoint>(std::move(timepoint));
+}
+
+core::Status TiffPlaneSource::read_planes(int t, const TiffLevel* level, glm::ivec3 dims,
+                                          const std::vector<std::shared_ptr<core::Volume>>& volumes) const {
+  const int channels = info_.channel_count;
+  const int depth = info_.dims.z;
+  const std::size_t plane_bytes = static_cast<std::size_t>(dims.x) * dims.y * core::bytes_per_voxel(info_.type);
 
   // Group planes by file, then by page, so each file is opened and each page decoded once.
   struct Target { int sample; int channel; int z; };
@@ -44,17 +78,24 @@ core::Result<std::shared_ptr<const core::Timepoint>> TiffPlaneSource::read(int t
       const auto [offset, index] = page_key;
       auto moved = offset != 0 ? file->set_directory_offset(offset) : file->set_directory(index);
       if (!moved) return moved.error();
+      if (level != nullptr) {
+        auto subs = file->sub_ifd_offsets(kMaxSubIfds);
+        if (!subs) return subs.error();
+        if (level->sub_ifd >= static_cast<int>(subs->size())) {
+          return file->error(core::ErrorCode::kCorruptData, "a page lacks reduced resolution " + std::to_string(level->sub_ifd + 1));
+        }
+        if (auto sub = file->set_directory_offset((*subs)[static_cast<std::size_t>(level->sub_ifd)]); !sub) return sub.error();
+      }
       auto page = file->page();
       if (!page) return page.error();
       auto type = page->data_type();
       if (!type) return file->error(type.error().code, type.error().message);
-      if (static_cast<int>(page->width) != info_.dims.x || static_cast<int>(page->height) != info_.dims.y ||
-          type.value() != info_.type) {
+      if (static_cast<int>(page->width) != dims.x || static_cast<int>(page->height) != dims.y || type.value() != info_.type) {
         return file->error(core::ErrorCode::kCorruptData,
                            "a page is " + std::to_string(page->width) + "x" + std::to_string(page->height) + " " +
-                               core::data_type_name(type.value()) + " but the dataset is " +
-                               std::to_string(info_.dims.x) + "x" + std::to_string(info_.dims.y) + " " +
-                               core::data_type_name(info_.type));
+                               core::data_type_name(type.value()) + " but the dataset is " + std::to_string(dims.x) +
+                               "x" + std::to_string(dims.y) + " " + core::data_type_name(info_.type) +
+                               (level != nullptr ? " at this resolution" : ""));
       }
       std::vector<std::byte*> outputs(page->samples, nullptr);
       for (const Target& target : targets) {
@@ -69,13 +110,7 @@ core::Result<std::shared_ptr<const core::Timepoint>> TiffPlaneSource::read(int t
       if (!status) return status.error();
     }
   }
-  auto timepoint = std::make_shared<core::Timepoint>();
-  timepoint->index = t;
-  for (auto& volume : volumes) {
-    volume->compute_range();
-    timepoint->channels.push_back(std::move(volume));
-  }
-  return std::shared_ptr<const core::Timepoint>(std::move(timepoint));
+  return {};
 }
 
 }  // namespace fluocast::io

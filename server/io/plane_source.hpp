@@ -1,7 +1,8 @@
 #pragma once
 // Reads timepoints whose planes are TIFF pages: one (file, IFD, sample) per (t, c, z). Every
 // TIFF-based format (plain stacks, section folders, ImageJ, OME-TIFF, LSM, OIB/OIF) describes
-// its layout this way, so decoding and validation live in one place.
+// its layout this way, so decoding and validation live in one place. Reduced resolutions in
+// SubIFDs (pyramidal OME-TIFF) are read along with each timepoint.
 #include <cstdint>
 #include <vector>
 
@@ -18,9 +19,20 @@ struct PlaneRef {
   int sample = 0;
 };
 
+// A reduced resolution stored in every plane's SubIFDs (pyramidal OME-TIFF): entry `sub_ifd` of
+// the SubIFDs tag of each page in TiffLayout::planes, `width` x `height`, same depth.
+inline constexpr int kMaxSubIfds = 16;  // reduced resolutions read per page
+
+struct TiffLevel {
+  int sub_ifd = 0;
+  int width = 0;
+  int height = 0;
+};
+
 struct TiffLayout {
   std::vector<TiffInput> files;
   std::vector<PlaneRef> planes;  // index ((t * C) + c) * Z + z
+  std::vector<TiffLevel> levels;  // finest first; read into Timepoint::levels
 };
 
 class TiffPlaneSource final : public core::TimepointSource {
@@ -30,6 +42,11 @@ class TiffPlaneSource final : public core::TimepointSource {
   core::Result<std::shared_ptr<const core::Timepoint>> read(int t) override;
 
  private:
+  // Decodes timepoint t's planes (of `level`, or the full resolution when null) into `volumes`
+  // (one per channel, `dims`).
+  core::Status read_planes(int t, const TiffLevel* level, glm::ivec3 dims,
+                           const std::vector<std::shared_ptr<core::Volume>>& volumes) const;
+
   core::DatasetInfo info_;
   TiffLayout layout_;
   std::size_t max_volume_bytes_;

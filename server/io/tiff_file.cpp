@@ -183,6 +183,19 @@ core::Result<TiffPage> TiffFile::page() {
   return p;
 }
 
+core::Result<std::vector<std::uint64_t>> TiffFile::sub_ifd_offsets(int max_count) {
+  std::uint16_t count = 0;
+  std::uint64_t* offsets = nullptr;
+  if (!TIFFGetField(tif_.get(), TIFFTAG_SUBIFD, &count, &offsets) || count == 0 || offsets == nullptr) {
+    return std::vector<std::uint64_t>{};
+  }
+  if (count > max_count) {
+    return error(core::ErrorCode::kResourceExhausted,
+                 "a page lists " + std::to_string(count) + " SubIFDs, more than " + std::to_string(max_count));
+  }
+  return std::vector<std::uint64_t>(offsets, offsets + count);
+}
+
 std::optional<std::span<const std::byte>> TiffFile::tag_bytes(std::uint32_t tag) {
   const TIFFField* field = TIFFFindField(tif_.get(), tag, TIFF_ANY);
   if (!field) return std::nullopt;

@@ -71,6 +71,9 @@ class TiffFile {
   core::Status set_directory_offset(std::uint64_t offset);
   core::Status set_directory(int index);
   core::Result<TiffPage> page();  // the current directory
+  // Offsets in the current directory's SubIFDs tag (pyramidal OME-TIFF keeps its reduced
+  // resolutions there, finest first); empty when it has none. At most `max_count`.
+  core::Result<std::vector<std::uint64_t>> sub_ifd_offsets(int max_count);
   // Raw bytes of an unknown (anonymous) tag of the current directory, e.g. CZ_LSMINFO.
   std::optional<std::span<const std::byte>> tag_bytes(std::uint32_t tag);
 

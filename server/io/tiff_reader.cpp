@@ -218,6 +218,36 @@ core::Result<ReaderOutput> read_imagej(OpenedTiff& tiff, const TiffInput& input,
 }
 
 // ---- OME-TIFF --------------------------------------------------------------------------------
+// Pyramidal OME-TIFF keeps each plane's reduced resolutions in its SubIFDs, finest first; the
+// first plane's describe them (x and y shrink, the depth is kept). They are optional: any that
+// cannot be used is left out and the renderer builds its own levels. A page that turns out to
+// lack them is found when a timepoint is read.
+std::vector<TiffLevel> sub_ifd_levels(OpenedTiff& tiff, const PlaneRef& first_plane) {
+  std::vector<TiffLevel> levels;
+  if (first_plane.file != 0 || first_plane.ifd_offset == 0) return levels;
+  if (!tiff.file.set_directory_offset(first_plane.ifd_offset)) return levels;
+  auto subs = tiff.file.sub_ifd_offsets(kMaxSubIfds);
+  auto base = tiff.file.page();
+  auto base_type = base ? base->data_type() : core::Result<core::DataType>(core::DataType::kU8);
+  if (subs && base && base_type) {
+    std::uint32_t width = base->width;
+    std::uint32_t height = base->height;
+    for (std::size_t l = 0; l < subs->size(); ++l) {
+      if (!tiff.file.set_directory_offset((*subs)[l])) break;
+      auto page = tiff.file.page();
+      if (!page) break;
+      auto type = page->data_type();
+      const bool smaller = page->width <= width && page->height <= height && (page->width < width || page->height < height);
+      if (!type || type.value() != base_type.value() || page->samples != base->samples || !smaller) break;
+      width = page->width;
+      height = page->height;
+      levels.push_back({static_cast<int>(l), static_cast<int>(width), static_cast<int>(height)});
+    }
+  }
+  (void)tiff.file.set_directory_offset(tiff.offsets.front());
+  return levels;
+}
+
 core::Result<ReaderOutput> read_ome(OpenedTiff& tiff, const TiffInput& input, const fs::path& path,
                                     const OpenOptions& options) {
   const std::string& name = input.name;
@@ -328,6 +358,8 @@ core::Result<ReaderOutput> read_ome(OpenedTiff& tiff, const TiffInput& input, co
       }
     }
   }
+
+  if (!layout.planes.empty()) layout.levels = sub_ifd_levels(tiff, layout.planes.front());
 
   core::DatasetInfo info = base_info(name, "ome-tiff", tiff.first, type.value());
   info.dims.z = static_cast<int>(Z);

@@ -259,6 +259,62 @@ TEST(OmeTiff, DimensionOrderChannelsAndUnits) {
   EXPECT_FALSE(d1->info().voxel_size_from_file);
 }
 
+// Pyramidal OME-TIFF: each plane's SubIFDs are its reduced resolutions; they come with every
+// timepoint (Timepoint::levels, over the same box), voxel for voxel.
+TEST(OmeTiff, SubIfdPyramidLevels) {
+  TempDir dir;
+  TiffSpec s;
+  s.pages = 3 * 2 * 2;
+  s.description = ome_xml("XYZCT", 3, 2, 2, "<TiffData/>");
+  s.sub_ifd_levels = 2;  // 8x6 -> 4x3 -> 2x1
+  write_tiff(dir / "pyramid.ome.tif", s);
+  auto d = open_ok(dir / "pyramid.ome.tif");
+  ASSERT_TRUE(d);
+  EXPECT_EQ(d->info().dims, glm::ivec3(8, 6, 3));
+  for (int t = 0; t < 2; ++t) {
+    expect_voxels(*d, t, [&](int c, int z, int x, int y) { return s.value((t * 2 + c) * 3 + z, 0, x, y); });
+    auto tp = d->timepoint(t);
+    ASSERT_TRUE(tp.ok());
+    ASSERT_EQ(tp.value()->levels.size(), 2u);
+    for (int l = 1; l <= 2; ++l) {
+      const auto& level = tp.value()->levels[static_cast<std::size_t>(l - 1)];
+      ASSERT_EQ(level.size(), 2u);
+      const glm::ivec3 dims{8 >> l, std::max(1, 6 >> l), 3};
+      for (int c = 0; c < 2; ++c) {
+        const core::Volume& v = *level[static_cast<std::size_t>(c)];
+        ASSERT_EQ(v.dims(), dims);
+        // Same box as the full resolution: 8 x 0.25, 6 x 0.25, 3 x 1.5 µm.
+        EXPECT_NEAR(v.dims().x * v.spacing_um().x, 2.0, 1e-9);
+        EXPECT_NEAR(v.dims().y * v.spacing_um().y, 1.5, 1e-9);
+        EXPECT_NEAR(v.spacing_um().z, 1.5, 1e-9);
+        for (int z = 0; z < 3; ++z)
+          for (int y = 0; y < dims.y; ++y)
+            for (int x = 0; x < dims.x; ++x)
+              ASSERT_EQ(v.raw(x, y, z), s.level_value((t * 2 + c) * 3 + z, l, x, y)) << "l=" << l << " c=" << c;
+      }
+    }
+  }
+}
+
+// Reduced resolutions are optional: a page without its SubIFDs drops them, never the timepoint.
+TEST(OmeTiff, MissingSubIfdsLoseOnlyTheLevels) {
+  TempDir dir;
+  TiffSpec s;
+  s.pages = 3 * 2 * 2;
+  s.description = ome_xml("XYZCT", 3, 2, 2, "<TiffData/>");
+  s.sub_ifd_levels = 1;
+  s.sub_ifds_missing_on_page = 7;  // t = 1, c = 0, z = 1
+  write_tiff(dir / "holes.ome.tif", s);
+  auto d = open_ok(dir / "holes.ome.tif");
+  ASSERT_TRUE(d);
+  for (int t = 0; t < 2; ++t) {
+    expect_voxels(*d, t, [&](int c, int z, int x, int y) { return s.value((t * 2 + c) * 3 + z, 0, x, y); });
+    auto tp = d->timepoint(t);
+    ASSERT_TRUE(tp.ok());
+    EXPECT_EQ(tp.value()->levels.size(), t == 0 ? 1u : 0u) << "t=" << t;
+  }
+}
+
 TEST(OmeTiff, TiffDataAcrossFiles) {
   TempDir dir;
   // Two timepoints, one per file; the XML in the first maps t=1 to the second file.

@@ -50,6 +50,14 @@ struct TiffSpec {
   // After every image page, a reduced-resolution page flagged NewSubfileType=1 (LSM thumbnails).
   bool thumbnails = false;
   std::vector<std::uint8_t> lsm_info;  // CZ_LSMINFO (tag 34412) on the first page when set
+  // Pyramidal OME-TIFF: each image page lists this many SubIFDs, level l (1-based) being
+  // max(1, width >> l) x max(1, height >> l) with values level_value(page, l, x, y); none on
+  // the page numbered sub_ifds_missing_on_page.
+  int sub_ifd_levels = 0;
+  int sub_ifds_missing_on_page = -1;
+  std::function<double(int page, int level, int x, int y)> level_value = [](int p, int l, int x, int y) {
+    return (p * 17 + l * 60 + x * 5 + y * 3) % 251;
+  };
   std::function<double(int page, int sample, int x, int y)> value = [](int p, int s, int x, int y) {
     return (p * 13 + s * 101 + x * 3 + y * 7) % 251;
   };
@@ -67,7 +75,7 @@ inline void put_sample(std::vector<std::uint8_t>& buffer, std::size_t index, int
   }
 }
 
-inline void write_page(TIFF* tif, const TiffSpec& s, int page, int width, int height, bool thumbnail) {
+inline void write_page(TIFF* tif, const TiffSpec& s, int page, int width, int height, bool thumbnail, int sub_ifds = 0) {
   TIFFSetField(tif, TIFFTAG_IMAGEWIDTH, static_cast<std::uint32_t>(width));
   TIFFSetField(tif, TIFFTAG_IMAGELENGTH, static_cast<std::uint32_t>(height));
   TIFFSetField(tif, TIFFTAG_SAMPLESPERPIXEL, static_cast<std::uint16_t>(s.samples));
@@ -77,6 +85,9 @@ inline void write_page(TIFF* tif, const TiffSpec& s, int page, int width, int he
   TIFFSetField(tif, TIFFTAG_PHOTOMETRIC, s.samples == 3 ? PHOTOMETRIC_RGB : PHOTOMETRIC_MINISBLACK);
   TIFFSetField(tif, TIFFTAG_COMPRESSION, s.compression);
   if (thumbnail) TIFFSetField(tif, TIFFTAG_SUBFILETYPE, static_cast<std::uint32_t>(FILETYPE_REDUCEDIMAGE));
+  // libtiff fills the offsets in as it writes the next `sub_ifds` directories.
+  std::vector<std::uint64_t> sub_offsets(static_cast<std::size_t>(sub_ifds), 0);
+  if (sub_ifds > 0) TIFFSetField(tif, TIFFTAG_SUBIFD, static_cast<std::uint16_t>(sub_ifds), sub_offsets.data());
   if (page == 0 && !thumbnail && !s.description.empty()) TIFFSetField(tif, TIFFTAG_IMAGEDESCRIPTION, s.description.c_str());
   if (s.x_resolution) TIFFSetField(tif, TIFFTAG_XRESOLUTION, *s.x_resolution);
   if (s.y_resolution) TIFFSetField(tif, TIFFTAG_YRESOLUTION, *s.y_resolution);
@@ -133,7 +144,15 @@ inline void write_tiff(const std::filesystem::path& path, const TiffSpec& s) {
   TIFF* tif = TIFFOpen(path.c_str(), s.big_tiff ? "w8" : "w");
   ASSERT_NE(tif, nullptr);
   for (int p = 0; p < s.pages; ++p) {
-    write_page(tif, s, p, s.width, s.height, false);
+    const int sub_ifds = p == s.sub_ifds_missing_on_page ? 0 : s.sub_ifd_levels;
+    write_page(tif, s, p, s.width, s.height, false, sub_ifds);
+    for (int l = 1; l <= sub_ifds; ++l) {
+      TiffSpec level = s;
+      level.description.clear();
+      level.lsm_info.clear();
+      level.value = [&s, l](int page, int, int x, int y) { return s.level_value(page, l, x, y); };
+      write_page(tif, level, p, std::max(1, s.width >> l), std::max(1, s.height >> l), false);
+    }
     if (s.thumbnails) write_page(tif, s, p, std::max(1, s.width / 2), std::max(1, s.height / 2), true);
   }
   TIFFClose(tif);
