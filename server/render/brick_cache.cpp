@@ -117,6 +117,11 @@ core::Result<GLuint> BrickCache::acquire(const std::shared_ptr<const core::Volum
   return it->second.texture.id();
 }
 
+void BrickCache::trim(std::size_t limit) {
+  next_brick();
+  while (stats_.bytes > limit && !lru_.empty()) erase(entries_.find(lru_.back()));
+}
+
 void BrickCache::drop_expired() {
   for (auto it = entries_.begin(); it != entries_.end();) {
     auto next = std::next(it);

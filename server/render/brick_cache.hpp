@@ -43,6 +43,12 @@ class BrickCache {
   void next_brick() { ++generation_; }
   // Drops bricks whose volume is gone.
   void drop_expired();
+  // The render thread shares one GPU budget between bricks and whole-volume textures, so the
+  // bricks' share changes between frames (0 = unlimited).
+  void set_budget(std::size_t bytes) { budget_bytes_ = bytes; }
+  // Evicts least recently used bricks until at most `limit` bytes stay; between frames only
+  // (it unpins the last pass's bricks).
+  void trim(std::size_t limit);
 
   BrickCacheStats stats() const;
   std::size_t budget_bytes() const { return budget_bytes_; }

@@ -52,6 +52,10 @@ class BrickRenderer {
   void read_last_float_red(std::vector<float>& out);
 
   BrickCacheStats cache_stats() const { return cache_.stats(); }
+  // The bricks' share of the GPU budget (the render thread splits it with whole textures).
+  void set_budget(std::size_t bytes) { cache_.set_budget(bytes); }
+  void trim_bricks(std::size_t limit) { cache_.trim(limit); }
+  std::size_t brick_bytes() const { return cache_.stats().bytes; }
   const BrickFrameStats& frame_stats() const { return frame_stats_; }
   int max_texture_size() const { return max_texture_size_; }
 

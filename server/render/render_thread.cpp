@@ -482,6 +482,7 @@ class GlRenderThread final : public RenderThread {
       if (gl.bricks->wants(*shown) && BrickRenderer::supports(frame.value())) {
         return begin_bricked(gl, key, std::move(job), std::move(frame.value()), start, std::move(coarse), level);
       }
+      share_gpu_budget(gl, shown.get());
       auto textures = gl.textures->textures(shown);
       if (!textures) return fail(job, textures.error());
       gl.textures->evict(shown.get());
@@ -517,6 +518,7 @@ class GlRenderThread final : public RenderThread {
         stats_.layers_reused += static_cast<std::uint64_t>(counts.layers_reused);
         if (counts.layers_cast == 0 && counts.layers_reused > 0) ++stats_.frames_2d_only;
         stats_.layer_cache_bytes = gl.renderer->layer_cache_bytes();
+        note_brick_stats(*gl.bricks);
       }
       in_flight_.push_back(InFlight{key, std::move(job), std::move(frame.value()), slot, start, std::move(raw), level});
     } catch (const std::exception& e) {
@@ -528,6 +530,7 @@ class GlRenderThread final : public RenderThread {
   // `coarse`: the pyramid level drawn, null for the job's own timepoint (full resolution).
   void begin_bricked(GlState& gl, std::uint64_t key, RenderJob job, FrameSetup frame, Clock::time_point start,
                      std::shared_ptr<const core::Timepoint> coarse, int level) {
+    share_gpu_budget(gl, nullptr);
     if (auto drawn = gl.bricks->draw(frame, coarse ? coarse : job.timepoint); !drawn) {
       note_gl_error();
       return fail(job, drawn.error());
@@ -543,6 +546,8 @@ class GlRenderThread final : public RenderThread {
       std::lock_guard lock(stats_mutex_);
       stats_.channels_skipped += static_cast<std::uint64_t>(frame.skipped_channels);
       note_brick_stats(*gl.bricks);
+      stats_.texture_evictions = gl.textures->evictions();
+      stats_.texture_bytes = gl.textures->bytes();
     }
     in_flight_.push_back(InFlight{key, std::move(job), std::move(frame), slot, start, std::move(raw), level});
   }
@@ -568,6 +573,23 @@ class GlRenderThread final : public RenderThread {
       ++stats_.coarse_frames;
     }
     return level;
+  }
+
+  // Whole-volume textures and bricks share the one GPU budget (gpu_budget_mb). Before a whole
+  // draw of `whole`, bricks make room for its textures; before a bricked draw (`whole` null),
+  // textures are cut to half the budget (small coarse levels stay for the next interactive
+  // frame) and bricks get the rest.
+  void share_gpu_budget(GlState& gl, const core::Timepoint* whole) {
+    const std::size_t total = options_.gpu_budget_mb * 1024u * 1024u;
+    if (total == 0) return;
+    if (whole != nullptr) {
+      const std::size_t textures = gl.textures->bytes() + gl.textures->missing_bytes(*whole);
+      gl.bricks->trim_bricks(total - std::min(total, textures));
+      gl.textures->set_budget(total - std::min(total, gl.bricks->brick_bytes()));
+    } else {
+      gl.textures->trim(total / 2, nullptr);
+      gl.bricks->set_budget(total - std::min(total, gl.textures->bytes()));
+    }
   }
 
   // Caller holds stats_mutex_.

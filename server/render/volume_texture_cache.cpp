@@ -139,6 +139,30 @@ void VolumeTextureCache::erase(std::unordered_map<const core::Timepoint*, Entry>
   ++evictions_;
 }
 
+std::size_t VolumeTextureCache::missing_bytes(const core::Timepoint& timepoint) const {
+  if (auto it = entries_.find(&timepoint); it != entries_.end() && !it->second.owner.expired()) return 0;
+  std::size_t bytes = 0;
+  for (const auto& volume : timepoint.channels) bytes += volume->byte_size();
+  return bytes;
+}
+
+void VolumeTextureCache::trim(std::size_t limit, const core::Timepoint* keep) {
+  for (auto it = entries_.begin(); it != entries_.end();) {
+    auto next = std::next(it);
+    if (it->first != keep && it->second.owner.expired()) erase(it);
+    it = next;
+  }
+  while (bytes_ > limit) {
+    auto oldest = entries_.end();
+    for (auto it = entries_.begin(); it != entries_.end(); ++it) {
+      if (it->first == keep) continue;
+      if (oldest == entries_.end() || it->second.last_use < oldest->second.last_use) oldest = it;
+    }
+    if (oldest == entries_.end()) break;
+    erase(oldest);
+  }
+}
+
 void VolumeTextureCache::evict(const core::Timepoint* keep) {
   for (auto it = entries_.begin(); it != entries_.end();) {
     auto next = std::next(it);

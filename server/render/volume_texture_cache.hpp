@@ -50,6 +50,13 @@ class VolumeTextureCache {
   // Drops entries whose Timepoint has expired, then least-recently-used ones above the budget
   // (never `keep`, the one in use).
   void evict(const core::Timepoint* keep);
+  // Drops expired entries, then least-recently-used ones (never `keep`) until at most `limit`
+  // bytes stay.
+  void trim(std::size_t limit, const core::Timepoint* keep);
+  // The render thread shares one GPU budget between these textures and bricks (0 = unlimited).
+  void set_budget(std::size_t bytes) { budget_bytes_ = bytes; }
+  // Bytes textures(timepoint) would upload now (0 when it is resident).
+  std::size_t missing_bytes(const core::Timepoint& timepoint) const;
 
   std::size_t bytes() const { return bytes_; }
   std::size_t entries() const { return entries_.size(); }

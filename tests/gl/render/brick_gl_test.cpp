@@ -268,5 +268,66 @@ TEST(Multiresolution, InteractiveDrawsACoarserLevelStillsFullResolution) {
   }
 }
 
+// Bricks and whole-volume textures share one GPU budget: a bricked still of a volume 3x the
+// budget, then interactive frames of a coarse level (a whole texture), then the still again: the
+// bricks and textures resident together never exceed the budget.
+TEST(Multiresolution, BricksAndLevelTexturesShareTheBudget) {
+  auto log = std::make_shared<CapturedLog>();
+  RenderThreadOptions options;
+  options.gpu_budget_mb = 1;
+  options.multiresolution_min_voxels = 0;
+  auto thread = testing::start_thread(log, options);
+  ASSERT_NE(thread, nullptr);
+  core::DemoOptions demo;
+  demo.dims = {128, 128, 32};
+  demo.voxel_size_um = {0.5, 0.5, 0.5};
+  auto dataset = core::make_demo_dataset(demo);
+  auto tp = dataset->timepoint(0);
+  ASSERT_TRUE(tp.ok());
+  std::size_t bytes = 0;
+  for (const auto& c : tp.value()->channels) bytes += c->byte_size();
+  ASSERT_GE(bytes, std::size_t{2} << 20) << "the volume must exceed the 1 MiB budget";
+  core::Scene scene = make_default_scene(dataset->info(), 1.0, core::StandardView::kTop);
+  core::orbit(scene.view.camera, 0.3, 0.4);
+  const std::size_t budget = std::size_t{1} << 20;
+  auto render = [&](bool interactive) -> int {
+    ++scene.revision;
+    auto promise = std::make_shared<std::promise<testing::ImageResult>>();
+    auto future = promise->get_future();
+    RenderJob job;
+    job.timepoint = tp.value();
+    job.scene = scene;
+    job.width = job.height = 32;
+    job.interactive = interactive;
+    job.on_done = [promise](testing::ImageResult r) { promise->set_value(std::move(r)); };
+    thread->submit(1, std::move(job));
+    auto result = future.get();
+    EXPECT_TRUE(result.ok()) << result.error().message;
+    const RenderStats s = thread->stats();
+    EXPECT_LE(s.brick_bytes + s.texture_bytes, budget)
+        << (interactive ? "interactive" : "still") << ": bricks " << s.brick_bytes << " + textures " << s.texture_bytes;
+    return result.ok() ? result.value()->level : -1;
+  };
+  EXPECT_EQ(render(false), 0);
+  const auto after_still = thread->stats();
+  EXPECT_GT(after_still.bricked_frames, 0u);
+  EXPECT_GT(after_still.brick_bytes, budget / 2) << "the still filled the budget with bricks";
+  int level = 0;
+  for (int attempt = 0; attempt < 200 && level == 0; ++attempt) {
+    level = render(true);
+    if (level == 0) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  ASSERT_GT(level, 0) << "the pyramid never became ready";
+  EXPECT_GT(thread->stats().texture_bytes, 0u) << "the coarse level is a whole texture";
+  EXPECT_EQ(render(false), 0);
+  EXPECT_EQ(render(true), level);
+  const RenderStats s = thread->stats();
+  std::printf("[shared budget] bricks %zu + textures %zu <= %zu B, brick evictions %llu, over budget %llu\n",
+              s.brick_bytes, s.texture_bytes, budget, static_cast<unsigned long long>(s.brick_evictions),
+              static_cast<unsigned long long>(s.brick_over_budget));
+  EXPECT_EQ(s.brick_over_budget, 0u);
+  EXPECT_EQ(s.gl_errors, 0u);
+}
+
 }  // namespace
 }  // namespace fluocast::render
