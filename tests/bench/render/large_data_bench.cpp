@@ -221,6 +221,7 @@ int main(int argc, char** argv) {
       << ", \"bricked_frames\": " << s.bricked_frames << ", \"brick_uploads\": " << s.brick_uploads
       << ", \"brick_evictions\": " << s.brick_evictions << ", \"bricks_culled\": " << s.bricks_culled
       << ", \"gpu_bytes_textures\": " << s.texture_bytes << ", \"gpu_bytes_bricks_peak\": " << s.brick_peak_bytes
+      << ", \"gpu_bytes_resident_end\": " << s.brick_bytes + s.texture_bytes
       << ", \"gl_errors\": " << s.gl_errors << ", \"error\": \"" << r.error << "\"}";
   }
   j << "\n  ],\n  \"peak_rss_mb\": " << peak_rss_mb() << "\n}\n";
