@@ -8,6 +8,7 @@
 #include <sstream>
 #include <cstdlib>
 #include <string>
+#include <vector>
 
 #include "app/commands.hpp"
 #include "core/dataset.hpp"
@@ -55,7 +56,7 @@ std::string hex_color(const glm::vec3& c) {
   return buffer;
 }
 
-void print_json(const core::DatasetInfo& info, std::ostream& out) {
+void print_json(const core::DatasetInfo& info, const std::vector<glm::ivec3>& levels, std::ostream& out) {
   out << "{\n";
   out << "  \"name\": " << json_string(info.name) << ",\n";
   out << "  \"format\": " << json_string(info.format) << ",\n";
@@ -77,12 +78,17 @@ void print_json(const core::DatasetInfo& info, std::ostream& out) {
   out << (info.channels.empty() ? "],\n" : "\n  ],\n");
   out << "  \"timepoints\": " << info.timepoint_count << ",\n";
   out << "  \"time_interval_s\": " << (info.time_interval_s > 0.0 ? number(info.time_interval_s) : "null") << ",\n";
+  out << "  \"resolution_levels\": [";
+  for (std::size_t i = 0; i < levels.size(); ++i) {
+    out << (i ? ", " : "") << "{\"x\": " << levels[i].x << ", \"y\": " << levels[i].y << ", \"z\": " << levels[i].z << "}";
+  }
+  out << "],\n";
   out << "  \"bytes_per_timepoint\": " << info.bytes_per_timepoint() << ",\n";
   out << "  \"bytes\": " << info.total_bytes() << "\n";
   out << "}\n";
 }
 
-void print_text(const core::DatasetInfo& info, std::ostream& out) {
+void print_text(const core::DatasetInfo& info, const std::vector<glm::ivec3>& levels, std::ostream& out) {
   out << "name:             " << info.name << "\n";
   out << "format:           " << info.format << "\n";
   out << "dims (x,y,z,c,t): " << info.dims.x << " x " << info.dims.y << " x " << info.dims.z << ", "
@@ -99,6 +105,13 @@ void print_text(const core::DatasetInfo& info, std::ostream& out) {
     if (ch.excitation_nm) out << ", excitation " << number(*ch.excitation_nm) << " nm";
     if (ch.emission_nm) out << ", emission " << number(*ch.emission_nm) << " nm";
     out << ", color " << hex_color(ch.color) << "\n";
+  }
+  if (!levels.empty()) {
+    out << "levels in file:   ";
+    for (std::size_t i = 0; i < levels.size(); ++i) {
+      out << (i ? ", " : "") << levels[i].x << " x " << levels[i].y << " x " << levels[i].z;
+    }
+    out << "\n";
   }
   out << "bytes:            " << info.total_bytes() << " (" << info.bytes_per_timepoint() << " per timepoint)\n";
 }
@@ -153,10 +166,21 @@ int run_info(Args args, std::ostream& out, std::ostream& err) {
     err << "fluocast info: " << dataset.error().message << "\n";
     return 1;
   }
+  // The file's coarser resolutions (OME-Zarr multiscales, OME-TIFF SubIFDs) come with each
+  // timepoint; the first one was read on open.
+  auto first = dataset.value()->timepoint(0);
+  if (!first) {
+    err << "fluocast info: " << first.error().message << "\n";
+    return 1;
+  }
+  std::vector<glm::ivec3> levels;
+  for (const auto& level : first.value()->levels) {
+    if (!level.empty() && level.front()) levels.push_back(level.front()->dims());
+  }
   if (json) {
-    print_json(dataset.value()->info(), out);
+    print_json(dataset.value()->info(), levels, out);
   } else {
-    print_text(dataset.value()->info(), out);
+    print_text(dataset.value()->info(), levels, out);
   }
   return 0;
 }

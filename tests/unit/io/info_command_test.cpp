@@ -38,8 +38,31 @@ TEST(InfoCommand, JsonReportsEveryField) {
                             "\"timepoints\": 1", "\"bytes\": 480"}) {
     EXPECT_NE(out.find(field), std::string::npos) << "missing " << field << " in\n" << out;
   }
+  EXPECT_NE(out.find("\"resolution_levels\": []"), std::string::npos) << out;
   ASSERT_EQ(run({path}, out, err), 0);
   EXPECT_NE(out.find("(from file)"), std::string::npos);
+  EXPECT_EQ(out.find("levels in file"), std::string::npos) << out;
+}
+
+// A pyramidal OME-TIFF lists the reduced resolutions of its SubIFDs.
+TEST(InfoCommand, PyramidalOmeTiffLevels) {
+  io::test::TempDir dir;
+  io::test::TiffSpec s;
+  s.pages = 2;
+  s.width = 16;
+  s.height = 12;
+  s.sub_ifd_levels = 2;
+  s.description =
+      "<?xml version=\"1.0\"?><OME xmlns=\"http://www.openmicroscopy.org/Schemas/OME/2016-06\"><Image ID=\"Image:0\">"
+      "<Pixels ID=\"Pixels:0\" DimensionOrder=\"XYZCT\" Type=\"uint16\" SizeX=\"16\" SizeY=\"12\" SizeZ=\"2\" "
+      "SizeC=\"1\" SizeT=\"1\"><Channel ID=\"Channel:0:0\" SamplesPerPixel=\"1\"/><TiffData/></Pixels></Image></OME>";
+  io::test::write_tiff(dir / "pyramid.ome.tif", s);
+  std::string out, err;
+  ASSERT_EQ(run({(dir / "pyramid.ome.tif").string(), "--json"}, out, err), 0) << err;
+  EXPECT_NE(out.find("\"format\": \"ome-tiff\""), std::string::npos) << out;
+  EXPECT_NE(out.find("\"resolution_levels\": [{\"x\": 8, \"y\": 6, \"z\": 2}, {\"x\": 4, \"y\": 3, \"z\": 2}]"),
+            std::string::npos)
+      << out;
 }
 
 TEST(InfoCommand, ExitCodes) {
@@ -70,9 +93,12 @@ TEST(InfoCommand, OmeZarrFolder) {
   for (const char* field : {"\"format\": \"ome-zarr\"", "\"dims\": {\"x\": 8, \"y\": 6, \"z\": 4, \"c\": 2, \"t\": 3}",
                             "\"dtype\": \"u16\"", "\"significant_bits\": 12",
                             "\"voxel_size_um\": {\"x\": 0.5, \"y\": 0.5, \"z\": 2, \"from_file\": true}",
-                            "\"name\": \"nuclei\"", "\"color\": \"#0000ff\"", "\"timepoints\": 3"}) {
+                            "\"name\": \"nuclei\"", "\"color\": \"#0000ff\"", "\"timepoints\": 3",
+                            "\"resolution_levels\": [{\"x\": 4, \"y\": 3, \"z\": 2}]"}) {
     EXPECT_NE(out.find(field), std::string::npos) << "missing " << field << " in\n" << out;
   }
+  ASSERT_EQ(run({(dir / "cells.ome.zarr").string()}, out, err), 0) << err;
+  EXPECT_NE(out.find("levels in file:   4 x 3 x 2\n"), std::string::npos) << out;
   // A broken chunk of timepoint 0 fails the command with a message naming the chunk, not the folder.
   io::test::write_bytes(dir / "cells.ome.zarr" / "0" / "0.0.0.0.0", "garbage");
   EXPECT_EQ(run({(dir / "cells.ome.zarr").string()}, out, err), 1);
