@@ -3,12 +3,17 @@
 // host cache never holds more than its budget, timepoints that left it are really freed (nothing
 // keeps the whole series in RAM), the file's multiscale levels reach the renderer, and the GPU
 // side stays within its budget (bricked, counters).
+#include <algorithm>
 #include <cstdio>
+#include <future>
+#include <string>
 #include <memory>
 #include <vector>
 
 #include "gl_test_support.hpp"
 #include "io/dataset_store.hpp"
+#include "io/open_dataset.hpp"
+#include "tiff_writer.hpp"
 #include "zarr_writer.hpp"
 
 namespace fluocast::render {
@@ -79,6 +84,65 @@ TEST(LargeData, PlayingASeriesLargerThanTheHostBudgetStaysWithinBothBudgets) {
   EXPECT_LE(r.brick_peak_bytes, std::size_t{1} << 20);
   EXPECT_EQ(r.brick_over_budget, 0u);
   EXPECT_EQ(r.gl_errors, 0u);
+}
+
+// Pyramidal OME-TIFF (SubIFDs): the file's levels reach the renderer with the timepoint, so the
+// very first interactive frame already draws a coarser level; the same file without SubIFDs
+// draws full resolution first (its pyramid is still being built).
+TEST(LargeData, PyramidalOmeTiffLevelsServeTheFirstInteractiveFrame) {
+  io::test::TempDir dir;
+  io::test::TiffSpec spec;
+  spec.width = spec.height = 128;
+  spec.pages = 16;
+  spec.rows_per_strip = 32;
+  spec.description =
+      "<?xml version=\"1.0\"?><OME xmlns=\"http://www.openmicroscopy.org/Schemas/OME/2016-06\"><Image ID=\"Image:0\">"
+      "<Pixels ID=\"Pixels:0\" DimensionOrder=\"XYZCT\" Type=\"uint16\" SizeX=\"128\" SizeY=\"128\" SizeZ=\"16\" "
+      "SizeC=\"1\" SizeT=\"1\" PhysicalSizeX=\"0.5\" PhysicalSizeY=\"0.5\" PhysicalSizeZ=\"1\">"
+      "<Channel ID=\"Channel:0:0\" SamplesPerPixel=\"1\"/><TiffData/></Pixels></Image></OME>";
+  const auto blob = [](double x, double y, double z) {
+    return std::max(0.0, 3000.0 - 0.8 * ((x - 64) * (x - 64) + (y - 50) * (y - 50)) - 40.0 * (z - 8) * (z - 8));
+  };
+  spec.value = [blob](int page, int, int x, int y) { return blob(x, y, page); };
+  spec.level_value = [blob](int page, int level, int x, int y) {
+    const double f = static_cast<double>(1 << level);
+    return blob((x + 0.5) * f - 0.5, (y + 0.5) * f - 0.5, page);
+  };
+  io::test::write_tiff(dir / "flat.ome.tif", spec);
+  spec.sub_ifd_levels = 2;  // 64 x 64 and 32 x 32, 16 planes each
+  io::test::write_tiff(dir / "pyramid.ome.tif", spec);
+
+  auto log = std::make_shared<CapturedLog>();
+  RenderThreadOptions options;
+  options.multiresolution_min_voxels = 0;
+  auto thread = testing::start_thread(log, options);
+  ASSERT_NE(thread, nullptr);
+  auto first_interactive_level = [&](const std::string& name, std::size_t expected_levels) {
+    auto dataset = io::open_dataset((dir / name).string());
+    EXPECT_TRUE(dataset.ok()) << dataset.error().message;
+    if (!dataset.ok()) return -1;
+    auto tp = dataset.value()->timepoint(0);
+    EXPECT_TRUE(tp.ok());
+    if (!tp.ok()) return -1;
+    EXPECT_EQ(tp.value()->levels.size(), expected_levels) << name;
+    core::Scene scene = make_default_scene(dataset.value()->info(), 1.0);
+    core::orbit(scene.view.camera, 0.2, 0.3);
+    auto promise = std::make_shared<std::promise<testing::ImageResult>>();
+    auto future = promise->get_future();
+    RenderJob job;
+    job.timepoint = tp.value();
+    job.scene = scene;
+    job.width = job.height = 32;  // about 2.4 µm per pixel: level 2 (2 µm voxels in x and y) fits
+    job.interactive = true;
+    job.on_done = [promise](testing::ImageResult r) { promise->set_value(std::move(r)); };
+    thread->submit(1, std::move(job));
+    auto result = future.get();
+    EXPECT_TRUE(result.ok()) << result.error().message;
+    return result.ok() ? result.value()->level : -1;
+  };
+  EXPECT_EQ(first_interactive_level("pyramid.ome.tif", 2u), 2);
+  EXPECT_EQ(first_interactive_level("flat.ome.tif", 0u), 0) << "no file levels: the first frame cannot be coarse";
+  EXPECT_EQ(thread->stats().gl_errors, 0u);
 }
 
 }  // namespace
