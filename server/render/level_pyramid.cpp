@@ -209,6 +209,9 @@ void PyramidBuilder::store(const std::shared_ptr<const core::Timepoint>& base, s
 std::shared_ptr<const LevelPyramid> PyramidBuilder::find_or_request(const std::shared_ptr<const core::Timepoint>& base) {
   if (!base) return nullptr;
   std::lock_guard lock(mutex_);
+  // Pyramids of timepoints that are gone go at once (at most max_pyramids_ entries to look at),
+  // so their coarse levels do not outlive the host cache's choice to drop the timepoint.
+  std::erase_if(done_, [](const auto& e) { return e.second.base.expired(); });
   if (auto it = done_.find(base.get()); it != done_.end()) {
     if (it->second.base.lock() == base) {
       it->second.last_use = ++clock_;

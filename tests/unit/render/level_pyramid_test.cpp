@@ -163,6 +163,18 @@ TEST(PyramidBuilder, BuildsInTheBackgroundAndPrefersFileLevels) {
   EXPECT_TRUE(file->from_file);
   EXPECT_EQ(file->levels.size(), 2u);
   EXPECT_EQ(builder.built(), 1u);
+
+  // Once its base is gone, a pyramid's levels are freed by the next request (for any timepoint).
+  std::weak_ptr<const core::Timepoint> level1 = file->levels[1];
+  file.reset();
+  file_base.reset();
+  with_levels.reset();
+  EXPECT_FALSE(level1.expired()) << "kept until the builder next looks";
+  auto other = std::make_shared<core::Timepoint>();
+  other->channels.push_back(random_volume({8, 8, 8}, core::DataType::kU8, {1.0, 1.0, 1.0}));
+  std::shared_ptr<const core::Timepoint> other_base = other;
+  (void)builder.find_or_request(other_base);
+  EXPECT_TRUE(level1.expired()) << "the coarse levels of a dropped timepoint outlived it";
 }
 
 }  // namespace
