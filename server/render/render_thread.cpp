@@ -62,6 +62,22 @@ struct GlState {
   std::unique_ptr<Readback> readback;
 };
 
+// Whole-volume textures and bricks share the one GPU budget (`total` bytes, 0 = none). Before a
+// whole-texture use of `whole` (a frame or a compute job), bricks make room for its textures;
+// before a bricked draw (`whole` null), textures are cut to half the budget (small coarse levels
+// stay for the next interactive frame) and bricks get the rest.
+void share_gpu_budget(GlState& gl, std::size_t total, const core::Timepoint* whole) {
+  if (total == 0) return;
+  if (whole != nullptr) {
+    const std::size_t textures = gl.textures->bytes() + gl.textures->missing_bytes(*whole);
+    gl.bricks->trim_bricks(total - std::min(total, textures));
+    gl.textures->set_budget(total - std::min(total, gl.bricks->brick_bytes()));
+  } else {
+    gl.textures->trim(total / 2, nullptr);
+    gl.bricks->set_budget(total - std::min(total, gl.textures->bytes()));
+  }
+}
+
 struct InFlight {
   std::uint64_t key = 0;
   RenderJob job;
@@ -333,11 +349,13 @@ class GlRenderThread final : public RenderThread {
 
   class KeyContext final : public ComputeContext {
    public:
-    KeyContext(GlState& gl, std::uint64_t key, ComputeKey& state) : gl_(gl), key_(key), state_(state) {}
+    KeyContext(GlState& gl, std::uint64_t key, ComputeKey& state, std::size_t gpu_budget_bytes)
+        : gl_(gl), key_(key), state_(state), gpu_budget_bytes_(gpu_budget_bytes) {}
     std::uint64_t key() const override { return key_; }
     gpu::ShaderLibrary& shaders() override { return *gl_.shaders; }
     core::Result<GLuint> channel_texture(const std::shared_ptr<const core::Timepoint>& timepoint, int channel) override {
       if (!timepoint) return core::make_error(core::ErrorCode::kInvalidArgument, "no timepoint");
+      share_gpu_budget(gl_, gpu_budget_bytes_, timepoint.get());
       auto textures = gl_.textures->textures(timepoint);
       if (!textures) return textures.error();
       if (channel < 0 || static_cast<std::size_t>(channel) >= textures.value()->size()) {
@@ -371,6 +389,7 @@ class GlRenderThread final : public RenderThread {
     GlState& gl_;
     std::uint64_t key_;
     ComputeKey& state_;
+    std::size_t gpu_budget_bytes_;
   };
 
   // Runs one slice of the next key's front job (round-robin over keys); false when idle.
@@ -389,7 +408,7 @@ class GlRenderThread final : public RenderThread {
     last_compute_key_ = key;
     last_frames_.erase(key);  // the slice may change what this key's frames show
     if (renderer_ != nullptr) renderer_->forget(key);  // ... and its cached layer images
-    KeyContext context(gl, key, state);
+    KeyContext context(gl, key, state, gpu_budget_bytes());
     core::Result<bool> outcome = false;
     try {
       outcome = state.jobs.front().slice(context);
@@ -402,6 +421,7 @@ class GlRenderThread final : public RenderThread {
       ++stats_.compute_slices;
       stats_.texture_uploads = gl.textures->uploads();
       stats_.texture_bytes = gl.textures->bytes();
+      note_brick_stats(*gl.bricks);
     }
     if (outcome && !outcome.value()) return true;
     // Finished or failed: destroy the job (its captures) before telling anyone.
@@ -482,7 +502,7 @@ class GlRenderThread final : public RenderThread {
       if (gl.bricks->wants(*shown) && BrickRenderer::supports(frame.value())) {
         return begin_bricked(gl, key, std::move(job), std::move(frame.value()), start, std::move(coarse), level);
       }
-      share_gpu_budget(gl, shown.get());
+      share_gpu_budget(gl, gpu_budget_bytes(), shown.get());
       auto textures = gl.textures->textures(shown);
       if (!textures) return fail(job, textures.error());
       gl.textures->evict(shown.get());
@@ -530,7 +550,7 @@ class GlRenderThread final : public RenderThread {
   // `coarse`: the pyramid level drawn, null for the job's own timepoint (full resolution).
   void begin_bricked(GlState& gl, std::uint64_t key, RenderJob job, FrameSetup frame, Clock::time_point start,
                      std::shared_ptr<const core::Timepoint> coarse, int level) {
-    share_gpu_budget(gl, nullptr);
+    share_gpu_budget(gl, gpu_budget_bytes(), nullptr);
     if (auto drawn = gl.bricks->draw(frame, coarse ? coarse : job.timepoint); !drawn) {
       note_gl_error();
       return fail(job, drawn.error());
@@ -575,22 +595,7 @@ class GlRenderThread final : public RenderThread {
     return level;
   }
 
-  // Whole-volume textures and bricks share the one GPU budget (gpu_budget_mb). Before a whole
-  // draw of `whole`, bricks make room for its textures; before a bricked draw (`whole` null),
-  // textures are cut to half the budget (small coarse levels stay for the next interactive
-  // frame) and bricks get the rest.
-  void share_gpu_budget(GlState& gl, const core::Timepoint* whole) {
-    const std::size_t total = options_.gpu_budget_mb * 1024u * 1024u;
-    if (total == 0) return;
-    if (whole != nullptr) {
-      const std::size_t textures = gl.textures->bytes() + gl.textures->missing_bytes(*whole);
-      gl.bricks->trim_bricks(total - std::min(total, textures));
-      gl.textures->set_budget(total - std::min(total, gl.bricks->brick_bytes()));
-    } else {
-      gl.textures->trim(total / 2, nullptr);
-      gl.bricks->set_budget(total - std::min(total, gl.textures->bytes()));
-    }
-  }
+  std::size_t gpu_budget_bytes() const { return options_.gpu_budget_mb * 1024u * 1024u; }
 
   // Caller holds stats_mutex_.
   void note_brick_stats(const BrickRenderer& bricks) {

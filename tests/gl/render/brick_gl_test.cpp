@@ -3,12 +3,14 @@
 // with the budget respected (brick LRU counters); bricks empty under the TF are never uploaded.
 #include <cstdio>
 #include <functional>
+#include <future>
 #include <string>
 #include <thread>
 
 #include "gl_test_support.hpp"
 #include "reference/render/reference_raycaster.hpp"
 #include "render/brick_layout.hpp"
+#include "render/compute.hpp"
 
 namespace fluocast::render {
 namespace {
@@ -326,6 +328,49 @@ TEST(Multiresolution, BricksAndLevelTexturesShareTheBudget) {
               s.brick_bytes, s.texture_bytes, budget, static_cast<unsigned long long>(s.brick_evictions),
               static_cast<unsigned long long>(s.brick_over_budget));
   EXPECT_EQ(s.brick_over_budget, 0u);
+  EXPECT_EQ(s.gl_errors, 0u);
+}
+
+// Compute jobs (segmentation, analysis) take whole channel textures: under a GPU budget already
+// filled with bricks, the bricks make room for them.
+TEST(Bricking, ComputeTexturesShareTheBudgetWithBricks) {
+  auto log = std::make_shared<CapturedLog>();
+  RenderThreadOptions budgeted;
+  budgeted.gpu_budget_mb = 1;
+  auto thread = testing::start_thread(log, budgeted);
+  ASSERT_NE(thread, nullptr);
+  core::DemoOptions demo;
+  demo.dims = {128, 128, 32};
+  demo.voxel_size_um = {0.5, 0.5, 0.5};
+  auto dataset = core::make_demo_dataset(demo);
+  auto big = dataset->timepoint(0);
+  ASSERT_TRUE(big.ok());
+  core::Scene scene = make_default_scene(dataset->info(), 1.0);
+  ASSERT_TRUE(render_sync(*thread, big.value(), scene, 32, 32).ok());
+  const std::size_t budget = std::size_t{1} << 20;
+  EXPECT_GT(thread->stats().brick_bytes, budget / 2) << "the bricked frame filled the budget";
+  // A 64 x 64 x 32 u16 channel (256 KiB) for a compute job.
+  auto small = std::make_shared<core::Timepoint>();
+  auto volume = std::make_shared<core::Volume>(glm::ivec3(64, 64, 32), core::DataType::kU16, glm::dvec3(0.5));
+  volume->compute_range();
+  small->channels.push_back(volume);
+  std::shared_ptr<const core::Timepoint> small_tp = small;
+  std::promise<core::Status> done;
+  auto finished = done.get_future();
+  ComputeJob job;
+  job.slice = [small_tp](ComputeContext& ctx) -> core::Result<bool> {
+    auto id = ctx.channel_texture(small_tp, 0);
+    if (!id) return id.error();
+    return true;
+  };
+  job.on_done = [&done](core::Status status) { done.set_value(status); };
+  thread->submit_compute(2, std::move(job));
+  ASSERT_EQ(finished.wait_for(std::chrono::seconds(60)), std::future_status::ready);
+  const auto status = finished.get();
+  ASSERT_TRUE(status.ok()) << status.error().message;
+  const RenderStats s = thread->stats();
+  EXPECT_EQ(s.texture_bytes, volume->byte_size());
+  EXPECT_LE(s.brick_bytes + s.texture_bytes, budget) << "bricks " << s.brick_bytes << " + textures " << s.texture_bytes;
   EXPECT_EQ(s.gl_errors, 0u);
 }
 
