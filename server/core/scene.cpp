@@ -106,6 +106,55 @@ Status validate(const ClipParams& c) {
 
 #undef FLUOCAST_CHECK
 
+int view_count(ViewLayout layout) {
+  switch (layout) {
+    case ViewLayout::kSingle: return 1;
+    case ViewLayout::kSideBySide: return 2;
+    case ViewLayout::kQuad: return 4;
+  }
+  return 1;
+}
+
+ViewTile view_tile(ViewLayout layout, int index, int width, int height) {
+  const int left = layout == ViewLayout::kSingle ? width : width / 2;
+  const int top = layout == ViewLayout::kQuad ? height / 2 : height;  // rows of the upper tiles
+  const int column = layout == ViewLayout::kSingle ? 0 : index % 2;
+  const int row = layout == ViewLayout::kQuad ? index / 2 : 0;     // 0 = upper
+  ViewTile t;
+  t.x = column == 0 ? 0 : left;
+  t.width = column == 0 ? left : width - left;
+  t.height = row == 0 ? top : height - top;
+  t.y = row == 0 ? height - top : 0;
+  return t;
+}
+
+int view_at_pixel(ViewLayout layout, int width, int height, int x, int y_from_top) {
+  const int column = layout != ViewLayout::kSingle && x >= width / 2 ? 1 : 0;
+  const int row = layout == ViewLayout::kQuad && y_from_top >= height / 2 ? 1 : 0;
+  return row * 2 + column;
+}
+
+const ViewParams& view_params(const Scene& scene, int index) {
+  return index <= 0 ? scene.view : scene.extra_views[static_cast<std::size_t>(index - 1)];
+}
+ViewParams& view_params(Scene& scene, int index) {
+  return index <= 0 ? scene.view : scene.extra_views[static_cast<std::size_t>(index - 1)];
+}
+
+Status validate_views(const Scene& scene) {
+  if (static_cast<int>(scene.layout) > static_cast<int>(ViewLayout::kQuad)) {
+    return make_error(ErrorCode::kInvalidArgument, "view layout is unknown");
+  }
+  if (static_cast<int>(scene.extra_views.size()) != view_count(scene.layout) - 1) {
+    return make_error(ErrorCode::kInvalidArgument, "the view layout needs " + std::to_string(view_count(scene.layout)) +
+                                                       " views, the scene has " + std::to_string(scene.extra_views.size() + 1));
+  }
+  for (const auto& v : scene.extra_views) {
+    if (auto s = validate(v); !s) return s;
+  }
+  return {};
+}
+
 Status validate_groups(const std::vector<ChannelGroup>& groups, int channel_count) {
   if (groups.size() > static_cast<std::size_t>(kMaxGroups)) {
     return make_error(ErrorCode::kInvalidArgument, "at most " + std::to_string(kMaxGroups) + " channel groups");

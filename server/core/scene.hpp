@@ -123,6 +123,23 @@ struct PlaybackParams {
   bool loop = true;
 };
 
+// SPEC §3 several views per session, tiled into the one streamed frame: one view, two side by
+// side (view 0 left), or 2 x 2 (views 0 1 on top, 2 3 below). Each view has its own ViewParams
+// (mode, camera, projection, ...); with camera sync a camera change of any view moves them all.
+enum class ViewLayout : std::uint8_t { kSingle, kSideBySide, kQuad };
+constexpr int kMaxViews = 4;
+int view_count(ViewLayout layout);
+// A view's rectangle in a width x height frame, in pixels with y from the bottom (GL order).
+struct ViewTile {
+  int x = 0;
+  int y = 0;
+  int width = 0;
+  int height = 0;
+};
+ViewTile view_tile(ViewLayout layout, int index, int width, int height);
+// The view under pixel (x, y_from_top) of a width x height frame (how clients route pointer input).
+int view_at_pixel(ViewLayout layout, int width, int height, int x, int y_from_top);
+
 struct Scene {
   std::uint64_t revision = 0;
   int timepoint = 0;
@@ -130,7 +147,16 @@ struct Scene {
   ViewParams view;
   std::vector<ChannelGroup> groups;
   PlaybackParams playback;
+  ViewLayout layout = ViewLayout::kSingle;
+  bool camera_sync = false;
+  std::vector<ViewParams> extra_views;  // views 1.. (view_count(layout) - 1 of them); view 0 is `view`
 };
+
+// View `index` of the scene (0 = scene.view); callers check index < view_count(scene.layout).
+const ViewParams& view_params(const Scene& scene, int index);
+ViewParams& view_params(Scene& scene, int index);
+// Layout, extra view count and every extra view.
+Status validate_views(const Scene& scene);
 
 // Checks ranges and finiteness of every field (NaN or out of range -> kInvalidArgument naming the
 // field). The session calls it before applying a change, so a bad message leaves the scene as it was.

@@ -1,5 +1,6 @@
 #include "render/render_thread.hpp"
 
+#include <array>
 #include <chrono>
 #include <deque>
 #include <cstdio>
@@ -86,12 +87,16 @@ struct InFlight {
   Clock::time_point start;
   std::vector<float> raw;  // raw projection jobs only
   int level = 0;           // pyramid level drawn
+  int views = 1;           // tiled frames (SPEC §3 views): frame is view 0's, extra_frames the others
+  std::array<FrameSetup, core::kMaxViews - 1> extra_frames;
 };
 
 // The last frame of one key, to answer an identical job without GPU work.
 struct LastFrame {
   std::weak_ptr<const core::Timepoint> timepoint;
   FrameSetup frame;
+  int views = 1;
+  std::array<FrameSetup, core::kMaxViews - 1> extra_frames;
   std::shared_ptr<const RenderedImage> image;
 };
 
@@ -433,12 +438,16 @@ class GlRenderThread final : public RenderThread {
   }
 
   // Answers `job` with a copy of its key's previous frame when nothing it depends on changed.
-  bool reuse_last_frame(std::uint64_t key, RenderJob& job, const FrameSetup& frame, Clock::time_point start) {
+  // `frames` holds one FrameSetup per view (tiled frames) or just `views` = 1.
+  bool reuse_last_frame(std::uint64_t key, RenderJob& job, const FrameSetup* frames, int views, Clock::time_point start) {
     auto it = last_frames_.find(key);
     if (it == last_frames_.end()) return false;
     const LastFrame& last = it->second;
     const bool same_timepoint = !last.timepoint.expired() && last.timepoint.lock() == job.timepoint;
-    if (!same_timepoint || !(last.frame == frame)) return false;
+    if (!same_timepoint || last.views != views || !(last.frame == frames[0])) return false;
+    for (int v = 1; v < views; ++v) {
+      if (!(last.extra_frames[static_cast<std::size_t>(v - 1)] == frames[v])) return false;
+    }
     auto image = pool_->acquire(last.image->width, last.image->height);
     image->rgba = last.image->rgba;  // same size: no reallocation
     image->bottom_up = last.image->bottom_up;
@@ -489,6 +498,7 @@ class GlRenderThread final : public RenderThread {
     if (!job.on_done) return;  // nobody waits for it
     const auto start = Clock::now();
     try {
+      if (job.scene.layout != core::ViewLayout::kSingle) return begin_tiled(gl, key, std::move(job), start);
       auto frame = make_frame_setup(job.timepoint.get(), job.scene, job.width, job.height, job.raw_max_channel);
       if (!frame) return fail(job, frame.error());
       // Multiresolution: the interactive tier draws the pyramid level matching the pixel footprint.
@@ -497,7 +507,7 @@ class GlRenderThread final : public RenderThread {
       std::shared_ptr<const core::Timepoint> coarse;
       const int level = choose_level(gl, job, frame.value(), coarse);
       apply_key_overlays(key, frame.value());
-      if (in_flight_.empty() && reuse_last_frame(key, job, frame.value(), start)) return;
+      if (in_flight_.empty() && reuse_last_frame(key, job, &frame.value(), 1, start)) return;
       const std::shared_ptr<const core::Timepoint>& shown = coarse ? coarse : job.timepoint;
       if (gl.bricks->wants(*shown) && BrickRenderer::supports(frame.value())) {
         return begin_bricked(gl, key, std::move(job), std::move(frame.value()), start, std::move(coarse), level);
@@ -612,6 +622,74 @@ class GlRenderThread final : public RenderThread {
     stats_.bricks_culled = f.bricks_culled;
   }
 
+  // SPEC §3 several views tiled into one frame: each view drawn at its tile's size (caching its
+  // own layer images under the key) and blitted into place.
+  void begin_tiled(GlState& gl, std::uint64_t key, RenderJob job, Clock::time_point start) {
+    if (auto s = core::validate_views(job.scene); !s) return fail(job, s.error());
+    if (job.raw_max_channel >= 0) {
+      return fail(job, core::make_error(core::ErrorCode::kInvalidArgument, "raw projections render one view"));
+    }
+    const int views = core::view_count(job.scene.layout);
+    std::array<FrameSetup, core::kMaxViews> frames;
+    std::array<core::ViewTile, core::kMaxViews> tiles;
+    for (int v = 0; v < views; ++v) {
+      const auto index = static_cast<std::size_t>(v);
+      tiles[index] = core::view_tile(job.scene.layout, v, job.width, job.height);
+      // make_frame_setup reads scene.view: swap the view in (no copy of the scene per frame).
+      if (v > 0) std::swap(job.scene.view, job.scene.extra_views[index - 1]);
+      auto frame = make_frame_setup(job.timepoint.get(), job.scene, tiles[index].width, tiles[index].height);
+      if (v > 0) std::swap(job.scene.view, job.scene.extra_views[index - 1]);
+      if (!frame) return fail(job, frame.error());
+      frames[index] = std::move(frame.value());
+      apply_key_overlays(key, frames[index]);  // overlay_textures_ depend on the key only: same for every view
+    }
+    if (in_flight_.empty() && reuse_last_frame(key, job, frames.data(), views, start)) return;
+    if (gl.bricks->wants(*job.timepoint)) {
+      return fail(job, core::make_error(core::ErrorCode::kUnsupported,
+                                        "several views of a volume drawn in bricks are not supported yet; use one view"));
+    }
+    auto textures = gl.textures->textures(job.timepoint);
+    if (!textures) return fail(job, textures.error());
+    gl.textures->evict(job.timepoint.get());
+    if (auto s = gl.renderer->begin_tiled(job.width, job.height); !s) {
+      note_gl_error();
+      return fail(job, s.error());
+    }
+    int skipped = 0;
+    for (int v = 0; v < views; ++v) {
+      const auto index = static_cast<std::size_t>(v);
+      if (auto drawn = gl.renderer->draw(key, job.timepoint, frames[index], *textures.value(), overlay_textures_, v);
+          !drawn) {
+        note_gl_error();
+        return fail(job, drawn.error());
+      }
+      gl.renderer->blit_tile(tiles[index].x, tiles[index].y);
+      skipped += frames[index].skipped_channels;
+    }
+    gl.renderer->end_tiled();
+    const int slot = gl.readback->free_slot();
+    if (auto s = gl.readback->start(slot, gl.renderer->output_framebuffer(), job.width, job.height); !s) {
+      note_gl_error();
+      return fail(job, s.error());
+    }
+    {
+      std::lock_guard lock(stats_mutex_);
+      stats_.channels_skipped += static_cast<std::uint64_t>(skipped);
+      stats_.texture_uploads = gl.textures->uploads();
+      stats_.texture_evictions = gl.textures->evictions();
+      stats_.texture_bytes = gl.textures->bytes();
+      const auto& counts = gl.renderer->last_counts();
+      stats_.layers_cast += static_cast<std::uint64_t>(counts.layers_cast);
+      stats_.layers_reused += static_cast<std::uint64_t>(counts.layers_reused);
+      if (counts.layers_cast == 0 && counts.layers_reused > 0) ++stats_.frames_2d_only;
+      stats_.layer_cache_bytes = gl.renderer->layer_cache_bytes();
+    }
+    InFlight f{key, std::move(job), std::move(frames[0]), slot, start, {}};
+    f.views = views;
+    for (int v = 1; v < views; ++v) f.extra_frames[static_cast<std::size_t>(v - 1)] = std::move(frames[static_cast<std::size_t>(v)]);
+    in_flight_.push_back(std::move(f));
+  }
+
   void complete(GlState& gl, InFlight done) {
     auto image = gl.readback->finish(done.slot, *pool_);
     if (!image) return fail(done.job, image.error());
@@ -625,7 +703,8 @@ class GlRenderThread final : public RenderThread {
     if (!queue_.closed()) {
       // Bounded even if a caller never forgets its keys.
       if (last_frames_.size() >= kMaxRememberedFrames && !last_frames_.contains(done.key)) last_frames_.erase(last_frames_.begin());
-      last_frames_[done.key] = LastFrame{done.job.timepoint, std::move(done.frame), finished};
+      last_frames_[done.key] =
+          LastFrame{done.job.timepoint, std::move(done.frame), done.views, std::move(done.extra_frames), finished};
     }
     {
       std::lock_guard lock(stats_mutex_);

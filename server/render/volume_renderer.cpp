@@ -294,9 +294,11 @@ void VolumeRenderer::set_blend(core::ChannelMix mix) {
 
 core::Status VolumeRenderer::draw(std::uint64_t key, const std::shared_ptr<const core::Timepoint>& timepoint,
                                   const FrameSetup& f, const std::vector<ChannelTexture>& textures,
-                                  const std::vector<OverlayTextures>& overlays) {
+                                  const std::vector<OverlayTextures>& overlays, int view) {
   counts_ = {};
-  ++frame_number_;
+  // The views of one tiled frame share a frame number: trimming never drops an earlier view's layers.
+  if (view == 0) ++frame_number_;
+  const int slot_base = view * (LayerCache::kOverlaySlot + 1);
   auto targets = targets_for(f.width, f.height);
   if (!targets) return targets.error();
   Targets& t = **targets;
@@ -336,7 +338,8 @@ core::Status VolumeRenderer::draw(std::uint64_t key, const std::shared_ptr<const
       const LayerSetup& layer = f.layers[l];
       const FrameSetup signature = layer_signature(f, layer.first, layer.count);
       bool hit = false;
-      auto entry = layers_.acquire(key, static_cast<int>(l), f.width, f.height, signature, timepoint, frame_number_, hit);
+      auto entry = layers_.acquire(key, slot_base + static_cast<int>(l), f.width, f.height, signature, timepoint,
+                                   frame_number_, hit);
       if (!entry) return entry.error();
       layer_images[l] = entry.value()->target.texture.id();
       if (hit) {
@@ -351,7 +354,8 @@ core::Status VolumeRenderer::draw(std::uint64_t key, const std::shared_ptr<const
     if (status && f.needs_aux() && cast_count > 0) {
       const FrameSetup signature = layer_signature(f, 0, -1);
       bool hit = false;
-      auto entry = layers_.acquire(key, LayerCache::kOverlaySlot, f.width, f.height, signature, timepoint, frame_number_, hit);
+      auto entry = layers_.acquire(key, slot_base + LayerCache::kOverlaySlot, f.width, f.height, signature, timepoint,
+                                   frame_number_, hit);
       if (!entry) return entry.error();
       aux_image = entry.value()->target.texture.id();
       if (hit) {
@@ -495,6 +499,42 @@ bool VolumeRenderer::bind_labels(const gpu::ShaderProgram& rp, const FrameSetup&
   glProgramUniform1i(rp.id(), rp.uniform("u_label_mip_shaded"), f.label_mip_shaded ? 1 : 0);
   glProgramUniform1f(rp.id(), rp.uniform("u_label_dimming"), kLabelDimming);
   return true;
+}
+
+core::Status VolumeRenderer::begin_tiled(int width, int height) {
+  if (!tiled_fb_ || tiled_width_ != width || tiled_height_ != height) {
+    tiled_color_ = gpu::Texture::create(GL_TEXTURE_2D);
+    glTextureStorage2D(tiled_color_.id(), 1, GL_RGBA8, width, height);
+    tiled_fb_ = gpu::Framebuffer::create();
+    glNamedFramebufferTexture(tiled_fb_.id(), GL_COLOR_ATTACHMENT0, tiled_color_.id(), 0);
+    if (glCheckNamedFramebufferStatus(tiled_fb_.id(), GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
+      gpu::take_gl_error();
+      tiled_fb_ = {};
+      return core::make_error(core::ErrorCode::kGpu, "tiled frame target is incomplete");
+    }
+    tiled_width_ = width;
+    tiled_height_ = height;
+  }
+  static constexpr GLfloat kBlack[4] = {0.0f, 0.0f, 0.0f, 1.0f};
+  glClearNamedFramebufferfv(tiled_fb_.id(), GL_COLOR, 0, kBlack);
+  tiled_cast_ = 0;
+  tiled_reused_ = 0;
+  return {};
+}
+
+void VolumeRenderer::blit_tile(int x, int y) {
+  if (last_targets_ == nullptr) return;
+  const Targets& t = *last_targets_;
+  glBlitNamedFramebuffer(t.output_fb.id(), tiled_fb_.id(), 0, 0, t.width, t.height, x, y, x + t.width, y + t.height,
+                         GL_COLOR_BUFFER_BIT, GL_NEAREST);
+  tiled_cast_ += counts_.layers_cast;
+  tiled_reused_ += counts_.layers_reused;
+}
+
+void VolumeRenderer::end_tiled() {
+  output_framebuffer_ = tiled_fb_.id();
+  counts_.layers_cast = tiled_cast_;
+  counts_.layers_reused = tiled_reused_;
 }
 
 void VolumeRenderer::upload_occupancy(const FrameSetup& f, const std::vector<ChannelTexture>& textures, int first,

@@ -49,8 +49,10 @@ class VolumeRenderer {
   // holds the GL textures drawn over the channels (indexed by timepoint channel, owned by the
   // caller and alive during the call). `key` and `timepoint` identify the cached layer images
   // (different keys never share them).
+  // `view` (0..3) is the view of a tiled frame: each view of a key caches its own layer images.
   core::Status draw(std::uint64_t key, const std::shared_ptr<const core::Timepoint>& timepoint, const FrameSetup& frame,
-                    const std::vector<ChannelTexture>& textures, const std::vector<OverlayTextures>& overlays = {});
+                    const std::vector<ChannelTexture>& textures, const std::vector<OverlayTextures>& overlays = {},
+                    int view = 0);
   // Without a key (tests, one-off draws): never reuses a cached layer image.
   core::Status draw(const FrameSetup& frame, const std::vector<ChannelTexture>& textures,
                     const std::vector<OverlayTextures>& overlays = {}) {
@@ -58,7 +60,12 @@ class VolumeRenderer {
   }
   static constexpr std::uint64_t kUncachedKey = ~std::uint64_t{0};
   const DrawCounts& last_counts() const { return counts_; }
-  void forget(std::uint64_t key) { layers_.forget(key); }
+  // Tiled frames (several views): after each view's draw, blit_tile copies its RGBA8 output into a
+  // width x height target at (x, y) (GL order); end_tiled makes that target the output.
+  core::Status begin_tiled(int width, int height);
+  void blit_tile(int x, int y);
+  void end_tiled();
+  void forget(std::uint64_t key) { layers_.forget(key); }  // every view's layers
   std::size_t layer_cache_bytes() const { return layers_.bytes(); }
   // The red channel of the last draw's float image (raw projections), rows bottom-up.
   void read_last_float_red(std::vector<float>& out);
@@ -116,6 +123,12 @@ class VolumeRenderer {
   const gpu::ShaderProgram* compose_program_ = nullptr;
   const gpu::ShaderProgram* downsample_program_ = nullptr;
   LayerCache layers_;
+  gpu::Texture tiled_color_;
+  gpu::Framebuffer tiled_fb_;
+  int tiled_width_ = 0;
+  int tiled_height_ = 0;
+  int tiled_cast_ = 0;
+  int tiled_reused_ = 0;
   std::uint64_t frame_number_ = 0;
   DrawCounts counts_;
   gpu::Buffer skip_counter_;

@@ -156,6 +156,9 @@ void IndependentView::request_render() {
   meta.input_seq = newest_input_seq_;
   if (newest_input_seq_ > reflected_input_seq_) meta.input_received_ns = newest_input_received_ns_;
   job.scene.view.camera = camera_;
+  // Looking around independently is one view (view 0's settings) even in a multi-view layout.
+  job.scene.layout = core::ViewLayout::kSingle;
+  job.scene.extra_views.clear();
   if (meta.tier == stream::QualityTier::kInteractive) {
     job.scene.view.sample_distance_voxels = std::min(
         kMaxSampleDistance,

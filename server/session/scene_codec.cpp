@@ -249,6 +249,12 @@ void scene_to_proto(const core::Scene& scene, const std::string& dataset_name, v
   view_params_to_proto(scene.view, 0, out->mutable_view());
   groups_to_proto(scene.groups, out->mutable_groups());
   playback_to_proto(scene.playback, out->mutable_playback());
+  out->set_layout(static_cast<v1::ViewLayout>(static_cast<int>(scene.layout) + v1::VIEW_LAYOUT_SINGLE));
+  out->set_camera_sync(scene.camera_sync);
+  out->clear_extra_views();
+  for (std::size_t v = 0; v < scene.extra_views.size(); ++v) {
+    view_params_to_proto(scene.extra_views[v], static_cast<std::uint32_t>(v + 1), out->add_extra_views());
+  }
 }
 
 core::Result<core::Scene> scene_from_proto(const v1::Scene& m, int channel_count) {
@@ -276,6 +282,20 @@ core::Result<core::Scene> scene_from_proto(const v1::Scene& m, int channel_count
     if (!playback) return playback.error();
     scene.playback = *playback;
   }
+  if (m.layout() != v1::VIEW_LAYOUT_UNSPECIFIED) {
+    if (m.layout() < v1::VIEW_LAYOUT_SINGLE || m.layout() > v1::VIEW_LAYOUT_QUAD) {
+      return core::make_error(core::ErrorCode::kInvalidArgument, "view layout is unknown");
+    }
+    scene.layout = static_cast<core::ViewLayout>(m.layout() - v1::VIEW_LAYOUT_SINGLE);
+  }
+  scene.camera_sync = m.camera_sync();
+  if (m.extra_views_size() > 3) return core::make_error(core::ErrorCode::kInvalidArgument, "at most 4 views");
+  for (const auto& extra : m.extra_views()) {
+    auto v = view_params_from_proto(extra, core::ViewParams{});
+    if (!v) return v.error();
+    scene.extra_views.push_back(*v);
+  }
+  if (auto status = core::validate_views(scene); !status) return status.error();
   return scene;
 }
 

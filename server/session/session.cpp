@@ -314,6 +314,7 @@ void Session::do_handle(ClientId id, v1::ClientMessage message) {
     case v1::ClientMessage::kSetViewParams: apply_view_params(*client, seq, message.set_view_params()); break;
     case v1::ClientMessage::kViewport: apply_viewport(*client, seq, message.viewport()); break;
     case v1::ClientMessage::kSetGroups: apply_groups(*client, seq, message.set_groups()); break;
+    case v1::ClientMessage::kSetViewLayout: apply_view_layout(*client, seq, message.set_view_layout()); break;
     case v1::ClientMessage::kFrameAck: acknowledge(*client, message.frame_ack()); break;
     case v1::ClientMessage::kPing: {
       v1::ServerMessage pong;
@@ -362,13 +363,12 @@ void Session::apply_camera(ClientState& client, std::uint64_t seq, const v1::Cam
     return send_error(client, core::make_error(core::ErrorCode::kPermissionDenied, "viewers cannot move the camera"), seq);
   }
   if (auto allowed = may_move_shared_camera(client); !allowed) return send_error(client, allowed.error(), seq);
-  if (message.view_id() != kViewId) {
-    return send_error(client, core::make_error(core::ErrorCode::kNotFound, "no such view"), seq);
-  }
-  auto camera = camera_from_proto(message, scene_.view.camera);
+  core::ViewParams* target = view_by_id(message.view_id());  // SPEC §3 views of the layout
+  if (target == nullptr) return send_error(client, core::make_error(core::ErrorCode::kNotFound, "no such view"), seq);
+  auto camera = camera_from_proto(message, target->camera);
   if (!camera) return send_error(client, camera.error(), seq);
-  if (same_camera(*camera, scene_.view.camera)) return;
-  scene_.view.camera = *camera;
+  if (same_camera(*camera, target->camera)) return;
+  set_view_camera(*target, *camera);
   note_change(&client, seq, true);
 }
 
@@ -392,20 +392,22 @@ void Session::apply_view_params(ClientState& client, std::uint64_t seq, const v1
   if (!may_change_scene(client.role)) {
     return send_error(client, core::make_error(core::ErrorCode::kPermissionDenied, "viewers cannot change the view"), seq);
   }
-  if (set.params().view_id() != kViewId) {
-    return send_error(client, core::make_error(core::ErrorCode::kNotFound, "no such view"), seq);
-  }
-  auto view = view_params_from_proto(set.params(), scene_.view);
+  core::ViewParams* target = view_by_id(set.params().view_id());  // SPEC §3 views of the layout
+  if (target == nullptr) return send_error(client, core::make_error(core::ErrorCode::kNotFound, "no such view"), seq);
+  auto view = view_params_from_proto(set.params(), *target);
   if (!view) return send_error(client, view.error(), seq);
-  if (client.own_view) {
+  if (client.own_view && target == &scene_.view) {
     // An independent client's camera is its own; the rest of the view is shared.
     if (!same_camera(view->camera, client.own_view->camera())) client.own_view->set_camera(seq, view->camera);
     view->camera = scene_.view.camera;
-  } else if (!same_camera(view->camera, scene_.view.camera)) {
+  } else if (!same_camera(view->camera, target->camera)) {
     if (auto allowed = may_move_shared_camera(client); !allowed) return send_error(client, allowed.error(), seq);
   }
-  if (same_view(*view, scene_.view)) return;
-  scene_.view = *view;
+  if (same_view(*view, *target)) return;
+  const core::Camera camera = view->camera;
+  const bool moved = !same_camera(camera, target->camera);
+  *target = *view;
+  if (moved) set_view_camera(*target, camera);
   note_change(&client, seq, true);
 }
 
@@ -569,6 +571,10 @@ void Session::request_render() {
     job.scene.view.sample_distance_voxels =
         std::min(kMaxSampleDistance, job.scene.view.sample_distance_voxels *
                                          static_cast<float>(quality_.interactive_step_factor));
+    for (auto& view : job.scene.extra_views) {
+      view.sample_distance_voxels = std::min(
+          kMaxSampleDistance, view.sample_distance_voxels * static_cast<float>(quality_.interactive_step_factor));
+    }
   }
   job.interactive = meta.tier == stream::QualityTier::kInteractive;  // may draw a coarser level
   job.width = std::max(1, static_cast<int>(std::lround(width_ * meta.scale)));

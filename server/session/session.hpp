@@ -219,6 +219,11 @@ class Session : public std::enable_shared_from_this<Session> {
   void apply_channel_params(ClientState& client, std::uint64_t seq, const fluocast::v1::SetChannelParams& set);
   void apply_view_params(ClientState& client, std::uint64_t seq, const fluocast::v1::SetViewParams& set);
   void apply_groups(ClientState& client, std::uint64_t seq, const fluocast::v1::SetGroups& set);  // render_handler.cpp
+  void apply_view_layout(ClientState& client, std::uint64_t seq, const fluocast::v1::SetViewLayout& set);
+  // The view a message addresses, or nullptr (render_handler.cpp).
+  core::ViewParams* view_by_id(std::uint32_t view_id);
+  // Sets a view's camera; with camera sync every view's (render_handler.cpp).
+  void set_view_camera(core::ViewParams& view, const core::Camera& camera);
   // `interactive`: a resize in progress (interactive tier until it settles); false for the size
   // announced in Hello, which renders the still at once.
   void apply_viewport(ClientState& client, std::uint64_t seq, const fluocast::v1::Viewport& viewport,

@@ -29,6 +29,7 @@ import {
   qualityTierName,
   sceneFromProto,
   u64,
+  viewLayoutMessage,
   viewToProto,
   type ChannelParams,
   type Playback,
@@ -45,7 +46,9 @@ import { actionMessage, mayMoveCamera, presenceFromProto, qualityFromProto, sett
 import { PresencePanel } from "./ui/presence_panel";
 import { QualityPanel } from "./ui/quality_panel";
 import { SelectionController } from "./ui/selection_controller";
+import { ViewLayoutPanel } from "./ui/view_layout_panel";
 import { deviceViewport, sameSize, type PixelSize } from "./viewport";
+import { sceneLayout, viewAtPixel, viewTile, type Tile, type ViewLayout } from "./views";
 
 const kProtocolVersion = 1;
 const kResizeDebounceMs = 150;
@@ -91,6 +94,7 @@ export class FluocastApp {
   private roundTripMs: number | null = null;
   private lastFrame: { tier: string; width: number; height: number; renderMs: number; encodeMs: number } | null = null;
   private readonly selection: SelectionController;
+  private readonly views: ViewLayoutPanel;
 
   constructor(private readonly dom: AppElements) {
     this.frames = new FrameView(dom.canvas);
@@ -123,6 +127,12 @@ export class FluocastApp {
     });
     const quality = new QualityPanel({ changeQuality: (change) => this.changeViewQuality(change) });
     dom.panel.append(people.element, quality.element);
+    this.views = new ViewLayoutPanel(dom.canvas.parentElement ?? dom.app, dom.canvas, {
+      setLayout: (change) => {
+        if (this.welcomed) this.sendInput(viewLayoutMessage(change));
+      },
+    });
+    dom.panel.append(this.views.element);
     this.selection = new SelectionController({
       panel: dom.panel,
       canvas: dom.canvas,
@@ -138,6 +148,7 @@ export class FluocastApp {
       quality.render(state, changed);
       this.overlay.render(state, changed);
       this.selection.render(state);
+      this.views.render(state, changed, this.store.independent);
       if (["role", "dataset", "scene", "selectedChannel"].some((k) => changed.has(k as keyof typeof state))) this.labels.refresh();
       time.render(state, changed);
       browser.render(state, changed);
@@ -344,6 +355,7 @@ export class FluocastApp {
     const size = this.measureViewport();
     this.frames.resizeBuffer(size.width, size.height);
     this.overlay.onResize(this.store.state);
+    this.views.layoutTiles(this.inputLayout(), this.store.state.activeView);
     if (!this.welcomed || sameSize(this.viewport, size)) return;
     this.viewport = size;
     this.sendInput({ viewport: { viewId: 0, width: size.width, height: size.height } });
@@ -359,8 +371,31 @@ export class FluocastApp {
 
   // ---- input ----
 
+  // SPEC §3 views: the layout input is routed by (one view while looking around independently:
+  // the server renders only view 0 for this client then).
+  private inputLayout(): ViewLayout {
+    return this.store.independent ? "single" : sceneLayout(this.store.state.scene);
+  }
+
+  // The active view's tile in CSS pixels of the canvas.
+  private activeTile(): Tile {
+    const canvas = this.dom.canvas;
+    const layout = this.inputLayout();
+    return viewTile(layout, layout === "single" ? 0 : this.store.state.activeView, canvas.clientWidth, canvas.clientHeight);
+  }
+
+  // Input at (clientX, clientY) goes to the view under it.
+  private activateViewAt(clientX: number, clientY: number): void {
+    const layout = this.inputLayout();
+    if (layout === "single") return;
+    const rect = this.dom.canvas.getBoundingClientRect();
+    this.store.setActiveView(
+      viewAtPixel(layout, this.dom.canvas.clientWidth, this.dom.canvas.clientHeight, clientX - rect.left, clientY - rect.top),
+    );
+  }
+
   private applyGesture(action: GestureAction): void {
-    const heightPx = Math.max(this.dom.canvas.clientHeight, 1);
+    const heightPx = Math.max(this.activeTile().height, 1);
     const camera = this.store.state.camera;
     switch (action.kind) {
       case "orbit": {
@@ -393,6 +428,7 @@ export class FluocastApp {
       canvas.focus({ preventScroll: true });
       e.preventDefault();
       if (this.selection.pointerDown(e)) return; // paint mode: the stroke, not the camera
+      if (!this.gestures.active) this.activateViewAt(e.clientX, e.clientY); // a second finger stays in the view
       this.gestures.down(sample(e));
     });
     canvas.addEventListener("pointermove", (e) => {
@@ -413,6 +449,7 @@ export class FluocastApp {
       "wheel",
       (e) => {
         e.preventDefault();
+        this.activateViewAt(e.clientX, e.clientY);
         this.applyGesture(PointerGestures.wheel(e.deltaY, e.deltaMode));
       },
       { passive: false },
@@ -483,7 +520,7 @@ export class FluocastApp {
         this.setPanelVisible(this.dom.app.classList.contains("panel-hidden"));
         break;
       case "toggle-mode":
-        this.editView({ mode: this.store.state.scene?.view.mode === "mip" ? "dvr" : "mip" });
+        this.editView({ mode: this.store.activeViewParams?.mode === "mip" ? "dvr" : "mip" });
         break;
       case "toggle-projection":
         this.setProjection(camera.projection === "perspective" ? "orthographic" : "perspective");
@@ -596,8 +633,8 @@ export class FluocastApp {
   private standardView(view: StandardView): void {
     const dataset = this.store.state.dataset;
     if (dataset === null) return;
-    const canvas = this.dom.canvas;
-    const aspect = canvas.clientWidth / Math.max(canvas.clientHeight, 1);
+    const tile = this.activeTile();
+    const aspect = tile.width / Math.max(tile.height, 1);
     const current = this.store.state.camera;
     const camera = standardCamera(view, datasetExtentUm(dataset), aspect, current.projection, current.fovYDeg);
     this.changeCamera({ ...camera, viewId: current.viewId });

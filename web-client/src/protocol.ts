@@ -4,6 +4,7 @@
 import * as $protobuf from "protobufjs/minimal";
 import { fluocast } from "./generated/fluocast.js";
 import type { CameraState, Projection, Quat, Vec3 } from "./camera";
+import type { ViewLayout } from "./views";
 
 import pb = fluocast.v1;
 export { pb };
@@ -127,6 +128,11 @@ export interface SceneSnapshot {
   view: ViewParams;
   camera: CameraState;
   playback?: Playback; // absent from servers without time series support: paused
+  // SPEC §3 views tiled into the frame: view 0 is `view` + `camera`, views 1.. are extraViews
+  // (their camera's viewId is the view's index). Absent = one view.
+  layout?: ViewLayout;
+  cameraSync?: boolean;
+  extraViews?: { view: ViewParams; camera: CameraState }[];
 }
 
 // One dataset under the server's data roots (ListDatasets / GET /api/datasets).
@@ -276,7 +282,40 @@ export function sceneFromProto(p: pb.IScene | null | undefined): SceneSnapshot {
     view: viewFromProto(p?.view),
     camera: cameraFromProto(p?.view?.camera),
     playback: playbackFromProto(p?.playback),
+    layout: layoutFromProto(p?.layout),
+    cameraSync: p?.cameraSync ?? false,
+    extraViews: (p?.extraViews ?? []).map((v) => ({ view: viewFromProto(v), camera: cameraFromProto(v.camera) })),
   };
+}
+
+export function layoutFromProto(layout: pb.ViewLayout | null | undefined): ViewLayout {
+  switch (layout) {
+    case pb.ViewLayout.VIEW_LAYOUT_SIDE_BY_SIDE:
+      return "side-by-side";
+    case pb.ViewLayout.VIEW_LAYOUT_QUAD:
+      return "quad";
+    default:
+      return "single";
+  }
+}
+
+export function layoutToProto(layout: ViewLayout): pb.ViewLayout {
+  switch (layout) {
+    case "single":
+      return pb.ViewLayout.VIEW_LAYOUT_SINGLE;
+    case "side-by-side":
+      return pb.ViewLayout.VIEW_LAYOUT_SIDE_BY_SIDE;
+    case "quad":
+      return pb.ViewLayout.VIEW_LAYOUT_QUAD;
+  }
+}
+
+// SetViewLayout: the layout and/or camera sync (an absent part keeps the server's value).
+export function viewLayoutMessage(change: { layout?: ViewLayout; cameraSync?: boolean }): pb.IClientMessage {
+  const set: pb.ISetViewLayout = {};
+  if (change.layout !== undefined) set.layout = layoutToProto(change.layout);
+  if (change.cameraSync !== undefined) set.cameraSync = change.cameraSync;
+  return { setViewLayout: set };
 }
 
 export function playbackFromProto(p: pb.IPlayback | null | undefined): Playback {

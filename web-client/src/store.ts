@@ -6,6 +6,7 @@
 import { cloneCamera, defaultCamera, type CameraState } from "./camera";
 import { self, type PresenceState, type QualitySettings, type RoleName } from "./presence";
 import type { ChannelParams, DatasetEntry, DatasetInfo, Playback, SceneSnapshot, ViewParams } from "./protocol";
+import { sceneLayout, viewCount, viewOf, withView } from "./views";
 
 export type ConnectionStatus = "connecting" | "open" | "closed";
 
@@ -38,7 +39,9 @@ export interface ClientState {
   renderer: string;
   dataset: DatasetInfo | null;
   scene: SceneSnapshot | null;
-  camera: CameraState; // the local camera, authoritative while the user interacts
+  camera: CameraState; // the local camera of the active view, authoritative while the user interacts
+  // SPEC §3 views: the view the pointer last pressed in; view edits and camera input go to it.
+  activeView: number;
   selectedChannel: number;
   quality: QualityState;
   error: ErrorNotice | null;
@@ -70,6 +73,7 @@ export function initialState(): ClientState {
     dataset: null,
     scene: null,
     camera: defaultCamera(),
+    activeView: 0,
     selectedChannel: 0,
     quality: { fps: 0, latencyMs: null, kilobytesPerFrame: 0, kilobitsPerSecond: 0, tier: "—", width: 0, height: 0, renderMs: 0, encodeMs: 0, roundTripMs: null },
     error: null,
@@ -128,6 +132,7 @@ export class ClientStore {
       dataset: w.dataset,
       scene: w.scene,
       camera: cloneCamera(w.scene.camera),
+      activeView: 0,
       selectedChannel: selected,
       error: null,
       clientId: w.clientId ?? 0,
@@ -145,15 +150,26 @@ export class ClientStore {
         const mine = local.channels[i];
         if (editedAt !== undefined && nowMs - editedAt < kLocalEditHoldMs && mine !== undefined) merged.channels[i] = mine;
       });
-      if (nowMs - this.viewEditedAt < kLocalEditHoldMs) merged.view = local.view;
+      if (nowMs - this.viewEditedAt < kLocalEditHoldMs) {
+        Object.assign(merged, withView(merged, this.current.activeView, { view: viewOf(local, this.current.activeView).view }));
+      }
       if (nowMs - this.timeEditedAt < kLocalEditHoldMs) {
         merged.timepoint = local.timepoint;
         if (local.playback !== undefined) merged.playback = local.playback;
       }
     }
     const changes: Partial<ClientState> = { scene: merged };
+    // A layout with fewer views: back to view 0.
+    let active = this.current.activeView;
+    if (active >= viewCount(sceneLayout(merged)) || viewOf(merged, active).camera.viewId !== active) {
+      active = 0;
+      changes.activeView = 0;
+      this.cameraEditedAt = -Infinity;
+    }
     // An independent client keeps its own camera; the shared one stays in `scene`.
-    if (nowMs - this.cameraEditedAt >= kLocalEditHoldMs && !this.independent) changes.camera = cloneCamera(scene.camera);
+    if (nowMs - this.cameraEditedAt >= kLocalEditHoldMs && !this.independent) {
+      changes.camera = cloneCamera(viewOf(scene, active).camera);
+    }
     this.patch(changes);
   }
 
@@ -174,13 +190,33 @@ export class ClientStore {
     return params;
   }
 
+  // Edits the active view (SetViewParams addresses it by the camera's viewId).
   editView(change: Partial<ViewParams>, nowMs: number): ViewParams | null {
     const scene = this.current.scene;
     if (scene === null) return null;
-    const view: ViewParams = { ...scene.view, ...change, background: { ...(change.background ?? scene.view.background) } };
+    const old = viewOf(scene, this.current.activeView).view;
+    const view: ViewParams = { ...old, ...change, background: { ...(change.background ?? old.background) } };
     this.viewEditedAt = nowMs;
-    this.patch({ scene: { ...scene, view } });
+    this.patch({ scene: withView(scene, this.current.activeView, { view }) });
     return view;
+  }
+
+  // The parameters of the active view (view 0 without a scene's extra views).
+  get activeViewParams(): ViewParams | null {
+    const scene = this.current.scene;
+    return scene === null ? null : viewOf(scene, this.current.activeView).view;
+  }
+
+  // Makes view `index` of the layout the one input goes to; its camera becomes the local one.
+  setActiveView(index: number): void {
+    const scene = this.current.scene;
+    if (scene === null || index === this.current.activeView) return;
+    if (index < 0 || index >= viewCount(sceneLayout(scene))) return;
+    const target = viewOf(scene, index);
+    if (target.camera.viewId !== index) return;  // the scene has not caught up with the layout yet
+    this.cameraEditedAt = -Infinity;
+    this.viewEditedAt = -Infinity;
+    this.patch({ activeView: index, camera: cloneCamera(target.camera) });
   }
 
   setCamera(camera: CameraState, nowMs: number): void {
@@ -207,7 +243,7 @@ export class ClientStore {
     if (mine !== null && mine.role !== "" && mine.role !== (this.current.role as RoleName)) changes.role = mine.role;
     // Back to following: show the shared camera at once.
     if (wasIndependent && mine !== null && !mine.independent && this.current.scene !== null) {
-      changes.camera = cloneCamera(this.current.scene.camera);
+      changes.camera = cloneCamera(viewOf(this.current.scene, this.current.activeView).camera);
       this.cameraEditedAt = -Infinity;
     }
     this.patch(changes);
@@ -248,7 +284,14 @@ export class ClientStore {
     this.cameraEditedAt = -Infinity;
     this.timeEditedAt = -Infinity;
     const selected = Math.min(this.current.selectedChannel, Math.max(0, scene.channels.length - 1));
-    this.patch({ dataset, scene, camera: cloneCamera(scene.camera), selectedChannel: selected, shownTimepoint: scene.timepoint });
+    this.patch({
+      dataset,
+      scene,
+      camera: cloneCamera(scene.camera),
+      activeView: 0,
+      selectedChannel: selected,
+      shownTimepoint: scene.timepoint,
+    });
   }
 
   setShownTimepoint(timepoint: number): void {

@@ -122,5 +122,43 @@ TEST(ChannelGroups, SyncCopiesOnlyTheChosenFieldsWithinTheGroup) {
   EXPECT_EQ(scene.channels[2].high_threshold, 1.0f) << "the whole threshold window is one synced family";
 }
 
+TEST(ViewLayouts, TilesCoverTheFrameAndPointersFindTheirView) {
+  for (auto layout : {ViewLayout::kSingle, ViewLayout::kSideBySide, ViewLayout::kQuad}) {
+    const int w = 51;
+    const int h = 33;
+    std::vector<int> owner(static_cast<std::size_t>(w) * h, -1);
+    for (int v = 0; v < view_count(layout); ++v) {
+      const ViewTile t = view_tile(layout, v, w, h);
+      for (int y = t.y; y < t.y + t.height; ++y)
+        for (int x = t.x; x < t.x + t.width; ++x) {
+          ASSERT_EQ(owner[static_cast<std::size_t>(y) * w + x], -1) << "tiles overlap";
+          owner[static_cast<std::size_t>(y) * w + x] = v;
+        }
+    }
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x) {
+        const int v = owner[static_cast<std::size_t>(y) * w + x];
+        ASSERT_GE(v, 0) << "uncovered pixel";
+        // GL rows count from the bottom; pointers from the top.
+        ASSERT_EQ(view_at_pixel(layout, w, h, x, h - 1 - y), v) << x << "," << y;
+      }
+  }
+  EXPECT_EQ(view_tile(ViewLayout::kQuad, 0, 51, 33).y, 17) << "view 0 is the upper left";
+}
+
+TEST(ViewLayouts, ExtraViewsMustMatchTheLayout) {
+  Scene s;
+  EXPECT_TRUE(validate_views(s));
+  s.layout = ViewLayout::kQuad;
+  EXPECT_FALSE(validate_views(s));
+  s.extra_views.resize(3);
+  EXPECT_TRUE(validate_views(s));
+  s.extra_views[1].sample_distance_voxels = std::numeric_limits<float>::quiet_NaN();
+  EXPECT_FALSE(validate_views(s));
+  s.extra_views[1] = ViewParams{};
+  view_params(s, 2).depth_cue = 0.5f;
+  EXPECT_EQ(s.extra_views[1].depth_cue, 0.5f);
+}
+
 }  // namespace
 }  // namespace fluocast::core

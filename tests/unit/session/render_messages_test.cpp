@@ -137,5 +137,57 @@ TEST(RenderMessages, SavedScenesKeepTheirGroups) {
   EXPECT_FALSE(session::scene_from_proto(m, 2).ok()) << "channel count mismatch";
 }
 
+TEST(RenderMessages, ViewLayoutsAddressViewsByIdAndSyncCameras) {
+  SessionHarness h;
+  TestClient c(*h.registry);
+  const auto welcome = join(h, c);
+  v1::ClientMessage layout;
+  layout.set_seq(2);
+  layout.mutable_set_view_layout()->set_layout(v1::VIEW_LAYOUT_QUAD);
+  c.send(layout);
+  h.pump_for(std::chrono::milliseconds(20));
+  auto scene = scene_seen_by_a_late_joiner(h, welcome);
+  ASSERT_EQ(scene.layout(), v1::VIEW_LAYOUT_QUAD);
+  ASSERT_EQ(scene.extra_views_size(), 3);
+  EXPECT_EQ(scene.extra_views(1).view_id(), 2u);
+  // A camera for view 2 moves only view 2.
+  v1::ClientMessage cam;
+  cam.set_seq(3);
+  *cam.mutable_camera() = scene.extra_views(1).camera();
+  cam.mutable_camera()->set_distance(scene.extra_views(1).camera().distance() * 2.0);
+  c.send(cam);
+  h.pump_for(std::chrono::milliseconds(20));
+  auto moved = scene_seen_by_a_late_joiner(h, welcome);
+  EXPECT_DOUBLE_EQ(moved.extra_views(1).camera().distance(), scene.extra_views(1).camera().distance() * 2.0);
+  EXPECT_DOUBLE_EQ(moved.view().camera().distance(), scene.view().camera().distance());
+  // With camera sync every view follows.
+  v1::ClientMessage sync;
+  sync.set_seq(4);
+  sync.mutable_set_view_layout()->set_camera_sync(true);
+  c.send(sync);
+  v1::ClientMessage cam0;
+  cam0.set_seq(5);
+  *cam0.mutable_camera() = scene.view().camera();
+  cam0.mutable_camera()->set_distance(scene.view().camera().distance() * 3.0);
+  c.send(cam0);
+  h.pump_for(std::chrono::milliseconds(20));
+  auto synced = scene_seen_by_a_late_joiner(h, welcome);
+  EXPECT_TRUE(synced.camera_sync());
+  for (const auto& v : synced.extra_views()) EXPECT_DOUBLE_EQ(v.camera().distance(), scene.view().camera().distance() * 3.0);
+  EXPECT_TRUE(c.sink->errors().empty());
+  // View 4 does not exist in a quad; an unknown layout is an error.
+  v1::ClientMessage far = cam0;
+  far.set_seq(6);
+  far.mutable_camera()->set_view_id(4);
+  c.send(far);
+  v1::ClientMessage unknown;
+  unknown.set_seq(7);
+  unknown.mutable_set_view_layout()->set_layout(static_cast<v1::ViewLayout>(9));
+  c.send(unknown);
+  ASSERT_TRUE(h.pump_until([&] { return c.sink->errors().size() == 2; }));
+  EXPECT_EQ(c.sink->errors()[0].code(), "not_found");
+  EXPECT_EQ(c.sink->errors()[1].code(), "invalid_argument");
+}
+
 }  // namespace
 }  // namespace fluocast::test

@@ -4,6 +4,7 @@
 import { kStandardViews, type Projection, type StandardView } from "../camera";
 import { defaultChannelParams, type ChannelMix, type ChannelParams, type Colormap, type RenderMode, type ViewParams } from "../protocol";
 import type { ClientState, StateKey } from "../store";
+import { viewOf } from "../views";
 import { hexToRgb, rgbToHex } from "./color";
 import { checkbox, el, radioGroup, section, slider, type CheckControl, type SliderControl } from "./controls";
 
@@ -117,7 +118,11 @@ export class WorkbenchPanel {
       { value: "diverging", label: "Diverging" },
       { value: "monochrome", label: "Mono" },
     ], (colormap) => actions.editView({ colormap }));
-    const view = () => this.getState().scene?.view;
+    // The active view's parameters (SPEC §3 views: edits go to the view input goes to).
+    const view = () => {
+      const state = this.getState();
+      return state.scene === null ? undefined : viewOf(state.scene, state.activeView).view;
+    };
     this.toneGamma = slider({
       label: "View gamma", name: "tone-gamma", min: 0.1, max: 4, step: 0.01, digits: 2,
       onChange: (v) => actions.editView({ toneGamma: v, toneLuminance: view()?.toneLuminance ?? 1 }),
@@ -194,7 +199,9 @@ export class WorkbenchPanel {
 
   render(state: Readonly<ClientState>, changed: ReadonlySet<StateKey>): void {
     if (changed.has("dataset") || changed.has("renderer") || changed.has("serverVersion")) this.renderDataset(state);
-    if (changed.has("scene") || changed.has("selectedChannel") || changed.has("dataset")) this.renderScene(state);
+    if (changed.has("scene") || changed.has("selectedChannel") || changed.has("dataset") || changed.has("activeView")) {
+      this.renderScene(state);
+    }
     if (changed.has("camera")) this.projection.set(state.camera.projection);
     if (changed.has("sessionId") || changed.has("role")) {
       this.renderSession(state);
@@ -241,16 +248,17 @@ export class WorkbenchPanel {
       this.invert.set(selected.invert);
       this.shading.set(selected.shading);
     }
-    this.mode.set(scene.view.mode);
-    this.sampleDistance.set(scene.view.sampleDistanceVoxels);
-    this.depthCue.set(scene.view.depthCue);
-    this.channelMix.set(scene.view.channelMix ?? "depth");
-    this.colormap.set(scene.view.colormap ?? "none");
-    this.toneGamma.set(scene.view.toneGamma ?? 1);
-    this.toneLuminance.set(scene.view.toneLuminance ?? 1);
-    const clip = scene.view.clip;
+    const view = viewOf(scene, state.activeView).view;
+    this.mode.set(view.mode);
+    this.sampleDistance.set(view.sampleDistanceVoxels);
+    this.depthCue.set(view.depthCue);
+    this.channelMix.set(view.channelMix ?? "depth");
+    this.colormap.set(view.colormap ?? "none");
+    this.toneGamma.set(view.toneGamma ?? 1);
+    this.toneLuminance.set(view.toneLuminance ?? 1);
+    const clip = view.clip;
     for (const { axis, end, control } of this.clipSliders) control.set(clip ? clip[end][axis] : end === "low" ? 0 : 1);
-    if (document.activeElement !== this.background) this.background.value = rgbToHex(scene.view.background);
+    if (document.activeElement !== this.background) this.background.value = rgbToHex(view.background);
   }
 
   private buildChannelRows(state: Readonly<ClientState>): void {

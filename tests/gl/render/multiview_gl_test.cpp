@@ -1,0 +1,74 @@
+// SPEC §3 several views per session tiled into one frame (issue #4 p.6): each tile equals the
+// one-view render of its view at the tile's size; views differ in camera and projection.
+#include "core/scene.hpp"
+#include "gl_test_support.hpp"
+
+namespace fluocast::render {
+namespace {
+
+using testing::CapturedLog;
+using testing::render_sync;
+
+// Rows [y, y + h) and columns [x, x + w) of a bottom-up RGBA8 image of width `width`.
+std::vector<std::uint8_t> crop(const std::vector<std::uint8_t>& rgba, int width, core::ViewTile t) {
+  std::vector<std::uint8_t> out;
+  for (int y = t.y; y < t.y + t.height; ++y) {
+    const auto* row = rgba.data() + (static_cast<std::size_t>(y) * width + t.x) * 4;
+    out.insert(out.end(), row, row + static_cast<std::size_t>(t.width) * 4);
+  }
+  return out;
+}
+
+TEST(MultiViewGl, EachTileIsItsViewRenderedAlone) {
+  auto log = std::make_shared<CapturedLog>();
+  auto thread = testing::start_thread(log);
+  ASSERT_NE(thread, nullptr);
+  auto dataset = testing::small_demo();
+  auto tp = dataset->timepoint(0).value();
+  const glm::dvec3 extent = dataset_extent_um(dataset->info());
+  for (auto layout : {core::ViewLayout::kSideBySide, core::ViewLayout::kQuad}) {
+    const int width = 50;
+    const int height = 34;  // odd halves: tiles of unequal size
+    core::Scene scene = make_default_scene(dataset->info(), 1.0);
+    scene.layout = layout;
+    const int views = core::view_count(layout);
+    const core::StandardView directions[3] = {core::StandardView::kFront, core::StandardView::kRight, core::StandardView::kBottom};
+    for (int v = 1; v < views; ++v) {
+      core::ViewParams view = scene.view;
+      const auto tile = core::view_tile(layout, v, width, height);
+      view.camera = core::standard_camera(directions[v - 1], extent, double(tile.width) / tile.height,
+                                          v == 2 ? core::Projection::kPerspective : core::Projection::kOrthographic);
+      if (v == 1) view.mode = core::RenderMode::kMip;
+      scene.extra_views.push_back(view);
+    }
+    auto tiled = render_sync(*thread, tp, scene, width, height, 1);
+    ASSERT_TRUE(tiled.ok()) << tiled.error().message;
+    std::vector<std::vector<std::uint8_t>> tiles;
+    for (int v = 0; v < views; ++v) {
+      const auto tile = core::view_tile(layout, v, width, height);
+      core::Scene alone = scene;
+      alone.layout = core::ViewLayout::kSingle;
+      alone.extra_views.clear();
+      alone.view = core::view_params(scene, v);
+      auto single = render_sync(*thread, tp, alone, tile.width, tile.height, 100 + static_cast<std::uint64_t>(v));
+      ASSERT_TRUE(single.ok()) << single.error().message;
+      tiles.push_back(crop(tiled.value()->rgba, width, tile));
+      EXPECT_EQ(tiles.back(), single.value()->rgba) << "view " << v;
+    }
+    EXPECT_NE(tiles[0], tiles[1]) << "views differ";
+    // The same tiled scene again: every view's layers come from the cache.
+    const auto before = thread->stats();
+    scene.view.tone.gamma = 1.5f;
+    scene.revision = 2;
+    ASSERT_TRUE(render_sync(*thread, tp, scene, width, height, 1).ok());
+    EXPECT_EQ(thread->stats().layers_cast, before.layers_cast);
+  }
+  // Bad tiled jobs: a missing view, a raw projection.
+  core::Scene bad = make_default_scene(dataset->info(), 1.0);
+  bad.layout = core::ViewLayout::kQuad;
+  EXPECT_FALSE(render_sync(*thread, tp, bad, 40, 40, 5).ok());
+  EXPECT_FALSE(log->contains("GL error"));
+}
+
+}  // namespace
+}  // namespace fluocast::render
