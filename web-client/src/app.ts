@@ -29,6 +29,7 @@ import {
   qualityTierName,
   sceneFromProto,
   u64,
+  groupsToProto,
   viewLayoutMessage,
   viewToProto,
   type ChannelParams,
@@ -46,6 +47,7 @@ import { actionMessage, mayMoveCamera, presenceFromProto, qualityFromProto, sett
 import { PresencePanel } from "./ui/presence_panel";
 import { QualityPanel } from "./ui/quality_panel";
 import { SelectionController } from "./ui/selection_controller";
+import { RenderPanel } from "./ui/render_panel";
 import { ViewLayoutPanel } from "./ui/view_layout_panel";
 import { deviceViewport, sameSize, type PixelSize } from "./viewport";
 import { sceneLayout, viewAtPixel, viewTile, type Tile, type ViewLayout } from "./views";
@@ -133,6 +135,18 @@ export class FluocastApp {
       },
     });
     dom.panel.append(this.views.element);
+    const render = new RenderPanel(
+      {
+        editView: (change) => this.editView(change),
+        editChannel: (index, change) => this.editChannel(index, change),
+        setGroups: (groups) => {
+          const sent = this.store.editGroups(groups, performance.now());
+          if (sent !== null && this.welcomed) this.sendInput({ setGroups: { groups: groupsToProto(sent) } });
+        },
+      },
+      () => this.store.state,
+    );
+    dom.panel.append(render.element);
     this.selection = new SelectionController({
       panel: dom.panel,
       canvas: dom.canvas,
@@ -149,6 +163,7 @@ export class FluocastApp {
       this.overlay.render(state, changed);
       this.selection.render(state);
       this.views.render(state, changed, this.store.independent);
+      render.render(state, changed);
       if (["role", "dataset", "scene", "selectedChannel"].some((k) => changed.has(k as keyof typeof state))) this.labels.refresh();
       time.render(state, changed);
       browser.render(state, changed);

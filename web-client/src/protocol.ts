@@ -64,7 +64,48 @@ export interface ChannelParams {
   shading: boolean;
   shadingStrength: number;
   shininess: number;
+  // SPEC §4 the channel's 2D pass (composite/layered mixes and groups); absent = keep the server's.
+  tone?: Tone;
 }
+
+// SPEC §4 tone mapping of a float image: gamma 0.05..20, luminance 0..1.99, equalization 0..1.
+export interface Tone {
+  gamma: number;
+  luminance: number;
+  equalization: number;
+}
+
+// SPEC §4 overlays on the view image; strengths 0..1 (0 = off), direction toward the light in degrees.
+export interface Overlays {
+  shading: number;
+  shadow: number;
+  shadowDirectionDeg: number;
+}
+
+// SPEC §3 channel group: its channels combine with its own mix and tone; `sync` holds the
+// parameter families (kSyncFields bits) kept equal within the group by the server.
+export interface ChannelGroup {
+  name: string;
+  channels: number[];
+  mix: ChannelMix;
+  tone: Tone;
+  sync: number;
+}
+
+export const kSyncFields: readonly { bit: number; label: string }[] = [
+  { bit: 1, label: "Threshold" },
+  { bit: 2, label: "Boundary" },
+  { bit: 4, label: "Saturation" },
+  { bit: 8, label: "Gamma" },
+  { bit: 16, label: "Alpha power" },
+  { bit: 32, label: "Luminance" },
+  { bit: 64, label: "Opacity" },
+  { bit: 128, label: "Shading" },
+  { bit: 256, label: "2D tone" },
+  { bit: 512, label: "Invert" },
+  { bit: 1024, label: "Visibility" },
+];
+export const kSyncAll = 2047;
 
 export type RenderMode = "dvr" | "mip";
 
@@ -90,6 +131,8 @@ export interface ViewParams {
   colormap?: Colormap;
   toneGamma?: number;
   toneLuminance?: number;
+  toneEqualization?: number; // sent with the view tone (a tone without it would turn equalization off)
+  overlays?: Overlays;
   clip?: ClipBox;
 }
 
@@ -133,6 +176,7 @@ export interface SceneSnapshot {
   layout?: ViewLayout;
   cameraSync?: boolean;
   extraViews?: { view: ViewParams; camera: CameraState }[];
+  groups?: ChannelGroup[]; // absent from older servers: none
 }
 
 // One dataset under the server's data roots (ListDatasets / GET /api/datasets).
@@ -232,7 +276,32 @@ export function channelFromProto(p: pb.IChannelParams | null | undefined): Chann
     shading: p.shading ?? d.shading,
     shadingStrength: p.shadingStrength ?? d.shadingStrength,
     shininess: p.shininess ?? d.shininess,
+    ...(p.tone ? { tone: toneFromProto(p.tone) } : {}),
   };
+}
+
+export function toneFromProto(t: pb.IToneParams | null | undefined): Tone {
+  return { gamma: t?.gamma || 1, luminance: t?.luminance ?? 1, equalization: t?.equalization ?? 0 };
+}
+
+export function groupsFromProto(groups: pb.IChannelGroup[] | null | undefined): ChannelGroup[] {
+  return (groups ?? []).map((g) => ({
+    name: g.name ?? "",
+    channels: [...(g.channels ?? [])],
+    mix: kChannelMixes[(g.mix ?? 0) - 1] ?? "depth",
+    tone: toneFromProto(g.tone),
+    sync: g.sync ?? 0,
+  }));
+}
+
+export function groupsToProto(groups: readonly ChannelGroup[]): pb.IChannelGroup[] {
+  return groups.map((g) => ({
+    name: g.name,
+    channels: [...g.channels],
+    mix: kChannelMixes.indexOf(g.mix) + 1,
+    tone: { ...g.tone },
+    sync: g.sync,
+  }));
 }
 
 const kChannelMixes: readonly ChannelMix[] = ["depth", "composite", "layered"];
@@ -251,8 +320,9 @@ export function viewToProto(v: ViewParams, camera: CameraState): pb.IViewParams 
   if (v.channelMix !== undefined) out.channelMix = kChannelMixes.indexOf(v.channelMix) + 1;
   if (v.colormap !== undefined) out.colormap = kColormaps.indexOf(v.colormap) + 1;
   if (v.toneGamma !== undefined && v.toneLuminance !== undefined) {
-    out.tone = { gamma: v.toneGamma, luminance: v.toneLuminance };
+    out.tone = { gamma: v.toneGamma, luminance: v.toneLuminance, equalization: v.toneEqualization ?? 0 };
   }
+  if (v.overlays !== undefined) out.overlays = { ...v.overlays };
   if (v.clip !== undefined) out.clip = { low: { ...v.clip.low }, high: { ...v.clip.high }, rotation: { ...v.clip.rotation } };
   return out;
 }
@@ -267,6 +337,12 @@ export function viewFromProto(p: pb.IViewParams | null | undefined): ViewParams 
     colormap: kColormaps[(p?.colormap ?? 0) - 1] ?? "none",
     toneGamma: p?.tone ? p.tone.gamma || 1 : 1,
     toneLuminance: p?.tone ? p.tone.luminance ?? 1 : 1,
+    toneEqualization: p?.tone?.equalization ?? 0,
+    overlays: {
+      shading: p?.overlays?.shading ?? 0,
+      shadow: p?.overlays?.shadow ?? 0,
+      shadowDirectionDeg: p?.overlays ? p.overlays.shadowDirectionDeg ?? 135 : 135,
+    },
     clip: p?.clip
       ? { low: vec3(p.clip.low), high: p.clip.high ? vec3(p.clip.high) : { x: 1, y: 1, z: 1 }, rotation: quat(p.clip.rotation) }
       : { low: { x: 0, y: 0, z: 0 }, high: { x: 1, y: 1, z: 1 }, rotation: { w: 1, x: 0, y: 0, z: 0 } },
@@ -285,6 +361,7 @@ export function sceneFromProto(p: pb.IScene | null | undefined): SceneSnapshot {
     layout: layoutFromProto(p?.layout),
     cameraSync: p?.cameraSync ?? false,
     extraViews: (p?.extraViews ?? []).map((v) => ({ view: viewFromProto(v), camera: cameraFromProto(v.camera) })),
+    groups: groupsFromProto(p?.groups),
   };
 }
 

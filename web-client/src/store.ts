@@ -5,7 +5,7 @@
 // newer value is still on its way to the server).
 import { cloneCamera, defaultCamera, type CameraState } from "./camera";
 import { self, type PresenceState, type QualitySettings, type RoleName } from "./presence";
-import type { ChannelParams, DatasetEntry, DatasetInfo, Playback, SceneSnapshot, ViewParams } from "./protocol";
+import type { ChannelGroup, ChannelParams, DatasetEntry, DatasetInfo, Playback, SceneSnapshot, ViewParams } from "./protocol";
 import { sceneLayout, viewCount, viewOf, withView } from "./views";
 
 export type ConnectionStatus = "connecting" | "open" | "closed";
@@ -104,6 +104,7 @@ export class ClientStore {
   private viewEditedAt = -Infinity;
   private cameraEditedAt = -Infinity;
   private timeEditedAt = -Infinity;
+  private groupsEditedAt = -Infinity;
 
   get state(): Readonly<ClientState> {
     return this.current;
@@ -153,6 +154,7 @@ export class ClientStore {
       if (nowMs - this.viewEditedAt < kLocalEditHoldMs) {
         Object.assign(merged, withView(merged, this.current.activeView, { view: viewOf(local, this.current.activeView).view }));
       }
+      if (nowMs - this.groupsEditedAt < kLocalEditHoldMs && local.groups !== undefined) merged.groups = local.groups;
       if (nowMs - this.timeEditedAt < kLocalEditHoldMs) {
         merged.timepoint = local.timepoint;
         if (local.playback !== undefined) merged.playback = local.playback;
@@ -199,6 +201,15 @@ export class ClientStore {
     this.viewEditedAt = nowMs;
     this.patch({ scene: withView(scene, this.current.activeView, { view }) });
     return view;
+  }
+
+  // Optimistic SetGroups (the server validates the whole list and answers with the scene).
+  editGroups(groups: ChannelGroup[], nowMs: number): ChannelGroup[] | null {
+    const scene = this.current.scene;
+    if (scene === null) return null;
+    this.groupsEditedAt = nowMs;
+    this.patch({ scene: { ...scene, groups } });
+    return groups;
   }
 
   // The parameters of the active view (view 0 without a scene's extra views).

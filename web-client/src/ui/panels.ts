@@ -19,7 +19,7 @@ export interface WorkbenchActions {
 }
 
 type NumericChannelKey = {
-  [K in keyof ChannelParams]: ChannelParams[K] extends number ? K : never;
+  [K in keyof ChannelParams]-?: ChannelParams[K] extends number ? K : never;
 }[keyof ChannelParams];
 
 // FluoRender's property-panel knobs, in its order, with the ranges its sliders use (SPEC §2).

@@ -11,7 +11,7 @@ export interface ViewLayoutActions {
 const kLayoutLabels: Record<ViewLayout, string> = { single: "One", "side-by-side": "Side by side", quad: "2 × 2" };
 
 export class ViewLayoutPanel {
-  readonly element: HTMLElement;
+  readonly element: HTMLFieldSetElement;
   private readonly layout;
   private readonly sync: CheckControl;
   private readonly activeInfo = el("div", { class: "muted", "data-info": "active-view" });
@@ -30,11 +30,14 @@ export class ViewLayoutPanel {
       (layout) => actions.setLayout({ layout }),
     );
     this.sync = checkbox("Sync cameras", "camera-sync", (cameraSync) => actions.setLayout({ cameraSync }));
-    this.element = section("Views", "views", [this.layout.element, this.sync.element, this.activeInfo]);
+    this.element = el("fieldset", { class: "editable" }, [
+      section("Views", "views", [this.layout.element, this.sync.element, this.activeInfo]),
+    ]);
     stage.append(this.tiles);
   }
 
   render(state: Readonly<ClientState>, changed: ReadonlySet<StateKey>, independent: boolean): void {
+    if (changed.has("role")) this.element.disabled = state.role === "viewer";
     if (!changed.has("scene") && !changed.has("activeView") && !changed.has("presence")) return;
     const layout = sceneLayout(state.scene);
     this.layout.set(layout);
