@@ -4,6 +4,7 @@
 #include "render/default_scene.hpp"
 #include "session/scene_codec.hpp"
 #include "session/session.hpp"
+#include "session/wire_format.hpp"
 
 namespace fluocast::session {
 
@@ -65,6 +66,11 @@ void Session::apply_view_layout(ClientState& client, std::uint64_t seq, const v1
     for (auto& v : scene_.extra_views) v.camera = scene_.view.camera;
   }
   note_change(&client, seq, true);
+  // The new views (and their cameras) are made here, so the requester needs the scene too
+  // (note_change tells only the others).
+  v1::ServerMessage state;
+  scene_to_proto(scene_, dataset_.name, state.mutable_scene_state()->mutable_scene());
+  send_control(client, control_message(state));
 }
 
 }  // namespace fluocast::session

@@ -62,6 +62,24 @@ TEST(MultiViewGl, EachTileIsItsViewRenderedAlone) {
     scene.revision = 2;
     ASSERT_TRUE(render_sync(*thread, tp, scene, width, height, 1).ok());
     EXPECT_EQ(thread->stats().layers_cast, before.layers_cast);
+    EXPECT_GT(thread->stats().frames_2d_only, before.frames_2d_only);
+    // Nothing changed: the tiled frame is answered without GPU work, byte for byte.
+    auto first = render_sync(*thread, tp, scene, width, height, 1);
+    const auto reused_before = thread->stats().frames_reused;
+    auto again = render_sync(*thread, tp, scene, width, height, 1);
+    ASSERT_TRUE(first.ok() && again.ok());
+    EXPECT_EQ(thread->stats().frames_reused, reused_before + 1);
+    EXPECT_EQ(first.value()->rgba, again.value()->rgba);
+    // One view changed: a new frame, only that view's tile differs.
+    core::view_params(scene, views - 1).background = glm::vec3(0.2f, 0.3f, 0.4f);
+    auto changed = render_sync(*thread, tp, scene, width, height, 1);
+    ASSERT_TRUE(changed.ok());
+    EXPECT_EQ(thread->stats().frames_reused, reused_before + 1);
+    for (int v = 0; v < views; ++v) {
+      const auto tile = core::view_tile(layout, v, width, height);
+      const bool same = crop(changed.value()->rgba, width, tile) == crop(again.value()->rgba, width, tile);
+      EXPECT_EQ(same, v != views - 1) << "view " << v;
+    }
   }
   // Bad tiled jobs: a missing view, a raw projection.
   core::Scene bad = make_default_scene(dataset->info(), 1.0);

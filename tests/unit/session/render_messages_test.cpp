@@ -146,6 +146,8 @@ TEST(RenderMessages, ViewLayoutsAddressViewsByIdAndSyncCameras) {
   layout.mutable_set_view_layout()->set_layout(v1::VIEW_LAYOUT_QUAD);
   c.send(layout);
   h.pump_for(std::chrono::milliseconds(20));
+  // The requester gets the scene with the new views too (it cannot know their cameras).
+  ASSERT_TRUE(h.pump_until([&] { return c.sink->count(Kind::kSceneState) >= 1; }));
   auto scene = scene_seen_by_a_late_joiner(h, welcome);
   ASSERT_EQ(scene.layout(), v1::VIEW_LAYOUT_QUAD);
   ASSERT_EQ(scene.extra_views_size(), 3);
@@ -184,9 +186,43 @@ TEST(RenderMessages, ViewLayoutsAddressViewsByIdAndSyncCameras) {
   unknown.set_seq(7);
   unknown.mutable_set_view_layout()->set_layout(static_cast<v1::ViewLayout>(9));
   c.send(unknown);
-  ASSERT_TRUE(h.pump_until([&] { return c.sink->errors().size() == 2; }));
+  // SetViewParams addresses one view: view 3 turns MIP, the others keep their mode; view 7 and a
+  // NaN step in view 1 are errors.
+  v1::ClientMessage mip;
+  mip.set_seq(8);
+  *mip.mutable_set_view_params()->mutable_params() = synced.extra_views(2);
+  mip.mutable_set_view_params()->mutable_params()->set_mode(v1::RENDER_MODE_MIP);
+  c.send(mip);
+  v1::ClientMessage nowhere = mip;
+  nowhere.set_seq(9);
+  nowhere.mutable_set_view_params()->mutable_params()->set_view_id(7);
+  c.send(nowhere);
+  v1::ClientMessage nan = mip;
+  nan.set_seq(10);
+  *nan.mutable_set_view_params()->mutable_params() = synced.extra_views(0);
+  nan.mutable_set_view_params()->mutable_params()->set_sample_distance_voxels(std::numeric_limits<float>::quiet_NaN());
+  c.send(nan);
+  ASSERT_TRUE(h.pump_until([&] { return c.sink->errors().size() == 4; }));
   EXPECT_EQ(c.sink->errors()[0].code(), "not_found");
   EXPECT_EQ(c.sink->errors()[1].code(), "invalid_argument");
+  EXPECT_EQ(c.sink->errors()[2].code(), "not_found");
+  EXPECT_EQ(c.sink->errors()[3].code(), "invalid_argument");
+  const auto after = scene_seen_by_a_late_joiner(h, welcome);
+  EXPECT_EQ(after.extra_views(2).mode(), v1::RENDER_MODE_MIP);
+  EXPECT_EQ(after.extra_views(2).view_id(), 3u);
+  EXPECT_EQ(after.view().mode(), synced.view().mode());
+  EXPECT_EQ(after.extra_views(0).sample_distance_voxels(), synced.extra_views(0).sample_distance_voxels());
+  EXPECT_EQ(after.layout(), v1::VIEW_LAYOUT_QUAD);
+  // Back to one view: the extra views go, view 0 stays.
+  v1::ClientMessage one;
+  one.set_seq(11);
+  one.mutable_set_view_layout()->set_layout(v1::VIEW_LAYOUT_SINGLE);
+  c.send(one);
+  h.pump_for(std::chrono::milliseconds(20));
+  const auto single = scene_seen_by_a_late_joiner(h, welcome);
+  EXPECT_EQ(single.layout(), v1::VIEW_LAYOUT_SINGLE);
+  EXPECT_EQ(single.extra_views_size(), 0);
+  EXPECT_TRUE(single.camera_sync()) << "sync is kept when the message leaves it out";
 }
 
 }  // namespace

@@ -49,6 +49,7 @@ export class RenderPanel {
   private readonly overlays: { shading: SliderControl; shadow: SliderControl; shadowDirectionDeg: SliderControl };
   private readonly groupTree = el("div", { class: "group-tree", "data-info": "group-tree" });
   private readonly addGroupButton: HTMLButtonElement;
+  private readonly openSync = new Set<number>(); // groups whose sync list is unfolded
 
   constructor(
     private readonly actions: RenderPanelActions,
@@ -271,11 +272,18 @@ export class RenderPanel {
       const v = Number(luminance.value);
       if (Number.isFinite(v)) send(editGroup(groups(), gi, { tone: { ...current().tone, luminance: Math.min(Math.max(v, 0), 1.9) } }));
     });
+    const details = el("details", {}, [
+      el("summary", { "data-control": `group-${gi}-sync` }, ["Sync within group"]),
+      el("label", { class: "sync-field" }, [all, " All"]),
+      ...syncBoxes,
+    ]);
+    details.open = this.openSync.has(gi); // stays open across rebuilds
+    details.addEventListener("toggle", () => (details.open ? this.openSync.add(gi) : this.openSync.delete(gi)));
     return el("div", { class: "group-node", "data-group": String(gi) }, [
       el("div", { class: "group-title" }, [name, mix, remove]),
       members,
       el("div", { class: "group-tone" }, [el("span", {}, ["Tone γ "]), gamma, el("span", {}, [" L "]), luminance]),
-      el("details", {}, [el("summary", {}, ["Sync within group"]), el("label", { class: "sync-field" }, [all, " All"]), ...syncBoxes]),
+      details,
     ]);
   }
 }
