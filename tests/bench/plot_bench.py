@@ -40,6 +40,10 @@ def print_tables(data):
                ["mode", "ms_with_skipping", "ms_without", "speedup", "identical"])
     if "skips" in data:
         text_table("skips", [data["skips"]], list(data["skips"].keys()))
+    if data.get("views"):
+        text_table("views in one frame (full casts)", data["views"], ["layout", "views", "full_frame_ms"])
+    if "quad_one_view_moved_ms" in data:
+        print(f"quad, one view's camera moved: {data['quad_one_view_moved_ms']} ms")
 
 
 def plot(data, out_dir, name):

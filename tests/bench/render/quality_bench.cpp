@@ -294,9 +294,46 @@ int main(int argc, char** argv) {
   json << "  \"skips\": {\"mode\": \"dvr composite, 3 channels\", \"full_frame_ms\": " << num(full.value())
        << ", \"two_d_only_ms\": " << num(tone_only.value()) << ", \"one_layer_recast_ms\": " << num(one_layer.value())
        << ", \"two_d_speedup\": " << num(full.value() / tone_only.value())
-       << ", \"one_layer_speedup\": " << num(full.value() / one_layer.value()) << "}\n}\n";
+       << ", \"one_layer_speedup\": " << num(full.value() / one_layer.value()) << "},\n";
   std::fprintf(stderr, "skips: full %.1f ms, 2D-only %.1f ms, one layer %.1f ms\n", full.value(), tone_only.value(),
                one_layer.value());
+
+  // 6. Several views (SPEC §3) in one size x size frame: full casts of each layout, and a quad
+  // where one view's camera moves (only that view re-casts, the others reuse their layers).
+  const glm::dvec3 extent = render::dataset_extent_um(dataset->info());
+  auto layout_scene = [&](core::ViewLayout layout) {
+    core::Scene s = base;
+    s.view.channel_mix = core::ChannelMix::kDepth;
+    s.layout = layout;
+    const core::StandardView directions[3] = {core::StandardView::kFront, core::StandardView::kRight,
+                                              core::StandardView::kBottom};
+    for (int v = 1; v < core::view_count(layout); ++v) {
+      core::ViewParams view = s.view;
+      const auto tile = core::view_tile(layout, v, size, size);
+      view.camera = core::standard_camera(directions[v - 1], extent, static_cast<double>(tile.width) / tile.height,
+                                          s.view.camera.projection);
+      s.extra_views.push_back(view);
+    }
+    return s;
+  };
+  json << "  \"views\": [";
+  first = true;
+  for (auto layout : {core::ViewLayout::kSingle, core::ViewLayout::kSideBySide, core::ViewLayout::kQuad}) {
+    auto ms = time_scene(*thread.value(), tp, layout_scene(layout), size, frames, nullptr);
+    if (!ms) return fail(ms.error());
+    const char* name = layout == core::ViewLayout::kSingle ? "single" : layout == core::ViewLayout::kQuad ? "quad" : "side_by_side";
+    json << (first ? "\n" : ",\n") << "    {\"layout\": \"" << name << "\", \"views\": " << core::view_count(layout)
+         << ", \"full_frame_ms\": " << num(ms.value()) << "}";
+    std::fprintf(stderr, "views %s: %.1f ms\n", name, ms.value());
+    first = false;
+  }
+  auto one_view_moved = time_update(*thread.value(), tp, layout_scene(core::ViewLayout::kQuad), [](core::Scene s, int i) {
+    core::orbit(s.extra_views[2].camera, 0.01 * (i + 1), 0.0);
+    return s;
+  }, size, frames, 90004);
+  if (!one_view_moved) return fail(one_view_moved.error());
+  json << "\n  ],\n  \"quad_one_view_moved_ms\": " << num(one_view_moved.value()) << "\n}\n";
+  std::fprintf(stderr, "quad, one view moved: %.1f ms\n", one_view_moved.value());
 
   if (out_path.empty()) {
     std::cout << json.str();
