@@ -648,7 +648,7 @@ class GlRenderThread final : public RenderThread {
       return fail(job, core::make_error(core::ErrorCode::kUnsupported,
                                         "several views of a volume drawn in bricks are not supported yet; use one view"));
     }
-    share_gpu_budget(gl, job.timepoint.get());
+    share_gpu_budget(gl, gpu_budget_bytes(), job.timepoint.get());
     auto textures = gl.textures->textures(job.timepoint);
     if (!textures) return fail(job, textures.error());
     gl.textures->evict(job.timepoint.get());
