@@ -20,13 +20,17 @@
 #include "app/serve_options.hpp"
 #include "core/demo_dataset.hpp"
 #include "session/dataset_catalog.hpp"
+#include "io/io_thread_pool.hpp"
+#include "io/open_dataset.hpp"
 #include "net/server.hpp"
 #include "render/render_thread.hpp"
+#include "session/download_store.hpp"
 #include "session/log.hpp"
 #include "session/session_registry.hpp"
 #include "session/mask_store.hpp"
 #include "session/session_store.hpp"
 #include "stream/encoder_pool.hpp"
+#include "stream/movie_writer.hpp"
 
 namespace fluocast::app {
 
@@ -156,6 +160,18 @@ int run_serve(Args args, std::ostream& out, std::ostream& err) {
   services.store = store.get();
   services.catalog = catalog->get();
   services.masks = masks.get();
+  // Web workbench: one-time downloads (stills, movies) and a small pool for CPU work off the
+  // session strands. Declared after `io` (their tasks post into it) and destroyed before it.
+  auto downloads = session::DownloadStore::create();
+  if (!downloads) {
+    err << "fluocast serve: " << downloads.error().message << "\n";
+    return 1;
+  }
+  io::IoThreadPool workers(2, 256);
+  services.downloads = downloads->get();
+  services.workers = &workers;
+  if (auto ffmpeg = stream::find_executable("ffmpeg")) services.ffmpeg = *ffmpeg;
+  log(LogLevel::kInfo, "app", "movie export", {{"format", services.ffmpeg.empty() ? "zip of PNGs (no ffmpeg on PATH)" : "mp4 (ffmpeg)"}});
   auto registry = std::make_unique<session::SessionRegistry>(io.get_executor(), services, *dataset,
                                                              registry_options(options));
   registry->restore();

@@ -2,6 +2,7 @@ add_library(fluocast_core
   camera.cpp
   dataset.cpp
   demo_dataset.cpp
+  histogram.cpp
   result.cpp
   scene.cpp
   volume.cpp)

@@ -30,7 +30,8 @@ add_library(fluocast_io
   tiff_reader.cpp
   tiff_writer.cpp
   zarr_array.cpp
-  zarr_metadata.cpp)
+  zarr_metadata.cpp
+  zip_writer.cpp)
 add_library(fluocast::io ALIAS fluocast_io)
 target_compile_features(fluocast_io PUBLIC cxx_std_20)
 target_link_libraries(fluocast_io

@@ -18,6 +18,7 @@
 #include "net/address_limiter.hpp"
 #include "net/static_files.hpp"
 #include "net/ws_connection.hpp"
+#include "session/download_store.hpp"
 #include "session/log.hpp"
 
 namespace fluocast::net {
@@ -78,6 +79,7 @@ struct Server::Impl : std::enable_shared_from_this<Server::Impl> {
   bool origin_allowed(const http::request<http::string_body>& request) const;
   std::string metrics() const;
   http::message_generator api(const http::request<http::string_body>& request, std::string_view path) const;
+  http::message_generator download(const http::request<http::string_body>& request, std::string_view token) const;
 
   asio::io_context& io;
   const ServerOptions options;
@@ -311,10 +313,46 @@ std::string Server::Impl::metrics() const {
   return out;
 }
 
+// GET /api/downloads/TOKEN: a still or movie the session published for its client (issue #7). The
+// token is the only credential (128 random bits, one use, minutes of life); the file is unlinked
+// as soon as it is open, so it is served once and never lingers.
+http::message_generator Server::Impl::download(const http::request<http::string_body>& request,
+                                               std::string_view token) const {
+  auto not_found = [&] {
+    return text_response(request, http::status::not_found, "application/json", "{\"error\":\"not_found\"}\n");
+  };
+  if (request.method() != http::verb::get) {
+    return text_response(request, http::status::method_not_allowed, "text/plain", "method not allowed\n");
+  }
+  session::DownloadStore* store = registry.downloads();
+  if (store == nullptr || token.empty() || token.size() > 64) return not_found();
+  auto taken = store->take(token);
+  if (!taken) return not_found();
+  http::file_body::value_type body;
+  beast::error_code ec;
+  body.open(taken->path.c_str(), beast::file_mode::scan, ec);
+  std::error_code removed;
+  std::filesystem::remove(taken->path, removed);
+  if (ec) return not_found();
+  const auto size = body.size();
+  http::response<http::file_body> response{std::piecewise_construct, std::make_tuple(std::move(body)),
+                                           std::make_tuple(http::status::ok, request.version())};
+  response.set(http::field::server, "fluocast");
+  response.set(http::field::content_type, taken->content_type);
+  response.set(http::field::content_disposition, "attachment; filename=\"" + taken->file_name + "\"");
+  response.set(http::field::cache_control, "no-store");
+  response.set("X-Content-Type-Options", "nosniff");
+  response.content_length(size);
+  response.keep_alive(request.keep_alive());
+  return response;
+}
+
 // GET /api/sessions/ID/links with `Authorization: Bearer OWNER_TOKEN`: the viewer and controller
 // share links. Unknown sessions and wrong tokens get the same 404, so ids cannot be probed.
 http::message_generator Server::Impl::api(const http::request<http::string_body>& request,
                                           std::string_view path) const {
+  constexpr std::string_view kDownloads = "/api/downloads/";
+  if (path.starts_with(kDownloads)) return download(request, path.substr(kDownloads.size()));
   constexpr std::string_view kPrefix = "/api/sessions/";
   constexpr std::string_view kSuffix = "/links";
   auto not_found = [&] {

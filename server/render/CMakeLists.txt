@@ -11,6 +11,7 @@ add_library(fluocast_render
   image_pool.cpp
   layer_cache.cpp
   level_pyramid.cpp
+  probe.cpp
   readback.cpp
   render_thread.cpp
   volume_renderer.cpp

@@ -7,6 +7,8 @@ add_library(fluocast_session
   label_handler.cpp
   dataset_catalog.cpp
   dataset_handler.cpp
+  download_store.cpp
+  job_table.cpp
   log.cpp
   metrics.cpp
   mask_store.cpp
@@ -21,7 +23,8 @@ add_library(fluocast_session
   session_store.cpp
   time_handler.cpp
   tokens.cpp
-  wire_format.cpp)
+  wire_format.cpp
+  workbench_handler.cpp)
 add_library(fluocast::session ALIAS fluocast_session)
 target_compile_features(fluocast_session PUBLIC cxx_std_20)
 # RenderThread is an interface (tests substitute a fake); render/ also gives the default scene.

@@ -59,7 +59,7 @@ void Session::start_selection() {
       continue;
     }
     SelectionJobMeta meta;
-    meta.job_id = next_job_id_++;
+    meta.job_id = next_job_id();  // shared with the other job owners (job_table.hpp)
     meta.channel = c;
     meta.title = "Restore selection";
     segment::MaskCommandSpec spec;
@@ -117,7 +117,7 @@ void Session::handle_brush(ClientState& client, std::uint64_t seq, const v1::Bru
   if (!request) return send_error(client, request.error(), seq);
 
   SelectionJobMeta meta;
-  meta.job_id = next_job_id_++;
+  meta.job_id = next_job_id();  // shared with the other job owners (job_table.hpp)
   meta.client = client.id;
   meta.seq = seq;
   meta.stroke_id = brush.stroke_id();
@@ -246,7 +246,7 @@ void Session::handle_selection_command(ClientState& client, std::uint64_t seq, c
     return send_error(client, core::make_error(core::ErrorCode::kResourceExhausted, "too many selection jobs waiting"), seq);
   }
   SelectionJobMeta meta;
-  meta.job_id = next_job_id_++;
+  meta.job_id = next_job_id();  // shared with the other job owners (job_table.hpp)
   meta.client = client.id;
   meta.seq = seq;
   meta.channel = channel;

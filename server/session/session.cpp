@@ -247,6 +247,7 @@ void Session::do_join(JoinRequest request) {
   welcome->set_client_id(client.id);
   send_control(client, control_message(welcome_message));
   resume_time_on_join();
+  send_histograms(&client);
   log(LogLevel::kInfo, "session", "client joined",
       {{"session", id_}, {"client", std::to_string(client.id)}, {"role", role_name(client.role)}, {"name", client.name}});
 
@@ -272,6 +273,7 @@ void Session::do_leave(ClientId id) {
   auto it = std::find_if(clients_.begin(), clients_.end(), [&](const ClientState& c) { return c.id == id; });
   if (it == clients_.end()) return;
   log(LogLevel::kInfo, "session", "client left", {{"session", id_}, {"client", std::to_string(id)}});
+  forget_workbench_client(id);
   const bool had_viewport = it->viewport.has_value();
   close_own_view(*it);
   if (presenter_ == id) presenter_ = 0;
@@ -295,6 +297,7 @@ void Session::do_close() {
   playback_timer_.cancel();
   timepoint_retry_timer_.cancel();
   if (services_.renderer != nullptr) services_.renderer->forget(render_key_);
+  close_workbench();
   for (auto& client : clients_) {
     close_own_view(client);
     client.sink->close();
@@ -329,6 +332,7 @@ void Session::do_handle(ClientId id, v1::ClientMessage message) {
     case v1::ClientMessage::kRequestComponents:
     case v1::ClientMessage::kRequestLabelCsv: handle_label_message(*client, seq, message); break;
     case v1::ClientMessage::kCancelJob:
+      if (cancel_workbench_job(*client, seq, message.cancel_job().job_id())) break;  // movie exports: workbench_handler.cpp
       if (!may_change_scene(client->role)) {
         send_error(*client, core::make_error(core::ErrorCode::kPermissionDenied, "viewers cannot cancel jobs"), seq);
       } else if (!cancel_label_job(message.cancel_job().job_id())) {
@@ -350,6 +354,9 @@ void Session::do_handle(ClientId id, v1::ClientMessage message) {
     case v1::ClientMessage::kChannelCalculation:
       handle_channel_calculation(*client, seq, message.channel_calculation());
       break;
+    case v1::ClientMessage::kProbe:
+    case v1::ClientMessage::kRequestStill:
+    case v1::ClientMessage::kExportMovie: handle_workbench(*client, seq, message); break;
     case v1::ClientMessage::kHello: send_error(*client, invalid("already joined a session"), seq); break;
     case v1::ClientMessage::MSG_NOT_SET: send_error(*client, invalid("message has no content"), seq); break;
   }
@@ -565,6 +572,7 @@ void Session::request_render() {
 
   render::RenderJob job;
   job.timepoint = dataset_.timepoint;
+  note_shown_timepoint(job.timepoint);
   job.scene = scene_;
   if (meta.tier == stream::QualityTier::kInteractive) {
     // Fewer samples per ray while the view moves; the still restores full sampling.

@@ -15,6 +15,8 @@
 #include <array>
 #include <atomic>
 #include <cstdint>
+#include <filesystem>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -33,6 +35,7 @@
 #include "session/label_state.hpp"
 #include "session/independent_view.hpp"
 #include "session/metrics.hpp"
+#include "session/job_table.hpp"
 #include "session/outbound_message.hpp"
 #include "session/session_store.hpp"
 #include "session/wire_format.hpp"
@@ -44,7 +47,13 @@ namespace fluocast::segment {
 struct SelectionOutcome;
 }
 
+namespace fluocast::io {
+class IoThreadPool;
+}
+
 namespace fluocast::session {
+
+class DownloadStore;
 
 using ClientId = std::uint64_t;
 class DatasetCatalog;
@@ -80,6 +89,7 @@ struct SessionOptions {
   // and at close; at most this many selection jobs (strokes, undo, ...) queued per session.
   std::chrono::milliseconds mask_save_delay{500};
   std::size_t max_selection_jobs = 16;
+  int max_still_size = 4096;  // stills and movie frames, per side (larger requests shrink, aspect kept)
 };
 
 // What every session borrows from the process; both must outlive the sessions.
@@ -93,6 +103,12 @@ struct SessionServices {
   DatasetCatalog* catalog = nullptr;  // optional: --data-root datasets (ListDatasets, OpenDataset)
   std::shared_ptr<SessionMetrics> metrics;  // optional latency/size histograms (GET /metrics)
   MaskStore* masks = nullptr;     // optional selection-mask persistence (--state-dir/masks)
+  // Web workbench (issue #7), all optional: downloads (stills, movies) need the store; CPU work
+  // (histograms, probes, PNG/movie encoding) runs on `workers` (else on the io threads); movies
+  // are MP4 through `ffmpeg` when set, else zips of PNGs.
+  DownloadStore* downloads = nullptr;
+  io::IoThreadPool* workers = nullptr;
+  std::filesystem::path ffmpeg;
 };
 
 struct SessionDataset {
@@ -322,6 +338,25 @@ class Session : public std::enable_shared_from_this<Session> {
                            std::string name);
   void schedule_mask_save();
   void save_masks_now();
+  // --- web workbench (issue #7): session/workbench_handler.cpp, on the strand ---
+  struct Workbench;
+  struct MovieJob;
+  static std::shared_ptr<Workbench> make_workbench();
+  void run_off_strand(std::function<void()> task);
+  void handle_workbench(ClientState& client, std::uint64_t seq, const fluocast::v1::ClientMessage& message);
+  bool cancel_workbench_job(ClientState& client, std::uint64_t seq, std::uint64_t job_id);  // false: not ours
+  void broadcast_job_progress(const JobEntry& job, double fraction, const std::string& message, JobState state);
+  void handle_probe(ClientState& client, std::uint64_t seq, const fluocast::v1::Probe& probe);
+  void pump_probes();
+  void handle_request_still(ClientState& client, std::uint64_t seq, const fluocast::v1::RequestStill& request);
+  void handle_export_movie(ClientState& client, std::uint64_t seq, const fluocast::v1::ExportMovie& request);
+  void movie_step();
+  void movie_frame_done(const std::shared_ptr<MovieJob>& movie, core::Status added);
+  void send_histograms(ClientState* only);  // nullptr: every client
+  // Called with every timepoint submitted for rendering: a new one gets its histograms sent.
+  void note_shown_timepoint(const std::shared_ptr<const core::Timepoint>& timepoint);
+  void forget_workbench_client(ClientId id);
+  void close_workbench();
 
   const std::string id_;
   const SessionTokens tokens_;
@@ -372,10 +407,10 @@ class Session : public std::enable_shared_from_this<Session> {
   std::vector<std::shared_ptr<const core::Volume>> selection_masks_;
   std::vector<bool> masks_dirty_;
   std::size_t selection_jobs_ = 0;
-  std::uint64_t next_job_id_ = std::uint64_t{1} << 40;  // apart from label job ids (JobProgress ids)
   int dataset_channels_ = 0;  // channels of the dataset itself; later ones are derived
   boost::asio::steady_timer mask_save_timer_;
   bool mask_save_scheduled_ = false;
+  std::shared_ptr<Workbench> workbench_ = make_workbench();
 
   // Readable from any thread.
   std::atomic<std::uint64_t> renders_submitted_{0};

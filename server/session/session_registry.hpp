@@ -50,6 +50,7 @@ class SessionRegistry {
   std::size_t client_count() const;
   // Render / encode / input-to-frame / frame-size histograms of all sessions (never null).
   const SessionMetrics& metrics() const { return *services_.metrics; }
+  DownloadStore* downloads() const { return services_.downloads; }  // GET /api/downloads/TOKEN
   // Closes every session (shutdown).
   void close_all();
 

@@ -22,3 +22,9 @@ fluocast_add_gtest(NAME label_integration_tests LABELS integration TIMEOUT 600
 target_compile_definitions(label_integration_tests PRIVATE FLUOCAST_BINARY="$<TARGET_FILE:fluocast>"
   FLUOCAST_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}")
 add_dependencies(label_integration_tests fluocast)
+# Web workbench (issue #7): stills, movies, cancel, histograms and the probe through the binary.
+fluocast_add_gtest(NAME workbench_integration_tests LABELS integration TIMEOUT 300
+  SOURCES workbench_test.cpp
+  LIBS fluocast_test_net_support fluocast::core fluocast::protocol)
+target_compile_definitions(workbench_integration_tests PRIVATE FLUOCAST_BINARY="$<TARGET_FILE:fluocast>")
+add_dependencies(workbench_integration_tests fluocast)

@@ -51,6 +51,7 @@ import { RenderPanel } from "./ui/render_panel";
 import { ViewLayoutPanel } from "./ui/view_layout_panel";
 import { deviceViewport, sameSize, type PixelSize } from "./viewport";
 import { sceneLayout, viewAtPixel, viewTile, type Tile, type ViewLayout } from "./views";
+import { WorkbenchFeatures } from "./workbench";
 
 const kProtocolVersion = 1;
 const kResizeDebounceMs = 150;
@@ -89,6 +90,7 @@ export class FluocastApp {
   private readonly overlay: Overlay;
   private readonly help: HelpCard;
   private readonly labels: LabelsController;
+  private readonly workbench: WorkbenchFeatures;
   private credentials: SessionCredentials | null;
   private welcomed = false;
   private viewport: PixelSize | null = null;
@@ -167,6 +169,15 @@ export class FluocastApp {
       if (["role", "dataset", "scene", "selectedChannel"].some((k) => changed.has(k as keyof typeof state))) this.labels.refresh();
       time.render(state, changed);
       browser.render(state, changed);
+      this.workbench.render(state, changed);
+    });
+    this.workbench = new WorkbenchFeatures({
+      store: this.store,
+      canvas: dom.canvas,
+      stage: dom.canvas.parentElement ?? dom.app,
+      panel: dom.panel,
+      send: (m) => (this.welcomed ? this.connection.send(m) : null),
+      nowMs: () => performance.now(),
     });
   }
 
@@ -203,6 +214,7 @@ export class FluocastApp {
   private onClose(retryMs: number): void {
     this.welcomed = false;
     this.outbound.clear();
+    this.workbench.onDisconnect();
     this.store.setConnection("closed");
     this.dom.connection.textContent = `disconnected — reconnecting in ${(retryMs / 1000).toFixed(1)} s`;
   }
@@ -247,6 +259,7 @@ export class FluocastApp {
         break;
       default:
         this.labels.onMessage(message);
+        this.workbench.onMessage(message);
         break;
     }
   }
@@ -276,6 +289,7 @@ export class FluocastApp {
 
   private onError(e: pb.IError): void {
     const code = e.code ?? "";
+    this.workbench.onError(u64(e.requestSeq));
     this.store.showError(code, e.message || "the server reported an error", performance.now());
     if (!this.welcomed && this.credentials !== null) {
       // The URL's session could not be joined (expired, wrong token, server restarted): start a
@@ -522,6 +536,7 @@ export class FluocastApp {
       "view-right": "right",
       "reset-view": "top",
     };
+    if (this.workbench.run(command)) return;
     const standard = views[command];
     if (standard !== undefined) {
       this.standardView(standard);
@@ -571,7 +586,7 @@ export class FluocastApp {
         break;
       }
       case "save-image":
-        void this.saveImage();
+        this.saveImage();
         break;
       case "copy-link":
         void this.copyLink();
@@ -588,7 +603,7 @@ export class FluocastApp {
       editView: (change: Partial<ViewParams>) => this.editView(change),
       setProjection: (p: Projection) => this.setProjection(p),
       standardView: (v: StandardView) => this.standardView(v),
-      saveImage: () => void this.saveImage(),
+      saveImage: () => this.saveImage(),
       copyLink: () => void this.copyLink(),
     };
   }
@@ -655,18 +670,9 @@ export class FluocastApp {
     this.changeCamera({ ...camera, viewId: current.viewId });
   }
 
-  private async saveImage(): Promise<void> {
-    const blob = await this.frames.toPngBlob();
-    if (blob === null) {
-      this.store.showInfo("no image to save yet", performance.now());
-      return;
-    }
-    const link = document.createElement("a");
-    link.href = URL.createObjectURL(blob);
-    const stamp = new Date().toISOString().replace(/[:.]/g, "-");
-    link.download = `fluocast-${stamp}.png`;
-    link.click();
-    setTimeout(() => URL.revokeObjectURL(link.href), 10_000);
+  // The lossless path: the server renders a PNG at the Export panel's size (issue #7).
+  private saveImage(): void {
+    this.workbench.run("save-image");
   }
 
   private async copyLink(): Promise<void> {

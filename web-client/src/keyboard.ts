@@ -22,7 +22,11 @@ export type Command =
   | "previous-channel"
   | "toggle-channel"
   | "save-image"
-  | "copy-link";
+  | "copy-link"
+  | "export-movie"
+  | "toggle-probe"
+  | "histogram-log"
+  | "cancel-job";
 
 export interface Shortcut {
   keys: string[]; // KeyboardEvent.key values
@@ -51,8 +55,12 @@ export const kShortcuts: readonly Shortcut[] = [
   { keys: ["]"], command: "next-channel", description: "Select the next channel" },
   { keys: ["["], command: "previous-channel", description: "Select the previous channel" },
   { keys: ["v"], command: "toggle-channel", description: "Show or hide the selected channel" },
-  { keys: ["s"], command: "save-image", description: "Save the current image (PNG)" },
+  { keys: ["s"], command: "save-image", description: "Save the image as a lossless PNG (size in Export)" },
   { keys: ["l"], command: "copy-link", description: "Copy the session link" },
+  { keys: ["e"], command: "export-movie", description: "Export a movie (settings in Export)" },
+  { keys: ["c"], command: "cancel-job", description: "Cancel the newest running job" },
+  { keys: ["i"], command: "toggle-probe", description: "Value probe on/off (hover the view)" },
+  { keys: ["h"], command: "histogram-log", description: "Histogram: log / linear scale" },
 ];
 
 export interface KeyInput {

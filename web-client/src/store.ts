@@ -7,6 +7,7 @@ import { cloneCamera, defaultCamera, type CameraState } from "./camera";
 import { self, type PresenceState, type QualitySettings, type RoleName } from "./presence";
 import type { ChannelGroup, ChannelParams, DatasetEntry, DatasetInfo, Playback, SceneSnapshot, ViewParams } from "./protocol";
 import { sceneLayout, viewCount, viewOf, withView } from "./views";
+import type { HistogramData, JobInfo, ProbeReading } from "./workbench_codec";
 
 export type ConnectionStatus = "connecting" | "open" | "closed";
 
@@ -54,6 +55,13 @@ export interface ClientState {
   clientId: number;
   presence: PresenceState | null;
   viewQuality: QualitySettings | null;
+  // Web workbench (issue #7): server-computed histograms per channel (of the shown timepoint),
+  // the newest probe reading, and the long jobs this client started.
+  histograms: (HistogramData | null)[];
+  histogramLog: boolean;
+  probe: ProbeReading | null;
+  probeEnabled: boolean;
+  jobs: JobInfo[];
 }
 
 export type StateKey = keyof ClientState;
@@ -61,6 +69,7 @@ export type Listener = (state: Readonly<ClientState>, changed: ReadonlySet<State
 
 // How long a local edit wins over server state that may predate it.
 export const kLocalEditHoldMs = 750;
+export const kMaxListedJobs = 8;
 
 export function initialState(): ClientState {
   return {
@@ -83,6 +92,11 @@ export function initialState(): ClientState {
     clientId: 0,
     presence: null,
     viewQuality: null,
+    histograms: [],
+    histogramLog: true,
+    probe: null,
+    probeEnabled: true,
+    jobs: [],
   };
 }
 
@@ -138,6 +152,9 @@ export class ClientStore {
       error: null,
       clientId: w.clientId ?? 0,
       presence: null,
+      histograms: [],
+      probe: null,
+      jobs: [],
     });
   }
 
@@ -330,6 +347,52 @@ export class ClientStore {
     this.timeEditedAt = nowMs;
     this.patch({ scene: { ...scene, playback } });
     return playback;
+  }
+
+  // ---- web workbench (issue #7) ----
+
+  setHistogram(h: HistogramData): void {
+    const histograms = this.current.histograms.slice();
+    while (histograms.length <= h.channelIndex) histograms.push(null);
+    histograms[h.channelIndex] = h;
+    this.patch({ histograms });
+  }
+
+  setHistogramLog(histogramLog: boolean): void {
+    this.patch({ histogramLog });
+  }
+
+  setProbe(probe: ProbeReading | null): void {
+    this.patch({ probe });
+  }
+
+  setProbeEnabled(probeEnabled: boolean): void {
+    this.patch(probeEnabled ? { probeEnabled } : { probeEnabled, probe: null });
+  }
+
+  // A JobProgress: the job is added or updated; finished jobs stay listed (with their outcome)
+  // until dismissed, at most kMaxListedJobs of them.
+  updateJob(job: JobInfo): void {
+    const old = this.current.jobs.find((j) => j.jobId === job.jobId);
+    const jobs = this.current.jobs.filter((j) => j.jobId !== job.jobId);
+    // A download attached by MovieReady (which comes before the final progress) stays.
+    jobs.push(old?.download !== undefined && job.download === undefined ? { ...job, download: old.download } : job);
+    jobs.sort((a, b) => a.jobId - b.jobId);
+    while (jobs.length > kMaxListedJobs) {
+      const finished = jobs.findIndex((j) => j.done);
+      jobs.splice(finished >= 0 ? finished : 0, 1);
+    }
+    this.patch({ jobs });
+  }
+
+  // Attach a download to a job (MovieReady).
+  setJobDownload(jobId: number, download: { url: string; fileName: string }): void {
+    const jobs = this.current.jobs.map((j) => (j.jobId === jobId ? { ...j, download } : j));
+    this.patch({ jobs });
+  }
+
+  dismissJob(jobId: number): void {
+    this.patch({ jobs: this.current.jobs.filter((j) => j.jobId !== jobId) });
   }
 
   private patch(changes: Partial<ClientState>): void {

@@ -35,3 +35,8 @@ if(TARGET fluocast::io)
     TIMEOUT 300)
   target_include_directories(large_data_gl_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/unit/io)
 endif()
+# The value probe (CPU, render/probe.cpp) against GPU images (issue #7).
+fluocast_add_gtest(NAME probe_gl_tests LABELS gl
+  SOURCES probe_gl_test.cpp
+  LIBS fluocast::render fluocast::gpu
+  TIMEOUT 300)

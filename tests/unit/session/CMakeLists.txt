@@ -8,3 +8,14 @@ target_include_directories(session_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 fluocast_add_gtest(NAME label_session_tests LABELS unit
   SOURCES label_codec_test.cpp
   LIBS fluocast::session fluocast::label)
+
+# Web workbench (issue #7): histograms, probe vs the ray caster's CPU twin, zip/PNG/movie files,
+# downloads, jobs, and the workbench messages through a session.
+find_package(PNG REQUIRED)
+find_package(ZLIB REQUIRED)
+fluocast_add_gtest(NAME workbench_tests LABELS unit
+  SOURCES ${PROJECT_SOURCE_DIR}/tests/unit/workbench/histogram_probe_test.cpp
+    ${PROJECT_SOURCE_DIR}/tests/unit/workbench/files_test.cpp
+    ${PROJECT_SOURCE_DIR}/tests/unit/workbench/session_workbench_test.cpp
+  LIBS fluocast::session fluocast::reference_render PNG::PNG ZLIB::ZLIB)
+target_include_directories(workbench_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
