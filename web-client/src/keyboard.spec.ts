@@ -1,5 +1,6 @@
 import { describe, expect, it } from "vitest";
 import { commandForKey, kShortcuts, type KeyInput } from "./keyboard";
+import { brushCommandForKey } from "./ui/brush";
 
 const plain: Omit<KeyInput, "key"> = { ctrlKey: false, metaKey: false, altKey: false, targetIsEditable: false };
 
@@ -10,13 +11,22 @@ describe("keyboard shortcuts", () => {
     expect(commandForKey({ ...plain, key: "3" })).toBe("view-front");
     expect(commandForKey({ ...plain, key: "ArrowLeft" })).toBe("orbit-left");
     expect(commandForKey({ ...plain, key: "?" })).toBe("help");
-    expect(commandForKey({ ...plain, key: "x" })).toBeNull();
+    expect(commandForKey({ ...plain, key: "q" })).toBeNull();
   });
 
   it("leaves modified keys and keys typed into fields alone", () => {
     expect(commandForKey({ ...plain, key: "r", ctrlKey: true })).toBeNull();
     expect(commandForKey({ ...plain, key: "s", metaKey: true })).toBeNull();
     expect(commandForKey({ ...plain, key: "m", targetIsEditable: true })).toBeNull();
+  });
+
+  it("leaves the brush keys to the brush (it sees keys first, painting or not)", () => {
+    for (const s of kShortcuts) {
+      for (const key of s.keys) {
+        const brush = brushCommandForKey({ ...plain, key, shiftKey: false }, false);
+        expect(brush, `${key} (${s.command}) is also a brush key`).toBeNull();
+      }
+    }
   });
 
   it("binds every key to exactly one command", () => {

@@ -57,7 +57,7 @@ export const kShortcuts: readonly Shortcut[] = [
   { keys: ["v"], command: "toggle-channel", description: "Show or hide the selected channel" },
   { keys: ["s"], command: "save-image", description: "Save the image as a lossless PNG (size in Export)" },
   { keys: ["l"], command: "copy-link", description: "Copy the session link" },
-  { keys: ["e"], command: "export-movie", description: "Export a movie (settings in Export)" },
+  { keys: ["x"], command: "export-movie", description: "Export a movie (settings in Export)" },
   { keys: ["c"], command: "cancel-job", description: "Cancel the newest running job" },
   { keys: ["i"], command: "toggle-probe", description: "Value probe on/off (hover the view)" },
   { keys: ["h"], command: "histogram-log", description: "Histogram: log / linear scale" },

@@ -51,7 +51,7 @@ export class ExportPanel {
     this.axis.set("view-up");
     const save = el("button", { type: "button", "data-control": "save-still", title: "Save image (s)" }, ["Save image (PNG)"]);
     save.addEventListener("click", () => this.saveStill());
-    const movie = el("button", { type: "button", "data-control": "export-movie", title: "Export movie (e)" }, ["Export movie"]);
+    const movie = el("button", { type: "button", "data-control": "export-movie", title: "Export movie (x)" }, ["Export movie"]);
     movie.addEventListener("click", () => this.exportMovie());
     this.element = el("section", { "aria-labelledby": "export-title", "data-panel": "export" }, [
       el("h2", { id: "export-title" }, ["Export"]),
