@@ -53,6 +53,16 @@ describe("ClientStore", () => {
     expect(listener).toHaveBeenCalledTimes(1);
   });
 
+  it("drops the old dataset's histograms and probe reading when the session opens another dataset", () => {
+    const store = new ClientStore();
+    store.applyWelcome(welcome());
+    store.setHistogram({ channelIndex: 1, timepoint: 0, counts: new Array(256).fill(1), dataMin: 0, dataMax: 1, voxels: 256 });
+    store.setProbe({ x: 0.5, y: 0.5, hit: false, positionUm: { x: 0, y: 0, z: 0 }, voxel: { x: 0, y: 0, z: 0 }, values: [] });
+    store.applyDatasetChange({ ...welcome().dataset, name: "other", channelCount: 1 }, { ...scene(2), channels: [defaultChannelParams()] });
+    expect(store.state.histograms).toEqual([]);
+    expect(store.state.probe).toBeNull();
+  });
+
   it("takes session, scene and camera from Welcome", () => {
     const store = new ClientStore();
     store.applyWelcome(welcome());

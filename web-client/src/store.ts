@@ -312,6 +312,8 @@ export class ClientStore {
     this.cameraEditedAt = -Infinity;
     this.timeEditedAt = -Infinity;
     const selected = Math.min(this.current.selectedChannel, Math.max(0, scene.channels.length - 1));
+    // The old dataset's histograms and probe reading do not describe the new one (the server
+    // sends the new histograms once its first timepoint is shown).
     this.patch({
       dataset,
       scene,
@@ -319,6 +321,8 @@ export class ClientStore {
       activeView: 0,
       selectedChannel: selected,
       shownTimepoint: scene.timepoint,
+      histograms: [],
+      probe: null,
     });
   }
 

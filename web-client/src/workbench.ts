@@ -9,8 +9,10 @@ import { HistogramView } from "./ui/histogram_view";
 import { JobsPanel } from "./ui/jobs_panel";
 import { ProbeOverlay } from "./ui/probe_overlay";
 import {
+  cancelMessage,
   histogramFromProto,
   jobFromProto,
+  leavesListWhenDone,
   movieRequest,
   probeFromProto,
   stillRequest,
@@ -43,7 +45,7 @@ export class WorkbenchFeatures {
     this.histogram = new HistogramView((log) => store.setHistogramLog(log));
     this.probeOverlay = new ProbeOverlay(host.canvas);
     this.jobs = new JobsPanel({
-      cancel: (jobId) => host.send({ cancelJob: { jobId } }),
+      cancel: (jobId) => this.cancelJob(jobId),
       dismiss: (jobId) => store.dismissJob(jobId),
     });
     this.exports = new ExportPanel({ saveStill: (w, h) => this.saveStill(w, h), exportMovie: (m) => this.exportMovie(m) }, this.jobs);
@@ -123,7 +125,11 @@ export class WorkbenchFeatures {
         return true;
       }
       case "jobProgress":
-        if (message.jobProgress) store.updateJob(jobFromProto(message.jobProgress));
+        if (message.jobProgress) {
+          const job = jobFromProto(message.jobProgress);
+          if (leavesListWhenDone(job)) store.dismissJob(job.jobId);
+          else store.updateJob(job);
+        }
         return true;
       default:
         return false;
@@ -149,12 +155,18 @@ export class WorkbenchFeatures {
         return true;
       case "cancel-job": {
         const running = [...store.state.jobs].reverse().find((j) => !j.done && j.cancellable);
-        if (running !== undefined) this.host.send({ cancelJob: { jobId: running.jobId } });
+        if (running !== undefined) this.cancelJob(running.jobId);
         return true;
       }
       default:
         return false;
     }
+  }
+
+  private cancelJob(jobId: number): void {
+    const state = this.host.store.state;
+    const job = state.jobs.find((j) => j.jobId === jobId);
+    if (job !== undefined) this.host.send(cancelMessage(job, state.selectedChannel));
   }
 
   saveStill(width: number, height: number): void {

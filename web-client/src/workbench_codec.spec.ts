@@ -3,12 +3,14 @@ import { decodeServerMessage, pb } from "./protocol";
 import { ClientStore, kMaxListedJobs } from "./store";
 import { jobStatus, jobTitle } from "./ui/jobs_panel";
 import {
+  cancelMessage,
   clampImageSize,
   formatProbe,
   histogramBars,
   histogramFromProto,
   jobFromProto,
   kHistogramBins,
+  leavesListWhenDone,
   movieRequest,
   probeFromProto,
   stillRequest,
@@ -151,6 +153,21 @@ describe("jobs", () => {
     expect(jobStatus(store.state.jobs.find((j) => j.jobId === 4)!)).toBe("ready");
     store.dismissJob(4);
     expect(store.state.jobs.find((j) => j.jobId === 4)).toBeUndefined();
+  });
+
+  it("lets finished strokes leave the list and cancels selection jobs through CANCEL_STROKE", () => {
+    const S = pb.JobState;
+    const stroke = jobFromProto({ jobId: 2 ** 40 + 5, kind: "stroke", title: "Stroke", state: S.JOB_STATE_RUNNING, cancellable: true });
+    expect(leavesListWhenDone(stroke)).toBe(false);
+    expect(leavesListWhenDone(jobFromProto({ jobId: 7, kind: "stroke", state: S.JOB_STATE_DONE }))).toBe(true);
+    expect(leavesListWhenDone(jobFromProto({ jobId: 7, kind: "selection", state: S.JOB_STATE_DONE }))).toBe(true);
+    expect(leavesListWhenDone(jobFromProto({ jobId: 7, kind: "stroke", state: S.JOB_STATE_FAILED }))).toBe(false);
+    expect(leavesListWhenDone(jobFromProto({ jobId: 7, kind: "movie", state: S.JOB_STATE_DONE }))).toBe(false);
+    expect(cancelMessage(stroke, 2)).toEqual({
+      selectionCommand: { channelIndex: 2, action: pb.SelectionCommand.Action.ACTION_CANCEL_STROKE },
+    });
+    const movie = jobFromProto({ jobId: 2 ** 40 + 6, kind: "movie", state: S.JOB_STATE_RUNNING, cancellable: true });
+    expect(cancelMessage(movie, 2)).toEqual({ cancelJob: { jobId: 2 ** 40 + 6 } });
   });
 
   it("stores histograms per channel and clears the probe when switched off", () => {

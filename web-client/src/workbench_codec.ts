@@ -93,6 +93,28 @@ export function jobFromProto(p: pb.IJobProgress): JobInfo {
   };
 }
 
+// Paint-selection jobs (issue #6) come and go with every stroke: the job list shows them while
+// they run and when they fail, not once they are done; and they are cancelled through
+// SelectionCommand{CANCEL_STROKE} (the selection module's own cancel), not CancelJob.
+const kSelectionJobKinds = new Set(["stroke", "selection"]);
+
+export function isSelectionJob(job: Pick<JobInfo, "kind">): boolean {
+  return kSelectionJobKinds.has(job.kind);
+}
+
+// Whether a finished job leaves the list by itself.
+export function leavesListWhenDone(job: JobInfo): boolean {
+  return job.done && !job.failed && isSelectionJob(job);
+}
+
+// The message that cancels `job`.
+export function cancelMessage(job: JobInfo, selectedChannel: number): Omit<pb.IClientMessage, "seq"> {
+  if (isSelectionJob(job)) {
+    return { selectionCommand: { channelIndex: selectedChannel, action: pb.SelectionCommand.Action.ACTION_CANCEL_STROKE } };
+  }
+  return { cancelJob: { jobId: job.jobId } };
+}
+
 export type MovieKind = "rotation" | "time";
 export type MovieAxis = "view-up" | "x" | "y" | "z";
 
