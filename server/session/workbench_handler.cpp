@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <functional>
 #include <numbers>
+#include <tuple>
 #include <utility>
 
 #include <boost/asio/post.hpp>
@@ -34,8 +35,11 @@ namespace asio = boost::asio;
 
 namespace {
 
-constexpr std::uint64_t kStillKeyBit = 1ull << 63;
-constexpr std::uint64_t kMovieKeyBit = 1ull << 62;
+// Render keys: a session's shared view is render_key_ (counted from 1), an independent view is
+// bit 63 | client id (session_control.cpp). Stills and movie frames take bits 61 and 60, so no
+// two of them ever share a key (a shared key would let one job replace the other's pending job).
+constexpr std::uint64_t kStillKeyBit = 1ull << 61;
+constexpr std::uint64_t kMovieKeyBit = 1ull << 60;
 constexpr std::size_t kCachedHistograms = 8;
 constexpr std::uint32_t kMaxMovieFrames = 3600;
 
@@ -56,6 +60,16 @@ std::string time_stamp() {
   char buffer[32];
   std::strftime(buffer, sizeof buffer, "%Y%m%d-%H%M%S", &utc);
   return buffer;
+}
+
+// The scene `client` looks at: the shared one, with the client's own camera while it looks
+// around independently (SetFollow), so its probes, stills and movies match the frames it is shown.
+// (A template: Session::ClientState is private, its type is deduced here.)
+template <typename Client>
+core::Scene scene_seen_by(const core::Scene& shared, const Client& client) {
+  core::Scene scene = shared;
+  if (client.own_view) scene.view.camera = client.own_view->camera();
+  return scene;
 }
 
 stream::ImageView view_of(const render::RenderedImage& image) {
@@ -259,8 +273,16 @@ void Session::pump_probes() {
     if (ClientState* c = find_client(probe.client)) send_error(*c, core::make_error(core::ErrorCode::kNotFound, "no data is shown"), probe.seq);
     return pump_probes();
   }
+  core::Scene scene = scene_;
+  int width = width_;
+  int height = height_;
+  if (const ClientState* asking = find_client(probe.client); asking != nullptr) {
+    scene = scene_seen_by(scene_, *asking);
+    // An independent view is drawn at the client's own viewport (its aspect maps x, y to rays).
+    if (asking->own_view && asking->viewport) std::tie(width, height) = *asking->viewport;
+  }
   wb.probe_in_flight = true;
-  run_off_strand([weak = weak_from_this(), probe, timepoint, scene = scene_, width = width_, height = height_] {
+  run_off_strand([weak = weak_from_this(), probe, timepoint, scene = std::move(scene), width, height] {
     auto outcome = render::probe_view(*timepoint, scene, width, height, probe.x, probe.y);
     auto self = weak.lock();
     if (!self) return;
@@ -328,7 +350,7 @@ void Session::handle_request_still(ClientState& client, std::uint64_t seq, const
   const ClientId client_id = client.id;
   render::RenderJob job;
   job.timepoint = timepoint;
-  job.scene = scene_;  // full sampling: the still tier's settings
+  job.scene = scene_seen_by(scene_, client);  // full sampling: the still tier's settings
   job.width = width;
   job.height = height;
   job.on_done = [weak = weak_from_this(), client_id, seq](core::Result<std::shared_ptr<const render::RenderedImage>> image) {
@@ -439,7 +461,7 @@ void Session::handle_export_movie(ClientState& client, std::uint64_t seq, const 
   movie->request = request;
   if (movie->request.last_timepoint() == 0) movie->request.set_last_timepoint(static_cast<std::uint32_t>(std::max(timepoints - 1, 0)));
   if (movie->request.kind() == v1::MOVIE_KIND_ROTATION && request.degrees() == 0.0f) movie->request.set_degrees(360.0f);
-  movie->base = scene_;
+  movie->base = scene_seen_by(scene_, client);
   movie->shown = shown;
   std::tie(movie->width, movie->height) = capped_size(request.width(), request.height(), options_.max_still_size);
   movie->frames = static_cast<int>(request.frames());

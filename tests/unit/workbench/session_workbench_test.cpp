@@ -3,10 +3,12 @@
 // and bad requests answered with errors.
 #include <png.h>
 
+#include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <numbers>
 #include <set>
 
 #include <boost/asio/io_context.hpp>
@@ -311,6 +313,68 @@ TEST(SessionWorkbench, MovieAndSelectionJobIdsNeverCollide) {
   cancel.mutable_cancel_job()->set_job_id(movie);
   client->send(cancel);
   EXPECT_TRUE(h.pump_until([&] { return movie_states().back() == v1::JOB_STATE_CANCELLED; }));
+}
+
+// A client looking around on its own camera (SetFollow{independent}) probes and saves what it
+// sees, not the shared view. Also: the still's render key is not the independent view's (the
+// first session's key and the first client's id are both 1 in a fresh process).
+TEST(SessionWorkbench, IndependentClientsProbeAndSaveTheirOwnView) {
+  WorkbenchHarness h;
+  auto client = h.join();
+  const auto probe = [&](std::uint64_t seq) {
+    v1::ClientMessage m;
+    m.set_seq(seq);
+    m.mutable_probe()->set_x(0.5f);
+    m.mutable_probe()->set_y(0.5f);
+    const auto before = client->sink->count(v1::ServerMessage::kProbeResult);
+    client->send(m);
+    EXPECT_TRUE(h.pump_until([&] { return client->sink->count(v1::ServerMessage::kProbeResult) > before; }));
+    return of_kind(*client->sink, v1::ServerMessage::kProbeResult).back().probe_result();
+  };
+  const auto still = [&](std::uint64_t seq) {
+    v1::ClientMessage m;
+    m.set_seq(seq);
+    m.mutable_request_still()->set_width(64);
+    m.mutable_request_still()->set_height(48);
+    const auto before = client->sink->count(v1::ServerMessage::kStill);
+    client->send(m);
+    EXPECT_TRUE(h.pump_until([&] { return client->sink->count(v1::ServerMessage::kStill) > before; }));
+    const auto s = of_kind(*client->sink, v1::ServerMessage::kStill).back().still();
+    auto download = h.downloads->take(s.download_url().substr(15));
+    EXPECT_TRUE(download.has_value());
+    if (!download) return std::string();
+    std::string bytes = read_file(download->path);
+    std::filesystem::remove(download->path);
+    return bytes;
+  };
+  const auto shared_probe = probe(70);
+  ASSERT_TRUE(shared_probe.hit());
+  const std::string shared_png = still(71);
+
+  v1::ClientMessage go;
+  go.set_seq(72);
+  go.mutable_set_follow()->set_independent(true);
+  client->send(go);
+  h.pump_until([] { return false; }, 50ms);
+  const auto frames = client->sink->frames().size();
+  client->send(camera_message(73, std::numbers::pi / 2));  // its own camera turns 90° about y
+  const std::string own_png = still(74);                    // right after: both jobs in flight
+  EXPECT_TRUE(h.pump_until([&] { return client->sink->frames().size() > frames; })) << "the own view still renders";
+  EXPECT_FALSE(own_png.empty());
+  EXPECT_NE(own_png, shared_png) << "the still shows the client's own camera";
+  const auto own_probe = probe(75);
+  ASSERT_TRUE(own_probe.hit());
+  const auto& a = shared_probe.position_um();
+  const auto& b = own_probe.position_um();
+  EXPECT_GT(std::abs(a.x() - b.x()) + std::abs(a.y() - b.y()) + std::abs(a.z() - b.z()), 0.1)
+      << "the probe's ray follows the client's own camera";
+
+  v1::ClientMessage back;
+  back.set_seq(76);
+  back.mutable_set_follow()->set_independent(false);
+  client->send(back);
+  h.pump_until([] { return false; }, 50ms);
+  EXPECT_EQ(still(77), shared_png) << "following again: the shared view's still";
 }
 
 TEST(SessionWorkbench, BadMovieRequestsAreErrors) {
