@@ -54,12 +54,26 @@ void Session::open_dataset(ClientState& client, std::uint64_t seq, const v1::Ope
                       seq);
   }
   const ClientId id = client.id;
+  // Every client's job list shows the load (issue #7: long jobs show progress); a read cannot be
+  // interrupted, so it is not cancellable, and its length is unknown (fraction stays 0 until done).
+  JobEntry job;
+  job.id = next_job_id();
+  job.client = id;
+  job.kind = "loading";
+  const auto slash = open.path().find_last_of('/');
+  const std::string file = slash == std::string::npos ? open.path() : open.path().substr(slash + 1);
+  job.title = "Opening " + (file.empty() ? open.path() : file);
+  job.request_seq = seq;
+  job.cancellable = false;
   const bool queued = services_.catalog->open_async(
-      open.path(), [weak = weak_from_this(), id, seq](core::Result<SessionDataset> opened) {
+      open.path(), [weak = weak_from_this(), id, seq, job](core::Result<SessionDataset> opened) {
         auto self = weak.lock();
         if (!self) return;
-        asio::post(self->strand_, [self, id, seq, opened = std::move(opened)]() mutable {
+        asio::post(self->strand_, [self, id, seq, job, opened = std::move(opened)]() mutable {
+          const bool ok = opened.has_value();
+          const std::string why = ok ? std::string() : opened.error().message;
           self->on_dataset_opened(id, seq, std::move(opened));
+          self->broadcast_job_progress(job, ok ? 1.0 : 0.0, why, ok ? JobState::kDone : JobState::kFailed);
         });
       });
   if (!queued) {
@@ -67,6 +81,7 @@ void Session::open_dataset(ClientState& client, std::uint64_t seq, const v1::Ope
                       seq);
   }
   dataset_open_in_flight_ = true;
+  broadcast_job_progress(job, 0.0, "reading", JobState::kRunning);
 }
 
 void Session::on_dataset_opened(ClientId requester, std::uint64_t seq, core::Result<SessionDataset> opened) {

@@ -8,6 +8,7 @@ import {
   formatProbe,
   histogramBars,
   histogramFromProto,
+  indeterminate,
   jobFromProto,
   kHistogramBins,
   leavesListWhenDone,
@@ -166,6 +167,12 @@ describe("jobs", () => {
     expect(cancelMessage(stroke, 2)).toEqual({
       selectionCommand: { channelIndex: 2, action: pb.SelectionCommand.Action.ACTION_CANCEL_STROKE },
     });
+    const load = jobFromProto({ jobId: 2 ** 40 + 7, kind: "loading", title: "Opening cells.tif", message: "reading", state: S.JOB_STATE_RUNNING });
+    expect(indeterminate(load)).toBe(true);
+    expect(jobStatus(load)).toBe("reading");
+    expect(leavesListWhenDone({ ...load, done: true })).toBe(true);
+    expect(leavesListWhenDone({ ...load, done: true, failed: true })).toBe(false);
+    expect(indeterminate(stroke)).toBe(false);
     const movie = jobFromProto({ jobId: 2 ** 40 + 6, kind: "movie", state: S.JOB_STATE_RUNNING, cancellable: true });
     expect(cancelMessage(movie, 2)).toEqual({ cancelJob: { jobId: 2 ** 40 + 6 } });
   });

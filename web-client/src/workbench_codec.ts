@@ -102,9 +102,17 @@ export function isSelectionJob(job: Pick<JobInfo, "kind">): boolean {
   return kSelectionJobKinds.has(job.kind);
 }
 
-// Whether a finished job leaves the list by itself.
+// Jobs whose length the server cannot know (reading a dataset): no percentage while they run.
+const kUnknownLengthKinds = new Set(["loading"]);
+
+export function indeterminate(job: JobInfo): boolean {
+  return !job.done && !job.queued && kUnknownLengthKinds.has(job.kind);
+}
+
+// Whether a finished job leaves the list by itself (strokes come with every stroke; a finished
+// load shows as the new dataset). Failures stay, with their reason.
 export function leavesListWhenDone(job: JobInfo): boolean {
-  return job.done && !job.failed && isSelectionJob(job);
+  return job.done && !job.failed && (isSelectionJob(job) || kUnknownLengthKinds.has(job.kind));
 }
 
 // The message that cancels `job`.

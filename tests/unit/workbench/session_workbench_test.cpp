@@ -2,6 +2,7 @@
 // Welcome, probe answers, PNG stills and movie exports as one-time downloads, progress, cancel,
 // and bad requests answered with errors.
 #include <png.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <cstring>
@@ -17,7 +18,9 @@
 #include "core/demo_dataset.hpp"
 #include "fake_render_thread.hpp"
 #include "io/io_thread_pool.hpp"
+#include "io/tiff_writer.hpp"
 #include "session/client.hpp"
+#include "session/dataset_catalog.hpp"
 #include "session/download_store.hpp"
 #include "session/session_registry.hpp"
 #include "session_test_support.hpp"
@@ -30,7 +33,8 @@ using namespace std::chrono_literals;
 
 class WorkbenchHarness {
  public:
-  WorkbenchHarness() : renderer(FakeRenderThread::Mode::kImmediate, 0.5), workers(2, 64) {
+  explicit WorkbenchHarness(session::DatasetCatalog* catalog = nullptr)
+      : renderer(FakeRenderThread::Mode::kImmediate, 0.5), workers(2, 64) {
     auto pool = stream::EncoderPool::start({.threads = 1, .queue_capacity = 8});
     encoders = std::move(*pool);
     auto store = session::DownloadStore::create();
@@ -44,6 +48,7 @@ class WorkbenchHarness {
     session::SessionServices services{&renderer, encoders.get(), "test"};
     services.downloads = downloads.get();
     services.workers = &workers;
+    services.catalog = catalog;
     session::RegistryOptions options;
     options.session = quiet_options();
     options.session.max_still_size = 256;
@@ -375,6 +380,59 @@ TEST(SessionWorkbench, IndependentClientsProbeAndSaveTheirOwnView) {
   client->send(back);
   h.pump_until([] { return false; }, 50ms);
   EXPECT_EQ(still(77), shared_png) << "following again: the shared view's still";
+}
+
+// Opening a dataset is a long job too: every client's job list shows it while the file is read,
+// then done or failed (with the reason); it is not cancellable.
+TEST(SessionWorkbench, OpeningADatasetShowsAsALoadingJob) {
+  namespace fs = std::filesystem;
+  const fs::path root = fs::temp_directory_path() / ("fluocast-workbench-open-" + std::to_string(::getpid()));
+  fs::remove_all(root);
+  fs::create_directories(root);
+  core::Volume volume({8, 6, 4}, core::DataType::kU8, {0.5, 0.5, 2.0});
+  ASSERT_TRUE(io::write_tiff(root / "cells.tif", volume).ok());
+  std::ofstream(root / "broken.tif") << "II*\0 this is not really a tiff";
+  session::CatalogOptions options;
+  options.roots = {root};
+  options.store.cache_bytes = 1 << 20;
+  auto catalog = session::DatasetCatalog::create(options);
+  ASSERT_TRUE(catalog.ok()) << catalog.error().message;
+  {
+    WorkbenchHarness h(catalog->get());
+    auto client = h.join();
+    const auto loading = [&] {
+      std::vector<v1::JobProgress> out;
+      for (const auto& p : of_kind(*client->sink, v1::ServerMessage::kJobProgress)) {
+        if (p.job_progress().kind() == "loading") out.push_back(p.job_progress());
+      }
+      return out;
+    };
+    v1::ClientMessage open;
+    open.set_seq(80);
+    open.mutable_open_dataset()->set_path("cells.tif");
+    client->send(open);
+    ASSERT_TRUE(h.pump_until([&] { auto l = loading(); return !l.empty() && l.back().state() != v1::JOB_STATE_RUNNING; }));
+    auto jobs = loading();
+    ASSERT_EQ(jobs.size(), 2u);
+    EXPECT_EQ(jobs[0].state(), v1::JOB_STATE_RUNNING);
+    EXPECT_EQ(jobs[0].title(), "Opening cells.tif");
+    EXPECT_FALSE(jobs[0].cancellable());
+    EXPECT_EQ(jobs[0].request_seq(), 80u);
+    EXPECT_EQ(jobs[1].job_id(), jobs[0].job_id());
+    EXPECT_EQ(jobs[1].state(), v1::JOB_STATE_DONE);
+    EXPECT_EQ(jobs[1].fraction(), 1.0f);
+
+    open.set_seq(81);
+    open.mutable_open_dataset()->set_path("broken.tif");
+    client->send(open);
+    ASSERT_TRUE(h.pump_until([&] { return loading().size() == 4u && loading().back().state() != v1::JOB_STATE_RUNNING; }));
+    jobs = loading();
+    EXPECT_NE(jobs[2].job_id(), jobs[0].job_id());
+    EXPECT_EQ(jobs[3].state(), v1::JOB_STATE_FAILED);
+    EXPECT_FALSE(jobs[3].message().empty());
+    EXPECT_EQ(jobs[3].message().find(root.string()), std::string::npos) << "no internal path";
+  }
+  fs::remove_all(root);
 }
 
 TEST(SessionWorkbench, BadMovieRequestsAreErrors) {

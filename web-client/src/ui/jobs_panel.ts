@@ -2,7 +2,7 @@
 // JobProgress too): one row per job with a labelled progress bar, its message and Cancel; finished
 // jobs show their outcome (and a download link) until dismissed.
 import type { ClientState, StateKey } from "../store";
-import type { JobInfo } from "../workbench_codec";
+import { indeterminate, type JobInfo } from "../workbench_codec";
 import { el } from "./controls";
 
 export interface JobActions {
@@ -27,6 +27,7 @@ export function jobStatus(job: JobInfo): string {
   if (job.failed) return `failed: ${job.message}`;
   if (job.done) return job.download ? "ready" : "done";
   if (job.queued) return "queued";
+  if (indeterminate(job)) return job.message || "working";
   return `${Math.round(job.fraction * 100)} %${job.message ? ` — ${job.message}` : ""}`;
 }
 
@@ -52,7 +53,9 @@ export class JobsPanel {
   private row(job: JobInfo): HTMLElement {
     const title = jobTitle(job);
     const barId = `job-${job.jobId}-bar`;
-    const bar = el("progress", { id: barId, max: "1", value: String(job.done && !job.failed && !job.cancelled ? 1 : job.fraction), "aria-label": `${title} progress` });
+    // A job of unknown length (a dataset read) shows an indeterminate bar (no value) while it runs.
+    const value = indeterminate(job) ? undefined : String(job.done && !job.failed && !job.cancelled ? 1 : job.fraction);
+    const bar = el("progress", { id: barId, max: "1", value, "aria-label": `${title} progress` });
     const status = el("span", { class: "job-status", "data-info": `job-${job.jobId}-status` }, [jobStatus(job)]);
     const children: (Node | string)[] = [el("label", { for: barId }, [title]), bar, status];
     if (!job.done && job.cancellable) {
