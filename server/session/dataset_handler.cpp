@@ -70,7 +70,7 @@ void Session::open_dataset(ClientState& client, std::uint64_t seq, const v1::Ope
         auto self = weak.lock();
         if (!self) return;
         asio::post(self->strand_, [self, id, seq, job, opened = std::move(opened)]() mutable {
-          const bool ok = opened.has_value();
+          const bool ok = opened.ok();
           const std::string why = ok ? std::string() : opened.error().message;
           self->on_dataset_opened(id, seq, std::move(opened));
           self->broadcast_job_progress(job, ok ? 1.0 : 0.0, why, ok ? JobState::kDone : JobState::kFailed);
