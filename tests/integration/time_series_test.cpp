@@ -199,11 +199,13 @@ TEST_F(TimeSeries, SeekLoopAndPause) {
   // Once the pause takes effect (renders still in flight may land first; llvmpipe under load is
   // slow) no new frames come: at 20 fps a running playback would never leave a 1.5 s gap.
   bool quiet = false;
+  std::uint32_t paused_at = seen.empty() ? 0 : seen.back();
   const auto quiet_deadline = std::chrono::steady_clock::now() + 60s;
   while (!quiet && std::chrono::steady_clock::now() < quiet_deadline) {
     std::vector<std::uint32_t> during;
     receive_acking(owner, [](const auto&) { return false; }, 1500ms, &during);
     quiet = during.empty();
+    if (!during.empty()) paused_at = during.back();
   }
   EXPECT_TRUE(quiet) << "frames kept coming while paused";
 
@@ -212,8 +214,11 @@ TEST_F(TimeSeries, SeekLoopAndPause) {
   auto error = receive_acking(owner, is_error, 10s);
   ASSERT_TRUE(error);
   EXPECT_EQ(error->error().code(), "invalid_argument");
-  send_seek(owner, 1);
-  EXPECT_TRUE(receive_acking(owner, [](const auto& m) { return is_frame_at(m, 1); }, 30s));
+  // Seeking to the timepoint already shown changes nothing (no frame): take another one.
+  const std::uint32_t target = (paused_at + 2) % kTimepoints;
+  send_seek(owner, target);
+  EXPECT_TRUE(receive_acking(owner, [&](const auto& m) { return is_frame_at(m, target); }, 30s))
+      << "no frame at " << target << " (paused at " << paused_at << ")";
 }
 
 TEST_F(TimeSeries, LateJoinerSeesPlaybackStateAndFramesSayTheirTimepoint) {
