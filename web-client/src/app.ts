@@ -96,7 +96,7 @@ export class FluocastApp {
   private viewport: PixelSize | null = null;
   private helloViewport: PixelSize | null = null;
   private roundTripMs: number | null = null;
-  private lastFrame: { tier: string; width: number; height: number; renderMs: number; encodeMs: number } | null = null;
+  private lastFrame: { tier: string; width: number; height: number; renderMs: number; encodeMs: number; level: number } | null = null;
   private readonly selection: SelectionController;
   private readonly views: ViewLayoutPanel;
 
@@ -321,6 +321,7 @@ export class FluocastApp {
           height: frame.height ?? 0,
           renderMs: frame.renderMs ?? 0,
           encodeMs: frame.encodeMs ?? 0,
+          level: frame.resolutionLevel ?? 0,
         };
       }
     } catch {
@@ -345,6 +346,7 @@ export class FluocastApp {
       renderMs: f?.renderMs ?? 0,
       encodeMs: f?.encodeMs ?? 0,
       roundTripMs: this.roundTripMs,
+      resolutionLevel: f?.level ?? 0,
     });
   }
 

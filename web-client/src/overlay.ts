@@ -2,7 +2,7 @@
 import { viewHeightAtTarget } from "./camera";
 import { kShortcuts } from "./keyboard";
 import { chooseScaleBar } from "./scale_bar";
-import type { ClientState, StateKey } from "./store";
+import type { ClientState, QualityState, StateKey } from "./store";
 import { el } from "./ui/controls";
 
 const kToastMs = 5000;
@@ -38,7 +38,7 @@ export class Overlay {
     this.quality.textContent =
       `${q.fps.toFixed(1)} fps  latency ${latency}  rtt ${rtt}\n` +
       `${q.kilobytesPerFrame.toFixed(1)} kB/frame  ${Math.round(q.kilobitsPerSecond)} kbit/s\n` +
-      `${q.tier}  ${q.width}×${q.height}\n` +
+      `${tierLine(q)}\n` +
       `render ${q.renderMs.toFixed(1)} ms  encode ${q.encodeMs.toFixed(1)} ms`;
     this.quality.dataset["tier"] = q.tier;
   }
@@ -125,4 +125,12 @@ export class HelpCard {
     this.root.hidden = true;
     this.restoreFocus?.focus();
   }
+}
+
+// The tier line of the stats overlay: the frame's tier and size, and for large volumes the
+// pyramid level an interactive frame was drawn from (level n = 1/2^n of the voxels per axis).
+export function tierLine(q: Pick<QualityState, "tier" | "width" | "height" | "resolutionLevel">): string {
+  const level = q.resolutionLevel ?? 0;
+  const pyramid = level > 0 ? `  level ${level} (1/${2 ** level})` : "";
+  return `${q.tier}  ${q.width}×${q.height}${pyramid}`;
 }

@@ -22,6 +22,7 @@ export interface QualityState {
   renderMs: number;
   encodeMs: number;
   roundTripMs: number | null; // WebSocket ping round trip
+  resolutionLevel?: number; // pyramid level of the newest frame (0 = full resolution; issue #9)
 }
 
 export interface ErrorNotice {
