@@ -193,6 +193,23 @@ TEST(WriteTiffLabels, LayoutAndValuesThroughLibtiff) {
   EXPECT_EQ(read, labels);
 }
 
+// core::Volume holds u8/u16/f32 only, so fluocast's own reader cannot load a u32 label volume as
+// intensities: it refuses it with a clear error naming the file (never a crash or garbage).
+TEST(WriteTiffLabels, OwnReaderRefusesLabelStacksClearly) {
+  ScratchDir dir;
+  const glm::ivec3 dims{8, 4, 3};
+  std::vector<std::uint32_t> labels(static_cast<std::size_t>(dims.x * dims.y * dims.z), 70000u);
+  const fs::path path = dir / "labels.tif";
+  ASSERT_TRUE(write_tiff_labels(path, dims, {1, 1, 1}, labels).ok());
+  auto opened = open_dataset(path.string());
+  ASSERT_FALSE(opened.ok());
+  EXPECT_EQ(opened.error().code, core::ErrorCode::kUnsupported);
+  EXPECT_NE(opened.error().message.find("32-bit unsigned integer samples are not supported"), std::string::npos)
+      << opened.error().message;
+  EXPECT_NE(opened.error().message.find("labels.tif"), std::string::npos) << opened.error().message;
+  EXPECT_EQ(opened.error().message.find((dir / "").parent_path().string()), std::string::npos) << opened.error().message;
+}
+
 TEST(WriteTiffLabels, CompressesLabelRuns) {
   ScratchDir dir;
   const glm::ivec3 dims{128, 128, 8};
