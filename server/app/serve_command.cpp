@@ -190,6 +190,7 @@ int run_serve(Args args, std::ostream& out, std::ostream& err) {
   }
   server_options.health = {FLUOCAST_VERSION, gpu.platform, gpu.vendor, gpu.renderer};
   server_options.allowed_origins = options.allowed_origins;
+  server_options.max_connections_per_address = static_cast<std::size_t>(options.max_connections_per_address);
   server_options.datasets = catalog->get();
   server_options.tls_cert = options.tls_cert;
   server_options.tls_key = options.tls_key;

@@ -203,6 +203,14 @@ const std::vector<OptionSpec>& option_table() {
          o.max_clients_per_session = *n;
          return {};
        }},
+      {"--max-connections-per-address", "N", "64",
+       "open connections from one address (raise it behind a reverse proxy: all clients share its address)",
+       [](ServeOptions& o, std::string_view v) -> core::Status {
+         auto n = parse_int<int>(v, 1, 100000);
+         if (!n) return bad("--max-connections-per-address", "an integer in [1, 100000]");
+         o.max_connections_per_address = *n;
+         return {};
+       }},
       {"--allow-origin", "ORIGIN", "same host", "allowed WebSocket Origin, e.g. https://viewer.lab (repeatable)",
        [](ServeOptions& o, std::string_view v) -> core::Status {
          if (v.find("://") == std::string_view::npos) return bad("--allow-origin", "scheme://host[:port]");

@@ -38,6 +38,7 @@ struct ServeOptions {
   bool adaptive_quality = true;
   int max_sessions = 256;
   int max_clients_per_session = 64;
+  int max_connections_per_address = 64;
   std::vector<std::string> allowed_origins;
   std::string egl_platform;  // "" automatic
   std::size_t gpu_budget_mb = 0;  // 0 = no budget (issue #9: bricking above it)

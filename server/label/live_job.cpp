@@ -126,4 +126,27 @@ render::ComputeJob make_label_display_job(LabelDisplay display, std::function<vo
   return job;
 }
 
+render::ComputeJob make_label_timepoint_job(LabelDisplay display, std::shared_ptr<const LabelVolume> labels,
+                                            std::vector<Rgb8> lookup, std::function<void(core::Status)> on_done) {
+  render::ComputeJob job;
+  job.slice = [display, labels = std::move(labels), lookup = std::move(lookup)](
+                  render::ComputeContext& ctx) -> core::Result<bool> {
+    auto* r = dynamic_cast<LabelGpuResource*>(ctx.resource(kLabelResource));
+    if (r == nullptr || r->set_id != display.set_id) return true;  // superseded
+    if (!labels) {
+      publish(ctx, *r, LabelDisplay{display.set_id, false, 0, display.mip_shaded});
+      return true;
+    }
+    auto textures = LabelTextures::upload(*labels, lookup);
+    if (!textures) return textures.error();
+    // Unpublish first: the old textures die with the assignment below.
+    publish(ctx, *r, LabelDisplay{display.set_id, false, 0, display.mip_shaded});
+    r->textures = std::move(*textures);
+    publish(ctx, *r, display);
+    return true;
+  };
+  job.on_done = std::move(on_done);
+  return job;
+}
+
 }  // namespace fluocast::label

@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <vector>
 
 #include "core/dataset.hpp"
 #include "label/brainbow.hpp"
@@ -50,5 +51,12 @@ struct LabelDisplay {
   bool mip_shaded = false;
 };
 render::ComputeJob make_label_display_job(LabelDisplay display, std::function<void(core::Status)> on_done);
+
+// Shows another timepoint's labels of the same set (the time slider moving over a tracking run):
+// uploads `labels` in place of the set's textures and publishes them with `display`; a null
+// `labels` (a timepoint outside the set's range) hides the set instead. Does nothing when a
+// newer set has replaced this one. The volume is shared, not copied: the session keeps it.
+render::ComputeJob make_label_timepoint_job(LabelDisplay display, std::shared_ptr<const LabelVolume> labels,
+                                            std::vector<Rgb8> lookup, std::function<void(core::Status)> on_done);
 
 }  // namespace fluocast::label

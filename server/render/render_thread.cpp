@@ -177,10 +177,13 @@ class GlRenderThread final : public RenderThread {
     queue_.wake();
   }
 
-  void cancel_compute(std::uint64_t key) override {
+  void cancel_compute(std::uint64_t key) override { cancel_compute_job(key, kAllJobs); }
+
+  void cancel_compute_job(std::uint64_t key, std::uint64_t job_id) override {
+    if (job_id == 0) return;  // id 0 names no job
     {
       std::lock_guard lock(compute_mutex_);
-      if (compute_cancels_.size() < kMaxForgotten) compute_cancels_.push_back(key);
+      if (compute_cancels_.size() < kMaxForgotten) compute_cancels_.emplace_back(key, job_id);
     }
     queue_.wake();
   }
@@ -318,7 +321,7 @@ class GlRenderThread final : public RenderThread {
   // Moves newly submitted jobs in and applies cancellations (render thread).
   void take_compute_inbox() {
     std::vector<std::pair<std::uint64_t, ComputeJob>> inbox;
-    std::vector<std::uint64_t> cancels;
+    std::vector<std::pair<std::uint64_t, std::uint64_t>> cancels;
     {
       std::lock_guard lock(compute_mutex_);
       if (compute_inbox_.empty() && compute_cancels_.empty()) return;
@@ -326,14 +329,28 @@ class GlRenderThread final : public RenderThread {
       cancels.swap(compute_cancels_);
     }
     for (auto& [key, job] : inbox) compute_[key].jobs.push_back(std::move(job));
-    for (std::uint64_t key : cancels) cancel_compute_jobs(key);
+    for (auto [key, job_id] : cancels) cancel_compute_jobs(key, job_id);
   }
 
-  void cancel_compute_jobs(std::uint64_t key) {
+  // Cancels the key's jobs with `job_id` (kAllJobs: every job). Runs between slices, so a running
+  // job simply gets no further slice.
+  void cancel_compute_jobs(std::uint64_t key, std::uint64_t job_id = kAllJobs) {
     auto it = compute_.find(key);
     if (it == compute_.end() || it->second.jobs.empty()) return;
     std::deque<ComputeJob> jobs;
-    jobs.swap(it->second.jobs);
+    if (job_id == kAllJobs) {
+      jobs.swap(it->second.jobs);
+    } else {
+      auto& queued = it->second.jobs;
+      for (auto job = queued.begin(); job != queued.end();) {
+        if (job->id == job_id) {
+          jobs.push_back(std::move(*job));
+          job = queued.erase(job);
+        } else {
+          ++job;
+        }
+      }
+    }
     for (auto& job : jobs) {
       auto on_done = std::move(job.on_done);
       job = ComputeJob{};
@@ -733,7 +750,8 @@ class GlRenderThread final : public RenderThread {
   std::uint64_t last_compute_key_ = 0;
   std::mutex compute_mutex_;  // guards the three below
   std::vector<std::pair<std::uint64_t, ComputeJob>> compute_inbox_;
-  std::vector<std::uint64_t> compute_cancels_;  // bounded like forgotten_
+  static constexpr std::uint64_t kAllJobs = ~std::uint64_t{0};
+  std::vector<std::pair<std::uint64_t, std::uint64_t>> compute_cancels_;  // (key, job id); bounded like forgotten_
   std::map<std::uint64_t, std::size_t> compute_counts_;  // queued + running jobs per key
   std::mutex forgotten_mutex_;
   std::vector<std::uint64_t> forgotten_;  // keys forgotten by other threads, bounded

@@ -22,6 +22,7 @@
 //   key (and `max_pending_keys` keys); beyond that on_done gets kResourceExhausted at once on the
 //   caller's thread. cancel_compute(key) and forget(key) drop the key's queued and running jobs
 //   (on_done gets kCancelled on the render thread); forget also destroys the key's GPU resources.
+//   cancel_compute_job(key, id) drops only the job submitted with that id (others keep running).
 #include <cstddef>
 #include <cstdint>
 #include <functional>
@@ -78,6 +79,7 @@ class ComputeContext;  // render/compute.hpp (GL types; render-thread code only)
 using ComputeSlice = std::function<core::Result<bool>(ComputeContext&)>;
 
 struct ComputeJob {
+  std::uint64_t id = 0;  // for cancel_compute_job; 0 = cancelled only with the whole key
   ComputeSlice slice;
   // Called once on the render thread: ok after the slice reported true, the slice's error, or
   // kCancelled (cancel_compute / forget). Not called for jobs dropped at shutdown. Hand off only.
@@ -163,6 +165,8 @@ class RenderThread {
   virtual RenderStats stats() const = 0;
   virtual void submit_compute(std::uint64_t key, ComputeJob job) = 0;
   virtual void cancel_compute(std::uint64_t key) = 0;
+  // Cancels the key's queued or running job with this id (nothing when it already ended).
+  virtual void cancel_compute_job(std::uint64_t key, std::uint64_t job_id) = 0;
 
  protected:
   RenderThread() = default;

@@ -92,6 +92,7 @@ void Session::on_dataset_opened(ClientId requester, std::uint64_t seq, core::Res
     if (ClientState* client = find_client(requester); client != nullptr) send_error(*client, opened.error(), seq);
     return;
   }
+  reset_labels();  // label sets belong to the old data
   dataset_ = std::move(*opened);
   dataset_generation_++;
   wanted_timepoint_.reset();

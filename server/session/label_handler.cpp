@@ -160,11 +160,60 @@ void Session::finish_label_job(std::uint64_t job_id, label::LiveLabelResult resu
   set.job_id = job_id;
   set.channel = job.channel;
   set.result = std::move(result);
+  set.volumes.reserve(set.result.labels.size());
+  for (auto& volume : set.result.labels) {
+    set.volumes.push_back(std::make_shared<const label::LabelVolume>(std::move(volume)));
+  }
+  set.result.labels.clear();
   set.displayed = displayed;
   set.mip_shaded = mip_shaded;
   set.revision = job_id;
   for (auto& client : clients_) send_label_state(client, true);
   label_display_changed();
+  labels_follow_timepoint();  // the time slider may have moved while the job ran
+}
+
+void Session::labels_follow_timepoint() {
+  LabelSet& set = labels_.set;
+  if (set.id == 0) return;
+  const int t = scene_.timepoint;
+  const bool in_range = t >= set.result.first_timepoint && t <= set.result.last_timepoint;
+  const std::size_t wanted = in_range ? static_cast<std::size_t>(t - set.result.first_timepoint) : set.displayed;
+  if (in_range == set.in_range && wanted == set.displayed) return;
+  set.in_range = in_range;
+  set.displayed = wanted;
+  if (in_range) set.highlighted = 0;  // a component ID of another timepoint may name another cell
+  for (auto& client : clients_) send_label_state(client, true);
+  if (services_.renderer == nullptr) return;
+  auto labels = in_range ? set.volumes[set.displayed] : nullptr;
+  auto job = label::make_label_timepoint_job(label::LabelDisplay{set.id, set.show, set.highlighted, set.mip_shaded},
+                                             std::move(labels), set.result.lookup, {});
+  job.on_done = [weak = weak_from_this()](core::Status status) {
+    auto self = weak.lock();
+    if (!self) return;
+    asio::post(self->strand_, [self, status = std::move(status)] {
+      if (self->closed_) return;
+      if (!status) {
+        log(LogLevel::kWarning, "session", "label upload failed",
+            {{"session", self->id_}, {"detail", status.error().message}});
+      }
+      self->version_++;
+      self->request_render();
+    });
+  };
+  services_.renderer->submit_compute(render_key_, std::move(job));
+}
+
+void Session::reset_labels() {
+  if (labels_.job.job_id != 0) cancel_label_job(labels_.job.job_id);
+  if (labels_.set.id == 0) return;
+  if (services_.renderer != nullptr) {
+    // Hides the old set's overlay; its textures go when the next set replaces the resource.
+    services_.renderer->submit_compute(
+        render_key_, label::make_label_display_job(label::LabelDisplay{labels_.set.id, false, 0, false}, {}));
+  }
+  labels_.set = LabelSet{};
+  for (auto& client : clients_) send_label_state(client, false);
 }
 
 void Session::label_display_changed() {
@@ -172,7 +221,8 @@ void Session::label_display_changed() {
   // settings there (after any running job of the key), then the next frame shows them.
   const LabelSet& set = labels_.set;
   if (services_.renderer == nullptr || set.id == 0) return;
-  auto job = label::make_label_display_job(label::LabelDisplay{set.id, set.show, set.highlighted, set.mip_shaded}, {});
+  auto job = label::make_label_display_job(
+      label::LabelDisplay{set.id, set.show && set.in_range, set.highlighted, set.mip_shaded}, {});
   job.on_done = [weak = weak_from_this()](core::Status) {
     auto self = weak.lock();
     if (!self) return;

@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "label/live_result.hpp"
 
@@ -29,8 +30,11 @@ struct LabelSet {
   std::uint64_t id = 0;  // 0 = none
   std::uint64_t job_id = 0;
   int channel = 0;
-  label::LiveLabelResult result;
-  std::size_t displayed = 0;  // index into result.labels / result.components
+  label::LiveLabelResult result;  // result.labels moved into `volumes`
+  // Per timepoint of the range, shared with the render thread's uploads when the time slider moves.
+  std::vector<std::shared_ptr<const label::LabelVolume>> volumes;
+  std::size_t displayed = 0;  // index into volumes / result.components
+  bool in_range = true;       // the session's timepoint lies in the set's range (else hidden)
   bool show = true;
   bool mip_shaded = false;
   std::uint32_t highlighted = 0;

@@ -3,6 +3,7 @@
 // (segment/live_selection.hpp); this file validates, keeps the newest host copy of each mask
 // (persistence, export, extract), reports JobProgress and SelectionState and asks for a fresh
 // frame. Member functions of Session: everything here runs on the session's strand.
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -67,16 +68,30 @@ void Session::start_selection() {
     spec.channel = c;
     spec.command = segment::MaskCommand::kRestore;
     spec.restore = std::make_shared<const core::Volume>(std::move(*stored));
-    ++selection_jobs_;
-    services_.renderer->submit_compute(
-        render_key_, segment::make_mask_command_job(std::move(spec), [weak = weak_from_this(), meta](auto result) {
-          if (auto self = weak.lock()) {
-            asio::post(self->strand_, [self, meta, result = std::move(result)]() mutable {
-              self->on_selection_done(meta, std::move(result));
-            });
-          }
-        }));
+    submit_selection_job(meta, segment::make_mask_command_job(std::move(spec), [weak = weak_from_this(), meta](auto result) {
+      if (auto self = weak.lock()) {
+        asio::post(self->strand_, [self, meta, result = std::move(result)]() mutable {
+          self->on_selection_done(meta, std::move(result));
+        });
+      }
+    }));
   }
+}
+
+void Session::submit_selection_job(const SelectionJobMeta& meta, render::ComputeJob job) {
+  job.id = meta.job_id;  // CancelJob and ACTION_CANCEL_STROKE cancel just this job
+  ++selection_jobs_;
+  selection_job_ids_.push_back(meta.job_id);
+  services_.renderer->submit_compute(render_key_, std::move(job));
+}
+
+bool Session::cancel_selection_job(std::uint64_t job_id) {
+  if (job_id == 0 || std::find(selection_job_ids_.begin(), selection_job_ids_.end(), job_id) == selection_job_ids_.end()) {
+    return false;
+  }
+  // The job reports CANCELLED through on_selection_done; the key's other jobs (labels) go on.
+  services_.renderer->cancel_compute_job(render_key_, job_id);
+  return true;
 }
 
 void Session::send_job_progress(const SelectionJobMeta& meta, int state, double fraction, const std::string& message) {
@@ -128,11 +143,11 @@ void Session::handle_brush(ClientState& client, std::uint64_t seq, const v1::Bru
   spec.channel = meta.channel;
   spec.tf = scene_.channels[brush.channel_index()];
   spec.request = std::move(*request);
-  ++selection_jobs_;
   send_job_progress(meta, v1::JOB_STATE_QUEUED, 0.0, "");
   auto weak = weak_from_this();
-  services_.renderer->submit_compute(
-      render_key_,
+  stroke_job_ids_.push_back(meta.job_id);
+  submit_selection_job(
+      meta,
       segment::make_stroke_job(
           std::move(spec),
           [weak, meta](const segment::SelectionProgress& progress) {
@@ -153,6 +168,8 @@ void Session::handle_brush(ClientState& client, std::uint64_t seq, const v1::Bru
 
 void Session::on_selection_done(const SelectionJobMeta& meta, core::Result<segment::SelectionOutcome> result) {
   if (selection_jobs_ > 0) --selection_jobs_;
+  std::erase(selection_job_ids_, meta.job_id);
+  std::erase(stroke_job_ids_, meta.job_id);
   if (closed_) return;
   ClientState* client = find_client(meta.client);
   if (!result) {
@@ -221,8 +238,9 @@ void Session::handle_selection_command(ClientState& client, std::uint64_t seq, c
     case Action::ACTION_CLEAR: mask_command = segment::MaskCommand::kClear; break;
     case Action::ACTION_QUERY: mask_command = segment::MaskCommand::kQuery; break;
     case Action::ACTION_CANCEL_STROKE:
-      // Cancels this session's running and queued compute work; each job reports CANCELLED.
-      services_.renderer->cancel_compute(render_key_);
+      // Cancels this session's running and queued strokes (not its mask commands or label jobs);
+      // each reports CANCELLED.
+      for (std::uint64_t id : stroke_job_ids_) services_.renderer->cancel_compute_job(render_key_, id);
       return;
     case Action::ACTION_EXPORT_TIFF: return export_selection(client, seq, channel);
     case Action::ACTION_EXTRACT_TO_CHANNEL:
@@ -256,15 +274,13 @@ void Session::handle_selection_command(ClientState& client, std::uint64_t seq, c
   spec.timepoint = dataset_.timepoint;
   spec.channel = channel;
   spec.command = mask_command;
-  ++selection_jobs_;
-  services_.renderer->submit_compute(
-      render_key_, segment::make_mask_command_job(std::move(spec), [weak = weak_from_this(), meta](auto result) {
-        if (auto self = weak.lock()) {
-          asio::post(self->strand_, [self, meta, result = std::move(result)]() mutable {
-            self->on_selection_done(meta, std::move(result));
-          });
-        }
-      }));
+  submit_selection_job(meta, segment::make_mask_command_job(std::move(spec), [weak = weak_from_this(), meta](auto result) {
+    if (auto self = weak.lock()) {
+      asio::post(self->strand_, [self, meta, result = std::move(result)]() mutable {
+        self->on_selection_done(meta, std::move(result));
+      });
+    }
+  }));
 }
 
 void Session::export_selection(ClientState& client, std::uint64_t seq, int channel) {

@@ -335,7 +335,8 @@ void Session::do_handle(ClientId id, v1::ClientMessage message) {
       if (cancel_workbench_job(*client, seq, message.cancel_job().job_id())) break;  // movie exports: workbench_handler.cpp
       if (!may_change_scene(client->role)) {
         send_error(*client, core::make_error(core::ErrorCode::kPermissionDenied, "viewers cannot cancel jobs"), seq);
-      } else if (!cancel_label_job(message.cancel_job().job_id())) {
+      } else if (!cancel_label_job(message.cancel_job().job_id()) &&
+                 !cancel_selection_job(message.cancel_job().job_id())) {
         send_error(*client, core::make_error(core::ErrorCode::kNotFound, "no such job"), seq);
       }
       break;

@@ -287,6 +287,8 @@ class Session : public std::enable_shared_from_this<Session> {
   void fail_label_job(std::uint64_t job_id, const core::Error& error);
   void finish_label_job(std::uint64_t job_id, label::LiveLabelResult result, std::size_t displayed);
   void label_display_changed();
+  void labels_follow_timepoint();  // after the shown timepoint changed
+  void reset_labels();             // a new dataset: the old labels mean nothing on it
   void send_label_progress(std::uint64_t job_id, double fraction, int timepoint, bool finished,
                            const std::string& message, fluocast::v1::JobState state);
   void send_label_state(ClientState& client, bool with_first_page);
@@ -333,6 +335,8 @@ class Session : public std::enable_shared_from_this<Session> {
                                   const fluocast::v1::ChannelCalculation& calculation);
   void send_job_progress(const SelectionJobMeta& meta, int state, double fraction, const std::string& message);
   void on_selection_done(const SelectionJobMeta& meta, core::Result<segment::SelectionOutcome> result);
+  void submit_selection_job(const SelectionJobMeta& meta, render::ComputeJob job);
+  bool cancel_selection_job(std::uint64_t job_id);  // false: not a selection job of this session
   void export_selection(ClientState& client, std::uint64_t seq, int channel);
   void add_derived_channel(ClientState& client, std::uint64_t seq, std::shared_ptr<const core::Volume> volume,
                            std::string name);
@@ -407,6 +411,8 @@ class Session : public std::enable_shared_from_this<Session> {
   std::vector<std::shared_ptr<const core::Volume>> selection_masks_;
   std::vector<bool> masks_dirty_;
   std::size_t selection_jobs_ = 0;
+  std::vector<std::uint64_t> selection_job_ids_;  // queued or running (at most max_selection_jobs)
+  std::vector<std::uint64_t> stroke_job_ids_;     // the strokes among them
   int dataset_channels_ = 0;  // channels of the dataset itself; later ones are derived
   boost::asio::steady_timer mask_save_timer_;
   bool mask_save_scheduled_ = false;

@@ -207,6 +207,7 @@ void Session::show_timepoint(int t, std::shared_ptr<const core::Timepoint> data)
   scene_.revision++;
   version_++;
   notify_independent_views(nullptr, 0, false);  // clients looking around see the new timepoint too
+  labels_follow_timepoint();  // a tracking run's labels of this timepoint (or hidden outside its range)
   schedule_save();
   request_render();
   if (scene_.playback.playing) prefetch_after(t);

@@ -1,7 +1,8 @@
 // Issue #8 end to end over the WebSocket: the real fluocast serving a TIFF of 16 touching cells
 // (written with io's writer). Brainbow gives a ComponentList of 16 ± 10 %; a highlight changes
 // the frame; CSV downloads; cancel stops a job; a viewer is refused; bad parameters give Error and
-// start nothing. Tracking on a served three-timepoint series of moving blobs gives three tracks.
+// start nothing. Tracking on a served three-timepoint series of moving blobs gives three tracks,
+// whose labels follow the time slider; opening another dataset drops the label set.
 #include <filesystem>
 #include <memory>
 #include <string>
@@ -13,6 +14,7 @@
 #include "io/tiff_writer.hpp"
 #include "server_process.hpp"
 #include "synthetic_cells.hpp"
+#include "expect_join.hpp"
 #include "ws_test_client.hpp"
 
 namespace fluocast::test {
@@ -24,9 +26,7 @@ using namespace std::chrono_literals;
 
 constexpr auto kJobTimeout = 120s;  // llvmpipe on a loaded machine
 
-struct Joined {
-  std::unique_ptr<WsTestClient> client;
-  v1::Welcome welcome;
+struct Joined : JoinedClient {
   std::uint64_t seq = 10;
   bool send(v1::ClientMessage m) {
     m.set_seq(++seq);
@@ -35,22 +35,9 @@ struct Joined {
 };
 
 Joined join(const ServerProcess& server, const std::string& id = "", const std::string& token = "") {
-  Joined j;
-  auto client = WsTestClient::connect("127.0.0.1", server.port());
-  EXPECT_TRUE(client.ok());
-  if (!client.ok()) return j;
-  j.client = std::move(*client);
-  v1::ClientMessage hello;
-  hello.set_seq(1);
-  hello.mutable_hello()->set_session_id(id);
-  hello.mutable_hello()->set_token(token);
-  hello.mutable_hello()->mutable_viewport()->set_width(48);
-  hello.mutable_hello()->mutable_viewport()->set_height(48);
-  j.client->send(hello);
-  auto welcome = j.client->receive_until([](const v1::ServerMessage& m) { return m.has_welcome() || m.has_error(); }, 30s);
-  EXPECT_TRUE(welcome && welcome->has_welcome()) << (welcome ? welcome->DebugString() : "no reply");
-  if (welcome && welcome->has_welcome()) j.welcome = welcome->welcome();
-  return j;
+  Joined joined;
+  static_cast<JoinedClient&>(joined) = expect_join(server.port(), {id, token, 48, 48});
+  return joined;
 }
 
 // Acks every frame it passes so the server keeps sending; returns the newest frame seen.
@@ -267,6 +254,40 @@ TEST_F(LiveLabels, TrackingASeriesGivesOneTrackPerBlob) {
   auto file = wait_for(owner, [](const v1::ServerMessage& m) { return m.has_label_csv() || m.has_error(); }, 30s);
   ASSERT_TRUE(file && file->has_label_csv());
   EXPECT_EQ(file->label_csv().csv().rfind("track_id,t,x_um,y_um,z_um,voxels\n", 0), 0u);
+
+  // The time slider carries the labels along: timepoint 2 shows its own labels and components.
+  v1::ClientMessage seek;
+  seek.mutable_set_timepoint()->set_timepoint(2);
+  ASSERT_TRUE(owner.send(seek));
+  auto state = wait_for(owner, [](const v1::ServerMessage& m) {
+    return (m.has_label_state() && m.label_state().displayed_timepoint() == 2) || m.has_error();
+  }, 30s);
+  ASSERT_TRUE(state && state->has_label_state()) << (state ? state->DebugString() : "no label state");
+  EXPECT_EQ(state->label_state().label_set_id(), tracks->tracks().label_set_id());
+  EXPECT_EQ(state->label_state().component_count(), 3u);
+  auto page = wait_for(owner, [](const v1::ServerMessage& m) { return m.has_component_list() || m.has_error(); }, 30s);
+  ASSERT_TRUE(page && page->has_component_list());
+  EXPECT_EQ(page->component_list().timepoint(), 2u);
+  EXPECT_EQ(page->component_list().components_size(), 3);
+  FrameWatch frames;
+  auto frame = wait_for(owner, [](const v1::ServerMessage& m) { return m.has_frame() && m.frame().timepoint() == 2; },
+                        30s, &frames);
+  EXPECT_TRUE(frame.has_value()) << "no frame of timepoint 2";
+
+  // Another dataset drops the label set: clients are told there is none.
+  v1::ClientMessage open;
+  open.mutable_open_dataset()->set_path("cells.tif");
+  ASSERT_TRUE(owner.send(open));
+  auto cleared = wait_for(owner, [](const v1::ServerMessage& m) {
+    return (m.has_label_state() && m.label_state().label_set_id() == 0) || m.has_error();
+  }, 30s);
+  ASSERT_TRUE(cleared && cleared->has_label_state()) << (cleared ? cleared->DebugString() : "no label state");
+  v1::ClientMessage stale;
+  stale.mutable_request_components()->set_label_set_id(tracks->tracks().label_set_id());
+  ASSERT_TRUE(owner.send(stale));
+  auto refused = wait_for(owner, [](const v1::ServerMessage& m) { return m.has_error(); }, 30s);
+  ASSERT_TRUE(refused.has_value());
+  EXPECT_EQ(refused->error().code(), "not_found");
 }
 
 }  // namespace

@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include "server_process.hpp"
+#include "expect_join.hpp"
 #include "ws_test_client.hpp"
 
 namespace fluocast::test {
@@ -22,28 +23,10 @@ std::vector<std::string> serve_args(const std::filesystem::path& state_dir) {
           state_dir.string()};
 }
 
-struct Joined {
-  std::unique_ptr<WsTestClient> client;
-  v1::Welcome welcome;
-};
+using Joined = JoinedClient;
 
 Joined join(const ServerProcess& server, const std::string& id = "", const std::string& token = "") {
-  Joined j;
-  auto client = WsTestClient::connect("127.0.0.1", server.port());
-  EXPECT_TRUE(client.ok());
-  if (!client.ok()) return j;
-  j.client = std::move(*client);
-  v1::ClientMessage hello;
-  hello.set_seq(1);
-  hello.mutable_hello()->set_session_id(id);
-  hello.mutable_hello()->set_token(token);
-  hello.mutable_hello()->mutable_viewport()->set_width(32);
-  hello.mutable_hello()->mutable_viewport()->set_height(32);
-  j.client->send(hello);
-  auto welcome = j.client->receive_until([](const v1::ServerMessage& m) { return m.has_welcome() || m.has_error(); }, 30s);
-  EXPECT_TRUE(welcome && welcome->has_welcome()) << (welcome ? welcome->DebugString() : "no reply");
-  if (welcome && welcome->has_welcome()) j.welcome = welcome->welcome();
-  return j;
+  return expect_join(server.port(), {id, token, 32, 32});
 }
 
 void set_distance(WsTestClient& client, const v1::Welcome& welcome, double distance) {

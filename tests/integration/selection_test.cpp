@@ -13,6 +13,7 @@
 #include <turbojpeg.h>
 
 #include "server_process.hpp"
+#include "expect_join.hpp"
 #include "ws_test_client.hpp"
 
 namespace fluocast::test {
@@ -44,9 +45,7 @@ std::vector<std::uint8_t> decode_rgb(const std::string& jpeg, int& width, int& h
 }
 
 // A joined client that acknowledges every frame it sees and remembers the newest one.
-struct Peer {
-  std::unique_ptr<WsTestClient> client;
-  v1::Welcome welcome;
+struct Peer : JoinedClient {
   std::uint64_t seq = 10;
   std::optional<v1::Frame> last_frame;
   std::vector<v1::JobProgress> progress;
@@ -100,22 +99,9 @@ struct Peer {
 };
 
 Peer join(const ServerProcess& server, const std::string& id = "", const std::string& token = "") {
-  Peer p;
-  auto client = WsTestClient::connect("127.0.0.1", server.port());
-  EXPECT_TRUE(client.ok());
-  if (!client.ok()) return p;
-  p.client = std::move(*client);
-  v1::ClientMessage hello;
-  hello.set_seq(1);
-  hello.mutable_hello()->set_session_id(id);
-  hello.mutable_hello()->set_token(token);
-  hello.mutable_hello()->mutable_viewport()->set_width(kView);
-  hello.mutable_hello()->mutable_viewport()->set_height(kView);
-  p.client->send(hello);
-  auto welcome = p.until([](const v1::ServerMessage& m) { return m.has_welcome() || m.has_error(); }, 30s);
-  EXPECT_TRUE(welcome && welcome->has_welcome()) << (welcome ? welcome->DebugString() : "no reply");
-  if (welcome && welcome->has_welcome()) p.welcome = welcome->welcome();
-  return p;
+  Peer joined;
+  static_cast<JoinedClient&>(joined) = expect_join(server.port(), {id, token, kView, kView});
+  return joined;
 }
 
 v1::ClientMessage stroke(Peer& p, std::uint64_t stroke_id, v1::BrushType type, double x0, double x1, double r1 = 6,
@@ -259,6 +245,59 @@ TEST_F(Selection, StrokesEraseUndoRedoRefusalsAndRestart) {
   auto restored = again.after(v1::SelectionCommand::ACTION_QUERY);
   ASSERT_TRUE(restored);
   EXPECT_EQ(restored->selected_voxels(), kept);
+}
+
+// CancelJob names one job: a queued stroke is cancelled while the stroke before it (same session,
+// same render key) runs on to its end; the mask is the first stroke's alone.
+TEST_F(Selection, CancelJobCancelsOneStrokeAndLeavesTheOtherRunning) {
+  auto server = ServerProcess::start(FLUOCAST_BINARY, serve_args(state_dir_));
+  ASSERT_TRUE(server.ok()) << server.error().message;
+  auto owner = join(**server);
+  ASSERT_TRUE(owner.until([](const v1::ServerMessage& m) { return m.has_frame(); }));
+  auto long_stroke = [&](std::uint64_t stroke_id) {
+    auto m = stroke(owner, stroke_id, v1::BRUSH_TYPE_SELECT, 0.2, 0.8, 8, 30);
+    m.mutable_brush()->mutable_settings()->set_iterations(1000);
+    return m;
+  };
+  ASSERT_TRUE(owner.client->send(long_stroke(1)));
+  const auto second = long_stroke(2);
+  ASSERT_TRUE(owner.client->send(second));
+  auto queued = owner.until([&](const v1::ServerMessage& m) {
+    return (m.has_job_progress() && m.job_progress().kind() == "stroke" && m.job_progress().request_seq() == second.seq()) ||
+           m.has_error();
+  }, 30s);
+  ASSERT_TRUE(queued && queued->has_job_progress()) << (queued ? queued->DebugString() : "no progress");
+  const std::uint64_t second_job = queued->job_progress().job_id();
+  v1::ClientMessage cancel;
+  cancel.set_seq(++owner.seq);
+  cancel.mutable_cancel_job()->set_job_id(second_job);
+  ASSERT_TRUE(owner.client->send(cancel));
+  // Both ends arrive in either order: the second job's final state and the first stroke's result.
+  std::optional<v1::JobProgress> second_end;
+  std::optional<v1::SelectionState> first;
+  auto both = owner.until([&](const v1::ServerMessage& m) {
+    if (m.has_job_progress() && m.job_progress().job_id() == second_job && m.job_progress().state() != v1::JOB_STATE_QUEUED &&
+        m.job_progress().state() != v1::JOB_STATE_RUNNING) {
+      second_end = m.job_progress();
+    }
+    if (m.has_selection_state() && m.selection_state().stroke_id() == 1) first = m.selection_state();
+    return (second_end && first) || m.has_error();
+  });
+  ASSERT_TRUE(both && !both->has_error()) << (both ? both->DebugString() : "timeout");
+  EXPECT_EQ(second_end->state(), v1::JOB_STATE_CANCELLED);
+  EXPECT_GT(first->selected_voxels(), 0u);
+  EXPECT_EQ(first->undo_steps(), 1u);
+  auto now = owner.after(v1::SelectionCommand::ACTION_QUERY);
+  ASSERT_TRUE(now);
+  EXPECT_EQ(now->selected_voxels(), first->selected_voxels());
+  EXPECT_EQ(now->undo_steps(), 1u);  // the cancelled stroke left no step
+  // A job id nobody has: not_found.
+  cancel.set_seq(++owner.seq);
+  cancel.mutable_cancel_job()->set_job_id(second_job + 1000);
+  ASSERT_TRUE(owner.client->send(cancel));
+  auto unknown = owner.error();
+  ASSERT_TRUE(unknown);
+  EXPECT_EQ(unknown->code(), "not_found");
 }
 
 TEST_F(Selection, ChannelCalculationAddsAChannelForEveryClient) {

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include "server_process.hpp"
+#include "expect_join.hpp"
 #include "ws_test_client.hpp"
 
 namespace fluocast::test {
@@ -12,9 +13,7 @@ namespace {
 namespace v1 = fluocast::v1;
 using namespace std::chrono_literals;
 
-struct Peer {
-  std::unique_ptr<WsTestClient> client;
-  v1::Welcome welcome;
+struct Peer : JoinedClient {
   std::vector<v1::ServerMessage> seen;  // everything received by pump()
   std::uint64_t seq = 10;
 
@@ -53,23 +52,9 @@ struct Peer {
 };
 
 Peer join(const ServerProcess& server, const std::string& id = "", const std::string& token = "") {
-  Peer p;
-  auto client = WsTestClient::connect("127.0.0.1", server.port());
-  EXPECT_TRUE(client.ok());
-  if (!client.ok()) return p;
-  p.client = std::move(*client);
-  v1::ClientMessage hello;
-  hello.set_seq(1);
-  hello.mutable_hello()->set_session_id(id);
-  hello.mutable_hello()->set_token(token);
-  hello.mutable_hello()->set_client_name("beast");
-  hello.mutable_hello()->mutable_viewport()->set_width(48);
-  hello.mutable_hello()->mutable_viewport()->set_height(48);
-  p.client->send(hello);
-  auto welcome = p.wait_for([](const v1::ServerMessage& m) { return m.has_welcome() || m.has_error(); }, 30s);
-  EXPECT_TRUE(welcome && welcome->has_welcome()) << (welcome ? welcome->DebugString() : "no reply");
-  if (welcome && welcome->has_welcome()) p.welcome = welcome->welcome();
-  return p;
+  Peer joined;
+  static_cast<JoinedClient&>(joined) = expect_join(server.port(), {id, token, 48, 48, "beast"});
+  return joined;
 }
 
 std::string viewer_token(const ServerProcess& server, const v1::Welcome& owner) {

@@ -17,6 +17,7 @@
 #include "core/volume.hpp"
 #include "io/tiff_writer.hpp"
 #include "server_process.hpp"
+#include "expect_join.hpp"
 #include "ws_test_client.hpp"
 
 namespace fluocast::test {
@@ -59,30 +60,15 @@ std::vector<std::string> serve_args(const fs::path& root, std::vector<std::strin
   return args;
 }
 
-struct Joined {
-  std::unique_ptr<WsTestClient> client;
-  v1::Welcome welcome;
+struct Joined : JoinedClient {
   std::uint64_t seq = 10;
   std::uint64_t next_seq() { return ++seq; }
 };
 
 Joined join(const ServerProcess& server, const std::string& id = "", const std::string& token = "") {
-  Joined j;
-  auto client = WsTestClient::connect("127.0.0.1", server.port());
-  EXPECT_TRUE(client.ok());
-  if (!client.ok()) return j;
-  j.client = std::move(*client);
-  v1::ClientMessage hello;
-  hello.set_seq(1);
-  hello.mutable_hello()->set_session_id(id);
-  hello.mutable_hello()->set_token(token);
-  hello.mutable_hello()->mutable_viewport()->set_width(48);
-  hello.mutable_hello()->mutable_viewport()->set_height(32);
-  j.client->send(hello);
-  auto welcome = j.client->receive_until([](const v1::ServerMessage& m) { return m.has_welcome() || m.has_error(); }, 30s);
-  EXPECT_TRUE(welcome && welcome->has_welcome()) << (welcome ? welcome->DebugString() : "no reply");
-  if (welcome && welcome->has_welcome()) j.welcome = welcome->welcome();
-  return j;
+  Joined joined;
+  static_cast<JoinedClient&>(joined) = expect_join(server.port(), {id, token, 48, 32});
+  return joined;
 }
 
 void send_playback(Joined& j, bool playing, float fps, bool loop) {

@@ -34,5 +34,11 @@ add_test(NAME net_load_bench COMMAND net_load_bench --demo-size 32x32x8 --size 6
 set_tests_properties(net_load_bench PROPERTIES LABELS bench TIMEOUT 120)
 
 # Stroke-to-visible-frame latency of paint selection (issue #6): 128³ demo, a few strokes.
-# stroke_latency_bench.cpp (issue #6) is not built yet: it has never been compiled against the
-# current tree; register it again once it builds and has run once.
+add_executable(stroke_latency_bench stroke_latency_bench.cpp)
+target_link_libraries(stroke_latency_bench PRIVATE fluocast_test_net_support fluocast::warnings)
+target_compile_definitions(stroke_latency_bench PRIVATE FLUOCAST_BINARY="$<TARGET_FILE:fluocast>")
+set_target_properties(stroke_latency_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+add_dependencies(stroke_latency_bench fluocast)
+add_test(NAME stroke_latency_bench COMMAND stroke_latency_bench --demo-size 128x128x128 --view 128 --strokes 5
+         --out ${CMAKE_BINARY_DIR}/bench/stroke_latency_bench.json)
+set_tests_properties(stroke_latency_bench PROPERTIES LABELS bench TIMEOUT 300)

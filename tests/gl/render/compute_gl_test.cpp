@@ -1,7 +1,7 @@
 // GL tests of compute work on the render thread: slices run there with the context current and in
-// order per key, frames interleave with a long job, errors and cancellation reach on_done, the
-// per-key bound refuses at once, and a key's resources are destroyed on the GL thread when the
-// key is forgotten.
+// order per key, frames interleave with a long job, errors and cancellation (of a key's jobs or of
+// one job by id) reach on_done, the per-key bound refuses at once, and a key's resources are
+// destroyed on the GL thread when the key is forgotten.
 #include <EGL/egl.h>
 
 #include <atomic>
@@ -203,6 +203,49 @@ TEST_F(ComputeGl, CancelEndsRunningAndQueuedJobsWithCancelled) {
   ASSERT_FALSE(s2.ok());
   EXPECT_EQ(s2.error().code, core::ErrorCode::kCancelled);
   EXPECT_EQ(thread_->stats().compute_jobs_cancelled, 2u);
+}
+
+TEST_F(ComputeGl, CancellingOneJobByIdLeavesTheKeysOtherJobsRunning) {
+  std::atomic<int> slices{0};
+  std::promise<core::Status> running, queued, after;
+  auto f_running = running.get_future();
+  auto f_queued = queued.get_future();
+  auto f_after = after.get_future();
+  ComputeJob endless;
+  endless.id = 7;
+  endless.slice = [&slices](ComputeContext&) -> core::Result<bool> {
+    ++slices;
+    std::this_thread::sleep_for(1ms);
+    return slices.load() >= 400;  // ends by itself unless cancelled first
+  };
+  endless.on_done = [&running](core::Status s) { running.set_value(s); };
+  auto order = std::make_shared<std::vector<int>>();
+  ComputeJob second = counting_job(2, order, 1, &queued);
+  second.id = 8;
+  ComputeJob third = counting_job(1, order, 2, &after);
+  third.id = 9;
+  thread_->submit_compute(5, std::move(endless));
+  thread_->submit_compute(5, std::move(second));
+  thread_->submit_compute(5, std::move(third));
+  while (slices.load() < 3) std::this_thread::sleep_for(1ms);
+  thread_->cancel_compute_job(5, 8);   // queued behind the running one
+  thread_->cancel_compute_job(5, 0);   // id 0 names nothing
+  thread_->cancel_compute_job(6, 7);   // another key's id space
+  thread_->cancel_compute_job(5, 7);   // the running one: no further slice
+  ASSERT_TRUE(wait_for(f_running));
+  ASSERT_TRUE(wait_for(f_queued));
+  ASSERT_TRUE(wait_for(f_after));
+  auto s_running = f_running.get();
+  auto s_queued = f_queued.get();
+  ASSERT_FALSE(s_running.ok());
+  EXPECT_EQ(s_running.error().code, core::ErrorCode::kCancelled);
+  EXPECT_LT(slices.load(), 400);
+  ASSERT_FALSE(s_queued.ok());
+  EXPECT_EQ(s_queued.error().code, core::ErrorCode::kCancelled);
+  EXPECT_TRUE(f_after.get().ok());                   // the third job still ran to its end
+  EXPECT_EQ(*order, (std::vector<int>{2}));         // and the cancelled one never sliced
+  EXPECT_EQ(thread_->stats().compute_jobs_cancelled, 2u);
+  EXPECT_EQ(thread_->stats().compute_jobs_done, 1u);
 }
 
 TEST_F(ComputeGl, FramesAreDrawnWhileALongJobRuns) {

@@ -176,4 +176,25 @@ fluocast::v1::ClientMessage make_turned_camera(std::uint64_t seq, const fluocast
   return m;
 }
 
+core::Result<JoinedClient> join_session(std::uint16_t port, const JoinRequest& request) {
+  auto client = WsTestClient::connect("127.0.0.1", port);
+  if (!client) return client.error();
+  fluocast::v1::ClientMessage hello;
+  hello.set_seq(1);
+  hello.mutable_hello()->set_session_id(request.session_id);
+  hello.mutable_hello()->set_token(request.token);
+  if (!request.client_name.empty()) hello.mutable_hello()->set_client_name(request.client_name);
+  hello.mutable_hello()->mutable_viewport()->set_width(static_cast<std::uint32_t>(request.width));
+  hello.mutable_hello()->mutable_viewport()->set_height(static_cast<std::uint32_t>(request.height));
+  if (!(*client)->send(hello)) return core::make_error(core::ErrorCode::kIo, "Hello not sent");
+  auto reply = (*client)->receive_until(
+      [](const fluocast::v1::ServerMessage& m) { return m.has_welcome() || m.has_error(); }, std::chrono::seconds(30));
+  if (!reply) return core::make_error(core::ErrorCode::kIo, "no Welcome within 30 s");
+  if (reply->has_error()) {
+    return core::make_error(core::ErrorCode::kPermissionDenied,
+                            "refused: " + reply->error().code() + ": " + reply->error().message());
+  }
+  return JoinedClient{std::move(*client), reply->welcome()};
+}
+
 }  // namespace fluocast::test

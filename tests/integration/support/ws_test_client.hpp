@@ -55,6 +55,22 @@ struct HttpResult {
 core::Result<HttpResult> http_get(const std::string& host, std::uint16_t port, const std::string& raw_target,
                                   const std::vector<std::string>& headers = {});
 
+// A client that has said Hello and got its Welcome.
+struct JoinRequest {
+  std::string session_id;  // empty: a new session
+  std::string token;
+  int width = 48;  // viewport
+  int height = 48;
+  std::string client_name;
+};
+struct JoinedClient {
+  std::unique_ptr<WsTestClient> client;
+  fluocast::v1::Welcome welcome;
+};
+// Connects to 127.0.0.1:`port`, sends Hello (seq 1) and waits up to 30 s for the Welcome; the
+// error says what came instead (an Error's code and message, or nothing).
+core::Result<JoinedClient> join_session(std::uint16_t port, const JoinRequest& request);
+
 // FrameAck for `frame`, sent as client message `seq`.
 fluocast::v1::ClientMessage make_frame_ack(std::uint64_t seq, const fluocast::v1::Frame& frame);
 // Camera message: `start` turned by `yaw` radians about its own up axis.

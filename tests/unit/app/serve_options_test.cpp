@@ -40,6 +40,10 @@ TEST(ServeOptions, DefaultsAndValues) {
   auto g = parse({"--demo", "--gpu-budget-mb", "512"});
   ASSERT_TRUE(g.ok()) << g.error().message;
   EXPECT_EQ(g->gpu_budget_mb, 512u);
+  EXPECT_EQ(o->max_connections_per_address, 64);
+  auto behind_proxy = parse({"--demo", "--max-connections-per-address", "1024"});
+  ASSERT_TRUE(behind_proxy.ok()) << behind_proxy.error().message;
+  EXPECT_EQ(behind_proxy->max_connections_per_address, 1024);
 }
 
 TEST(ServeOptions, BadOptionsGiveClearErrors) {
@@ -61,6 +65,8 @@ TEST(ServeOptions, BadOptionsGiveClearErrors) {
   expect_error({"--demo", "--gpu-budget-mb", "-1"}, "--gpu-budget-mb");
   expect_error({}, "nothing to show");
   expect_error({"--dataset", "a.tif"}, "--data-root");
+  expect_error({"--demo", "--max-connections-per-address", "0"}, "--max-connections-per-address");
+  expect_error({"--demo", "--max-connections-per-address", "many"}, "--max-connections-per-address");
 }
 
 TEST(ServeOptions, DataRootsRepeatAndCacheOptionsParse) {

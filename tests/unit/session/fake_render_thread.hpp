@@ -64,6 +64,7 @@ class FakeRenderThread : public render::RenderThread {
     if (job.on_done) job.on_done(core::make_error(core::ErrorCode::kUnsupported, "the fake renderer runs no compute jobs"));
   }
   void cancel_compute(std::uint64_t /*key*/) override {}
+  void cancel_compute_job(std::uint64_t /*key*/, std::uint64_t /*job_id*/) override {}
   std::uint64_t compute_refused() const {
     std::lock_guard lock(mutex_);
     return compute_refused_;
