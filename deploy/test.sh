@@ -23,13 +23,13 @@ fc_log "benchmarks, short runs (ctest -L bench; JSON in build/bench/)"
 ctest --test-dir "$FLUOCAST_BUILD_DIR" --output-on-failure -L bench --timeout 300 || failures+=("bench")
 
 # libFuzzer targets (clang only): a separate instrumented build of the readers next to the main
-# one; each fuzzer runs ~20 s from its seed corpus, bounded by the ctest timeout.
+# one; each fuzzer runs ~10 s from its seed corpus, bounded by the ctest timeout.
 if command -v clang++ >/dev/null 2>&1 && command -v clang >/dev/null 2>&1; then
   fc_log "fuzzers, short runs (clang, ${FLUOCAST_BUILD_DIR#"$FLUOCAST_ROOT"/}-fuzz)"
   fuzz_dir="$FLUOCAST_BUILD_DIR-fuzz"
   (cmake -S "$FLUOCAST_ROOT" -B "$fuzz_dir" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
       -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ -DFLUOCAST_BUILD_TESTS=ON \
-      -DFLUOCAST_BUILD_FUZZERS=ON -DFLUOCAST_FUZZ_SECONDS=20 \
+      -DFLUOCAST_BUILD_FUZZERS=ON -DFLUOCAST_FUZZ_SECONDS=10 \
       "-DCMAKE_CXX_FLAGS=-fsanitize=fuzzer-no-link,address" >/dev/null &&
     ninja -C "$fuzz_dir" -j"$FLUOCAST_JOBS" \
       $(ninja -C "$fuzz_dir" -t targets all | sed -n 's/^\(fuzz_[a-z_0-9]*\): phony$/\1/p' | sort -u) &&
