@@ -22,14 +22,14 @@ add_test(NAME net_playback_bench COMMAND net_playback_bench --timepoints 40 --si
          --seconds 3 --prefetch 0,4 --out ${CMAKE_BINARY_DIR}/bench/net_playback_bench.json)
 set_tests_properties(net_playback_bench PROPERTIES LABELS bench TIMEOUT 300)
 
-# Load (issue #5): 64 clients on one session and 8 sessions x 4 clients; fps, latency, fairness,
-# server CPU. Two phases of --seconds each plus joins: well under 20 s.
+# Load (issue #5): 1, 4, 16, 64 clients on one session and 8 sessions x 4 clients; fps, latency,
+# fairness, server CPU, renders/s, bytes/s per tier. Five phases of --seconds each plus joins.
 add_executable(net_load_bench load_bench.cpp)
 target_link_libraries(net_load_bench PRIVATE fluocast_test_net_support fluocast::warnings Threads::Threads)
 target_compile_definitions(net_load_bench PRIVATE FLUOCAST_BINARY="$<TARGET_FILE:fluocast>")
 set_target_properties(net_load_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
 add_dependencies(net_load_bench fluocast)
-add_test(NAME net_load_bench COMMAND net_load_bench --demo-size 32x32x8 --size 64 --seconds 3
+add_test(NAME net_load_bench COMMAND net_load_bench --demo-size 32x32x8 --size 64 --seconds 2
          --out ${CMAKE_BINARY_DIR}/bench/net_load_bench.json)
 set_tests_properties(net_load_bench PROPERTIES LABELS bench TIMEOUT 120)
 

@@ -1,8 +1,10 @@
-// Many clients against the real binary (issue #5 point 9): 64 clients in one session, and 8
-// sessions x 4 clients (cross-session fairness). In each session one client drags the camera at
-// 30 Hz; every client acks its frames as a browser does. Reports per configuration: frames/s
-// per client (mean, min, max), per-session frames/s and its spread (max-min over mean), the
-// drivers' input-to-frame latency (median, p95), and the server's CPU use from /proc/PID/stat.
+// Many clients against the real binary (issue #5 point 9): 1, 4, 16 and 64 clients in one
+// session, and 8 sessions x 4 clients (cross-session fairness). In each session one client drags
+// the camera at 30 Hz; every client acks its frames as a browser does. Reports per configuration:
+// frames/s per client (mean, min, max), per-session frames/s and its spread (max-min over mean),
+// the drivers' input-to-frame latency (median, p95), the server's CPU use from /proc/PID/stat,
+// renders/s and encoded frames/s from /metrics (one render fans out to every client, so these
+// stay flat as clients grow) and bytes/s per client per tier.
 // Small volume and images so a run stays well under 20 s on llvmpipe; every wait is bounded.
 #include <algorithm>
 #include <atomic>
@@ -60,8 +62,19 @@ struct Peer {
   int session = 0;
   bool driver = false;
   std::atomic<int> frames{0};
+  std::atomic<std::uint64_t> interactive_bytes{0};
+  std::atomic<std::uint64_t> still_bytes{0};
   std::vector<double> latencies_ms;  // driver only
 };
+
+// A counter of the server's /metrics (0 when it cannot be read).
+double scrape(const fluocast::test::ServerProcess& server, const std::string& name) {
+  auto page = fluocast::test::http_get("127.0.0.1", server.port(), "/metrics");
+  if (!page.ok()) return 0.0;
+  const std::string key = "\n" + name + " ";
+  const auto at = page->body.find(key);
+  return at == std::string::npos ? 0.0 : std::atof(page->body.c_str() + at + key.size());
+}
 
 struct Config {
   std::string name;
@@ -79,6 +92,10 @@ struct Result {
   double latency_median = 0, latency_p95 = 0;
   std::size_t latency_samples = 0;
   double server_cpu_percent = 0;
+  double renders_per_s = 0;         // render jobs of all sessions: one render fans out to every client
+  double frames_encoded_per_s = 0;
+  double interactive_bytes_per_s = 0;  // per client, mean
+  double still_bytes_per_s = 0;
 };
 
 v1::ClientMessage hello_message(const std::string& id, const std::string& token, int size) {
@@ -149,6 +166,8 @@ std::optional<Result> run(const Config& config, const fluocast::test::ServerProc
         auto m = peer->client->receive(peer->driver ? 5ms : 50ms);
         if (!m || !m->has_frame()) continue;
         peer->frames++;
+        (m->frame().tier() == v1::QUALITY_TIER_INTERACTIVE ? peer->interactive_bytes : peer->still_bytes) +=
+            m->frame().jpeg().size();
         const auto now = Clock::now();
         for (auto it = outstanding.begin(); it != outstanding.end() && it->first <= m->frame().input_seq();) {
           peer->latencies_ms.push_back(std::chrono::duration<double, std::milli>(now - it->second).count());
@@ -160,14 +179,27 @@ std::optional<Result> run(const Config& config, const fluocast::test::ServerProc
   }
   // Count only the steady part: reset the counters after a short warm-up.
   std::this_thread::sleep_for(500ms);
-  for (auto& p : peers) p->frames = 0;
+  for (auto& p : peers) {
+    p->frames = 0;
+    p->interactive_bytes = 0;
+    p->still_bytes = 0;
+  }
+  const double renders_start = scrape(server, "fluocast_renders_submitted_total");
+  const double encoded_start = scrape(server, "fluocast_frames_encoded_total");
   const auto measure_start = Clock::now();
   const auto cpu_measure_start = cpu_seconds(server.pid());
   std::this_thread::sleep_for(duration);
   const double seconds = std::chrono::duration<double>(Clock::now() - measure_start).count();
   std::vector<int> frames;
-  for (auto& p : peers) frames.push_back(p->frames.load());
+  double interactive_bytes = 0, still_bytes = 0;
+  for (auto& p : peers) {
+    frames.push_back(p->frames.load());
+    interactive_bytes += static_cast<double>(p->interactive_bytes.load());
+    still_bytes += static_cast<double>(p->still_bytes.load());
+  }
   const double cpu = cpu_seconds(server.pid()) - cpu_measure_start;
+  const double renders = scrape(server, "fluocast_renders_submitted_total") - renders_start;
+  const double encoded = scrape(server, "fluocast_frames_encoded_total") - encoded_start;
   running = false;
   for (auto& t : threads) t.join();
   (void)cpu_start;
@@ -201,6 +233,10 @@ std::optional<Result> run(const Config& config, const fluocast::test::ServerProc
   r.latency_p95 = percentile(latencies, 0.95);
   r.latency_samples = latencies.size();
   r.server_cpu_percent = 100.0 * cpu / seconds;
+  r.renders_per_s = renders / seconds;
+  r.frames_encoded_per_s = encoded / seconds;
+  r.interactive_bytes_per_s = interactive_bytes / seconds / static_cast<double>(peers.size());
+  r.still_bytes_per_s = still_bytes / seconds / static_cast<double>(peers.size());
   peers.clear();  // closes the connections
   std::this_thread::sleep_for(300ms);  // the server releases them (per-address connection limit)
   return r;
@@ -217,7 +253,9 @@ std::string json(const Result& r) {
   for (std::size_t i = 0; i < r.session_fps.size(); ++i) o << (i ? ", " : "") << r.session_fps[i];
   o << "], \"session_fps_spread\": " << r.session_fps_spread << ", \"driver_input_to_frame_ms\": {\"median\": "
     << r.latency_median << ", \"p95\": " << r.latency_p95 << ", \"samples\": " << r.latency_samples
-    << "}, \"server_cpu_percent\": " << r.server_cpu_percent << "}";
+    << "}, \"server_cpu_percent\": " << r.server_cpu_percent << ", \"renders_per_s\": " << r.renders_per_s
+    << ", \"frames_encoded_per_s\": " << r.frames_encoded_per_s << ", \"bytes_per_s_per_client\": {\"interactive\": "
+    << r.interactive_bytes_per_s << ", \"still\": " << r.still_bytes_per_s << "}}";
   return o.str();
 }
 
@@ -254,7 +292,9 @@ int main(int argc, char** argv) {
   }
   const auto duration = std::chrono::milliseconds(static_cast<int>(seconds * 1000));
   std::vector<Result> results;
-  for (const Config& config : {Config{"one_session_64_clients", 1, 64}, Config{"8_sessions_x_4_clients", 8, 4}}) {
+  for (const Config& config : {Config{"one_session_1_client", 1, 1}, Config{"one_session_4_clients", 1, 4},
+                               Config{"one_session_16_clients", 1, 16}, Config{"one_session_64_clients", 1, 64},
+                               Config{"8_sessions_x_4_clients", 8, 4}}) {
     auto r = run(config, **server, image_size, duration);
     if (!r) return 1;
     results.push_back(*r);
