@@ -285,7 +285,9 @@ int main(int argc, char** argv) {
     return 2;
   }
   auto server = fluocast::test::ServerProcess::start(
-      binary, {"serve", "--demo", "--demo-size", demo_size, "--port", "0", "--bind", "127.0.0.1"});
+      // 64 clients plus the /metrics scrapes share one address: raise the per-address limit (64).
+      binary, {"serve", "--demo", "--demo-size", demo_size, "--port", "0", "--bind", "127.0.0.1",
+               "--max-connections-per-address", "256"});
   if (!server.ok()) {
     std::cerr << "load_bench: " << server.error().message << "\n";
     return 1;
