@@ -151,6 +151,7 @@ void IndependentView::request_render() {
   RenderMeta meta;
   meta.version = version_;
   meta.scene_revision = job.scene.revision;
+  meta.timepoint = job.timepoint->index;
   meta.tier = tier_;
   meta.scale = tier_ == stream::QualityTier::kInteractive ? resolution_.scale() : 1.0;
   meta.input_seq = newest_input_seq_;
@@ -253,6 +254,8 @@ void IndependentView::on_encoded(RenderMeta meta, std::shared_ptr<const render::
         frame.render_ms = static_cast<float>(image->render_ms);
         frame.encode_ms = static_cast<float>(result->encode_ms);
         frame.jpeg_quality = static_cast<std::uint32_t>(result->quality);
+        frame.timepoint = static_cast<std::uint32_t>(meta.timepoint);
+        frame.png = result->png;
         reflected_input_seq_ = std::max(reflected_input_seq_, meta.input_seq);
         deliver(make_frame_parts(frame, result->jpeg), meta.input_seq, meta.input_received_ns);
       }

@@ -88,6 +88,7 @@ class IndependentView : public std::enable_shared_from_this<IndependentView> {
     double scale = 1.0;
     std::uint64_t input_seq = 0;       // newest input of the client this render reflects
     std::int64_t input_received_ns = 0;  // its arrival (steady clock), 0 if not new
+    int timepoint = 0;                   // the dataset timepoint drawn
   };
   struct PendingEncode {
     std::shared_ptr<const render::RenderedImage> image;

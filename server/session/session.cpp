@@ -688,6 +688,7 @@ void Session::on_encoded(RenderMeta meta, std::shared_ptr<const render::Rendered
       frame.jpeg_quality = static_cast<std::uint32_t>(result->quality);
       frame.timepoint = static_cast<std::uint32_t>(meta.timepoint);
       frame.resolution_level = static_cast<std::uint32_t>(std::max(image->level, 0));
+      frame.png = result->png;
       last_frame_ = make_frame_parts(frame, result->jpeg);
       fan_out(*last_frame_);
     }

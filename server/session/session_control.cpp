@@ -47,6 +47,12 @@ core::Result<stream::QualitySettings> merged_settings(stream::QualitySettings cu
     }
     current.still.quality = static_cast<int>(message.still_jpeg_quality());
   }
+  if (message.has_still_codec()) {
+    if (message.still_codec() != v1::FRAME_CODEC_JPEG && message.still_codec() != v1::FRAME_CODEC_PNG) {
+      return invalid_argument("still codec must be JPEG or PNG");
+    }
+    current.still.lossless = message.still_codec() == v1::FRAME_CODEC_PNG;
+  }
   if (auto valid = stream::validate(current); !valid) return valid.error();
   return current;
 }
@@ -252,6 +258,7 @@ void Session::send_quality(ClientState& client) {
   settings->set_still_delay_ms(static_cast<std::uint32_t>(quality.still_delay.count()));
   settings->set_adaptive(quality.tier_switching);
   settings->set_still_jpeg_quality(static_cast<std::uint32_t>(quality.still.quality));
+  settings->set_still_codec(quality.still.lossless ? v1::FRAME_CODEC_PNG : v1::FRAME_CODEC_JPEG);
   send_control(client, control_message(message));
 }
 

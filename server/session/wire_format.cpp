@@ -62,6 +62,7 @@ FrameParts make_frame_parts(const FrameMeta& meta, std::shared_ptr<const std::st
   frame.set_jpeg_quality(meta.jpeg_quality);
   frame.set_timepoint(meta.timepoint);
   frame.set_resolution_level(meta.resolution_level);
+  frame.set_codec(meta.png ? fluocast::v1::FRAME_CODEC_PNG : fluocast::v1::FRAME_CODEC_JPEG);
   auto fields = std::make_shared<std::string>();
   frame.SerializeToString(fields.get());
   const std::size_t jpeg_size = jpeg ? jpeg->size() : 0;

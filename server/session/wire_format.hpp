@@ -31,6 +31,7 @@ struct FrameMeta {
   std::uint32_t jpeg_quality = 0;
   std::uint32_t timepoint = 0;
   std::uint32_t resolution_level = 0;  // pyramid level shown (issue #9)
+  bool png = false;  // the image bytes are a PNG (lossless still), not a JPEG
 };
 
 // One encoded frame, ready to be addressed to any number of clients.

@@ -1,8 +1,31 @@
 #include "stream/encoder_pool.hpp"
 
+#include <chrono>
 #include <utility>
 
+#include "stream/png_encoder.hpp"
+
 namespace fluocast::stream {
+
+namespace {
+
+// Lossless stills (ClientSettings.still_codec PNG): libpng in the encoder thread, like JPEG.
+core::Result<EncodedFrame> encode_lossless(const ImageView& image) {
+  const auto start = std::chrono::steady_clock::now();
+  auto png = encode_png(image);
+  if (!png) return png.error();
+  EncodedFrame frame;
+  frame.jpeg = std::make_shared<const std::string>(std::move(*png));
+  frame.png = true;
+  frame.width = image.width;
+  frame.height = image.height;
+  frame.quality = 0;  // not a JPEG
+  frame.subsampling = Subsampling::k444;
+  frame.encode_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  return frame;
+}
+
+}  // namespace
 
 core::Result<std::unique_ptr<EncoderPool>> EncoderPool::start(const EncoderPoolOptions& options) {
   if (options.threads < 1 || options.threads > 64 || options.queue_capacity < 1) {
@@ -52,7 +75,7 @@ void EncoderPool::run(JpegEncoder encoder) {
       task = std::move(queue_.front());
       queue_.pop_front();
     }
-    auto result = encoder.encode(task.image, task.params);
+    auto result = task.params.lossless ? encode_lossless(task.image) : encoder.encode(task.image, task.params);
     task.keepalive.reset();  // pixels may return to their pool before the hand-off
     if (task.on_done) task.on_done(std::move(result));
   }

@@ -16,10 +16,12 @@ enum class Subsampling : std::uint8_t { k444, k422, k420 };
 struct EncodeParams {
   int quality = 90;  // 1..100
   Subsampling subsampling = Subsampling::k420;
+  bool lossless = false;  // PNG instead of JPEG (quality and subsampling unused); EncoderPool only
 };
 
 struct EncodedFrame {
-  std::shared_ptr<const std::string> jpeg;  // immutable: fanned out to every client as is
+  std::shared_ptr<const std::string> jpeg;  // immutable: fanned out to every client as is (PNG when `png`)
+  bool png = false;
   int width = 0;
   int height = 0;
   int quality = 0;

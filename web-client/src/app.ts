@@ -306,7 +306,8 @@ export class FluocastApp {
     const jpeg = frame.jpeg ?? new Uint8Array();
     try {
       // One view per session for now (the protocol allows more): other views are acked, not drawn.
-      const drawn = viewId === 0 && (await this.frames.present(jpeg, seq));
+      const mime = frame.codec === pb.FrameCodec.FRAME_CODEC_PNG ? "image/png" : "image/jpeg";
+      const drawn = viewId === 0 && (await this.frames.present(jpeg, seq, mime));
       if (drawn) {
         this.store.setShownTimepoint(frame.timepoint ?? 0);
         const now = performance.now();

@@ -25,9 +25,10 @@ export class FrameView {
     if (this.current !== null) this.draw(this.current);
   }
 
-  // Resolves true when the frame was drawn; rejects when the bytes are not a decodable JPEG.
-  async present(jpeg: Uint8Array, seq: number): Promise<boolean> {
-    const bitmap = await createImageBitmap(new Blob([jpeg as Uint8Array<ArrayBuffer>], { type: "image/jpeg" }));
+  // Resolves true when the frame was drawn; rejects when the bytes are not a decodable image of
+  // `mime` (JPEG, or PNG for lossless stills).
+  async present(image: Uint8Array, seq: number, mime: "image/jpeg" | "image/png" = "image/jpeg"): Promise<boolean> {
+    const bitmap = await createImageBitmap(new Blob([image as Uint8Array<ArrayBuffer>], { type: mime }));
     if (seq <= this.newestDrawnSeq) {
       bitmap.close();
       return false;

@@ -72,8 +72,17 @@ describe("presence", () => {
     expect(back.clientSettings?.adaptive).toBe(false);
     expect(back.clientSettings?.stillDelayMs).toBe(0);
     expect(qualityFromProto({ frameBudgetMs: 50, stillDelayMs: 0, adaptive: false, stillJpegQuality: 90 })).toEqual({
-      frameBudgetMs: 50, stillDelayMs: 0, adaptive: false, stillJpegQuality: 90,
+      frameBudgetMs: 50, stillDelayMs: 0, adaptive: false, stillJpegQuality: 90, stillLossless: false,
     });
+  });
+
+  it("asks for lossless (PNG) stills and reads the codec back", () => {
+    expect(settingsMessage({ stillLossless: true })).toEqual({ ok: true, message: { stillCodec: pb.FrameCodec.FRAME_CODEC_PNG } });
+    expect(settingsMessage({ stillLossless: false })).toEqual({ ok: true, message: { stillCodec: pb.FrameCodec.FRAME_CODEC_JPEG } });
+    // JPEG is the enum's 0: it must still travel explicitly (proto3 optional), or "back to JPEG" is lost.
+    const back = pb.ClientMessage.decode(encodeClientMessage({ seq: 1, clientSettings: { stillCodec: pb.FrameCodec.FRAME_CODEC_JPEG } }));
+    expect(back.clientSettings?.stillCodec).toBe(pb.FrameCodec.FRAME_CODEC_JPEG);
+    expect(qualityFromProto({ stillCodec: pb.FrameCodec.FRAME_CODEC_PNG }).stillLossless).toBe(true);
   });
 });
 

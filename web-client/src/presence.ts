@@ -25,6 +25,7 @@ export interface QualitySettings {
   stillDelayMs: number;
   adaptive: boolean;
   stillJpegQuality: number;
+  stillLossless: boolean;  // stills as PNG (exact pixels; larger than JPEG)
 }
 
 // The server's accepted ranges (it answers anything else with invalid_argument).
@@ -68,6 +69,7 @@ export function qualityFromProto(s: pb.IClientSettings): QualitySettings {
     stillDelayMs: s.stillDelayMs ?? 150,
     adaptive: s.adaptive ?? true,
     stillJpegQuality: s.stillJpegQuality ?? 95,
+    stillLossless: s.stillCodec === pb.FrameCodec.FRAME_CODEC_PNG,
   };
 }
 
@@ -138,6 +140,9 @@ export function settingsMessage(change: Partial<QualitySettings>): SettingsCheck
       return { ok: false, error: "still JPEG quality must be a whole number, 1–100" };
     }
     message.stillJpegQuality = change.stillJpegQuality;
+  }
+  if (change.stillLossless !== undefined) {
+    message.stillCodec = change.stillLossless ? pb.FrameCodec.FRAME_CODEC_PNG : pb.FrameCodec.FRAME_CODEC_JPEG;
   }
   return { ok: true, message };
 }

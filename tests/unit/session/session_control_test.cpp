@@ -344,6 +344,40 @@ TEST(SessionControl, ClientSettingsAreValidatedAndApplyToTheSendersView) {
   EXPECT_EQ(last_settings(*m.owner.sink)->still_jpeg_quality(), 60u);
 }
 
+// Lossless stills on request (issue #5 p1): still_codec PNG makes the shared view's stills PNGs
+// (Frame.codec says so); JPEG again brings JPEG back; an unknown codec is refused.
+TEST(SessionControl, StillCodecPngSendsLosslessStills) {
+  SessionHarness h;
+  Meeting m(h);
+  EXPECT_EQ(last_settings(*m.owner.sink)->still_codec(), v1::FRAME_CODEC_JPEG);
+  auto codec = [&](std::uint64_t seq, int value) {
+    auto msg = m.control(seq);
+    msg.mutable_client_settings()->set_still_codec(static_cast<v1::FrameCodec>(value));
+    return msg;
+  };
+  m.owner.send(codec(2, 7));
+  ASSERT_TRUE(h.pump_until([&] { return m.owner.sink->errors().size() == 1; }));
+  EXPECT_EQ(m.owner.sink->errors()[0].code(), "invalid_argument");
+
+  m.owner.send(codec(3, v1::FRAME_CODEC_PNG));
+  ASSERT_TRUE(h.pump_until([&] { return h.renderer.pending_count() == 1; }));
+  h.render_and_deliver([&] { return m.owner.sink->frames().size() == 2; });
+  ASSERT_EQ(m.owner.sink->frames().size(), 2u);
+  const auto& png = m.owner.sink->frames()[1];
+  EXPECT_EQ(png.codec(), v1::FRAME_CODEC_PNG);
+  EXPECT_EQ(png.tier(), v1::QUALITY_TIER_STILL);
+  EXPECT_EQ(png.jpeg().rfind("\x89PNG\r\n\x1a\n", 0), 0u);
+  ASSERT_TRUE(h.pump_until([&] { return last_settings(*m.guest.sink)->still_codec() == v1::FRAME_CODEC_PNG; }));
+  m.ack_all();
+
+  m.owner.send(codec(4, v1::FRAME_CODEC_JPEG));
+  ASSERT_TRUE(h.pump_until([&] { return h.renderer.pending_count() == 1; }));
+  h.render_and_deliver([&] { return m.owner.sink->frames().size() == 3; });
+  ASSERT_EQ(m.owner.sink->frames().size(), 3u);
+  EXPECT_EQ(m.owner.sink->frames()[2].codec(), v1::FRAME_CODEC_JPEG);
+  EXPECT_EQ(m.owner.sink->frames()[2].jpeg().rfind("\xff\xd8", 0), 0u);
+}
+
 TEST(SessionControl, AcksFeedTheInputToFrameHistogram) {
   SessionHarness h;
   Meeting m(h);

@@ -3,6 +3,7 @@
 #include <atomic>
 #include <condition_variable>
 #include <mutex>
+#include <optional>
 #include <set>
 #include <thread>
 
@@ -43,6 +44,42 @@ TEST(EncoderPool, EncodesEveryTaskOnPoolThreads) {
   ASSERT_TRUE(cv.wait_for(lock, std::chrono::seconds(20), [&] { return done == kTasks; }));
   EXPECT_EQ(decoded_ok, kTasks);
   EXPECT_EQ(ids.count(std::this_thread::get_id()), 0u);
+}
+
+// ClientSettings.still_codec PNG: the same pool writes lossless stills (pixels checked by the PNG
+// encoder's own test); the frame says it is a PNG.
+TEST(EncoderPool, LosslessTasksComeOutAsPng) {
+  auto pool = EncoderPool::start({.threads = 1, .queue_capacity = 4});
+  ASSERT_TRUE(pool.ok());
+  auto px = std::make_shared<const std::vector<std::uint8_t>>(test::gradient_rgba(64, 48));
+  std::mutex m;
+  std::condition_variable cv;
+  std::optional<core::Result<EncodedFrame>> lossless;
+  std::optional<core::Result<EncodedFrame>> jpeg;
+  for (bool png : {true, false}) {
+    EncodeTask task;
+    task.image = ImageView{64, 48, true, *px};
+    task.params = EncodeParams{90, Subsampling::k444};
+    task.params.lossless = png;
+    task.keepalive = px;
+    task.on_done = [&, png](core::Result<EncodedFrame> r) {
+      std::lock_guard lock(m);
+      (png ? lossless : jpeg) = std::move(r);
+      cv.notify_all();
+    };
+    ASSERT_TRUE((*pool)->try_submit(std::move(task)));
+  }
+  std::unique_lock lock(m);
+  ASSERT_TRUE(cv.wait_for(lock, std::chrono::seconds(20), [&] { return lossless && jpeg; }));
+  ASSERT_TRUE(lossless->ok()) << lossless->error().message;
+  EXPECT_TRUE((*lossless)->png);
+  EXPECT_EQ((*lossless)->width, 64);
+  EXPECT_EQ((*lossless)->height, 48);
+  EXPECT_EQ((*lossless)->jpeg->rfind("\x89PNG\r\n\x1a\n", 0), 0u);
+  ASSERT_TRUE(jpeg->ok());
+  EXPECT_FALSE((*jpeg)->png);
+  test::Decoded d;
+  EXPECT_TRUE(test::decode_jpeg(*(*jpeg)->jpeg, d));
 }
 
 TEST(EncoderPool, QueueIsBounded) {

@@ -1,5 +1,5 @@
-// "Stream quality" panel (issue #5): the frame-time budget, still delay, adaptive tier switching
-// and still JPEG quality of the view this client looks at (its own when looking around; the
+// "Stream quality" panel (issue #5): the frame-time budget, still delay, adaptive tier switching,
+// still JPEG quality and lossless (PNG) stills of the view this client looks at (its own when looking around; the
 // shared one needs the owner or a controller, so viewers who follow see it read-only).
 import { kQualityLimits, mayChangeQuality, type QualitySettings, type RoleName } from "../presence";
 import type { ClientState, StateKey } from "../store";
@@ -16,6 +16,7 @@ export class QualityPanel {
   private readonly stillDelay;
   private readonly stillQuality;
   private readonly adaptive;
+  private readonly lossless;
   private readonly scope = el("div", { class: "muted", "data-info": "quality-scope" });
 
   constructor(actions: QualityActions) {
@@ -32,7 +33,10 @@ export class QualityPanel {
       onChange: (v) => actions.changeQuality({ stillJpegQuality: Math.round(v) }),
     });
     this.adaptive = checkbox("Adaptive quality while moving", "adaptive", (v) => actions.changeQuality({ adaptive: v }));
-    this.fields = el("fieldset", { class: "editable" }, [this.budget.element, this.stillDelay.element, this.adaptive.element, this.stillQuality.element]);
+    this.lossless = checkbox("Lossless stills (PNG)", "still-lossless", (v) => actions.changeQuality({ stillLossless: v }));
+    this.fields = el("fieldset", { class: "editable" }, [
+      this.budget.element, this.stillDelay.element, this.adaptive.element, this.stillQuality.element, this.lossless.element,
+    ]);
     this.element = section("Stream quality", "stream-quality", [this.scope, this.fields]);
   }
 
@@ -47,5 +51,6 @@ export class QualityPanel {
     this.stillDelay.set(q.stillDelayMs);
     this.stillQuality.set(q.stillJpegQuality);
     this.adaptive.set(q.adaptive);
+    this.lossless.set(q.stillLossless);
   }
 }
