@@ -316,6 +316,7 @@ export class FluocastApp {
         const tier = qualityTierName(frame.tier);
         // Exposed for automation: the e2e tests wait for the still tier before comparing images.
         this.dom.canvas.dataset["tier"] = tier;
+        this.dom.canvas.dataset["renderMs"] = String(Math.round(frame.renderMs ?? 0));
         this.lastFrame = {
           tier,
           width: frame.width ?? 0,

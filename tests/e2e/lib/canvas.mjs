@@ -32,6 +32,7 @@ export async function sampleCanvas(page) {
       frames: Number(canvas.dataset.frames ?? 0),
       frameSeq: Number(canvas.dataset.frameSeq ?? -1),
       tier: canvas.dataset.tier ?? "",
+      renderMs: Number(canvas.dataset.renderMs ?? 0),
       nonblankFraction: nonblank / (grid * grid),
       mean: sum / (grid * grid * 3),
       signature,
@@ -81,7 +82,9 @@ export async function waitForChange(page, before, { minDistance = 2, timeoutMs =
 }
 
 // Waits for the stream to settle: the newest frame is the still (full-quality) tier and no new
-// frame came for `quietMs`. Any frame after that was caused by what the test does next.
+// frame came for `quietMs` — or for twice the newest frame's render time when that is longer (on a
+// loaded llvmpipe a render takes seconds, and a still of an older camera can be followed by the
+// still of the newest one). Any frame after that was caused by what the test does next.
 export async function waitForQuiet(page, { quietMs = 500, timeoutMs = kSlowMs } = {}) {
   let last = await sampleCanvas(page);
   let since = Date.now();
@@ -94,7 +97,8 @@ export async function waitForQuiet(page, { quietMs = 500, timeoutMs = kSlowMs } 
         return null;
       }
       const still = s.tier === "still" || s.tier === "—";
-      return s.frames > 0 && still && Date.now() - since >= quietMs ? s : null;
+      const quiet = Math.max(quietMs, 2 * (s.renderMs || 0));
+      return s.frames > 0 && still && Date.now() - since >= quiet ? s : null;
     },
     { timeoutMs, what: "the stream to settle on a still frame" },
   );
