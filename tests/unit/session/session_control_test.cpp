@@ -363,7 +363,7 @@ TEST(SessionControl, StillCodecPngSendsLosslessStills) {
   ASSERT_TRUE(h.pump_until([&] { return h.renderer.pending_count() == 1; }));
   h.render_and_deliver([&] { return m.owner.sink->frames().size() == 2; });
   ASSERT_EQ(m.owner.sink->frames().size(), 2u);
-  const auto& png = m.owner.sink->frames()[1];
+  const v1::Frame png = m.owner.sink->frames()[1];  // a copy: later frames may grow the vector
   EXPECT_EQ(png.codec(), v1::FRAME_CODEC_PNG);
   EXPECT_EQ(png.tier(), v1::QUALITY_TIER_STILL);
   EXPECT_EQ(png.jpeg().rfind("\x89PNG\r\n\x1a\n", 0), 0u);
