@@ -124,6 +124,11 @@ std::optional<fluocast::v1::ServerMessage> WsTestClient::receive_until(
 bool WsTestClient::is_open() const { return impl_->open; }
 std::size_t WsTestClient::bytes_received() const { return impl_->bytes; }
 
+void WsTestClient::shrink_receive_buffer(int bytes) {
+  beast::error_code ignored;
+  beast::get_lowest_layer(impl_->ws).socket().set_option(asio::socket_base::receive_buffer_size(bytes), ignored);
+}
+
 core::Result<HttpResult> http_get(const std::string& host, std::uint16_t port, const std::string& raw_target,
                                   const std::vector<std::string>& headers) {
   asio::io_context io;

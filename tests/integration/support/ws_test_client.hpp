@@ -37,6 +37,9 @@ class WsTestClient {
       const std::function<void(const fluocast::v1::ServerMessage&)>& skipped = {});
   bool is_open() const;
   std::size_t bytes_received() const;
+  // Shrinks the kernel's receive buffer (SO_RCVBUF), so a client that stops reading fills its
+  // socket after a few frames and the server's writes to it stall.
+  void shrink_receive_buffer(int bytes);
 
   struct Impl;
 
