@@ -13,32 +13,12 @@
 #include "app/commands.hpp"
 #include "core/dataset.hpp"
 #include "io/open_dataset.hpp"
+#include "core/json_text.hpp"
 
 namespace fluocast::app {
 
 namespace {
 
-std::string json_string(std::string_view s) {
-  std::string out = "\"";
-  for (unsigned char c : s) {
-    switch (c) {
-      case '"': out += "\\\""; break;
-      case '\\': out += "\\\\"; break;
-      case '\n': out += "\\n"; break;
-      case '\r': out += "\\r"; break;
-      case '\t': out += "\\t"; break;
-      default:
-        if (c < 0x20) {
-          char buffer[8];
-          std::snprintf(buffer, sizeof buffer, "\\u%04x", c);
-          out += buffer;
-        } else {
-          out += static_cast<char>(c);
-        }
-    }
-  }
-  return out + "\"";
-}
 
 std::string number(double v) {
   if (!std::isfinite(v)) return "null";
@@ -58,11 +38,11 @@ std::string hex_color(const glm::vec3& c) {
 
 void print_json(const core::DatasetInfo& info, const std::vector<glm::ivec3>& levels, std::ostream& out) {
   out << "{\n";
-  out << "  \"name\": " << json_string(info.name) << ",\n";
-  out << "  \"format\": " << json_string(info.format) << ",\n";
+  out << "  \"name\": " << core::json_quote(info.name) << ",\n";
+  out << "  \"format\": " << core::json_quote(info.format) << ",\n";
   out << "  \"dims\": {\"x\": " << info.dims.x << ", \"y\": " << info.dims.y << ", \"z\": " << info.dims.z
       << ", \"c\": " << info.channel_count << ", \"t\": " << info.timepoint_count << "},\n";
-  out << "  \"dtype\": " << json_string(core::data_type_name(info.type)) << ",\n";
+  out << "  \"dtype\": " << core::json_quote(core::data_type_name(info.type)) << ",\n";
   out << "  \"significant_bits\": " << info.significant_bits << ",\n";
   out << "  \"voxel_size_um\": {\"x\": " << number(info.voxel_size_um.x) << ", \"y\": " << number(info.voxel_size_um.y)
       << ", \"z\": " << number(info.voxel_size_um.z) << ", \"from_file\": " << (info.voxel_size_from_file ? "true" : "false")
@@ -70,9 +50,9 @@ void print_json(const core::DatasetInfo& info, const std::vector<glm::ivec3>& le
   out << "  \"channels\": [";
   for (std::size_t i = 0; i < info.channels.size(); ++i) {
     const core::ChannelInfo& ch = info.channels[i];
-    out << (i ? ",\n    " : "\n    ") << "{\"name\": " << json_string(ch.name)
+    out << (i ? ",\n    " : "\n    ") << "{\"name\": " << core::json_quote(ch.name)
         << ", \"excitation_nm\": " << optional_number(ch.excitation_nm)
-        << ", \"emission_nm\": " << optional_number(ch.emission_nm) << ", \"color\": " << json_string(hex_color(ch.color))
+        << ", \"emission_nm\": " << optional_number(ch.emission_nm) << ", \"color\": " << core::json_quote(hex_color(ch.color))
         << "}";
   }
   out << (info.channels.empty() ? "],\n" : "\n  ],\n");

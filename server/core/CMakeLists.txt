@@ -3,6 +3,7 @@ add_library(fluocast_core
   dataset.cpp
   demo_dataset.cpp
   histogram.cpp
+  json_text.cpp
   result.cpp
   scene.cpp
   volume.cpp)

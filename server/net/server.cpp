@@ -20,6 +20,7 @@
 #include "net/ws_connection.hpp"
 #include "session/download_store.hpp"
 #include "session/log.hpp"
+#include "core/json_text.hpp"
 
 namespace fluocast::net {
 
@@ -30,29 +31,6 @@ using tcp = asio::ip::tcp;
 
 namespace {
 
-std::string json_escape(std::string_view text) {
-  std::string out;
-  out.reserve(text.size() + 2);
-  for (unsigned char c : text) {
-    switch (c) {
-      case '"': out += "\\\""; break;
-      case '\\': out += "\\\\"; break;
-      case '\n': out += "\\n"; break;
-      case '\r': out += "\\r"; break;
-      case '\t': out += "\\t"; break;
-      default:
-        if (c < 0x20) {
-          static constexpr char kHex[] = "0123456789abcdef";
-          out += "\\u00";
-          out += kHex[c >> 4];
-          out += kHex[c & 0xF];
-        } else {
-          out += static_cast<char>(c);
-        }
-    }
-  }
-  return out;
-}
 
 std::string lower(std::string_view text) {
   std::string out(text);
@@ -375,8 +353,8 @@ http::message_generator Server::Impl::api(const http::request<http::string_body>
                            "/?session=" + std::string(id) + "&token=";
   const auto& tokens = ticket->session->tokens();
   return text_response(request, http::status::ok, "application/json",
-                       "{\"viewer\":\"" + json_escape(base + tokens.viewer) + "\",\"controller\":\"" +
-                           json_escape(base + tokens.controller) + "\"}\n");
+                       "{\"viewer\":\"" + core::json_escape(base + tokens.viewer) + "\",\"controller\":\"" +
+                           core::json_escape(base + tokens.controller) + "\"}\n");
 }
 
 http::message_generator Server::Impl::handle(const http::request<http::string_body>& request) const {
@@ -385,9 +363,9 @@ http::message_generator Server::Impl::handle(const http::request<http::string_bo
     return text_response(request, http::status::method_not_allowed, "text/plain", "method not allowed\n");
   }
   if (path == "/healthz") {
-    std::string body = "{\"status\":\"ok\",\"version\":\"" + json_escape(options.health.version) + "\",\"platform\":\"" +
-                       json_escape(options.health.platform) + "\",\"vendor\":\"" + json_escape(options.health.vendor) +
-                       "\",\"renderer\":\"" + json_escape(options.health.renderer) +
+    std::string body = "{\"status\":\"ok\",\"version\":\"" + core::json_escape(options.health.version) + "\",\"platform\":\"" +
+                       core::json_escape(options.health.platform) + "\",\"vendor\":\"" + core::json_escape(options.health.vendor) +
+                       "\",\"renderer\":\"" + core::json_escape(options.health.renderer) +
                        "\",\"sessions\":" + std::to_string(registry.session_count()) +
                        ",\"clients\":" + std::to_string(registry.client_count()) + "}\n";
     return text_response(request, http::status::ok, "application/json", std::move(body));

@@ -7,6 +7,7 @@
 
 #include "io/io_thread_pool.hpp"
 #include "session/scene_codec.hpp"
+#include "core/json_text.hpp"
 
 namespace fluocast::session {
 
@@ -14,28 +15,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::string json_string(std::string_view text) {
-  std::string out = "\"";
-  for (unsigned char c : text) {
-    switch (c) {
-      case '"': out += "\\\""; break;
-      case '\\': out += "\\\\"; break;
-      case '\n': out += "\\n"; break;
-      case '\r': out += "\\r"; break;
-      case '\t': out += "\\t"; break;
-      default:
-        if (c < 0x20) {
-          static constexpr char kHex[] = "0123456789abcdef";
-          out += "\\u00";
-          out += kHex[c >> 4];
-          out += kHex[c & 0xF];
-        } else {
-          out += static_cast<char>(c);
-        }
-    }
-  }
-  return out + "\"";
-}
 
 std::string json_number(double value) {
   if (!std::isfinite(value)) return "0";
@@ -158,22 +137,22 @@ std::string listing_to_json(const CatalogListing& listing) {
   for (const auto& e : listing.entries) {
     if (!first) out += ',';
     first = false;
-    out += "{\"path\":" + json_string(e.path) + ",\"folder\":" + json_bool(e.folder);
+    out += "{\"path\":" + core::json_quote(e.path) + ",\"folder\":" + json_bool(e.folder);
     if (e.info) {
       const auto& i = *e.info;
-      out += ",\"name\":" + json_string(i.name) + ",\"format\":" + json_string(i.format);
+      out += ",\"name\":" + core::json_quote(i.name) + ",\"format\":" + core::json_quote(i.format);
       out += ",\"dims\":{\"x\":" + std::to_string(i.dims.x) + ",\"y\":" + std::to_string(i.dims.y) +
              ",\"z\":" + std::to_string(i.dims.z) + ",\"c\":" + std::to_string(i.channel_count) +
              ",\"t\":" + std::to_string(i.timepoint_count) + "}";
       out += ",\"channels\":" + std::to_string(i.channel_count);
       out += ",\"timepoints\":" + std::to_string(i.timepoint_count);
-      out += ",\"dtype\":" + json_string(core::data_type_name(i.type));
+      out += ",\"dtype\":" + core::json_quote(core::data_type_name(i.type));
       out += ",\"significant_bits\":" + std::to_string(i.significant_bits);
       out += ",\"voxel_size_um\":{\"x\":" + json_number(i.voxel_size_um.x) + ",\"y\":" +
              json_number(i.voxel_size_um.y) + ",\"z\":" + json_number(i.voxel_size_um.z) +
              ",\"from_file\":" + json_bool(i.voxel_size_from_file) + "}";
     } else {
-      out += ",\"error\":" + json_string(e.error);
+      out += ",\"error\":" + core::json_quote(e.error);
     }
     out += '}';
   }
