@@ -14,8 +14,8 @@ uniform vec2 u_size;            // u_image size in pixels
 const float kEqualizeWeights[5] = float[5](0.43, 0.26, 0.17, 0.10, 0.04);
 const float kEqualizeFloor = 1.0 / 255.0;  // guards c / mean where the neighbourhood is empty
 
-vec4 toned_pixel() {
-  vec4 c = texelFetch(u_image, ivec2(gl_FragCoord.xy), 0);
+// The 2D pass on pixel value c of u_image at this fragment (compose.frag.glsl may colour-map it first).
+vec4 toned(vec4 c) {
   vec3 rgb = c.rgb;
   float t = u_tone.z;
   if (t > 0.0) {
@@ -27,3 +27,5 @@ vec4 toned_pixel() {
   }
   return vec4(tone_map(rgb, u_tone.x, u_tone.y), c.a);
 }
+
+vec4 toned_pixel() { return toned(texelFetch(u_image, ivec2(gl_FragCoord.xy), 0)); }

@@ -17,7 +17,6 @@
 #include "ray_setup.glsl"
 #include "transfer_function.glsl"
 #include "tone.glsl"
-#include "colormap.glsl"
 
 layout(location = 0) out vec4 o_color;
 
@@ -32,7 +31,7 @@ uniform vec3 u_spacing;        // µm per voxel
 uniform vec3 u_background;
 uniform float u_depth_cue;     // fog strength, 0 = off
 uniform vec2 u_depth_range;    // eye depth (µm, along the view axis) mapped to 0 and 1
-uniform int u_colormap;        // MIP only: 0 = channel colours, else a colormap of the first channel's t
+uniform int u_colormap;        // MIP only: 0 = channel colours, else write the first channel's max t for a colormap
 
 #ifdef SKIP_EMPTY
 // Per brick of BRICK_SIZE³ voxels: 1 when some cast channel of this pass may be non-transparent
@@ -262,8 +261,9 @@ void main() {
   }
 #if defined(MODE_MIP) && !defined(MODE_AUX)
   if (u_colormap != 0 && u_channel_count > 0) {
+    // The colormap itself is a 2D pass (compose.frag.glsl): the cached layer keeps v.
     float v = t_max[u_channel_first];
-    acc = vec4(colormap(u_colormap, v), v > 0.0 ? 1.0 : 0.0);
+    acc = vec4(v, 1.0, 0.0, v > 0.0 ? 1.0 : 0.0);
   } else {
     for (int c = u_channel_first; c < u_channel_first + u_channel_count; ++c) {
       ChannelTf ch = u_channels[c];

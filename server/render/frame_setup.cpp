@@ -283,6 +283,8 @@ FrameSetup layer_signature(const FrameSetup& frame, int first, int count) {
   s.shadow_overlay = 0.0f;
   s.shadow_direction = glm::vec2(0.0f);
   s.skipped_channels = 0;
+  // A colour-mapped MIP layer holds the MIP value; the colormap is applied in 2D (compose pass).
+  s.colormap = s.colormap != 0 ? 1 : 0;
   // The gradient variant only decides whether gradients can be computed; a channel that needs
   // none gives the same samples either way.
   s.gradients = false;

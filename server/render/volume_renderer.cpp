@@ -251,7 +251,8 @@ core::Status VolumeRenderer::build_pyramid(GLuint source, int width, int height,
   return {};
 }
 
-core::Status VolumeRenderer::compose(Targets& t, GLuint source, glm::vec3 tone, const gpu::ShaderProgram& program) {
+core::Status VolumeRenderer::compose(Targets& t, GLuint source, glm::vec3 tone, const gpu::ShaderProgram& program,
+                                     int colormap) {
   // The destination framebuffer and blend state are set by the caller; equalization needs the
   // pyramid of the source, which is built first (it rebinds the framebuffer, so it is restored).
   GLint destination = 0;
@@ -275,6 +276,7 @@ core::Status VolumeRenderer::compose(Targets& t, GLuint source, glm::vec3 tone, 
     glBindSampler(static_cast<GLuint>(kLevelUnits[i]), image_sampler_.id());
   }
   glProgramUniform3fv(id, program.uniform("u_tone"), 1, glm::value_ptr(tone));
+  if (const GLint location = program.uniform("u_colormap"); location >= 0) glProgramUniform1i(id, location, colormap);
   glProgramUniform2f(id, program.uniform("u_size"), static_cast<float>(t.width), static_cast<float>(t.height));
   glDrawArrays(GL_TRIANGLES, 0, 3);
   return {};
@@ -379,7 +381,7 @@ core::Status VolumeRenderer::draw(std::uint64_t key, const std::shared_ptr<const
         glBindFramebuffer(GL_DRAW_FRAMEBUFFER, t.volume_fb.id());
         set_blend(f.channel_mix);
         status = compose(t, layer_images[static_cast<std::size_t>(group.first_layer)],
-                         f.layers[static_cast<std::size_t>(group.first_layer)].tone, cp);
+                         f.layers[static_cast<std::size_t>(group.first_layer)].tone, cp, f.colormap);
         continue;
       }
       if (!t.group) {
@@ -391,7 +393,8 @@ core::Status VolumeRenderer::draw(std::uint64_t key, const std::shared_ptr<const
       for (int l = group.first_layer; l < group.first_layer + group.layer_count && status; ++l) {
         glBindFramebuffer(GL_DRAW_FRAMEBUFFER, t.group->framebuffer.id());
         set_blend(group.mix);
-        status = compose(t, layer_images[static_cast<std::size_t>(l)], f.layers[static_cast<std::size_t>(l)].tone, cp);
+        status = compose(t, layer_images[static_cast<std::size_t>(l)], f.layers[static_cast<std::size_t>(l)].tone, cp,
+                         f.colormap);
       }
       if (!status) break;
       glBindFramebuffer(GL_DRAW_FRAMEBUFFER, t.volume_fb.id());
@@ -529,6 +532,11 @@ void VolumeRenderer::blit_tile(int x, int y) {
                          GL_COLOR_BUFFER_BIT, GL_NEAREST);
   tiled_cast_ += counts_.layers_cast;
   tiled_reused_ += counts_.layers_reused;
+}
+
+void VolumeRenderer::blit_tile_from(GLuint framebuffer, int width, int height, int x, int y) {
+  glBlitNamedFramebuffer(framebuffer, tiled_fb_.id(), 0, 0, width, height, x, y, x + width, y + height,
+                         GL_COLOR_BUFFER_BIT, GL_NEAREST);
 }
 
 void VolumeRenderer::end_tiled() {

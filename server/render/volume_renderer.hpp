@@ -64,6 +64,8 @@ class VolumeRenderer {
   // width x height target at (x, y) (GL order); end_tiled makes that target the output.
   core::Status begin_tiled(int width, int height);
   void blit_tile(int x, int y);
+  // The same for a view drawn elsewhere (the bricked path): its RGBA8 `framebuffer` of width x height.
+  void blit_tile_from(GLuint framebuffer, int width, int height, int x, int y);
   void end_tiled();
   void forget(std::uint64_t key) { layers_.forget(key); }  // every view's layers
   std::size_t layer_cache_bytes() const { return layers_.bytes(); }
@@ -98,7 +100,8 @@ class VolumeRenderer {
   // Builds `levels` pyramid levels of `source` into `pyramid` (allocating them for this size once).
   core::Status build_pyramid(GLuint source, int width, int height, FloatTarget* pyramid, int levels);
   // Draws `source` through a 2D pass (tone = 1/gamma, f(L), equalization) into the bound target.
-  core::Status compose(Targets& t, GLuint source, glm::vec3 tone, const gpu::ShaderProgram& program);
+  // colormap != 0: `source` is a colour-mapped MIP layer (compose program only).
+  core::Status compose(Targets& t, GLuint source, glm::vec3 tone, const gpu::ShaderProgram& program, int colormap = 0);
   void set_blend(core::ChannelMix mix);
   void set_cast_uniforms(const gpu::ShaderProgram& program, const FrameSetup& f);
   core::Result<Targets*> targets_for(int width, int height);

@@ -166,6 +166,37 @@ TEST_F(PassesGl, OnlyChangedLayersAreRecastInCompositeAndLayeredModes) {
   }
 }
 
+TEST_F(PassesGl, AColormapChangeRerunsOnlyTheTwoDimensionalPasses) {
+  ASSERT_NE(thread_, nullptr);
+  const std::uint64_t key = 5;
+  core::Scene s = scene();
+  s.view.mode = core::RenderMode::kMip;
+  s.view.colormap = core::Colormap::kHot;
+  const auto hot = draw(s, key);
+  std::uint64_t revision = 1;
+  for (auto map : {core::Colormap::kRainbow, core::Colormap::kCool, core::Colormap::kDiverging,
+                   core::Colormap::kMonochrome, core::Colormap::kHot}) {
+    const RenderStats before = thread_->stats();
+    s.view.colormap = map;
+    s.revision = ++revision;
+    const auto skipped = draw(s, key);
+    const RenderStats after = thread_->stats();
+    EXPECT_EQ(after.layers_cast - before.layers_cast, 0u) << "colormap " << static_cast<int>(map);
+    EXPECT_EQ(after.layers_reused - before.layers_reused, 1u);
+    EXPECT_EQ(after.frames_2d_only - before.frames_2d_only, 1u);
+    EXPECT_EQ(skipped, fresh(s)) << "colormap " << static_cast<int>(map) << " differs from an unskipped render";
+  }
+  EXPECT_EQ(draw(s, key), hot) << "back to the first colormap";
+  // Colour-mapped and plain MIP cast different layer images: switching the colormap off re-casts.
+  const RenderStats before = thread_->stats();
+  s.view.colormap = core::Colormap::kNone;
+  s.revision = ++revision;
+  const auto plain = draw(s, key);
+  EXPECT_EQ(thread_->stats().layers_cast - before.layers_cast, 1u);
+  EXPECT_EQ(plain, fresh(s));
+  EXPECT_FALSE(log_->contains("GL error"));
+}
+
 TEST_F(PassesGl, ANewTimepointOrCameraRecastsEverything) {
   ASSERT_NE(thread_, nullptr);
   const std::uint64_t key = 4;
