@@ -88,5 +88,47 @@ TEST(MultiViewGl, EachTileIsItsViewRenderedAlone) {
   EXPECT_FALSE(log->contains("GL error"));
 }
 
+// DESIGN.md skips per view (issue #4 p.7): in a 2x2 layout, moving one view's camera re-casts only
+// that view's layers; the other three reuse theirs, and the frame equals one drawn from scratch.
+TEST(MultiViewGl, MovingOneViewsCameraRecastsOnlyThatView) {
+  auto log = std::make_shared<CapturedLog>();
+  auto thread = testing::start_thread(log);
+  ASSERT_NE(thread, nullptr);
+  auto dataset = testing::small_demo();
+  auto tp = dataset->timepoint(0).value();
+  const glm::dvec3 extent = dataset_extent_um(dataset->info());
+  const int width = 48;
+  const int height = 40;
+  core::Scene scene = make_default_scene(dataset->info(), 1.0);
+  scene.layout = core::ViewLayout::kQuad;
+  scene.view.channel_mix = core::ChannelMix::kComposite;  // three layers per view
+  const core::StandardView directions[3] = {core::StandardView::kFront, core::StandardView::kRight, core::StandardView::kBottom};
+  for (int v = 1; v < 4; ++v) {
+    core::ViewParams view = scene.view;
+    const auto tile = core::view_tile(scene.layout, v, width, height);
+    view.camera = core::standard_camera(directions[v - 1], extent, double(tile.width) / tile.height,
+                                        core::Projection::kOrthographic);
+    if (v == 3) view.mode = core::RenderMode::kMip;
+    scene.extra_views.push_back(view);
+  }
+  const std::uint64_t key = 7;
+  ASSERT_TRUE(render_sync(*thread, tp, scene, width, height, key).ok());
+  std::uint64_t fresh_key = 700;
+  for (int moved = 0; moved < 4; ++moved) {
+    const auto before = thread->stats();
+    core::orbit(core::view_params(scene, moved).camera, 0.2, 0.1);
+    scene.revision = static_cast<std::uint64_t>(moved + 2);
+    auto image = render_sync(*thread, tp, scene, width, height, key);
+    ASSERT_TRUE(image.ok()) << image.error().message;
+    const auto after = thread->stats();
+    EXPECT_EQ(after.layers_cast - before.layers_cast, 3u) << "view " << moved << ": its three layers";
+    EXPECT_EQ(after.layers_reused - before.layers_reused, 9u) << "view " << moved << ": the other views' layers";
+    auto unskipped = render_sync(*thread, tp, scene, width, height, fresh_key++);
+    ASSERT_TRUE(unskipped.ok());
+    EXPECT_EQ(image.value()->rgba, unskipped.value()->rgba) << "view " << moved << " moved";
+  }
+  EXPECT_FALSE(log->contains("GL error"));
+}
+
 }  // namespace
 }  // namespace fluocast::render
