@@ -1,5 +1,6 @@
 #include "render/render_thread.hpp"
 
+#include <algorithm>
 #include <array>
 #include <chrono>
 #include <deque>
@@ -661,14 +662,21 @@ class GlRenderThread final : public RenderThread {
       apply_key_overlays(key, frames[index]);  // overlay_textures_ depend on the key only: same for every view
     }
     if (in_flight_.empty() && reuse_last_frame(key, job, frames.data(), views, start)) return;
-    if (gl.bricks->wants(*job.timepoint)) {
-      return fail(job, core::make_error(core::ErrorCode::kUnsupported,
-                                        "several views of a volume drawn in bricks are not supported yet; use one view"));
+    // A volume drawn in bricks: every view through the bricked path when it can draw them all (as
+    // for one view, other frames take whole textures).
+    const bool bricked = gl.bricks->wants(*job.timepoint) &&
+                         std::all_of(frames.begin(), frames.begin() + views,
+                                     [](const FrameSetup& f) { return BrickRenderer::supports(f); });
+    const std::vector<ChannelTexture>* textures = nullptr;
+    if (bricked) {
+      share_gpu_budget(gl, gpu_budget_bytes(), nullptr);
+    } else {
+      share_gpu_budget(gl, gpu_budget_bytes(), job.timepoint.get());
+      auto whole = gl.textures->textures(job.timepoint);
+      if (!whole) return fail(job, whole.error());
+      textures = whole.value();
+      gl.textures->evict(job.timepoint.get());
     }
-    share_gpu_budget(gl, gpu_budget_bytes(), job.timepoint.get());
-    auto textures = gl.textures->textures(job.timepoint);
-    if (!textures) return fail(job, textures.error());
-    gl.textures->evict(job.timepoint.get());
     if (auto s = gl.renderer->begin_tiled(job.width, job.height); !s) {
       note_gl_error();
       return fail(job, s.error());
@@ -676,12 +684,20 @@ class GlRenderThread final : public RenderThread {
     int skipped = 0;
     for (int v = 0; v < views; ++v) {
       const auto index = static_cast<std::size_t>(v);
-      if (auto drawn = gl.renderer->draw(key, job.timepoint, frames[index], *textures.value(), overlay_textures_, v);
-          !drawn) {
-        note_gl_error();
-        return fail(job, drawn.error());
+      const core::ViewTile& tile = tiles[index];
+      if (bricked) {
+        if (auto drawn = gl.bricks->draw(frames[index], job.timepoint); !drawn) {
+          note_gl_error();
+          return fail(job, drawn.error());
+        }
+        gl.renderer->blit_tile_from(gl.bricks->output_framebuffer(), tile.width, tile.height, tile.x, tile.y);
+      } else {
+        if (auto drawn = gl.renderer->draw(key, job.timepoint, frames[index], *textures, overlay_textures_, v); !drawn) {
+          note_gl_error();
+          return fail(job, drawn.error());
+        }
+        gl.renderer->blit_tile(tile.x, tile.y);
       }
-      gl.renderer->blit_tile(tiles[index].x, tiles[index].y);
       skipped += frames[index].skipped_channels;
     }
     gl.renderer->end_tiled();
@@ -701,6 +717,7 @@ class GlRenderThread final : public RenderThread {
       stats_.layers_reused += static_cast<std::uint64_t>(counts.layers_reused);
       if (counts.layers_cast == 0 && counts.layers_reused > 0) ++stats_.frames_2d_only;
       stats_.layer_cache_bytes = gl.renderer->layer_cache_bytes();
+      note_brick_stats(*gl.bricks);
     }
     InFlight f{key, std::move(job), std::move(frames[0]), slot, start, {}};
     f.views = views;

@@ -207,6 +207,59 @@ TEST(Bricking, EmptyBricksAreNeverUploaded) {
   EXPECT_GE(diff.psnr_db, 40.0);
 }
 
+// Several views of a bricked volume (issue #4 p.6 with issue #9): side by side and 2x2 layouts of
+// orthographic and perspective, DVR and MIP cameras drawn in bricks equal the same tiled frames
+// drawn from whole textures, every view through the bricked path.
+TEST(Bricking, SeveralViewsOfABrickedVolume) {
+  auto log = std::make_shared<CapturedLog>();
+  RenderThreadOptions forced;
+  forced.brick_size = 16;
+  auto thread = testing::start_thread(log, forced);
+  auto whole_thread = testing::start_thread(log);
+  ASSERT_NE(thread, nullptr);
+  ASSERT_NE(whole_thread, nullptr);
+  core::DemoOptions options;
+  options.dims = {64, 64, 32};
+  auto dataset = core::make_demo_dataset(options);
+  auto tp = dataset->timepoint(0);
+  ASSERT_TRUE(tp.ok());
+  const int width = 64, height = 48;
+  const glm::dvec3 extent = dataset_extent_um(dataset->info());
+  for (auto layout : {core::ViewLayout::kSideBySide, core::ViewLayout::kQuad}) {
+    core::Scene scene = make_default_scene(dataset->info(), 1.0);
+    scene.layout = layout;
+    core::orbit(scene.view.camera, 0.4, 0.5);
+    const core::StandardView directions[3] = {core::StandardView::kFront, core::StandardView::kRight,
+                                              core::StandardView::kBottom};
+    for (int v = 1; v < core::view_count(layout); ++v) {
+      core::ViewParams view = scene.view;
+      const auto tile = core::view_tile(layout, v, width, height);
+      view.camera = core::standard_camera(directions[v - 1], extent, double(tile.width) / tile.height,
+                                          v == 2 ? core::Projection::kPerspective : core::Projection::kOrthographic);
+      core::orbit(view.camera, 0.3, 0.2);
+      if (v == 1) view.mode = core::RenderMode::kMip;
+      scene.extra_views.push_back(view);
+    }
+    const auto before = thread->stats();
+    auto bricked = render_sync(*thread, tp.value(), scene, width, height);
+    auto whole = render_sync(*whole_thread, tp.value(), scene, width, height);
+    ASSERT_TRUE(bricked.ok()) << bricked.error().message;
+    ASSERT_TRUE(whole.ok()) << whole.error().message;
+    const auto after = thread->stats();
+    EXPECT_EQ(after.bricked_frames - before.bricked_frames, static_cast<std::uint64_t>(core::view_count(layout)))
+        << "every view drawn in bricks";
+    EXPECT_EQ(after.texture_bytes, 0u) << "no whole-volume texture";
+    const auto diff = reference::compare_rgba8(bricked.value()->rgba, whole.value()->rgba);
+    std::printf("[bricks] %d views: mean_abs %.3f max_abs %.0f psnr %.1f dB over8 %.4f\n", core::view_count(layout),
+                diff.mean_abs, diff.max_abs, diff.psnr_db, diff.fraction_over);
+    EXPECT_GE(diff.psnr_db, 40.0);
+    EXPECT_LE(diff.mean_abs, 0.5);
+    EXPECT_LE(diff.fraction_over, 0.002);
+  }
+  EXPECT_EQ(thread->stats().gl_errors, 0u);
+  EXPECT_FALSE(log->contains("GL error"));
+}
+
 }  // namespace
 }  // namespace fluocast::render
 
