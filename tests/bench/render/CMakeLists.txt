@@ -39,3 +39,36 @@ set_target_properties(large_data_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMA
 add_test(NAME large_data_bench COMMAND large_data_bench --dims 256x256x64 --size 96 --frames 4 --seconds 4
          --out ${CMAKE_BINARY_DIR}/bench/large_data_bench.json)
 set_tests_properties(large_data_bench PROPERTIES LABELS bench TIMEOUT 300)
+
+# Side by side with VTK's vtkGPUVolumeRayCastMapper (issue #4 point 12): the fluocast half (timing,
+# CPU-twin references, volume and camera poses) and vtk_compare.py, which renders the VTK half on an
+# EGL surfaceless context. Needs python3-vtk9 (deploy/apt-packages.txt); skipped (exit 77) without.
+add_executable(vtk_compare_fluocast vtk_compare_fluocast.cpp)
+target_link_libraries(vtk_compare_fluocast PRIVATE fluocast::render fluocast::reference_render fluocast::warnings)
+set_target_properties(vtk_compare_fluocast PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+add_library(vtk_glew_shim MODULE vtk_glew_shim.c)
+target_link_libraries(vtk_glew_shim PRIVATE ${CMAKE_DL_LIBS})
+set_target_properties(vtk_glew_shim PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests PREFIX "")
+# The interpreter that has VTK: Debian's python3-vtk9 lives in /usr/bin/python3, which need not be
+# the Python found first (a pyenv or venv one).
+set(FLUOCAST_VTK_PYTHON "")
+foreach(candidate IN ITEMS "${Python3_EXECUTABLE}" /usr/bin/python3)
+  if(candidate AND FLUOCAST_VTK_PYTHON STREQUAL "")
+    execute_process(COMMAND ${candidate} -c "import numpy, vtkmodules.vtkRenderingVolumeOpenGL2"
+                    RESULT_VARIABLE vtk_probe OUTPUT_QUIET ERROR_QUIET)
+    if(vtk_probe EQUAL 0)
+      set(FLUOCAST_VTK_PYTHON "${candidate}")
+    endif()
+  endif()
+endforeach()
+if(FLUOCAST_VTK_PYTHON STREQUAL "")
+  set(FLUOCAST_VTK_PYTHON "${Python3_EXECUTABLE}")  # the script then reports the skip
+endif()
+if(FLUOCAST_VTK_PYTHON)
+  add_test(NAME render_vtk_compare
+           COMMAND ${FLUOCAST_VTK_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/vtk_compare.py
+                   --fluocast-tool $<TARGET_FILE:vtk_compare_fluocast> --glew-shim $<TARGET_FILE:vtk_glew_shim>
+                   --work-dir ${CMAKE_BINARY_DIR}/bench/vtk_compare --out ${CMAKE_BINARY_DIR}/bench/render_vtk_compare.json
+                   --size 96 --frames 4 --references 2 --demo-dims 64x64x16)
+  set_tests_properties(render_vtk_compare PROPERTIES LABELS bench TIMEOUT 300 SKIP_RETURN_CODE 77)
+endif()
