@@ -7,7 +7,9 @@
 // which every cast channel's TF is zero are stepped over, keeping the sample positions, so the
 // image is unchanged), COUNT_SKIPS (tests: count skipped samples), MODE_RAW_MIP (the raw maximum
 // stored value of the channel bound to unit 0, for figures), OVERLAYS (per-channel selection masks
-// tint the selected voxels, SPEC §6; frames without overlays use the variants without it), LABELS
+// tint the selected voxels, SPEC §6; frames without overlays use the variants without it),
+// MIP_OF_VALUE (MIP of the sample value, the transfer function applied once per ray: exact when t is
+// non-decreasing in x, see VolumeRenderer::mip_of_value_exact), LABELS
 // (with OVERLAYS: one channel drawn in label colours x its intensity, SPEC §7; see below).
 // MODE_AUX (the overlay pass of SPEC §4:
 // DVR front to back over the pass's channels writing (sum w shade, sum w, sum w depth) with w the
@@ -119,7 +121,11 @@ void main() {
   float span = t_far - t_near;
 #ifdef MODE_MIP
   float t_max[MAX_CHANNELS];
+#ifdef MIP_OF_VALUE
+  for (int c = 0; c < MAX_CHANNELS; ++c) t_max[c] = -1.0;  // below any x: "no sample yet"
+#else
   for (int c = 0; c < MAX_CHANNELS; ++c) t_max[c] = 0.0;
+#endif
 #ifdef OVERLAYS
   float sel_max[MAX_CHANNELS];  // max of t·u: the selected share of the projection
   for (int c = 0; c < MAX_CHANNELS; ++c) sel_max[c] = 0.0;
@@ -195,7 +201,10 @@ void main() {
       continue;
     }
 #endif
-#ifdef MODE_MIP
+#if defined(MODE_MIP) && defined(MIP_OF_VALUE)
+    // t is non-decreasing in x for these channels (VolumeRenderer::mip_of_value_exact): keep max x.
+    for (int c = u_channel_first; c < u_channel_first + u_channel_count; ++c) t_max[c] = max(t_max[c], channel_x(c, tc));
+#elif defined(MODE_MIP)
     for (int c = u_channel_first; c < u_channel_first + u_channel_count; ++c) {
       float g = 0.0;
 #ifdef GRADIENTS
@@ -260,6 +269,11 @@ void main() {
 #endif
   }
 #if defined(MODE_MIP) && !defined(MODE_AUX)
+#ifdef MIP_OF_VALUE
+  for (int c = u_channel_first; c < u_channel_first + u_channel_count; ++c) {
+    t_max[c] = t_max[c] < 0.0 ? 0.0 : tf_value(u_channels[c], t_max[c], 0.0);
+  }
+#endif
   if (u_colormap != 0 && u_channel_count > 0) {
     // The colormap itself is a 2D pass (compose.frag.glsl): the cached layer keeps v.
     float v = t_max[u_channel_first];

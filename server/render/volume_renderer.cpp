@@ -69,7 +69,8 @@ core::Result<std::unique_ptr<VolumeRenderer>> VolumeRenderer::create(gpu::Shader
 }
 
 core::Result<const gpu::ShaderProgram*> VolumeRenderer::raycast_program(bool mip, bool gradients, bool raw,
-                                                                        bool overlays, bool labels, bool aux) {
+                                                                        bool overlays, bool labels, bool aux,
+                                                                        bool mip_of_value) {
   overlays = overlays && !raw && !aux;
   labels = labels && overlays;
   gradients = gradients || labels;  // MIP + shading shades by the gradient at the maximum
@@ -79,14 +80,17 @@ core::Result<const gpu::ShaderProgram*> VolumeRenderer::raycast_program(bool mip
   }
   const std::size_t variant = (mip ? 1u : 0u) | (gradients ? 2u : 0u) | (raw ? 4u : 0u) | (overlays ? 8u : 0u) |
                               (labels ? 16u : 0u) | (aux ? 32u : 0u);
-  if (raycast_programs_[variant] != nullptr) return raycast_programs_[variant];
-  auto program = compile_raycast(mip, gradients, raw, overlays, labels, aux);
-  if (program) raycast_programs_[variant] = program.value();
+  mip_of_value = mip_of_value && mip && !raw && !overlays && !aux;
+  const std::size_t variant_index = variant | (mip_of_value ? 64u : 0u);
+  if (raycast_programs_[variant_index] != nullptr) return raycast_programs_[variant_index];
+  auto program = compile_raycast(mip, gradients, raw, overlays, labels, aux, mip_of_value);
+  if (program) raycast_programs_[variant_index] = program.value();
   return program;
 }
 
 core::Result<const gpu::ShaderProgram*> VolumeRenderer::compile_raycast(bool mip, bool gradients, bool raw,
-                                                                        bool overlays, bool labels, bool aux) {
+                                                                        bool overlays, bool labels, bool aux,
+                                                                        bool mip_of_value) {
   gpu::ProgramDesc desc;
   desc.stages = {{GL_VERTEX_SHADER, "fullscreen.vert.glsl"}, {GL_FRAGMENT_SHADER, "raycast.frag.glsl"}};
   desc.defines.push_back(max_channels_define());
@@ -95,6 +99,7 @@ core::Result<const gpu::ShaderProgram*> VolumeRenderer::compile_raycast(bool mip
     return shaders_.program(desc);
   }
   if (mip) desc.defines.push_back("MODE_MIP");
+  if (mip_of_value) desc.defines.push_back("MIP_OF_VALUE");
   if (aux) desc.defines.push_back("MODE_AUX");
   if (gradients) desc.defines.push_back("GRADIENTS");
   if (overlays) {
@@ -194,13 +199,27 @@ void VolumeRenderer::set_cast_uniforms(const gpu::ShaderProgram& rp, const Frame
   glProgramUniform1i(rp.id(), rp.uniform("u_colormap"), f.colormap);
 }
 
+// SPEC §2 t is non-decreasing in the sample value x when the channel is not inverted, nothing is
+// cut above (high threshold >= 1 >= x) and boundary extraction is off; then the maximum of t along
+// a ray is t of the maximum x, bit for bit, and MIP can take the maximum of x and evaluate the
+// transfer function once per ray (MIP_OF_VALUE) instead of once per sample.
+bool VolumeRenderer::mip_of_value_exact(const FrameSetup& f, int first, int count) {
+  if (!f.mip || f.overlays || count <= 0) return false;
+  for (int i = first; i < first + count; ++i) {
+    const GpuChannelTf& tf = f.channel_block[static_cast<std::size_t>(i)];
+    if (tf.window[3] > 0.5f || tf.window[1] < 1.0f || tf.boundary[3] > 0.5f) return false;
+  }
+  return true;
+}
+
 core::Status VolumeRenderer::cast(const FrameSetup& f, const std::vector<ChannelTexture>& textures,
                                   const std::vector<OverlayTextures>& overlays, GLuint framebuffer, int first, int count,
                                   bool aux) {
   const bool raw = f.raw_channel >= 0;
   const bool with_overlays = f.overlays && !raw && !aux;
   const bool labels = with_overlays && label_textures(f, overlays) != nullptr;
-  auto program = raycast_program(f.mip, f.gradients, raw, with_overlays, labels, aux);
+  auto program = raycast_program(f.mip, f.gradients, raw, with_overlays, labels, aux,
+                                 mip_of_value_exact(f, first, count));
   if (!program) return program.error();
   const gpu::ShaderProgram& rp = *program.value();
   glBindFramebuffer(GL_DRAW_FRAMEBUFFER, framebuffer);
