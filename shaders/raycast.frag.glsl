@@ -8,6 +8,7 @@
 // image is unchanged), COUNT_SKIPS (tests: count skipped samples), MODE_RAW_MIP (the raw maximum
 // stored value of the channel bound to unit 0, for figures), OVERLAYS (per-channel selection masks
 // tint the selected voxels, SPEC §6; frames without overlays use the variants without it),
+// ONE_CHANNEL (the pass casts one channel: its transfer function is loaded once per ray),
 // MIP_OF_VALUE (MIP of the sample value, the transfer function applied once per ray: exact when t is
 // non-decreasing in x, see VolumeRenderer::mip_of_value_exact), LABELS
 // (with OVERLAYS: one channel drawn in label colours x its intensity, SPEC §7; see below).
@@ -81,7 +82,16 @@ vec3 label_rgb(uint id) {
 }
 #endif
 
-float channel_x(int c, vec3 tc) { return tf_scaled(u_channels[c], texture(u_volumes[c], tc).r); }
+#ifdef ONE_CHANNEL
+// One channel per pass (composite and layered layers, one-channel data): its transfer function is
+// read from the uniform block once per ray, not at every sample (llvmpipe does not hoist the loads).
+ChannelTf g_channel_tf;
+#define CHANNEL_TF(c) g_channel_tf
+#else
+#define CHANNEL_TF(c) u_channels[c]
+#endif
+
+float channel_x(int c, vec3 tc) { return tf_scaled(CHANNEL_TF(c), texture(u_volumes[c], tc).r); }
 
 #ifdef GRADIENTS
 // Gradient of the scaled intensity, per µm (central differences one voxel each way).
@@ -108,6 +118,9 @@ float depth_01(vec3 p) {
 }
 
 void main() {
+#ifdef ONE_CHANNEL
+  g_channel_tf = u_channels[u_channel_first];
+#endif
   vec3 origin;
   vec3 dir;
   make_ray(gl_FragCoord.xy, origin, dir);
@@ -181,7 +194,7 @@ void main() {
       float shade_sum = 0.0;
       float a_sum = 0.0;
       for (int c = u_channel_first; c < u_channel_first + u_channel_count; ++c) {
-        ChannelTf ch = u_channels[c];
+        ChannelTf ch = CHANNEL_TF(c);
         vec3 grad = channel_gradient(c, tc);
         float t = tf_value(ch, channel_x(c, tc), length(grad));
         if (t <= 0.0) continue;
@@ -208,9 +221,9 @@ void main() {
     for (int c = u_channel_first; c < u_channel_first + u_channel_count; ++c) {
       float g = 0.0;
 #ifdef GRADIENTS
-      if (u_channels[c].boundary.w > 0.5) g = length(channel_gradient(c, tc));
+      if (CHANNEL_TF(c).boundary.w > 0.5) g = length(channel_gradient(c, tc));
 #endif
-      float t = tf_value(u_channels[c], channel_x(c, tc), g);
+      float t = tf_value(CHANNEL_TF(c), channel_x(c, tc), g);
 #ifdef LABELS
       if (c == u_label_channel) {
         uint id = t > t_max[c] ? label_id(tc) : 0u;
@@ -236,7 +249,7 @@ void main() {
     vec3 rgb = vec3(0.0);
     float keep = 1.0;  // product of (1 - alpha) over the channels at this sample
     for (int c = u_channel_first; c < u_channel_first + u_channel_count; ++c) {
-      ChannelTf ch = u_channels[c];
+      ChannelTf ch = CHANNEL_TF(c);
       float x = channel_x(c, tc);
       vec3 grad = vec3(0.0);
 #ifdef GRADIENTS
@@ -271,7 +284,7 @@ void main() {
 #if defined(MODE_MIP) && !defined(MODE_AUX)
 #ifdef MIP_OF_VALUE
   for (int c = u_channel_first; c < u_channel_first + u_channel_count; ++c) {
-    t_max[c] = t_max[c] < 0.0 ? 0.0 : tf_value(u_channels[c], t_max[c], 0.0);
+    t_max[c] = t_max[c] < 0.0 ? 0.0 : tf_value(CHANNEL_TF(c), t_max[c], 0.0);
   }
 #endif
   if (u_colormap != 0 && u_channel_count > 0) {
@@ -280,7 +293,7 @@ void main() {
     acc = vec4(v, 1.0, 0.0, v > 0.0 ? 1.0 : 0.0);
   } else {
     for (int c = u_channel_first; c < u_channel_first + u_channel_count; ++c) {
-      ChannelTf ch = u_channels[c];
+      ChannelTf ch = CHANNEL_TF(c);
 #ifdef LABELS
       if (c == u_label_channel) {
         acc.rgb += label_rgb(label_at_max) * (label_shade * ch.emission.x * ch.emission.y * t_max[c]);

@@ -70,7 +70,7 @@ core::Result<std::unique_ptr<VolumeRenderer>> VolumeRenderer::create(gpu::Shader
 
 core::Result<const gpu::ShaderProgram*> VolumeRenderer::raycast_program(bool mip, bool gradients, bool raw,
                                                                         bool overlays, bool labels, bool aux,
-                                                                        bool mip_of_value) {
+                                                                        bool mip_of_value, bool one_channel) {
   overlays = overlays && !raw && !aux;
   labels = labels && overlays;
   gradients = gradients || labels;  // MIP + shading shades by the gradient at the maximum
@@ -81,16 +81,17 @@ core::Result<const gpu::ShaderProgram*> VolumeRenderer::raycast_program(bool mip
   const std::size_t variant = (mip ? 1u : 0u) | (gradients ? 2u : 0u) | (raw ? 4u : 0u) | (overlays ? 8u : 0u) |
                               (labels ? 16u : 0u) | (aux ? 32u : 0u);
   mip_of_value = mip_of_value && mip && !raw && !overlays && !aux;
-  const std::size_t variant_index = variant | (mip_of_value ? 64u : 0u);
+  one_channel = one_channel && !raw;
+  const std::size_t variant_index = variant | (mip_of_value ? 64u : 0u) | (one_channel ? 128u : 0u);
   if (raycast_programs_[variant_index] != nullptr) return raycast_programs_[variant_index];
-  auto program = compile_raycast(mip, gradients, raw, overlays, labels, aux, mip_of_value);
+  auto program = compile_raycast(mip, gradients, raw, overlays, labels, aux, mip_of_value, one_channel);
   if (program) raycast_programs_[variant_index] = program.value();
   return program;
 }
 
 core::Result<const gpu::ShaderProgram*> VolumeRenderer::compile_raycast(bool mip, bool gradients, bool raw,
                                                                         bool overlays, bool labels, bool aux,
-                                                                        bool mip_of_value) {
+                                                                        bool mip_of_value, bool one_channel) {
   gpu::ProgramDesc desc;
   desc.stages = {{GL_VERTEX_SHADER, "fullscreen.vert.glsl"}, {GL_FRAGMENT_SHADER, "raycast.frag.glsl"}};
   desc.defines.push_back(max_channels_define());
@@ -100,6 +101,7 @@ core::Result<const gpu::ShaderProgram*> VolumeRenderer::compile_raycast(bool mip
   }
   if (mip) desc.defines.push_back("MODE_MIP");
   if (mip_of_value) desc.defines.push_back("MIP_OF_VALUE");
+  if (one_channel) desc.defines.push_back("ONE_CHANNEL");
   if (aux) desc.defines.push_back("MODE_AUX");
   if (gradients) desc.defines.push_back("GRADIENTS");
   if (overlays) {
@@ -219,7 +221,7 @@ core::Status VolumeRenderer::cast(const FrameSetup& f, const std::vector<Channel
   const bool with_overlays = f.overlays && !raw && !aux;
   const bool labels = with_overlays && label_textures(f, overlays) != nullptr;
   auto program = raycast_program(f.mip, f.gradients, raw, with_overlays, labels, aux,
-                                 mip_of_value_exact(f, first, count));
+                                 mip_of_value_exact(f, first, count), count == 1);
   if (!program) return program.error();
   const gpu::ShaderProgram& rp = *program.value();
   glBindFramebuffer(GL_DRAW_FRAMEBUFFER, framebuffer);

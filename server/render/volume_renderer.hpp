@@ -108,9 +108,9 @@ class VolumeRenderer {
   static bool mip_of_value_exact(const FrameSetup& f, int first, int count);
   core::Result<const gpu::ShaderProgram*> raycast_program(bool mip, bool gradients, bool raw = false,
                                                           bool overlays = false, bool labels = false, bool aux = false,
-                                                          bool mip_of_value = false);
+                                                          bool mip_of_value = false, bool one_channel = false);
   core::Result<const gpu::ShaderProgram*> compile_raycast(bool mip, bool gradients, bool raw, bool overlays,
-                                                          bool labels, bool aux, bool mip_of_value);
+                                                          bool labels, bool aux, bool mip_of_value, bool one_channel);
   // Binds the label texture and colours; false when the caller has none for the frame's channel.
   bool bind_labels(const gpu::ShaderProgram& program, const FrameSetup& frame,
                    const std::vector<OverlayTextures>& overlays);
@@ -121,9 +121,9 @@ class VolumeRenderer {
 
   gpu::ShaderLibrary& shaders_;
   Options options_;
-  // Compiled variants by (mip, gradients, raw, overlays, labels, aux, mip_of_value) bits and the finish
-  // program, looked up once: assembling a ProgramDesc per frame would allocate on the hot path.
-  std::array<const gpu::ShaderProgram*, 128> raycast_programs_{};
+  // Compiled variants by (mip, gradients, raw, overlays, labels, aux, mip_of_value, one_channel) bits and
+  // the finish program, looked up once: assembling a ProgramDesc per frame would allocate on the hot path.
+  std::array<const gpu::ShaderProgram*, 256> raycast_programs_{};
   const gpu::ShaderProgram* finish_program_ = nullptr;
   const gpu::ShaderProgram* compose_program_ = nullptr;
   const gpu::ShaderProgram* downsample_program_ = nullptr;
