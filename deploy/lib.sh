@@ -22,10 +22,11 @@ fc_as_root() {
   fi
 }
 
-# The Debian packages of deploy/apt-packages.txt that are not installed yet (one dpkg-query call).
+# The Debian packages of deploy/apt-packages.txt (or of the list file $1) that are not installed yet
+# (one dpkg-query call).
 fc_missing_apt_packages() {
   local wanted installed package
-  mapfile -t wanted < <(sed -e 's/#.*//' -e 's/[[:space:]]//g' -e '/^$/d' "$FLUOCAST_ROOT/deploy/apt-packages.txt")
+  mapfile -t wanted < <(sed -e 's/#.*//' -e 's/[[:space:]]//g' -e '/^$/d' "${1:-$FLUOCAST_ROOT/deploy/apt-packages.txt}")
   [ "${#wanted[@]}" -gt 0 ] || return 0
   installed="$(dpkg-query -W -f='${Package} ${db:Status-Abbrev}\n' "${wanted[@]}" 2>/dev/null | awk '$2 == "ii" {print $1}')"
   for package in "${wanted[@]}"; do
@@ -49,6 +50,22 @@ fc_install_packages() {
   fc_log "installing: ${missing[*]}"
   fc_as_root apt-get update
   fc_as_root env DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends "${missing[@]}"
+}
+
+# Packages only the benchmarks use (deploy/apt-packages-bench.txt: VTK for the side-by-side render
+# benchmark), installed by test.sh, not demo.sh. Not fatal: without them those benchmarks skip.
+fc_install_bench_packages() {
+  local missing
+  mapfile -t missing < <(fc_missing_apt_packages "$FLUOCAST_ROOT/deploy/apt-packages-bench.txt")
+  if [ "${#missing[@]}" -eq 0 ]; then
+    fc_log "benchmark packages: all present"
+    return
+  fi
+  fc_log "installing (benchmarks only): ${missing[*]}"
+  if ! { fc_as_root apt-get update &&
+         fc_as_root env DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends "${missing[@]}"; }; then
+    fc_log "could not install ${missing[*]}: the benchmarks that need them will be skipped"
+  fi
 }
 
 # npm ci in $1 unless node_modules already matches its package-lock.json.

@@ -8,6 +8,7 @@ set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 
 fc_install_packages
+fc_install_bench_packages
 fc_build_web_client
 fc_build_server ON
 fc_npm_ci "$FLUOCAST_ROOT/tests/e2e"
