@@ -7,6 +7,8 @@ With matplotlib installed it writes PNG plots into DIR (default: next to the JSO
   <name>_sample_distance.png   render ms against PSNR per sample distance (DVR, MIP)
   <name>_resolution_scale.png  render ms against PSNR per interactive resolution scale
   <name>_jpeg.png              bytes against PSNR per JPEG quality (4:2:0, 4:4:4)
+The VTK comparison JSON (tests/bench/render/vtk_compare.py) works too:
+  <name>_vtk.png               CPU ms against PSNR per sample distance, fluocast and VTK
 Without matplotlib (or with --text) it prints the same series as text tables. Only the Python
 standard library is required.
 """
@@ -28,6 +30,43 @@ def text_table(title, rows, columns):
     print("  ".join(c.ljust(w) for c, w in zip(columns, widths)))
     for r in rows:
         print("  ".join(f"{r.get(c, '')}".ljust(w) for c, w in zip(columns, widths)))
+
+
+def print_vtk_tables(data):
+    text_table(f"fluocast vs VTK {data.get('vtk_version', '?')} ({data.get('error', '')})", data.get("results", []),
+               ["mode", "sample_distance_voxels", "fluocast_ms_median", "fluocast_cpu_ms_median", "fluocast_psnr_db",
+                "vtk_ms_median", "vtk_cpu_ms_median", "vtk_psnr_db", "cpu_speedup"])
+    text_table("equal or lower error (fastest fluocast row at >= the VTK row's PSNR)",
+               data.get("equal_or_lower_error", []),
+               ["mode", "vtk_sample_distance_voxels", "vtk_psnr_db", "vtk_cpu_ms_median",
+                "fluocast_sample_distance_voxels", "fluocast_psnr_db", "fluocast_cpu_ms_median", "cpu_speedup"])
+
+
+def plot_vtk(data, out_dir, name):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for renderer in ("fluocast", "vtk"):
+        for mode, points in series(data.get("results", []), "mode", f"{renderer}_cpu_ms_median", f"{renderer}_psnr_db",
+                                   "sample_distance_voxels").items():
+            ax.plot([p[0] for p in points], [p[1] for p in points], marker="o" if renderer == "fluocast" else "s",
+                    label=f"{renderer} {mode}")
+            for px, py, lab in points:
+                ax.annotate(f"{lab:g}", (px, py), textcoords="offset points", xytext=(4, 4), fontsize=7)
+    ax.set_xscale("log")
+    ax.set_xlabel("CPU ms / frame (log)")
+    ax.set_ylabel("PSNR (dB)")
+    ax.set_title(f"fluocast vs VTK {data.get('vtk_version', '?')} ({data.get('gpu', {}).get('renderer', '?')})",
+                 fontsize=9)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7)
+    path = os.path.join(out_dir, f"{name}_vtk.png")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return [path]
 
 
 def print_tables(data):
@@ -107,11 +146,12 @@ def main(argv):
         except ImportError:
             text = True
             print("plot_bench.py: matplotlib is not installed; printing tables", file=sys.stderr)
+    is_vtk = "vtk_version" in data
     if text:
-        print_tables(data)
+        (print_vtk_tables if is_vtk else print_tables)(data)
         return 0
     os.makedirs(out_dir, exist_ok=True)
-    for p in plot(data, out_dir, os.path.splitext(os.path.basename(path))[0]):
+    for p in (plot_vtk if is_vtk else plot)(data, out_dir, os.path.splitext(os.path.basename(path))[0]):
         print(f"wrote {p}")
     return 0
 
