@@ -29,6 +29,9 @@ import time
 import zlib
 
 SKIP = 77
+# Below this PSNR against the reference an image is not a rendering of the scene at all (a blank or
+# garbage frame, e.g. VTK without a working GL context): the run fails instead of recording it.
+SANE_PSNR_DB = 20.0
 
 
 def parse_args():
@@ -335,6 +338,11 @@ def main():
         json.dump(result, f, indent=2)
         f.write("\n")
     del egl
+    broken = [f"{r['mode']} step {r['sample_distance_voxels']:g}: {who} {r[who + '_psnr_db']:.1f} dB"
+              for r in rows for who in ("fluocast", "vtk") if r[who + "_psnr_db"] < SANE_PSNR_DB]
+    if broken:
+        print("vtk_compare: images far from the reference (not a rendering of the scene): " + "; ".join(broken))
+        return 1
     return 0
 
 
