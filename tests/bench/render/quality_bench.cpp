@@ -6,7 +6,7 @@
 //  - interactive resolution scales 0.25..1: render ms and PSNR of the frame upscaled (bilinear, as
 //    the browser stretches it) against the same 1/16-voxel reference, DVR and MIP;
 //  - skips: a 2D-only update (view tone) and a one-channel change in composite mode against a
-//    full frame (camera turn).
+//    full frame (camera turn); a colormap change of a colour-mapped MIP against its camera turn.
 // tests/bench/plot_bench.py turns the JSON into plots (or a text table without matplotlib).
 // Bounded for llvmpipe by --size and --demo-dims (ctest runs it small).
 #include <turbojpeg.h>
@@ -288,15 +288,33 @@ int main(int argc, char** argv) {
     s.channels[1].low_threshold = 0.05f + 0.01f * static_cast<float>(i);
     return s;
   }, size, frames, 90003);
+  // Colour-mapped MIP: a camera turn against a colormap change (2D-only: the layer keeps the MIP value).
+  core::Scene mapped = base;
+  mapped.view.mode = core::RenderMode::kMip;
+  mapped.view.colormap = core::Colormap::kHot;
+  auto mip_full = time_update(*thread.value(), tp, mapped, [](core::Scene s, int i) {
+    core::orbit(s.view.camera, 0.01 * (i + 1), 0.0);
+    return s;
+  }, size, frames, 90004);
+  auto colormap_only = time_update(*thread.value(), tp, mapped, [](core::Scene s, int i) {
+    s.view.colormap = i % 2 == 0 ? core::Colormap::kRainbow : core::Colormap::kCool;
+    return s;
+  }, size, frames, 90005);
   if (!full) return fail(full.error());
   if (!tone_only) return fail(tone_only.error());
   if (!one_layer) return fail(one_layer.error());
+  if (!mip_full) return fail(mip_full.error());
+  if (!colormap_only) return fail(colormap_only.error());
   json << "  \"skips\": {\"mode\": \"dvr composite, 3 channels\", \"full_frame_ms\": " << num(full.value())
        << ", \"two_d_only_ms\": " << num(tone_only.value()) << ", \"one_layer_recast_ms\": " << num(one_layer.value())
        << ", \"two_d_speedup\": " << num(full.value() / tone_only.value())
-       << ", \"one_layer_speedup\": " << num(full.value() / one_layer.value()) << "},\n";
-  std::fprintf(stderr, "skips: full %.1f ms, 2D-only %.1f ms, one layer %.1f ms\n", full.value(), tone_only.value(),
-               one_layer.value());
+       << ", \"one_layer_speedup\": " << num(full.value() / one_layer.value())
+       << ", \"colormap_mip_full_frame_ms\": " << num(mip_full.value())
+       << ", \"colormap_change_ms\": " << num(colormap_only.value())
+       << ", \"colormap_change_speedup\": " << num(mip_full.value() / colormap_only.value()) << "},\n";
+  std::fprintf(stderr, "skips: full %.1f ms, 2D-only %.1f ms, one layer %.1f ms; colour-mapped MIP full %.1f ms, "
+               "colormap change %.1f ms\n", full.value(), tone_only.value(), one_layer.value(), mip_full.value(),
+               colormap_only.value());
 
   // 6. Several views (SPEC §3) in one size x size frame: full casts of each layout, and a quad
   // where one view's camera moves (only that view re-casts, the others reuse their layers).
