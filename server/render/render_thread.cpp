@@ -106,6 +106,7 @@ struct ComputeKey {
   std::deque<ComputeJob> jobs;  // front = running
   std::map<std::string, std::unique_ptr<GpuResource>, std::less<>> resources;
   std::vector<ChannelOverlay> overlays;  // by channel
+  std::uint64_t generation = 0;          // changes with every compute slice (overlays may change)
 };
 
 class GlRenderThread final : public RenderThread {
@@ -306,6 +307,7 @@ class GlRenderThread final : public RenderThread {
     }
     for (std::uint64_t key : keys) {
       last_frames_.erase(key);
+      borrowed_overlays_.erase(key);
       if (renderer_ != nullptr) renderer_->forget(key);  // its cached layer images
       cancel_compute_jobs(key);
       compute_.erase(key);  // resources are destroyed here, on the GL thread
@@ -429,6 +431,7 @@ class GlRenderThread final : public RenderThread {
     const std::uint64_t key = it->first;
     ComputeKey& state = it->second;
     last_compute_key_ = key;
+    state.generation = ++compute_generations_;  // keys borrowing these overlays drop their caches
     last_frames_.erase(key);  // the slice may change what this key's frames show
     if (renderer_ != nullptr) renderer_->forget(key);  // ... and its cached layer images
     KeyContext context(gl, key, state, gpu_budget_bytes());
@@ -512,6 +515,26 @@ class GlRenderThread final : public RenderThread {
     }
   }
 
+  // The key whose overlays `job` shows. A key borrowing another's overlays (RenderJob::overlay_key)
+  // is not told when they change (compute slices run on the other key), so its remembered frame
+  // and cached layers go whenever the lender has run a slice since this key last drew.
+  std::uint64_t overlay_source(std::uint64_t key, const RenderJob& job) {
+    if (job.overlay_key == 0 || job.overlay_key == key) return key;
+    auto lender = compute_.find(job.overlay_key);
+    const std::uint64_t generation = lender == compute_.end() ? 0 : lender->second.generation;
+    auto it = borrowed_overlays_.find(key);
+    if (it == borrowed_overlays_.end() || it->second.lender != job.overlay_key || it->second.generation != generation) {
+      last_frames_.erase(key);
+      if (renderer_ != nullptr) renderer_->forget(key);
+      // Bounded: an entry dropped here only costs that key one re-cast.
+      if (it == borrowed_overlays_.end() && borrowed_overlays_.size() >= kMaxRememberedFrames) {
+        borrowed_overlays_.erase(borrowed_overlays_.begin());
+      }
+      borrowed_overlays_[key] = BorrowedOverlays{job.overlay_key, generation};
+    }
+    return job.overlay_key;
+  }
+
   void begin(GlState& gl, std::uint64_t key, RenderJob job) {
     if (!job.on_done) return;  // nobody waits for it
     const auto start = Clock::now();
@@ -524,7 +547,7 @@ class GlRenderThread final : public RenderThread {
       // failure release the job before telling the caller, who may then expect the timepoint freed.
       std::shared_ptr<const core::Timepoint> coarse;
       const int level = choose_level(gl, job, frame.value(), coarse);
-      apply_key_overlays(key, frame.value());
+      apply_key_overlays(overlay_source(key, job), frame.value());
       if (in_flight_.empty() && reuse_last_frame(key, job, &frame.value(), 1, start)) return;
       const std::shared_ptr<const core::Timepoint>& shown = coarse ? coarse : job.timepoint;
       if (gl.bricks->wants(*shown) && BrickRenderer::supports(frame.value())) {
@@ -648,6 +671,7 @@ class GlRenderThread final : public RenderThread {
       return fail(job, core::make_error(core::ErrorCode::kInvalidArgument, "raw projections render one view"));
     }
     const int views = core::view_count(job.scene.layout);
+    const std::uint64_t overlays_of = overlay_source(key, job);
     std::array<FrameSetup, core::kMaxViews> frames;
     std::array<core::ViewTile, core::kMaxViews> tiles;
     for (int v = 0; v < views; ++v) {
@@ -659,7 +683,7 @@ class GlRenderThread final : public RenderThread {
       if (v > 0) std::swap(job.scene.view, job.scene.extra_views[index - 1]);
       if (!frame) return fail(job, frame.error());
       frames[index] = std::move(frame.value());
-      apply_key_overlays(key, frames[index]);  // overlay_textures_ depend on the key only: same for every view
+      apply_key_overlays(overlays_of, frames[index]);  // overlay_textures_ depend on the key only: same for every view
     }
     if (in_flight_.empty() && reuse_last_frame(key, job, frames.data(), views, start)) return;
     // A volume drawn in bricks: every view through the bricked path when it can draw them all (as
@@ -764,6 +788,12 @@ class GlRenderThread final : public RenderThread {
   std::map<std::uint64_t, ComputeKey> compute_;     // render thread only
   std::vector<OverlayTextures> overlay_textures_;   // render thread only: this frame's overlays
   std::vector<bool> has_mask_;                      // render thread only: scratch of apply_key_overlays
+  struct BorrowedOverlays {
+    std::uint64_t lender = 0;
+    std::uint64_t generation = 0;
+  };
+  std::map<std::uint64_t, BorrowedOverlays> borrowed_overlays_;  // render thread only; by borrowing key
+  std::uint64_t compute_generations_ = 0;                       // render thread only
   std::uint64_t last_compute_key_ = 0;
   std::mutex compute_mutex_;  // guards the three below
   std::vector<std::pair<std::uint64_t, ComputeJob>> compute_inbox_;

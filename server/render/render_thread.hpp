@@ -70,6 +70,9 @@ struct RenderJob {
   int raw_max_channel = -1;
   // Interactive tier: may draw a coarser pyramid level (RenderedImage::level says which).
   bool interactive = false;
+  // Draw the selection tints and label overlays of this key instead of the submit key's own
+  // (stills, movies and independent views show their session's overlays); 0 = the submit key.
+  std::uint64_t overlay_key = 0;
   std::function<void(core::Result<std::shared_ptr<const RenderedImage>>)> on_done;
 };
 

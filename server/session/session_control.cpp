@@ -196,6 +196,7 @@ void Session::set_follow(ClientState& client, std::uint64_t seq, bool independen
     if (!self || self->closed_ || !self->dataset_.timepoint) return false;
     job.timepoint = self->dataset_.timepoint;
     job.scene = self->scene_;
+    job.overlay_key = self->render_key_;  // the session's selection tints and label overlays
     return true;
   };
   auto next_seq = [weak = weak_from_this()]() -> std::uint64_t {

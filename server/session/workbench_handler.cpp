@@ -65,11 +65,29 @@ std::string time_stamp() {
 // The scene `client` looks at: the shared one, with the client's own camera while it looks
 // around independently (SetFollow), so its probes, stills and movies match the frames it is shown.
 // (A template: Session::ClientState is private, its type is deduced here.)
+// Looking around independently is one view (view 0's settings), as IndependentView draws it.
 template <typename Client>
 core::Scene scene_seen_by(const core::Scene& shared, const Client& client) {
   core::Scene scene = shared;
-  if (client.own_view) scene.view.camera = client.own_view->camera();
+  if (client.own_view) {
+    scene.view.camera = client.own_view->camera();
+    scene.layout = core::ViewLayout::kSingle;
+    scene.extra_views.clear();
+  }
   return scene;
+}
+
+// View `index` of a multi-view scene drawn alone (probes, single-view stills and movies).
+core::Scene only_view(core::Scene scene, int index) {
+  if (index > 0) scene.view = std::move(scene.extra_views[static_cast<std::size_t>(index - 1)]);
+  scene.layout = core::ViewLayout::kSingle;
+  scene.extra_views.clear();
+  return scene;
+}
+
+core::Error no_such_view(std::uint32_t view_id, const core::Scene& scene) {
+  return core::make_error(core::ErrorCode::kNotFound, "no view " + std::to_string(view_id) + ": the layout has " +
+                                                          std::to_string(core::view_count(scene.layout)) + " view(s)");
 }
 
 stream::ImageView view_of(const render::RenderedImage& image) {
@@ -118,6 +136,7 @@ struct Session::Workbench {
     std::uint64_t seq = 0;
     double x = 0.0;
     double y = 0.0;
+    std::uint32_t view_id = 0;  // x, y lie in this view's tile
   };
   std::vector<PendingProbe> probes;  // at most one per client: the newest position wins
   bool probe_in_flight = false;
@@ -247,13 +266,15 @@ void Session::note_shown_timepoint(const std::shared_ptr<const core::Timepoint>&
 // ---- probe ----
 
 void Session::handle_probe(ClientState& client, std::uint64_t seq, const v1::Probe& probe) {
-  if (probe.view_id() != 0) return send_error(client, core::make_error(core::ErrorCode::kNotFound, "no such view"), seq);
+  if (probe.view_id() >= static_cast<std::uint32_t>(core::view_count(scene_seen_by(scene_, client).layout))) {
+    return send_error(client, no_such_view(probe.view_id(), scene_seen_by(scene_, client)), seq);
+  }
   if (!(probe.x() >= 0.0f && probe.x() <= 1.0f && probe.y() >= 0.0f && probe.y() <= 1.0f)) {
     return send_error(client, invalid("probe position must lie in [0, 1]"), seq);
   }
   auto& probes = workbench_->probes;
   auto it = std::find_if(probes.begin(), probes.end(), [&](const auto& p) { return p.client == client.id; });
-  const Workbench::PendingProbe pending{client.id, seq, probe.x(), probe.y()};
+  const Workbench::PendingProbe pending{client.id, seq, probe.x(), probe.y(), probe.view_id()};
   if (it != probes.end()) {
     *it = pending;
   } else {
@@ -281,6 +302,17 @@ void Session::pump_probes() {
     // An independent view is drawn at the client's own viewport (its aspect maps x, y to rays).
     if (asking->own_view && asking->viewport) std::tie(width, height) = *asking->viewport;
   }
+  // Multi-view layouts: x, y lie in the probed view's tile, whose aspect maps them to rays. The
+  // layout may have changed since the probe was asked: then there is no such view any more.
+  const int view_index = static_cast<int>(probe.view_id);
+  if (view_index >= core::view_count(scene.layout)) {
+    if (ClientState* c = find_client(probe.client)) send_error(*c, no_such_view(probe.view_id, scene), probe.seq);
+    return pump_probes();
+  }
+  const core::ViewTile tile = core::view_tile(scene.layout, view_index, width, height);
+  width = std::max(1, tile.width);
+  height = std::max(1, tile.height);
+  scene = only_view(std::move(scene), view_index);
   wb.probe_in_flight = true;
   run_off_strand([weak = weak_from_this(), probe, timepoint, scene = std::move(scene), width, height] {
     auto outcome = render::probe_view(*timepoint, scene, width, height, probe.x, probe.y);
@@ -294,7 +326,7 @@ void Session::pump_probes() {
         } else {
           v1::ServerMessage out;
           auto* r = out.mutable_probe_result();
-          r->set_view_id(0);
+          r->set_view_id(probe.view_id);
           r->set_x(static_cast<float>(probe.x));
           r->set_y(static_cast<float>(probe.y));
           r->set_hit(outcome->hit);
@@ -328,7 +360,10 @@ void Session::pump_probes() {
 // ---- stills ----
 
 void Session::handle_request_still(ClientState& client, std::uint64_t seq, const v1::RequestStill& request) {
-  if (request.view_id() != 0) return send_error(client, core::make_error(core::ErrorCode::kNotFound, "no such view"), seq);
+  core::Scene seen = scene_seen_by(scene_, client);
+  if (request.view_id() >= static_cast<std::uint32_t>(core::view_count(seen.layout))) {
+    return send_error(client, no_such_view(request.view_id(), seen), seq);
+  }
   if (request.format() != v1::IMAGE_FORMAT_UNSPECIFIED && request.format() != v1::IMAGE_FORMAT_PNG) {
     return send_error(client, core::make_error(core::ErrorCode::kUnsupported, "stills are PNG only"), seq);
   }
@@ -350,9 +385,11 @@ void Session::handle_request_still(ClientState& client, std::uint64_t seq, const
   const ClientId client_id = client.id;
   render::RenderJob job;
   job.timepoint = timepoint;
-  job.scene = scene_seen_by(scene_, client);  // full sampling: the still tier's settings
+  // Full sampling: the still tier's settings. The layout as seen, or one of its views alone.
+  job.scene = request.single_view() ? only_view(std::move(seen), static_cast<int>(request.view_id())) : std::move(seen);
   job.width = width;
   job.height = height;
+  job.overlay_key = render_key_;  // the session's selection tints and label overlays
   job.on_done = [weak = weak_from_this(), client_id, seq](core::Result<std::shared_ptr<const render::RenderedImage>> image) {
     auto self = weak.lock();
     if (!self) return;
@@ -448,6 +485,10 @@ void Session::handle_export_movie(ClientState& client, std::uint64_t seq, const 
   if (workbench_->movie) {
     return send_error(client, core::make_error(core::ErrorCode::kResourceExhausted, "a movie is already being exported in this session"), seq);
   }
+  core::Scene seen = scene_seen_by(scene_, client);
+  if (request.view_id() >= static_cast<std::uint32_t>(core::view_count(seen.layout))) {
+    return send_error(client, no_such_view(request.view_id(), seen), seq);
+  }
   std::shared_ptr<const core::Timepoint> shown = workbench_->shown.lock();
   if (!shown) shown = dataset_.timepoint;
   if (!shown) return send_error(client, core::make_error(core::ErrorCode::kNotFound, "no data is shown"), seq);
@@ -461,7 +502,7 @@ void Session::handle_export_movie(ClientState& client, std::uint64_t seq, const 
   movie->request = request;
   if (movie->request.last_timepoint() == 0) movie->request.set_last_timepoint(static_cast<std::uint32_t>(std::max(timepoints - 1, 0)));
   if (movie->request.kind() == v1::MOVIE_KIND_ROTATION && request.degrees() == 0.0f) movie->request.set_degrees(360.0f);
-  movie->base = scene_seen_by(scene_, client);
+  movie->base = request.single_view() ? only_view(std::move(seen), static_cast<int>(request.view_id())) : std::move(seen);
   movie->shown = shown;
   std::tie(movie->width, movie->height) = capped_size(request.width(), request.height(), options_.max_still_size);
   movie->frames = static_cast<int>(request.frames());
@@ -487,15 +528,19 @@ core::Scene movie_frame_scene(const core::Scene& base, const v1::ExportMovie& re
   core::Scene scene = base;
   if (request.kind() == v1::MOVIE_KIND_ROTATION) {
     // Evenly spaced, endpoint excluded: a 360° movie loops without a repeated frame.
+    // A tiled layout turns every view's camera, each about its own up axis (or the world axis).
     const double angle = glm::radians(static_cast<double>(request.degrees())) * frame / frames;
-    glm::dvec3 axis = scene.view.camera.up();
-    switch (request.axis()) {
-      case v1::MOVIE_AXIS_X: axis = {1, 0, 0}; break;
-      case v1::MOVIE_AXIS_Y: axis = {0, 1, 0}; break;
-      case v1::MOVIE_AXIS_Z: axis = {0, 0, 1}; break;
-      default: break;
+    for (int v = 0; v < core::view_count(scene.layout); ++v) {
+      core::Camera& camera = core::view_params(scene, v).camera;
+      glm::dvec3 axis = camera.up();
+      switch (request.axis()) {
+        case v1::MOVIE_AXIS_X: axis = {1, 0, 0}; break;
+        case v1::MOVIE_AXIS_Y: axis = {0, 1, 0}; break;
+        case v1::MOVIE_AXIS_Z: axis = {0, 0, 1}; break;
+        default: break;
+      }
+      camera.orientation = glm::normalize(glm::angleAxis(angle, axis) * camera.orientation);
     }
-    scene.view.camera.orientation = glm::normalize(glm::angleAxis(angle, axis) * scene.view.camera.orientation);
   } else {
     const int first = static_cast<int>(request.first_timepoint());
     const int last = static_cast<int>(request.last_timepoint());
@@ -529,6 +574,7 @@ void Session::movie_step() {
       job.scene = scene;
       job.width = movie->width;
       job.height = movie->height;
+      job.overlay_key = self->render_key_;  // the session's selection tints and label overlays
       job.on_done = [weak, movie](core::Result<std::shared_ptr<const render::RenderedImage>> image) {
         auto self = weak.lock();
         if (!self) return;
