@@ -100,6 +100,41 @@ describe("workbench output, probe and histogram", { timeout: 600_000 }, () => {
     assert.deepEqual(size, { width: 321, height: 203 });
   });
 
+  it("side by side: the probe reads the view under the cursor; Save image saves one view or the layout", async () => {
+    const { page } = browser;
+    await page.locator(control("view-layout-side-by-side")).check();
+    await page.locator(control("export-target")).waitFor({ state: "visible", timeout: 30_000 });
+    await waitForQuiet(page);
+    const box = await page.locator("#view").boundingBox();
+    const probe = page.locator('[data-info="probe"]');
+    for (const [view, fx] of [["1", 0.75], ["0", 0.25]]) {
+      await page.mouse.move(box.x + box.width * fx - 3, box.y + box.height / 2);
+      await page.mouse.move(box.x + box.width * fx, box.y + box.height / 2, { steps: 3 });
+      await page.waitForFunction(
+        (v) => {
+          const p = document.querySelector('[data-info="probe"]');
+          return p !== null && !p.hidden && p.dataset.view === v && p.dataset.hit === "true";
+        },
+        view,
+        { timeout: 30_000 },
+      );
+      assert.match(await probe.innerText(), new RegExp(`view ${Number(view) + 1}`));
+    }
+    await page.mouse.move(box.x - 20, box.y + 10);
+    await probe.waitFor({ state: "hidden" });
+    const options = await page.locator(`${control("export-target")} option`).allTextContents();
+    assert.deepEqual(options.length, 3, options.join(", "));
+    await page.locator(control("export-target")).selectOption("1");
+    await page.locator(control("still-width")).fill("160");
+    await page.locator(control("still-height")).fill("120");
+    const download = page.waitForEvent("download", { timeout: 120_000 });
+    await page.locator(control("save-still")).click();
+    assert.deepEqual(pngSize(readFileSync(await (await download).path())), { width: 160, height: 120 });
+    await page.locator(control("export-target")).selectOption("layout");
+    await page.locator(control("view-layout-single")).check();
+    await page.locator(control("export-target")).waitFor({ state: "hidden", timeout: 30_000 });
+  });
+
   it("a movie export downloads a zip with the requested number of frames", async () => {
     const { page } = browser;
     await page.locator(control("movie-frames")).fill("5");

@@ -70,6 +70,19 @@ describe("workbench panels", { timeout: 600_000 }, () => {
       await p.locator(control("channel-alpha")).focus();
       for (let i = 0; i < 40; ++i) await p.keyboard.press("ArrowLeft");
     });
+    // Boundary extraction's high and max ends (SPEC §2.3; b_high != b_max brightens edges) and
+    // the saturation point (o_high).
+    for (const [what, name, value] of [
+      ["boundary high", "channel-boundaryHigh-value", "0.2"],
+      ["boundary max back to boundary high (identity again)", "channel-boundaryMax-value", "0.2"],
+      ["saturation", "channel-offsetHigh-value", "0.5"],
+    ]) {
+      await expectImageChange(what, async (p) => {
+        const entry = p.locator(control(name));
+        await entry.fill(value);
+        await entry.press("Enter");
+      });
+    }
   });
 
   it("render mode switches between DVR and MIP", async () => {
@@ -117,6 +130,11 @@ describe("workbench panels", { timeout: 600_000 }, () => {
     assert.equal(await page.locator(control("projection-perspective")).isChecked(), true, "perspective survives reload");
     const gamma = Number(await page.locator(control("channel-gamma-value")).inputValue());
     assert.ok(Math.abs(gamma - 2.5) < 0.01, `gamma after reload: ${gamma}`);
+    // The boundary and saturation edits are the server's scene too.
+    for (const [name, value] of [["channel-boundaryHigh-value", 0.2], ["channel-boundaryMax-value", 0.2], ["channel-offsetHigh-value", 0.5]]) {
+      const shown = Number(await page.locator(control(name)).inputValue());
+      assert.ok(Math.abs(shown - value) < 0.001, `${name} after reload: ${shown}`);
+    }
   });
 
   it("reset channel restores the transfer-function defaults", async () => {
@@ -124,6 +142,7 @@ describe("workbench panels", { timeout: 600_000 }, () => {
     await expectImageChange("resetting channel 1", (p) => p.locator(control("channel-reset")).click());
     assert.equal(Number(await page.locator(control("channel-gamma-value")).inputValue()), 1);
     assert.equal(Number(await page.locator(control("channel-lowThreshold-value")).inputValue()), 0);
+    assert.equal(Number(await page.locator(control("channel-boundaryHigh-value")).inputValue()), 0.5);
   });
 
   it("saves the layouts: panel hidden and help card", async () => {

@@ -23,8 +23,9 @@ target_compile_definitions(label_integration_tests PRIVATE FLUOCAST_BINARY="$<TA
   FLUOCAST_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}")
 add_dependencies(label_integration_tests fluocast)
 # Web workbench (issue #7): stills, movies, cancel, histograms and the probe through the binary.
+find_package(PNG REQUIRED)
 fluocast_add_gtest(NAME workbench_integration_tests LABELS integration TIMEOUT 300
-  SOURCES workbench_test.cpp
-  LIBS fluocast_test_net_support fluocast::core fluocast::protocol)
+  SOURCES workbench_test.cpp workbench_views_test.cpp
+  LIBS fluocast_test_net_support fluocast::core fluocast::protocol PNG::PNG PkgConfig::TURBOJPEG_INTEGRATION)
 target_compile_definitions(workbench_integration_tests PRIVATE FLUOCAST_BINARY="$<TARGET_FILE:fluocast>")
 add_dependencies(workbench_integration_tests fluocast)

@@ -2,7 +2,7 @@ import { describe, expect, it } from "vitest";
 import { defaultCamera } from "./camera";
 import { decodeServerMessage, defaultChannelParams, encodeClientMessage, pb, sceneFromProto, viewLayoutMessage, type SceneSnapshot, type ViewParams } from "./protocol";
 import { ClientStore, kLocalEditHoldMs } from "./store";
-import { kViewLayouts, viewAtPixel, viewCount, viewOf, viewTile } from "./views";
+import { kViewLayouts, probeTarget, shownLayout, viewAtPixel, viewCount, viewOf, viewTile } from "./views";
 
 const kView: ViewParams = { mode: "dvr", sampleDistanceVoxels: 0.5, background: { r: 0, g: 0, b: 0 }, depthCue: 0 };
 
@@ -122,5 +122,49 @@ describe("view layouts (SPEC §3 views)", () => {
     expect(store.state.camera.viewId).toBe(0);
     store.setActiveView(1);
     expect(store.state.activeView).toBe(0);
+  });
+});
+
+describe("value probe in multi-view layouts", () => {
+  it("asks the view under the pointer, in that tile's normalized coordinates", () => {
+    expect(probeTarget("single", 200, 100, 50, 25)).toEqual({ viewId: 0, x: 0.25, y: 0.25 });
+    // Side by side, 201 wide: view 0 is columns 0..99, view 1 columns 100..200 (101 wide).
+    expect(probeTarget("side-by-side", 201, 100, 50, 50)).toEqual({ viewId: 0, x: 0.5, y: 0.5 });
+    const right = probeTarget("side-by-side", 201, 100, 100 + 50.5, 25);
+    expect(right.viewId).toBe(1);
+    expect(right.x).toBeCloseTo(0.5, 10);
+    expect(right.y).toBeCloseTo(0.25, 10);
+    // Quad: view 3 is the lower right tile.
+    const q = probeTarget("quad", 200, 100, 150, 75);
+    expect(q).toEqual({ viewId: 3, x: 0.5, y: 0.5 });
+    expect(probeTarget("quad", 200, 100, 20, 80).viewId).toBe(2);
+    expect(probeTarget("quad", 200, 100, 180, 10).viewId).toBe(1);
+  });
+
+  it("agrees with viewTile and viewAtPixel everywhere and stays in [0, 1]", () => {
+    const wrong: string[] = [];
+    for (const layout of kViewLayouts) {
+      for (const [w, h] of [[640, 480], [641, 481], [3, 3]] as const) {
+        for (let x = -2; x <= w + 2; x += Math.max(1, Math.floor(w / 17))) {
+          for (let y = -2; y <= h + 2; y += Math.max(1, Math.floor(h / 13))) {
+            const t = probeTarget(layout, w, h, x, y);
+            const tile = viewTile(layout, t.viewId, w, h);
+            const inside = x >= tile.x && x <= tile.x + tile.width && y >= tile.y && y <= tile.y + tile.height;
+            const ok =
+              t.viewId === viewAtPixel(layout, w, h, x, y) &&
+              t.x >= 0 && t.x <= 1 && t.y >= 0 && t.y <= 1 &&
+              (!inside || (Math.abs(tile.x + t.x * tile.width - x) < 1e-9 && Math.abs(tile.y + t.y * tile.height - y) < 1e-9));
+            if (!ok) wrong.push(`${layout} ${w}x${h} at ${x},${y}: ${JSON.stringify(t)}`);
+          }
+        }
+      }
+    }
+    expect(wrong).toEqual([]);
+  });
+
+  it("routes by one view while the client looks around independently", () => {
+    expect(shownLayout(quadScene(1), false)).toBe("quad");
+    expect(shownLayout(quadScene(1), true)).toBe("single");
+    expect(shownLayout(null, false)).toBe("single");
   });
 });

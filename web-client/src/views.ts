@@ -65,3 +65,25 @@ export function withView(
   extraViews[index - 1] = { view: change.view ?? old.view, camera: change.camera ?? old.camera };
   return { ...scene, extraViews };
 }
+
+// What the value probe asks for at (x, y from the top) of a width x height frame: the view under
+// the pointer and the point's position within that view's tile, normalized to [0, 1] (the server
+// casts the ray through that view's camera at the tile's aspect).
+export function probeTarget(
+  layout: ViewLayout,
+  width: number,
+  height: number,
+  x: number,
+  y: number,
+): { viewId: number; x: number; y: number } {
+  const viewId = viewAtPixel(layout, width, height, x, y);
+  const tile = viewTile(layout, viewId, width, height);
+  const normalized = (v: number, start: number, size: number) => (size > 0 ? Math.min(Math.max((v - start) / size, 0), 1) : 0.5);
+  return { viewId, x: normalized(x, tile.x, tile.width), y: normalized(y, tile.y, tile.height) };
+}
+
+// The layout this client is shown: one view while it looks around independently (the server
+// then draws only view 0 for it), else the scene's.
+export function shownLayout(scene: SceneSnapshot | null | undefined, independent: boolean): ViewLayout {
+  return independent ? "single" : sceneLayout(scene);
+}

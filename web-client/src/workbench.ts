@@ -17,8 +17,10 @@ import {
   probeFromProto,
   stillRequest,
   Throttle,
+  type ExportTarget,
   type MovieSettings,
 } from "./workbench_codec";
+import { probeTarget, shownLayout } from "./views";
 
 const kProbeIntervalMs = 50; // at most 20 probes per second
 
@@ -37,19 +39,22 @@ export class WorkbenchFeatures {
   private readonly probeOverlay: ProbeOverlay;
   private readonly jobs: JobsPanel;
   private readonly exports: ExportPanel;
-  private readonly probes: Throttle<{ x: number; y: number }>;
+  private readonly probes: Throttle<{ viewId: number; x: number; y: number }>;
   private pendingStillSeq: number | null = null;
 
   constructor(private readonly host: WorkbenchHost) {
     const store = host.store;
     this.histogram = new HistogramView((log) => store.setHistogramLog(log));
-    this.probeOverlay = new ProbeOverlay(host.canvas);
+    this.probeOverlay = new ProbeOverlay(host.canvas, () => shownLayout(store.state.scene, store.independent));
     this.jobs = new JobsPanel({
       cancel: (jobId) => this.cancelJob(jobId),
       dismiss: (jobId) => store.dismissJob(jobId),
     });
-    this.exports = new ExportPanel({ saveStill: (w, h) => this.saveStill(w, h), exportMovie: (m) => this.exportMovie(m) }, this.jobs);
-    this.probes = new Throttle(kProbeIntervalMs, (p) => host.send({ probe: { viewId: 0, x: p.x, y: p.y } }));
+    this.exports = new ExportPanel(
+      { saveStill: (w, h, target) => this.saveStill(w, h, target), exportMovie: (m) => this.exportMovie(m) },
+      this.jobs,
+    );
+    this.probes = new Throttle(kProbeIntervalMs, (p) => host.send({ probe: p }));
     host.stage.append(this.probeOverlay.element);
     this.mountPanels();
     this.bindProbe();
@@ -72,9 +77,10 @@ export class WorkbenchFeatures {
       if (e.buttons !== 0 || e.pointerType === "touch" || !this.host.store.state.probeEnabled) return;
       const rect = canvas.getBoundingClientRect();
       if (rect.width <= 0 || rect.height <= 0) return;
-      const x = Math.min(Math.max((e.clientX - rect.left) / rect.width, 0), 1);
-      const y = Math.min(Math.max((e.clientY - rect.top) / rect.height, 0), 1);
-      this.probes.push({ x, y });
+      // In a 2- or 4-view layout the probe asks the view under the pointer, in its tile's coordinates.
+      const store = this.host.store;
+      const layout = shownLayout(store.state.scene, store.independent);
+      this.probes.push(probeTarget(layout, rect.width, rect.height, e.clientX - rect.left, e.clientY - rect.top));
     });
     canvas.addEventListener("pointerleave", () => {
       this.probes.cancel();
@@ -90,7 +96,7 @@ export class WorkbenchFeatures {
     this.histogram.render(state, changed);
     this.probeOverlay.render(state, changed);
     this.jobs.render(state, changed);
-    this.exports.render(state, changed);
+    this.exports.render(state, changed, shownLayout(state.scene, this.host.store.independent));
   }
 
   // Returns true when the message was one of ours.
@@ -169,12 +175,12 @@ export class WorkbenchFeatures {
     if (job !== undefined) this.host.send(cancelMessage(job, state.selectedChannel));
   }
 
-  saveStill(width: number, height: number): void {
+  saveStill(width: number, height: number, target: ExportTarget = "layout"): void {
     if (this.pendingStillSeq !== null) {
       this.host.store.showInfo("an image is already being rendered", this.host.nowMs());
       return;
     }
-    const request = stillRequest(width, height);
+    const request = stillRequest(width, height, target);
     this.pendingStillSeq = this.host.send({ requestStill: request });
     if (this.pendingStillSeq !== null) this.host.store.showInfo(`rendering ${request.width}×${request.height} PNG…`, this.host.nowMs());
   }

@@ -119,6 +119,21 @@ describe("stills and movies", () => {
     expect(t.fps).toBe(25);
     expect(t.lastTimepoint).toBe(0);
   });
+
+  it("addresses the whole layout or one view alone (stills and movies)", () => {
+    expect(stillRequest(64, 48)).toMatchObject({ viewId: 0, singleView: false });
+    expect(stillRequest(64, 48, "layout")).toMatchObject({ viewId: 0, singleView: false });
+    expect(stillRequest(64, 48, 2)).toMatchObject({ viewId: 2, singleView: true });
+    expect(stillRequest(64, 48, -1)).toMatchObject({ viewId: 0, singleView: false });
+    const base = { kind: "rotation", degrees: 90, axis: "y", frames: 4, fps: 10, width: 64, height: 48 } as const;
+    expect(movieRequest(base, 1)).toMatchObject({ viewId: 0, singleView: false });
+    expect(movieRequest({ ...base, target: 1 }, 1)).toMatchObject({ viewId: 1, singleView: true });
+    // The fields survive the wire.
+    const bytes = pb.ClientMessage.encode({ seq: 3, requestStill: stillRequest(64, 48, 3) }).finish();
+    const back = pb.ClientMessage.decode(bytes);
+    expect(back.requestStill?.viewId).toBe(3);
+    expect(back.requestStill?.singleView).toBe(true);
+  });
 });
 
 describe("jobs", () => {

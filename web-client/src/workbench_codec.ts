@@ -22,6 +22,7 @@ export interface ProbeChannelValue {
 }
 
 export interface ProbeReading {
+  viewId?: number; // the view probed (multi-view layouts); x, y lie in its tile
   x: number;
   y: number;
   hit: boolean;
@@ -60,6 +61,7 @@ export function histogramFromProto(p: pb.IHistogram): HistogramData | null {
 export function probeFromProto(p: pb.IProbeResult): ProbeReading {
   const v3 = (v: pb.IVec3 | null | undefined) => ({ x: v?.x ?? 0, y: v?.y ?? 0, z: v?.z ?? 0 });
   return {
+    viewId: p.viewId ?? 0,
     x: p.x ?? 0,
     y: p.y ?? 0,
     hit: p.hit ?? false,
@@ -126,7 +128,11 @@ export function cancelMessage(job: JobInfo, selectedChannel: number): Omit<pb.IC
 export type MovieKind = "rotation" | "time";
 export type MovieAxis = "view-up" | "x" | "y" | "z";
 
+// What a still or movie shows: the whole layout as seen (every view tiled) or one view alone.
+export type ExportTarget = "layout" | number;
+
 export interface MovieSettings {
+  target?: ExportTarget; // absent = the layout
   kind: MovieKind;
   degrees: number;
   axis: MovieAxis;
@@ -145,8 +151,18 @@ export function clampImageSize(value: number, fallback: number): number {
   return Math.min(kMaxStillSide, Math.round(value));
 }
 
-export function stillRequest(width: number, height: number): pb.IRequestStill {
-  return { viewId: 0, width: clampImageSize(width, 1024), height: clampImageSize(height, 768), format: pb.ImageFormat.IMAGE_FORMAT_PNG };
+function targetFields(target: ExportTarget | undefined): { viewId: number; singleView: boolean } {
+  if (target === undefined || target === "layout" || !Number.isInteger(target) || target < 0) return { viewId: 0, singleView: false };
+  return { viewId: target, singleView: true };
+}
+
+export function stillRequest(width: number, height: number, target: ExportTarget = "layout"): pb.IRequestStill {
+  return {
+    ...targetFields(target),
+    width: clampImageSize(width, 1024),
+    height: clampImageSize(height, 768),
+    format: pb.ImageFormat.IMAGE_FORMAT_PNG,
+  };
 }
 
 export function movieRequest(m: MovieSettings, timepointCount: number): pb.IExportMovie {
@@ -168,6 +184,7 @@ export function movieRequest(m: MovieSettings, timepointCount: number): pb.IExpo
     firstTimepoint: 0,
     lastTimepoint: Math.max(0, timepointCount - 1),
     format: pb.MovieFormat.MOVIE_FORMAT_UNSPECIFIED,
+    ...targetFields(m.target),
   };
 }
 

@@ -6,6 +6,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <cstdlib>
 #include <future>
 #include <mutex>
 #include <thread>
@@ -302,6 +303,123 @@ TEST_F(ComputeGl, ThePerKeyBoundRefusesAtOnce) {
   ASSERT_TRUE(wait_for(futures[1]));
   EXPECT_TRUE(futures[0].get().ok());
   EXPECT_TRUE(futures[1].get().ok());
+}
+
+}  // namespace
+}  // namespace fluocast::render
+
+namespace fluocast::render {
+namespace {
+
+// A selection mask texture owned by its key (like segment/'s live selection).
+class MaskResource final : public GpuResource {
+ public:
+  gpu::Texture texture = gpu::Texture::create(GL_TEXTURE_3D);
+};
+
+// A compute job on `key` that selects channel 0's voxels with x in [x0, x1) (whole y, z) and
+// publishes the mask as the channel's overlay. The texture is kept and refilled by later jobs,
+// so a refill changes what frames show without changing any frame set-up.
+ComputeJob select_columns(glm::ivec3 dims, int x0, int x1, std::promise<core::Status>* done) {
+  ComputeJob job;
+  job.slice = [dims, x0, x1](ComputeContext& ctx) -> core::Result<bool> {
+    auto* mask = static_cast<MaskResource*>(ctx.resource("mask"));
+    if (mask == nullptr) {
+      auto created = std::make_unique<MaskResource>();
+      glTextureStorage3D(created->texture.id(), 1, GL_R8, dims.x, dims.y, dims.z);
+      mask = created.get();
+      ctx.put_resource("mask", std::move(created));
+    }
+    std::vector<std::uint8_t> voxels(static_cast<std::size_t>(dims.x) * dims.y * dims.z, 0);
+    for (std::size_t i = 0; i < voxels.size(); ++i) {
+      const int x = static_cast<int>(i % static_cast<std::size_t>(dims.x));
+      voxels[i] = x >= x0 && x < x1 ? 255 : 0;
+    }
+    glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+    glTextureSubImage3D(mask->texture.id(), 0, 0, 0, 0, dims.x, dims.y, dims.z, GL_RED, GL_UNSIGNED_BYTE, voxels.data());
+    ChannelOverlay overlay = ctx.overlay(0);
+    overlay.selection_mask = mask->texture.id();
+    ctx.set_overlay(0, overlay);
+    return true;
+  };
+  job.on_done = [done](core::Status status) { done->set_value(status); };
+  return job;
+}
+
+testing::ImageResult render_with_overlays_of(RenderThread& thread, std::shared_ptr<const core::Timepoint> tp,
+                                             const core::Scene& scene, std::uint64_t key, std::uint64_t overlay_key) {
+  auto promise = std::make_shared<std::promise<testing::ImageResult>>();
+  auto future = promise->get_future();
+  RenderJob job;
+  job.timepoint = std::move(tp);
+  job.scene = scene;
+  job.width = 32;
+  job.height = 32;
+  job.overlay_key = overlay_key;
+  job.on_done = [promise](testing::ImageResult r) { promise->set_value(std::move(r)); };
+  thread.submit(key, std::move(job));
+  if (future.wait_for(std::chrono::seconds(120)) != std::future_status::ready) {
+    return core::make_error(core::ErrorCode::kInternal, "render timed out");
+  }
+  return future.get();
+}
+
+std::size_t differing_pixels(const RenderedImage& a, const RenderedImage& b) {
+  std::size_t n = 0;
+  for (std::size_t p = 0; p * 4 < a.rgba.size() && p * 4 < b.rgba.size(); ++p) {
+    int d = 0;
+    for (int c = 0; c < 3; ++c) d += std::abs(a.rgba[p * 4 + c] - b.rgba[p * 4 + c]);
+    n += d > 24 ? 1 : 0;
+  }
+  return n;
+}
+
+// Stills, movie frames and independent views render under their own keys but show the session's
+// overlays (RenderJob::overlay_key), also after a job changed them without changing any frame
+// set-up (the borrowing key's remembered frame and cached layers must not be reused then).
+TEST_F(ComputeGl, AJobDrawsTheOverlaysOfItsOverlayKeyAndSeesThemChange) {
+  auto dataset = small_demo();
+  auto tp = dataset->timepoint(0);
+  ASSERT_TRUE(tp.ok());
+  const auto timepoint = tp.value();
+  const glm::ivec3 dims = timepoint->channels[0]->dims();
+  core::Scene scene = make_default_scene(dataset->info(), 1.0, core::StandardView::kTop, core::Projection::kOrthographic);
+  constexpr std::uint64_t kSession = 1, kStill = 2, kPlain = 3;
+
+  auto plain = render_with_overlays_of(*thread_, timepoint, scene, kStill, 0);
+  ASSERT_TRUE(plain.ok()) << plain.error().message;
+  std::promise<core::Status> left_done;
+  auto left_future = left_done.get_future();
+  thread_->submit_compute(kSession, select_columns(dims, 0, dims.x / 2, &left_done));
+  ASSERT_TRUE(wait_for(left_future));
+  ASSERT_TRUE(left_future.get().ok());
+
+  auto own_left = render_with_overlays_of(*thread_, timepoint, scene, kSession, 0);
+  auto still_left = render_with_overlays_of(*thread_, timepoint, scene, kStill, kSession);
+  auto unrelated = render_with_overlays_of(*thread_, timepoint, scene, kPlain, 0);
+  ASSERT_TRUE(own_left.ok() && still_left.ok() && unrelated.ok());
+  EXPECT_GT(differing_pixels(*plain.value(), *own_left.value()), 20u) << "the session's frame shows the tint";
+  EXPECT_EQ(still_left.value()->rgba, own_left.value()->rgba) << "the borrowing key draws the session's overlays";
+  EXPECT_EQ(unrelated.value()->rgba, plain.value()->rgba) << "a key without overlay_key shows its own (none)";
+
+  // The same mask texture refilled: frame set-ups are unchanged, the picture is not.
+  std::promise<core::Status> right_done;
+  auto right_future = right_done.get_future();
+  thread_->submit_compute(kSession, select_columns(dims, dims.x / 2, dims.x, &right_done));
+  ASSERT_TRUE(wait_for(right_future));
+  ASSERT_TRUE(right_future.get().ok());
+  const auto reused_before = thread_->stats().frames_reused;
+  auto still_right = render_with_overlays_of(*thread_, timepoint, scene, kStill, kSession);
+  auto own_right = render_with_overlays_of(*thread_, timepoint, scene, kSession, 0);
+  ASSERT_TRUE(still_right.ok() && own_right.ok());
+  EXPECT_EQ(thread_->stats().frames_reused, reused_before) << "neither key reused its frame of the old mask";
+  EXPECT_GT(differing_pixels(*still_left.value(), *still_right.value()), 20u);
+  EXPECT_EQ(still_right.value()->rgba, own_right.value()->rgba);
+  // Unchanged overlays: the borrowing key's repeated job is answered from its remembered frame.
+  auto again = render_with_overlays_of(*thread_, timepoint, scene, kStill, kSession);
+  ASSERT_TRUE(again.ok());
+  EXPECT_EQ(thread_->stats().frames_reused, reused_before + 1);
+  EXPECT_EQ(again.value()->rgba, own_right.value()->rgba);
 }
 
 }  // namespace

@@ -462,6 +462,54 @@ TEST(SessionWorkbench, BadMovieRequestsAreErrors) {
   m = movie_message(55, 4);
   m.mutable_export_movie()->set_degrees(std::nanf(""));
   expect_error(m, "invalid_argument");
+  m = movie_message(56, 4);
+  m.mutable_export_movie()->set_single_view(true);
+  m.mutable_export_movie()->set_view_id(1);  // one view in the layout
+  expect_error(m, "not_found");
+}
+
+// Probes and stills address a view of the layout: a view the layout lacks is an error that
+// names the layout; in a side-by-side layout view 1 answers.
+TEST(SessionWorkbench, ProbesAndStillsAddressAViewOfTheLayout) {
+  WorkbenchHarness h;
+  auto client = h.join();
+  auto expect_error = [&](v1::ClientMessage m, const char* code) {
+    const auto before = client->sink->errors().size();
+    client->send(m);
+    ASSERT_TRUE(h.pump_until([&] { return client->sink->errors().size() > before; })) << m.DebugString();
+    EXPECT_EQ(client->sink->errors().back().code(), code) << m.DebugString();
+    EXPECT_NE(client->sink->errors().back().message().find("1 view"), std::string::npos);
+  };
+  v1::ClientMessage probe;
+  probe.set_seq(80);
+  probe.mutable_probe()->set_view_id(1);
+  probe.mutable_probe()->set_x(0.5f);
+  probe.mutable_probe()->set_y(0.5f);
+  expect_error(probe, "not_found");
+  v1::ClientMessage still;
+  still.set_seq(81);
+  still.mutable_request_still()->set_width(32);
+  still.mutable_request_still()->set_height(32);
+  still.mutable_request_still()->set_view_id(1);
+  still.mutable_request_still()->set_single_view(true);
+  expect_error(still, "not_found");
+
+  v1::ClientMessage layout;
+  layout.set_seq(82);
+  layout.mutable_set_view_layout()->set_layout(v1::VIEW_LAYOUT_SIDE_BY_SIDE);
+  client->send(layout);
+  probe.set_seq(83);
+  const auto before = client->sink->count(v1::ServerMessage::kProbeResult);
+  client->send(probe);
+  ASSERT_TRUE(h.pump_until([&] { return client->sink->count(v1::ServerMessage::kProbeResult) > before; }));
+  const auto r = of_kind(*client->sink, v1::ServerMessage::kProbeResult).back().probe_result();
+  EXPECT_EQ(r.view_id(), 1u);
+  EXPECT_EQ(r.request_seq(), 83u);
+  still.set_seq(84);
+  const auto stills = client->sink->count(v1::ServerMessage::kStill);
+  client->send(still);
+  ASSERT_TRUE(h.pump_until([&] { return client->sink->count(v1::ServerMessage::kStill) > stills; }));
+  EXPECT_EQ(of_kind(*client->sink, v1::ServerMessage::kStill).back().still().width(), 32u);
 }
 
 }  // namespace

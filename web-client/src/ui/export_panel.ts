@@ -2,12 +2,13 @@
 // renders a rotation or time sequence there (MP4 with ffmpeg, else a zip of PNGs). Both arrive as
 // one-time downloads. The size fields start at the view's size.
 import type { ClientState, StateKey } from "../store";
-import { kMaxMovieFrames, kMaxStillSide, type MovieAxis, type MovieKind, type MovieSettings } from "../workbench_codec";
+import { viewCount, type ViewLayout } from "../views";
+import { kMaxMovieFrames, kMaxStillSide, type ExportTarget, type MovieAxis, type MovieKind, type MovieSettings } from "../workbench_codec";
 import { el, radioGroup } from "./controls";
 import type { JobsPanel } from "./jobs_panel";
 
 export interface ExportActions {
-  saveStill(width: number, height: number): void;
+  saveStill(width: number, height: number, target: ExportTarget): void;
   exportMovie(settings: MovieSettings): void;
 }
 
@@ -32,6 +33,11 @@ export class ExportPanel {
   private kindValue: MovieKind = "rotation";
   private axisValue: MovieAxis = "view-up";
   private sizedFromView = false;
+  // Multi-view layouts: the whole layout as seen, or one view alone (stills and movies alike).
+  private readonly targetId = `export-target-${++nextId}`;
+  private readonly target = el("select", { id: this.targetId, "data-control": "export-target" });
+  private readonly targetRow = el("div", { class: "field", hidden: "" }, [el("label", { for: this.targetId }, ["Shows"]), this.target]);
+  private targetViews = 0;
 
   constructor(private readonly actions: ExportActions, jobs: JobsPanel) {
     this.kind = radioGroup<MovieKind>("Movie", "movie-kind", [
@@ -55,6 +61,7 @@ export class ExportPanel {
     movie.addEventListener("click", () => this.exportMovie());
     this.element = el("section", { "aria-labelledby": "export-title", "data-panel": "export" }, [
       el("h2", { id: "export-title" }, ["Export"]),
+      this.targetRow,
       el("div", { class: "field-row", role: "group", "aria-label": "Image size in pixels" }, [this.stillWidth.element, this.stillHeight.element]),
       el("div", { class: "button-row" }, [save]),
       el("h3", {}, ["Movie"]),
@@ -67,7 +74,8 @@ export class ExportPanel {
     ]);
   }
 
-  render(state: Readonly<ClientState>, changed: ReadonlySet<StateKey>): void {
+  render(state: Readonly<ClientState>, changed: ReadonlySet<StateKey>, layout: ViewLayout = "single"): void {
+    this.showTargets(viewCount(layout));
     if (changed.has("quality") && !this.sizedFromView && state.quality.width > 0 && state.quality.tier === "still") {
       // Start from the view's own size (what the user sees), once.
       this.sizedFromView = true;
@@ -78,11 +86,12 @@ export class ExportPanel {
   }
 
   saveStill(): void {
-    this.actions.saveStill(Number(this.stillWidth.input.value), Number(this.stillHeight.input.value));
+    this.actions.saveStill(Number(this.stillWidth.input.value), Number(this.stillHeight.input.value), this.chosenTarget());
   }
 
   exportMovie(): void {
     this.actions.exportMovie({
+      target: this.chosenTarget(),
       kind: this.kindValue,
       degrees: Number(this.degrees.input.value),
       axis: this.axisValue,
@@ -91,6 +100,24 @@ export class ExportPanel {
       width: Number(this.movieWidth.input.value),
       height: Number(this.movieHeight.input.value),
     });
+  }
+
+  private chosenTarget(): ExportTarget {
+    const value = this.target.value;
+    return this.targetViews <= 1 || value === "" || value === "layout" ? "layout" : Number(value);
+  }
+
+  // One option per view of the layout shown (rebuilt when the count changes; the choice is kept
+  // while that view still exists).
+  private showTargets(views: number): void {
+    if (views === this.targetViews) return;
+    const kept = this.target.value;
+    this.targetViews = views;
+    const options = [el("option", { value: "layout" }, [views > 1 ? `Whole layout (${views} views)` : "The view"])];
+    for (let v = 0; v < views && views > 1; ++v) options.push(el("option", { value: String(v) }, [`View ${v + 1} alone`]));
+    this.target.replaceChildren(...options);
+    this.target.value = kept !== "" && Number(kept) < views ? kept : "layout";
+    this.targetRow.hidden = views <= 1;
   }
 
   private timepoints = 1;

@@ -23,7 +23,7 @@ type NumericChannelKey = {
 }[keyof ChannelParams];
 
 // FluoRender's property-panel knobs, in its order, with the ranges its sliders use (SPEC §2).
-const kChannelSliders: { key: NumericChannelKey; label: string; min: number; max: number; step: number; digits: number }[] = [
+export const kChannelSliders: { key: NumericChannelKey; label: string; min: number; max: number; step: number; digits: number }[] = [
   { key: "lowThreshold", label: "Threshold low", min: 0, max: 1, step: 0.001, digits: 3 },
   { key: "highThreshold", label: "Threshold high", min: 0, max: 1, step: 0.001, digits: 3 },
   { key: "softThreshold", label: "Soft edge", min: 0, max: 0.5, step: 0.001, digits: 3 },
@@ -34,6 +34,8 @@ const kChannelSliders: { key: NumericChannelKey; label: string; min: number; max
   { key: "alpha", label: "Opacity", min: 0, max: 1, step: 0.01, digits: 2 },
   { key: "alphaPower", label: "Alpha power", min: 0.1, max: 4, step: 0.01, digits: 2 },
   { key: "boundaryLow", label: "Boundary", min: 0, max: 1, step: 0.001, digits: 3 },
+  { key: "boundaryHigh", label: "Boundary high", min: 0, max: 1, step: 0.001, digits: 3 },
+  { key: "boundaryMax", label: "Boundary max", min: 0, max: 1, step: 0.001, digits: 3 },
   { key: "shadingStrength", label: "Shading", min: 0, max: 1, step: 0.01, digits: 2 },
   { key: "shininess", label: "Shininess", min: 0, max: 100, step: 0.5, digits: 1 },
 ];
