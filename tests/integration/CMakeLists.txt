@@ -16,14 +16,15 @@ target_compile_definitions(integration_tests PRIVATE FLUOCAST_BINARY="$<TARGET_F
 add_dependencies(integration_tests fluocast)
 
 # Issue #8 over the WebSocket: live Brainbow, components, highlight, CSV, cancel, tracking.
+find_package(PNG REQUIRED)
 fluocast_add_gtest(NAME label_integration_tests LABELS integration TIMEOUT 600
   SOURCES label_test.cpp
-  LIBS fluocast_test_net_support fluocast::core fluocast::protocol fluocast::io fluocast::label_reference)
+  LIBS fluocast_test_net_support fluocast::core fluocast::protocol fluocast::io fluocast::label_reference PNG::PNG
+    PkgConfig::TURBOJPEG_INTEGRATION)
 target_compile_definitions(label_integration_tests PRIVATE FLUOCAST_BINARY="$<TARGET_FILE:fluocast>"
   FLUOCAST_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}")
 add_dependencies(label_integration_tests fluocast)
 # Web workbench (issue #7): stills, movies, cancel, histograms and the probe through the binary.
-find_package(PNG REQUIRED)
 fluocast_add_gtest(NAME workbench_integration_tests LABELS integration TIMEOUT 300
   SOURCES workbench_test.cpp workbench_views_test.cpp
   LIBS fluocast_test_net_support fluocast::core fluocast::protocol PNG::PNG PkgConfig::TURBOJPEG_INTEGRATION)

@@ -15,6 +15,7 @@
 #include "server_process.hpp"
 #include "synthetic_cells.hpp"
 #include "expect_join.hpp"
+#include "image_decode.hpp"
 #include "ws_test_client.hpp"
 
 namespace fluocast::test {
@@ -106,7 +107,8 @@ class LiveLabels : public ::testing::Test {
 TEST_F(LiveLabels, BrainbowListsTheCellsAndHighlightChangesTheFrame) {
   Joined owner = join(*server_);
   FrameWatch frames;
-  ASSERT_TRUE(wait_for(owner, [](const v1::ServerMessage& m) { return m.has_frame(); }, 60s));
+  auto unlabelled = wait_for(owner, [](const v1::ServerMessage& m) { return m.has_frame() && m.frame().tier() == v1::QUALITY_TIER_STILL; }, 60s);
+  ASSERT_TRUE(unlabelled);
   ASSERT_TRUE(owner.send(run_brainbow(v1::LABEL_PRESET_TRACKING)));
   auto list = wait_for(owner, [](const v1::ServerMessage& m) { return m.has_component_list() || m.has_error(); },
                        kJobTimeout, &frames);
@@ -124,6 +126,25 @@ TEST_F(LiveLabels, BrainbowListsTheCellsAndHighlightChangesTheFrame) {
   auto labelled = wait_for(owner, [](const v1::ServerMessage& m) { return m.has_frame() && m.frame().tier() == v1::QUALITY_TIER_STILL; }, 60s);
   ASSERT_TRUE(labelled);
   owner.client->send(make_frame_ack(++owner.seq, labelled->frame()));
+  {
+    // A PNG still shows the labels like the session's frame (issue #7 p2: it renders under its
+    // own key and borrows the session's overlays).
+    v1::ClientMessage still;
+    still.mutable_request_still()->set_width(48);
+    still.mutable_request_still()->set_height(48);
+    ASSERT_TRUE(owner.send(still));
+    auto ready = wait_for(owner, [](const v1::ServerMessage& m) { return m.has_still() || m.has_error(); }, 60s);
+    ASSERT_TRUE(ready && ready->has_still()) << (ready ? ready->DebugString() : "no still");
+    auto got = http_get("127.0.0.1", server_->port(), ready->still().download_url());
+    ASSERT_TRUE(got.ok() && got->status == 200);
+    const RgbImage png = decode_png_rgb(got->body);
+    const RgbImage before = decode_frame_rgb(unlabelled->frame());
+    const RgbImage shown = decode_frame_rgb(labelled->frame());
+    const auto coloured = changed_pixels(before, shown);
+    ASSERT_GT(coloured.size(), static_cast<std::size_t>(48 * 48 / 100)) << "the labels recolour the frame";
+    EXPECT_LT(mean_distance(png, shown, coloured), 30.0) << "the still shows the label colours";
+    EXPECT_GT(mean_distance(png, before, coloured), 48.0);
+  }
   v1::ClientMessage highlight;
   highlight.mutable_highlight_component()->set_label_set_id(cl.label_set_id());
   highlight.mutable_highlight_component()->set_component_id(largest.id());

@@ -3,9 +3,6 @@
 // selection tint (they render under other keys and borrow the session's overlays), and in a
 // side-by-side layout the probe answers for the view under the cursor while a still is of the
 // whole layout or of one view alone.
-#include <png.h>
-#include <turbojpeg.h>
-
 #include <cmath>
 #include <cstdlib>
 #include <memory>
@@ -16,6 +13,7 @@
 #include <gtest/gtest.h>
 
 #include "expect_join.hpp"
+#include "image_decode.hpp"
 #include "server_process.hpp"
 #include "ws_test_client.hpp"
 
@@ -25,43 +23,7 @@ namespace {
 namespace v1 = fluocast::v1;
 using namespace std::chrono_literals;
 
-// RGB pixels, rows from the top.
-struct Rgb {
-  int width = 0;
-  int height = 0;
-  std::vector<std::uint8_t> px;
-};
-
-Rgb decode_jpeg(const std::string& jpeg) {
-  Rgb out;
-  tjhandle handle = tjInitDecompress();
-  int subsampling = 0;
-  int colorspace = 0;
-  auto* data = reinterpret_cast<const unsigned char*>(jpeg.data());
-  if (tjDecompressHeader3(handle, data, static_cast<unsigned long>(jpeg.size()), &out.width, &out.height, &subsampling,
-                          &colorspace) == 0) {
-    out.px.resize(static_cast<std::size_t>(out.width) * out.height * 3);
-    if (tjDecompress2(handle, data, static_cast<unsigned long>(jpeg.size()), out.px.data(), out.width, 0, out.height,
-                      TJPF_RGB, 0) != 0) {
-      out = {};
-    }
-  }
-  tjDestroy(handle);
-  return out;
-}
-
-Rgb decode_png(const std::string& png) {
-  png_image image{};
-  image.version = PNG_IMAGE_VERSION;
-  Rgb out;
-  if (png_image_begin_read_from_memory(&image, png.data(), png.size()) == 0) return out;
-  image.format = PNG_FORMAT_RGB;
-  out.width = static_cast<int>(image.width);
-  out.height = static_cast<int>(image.height);
-  out.px.resize(PNG_IMAGE_SIZE(image));
-  if (png_image_finish_read(&image, nullptr, out.px.data(), 0, nullptr) == 0) return {};
-  return out;
-}
+using Rgb = RgbImage;
 
 // The first PNG stored in a zip of PNG frames (the movie writer stores them uncompressed).
 std::string first_png_in_zip(const std::string& zip) {
@@ -71,28 +33,6 @@ std::string first_png_in_zip(const std::string& zip) {
   const auto end = zip.find("IEND", start);
   if (end == std::string::npos) return {};
   return zip.substr(start, end + 8 - start);  // chunk type + CRC
-}
-
-int pixel_distance(const Rgb& a, const Rgb& b, std::size_t pixel) {
-  const std::size_t i = pixel * 3;
-  return std::abs(a.px[i] - b.px[i]) + std::abs(a.px[i + 1] - b.px[i + 1]) + std::abs(a.px[i + 2] - b.px[i + 2]);
-}
-
-// Pixels where a and b differ clearly (JPEG noise stays well below).
-std::vector<std::size_t> changed_pixels(const Rgb& a, const Rgb& b, int threshold = 48) {
-  std::vector<std::size_t> out;
-  if (a.px.size() != b.px.size()) return out;
-  for (std::size_t p = 0; p < a.px.size() / 3; ++p) {
-    if (pixel_distance(a, b, p) > threshold) out.push_back(p);
-  }
-  return out;
-}
-
-double mean_distance(const Rgb& a, const Rgb& b, const std::vector<std::size_t>& pixels) {
-  if (pixels.empty() || a.px.size() != b.px.size()) return 1e9;
-  double sum = 0.0;
-  for (std::size_t p : pixels) sum += pixel_distance(a, b, p);
-  return sum / static_cast<double>(pixels.size());
 }
 
 // Columns [x0, x0 + width) of `image`.
@@ -155,7 +95,7 @@ class WorkbenchViews : public ::testing::Test {
   std::optional<Rgb> next_still_frame() {
     auto f = until([](const v1::ServerMessage& m) { return m.has_frame() && m.frame().tier() == v1::QUALITY_TIER_STILL; });
     if (!f) return std::nullopt;
-    return f->frame().codec() == v1::FRAME_CODEC_PNG ? decode_png(f->frame().jpeg()) : decode_jpeg(f->frame().jpeg());
+    return decode_frame_rgb(f->frame());
   }
 
   bool send(v1::ClientMessage m) {
@@ -184,7 +124,7 @@ class WorkbenchViews : public ::testing::Test {
       ADD_FAILURE() << "no still: " << (s ? s->DebugString() : "timeout");
       return std::nullopt;
     }
-    return decode_png(fetch(s->still().download_url()));
+    return decode_png_rgb(fetch(s->still().download_url()));
   }
 
   // The first frame of a one-frame rotation movie (frame 0 = the current camera).
@@ -204,7 +144,7 @@ class WorkbenchViews : public ::testing::Test {
       ADD_FAILURE() << "no movie: " << (ready ? ready->DebugString() : "timeout");
       return std::nullopt;
     }
-    return decode_png(first_png_in_zip(fetch(ready->movie_ready().download_url())));
+    return decode_png_rgb(first_png_in_zip(fetch(ready->movie_ready().download_url())));
   }
 
   std::optional<v1::ProbeResult> probe(std::uint32_t view_id, float x, float y, v1::Error* error = nullptr) {
