@@ -15,6 +15,7 @@
 #include <cstdint>
 #include <memory>
 #include <string_view>
+#include <vector>
 
 #include "core/dataset.hpp"
 #include "core/result.hpp"
@@ -58,6 +59,13 @@ class ComputeContext {
   virtual void set_overlay(int channel, const ChannelOverlay& overlay) = 0;
   // What is published for `channel` now (empty when nothing), so a job changes only its part.
   virtual ChannelOverlay overlay(int channel) const = 0;
+  // Renders `scene` of `timepoint` at width x height without overlays and returns the view image
+  // after every 2D tone pass (layer, group, view) as premultiplied RGBA floats, rows bottom-up,
+  // before the background and the shading/shadow overlays. Synchronous (it reads back): for
+  // one-off uses such as a stroke's tone-mapping weight map (segment/weight_map.hpp), not per frame.
+  virtual core::Status render_view_image(const std::shared_ptr<const core::Timepoint>& timepoint,
+                                         const core::Scene& scene, int width, int height,
+                                         std::vector<float>& rgba) = 0;
 };
 
 }  // namespace fluocast::render

@@ -409,6 +409,19 @@ class GlRenderThread final : public RenderThread {
       if (channel < 0 || static_cast<std::size_t>(channel) >= state_.overlays.size()) return {};
       return state_.overlays[static_cast<std::size_t>(channel)];
     }
+    core::Status render_view_image(const std::shared_ptr<const core::Timepoint>& timepoint, const core::Scene& scene,
+                                   int width, int height, std::vector<float>& rgba) override {
+      rgba.clear();
+      if (!timepoint) return core::make_error(core::ErrorCode::kInvalidArgument, "no timepoint");
+      auto frame = make_frame_setup(timepoint.get(), scene, width, height);
+      if (!frame) return frame.error();
+      share_gpu_budget(gl_, gpu_budget_bytes_, timepoint.get());
+      auto textures = gl_.textures->textures(timepoint);
+      if (!textures) return textures.error();
+      // Uncached: these one-off images must not replace the layer images of the key's frames.
+      if (auto drawn = gl_.renderer->draw(frame.value(), *textures.value()); !drawn) return drawn;
+      return gl_.renderer->read_last_view_image(rgba);
+    }
 
    private:
     GlState& gl_;

@@ -476,6 +476,7 @@ core::Status VolumeRenderer::draw(std::uint64_t key, const std::shared_ptr<const
   if (!status) return status;
   output_framebuffer_ = t.output_fb.id();
   last_targets_ = &t;
+  last_view_tone_ = raw ? glm::vec3(1.0f, 1.0f, 0.0f) : f.view_tone;
   if (const GLenum err = gpu::take_gl_error(); err != GL_NO_ERROR) return gpu_error("drawing the frame failed", err);
   return {};
 }
@@ -599,6 +600,39 @@ void VolumeRenderer::read_last_float_red(std::vector<float>& out) {
   out.resize(static_cast<std::size_t>(t.width) * static_cast<std::size_t>(t.height));
   glPixelStorei(GL_PACK_ALIGNMENT, 4);
   glGetTextureImage(t.color_f32.id(), 0, GL_RED, GL_FLOAT, static_cast<GLsizei>(out.size() * sizeof(float)), out.data());
+}
+
+core::Status VolumeRenderer::read_last_view_image(std::vector<float>& out) {
+  out.clear();
+  if (last_targets_ == nullptr) return core::make_error(core::ErrorCode::kInternal, "nothing drawn yet");
+  Targets& t = *last_targets_;
+  // The finish pass writes RGBA8 over the background; the same 2D pass into a float target keeps
+  // the toned colour unclamped. The group target is free between draws (cleared before each use).
+  if (!t.group) {
+    auto made = make_float_target(t.width, t.height);
+    if (!made) return made.error();
+    t.group = std::make_unique<FloatTarget>(std::move(made.value()));
+  }
+  glViewport(0, 0, t.width, t.height);
+  glDisable(GL_BLEND);
+  glDisable(GL_DEPTH_TEST);
+  glBindVertexArray(empty_vao_.id());
+  glBindFramebuffer(GL_DRAW_FRAMEBUFFER, t.group->framebuffer.id());
+  core::Status status = compose(t, t.color_f32.id(), last_view_tone_, *compose_program_);
+  for (GLuint unit = 0; unit <= static_cast<GLuint>(kPyramidLevels); ++unit) {
+    glBindTextureUnit(unit, 0);
+    glBindSampler(unit, 0);
+  }
+  glUseProgram(0);
+  glBindFramebuffer(GL_DRAW_FRAMEBUFFER, 0);
+  glBindVertexArray(0);
+  if (!status) return status;
+  out.resize(static_cast<std::size_t>(t.width) * static_cast<std::size_t>(t.height) * 4u);
+  glPixelStorei(GL_PACK_ALIGNMENT, 4);
+  glGetTextureImage(t.group->texture.id(), 0, GL_RGBA, GL_FLOAT, static_cast<GLsizei>(out.size() * sizeof(float)),
+                    out.data());
+  if (const GLenum err = gpu::take_gl_error(); err != GL_NO_ERROR) return gpu_error("reading the view image failed", err);
+  return {};
 }
 
 std::uint64_t VolumeRenderer::last_skipped_samples() {

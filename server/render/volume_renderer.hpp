@@ -71,6 +71,10 @@ class VolumeRenderer {
   std::size_t layer_cache_bytes() const { return layers_.bytes(); }
   // The red channel of the last draw's float image (raw projections), rows bottom-up.
   void read_last_float_red(std::vector<float>& out);
+  // The last draw's view image after the view-level 2D tone (premultiplied RGBA floats, rows
+  // bottom-up), before the background and the shading/shadow overlays: the tone-mapped
+  // brightness of a stroke's weight map (segment/weight_map.hpp). Synchronous readback.
+  core::Status read_last_view_image(std::vector<float>& out);
   // Samples skipped in the last draw (0 unless count_skipped_samples).
   std::uint64_t last_skipped_samples();
   GLuint output_framebuffer() const { return output_framebuffer_; }
@@ -149,6 +153,7 @@ class VolumeRenderer {
   std::list<Targets> targets_;  // most recently used first
   GLuint output_framebuffer_ = 0;
   Targets* last_targets_ = nullptr;
+  glm::vec3 last_view_tone_{1.0f, 1.0f, 0.0f};  // the view tone the last draw's finish pass applied
   std::vector<float> float_scratch_;
 };
 

@@ -11,7 +11,8 @@ add_library(fluocast_segment
   seed_growth.cpp
   segment_command.cpp
   stroke_raster.cpp
-  view_projection.cpp)
+  view_projection.cpp
+  weight_map.cpp)
 add_library(fluocast::segment ALIAS fluocast_segment)
 target_include_directories(fluocast_segment PUBLIC ${PROJECT_SOURCE_DIR}/server)
 target_compile_features(fluocast_segment PUBLIC cxx_std_20)

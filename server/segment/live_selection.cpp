@@ -8,6 +8,7 @@
 #include "render/compute.hpp"
 #include "segment/brush_engine.hpp"
 #include "segment/gpu_volumes.hpp"
+#include "segment/weight_map.hpp"
 
 namespace fluocast::segment {
 
@@ -108,6 +109,15 @@ core::Result<bool> stroke_slice(StrokeState& st, render::ComputeContext& ctx) {
     if (res.stroke) {
       res.stroke->cancel();  // left by a cancelled job
       res.stroke.reset();
+    }
+    // What the user sees: V is modulated by the view's tone mapping (SPEC §6). Rendered before
+    // the channel texture is looked up, which is valid for the rest of this slice only.
+    StrokeRequest& request = st.spec.request;
+    if (st.spec.weight_scene && !request.weight_map && tone_mapping_active(*st.spec.weight_scene, st.spec.channel)) {
+      auto map = render_weight_map(ctx, st.spec.timepoint, *st.spec.weight_scene, st.spec.channel, request.camera,
+                                   request.viewport);
+      if (!map) return map.error();
+      request.weight_map = std::move(*map);
     }
     auto texture = ctx.channel_texture(st.spec.timepoint, st.spec.channel);
     if (!texture) return texture.error();

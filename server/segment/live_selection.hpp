@@ -11,6 +11,7 @@
 #include <cstddef>
 #include <functional>
 #include <memory>
+#include <optional>
 
 #include "core/dataset.hpp"
 #include "core/result.hpp"
@@ -48,6 +49,10 @@ struct StrokeSpec {
   int channel = 0;
   core::ChannelParams tf;  // the channel's transfer function as displayed
   StrokeRequest request;   // validated
+  // The scene the stroke's view showed (its tones as displayed). When its 2D tone mapping is
+  // active for `channel` and `request` carries no weight map, the job's first slice renders the
+  // tone-mapping weight map from it (weight_map.hpp) with the request's camera and viewport.
+  std::optional<core::Scene> weight_scene;
   int iterations_per_slice = 4;
   MaskHistoryLimits history;
 };

@@ -3,3 +3,8 @@ fluocast_add_gtest(NAME segment_gl_tests LABELS gl
   SOURCES segment_gl_test.cpp
   LIBS fluocast::segment fluocast::reference_segment fluocast::io
   TIMEOUT 600)
+# The tone-mapping weight map of live strokes on a render thread vs its twin (SPEC §6).
+fluocast_add_gtest(NAME segment_weight_map_gl_tests LABELS gl
+  SOURCES weight_map_gl_test.cpp
+  LIBS fluocast::segment fluocast::reference_segment fluocast::render
+  TIMEOUT 300)

@@ -493,6 +493,7 @@ ReferenceImage render_reference(const core::Timepoint& timepoint, const core::Sc
     }
   }
   const Image view = tone_pass(out.premultiplied, width, height, scene.view.tone);
+  out.toned = view;
   // SPEC §4 overlays (brightness only), from the overlay pass over every visible channel.
   const double shading_overlay = mip ? scene.view.shading_overlay : 0.0;
   const double shadow_overlay = scene.view.shadow_overlay;

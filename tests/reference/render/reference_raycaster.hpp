@@ -18,6 +18,7 @@ struct ReferenceImage {
   int width = 0;
   int height = 0;
   std::vector<glm::dvec4> premultiplied;  // volume pass output, rows bottom-up (GL order)
+  std::vector<glm::dvec4> toned;          // view image after the view-level 2D tone, before the finish pass
   std::vector<std::uint8_t> rgba;         // finish pass: over the background, clamped, rounded
 };
 
