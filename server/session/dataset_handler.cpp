@@ -6,6 +6,7 @@
 #include "render/default_scene.hpp"
 #include "session/dataset_catalog.hpp"
 #include "session/log.hpp"
+#include "session/mask_store.hpp"
 #include "session/scene_codec.hpp"
 #include "session/session.hpp"
 
@@ -93,7 +94,14 @@ void Session::on_dataset_opened(ClientId requester, std::uint64_t seq, core::Res
     return;
   }
   reset_labels();  // label sets belong to the old data
+  // So do derived channels (issue #6): their stored copies go, and the new data has none.
+  if (services_.masks != nullptr && dataset_.timepoint) {
+    for (int k = dataset_channels_; k < static_cast<int>(dataset_.timepoint->channels.size()); ++k) {
+      services_.masks->save_channel(id_, k, nullptr, {});
+    }
+  }
   dataset_ = std::move(*opened);
+  dataset_channels_ = static_cast<int>(dataset_.timepoint ? dataset_.timepoint->channels.size() : 0);
   dataset_generation_++;
   wanted_timepoint_.reset();
   wanted_by_ = 0;

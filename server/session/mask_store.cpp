@@ -1,6 +1,7 @@
 #include "session/mask_store.hpp"
 
 #include <algorithm>
+#include <fstream>
 
 #include "io/open_dataset.hpp"
 #include "io/tiff_writer.hpp"
@@ -34,17 +35,54 @@ MaskStore::~MaskStore() {
   writer_.join();
 }
 
-fs::path MaskStore::path_for(const std::string& session_id, int channel) const {
-  return directory_ / (session_id + ".c" + std::to_string(channel) + ".tif");
+fs::path MaskStore::path_for(const std::string& session_id, int channel, Kind kind) const {
+  return directory_ / (session_id + (kind == Kind::kMask ? ".c" : ".d") + std::to_string(channel) + ".tif");
 }
 
 void MaskStore::save(const std::string& session_id, int channel, std::shared_ptr<const core::Volume> mask) {
   if (!is_valid_session_id(session_id) || channel < 0) return;
   {
     std::lock_guard lock(mutex_);
-    pending_[{session_id, channel}] = std::move(mask);
+    pending_[{session_id, channel, Kind::kMask}] = Pending{std::move(mask), {}};
   }
   wake_.notify_all();
+}
+
+void MaskStore::save_channel(const std::string& session_id, int channel, std::shared_ptr<const core::Volume> volume,
+                             std::string name) {
+  if (!is_valid_session_id(session_id) || channel < 0) return;
+  {
+    std::lock_guard lock(mutex_);
+    pending_[{session_id, channel, Kind::kChannel}] = Pending{std::move(volume), std::move(name)};
+  }
+  wake_.notify_all();
+}
+
+core::Result<MaskStore::StoredChannel> MaskStore::load_channel(const std::string& session_id, int channel,
+                                                               glm::ivec3 dims) const {
+  if (!is_valid_session_id(session_id) || channel < 0) {
+    return core::make_error(core::ErrorCode::kInvalidArgument, "bad session id");
+  }
+  const fs::path path = path_for(session_id, channel, Kind::kChannel);
+  std::error_code ec;
+  if (!fs::exists(path, ec)) return core::make_error(core::ErrorCode::kNotFound, "no stored channel");
+  auto dataset = io::open_dataset(path.string());
+  if (!dataset) return dataset.error();
+  auto tp = (*dataset)->timepoint(0);
+  if (!tp) return tp.error();
+  if ((*tp)->channels.size() != 1) {
+    return core::make_error(core::ErrorCode::kInvalidArgument, "stored channel is not one channel");
+  }
+  const core::Volume& v = *(*tp)->channels.front();
+  if (v.dims() != dims) return core::make_error(core::ErrorCode::kInvalidArgument, "stored channel does not match the dataset");
+  StoredChannel out{core::Volume(v.dims(), v.type(), v.spacing_um()), {}};
+  std::copy(v.bytes().begin(), v.bytes().end(), out.volume.bytes().begin());
+  out.volume.compute_range();
+  std::ifstream in(fs::path(path).replace_extension(".name"), std::ios::binary);
+  std::getline(in, out.name, '\0');
+  if (out.name.size() > 128) out.name.resize(128);  // names are limited when made, too
+  if (out.name.empty()) out.name = "channel " + std::to_string(channel);
+  return out;
 }
 
 core::Result<core::Volume> MaskStore::load(const std::string& session_id, int channel, glm::ivec3 dims) const {
@@ -78,6 +116,39 @@ std::uint64_t MaskStore::writes() const {
   return writes_;
 }
 
+void MaskStore::write(const Key& key, const Pending& item) {
+  const auto& [session_id, channel, kind] = key;
+  const fs::path path = path_for(session_id, channel, kind);
+  const auto& volume = item.volume;
+  // An all-zero mask is no selection; an all-zero derived channel is still a channel.
+  const bool remove = !volume || (kind == Kind::kMask && std::all_of(volume->bytes().begin(), volume->bytes().end(),
+                                                                    [](std::byte b) { return b == std::byte{0}; }));
+  core::Status status;
+  std::error_code ec;
+  if (remove) {
+    fs::remove(path, ec);
+    if (kind == Kind::kChannel) fs::remove(fs::path(path).replace_extension(".name"), ec);
+  } else {
+    if (kind == Kind::kChannel) {
+      // The name first (temporary file, then rename), so a stored volume always has its name.
+      const fs::path name_path = fs::path(path).replace_extension(".name");
+      const fs::path temporary = fs::path(name_path).concat(".tmp");
+      {
+        std::ofstream out(temporary, std::ios::binary | std::ios::trunc);
+        out << item.name;
+        if (!out) status = core::make_error(core::ErrorCode::kIo, "cannot write the channel name");
+      }
+      if (status) fs::rename(temporary, name_path, ec);
+      if (status && ec) status = core::make_error(core::ErrorCode::kIo, "cannot write the channel name");
+    }
+    if (status) status = io::write_tiff(path, *volume);
+  }
+  if (!status) {
+    log(LogLevel::kError, "session", kind == Kind::kMask ? "saving a mask failed" : "saving a derived channel failed",
+        {{"session", session_id}, {"detail", status.error().message}});
+  }
+}
+
 void MaskStore::run() {
   std::unique_lock lock(mutex_);
   while (true) {
@@ -89,21 +160,7 @@ void MaskStore::run() {
     auto node = pending_.extract(pending_.begin());
     writing_ = true;
     lock.unlock();
-    const fs::path path = path_for(node.key().first, node.key().second);
-    const auto& mask = node.mapped();
-    const bool empty = !mask || std::all_of(mask->bytes().begin(), mask->bytes().end(),
-                                            [](std::byte b) { return b == std::byte{0}; });
-    core::Status status;
-    if (empty) {
-      std::error_code ec;
-      fs::remove(path, ec);
-    } else {
-      status = io::write_tiff(path, *mask);
-    }
-    if (!status) {
-      log(LogLevel::kError, "session", "saving a mask failed",
-          {{"session", node.key().first}, {"detail", status.error().message}});
-    }
+    write(node.key(), node.mapped());
     lock.lock();
     writing_ = false;
     ++writes_;

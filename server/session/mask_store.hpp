@@ -4,6 +4,9 @@
 // file, fsynced and renamed, so a crash leaves the old or the new mask, never a torn one). Saves go
 // to one writer thread, latest wins per file, so no io or render thread waits for the disk; an
 // empty mask removes the file.
+// Derived channels (channel calculations, extract/delete selection; issue #6) are kept the same
+// way as `<session>.d<k>.tif` (k = the channel's index in the session's timepoint, any data type)
+// with their display name in `<session>.d<k>.name`, so a restart brings them back.
 #include <condition_variable>
 #include <cstdint>
 #include <filesystem>
@@ -12,6 +15,7 @@
 #include <mutex>
 #include <string>
 #include <thread>
+#include <tuple>
 #include <utility>
 
 #include "core/result.hpp"
@@ -32,20 +36,37 @@ class MaskStore {
   // The stored mask (u8), kNotFound when there is none, another error when it is unreadable or
   // does not have `dims`.
   core::Result<core::Volume> load(const std::string& session_id, int channel, glm::ivec3 dims) const;
+  // Queues derived channel `channel` of the session; null removes the stored one. Thread-safe.
+  void save_channel(const std::string& session_id, int channel, std::shared_ptr<const core::Volume> volume,
+                    std::string name);
+  struct StoredChannel {
+    core::Volume volume;
+    std::string name;
+  };
+  // The stored derived channel, kNotFound when there is none, another error when it is unreadable
+  // or does not have `dims`.
+  core::Result<StoredChannel> load_channel(const std::string& session_id, int channel, glm::ivec3 dims) const;
   // Blocks until every queued save is on disk.
   void flush();
   std::uint64_t writes() const;
 
  private:
   explicit MaskStore(std::filesystem::path directory);
-  std::filesystem::path path_for(const std::string& session_id, int channel) const;
+  enum class Kind { kMask, kChannel };
+  struct Pending {
+    std::shared_ptr<const core::Volume> volume;
+    std::string name;  // derived channels only
+  };
+  using Key = std::tuple<std::string, int, Kind>;
+  std::filesystem::path path_for(const std::string& session_id, int channel, Kind kind = Kind::kMask) const;
+  void write(const Key& key, const Pending& item);
   void run();
 
   const std::filesystem::path directory_;
   mutable std::mutex mutex_;
   std::condition_variable wake_;
   std::condition_variable idle_;
-  std::map<std::pair<std::string, int>, std::shared_ptr<const core::Volume>> pending_;
+  std::map<Key, Pending> pending_;
   bool writing_ = false;
   bool stopping_ = false;
   std::uint64_t writes_ = 0;

@@ -17,6 +17,7 @@
 #include "segment/channel_calc.hpp"
 #include "segment/live_selection.hpp"
 #include "segment/mask_stats.hpp"
+#include "segment/weight_map.hpp"
 #include "session/log.hpp"
 #include "session/mask_store.hpp"
 #include "session/scene_codec.hpp"
@@ -49,6 +50,24 @@ const char* action_title(v1::SelectionCommand::Action action) {
 
 void Session::start_selection() {
   if (closed_ || services_.masks == nullptr || services_.renderer == nullptr || !dataset_.timepoint) return;
+  // Derived channels first (their masks are restored with the others below), in index order; the
+  // first one missing or unreadable ends the run, since later indices would no longer line up.
+  if (dataset_.dataset->info().timepoint_count == 1 && !dataset_.timepoint->channels.empty()) {
+    const glm::ivec3 dims = dataset_.timepoint->channels.front()->dims();
+    for (int k = dataset_channels_; k < dataset_channels_ + kMaxDerivedChannels; ++k) {
+      if (k != static_cast<int>(dataset_.timepoint->channels.size())) break;
+      auto stored = services_.masks->load_channel(id_, k, dims);
+      if (!stored) {
+        if (stored.error().code != core::ErrorCode::kNotFound) {
+          log(LogLevel::kWarning, "session", "stored channel skipped",
+              {{"session", id_}, {"channel", std::to_string(k)}, {"detail", stored.error().message}});
+        }
+        break;
+      }
+      add_derived_channel(nullptr, 0, std::make_shared<const core::Volume>(std::move(stored->volume)),
+                          std::move(stored->name), /*persist=*/false);
+    }
+  }
   const auto& channels = dataset_.timepoint->channels;
   for (int c = 0; c < static_cast<int>(channels.size()); ++c) {
     auto stored = services_.masks->load(id_, c, channels[static_cast<std::size_t>(c)]->dims());
@@ -143,6 +162,8 @@ void Session::handle_brush(ClientState& client, std::uint64_t seq, const v1::Bru
   spec.channel = meta.channel;
   spec.tf = scene_.channels[brush.channel_index()];
   spec.request = std::move(*request);
+  // Seeds follow what the user sees: the job renders the tone-mapping weight map from the view.
+  if (segment::tone_mapping_active(scene_, meta.channel)) spec.weight_scene = scene_;
   send_job_progress(meta, v1::JOB_STATE_QUEUED, 0.0, "");
   auto weak = weak_from_this();
   stroke_job_ids_.push_back(meta.job_id);
@@ -247,15 +268,18 @@ void Session::handle_selection_command(ClientState& client, std::uint64_t seq, c
     case Action::ACTION_DELETE_FROM_CHANNEL: {
       auto mask = mask_of();
       if (!mask) return send_error(client, core::make_error(core::ErrorCode::kNotFound, "the channel has no selection"), seq);
-      const core::Volume& volume = *channels[static_cast<std::size_t>(channel)];
       const bool extract = command.action() == Action::ACTION_EXTRACT_TO_CHANNEL;
-      auto derived = extract ? segment::extract_selection(volume, *mask) : segment::delete_selection(volume, *mask);
-      if (!derived) return send_error(client, derived.error(), seq);
       const std::string base = static_cast<std::size_t>(channel) < dataset_.dataset->info().channels.size()
                                    ? dataset_.dataset->info().channels[static_cast<std::size_t>(channel)].name
                                    : "channel " + std::to_string(channel);
-      return add_derived_channel(client, seq, std::make_shared<const core::Volume>(std::move(*derived)),
-                                 base + (extract ? " (selection)" : " (selection removed)"));
+      // Shared, immutable inputs: the computation runs off the strand.
+      std::shared_ptr<const core::Volume> volume = channels[static_cast<std::size_t>(channel)];
+      return derive_channel_off_strand(
+          client, seq,
+          [volume, mask, extract]() {
+            return extract ? segment::extract_selection(*volume, *mask) : segment::delete_selection(*volume, *mask);
+          },
+          base + (extract ? " (selection)" : " (selection removed)"));
     }
     default:
       return send_error(client, core::make_error(core::ErrorCode::kInvalidArgument, "unknown selection action"), seq);
@@ -335,28 +359,76 @@ void Session::handle_channel_calculation(ClientState& client, std::uint64_t seq,
   if (calc.name().size() > 128) {
     return send_error(client, core::make_error(core::ErrorCode::kInvalidArgument, "channel name is too long"), seq);
   }
-  const core::Volume* b = unary ? nullptr : channels[calc.channel_b()].get();
-  auto result = segment::calculate(*op, *channels[calc.channel_a()], b);
-  if (!result) return send_error(client, result.error(), seq);
-  result->compute_range();
+  std::shared_ptr<const core::Volume> a = channels[calc.channel_a()];
+  std::shared_ptr<const core::Volume> b = unary ? nullptr : channels[calc.channel_b()];
   std::string name = calc.name();
   if (name.empty()) {
     name = std::string(segment::channel_op_name(*op)) + "(" + std::to_string(calc.channel_a()) +
            (unary ? "" : ", " + std::to_string(calc.channel_b())) + ")";
   }
-  add_derived_channel(client, seq, std::make_shared<const core::Volume>(std::move(*result)), std::move(name));
+  derive_channel_off_strand(
+      client, seq,
+      [op = *op, a, b]() -> core::Result<core::Volume> {
+        auto result = segment::calculate(op, *a, b.get());
+        if (result) result->compute_range();
+        return result;
+      },
+      std::move(name));
 }
 
-void Session::add_derived_channel(ClientState& client, std::uint64_t seq, std::shared_ptr<const core::Volume> volume,
-                                  std::string name) {
-  const core::DatasetInfo& info = dataset_.dataset->info();
-  if (info.timepoint_count > 1) {
+void Session::derive_channel_off_strand(ClientState& client, std::uint64_t seq,
+                                        std::function<core::Result<core::Volume>()> compute, std::string name) {
+  // Refused up front what add_derived_channel would refuse, so no work is wasted.
+  if (dataset_.dataset->info().timepoint_count > 1) {
     return send_error(client,
                       core::make_error(core::ErrorCode::kUnsupported, "new channels need a dataset with one timepoint"),
                       seq);
   }
+  if (selection_jobs_ >= options_.max_selection_jobs) {
+    return send_error(client, core::make_error(core::ErrorCode::kResourceExhausted, "too many selection jobs waiting"), seq);
+  }
+  ++selection_jobs_;
+  const ClientId requester = client.id;
+  std::shared_ptr<const core::Timepoint> base = dataset_.timepoint;
+  run_off_strand([weak = weak_from_this(), compute = std::move(compute), name = std::move(name), requester, seq,
+                  base = std::move(base)]() mutable {
+    auto self = weak.lock();
+    if (!self) return;
+    auto result = compute();
+    asio::post(self->strand_, [self, result = std::move(result), name = std::move(name), requester, seq,
+                               base = std::move(base)]() mutable {
+      if (self->selection_jobs_ > 0) --self->selection_jobs_;
+      if (self->closed_) return;
+      ClientState* client = self->find_client(requester);
+      if (!result) {
+        if (client != nullptr) self->send_error(*client, result.error(), seq);
+        return;
+      }
+      if (self->dataset_.timepoint != base) {
+        if (client != nullptr) {
+          self->send_error(*client,
+                           core::make_error(core::ErrorCode::kCancelled, "the dataset changed during the calculation"),
+                           seq);
+        }
+        return;
+      }
+      self->add_derived_channel(client, seq, std::make_shared<const core::Volume>(std::move(*result)), std::move(name));
+    });
+  });
+}
+
+void Session::add_derived_channel(ClientState* client, std::uint64_t seq, std::shared_ptr<const core::Volume> volume,
+                                  std::string name, bool persist) {
+  const core::DatasetInfo& info = dataset_.dataset->info();
+  if (info.timepoint_count > 1) {
+    if (client == nullptr) return;
+    return send_error(*client,
+                      core::make_error(core::ErrorCode::kUnsupported, "new channels need a dataset with one timepoint"),
+                      seq);
+  }
   if (static_cast<int>(dataset_.timepoint->channels.size()) - dataset_channels_ >= kMaxDerivedChannels) {
-    return send_error(client, core::make_error(core::ErrorCode::kResourceExhausted, "too many derived channels"), seq);
+    if (client == nullptr) return;
+    return send_error(*client, core::make_error(core::ErrorCode::kResourceExhausted, "too many derived channels"), seq);
   }
   auto timepoint = std::make_shared<core::Timepoint>(*dataset_.timepoint);
   timepoint->channels.push_back(volume);
@@ -375,6 +447,9 @@ void Session::add_derived_channel(ClientState& client, std::uint64_t seq, std::s
   for (const auto& p : scene_.channels) visible += p.visible && p.alpha > 0.0f ? 1 : 0;
   params.visible = visible < 8;  // the ray caster casts at most 8 channels at once
   scene_.channels.push_back(params);
+  if (persist && services_.masks != nullptr) {
+    services_.masks->save_channel(id_, grown.channel_count - 1, volume, channel_info.name);
+  }
   log(LogLevel::kInfo, "session", "channel added", {{"session", id_}, {"name", channel_info.name}});
   // Every client (the sender included) needs the new DatasetInfo and scene.
   v1::ServerMessage m;
@@ -385,7 +460,7 @@ void Session::add_derived_channel(ClientState& client, std::uint64_t seq, std::s
   const OutboundMessage out = control_message(m);
   for (auto& each : clients_) send_control(each, out);
   version_++;
-  client.unreflected.push({version_, seq});
+  if (client != nullptr) client->unreflected.push({version_, seq});
   schedule_save();
   request_render();
 }
@@ -403,8 +478,8 @@ void Session::schedule_mask_save() {
 void Session::save_masks_now() {
   mask_save_scheduled_ = false;
   if (services_.masks == nullptr || closed_) return;
-  // Only the dataset's own channels: derived channels do not survive a restart.
-  for (std::size_t c = 0; c < masks_dirty_.size() && c < static_cast<std::size_t>(dataset_channels_); ++c) {
+  // Derived channels are stored too (add_derived_channel), so their masks are kept like the others.
+  for (std::size_t c = 0; c < masks_dirty_.size(); ++c) {
     if (!masks_dirty_[c]) continue;
     masks_dirty_[c] = false;
     services_.masks->save(id_, static_cast<int>(c), selection_masks_[c]);

@@ -338,8 +338,15 @@ class Session : public std::enable_shared_from_this<Session> {
   void submit_selection_job(const SelectionJobMeta& meta, render::ComputeJob job);
   bool cancel_selection_job(std::uint64_t job_id);  // false: not a selection job of this session
   void export_selection(ClientState& client, std::uint64_t seq, int channel);
-  void add_derived_channel(ClientState& client, std::uint64_t seq, std::shared_ptr<const core::Volume> volume,
-                           std::string name);
+  // `client` (the requester) may be gone by then: the channel is added for the others all the same.
+  // `persist`: also keep it in the state directory (false when it was just restored from there).
+  void add_derived_channel(ClientState* client, std::uint64_t seq, std::shared_ptr<const core::Volume> volume,
+                           std::string name, bool persist = true);
+  // Channel calculations, extract and delete: `compute` runs off the strand (other clients'
+  // messages go on), then its result becomes a channel on the strand unless the timepoint changed
+  // meanwhile. Counts against max_selection_jobs while it runs.
+  void derive_channel_off_strand(ClientState& client, std::uint64_t seq,
+                                 std::function<core::Result<core::Volume>()> compute, std::string name);
   void schedule_mask_save();
   void save_masks_now();
   // --- web workbench (issue #7): session/workbench_handler.cpp, on the strand ---

@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <limits>
 #include <thread>
@@ -249,6 +250,49 @@ TEST_F(Selection, StrokesEraseUndoRedoRefusalsAndRestart) {
 
 // CancelJob names one job: a queued stroke is cancelled while the stroke before it (same session,
 // same render key) runs on to its end; the mask is the first stroke's alone.
+// SPEC §6: V is modulated by the view's tone-mapping weight map. The same stroke (τ = 0.25) under
+// a view luminance of 0.5 (weights 0.5 wherever something is drawn, so seeds need V > 0.5) seeds
+// and grows less; back at the identity tone it selects exactly what it did before.
+TEST_F(Selection, ViewToneMappingModulatesTheStroke) {
+  auto server = ServerProcess::start(FLUOCAST_BINARY, serve_args(state_dir_));
+  ASSERT_TRUE(server.ok()) << server.error().message;
+  auto owner = join(**server);
+  ASSERT_TRUE(owner.until([](const v1::ServerMessage& m) { return m.has_frame(); }));
+  auto set_luminance = [&](float luminance) {
+    v1::ClientMessage m;
+    m.set_seq(++owner.seq);
+    *m.mutable_set_view_params()->mutable_params() = owner.welcome.scene().view();
+    m.mutable_set_view_params()->mutable_params()->mutable_tone()->set_gamma(1.0f);
+    m.mutable_set_view_params()->mutable_params()->mutable_tone()->set_luminance(luminance);
+    ASSERT_TRUE(owner.client->send(m));
+    // Applied once a frame echoes it.
+    const std::uint64_t seq = owner.seq;
+    ASSERT_TRUE(owner.until([&](const v1::ServerMessage& f) { return f.has_frame() && f.frame().input_seq() >= seq; }, 60s));
+  };
+  auto painted = [&](std::uint64_t id) {
+    auto m = stroke(owner, id, v1::BRUSH_TYPE_SELECT, 0.2, 0.8);
+    m.mutable_brush()->mutable_settings()->set_seed_threshold(0.25f);
+    return m;
+  };
+  ASSERT_TRUE(owner.client->send(painted(1)));
+  auto plain = owner.state_of_stroke(1);
+  ASSERT_TRUE(plain);
+  ASSERT_GT(plain->selected_voxels(), 0u);
+  set_luminance(0.5f);
+  ASSERT_TRUE(owner.client->send(painted(2)));
+  auto darkened = owner.state_of_stroke(2);
+  ASSERT_TRUE(darkened);
+  EXPECT_LT(darkened->selected_voxels(), plain->selected_voxels());
+  std::printf("selected voxels: identity tone %llu, view luminance 0.5 %llu\n",
+              static_cast<unsigned long long>(plain->selected_voxels()),
+              static_cast<unsigned long long>(darkened->selected_voxels()));
+  set_luminance(1.0f);
+  ASSERT_TRUE(owner.client->send(painted(3)));
+  auto again = owner.state_of_stroke(3);
+  ASSERT_TRUE(again);
+  EXPECT_EQ(again->selected_voxels(), plain->selected_voxels());
+}
+
 TEST_F(Selection, CancelJobCancelsOneStrokeAndLeavesTheOtherRunning) {
   auto server = ServerProcess::start(FLUOCAST_BINARY, serve_args(state_dir_));
   ASSERT_TRUE(server.ok()) << server.error().message;
@@ -328,6 +372,27 @@ TEST_F(Selection, ChannelCalculationAddsAChannelForEveryClient) {
   EXPECT_EQ(error->code(), "not_found");
   // The new channel renders: frames keep coming.
   EXPECT_TRUE(owner.until([](const v1::ServerMessage& m) { return m.has_frame(); }, 60s));
+
+  // The derived channel is kept in the state directory: after a restart the session has it again
+  // (in the Welcome, or in the SceneState that follows once the session restored it).
+  const std::string id = owner.welcome.session_id();
+  const std::string token = owner.welcome.token();
+  EXPECT_EQ((*server)->stop(), 0);
+  auto restarted = ServerProcess::start(FLUOCAST_BINARY, serve_args(state_dir_));
+  ASSERT_TRUE(restarted.ok()) << restarted.error().message;
+  auto again = join(**restarted, id, token);
+  ASSERT_EQ(again.welcome.session_id(), id);
+  v1::DatasetInfo info = again.welcome.dataset();
+  if (info.channels_size() == channels) {
+    auto grown = again.until([&](const v1::ServerMessage& m) {
+      return m.has_scene_state() && m.scene_state().has_dataset() && m.scene_state().dataset().channels_size() > channels;
+    }, 60s);
+    ASSERT_TRUE(grown) << "the derived channel was not restored";
+    info = grown->scene_state().dataset();
+  }
+  ASSERT_EQ(info.channels_size(), channels + 1);
+  EXPECT_EQ(info.channels(channels).name(), "colocalization");
+  EXPECT_TRUE(again.until([](const v1::ServerMessage& m) { return m.has_frame(); }, 60s));
 }
 
 }  // namespace

@@ -33,12 +33,14 @@ add_test(NAME net_load_bench COMMAND net_load_bench --demo-size 32x32x8 --size 6
          --out ${CMAKE_BINARY_DIR}/bench/net_load_bench.json)
 set_tests_properties(net_load_bench PROPERTIES LABELS bench TIMEOUT 120)
 
-# Stroke-to-visible-frame latency of paint selection (issue #6): 128³ demo, a few strokes.
+# Stroke-to-visible-frame latency of paint selection (issue #6) against the multithreaded CPU twin.
 add_executable(stroke_latency_bench stroke_latency_bench.cpp)
-target_link_libraries(stroke_latency_bench PRIVATE fluocast_test_net_support fluocast::warnings)
+target_link_libraries(stroke_latency_bench PRIVATE fluocast_test_net_support fluocast::session fluocast::reference_segment
+                      fluocast::warnings)
 target_compile_definitions(stroke_latency_bench PRIVATE FLUOCAST_BINARY="$<TARGET_FILE:fluocast>")
 set_target_properties(stroke_latency_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
 add_dependencies(stroke_latency_bench fluocast)
-add_test(NAME stroke_latency_bench COMMAND stroke_latency_bench --demo-size 128x128x128 --view 128 --strokes 5
+# Short: 64³ and 128³, 4 strokes (2 on the CPU twin). `stroke_latency_bench --full` adds 256³.
+add_test(NAME stroke_latency_bench COMMAND stroke_latency_bench --sizes 64,128 --view 128 --strokes 4 --cpu-strokes 2
          --out ${CMAKE_BINARY_DIR}/bench/stroke_latency_bench.json)
 set_tests_properties(stroke_latency_bench PROPERTIES LABELS bench TIMEOUT 300)

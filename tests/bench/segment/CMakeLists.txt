@@ -4,7 +4,7 @@ add_executable(segment_bench segment_bench.cpp)
 target_link_libraries(segment_bench PRIVATE fluocast::segment fluocast::reference_segment fluocast::warnings)
 set_target_properties(segment_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
 # ctest: 64³ and 128³ regions with few iterations so the run stays well under 20 s on llvmpipe;
-# run the binary with --sizes 64,128,256 --growth-sizes 64,128 for the full table.
+# run `segment_bench --full` (sizes 64,128,256, growth 64,128) for the full table.
 add_test(NAME segment_bench COMMAND segment_bench --sizes 64,128 --growth-sizes 64 --iterations 4
          --out ${CMAKE_BINARY_DIR}/bench/segment_bench.json)
 set_tests_properties(segment_bench PROPERTIES LABELS bench TIMEOUT 300)

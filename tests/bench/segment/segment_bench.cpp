@@ -6,9 +6,11 @@
 //   - stroke-to-mask latency: begin → iterations → combine → read back + statistics,
 //   - the same diffusion on the CPU twin with all hardware threads (the straightforward
 //     multithreaded implementation), iterations/s and voxels/s,
+//   - the typical stroke on the CPU twin too (seed pass + the same iterations, all threads),
 //   - accuracy: voxels where the GPU mask differs from the twin's (any / by > 1 u8 step / selection).
 // Usage: segment_bench [--sizes 64,128,256] [--growth-sizes 64,128] [--iterations N] [--out file.json]
-//                      [--shader-dir DIR]
+//                      [--shader-dir DIR] [--full]
+// --full: sizes 64,128,256 and growth sizes 64,128 (the table; minutes on llvmpipe).
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -41,6 +43,11 @@ struct Options {
 bool parse(int argc, char** argv, Options& o) {
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
+    if (a == "--full") {
+      o.sizes = {64, 128, 256};
+      o.growth_sizes = {64, 128};
+      continue;
+    }
     if (i + 1 >= argc) return false;
     const std::string v = argv[++i];
     if (a == "--sizes" || a == "--growth-sizes") {
@@ -131,7 +138,7 @@ double growth_seconds(segment::BrushEngine& engine, const segment::ChannelTextur
 int main(int argc, char** argv) {
   Options options;
   if (!parse(argc, argv, options)) {
-    std::fprintf(stderr, "usage: segment_bench [--sizes 64,128,256] [--iterations N] [--out file.json]\n");
+    std::fprintf(stderr, "usage: segment_bench [--sizes 64,128,256] [--growth-sizes 64,128] [--iterations N] [--full] [--out file.json]\n");
     return 2;
   }
   auto ctx = gpu::EglContext::create();
@@ -233,6 +240,15 @@ int main(int argc, char** argv) {
     const auto run = reference::diffuse(cpu_mask, field, options.iterations, threads);
     const double cpu_s = seconds_since(tc);
 
+    // The typical stroke on the CPU twin from the same (empty) mask, all threads.
+    const core::Volume cpu_before(dims, core::DataType::kU8, tubes.volume.spacing_um());
+    const auto tt = Clock::now();
+    auto cpu_typical = reference::paint_stroke(tubes.volume, {}, typical_stroke, cpu_before, threads);
+    const double cpu_typical_ms = seconds_since(tt) * 1e3;
+    if (!cpu_typical) return 1;
+    const double cpu_typical_differ =
+        static_cast<double>(reference::count_selection_differing(typical.mask, cpu_typical->mask));
+
     const std::size_t voxels = tubes.volume.voxel_count();
     const std::size_t differ = reference::count_differing(gj.mask, cpu_mask, 0);
     const std::size_t differ1 = reference::count_differing(gj.mask, cpu_mask, 1);
@@ -243,11 +259,11 @@ int main(int argc, char** argv) {
     std::printf("%4d^3: seed %.1f ms | GPU jacobi %.2f it/s (%.1f Mvox/s), in place %.2f it/s | CPU x%d %.2f it/s "
                 "(%.1f Mvox/s) | stroke->mask %.1f ms (readback+stats %.1f ms) | differ %zu/%zu\n"
                 "        typical stroke: %zu active voxels (%.1f%%), %d iterations, stroke->mask %.1f ms "
-                "(%.1f ms without settled-brick skipping; full region without: %.2f it/s)\n",
+                "(%.1f ms without settled-brick skipping; full region without: %.2f it/s); CPU twin x%d %.1f ms\n",
                 n, gj.seed_ms, gpu_ips, gpu_ips * gj.active_voxels / 1e6, inplace_ips, threads, cpu_ips,
                 cpu_ips * voxels / 1e6, gj.total_ms, gj.finish_ms, differ, voxels, typical.active_voxels,
                 100.0 * typical.active_voxels / voxels, typical.iterations, typical.total_ms, typical_no_skip.total_ms,
-                gn.iterations / gn.diffuse_s);
+                gn.iterations / gn.diffuse_s, threads, cpu_typical_ms);
     json << (first ? "\n" : ",\n") << "    {\"size\": " << n << ", \"voxels\": " << voxels
          << ", \"active_voxels\": " << gj.active_voxels << ",\n"
          << "     \"gpu_seed_pass_ms\": " << gj.seed_ms << ",\n"
@@ -262,7 +278,9 @@ int main(int argc, char** argv) {
          << ", \"iterations_per_s\": " << cpu_ips << ", \"voxels_per_s\": " << cpu_ips * voxels << "},\n"
          << "     \"typical_stroke\": {\"active_voxels\": " << typical.active_voxels << ", \"iterations\": "
          << typical.iterations << ", \"stroke_to_mask_ms\": " << typical.total_ms
-         << ", \"stroke_to_mask_ms_without_skipping\": " << typical_no_skip.total_ms << "},\n"
+         << ", \"stroke_to_mask_ms_without_skipping\": " << typical_no_skip.total_ms
+         << ", \"cpu_twin_stroke_to_mask_ms\": " << cpu_typical_ms << ", \"cpu_twin_iterations\": "
+         << cpu_typical->run.iterations << ", \"selection_differing_vs_cpu\": " << cpu_typical_differ << "},\n"
          << "     \"seed_growth_along_tube\": {\"iterations\": " << growth_iterations << ", \"seconds\": "
          << growth_skip_s << ", \"seconds_without_skipping\": " << growth_no_skip_s << "},\n"
          << "     \"stroke_to_mask_ms\": " << gj.total_ms << ", \"finish_readback_stats_ms\": " << gj.finish_ms << ",\n"

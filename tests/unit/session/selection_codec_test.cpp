@@ -215,5 +215,48 @@ TEST(MaskStore, SavesLoadsAndRemovesMasks) {
   std::filesystem::remove_all(dir);
 }
 
+// Derived channels (issue #6): any data type, all-zero kept, the name beside it, null removes
+// both, other dims and a bad session id refused, and masks of the same index stay apart.
+TEST(MaskStore, SavesLoadsAndRemovesDerivedChannels) {
+  const auto dir = std::filesystem::path(::testing::TempDir()) / ("channels-" + std::to_string(::getpid()));
+  std::filesystem::remove_all(dir);
+  auto store = MaskStore::open(dir);
+  ASSERT_TRUE(store.ok());
+  const std::string id = "0123456789abcdef0123456789abcdef";
+  auto channel = std::make_shared<core::Volume>(glm::ivec3{8, 6, 4}, core::DataType::kU16, glm::dvec3{0.5, 0.5, 2.0});
+  channel->as<std::uint16_t>()[channel->index(3, 2, 1)] = 4000;
+  channel->as<std::uint16_t>()[channel->index(7, 5, 3)] = 17;
+  (*store)->save_channel(id, 3, channel, "min(0, 1)");
+  auto zeros = std::make_shared<core::Volume>(glm::ivec3{8, 6, 4}, core::DataType::kF32);
+  (*store)->save_channel(id, 4, zeros, "empty");
+  auto mask = std::make_shared<core::Volume>(glm::ivec3{8, 6, 4}, core::DataType::kU8);
+  mask->as<std::uint8_t>()[0] = 255;
+  (*store)->save(id, 3, mask);
+  (*store)->flush();
+  auto loaded = (*store)->load_channel(id, 3, {8, 6, 4});
+  ASSERT_TRUE(loaded.ok()) << loaded.error().message;
+  EXPECT_EQ(loaded->name, "min(0, 1)");
+  EXPECT_EQ(loaded->volume.type(), core::DataType::kU16);
+  EXPECT_TRUE(std::equal(loaded->volume.bytes().begin(), loaded->volume.bytes().end(), channel->bytes().begin()));
+  EXPECT_DOUBLE_EQ(loaded->volume.spacing_um().z, 2.0);
+  auto empty = (*store)->load_channel(id, 4, {8, 6, 4});
+  ASSERT_TRUE(empty.ok()) << "an all-zero channel is still a channel: " << empty.error().message;
+  EXPECT_EQ(empty->volume.type(), core::DataType::kF32);
+  EXPECT_EQ(empty->name, "empty");
+  auto m = (*store)->load(id, 3, {8, 6, 4});
+  ASSERT_TRUE(m.ok());
+  EXPECT_EQ(m->as<std::uint8_t>()[0], 255);
+  EXPECT_FALSE((*store)->load_channel(id, 3, {8, 6, 5}).ok()) << "other dims are refused";
+  EXPECT_FALSE((*store)->load_channel("../escape", 3, {8, 6, 4}).ok());
+  EXPECT_EQ((*store)->load_channel(id, 5, {8, 6, 4}).error().code, core::ErrorCode::kNotFound);
+  (*store)->save_channel(id, 3, nullptr, {});
+  (*store)->flush();
+  EXPECT_EQ((*store)->load_channel(id, 3, {8, 6, 4}).error().code, core::ErrorCode::kNotFound);
+  EXPECT_FALSE(std::filesystem::exists(dir / (id + ".d3.name")));
+  EXPECT_TRUE((*store)->load(id, 3, {8, 6, 4}).ok()) << "the mask of the same index stays";
+  store->reset();
+  std::filesystem::remove_all(dir);
+}
+
 }  // namespace
 }  // namespace fluocast::session
