@@ -128,7 +128,7 @@ class WorkbenchViews : public ::testing::Test {
   }
 
   // The first frame of a one-frame rotation movie (frame 0 = the current camera).
-  std::optional<Rgb> movie_frame(int width, int height) {
+  std::optional<Rgb> movie_frame(int width, int height, bool single_view = false, std::uint32_t view_id = 0) {
     v1::ClientMessage m;
     auto* e = m.mutable_export_movie();
     e->set_kind(v1::MOVIE_KIND_ROTATION);
@@ -138,6 +138,8 @@ class WorkbenchViews : public ::testing::Test {
     e->set_width(static_cast<std::uint32_t>(width));
     e->set_height(static_cast<std::uint32_t>(height));
     e->set_format(v1::MOVIE_FORMAT_ZIP);
+    e->set_single_view(single_view);
+    e->set_view_id(view_id);
     if (!send(m)) return std::nullopt;
     auto ready = until([](const v1::ServerMessage& msg) { return msg.has_movie_ready() || msg.has_error(); }, 120s);
     if (!ready || !ready->has_movie_ready()) {
@@ -271,6 +273,12 @@ TEST_F(WorkbenchViews, SideBySideProbesTheViewUnderTheCursorAndStillsOneViewOrAl
   for (std::size_t i = 0; i < all.size(); ++i) all[i] = i;
   EXPECT_LT(mean_distance(*right_alone, right_half, all), 2.0) << "view 1 alone = the layout's right tile";
   EXPECT_GT(mean_distance(crop_columns(*whole, 0, 64), right_half, all), 5.0) << "the two tiles differ";
+  const auto right_movie = movie_frame(64, 64, true, 1);
+  ASSERT_TRUE(right_movie && right_movie->width == 64 && right_movie->height == 64);
+  EXPECT_LT(mean_distance(*right_movie, *right_alone, all), 2.0) << "a movie of view 1 alone starts with its still";
+  const auto whole_movie = movie_frame(128, 64);
+  ASSERT_TRUE(whole_movie && whole_movie->width == 128);
+  EXPECT_LT(mean_distance(crop_columns(*whole_movie, 64, 64), right_half, all), 2.0) << "a movie of the layout";
 
   // The same probe in a single view with view 1's camera at the tile's size gives the same answer.
   v1::ClientMessage single;
