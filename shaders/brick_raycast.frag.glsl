@@ -5,7 +5,9 @@
 // so every sample belongs to exactly one brick and bricks tile each ray without gaps. Bricks are
 // drawn front to back; DVR output is premultiplied and blended "under" (ONE_MINUS_DST_ALPHA, ONE),
 // MIP outputs t of one channel in .r (blended with MAX) and is resolved by brick_resolve.frag.glsl.
-// Variants: MODE_MIP, GRADIENTS, MODE_RAW_MIP (raw stored maximum of the channel on unit 0).
+// Variants: MODE_MIP, GRADIENTS, MODE_RAW_MIP (raw stored maximum of the channel on unit 0),
+// OVERLAYS (selection tint, SPEC §6: the mask's brick of the same layout per masked channel; DVR
+// mixes the colour towards the tint, MIP also outputs max(t·u) in .g for the resolve pass).
 #include "ray_setup.glsl"
 #include "transfer_function.glsl"
 
@@ -26,6 +28,16 @@ uniform vec3 u_core_lo;    // this brick's owned voxels [lo, hi)
 uniform vec3 u_core_hi;
 uniform vec3 u_tex_lo;     // first voxel stored in the brick texture
 uniform vec3 u_tex_size;   // voxels stored per axis
+
+#ifdef OVERLAYS
+uniform sampler3D u_masks[MAX_MASKS];   // this brick's mask texture per slot
+uniform int u_mask_slot[MAX_CHANNELS];  // per block channel: its slot, -1 none (or nothing selected here)
+uniform vec3 u_mask_tint[MAX_CHANNELS];
+float selection_u(int c, vec3 tc) {
+  int slot = u_mask_slot[c];
+  return slot < 0 ? 0.0 : clamp(texture(u_masks[slot], tc).r, 0.0, 1.0);
+}
+#endif
 
 vec3 brick_tc(vec3 p) { return ((p / u_extent + 0.5) * u_dims - u_tex_lo) / u_tex_size; }
 
@@ -77,6 +89,7 @@ void main() {
 #else
 #ifdef MODE_MIP
   float t_max = 0.0;
+  float sel_max = 0.0;  // max of t·u: the selected share of the projection
   int c = u_channel_first;
   for (int i = first; i < last; ++i) {
     vec3 tc = brick_tc(origin + dir * (t_near + (float(i) + 0.5) * u_step));
@@ -84,9 +97,13 @@ void main() {
 #ifdef GRADIENTS
     if (u_channels[c].boundary.w > 0.5) g = length(channel_gradient(c, tc));
 #endif
-    t_max = max(t_max, tf_value(u_channels[c], channel_x(c, tc), g));
+    float t = tf_value(u_channels[c], channel_x(c, tc), g);
+    t_max = max(t_max, t);
+#ifdef OVERLAYS
+    if (t > 0.0) sel_max = max(sel_max, t * selection_u(c, tc));
+#endif
   }
-  o_color = vec4(t_max, 0.0, 0.0, 0.0);
+  o_color = vec4(t_max, sel_max, 0.0, 0.0);
 #else
   vec4 acc = vec4(0.0);
   for (int i = first; i < last; ++i) {
@@ -104,7 +121,11 @@ void main() {
       float t = tf_value(ch, x, length(grad));
       if (t <= 0.0) continue;
       float a = tf_alpha(ch, t, u_step_ratio) * ch.emission.y;
-      rgb += ch.color_scale.rgb * (ch.emission.x * a * t * tf_shade(ch, grad, -dir));
+      vec3 color = ch.color_scale.rgb;
+#ifdef OVERLAYS
+      color = mix(color, u_mask_tint[c], selection_u(c, tc));
+#endif
+      rgb += color * (ch.emission.x * a * t * tf_shade(ch, grad, -dir));
       keep *= 1.0 - a;
     }
     float a_step = 1.0 - keep;

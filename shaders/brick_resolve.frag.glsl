@@ -14,6 +14,8 @@ uniform int u_mip;
 uniform int u_channel;
 uniform int u_colormap;
 uniform vec2 u_layer_tone;
+uniform int u_tinted;  // MIP with a selection: .g holds max(t·u), drawn in u_tint (SPEC §6)
+uniform vec3 u_tint;
 
 void main() {
   vec4 c = texelFetch(u_image, ivec2(gl_FragCoord.xy), 0);
@@ -24,7 +26,12 @@ void main() {
     if (u_colormap != 0) {
       acc = vec4(colormap(u_colormap, t), t > 0.0 ? 1.0 : 0.0);
     } else {
-      acc = vec4(ch.color_scale.rgb * (ch.emission.x * ch.emission.y * t), ch.emission.y * t);
+      if (u_tinted != 0) {
+        float sel = c.g;
+        acc = vec4((ch.color_scale.rgb * (t - sel) + u_tint * sel) * (ch.emission.x * ch.emission.y), ch.emission.y * t);
+      } else {
+        acc = vec4(ch.color_scale.rgb * (ch.emission.x * ch.emission.y * t), ch.emission.y * t);
+      }
     }
   }
   acc.rgb = tone_map(acc.rgb, u_layer_tone.x, u_layer_tone.y);

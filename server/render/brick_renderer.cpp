@@ -51,8 +51,9 @@ core::Result<std::unique_ptr<BrickRenderer>> BrickRenderer::create(gpu::ShaderLi
   return r;
 }
 
-core::Result<const gpu::ShaderProgram*> BrickRenderer::program(bool mip, bool gradients, bool raw) {
-  const std::size_t variant = (mip ? 1u : 0u) | (gradients ? 2u : 0u) | (raw ? 4u : 0u);
+core::Result<const gpu::ShaderProgram*> BrickRenderer::program(bool mip, bool gradients, bool raw, bool overlays) {
+  overlays = overlays && !raw;
+  const std::size_t variant = (mip ? 1u : 0u) | (gradients ? 2u : 0u) | (raw ? 4u : 0u) | (overlays ? 8u : 0u);
   if (programs_[variant] != nullptr) return programs_[variant];
   gpu::ProgramDesc desc;
   desc.stages = {{GL_VERTEX_SHADER, "fullscreen.vert.glsl"}, {GL_FRAGMENT_SHADER, "brick_raycast.frag.glsl"}};
@@ -62,14 +63,18 @@ core::Result<const gpu::ShaderProgram*> BrickRenderer::program(bool mip, bool gr
   } else {
     if (mip) desc.defines.push_back("MODE_MIP");
     if (gradients) desc.defines.push_back("GRADIENTS");
+    if (overlays) {
+      desc.defines.push_back("OVERLAYS");
+      desc.defines.push_back("MAX_MASKS " + std::to_string(kMaxMasks));
+    }
   }
   auto p = shaders_.program(desc);
   if (p) programs_[variant] = p.value();
   return p;
 }
 
-bool BrickRenderer::supports(const FrameSetup& f) {
-  if (f.overlays || f.label_block >= 0 || f.needs_aux() || f.view_tone.z != 0.0f) return false;
+bool BrickRenderer::supports(const FrameSetup& f, bool bricked_masks) {
+  if ((f.overlays && !bricked_masks) || f.label_block >= 0 || f.needs_aux() || f.view_tone.z != 0.0f) return false;
   // Several groups are drawn as their layers blended with the view mix: exact when each group is
   // one layer with an identity group tone (composite/layered views of ungrouped channels).
   for (const GroupSetup& g : f.groups) {
@@ -148,6 +153,31 @@ const BrickRenderer::VolumeBricks& BrickRenderer::bricks_of(const std::shared_pt
   return it->second;
 }
 
+const std::vector<float>& BrickRenderer::mask_ranges(const std::shared_ptr<const core::Volume>& mask,
+                                                     const BrickLayout& layout) {
+  auto it = masks_.find(mask.get());
+  if (it != masks_.end() && (it->second.owner.expired() || it->second.core_size != layout.core_size)) {
+    masks_.erase(it);
+    it = masks_.end();
+  }
+  if (it == masks_.end()) {
+    // Masks are replaced on every change: drop the ones that are gone, bound the rest.
+    for (auto m = masks_.begin(); m != masks_.end();) m = m->second.owner.expired() ? masks_.erase(m) : std::next(m);
+    if (masks_.size() >= kMaxVolumes) {
+      auto oldest = std::min_element(masks_.begin(), masks_.end(),
+                                     [](const auto& a, const auto& b) { return a.second.last_use < b.second.last_use; });
+      masks_.erase(oldest);
+    }
+    MaskBricks mb;
+    mb.owner = mask;
+    mb.core_size = layout.core_size;
+    mb.ranges = brick_value_ranges(*mask, layout);
+    it = masks_.emplace(mask.get(), std::move(mb)).first;
+  }
+  it->second.last_use = ++clock_;
+  return it->second.ranges;
+}
+
 bool BrickRenderer::screen_rect(const FrameSetup& f, const Brick& b, glm::ivec4& rect) const {
   const glm::vec3 dims(f.dims);
   const glm::vec3 lo = (glm::vec3(b.core_lo) / dims - 0.5f) * f.extent;
@@ -209,6 +239,25 @@ core::Status BrickRenderer::draw_bricks(const gpu::ShaderProgram& rp, const Fram
       glBindTextureUnit(static_cast<GLuint>(i), texture.value());
       glBindSampler(static_cast<GLuint>(i), sampler_.id());
     }
+    if (f.overlays) {
+      // The selection tint: the mask's brick with the same layout (same texture coordinates), or
+      // no slot where that brick holds no selected voxel (it would sample 0 everywhere).
+      GLint slots[kMaxChannels];
+      for (int i = 0; i < kMaxChannels; ++i) slots[i] = -1;
+      for (int i = first; i < first + count; ++i) {
+        const int slot = static_cast<std::size_t>(i) < f.mask_slot.size() ? f.mask_slot[static_cast<std::size_t>(i)] : -1;
+        if (slot < 0 || !slot_masks_[static_cast<std::size_t>(slot)]) continue;
+        const auto& ranges = *slot_ranges_[static_cast<std::size_t>(slot)];
+        if (!(ranges[static_cast<std::size_t>(index) * 2 + 1] > 0.0f)) continue;
+        auto texture = cache_.acquire(slot_masks_[static_cast<std::size_t>(slot)], layout, index);
+        if (!texture) return texture.error();
+        const auto unit = static_cast<GLuint>(kMaxChannels + slot);
+        glBindTextureUnit(unit, texture.value());
+        glBindSampler(unit, sampler_.id());
+        slots[i] = slot;
+      }
+      glProgramUniform1iv(rp.id(), rp.uniform("u_mask_slot"), kMaxChannels, slots);
+    }
     const glm::vec3 core_lo(brick.core_lo), core_hi(brick.core_hi), tex_lo(brick.tex_lo), tex_size(brick.tex_size());
     glProgramUniform3fv(rp.id(), rp.uniform("u_core_lo"), 1, glm::value_ptr(core_lo));
     glProgramUniform3fv(rp.id(), rp.uniform("u_core_hi"), 1, glm::value_ptr(core_hi));
@@ -221,11 +270,12 @@ core::Status BrickRenderer::draw_bricks(const gpu::ShaderProgram& rp, const Fram
   return {};
 }
 
-core::Status BrickRenderer::draw(const FrameSetup& f, const std::shared_ptr<const core::Timepoint>& timepoint) {
+core::Status BrickRenderer::draw(const FrameSetup& f, const std::shared_ptr<const core::Timepoint>& timepoint,
+                                 const std::vector<std::shared_ptr<const core::Volume>>& masks) {
   auto targets = targets_for(f.width, f.height);
   if (!targets) return targets.error();
   const bool raw = f.raw_channel >= 0;
-  auto raycast = program(f.mip, f.gradients, raw);
+  auto raycast = program(f.mip, f.gradients, raw, f.overlays);
   if (!raycast) return raycast.error();
   const gpu::ShaderProgram& rp = *raycast.value();
   const int cast = raw ? 1 : static_cast<int>(f.cast_channels.size());
@@ -236,6 +286,19 @@ core::Status BrickRenderer::draw(const FrameSetup& f, const std::shared_ptr<cons
     block_bricks_[static_cast<std::size_t>(i)] = &bricks_of(block_volumes_[static_cast<std::size_t>(i)]);
   }
   ++frame_stats_.bricked_frames;
+  for (auto& m : slot_masks_) m.reset();
+  if (f.overlays && !raw && cast > 0) {
+    const BrickLayout& layout = block_bricks_[0]->layout;
+    for (std::size_t slot = 0; slot < f.mask_channels.size(); ++slot) {
+      const auto channel = static_cast<std::size_t>(f.mask_channels[slot]);
+      if (channel >= masks.size() || !masks[channel] || masks[channel]->dims() != layout.dims ||
+          masks[channel]->type() != core::DataType::kU8) {
+        continue;  // a mask that does not fit the channel is drawn untinted
+      }
+      slot_masks_[slot] = masks[channel];
+      slot_ranges_[slot] = &mask_ranges(masks[channel], layout);
+    }
+  }
 
   glViewport(0, 0, f.width, f.height);
   glDisable(GL_DEPTH_TEST);
@@ -269,6 +332,15 @@ core::Status BrickRenderer::draw(const FrameSetup& f, const std::shared_ptr<cons
   glProgramUniform2fv(rp.id(), rp.uniform("u_depth_range"), 1, glm::value_ptr(f.depth_range));
   const glm::vec3 dims(f.dims);
   glProgramUniform3fv(rp.id(), rp.uniform("u_dims"), 1, glm::value_ptr(dims));
+  if (f.overlays && !raw) {
+    static constexpr GLint kMaskUnits[kMaxMasks] = {kMaxChannels, kMaxChannels + 1, kMaxChannels + 2, kMaxChannels + 3};
+    GLfloat tints[kMaxChannels * 3] = {};
+    for (std::size_t i = 0; i < f.mask_tint.size(); ++i) {
+      for (int k = 0; k < 3; ++k) tints[i * 3 + static_cast<std::size_t>(k)] = f.mask_tint[i][k];
+    }
+    glProgramUniform1iv(rp.id(), rp.uniform("u_masks"), kMaxMasks, kMaskUnits);
+    glProgramUniform3fv(rp.id(), rp.uniform("u_mask_tint"), kMaxChannels, tints);
+  }
 
   // Visibility order of the bricks for this camera (eye and view direction in voxel units).
   if (cast > 0) {
@@ -294,6 +366,13 @@ core::Status BrickRenderer::draw(const FrameSetup& f, const std::shared_ptr<cons
     glProgramUniform1i(resolve.id(), resolve.uniform("u_channel"), channel);
     glProgramUniform1i(resolve.id(), resolve.uniform("u_colormap"), f.colormap);
     glProgramUniform2fv(resolve.id(), resolve.uniform("u_layer_tone"), 1, glm::value_ptr(tone));
+    // MIP with a selection: the scratch image holds max(t·u) in .g (SPEC §6 tint, as raycast.frag.glsl).
+    const std::size_t block = static_cast<std::size_t>(channel);
+    const int slot = f.overlays && block < f.mask_slot.size() ? f.mask_slot[block] : -1;
+    const bool tinted = mip && slot >= 0 && slot_masks_[static_cast<std::size_t>(slot)] != nullptr;
+    glProgramUniform1i(resolve.id(), resolve.uniform("u_tinted"), tinted ? 1 : 0);
+    const glm::vec3 tint = tinted ? f.mask_tint[block] : glm::vec3(0.0f);
+    glProgramUniform3fv(resolve.id(), resolve.uniform("u_tint"), 1, glm::value_ptr(tint));
     glDrawArrays(GL_TRIANGLES, 0, 3);
   };
   const core::ChannelMix group_mix = f.groups.size() == 1 ? f.groups[0].mix : f.channel_mix;
@@ -377,11 +456,12 @@ core::Status BrickRenderer::draw(const FrameSetup& f, const std::shared_ptr<cons
     glDrawArrays(GL_TRIANGLES, 0, 3);
   }
 
-  for (int i = 0; i < kMaxChannels; ++i) {
+  for (int i = 0; i < kMaxChannels + kMaxMasks; ++i) {
     glBindTextureUnit(static_cast<GLuint>(i), 0);
     glBindSampler(static_cast<GLuint>(i), 0);
   }
   for (auto& v : block_volumes_) v.reset();  // never keep host data alive between frames
+  for (auto& m : slot_masks_) m.reset();
   glUseProgram(0);
   glBindFramebuffer(GL_DRAW_FRAMEBUFFER, 0);
   glBindVertexArray(0);

@@ -40,14 +40,19 @@ class BrickRenderer {
  public:
   static core::Result<std::unique_ptr<BrickRenderer>> create(gpu::ShaderLibrary& shaders, BrickRendererOptions options);
 
-  // Whether the bricked path can draw `frame`: one channel group, no equalization, overlays,
-  // labels or overlay passes (those frames use the whole-volume path, which refuses volumes over
-  // the texture limit with a clear error).
-  static bool supports(const FrameSetup& frame);
+  // Whether the bricked path can draw `frame`: no equalization, labels or overlay passes, and
+  // selection tints only when `bricked_masks` (the frame's masks are host masks drawn in bricks);
+  // other frames use the whole-volume path, which refuses volumes over the texture limit with a
+  // clear error.
+  static bool supports(const FrameSetup& frame, bool bricked_masks = false);
   // Whether `timepoint` must (or, with forced_core, should) be drawn bricked.
   bool wants(const core::Timepoint& timepoint) const;
   // Draws `frame` of `timepoint`; the RGBA8 result is in output_framebuffer(), bottom row first.
-  core::Status draw(const FrameSetup& frame, const std::shared_ptr<const core::Timepoint>& timepoint);
+  // `masks` (by timepoint channel, null = none): the selection masks (u8, the channel's dims) the
+  // frame's mask slots tint with; their bricks use the channel's layout and the same cache, and
+  // bricks of a mask that hold no selected voxel are neither uploaded nor sampled.
+  core::Status draw(const FrameSetup& frame, const std::shared_ptr<const core::Timepoint>& timepoint,
+                    const std::vector<std::shared_ptr<const core::Volume>>& masks = {});
   GLuint output_framebuffer() const { return output_framebuffer_; }
   void read_last_float_red(std::vector<float>& out);
 
@@ -80,8 +85,10 @@ class BrickRenderer {
     std::uint64_t last_use = 0;
   };
   core::Result<Targets*> targets_for(int width, int height);
-  core::Result<const gpu::ShaderProgram*> program(bool mip, bool gradients, bool raw);
+  core::Result<const gpu::ShaderProgram*> program(bool mip, bool gradients, bool raw, bool overlays = false);
   const VolumeBricks& bricks_of(const std::shared_ptr<const core::Volume>& volume);
+  // Per-brick value ranges of a selection mask under its channel's layout (computed once per mask).
+  const std::vector<float>& mask_ranges(const std::shared_ptr<const core::Volume>& mask, const BrickLayout& layout);
   // Draws the bricks of block channels [first, first + count) into the bound framebuffer.
   core::Status draw_bricks(const gpu::ShaderProgram& rp, const FrameSetup& f, const core::Timepoint& tp, int first,
                            int count, bool cull);
@@ -91,7 +98,7 @@ class BrickRenderer {
   BrickRendererOptions options_;
   BrickCache cache_;
   int max_texture_size_ = 0;
-  std::array<const gpu::ShaderProgram*, 8> programs_{};
+  std::array<const gpu::ShaderProgram*, 16> programs_{};
   const gpu::ShaderProgram* resolve_ = nullptr;
   const gpu::ShaderProgram* finish_ = nullptr;
   gpu::VertexArray empty_vao_;
@@ -105,6 +112,15 @@ class BrickRenderer {
   std::vector<int> order_;  // visibility order, storage reused per frame
   std::array<const VolumeBricks*, kMaxChannels> block_bricks_{};
   std::array<std::shared_ptr<const core::Volume>, kMaxChannels> block_volumes_{};
+  std::array<std::shared_ptr<const core::Volume>, kMaxMasks> slot_masks_{};  // this frame's mask per slot
+  std::array<const std::vector<float>*, kMaxMasks> slot_ranges_{};
+  struct MaskBricks {
+    std::weak_ptr<const core::Volume> owner;
+    int core_size = 0;
+    std::vector<float> ranges;
+    std::uint64_t last_use = 0;
+  };
+  std::unordered_map<const core::Volume*, MaskBricks> masks_;
   BrickFrameStats frame_stats_;
 };
 

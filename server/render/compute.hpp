@@ -34,11 +34,15 @@ class GpuResource {
 // What the ray caster draws over one channel of one key's frames.
 struct ChannelOverlay {
   GLuint selection_mask = 0;  // R8 unorm, same dims as the channel; >= 0.5 = selected; 0 = none
+  // The selection of a channel drawn in bricks (issue #9): the host mask (u8, the channel's dims),
+  // immutable once published (every change publishes a new volume). The bricked renderer uploads
+  // its bricks with the channel's brick layout into the same budgeted cache; null = none.
+  std::shared_ptr<const core::Volume> selection_bricks;
   GLuint labels = 0;          // R32UI label IDs, same dims as the channel; 0 = none
   GLuint label_colors = 0;    // GL_TEXTURE_BUFFER texture, one RGBA8 colour per label ID (label::LabelTextures)
   std::uint32_t highlighted_label = 0;  // 0 = none
   bool label_mip_shaded = false;        // labels in MIP mode: shaded by the gradient at the maximum
-  bool empty() const { return selection_mask == 0 && labels == 0; }
+  bool empty() const { return selection_mask == 0 && !selection_bricks && labels == 0; }
 };
 
 class ComputeContext {
@@ -50,6 +54,14 @@ class ComputeContext {
   // Valid during this slice only: the cache may evict it before the next one.
   virtual core::Result<GLuint> channel_texture(const std::shared_ptr<const core::Timepoint>& timepoint,
                                                int channel) = 0;
+  // Whether frames of `timepoint` are drawn in bricks (over the texture limit or the GPU budget, or
+  // bricks forced): such volumes get no whole channel texture; compute jobs work on sub-boxes.
+  virtual bool bricked(const core::Timepoint& timepoint) const = 0;
+  // Reserves `bytes` of the GPU budget for this key's own textures (a stroke's working box),
+  // replacing its previous reservation (0 releases it): cached bricks and textures are evicted to
+  // make room and frames stay within the rest. Reservations of all keys may hold at most half of
+  // the budget (frames keep the other half); beyond that kResourceExhausted. No budget = granted.
+  virtual core::Status reserve_gpu_bytes(std::size_t bytes) = 0;
   // The key's resource named `name`, or null.
   virtual GpuResource* resource(std::string_view name) = 0;
   // Stores (or replaces, destroying the old one) the key's resource `name`; null erases it.

@@ -9,6 +9,7 @@
 #include <exception>
 #include <future>
 #include <mutex>
+#include <optional>
 #include <thread>
 
 #include "gpu/egl_context.hpp"
@@ -311,6 +312,7 @@ class GlRenderThread final : public RenderThread {
       if (renderer_ != nullptr) renderer_->forget(key);  // its cached layer images
       cancel_compute_jobs(key);
       compute_.erase(key);  // resources are destroyed here, on the GL thread
+      reserved_gpu_.erase(key);
     }
   }
 
@@ -374,19 +376,47 @@ class GlRenderThread final : public RenderThread {
 
   class KeyContext final : public ComputeContext {
    public:
-    KeyContext(GlState& gl, std::uint64_t key, ComputeKey& state, std::size_t gpu_budget_bytes)
-        : gl_(gl), key_(key), state_(state), gpu_budget_bytes_(gpu_budget_bytes) {}
+    KeyContext(GlRenderThread& owner, GlState& gl, std::uint64_t key, ComputeKey& state)
+        : owner_(owner), gl_(gl), key_(key), state_(state) {}
     std::uint64_t key() const override { return key_; }
     gpu::ShaderLibrary& shaders() override { return *gl_.shaders; }
     core::Result<GLuint> channel_texture(const std::shared_ptr<const core::Timepoint>& timepoint, int channel) override {
       if (!timepoint) return core::make_error(core::ErrorCode::kInvalidArgument, "no timepoint");
-      share_gpu_budget(gl_, gpu_budget_bytes_, timepoint.get());
+      share_gpu_budget(gl_, owner_.gpu_budget_bytes(), timepoint.get());
       auto textures = gl_.textures->textures(timepoint);
       if (!textures) return textures.error();
       if (channel < 0 || static_cast<std::size_t>(channel) >= textures.value()->size()) {
         return core::make_error(core::ErrorCode::kInvalidArgument, "no such channel");
       }
       return (*textures.value())[static_cast<std::size_t>(channel)].volume.id();
+    }
+    bool bricked(const core::Timepoint& timepoint) const override { return gl_.bricks->wants(timepoint); }
+    core::Status reserve_gpu_bytes(std::size_t bytes) override {
+      const std::size_t total = owner_.options_.gpu_budget_mb * 1024u * 1024u;
+      auto& reserved = owner_.reserved_gpu_;
+      reserved.erase(key_);
+      if (bytes == 0 || total == 0) {
+        if (bytes != 0) reserved[key_] = bytes;
+        return {};
+      }
+      std::size_t others = 0;
+      for (const auto& [key, held] : reserved) others += held;
+      // Reservations may take half of the budget: frames keep the other half while a job runs.
+      const std::size_t grantable = total / 2 - std::min(total / 2, others);
+      if (bytes > grantable) {
+        constexpr double kMiB = 1024.0 * 1024.0;
+        char message[200];
+        std::snprintf(message, sizeof message,
+                      "needs %.1f MiB of GPU memory, more than the %.1f MiB compute jobs may hold (half of the GPU budget)",
+                      static_cast<double>(bytes) / kMiB, static_cast<double>(grantable) / kMiB);
+        return core::make_error(core::ErrorCode::kResourceExhausted, message);
+      }
+      reserved[key_] = bytes;
+      // Make room now: textures and bricks together keep to what the reservations leave.
+      const std::size_t rest = owner_.gpu_budget_bytes();
+      gl_.textures->trim(rest, nullptr);
+      gl_.bricks->trim_bricks(rest - std::min(rest, gl_.textures->bytes()));
+      return {};
     }
     GpuResource* resource(std::string_view name) override {
       auto it = state_.resources.find(name);
@@ -424,10 +454,10 @@ class GlRenderThread final : public RenderThread {
     }
 
    private:
+    GlRenderThread& owner_;
     GlState& gl_;
     std::uint64_t key_;
     ComputeKey& state_;
-    std::size_t gpu_budget_bytes_;
   };
 
   // Runs one slice of the next key's front job (round-robin over keys); false when idle.
@@ -447,7 +477,7 @@ class GlRenderThread final : public RenderThread {
     state.generation = ++compute_generations_;  // keys borrowing these overlays drop their caches
     last_frames_.erase(key);  // the slice may change what this key's frames show
     if (renderer_ != nullptr) renderer_->forget(key);  // ... and its cached layer images
-    KeyContext context(gl, key, state, gpu_budget_bytes());
+    KeyContext context(*this, gl, key, state);
     core::Result<bool> outcome = false;
     try {
       outcome = state.jobs.front().slice(context);
@@ -505,14 +535,22 @@ class GlRenderThread final : public RenderThread {
   // leaves the frame (and its shader variant) as it was.
   void apply_key_overlays(std::uint64_t key, FrameSetup& frame) {
     overlay_textures_.clear();  // capacity is kept: no allocation in steady state
+    for (auto& m : brick_masks_) m.reset();
+    gl_masks_ = bricked_masks_ = false;
     auto it = compute_.find(key);
     if (it == compute_.end()) return;
     const auto& overlays = it->second.overlays;
     has_mask_.assign(overlays.size(), false);
     bool any_mask = false;
     for (std::size_t c = 0; c < overlays.size(); ++c) {
+      if (overlays[c].selection_bricks) {
+        has_mask_[c] = any_mask = bricked_masks_ = true;
+        if (brick_masks_.size() < overlays.size()) brick_masks_.resize(overlays.size());
+        brick_masks_[c] = overlays[c].selection_bricks;
+        continue;
+      }
       if (overlays[c].selection_mask == 0) continue;
-      has_mask_[c] = any_mask = true;
+      has_mask_[c] = any_mask = gl_masks_ = true;
       overlay_textures_.resize(overlays.size());
       overlay_textures_[c].selection_mask = overlays[c].selection_mask;
     }
@@ -559,11 +597,22 @@ class GlRenderThread final : public RenderThread {
       // Only a coarse level is held here, never a second reference to the job's timepoint: reuse and
       // failure release the job before telling the caller, who may then expect the timepoint freed.
       std::shared_ptr<const core::Timepoint> coarse;
-      const int level = choose_level(gl, job, frame.value(), coarse);
-      apply_key_overlays(overlay_source(key, job), frame.value());
+      const std::uint64_t overlays_of = overlay_source(key, job);
+      // A selection held in bricks is full resolution: a coarse level draws a box-averaged copy of
+      // it (coarse_selection), or the frame falls back to level 0 when none fits the level's grid.
+      std::optional<FrameSetup> full_frame;
+      if (has_bricked_selection(overlays_of)) full_frame = frame.value();
+      int level = choose_level(gl, job, frame.value(), coarse);
+      apply_key_overlays(overlays_of, frame.value());
+      if (coarse && bricked_masks_ && !coarse_selection(gl, *coarse, frame.value())) {
+        frame.value() = std::move(*full_frame);
+        coarse.reset();
+        level = 0;
+        apply_key_overlays(overlays_of, frame.value());
+      }
       if (in_flight_.empty() && reuse_last_frame(key, job, &frame.value(), 1, start)) return;
       const std::shared_ptr<const core::Timepoint>& shown = coarse ? coarse : job.timepoint;
-      if (gl.bricks->wants(*shown) && BrickRenderer::supports(frame.value())) {
+      if (gl.bricks->wants(*shown) && BrickRenderer::supports(frame.value(), bricked_masks_ && !gl_masks_)) {
         return begin_bricked(gl, key, std::move(job), std::move(frame.value()), start, std::move(coarse), level);
       }
       share_gpu_budget(gl, gpu_budget_bytes(), shown.get());
@@ -615,7 +664,7 @@ class GlRenderThread final : public RenderThread {
   void begin_bricked(GlState& gl, std::uint64_t key, RenderJob job, FrameSetup frame, Clock::time_point start,
                      std::shared_ptr<const core::Timepoint> coarse, int level) {
     share_gpu_budget(gl, gpu_budget_bytes(), nullptr);
-    if (auto drawn = gl.bricks->draw(frame, coarse ? coarse : job.timepoint); !drawn) {
+    if (auto drawn = gl.bricks->draw(frame, coarse ? coarse : job.timepoint, brick_masks_); !drawn) {
       note_gl_error();
       return fail(job, drawn.error());
     }
@@ -659,7 +708,86 @@ class GlRenderThread final : public RenderThread {
     return level;
   }
 
-  std::size_t gpu_budget_bytes() const { return options_.gpu_budget_mb * 1024u * 1024u; }
+  // The budget frames and cached textures may use: the GPU budget less the compute jobs'
+  // reservations (ComputeContext::reserve_gpu_bytes); 0 = no budget.
+  // Coarse copies of bricked selections for pyramid levels, made on first use with the levels'
+  // own box average (the same factor chain, so the grids match) and kept while the mask lives.
+  struct CoarseMask {
+    std::weak_ptr<const core::Volume> base;
+    glm::ivec3 dims{0};
+    std::shared_ptr<const core::Volume> mask;
+    gpu::Texture texture;  // for the whole-volume path, uploaded on first use
+    std::uint64_t last_use = 0;
+  };
+  static constexpr std::size_t kMaxCoarseMasks = 8;
+
+  CoarseMask* coarse_mask(const std::shared_ptr<const core::Volume>& base, glm::ivec3 dims) {
+    std::erase_if(coarse_masks_, [](const CoarseMask& m) { return m.base.expired(); });
+    for (auto& m : coarse_masks_) {
+      if (m.dims == dims && m.base.lock() == base) {
+        m.last_use = ++coarse_clock_;
+        return &m;
+      }
+    }
+    std::shared_ptr<const core::Volume> level = base;
+    while (level->dims() != dims) {
+      const glm::ivec3 f = pyramid_factors(level->spacing_um(), level->dims());
+      if (f == glm::ivec3(1)) return nullptr;
+      level = downsample(*level, f);
+      if (glm::any(glm::lessThan(level->dims(), dims))) return nullptr;  // not this level's grid
+    }
+    if (coarse_masks_.size() >= kMaxCoarseMasks) {
+      coarse_masks_.erase(std::min_element(coarse_masks_.begin(), coarse_masks_.end(),
+                                           [](const CoarseMask& a, const CoarseMask& b) { return a.last_use < b.last_use; }));
+    }
+    coarse_masks_.push_back(CoarseMask{base, dims, std::move(level), {}, ++coarse_clock_});
+    return &coarse_masks_.back();
+  }
+
+  // Brings this frame's bricked selections to the level `shown`: brick_masks_ become coarse copies,
+  // and when the level is drawn whole, their textures go into overlay_textures_. False when a mask
+  // does not reduce to the level's grid (file levels of other sizes).
+  bool coarse_selection(GlState& gl, const core::Timepoint& shown, const FrameSetup& frame) {
+    if (shown.channels.empty() || !shown.channels.front()) return false;
+    const glm::ivec3 dims = shown.channels.front()->dims();
+    const bool whole = !(gl.bricks->wants(shown) && BrickRenderer::supports(frame, true));
+    for (std::size_t c = 0; c < brick_masks_.size(); ++c) {
+      if (!brick_masks_[c]) continue;
+      CoarseMask* m = coarse_mask(brick_masks_[c], dims);
+      if (m == nullptr) return false;
+      brick_masks_[c] = m->mask;
+      if (!whole) continue;
+      if (!m->texture) {
+        m->texture = gpu::Texture::create(GL_TEXTURE_3D);
+        glTextureStorage3D(m->texture.id(), 1, GL_R8, dims.x, dims.y, dims.z);
+        glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+        glTextureSubImage3D(m->texture.id(), 0, 0, 0, 0, dims.x, dims.y, dims.z, GL_RED, GL_UNSIGNED_BYTE,
+                            m->mask->bytes().data());
+      }
+      if (overlay_textures_.size() <= c) overlay_textures_.resize(c + 1);
+      overlay_textures_[c].selection_mask = m->texture.id();
+      gl_masks_ = true;
+    }
+    if (whole) bricked_masks_ = false;
+    return true;
+  }
+
+  bool has_bricked_selection(std::uint64_t key) const {
+    auto it = compute_.find(key);
+    if (it == compute_.end()) return false;
+    for (const auto& o : it->second.overlays) {
+      if (o.selection_bricks) return true;
+    }
+    return false;
+  }
+
+  std::size_t gpu_budget_bytes() const {
+    const std::size_t total = options_.gpu_budget_mb * 1024u * 1024u;
+    if (total == 0) return 0;
+    std::size_t reserved = 0;
+    for (const auto& [key, bytes] : reserved_gpu_) reserved += bytes;
+    return std::max<std::size_t>(1, total - std::min(total, reserved));
+  }
 
   // Caller holds stats_mutex_.
   void note_brick_stats(const BrickRenderer& bricks) {
@@ -701,9 +829,11 @@ class GlRenderThread final : public RenderThread {
     if (in_flight_.empty() && reuse_last_frame(key, job, frames.data(), views, start)) return;
     // A volume drawn in bricks: every view through the bricked path when it can draw them all (as
     // for one view, other frames take whole textures).
+    const bool masks_bricked = bricked_masks_ && !gl_masks_;
     const bool bricked = gl.bricks->wants(*job.timepoint) &&
-                         std::all_of(frames.begin(), frames.begin() + views,
-                                     [](const FrameSetup& f) { return BrickRenderer::supports(f); });
+                         std::all_of(frames.begin(), frames.begin() + views, [masks_bricked](const FrameSetup& f) {
+                           return BrickRenderer::supports(f, masks_bricked);
+                         });
     const std::vector<ChannelTexture>* textures = nullptr;
     if (bricked) {
       share_gpu_budget(gl, gpu_budget_bytes(), nullptr);
@@ -723,7 +853,7 @@ class GlRenderThread final : public RenderThread {
       const auto index = static_cast<std::size_t>(v);
       const core::ViewTile& tile = tiles[index];
       if (bricked) {
-        if (auto drawn = gl.bricks->draw(frames[index], job.timepoint); !drawn) {
+        if (auto drawn = gl.bricks->draw(frames[index], job.timepoint, brick_masks_); !drawn) {
           note_gl_error();
           return fail(job, drawn.error());
         }
@@ -807,6 +937,13 @@ class GlRenderThread final : public RenderThread {
   };
   std::map<std::uint64_t, BorrowedOverlays> borrowed_overlays_;  // render thread only; by borrowing key
   std::uint64_t compute_generations_ = 0;                       // render thread only
+  // This frame's selections of bricked channels (by channel; render thread only, cleared per frame).
+  std::vector<std::shared_ptr<const core::Volume>> brick_masks_;
+  bool gl_masks_ = false;       // this frame has selection masks as whole GL textures
+  bool bricked_masks_ = false;  // ... and as host masks for the bricked path
+  std::map<std::uint64_t, std::size_t> reserved_gpu_;  // render thread only: GPU bytes held by compute jobs, by key
+  std::vector<CoarseMask> coarse_masks_;  // render thread only, at most kMaxCoarseMasks
+  std::uint64_t coarse_clock_ = 0;
   std::uint64_t last_compute_key_ = 0;
   std::mutex compute_mutex_;  // guards the three below
   std::vector<std::pair<std::uint64_t, ComputeJob>> compute_inbox_;

@@ -248,6 +248,16 @@ core::Status BrushEngine::prepare_scratch(glm::ivec3 dims) {
   return {};
 }
 
+void BrushEngine::release_scratch() {
+  if (busy_) return;
+  for (auto& w : work_) w = gpu::Texture{};
+  stop_ = gpu::Texture{};
+  for (auto& f : brick_flags_) f = gpu::Buffer{};
+  dims_ = glm::ivec3(0);
+}
+
+std::size_t BrushEngine::scratch_bytes_per_voxel() { return 2 * 1 + 2; }  // two R8 work masks, R16 g
+
 void BrushEngine::upload_bricks(const std::vector<glm::ivec3>& bricks) {
   brick_count_ = bricks.size();
   region_lo_ = glm::ivec3(0);
@@ -323,9 +333,10 @@ void BrushEngine::run_seed_pass(const SeedPass& pass) {
   glProgramUniform1i(prog, u.uniform("u_brick_count"), static_cast<GLint>(brick_count_));
   glProgramUniform3i(prog, u.uniform("u_dims"), frame.dims.x, frame.dims.y, frame.dims.z);
   const glm::vec3 spacing = to_vec3(frame.spacing_um);
-  const glm::vec3 extent = to_vec3(frame.extent_um());
+  const glm::vec3 extent = to_vec3(frame.dataset_extent_um());
   glProgramUniform3f(prog, u.uniform("u_spacing"), spacing.x, spacing.y, spacing.z);
   glProgramUniform3f(prog, u.uniform("u_extent"), extent.x, extent.y, extent.z);
+  glProgramUniform3i(prog, u.uniform("u_offset"), frame.offset.x, frame.offset.y, frame.offset.z);
   glProgramUniform1i(prog, u.uniform("u_use_stroke"), pass.view != nullptr ? 1 : 0);
   glProgramUniform1i(prog, u.uniform("u_make_seeds"), pass.make_seeds ? 1 : 0);
   glProgramUniform1i(prog, u.uniform("u_use_weights"), pass.use_weights ? 1 : 0);
@@ -435,7 +446,7 @@ core::Status check_inputs(const MaskVolume& mask, const ChannelTexture& channel,
   if (channel.id() == 0 || mask.texture_id() == 0) {
     return core::make_error(core::ErrorCode::kInvalidArgument, "channel or mask volume is empty");
   }
-  if (mask.frame().dims != channel.frame().dims) {
+  if (mask.frame().dims != channel.frame().dims || mask.frame().offset != channel.frame().offset) {
     return core::make_error(core::ErrorCode::kInvalidArgument, "mask and channel dimensions differ");
   }
   if (auto s = core::validate(tf); !s) return s;

@@ -116,6 +116,12 @@ class BrushEngine {
                                             const core::ChannelParams& tf, const SeedGrowthRequest& request);
 
   const EngineOptions& options() const { return options_; }
+  // Frees the scratch volumes (kept between strokes of one size otherwise); no-op while a job runs.
+  // Strokes on bricked volumes call it, since each stroke's working box has its own size and the
+  // GPU budget should not carry idle scratch.
+  void release_scratch();
+  // GPU bytes per voxel of the scratch volumes a stroke allocates over its box.
+  static std::size_t scratch_bytes_per_voxel();
 
  private:
   friend class StrokeJob;

@@ -22,7 +22,15 @@ core::Status check_dims(glm::ivec3 dims) {
 }  // namespace
 
 core::Result<ChannelTexture> ChannelTexture::upload(const core::Volume& volume) {
+  return upload(volume, VolumeFrame{volume.dims(), volume.spacing_um()}, volume.intensity_scale());
+}
+
+core::Result<ChannelTexture> ChannelTexture::upload(const core::Volume& volume, const VolumeFrame& frame,
+                                                    double intensity_scale) {
   const glm::ivec3 dims = volume.dims();
+  if (frame.dims != dims) {
+    return core::make_error(core::ErrorCode::kInvalidArgument, "channel box and frame dimensions differ");
+  }
   if (auto s = check_dims(dims); !s) return s.error();
   GLenum internal = GL_R8;
   GLenum type = GL_UNSIGNED_BYTE;
@@ -41,8 +49,8 @@ core::Result<ChannelTexture> ChannelTexture::upload(const core::Volume& volume) 
   if (GLenum e = gpu::take_gl_error(); e != GL_NO_ERROR) {
     return core::make_error(core::ErrorCode::kGpu, "channel upload failed (GL error " + std::to_string(e) + ")");
   }
-  out.frame_ = VolumeFrame{dims, volume.spacing_um()};
-  out.intensity_scale_ = volume.intensity_scale();
+  out.frame_ = frame;
+  out.intensity_scale_ = intensity_scale;
   return out;
 }
 

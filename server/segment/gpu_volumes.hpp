@@ -22,6 +22,9 @@ class ChannelTexture {
   ChannelTexture() = default;
   // Uploads the voxels; intensity scale per SPEC §1 taken from the volume (compute_range() first).
   static core::Result<ChannelTexture> upload(const core::Volume& volume);
+  // Uploads `box` (a sub-box of a dataset channel) placed by `frame` (dims = box dims, offset and
+  // dataset dims set), with the whole channel's intensity scale.
+  static core::Result<ChannelTexture> upload(const core::Volume& box, const VolumeFrame& frame, double intensity_scale);
   // Uses a texture the renderer already holds (not owned; it must outlive this object's use).
   static ChannelTexture borrow(GLuint texture, const VolumeFrame& frame, double intensity_scale);
 

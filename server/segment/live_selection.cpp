@@ -6,9 +6,12 @@
 #include <vector>
 
 #include "render/compute.hpp"
+#include "segment/brick_list.hpp"
 #include "segment/brush_engine.hpp"
 #include "segment/gpu_volumes.hpp"
 #include "segment/weight_map.hpp"
+#include "segment/stroke_raster.hpp"
+#include "segment/view_projection.hpp"
 
 namespace fluocast::segment {
 
@@ -16,9 +19,27 @@ namespace {
 
 constexpr std::string_view kResourceName = "segment.selection";
 
+// One channel's selection: a whole-volume GPU mask, or for a channel drawn in bricks (issue #9)
+// the host mask only, immutable once published; the renderer uploads its bricks with the
+// channel's layout. Every change of a bricked selection makes a new volume, so frames, the
+// session's copy and the undo snapshot never see one half-written.
 struct ChannelSelection {
   std::optional<MaskVolume> mask;
+  std::shared_ptr<const core::Volume> bricked;
   MaskHistory history;
+  const core::Volume& host() const { return bricked ? *bricked : mask->host(); }
+};
+
+// A stroke on a bricked channel runs the engine over a working box: the bricks the stroke can
+// reach plus one 8³ brick of margin per side (clamped to the volume), uploaded at full
+// resolution as one texture. Diffusion thus crosses the render bricks' borders, and the margin
+// holds every voxel the seed pass's gradients and the diffusion's neighbourhood read, so the
+// result equals the stroke on the whole volume.
+struct WorkingBox {
+  glm::ivec3 region_lo{0};  // the listed bricks' box (dataset voxels): the only voxels that change
+  glm::ivec3 region_size{0};
+  glm::ivec3 box_lo{0};     // region + margin
+  glm::ivec3 box_size{0};
 };
 
 // Lives on the render thread (destroyed there, with the context current).
@@ -29,6 +50,9 @@ struct SelectionResource final : render::GpuResource {
   // and the next job drops it (jobs of one key run one at a time).
   std::optional<StrokeJob> stroke;
   std::uint64_t stroke_ticket = 0;  // of the job that owns `stroke`
+  // Bricked strokes: the working box's mask the running StrokeJob writes, and where it lies.
+  std::optional<MaskVolume> box_mask;
+  WorkingBox box;
 };
 
 core::Error invalid(std::string message) { return core::make_error(core::ErrorCode::kInvalidArgument, std::move(message)); }
@@ -46,33 +70,56 @@ core::Result<SelectionResource*> resource(render::ComputeContext& ctx) {
 
 VolumeFrame frame_of(const core::Volume& v) { return VolumeFrame{v.dims(), v.spacing_um()}; }
 
-// The channel's mask, created empty (or re-created when the grid changed) on first use.
+std::shared_ptr<core::Volume> host_copy(const core::Volume& v);
+
+// The channel's mask, created empty (or re-created when the grid changed) on first use; kept as a
+// GPU volume or as a bricked host mask as the channel is drawn (`bricked`), converted when that
+// changes (the selection and its history survive).
 core::Result<ChannelSelection*> channel_selection(SelectionResource& r, const core::Timepoint& tp, int channel,
-                                                  const MaskHistoryLimits& limits) {
+                                                  const MaskHistoryLimits& limits, bool bricked) {
   if (channel < 0 || static_cast<std::size_t>(channel) >= tp.channels.size()) return invalid("no such channel");
   if (r.channels.size() < tp.channels.size()) r.channels.resize(tp.channels.size());
   ChannelSelection& sel = r.channels[static_cast<std::size_t>(channel)];
   const VolumeFrame frame = frame_of(*tp.channels[static_cast<std::size_t>(channel)]);
-  if (!sel.mask || sel.mask->frame().dims != frame.dims || sel.mask->frame().spacing_um != frame.spacing_um) {
+  const auto fits = [&](glm::ivec3 dims, glm::dvec3 spacing) { return dims == frame.dims && spacing == frame.spacing_um; };
+  const bool have_whole = sel.mask && fits(sel.mask->frame().dims, sel.mask->frame().spacing_um);
+  const bool have_bricked = sel.bricked && fits(sel.bricked->dims(), sel.bricked->spacing_um());
+  if (bricked) {
+    if (have_whole) {
+      sel.bricked = host_copy(sel.mask->host());
+    } else if (!have_bricked) {
+      sel.bricked = std::make_shared<const core::Volume>(frame.dims, core::DataType::kU8, frame.spacing_um);
+      sel.history = MaskHistory(limits);
+    }
+    sel.mask.reset();
+    return &sel;
+  }
+  if (!have_whole) {
     auto mask = MaskVolume::create(frame);
     if (!mask) return mask.error();
+    if (have_bricked) {
+      if (auto s = mask->upload(*sel.bricked); !s) return s.error();
+    } else {
+      sel.history = MaskHistory(limits);
+    }
     sel.mask = std::move(*mask);
-    sel.history = MaskHistory(limits);
   }
+  sel.bricked.reset();
   return &sel;
 }
 
-std::shared_ptr<const core::Volume> host_copy(const core::Volume& v) {
+std::shared_ptr<core::Volume> host_copy(const core::Volume& v) {
   auto copy = std::make_shared<core::Volume>(v.dims(), v.type(), v.spacing_um());
   std::copy(v.bytes().begin(), v.bytes().end(), copy->bytes().begin());
   return copy;
 }
 
-void publish(render::ComputeContext& ctx, int channel, const MaskVolume& mask, const MaskStats& stats) {
-  // Only the selection field: what other jobs (labels) draw over the channel stays.
+void publish(render::ComputeContext& ctx, int channel, const ChannelSelection& sel, const MaskStats& stats) {
+  // Only the selection fields: what other jobs (labels) draw over the channel stays.
   render::ChannelOverlay overlay = ctx.overlay(channel);
   // An empty selection draws nothing: frames go back to the plain ray caster.
-  overlay.selection_mask = stats.empty() ? 0 : mask.texture_id();
+  overlay.selection_mask = stats.empty() || !sel.mask ? 0 : sel.mask->texture_id();
+  overlay.selection_bricks = stats.empty() ? nullptr : sel.bricked;
   ctx.set_overlay(channel, overlay);
 }
 
@@ -82,7 +129,162 @@ SelectionOutcome outcome_of(int channel, const ChannelSelection& sel, const Mask
   out.stats = stats;
   out.undo_steps = sel.history.undo_steps();
   out.redo_steps = sel.history.redo_steps();
-  out.mask = host_copy(sel.mask->host());
+  // A bricked mask is immutable: shared, not copied.
+  out.mask = sel.bricked ? sel.bricked : host_copy(sel.mask->host());
+  return out;
+}
+
+// Drops a stroke left by a cancelled or failed job, with its working box and reservation.
+void drop_stroke(SelectionResource& res, render::ComputeContext& ctx) {
+  if (res.stroke) res.stroke->cancel();
+  res.stroke.reset();
+  if (res.box_mask) {
+    res.box_mask.reset();
+    res.engine->release_scratch();
+    (void)ctx.reserve_gpu_bytes(0);
+  }
+}
+
+// A copy of the box [lo, lo + size) of `v` (same type and spacing).
+core::Volume copy_box(const core::Volume& v, glm::ivec3 lo, glm::ivec3 size) {
+  core::Volume out(size, v.type(), v.spacing_um());
+  const std::size_t bpv = core::bytes_per_voxel(v.type());
+  const std::size_t row = static_cast<std::size_t>(size.x) * bpv;
+  const auto src = v.bytes();
+  auto dst = out.bytes();
+  std::size_t at = 0;
+  for (int z = 0; z < size.z; ++z)
+    for (int y = 0; y < size.y; ++y, at += row) {
+      std::copy_n(src.begin() + static_cast<std::ptrdiff_t>(v.index(lo.x, lo.y + y, lo.z + z) * bpv), row,
+                  dst.begin() + static_cast<std::ptrdiff_t>(at));
+    }
+  return out;
+}
+
+// Writes the box [from_lo, from_lo + size) of `from` into `to` at `to_lo` (both u8).
+void paste_box(const core::Volume& from, glm::ivec3 from_lo, core::Volume& to, glm::ivec3 to_lo, glm::ivec3 size) {
+  const auto src = from.bytes();
+  auto dst = to.bytes();
+  for (int z = 0; z < size.z; ++z)
+    for (int y = 0; y < size.y; ++y) {
+      std::copy_n(src.begin() + static_cast<std::ptrdiff_t>(from.index(from_lo.x, from_lo.y + y, from_lo.z + z)),
+                  size.x, dst.begin() + static_cast<std::ptrdiff_t>(to.index(to_lo.x, to_lo.y + y, to_lo.z + z)));
+    }
+}
+
+std::string box_text(glm::ivec3 s) {
+  return std::to_string(s.x) + "x" + std::to_string(s.y) + "x" + std::to_string(s.z);
+}
+
+// Starts a stroke on a bricked channel: lists the bricks, reserves the working box in the GPU
+// budget, uploads the box of the channel and of the mask. `res.stroke` is left unset when the
+// stroke reaches no brick (the caller finishes at once).
+core::Status begin_bricked_stroke(SelectionResource& res, ChannelSelection& sel, render::ComputeContext& ctx,
+                                  const core::Volume& volume, const StrokeSpec& spec) {
+  const VolumeFrame frame = frame_of(volume);
+  auto raster = rasterize_stroke(spec.request);  // validates the request
+  if (!raster) return raster.error();
+  const ViewProjection view(spec.request.camera, spec.request.viewport);
+  const auto bricks = bricks_under_stroke(frame, view, *raster, spec.request.clip_planes);
+  res.box = WorkingBox{};
+  if (bricks.empty()) return {};
+  glm::ivec3 lo = bricks.front();
+  glm::ivec3 hi = bricks.front();
+  for (const auto& b : bricks) {
+    lo = glm::min(lo, b);
+    hi = glm::max(hi, b);
+  }
+  WorkingBox box;
+  box.region_lo = lo;
+  box.region_size = glm::min(hi + kBrickSize, frame.dims) - lo;
+  // One brick of margin keeps the box on the 8³ grid the engine's passes use.
+  box.box_lo = glm::max(lo - kBrickSize, glm::ivec3(0));
+  box.box_size = glm::min(hi + 2 * kBrickSize, frame.dims) - box.box_lo;
+  const std::size_t voxels =
+      static_cast<std::size_t>(box.box_size.x) * static_cast<std::size_t>(box.box_size.y) * static_cast<std::size_t>(box.box_size.z);
+  const std::size_t bytes =
+      voxels * (core::bytes_per_voxel(volume.type()) + 1 /* box mask */ + BrushEngine::scratch_bytes_per_voxel());
+  if (auto s = ctx.reserve_gpu_bytes(bytes); !s) {
+    return core::make_error(s.error().code, "the stroke's working box of " + box_text(box.box_size) + " voxels " +
+                                                s.error().message + "; paint a smaller region or raise --gpu-budget-mb");
+  }
+  VolumeFrame box_frame{box.box_size, frame.spacing_um, box.box_lo, frame.dims};
+  const core::Volume channel_box = copy_box(volume, box.box_lo, box.box_size);
+  auto channel = ChannelTexture::upload(channel_box, box_frame, volume.intensity_scale());
+  if (!channel) {
+    (void)ctx.reserve_gpu_bytes(0);
+    return channel.error();
+  }
+  auto mask = MaskVolume::create(box_frame);
+  if (!mask) {
+    (void)ctx.reserve_gpu_bytes(0);
+    return mask.error();
+  }
+  // Select starts from nothing; the others grow, or subtract from, the mask as it is.
+  if (spec.request.type != BrushType::kSelect) {
+    if (auto s = mask->upload(copy_box(sel.host(), box.box_lo, box.box_size)); !s) {
+      (void)ctx.reserve_gpu_bytes(0);
+      return s.error();
+    }
+  }
+  res.box_mask = std::move(*mask);
+  // The channel box is read by the seed pass only, which runs inside begin_stroke.
+  auto job = res.engine->begin_stroke(*res.box_mask, *channel, spec.tf, spec.request);
+  if (!job) {
+    res.box_mask.reset();
+    res.engine->release_scratch();
+    (void)ctx.reserve_gpu_bytes(0);
+    return job.error();
+  }
+  res.stroke = std::move(*job);
+  res.box = box;
+  return {};
+}
+
+struct BrickedFinish {
+  MaskStats stats;
+  std::size_t changed_voxels = 0;
+  int iterations = 0;
+  bool converged = false;
+};
+
+// Ends a bricked stroke: the region of the box mask goes into a new host mask (a replacing
+// stroke clears the rest), which is published; the box and its reservation are released.
+core::Result<BrickedFinish> finish_bricked_stroke(SelectionResource& res, ChannelSelection& sel,
+                                                  render::ComputeContext& ctx, const core::Volume& volume,
+                                                  BrushType type, const MaskHistoryLimits&) {
+  BrickedFinish out;
+  const std::shared_ptr<const core::Volume> before = sel.bricked;
+  std::shared_ptr<core::Volume> next;
+  const bool replace = type == BrushType::kSelect;
+  if (replace) {
+    next = std::make_shared<core::Volume>(before->dims(), core::DataType::kU8, before->spacing_um());
+  } else {
+    next = host_copy(*before);
+  }
+  if (res.stroke) {
+    auto result = res.stroke->finish(nullptr);
+    res.stroke.reset();
+    if (!result) {
+      drop_stroke(res, ctx);
+      return result.error();
+    }
+    out.iterations = result->iterations;
+    out.converged = result->converged;
+    const WorkingBox& b = res.box;
+    paste_box(res.box_mask->host(), b.region_lo - b.box_lo, *next, b.region_lo, b.region_size);
+  }
+  drop_stroke(res, ctx);
+  auto changed = count_changed_voxels(*before, *next);
+  if (!changed) return changed.error();
+  out.changed_voxels = *changed;
+  auto stats = compute_mask_stats(*next, &volume);
+  if (!stats) return stats.error();
+  out.stats = *stats;
+  if (out.changed_voxels > 0) {
+    if (auto s = sel.history.record(*before); !s) return s.error();
+    sel.bricked = std::move(next);
+  }
   return out;
 }
 
@@ -98,18 +300,66 @@ struct StrokeState {
   std::optional<core::Error> error;
 };
 
+// The stroke on a bricked channel: the engine runs over the working box (see WorkingBox).
+core::Result<bool> bricked_stroke_slice(StrokeState& st, SelectionResource& res, ChannelSelection& sel,
+                                        render::ComputeContext& ctx) {
+  const core::Volume& volume = *st.spec.timepoint->channels[static_cast<std::size_t>(st.spec.channel)];
+  if (!st.started) {
+    drop_stroke(res, ctx);  // left by a cancelled job
+    // What the user sees: V is modulated by the view's tone mapping (SPEC §6), as on whole volumes.
+    StrokeRequest& request = st.spec.request;
+    if (st.spec.weight_scene && !request.weight_map && tone_mapping_active(*st.spec.weight_scene, st.spec.channel)) {
+      auto map = render_weight_map(ctx, st.spec.timepoint, *st.spec.weight_scene, st.spec.channel, request.camera,
+                                   request.viewport);
+      if (!map) return map.error();
+      request.weight_map = std::move(*map);
+    }
+    if (auto s = begin_bricked_stroke(res, sel, ctx, volume, st.spec); !s) return s.error();
+    st.ticket = ++res.stroke_ticket;
+    st.started = true;
+    if (!res.stroke) {  // the stroke reaches no brick: finish at once
+      auto done = finish_bricked_stroke(res, sel, ctx, volume, st.spec.request.type, st.spec.history);
+      if (!done) return done.error();
+      publish(ctx, st.spec.channel, sel, done->stats);
+      SelectionOutcome out = outcome_of(st.spec.channel, sel, done->stats);
+      out.changed_voxels = done->changed_voxels;
+      st.outcome = std::move(out);
+      return true;
+    }
+  }
+  if (!res.stroke || res.stroke_ticket != st.ticket) return core::make_error(core::ErrorCode::kCancelled, "stroke was dropped");
+  auto progress = res.stroke->run(std::max(1, st.spec.iterations_per_slice));
+  if (!progress) {
+    drop_stroke(res, ctx);
+    return progress.error();
+  }
+  if (st.on_progress) st.on_progress(SelectionProgress{progress->iterations_done, progress->iterations_total});
+  if (!progress->done) return false;
+  auto done = finish_bricked_stroke(res, sel, ctx, volume, st.spec.request.type, st.spec.history);
+  if (!done) return done.error();
+  publish(ctx, st.spec.channel, sel, done->stats);
+  SelectionOutcome out = outcome_of(st.spec.channel, sel, done->stats);
+  out.iterations = done->iterations;
+  out.converged = done->converged;
+  out.changed_voxels = done->changed_voxels;
+  st.outcome = std::move(out);
+  return true;
+}
+
 core::Result<bool> stroke_slice(StrokeState& st, render::ComputeContext& ctx) {
   auto r = resource(ctx);
   if (!r) return r.error();
   SelectionResource& res = **r;
   const core::Timepoint& tp = *st.spec.timepoint;
-  auto sel = channel_selection(res, tp, st.spec.channel, st.spec.history);
+  if (st.spec.channel < 0 || static_cast<std::size_t>(st.spec.channel) >= tp.channels.size()) {
+    return invalid("no such channel");
+  }
+  const bool bricked = ctx.bricked(tp);
+  auto sel = channel_selection(res, tp, st.spec.channel, st.spec.history, bricked);
   if (!sel) return sel.error();
+  if (bricked) return bricked_stroke_slice(st, res, **sel, ctx);
   if (!st.started) {
-    if (res.stroke) {
-      res.stroke->cancel();  // left by a cancelled job
-      res.stroke.reset();
-    }
+    drop_stroke(res, ctx);  // left by a cancelled job
     // What the user sees: V is modulated by the view's tone mapping (SPEC §6). Rendered before
     // the channel texture is looked up, which is valid for the rest of this slice only.
     StrokeRequest& request = st.spec.request;
@@ -146,7 +396,7 @@ core::Result<bool> stroke_slice(StrokeState& st, render::ComputeContext& ctx) {
   if (result->changed_voxels > 0) {
     if (auto s = (*sel)->history.record(*st.before); !s) return s.error();
   }
-  publish(ctx, st.spec.channel, *(*sel)->mask, result->stats);
+  publish(ctx, st.spec.channel, **sel, result->stats);
   SelectionOutcome out = outcome_of(st.spec.channel, **sel, result->stats);
   out.iterations = result->iterations;
   out.converged = result->converged;
@@ -182,14 +432,67 @@ render::ComputeJob make_stroke_job(StrokeSpec spec, std::function<void(const Sel
   return job;
 }
 
+namespace {
+
+// Undo, redo, clear and restore on a bricked selection: each makes a new host mask.
+core::Status bricked_mask_command(ChannelSelection& sel, const MaskCommandSpec& spec) {
+  const core::Volume& current = *sel.bricked;
+  switch (spec.command) {
+    case MaskCommand::kUndo:
+    case MaskCommand::kRedo: {
+      auto restored = spec.command == MaskCommand::kUndo ? sel.history.undo(current) : sel.history.redo(current);
+      if (!restored) return restored.error();
+      restored->set_spacing_um(current.spacing_um());
+      sel.bricked = std::make_shared<const core::Volume>(std::move(*restored));
+      break;
+    }
+    case MaskCommand::kClear: {
+      auto stats = compute_mask_stats(current);
+      if (stats && !stats->empty()) {
+        if (auto s = sel.history.record(current); !s) return s;
+        sel.bricked = std::make_shared<const core::Volume>(current.dims(), core::DataType::kU8, current.spacing_um());
+      }
+      break;
+    }
+    case MaskCommand::kRestore: {
+      if (!spec.restore) return invalid("no mask to restore");
+      if (spec.restore->type() != core::DataType::kU8 || spec.restore->dims() != current.dims()) {
+        return invalid("mask must be u8 with the channel's dimensions");
+      }
+      auto copy = host_copy(*spec.restore);
+      copy->set_spacing_um(current.spacing_um());
+      sel.bricked = std::move(copy);
+      break;
+    }
+    case MaskCommand::kQuery: break;
+  }
+  return {};
+}
+
+}  // namespace
+
 render::ComputeJob make_mask_command_job(MaskCommandSpec spec, SelectionDone on_done) {
   auto result = std::make_shared<std::optional<SelectionOutcome>>();
   render::ComputeJob job;
   job.slice = [spec = std::move(spec), result](render::ComputeContext& ctx) -> core::Result<bool> {
     auto r = resource(ctx);
     if (!r) return r.error();
-    auto sel = channel_selection(**r, *spec.timepoint, spec.channel, spec.history);
+    if (spec.channel < 0 || static_cast<std::size_t>(spec.channel) >= spec.timepoint->channels.size()) {
+      return invalid("no such channel");
+    }
+    const bool bricked = ctx.bricked(*spec.timepoint);
+    auto sel = channel_selection(**r, *spec.timepoint, spec.channel, spec.history, bricked);
     if (!sel) return sel.error();
+    if (bricked) {
+      auto done = bricked_mask_command(**sel, spec);
+      if (!done) return done.error();
+      const core::Volume& volume = *spec.timepoint->channels[static_cast<std::size_t>(spec.channel)];
+      auto stats = compute_mask_stats((*sel)->host(), &volume);
+      if (!stats) return stats.error();
+      if (spec.command != MaskCommand::kQuery) publish(ctx, spec.channel, **sel, *stats);
+      *result = outcome_of(spec.channel, **sel, *stats);
+      return true;
+    }
     MaskVolume& mask = *(*sel)->mask;
     MaskHistory& history = (*sel)->history;
     switch (spec.command) {
@@ -217,7 +520,7 @@ render::ComputeJob make_mask_command_job(MaskCommandSpec spec, SelectionDone on_
     const core::Volume& volume = *spec.timepoint->channels[static_cast<std::size_t>(spec.channel)];
     auto stats = compute_mask_stats(mask.host(), &volume);
     if (!stats) return stats.error();
-    if (spec.command != MaskCommand::kQuery) publish(ctx, spec.channel, mask, *stats);
+    if (spec.command != MaskCommand::kQuery) publish(ctx, spec.channel, **sel, *stats);
     *result = outcome_of(spec.channel, **sel, *stats);
     return true;
   };

@@ -12,14 +12,22 @@
 
 namespace fluocast::segment {
 
-// The dataset's voxel grid placed in world space.
+// The dataset's voxel grid placed in world space. A frame may describe a sub-box of the dataset
+// (the working box of a stroke on a bricked volume): `offset` is its first voxel in the dataset
+// and `dataset_dims` the dataset's size (0 = the box is the whole dataset), so voxel centres keep
+// their world positions.
 struct VolumeFrame {
   glm::ivec3 dims{0};
   glm::dvec3 spacing_um{1.0};
+  glm::ivec3 offset{0};
+  glm::ivec3 dataset_dims{0};
   glm::dvec3 extent_um() const { return glm::dvec3(dims) * spacing_um; }
-  // Centre of voxel (i,j,k).
+  glm::dvec3 dataset_extent_um() const {
+    return glm::dvec3(dataset_dims.x > 0 ? dataset_dims : dims) * spacing_um;
+  }
+  // Centre of voxel (i,j,k) of this box.
   glm::dvec3 voxel_center(glm::ivec3 voxel) const {
-    return (glm::dvec3(voxel) + 0.5) * spacing_um - 0.5 * extent_um();
+    return (glm::dvec3(voxel + offset) + 0.5) * spacing_um - 0.5 * dataset_extent_um();
   }
 };
 

@@ -16,7 +16,8 @@ layout(r8, binding = 1) uniform writeonly image3D u_work_b;
 layout(r16, binding = 2) uniform writeonly image3D u_stop;
 
 uniform vec3 u_spacing;        // µm per voxel
-uniform vec3 u_extent;         // dims · spacing
+uniform vec3 u_extent;         // dims · spacing of the whole dataset
+uniform ivec3 u_offset;        // this box's first voxel in the dataset (0 unless a working box)
 uniform int u_use_stroke;      // 0: every unclipped voxel is "outer" (batch growth from 3D seeds)
 uniform int u_make_seeds;      // 0 for the diffusion brush and batch growth
 uniform int u_use_weights;
@@ -60,7 +61,7 @@ float stopping(float value, float grad_voxel) {
 void main() {
   ivec3 v;
   if (!brick_voxel(v)) return;
-  vec3 world = (vec3(v) + 0.5) * u_spacing - 0.5 * u_extent;
+  vec3 world = (vec3(v + u_offset) + 0.5) * u_spacing - 0.5 * u_extent;
 
   uint coverage = 1u;
   float weight = 1.0;

@@ -4,6 +4,9 @@
 // full-resolution still after interaction, GPU bytes held and peak RSS, as JSON (--out FILE or
 // stdout). The default run is small so it stays well under 20 s on llvmpipe (the JSON records
 // the size); --full runs the thesis-size case: 2048 x 2048 x 256 u16 (2 GiB).
+// Each case also paints one select stroke across the view centre (issue #9 point 5: on the
+// budgeted case the volume is bricked and the stroke runs over its working box) and draws the
+// tinted still.
 #include <sys/resource.h>
 
 #include <algorithm>
@@ -24,6 +27,7 @@
 #include "core/camera.hpp"
 #include "render/default_scene.hpp"
 #include "render/render_thread.hpp"
+#include "segment/live_selection.hpp"
 
 using namespace fluocast;
 using Clock = std::chrono::steady_clock;
@@ -86,9 +90,39 @@ struct CaseResult {
   std::size_t gpu_budget_mb = 0;
   double first_frame_ms = 0, pyramid_ready_ms = -1, interactive_fps = 0, still_ms = 0;
   int interactive_level = 0, interactive_frames = 0;
+  double stroke_ms = -1, tinted_first_ms = -1, tinted_still_ms = -1;  // first: includes the tint shader's compile
+  std::size_t stroke_selected = 0;
+  int stroke_iterations = 0;
+  std::string stroke_error;  // e.g. a working box over the budget: reported, not fatal
   render::RenderStats stats;
   std::string error;
 };
+
+// One short select stroke across the centre of a top view (a stroke on the oblique still view
+// sweeps a slanted cylinder through the whole depth, whose working box would be most of the volume).
+core::Result<segment::SelectionOutcome> paint(render::RenderThread& thread, const std::shared_ptr<const core::Timepoint>& tp,
+                                              const core::Scene& scene, int size) {
+  segment::StrokeSpec spec;
+  spec.timepoint = tp;
+  spec.tf = scene.channels[0];
+  spec.request.type = segment::BrushType::kSelect;
+  spec.request.brush.inner_radius_px = 0.01 * size;
+  spec.request.brush.outer_radius_px = 0.02 * size;
+  spec.request.brush.seed_threshold = 0.1;
+  spec.request.brush.iterations = 20;
+  spec.request.brush.scale_iterations_with_size = false;
+  spec.request.viewport = {size, size};
+  const core::Volume& v = *tp->channels[0];
+  spec.request.camera = core::standard_camera(core::StandardView::kTop, glm::dvec3(v.dims()) * v.spacing_um(), 1.0,
+                                              scene.view.camera.projection);
+  for (int i = 0; i <= 8; ++i) spec.request.points.push_back({{0.48 + 0.005 * i, 0.5}, 0.5});
+  auto promise = std::make_shared<std::promise<core::Result<segment::SelectionOutcome>>>();
+  auto future = promise->get_future();
+  thread.submit_compute(1, segment::make_stroke_job(std::move(spec), nullptr, [promise](core::Result<segment::SelectionOutcome> r) {
+    promise->set_value(std::move(r));
+  }));
+  return future.get();
+}
 
 CaseResult run_case(const std::string& name, std::size_t budget_mb, const std::shared_ptr<const core::Timepoint>& tp,
                     const core::DatasetInfo& info, int size, int frames, double seconds) {
@@ -148,6 +182,26 @@ CaseResult run_case(const std::string& name, std::size_t budget_mb, const std::s
     return r;
   }
   r.still_ms = ms_since(start);
+  start = Clock::now();
+  auto painted = paint(*thread.value(), tp, scene, size);
+  if (painted) {
+    r.stroke_ms = ms_since(start);
+    r.stroke_selected = painted->stats.selected_voxels;
+    r.stroke_iterations = painted->iterations;
+    for (double* ms : {&r.tinted_first_ms, &r.tinted_still_ms}) {
+      core::orbit(scene.view.camera, 0.05, 0.0);
+      ++scene.revision;
+      start = Clock::now();
+      auto tinted = render(*thread.value(), tp, scene, size, false);
+      if (!tinted) {
+        r.error = tinted.error().message;
+        return r;
+      }
+      *ms = ms_since(start);
+    }
+  } else {
+    r.stroke_error = painted.error().message;
+  }
   r.stats = thread.value()->stats();
   return r;
 }
@@ -218,6 +272,10 @@ int main(int argc, char** argv) {
       << ", \"first_frame_ms\": " << r.first_frame_ms << ", \"pyramid_ready_ms\": " << r.pyramid_ready_ms
       << ", \"interactive_fps\": " << r.interactive_fps << ", \"interactive_frames\": " << r.interactive_frames
       << ", \"interactive_level\": " << r.interactive_level << ", \"still_ms\": " << r.still_ms
+      << ", \"stroke_ms\": " << r.stroke_ms << ", \"stroke_selected_voxels\": " << r.stroke_selected
+      << ", \"stroke_iterations\": " << r.stroke_iterations << ", \"tinted_first_ms\": " << r.tinted_first_ms
+      << ", \"tinted_still_ms\": " << r.tinted_still_ms
+      << ", \"stroke_error\": \"" << r.stroke_error << "\""
       << ", \"bricked_frames\": " << s.bricked_frames << ", \"brick_uploads\": " << s.brick_uploads
       << ", \"brick_evictions\": " << s.brick_evictions << ", \"bricks_culled\": " << s.bricks_culled
       << ", \"gpu_bytes_textures\": " << s.texture_bytes << ", \"gpu_bytes_bricks_peak\": " << s.brick_peak_bytes
