@@ -445,7 +445,7 @@ class GlRenderThread final : public RenderThread {
       if (!timepoint) return core::make_error(core::ErrorCode::kInvalidArgument, "no timepoint");
       auto frame = make_frame_setup(timepoint.get(), scene, width, height);
       if (!frame) return frame.error();
-      share_gpu_budget(gl_, gpu_budget_bytes_, timepoint.get());
+      share_gpu_budget(gl_, owner_.gpu_budget_bytes(), timepoint.get());
       auto textures = gl_.textures->textures(timepoint);
       if (!textures) return textures.error();
       // Uncached: these one-off images must not replace the layer images of the key's frames.

@@ -306,14 +306,8 @@ core::Result<bool> bricked_stroke_slice(StrokeState& st, SelectionResource& res,
   const core::Volume& volume = *st.spec.timepoint->channels[static_cast<std::size_t>(st.spec.channel)];
   if (!st.started) {
     drop_stroke(res, ctx);  // left by a cancelled job
-    // What the user sees: V is modulated by the view's tone mapping (SPEC §6), as on whole volumes.
-    StrokeRequest& request = st.spec.request;
-    if (st.spec.weight_scene && !request.weight_map && tone_mapping_active(*st.spec.weight_scene, st.spec.channel)) {
-      auto map = render_weight_map(ctx, st.spec.timepoint, *st.spec.weight_scene, st.spec.channel, request.camera,
-                                   request.viewport);
-      if (!map) return map.error();
-      request.weight_map = std::move(*map);
-    }
+    // No tone-mapping weight map here: render_view_image draws whole textures, which a bricked
+    // volume must not need (a weight map sent with the request is still used).
     if (auto s = begin_bricked_stroke(res, sel, ctx, volume, st.spec); !s) return s.error();
     st.ticket = ++res.stroke_ticket;
     st.started = true;
