@@ -640,19 +640,7 @@ class GlRenderThread final : public RenderThread {
         note_gl_error();
         return fail(job, s.error());
       }
-      {
-        std::lock_guard lock(stats_mutex_);
-        stats_.channels_skipped += static_cast<std::uint64_t>(frame->skipped_channels);
-        stats_.texture_uploads = gl.textures->uploads();
-        stats_.texture_evictions = gl.textures->evictions();
-        stats_.texture_bytes = gl.textures->bytes();
-        const auto& counts = gl.renderer->last_counts();
-        stats_.layers_cast += static_cast<std::uint64_t>(counts.layers_cast);
-        stats_.layers_reused += static_cast<std::uint64_t>(counts.layers_reused);
-        if (counts.layers_cast == 0 && counts.layers_reused > 0) ++stats_.frames_2d_only;
-        stats_.layer_cache_bytes = gl.renderer->layer_cache_bytes();
-        note_brick_stats(*gl.bricks);
-      }
+      note_frame_stats(gl, frame->skipped_channels);
       in_flight_.push_back(InFlight{key, std::move(job), std::move(frame.value()), slot, start, std::move(raw), level});
     } catch (const std::exception& e) {
       fail(job, core::make_error(core::ErrorCode::kResourceExhausted, std::string("rendering failed: ") + e.what()));
@@ -789,6 +777,21 @@ class GlRenderThread final : public RenderThread {
     return std::max<std::size_t>(1, total - std::min(total, reserved));
   }
 
+  // After a drawn frame (one view or a tiled layout): skip, texture, layer-cache and brick counters.
+  void note_frame_stats(GlState& gl, int skipped_channels) {
+    std::lock_guard lock(stats_mutex_);
+    stats_.channels_skipped += static_cast<std::uint64_t>(skipped_channels);
+    stats_.texture_uploads = gl.textures->uploads();
+    stats_.texture_evictions = gl.textures->evictions();
+    stats_.texture_bytes = gl.textures->bytes();
+    const auto& counts = gl.renderer->last_counts();
+    stats_.layers_cast += static_cast<std::uint64_t>(counts.layers_cast);
+    stats_.layers_reused += static_cast<std::uint64_t>(counts.layers_reused);
+    if (counts.layers_cast == 0 && counts.layers_reused > 0) ++stats_.frames_2d_only;
+    stats_.layer_cache_bytes = gl.renderer->layer_cache_bytes();
+    note_brick_stats(*gl.bricks);
+  }
+
   // Caller holds stats_mutex_.
   void note_brick_stats(const BrickRenderer& bricks) {
     const BrickCacheStats c = bricks.cache_stats();
@@ -873,19 +876,7 @@ class GlRenderThread final : public RenderThread {
       note_gl_error();
       return fail(job, s.error());
     }
-    {
-      std::lock_guard lock(stats_mutex_);
-      stats_.channels_skipped += static_cast<std::uint64_t>(skipped);
-      stats_.texture_uploads = gl.textures->uploads();
-      stats_.texture_evictions = gl.textures->evictions();
-      stats_.texture_bytes = gl.textures->bytes();
-      const auto& counts = gl.renderer->last_counts();
-      stats_.layers_cast += static_cast<std::uint64_t>(counts.layers_cast);
-      stats_.layers_reused += static_cast<std::uint64_t>(counts.layers_reused);
-      if (counts.layers_cast == 0 && counts.layers_reused > 0) ++stats_.frames_2d_only;
-      stats_.layer_cache_bytes = gl.renderer->layer_cache_bytes();
-      note_brick_stats(*gl.bricks);
-    }
+    note_frame_stats(gl, skipped);
     InFlight f{key, std::move(job), std::move(frames[0]), slot, start, {}};
     f.views = views;
     for (int v = 1; v < views; ++v) f.extra_frames[static_cast<std::size_t>(v - 1)] = std::move(frames[static_cast<std::size_t>(v)]);
