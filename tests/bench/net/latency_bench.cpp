@@ -17,6 +17,7 @@
 #include <thread>
 #include <vector>
 
+#include "latency_summary.hpp"
 #include "server_process.hpp"
 #include "ws_test_client.hpp"
 
@@ -26,40 +27,9 @@ namespace v1 = fluocast::v1;
 using Clock = std::chrono::steady_clock;
 using namespace std::chrono_literals;
 
-struct Summary {
-  double median = 0, p95 = 0, min = 0, max = 0, mean = 0;
-  std::size_t count = 0;
-};
-
-Summary summarize(std::vector<double> v) {
-  Summary s;
-  s.count = v.size();
-  if (v.empty()) return s;
-  std::sort(v.begin(), v.end());
-  auto pct = [&](double p) {
-    const double pos = p * static_cast<double>(v.size() - 1);
-    const auto lo = static_cast<std::size_t>(std::floor(pos));
-    const auto hi = std::min(v.size() - 1, lo + 1);
-    return v[lo] + (v[hi] - v[lo]) * (pos - static_cast<double>(lo));
-  };
-  s.median = pct(0.5);
-  s.p95 = pct(0.95);
-  s.min = v.front();
-  s.max = v.back();
-  double sum = 0;
-  for (double x : v) sum += x;
-  s.mean = sum / static_cast<double>(v.size());
-  return s;
-}
-
-std::string json(const Summary& s) {
-  std::ostringstream o;
-  o.setf(std::ios::fixed);
-  o.precision(2);
-  o << "{\"count\":" << s.count << ",\"median_ms\":" << s.median << ",\"p95_ms\":" << s.p95 << ",\"mean_ms\":" << s.mean
-    << ",\"min_ms\":" << s.min << ",\"max_ms\":" << s.max << "}";
-  return o.str();
-}
+using fluocast::bench::json;
+using fluocast::bench::summarize;
+using Summary = fluocast::bench::LatencySummary;
 
 }  // namespace
 

@@ -22,6 +22,7 @@
 #include <unistd.h>
 #include <vector>
 
+#include "latency_summary.hpp"
 #include "server_process.hpp"
 #include "ws_test_client.hpp"
 
@@ -32,14 +33,7 @@ using Clock = std::chrono::steady_clock;
 using namespace std::chrono_literals;
 using fluocast::test::WsTestClient;
 
-double percentile(std::vector<double> v, double p) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  const double pos = p * static_cast<double>(v.size() - 1);
-  const auto lo = static_cast<std::size_t>(std::floor(pos));
-  const auto hi = std::min(v.size() - 1, lo + 1);
-  return v[lo] + (v[hi] - v[lo]) * (pos - static_cast<double>(lo));
-}
+using fluocast::bench::percentile;
 
 // utime + stime of `pid` in seconds (0 if unreadable).
 double cpu_seconds(pid_t pid) {
