@@ -262,22 +262,7 @@ int main(int argc, char** argv) {
     const auto t0 = Clock::now();
     const auto r = track_labels(labels).value();
     const double track_s = seconds_since(t0);
-    int links = 0, recovered = 0;
-    auto track_of = [&](int t, std::uint32_t cell) {
-      std::map<std::uint32_t, int> votes;
-      for (std::size_t i = 0; i < frames[t].truth.ids.size(); ++i)
-        if (frames[t].truth.ids[i] == cell && r.labels[t].ids[i] != 0) ++votes[r.labels[t].ids[i]];
-      std::uint32_t best = 0;
-      int n = 0;
-      for (auto [id, c] : votes)
-        if (c > n) { best = id; n = c; }
-      return best;
-    };
-    for (int t = 0; t + 1 < timepoints; ++t)
-      for (std::uint32_t c = 1; c <= scene.cells.size(); ++c) {
-        ++links;
-        recovered += track_of(t, c) != 0 && track_of(t, c) == track_of(t + 1, c);
-      }
+    const auto [links, recovered] = reference::link_recovery(frames, r.labels, static_cast<std::uint32_t>(scene.cells.size()));
     json << "  \"tracking\": {\"timepoints\": " << timepoints << ", \"cells\": " << scene.cells.size()
          << ", \"true_links\": " << links << ", \"recovered_links\": " << recovered << ", \"tracks\": " << r.tracks.size()
          << ", \"matching_optimal\": " << (r.optimal ? "true" : "false") << ", \"track_s\": " << track_s << "},\n";

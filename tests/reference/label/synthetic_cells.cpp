@@ -113,4 +113,30 @@ std::vector<MergePass> cell_scene_passes() {
   return {strict, fill};
 }
 
+LinkRecovery link_recovery(const std::vector<Rendered>& frames, const std::vector<LabelVolume>& tracked,
+                           std::uint32_t cell_count) {
+  auto track_of = [&](std::size_t t, std::uint32_t cell) {
+    std::map<std::uint32_t, int> votes;
+    const auto& truth = frames[t].truth.ids;
+    for (std::size_t i = 0; i < truth.size(); ++i)
+      if (truth[i] == cell && tracked[t].ids[i] != 0) ++votes[tracked[t].ids[i]];
+    std::uint32_t best = 0;
+    int most = 0;
+    for (auto [id, v] : votes)
+      if (v > most) {
+        best = id;
+        most = v;
+      }
+    return best;
+  };
+  LinkRecovery r;
+  for (std::size_t t = 0; t + 1 < std::min(frames.size(), tracked.size()); ++t)
+    for (std::uint32_t c = 1; c <= cell_count; ++c) {
+      ++r.links;
+      const std::uint32_t id = track_of(t, c);
+      r.recovered += id != 0 && id == track_of(t + 1, c);
+    }
+  return r;
+}
+
 }  // namespace fluocast::label::reference

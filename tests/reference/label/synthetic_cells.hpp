@@ -53,4 +53,13 @@ std::vector<MergePass> cell_scene_passes();
 // quarter of that (centres stay inside the volume).
 CellScene moved(const CellScene& scene, double max_step, std::uint32_t seed);
 
+// Tracking scored against truth: a true link is truth cell c (1..cell_count) at t and t+1; it is
+// recovered when c's best-overlapping tracked label is the same nonzero track ID at both.
+struct LinkRecovery {
+  int links = 0;
+  int recovered = 0;
+};
+LinkRecovery link_recovery(const std::vector<Rendered>& frames, const std::vector<LabelVolume>& tracked,
+                           std::uint32_t cell_count);
+
 }  // namespace fluocast::label::reference

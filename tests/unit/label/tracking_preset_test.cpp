@@ -1,7 +1,6 @@
 // The default tracking preset (issue #8 notes: Fig. 5.14's cell preset fragmented solid blobs into
 // 1,447 pieces where 9 were expected): on moving solid blobs (bright and dim) and on moving
 // noisy touching cells, tracking_passes() must give one label per cell and one track per cell.
-#include <map>
 #include <set>
 #include <vector>
 
@@ -113,26 +112,8 @@ TEST(TrackingPreset, NoisyTouchingCellsKeepTheirTracks) {
   EXPECT_NEAR(double(labels_found), double(cells), 0.1 * double(cells));
   auto r = track_labels(labels);
   ASSERT_TRUE(r.ok());
-  auto track_of = [&](int t, std::uint32_t cell) {
-    std::map<std::uint32_t, int> votes;
-    for (std::size_t i = 0; i < frames[t].truth.ids.size(); ++i)
-      if (frames[t].truth.ids[i] == cell && r->labels[t].ids[i] != 0) ++votes[r->labels[t].ids[i]];
-    std::uint32_t best = 0;
-    int n = 0;
-    for (auto [id, v] : votes)
-      if (v > n) {
-        best = id;
-        n = v;
-      }
-    return best;
-  };
-  int links = 0, recovered = 0;
-  for (int t = 0; t + 1 < timepoints; ++t)
-    for (std::uint32_t c = 1; c <= scene.cells.size(); ++c) {
-      ++links;
-      recovered += track_of(t, c) != 0 && track_of(t, c) == track_of(t + 1, c);
-    }
-  EXPECT_GE(recovered, 0.95 * links) << recovered << " of " << links;
+  const auto links = reference::link_recovery(frames, r->labels, static_cast<std::uint32_t>(scene.cells.size()));
+  EXPECT_GE(links.recovered, 0.95 * links.links) << links.recovered << " of " << links.links;
 }
 
 }  // namespace
