@@ -1,10 +1,12 @@
 #include "io/dataset_store.hpp"
 
+#include <chrono>
 #include <filesystem>
 #include <system_error>
 
 #include "io/buffer_pool.hpp"
 #include "io/io_thread_pool.hpp"
+#include "io/read_progress.hpp"
 #include "io/timepoint_cache.hpp"
 
 namespace fluocast::io {
@@ -100,12 +102,12 @@ DatasetStore::DatasetStore(StoreOptions options)
 
 DatasetStore::~DatasetStore() = default;
 
-core::Result<std::shared_ptr<StoredDataset>> DatasetStore::open(const std::string& path) {
+core::Result<std::shared_ptr<StoredDataset>> DatasetStore::open(const std::string& path, ReadProgress* progress) {
   std::error_code ec;
   const fs::path canonical = fs::weakly_canonical(fs::path(path), ec);
   const std::string key = ec ? path : canonical.string();
   std::promise<OpenResult> promise;
-  {
+  for (;;) {
     std::unique_lock lock(mutex_);
     if (auto it = open_.find(key); it != open_.end()) {
       if (auto existing = it->second.lock()) return existing;
@@ -113,15 +115,24 @@ core::Result<std::shared_ptr<StoredDataset>> DatasetStore::open(const std::strin
     if (auto it = opening_.find(key); it != opening_.end()) {
       auto pending = it->second;  // a copy: the entry is erased when that open finishes
       lock.unlock();
-      return pending.get();
+      // Our own cancel still ends the wait promptly.
+      while (pending.wait_for(std::chrono::milliseconds(50)) != std::future_status::ready) {
+        if (auto s = check_cancelled(progress); !s) return s.error();
+      }
+      OpenResult joined = pending.get();
+      // Someone else's cancel is not ours: open it ourselves (unless we were cancelled too).
+      if (joined || joined.error().code != core::ErrorCode::kCancelled) return joined;
+      if (auto s = check_cancelled(progress); !s) return s.error();
+      continue;
     }
     opening_.emplace(key, promise.get_future().share());
+    break;
   }
   // Read outside the lock: opening reads metadata and one timepoint.
   OpenResult result = [&]() -> OpenResult {
     OpenOptions open_options = options_.open;
     open_options.buffers = buffers_;
-    auto dataset = open_dataset(key, open_options);
+    auto dataset = open_dataset(key, open_options, progress);
     if (!dataset) return dataset.error();
     std::uint64_t id = 0;
     {

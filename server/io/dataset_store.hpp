@@ -19,6 +19,7 @@
 namespace fluocast::io {
 
 class BufferPool;
+class ReadProgress;
 class IoThreadPool;
 class TimepointCache;
 
@@ -77,8 +78,10 @@ class DatasetStore {
   DatasetStore(const DatasetStore&) = delete;
   DatasetStore& operator=(const DatasetStore&) = delete;
 
-  // Opens (or returns the already open) dataset at `path`; files and folders alike.
-  core::Result<std::shared_ptr<StoredDataset>> open(const std::string& path);
+  // Opens (or returns the already open) dataset at `path`; files and folders alike. `progress`
+  // (optional) counts and may cancel this caller's read; a caller that joins another's open of
+  // the same path waits for it (and opens again itself if that one was cancelled).
+  core::Result<std::shared_ptr<StoredDataset>> open(const std::string& path, ReadProgress* progress = nullptr);
 
   struct Stats {
     std::size_t cached_bytes = 0, cached_timepoints = 0, budget_bytes = 0, open_datasets = 0;

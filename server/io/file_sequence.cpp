@@ -66,14 +66,14 @@ std::optional<std::vector<fs::path>> order_by(const std::vector<fs::path>& files
   return ordered;
 }
 
-class SeriesSource final : public core::TimepointSource {
+class SeriesSource final : public ProgressiveSource {
  public:
   SeriesSource(std::vector<fs::path> files, core::DatasetInfo first_info,
                std::unique_ptr<core::TimepointSource> first_source, OpenOptions options)
       : files_(std::move(files)), first_info_(std::move(first_info)), first_(std::move(first_source)),
         options_(options) {}
 
-  core::Result<std::shared_ptr<const core::Timepoint>> read(int t) override {
+  core::Result<std::shared_ptr<const core::Timepoint>> read_reporting(int t, ReadProgress* progress) override {
     if (t < 0 || t >= static_cast<int>(files_.size())) {
       return core::make_error(core::ErrorCode::kInvalidArgument, "timepoint " + std::to_string(t) + " does not exist");
     }
@@ -96,7 +96,7 @@ class SeriesSource final : public core::TimepointSource {
       reader = std::move(opened->source);
       source = reader.get();
     }
-    auto tp = source->read(0);
+    auto tp = read_timepoint(*source, 0, progress);
     if (!tp) return tp.error();
     if (tp.value()->index == t) return tp;
     auto renumbered = std::make_shared<core::Timepoint>(*tp.value());

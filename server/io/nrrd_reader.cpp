@@ -12,6 +12,7 @@
 
 #include "io/buffer_pool.hpp"
 #include "io/nrrd_header.hpp"
+#include "io/read_progress.hpp"
 #include "io/reader.hpp"
 #include "io/text_utils.hpp"
 
@@ -25,10 +26,13 @@ core::Error nrrd_error(const std::string& name, core::ErrorCode code, const std:
   return core::make_error(code, name + ": " + what);
 }
 
+constexpr std::uint64_t kReadPiece = std::uint64_t{4} << 20;
+
 struct GzipCloser { void operator()(z_stream* z) const { inflateEnd(z); delete z; } };
 
 // Reads `size` bytes at uncompressed offset `skip` of a gzip stream starting at file offset `at`.
-core::Status read_gzip(std::ifstream& in, std::uint64_t at, std::uint64_t skip, std::byte* out, std::uint64_t size) {
+core::Status read_gzip(std::ifstream& in, std::uint64_t at, std::uint64_t skip, std::byte* out, std::uint64_t size,
+                       ReadProgress* progress = nullptr) {
   in.seekg(static_cast<std::streamoff>(at));
   std::unique_ptr<z_stream, GzipCloser> z(new z_stream{});
   if (inflateInit2(z.get(), 16 + MAX_WBITS) != Z_OK) {
@@ -55,12 +59,17 @@ core::Status read_gzip(std::ifstream& in, std::uint64_t at, std::uint64_t skip, 
       room = std::min<std::uint64_t>(discard.size(), skip - produced);
     } else {
       dst = reinterpret_cast<unsigned char*>(out) + (produced - skip);
-      room = std::min<std::uint64_t>(want - produced, 1u << 30);
+      // Pieces of kReadPiece so that progress and cancellation are seen while inflating.
+      room = std::min<std::uint64_t>(want - produced, kReadPiece);
     }
     z->next_out = dst;
     z->avail_out = static_cast<uInt>(room);
     rc = inflate(z.get(), Z_NO_FLUSH);
+    const std::uint64_t before = produced;
     produced += room - z->avail_out;
+    if (produced > skip) {
+      if (auto s = advance_bytes(progress, produced - std::max(before, skip)); !s) return s;
+    }
     if (rc == Z_STREAM_END && produced < want) {
       return core::make_error(core::ErrorCode::kCorruptData, "the gzip data ends before the declared size");
     }
@@ -71,31 +80,39 @@ core::Status read_gzip(std::ifstream& in, std::uint64_t at, std::uint64_t skip, 
   return {};
 }
 
-class NrrdSource final : public core::TimepointSource {
+class NrrdSource final : public ProgressiveSource {
  public:
   NrrdSource(core::DatasetInfo info, NrrdHeader header, fs::path data_path, std::uint64_t data_offset,
              std::size_t max_bytes, std::shared_ptr<BufferPool> buffers)
       : info_(std::move(info)), header_(std::move(header)), data_path_(std::move(data_path)),
         data_offset_(data_offset), max_bytes_(max_bytes), buffers_(std::move(buffers)) {}
 
-  core::Result<std::shared_ptr<const core::Timepoint>> read(int t) override {
+  core::Result<std::shared_ptr<const core::Timepoint>> read_reporting(int t, ReadProgress* progress) override {
     if (t < 0 || t >= info_.timepoint_count) {
       return core::make_error(core::ErrorCode::kInvalidArgument, "timepoint " + std::to_string(t) + " does not exist");
     }
     auto bytes = core::checked_volume_bytes(glm::i64vec3(info_.dims), info_.channel_count, info_.type, max_bytes_);
     if (!bytes) return bytes.error();
     const std::uint64_t tp_bytes = bytes.value();
+    expect_bytes(progress, tp_bytes);
     std::vector<std::byte> raw(tp_bytes);
     std::ifstream in(data_path_, std::ios::binary);
     if (!in) return nrrd_error(info_.name, core::ErrorCode::kIo, "the data file cannot be opened");
     if (header_.gzip) {
-      auto status = read_gzip(in, data_offset_, tp_bytes * static_cast<std::uint64_t>(t), raw.data(), tp_bytes);
+      auto status = read_gzip(in, data_offset_, tp_bytes * static_cast<std::uint64_t>(t), raw.data(), tp_bytes, progress);
+      if (!status && status.error().code == core::ErrorCode::kCancelled) return status.error();
       if (!status) return nrrd_error(info_.name, status.error().code, status.error().message);
     } else {
       in.seekg(static_cast<std::streamoff>(data_offset_ + tp_bytes * static_cast<std::uint64_t>(t)));
-      in.read(reinterpret_cast<char*>(raw.data()), static_cast<std::streamsize>(tp_bytes));
-      if (static_cast<std::uint64_t>(in.gcount()) != tp_bytes) {
-        return nrrd_error(info_.name, core::ErrorCode::kCorruptData, "the data is truncated");
+      // Pieces of kReadPiece so that progress and cancellation are seen during a long read.
+      for (std::uint64_t at = 0; at < tp_bytes;) {
+        const std::uint64_t piece = std::min(kReadPiece, tp_bytes - at);
+        in.read(reinterpret_cast<char*>(raw.data() + at), static_cast<std::streamsize>(piece));
+        if (static_cast<std::uint64_t>(in.gcount()) != piece) {
+          return nrrd_error(info_.name, core::ErrorCode::kCorruptData, "the data is truncated");
+        }
+        at += piece;
+        if (auto s = advance_bytes(progress, piece); !s) return s.error();
       }
     }
     const std::size_t bpv = core::bytes_per_voxel(info_.type);

@@ -16,6 +16,8 @@
 
 namespace fluocast::io {
 
+class ReadProgress;
+
 struct OmeZarrLevel {
   ZarrArray array;
   glm::ivec3 dims{0};        // x, y, z voxels
@@ -33,9 +35,11 @@ class OmeZarrImage {
 
   // Voxels [origin, origin + size) (x, y, z) of channel c at timepoint t and `level`, x fastest.
   core::Status read_box(int level, int t, int c, glm::ivec3 origin, glm::ivec3 size, std::span<std::byte> out) const;
-  // A whole channel volume of one level (validated against max_volume_bytes).
+  // A whole channel volume of one level (validated against max_volume_bytes). With `progress`
+  // it is read one layer of chunks (along z) at a time, counted and cancellable between layers.
   core::Result<std::shared_ptr<core::Volume>> read_volume(int level, int t, int c,
-                                                          const std::shared_ptr<BufferPool>& buffers) const;
+                                                          const std::shared_ptr<BufferPool>& buffers,
+                                                          ReadProgress* progress = nullptr) const;
 
   std::uint64_t chunks_read() const;
 

@@ -8,6 +8,7 @@
 
 #include "io/buffer_pool.hpp"
 #include "io/ome_zarr.hpp"
+#include "io/read_progress.hpp"
 #include "io/reader.hpp"
 
 namespace fluocast::io {
@@ -35,20 +36,27 @@ bool has_multiscales(const fs::path& dir) {
 
 // Reads each timepoint's channels from level 0 and, for the renderer's pyramid, the coarser
 // levels the file stores.
-class ZarrTimepointSource final : public core::TimepointSource {
+class ZarrTimepointSource final : public ProgressiveSource {
  public:
   ZarrTimepointSource(std::shared_ptr<const OmeZarrImage> image, std::shared_ptr<BufferPool> buffers)
       : image_(std::move(image)), buffers_(std::move(buffers)) {}
 
-  core::Result<std::shared_ptr<const core::Timepoint>> read(int t) override {
+  core::Result<std::shared_ptr<const core::Timepoint>> read_reporting(int t, ReadProgress* progress) override {
     const core::DatasetInfo& info = image_->info();
     if (t < 0 || t >= info.timepoint_count) {
       return core::make_error(core::ErrorCode::kInvalidArgument, "timepoint " + std::to_string(t) + " does not exist");
     }
+    if (progress != nullptr) {
+      std::uint64_t total = 0;
+      for (const OmeZarrLevel& l : image_->levels()) {
+        total += static_cast<std::uint64_t>(l.dims.x) * l.dims.y * l.dims.z * core::bytes_per_voxel(info.type);
+      }
+      progress->expect(total * static_cast<std::uint64_t>(info.channel_count));
+    }
     auto timepoint = std::make_shared<core::Timepoint>();
     timepoint->index = t;
     for (int c = 0; c < info.channel_count; ++c) {
-      auto volume = image_->read_volume(0, t, c, buffers_);
+      auto volume = image_->read_volume(0, t, c, buffers_, progress);
       if (!volume) return volume.error();
       volume.value()->compute_range();
       timepoint->channels.push_back(std::move(volume.value()));
@@ -58,7 +66,7 @@ class ZarrTimepointSource final : public core::TimepointSource {
     for (int level = 1; level < static_cast<int>(image_->levels().size()); ++level) {
       std::vector<std::shared_ptr<const core::Volume>> channels;
       for (int c = 0; c < info.channel_count; ++c) {
-        auto volume = image_->read_volume(level, t, c, buffers_);
+        auto volume = image_->read_volume(level, t, c, buffers_, progress);
         if (!volume) return volume.error();
         volume.value()->compute_range();
         channels.push_back(std::move(volume.value()));
@@ -254,7 +262,8 @@ core::Status OmeZarrImage::read_box(int level, int t, int c, glm::ivec3 origin, 
 }
 
 core::Result<std::shared_ptr<core::Volume>> OmeZarrImage::read_volume(int level, int t, int c,
-                                                                      const std::shared_ptr<BufferPool>& buffers) const {
+                                                                      const std::shared_ptr<BufferPool>& buffers,
+                                                                      ReadProgress* progress) const {
   if (level < 0 || level >= static_cast<int>(levels_.size())) {
     return core::make_error(core::ErrorCode::kInvalidArgument, "no resolution level " + std::to_string(level));
   }
@@ -263,7 +272,21 @@ core::Result<std::shared_ptr<core::Volume>> OmeZarrImage::read_volume(int level,
   if (!bytes) return bytes.error();
   // read_box writes every voxel (missing chunks as fill_value), so a recycled buffer is fine.
   auto volume = make_volume(buffers, l.dims, info_.type, l.voxel_um);
-  if (auto s = read_box(level, t, c, glm::ivec3(0), l.dims, volume->bytes()); !s) return s.error();
+  if (progress == nullptr) {
+    if (auto s = read_box(level, t, c, glm::ivec3(0), l.dims, volume->bytes()); !s) return s.error();
+    return volume;
+  }
+  // Layers of whole chunks along z: each chunk is decoded once, and a cancel is seen after each.
+  const int layer = z_axis_ >= 0 ? static_cast<int>(std::max<std::int64_t>(1, l.array.meta().chunks[static_cast<std::size_t>(z_axis_)]))
+                                 : l.dims.z;
+  const std::size_t slice_bytes = static_cast<std::size_t>(l.dims.x) * l.dims.y * core::bytes_per_voxel(info_.type);
+  for (int z = 0; z < l.dims.z; z += layer) {
+    const int depth = std::min(layer, l.dims.z - z);
+    const std::span<std::byte> out = volume->bytes().subspan(static_cast<std::size_t>(z) * slice_bytes,
+                                                             static_cast<std::size_t>(depth) * slice_bytes);
+    if (auto s = read_box(level, t, c, {0, 0, z}, {l.dims.x, l.dims.y, depth}, out); !s) return s.error();
+    if (auto s = progress->advance(out.size()); !s) return s.error();
+  }
   return volume;
 }
 

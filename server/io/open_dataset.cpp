@@ -7,6 +7,7 @@
 #include <system_error>
 
 #include "io/ome_zarr.hpp"
+#include "io/read_progress.hpp"
 #include "io/reader.hpp"
 #include "io/text_utils.hpp"
 #include "io/tiff_file.hpp"
@@ -90,7 +91,8 @@ core::Result<ReaderOutput> read_file(const fs::path& path, const OpenOptions& op
                           name + ": unrecognized format (supported: TIFF, ImageJ, OME-TIFF, LSM, OIB, OIF, NRRD; OME-Zarr folders)");
 }
 
-core::Result<std::shared_ptr<core::Dataset>> open_dataset(const std::string& path_text, const OpenOptions& options) {
+core::Result<std::shared_ptr<core::Dataset>> open_dataset(const std::string& path_text, const OpenOptions& options,
+                                                          ReadProgress* progress) {
   const fs::path path(path_text);
   std::error_code ec;
   const auto status = fs::status(path, ec);
@@ -100,13 +102,14 @@ core::Result<std::shared_ptr<core::Dataset>> open_dataset(const std::string& pat
               : is_zarr_folder(path)      ? read_ome_zarr(path, options)
                                           : read_folder(path, options);
   if (!read) return read.error();
+  if (auto s = check_cancelled(progress); !s) return s.error();
   ReaderOutput out = std::move(read).value();
   core::DatasetInfo& info = out.info;
   if (info.name.empty()) info.name = name;
 
   std::shared_ptr<const core::Timepoint> first;
   if (options.read_first_timepoint) {
-    auto tp = out.source->read(0);
+    auto tp = read_timepoint(*out.source, 0, progress);
     if (!tp) return tp.error();
     first = tp.value();
     double max_value = 0.0;

@@ -33,6 +33,10 @@ struct OpenOptions {
 // Formats are recognized from the first bytes (TIFF, OLE2, NRRD) and, for OIF, the extension.
 // A folder is a stack of numbered 2D sections or a time series (one file per timepoint).
 
-core::Result<std::shared_ptr<core::Dataset>> open_dataset(const std::string& path, const OpenOptions& options = {});
+// `progress` (optional, used only during the call) counts the bytes of the first timepoint read
+// and stops the read early when cancelled (ErrorCode::kCancelled; nothing is kept).
+class ReadProgress;
+core::Result<std::shared_ptr<core::Dataset>> open_dataset(const std::string& path, const OpenOptions& options = {},
+                                                          ReadProgress* progress = nullptr);
 
 }  // namespace fluocast::io

@@ -10,20 +10,30 @@ TiffPlaneSource::TiffPlaneSource(core::DatasetInfo info, TiffLayout layout, std:
     : info_(std::move(info)), layout_(std::move(layout)), max_volume_bytes_(max_volume_bytes),
       buffers_(std::move(buffers)) {}
 
-core::Result<std::shared_ptr<const core::Timepoint>> TiffPlaneSource::read(int t) {
+core::Result<std::shared_ptr<const core::Timepoint>> TiffPlaneSource::read_reporting(int t, ReadProgress* progress) {
   const int channels = info_.channel_count;
   if (t < 0 || t >= info_.timepoint_count) {
     return core::make_error(core::ErrorCode::kInvalidArgument, "timepoint " + std::to_string(t) + " does not exist");
   }
   auto bytes = core::checked_volume_bytes(glm::i64vec3(info_.dims), channels, info_.type, max_volume_bytes_);
   if (!bytes) return bytes.error();
+  if (progress != nullptr) {
+    // Every level's planes count, so the fraction reaches 1 only when the timepoint is read.
+    const std::uint64_t bytes_per_xy = static_cast<std::uint64_t>(channels) * info_.dims.z *
+                                                 core::bytes_per_voxel(info_.type);
+    std::uint64_t total = bytes.value();
+    for (const TiffLevel& level : layout_.levels) {
+      total += static_cast<std::uint64_t>(level.width) * level.height * bytes_per_xy;
+    }
+    progress->expect(total);
+  }
 
   std::vector<std::shared_ptr<core::Volume>> volumes;
   for (int c = 0; c < channels; ++c) {
     // Every voxel is written below (pages cover whole planes), so a recycled buffer is fine.
     volumes.push_back(make_volume(buffers_, info_.dims, info_.type, info_.voxel_size_um));
   }
-  if (auto status = read_planes(t, nullptr, info_.dims, volumes); !status) return status.error();
+  if (auto status = read_planes(t, nullptr, info_.dims, volumes, progress); !status) return status.error();
   auto timepoint = std::make_shared<core::Timepoint>();
   timepoint->index = t;
   for (auto& volume : volumes) {
@@ -39,7 +49,8 @@ core::Result<std::shared_ptr<const core::Timepoint>> TiffPlaneSource::read(int t
     for (int c = 0; c < channels; ++c) {
       reduced.push_back(std::make_shared<core::Volume>(dims, info_.type, extent / glm::dvec3(dims)));
     }
-    if (!read_planes(t, &level, dims, reduced)) {
+    if (auto status = read_planes(t, &level, dims, reduced, progress); !status) {
+      if (status.error().code == core::ErrorCode::kCancelled) return status.error();
       timepoint->levels.clear();
       break;
     }
@@ -56,7 +67,8 @@ core::Result<std::shared_ptr<const core::Timepoint>> TiffPlaneSource::read(int t
 }
 
 core::Status TiffPlaneSource::read_planes(int t, const TiffLevel* level, glm::ivec3 dims,
-                                          const std::vector<std::shared_ptr<core::Volume>>& volumes) const {
+                                          const std::vector<std::shared_ptr<core::Volume>>& volumes,
+                                          ReadProgress* progress) const {
   const int channels = info_.channel_count;
   const int depth = info_.dims.z;
   const std::size_t plane_bytes = static_cast<std::size_t>(dims.x) * dims.y * core::bytes_per_voxel(info_.type);
@@ -71,6 +83,7 @@ core::Status TiffPlaneSource::read_planes(int t, const TiffLevel* level, glm::iv
       by_file[ref.file][{ref.ifd_offset, ref.ifd_index}].push_back({ref.sample, c, z});
     }
   }
+  if (auto s = check_cancelled(progress); !s) return s.error();
   for (const auto& [file_index, pages] : by_file) {
     auto file = TiffFile::open(layout_.files.at(static_cast<std::size_t>(file_index)), max_volume_bytes_);
     if (!file) return file.error();
@@ -108,6 +121,7 @@ core::Status TiffPlaneSource::read_planes(int t, const TiffLevel* level, glm::iv
       }
       auto status = file->read_page(*page, outputs);
       if (!status) return status.error();
+      if (auto counted = advance_bytes(progress, plane_bytes * targets.size()); !counted) return counted.error();
     }
   }
   return {};

@@ -8,6 +8,7 @@
 
 #include "core/dataset.hpp"
 #include "io/buffer_pool.hpp"
+#include "io/read_progress.hpp"
 #include "io/tiff_file.hpp"
 
 namespace fluocast::io {
@@ -35,17 +36,19 @@ struct TiffLayout {
   std::vector<TiffLevel> levels;  // finest first; read into Timepoint::levels
 };
 
-class TiffPlaneSource final : public core::TimepointSource {
+class TiffPlaneSource final : public ProgressiveSource {
  public:
   TiffPlaneSource(core::DatasetInfo info, TiffLayout layout, std::size_t max_volume_bytes,
                   std::shared_ptr<BufferPool> buffers = nullptr);
-  core::Result<std::shared_ptr<const core::Timepoint>> read(int t) override;
+  // Counts every page's bytes and stops between pages when cancelled.
+  core::Result<std::shared_ptr<const core::Timepoint>> read_reporting(int t, ReadProgress* progress) override;
 
  private:
   // Decodes timepoint t's planes (of `level`, or the full resolution when null) into `volumes`
   // (one per channel, `dims`).
   core::Status read_planes(int t, const TiffLevel* level, glm::ivec3 dims,
-                           const std::vector<std::shared_ptr<core::Volume>>& volumes) const;
+                           const std::vector<std::shared_ptr<core::Volume>>& volumes,
+                           ReadProgress* progress = nullptr) const;
 
   core::DatasetInfo info_;
   TiffLayout layout_;

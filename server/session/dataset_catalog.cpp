@@ -100,10 +100,10 @@ CatalogListing DatasetCatalog::list() {
   return listing;
 }
 
-core::Result<SessionDataset> DatasetCatalog::open(std::string_view relative) {
+core::Result<SessionDataset> DatasetCatalog::open(std::string_view relative, io::ReadProgress* progress) {
   auto resolved = roots_.resolve(relative);
   if (!resolved) return resolved.error();
-  auto stored = store_->open(resolved->string());
+  auto stored = store_->open(resolved->string(), progress);
   if (!stored) return stored.error();
   auto first = (*stored)->timepoint(0);
   if (!first) return first.error();
@@ -120,9 +120,10 @@ bool DatasetCatalog::list_async(std::function<void(CatalogListing)> done) {
   return control_pool_->try_post([this, done = std::move(done)] { done(list()); });
 }
 
-bool DatasetCatalog::open_async(std::string relative, std::function<void(core::Result<SessionDataset>)> done) {
-  return control_pool_->try_post(
-      [this, relative = std::move(relative), done = std::move(done)] { done(open(relative)); });
+bool DatasetCatalog::open_async(std::string relative, std::function<void(core::Result<SessionDataset>)> done,
+                                std::shared_ptr<io::ReadProgress> progress) {
+  return control_pool_->try_post([this, relative = std::move(relative), done = std::move(done),
+                                  progress = std::move(progress)] { done(open(relative, progress.get())); });
 }
 
 bool DatasetCatalog::read_async(std::shared_ptr<io::StoredDataset> dataset, int t,

@@ -28,6 +28,7 @@
 
 namespace fluocast::io {
 class IoThreadPool;
+class ReadProgress;
 }
 
 namespace fluocast::session {
@@ -65,11 +66,13 @@ class DatasetCatalog {
   CatalogListing list();
   // `relative` resolved under the roots (no "..", absolute paths or escaping symlinks); the
   // result's timepoint 0 is loaded and its name is the normalized relative path.
-  core::Result<SessionDataset> open(std::string_view relative);
+  // `progress` (optional) counts the read and may cancel it (ErrorCode::kCancelled).
+  core::Result<SessionDataset> open(std::string_view relative, io::ReadProgress* progress = nullptr);
 
   // Non-blocking; false when the queue is full (then `done` is never called).
   bool list_async(std::function<void(CatalogListing)> done);
-  bool open_async(std::string relative, std::function<void(core::Result<SessionDataset>)> done);
+  bool open_async(std::string relative, std::function<void(core::Result<SessionDataset>)> done,
+                  std::shared_ptr<io::ReadProgress> progress = nullptr);
   // Reads timepoint t through the store (joins a prefetch already in flight).
   bool read_async(std::shared_ptr<io::StoredDataset> dataset, int t,
                   std::function<void(core::Result<std::shared_ptr<const core::Timepoint>>)> done);

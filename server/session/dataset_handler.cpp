@@ -1,8 +1,9 @@
 // Session: ListDatasets and OpenDataset. Listing and opening read the disk, so both run on the
-// catalog's pool and post back to the strand; a failed open leaves the session's dataset, scene
-// and frames exactly as they were.
+// catalog's pool and post back to the strand; a failed or cancelled open leaves the session's
+// dataset, scene and frames exactly as they were.
 #include <boost/asio/post.hpp>
 
+#include "io/read_progress.hpp"
 #include "render/default_scene.hpp"
 #include "session/dataset_catalog.hpp"
 #include "session/log.hpp"
@@ -14,6 +15,11 @@ namespace fluocast::session {
 
 namespace v1 = fluocast::v1;
 namespace asio = boost::asio;
+
+struct Session::DatasetLoad {
+  JobEntry job;
+  std::shared_ptr<io::ReadProgress> progress;
+};
 
 void Session::list_datasets(ClientState& client, std::uint64_t seq) {
   if (services_.catalog == nullptr) {
@@ -55,34 +61,77 @@ void Session::open_dataset(ClientState& client, std::uint64_t seq, const v1::Ope
                       seq);
   }
   const ClientId id = client.id;
-  // Every client's job list shows the load (issue #7: long jobs show progress); a read cannot be
-  // interrupted, so it is not cancellable, and its length is unknown (fraction stays 0 until done).
-  JobEntry job;
-  job.id = next_job_id();
-  job.client = id;
-  job.kind = "loading";
+  // Every client's job list shows the load with its fraction and a Cancel (issue #7: long jobs
+  // show progress bars with cancel).
+  auto load = std::make_shared<DatasetLoad>();
+  load->job.id = next_job_id();
+  load->job.client = id;
+  load->job.kind = "loading";
   const auto slash = open.path().find_last_of('/');
   const std::string file = slash == std::string::npos ? open.path() : open.path().substr(slash + 1);
-  job.title = "Opening " + (file.empty() ? open.path() : file);
-  job.request_seq = seq;
-  job.cancellable = false;
-  const bool queued = services_.catalog->open_async(
-      open.path(), [weak = weak_from_this(), id, seq, job](core::Result<SessionDataset> opened) {
+  load->job.title = "Opening " + (file.empty() ? open.path() : file);
+  load->job.request_seq = seq;
+  load->job.cancellable = true;
+  // Reports come on the reading thread, at most 10 a second; each is posted to the strand, where
+  // it is dropped once the load has ended (or was cancelled) so a bar never moves after its end.
+  load->progress = std::make_shared<io::ReadProgress>(
+      [weak = weak_from_this(), job_id = load->job.id](double fraction) {
         auto self = weak.lock();
         if (!self) return;
-        asio::post(self->strand_, [self, id, seq, job, opened = std::move(opened)]() mutable {
+        asio::post(self->strand_, [self, job_id, fraction] {
+          const auto& current = self->dataset_load_;
+          if (self->closed_ || !current || current->job.id != job_id || current->progress->cancelled()) return;
+          self->broadcast_job_progress(current->job, fraction, "reading", JobState::kRunning);
+        });
+      },
+      std::chrono::milliseconds(100));
+  const bool queued = services_.catalog->open_async(
+      open.path(),
+      [weak = weak_from_this(), id, seq, load](core::Result<SessionDataset> opened) {
+        auto self = weak.lock();
+        if (!self) return;
+        asio::post(self->strand_, [self, id, seq, load, opened = std::move(opened)]() mutable {
+          if (self->dataset_load_ == load) self->dataset_load_.reset();
+          // A cancel that reached the strand first wins even over a read that completed: the
+          // result is dropped and the open dataset and scene stay as they were.
+          if (load->progress->cancelled()) {
+            self->dataset_open_in_flight_ = false;
+            log(LogLevel::kInfo, "session", "dataset open cancelled", {{"session", self->id_}});
+            if (!self->closed_) self->broadcast_job_progress(load->job, 0.0, "cancelled", JobState::kCancelled);
+            return;
+          }
           const bool ok = opened.ok();
           const std::string why = ok ? std::string() : opened.error().message;
           self->on_dataset_opened(id, seq, std::move(opened));
-          self->broadcast_job_progress(job, ok ? 1.0 : 0.0, why, ok ? JobState::kDone : JobState::kFailed);
+          if (!self->closed_) {
+            self->broadcast_job_progress(load->job, ok ? 1.0 : 0.0, why, ok ? JobState::kDone : JobState::kFailed);
+          }
         });
-      });
+      },
+      load->progress);
   if (!queued) {
     return send_error(client, core::make_error(core::ErrorCode::kResourceExhausted, "the server is busy; open again shortly"),
                       seq);
   }
   dataset_open_in_flight_ = true;
-  broadcast_job_progress(job, 0.0, "reading", JobState::kRunning);
+  dataset_load_ = load;
+  broadcast_job_progress(load->job, 0.0, "reading", JobState::kRunning);
+}
+
+bool Session::cancel_dataset_load(ClientState& client, std::uint64_t seq, std::uint64_t job_id) {
+  if (!dataset_load_ || dataset_load_->job.id != job_id) return false;
+  // A load replaces everyone's scene, so anyone who may change the scene may stop it.
+  if (!may_change_scene(client.role)) {
+    send_error(client, core::make_error(core::ErrorCode::kPermissionDenied, "viewers cannot cancel loading"), seq);
+    return true;
+  }
+  // The reading thread stops at its next plane or chunk; its completion reports the cancel.
+  dataset_load_->progress->cancel();
+  return true;
+}
+
+void Session::stop_dataset_load() {
+  if (dataset_load_) dataset_load_->progress->cancel();
 }
 
 void Session::on_dataset_opened(ClientId requester, std::uint64_t seq, core::Result<SessionDataset> opened) {

@@ -294,6 +294,7 @@ void Session::do_close() {
   encode_retry_timer_.cancel();
   render_retry_timer_.cancel();
   if (labels_.job.cancelled) labels_.job.cancelled->store(true);
+  stop_dataset_load();
   playback_timer_.cancel();
   timepoint_retry_timer_.cancel();
   if (services_.renderer != nullptr) services_.renderer->forget(render_key_);
@@ -333,6 +334,7 @@ void Session::do_handle(ClientId id, v1::ClientMessage message) {
     case v1::ClientMessage::kRequestLabelCsv: handle_label_message(*client, seq, message); break;
     case v1::ClientMessage::kCancelJob:
       if (cancel_workbench_job(*client, seq, message.cancel_job().job_id())) break;  // movie exports: workbench_handler.cpp
+      if (cancel_dataset_load(*client, seq, message.cancel_job().job_id())) break;   // dataset_handler.cpp
       if (!may_change_scene(client->role)) {
         send_error(*client, core::make_error(core::ErrorCode::kPermissionDenied, "viewers cannot cancel jobs"), seq);
       } else if (!cancel_label_job(message.cancel_job().job_id()) &&

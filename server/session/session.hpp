@@ -301,6 +301,9 @@ class Session : public std::enable_shared_from_this<Session> {
   void list_datasets(ClientState& client, std::uint64_t seq);
   void open_dataset(ClientState& client, std::uint64_t seq, const fluocast::v1::OpenDataset& open);
   void on_dataset_opened(ClientId requester, std::uint64_t seq, core::Result<SessionDataset> opened);
+  // CancelJob for the dataset read in flight (issue #7); false: `job_id` is not that read.
+  bool cancel_dataset_load(ClientState& client, std::uint64_t seq, std::uint64_t job_id);
+  void stop_dataset_load();  // the session closes: the read in flight stops early
   void set_timepoint(ClientState& client, std::uint64_t seq, const fluocast::v1::SetTimepoint& set);
   void apply_playback(ClientState& client, std::uint64_t seq, const fluocast::v1::Playback& playback);
   // Shows timepoint t as soon as its data is in memory: at once when cached, else after a read
@@ -406,6 +409,9 @@ class Session : public std::enable_shared_from_this<Session> {
   ClientId wanted_by_ = 0;                // who asked (0: playback or restore)
   bool timepoint_load_in_flight_ = false;
   bool dataset_open_in_flight_ = false;
+  // The dataset read in flight: its job (progress, cancel) and read token; null when none.
+  struct DatasetLoad;
+  std::shared_ptr<DatasetLoad> dataset_load_;
   std::uint64_t dataset_generation_ = 0;  // bumps on OpenDataset: older reads are ignored
   boost::asio::steady_timer playback_timer_;
   boost::asio::steady_timer timepoint_retry_timer_;

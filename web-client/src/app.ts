@@ -633,6 +633,9 @@ export class FluocastApp {
       open: (path: string) => {
         if (this.welcomed) this.sendInput({ openDataset: { path } });
       },
+      cancel: (jobId: number) => {
+        if (this.welcomed) this.connection.send({ cancelJob: { jobId } });
+      },
     };
   }
 

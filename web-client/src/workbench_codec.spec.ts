@@ -12,6 +12,7 @@ import {
   jobFromProto,
   kHistogramBins,
   leavesListWhenDone,
+  runningLoad,
   movieRequest,
   probeFromProto,
   stillRequest,
@@ -190,6 +191,48 @@ describe("jobs", () => {
     expect(indeterminate(stroke)).toBe(false);
     const movie = jobFromProto({ jobId: 2 ** 40 + 6, kind: "movie", state: S.JOB_STATE_RUNNING, cancellable: true });
     expect(cancelMessage(movie, 2)).toEqual({ cancelJob: { jobId: 2 ** 40 + 6 } });
+  });
+
+  it("shows a dataset load as a determinate, cancellable bar once its read reports a fraction", () => {
+    const S = pb.JobState;
+    const id = 2 ** 40 + 9;
+    const first = jobFromProto({ jobId: id, kind: "loading", title: "Opening big.tif", message: "reading", state: S.JOB_STATE_RUNNING, cancellable: true, fraction: 0 });
+    expect(indeterminate(first)).toBe(true);
+    expect(first.cancellable).toBe(true);
+    expect(cancelMessage(first, 0)).toEqual({ cancelJob: { jobId: id } });
+    const reading = jobFromProto({ jobId: id, kind: "loading", title: "Opening big.tif", message: "reading", state: S.JOB_STATE_RUNNING, cancellable: true, fraction: 0.375 });
+    expect(indeterminate(reading)).toBe(false);
+    expect(jobStatus(reading)).toBe("38 % — reading");
+    const store = new ClientStore();
+    store.updateJob(first);
+    store.updateJob(reading);
+    expect(store.state.jobs).toHaveLength(1);
+    expect(store.state.jobs[0]!.fraction).toBe(0.375);
+    // The cancelled end stays listed (the old dataset is still shown), without Cancel.
+    const cancelled = jobFromProto({ jobId: id, kind: "loading", title: "Opening big.tif", message: "cancelled", state: S.JOB_STATE_CANCELLED, cancellable: true });
+    expect(cancelled.cancellable).toBe(false);
+    expect(indeterminate(cancelled)).toBe(false);
+    expect(leavesListWhenDone(cancelled)).toBe(false);
+    expect(jobStatus(cancelled)).toBe("cancelled");
+    const done = jobFromProto({ jobId: id, kind: "loading", state: S.JOB_STATE_DONE, fraction: 1 });
+    expect(leavesListWhenDone(done)).toBe(true);
+    // Fractions outside 0..1 are clamped.
+    expect(jobFromProto({ jobId: id, kind: "loading", state: S.JOB_STATE_RUNNING, fraction: 3 }).fraction).toBe(1);
+  });
+
+  it("finds the running load for the dataset browser's bar", () => {
+    const S = pb.JobState;
+    const movie = jobFromProto({ jobId: 3, kind: "movie", state: S.JOB_STATE_RUNNING, cancellable: true });
+    const oldLoad = jobFromProto({ jobId: 4, kind: "loading", state: S.JOB_STATE_CANCELLED });
+    const load = jobFromProto({ jobId: 5, kind: "loading", state: S.JOB_STATE_RUNNING, cancellable: true, fraction: 0.5 });
+    expect(runningLoad([])).toBeUndefined();
+    expect(runningLoad([movie, oldLoad])).toBeUndefined();
+    expect(runningLoad([movie, oldLoad, load])?.jobId).toBe(5);
+    const store = new ClientStore();
+    store.updateJob(load);
+    expect(runningLoad(store.state.jobs)?.fraction).toBe(0.5);
+    store.updateJob(jobFromProto({ jobId: 5, kind: "loading", state: S.JOB_STATE_CANCELLED }));
+    expect(runningLoad(store.state.jobs)).toBeUndefined();
   });
 
   it("stores histograms per channel and clears the probe when switched off", () => {

@@ -104,17 +104,29 @@ export function isSelectionJob(job: Pick<JobInfo, "kind">): boolean {
   return kSelectionJobKinds.has(job.kind);
 }
 
-// Jobs whose length the server cannot know (reading a dataset): no percentage while they run.
-const kUnknownLengthKinds = new Set(["loading"]);
+// Dataset reads: their length is known once the reader has found the planes or chunks to read,
+// so the bar is indeterminate until the first fraction arrives, then determinate.
+const kLoadingKinds = new Set(["loading"]);
+
+export function isLoadingJob(job: Pick<JobInfo, "kind">): boolean {
+  return kLoadingKinds.has(job.kind);
+}
 
 export function indeterminate(job: JobInfo): boolean {
-  return !job.done && !job.queued && kUnknownLengthKinds.has(job.kind);
+  return !job.done && !job.queued && isLoadingJob(job) && job.fraction <= 0;
+}
+
+// The dataset read in progress (the newest, should the list hold several), if any.
+export function runningLoad(jobs: readonly JobInfo[]): JobInfo | undefined {
+  return [...jobs].reverse().find((j) => isLoadingJob(j) && !j.done);
 }
 
 // Whether a finished job leaves the list by itself (strokes come with every stroke; a finished
-// load shows as the new dataset). Failures stay, with their reason.
+// load shows as the new dataset). Failures stay, with their reason, and so does a cancelled load
+// (it says that the old dataset is still the one shown).
 export function leavesListWhenDone(job: JobInfo): boolean {
-  return job.done && !job.failed && (isSelectionJob(job) || kUnknownLengthKinds.has(job.kind));
+  if (!job.done || job.failed) return false;
+  return isSelectionJob(job) || (isLoadingJob(job) && !job.cancelled);
 }
 
 // The message that cancels `job`.

@@ -18,3 +18,8 @@ fluocast_add_gtest(NAME io_zarr_tests LABELS unit
 fluocast_add_gtest(NAME io_info_tests LABELS unit
   SOURCES info_command_test.cpp ${PROJECT_SOURCE_DIR}/server/app/info_command.cpp
   LIBS fluocast::io TIFF::TIFF PkgConfig::ZARR_CODECS ZLIB::ZLIB)
+
+# Loading progress and cancel through every reader (issue #7).
+fluocast_add_gtest(NAME io_progress_tests LABELS unit
+  SOURCES read_progress_test.cpp
+  LIBS fluocast::io TIFF::TIFF PkgConfig::ZARR_CODECS ZLIB::ZLIB)

@@ -1,6 +1,6 @@
-// Long jobs (movie export; segmentation, colorization and loading when those modules send
-// JobProgress too): one row per job with a labelled progress bar, its message and Cancel; finished
-// jobs show their outcome (and a download link) until dismissed.
+// Long jobs (dataset loading, movie export, segmentation, colorization): one row per job with a
+// labelled progress bar, its message and Cancel; finished jobs show their outcome (and a download
+// link) until dismissed.
 import type { ClientState, StateKey } from "../store";
 import { indeterminate, type JobInfo } from "../workbench_codec";
 import { el } from "./controls";
@@ -53,7 +53,8 @@ export class JobsPanel {
   private row(job: JobInfo): HTMLElement {
     const title = jobTitle(job);
     const barId = `job-${job.jobId}-bar`;
-    // A job of unknown length (a dataset read) shows an indeterminate bar (no value) while it runs.
+    // A job whose length is not known yet (a dataset read before its first plane) shows an
+    // indeterminate bar (no value); every other bar shows its fraction.
     const value = indeterminate(job) ? undefined : String(job.done && !job.failed && !job.cancelled ? 1 : job.fraction);
     const bar = el("progress", { id: barId, max: "1", value, "aria-label": `${title} progress` });
     const status = el("span", { class: "job-status", "data-info": `job-${job.jobId}-status` }, [jobStatus(job)]);
