@@ -135,6 +135,37 @@ describe("workbench output, probe and histogram", { timeout: 600_000 }, () => {
     await page.locator(control("export-target")).waitFor({ state: "hidden", timeout: 30_000 });
   });
 
+  it("2 x 2: the probe reads the view under the cursor in each quarter", async () => {
+    const { page } = browser;
+    await page.locator(control("view-layout-quad")).check();
+    await page.locator(control("export-target")).waitFor({ state: "visible", timeout: 30_000 });
+    await waitForQuiet(page);
+    const box = await page.locator("#view").boundingBox();
+    const probe = page.locator('[data-info="probe"]');
+    // Views are numbered row by row: 0 1 / 2 3. Visit them out of order so a stale reading of
+    // the previous tile cannot pass for the next one.
+    for (const [view, fx, fy] of [["3", 0.75, 0.75], ["0", 0.25, 0.25], ["2", 0.25, 0.75], ["1", 0.75, 0.25]]) {
+      await page.mouse.move(box.x + box.width * fx - 3, box.y + box.height * fy);
+      await page.mouse.move(box.x + box.width * fx, box.y + box.height * fy, { steps: 3 });
+      await page.waitForFunction(
+        (v) => {
+          const p = document.querySelector('[data-info="probe"]');
+          return p !== null && !p.hidden && p.dataset.view === v && p.dataset.hit === "true";
+        },
+        view,
+        { timeout: 30_000 },
+      );
+      const text = await probe.innerText();
+      assert.match(text, new RegExp(`view ${Number(view) + 1}`), text);
+      assert.match(text, /voxel \d+, \d+, \d+/, text);
+    }
+    await page.screenshot({ path: resolve(artifactDir, "workbench-probe-quad-1280x720.png") });
+    await page.mouse.move(box.x - 20, box.y + 10);
+    await probe.waitFor({ state: "hidden" });
+    await page.locator(control("view-layout-single")).check();
+    await page.locator(control("export-target")).waitFor({ state: "hidden", timeout: 30_000 });
+  });
+
   it("a movie export downloads a zip with the requested number of frames", async () => {
     const { page } = browser;
     await page.locator(control("movie-frames")).fill("5");

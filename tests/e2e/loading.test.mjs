@@ -21,11 +21,11 @@ describe("loading progress and cancel", { timeout: 300_000 }, () => {
   before(async () => {
     mkdirSync(artifactDir, { recursive: true });
     root = mkdtempSync(join(tmpdir(), "fluocast-e2e-loading-"));
-    // 1024 x 1024 x 192 voxels to decode (a few kB on disk): a read that takes a while.
+    // 1024 x 1024 x 384 voxels to decode (a few kB on disk): a read that takes a while.
     writeSharedStripTiffStack(join(root, "slow.tif"), {
       width: 1024,
       height: 1024,
-      depth: 192,
+      depth: 384,
       voxel: (x, y) => ((x ^ y) & 0x3f) + ((x * 7 + y * 13) % 5),
     });
     server = await startServer({ extraArgs: ["--data-root", root, "--still-delay-ms", "100"] });

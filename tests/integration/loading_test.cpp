@@ -3,7 +3,7 @@
 // dataset open before stays open and renders; a cancel for an unknown job is a clear error.
 //
 // The slow dataset is a Deflate TIFF whose pages all point at one compressed strip: a few kB on
-// disk that decode to 1024 x 1024 x 192 voxels (192 MB), so the read takes a while on any machine
+// disk that decode to 1024 x 1024 x 256 voxels (256 MB), so the read takes a while on any machine
 // while writing the file costs nothing.
 #include <unistd.h>
 #include <zlib.h>
@@ -30,7 +30,7 @@ namespace fs = std::filesystem;
 using namespace std::chrono_literals;
 
 constexpr int kSlowSide = 1024;
-constexpr int kSlowDepth = 192;
+constexpr int kSlowDepth = 256;
 
 void put16(std::string& out, std::uint16_t v) { out.append({static_cast<char>(v & 255), static_cast<char>(v >> 8)}); }
 void put32(std::string& out, std::uint32_t v) {
@@ -148,7 +148,9 @@ class Loading : public ::testing::Test {
     server_ = std::move(*server).release();
   }
   static void TearDownTestSuite() {
-    if (server_ != nullptr) EXPECT_EQ(server_->stop(), 0);
+    if (server_ != nullptr) {
+      EXPECT_EQ(server_->stop(), 0);
+    }
     delete server_;
     server_ = nullptr;
     fs::remove_all(root_);
@@ -216,20 +218,21 @@ TEST_F(Loading, ProgressGrowsAndCancelKeepsTheOpenDataset) {
   EXPECT_EQ(ended->job_progress().job_id(), job_id);
   EXPECT_EQ(ended->job_progress().state(), v1::JOB_STATE_CANCELLED);
   EXPECT_FALSE(ended->job_progress().cancellable());
-  // The read stops at its next page, long before 192 pages would be decoded on a loaded machine.
+  // The read stops at its next page, long before 256 pages would be decoded on a loaded machine.
   EXPECT_LT(std::chrono::steady_clock::now() - cancel_sent, 10s);
   EXPECT_LE(running_after_cancel.size(), 1u) << "progress went on after the cancel";
 
-  // Nothing changed: the old dataset still renders (a camera turn gives a new frame), and its
-  // scene is the one from before.
-  v1::ClientMessage turn = make_turned_camera(owner.next_seq(), owner.welcome.scene().camera(), 0.4);
+  // Nothing changed: the old dataset still renders (a camera turn gives a new frame), and a
+  // client joining now is welcomed with the scene from before.
+  v1::ClientMessage turn = make_turned_camera(owner.next_seq(), owner.welcome.scene().view().camera(), 0.4);
   ASSERT_TRUE(owner.client->send(turn));
-  auto state = receive_acking(owner, [](const auto& m) { return m.has_scene_state(); }, 20s);
-  ASSERT_TRUE(state);
-  EXPECT_EQ(state->scene_state().scene().dataset(), "small.tif");
-  EXPECT_GT(state->scene_state().scene().revision(), revision_before);
-  auto frame = receive_acking(owner, [](const auto& m) { return m.has_frame(); }, 30s);
+  auto frame = receive_acking(owner, [&](const auto& m) { return m.has_frame() && m.frame().input_seq() >= turn.seq(); }, 30s);
   ASSERT_TRUE(frame) << "no frame of the old dataset after the cancel";
+  Joined second;
+  static_cast<JoinedClient&>(second) = expect_join(server_->port(), {owner.welcome.session_id(), owner.welcome.token(), 48, 32});
+  EXPECT_EQ(second.welcome.scene().dataset(), "small.tif");
+  EXPECT_EQ(second.welcome.dataset().size_x(), 24u);
+  EXPECT_GT(second.welcome.scene().revision(), revision_before) << "the camera turn is in the scene";
 
   // A later open works (the session is not stuck "opening").
   send_open(owner, "other.tif");

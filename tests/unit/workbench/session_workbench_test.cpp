@@ -382,8 +382,8 @@ TEST(SessionWorkbench, IndependentClientsProbeAndSaveTheirOwnView) {
   EXPECT_EQ(still(77), shared_png) << "following again: the shared view's still";
 }
 
-// Opening a dataset is a long job too: every client's job list shows it while the file is read,
-// then done or failed (with the reason); it is not cancellable.
+// Opening a dataset is a long job too: every client's job list shows it while the file is read
+// (with a growing fraction, cancellable), then done or failed (with the reason).
 TEST(SessionWorkbench, OpeningADatasetShowsAsALoadingJob) {
   namespace fs = std::filesystem;
   const fs::path root = fs::temp_directory_path() / ("fluocast-workbench-open-" + std::to_string(::getpid()));
@@ -413,24 +413,43 @@ TEST(SessionWorkbench, OpeningADatasetShowsAsALoadingJob) {
     client->send(open);
     ASSERT_TRUE(h.pump_until([&] { auto l = loading(); return !l.empty() && l.back().state() != v1::JOB_STATE_RUNNING; }));
     auto jobs = loading();
-    ASSERT_EQ(jobs.size(), 2u);
+    ASSERT_GE(jobs.size(), 3u) << "start, at least one read report, end";
     EXPECT_EQ(jobs[0].state(), v1::JOB_STATE_RUNNING);
     EXPECT_EQ(jobs[0].title(), "Opening cells.tif");
-    EXPECT_FALSE(jobs[0].cancellable());
+    EXPECT_TRUE(jobs[0].cancellable());
     EXPECT_EQ(jobs[0].request_seq(), 80u);
-    EXPECT_EQ(jobs[1].job_id(), jobs[0].job_id());
-    EXPECT_EQ(jobs[1].state(), v1::JOB_STATE_DONE);
-    EXPECT_EQ(jobs[1].fraction(), 1.0f);
+    for (std::size_t i = 1; i + 1 < jobs.size(); ++i) {
+      EXPECT_EQ(jobs[i].job_id(), jobs[0].job_id());
+      EXPECT_EQ(jobs[i].state(), v1::JOB_STATE_RUNNING);
+      EXPECT_GT(jobs[i].fraction(), 0.0f) << "reports carry the fraction read";
+      EXPECT_GE(jobs[i].fraction(), jobs[i - 1].fraction());
+    }
+    EXPECT_EQ(jobs.back().job_id(), jobs[0].job_id());
+    EXPECT_EQ(jobs.back().state(), v1::JOB_STATE_DONE);
+    EXPECT_EQ(jobs.back().fraction(), 1.0f);
+    EXPECT_FALSE(jobs.back().cancellable());
+    const std::size_t first_job_messages = jobs.size();
 
     open.set_seq(81);
     open.mutable_open_dataset()->set_path("broken.tif");
     client->send(open);
-    ASSERT_TRUE(h.pump_until([&] { return loading().size() == 4u && loading().back().state() != v1::JOB_STATE_RUNNING; }));
+    ASSERT_TRUE(h.pump_until([&] {
+      return loading().size() >= first_job_messages + 2 && loading().back().state() != v1::JOB_STATE_RUNNING;
+    }));
     jobs = loading();
-    EXPECT_NE(jobs[2].job_id(), jobs[0].job_id());
-    EXPECT_EQ(jobs[3].state(), v1::JOB_STATE_FAILED);
-    EXPECT_FALSE(jobs[3].message().empty());
-    EXPECT_EQ(jobs[3].message().find(root.string()), std::string::npos) << "no internal path";
+    EXPECT_NE(jobs[first_job_messages].job_id(), jobs[0].job_id());
+    EXPECT_EQ(jobs.back().state(), v1::JOB_STATE_FAILED);
+    EXPECT_FALSE(jobs.back().message().empty());
+    EXPECT_EQ(jobs.back().message().find(root.string()), std::string::npos) << "no internal path";
+
+    // A cancel for a job that has ended is a clear error, and the dataset stays.
+    v1::ClientMessage cancel;
+    cancel.set_seq(82);
+    cancel.mutable_cancel_job()->set_job_id(jobs[0].job_id());
+    client->send(cancel);
+    ASSERT_TRUE(h.pump_until([&] { return !of_kind(*client->sink, v1::ServerMessage::kError).empty() &&
+                                          of_kind(*client->sink, v1::ServerMessage::kError).back().error().request_seq() == 82u; }));
+    EXPECT_EQ(of_kind(*client->sink, v1::ServerMessage::kError).back().error().code(), "not_found");
   }
   fs::remove_all(root);
 }
