@@ -7,7 +7,10 @@
 // MIP outputs t of one channel in .r (blended with MAX) and is resolved by brick_resolve.frag.glsl.
 // Variants: MODE_MIP, GRADIENTS, MODE_RAW_MIP (raw stored maximum of the channel on unit 0),
 // OVERLAYS (selection tint, SPEC §6: the mask's brick of the same layout per masked channel; DVR
-// mixes the colour towards the tint, MIP also outputs max(t·u) in .g for the resolve pass).
+// mixes the colour towards the tint, MIP also outputs max(t·u) in .g for the resolve pass),
+// LABELS (with OVERLAYS: the labelled channel in label colours, SPEC §7, as raycast.frag.glsl:
+// this brick's IDs, nearest; MIP of that channel writes (colour of the label at the maximum x
+// shade, t) with depth 1 / (1 + t), so the depth test keeps the largest t over the bricks).
 #include "ray_setup.glsl"
 #include "transfer_function.glsl"
 
@@ -39,6 +42,26 @@ float selection_u(int c, vec3 tc) {
 }
 #endif
 
+#ifdef LABELS
+uniform usampler3D u_labels;     // this brick's IDs (core + apron), R32UI
+uniform int u_label_present;     // 0: no label in this brick (every ID reads 0, nothing bound)
+uniform samplerBuffer u_label_colors;
+uniform int u_label_channel;
+uniform uint u_label_highlight;
+uniform int u_label_mip_shaded;
+uniform float u_label_dimming;
+// The voxel the whole-volume variant fetches for p (nearest), read from this brick's texture.
+uint label_id(vec3 p) {
+  if (u_label_present == 0) return 0u;
+  ivec3 voxel = clamp(ivec3(floor(to_texture(p) * u_dims)), ivec3(0), ivec3(u_dims) - 1) - ivec3(u_tex_lo);
+  return texelFetch(u_labels, clamp(voxel, ivec3(0), ivec3(u_tex_size) - 1), 0).r;
+}
+vec3 label_rgb(uint id) {
+  vec3 rgb = texelFetch(u_label_colors, int(id)).rgb;
+  return (u_label_highlight != 0u && id != u_label_highlight) ? rgb * u_label_dimming : rgb;
+}
+#endif
+
 vec3 brick_tc(vec3 p) { return ((p / u_extent + 0.5) * u_dims - u_tex_lo) / u_tex_size; }
 
 float channel_x(int c, vec3 tc) { return tf_scaled(u_channels[c], texture(u_volumes[c], tc).r); }
@@ -67,7 +90,17 @@ void main() {
   float t_near;
   float t_far;
   o_color = vec4(0.0);
-  if (!intersect_box(origin, dir, t_near, t_far)) return;
+#if defined(LABELS) && defined(MODE_MIP)
+  // The labelled channel's MIP pass neither blends nor may leave an unwritten depth: pixels of
+  // rays that miss this brick keep what earlier bricks wrote.
+  bool keep_pixel = u_channel_first == u_label_channel;
+#else
+  bool keep_pixel = false;
+#endif
+  if (!intersect_box(origin, dir, t_near, t_far)) {
+    if (keep_pixel) discard;
+    return;
+  }
   // This brick's piece of the ray: its core box, computed from the same integer voxel bounds the
   // neighbours use, so a shared face gives bit-identical ray parameters on both sides.
   float b_near = -3.0e38;
@@ -75,7 +108,10 @@ void main() {
   slab(origin, dir, (u_core_lo / u_dims - 0.5) * u_extent, (u_core_hi / u_dims - 0.5) * u_extent, b_near, b_far);
   float seg0 = max(t_near, b_near);
   float seg1 = min(t_far, b_far);
-  if (seg1 <= seg0) return;
+  if (seg1 <= seg0) {
+    if (keep_pixel) discard;
+    return;
+  }
   int first = max(0, int(ceil((seg0 - t_near) / u_step - 0.5)));
   int last = min(u_max_steps, int(ceil((seg1 - t_near) / u_step - 0.5)));  // exclusive
 #ifdef MODE_RAW_MIP
@@ -88,9 +124,39 @@ void main() {
   return;
 #else
 #ifdef MODE_MIP
+  int c = u_channel_first;
+#ifdef LABELS
+  if (c == u_label_channel) {
+    // The label at the strict maximum of t along this piece of the ray (the front-most on ties).
+    float best = 0.0;
+    uint best_id = 0u;
+    float shade = 1.0;
+    for (int i = first; i < last; ++i) {
+      vec3 p = origin + dir * (t_near + (float(i) + 0.5) * u_step);
+      vec3 tc = brick_tc(p);
+      float g = 0.0;
+      if (u_channels[c].boundary.w > 0.5) g = length(channel_gradient(c, tc));
+      float t = tf_value(u_channels[c], channel_x(c, tc), g);
+      uint id = t > best ? label_id(p) : 0u;
+      if (id != 0u) {
+        best = t;
+        best_id = id;
+        if (u_label_mip_shaded != 0) {
+          vec3 grad = channel_gradient(c, tc);
+          float len = length(grad);
+          float d = len > 1e-6 ? abs(dot(grad / len, -dir)) : 1.0;
+          shade = 0.35 + 0.65 * d + 0.3 * tf_pow(d, 12.0);
+        }
+      }
+    }
+    if (best_id == 0u) discard;
+    gl_FragDepth = 1.0 / (1.0 + best);
+    o_color = vec4(label_rgb(best_id) * shade, best);
+    return;
+  }
+#endif
   float t_max = 0.0;
   float sel_max = 0.0;  // max of t·u: the selected share of the projection
-  int c = u_channel_first;
   for (int i = first; i < last; ++i) {
     vec3 tc = brick_tc(origin + dir * (t_near + (float(i) + 0.5) * u_step));
     float g = 0.0;
@@ -124,6 +190,13 @@ void main() {
       vec3 color = ch.color_scale.rgb;
 #ifdef OVERLAYS
       color = mix(color, u_mask_tint[c], selection_u(c, tc));
+#endif
+#ifdef LABELS
+      if (c == u_label_channel) {
+        uint id = label_id(p);
+        if (id == 0u) continue;
+        color = label_rgb(id);
+      }
 #endif
       rgb += color * (ch.emission.x * a * t * tf_shade(ch, grad, -dir));
       keep *= 1.0 - a;

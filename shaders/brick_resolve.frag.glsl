@@ -1,7 +1,7 @@
 // Turns one accumulated bricked image into its contribution to the view image, as the end of
 // raycast.frag.glsl does for a whole ray: DVR (u_mip 0) applies the pass's tone mapping to the
 // premultiplied colour; MIP (u_mip 1) turns the maximum t of channel u_channel (in .r) into
-// colour (or a colormap), then tone maps. The GL blender adds it to the view image like the
+// colour (or a colormap), then tone maps; u_label: the labelled channel's (colour, t). The GL blender adds it to the view image like the
 // unbricked passes (depth: colour added and alpha max; composite; layered).
 #include "transfer_function.glsl"
 #include "tone.glsl"
@@ -16,6 +16,7 @@ uniform int u_colormap;
 uniform vec2 u_layer_tone;
 uniform int u_tinted;  // MIP with a selection: .g holds max(t·u), drawn in u_tint (SPEC §6)
 uniform vec3 u_tint;
+uniform int u_label;  // MIP of the labelled channel: (label colour x shade, t) from the depth-tested pass
 
 void main() {
   vec4 c = texelFetch(u_image, ivec2(gl_FragCoord.xy), 0);
@@ -23,7 +24,9 @@ void main() {
   if (u_mip != 0) {
     float t = c.r;
     ChannelTf ch = u_channels[u_channel];
-    if (u_colormap != 0) {
+    if (u_label != 0) {
+      acc = vec4(c.rgb * (ch.emission.x * ch.emission.y * c.a), ch.emission.y * c.a);
+    } else if (u_colormap != 0) {
       acc = vec4(colormap(u_colormap, t), t > 0.0 ? 1.0 : 0.0);
     } else {
       if (u_tinted != 0) {

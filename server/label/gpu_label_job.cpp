@@ -1,5 +1,6 @@
 #include "label/gpu_label_job.hpp"
 
+#include <algorithm>
 #include <cstdio>
 #include <string>
 
@@ -57,6 +58,15 @@ core::Result<const gpu::ShaderProgram*> compute_program(gpu::ShaderLibrary& shad
 }
 
 }  // namespace
+
+std::uint64_t brainbow_gpu_bytes(glm::ivec3 dims, const BrainbowParams& params) {
+  const auto voxels = static_cast<std::uint64_t>(LabelVolume::voxel_count_of(dims));
+  std::uint64_t per_voxel = 4 /*intensity*/ + 8 /*IDs x2*/ + 4 /*measure*/ + 4 /*counts*/;
+  const bool cell = std::any_of(params.passes.begin(), params.passes.end(),
+                                [](const MergePass& p) { return p.measure.kind == MeasureKind::kCell; });
+  if (cell) per_voxel += 16;  // RGBA32F gradient
+  return voxels * per_voxel;
+}
 
 GpuLabelJob::GpuLabelJob(gpu::ShaderLibrary& shaders, ShuffleGrid grid, glm::dvec3 spacing, BrainbowParams params)
     : shaders_(&shaders), grid_(grid), spacing_(spacing), params_(std::move(params)) {

@@ -20,6 +20,10 @@
 
 namespace fluocast::label {
 
+// GPU memory a Brainbow job of a `dims` volume allocates (intensity, two ID buffers, measure,
+// size counts, and the gradient texture when a pass uses the cell measure), for budget checks.
+std::uint64_t brainbow_gpu_bytes(glm::ivec3 dims, const BrainbowParams& params);
+
 class GpuLabelJob {
  public:
   // Brainbow of a scalar volume (SPEC §7).

@@ -22,18 +22,11 @@ core::Error gl_failed(const char* what, GLenum err) {
   return core::make_error(core::ErrorCode::kGpu, std::string(what) + " (GL error " + std::to_string(err) + ")");
 }
 
-}  // namespace
-
-core::Result<LabelTextures> LabelTextures::upload(const LabelVolume& labels, std::span<const Rgb8> lookup) {
-  if (auto s = validate(labels); !s) return s.error();
-  GLint max_3d = 0;
+// The checks both uploads share: valid IDs, each with a colour, and a colour buffer the GPU holds.
+core::Status check_labels(const LabelVolume& labels, std::span<const Rgb8> lookup) {
+  if (auto s = validate(labels); !s) return s;
   GLint max_texels = 0;
-  glGetIntegerv(GL_MAX_3D_TEXTURE_SIZE, &max_3d);
   glGetIntegerv(GL_MAX_TEXTURE_BUFFER_SIZE, &max_texels);
-  const glm::ivec3 d = labels.dims;
-  if (d.x > max_3d || d.y > max_3d || d.z > max_3d) {
-    return core::make_error(core::ErrorCode::kResourceExhausted, "the label volume exceeds the GPU's 3D texture size");
-  }
   if (lookup.size() > static_cast<std::size_t>(std::max(max_texels, 1))) {
     return core::make_error(core::ErrorCode::kResourceExhausted, "too many labels for the GPU's colour buffer");
   }
@@ -41,6 +34,29 @@ core::Result<LabelTextures> LabelTextures::upload(const LabelVolume& labels, std
     if (id >= lookup.size() && id != 0) {
       return core::make_error(core::ErrorCode::kInvalidArgument, "a label ID has no colour (use compact IDs)");
     }
+  }
+  return {};
+}
+
+}  // namespace
+
+core::Result<LabelTextures> LabelTextures::upload_colors(const LabelVolume& labels, std::span<const Rgb8> lookup) {
+  if (auto s = check_labels(labels, lookup); !s) return s.error();
+  LabelTextures t;
+  t.dims_ = labels.dims;
+  t.colors_ = gpu::Buffer::create();
+  t.colors_view_ = gpu::Texture::create(GL_TEXTURE_BUFFER);
+  if (auto s = t.set_colors(lookup); !s) return s.error();
+  return t;
+}
+
+core::Result<LabelTextures> LabelTextures::upload(const LabelVolume& labels, std::span<const Rgb8> lookup) {
+  if (auto s = check_labels(labels, lookup); !s) return s.error();
+  GLint max_3d = 0;
+  glGetIntegerv(GL_MAX_3D_TEXTURE_SIZE, &max_3d);
+  const glm::ivec3 d = labels.dims;
+  if (d.x > max_3d || d.y > max_3d || d.z > max_3d) {
+    return core::make_error(core::ErrorCode::kResourceExhausted, "the label volume exceeds the GPU's 3D texture size");
   }
   LabelTextures t;
   t.dims_ = d;

@@ -17,6 +17,9 @@ class LabelTextures {
  public:
   // `labels` holds compact IDs (0..K); `lookup` has an entry per ID (entry 0 ignored: black).
   static core::Result<LabelTextures> upload(const LabelVolume& labels, std::span<const Rgb8> lookup);
+  // The colours only (ids_texture() is 0), for labels of a channel drawn in bricks: the renderer
+  // uploads their IDs brick by brick from the host volume (render::ChannelOverlay::label_bricks).
+  static core::Result<LabelTextures> upload_colors(const LabelVolume& labels, std::span<const Rgb8> lookup);
 
   // Replaces the colours (same ID count), e.g. after recolouring; the IDs stay.
   core::Status set_colors(std::span<const Rgb8> lookup);

@@ -16,17 +16,24 @@ constexpr const char* kLabelResource = "labels";
 
 // The GL side of one label set, kept under the key until the next set replaces it or the key is
 // forgotten (destroyed on the GL thread either way).
+// A channel drawn in bricks (issue #9) keeps its shown IDs on the host (`host`): the renderer
+// uploads them brick by brick into its budgeted cache, and `textures` holds only the colours.
 struct LabelGpuResource final : render::GpuResource {
-  LabelGpuResource(std::uint64_t id, int c, LabelTextures t) : set_id(id), channel(c), textures(std::move(t)) {}
+  LabelGpuResource(std::uint64_t id, int c, LabelTextures t, std::shared_ptr<const LabelVolume> h)
+      : set_id(id), channel(c), textures(std::move(t)), host(std::move(h)), bricked(host != nullptr) {}
   std::uint64_t set_id;
   int channel;
   LabelTextures textures;
+  std::shared_ptr<const LabelVolume> host;
+  bool bricked;
 };
 
 // Publishes (or hides) the set's labels on its channel, keeping that channel's selection mask.
 void publish(render::ComputeContext& ctx, const LabelGpuResource& r, const LabelDisplay& d) {
   render::ChannelOverlay overlay = ctx.overlay(r.channel);
-  overlay.labels = d.show ? r.textures.ids_texture() : 0;
+  overlay.labels = d.show && !r.bricked ? r.textures.ids_texture() : 0;
+  // The IDs of the shared host volume (aliasing: the overlay keeps the volume alive).
+  overlay.label_bricks = d.show && r.host ? std::shared_ptr<const std::vector<std::uint32_t>>(r.host, &r.host->ids) : nullptr;
   overlay.label_colors = d.show ? r.textures.colors_texture() : 0;
   overlay.highlighted_label = d.highlighted;
   overlay.label_mip_shaded = d.mip_shaded;
@@ -38,13 +45,15 @@ struct Work {
   LiveJobCallbacks callbacks;
   std::optional<LiveLabelRun> run;
 
+  core::Result<std::shared_ptr<const core::Timepoint>> timepoint_at(int t) const {
+    if (request.loaded && request.loaded->index == t) return request.loaded;
+    return request.dataset->timepoint(t);
+  }
+
   core::Result<std::shared_ptr<const core::Volume>> volume_at(int t) const {
-    std::shared_ptr<const core::Timepoint> tp = request.loaded && request.loaded->index == t ? request.loaded : nullptr;
-    if (!tp) {
-      auto loaded = request.dataset->timepoint(t);
-      if (!loaded) return loaded.error();
-      tp = std::move(*loaded);
-    }
+    auto loaded = timepoint_at(t);
+    if (!loaded) return loaded.error();
+    const std::shared_ptr<const core::Timepoint> tp = std::move(*loaded);
     const auto c = static_cast<std::size_t>(request.channel);
     if (c >= tp->channels.size() || !tp->channels[c]) {
       return core::make_error(core::ErrorCode::kCorruptData, "timepoint " + std::to_string(t) + " lacks the channel");
@@ -52,16 +61,30 @@ struct Work {
     return tp->channels[c];
   }
 
-  core::Status start(gpu::ShaderLibrary& shaders) {
+  // The GPU engine holds whole label volumes: its memory is reserved in the GPU budget (a volume
+  // drawn in bricks is usually too large for that and is refused clearly).
+  core::Status reserve(render::ComputeContext& ctx, const core::Volume& volume) {
+    const std::uint64_t bytes = brainbow_gpu_bytes(volume.dims(), request.params);
+    if (auto s = ctx.reserve_gpu_bytes(static_cast<std::size_t>(bytes)); !s) {
+      return core::make_error(s.error().code, std::string(request.tracking ? "tracking" : "Synthetic Brainbow") +
+                                                  " keeps whole label volumes on the GPU and " + s.error().message +
+                                                  "; label a cropped region or raise --gpu-budget-mb");
+    }
+    return {};
+  }
+
+  core::Status start(render::ComputeContext& ctx) {
     const LiveJobRequest& r = request;
     if (!r.dataset) return core::make_error(core::ErrorCode::kInvalidArgument, "no dataset to label");
+    auto volume = volume_at(r.first_timepoint);
+    if (!volume) return volume.error();
+    if (auto s = reserve(ctx, **volume); !s) return s;  // timepoints of a dataset share their size
+    gpu::ShaderLibrary& shaders = ctx.shaders();
     core::Result<LiveLabelRun> created = core::make_error(core::ErrorCode::kInternal, "not started");
     if (r.tracking) {
       created = LiveLabelRun::tracking(shaders, [this](int t) { return volume_at(t); }, r.first_timepoint,
                                        r.last_timepoint, r.params, r.track);
     } else {
-      auto volume = volume_at(r.first_timepoint);
-      if (!volume) return volume.error();
       created = LiveLabelRun::brainbow(shaders, *volume, r.first_timepoint, r.params);
     }
     if (!created) return created.error();
@@ -69,13 +92,23 @@ struct Work {
     return {};
   }
 
+  // The job's slice; the GPU reservation ends with the job (done, failed or cancelled by flag).
   core::Result<bool> slice(render::ComputeContext& ctx) {
+    auto result = step(ctx);
+    if (!result || *result) {
+      run.reset();
+      (void)ctx.reserve_gpu_bytes(0);
+    }
+    return result;
+  }
+
+  core::Result<bool> step(render::ComputeContext& ctx) {
     if (request.cancelled && request.cancelled->load()) {
       run.reset();
       return true;
     }
     if (!run) {
-      if (auto s = start(ctx.shaders()); !s) return s.error();
+      if (auto s = start(ctx); !s) return s.error();
     }
     auto progress = run->step(request.slice_budget_ms);
     if (!progress) return progress.error();
@@ -88,13 +121,21 @@ struct Work {
     if (!result) return result.error();
     const std::size_t shown = static_cast<std::size_t>(
         std::clamp(request.shown_timepoint, result->first_timepoint, result->last_timepoint) - result->first_timepoint);
-    auto textures = LabelTextures::upload(result->labels[shown], result->lookup);
+    // A channel drawn in bricks gets its IDs drawn from a host copy (the session keeps its own).
+    auto shown_tp = timepoint_at(result->first_timepoint + static_cast<int>(shown));
+    if (!shown_tp) return shown_tp.error();
+    std::shared_ptr<const LabelVolume> host;
+    if (ctx.bricked(**shown_tp)) host = std::make_shared<const LabelVolume>(result->labels[shown]);
+    auto textures = host ? LabelTextures::upload_colors(*host, result->lookup)
+                         : LabelTextures::upload(result->labels[shown], result->lookup);
     if (!textures) return textures.error();
     // The previous set's overlay goes first: its textures die with the replaced resource.
     if (auto* old = dynamic_cast<LabelGpuResource*>(ctx.resource(kLabelResource)); old != nullptr) {
       publish(ctx, *old, LabelDisplay{old->set_id, false, 0, false});
     }
-    auto resource = std::make_unique<LabelGpuResource>(request.set_id, request.channel, std::move(*textures));
+    (void)ctx.reserve_gpu_bytes(0);  // the engine's volumes are gone; the display keeps no whole volume when bricked
+    auto resource =
+        std::make_unique<LabelGpuResource>(request.set_id, request.channel, std::move(*textures), std::move(host));
     publish(ctx, *resource, LabelDisplay{request.set_id, true, 0, request.mip_shaded});
     ctx.put_resource(kLabelResource, std::move(resource));
     if (callbacks.on_finished) callbacks.on_finished(std::move(*result), shown);
@@ -137,11 +178,13 @@ render::ComputeJob make_label_timepoint_job(LabelDisplay display, std::shared_pt
       publish(ctx, *r, LabelDisplay{display.set_id, false, 0, display.mip_shaded});
       return true;
     }
-    auto textures = LabelTextures::upload(*labels, lookup);
+    // Same drawing as the set's first timepoint: host IDs for a bricked channel, else textures.
+    auto textures = r->bricked ? LabelTextures::upload_colors(*labels, lookup) : LabelTextures::upload(*labels, lookup);
     if (!textures) return textures.error();
     // Unpublish first: the old textures die with the assignment below.
     publish(ctx, *r, LabelDisplay{display.set_id, false, 0, display.mip_shaded});
     r->textures = std::move(*textures);
+    if (r->bricked) r->host = labels;  // shared with the session, not copied
     publish(ctx, *r, display);
     return true;
   };

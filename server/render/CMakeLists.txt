@@ -2,6 +2,7 @@ find_package(PNG REQUIRED)
 
 add_library(fluocast_render
   brick_cache.cpp
+  brick_label_cache.cpp
   brick_layout.cpp
   brick_renderer.cpp
   default_scene.cpp
@@ -9,6 +10,7 @@ add_library(fluocast_render
   frame_setup.cpp
   image_file.cpp
   image_pool.cpp
+  label_bricks.cpp
   layer_cache.cpp
   level_pyramid.cpp
   probe.cpp

@@ -39,6 +39,11 @@ class BrickCache {
 
   // The texture of brick `brick` of `volume` under `layout`, uploaded when missing.
   core::Result<GLuint> acquire(const std::shared_ptr<const core::Volume>& volume, const BrickLayout& layout, int brick);
+  // The R32UI texture of brick `brick` of the label IDs `ids` (x-fastest, layout.dims, sampled
+  // nearest), uploaded when missing; the same budget, LRU and pinning as the channel bricks
+  // (brick_label_cache.cpp).
+  core::Result<GLuint> acquire_labels(const std::shared_ptr<const std::vector<std::uint32_t>>& ids,
+                                      const BrickLayout& layout, int brick);
   // Unpins the bricks acquired so far (call before acquiring the next brick's channels).
   void next_brick() { ++generation_; }
   // Drops bricks whose volume is gone.
@@ -55,7 +60,7 @@ class BrickCache {
 
  private:
   struct Key {
-    const core::Volume* volume = nullptr;
+    const void* volume = nullptr;  // the host data: a core::Volume or label IDs
     int core_size = 0;
     int brick = 0;
     bool operator==(const Key&) const = default;
@@ -67,7 +72,7 @@ class BrickCache {
     }
   };
   struct Entry {
-    std::weak_ptr<const core::Volume> owner;
+    std::weak_ptr<const void> owner;
     gpu::Texture texture;
     std::size_t bytes = 0;
     std::uint64_t generation = 0;
@@ -78,6 +83,7 @@ class BrickCache {
   // Evicts unpinned bricks, oldest first, until `incoming` more bytes fit; false if they cannot.
   bool make_room(std::size_t incoming);
   core::Result<gpu::Texture> upload(const core::Volume& volume, const Brick& brick);
+  core::Result<gpu::Texture> upload_labels(const std::vector<std::uint32_t>& ids, glm::ivec3 dims, const Brick& brick);
 
   std::size_t budget_bytes_;  // 0 = unlimited
   Map entries_;

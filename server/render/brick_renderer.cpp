@@ -14,6 +14,9 @@ namespace {
 
 constexpr std::size_t kMaxTargets = 4;
 constexpr std::size_t kMaxVolumes = 32;  // layouts remembered (one per channel volume)
+// After the channels' and masks' units: this brick's label IDs and the label colours.
+constexpr GLuint kLabelUnit = kMaxChannels + kMaxMasks;
+constexpr GLuint kLabelColorUnit = kLabelUnit + 1;
 
 core::Error gl_failure(const std::string& what, GLenum err) {
   return core::make_error(core::ErrorCode::kGpu, what + " (GL error " + std::to_string(err) + ")");
@@ -51,9 +54,13 @@ core::Result<std::unique_ptr<BrickRenderer>> BrickRenderer::create(gpu::ShaderLi
   return r;
 }
 
-core::Result<const gpu::ShaderProgram*> BrickRenderer::program(bool mip, bool gradients, bool raw, bool overlays) {
+core::Result<const gpu::ShaderProgram*> BrickRenderer::program(bool mip, bool gradients, bool raw, bool overlays,
+                                                               bool labels) {
   overlays = overlays && !raw;
-  const std::size_t variant = (mip ? 1u : 0u) | (gradients ? 2u : 0u) | (raw ? 4u : 0u) | (overlays ? 8u : 0u);
+  labels = labels && overlays;
+  gradients = gradients || labels;  // MIP + shading shades by the gradient at the maximum (as the whole path)
+  const std::size_t variant =
+      (mip ? 1u : 0u) | (gradients ? 2u : 0u) | (raw ? 4u : 0u) | (overlays ? 8u : 0u) | (labels ? 16u : 0u);
   if (programs_[variant] != nullptr) return programs_[variant];
   gpu::ProgramDesc desc;
   desc.stages = {{GL_VERTEX_SHADER, "fullscreen.vert.glsl"}, {GL_FRAGMENT_SHADER, "brick_raycast.frag.glsl"}};
@@ -67,14 +74,18 @@ core::Result<const gpu::ShaderProgram*> BrickRenderer::program(bool mip, bool gr
       desc.defines.push_back("OVERLAYS");
       desc.defines.push_back("MAX_MASKS " + std::to_string(kMaxMasks));
     }
+    if (labels) desc.defines.push_back("LABELS");
   }
   auto p = shaders_.program(desc);
   if (p) programs_[variant] = p.value();
   return p;
 }
 
-bool BrickRenderer::supports(const FrameSetup& f, bool bricked_masks) {
-  if ((f.overlays && !bricked_masks) || f.label_block >= 0 || f.needs_aux() || f.view_tone.z != 0.0f) return false;
+bool BrickRenderer::supports(const FrameSetup& f, bool bricked_masks, bool bricked_labels) {
+  const bool masked = std::any_of(f.mask_slot.begin(), f.mask_slot.end(), [](int slot) { return slot >= 0; });
+  if ((masked && !bricked_masks) || f.needs_aux() || f.view_tone.z != 0.0f) return false;
+  // Labels: host IDs in bricks; a MIP colormap of a labelled channel stays with the whole path.
+  if (f.label_block >= 0 && (!bricked_labels || (f.mip && f.colormap != 0))) return false;
   // Several groups are drawn as their layers blended with the view mix: exact when each group is
   // one layer with an identity group tone (composite/layered views of ungrouped channels).
   for (const GroupSetup& g : f.groups) {
@@ -119,7 +130,13 @@ core::Result<BrickRenderer::Targets*> BrickRenderer::targets_for(int width, int 
     glNamedFramebufferTexture(fb.id(), GL_COLOR_ATTACHMENT0, texture.id(), 0);
     return glCheckNamedFramebufferStatus(fb.id(), GL_FRAMEBUFFER) == GL_FRAMEBUFFER_COMPLETE;
   };
-  if (!make(t.view_f32, t.view_fb, GL_RGBA32F) || !make(t.scratch_f32, t.scratch_fb, GL_RGBA32F) ||
+  const auto attach_depth = [&] {
+    t.scratch_depth = gpu::Texture::create(GL_TEXTURE_2D);
+    glTextureStorage2D(t.scratch_depth.id(), 1, GL_DEPTH_COMPONENT32F, width, height);
+    glNamedFramebufferTexture(t.scratch_fb.id(), GL_DEPTH_ATTACHMENT, t.scratch_depth.id(), 0);
+    return glCheckNamedFramebufferStatus(t.scratch_fb.id(), GL_FRAMEBUFFER) == GL_FRAMEBUFFER_COMPLETE;
+  };
+  if (!make(t.view_f32, t.view_fb, GL_RGBA32F) || !make(t.scratch_f32, t.scratch_fb, GL_RGBA32F) || !attach_depth() ||
       !make(t.color_u8, t.output_fb, GL_RGBA8)) {
     gpu::take_gl_error();
     return core::make_error(core::ErrorCode::kGpu, "bricked render targets are incomplete");
@@ -178,6 +195,30 @@ const std::vector<float>& BrickRenderer::mask_ranges(const std::shared_ptr<const
   return it->second.ranges;
 }
 
+const std::vector<std::uint8_t>& BrickRenderer::label_occupancy(
+    const std::shared_ptr<const std::vector<std::uint32_t>>& ids, const BrickLayout& layout) {
+  auto it = label_sets_.find(ids.get());
+  if (it != label_sets_.end() && (it->second.owner.expired() || it->second.core_size != layout.core_size)) {
+    label_sets_.erase(it);
+    it = label_sets_.end();
+  }
+  if (it == label_sets_.end()) {
+    std::erase_if(label_sets_, [](const auto& entry) { return entry.second.owner.expired(); });
+    if (label_sets_.size() >= kMaxVolumes) {
+      auto oldest = std::min_element(label_sets_.begin(), label_sets_.end(),
+                                     [](const auto& a, const auto& b) { return a.second.last_use < b.second.last_use; });
+      label_sets_.erase(oldest);
+    }
+    LabelBrickSet set;
+    set.owner = ids;
+    set.core_size = layout.core_size;
+    set.occupied = label_brick_occupancy(*ids, layout);
+    it = label_sets_.emplace(ids.get(), std::move(set)).first;
+  }
+  it->second.last_use = ++clock_;
+  return it->second.occupied;
+}
+
 bool BrickRenderer::screen_rect(const FrameSetup& f, const Brick& b, glm::ivec4& rect) const {
   const glm::vec3 dims(f.dims);
   const glm::vec3 lo = (glm::vec3(b.core_lo) / dims - 0.5f) * f.extent;
@@ -215,9 +256,13 @@ core::Status BrickRenderer::draw_bricks(const gpu::ShaderProgram& rp, const Fram
   const BrickLayout& layout = block_bricks_[static_cast<std::size_t>(first)]->layout;
   for (int index : order_) {
     const Brick& brick = layout.bricks[static_cast<std::size_t>(index)];
+    // The labelled channel draws nothing where no label is: a brick without one is empty for it.
+    const bool label_pass = frame_labels_ && f.label_block >= first && f.label_block < first + count;
+    const bool label_here = label_pass && (*frame_label_occupied_)[static_cast<std::size_t>(index)] != 0;
     if (cull) {
       bool empty = true;
       for (int i = first; i < first + count && empty; ++i) {
+        if (label_pass && i == f.label_block && !label_here) continue;
         const auto& ranges = block_bricks_[static_cast<std::size_t>(i)]->ranges;
         empty = transparent_range(f.channel_block[static_cast<std::size_t>(i)], ranges[static_cast<std::size_t>(index) * 2],
                                   ranges[static_cast<std::size_t>(index) * 2 + 1]);
@@ -258,6 +303,18 @@ core::Status BrickRenderer::draw_bricks(const gpu::ShaderProgram& rp, const Fram
       }
       glProgramUniform1iv(rp.id(), rp.uniform("u_mask_slot"), kMaxChannels, slots);
     }
+    if (label_pass) {
+      if (label_here) {
+        auto texture = cache_.acquire_labels(frame_labels_, layout, index);
+        if (!texture) return texture.error();
+        glBindTextureUnit(kLabelUnit, texture.value());
+        glBindSampler(kLabelUnit, 0);
+        ++frame_stats_.label_bricks_sampled;
+      } else {
+        ++frame_stats_.label_bricks_skipped;
+      }
+      glProgramUniform1i(rp.id(), rp.uniform("u_label_present"), label_here ? 1 : 0);
+    }
     const glm::vec3 core_lo(brick.core_lo), core_hi(brick.core_hi), tex_lo(brick.tex_lo), tex_size(brick.tex_size());
     glProgramUniform3fv(rp.id(), rp.uniform("u_core_lo"), 1, glm::value_ptr(core_lo));
     glProgramUniform3fv(rp.id(), rp.uniform("u_core_hi"), 1, glm::value_ptr(core_hi));
@@ -271,13 +328,10 @@ core::Status BrickRenderer::draw_bricks(const gpu::ShaderProgram& rp, const Fram
 }
 
 core::Status BrickRenderer::draw(const FrameSetup& f, const std::shared_ptr<const core::Timepoint>& timepoint,
-                                 const std::vector<std::shared_ptr<const core::Volume>>& masks) {
+                                 const std::vector<std::shared_ptr<const core::Volume>>& masks, const BrickLabels& labels) {
   auto targets = targets_for(f.width, f.height);
   if (!targets) return targets.error();
   const bool raw = f.raw_channel >= 0;
-  auto raycast = program(f.mip, f.gradients, raw, f.overlays);
-  if (!raycast) return raycast.error();
-  const gpu::ShaderProgram& rp = *raycast.value();
   const int cast = raw ? 1 : static_cast<int>(f.cast_channels.size());
   cache_.drop_expired();
   for (int i = 0; i < cast; ++i) {
@@ -285,6 +339,23 @@ core::Status BrickRenderer::draw(const FrameSetup& f, const std::shared_ptr<cons
     block_volumes_[static_cast<std::size_t>(i)] = timepoint->channels[static_cast<std::size_t>(channel)];
     block_bricks_[static_cast<std::size_t>(i)] = &bricks_of(block_volumes_[static_cast<std::size_t>(i)]);
   }
+  // The labelled channel's IDs, when they fit its layout (else the frame is drawn without labels,
+  // as the whole path does without label textures).
+  frame_labels_.reset();
+  frame_label_occupied_ = nullptr;
+  if (!raw && f.overlays && f.label_block >= 0 && f.label_block < cast && labels.ids && labels.colors != 0) {
+    const BrickLayout& layout = block_bricks_[static_cast<std::size_t>(f.label_block)]->layout;
+    const std::size_t voxels = static_cast<std::size_t>(layout.dims.x) * static_cast<std::size_t>(layout.dims.y) *
+                               static_cast<std::size_t>(layout.dims.z);
+    if (labels.ids->size() == voxels) {
+      frame_labels_ = labels.ids;
+      frame_label_occupied_ = &label_occupancy(labels.ids, layout);
+    }
+  }
+  const bool labelled = frame_labels_ != nullptr;
+  auto raycast = program(f.mip, f.gradients, raw, f.overlays, labelled);
+  if (!raycast) return raycast.error();
+  const gpu::ShaderProgram& rp = *raycast.value();
   ++frame_stats_.bricked_frames;
   for (auto& m : slot_masks_) m.reset();
   if (f.overlays && !raw && cast > 0) {
@@ -341,6 +412,16 @@ core::Status BrickRenderer::draw(const FrameSetup& f, const std::shared_ptr<cons
     glProgramUniform1iv(rp.id(), rp.uniform("u_masks"), kMaxMasks, kMaskUnits);
     glProgramUniform3fv(rp.id(), rp.uniform("u_mask_tint"), kMaxChannels, tints);
   }
+  if (labelled) {
+    glBindTextureUnit(kLabelColorUnit, labels.colors);
+    glBindSampler(kLabelColorUnit, 0);
+    glProgramUniform1i(rp.id(), rp.uniform("u_labels"), static_cast<GLint>(kLabelUnit));
+    glProgramUniform1i(rp.id(), rp.uniform("u_label_colors"), static_cast<GLint>(kLabelColorUnit));
+    glProgramUniform1i(rp.id(), rp.uniform("u_label_channel"), f.label_block);
+    glProgramUniform1ui(rp.id(), rp.uniform("u_label_highlight"), f.label_highlight);
+    glProgramUniform1i(rp.id(), rp.uniform("u_label_mip_shaded"), f.label_mip_shaded ? 1 : 0);
+    glProgramUniform1f(rp.id(), rp.uniform("u_label_dimming"), kLabelDimming);
+  }
 
   // Visibility order of the bricks for this camera (eye and view direction in voxel units).
   if (cast > 0) {
@@ -356,7 +437,7 @@ core::Status BrickRenderer::draw(const FrameSetup& f, const std::shared_ptr<cons
   const gpu::ShaderProgram& resolve = *resolve_;
   glProgramUniform1i(resolve.id(), resolve.uniform("u_image"), 0);
   // Resolves the scratch image into the view image with the current blend state.
-  const auto resolve_scratch = [&](bool mip, int channel, glm::vec2 tone) {
+  const auto resolve_scratch = [&](bool mip, int channel, glm::vec2 tone, bool label = false) {
     glDisable(GL_SCISSOR_TEST);
     glBindFramebuffer(GL_DRAW_FRAMEBUFFER, t.view_fb.id());
     glUseProgram(resolve.id());
@@ -373,6 +454,7 @@ core::Status BrickRenderer::draw(const FrameSetup& f, const std::shared_ptr<cons
     glProgramUniform1i(resolve.id(), resolve.uniform("u_tinted"), tinted ? 1 : 0);
     const glm::vec3 tint = tinted ? f.mask_tint[block] : glm::vec3(0.0f);
     glProgramUniform3fv(resolve.id(), resolve.uniform("u_tint"), 1, glm::value_ptr(tint));
+    glProgramUniform1i(resolve.id(), resolve.uniform("u_label"), label ? 1 : 0);
     glDrawArrays(GL_TRIANGLES, 0, 3);
   };
   const core::ChannelMix group_mix = f.groups.size() == 1 ? f.groups[0].mix : f.channel_mix;
@@ -389,13 +471,23 @@ core::Status BrickRenderer::draw(const FrameSetup& f, const std::shared_ptr<cons
       glBlendFuncSeparate(GL_ONE, GL_ONE_MINUS_SRC_ALPHA, GL_ONE, GL_ONE_MINUS_SRC_ALPHA);
     }
   };
-  const auto brick_pass = [&](GLuint fb, int first, int count, bool mip_or_raw) -> core::Status {
+  // label_mip: the MIP of the labelled channel, whose pixel keeps the colour of the label at the
+  // largest t over all bricks: no blending, the depth test (depth decreasing in t, LESS) keeps the
+  // largest, and on ties the brick drawn first (front-most), as the whole ray's strict maximum.
+  const auto brick_pass = [&](GLuint fb, int first, int count, bool mip_or_raw, bool label_mip = false) -> core::Status {
     glBindFramebuffer(GL_DRAW_FRAMEBUFFER, fb);
     glUseProgram(rp.id());
     glProgramUniform1i(rp.id(), rp.uniform("u_channel_first"), first);
     glProgramUniform1i(rp.id(), rp.uniform("u_channel_count"), count);
     glEnable(GL_BLEND);
-    if (mip_or_raw) {
+    if (label_mip) {
+      glDisable(GL_BLEND);
+      static constexpr GLfloat kFar = 1.0f;
+      glDepthMask(GL_TRUE);  // before the clear: the mask applies to it
+      glClearNamedFramebufferfv(fb, GL_DEPTH, 0, &kFar);
+      glEnable(GL_DEPTH_TEST);
+      glDepthFunc(GL_LESS);
+    } else if (mip_or_raw) {
       glBlendEquation(GL_MAX);
     } else {
       glBlendEquation(GL_FUNC_ADD);
@@ -404,6 +496,7 @@ core::Status BrickRenderer::draw(const FrameSetup& f, const std::shared_ptr<cons
     glEnable(GL_SCISSOR_TEST);
     auto s = draw_bricks(rp, f, *timepoint, first, count, !raw);
     glDisable(GL_SCISSOR_TEST);
+    glDisable(GL_DEPTH_TEST);
     return s;
   };
 
@@ -432,11 +525,12 @@ core::Status BrickRenderer::draw(const FrameSetup& f, const std::shared_ptr<cons
       const int channels = f.colormap != 0 ? 1 : layer.count;
       for (int c = layer.first; c < layer.first + channels && status; ++c) {
         glClearNamedFramebufferfv(t.scratch_fb.id(), GL_COLOR, 0, kClear);
-        status = brick_pass(t.scratch_fb.id(), c, 1, true);
+        const bool label_mip = labelled && c == f.label_block;
+        status = brick_pass(t.scratch_fb.id(), c, 1, true, label_mip);
         if (!status) break;
         // Channels of one layer add (alpha max) as in the single-pass MIP; layers use the group mix.
         mix_blend(layer.count > 1 || group_mix == core::ChannelMix::kDepth);
-        resolve_scratch(true, c, tone);
+        resolve_scratch(true, c, tone, label_mip);
       }
     }
   }
@@ -456,12 +550,14 @@ core::Status BrickRenderer::draw(const FrameSetup& f, const std::shared_ptr<cons
     glDrawArrays(GL_TRIANGLES, 0, 3);
   }
 
-  for (int i = 0; i < kMaxChannels + kMaxMasks; ++i) {
-    glBindTextureUnit(static_cast<GLuint>(i), 0);
-    glBindSampler(static_cast<GLuint>(i), 0);
+  for (GLuint i = 0; i <= kLabelColorUnit; ++i) {
+    glBindTextureUnit(i, 0);
+    glBindSampler(i, 0);
   }
   for (auto& v : block_volumes_) v.reset();  // never keep host data alive between frames
   for (auto& m : slot_masks_) m.reset();
+  frame_labels_.reset();
+  frame_label_occupied_ = nullptr;
   glUseProgram(0);
   glBindFramebuffer(GL_DRAW_FRAMEBUFFER, 0);
   glBindVertexArray(0);

@@ -22,6 +22,7 @@
 #include "render/brick_cache.hpp"
 #include "render/brick_layout.hpp"
 #include "render/frame_setup.hpp"
+#include "render/label_bricks.hpp"
 
 namespace fluocast::render {
 
@@ -34,25 +35,31 @@ struct BrickFrameStats {
   std::uint64_t bricked_frames = 0;
   std::uint64_t bricks_drawn = 0;   // brick passes drawn
   std::uint64_t bricks_culled = 0;  // empty under the TF (or off screen): not uploaded, not drawn
+  std::uint64_t label_bricks_sampled = 0;  // brick passes that sampled a label brick
+  std::uint64_t label_bricks_skipped = 0;  // brick passes of the labelled channel with no label there
 };
 
 class BrickRenderer {
  public:
   static core::Result<std::unique_ptr<BrickRenderer>> create(gpu::ShaderLibrary& shaders, BrickRendererOptions options);
 
-  // Whether the bricked path can draw `frame`: no equalization, labels or overlay passes, and
-  // selection tints only when `bricked_masks` (the frame's masks are host masks drawn in bricks);
-  // other frames use the whole-volume path, which refuses volumes over the texture limit with a
-  // clear error.
-  static bool supports(const FrameSetup& frame, bool bricked_masks = false);
+  // Whether the bricked path can draw `frame`: no equalization or overlay passes, selection tints
+  // only when `bricked_masks` (the frame's masks are host masks drawn in bricks), labels only when
+  // `bricked_labels` (host IDs, BrickLabels) and not under a MIP colormap; other frames use the
+  // whole-volume path, which refuses volumes over the texture limit with a clear error.
+  static bool supports(const FrameSetup& frame, bool bricked_masks = false, bool bricked_labels = false);
   // Whether `timepoint` must (or, with forced_core, should) be drawn bricked.
   bool wants(const core::Timepoint& timepoint) const;
   // Draws `frame` of `timepoint`; the RGBA8 result is in output_framebuffer(), bottom row first.
   // `masks` (by timepoint channel, null = none): the selection masks (u8, the channel's dims) the
   // frame's mask slots tint with; their bricks use the channel's layout and the same cache, and
   // bricks of a mask that hold no selected voxel are neither uploaded nor sampled.
+  // `labels`: the IDs of the frame's labelled channel (FrameSetup::label_block), drawn like the
+  // whole-volume LABELS variant; their bricks use the channel's layout and the same cache, and
+  // bricks without a label are neither uploaded nor sampled. IDs of another size are not drawn.
   core::Status draw(const FrameSetup& frame, const std::shared_ptr<const core::Timepoint>& timepoint,
-                    const std::vector<std::shared_ptr<const core::Volume>>& masks = {});
+                    const std::vector<std::shared_ptr<const core::Volume>>& masks = {},
+                    const BrickLabels& labels = {});
   GLuint output_framebuffer() const { return output_framebuffer_; }
   void read_last_float_red(std::vector<float>& out);
 
@@ -73,6 +80,7 @@ class BrickRenderer {
     gpu::Texture view_f32;
     gpu::Framebuffer view_fb;
     gpu::Texture scratch_f32;
+    gpu::Texture scratch_depth;  // MIP of a labelled channel: the largest t wins the depth test
     gpu::Framebuffer scratch_fb;
     gpu::Texture color_u8;
     gpu::Framebuffer output_fb;
@@ -85,10 +93,14 @@ class BrickRenderer {
     std::uint64_t last_use = 0;
   };
   core::Result<Targets*> targets_for(int width, int height);
-  core::Result<const gpu::ShaderProgram*> program(bool mip, bool gradients, bool raw, bool overlays = false);
+  core::Result<const gpu::ShaderProgram*> program(bool mip, bool gradients, bool raw, bool overlays = false,
+                                                  bool labels = false);
   const VolumeBricks& bricks_of(const std::shared_ptr<const core::Volume>& volume);
   // Per-brick value ranges of a selection mask under its channel's layout (computed once per mask).
   const std::vector<float>& mask_ranges(const std::shared_ptr<const core::Volume>& mask, const BrickLayout& layout);
+  // Per brick: whether the label IDs hold a label there under `layout` (computed once per ID set).
+  const std::vector<std::uint8_t>& label_occupancy(const std::shared_ptr<const std::vector<std::uint32_t>>& ids,
+                                                   const BrickLayout& layout);
   // Draws the bricks of block channels [first, first + count) into the bound framebuffer.
   core::Status draw_bricks(const gpu::ShaderProgram& rp, const FrameSetup& f, const core::Timepoint& tp, int first,
                            int count, bool cull);
@@ -98,7 +110,7 @@ class BrickRenderer {
   BrickRendererOptions options_;
   BrickCache cache_;
   int max_texture_size_ = 0;
-  std::array<const gpu::ShaderProgram*, 16> programs_{};
+  std::array<const gpu::ShaderProgram*, 32> programs_{};
   const gpu::ShaderProgram* resolve_ = nullptr;
   const gpu::ShaderProgram* finish_ = nullptr;
   gpu::VertexArray empty_vao_;
@@ -121,6 +133,15 @@ class BrickRenderer {
     std::uint64_t last_use = 0;
   };
   std::unordered_map<const core::Volume*, MaskBricks> masks_;
+  struct LabelBrickSet {
+    std::weak_ptr<const std::vector<std::uint32_t>> owner;
+    int core_size = 0;
+    std::vector<std::uint8_t> occupied;
+    std::uint64_t last_use = 0;
+  };
+  std::unordered_map<const void*, LabelBrickSet> label_sets_;
+  std::shared_ptr<const std::vector<std::uint32_t>> frame_labels_;  // this frame's IDs (null: none drawn)
+  const std::vector<std::uint8_t>* frame_label_occupied_ = nullptr;
   BrickFrameStats frame_stats_;
 };
 

@@ -42,7 +42,11 @@ struct ChannelOverlay {
   GLuint label_colors = 0;    // GL_TEXTURE_BUFFER texture, one RGBA8 colour per label ID (label::LabelTextures)
   std::uint32_t highlighted_label = 0;  // 0 = none
   bool label_mip_shaded = false;        // labels in MIP mode: shaded by the gradient at the maximum
-  bool empty() const { return selection_mask == 0 && !selection_bricks && labels == 0; }
+  // The labels of a channel drawn in bricks (issue #9): host IDs (x-fastest, the channel's dims,
+  // 0 = background), immutable once published, coloured by label_colors. The bricked renderer
+  // uploads them in bricks of the channel's layout into the same budgeted cache; null = none.
+  std::shared_ptr<const std::vector<std::uint32_t>> label_bricks;
+  bool empty() const { return selection_mask == 0 && !selection_bricks && labels == 0 && !label_bricks; }
 };
 
 class ComputeContext {

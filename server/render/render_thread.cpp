@@ -536,6 +536,7 @@ class GlRenderThread final : public RenderThread {
   void apply_key_overlays(std::uint64_t key, FrameSetup& frame) {
     overlay_textures_.clear();  // capacity is kept: no allocation in steady state
     for (auto& m : brick_masks_) m.reset();
+    brick_labels_ = BrickLabels{};
     gl_masks_ = bricked_masks_ = false;
     auto it = compute_.find(key);
     if (it == compute_.end()) return;
@@ -557,6 +558,12 @@ class GlRenderThread final : public RenderThread {
     if (any_mask) apply_overlays(frame, has_mask_, 0);
     for (std::size_t c = 0; c < overlays.size(); ++c) {
       const ChannelOverlay& o = overlays[c];
+      if (o.label_bricks && o.label_colors != 0) {  // host IDs of a bricked channel (issue #9)
+        brick_labels_ = BrickLabels{o.label_bricks, o.label_colors};
+        const auto revision = static_cast<std::uint64_t>(reinterpret_cast<std::uintptr_t>(o.label_bricks.get())) ^ o.label_colors;
+        apply_label_overlay(frame, static_cast<int>(c), o.highlighted_label, o.label_mip_shaded, revision);
+        return;
+      }
       if (o.labels == 0 || o.label_colors == 0) continue;
       overlay_textures_.resize(overlays.size());
       overlay_textures_[c].labels = o.labels;
@@ -601,10 +608,11 @@ class GlRenderThread final : public RenderThread {
       // A selection held in bricks is full resolution: a coarse level draws a box-averaged copy of
       // it (coarse_selection), or the frame falls back to level 0 when none fits the level's grid.
       std::optional<FrameSetup> full_frame;
+      // Labels held in bricks are full resolution too: their frames draw level 0.
       if (has_bricked_selection(overlays_of)) full_frame = frame.value();
       int level = choose_level(gl, job, frame.value(), coarse);
       apply_key_overlays(overlays_of, frame.value());
-      if (coarse && bricked_masks_ && !coarse_selection(gl, *coarse, frame.value())) {
+      if (coarse && ((bricked_masks_ && !coarse_selection(gl, *coarse, frame.value())) || brick_labels_.ids)) {
         frame.value() = std::move(*full_frame);
         coarse.reset();
         level = 0;
@@ -612,7 +620,8 @@ class GlRenderThread final : public RenderThread {
       }
       if (in_flight_.empty() && reuse_last_frame(key, job, &frame.value(), 1, start)) return;
       const std::shared_ptr<const core::Timepoint>& shown = coarse ? coarse : job.timepoint;
-      if (gl.bricks->wants(*shown) && BrickRenderer::supports(frame.value(), bricked_masks_ && !gl_masks_)) {
+      if (gl.bricks->wants(*shown) &&
+          BrickRenderer::supports(frame.value(), bricked_masks_ && !gl_masks_, brick_labels_.ids != nullptr)) {
         return begin_bricked(gl, key, std::move(job), std::move(frame.value()), start, std::move(coarse), level);
       }
       share_gpu_budget(gl, gpu_budget_bytes(), shown.get());
@@ -652,7 +661,7 @@ class GlRenderThread final : public RenderThread {
   void begin_bricked(GlState& gl, std::uint64_t key, RenderJob job, FrameSetup frame, Clock::time_point start,
                      std::shared_ptr<const core::Timepoint> coarse, int level) {
     share_gpu_budget(gl, gpu_budget_bytes(), nullptr);
-    if (auto drawn = gl.bricks->draw(frame, coarse ? coarse : job.timepoint, brick_masks_); !drawn) {
+    if (auto drawn = gl.bricks->draw(frame, coarse ? coarse : job.timepoint, brick_masks_, brick_labels_); !drawn) {
       note_gl_error();
       return fail(job, drawn.error());
     }
@@ -764,7 +773,7 @@ class GlRenderThread final : public RenderThread {
     auto it = compute_.find(key);
     if (it == compute_.end()) return false;
     for (const auto& o : it->second.overlays) {
-      if (o.selection_bricks) return true;
+      if (o.selection_bricks || o.label_bricks) return true;
     }
     return false;
   }
@@ -833,9 +842,10 @@ class GlRenderThread final : public RenderThread {
     // A volume drawn in bricks: every view through the bricked path when it can draw them all (as
     // for one view, other frames take whole textures).
     const bool masks_bricked = bricked_masks_ && !gl_masks_;
+    const bool labels_bricked = brick_labels_.ids != nullptr;
     const bool bricked = gl.bricks->wants(*job.timepoint) &&
-                         std::all_of(frames.begin(), frames.begin() + views, [masks_bricked](const FrameSetup& f) {
-                           return BrickRenderer::supports(f, masks_bricked);
+                         std::all_of(frames.begin(), frames.begin() + views, [&](const FrameSetup& f) {
+                           return BrickRenderer::supports(f, masks_bricked, labels_bricked);
                          });
     const std::vector<ChannelTexture>* textures = nullptr;
     if (bricked) {
@@ -856,7 +866,7 @@ class GlRenderThread final : public RenderThread {
       const auto index = static_cast<std::size_t>(v);
       const core::ViewTile& tile = tiles[index];
       if (bricked) {
-        if (auto drawn = gl.bricks->draw(frames[index], job.timepoint, brick_masks_); !drawn) {
+        if (auto drawn = gl.bricks->draw(frames[index], job.timepoint, brick_masks_, brick_labels_); !drawn) {
           note_gl_error();
           return fail(job, drawn.error());
         }
@@ -932,6 +942,7 @@ class GlRenderThread final : public RenderThread {
   std::vector<std::shared_ptr<const core::Volume>> brick_masks_;
   bool gl_masks_ = false;       // this frame has selection masks as whole GL textures
   bool bricked_masks_ = false;  // ... and as host masks for the bricked path
+  BrickLabels brick_labels_;    // this frame's labels held as host IDs (render thread only, per frame)
   std::map<std::uint64_t, std::size_t> reserved_gpu_;  // render thread only: GPU bytes held by compute jobs, by key
   std::vector<CoarseMask> coarse_masks_;  // render thread only, at most kMaxCoarseMasks
   std::uint64_t coarse_clock_ = 0;

@@ -1,0 +1,384 @@
+// Labels on bricked volumes (issue #9 point 5, issue #8 overlays): a labelled volume forced into
+// many small render bricks draws like the whole volume with label textures (DVR, MIP, MIP +
+// shading, a highlighted ID, perspective) with no whole-volume texture; label bricks holding no
+// label are never uploaded; a labelled volume twice the GPU budget draws within the budget; the
+// live Brainbow job on a bricked channel publishes host IDs that draw like the whole path, and a
+// Brainbow whose label volumes do not fit the budget is refused with a clear error.
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <future>
+#include <memory>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "core/dataset.hpp"
+#include "label/label_textures.hpp"
+#include "label/live_job.hpp"
+#include "label/palette.hpp"
+#include "reference/render/reference_raycaster.hpp"
+#include "render/brick_layout.hpp"
+#include "render/compute.hpp"
+#include "render/default_scene.hpp"
+#include "render/label_bricks.hpp"
+#include "render/render_thread.hpp"
+#include "synthetic_cells.hpp"
+
+namespace fluocast::label {
+namespace {
+
+using namespace std::chrono_literals;
+using ImageResult = core::Result<std::shared_ptr<const render::RenderedImage>>;
+
+constexpr std::uint64_t kKey = 3;
+constexpr int kBrick = 16;
+
+std::unique_ptr<render::RenderThread> start(render::RenderThreadOptions options) {
+  options.debug_context = true;
+  options.log = [](std::string_view line) {
+    if (line.find("GL error") != std::string_view::npos) ADD_FAILURE() << line;
+  };
+  auto thread = render::RenderThread::start(options);
+  if (!thread) {
+    ADD_FAILURE() << "render thread did not start: " << thread.error().message;
+    return nullptr;
+  }
+  return std::move(thread.value());
+}
+
+ImageResult render(render::RenderThread& thread, std::shared_ptr<const core::Timepoint> tp, const core::Scene& scene,
+                   int size) {
+  auto promise = std::make_shared<std::promise<ImageResult>>();
+  auto future = promise->get_future();
+  render::RenderJob job;
+  job.timepoint = std::move(tp);
+  job.scene = scene;
+  job.width = size;
+  job.height = size;
+  job.on_done = [promise](ImageResult r) { promise->set_value(std::move(r)); };
+  thread.submit(kKey, std::move(job));
+  if (future.wait_for(120s) != std::future_status::ready) return core::make_error(core::ErrorCode::kInternal, "timeout");
+  return future.get();
+}
+
+core::Status run_compute(render::RenderThread& thread, render::ComputeJob job) {
+  auto promise = std::make_shared<std::promise<core::Status>>();
+  auto future = promise->get_future();
+  auto inner = std::move(job.on_done);
+  job.on_done = [promise, inner](core::Status s) {
+    if (inner) inner(s);
+    promise->set_value(std::move(s));
+  };
+  thread.submit_compute(kKey, std::move(job));
+  if (future.wait_for(300s) != std::future_status::ready) {
+    return core::make_error(core::ErrorCode::kInternal, "compute job timed out");
+  }
+  return future.get();
+}
+
+// What the test keeps on the render thread: the label colours (and, whole, the IDs texture).
+struct TestLabels final : render::GpuResource {
+  explicit TestLabels(LabelTextures t) : textures(std::move(t)) {}
+  LabelTextures textures;
+};
+
+// Publishes `labels` on channel 0: host IDs drawn in bricks (`bricked`) or whole label textures.
+core::Status publish(render::RenderThread& thread, std::shared_ptr<const LabelVolume> labels,
+                     std::vector<Rgb8> lookup, bool bricked, std::uint32_t highlighted, bool mip_shaded) {
+  render::ComputeJob job;
+  job.slice = [=](render::ComputeContext& ctx) -> core::Result<bool> {
+    auto textures = bricked ? LabelTextures::upload_colors(*labels, lookup) : LabelTextures::upload(*labels, lookup);
+    if (!textures) return textures.error();
+    ctx.set_overlay(0, {});  // the old textures die with the replaced resource
+    auto resource = std::make_unique<TestLabels>(std::move(*textures));
+    render::ChannelOverlay overlay;
+    overlay.label_colors = resource->textures.colors_texture();
+    overlay.labels = bricked ? 0 : resource->textures.ids_texture();
+    if (bricked) overlay.label_bricks = std::shared_ptr<const std::vector<std::uint32_t>>(labels, &labels->ids);
+    overlay.highlighted_label = highlighted;
+    overlay.label_mip_shaded = mip_shaded;
+    ctx.set_overlay(0, overlay);
+    ctx.put_resource("test-labels", std::move(resource));
+    return true;
+  };
+  return run_compute(thread, std::move(job));
+}
+
+struct Fixture {
+  std::shared_ptr<core::Timepoint> tp;
+  std::shared_ptr<const LabelVolume> labels;
+  std::vector<Rgb8> lookup;
+  core::DatasetInfo info;
+};
+
+// Touching cells over the whole volume; labels (the truth cells) only where x < 0.6 * dims.x, so
+// the bricks beyond hold intensity without labels.
+Fixture make_fixture(glm::ivec3 dims, int cells_x, int cells_y, bool sixteen_bit = false) {
+  auto scene = reference::make_touching_cells(dims, cells_x, cells_y, 1, 11);
+  auto rendered = reference::render_cells(scene);
+  Fixture f;
+  auto volume = std::make_shared<core::Volume>(dims, sixteen_bit ? core::DataType::kU16 : core::DataType::kU8,
+                                               rendered.volume.spacing_um());
+  const auto src = rendered.volume.as<const std::uint8_t>();
+  for (std::size_t i = 0; i < volume->voxel_count(); ++i) {
+    if (sixteen_bit) {
+      volume->as<std::uint16_t>()[i] = static_cast<std::uint16_t>(src[i] * 257);
+    } else {
+      volume->as<std::uint8_t>()[i] = src[i];
+    }
+  }
+  volume->compute_range();
+  LabelVolume labels = rendered.truth;
+  const int limit = static_cast<int>(dims.x * 0.6);
+  for (int z = 0; z < dims.z; ++z)
+    for (int y = 0; y < dims.y; ++y)
+      for (int x = limit; x < dims.x; ++x) labels.ids[labels.index(x, y, z)] = 0;
+  labels = compact_ids(labels);
+  auto colors = assign_colors(labels, 5);
+  EXPECT_TRUE(colors.ok());
+  f.lookup = dense_color_lookup(*colors).value();
+  f.labels = std::make_shared<const LabelVolume>(std::move(labels));
+  f.tp = std::make_shared<core::Timepoint>();
+  f.tp->channels.push_back(volume);
+  f.info.dims = dims;
+  f.info.channel_count = 1;
+  f.info.timepoint_count = 1;
+  f.info.type = volume->type();
+  f.info.voxel_size_um = volume->spacing_um();
+  f.info.channels.resize(1);
+  return f;
+}
+
+void expect_close(const ImageResult& bricked, const ImageResult& whole, const std::string& name) {
+  ASSERT_TRUE(bricked.ok()) << name << ": " << bricked.error().message;
+  ASSERT_TRUE(whole.ok()) << name << ": " << whole.error().message;
+  const auto diff = fluocast::reference::compare_rgba8(bricked.value()->rgba, whole.value()->rgba);
+  double level = 0.0;
+  for (std::size_t i = 0; i < whole.value()->rgba.size(); ++i) level += i % 4 != 3 ? whole.value()->rgba[i] : 0;
+  level /= whole.value()->rgba.size() * 0.75;
+  double bricked_level = 0.0;
+  for (std::size_t i = 0; i < bricked.value()->rgba.size(); ++i) bricked_level += i % 4 != 3 ? bricked.value()->rgba[i] : 0;
+  bricked_level /= bricked.value()->rgba.size() * 0.75;
+  std::printf("[bricked labels] %-16s mean_abs %.3f max_abs %.0f psnr %.1f dB over8 %.4f (level %.1f, bricked %.1f)\n",
+              name.c_str(), diff.mean_abs, diff.max_abs, diff.psnr_db, diff.fraction_over, level, bricked_level);
+  EXPECT_GT(level, 2.0) << name << ": blank frame";
+  EXPECT_GE(diff.psnr_db, 40.0) << name;
+  EXPECT_LE(diff.mean_abs, 0.5) << name;
+  EXPECT_LE(diff.fraction_over, 0.003) << name;
+}
+
+// Bricks of the layout whose texture box holds a label (brute force over voxels).
+std::size_t occupied_bricks(const LabelVolume& labels, const render::BrickLayout& layout) {
+  std::size_t n = 0;
+  for (const auto& b : layout.bricks) {
+    bool any = false;
+    for (int z = b.tex_lo.z; z < b.tex_hi.z; ++z)
+      for (int y = b.tex_lo.y; y < b.tex_hi.y; ++y)
+        for (int x = b.tex_lo.x; x < b.tex_hi.x; ++x) any = any || labels.at(x, y, z) != 0;
+    n += any ? 1 : 0;
+  }
+  return n;
+}
+
+TEST(BrickedLabels, OccupancyMatchesABruteForceCount) {
+  const Fixture f = make_fixture({40, 36, 20}, 3, 3);
+  const auto layout = render::make_brick_layout(f.info.dims, kBrick);
+  const auto occupied = render::label_brick_occupancy(f.labels->ids, layout);
+  ASSERT_EQ(occupied.size(), layout.bricks.size());
+  for (std::size_t b = 0; b < layout.bricks.size(); ++b) {
+    const auto& brick = layout.bricks[b];
+    bool any = false;
+    for (int z = brick.tex_lo.z; z < brick.tex_hi.z; ++z)
+      for (int y = brick.tex_lo.y; y < brick.tex_hi.y; ++y)
+        for (int x = brick.tex_lo.x; x < brick.tex_hi.x; ++x) any = any || f.labels->at(x, y, z) != 0;
+    EXPECT_EQ(occupied[b] != 0, any) << "brick " << b;
+  }
+  EXPECT_LT(occupied_bricks(*f.labels, layout), layout.bricks.size());
+  // IDs of another size: nothing is occupied (the renderer draws no labels then).
+  const std::vector<std::uint32_t> wrong(7, 1u);
+  const auto none = render::label_brick_occupancy(wrong, layout);
+  EXPECT_TRUE(std::none_of(none.begin(), none.end(), [](std::uint8_t o) { return o != 0; }));
+}
+
+TEST(BrickedLabels, FramesEqualTheWholeLabelledFrames) {
+  render::RenderThreadOptions bricked_options;
+  bricked_options.brick_size = kBrick;
+  auto bricked = start(bricked_options);
+  auto whole = start({});
+  ASSERT_TRUE(bricked && whole);
+  const Fixture f = make_fixture({64, 48, 32}, 4, 3);
+  core::Scene scene = render::make_default_scene(f.info, 1.0);
+  scene.channels[0].low_threshold = 0.1f;
+  constexpr int kSize = 64;
+
+  // Unlabelled first: the labelled frame's extra uploads are its label bricks.
+  ASSERT_TRUE(render(*bricked, f.tp, scene, kSize).ok());
+  const auto plain = bricked->stats();
+
+  struct Case {
+    std::string name;
+    core::RenderMode mode;
+    core::Projection projection;
+    double yaw, pitch;
+    std::uint32_t highlighted;
+    bool mip_shaded;
+  };
+  const Case cases[] = {
+      {"dvr_top", core::RenderMode::kDvr, core::Projection::kOrthographic, 0.0, 0.0, 0, false},
+      {"dvr_oblique", core::RenderMode::kDvr, core::Projection::kOrthographic, 0.5, 0.6, 0, false},
+      {"mip_oblique", core::RenderMode::kMip, core::Projection::kOrthographic, 0.3, 0.8, 0, false},
+      {"mip_shaded", core::RenderMode::kMip, core::Projection::kOrthographic, -0.4, 0.5, 0, true},
+      {"dvr_highlight", core::RenderMode::kDvr, core::Projection::kOrthographic, 0.2, 0.4, 3, false},
+      {"dvr_perspective", core::RenderMode::kDvr, core::Projection::kPerspective, -0.6, 0.4, 0, false},
+  };
+  bool first = true;
+  for (const Case& c : cases) {
+    ASSERT_TRUE(publish(*bricked, f.labels, f.lookup, true, c.highlighted, c.mip_shaded).ok()) << c.name;
+    ASSERT_TRUE(publish(*whole, f.labels, f.lookup, false, c.highlighted, c.mip_shaded).ok()) << c.name;
+    core::Scene s = render::make_default_scene(f.info, 1.0, core::StandardView::kTop, c.projection);
+    s.channels = scene.channels;
+    s.view.mode = c.mode;
+    if (c.yaw != 0.0 || c.pitch != 0.0) core::orbit(s.view.camera, c.yaw, c.pitch);
+    const auto before = bricked->stats();
+    const auto b = render(*bricked, f.tp, s, kSize);
+    const auto w = render(*whole, f.tp, s, kSize);
+    expect_close(b, w, c.name);
+    const auto after = bricked->stats();
+    EXPECT_EQ(after.bricked_frames, before.bricked_frames + 1) << c.name << ": the labelled frame left the bricked path";
+    if (first) {
+      // Same camera as the unlabelled frame: the new uploads are label bricks, only occupied ones.
+      const auto layout = render::make_brick_layout(f.info.dims, kBrick);
+      const std::uint64_t label_uploads = after.brick_uploads - plain.brick_uploads;
+      std::printf("[bricked labels] label bricks uploaded %llu of %zu (occupied %zu)\n",
+                  static_cast<unsigned long long>(label_uploads), layout.bricks.size(),
+                  occupied_bricks(*f.labels, layout));
+      EXPECT_GT(label_uploads, 0u);
+      EXPECT_LE(label_uploads, occupied_bricks(*f.labels, layout));
+      first = false;
+    }
+    // The labelled frame really shows labels (differs from the unlabelled one).
+  }
+  const auto s = bricked->stats();
+  EXPECT_EQ(s.texture_uploads, 0u) << "no whole-volume texture on the bricked side";
+  EXPECT_EQ(s.texture_bytes, 0u);
+  EXPECT_EQ(s.gl_errors, 0u);
+
+  // The labels change the picture (so the comparison above is not of two unlabelled frames).
+  render::ComputeJob clear;
+  clear.slice = [](render::ComputeContext& ctx) -> core::Result<bool> {
+    ctx.set_overlay(0, {});
+    ctx.put_resource("test-labels", nullptr);
+    return true;
+  };
+  ASSERT_TRUE(run_compute(*whole, std::move(clear)).ok());
+  const auto unlabelled = render(*whole, f.tp, scene, kSize);
+  ASSERT_TRUE(publish(*whole, f.labels, f.lookup, false, 0, false).ok());
+  const auto labelled = render(*whole, f.tp, scene, kSize);
+  ASSERT_TRUE(unlabelled.ok() && labelled.ok());
+  EXPECT_LT(fluocast::reference::compare_rgba8(unlabelled.value()->rgba, labelled.value()->rgba).psnr_db, 30.0);
+}
+
+// A 128x128x64 u16 channel (2 MiB) under a 1 MiB budget: bricked automatically, its 4 MiB of label
+// IDs too; channel and label bricks together stay under the budget and the frame equals the whole one.
+TEST(BrickedLabels, LabelledVolumeTwiceTheBudgetDrawsWithinIt) {
+  render::RenderThreadOptions budgeted;
+  budgeted.gpu_budget_mb = 1;
+  auto thread = start(budgeted);
+  auto whole = start({});
+  ASSERT_TRUE(thread && whole);
+  const Fixture f = make_fixture({128, 128, 64}, 6, 6, /*sixteen_bit=*/true);
+  ASSERT_EQ(f.tp->channels[0]->byte_size(), std::size_t{2} << 20);
+  ASSERT_TRUE(publish(*thread, f.labels, f.lookup, true, 0, false).ok());
+  ASSERT_TRUE(publish(*whole, f.labels, f.lookup, false, 0, false).ok());
+  core::Scene scene = render::make_default_scene(f.info, 1.0);
+  scene.channels[0].low_threshold = 0.1f;
+  for (const auto mode : {core::RenderMode::kDvr, core::RenderMode::kMip}) {
+    scene.view.mode = mode;
+    core::orbit(scene.view.camera, 0.3, 0.4);
+    ++scene.revision;
+    expect_close(render(*thread, f.tp, scene, 48), render(*whole, f.tp, scene, 48),
+                 mode == core::RenderMode::kDvr ? "budget_dvr" : "budget_mip");
+  }
+  const auto s = thread->stats();
+  std::printf("[bricked labels] budget: frames %llu uploads %llu evictions %llu peak %zu B (budget %d B)\n",
+              static_cast<unsigned long long>(s.bricked_frames), static_cast<unsigned long long>(s.brick_uploads),
+              static_cast<unsigned long long>(s.brick_evictions), s.brick_peak_bytes, 1 << 20);
+  EXPECT_EQ(s.bricked_frames, 2u);
+  EXPECT_LE(s.brick_peak_bytes, std::size_t{1} << 20);
+  EXPECT_GT(s.brick_evictions, 0u);
+  EXPECT_EQ(s.brick_over_budget, 0u);
+  EXPECT_EQ(s.texture_bytes, 0u) << "no whole-volume texture";
+  EXPECT_EQ(s.gl_errors, 0u);
+}
+
+struct LiveOutcome {
+  core::Status status;
+  std::shared_ptr<const LabelVolume> labels;
+};
+
+LiveOutcome run_brainbow(render::RenderThread& thread, const Fixture& f) {
+  LiveJobRequest request;
+  request.set_id = 1;
+  request.dataset = core::Dataset::from_timepoints(f.info, {f.tp});
+  request.loaded = f.tp;
+  request.params.seed = 5;
+  request.params.passes = reference::cell_scene_passes();
+  auto outcome = std::make_shared<LiveOutcome>();
+  LiveJobCallbacks callbacks;
+  callbacks.on_finished = [outcome](LiveLabelResult result, std::size_t shown) {
+    outcome->labels = std::make_shared<const LabelVolume>(std::move(result.labels[shown]));
+  };
+  render::ComputeJob job = make_live_label_job(std::move(request), std::move(callbacks));
+  outcome->status = run_compute(thread, std::move(job));
+  return *outcome;
+}
+
+TEST(BrickedLabels, LiveBrainbowOnABrickedChannelDrawsLikeTheWholePath) {
+  render::RenderThreadOptions bricked_options;
+  bricked_options.brick_size = kBrick;
+  auto bricked = start(bricked_options);
+  auto whole = start({});
+  ASSERT_TRUE(bricked && whole);
+  const Fixture f = make_fixture({48, 40, 20}, 3, 3);
+  const LiveOutcome b = run_brainbow(*bricked, f);
+  const LiveOutcome w = run_brainbow(*whole, f);
+  ASSERT_TRUE(b.status.ok()) << b.status.error().message;
+  ASSERT_TRUE(w.status.ok()) << w.status.error().message;
+  ASSERT_TRUE(b.labels && w.labels);
+  EXPECT_EQ(b.labels->ids, w.labels->ids) << "the same seed gives the same labels";
+  core::Scene scene = render::make_default_scene(f.info, 1.0);
+  scene.channels[0].low_threshold = 0.1f;
+  core::orbit(scene.view.camera, 0.4, 0.5);
+  for (const auto mode : {core::RenderMode::kDvr, core::RenderMode::kMip}) {
+    scene.view.mode = mode;
+    ++scene.revision;
+    expect_close(render(*bricked, f.tp, scene, 64), render(*whole, f.tp, scene, 64),
+                 mode == core::RenderMode::kDvr ? "live_dvr" : "live_mip");
+  }
+  EXPECT_EQ(bricked->stats().texture_bytes, 0u) << "no whole-volume texture for the display";
+}
+
+TEST(BrickedLabels, BrainbowOverTheBudgetIsRefusedClearly) {
+  render::RenderThreadOptions budgeted;
+  budgeted.gpu_budget_mb = 1;
+  auto thread = start(budgeted);
+  ASSERT_TRUE(thread);
+  const Fixture f = make_fixture({128, 128, 64}, 6, 6, /*sixteen_bit=*/true);
+  const LiveOutcome outcome = run_brainbow(*thread, f);
+  ASSERT_FALSE(outcome.status.ok());
+  EXPECT_EQ(outcome.status.error().code, core::ErrorCode::kResourceExhausted);
+  const std::string& message = outcome.status.error().message;
+  std::printf("[bricked labels] refusal: %s\n", message.c_str());
+  EXPECT_NE(message.find("whole label volumes"), std::string::npos) << message;
+  EXPECT_NE(message.find("MiB"), std::string::npos) << message;
+  EXPECT_EQ(outcome.labels, nullptr);
+  // The reservation ended with the job: frames get the whole budget again.
+  core::Scene scene = render::make_default_scene(f.info, 1.0);
+  const auto frame = render(*thread, f.tp, scene, 32);
+  ASSERT_TRUE(frame.ok()) << frame.error().message;
+  EXPECT_LE(thread->stats().brick_peak_bytes, std::size_t{1} << 20);
+}
+
+}  // namespace
+}  // namespace fluocast::label
