@@ -568,6 +568,42 @@ core::Status BrickRenderer::draw(const FrameSetup& f, const std::shared_ptr<cons
   return {};
 }
 
+core::Status BrickRenderer::read_last_view_image(glm::vec2 view_tone, std::vector<float>& out) {
+  out.clear();
+  if (last_targets_ == nullptr) return core::make_error(core::ErrorCode::kInternal, "nothing drawn yet");
+  Targets& t = *last_targets_;
+  // The finish pass writes RGBA8 over the background; the resolve pass (DVR: tone only) into the
+  // float scratch target keeps the toned colour unclamped. The scratch image is free after a draw.
+  const gpu::ShaderProgram& rp = *resolve_;
+  glViewport(0, 0, t.width, t.height);
+  glDisable(GL_BLEND);
+  glDisable(GL_DEPTH_TEST);
+  glDisable(GL_SCISSOR_TEST);
+  glBindVertexArray(empty_vao_.id());
+  glBindFramebuffer(GL_DRAW_FRAMEBUFFER, t.scratch_fb.id());
+  glUseProgram(rp.id());
+  glBindTextureUnit(0, t.view_f32.id());
+  glBindSampler(0, 0);
+  glProgramUniform1i(rp.id(), rp.uniform("u_image"), 0);
+  glProgramUniform1i(rp.id(), rp.uniform("u_mip"), 0);
+  glProgramUniform1i(rp.id(), rp.uniform("u_tinted"), 0);
+  glProgramUniform1i(rp.id(), rp.uniform("u_label"), 0);
+  glProgramUniform2fv(rp.id(), rp.uniform("u_layer_tone"), 1, glm::value_ptr(view_tone));
+  glDrawArrays(GL_TRIANGLES, 0, 3);
+  glBindTextureUnit(0, 0);
+  glUseProgram(0);
+  glBindFramebuffer(GL_DRAW_FRAMEBUFFER, 0);
+  glBindVertexArray(0);
+  out.resize(static_cast<std::size_t>(t.width) * static_cast<std::size_t>(t.height) * 4u);
+  glPixelStorei(GL_PACK_ALIGNMENT, 4);
+  glGetTextureImage(t.scratch_f32.id(), 0, GL_RGBA, GL_FLOAT, static_cast<GLsizei>(out.size() * sizeof(float)), out.data());
+  if (const GLenum err = gpu::take_gl_error(); err != GL_NO_ERROR) {
+    out.clear();
+    return gl_failure("reading the bricked view image failed", err);
+  }
+  return {};
+}
+
 void BrickRenderer::read_last_float_red(std::vector<float>& out) {
   out.clear();
   if (last_targets_ == nullptr) return;

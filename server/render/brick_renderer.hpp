@@ -62,6 +62,10 @@ class BrickRenderer {
                     const BrickLabels& labels = {});
   GLuint output_framebuffer() const { return output_framebuffer_; }
   void read_last_float_red(std::vector<float>& out);
+  // The last frame's view image after the view tone `view_tone` (1/gamma, f(L)), before the
+  // background, as premultiplied RGBA floats, rows bottom-up: what VolumeRenderer::
+  // read_last_view_image gives for the whole volume (ComputeContext::render_view_image).
+  core::Status read_last_view_image(glm::vec2 view_tone, std::vector<float>& out);
 
   BrickCacheStats cache_stats() const { return cache_.stats(); }
   // The bricks' share of the GPU budget (the render thread splits it with whole textures).

@@ -445,6 +445,18 @@ class GlRenderThread final : public RenderThread {
       if (!timepoint) return core::make_error(core::ErrorCode::kInvalidArgument, "no timepoint");
       auto frame = make_frame_setup(timepoint.get(), scene, width, height);
       if (!frame) return frame.error();
+      if (gl_.bricks->wants(*timepoint)) {
+        // A volume drawn in bricks (issue #9): the same frame through the bricked path, within
+        // the budget, never as whole textures.
+        if (!BrickRenderer::supports(frame.value())) {
+          return core::make_error(core::ErrorCode::kUnsupported,
+                                  "this view's tone mapping (equalization, or tones over several layers) is not drawn "
+                                  "on volumes drawn in bricks");
+        }
+        share_gpu_budget(gl_, owner_.gpu_budget_bytes(), nullptr);
+        if (auto drawn = gl_.bricks->draw(frame.value(), timepoint); !drawn) return drawn;
+        return gl_.bricks->read_last_view_image(glm::vec2(frame->view_tone.x, frame->view_tone.y), rgba);
+      }
       share_gpu_budget(gl_, owner_.gpu_budget_bytes(), timepoint.get());
       auto textures = gl_.textures->textures(timepoint);
       if (!textures) return textures.error();

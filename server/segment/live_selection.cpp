@@ -306,8 +306,19 @@ core::Result<bool> bricked_stroke_slice(StrokeState& st, SelectionResource& res,
   const core::Volume& volume = *st.spec.timepoint->channels[static_cast<std::size_t>(st.spec.channel)];
   if (!st.started) {
     drop_stroke(res, ctx);  // left by a cancelled job
-    // No tone-mapping weight map here: render_view_image draws whole textures, which a bricked
-    // volume must not need (a weight map sent with the request is still used).
+    // The tone-mapping weight map (SPEC §6): render_view_image draws bricked volumes in bricks,
+    // before the working box is reserved. A tone the bricked path cannot draw (equalization)
+    // leaves the stroke without a map rather than failing it.
+    StrokeRequest& request = st.spec.request;
+    if (st.spec.weight_scene && !request.weight_map && tone_mapping_active(*st.spec.weight_scene, st.spec.channel)) {
+      auto map = render_weight_map(ctx, st.spec.timepoint, *st.spec.weight_scene, st.spec.channel, request.camera,
+                                   request.viewport);
+      if (map) {
+        request.weight_map = std::move(*map);
+      } else if (map.error().code != core::ErrorCode::kUnsupported) {
+        return map.error();
+      }
+    }
     if (auto s = begin_bricked_stroke(res, sel, ctx, volume, st.spec); !s) return s.error();
     st.ticket = ++res.stroke_ticket;
     st.started = true;

@@ -121,7 +121,8 @@ class WeightMapGl : public ::testing::Test {
 
   // segment::render_weight_map inside a compute job (the path live strokes take).
   static core::Result<WeightMap> gpu_map(const std::shared_ptr<const core::Timepoint>& tp, const core::Scene& scene,
-                                         int channel, const core::Camera& camera) {
+                                         int channel, const core::Camera& camera,
+                                         render::RenderThread* thread = nullptr) {
     auto result = std::make_shared<std::optional<core::Result<WeightMap>>>();
     std::promise<core::Status> done;
     auto f = done.get_future();
@@ -131,18 +132,18 @@ class WeightMapGl : public ::testing::Test {
       return true;
     };
     job.on_done = [&done](core::Status s) { done.set_value(s); };
-    thread_->submit_compute(1, std::move(job));
+    (thread != nullptr ? *thread : *thread_).submit_compute(1, std::move(job));
     if (f.wait_for(120s) != std::future_status::ready) return core::make_error(core::ErrorCode::kInternal, "timeout");
     if (auto s = f.get(); !s) return s.error();
     return std::move(**result);
   }
 
   static core::Result<SelectionOutcome> run_stroke(const std::shared_ptr<const core::Timepoint>& tp, StrokeSpec spec,
-                                                   std::uint64_t key) {
+                                                   std::uint64_t key, render::RenderThread* thread = nullptr) {
     std::promise<core::Result<SelectionOutcome>> done;
     auto f = done.get_future();
     spec.timepoint = tp;
-    thread_->submit_compute(key, make_stroke_job(std::move(spec), {}, [&done](core::Result<SelectionOutcome> r) {
+    (thread != nullptr ? *thread : *thread_).submit_compute(key, make_stroke_job(std::move(spec), {}, [&done](core::Result<SelectionOutcome> r) {
                               done.set_value(std::move(r));
                             }));
     if (f.wait_for(120s) != std::future_status::ready) return core::make_error(core::ErrorCode::kInternal, "timeout");
@@ -280,6 +281,91 @@ TEST_F(WeightMapGl, DarkenedTubeDoesNotSeedAndTheBrightOneDoes) {
               channel.voxel_count());
   EXPECT_LE(differ, channel.voxel_count() / 1000);
   EXPECT_EQ(selected_in(twin->mask, dim), 0u);
+}
+
+// Issue #9 point 5: a stroke on a channel drawn in bricks (forced 16³ bricks) gets the same
+// weight map as on the whole volume — render_view_image draws bricked volumes through the bricked
+// path, with no whole-volume texture — so it selects the same voxels: the darkened tube does not
+// seed, and without the map it would.
+TEST_F(WeightMapGl, BrickedStrokesGetTheSameWeightMap) {
+  render::RenderThreadOptions options;
+  options.brick_size = 16;
+  auto started = render::RenderThread::start(options);
+  ASSERT_TRUE(started.ok()) << started.error().message;
+  auto bricked = std::move(*started);
+  const auto tp = make_timepoint();
+  const core::Volume& channel = *tp->channels[0];
+  const StrokeRequest request = stroke_over_both(channel);
+  core::Scene plain = base_scene(request.camera);
+  core::Scene toned = plain;
+  toned.view.tone.gamma = 0.5f;
+  toned.view.tone.luminance = 1.3f;
+
+  auto whole_map = gpu_map(tp, toned, 0, request.camera);
+  auto bricked_map = gpu_map(tp, toned, 0, request.camera, bricked.get());
+  ASSERT_TRUE(whole_map.ok()) << whole_map.error().message;
+  ASSERT_TRUE(bricked_map.ok()) << bricked_map.error().message;
+  const MapDiff d = compare(*bricked_map, *whole_map);
+  std::printf("bricked vs whole weight map: mean abs %.5f max abs %.4f over %.4f (max |w-1| %.3f)\n", d.mean_abs,
+              d.max_abs, d.fraction_over, d.max_deviation_from_one);
+  EXPECT_LE(d.mean_abs, 0.005);
+  EXPECT_LE(d.fraction_over, 0.005);
+  EXPECT_GT(d.max_deviation_from_one, 0.2) << "the tone must change the weights somewhere";
+
+  StrokeSpec with;
+  with.channel = 0;
+  with.tf = plain.channels[0];
+  with.request = request;
+  with.weight_scene = toned;
+  auto whole = run_stroke(tp, with, 41);
+  auto strokes = run_stroke(tp, with, 42, bricked.get());
+  ASSERT_TRUE(whole.ok()) << whole.error().message;
+  ASSERT_TRUE(strokes.ok()) << strokes.error().message;
+  StrokeSpec without = with;
+  without.weight_scene = plain;
+  auto unweighted = run_stroke(tp, without, 43, bricked.get());
+  ASSERT_TRUE(unweighted.ok()) << unweighted.error().message;
+
+  const core::Volume bright = tube_truth(kBrightX);
+  const core::Volume dim = tube_truth(kDimX);
+  const std::size_t differ = reference::count_selection_differing(*strokes->mask, *whole->mask);
+  std::printf("bricked stroke with the weight map: %zu of %zu voxels differ from the whole; dim tube %zu (without map "
+              "%zu), bright %zu\n",
+              differ, channel.voxel_count(), selected_in(*strokes->mask, dim), selected_in(*unweighted->mask, dim),
+              selected_in(*strokes->mask, bright));
+  EXPECT_LE(differ, channel.voxel_count() / 1000);
+  EXPECT_EQ(selected_in(*strokes->mask, dim), 0u);
+  EXPECT_GT(selected_in(*unweighted->mask, dim), 1000u) << "without the map the dim tube seeds";
+  EXPECT_GT(selected_in(*strokes->mask, bright), 1000u);
+  const render::RenderStats stats = bricked->stats();
+  EXPECT_EQ(stats.texture_uploads, 0u) << "no whole-volume texture for the weight map";
+  EXPECT_GT(stats.brick_uploads, 0u);
+}
+
+// An equalized view cannot be drawn in bricks: render_view_image says so clearly, and the stroke
+// goes on without a map (as before bricked strokes had one).
+TEST_F(WeightMapGl, BrickedEqualizationIsRefusedClearlyAndTheStrokeGoesOn) {
+  render::RenderThreadOptions options;
+  options.brick_size = 16;
+  auto started = render::RenderThread::start(options);
+  ASSERT_TRUE(started.ok()) << started.error().message;
+  auto bricked = std::move(*started);
+  const auto tp = make_timepoint();
+  const StrokeRequest request = stroke_over_both(*tp->channels[0]);
+  core::Scene equalized = base_scene(request.camera);
+  equalized.view.tone.equalization = 0.7f;
+  auto map = gpu_map(tp, equalized, 0, request.camera, bricked.get());
+  ASSERT_FALSE(map.ok());
+  EXPECT_EQ(map.error().code, core::ErrorCode::kUnsupported);
+  EXPECT_NE(map.error().message.find("equalization"), std::string::npos) << map.error().message;
+  StrokeSpec spec;
+  spec.channel = 0;
+  spec.tf = equalized.channels[0];
+  spec.request = request;
+  spec.weight_scene = equalized;
+  auto stroke = run_stroke(tp, spec, 44, bricked.get());
+  ASSERT_TRUE(stroke.ok()) << stroke.error().message;
+  EXPECT_GT(selected_in(*stroke->mask, tube_truth(kDimX)), 1000u);
 }
 
 }  // namespace
