@@ -37,11 +37,12 @@ uniform vec2 u_depth_range;    // eye depth (µm, along the view axis) mapped to
 uniform int u_colormap;        // MIP only: 0 = channel colours, else write the first channel's max t for a colormap
 
 #ifdef SKIP_EMPTY
-// Per brick of BRICK_SIZE³ voxels: 1 when some cast channel of this pass may be non-transparent
-// there under the current transfer functions (computed on the CPU per frame from brick min/max).
+// Per brick of u_brick_size³ voxels: 1 when some cast channel of this pass may be non-transparent
+// there under the current transfer functions (computed on the CPU per cast from brick min/max).
 uniform usampler3D u_occupancy;
 uniform vec3 u_dims;           // voxels
 uniform ivec3 u_brick_dims;
+uniform int u_brick_size;      // 2, 4 or 8: the finest grid within the brick budget (volume_texture_cache.hpp)
 #ifdef COUNT_SKIPS
 layout(std430, binding = 1) buffer SkipCounter { uint u_skipped_samples; };
 #endif
@@ -84,11 +85,14 @@ vec3 label_rgb(uint id) {
 
 #ifdef ONE_CHANNEL
 // One channel per pass (composite and layered layers, one-channel data): its transfer function is
-// read from the uniform block once per ray, not at every sample (llvmpipe does not hoist the loads).
+// read from the uniform block once per ray, not at every sample (llvmpipe does not hoist the loads),
+// and the channel loops have a constant trip count of 1, so they compile to straight code.
 ChannelTf g_channel_tf;
 #define CHANNEL_TF(c) g_channel_tf
+#define CAST_COUNT 1
 #else
 #define CHANNEL_TF(c) u_channels[c]
+#define CAST_COUNT u_channel_count
 #endif
 
 float channel_x(int c, vec3 tc) { return tf_scaled(CHANNEL_TF(c), texture(u_volumes[c], tc).r); }
@@ -168,14 +172,14 @@ void main() {
     vec3 p = origin + dir * (t_near + s);
     vec3 tc = to_texture(p);
 #ifdef SKIP_EMPTY
-    ivec3 b = clamp(ivec3(floor((tc * u_dims - 0.5) / float(BRICK_SIZE))), ivec3(0), u_brick_dims - 1);
+    ivec3 b = clamp(ivec3(floor((tc * u_dims - 0.5) / float(u_brick_size))), ivec3(0), u_brick_dims - 1);
     if (b != known_occupied) {
       if (texelFetch(u_occupancy, b, 0).r != 0u) {
         known_occupied = b;
       } else {
-        // Step to the first sample past the brick's filter region (voxel coordinates [8b, 8b + 8)).
-        vec3 lo = ((vec3(b * BRICK_SIZE) + 0.5) / u_dims - 0.5) * u_extent;
-        vec3 hi = ((vec3((b + 1) * BRICK_SIZE) + 0.5) / u_dims - 0.5) * u_extent;
+        // Step to the first sample past the brick's filter region (voxel coordinates [Bb, Bb + B)).
+        vec3 lo = ((vec3(b * u_brick_size) + 0.5) / u_dims - 0.5) * u_extent;
+        vec3 hi = ((vec3((b + 1) * u_brick_size) + 0.5) / u_dims - 0.5) * u_extent;
         vec3 inv = 1.0 / dir;
         vec3 t_exit3 = max((lo - p) * inv, (hi - p) * inv);
         float t_exit = min(min(t_exit3.x, t_exit3.y), t_exit3.z);
@@ -193,7 +197,8 @@ void main() {
       float keep = 1.0;
       float shade_sum = 0.0;
       float a_sum = 0.0;
-      for (int c = u_channel_first; c < u_channel_first + u_channel_count; ++c) {
+      for (int k = 0; k < CAST_COUNT; ++k) {
+        int c = u_channel_first + k;
         ChannelTf ch = CHANNEL_TF(c);
         vec3 grad = channel_gradient(c, tc);
         float t = tf_value(ch, channel_x(c, tc), length(grad));
@@ -216,9 +221,13 @@ void main() {
 #endif
 #if defined(MODE_MIP) && defined(MIP_OF_VALUE)
     // t is non-decreasing in x for these channels (VolumeRenderer::mip_of_value_exact): keep max x.
-    for (int c = u_channel_first; c < u_channel_first + u_channel_count; ++c) t_max[c] = max(t_max[c], channel_x(c, tc));
+    for (int k = 0; k < CAST_COUNT; ++k) {
+      int c = u_channel_first + k;
+      t_max[c] = max(t_max[c], channel_x(c, tc));
+    }
 #elif defined(MODE_MIP)
-    for (int c = u_channel_first; c < u_channel_first + u_channel_count; ++c) {
+    for (int k = 0; k < CAST_COUNT; ++k) {
+      int c = u_channel_first + k;
       float g = 0.0;
 #ifdef GRADIENTS
       if (CHANNEL_TF(c).boundary.w > 0.5) g = length(channel_gradient(c, tc));
@@ -248,7 +257,8 @@ void main() {
 #else
     vec3 rgb = vec3(0.0);
     float keep = 1.0;  // product of (1 - alpha) over the channels at this sample
-    for (int c = u_channel_first; c < u_channel_first + u_channel_count; ++c) {
+    for (int k = 0; k < CAST_COUNT; ++k) {
+      int c = u_channel_first + k;
       ChannelTf ch = CHANNEL_TF(c);
       float x = channel_x(c, tc);
       vec3 grad = vec3(0.0);
@@ -283,7 +293,8 @@ void main() {
   }
 #if defined(MODE_MIP) && !defined(MODE_AUX)
 #ifdef MIP_OF_VALUE
-  for (int c = u_channel_first; c < u_channel_first + u_channel_count; ++c) {
+  for (int k = 0; k < CAST_COUNT; ++k) {
+    int c = u_channel_first + k;
     t_max[c] = t_max[c] < 0.0 ? 0.0 : tf_value(CHANNEL_TF(c), t_max[c], 0.0);
   }
 #endif
@@ -292,7 +303,8 @@ void main() {
     float v = t_max[u_channel_first];
     acc = vec4(v, 1.0, 0.0, v > 0.0 ? 1.0 : 0.0);
   } else {
-    for (int c = u_channel_first; c < u_channel_first + u_channel_count; ++c) {
+    for (int k = 0; k < CAST_COUNT; ++k) {
+      int c = u_channel_first + k;
       ChannelTf ch = CHANNEL_TF(c);
 #ifdef LABELS
       if (c == u_label_channel) {

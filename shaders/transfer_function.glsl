@@ -1,5 +1,11 @@
 // SPEC §2 transfer function, evaluated per sample. The ONE definition shared by every volume pass;
 // tests/reference/ mirrors it line by line in double precision.
+// Specializations (VolumeRenderer::tf_features sets them when every channel of the pass has the
+// feature off; each removes only code that cannot change a result there, so images stay the same
+// bit for bit): TF_PLAIN_WINDOW (thresholds 0 and 1, not inverted: the window test never cuts),
+// TF_NO_BOUNDARY, TF_GAMMA_ONE, TF_ALPHA_POWER_ONE, TF_NO_SHADING. llvmpipe evaluates both sides
+// of a per-channel condition with masks, so the generic code pays for every feature at every sample
+// (the plain DVR loop is about 2x faster without them).
 #ifndef MAX_CHANNELS
 #define MAX_CHANNELS 4
 #endif
@@ -28,6 +34,7 @@ float tf_scaled(ChannelTf c, float stored) {
 
 // x (already scaled), gradient magnitude g (per µm) -> t in [0,1]; 0 = transparent.
 float tf_value(ChannelTf c, float x, float g) {
+#ifndef TF_PLAIN_WINDOW
   if (c.window.w > 0.5) x = 1.0 - x;
   float lo = c.window.x;
   float hi = c.window.y;
@@ -35,6 +42,8 @@ float tf_value(ChannelTf c, float x, float g) {
   if (x < lo - w || x > hi + w) return 0.0;
   if (x < lo) x *= (x - (lo - w)) / w;  // here w > 0, since lo - w <= x < lo
   if (x > hi) x *= ((hi + w) - x) / w;
+#endif
+#ifndef TF_NO_BOUNDARY
   if (c.boundary.w > 0.5) {
     float b_low = c.boundary.x;
     float b_high = c.boundary.y;
@@ -48,21 +57,34 @@ float tf_value(ChannelTf c, float x, float g) {
     }
     x *= f;
   }
+#endif
   float u = clamp((x - c.tone.x) / max(c.tone.y - c.tone.x, 1e-6), 0.0, 1.0);
+#ifdef TF_GAMMA_ONE
+  return u;
+#else
   return c.tone.z == 1.0 ? u : tf_pow(u, 1.0 / c.tone.z);  // the default gamma needs no pow
+#endif
 }
 
 // Opacity of one step: a = t^p, corrected for the step length (ratio = step / reference step).
 float tf_alpha(ChannelTf c, float t, float step_ratio) {
+#ifdef TF_ALPHA_POWER_ONE
+  float a = clamp(t, 0.0, 1.0);
+#else
   float a = clamp(c.tone.w == 1.0 ? t : tf_pow(t, c.tone.w), 0.0, 1.0);
+#endif
   return step_ratio == 1.0 ? a : 1.0 - tf_pow(1.0 - a, step_ratio);
 }
 
 // Headlight Phong-like factor on the gradient; 1 where the gradient vanishes (no normal).
 float tf_shade(ChannelTf c, vec3 grad, vec3 to_eye) {
+#ifdef TF_NO_SHADING
+  return 1.0;
+#else
   float k = c.emission.z;
   float len = length(grad);
   if (k <= 0.0 || !(len > 1e-6)) return 1.0;
   float d = abs(dot(grad / len, to_eye));
   return (1.0 - k) + k * (d + 0.5 * tf_pow(d, c.emission.w));
+#endif
 }

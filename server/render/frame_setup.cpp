@@ -39,6 +39,20 @@ bool transparent_range(const GpuChannelTf& tf, float min_stored, float max_store
   return tf.boundary[3] < 0.5f && hi_x + kMargin <= tf.tone[0];
 }
 
+unsigned tf_specializations(const GpuChannelTf* channels, int count) {
+  unsigned bits = kTfPlainWindow | kTfNoBoundary | kTfGammaOne | kTfAlphaPowerOne | kTfNoShading;
+  for (int i = 0; i < count; ++i) {
+    const GpuChannelTf& c = channels[i];
+    // x is in [0, 1] (tf_scaled): with lo <= 0 and hi >= 1 no window test or soft edge applies.
+    if (!(c.window[0] <= 0.0f && c.window[1] >= 1.0f && c.window[2] >= 0.0f && c.window[3] <= 0.5f)) bits &= ~kTfPlainWindow;
+    if (!(c.boundary[3] <= 0.5f)) bits &= ~kTfNoBoundary;
+    if (c.tone[2] != 1.0f) bits &= ~kTfGammaOne;
+    if (c.tone[3] != 1.0f) bits &= ~kTfAlphaPowerOne;
+    if (!(c.emission[2] <= 0.0f)) bits &= ~kTfNoShading;
+  }
+  return bits;
+}
+
 bool boundary_active(const core::ChannelParams& p) {
   return p.boundary_low > 0.0f || p.boundary_high != p.boundary_max;
 }

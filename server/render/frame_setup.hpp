@@ -149,6 +149,19 @@ GpuChannelTf pack_channel(const core::ChannelParams& params, double intensity_sc
 // raise x). Used per brick for empty-space skipping; conservative by a small margin.
 bool transparent_range(const GpuChannelTf& tf, float min_stored, float max_stored);
 
+// Ray-caster specializations (shaders/transfer_function.glsl TF_* defines): a bit is set when every
+// channel of `channels` has that feature off, so the shader may leave its code out without changing
+// a single result (llvmpipe pays for every feature's code at every sample otherwise).
+enum TfSpecialization : unsigned {
+  kTfPlainWindow = 1u << 0,    // thresholds 0 and 1 (any soft width), not inverted
+  kTfNoBoundary = 1u << 1,     // boundary extraction off
+  kTfGammaOne = 1u << 2,       // 3D gamma 1
+  kTfAlphaPowerOne = 1u << 3,  // alpha power 1
+  kTfNoShading = 1u << 4,      // shading off
+};
+inline constexpr int kTfSpecializationBits = 5;
+unsigned tf_specializations(const GpuChannelTf* channels, int count);
+
 // SPEC §4 luminance factor f(L) = L for L <= 1, 1/(2 - L) above.
 float luminance_factor(float luminance);
 

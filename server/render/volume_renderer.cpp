@@ -70,7 +70,8 @@ core::Result<std::unique_ptr<VolumeRenderer>> VolumeRenderer::create(gpu::Shader
 
 core::Result<const gpu::ShaderProgram*> VolumeRenderer::raycast_program(bool mip, bool gradients, bool raw,
                                                                         bool overlays, bool labels, bool aux,
-                                                                        bool mip_of_value, bool one_channel) {
+                                                                        bool mip_of_value, bool one_channel,
+                                                                        unsigned tf_bits) {
   overlays = overlays && !raw && !aux;
   labels = labels && overlays;
   gradients = gradients || labels;  // MIP + shading shades by the gradient at the maximum
@@ -82,16 +83,20 @@ core::Result<const gpu::ShaderProgram*> VolumeRenderer::raycast_program(bool mip
                               (labels ? 16u : 0u) | (aux ? 32u : 0u);
   mip_of_value = mip_of_value && mip && !raw && !overlays && !aux;
   one_channel = one_channel && !raw;
-  const std::size_t variant_index = variant | (mip_of_value ? 64u : 0u) | (one_channel ? 128u : 0u);
+  if (raw) tf_bits = 0;  // the raw projection has no transfer function
+  tf_bits &= (1u << kTfSpecializationBits) - 1u;
+  const std::size_t variant_index =
+      variant | (mip_of_value ? 64u : 0u) | (one_channel ? 128u : 0u) | (static_cast<std::size_t>(tf_bits) << 8);
   if (raycast_programs_[variant_index] != nullptr) return raycast_programs_[variant_index];
-  auto program = compile_raycast(mip, gradients, raw, overlays, labels, aux, mip_of_value, one_channel);
+  auto program = compile_raycast(mip, gradients, raw, overlays, labels, aux, mip_of_value, one_channel, tf_bits);
   if (program) raycast_programs_[variant_index] = program.value();
   return program;
 }
 
 core::Result<const gpu::ShaderProgram*> VolumeRenderer::compile_raycast(bool mip, bool gradients, bool raw,
                                                                         bool overlays, bool labels, bool aux,
-                                                                        bool mip_of_value, bool one_channel) {
+                                                                        bool mip_of_value, bool one_channel,
+                                                                        unsigned tf_bits) {
   gpu::ProgramDesc desc;
   desc.stages = {{GL_VERTEX_SHADER, "fullscreen.vert.glsl"}, {GL_FRAGMENT_SHADER, "raycast.frag.glsl"}};
   desc.defines.push_back(max_channels_define());
@@ -104,6 +109,11 @@ core::Result<const gpu::ShaderProgram*> VolumeRenderer::compile_raycast(bool mip
   if (one_channel) desc.defines.push_back("ONE_CHANNEL");
   if (aux) desc.defines.push_back("MODE_AUX");
   if (gradients) desc.defines.push_back("GRADIENTS");
+  if (tf_bits & kTfPlainWindow) desc.defines.push_back("TF_PLAIN_WINDOW");
+  if (tf_bits & kTfNoBoundary) desc.defines.push_back("TF_NO_BOUNDARY");
+  if (tf_bits & kTfGammaOne) desc.defines.push_back("TF_GAMMA_ONE");
+  if (tf_bits & kTfAlphaPowerOne) desc.defines.push_back("TF_ALPHA_POWER_ONE");
+  if (tf_bits & kTfNoShading) desc.defines.push_back("TF_NO_SHADING");
   if (overlays) {
     desc.defines.push_back("OVERLAYS");
     desc.defines.push_back("MAX_MASKS " + std::to_string(kMaxMasks));
@@ -111,7 +121,6 @@ core::Result<const gpu::ShaderProgram*> VolumeRenderer::compile_raycast(bool mip
   }
   if (options_.skip_empty_space) {
     desc.defines.push_back("SKIP_EMPTY");
-    desc.defines.push_back("BRICK_SIZE " + std::to_string(kBrickSize));
     if (options_.count_skipped_samples) desc.defines.push_back("COUNT_SKIPS");
   }
   return shaders_.program(desc);
@@ -220,9 +229,13 @@ core::Status VolumeRenderer::cast(const FrameSetup& f, const std::vector<Channel
   const bool raw = f.raw_channel >= 0;
   const bool with_overlays = f.overlays && !raw && !aux;
   const bool labels = with_overlays && label_textures(f, overlays) != nullptr;
+  const unsigned tf_bits = options_.specialize_transfer_function && !raw
+                              ? tf_specializations(f.channel_block.data() + first, count)
+                              : 0u;
   auto program = raycast_program(f.mip, f.gradients, raw, with_overlays, labels, aux,
-                                 mip_of_value_exact(f, first, count), count == 1);
+                                 mip_of_value_exact(f, first, count), count == 1, tf_bits);
   if (!program) return program.error();
+  if (tf_bits != 0) ++counts_.specialized_casts;
   const gpu::ShaderProgram& rp = *program.value();
   glBindFramebuffer(GL_DRAW_FRAMEBUFFER, framebuffer);
   glDisable(GL_BLEND);
@@ -236,6 +249,7 @@ core::Status VolumeRenderer::cast(const FrameSetup& f, const std::vector<Channel
     glProgramUniform3fv(rp.id(), rp.uniform("u_dims"), 1, glm::value_ptr(dims));
     const glm::ivec3 brick_dims = textures.empty() ? glm::ivec3(1) : textures.front().brick_dims;
     glProgramUniform3iv(rp.id(), rp.uniform("u_brick_dims"), 1, glm::value_ptr(brick_dims));
+    glProgramUniform1i(rp.id(), rp.uniform("u_brick_size"), textures.empty() ? kBrickSize : textures.front().brick_size);
     if (skip_counter_) glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 1, skip_counter_.id());
     upload_occupancy(f, textures, first, count);
   }

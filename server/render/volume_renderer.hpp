@@ -35,12 +35,16 @@ class VolumeRenderer {
   struct Options {
     bool skip_empty_space = true;     // occupancy-grid skipping (exact: same image)
     bool count_skipped_samples = false;  // tests: an atomic counter in the shader, read back per frame
+    // Ray-caster variants without the transfer-function features no channel of a pass uses
+    // (frame_setup.hpp TfSpecialization; exact: same image). Off only to test and measure them.
+    bool specialize_transfer_function = true;
     std::size_t layer_cache_bytes = 256u << 20;  // float layer images kept between frames
   };
   // What the last draw did (RenderStats counters).
   struct DrawCounts {
     int layers_cast = 0;    // ray-cast passes run (layers and the overlay pass)
     int layers_reused = 0;  // cached layer images used instead
+    int specialized_casts = 0;  // casts by a variant that leaves out at least one TF feature
   };
   static core::Result<std::unique_ptr<VolumeRenderer>> create(gpu::ShaderLibrary& shaders, Options options);
 
@@ -112,9 +116,11 @@ class VolumeRenderer {
   static bool mip_of_value_exact(const FrameSetup& f, int first, int count);
   core::Result<const gpu::ShaderProgram*> raycast_program(bool mip, bool gradients, bool raw = false,
                                                           bool overlays = false, bool labels = false, bool aux = false,
-                                                          bool mip_of_value = false, bool one_channel = false);
+                                                          bool mip_of_value = false, bool one_channel = false,
+                                                          unsigned tf_bits = 0);
   core::Result<const gpu::ShaderProgram*> compile_raycast(bool mip, bool gradients, bool raw, bool overlays,
-                                                          bool labels, bool aux, bool mip_of_value, bool one_channel);
+                                                          bool labels, bool aux, bool mip_of_value, bool one_channel,
+                                                          unsigned tf_bits);
   // Binds the label texture and colours; false when the caller has none for the frame's channel.
   bool bind_labels(const gpu::ShaderProgram& program, const FrameSetup& frame,
                    const std::vector<OverlayTextures>& overlays);
@@ -125,9 +131,12 @@ class VolumeRenderer {
 
   gpu::ShaderLibrary& shaders_;
   Options options_;
-  // Compiled variants by (mip, gradients, raw, overlays, labels, aux, mip_of_value, one_channel) bits and
-  // the finish program, looked up once: assembling a ProgramDesc per frame would allocate on the hot path.
-  std::array<const gpu::ShaderProgram*, 256> raycast_programs_{};
+  // Compiled variants by (mip, gradients, raw, overlays, labels, aux, mip_of_value, one_channel) bits
+  // and the TfSpecialization bits above them (a bounded table: 2^13 entries, filled on first use),
+  // and the finish program, looked up once: assembling a ProgramDesc per frame would allocate on the
+  // hot path.
+  static constexpr std::size_t kRaycastVariants = std::size_t{256} << kTfSpecializationBits;
+  std::vector<const gpu::ShaderProgram*> raycast_programs_ = std::vector<const gpu::ShaderProgram*>(kRaycastVariants, nullptr);
   const gpu::ShaderProgram* finish_program_ = nullptr;
   const gpu::ShaderProgram* compose_program_ = nullptr;
   const gpu::ShaderProgram* downsample_program_ = nullptr;

@@ -74,22 +74,30 @@ core::Result<gpu::Texture> upload(const core::Volume& volume) {
 
 }  // namespace
 
-std::vector<float> brick_min_max(const core::Volume& volume, glm::ivec3& brick_dims) {
+int occupancy_brick_size(glm::ivec3 dims) {
+  for (int size : {2, 4}) {
+    const glm::ivec3 bricks = (dims + (size - 1)) / size;
+    if (static_cast<std::size_t>(bricks.x) * bricks.y * bricks.z <= kMaxOccupancyBricks) return size;
+  }
+  return kBrickSize;
+}
+
+std::vector<float> brick_min_max(const core::Volume& volume, int brick_size, glm::ivec3& brick_dims) {
   const glm::ivec3 d = volume.dims();
-  brick_dims = (d + (kBrickSize - 1)) / kBrickSize;
+  brick_dims = (d + (brick_size - 1)) / brick_size;
   std::vector<float> out(static_cast<std::size_t>(brick_dims.x) * brick_dims.y * brick_dims.z * 2);
   for (std::size_t i = 0; i < out.size(); i += 2) {
     out[i] = std::numeric_limits<float>::infinity();
     out[i + 1] = -std::numeric_limits<float>::infinity();
   }
   const float max_finite = static_cast<float>(std::max(volume.max_value(), 0.0));
-  // Voxel v is read by samples in bricks floor((v - 1) / 8) .. floor(v / 8) (its filter support).
+  // Voxel v is read by samples in bricks floor((v - 1) / B) .. floor(v / B) (its filter support).
   for (int z = 0; z < d.z; ++z) {
-    const int bz0 = std::max(0, (z - 1) / kBrickSize), bz1 = std::min(brick_dims.z - 1, z / kBrickSize);
+    const int bz0 = std::max(0, (z - 1) / brick_size), bz1 = std::min(brick_dims.z - 1, z / brick_size);
     for (int y = 0; y < d.y; ++y) {
-      const int by0 = std::max(0, (y - 1) / kBrickSize), by1 = std::min(brick_dims.y - 1, y / kBrickSize);
+      const int by0 = std::max(0, (y - 1) / brick_size), by1 = std::min(brick_dims.y - 1, y / brick_size);
       for (int x = 0; x < d.x; ++x) {
-        const int bx0 = std::max(0, (x - 1) / kBrickSize), bx1 = std::min(brick_dims.x - 1, x / kBrickSize);
+        const int bx0 = std::max(0, (x - 1) / brick_size), bx1 = std::min(brick_dims.x - 1, x / brick_size);
         const float v = stored_at(volume, volume.index(x, y, z), max_finite);
         for (int bz = bz0; bz <= bz1; ++bz)
           for (int by = by0; by <= by1; ++by)
@@ -121,7 +129,8 @@ core::Result<const std::vector<ChannelTexture>*> VolumeTextureCache::textures(
       if (!texture) return texture.error();
       ChannelTexture channel;
       channel.volume = std::move(texture.value());
-      channel.brick_min_max = brick_min_max(*volume, channel.brick_dims);
+      channel.brick_size = occupancy_brick_size(volume->dims());
+      channel.brick_min_max = brick_min_max(*volume, channel.brick_size, channel.brick_dims);
       entry.bytes += volume->byte_size();
       entry.textures.push_back(std::move(channel));
       ++uploads_;

@@ -24,20 +24,29 @@ inline float finite_voxel(float v, float max_finite) {
   return v;
 }
 
-// Voxels per occupancy brick edge (empty-space skipping).
+// Voxels per occupancy brick edge (empty-space skipping): the coarsest grid, for large volumes.
 inline constexpr int kBrickSize = 8;
+// Finer occupancy grids skip more of the empty space around thin structures (neurites: 44% of the
+// 8³ bricks, 30% of the 4³, 21% of the 2³ bricks of the demo are occupied), but cost host memory
+// (2 floats per brick) and per-cast CPU work (the grid is rebuilt for every cast from the TFs).
+inline constexpr std::size_t kMaxOccupancyBricks = std::size_t{1} << 18;
+// The finest brick edge of 2, 4 and kBrickSize whose grid over `dims` has at most
+// kMaxOccupancyBricks bricks (kBrickSize when none does).
+int occupancy_brick_size(glm::ivec3 dims);
 
-// One channel on the GPU: the volume texture, plus (host side) per brick of kBrickSize³ voxels the
+// One channel on the GPU: the volume texture, plus (host side) per brick of brick_size³ voxels the
 // min and max stored value (normalized like the texture) of every voxel trilinear filtering can
 // read from inside that brick; the renderer turns them into an occupancy grid per frame.
 struct ChannelTexture {
   gpu::Texture volume;
   std::vector<float> brick_min_max;  // (min, max) per brick, x fastest
   glm::ivec3 brick_dims{0};
+  int brick_size = kBrickSize;
 };
 
-// Brick min/max of one volume (exposed for tests): bricks(b) covers voxels [8b, 8b + 8] per axis.
-std::vector<float> brick_min_max(const core::Volume& volume, glm::ivec3& brick_dims);
+// Brick min/max of one volume (exposed for tests): bricks(b) covers voxels [Bb, Bb + B] per axis
+// for brick edge B = brick_size.
+std::vector<float> brick_min_max(const core::Volume& volume, int brick_size, glm::ivec3& brick_dims);
 
 class VolumeTextureCache {
  public:

@@ -1,7 +1,7 @@
 # GL tests of the render module (need EGL: llvmpipe without a GPU). Small sizes: llvmpipe is slow.
 fluocast_add_gtest(NAME render_gl_tests LABELS gl
   SOURCES render_thread_gl_test.cpp raycast_accuracy_gl_test.cpp stress_gl_test.cpp overlay_gl_test.cpp
-          compute_gl_test.cpp passes_gl_test.cpp multiview_gl_test.cpp
+          compute_gl_test.cpp passes_gl_test.cpp multiview_gl_test.cpp specialization_gl_test.cpp
   LIBS fluocast::render fluocast::gpu fluocast::reference_render
   TIMEOUT 300)
 

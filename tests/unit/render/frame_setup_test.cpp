@@ -2,7 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
+#include <functional>
 #include <limits>
 
 #include "core/demo_dataset.hpp"
@@ -123,7 +125,7 @@ TEST(BrickMinMax, CoversEveryVoxelFilteringReadsFromInsideABrick) {
   data[v.index(16, 8, 0)] = 51;  // the last voxel: brick (2, 1, 0) only
   v.compute_range();
   glm::ivec3 bricks{0};
-  const auto mm = brick_min_max(v, bricks);
+  const auto mm = brick_min_max(v, 8, bricks);
   EXPECT_EQ(bricks, glm::ivec3(3, 2, 1));
   auto max_at = [&](int x, int y) { return mm[(static_cast<std::size_t>(y) * bricks.x + x) * 2 + 1]; };
   EXPECT_FLOAT_EQ(max_at(0, 0), 1.0f);
@@ -133,6 +135,54 @@ TEST(BrickMinMax, CoversEveryVoxelFilteringReadsFromInsideABrick) {
   EXPECT_FLOAT_EQ(max_at(1, 1), 0.2f);
   EXPECT_FLOAT_EQ(max_at(0, 1), 0.0f) << "neither voxel is read from brick (0, 1)";
   EXPECT_FLOAT_EQ(mm[0], 0.0f);
+}
+
+TEST(BrickMinMax, FinerBricksCoverTheirFilterSupportToo) {
+  core::Volume v({9, 1, 1}, core::DataType::kU8);
+  auto data = v.as<std::uint8_t>();
+  data[v.index(4, 0, 0)] = 255;  // first voxel of 4-brick 2: the upper neighbour of samples in brick 1
+  v.compute_range();
+  glm::ivec3 bricks{0};
+  const auto mm = brick_min_max(v, 2, bricks);
+  EXPECT_EQ(bricks, glm::ivec3(5, 1, 1));
+  auto max_at = [&](int x) { return mm[static_cast<std::size_t>(x) * 2 + 1]; };
+  EXPECT_FLOAT_EQ(max_at(0), 0.0f);
+  EXPECT_FLOAT_EQ(max_at(1), 1.0f) << "samples in [2, 4) read voxel 4";
+  EXPECT_FLOAT_EQ(max_at(2), 1.0f);
+  EXPECT_FLOAT_EQ(max_at(3), 0.0f);
+}
+
+TEST(BrickMinMax, TheFinestGridWithinTheBrickBudget) {
+  EXPECT_EQ(occupancy_brick_size({128, 128, 32}), 2);  // 65536 bricks of 2³
+  EXPECT_EQ(occupancy_brick_size({256, 256, 256}), 4);  // 2³: 2M bricks, over the budget
+  EXPECT_EQ(occupancy_brick_size({512, 512, 512}), 8);
+  EXPECT_EQ(occupancy_brick_size({4096, 4096, 512}), 8) << "the coarsest grid when none fits";
+}
+
+TEST(TfSpecializations, ABitStaysOnlyWhenNoChannelUsesTheFeature) {
+  const unsigned all = kTfPlainWindow | kTfNoBoundary | kTfGammaOne | kTfAlphaPowerOne | kTfNoShading;
+  core::ChannelParams defaults;
+  std::array<GpuChannelTf, 2> block = {pack_channel(defaults, 1.0), pack_channel(defaults, 1.0)};
+  EXPECT_EQ(tf_specializations(block.data(), 2), all) << "SPEC defaults use none of the features";
+  EXPECT_EQ(tf_specializations(block.data(), 0), all);
+  core::ChannelParams soft = defaults;
+  soft.soft_threshold = 0.1f;  // a soft edge at thresholds 0 and 1 never applies to x in [0, 1]
+  block[1] = pack_channel(soft, 1.0);
+  EXPECT_EQ(tf_specializations(block.data(), 2), all);
+  auto without = [&](const std::function<void(core::ChannelParams&)>& change) {
+    core::ChannelParams p = defaults;
+    change(p);
+    block[1] = pack_channel(p, 1.0);
+    return all & ~tf_specializations(block.data(), 2);
+  };
+  EXPECT_EQ(without([](core::ChannelParams& p) { p.low_threshold = 0.01f; }), kTfPlainWindow);
+  EXPECT_EQ(without([](core::ChannelParams& p) { p.high_threshold = 0.99f; }), kTfPlainWindow);
+  EXPECT_EQ(without([](core::ChannelParams& p) { p.invert = true; }), kTfPlainWindow);
+  EXPECT_EQ(without([](core::ChannelParams& p) { p.boundary_low = 0.1f; }), kTfNoBoundary);
+  EXPECT_EQ(without([](core::ChannelParams& p) { p.gamma = 0.5f; }), kTfGammaOne);
+  EXPECT_EQ(without([](core::ChannelParams& p) { p.alpha_power = 2.0f; }), kTfAlphaPowerOne);
+  EXPECT_EQ(without([](core::ChannelParams& p) { p.shading = true; }), kTfNoShading);
+  EXPECT_EQ(tf_specializations(block.data(), 1), all) << "only the first channel is in the pass";
 }
 
 }  // namespace
