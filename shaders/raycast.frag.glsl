@@ -137,15 +137,17 @@ void main() {
   }
   float span = t_far - t_near;
 #ifdef MODE_MIP
+  // Per cast channel k (block channel u_channel_first + k): indexed by the loop counter, so that a
+  // one-channel pass (constant trip count) keeps them in registers instead of an indexed array.
   float t_max[MAX_CHANNELS];
 #ifdef MIP_OF_VALUE
-  for (int c = 0; c < MAX_CHANNELS; ++c) t_max[c] = -1.0;  // below any x: "no sample yet"
+  for (int k = 0; k < MAX_CHANNELS; ++k) t_max[k] = -1.0;  // below any x: "no sample yet"
 #else
-  for (int c = 0; c < MAX_CHANNELS; ++c) t_max[c] = 0.0;
+  for (int k = 0; k < MAX_CHANNELS; ++k) t_max[k] = 0.0;
 #endif
 #ifdef OVERLAYS
   float sel_max[MAX_CHANNELS];  // max of t·u: the selected share of the projection
-  for (int c = 0; c < MAX_CHANNELS; ++c) sel_max[c] = 0.0;
+  for (int k = 0; k < MAX_CHANNELS; ++k) sel_max[k] = 0.0;
 #endif
 #ifdef LABELS
   uint label_at_max = 0u;  // label of the sample holding the labelled channel's maximum
@@ -223,7 +225,7 @@ void main() {
     // t is non-decreasing in x for these channels (VolumeRenderer::mip_of_value_exact): keep max x.
     for (int k = 0; k < CAST_COUNT; ++k) {
       int c = u_channel_first + k;
-      t_max[c] = max(t_max[c], channel_x(c, tc));
+      t_max[k] = max(t_max[k], channel_x(c, tc));
     }
 #elif defined(MODE_MIP)
     for (int k = 0; k < CAST_COUNT; ++k) {
@@ -235,9 +237,9 @@ void main() {
       float t = tf_value(CHANNEL_TF(c), channel_x(c, tc), g);
 #ifdef LABELS
       if (c == u_label_channel) {
-        uint id = t > t_max[c] ? label_id(tc) : 0u;
+        uint id = t > t_max[k] ? label_id(tc) : 0u;
         if (id != 0u) {
-          t_max[c] = t;
+          t_max[k] = t;
           label_at_max = id;
           if (u_label_mip_shaded != 0) {
             vec3 grad = channel_gradient(c, tc);
@@ -249,9 +251,9 @@ void main() {
         continue;
       }
 #endif
-      t_max[c] = max(t_max[c], t);
+      t_max[k] = max(t_max[k], t);
 #ifdef OVERLAYS
-      if (t > 0.0) sel_max[c] = max(sel_max[c], t * selection_u(c, tc));
+      if (t > 0.0) sel_max[k] = max(sel_max[k], t * selection_u(c, tc));
 #endif
     }
 #else
@@ -295,12 +297,12 @@ void main() {
 #ifdef MIP_OF_VALUE
   for (int k = 0; k < CAST_COUNT; ++k) {
     int c = u_channel_first + k;
-    t_max[c] = t_max[c] < 0.0 ? 0.0 : tf_value(CHANNEL_TF(c), t_max[c], 0.0);
+    t_max[k] = t_max[k] < 0.0 ? 0.0 : tf_value(CHANNEL_TF(c), t_max[k], 0.0);
   }
 #endif
   if (u_colormap != 0 && u_channel_count > 0) {
     // The colormap itself is a 2D pass (compose.frag.glsl): the cached layer keeps v.
-    float v = t_max[u_channel_first];
+    float v = t_max[0];
     acc = vec4(v, 1.0, 0.0, v > 0.0 ? 1.0 : 0.0);
   } else {
     for (int k = 0; k < CAST_COUNT; ++k) {
@@ -308,17 +310,17 @@ void main() {
       ChannelTf ch = CHANNEL_TF(c);
 #ifdef LABELS
       if (c == u_label_channel) {
-        acc.rgb += label_rgb(label_at_max) * (label_shade * ch.emission.x * ch.emission.y * t_max[c]);
-        acc.a = max(acc.a, ch.emission.y * t_max[c]);
+        acc.rgb += label_rgb(label_at_max) * (label_shade * ch.emission.x * ch.emission.y * t_max[k]);
+        acc.a = max(acc.a, ch.emission.y * t_max[k]);
         continue;
       }
 #endif
 #ifdef OVERLAYS
-      acc.rgb += (ch.color_scale.rgb * (t_max[c] - sel_max[c]) + u_mask_tint[c] * sel_max[c]) * (ch.emission.x * ch.emission.y);
+      acc.rgb += (ch.color_scale.rgb * (t_max[k] - sel_max[k]) + u_mask_tint[c] * sel_max[k]) * (ch.emission.x * ch.emission.y);
 #else
-      acc.rgb += ch.color_scale.rgb * (ch.emission.x * ch.emission.y * t_max[c]);
+      acc.rgb += ch.color_scale.rgb * (ch.emission.x * ch.emission.y * t_max[k]);
 #endif
-      acc.a = max(acc.a, ch.emission.y * t_max[c]);
+      acc.a = max(acc.a, ch.emission.y * t_max[k]);
     }
   }
 #endif

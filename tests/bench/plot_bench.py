@@ -20,7 +20,8 @@ import sys
 def series(rows, group_key, x_key, y_key, label_key):
     groups = {}
     for row in rows:
-        groups.setdefault(row[group_key], []).append((row[x_key], row[y_key], row[label_key]))
+        if x_key in row and y_key in row:  # fluocast-only rows of the VTK comparison have no VTK figures
+            groups.setdefault(row[group_key], []).append((row[x_key], row[y_key], row[label_key]))
     return groups
 
 

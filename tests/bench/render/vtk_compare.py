@@ -9,7 +9,10 @@ the finest axis, emission t; MIP of t). This script renders the same volume, ima
 distance, transfer function and camera poses with VTK, times it the same way (wall time of Render()
 plus the RGBA8 readback, after a warm-up frame), and scores both images against the reference
 (PSNR on RGB, 8-bit). JSON out: both times, both errors, the speed-up at equal sample distance, and
-for each VTK row the fastest fluocast row at equal or lower error (the issue's goal: 2x).
+for each VTK row the fastest fluocast row at equal or lower error (the issue's goal: 2x). fluocast
+also runs alone at --fluocast-only-distances: its step is as free a setting as VTK's, and being
+more accurate per step it reaches VTK's error at coarser steps than the shared ones. One reference
+per mode: later runs of the sweep read the first run's references (--reference-from).
 
 VTK renders headless through an EGL surfaceless context made current before VTK's generic render
 window is created. Debian's VTK 9.1 initializes GL through GLEW built for GLX, whose glewInit fails
@@ -41,7 +44,10 @@ def parse_args():
     p.add_argument("--work-dir", required=True, help="folder for the volume, images and PNGs")
     p.add_argument("--out", required=True, help="JSON result file")
     p.add_argument("--modes", default="dvr,mip")
-    p.add_argument("--sample-distances", default="0.5,1", help="voxels, comma separated")
+    p.add_argument("--sample-distances", default="0.5,1", help="voxels, comma separated: both renderers")
+    p.add_argument("--fluocast-only-distances", default="0.75,1.25,1.5,2,2.5",
+                   help="voxels, comma separated: fluocast alone, so that each VTK row finds its cheapest "
+                        "fluocast setting at equal or lower error (fluocast is more accurate per step)")
     p.add_argument("--reference-distance", type=float, default=0.0625,
                    help="voxels; one reference for the whole sweep (default 1/8 of the default 0.5 step)")
     p.add_argument("--size", type=int, default=128)
@@ -225,14 +231,20 @@ def main():
     renderer = VtkRenderer(vtk, numpy_support, args.size, args.size)
     rows = []
     gl_renderer = ""
+    both = [float(d) for d in args.sample_distances.split(",") if d]
+    fluocast_only = [float(d) for d in args.fluocast_only_distances.split(",") if d and float(d) not in both]
     for mode in [m for m in args.modes.split(",") if m]:
-        for distance in [float(d) for d in args.sample_distances.split(",") if d]:
+        first_dir = None  # the run that rendered this mode's references; later runs read them
+        for distance in sorted(both + fluocast_only):
             run_dir = os.path.join(args.work_dir, f"{mode}_{distance:g}")
             cmd = [args.fluocast_tool, "--out-dir", run_dir, "--mode", mode, "--size", str(args.size),
                    "--frames", str(args.frames), "--references", str(args.references),
                    "--sample-distance", str(distance), "--reference-distance", str(args.reference_distance),
                    "--demo-dims", args.demo_dims]
+            if first_dir is not None:
+                cmd += ["--reference-from", first_dir]
             subprocess.run(cmd, check=True)
+            first_dir = first_dir or run_dir
             with open(os.path.join(run_dir, "fluocast.json")) as f:
                 meta = json.load(f)
             gl_renderer = meta["renderer"]
@@ -240,6 +252,22 @@ def main():
             voxels = np.fromfile(os.path.join(run_dir, meta["volume"]["file"]), dtype="<u2")
             if voxels.size != dims[0] * dims[1] * dims[2]:
                 raise RuntimeError("volume file size does not match its dims")
+            size = args.size
+            ours_median = meta["fluocast"]["frame_ms_median"]
+            ours_cpu = meta["fluocast"]["cpu_ms_median"]
+            if distance not in both:
+                scores = []
+                for ref in meta["references"]:
+                    reference = np.fromfile(os.path.join(run_dir, ref["reference"]), dtype=np.uint8)
+                    ours = np.fromfile(os.path.join(run_dir, ref["fluocast"]), dtype=np.uint8)
+                    scores.append(psnr_db(ours, reference))
+                row = {"mode": mode, "sample_distance_voxels": distance, "frames": meta["fluocast"]["frames"],
+                       "fluocast_ms_median": round(ours_median, 3), "fluocast_cpu_ms_median": round(ours_cpu, 3),
+                       "fluocast_psnr_db": round(float(np.mean(scores)), 3), "fluocast_only": True}
+                rows.append(row)
+                print(f"{mode} step {distance:g}: fluocast {ours_median:.1f} ms ({ours_cpu:.1f} CPU) at "
+                      f"{row['fluocast_psnr_db']:.2f} dB (fluocast only)")
+                continue
             renderer.set_volume(meta, voxels, mode, meta["sample_distance_um"])
 
             vtk_ms = []
@@ -258,7 +286,6 @@ def main():
                 if i in wanted:
                     vtk_images[i] = image
 
-            size = args.size
             scores = []
             for k, ref in enumerate(meta["references"]):
                 reference = np.fromfile(os.path.join(run_dir, ref["reference"]), dtype=np.uint8)
@@ -271,11 +298,10 @@ def main():
 
             vtk_median = float(np.median(vtk_ms))
             vtk_cpu = float(np.median(vtk_cpu_ms))
-            ours_median = meta["fluocast"]["frame_ms_median"]
-            ours_cpu = meta["fluocast"]["cpu_ms_median"]
             row = {
                 "mode": mode,
                 "sample_distance_voxels": distance,
+                "fluocast_only": False,
                 "frames": len(vtk_ms),
                 "fluocast_ms_median": round(ours_median, 3),
                 "vtk_ms_median": round(vtk_median, 3),
@@ -296,7 +322,7 @@ def main():
     # Equal or lower error: for each VTK row, the fastest fluocast row of the same mode at least as
     # accurate (by CPU time, the figure least disturbed by other load on a shared machine).
     matched = []
-    for theirs in rows:
+    for theirs in [r for r in rows if not r["fluocast_only"]]:
         candidates = [r for r in rows if r["mode"] == theirs["mode"] and r["fluocast_psnr_db"] >= theirs["vtk_psnr_db"]]
         if not candidates:
             matched.append({"mode": theirs["mode"], "vtk_sample_distance_voxels": theirs["sample_distance_voxels"],
@@ -339,7 +365,7 @@ def main():
         f.write("\n")
     del egl
     broken = [f"{r['mode']} step {r['sample_distance_voxels']:g}: {who} {r[who + '_psnr_db']:.1f} dB"
-              for r in rows for who in ("fluocast", "vtk") if r[who + "_psnr_db"] < SANE_PSNR_DB]
+              for r in rows for who in ("fluocast", "vtk") if who + "_psnr_db" in r and r[who + "_psnr_db"] < SANE_PSNR_DB]
     if broken:
         print("vtk_compare: images far from the reference (not a rendering of the scene): " + "; ".join(broken))
         return 1

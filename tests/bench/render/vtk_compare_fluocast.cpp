@@ -7,7 +7,8 @@
 //    each frame a full cast (the camera moves), wall time from submit to RGBA8 image in hand;
 //  - renders the double-precision CPU twin (tests/reference) at 1/8 of the sample distance (or at
 //    --reference-distance, so a sweep of sample distances shares one reference) for a few of those
-//    camera poses: the reference both renderers are scored against;
+//    camera poses: the reference both renderers are scored against (--reference-from DIR reads
+//    the references an earlier run of the same sweep wrote there instead of rendering them again);
 //  - writes into --out-dir: volume.u16 (x fastest, little-endian), reference_K.rgba and
 //    fluocast_K.rgba (RGBA8, rows bottom-up) and fluocast.json (geometry, transfer function,
 //    camera poses, timings, which poses have references).
@@ -70,7 +71,7 @@ bool write_file(const std::filesystem::path& path, const void* data, std::size_t
 int usage() {
   std::cerr << "usage: vtk_compare_fluocast --out-dir DIR [--mode dvr|mip] [--size N] [--frames N]\n"
                "       [--sample-distance VOXELS] [--reference-distance VOXELS] [--demo-dims XxYxZ]\n"
-               "       [--references K] [--shader-dir DIR] [--no-skip]\n";
+               "       [--references K] [--reference-from DIR] [--shader-dir DIR] [--no-skip]\n";
   return 2;
 }
 
@@ -78,6 +79,7 @@ int usage() {
 
 int main(int argc, char** argv) {
   std::filesystem::path out_dir;
+  std::filesystem::path reference_from;
   core::RenderMode mode = core::RenderMode::kDvr;
   int size = 128;
   int frames = 5;
@@ -113,6 +115,8 @@ int main(int argc, char** argv) {
         std::cerr << "vtk_compare_fluocast: --reference-distance wants 0.01..2 voxels\n";
         return 2;
       }
+    } else if (std::strcmp(argv[i], "--reference-from") == 0 && has_value) {
+      reference_from = argv[++i];
     } else if (std::strcmp(argv[i], "--shader-dir") == 0 && has_value) {
       options.shader_dir = argv[++i];  // development: shaders from the source tree
     } else if (std::strcmp(argv[i], "--no-skip") == 0) {
@@ -208,12 +212,25 @@ int main(int argc, char** argv) {
     core::Scene r = scene;
     r.view.camera = poses[static_cast<std::size_t>(pose)];
     r.view.sample_distance_voxels = reference_distance;
+    const std::string ref_name = "reference_" + std::to_string(k) + ".rgba";
     const auto r0 = Clock::now();
-    const auto reference = reference::render_reference(*timepoint, r, size, size);
+    reference::ReferenceImage reference;
+    if (!reference_from.empty()) {
+      // The same sweep (mode, size, poses, reference distance): the caller guarantees it.
+      std::ifstream in(reference_from / ref_name, std::ios::binary);
+      reference.rgba.resize(static_cast<std::size_t>(size) * size * 4);
+      in.read(reinterpret_cast<char*>(reference.rgba.data()), static_cast<std::streamsize>(reference.rgba.size()));
+      if (!in || in.peek() != std::char_traits<char>::eof()) {
+        std::cerr << "vtk_compare_fluocast: " << (reference_from / ref_name).string() << " is not a " << size << "x"
+                  << size << " RGBA8 reference\n";
+        return 1;
+      }
+    } else {
+      reference = reference::render_reference(*timepoint, r, size, size);
+    }
     const double reference_s = std::chrono::duration<double>(Clock::now() - r0).count();
     const auto& ours = images[static_cast<std::size_t>(pose)]->rgba;
     const auto diff = reference::compare_rgba8(ours, reference.rgba);
-    const std::string ref_name = "reference_" + std::to_string(k) + ".rgba";
     const std::string ours_name = "fluocast_" + std::to_string(k) + ".rgba";
     if (!write_file(out_dir / ref_name, reference.rgba.data(), reference.rgba.size()) ||
         !write_file(out_dir / ours_name, ours.data(), ours.size())) {
