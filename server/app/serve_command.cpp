@@ -117,6 +117,7 @@ int run_serve(Args args, std::ostream& out, std::ostream& err) {
   render::RenderThreadOptions render_options;
   render_options.egl_platform = options.egl_platform;
   render_options.gpu_budget_mb = options.gpu_budget_mb;
+  render_options.host_brick_cache_mb = options.brick_cache_mb;
   render_options.log = [](std::string_view line) { log(LogLevel::kInfo, "render", line); };
   auto renderer = render::RenderThread::start(render_options);
   if (!renderer) {

@@ -177,6 +177,14 @@ const std::vector<OptionSpec>& option_table() {
          o.gpu_budget_mb = static_cast<std::size_t>(*n);
          return {};
        }},
+      {"--brick-cache-mb", "MB", "256",
+       "host memory for bricks of timepoints streamed from disk (those larger than --cache-mb; 1..1048576)",
+       [](ServeOptions& o, std::string_view v) -> core::Status {
+         auto n = parse_int<std::size_t>(v, 1, 1048576);
+         if (!n) return bad("--brick-cache-mb", "an integer in [1, 1048576]");
+         o.brick_cache_mb = *n;
+         return {};
+       }},
       {"--still-delay-ms", "MS", "150", "idle time after the last input before the still frame",
        [](ServeOptions& o, std::string_view v) -> core::Status {
          auto n = parse_int<int>(v, 0, 60000);

@@ -42,6 +42,8 @@ struct ServeOptions {
   std::vector<std::string> allowed_origins;
   std::string egl_platform;  // "" automatic
   std::size_t gpu_budget_mb = 0;  // 0 = no budget (issue #9: bricking above it)
+  // Host memory for bricks of timepoints streamed from disk (larger than half of cache_mb).
+  std::size_t brick_cache_mb = 256;
   bool help = false;
 };
 

@@ -23,7 +23,8 @@ int histogram_bin(double x);
 
 // Voxels are mapped like the renderer maps them (normalized stored value, times the float
 // intensity_scale, clamped; float NaN and -Inf count as 0, +Inf as the largest finite value).
-// u8/u16 go through a per-value table, so the cost is one pass over the voxels.
+// u8/u16 go through a per-value table, so the cost is one pass over the voxels. A streamed volume
+// is read in bounded boxes of rows through its source (no counts when a read fails).
 ChannelHistogram compute_histogram(const Volume& volume);
 
 }  // namespace fluocast::core

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <bit>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <string>
 
@@ -36,6 +37,46 @@ Volume::Volume(glm::ivec3 dims, DataType type, glm::dvec3 spacing_um, std::vecto
   bytes_.resize(voxel_count() * bytes_per_voxel(type));
 }
 
+Volume Volume::streamed(glm::ivec3 dims, DataType type, glm::dvec3 spacing_um, std::shared_ptr<const VoxelSource> source) {
+  Volume volume;
+  volume.dims_ = dims;
+  volume.type_ = type;
+  volume.spacing_um_ = spacing_um;
+  volume.source_ = std::move(source);
+  return volume;
+}
+
+Status Volume::read_box(glm::ivec3 origin, glm::ivec3 size, std::span<std::byte> out) const {
+  if (origin.x < 0 || origin.y < 0 || origin.z < 0 || size.x <= 0 || size.y <= 0 || size.z <= 0 ||
+      origin.x + size.x > dims_.x || origin.y + size.y > dims_.y || origin.z + size.z > dims_.z) {
+    return make_error(ErrorCode::kInvalidArgument, "box outside the volume");
+  }
+  const std::size_t bpv = bytes_per_voxel(type_);
+  const std::size_t row = static_cast<std::size_t>(size.x) * bpv;
+  if (out.size() != row * static_cast<std::size_t>(size.y) * static_cast<std::size_t>(size.z)) {
+    return make_error(ErrorCode::kInvalidArgument, "box buffer size mismatch");
+  }
+  if (source_) return source_->read_box(origin, size, out);
+  std::byte* dst = out.data();
+  for (int z = 0; z < size.z; ++z) {
+    for (int y = 0; y < size.y; ++y) {
+      const std::byte* src = bytes_.data() + index(origin.x, origin.y + y, origin.z + z) * bpv;
+      std::copy(src, src + row, dst);
+      dst += row;
+    }
+  }
+  return {};
+}
+
+void Volume::set_range(double min_value, double max_value) {
+  min_value_ = min_value;
+  max_value_ = max_value;
+  if (significant_bits_ == 0 && type_ != DataType::kF32) {
+    const auto max_int = static_cast<std::uint32_t>(std::clamp(max_value, 1.0, 4294967295.0));
+    significant_bits_ = std::max(1, static_cast<int>(std::bit_width(max_int)));
+  }
+}
+
 std::vector<std::byte> Volume::release_bytes() {
   dims_ = glm::ivec3(0);
   std::vector<std::byte> out;
@@ -49,6 +90,7 @@ std::size_t Volume::voxel_count() const {
 }
 
 void Volume::compute_range() {
+  if (source_) return;
   double lo = 0.0;
   double hi = 0.0;
   auto scan = [&](auto values) {
@@ -84,6 +126,17 @@ double Volume::intensity_scale() const {
 }
 
 double Volume::raw(int x, int y, int z) const {
+  if (source_) {
+    std::byte voxel[4] = {};
+    const std::size_t bpv = bytes_per_voxel(type_);
+    if (!source_->read_box({x, y, z}, {1, 1, 1}, std::span<std::byte>(voxel, bpv))) return std::numeric_limits<double>::quiet_NaN();
+    switch (type_) {
+      case DataType::kU8: return static_cast<double>(std::to_integer<std::uint8_t>(voxel[0]));
+      case DataType::kU16: { std::uint16_t v; std::memcpy(&v, voxel, 2); return v; }
+      case DataType::kF32: { float v; std::memcpy(&v, voxel, 4); return v; }
+    }
+    return 0.0;
+  }
   const std::size_t i = index(x, y, z);
   switch (type_) {
     case DataType::kU8: return as<const std::uint8_t>()[i];

@@ -1,5 +1,6 @@
 #include "io/dataset_store.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <system_error>
@@ -132,6 +133,9 @@ core::Result<std::shared_ptr<StoredDataset>> DatasetStore::open(const std::strin
   OpenResult result = [&]() -> OpenResult {
     OpenOptions open_options = options_.open;
     open_options.buffers = buffers_;
+    if (options_.stream_large_timepoints && open_options.stream_above_bytes == 0) {
+      open_options.stream_above_bytes = std::max<std::size_t>(options_.cache_bytes, 1);
+    }
     auto dataset = open_dataset(key, open_options, progress);
     if (!dataset) return dataset.error();
     std::uint64_t id = 0;

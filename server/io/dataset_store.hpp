@@ -28,6 +28,9 @@ struct StoreOptions {
   int io_threads = 2;
   std::size_t max_queued_reads = 64;  // bounded: extra prefetch requests are dropped
   OpenOptions open;
+  // Issue #9 p3: timepoints larger than cache_bytes are streamed from disk box by box
+  // (OpenOptions::stream_above_bytes, where the format allows) instead of read whole.
+  bool stream_large_timepoints = true;
   // Idle voxel buffers kept for reuse by later reads (0 disables recycling).
   std::size_t recycle_bytes = std::size_t{256} << 20;
 };

@@ -24,7 +24,7 @@ struct OmeZarrLevel {
   glm::dvec3 voxel_um{1.0};  // physical size of one voxel at this level
 };
 
-class OmeZarrImage {
+class OmeZarrImage : public std::enable_shared_from_this<OmeZarrImage> {
  public:
   // `path` is the image group (a folder with .zattrs holding "multiscales"), a bioformats2raw
   // folder holding image groups 0, 1, ... (options.series picks one), or a plain zarr array.
@@ -35,6 +35,14 @@ class OmeZarrImage {
 
   // Voxels [origin, origin + size) (x, y, z) of channel c at timepoint t and `level`, x fastest.
   core::Status read_box(int level, int t, int c, glm::ivec3 origin, glm::ivec3 size, std::span<std::byte> out) const;
+  // A streamed channel volume of one level (issue #9 p3): no voxels in memory, boxes read
+  // through read_box; its range comes from one pass over the level, chunk by chunk (at most
+  // kRangePassBytes in memory at once). Errors name the chunk (a truncated or corrupt one).
+  // `progress` (may be null) counts the pass's bytes and cancels it between boxes.
+  core::Result<std::shared_ptr<core::Volume>> stream_volume(int level, int t, int c, ReadProgress* progress = nullptr) const;
+  static constexpr std::size_t kRangePassBytes = std::size_t{2} << 20;
+  // The chunk edge of `level` along x, y, z (1 for axes the arrays lack).
+  glm::ivec3 chunk_dims(int level) const;
   // A whole channel volume of one level (validated against max_volume_bytes). With `progress`
   // it is read one layer of chunks (along z) at a time, counted and cancellable between layers.
   core::Result<std::shared_ptr<core::Volume>> read_volume(int level, int t, int c,

@@ -1,6 +1,8 @@
 // OME-Zarr (v0.1-v0.4 multiscales, local directory store) and plain zarr v2 arrays.
 #include <algorithm>
+#include <cmath>
 #include <fstream>
+#include <limits>
 #include <system_error>
 
 #include <glm/common.hpp>
@@ -34,12 +36,35 @@ bool has_multiscales(const fs::path& dir) {
   return text && text->find("\"multiscales\"") != std::string::npos;
 }
 
+// One channel of one (level, timepoint) read box by box from the store.
+class ZarrChannelSource final : public core::VoxelSource {
+ public:
+  ZarrChannelSource(std::shared_ptr<const OmeZarrImage> image, int level, int t, int c)
+      : image_(std::move(image)), level_(level), t_(t), c_(c) {}
+  core::Status read_box(glm::ivec3 origin, glm::ivec3 size, std::span<std::byte> out) const override {
+    return image_->read_box(level_, t_, c_, origin, size, out);
+  }
+
+ private:
+  std::shared_ptr<const OmeZarrImage> image_;
+  int level_, t_, c_;
+};
+
+std::size_t level_timepoint_bytes(const OmeZarrLevel& level, const core::DatasetInfo& info) {
+  return static_cast<std::size_t>(level.dims.x) * static_cast<std::size_t>(level.dims.y) *
+         static_cast<std::size_t>(level.dims.z) * core::bytes_per_voxel(info.type) *
+         static_cast<std::size_t>(std::max(info.channel_count, 1));
+}
+
 // Reads each timepoint's channels from level 0 and, for the renderer's pyramid, the coarser
-// levels the file stores.
+// levels the file stores. A timepoint over `stream_above` bytes is streamed: its channels read
+// box by box on demand, and of the file's coarser levels only those that fit together in half
+// that much (coarsest first) are read into memory, the others streamed too.
 class ZarrTimepointSource final : public ProgressiveSource {
  public:
-  ZarrTimepointSource(std::shared_ptr<const OmeZarrImage> image, std::shared_ptr<BufferPool> buffers)
-      : image_(std::move(image)), buffers_(std::move(buffers)) {}
+  ZarrTimepointSource(std::shared_ptr<const OmeZarrImage> image, std::shared_ptr<BufferPool> buffers,
+                      std::size_t stream_above)
+      : image_(std::move(image)), buffers_(std::move(buffers)), stream_above_(stream_above) {}
 
   core::Result<std::shared_ptr<const core::Timepoint>> read_reporting(int t, ReadProgress* progress) override {
     const core::DatasetInfo& info = image_->info();
@@ -55,20 +80,36 @@ class ZarrTimepointSource final : public ProgressiveSource {
     }
     auto timepoint = std::make_shared<core::Timepoint>();
     timepoint->index = t;
+    const auto& levels = image_->levels();
+    // Which levels are streamed: all of them when the timepoint is small enough (none), else
+    // level 0 and every coarser level that does not fit the dense share.
+    std::vector<bool> streamed(levels.size(), false);
+    if (stream_above_ > 0 && level_timepoint_bytes(levels.front(), info) > stream_above_) {
+      std::size_t dense = 0;
+      for (std::size_t l = levels.size(); l-- > 0;) {
+        const std::size_t bytes = level_timepoint_bytes(levels[l], info);
+        streamed[l] = l == 0 || dense + bytes > stream_above_ / 2;
+        if (!streamed[l]) dense += bytes;
+      }
+    }
+    const auto read = [&](int level, int c) -> core::Result<std::shared_ptr<core::Volume>> {
+      if (streamed[static_cast<std::size_t>(level)]) return image_->stream_volume(level, t, c, progress);
+      auto volume = image_->read_volume(level, t, c, buffers_, progress);
+      if (volume) volume.value()->compute_range();
+      return volume;
+    };
     for (int c = 0; c < info.channel_count; ++c) {
-      auto volume = image_->read_volume(0, t, c, buffers_, progress);
+      auto volume = read(0, c);
       if (!volume) return volume.error();
-      volume.value()->compute_range();
       timepoint->channels.push_back(std::move(volume.value()));
     }
     // The file's coarser levels travel with the timepoint: the renderer's interactive tier uses
     // them instead of building its own pyramid.
-    for (int level = 1; level < static_cast<int>(image_->levels().size()); ++level) {
+    for (int level = 1; level < static_cast<int>(levels.size()); ++level) {
       std::vector<std::shared_ptr<const core::Volume>> channels;
       for (int c = 0; c < info.channel_count; ++c) {
-        auto volume = image_->read_volume(level, t, c, buffers_, progress);
+        auto volume = read(level, c);
         if (!volume) return volume.error();
-        volume.value()->compute_range();
         channels.push_back(std::move(volume.value()));
       }
       timepoint->levels.push_back(std::move(channels));
@@ -79,7 +120,26 @@ class ZarrTimepointSource final : public ProgressiveSource {
  private:
   std::shared_ptr<const OmeZarrImage> image_;
   std::shared_ptr<BufferPool> buffers_;
+  std::size_t stream_above_;
 };
+
+// Min and max (finite values only) of a box's voxels, merged into lo/hi.
+template <typename T>
+void merge_range(std::span<const std::byte> bytes, double& lo, double& hi, bool& any) {
+  const T* p = reinterpret_cast<const T*>(bytes.data());
+  const std::size_t n = bytes.size() / sizeof(T);
+  for (std::size_t i = 0; i < n; ++i) {
+    const double v = static_cast<double>(p[i]);
+    if (!std::isfinite(v)) continue;
+    if (!any) {
+      lo = hi = v;
+      any = true;
+    } else {
+      lo = std::min(lo, v);
+      hi = std::max(hi, v);
+    }
+  }
+}
 
 }  // namespace
 
@@ -193,7 +253,15 @@ core::Result<std::shared_ptr<OmeZarrImage>> OmeZarrImage::open(const fs::path& p
     return corrupt(std::to_string(info.timepoint_count) + " timepoints exceed the limit of " +
                    std::to_string(options.max_timepoints));
   }
-  if (auto bytes = core::checked_volume_bytes(glm::i64vec3(info.dims), 1, info.type, options.max_volume_bytes); !bytes) {
+  // A timepoint that will be streamed is never allocated whole, so the allocation limit does
+  // not apply to it (the sizes must still be representable).
+  const bool will_stream = options.stream_above_bytes > 0 &&
+                           static_cast<double>(info.dims.x) * info.dims.y * info.dims.z * core::bytes_per_voxel(info.type) *
+                                   info.channel_count >
+                               static_cast<double>(options.stream_above_bytes);
+  if (auto bytes = core::checked_volume_bytes(glm::i64vec3(info.dims), 1, info.type,
+                                              will_stream ? std::numeric_limits<std::size_t>::max() : options.max_volume_bytes);
+      !bytes) {
     return bytes.error();
   }
   // Voxel size: level 0's scale on x/y/z in each axis's unit (no unit: µm, as NGFF tools write).
@@ -261,6 +329,52 @@ core::Status OmeZarrImage::read_box(int level, int t, int c, glm::ivec3 origin, 
   return array.read_box(o, s, out);
 }
 
+glm::ivec3 OmeZarrImage::chunk_dims(int level) const {
+  const auto& chunks = levels_.at(static_cast<std::size_t>(level)).array.meta().chunks;
+  const auto edge = [&](int axis) { return axis < 0 ? 1 : static_cast<int>(std::min<std::int64_t>(chunks[static_cast<std::size_t>(axis)], 1 << 20)); };
+  return {edge(x_axis_), edge(y_axis_), edge(z_axis_)};
+}
+
+core::Result<std::shared_ptr<core::Volume>> OmeZarrImage::stream_volume(int level, int t, int c,
+                                                                        ReadProgress* progress) const {
+  if (level < 0 || level >= static_cast<int>(levels_.size())) {
+    return core::make_error(core::ErrorCode::kInvalidArgument, "no resolution level " + std::to_string(level));
+  }
+  const OmeZarrLevel& l = levels_[static_cast<std::size_t>(level)];
+  auto volume = std::make_shared<core::Volume>(core::Volume::streamed(
+      l.dims, info_.type, l.voxel_um, std::make_shared<ZarrChannelSource>(shared_from_this(), level, t, c)));
+  // The range pass: chunk-aligned boxes, widened along x then y while they stay under the bound,
+  // so each chunk is decoded once and little is held at a time.
+  const std::size_t bpv = core::bytes_per_voxel(info_.type);
+  glm::ivec3 step = glm::min(chunk_dims(level), l.dims);
+  const auto box_bytes = [&](glm::ivec3 s) {
+    return static_cast<std::size_t>(s.x) * static_cast<std::size_t>(s.y) * static_cast<std::size_t>(s.z) * bpv;
+  };
+  while (step.x < l.dims.x && box_bytes({step.x * 2, step.y, step.z}) <= kRangePassBytes) step.x = std::min(step.x * 2, l.dims.x);
+  while (step.x >= l.dims.x && step.y < l.dims.y && box_bytes({step.x, step.y * 2, step.z}) <= kRangePassBytes) {
+    step.y = std::min(step.y * 2, l.dims.y);
+  }
+  std::vector<std::byte> box;
+  double lo = 0.0, hi = 0.0;
+  bool any = false;
+  for (int z = 0; z < l.dims.z; z += step.z)
+    for (int y = 0; y < l.dims.y; y += step.y)
+      for (int x = 0; x < l.dims.x; x += step.x) {
+        const glm::ivec3 origin(x, y, z);
+        const glm::ivec3 size = glm::min(step, l.dims - origin);
+        box.resize(box_bytes(size));
+        if (auto s = read_box(level, t, c, origin, size, box); !s) return s.error();
+        if (auto s = advance_bytes(progress, box.size()); !s) return s.error();  // counted, cancellable
+        switch (info_.type) {
+          case core::DataType::kU8: merge_range<std::uint8_t>(box, lo, hi, any); break;
+          case core::DataType::kU16: merge_range<std::uint16_t>(box, lo, hi, any); break;
+          case core::DataType::kF32: merge_range<float>(box, lo, hi, any); break;
+        }
+      }
+  volume->set_range(lo, hi);
+  return volume;
+}
+
 core::Result<std::shared_ptr<core::Volume>> OmeZarrImage::read_volume(int level, int t, int c,
                                                                       const std::shared_ptr<BufferPool>& buffers,
                                                                       ReadProgress* progress) const {
@@ -301,7 +415,7 @@ core::Result<ReaderOutput> read_ome_zarr(const fs::path& path, const OpenOptions
   if (!image) return image.error();
   ReaderOutput out;
   out.info = image.value()->info();
-  out.source = std::make_unique<ZarrTimepointSource>(std::move(image.value()), options.buffers);
+  out.source = std::make_unique<ZarrTimepointSource>(std::move(image.value()), options.buffers, options.stream_above_bytes);
   return out;
 }
 

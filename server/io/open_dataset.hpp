@@ -26,6 +26,11 @@ struct OpenOptions {
   int max_timepoints = 100000;
   // Which Image of a multi-image file (OME-TIFF) to open.
   int series = 0;
+  // A timepoint (all channels) larger than this many bytes is streamed (issue #9 p3): its
+  // channels are core::Volume::streamed, read box by box from the file, never whole, where the
+  // format allows (OME-Zarr); max_volume_bytes then does not apply. 0 = never stream.
+  // DatasetStore sets its host cache budget (a timepoint it could not keep is streamed).
+  std::size_t stream_above_bytes = 0;
   // Where timepoint buffers come from; null = fresh allocations (DatasetStore sets one).
   std::shared_ptr<BufferPool> buffers;
 };

@@ -1,19 +1,187 @@
 #include "io/plane_source.hpp"
 
 #include <algorithm>
+#include <cmath>
+#include <list>
 #include <map>
+#include <mutex>
 
 namespace fluocast::io {
 
+namespace {
+
+// Decodes page `ref` of a layout (sample ref.sample) into `out` (one plane of `info`'s size).
+core::Status decode_plane(TiffFile& file, const PlaneRef& ref, const core::DatasetInfo& info, std::span<std::byte> out) {
+  auto moved = ref.ifd_offset != 0 ? file.set_directory_offset(ref.ifd_offset) : file.set_directory(ref.ifd_index);
+  if (!moved) return moved.error();
+  auto page = file.page();
+  if (!page) return page.error();
+  auto type = page->data_type();
+  if (!type) return file.error(type.error().code, type.error().message);
+  if (static_cast<int>(page->width) != info.dims.x || static_cast<int>(page->height) != info.dims.y || type.value() != info.type) {
+    return file.error(core::ErrorCode::kCorruptData, "a page differs in size or type from the dataset");
+  }
+  if (ref.sample >= page->samples) return file.error(core::ErrorCode::kCorruptData, "a page has fewer samples than channels");
+  std::vector<std::byte*> outputs(page->samples, nullptr);
+  outputs[static_cast<std::size_t>(ref.sample)] = out.data();
+  return file.read_page(*page, outputs);
+}
+
+// One channel of one timepoint read plane by plane. Decoded planes are kept in a small LRU
+// (kPlaneCacheBytes, at least two planes) since neighbouring bricks read the same planes; the
+// open files and the cache are shared by every read under one mutex (a TiffFile serves one
+// thread at a time).
+class TiffChannelSource final : public core::VoxelSource {
+ public:
+  static constexpr std::size_t kPlaneCacheBytes = std::size_t{16} << 20;
+
+  TiffChannelSource(core::DatasetInfo info, std::shared_ptr<const TiffLayout> layout, int t, int c, std::size_t max_alloc)
+      : info_(std::move(info)), layout_(std::move(layout)), t_(t), c_(c), max_alloc_(max_alloc) {}
+
+  core::Status read_box(glm::ivec3 origin, glm::ivec3 size, std::span<std::byte> out) const override {
+    const std::size_t bpv = core::bytes_per_voxel(info_.type);
+    const std::size_t row = static_cast<std::size_t>(size.x) * bpv;
+    std::lock_guard lock(mutex_);
+    std::byte* dst = out.data();
+    for (int z = origin.z; z < origin.z + size.z; ++z) {
+      auto plane = plane_locked(z);
+      if (!plane) return plane.error();
+      const std::byte* src = plane.value()->data();
+      for (int y = origin.y; y < origin.y + size.y; ++y) {
+        const std::size_t at = (static_cast<std::size_t>(y) * static_cast<std::size_t>(info_.dims.x) + static_cast<std::size_t>(origin.x)) * bpv;
+        std::copy(src + at, src + at + row, dst);
+        dst += row;
+      }
+    }
+    return {};
+  }
+
+ private:
+  core::Result<std::shared_ptr<const Bytes>> plane_locked(int z) const {
+    for (auto it = planes_.begin(); it != planes_.end(); ++it) {
+      if (it->first == z) {
+        planes_.splice(planes_.begin(), planes_, it);
+        return planes_.front().second;
+      }
+    }
+    const std::size_t plane_bytes =
+        static_cast<std::size_t>(info_.dims.x) * static_cast<std::size_t>(info_.dims.y) * core::bytes_per_voxel(info_.type);
+    const std::size_t keep = std::max<std::size_t>(2, kPlaneCacheBytes / std::max<std::size_t>(plane_bytes, 1));
+    while (planes_.size() >= keep) planes_.pop_back();
+    const PlaneRef& ref = layout_->planes.at((static_cast<std::size_t>(t_) * info_.channel_count + c_) * info_.dims.z + z);
+    auto& file = files_[ref.file];
+    if (!file) {
+      auto opened = TiffFile::open(layout_->files.at(static_cast<std::size_t>(ref.file)), max_alloc_);
+      if (!opened) return opened.error();
+      file = std::make_unique<TiffFile>(std::move(opened.value()));
+    }
+    auto plane = std::make_shared<Bytes>(plane_bytes);
+    if (auto s = decode_plane(*file, ref, info_, *plane); !s) {
+      files_.erase(ref.file);  // reopen next time: libtiff's state after a failure is not trusted
+      return s.error();
+    }
+    planes_.emplace_front(z, plane);
+    return std::shared_ptr<const Bytes>(std::move(plane));
+  }
+
+  core::DatasetInfo info_;
+  std::shared_ptr<const TiffLayout> layout_;
+  int t_, c_;
+  std::size_t max_alloc_;
+  mutable std::mutex mutex_;
+  mutable std::map<int, std::unique_ptr<TiffFile>> files_;
+  mutable std::list<std::pair<int, std::shared_ptr<const Bytes>>> planes_;  // front = most recent
+};
+
+template <typename T>
+void merge_plane_range(const Bytes& plane, double& lo, double& hi, bool& any) {
+  const T* p = reinterpret_cast<const T*>(plane.data());
+  for (std::size_t i = 0, n = plane.size() / sizeof(T); i < n; ++i) {
+    const double v = static_cast<double>(p[i]);
+    if (!std::isfinite(v)) continue;
+    if (!any) {
+      lo = hi = v;
+      any = true;
+    } else {
+      lo = std::min(lo, v);
+      hi = std::max(hi, v);
+    }
+  }
+}
+
+}  // namespace
+
 TiffPlaneSource::TiffPlaneSource(core::DatasetInfo info, TiffLayout layout, std::size_t max_volume_bytes,
-                                 std::shared_ptr<BufferPool> buffers)
+                                 std::shared_ptr<BufferPool> buffers, std::size_t stream_above_bytes)
     : info_(std::move(info)), layout_(std::move(layout)), max_volume_bytes_(max_volume_bytes),
-      buffers_(std::move(buffers)) {}
+      buffers_(std::move(buffers)), stream_above_bytes_(stream_above_bytes) {
+  if (stream_above_bytes_ > 0) shared_layout_ = std::make_shared<const TiffLayout>(layout_);
+}
+
+core::Result<std::shared_ptr<const core::Timepoint>> TiffPlaneSource::read_streamed(int t, ReadProgress* progress) {
+  auto timepoint = std::make_shared<core::Timepoint>();
+  timepoint->index = t;
+  const std::size_t plane_bytes =
+      static_cast<std::size_t>(info_.dims.x) * static_cast<std::size_t>(info_.dims.y) * core::bytes_per_voxel(info_.type);
+  // The range pass counts (reduced resolutions read whole are not counted).
+  expect_bytes(progress, static_cast<std::uint64_t>(plane_bytes) * static_cast<std::uint64_t>(info_.dims.z) *
+                             static_cast<std::uint64_t>(info_.channel_count));
+  for (int c = 0; c < info_.channel_count; ++c) {
+    auto source = std::make_shared<TiffChannelSource>(info_, shared_layout_, t, c, max_volume_bytes_);
+    auto volume = std::make_shared<core::Volume>(core::Volume::streamed(info_.dims, info_.type, info_.voxel_size_um, source));
+    // The range pass: every plane once, one plane in memory at a time (the source's cache aside).
+    double lo = 0.0, hi = 0.0;
+    bool any = false;
+    Bytes plane(plane_bytes);
+    for (int z = 0; z < info_.dims.z; ++z) {
+      if (auto s = source->read_box({0, 0, z}, {info_.dims.x, info_.dims.y, 1}, plane); !s) return s.error();
+      if (auto s = advance_bytes(progress, plane.size()); !s) return s.error();  // counted, cancellable
+      switch (info_.type) {
+        case core::DataType::kU8: merge_plane_range<std::uint8_t>(plane, lo, hi, any); break;
+        case core::DataType::kU16: merge_plane_range<std::uint16_t>(plane, lo, hi, any); break;
+        case core::DataType::kF32: merge_plane_range<float>(plane, lo, hi, any); break;
+      }
+    }
+    volume->set_range(lo, hi);
+    timepoint->channels.push_back(std::move(volume));
+  }
+  // Reduced resolutions (pyramidal OME-TIFF) in memory when they fit half of the streaming bound.
+  std::size_t dense = 0;
+  const glm::dvec3 extent = glm::dvec3(info_.dims) * info_.voxel_size_um;
+  for (const TiffLevel& level : layout_.levels) {
+    const glm::ivec3 dims{level.width, level.height, info_.dims.z};
+    const std::size_t bytes = static_cast<std::size_t>(dims.x) * static_cast<std::size_t>(dims.y) *
+                              static_cast<std::size_t>(dims.z) * core::bytes_per_voxel(info_.type) *
+                              static_cast<std::size_t>(info_.channel_count);
+    if (dense + bytes > stream_above_bytes_ / 2) continue;  // finest first: a coarser one may fit
+    std::vector<std::shared_ptr<core::Volume>> reduced;
+    for (int c = 0; c < info_.channel_count; ++c) {
+      reduced.push_back(std::make_shared<core::Volume>(dims, info_.type, extent / glm::dvec3(dims)));
+    }
+    if (!read_planes(t, &level, dims, reduced)) {
+      timepoint->levels.clear();
+      break;
+    }
+    dense += bytes;
+    std::vector<std::shared_ptr<const core::Volume>> level_channels;
+    for (int c = 0; c < info_.channel_count; ++c) {
+      auto& volume = reduced[static_cast<std::size_t>(c)];
+      volume->set_significant_bits(timepoint->channels[static_cast<std::size_t>(c)]->significant_bits());
+      volume->compute_range();
+      level_channels.push_back(std::move(volume));
+    }
+    timepoint->levels.push_back(std::move(level_channels));
+  }
+  return std::shared_ptr<const core::Timepoint>(std::move(timepoint));
+}
 
 core::Result<std::shared_ptr<const core::Timepoint>> TiffPlaneSource::read_reporting(int t, ReadProgress* progress) {
   const int channels = info_.channel_count;
   if (t < 0 || t >= info_.timepoint_count) {
     return core::make_error(core::ErrorCode::kInvalidArgument, "timepoint " + std::to_string(t) + " does not exist");
+  }
+  if (stream_above_bytes_ > 0 && static_cast<double>(info_.bytes_per_timepoint()) > static_cast<double>(stream_above_bytes_)) {
+    return read_streamed(t, progress);
   }
   auto bytes = core::checked_volume_bytes(glm::i64vec3(info_.dims), channels, info_.type, max_volume_bytes_);
   if (!bytes) return bytes.error();

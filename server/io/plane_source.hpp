@@ -4,6 +4,7 @@
 // its layout this way, so decoding and validation live in one place. Reduced resolutions in
 // SubIFDs (pyramidal OME-TIFF) are read along with each timepoint.
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include "core/dataset.hpp"
@@ -36,14 +37,19 @@ struct TiffLayout {
   std::vector<TiffLevel> levels;  // finest first; read into Timepoint::levels
 };
 
+// A timepoint over `stream_above_bytes` (0 = never) is streamed (issue #9 p3): its channels are
+// core::Volume::streamed, reading boxes plane by plane (each page decoded whole, any codec, into
+// a small plane cache), so the timepoint never has to fit in memory; its range comes from one
+// pass over the planes, and reduced resolutions are read only when they fit half of that much.
 class TiffPlaneSource final : public ProgressiveSource {
  public:
   TiffPlaneSource(core::DatasetInfo info, TiffLayout layout, std::size_t max_volume_bytes,
-                  std::shared_ptr<BufferPool> buffers = nullptr);
+                  std::shared_ptr<BufferPool> buffers = nullptr, std::size_t stream_above_bytes = 0);
   // Counts every page's bytes and stops between pages when cancelled.
   core::Result<std::shared_ptr<const core::Timepoint>> read_reporting(int t, ReadProgress* progress) override;
 
  private:
+  core::Result<std::shared_ptr<const core::Timepoint>> read_streamed(int t, ReadProgress* progress);
   // Decodes timepoint t's planes (of `level`, or the full resolution when null) into `volumes`
   // (one per channel, `dims`).
   core::Status read_planes(int t, const TiffLevel* level, glm::ivec3 dims,
@@ -54,6 +60,8 @@ class TiffPlaneSource final : public ProgressiveSource {
   TiffLayout layout_;
   std::size_t max_volume_bytes_;
   std::shared_ptr<BufferPool> buffers_;
+  std::size_t stream_above_bytes_;
+  std::shared_ptr<const TiffLayout> shared_layout_;  // the layout streamed channels read through
 };
 
 }  // namespace fluocast::io

@@ -3,6 +3,7 @@
 // pixels are read by TiffPlaneSource.
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <map>
 
 #include "io/imagej_metadata.hpp"
@@ -100,7 +101,13 @@ core::Status check_counts(const std::string& name, long long x, long long y, lon
   if (x > (1 << 30) || y > (1 << 30) || z > (1 << 30)) {
     return file_error(name, core::ErrorCode::kResourceExhausted, "declared dimensions are absurdly large");
   }
-  auto bytes = core::checked_volume_bytes({x, y, z}, c, type, options.max_volume_bytes);
+  // A timepoint that will be streamed (issue #9 p3) is never allocated whole: no allocation limit.
+  const bool streamed = options.stream_above_bytes > 0 &&
+                        static_cast<double>(x) * static_cast<double>(y) * static_cast<double>(z) * static_cast<double>(c) *
+                                static_cast<double>(core::bytes_per_voxel(type)) >
+                            static_cast<double>(options.stream_above_bytes);
+  auto bytes = core::checked_volume_bytes({x, y, z}, c, type,
+                                          streamed ? std::numeric_limits<std::size_t>::max() : options.max_volume_bytes);
   if (!bytes) return file_error(name, bytes.error().code, bytes.error().message);
   return {};
 }
@@ -131,7 +138,8 @@ core::Result<ReaderOutput> finish(core::DatasetInfo info, TiffLayout layout, con
                                   std::optional<int> declared_bits = std::nullopt) {
   ReaderOutput out;
   out.declared_bits = declared_bits;
-  out.source = std::make_unique<TiffPlaneSource>(info, std::move(layout), options.max_volume_bytes, options.buffers);
+  out.source = std::make_unique<TiffPlaneSource>(info, std::move(layout), options.max_volume_bytes, options.buffers,
+                                                 options.stream_above_bytes);
   out.info = std::move(info);
   return out;
 }

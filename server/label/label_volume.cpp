@@ -1,5 +1,6 @@
 #include "label/label_volume.hpp"
 
+#include "core/streamed_volume.hpp"
 #include <algorithm>
 #include <cmath>
 #include <string>
@@ -34,6 +35,7 @@ core::Status validate(const LabelVolume& labels) {
 
 core::Status validate_volume(const core::Volume& volume) {
   if (auto s = check_dims_spacing(volume.dims(), volume.spacing_um(), "volume"); !s) return s;
+  if (auto s = core::require_in_memory(volume, "labelling"); !s) return s;
   if (volume.byte_size() != volume.voxel_count() * core::bytes_per_voxel(volume.type())) {
     return core::make_error(core::ErrorCode::kInvalidArgument, "volume storage does not match its dims");
   }

@@ -27,10 +27,71 @@ TextureFormat format_of(core::DataType type) {
 
 }  // namespace
 
-core::Result<gpu::Texture> BrickCache::upload(const core::Volume& volume, const Brick& brick) {
+void BrickCache::erase_host(HostMap::iterator it) {
+  stats_.host_bytes -= it->second.bytes->size();
+  host_lru_.erase(it->second.recency);
+  host_entries_.erase(it);
+}
+
+core::Result<std::shared_ptr<const std::vector<std::byte>>> BrickCache::host_brick(
+    const std::shared_ptr<const core::Volume>& owner, const Brick& brick, const Key& key, float* read_range) {
+  const core::Volume& volume = *owner;
+  if (auto it = host_entries_.find(key); it != host_entries_.end()) {
+    if (!it->second.owner.expired()) {
+      host_lru_.splice(host_lru_.begin(), host_lru_, it->second.recency);
+      return it->second.bytes;
+    }
+    erase_host(it);  // a dead volume's brick at a reused address
+  }
+  const std::size_t bytes = brick.tex_voxels() * core::bytes_per_voxel(volume.type());
+  // Room first, so the host never holds more than the budget plus the brick being read.
+  while (!host_lru_.empty() && stats_.host_bytes + bytes > host_budget_bytes_) erase_host(host_entries_.find(host_lru_.back()));
+  auto data = std::make_shared<std::vector<std::byte>>(bytes);
+  stats_.host_peak_bytes = std::max(stats_.host_peak_bytes, stats_.host_bytes + bytes);
+  ++stats_.host_reads;
+  if (auto s = volume.read_box(brick.tex_lo, brick.tex_size(), *data); !s) {
+    ++stats_.host_read_errors;
+    return core::make_error(s.error().code, "reading a brick of a channel streamed from disk failed: " + s.error().message);
+  }
+  if (volume.type() == core::DataType::kF32) {
+    // The GPU sees non-finite values mapped, as for in-memory volumes.
+    const float top = static_cast<float>(std::max(volume.max_value(), 0.0));
+    float* values = reinterpret_cast<float*>(data->data());
+    for (std::size_t i = 0; i < brick.tex_voxels(); ++i) values[i] = finite_voxel(values[i], top);
+  }
+  if (read_range != nullptr) {
+    const auto range = box_value_range(*data, volume.type());
+    read_range[0] = range[0];
+    read_range[1] = range[1];
+  }
+  std::shared_ptr<const std::vector<std::byte>> shared = std::move(data);
+  if (stats_.host_bytes + bytes <= host_budget_bytes_) {
+    host_lru_.push_front(key);
+    host_entries_.emplace(key, HostEntry{owner, shared, host_lru_.begin()});
+    stats_.host_bytes += bytes;
+  }
+  return shared;
+}
+
+core::Result<gpu::Texture> BrickCache::upload(const std::shared_ptr<const core::Volume>& owner, const Brick& brick,
+                                              const Key& key, float* read_range) {
+  const core::Volume& volume = *owner;
   const glm::ivec3 size = brick.tex_size();
   const glm::ivec3 dims = volume.dims();
   const TextureFormat fmt = format_of(volume.type());
+  if (volume.is_streamed()) {
+    // Read (or reuse) the brick's box on the host, then upload it densely.
+    auto host = host_brick(owner, brick, key, read_range);
+    if (!host) return host.error();
+    auto texture = gpu::Texture::create(GL_TEXTURE_3D);
+    glTextureStorage3D(texture.id(), 1, fmt.internal_format, size.x, size.y, size.z);
+    glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+    glTextureSubImage3D(texture.id(), 0, 0, 0, 0, size.x, size.y, size.z, fmt.format, fmt.type, host.value()->data());
+    if (const GLenum err = gpu::take_gl_error(); err != GL_NO_ERROR) {
+      return core::make_error(core::ErrorCode::kGpu, "uploading a brick failed (GL error " + std::to_string(err) + ")");
+    }
+    return texture;
+  }
   auto texture = gpu::Texture::create(GL_TEXTURE_3D);
   glTextureStorage3D(texture.id(), 1, fmt.internal_format, size.x, size.y, size.z);
   glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
@@ -80,13 +141,22 @@ bool BrickCache::make_room(std::size_t incoming) {
       it = candidate;
       continue;
     }
+    evicted_since_flush_ += entry->second.bytes;
     erase(entry);
+  }
+  // A deleted texture lives on until the commands that use it have run, so bricks evicted within
+  // one frame would otherwise all stay allocated until its end (a whole volume's worth on a
+  // long frame): waiting for the queued passes lets the driver free them, bounding that to
+  // about half the budget more (glFlush alone left ~2x as much alive on a loaded llvmpipe).
+  if (evicted_since_flush_ >= budget_bytes_ / 2) {
+    glFinish();
+    evicted_since_flush_ = 0;
   }
   return stats_.bytes + incoming <= budget_bytes_;
 }
 
 core::Result<GLuint> BrickCache::acquire(const std::shared_ptr<const core::Volume>& volume, const BrickLayout& layout,
-                                         int brick) {
+                                         int brick, float* read_range) {
   const Key key{volume.get(), layout.core_size, brick};
   auto it = entries_.find(key);
   if (it != entries_.end() && it->second.owner.expired()) {  // an old volume at a reused address
@@ -97,7 +167,7 @@ core::Result<GLuint> BrickCache::acquire(const std::shared_ptr<const core::Volum
     const Brick& b = layout.bricks.at(static_cast<std::size_t>(brick));
     const std::size_t bytes = b.tex_voxels() * core::bytes_per_voxel(volume->type());
     if (!make_room(bytes)) ++stats_.over_budget;
-    auto texture = upload(*volume, b);
+    auto texture = upload(volume, b, key, read_range);
     if (!texture) return texture.error();
     lru_.push_front(key);
     Entry entry;
@@ -126,6 +196,11 @@ void BrickCache::drop_expired() {
   for (auto it = entries_.begin(); it != entries_.end();) {
     auto next = std::next(it);
     if (it->second.owner.expired()) erase(it);
+    it = next;
+  }
+  for (auto it = host_entries_.begin(); it != host_entries_.end();) {
+    auto next = std::next(it);
+    if (it->second.owner.expired()) erase_host(it);
     it = next;
   }
 }

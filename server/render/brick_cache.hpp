@@ -29,6 +29,12 @@ struct BrickCacheStats {
   std::size_t bytes = 0;           // resident now
   std::size_t peak_bytes = 0;      // most ever resident
   std::size_t entries = 0;
+  // Host copies of streamed volumes' bricks (core::Volume::is_streamed), read through their
+  // VoxelSource and kept in a host LRU under the host budget.
+  std::uint64_t host_reads = 0;        // bricks read from a source
+  std::uint64_t host_read_errors = 0;  // reads that failed
+  std::size_t host_bytes = 0;          // host bytes held now
+  std::size_t host_peak_bytes = 0;     // most ever held (a brick being read counts)
 };
 
 class BrickCache {
@@ -37,8 +43,15 @@ class BrickCache {
   BrickCache(const BrickCache&) = delete;
   BrickCache& operator=(const BrickCache&) = delete;
 
-  // The texture of brick `brick` of `volume` under `layout`, uploaded when missing.
-  core::Result<GLuint> acquire(const std::shared_ptr<const core::Volume>& volume, const BrickLayout& layout, int brick);
+  // The texture of brick `brick` of `volume` under `layout`, uploaded when missing. A streamed
+  // volume's brick comes from the host LRU or is read through its source now; `read_range`, when
+  // set, receives the normalized value range of a brick read now (brick_value_ranges' units)
+  // and is left alone otherwise. A failed read is an error value naming what failed.
+  core::Result<GLuint> acquire(const std::shared_ptr<const core::Volume>& volume, const BrickLayout& layout, int brick,
+                               float* read_range = nullptr);
+  // Host bytes streamed bricks may hold (0 = keep none beyond the one being uploaded).
+  void set_host_budget(std::size_t bytes) { host_budget_bytes_ = bytes; }
+  std::size_t host_budget_bytes() const { return host_budget_bytes_; }
   // The R32UI texture of brick `brick` of the label IDs `ids` (x-fastest, layout.dims, sampled
   // nearest), uploaded when missing; the same budget, LRU and pinning as the channel bricks
   // (brick_label_cache.cpp).
@@ -82,7 +95,20 @@ class BrickCache {
   void erase(Map::iterator it);
   // Evicts unpinned bricks, oldest first, until `incoming` more bytes fit; false if they cannot.
   bool make_room(std::size_t incoming);
-  core::Result<gpu::Texture> upload(const core::Volume& volume, const Brick& brick);
+  core::Result<gpu::Texture> upload(const std::shared_ptr<const core::Volume>& volume, const Brick& brick, const Key& key,
+                                    float* read_range);
+  // The host copy of a streamed volume's brick (kept in the host LRU when the budget allows).
+  core::Result<std::shared_ptr<const std::vector<std::byte>>> host_brick(const std::shared_ptr<const core::Volume>& volume,
+                                                                         const Brick& brick, const Key& key, float* read_range);
+  // Host copies outlive their GPU copies (a re-upload needs no disk read), so they hold their
+  // volume weakly themselves: an entry of a dead volume is never found for a new one at its address.
+  struct HostEntry {
+    std::weak_ptr<const core::Volume> owner;
+    std::shared_ptr<const std::vector<std::byte>> bytes;
+    std::list<Key>::iterator recency;
+  };
+  using HostMap = std::unordered_map<Key, HostEntry, KeyHash>;
+  void erase_host(HostMap::iterator it);
   core::Result<gpu::Texture> upload_labels(const std::vector<std::uint32_t>& ids, glm::ivec3 dims, const Brick& brick);
 
   std::size_t budget_bytes_;  // 0 = unlimited
@@ -91,6 +117,10 @@ class BrickCache {
   std::uint64_t generation_ = 1;
   BrickCacheStats stats_;
   std::vector<float> float_scratch_;  // float bricks with NaN/Inf mapped (capacity kept)
+  std::size_t host_budget_bytes_ = 0;
+  std::size_t evicted_since_flush_ = 0;  // GPU bytes evicted since the last glFlush
+  HostMap host_entries_;  // keyed like entries_; dropped with the GPU entries' expired volumes
+  std::list<Key> host_lru_;
 };
 
 }  // namespace fluocast::render

@@ -74,7 +74,34 @@ void sort_front_to_back(const BrickLayout& layout, bool perspective, glm::vec3 e
   });
 }
 
+std::array<float, 2> box_value_range(std::span<const std::byte> bytes, core::DataType type) {
+  float lo = std::numeric_limits<float>::infinity(), hi = -std::numeric_limits<float>::infinity();
+  const auto scan = [&](const auto* values, std::size_t n, float unit) {
+    for (std::size_t i = 0; i < n; ++i) {
+      const float v = static_cast<float>(values[i]);
+      lo = std::min(lo, v);
+      hi = std::max(hi, v);
+    }
+    lo *= unit;
+    hi *= unit;
+  };
+  switch (type) {
+    case core::DataType::kU8: scan(reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size(), 1.0f / 255.0f); break;
+    case core::DataType::kU16: scan(reinterpret_cast<const std::uint16_t*>(bytes.data()), bytes.size() / 2, 1.0f / 65535.0f); break;
+    case core::DataType::kF32: scan(reinterpret_cast<const float*>(bytes.data()), bytes.size() / 4, 1.0f); break;
+  }
+  return {lo, hi};
+}
+
 std::vector<float> brick_value_ranges(const core::Volume& volume, const BrickLayout& layout) {
+  if (volume.is_streamed()) {
+    std::vector<float> unknown(layout.bricks.size() * 2);
+    for (std::size_t i = 0; i < layout.bricks.size(); ++i) {
+      unknown[i * 2] = kUnknownBrickRange[0];
+      unknown[i * 2 + 1] = kUnknownBrickRange[1];
+    }
+    return unknown;
+  }
   std::vector<float> out(layout.bricks.size() * 2);
   const float max_finite = static_cast<float>(std::max(volume.max_value(), 0.0));
   const auto scan = [&](auto values, float unit) {

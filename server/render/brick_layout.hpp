@@ -6,8 +6,10 @@
 // kBrickApron voxels per side (clamped to the volume), enough for trilinear filtering and the
 // central-difference gradients one voxel away: interpolation is seamless across brick borders and
 // clamp-to-edge at the volume border behaves like the whole-volume texture.
+#include <array>
 #include <cstddef>
 #include <cstdint>
+#include <span>
 #include <vector>
 
 #include <glm/vec3.hpp>
@@ -61,6 +63,13 @@ void sort_front_to_back(const BrickLayout& layout, bool perspective, glm::vec3 e
 // Per brick: min and max of the normalized stored values its texture holds (u8/255, u16/65535,
 // f32 raw with non-finite values as the GPU sees them), for skipping bricks that are empty under
 // the current transfer function. Conservative: covers every voxel the brick's samples can read.
+// A streamed volume (no voxels in memory) has none: every entry is kUnknownBrickRange (never
+// culled) until its brick is read (BrickCache::acquire's read_range).
 std::vector<float> brick_value_ranges(const core::Volume& volume, const BrickLayout& layout);
+inline constexpr float kUnknownBrickRange[2] = {-3.0e38f, 3.0e38f};
+
+// Min and max of a dense box of `type` values in brick_value_ranges' units (floats as stored:
+// the caller maps non-finite values first).
+std::array<float, 2> box_value_range(std::span<const std::byte> bytes, core::DataType type);
 
 }  // namespace fluocast::render

@@ -103,6 +103,7 @@ bool BrickRenderer::wants(const core::Timepoint& timepoint) const {
   if (timepoint.channels.empty() || !timepoint.channels.front()) return false;
   if (options_.forced_core > 0) return true;
   const core::Volume& v = *timepoint.channels.front();
+  if (v.is_streamed()) return true;
   return needs_bricking(v.dims(), core::bytes_per_voxel(v.type()), static_cast<int>(timepoint.channels.size()),
                         max_texture_size_, options_.budget_bytes);
 }
@@ -146,7 +147,7 @@ core::Result<BrickRenderer::Targets*> BrickRenderer::targets_for(int width, int 
   return &targets_.front();
 }
 
-const BrickRenderer::VolumeBricks& BrickRenderer::bricks_of(const std::shared_ptr<const core::Volume>& volume) {
+BrickRenderer::VolumeBricks& BrickRenderer::bricks_of(const std::shared_ptr<const core::Volume>& volume) {
   auto it = volumes_.find(volume.get());
   if (it != volumes_.end() && it->second.owner.expired()) {
     volumes_.erase(it);
@@ -160,8 +161,16 @@ const BrickRenderer::VolumeBricks& BrickRenderer::bricks_of(const std::shared_pt
     }
     VolumeBricks vb;
     vb.owner = volume;
-    const int core = choose_brick_core(volume->dims(), core::bytes_per_voxel(volume->type()), max_texture_size_,
-                                       options_.budget_bytes, options_.forced_core);
+    // A streamed volume's bricks are read into host memory too: they must fit the host budget
+    // as well (and stay modest without any budget).
+    std::size_t budget = options_.budget_bytes;
+    if (volume->is_streamed()) {
+      constexpr std::size_t kStreamedBrickBudget = std::size_t{64} << 20;  // bricks <= 16 MiB
+      const std::size_t host = cache_.host_budget_bytes() > 0 ? cache_.host_budget_bytes() : kStreamedBrickBudget;
+      budget = budget > 0 ? std::min(budget, host) : std::min(host, kStreamedBrickBudget * 4);
+    }
+    const int core = choose_brick_core(volume->dims(), core::bytes_per_voxel(volume->type()), max_texture_size_, budget,
+                                       options_.forced_core);
     vb.layout = make_brick_layout(volume->dims(), core);
     vb.ranges = brick_value_ranges(*volume, vb.layout);
     it = volumes_.emplace(volume.get(), std::move(vb)).first;
@@ -279,7 +288,11 @@ core::Status BrickRenderer::draw_bricks(const gpu::ShaderProgram& rp, const Fram
     }
     cache_.next_brick();
     for (int i = first; i < first + count; ++i) {
-      auto texture = cache_.acquire(block_volumes_[static_cast<std::size_t>(i)], layout, index);
+      // A streamed channel learns this brick's range when it is read (unknown until then).
+      float* read_range = block_volumes_[static_cast<std::size_t>(i)]->is_streamed()
+                              ? &block_bricks_[static_cast<std::size_t>(i)]->ranges[static_cast<std::size_t>(index) * 2]
+                              : nullptr;
+      auto texture = cache_.acquire(block_volumes_[static_cast<std::size_t>(i)], layout, index, read_range);
       if (!texture) return texture.error();
       glBindTextureUnit(static_cast<GLuint>(i), texture.value());
       glBindSampler(static_cast<GLuint>(i), sampler_.id());

@@ -48,7 +48,8 @@ class BrickRenderer {
   // `bricked_labels` (host IDs, BrickLabels) and not under a MIP colormap; other frames use the
   // whole-volume path, which refuses volumes over the texture limit with a clear error.
   static bool supports(const FrameSetup& frame, bool bricked_masks = false, bool bricked_labels = false);
-  // Whether `timepoint` must (or, with forced_core, should) be drawn bricked.
+  // Whether `timepoint` must (or, with forced_core, should) be drawn bricked. Streamed channels
+  // (core::Volume::is_streamed, larger than the host budget) always are.
   bool wants(const core::Timepoint& timepoint) const;
   // Draws `frame` of `timepoint`; the RGBA8 result is in output_framebuffer(), bottom row first.
   // `masks` (by timepoint channel, null = none): the selection masks (u8, the channel's dims) the
@@ -70,6 +71,8 @@ class BrickRenderer {
   BrickCacheStats cache_stats() const { return cache_.stats(); }
   // The bricks' share of the GPU budget (the render thread splits it with whole textures).
   void set_budget(std::size_t bytes) { cache_.set_budget(bytes); }
+  // Host bytes for streamed channels' bricks (read box by box through their source).
+  void set_host_budget(std::size_t bytes) { cache_.set_host_budget(bytes); }
   void trim_bricks(std::size_t limit) { cache_.trim(limit); }
   std::size_t brick_bytes() const { return cache_.stats().bytes; }
   const BrickFrameStats& frame_stats() const { return frame_stats_; }
@@ -99,7 +102,8 @@ class BrickRenderer {
   core::Result<Targets*> targets_for(int width, int height);
   core::Result<const gpu::ShaderProgram*> program(bool mip, bool gradients, bool raw, bool overlays = false,
                                                   bool labels = false);
-  const VolumeBricks& bricks_of(const std::shared_ptr<const core::Volume>& volume);
+  // Ranges of a streamed volume start unknown and are filled in as its bricks are read.
+  VolumeBricks& bricks_of(const std::shared_ptr<const core::Volume>& volume);
   // Per-brick value ranges of a selection mask under its channel's layout (computed once per mask).
   const std::vector<float>& mask_ranges(const std::shared_ptr<const core::Volume>& mask, const BrickLayout& layout);
   // Per brick: whether the label IDs hold a label there under `layout` (computed once per ID set).
@@ -126,7 +130,7 @@ class BrickRenderer {
   std::unordered_map<const core::Volume*, VolumeBricks> volumes_;
   std::uint64_t clock_ = 0;
   std::vector<int> order_;  // visibility order, storage reused per frame
-  std::array<const VolumeBricks*, kMaxChannels> block_bricks_{};
+  std::array<VolumeBricks*, kMaxChannels> block_bricks_{};
   std::array<std::shared_ptr<const core::Volume>, kMaxChannels> block_volumes_{};
   std::array<std::shared_ptr<const core::Volume>, kMaxMasks> slot_masks_{};  // this frame's mask per slot
   std::array<const std::vector<float>*, kMaxMasks> slot_ranges_{};

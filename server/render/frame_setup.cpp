@@ -146,7 +146,7 @@ core::Result<FrameSetup> make_frame_setup(const core::Timepoint* timepoint, cons
     const core::Volume* v = channels[c].get();
     if (v == nullptr) return invalid("channel " + std::to_string(c) + " has no volume");
     const glm::ivec3 d = v->dims();
-    if (d.x <= 0 || d.y <= 0 || d.z <= 0 || v->byte_size() != v->voxel_count() * core::bytes_per_voxel(v->type())) {
+    if (d.x <= 0 || d.y <= 0 || d.z <= 0 || (!v->is_streamed() && v->byte_size() != v->voxel_count() * core::bytes_per_voxel(v->type()))) {
       return invalid("channel " + std::to_string(c) + " has an empty or inconsistent volume");
     }
     if (d != first->dims() || v->spacing_um() != first->spacing_um()) {

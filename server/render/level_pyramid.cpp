@@ -1,5 +1,7 @@
 #include "render/level_pyramid.hpp"
 
+#include "core/streamed_volume.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <optional>
@@ -60,6 +62,7 @@ void average_blocks(const core::Volume& in, core::Volume& out, glm::ivec3 factor
 }  // namespace
 
 std::shared_ptr<core::Volume> downsample(const core::Volume& volume, glm::ivec3 factor) {
+  if (volume.is_streamed()) return nullptr;  // no voxels in memory (see build_pyramid)
   const glm::ivec3 dims = (volume.dims() + factor - 1) / factor;
   const glm::dvec3 extent = glm::dvec3(volume.dims()) * volume.spacing_um();
   auto out = std::make_shared<core::Volume>(dims, volume.type(), extent / glm::dvec3(dims));
@@ -92,6 +95,9 @@ std::shared_ptr<LevelPyramid> build_pyramid(std::shared_ptr<const core::Timepoin
   auto pyramid = std::make_shared<LevelPyramid>();
   pyramid->levels.push_back(base);
   if (!base || base->channels.empty()) return pyramid;
+  // Streamed channels (larger than the host budget) have no voxels in memory to average; their
+  // interactive levels can only come from the file (OME-Zarr multiscales, pyramid_from_file).
+  if (core::any_streamed(*base)) return pyramid;
   std::optional<glm::ivec3> factor = next_factor(*base, min_side);
   while (factor && static_cast<int>(pyramid->levels.size()) < max_levels) {
     const core::Timepoint& above = *pyramid->levels.back();

@@ -28,6 +28,7 @@ namespace fluocast::render {
 glm::ivec3 pyramid_factors(glm::dvec3 voxel_um, glm::ivec3 dims);
 // One level down: box average over each factor block (blocks clipped at the far border), rounded
 // to nearest for integer types; dims = ceil(dims / factor); spacing keeps the box extent.
+// Null for a streamed volume (no voxels in memory).
 std::shared_ptr<core::Volume> downsample(const core::Volume& volume, glm::ivec3 factor);
 
 struct LevelPyramid {

@@ -1,5 +1,7 @@
 #include "render/probe.hpp"
 
+#include "core/streamed_volume.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -175,6 +177,8 @@ core::Result<ProbeOutcome> probe_pixel(const core::Timepoint& timepoint, const F
   if (timepoint.channels.size() > static_cast<std::size_t>(std::numeric_limits<int>::max())) {
     return core::make_error(core::ErrorCode::kInvalidArgument, "too many channels");
   }
+  // The probe walks the ray over in-memory voxels (a streamed channel would need a read per sample).
+  if (auto s = core::require_in_memory(timepoint, "the probe"); !s) return s.error();
   ProbeOutcome out;
   out.channels.resize(timepoint.channels.size());
   for (int c : f.cast_channels) out.channels[static_cast<std::size_t>(c)].cast = true;

@@ -236,6 +236,7 @@ class GlRenderThread final : public RenderThread {
       return;
     }
     gl.bricks = std::move(bricks.value());
+    gl.bricks->set_host_budget(options_.host_brick_cache_mb * 1024u * 1024u);
     if (options_.multiresolution) gl.pyramids = std::make_unique<PyramidBuilder>();
     gl.readback = std::make_unique<Readback>();
 
@@ -674,7 +675,7 @@ class GlRenderThread final : public RenderThread {
                      std::shared_ptr<const core::Timepoint> coarse, int level) {
     share_gpu_budget(gl, gpu_budget_bytes(), nullptr);
     if (auto drawn = gl.bricks->draw(frame, coarse ? coarse : job.timepoint, brick_masks_, brick_labels_); !drawn) {
-      note_gl_error();
+      note_bricked_failure(gl, drawn.error());
       return fail(job, drawn.error());
     }
     std::vector<float> raw;
@@ -823,6 +824,10 @@ class GlRenderThread final : public RenderThread {
     stats_.brick_bytes = c.bytes;
     stats_.brick_peak_bytes = c.peak_bytes;
     stats_.brick_over_budget = c.over_budget;
+    stats_.host_brick_reads = c.host_reads;
+    stats_.host_brick_read_errors = c.host_read_errors;
+    stats_.host_brick_bytes = c.host_bytes;
+    stats_.host_brick_peak_bytes = c.host_peak_bytes;
     stats_.bricked_frames = f.bricked_frames;
     stats_.bricks_drawn = f.bricks_drawn;
     stats_.bricks_culled = f.bricks_culled;
@@ -879,7 +884,7 @@ class GlRenderThread final : public RenderThread {
       const core::ViewTile& tile = tiles[index];
       if (bricked) {
         if (auto drawn = gl.bricks->draw(frames[index], job.timepoint, brick_masks_, brick_labels_); !drawn) {
-          note_gl_error();
+          note_bricked_failure(gl, drawn.error());
           return fail(job, drawn.error());
         }
         gl.renderer->blit_tile_from(gl.bricks->output_framebuffer(), tile.width, tile.height, tile.x, tile.y);
@@ -933,6 +938,14 @@ class GlRenderThread final : public RenderThread {
   void note_gl_error() {
     std::lock_guard lock(stats_mutex_);
     ++stats_.gl_errors;
+  }
+
+  // A bricked draw that failed: a GL error counts as one; a brick that could not be read from
+  // disk (a streamed channel) does not, and its read error shows in the brick counters.
+  void note_bricked_failure(GlState& gl, const core::Error& error) {
+    std::lock_guard lock(stats_mutex_);
+    if (error.code == core::ErrorCode::kGpu) ++stats_.gl_errors;
+    note_brick_stats(*gl.bricks);
   }
 
   RenderThreadOptions options_;

@@ -116,6 +116,10 @@ struct RenderThreadOptions {
   // Only volumes of at least this many voxels get a pyramid (small ones render fast anyway, and
   // a build in progress briefly holds its timepoint).
   std::size_t multiresolution_min_voxels = std::size_t{1} << 21;
+  // Streamed channels (issue #9 p3: larger than the host budget, core::Volume::is_streamed) are
+  // always drawn in bricks; their voxels are read box by box into a host LRU of at most this many
+  // bytes (at least one brick per drawn channel is kept while it uploads).
+  std::size_t host_brick_cache_mb = 256;
   // Where the render thread writes its few log lines (GL vendor/renderer once, GL debug messages);
   // empty = stderr. Called on the render thread.
   std::function<void(std::string_view)> log;
@@ -152,6 +156,11 @@ struct RenderStats {
   std::size_t brick_bytes = 0;          // GPU bytes held by bricks now
   std::size_t brick_peak_bytes = 0;     // most GPU bytes ever held by bricks
   std::uint64_t coarse_frames = 0;      // interactive frames drawn from a coarser pyramid level
+  // Streamed channels' host brick cache (bytes read from disk, held for uploads).
+  std::uint64_t host_brick_reads = 0;       // boxes read through a channel's VoxelSource
+  std::uint64_t host_brick_read_errors = 0; // reads that failed (the frame reports the error)
+  std::size_t host_brick_bytes = 0;         // host bytes held by the cache now
+  std::size_t host_brick_peak_bytes = 0;    // most host bytes it ever held
 };
 
 class RenderThread {

@@ -1,5 +1,7 @@
 #include "render/volume_texture_cache.hpp"
 
+#include "core/streamed_volume.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -124,6 +126,11 @@ core::Result<const std::vector<ChannelTexture>*> VolumeTextureCache::textures(
   if (it == entries_.end()) {
     Entry entry;
     entry.owner = timepoint;
+    for (const auto& volume : timepoint->channels) {
+      // A streamed channel (larger than the host budget) has no voxels in memory to upload whole:
+      // only the bricked path can draw it.
+      if (volume->is_streamed()) return core::streamed_channel_error("this view (labels, equalization, overlays or a compute job on whole textures)");
+    }
     for (const auto& volume : timepoint->channels) {
       auto texture = upload(*volume);
       if (!texture) return texture.error();

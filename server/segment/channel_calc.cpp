@@ -1,5 +1,6 @@
 #include "segment/channel_calc.hpp"
 
+#include "core/streamed_volume.hpp"
 #include <algorithm>
 #include <cmath>
 
@@ -59,6 +60,10 @@ void store(core::Volume& out, std::size_t i, double x) {
 }
 
 core::Status check_pair(const core::Volume& a, const core::Volume* b, bool need_b) {
+  if (auto s = core::require_in_memory(a, "a channel calculation"); !s) return s;
+  if (b != nullptr) {
+    if (auto s = core::require_in_memory(*b, "a channel calculation"); !s) return s;
+  }
   if (a.voxel_count() == 0) return core::make_error(core::ErrorCode::kInvalidArgument, "channel A is empty");
   if (!need_b) return {};
   if (b == nullptr) return core::make_error(core::ErrorCode::kInvalidArgument, "channel B is missing");
@@ -69,6 +74,7 @@ core::Status check_pair(const core::Volume& a, const core::Volume* b, bool need_
 }
 
 core::Status check_mask(const core::Volume& channel, const core::Volume& mask) {
+  if (auto s = core::require_in_memory(channel, "extracting or deleting a selection"); !s) return s;
   if (channel.voxel_count() == 0) return core::make_error(core::ErrorCode::kInvalidArgument, "channel is empty");
   if (mask.type() != core::DataType::kU8 || mask.dims() != channel.dims()) {
     return core::make_error(core::ErrorCode::kInvalidArgument, "mask must be u8 with the channel's dimensions");

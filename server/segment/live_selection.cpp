@@ -1,5 +1,6 @@
 #include "segment/live_selection.hpp"
 
+#include "core/streamed_volume.hpp"
 #include <algorithm>
 #include <optional>
 #include <string>
@@ -78,6 +79,8 @@ std::shared_ptr<core::Volume> host_copy(const core::Volume& v);
 core::Result<ChannelSelection*> channel_selection(SelectionResource& r, const core::Timepoint& tp, int channel,
                                                   const MaskHistoryLimits& limits, bool bricked) {
   if (channel < 0 || static_cast<std::size_t>(channel) >= tp.channels.size()) return invalid("no such channel");
+  // Selections keep a host mask of the channel's size and read the channel's voxels.
+  if (auto s = core::require_in_memory(*tp.channels[static_cast<std::size_t>(channel)], "a selection"); !s) return s.error();
   if (r.channels.size() < tp.channels.size()) r.channels.resize(tp.channels.size());
   ChannelSelection& sel = r.channels[static_cast<std::size_t>(channel)];
   const VolumeFrame frame = frame_of(*tp.channels[static_cast<std::size_t>(channel)]);

@@ -34,7 +34,7 @@ endif()
 # Large data (issue #9): bricking under a GPU budget and the pyramid, JSON. ctest runs a 256x256x64
 # volume (the JSON records the size); `large_data_bench --full` is the 2048x2048x256 u16 (2 GiB) case.
 add_executable(large_data_bench large_data_bench.cpp)
-target_link_libraries(large_data_bench PRIVATE fluocast::render fluocast::segment fluocast::warnings)
+target_link_libraries(large_data_bench PRIVATE fluocast::render fluocast::segment fluocast::io fluocast::warnings)
 set_target_properties(large_data_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
 add_test(NAME large_data_bench COMMAND large_data_bench --dims 256x256x64 --size 96 --frames 4 --seconds 4
          --out ${CMAKE_BINARY_DIR}/bench/large_data_bench.json)

@@ -7,7 +7,13 @@
 // Each case also paints one select stroke across the view centre (issue #9 point 5: on the
 // budgeted case the volume is bricked and the stroke runs over its working box) and draws the
 // tinted still.
+// Host budget (issue #9 point 3): a third case, run first, writes the same volume as a raw zarr
+// array chunk by chunk (never whole in memory) and opens it through a DatasetStore whose host
+// budget is 1/4 of the data: the timepoint is streamed, drawn in bricks read from disk into a
+// host brick cache under the same quarter; the JSON reports the peak host brick bytes and the
+// peak RSS reached before the in-memory volume of the other cases is generated.
 #include <sys/resource.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
@@ -15,6 +21,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <future>
 #include <iostream>
@@ -25,6 +32,7 @@
 #include <glm/vector_relational.hpp>
 
 #include "core/camera.hpp"
+#include "io/dataset_store.hpp"
 #include "render/default_scene.hpp"
 #include "render/render_thread.hpp"
 #include "segment/live_selection.hpp"
@@ -42,10 +50,21 @@ double peak_rss_mb() {
   return static_cast<double>(usage.ru_maxrss) / 1024.0;  // KiB on Linux
 }
 
+std::size_t rss_bytes() {
+  std::ifstream status("/proc/self/status");
+  std::string line;
+  while (std::getline(status, line)) {
+    if (line.rfind("VmRSS:", 0) == 0) return static_cast<std::size_t>(std::stoull(line.substr(6))) * 1024;
+  }
+  return 0;
+}
+
 // Separable blobs (cheap to generate at 1G voxels): a train of bumps per axis with empty gaps, so
 // some bricks are empty under the default threshold. 12-bit values.
-std::shared_ptr<core::Timepoint> generate(glm::ivec3 dims) {
-  const auto bumps = [](int n, int period) {
+struct Blobs {
+  std::vector<float> fx, fy, fz;
+  explicit Blobs(glm::ivec3 dims) : fx(bumps(dims.x, 96)), fy(bumps(dims.y, 80)), fz(bumps(dims.z, 48)) {}
+  static std::vector<float> bumps(int n, int period) {
     std::vector<float> f(static_cast<std::size_t>(n));
     for (int i = 0; i < n; ++i) {
       const int phase = i % period;
@@ -53,20 +72,55 @@ std::shared_ptr<core::Timepoint> generate(glm::ivec3 dims) {
       f[static_cast<std::size_t>(i)] = u < 0.6 ? static_cast<float>(std::sin(u / 0.6 * 3.14159265)) : 0.0f;
     }
     return f;
-  };
-  const auto fx = bumps(dims.x, 96), fy = bumps(dims.y, 80), fz = bumps(dims.z, 48);
+  }
+  float yz(int y, int z) const { return fy[static_cast<std::size_t>(y)] * fz[static_cast<std::size_t>(z)] * 4095.0f; }
+  std::uint16_t at(int x, float yz_value) const { return static_cast<std::uint16_t>(fx[static_cast<std::size_t>(x)] * yz_value); }
+};
+
+std::shared_ptr<core::Timepoint> generate(glm::ivec3 dims) {
+  const Blobs blobs(dims);
   auto volume = std::make_shared<core::Volume>(dims, core::DataType::kU16, glm::dvec3(0.4, 0.4, 1.0));
   auto v = volume->as<std::uint16_t>();
   for (int z = 0; z < dims.z; ++z)
     for (int y = 0; y < dims.y; ++y) {
-      const float yz = fy[static_cast<std::size_t>(y)] * fz[static_cast<std::size_t>(z)] * 4095.0f;
+      const float yz = blobs.yz(y, z);
       const std::size_t row = volume->index(0, y, z);
-      for (int x = 0; x < dims.x; ++x) v[row + static_cast<std::size_t>(x)] = static_cast<std::uint16_t>(fx[static_cast<std::size_t>(x)] * yz);
+      for (int x = 0; x < dims.x; ++x) v[row + static_cast<std::size_t>(x)] = blobs.at(x, yz);
     }
   volume->compute_range();
   auto tp = std::make_shared<core::Timepoint>();
   tp->channels.push_back(std::move(volume));
   return tp;
+}
+
+// The same volume as a plain zarr v2 array (z, y, x; raw 64^3 chunks), written chunk by chunk.
+bool write_zarr(const std::filesystem::path& dir, glm::ivec3 dims) {
+  constexpr int kChunk = 64;
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) return false;
+  std::ofstream(dir / ".zarray") << "{\"zarr_format\": 2, \"shape\": [" << dims.z << ", " << dims.y << ", " << dims.x
+                                  << "], \"chunks\": [" << kChunk << ", " << kChunk << ", " << kChunk
+                                  << "], \"dtype\": \"<u2\", \"compressor\": null, \"fill_value\": 0, "
+                                     "\"order\": \"C\", \"filters\": null}";
+  const Blobs blobs(dims);
+  std::vector<std::uint16_t> chunk(static_cast<std::size_t>(kChunk) * kChunk * kChunk);
+  for (int cz = 0; cz * kChunk < dims.z; ++cz)
+    for (int cy = 0; cy * kChunk < dims.y; ++cy)
+      for (int cx = 0; cx * kChunk < dims.x; ++cx) {
+        std::fill(chunk.begin(), chunk.end(), 0);  // edge chunks are padded, as zarr does
+        for (int z = 0; z < kChunk && cz * kChunk + z < dims.z; ++z)
+          for (int y = 0; y < kChunk && cy * kChunk + y < dims.y; ++y) {
+            const float yz = blobs.yz(cy * kChunk + y, cz * kChunk + z);
+            for (int x = 0; x < kChunk && cx * kChunk + x < dims.x; ++x) {
+              chunk[(static_cast<std::size_t>(z) * kChunk + y) * kChunk + x] = blobs.at(cx * kChunk + x, yz);
+            }
+          }
+        std::ofstream out(dir / (std::to_string(cz) + "." + std::to_string(cy) + "." + std::to_string(cx)), std::ios::binary);
+        out.write(reinterpret_cast<const char*>(chunk.data()), static_cast<std::streamsize>(chunk.size() * 2));
+        if (!out) return false;
+      }
+  return true;
 }
 
 using ImageResult = core::Result<std::shared_ptr<const render::RenderedImage>>;
@@ -88,6 +142,7 @@ ImageResult render(render::RenderThread& thread, const std::shared_ptr<const cor
 struct CaseResult {
   std::string name;
   std::size_t gpu_budget_mb = 0;
+  std::size_t host_brick_cache_mb = 0;  // the streamed case: host bytes for bricks read from disk
   double first_frame_ms = 0, pyramid_ready_ms = -1, interactive_fps = 0, still_ms = 0;
   int interactive_level = 0, interactive_frames = 0;
   double stroke_ms = -1, tinted_first_ms = -1, tinted_still_ms = -1;  // first: includes the tint shader's compile
@@ -125,12 +180,14 @@ core::Result<segment::SelectionOutcome> paint(render::RenderThread& thread, cons
 }
 
 CaseResult run_case(const std::string& name, std::size_t budget_mb, const std::shared_ptr<const core::Timepoint>& tp,
-                    const core::DatasetInfo& info, int size, int frames, double seconds) {
+                    const core::DatasetInfo& info, int size, int frames, double seconds, std::size_t host_brick_cache_mb = 256) {
   CaseResult r;
   r.name = name;
   r.gpu_budget_mb = budget_mb;
+  r.host_brick_cache_mb = host_brick_cache_mb;
   render::RenderThreadOptions options;
   options.gpu_budget_mb = budget_mb;
+  options.host_brick_cache_mb = host_brick_cache_mb;
   options.log = [](std::string_view) {};
   auto thread = render::RenderThread::start(options);
   if (!thread) {
@@ -241,6 +298,45 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
+  // The streamed case first, so its peak RSS is not the in-memory volume's.
+  const std::size_t volume_bytes = static_cast<std::size_t>(dims.x) * dims.y * dims.z * 2;
+  const std::size_t quarter_mb = std::max<std::size_t>(1, volume_bytes / 4 / (1024 * 1024));
+  const std::filesystem::path zarr_dir =
+      std::filesystem::temp_directory_path() / ("fluocast-large-data-" + std::to_string(::getpid()) + ".zarr");
+  CaseResult streamed_case;
+  std::size_t timepoint_cache_bytes = 0, host_budget_bytes = quarter_mb << 20;
+  double streamed_open_ms = 0, streamed_peak_rss_mb = 0, streamed_rss_growth_mb = 0;
+  bool streamed = false;
+  {
+    const auto write_start = Clock::now();
+    if (!write_zarr(zarr_dir, dims)) {
+      streamed_case.error = "cannot write the zarr copy to the temporary folder";
+    } else {
+      std::printf("[large-data] zarr copy written in %.0f ms\n", ms_since(write_start));
+      const std::size_t rss_before = rss_bytes();
+      io::StoreOptions store_options;
+      store_options.cache_bytes = host_budget_bytes;  // the host budget: a quarter of the data
+      store_options.recycle_bytes = 0;
+      io::DatasetStore store(store_options);
+      const auto open_start = Clock::now();
+      auto opened = store.open(zarr_dir.string());
+      streamed_open_ms = ms_since(open_start);
+      auto stp = opened ? opened.value()->timepoint(0) : core::Result<std::shared_ptr<const core::Timepoint>>(opened.error());
+      if (!stp) {
+        streamed_case.error = stp.error().message;
+      } else {
+        streamed = stp.value()->channels.front()->is_streamed();
+        core::DatasetInfo sinfo = opened.value()->info();
+        sinfo.voxel_size_um = {0.4, 0.4, 1.0};
+        streamed_case = run_case("streamed_host_budget_quarter", quarter_mb, stp.value(), sinfo, size, frames, seconds, quarter_mb);
+        timepoint_cache_bytes = store.stats().cached_bytes;
+      }
+      streamed_peak_rss_mb = peak_rss_mb();
+      streamed_rss_growth_mb = (static_cast<double>(rss_bytes()) - static_cast<double>(rss_before)) / (1024.0 * 1024.0);
+    }
+    std::error_code ec;
+    std::filesystem::remove_all(zarr_dir, ec);
+  }
   const auto generate_start = Clock::now();
   std::shared_ptr<const core::Timepoint> tp = generate(dims);
   const double generate_ms = ms_since(generate_start);
@@ -253,22 +349,34 @@ int main(int argc, char** argv) {
   info.voxel_size_um = tp->channels[0]->spacing_um();
   info.channels.resize(1);
   const std::size_t data_bytes = tp->channels[0]->byte_size();
-  const std::size_t quarter_mb = std::max<std::size_t>(1, data_bytes / 4 / (1024 * 1024));
   std::vector<CaseResult> results;
   results.push_back(run_case("no_budget", 0, tp, info, size, frames, seconds));
   results.push_back(run_case("gpu_budget_quarter", quarter_mb, tp, info, size, frames, seconds));
+  results.push_back(streamed_case);
+  const render::RenderStats& ss = streamed_case.stats;
 
   std::ostringstream j;
   j << "{\n  \"benchmark\": \"large_data\",\n  \"full\": " << (full ? "true" : "false") << ",\n";
   j << "  \"volume\": {\"dims\": [" << dims.x << ", " << dims.y << ", " << dims.z << "], \"dtype\": \"u16\", \"bytes\": "
     << data_bytes << ", \"generate_ms\": " << generate_ms << "},\n";
   j << "  \"image\": {\"still\": " << size << ", \"interactive\": " << std::max(16, size / 2) << "},\n";
-  j << "  \"host_budget\": \"not enforced: the generated volume is one in-memory timepoint (per-brick host streaming is not implemented)\",\n";
+  // Enforced: the streamed case's host bytes are the timepoint cache (the streamed timepoint holds
+  // no voxels) plus the host brick cache, each counted; RSS is the process's, GL driver included.
+  const bool enforced = streamed && streamed_case.error.empty() && ss.host_brick_peak_bytes <= host_budget_bytes &&
+                        timepoint_cache_bytes <= host_budget_bytes;
+  j << "  \"host_budget\": {\"enforced\": " << (enforced ? "true" : "false") << ", \"case\": \"streamed_host_budget_quarter\""
+    << ", \"streamed\": " << (streamed ? "true" : "false") << ", \"budget_bytes\": " << host_budget_bytes
+    << ", \"host_brick_cache_peak_bytes\": " << ss.host_brick_peak_bytes << ", \"host_brick_reads\": " << ss.host_brick_reads
+    << ", \"timepoint_cache_bytes\": " << timepoint_cache_bytes << ", \"open_ms\": " << streamed_open_ms
+    << ", \"peak_rss_mb\": " << streamed_peak_rss_mb << ", \"rss_growth_mb\": " << streamed_rss_growth_mb
+    << ", \"note\": \"peak_rss_mb is the process peak while only the streamed case had run (before the in-memory volume "
+       "of the other cases is generated), GL driver and llvmpipe textures included\"},\n";
   j << "  \"cases\": [";
   for (std::size_t i = 0; i < results.size(); ++i) {
     const CaseResult& r = results[i];
     const auto& s = r.stats;
     j << (i ? ",\n" : "\n") << "    {\"name\": \"" << r.name << "\", \"gpu_budget_mb\": " << r.gpu_budget_mb
+      << ", \"host_brick_cache_mb\": " << r.host_brick_cache_mb << ", \"host_brick_peak_bytes\": " << s.host_brick_peak_bytes
       << ", \"first_frame_ms\": " << r.first_frame_ms << ", \"pyramid_ready_ms\": " << r.pyramid_ready_ms
       << ", \"interactive_fps\": " << r.interactive_fps << ", \"interactive_frames\": " << r.interactive_frames
       << ", \"interactive_level\": " << r.interactive_level << ", \"still_ms\": " << r.still_ms

@@ -1,0 +1,327 @@
+// Streaming from disk (issue #9 point 3): an OME-Zarr timepoint larger than the host budget is
+// opened as streamed channels (no voxels in memory), drawn in bricks read chunk by chunk into a
+// host LRU under its budget, and the image equals the in-memory render of the same file; a
+// series of such timepoints plays within the budgets; a chunk that breaks while streaming is a
+// clear error and the render thread keeps working; paths that need the whole channel refuse it.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "core/histogram.hpp"
+#include "core/streamed_volume.hpp"
+#include "gl_test_support.hpp"
+#include "io/dataset_store.hpp"
+#include "reference/render/reference_raycaster.hpp"
+#include "tiff_writer.hpp"
+#include "render/probe.hpp"
+#include "zarr_writer.hpp"
+
+namespace fluocast::render {
+namespace {
+
+using testing::CapturedLog;
+using testing::render_sync;
+
+// Resident set size of this process in bytes (Linux), 0 when unknown.
+std::size_t rss_bytes() {
+  std::ifstream status("/proc/self/status");
+  std::string line;
+  while (std::getline(status, line)) {
+    if (line.rfind("VmRSS:", 0) == 0) return static_cast<std::size_t>(std::stoull(line.substr(6))) * 1024;
+  }
+  return 0;
+}
+
+// Two blobs in an otherwise empty volume, so many bricks are empty (culled once their range is known).
+double blobs(const std::vector<std::int64_t>& i) {
+  const auto d2 = [&](double cx, double cy, double cz) {
+    const double x = static_cast<double>(i[4]) - cx, y = static_cast<double>(i[3]) - cy, z = static_cast<double>(i[2]) - cz;
+    return x * x + y * y + 4.0 * z * z;
+  };
+  const double shift = 6.0 * static_cast<double>(i[0]);
+  return std::max({0.0, 3000.0 - 2.0 * d2(60 + shift, 70, 30), 2500.0 - 3.0 * d2(130, 120 - shift, 50)});
+}
+
+io::test::ZarrSpec blob_spec(std::int64_t timepoints, std::int64_t z, std::int64_t y, std::int64_t x) {
+  io::test::ZarrSpec spec;
+  spec.shape = {timepoints, 1, z, y, x};
+  spec.chunks = {1, 1, 32, 64, 64};
+  spec.compressor = "zstd";
+  spec.value = blobs;
+  return spec;
+}
+
+RenderThreadOptions budgeted_options() {
+  RenderThreadOptions options;
+  options.gpu_budget_mb = 1;
+  options.host_brick_cache_mb = 1;
+  options.brick_size = 32;  // 36^3 u16 bricks of 91 KiB: about 11 fit each budget
+  options.multiresolution = false;
+  return options;
+}
+
+TEST(Streamed, ATimepointOverTheHostBudgetRendersBrickedEqualToTheInMemoryRender) {
+  io::test::TempDir dir;
+  io::test::write_ome_zarr(dir / "big.ome.zarr", blob_spec(1, 192, 256, 256), 1, {1.0, 0.5, 0.5});  // 24 MiB
+  auto log = std::make_shared<CapturedLog>();
+  auto thread = testing::start_thread(log, budgeted_options());
+  ASSERT_NE(thread, nullptr);
+
+  // Warm-up on a small in-memory volume: shaders and GL buffers are allocated before measuring.
+  auto demo = testing::small_demo();
+  core::Scene demo_scene = make_default_scene(demo->info(), 1.0);
+  ASSERT_TRUE(render_sync(*thread, demo->timepoint(0).value(), demo_scene, 64, 64).ok());
+  const RenderStats warm = thread->stats();
+  const std::size_t rss_before = rss_bytes();
+
+  io::StoreOptions small;
+  small.cache_bytes = std::size_t{4} << 20;  // streams timepoints over 4 MiB
+  small.recycle_bytes = 0;
+  io::DatasetStore store(small);
+  auto dataset = store.open((dir / "big.ome.zarr").string());
+  ASSERT_TRUE(dataset.ok()) << dataset.error().message;
+  const core::DatasetInfo& info = dataset.value()->info();
+  const std::uint64_t timepoint_bytes = info.bytes_per_timepoint();
+  ASSERT_GT(timepoint_bytes, small.cache_bytes);
+  auto tp = dataset.value()->timepoint(0);
+  ASSERT_TRUE(tp.ok()) << tp.error().message;
+  const core::Volume& channel = *tp.value()->channels.front();
+  ASSERT_TRUE(channel.is_streamed());
+  EXPECT_EQ(channel.byte_size(), 0u);
+  EXPECT_EQ(channel.max_value(), 3000.0) << "range from the streaming pass at open";
+  EXPECT_EQ(info.significant_bits, 12);
+
+  core::Scene scene = make_default_scene(info, 1.0);
+  core::orbit(scene.view.camera, 0.4, 0.3);
+  scene.channels[0].low_threshold = 0.05f;  // empty bricks are transparent (culled once known)
+  auto streamed = render_sync(*thread, tp.value(), scene, 64, 64);
+  ASSERT_TRUE(streamed.ok()) << streamed.error().message;
+  const RenderStats first = thread->stats();
+  const std::size_t rss_first = rss_bytes();
+  core::Scene turned = scene;
+  core::orbit(turned.view.camera, 0.05, 0.0);
+  ++turned.revision;
+  auto again = render_sync(*thread, tp.value(), turned, 64, 64);
+  ASSERT_TRUE(again.ok()) << again.error().message;
+  const RenderStats second = thread->stats();
+  const std::size_t rss_after = rss_bytes();
+  EXPECT_GT(first.host_brick_reads, 0u);
+  EXPECT_LE(second.host_brick_peak_bytes, std::size_t{1} << 20) << "host bricks never above their budget";
+  EXPECT_LE(second.brick_peak_bytes, std::size_t{1} << 20);
+  EXPECT_EQ(second.host_brick_read_errors, 0u);
+  // Ranges are unknown until a brick is read: the second frame culls the empty bricks too.
+  EXPECT_GT(second.bricks_culled - first.bricks_culled, first.bricks_culled - warm.bricks_culled);
+  EXPECT_LT(second.brick_uploads - first.brick_uploads, first.brick_uploads - warm.brick_uploads);
+  EXPECT_LE(store.stats().cached_bytes, small.cache_bytes);
+
+  // The same file in memory (a store large enough not to stream), drawn by the same thread.
+  io::StoreOptions large;
+  large.cache_bytes = std::size_t{64} << 20;
+  io::DatasetStore dense_store(large);
+  auto dense = dense_store.open((dir / "big.ome.zarr").string());
+  ASSERT_TRUE(dense.ok()) << dense.error().message;
+  auto dense_tp = dense.value()->timepoint(0);
+  ASSERT_TRUE(dense_tp.ok());
+  ASSERT_FALSE(dense_tp.value()->channels.front()->is_streamed());
+  auto in_memory = render_sync(*thread, dense_tp.value(), scene, 64, 64, 2);
+  ASSERT_TRUE(in_memory.ok()) << in_memory.error().message;
+  const auto diff = reference::compare_rgba8(streamed.value()->rgba, in_memory.value()->rgba);
+  std::size_t lit = 0;
+  for (std::size_t p = 0; p < 64 * 64; ++p) lit += testing::luminance(in_memory.value()->rgba, p) > 8.0 ? 1 : 0;
+  const long long growth = static_cast<long long>(rss_after) - static_cast<long long>(rss_before);
+  std::printf("[streamed] timepoint %llu B, host budget %zu B; psnr %.1f dB max_abs %.0f; lit %zu px; host bricks peak "
+              "%zu B (%llu reads), GPU bricks peak %zu B; RSS growth %lld B (%lld B after the first frame)\n",
+              static_cast<unsigned long long>(timepoint_bytes), small.cache_bytes, diff.psnr_db, diff.max_abs, lit,
+              second.host_brick_peak_bytes, static_cast<unsigned long long>(second.host_brick_reads),
+              second.brick_peak_bytes, growth, static_cast<long long>(rss_first) - static_cast<long long>(rss_before));
+  EXPECT_GT(lit, 100u) << "the blobs are visible";
+  EXPECT_GE(diff.psnr_db, 40.0);
+  // Streaming holds the budgets plus the brick caches, never the timepoint (24 MiB) nor its texture:
+  // the growth stays about the same (9-10 MB on llvmpipe, driver memory included) at 12 or 24 MiB.
+  EXPECT_LT(growth, static_cast<long long>(timepoint_bytes / 2));
+
+  // Histograms stream too: the same counts as the in-memory channel.
+  const core::ChannelHistogram h_streamed = core::compute_histogram(channel);
+  const core::ChannelHistogram h_dense = core::compute_histogram(*dense_tp.value()->channels.front());
+  EXPECT_EQ(h_streamed.counts, h_dense.counts);
+  EXPECT_EQ(h_streamed.voxels, h_dense.voxels);
+  EXPECT_GT(h_streamed.counts[0], 0u);
+}
+
+TEST(Streamed, PlayingASeriesOfStreamedTimepointsStaysWithinTheBudgets) {
+  io::test::TempDir dir;
+  io::test::write_ome_zarr(dir / "series.ome.zarr", blob_spec(4, 80, 128, 128), 1, {1.0, 0.5, 0.5});  // 2.5 MiB each
+  io::StoreOptions options;
+  options.cache_bytes = std::size_t{2} << 20;
+  options.recycle_bytes = 0;
+  io::DatasetStore store(options);
+  auto dataset = store.open((dir / "series.ome.zarr").string());
+  ASSERT_TRUE(dataset.ok()) << dataset.error().message;
+  const core::DatasetInfo& info = dataset.value()->info();
+  ASSERT_GT(info.bytes_per_timepoint(), options.cache_bytes) << "every timepoint alone is over the host budget";
+
+  auto log = std::make_shared<CapturedLog>();
+  auto thread = testing::start_thread(log, budgeted_options());
+  ASSERT_NE(thread, nullptr);
+  core::Scene scene = make_default_scene(info, 1.0);
+  scene.view.mode = core::RenderMode::kMip;
+  double previous_mean = -1.0;
+  int changed = 0;
+  for (int loop = 0; loop < 2; ++loop) {
+    for (int t = 0; t < info.timepoint_count; ++t) {
+      auto tp = dataset.value()->timepoint(t);
+      ASSERT_TRUE(tp.ok()) << tp.error().message;
+      ASSERT_TRUE(tp.value()->channels.front()->is_streamed());
+      ++scene.revision;
+      auto image = render_sync(*thread, tp.value(), scene, 40, 40);
+      ASSERT_TRUE(image.ok()) << image.error().message;
+      double mean = 0.0;
+      for (std::size_t p = 0; p < 40 * 40; ++p) mean += testing::luminance(image.value()->rgba, p);
+      if (previous_mean >= 0.0 && std::abs(mean - previous_mean) > 1.0) ++changed;
+      previous_mean = mean;
+      EXPECT_LE(store.stats().cached_bytes, options.cache_bytes);
+      const RenderStats r = thread->stats();
+      EXPECT_LE(r.host_brick_bytes, std::size_t{1} << 20);
+      EXPECT_LE(r.brick_bytes, std::size_t{1} << 20);
+    }
+  }
+  const RenderStats r = thread->stats();
+  std::printf("[streamed] series of %d x %llu B under a %zu B host budget: host bricks peak %zu B, GPU bricks peak %zu B, "
+              "%llu brick reads\n",
+              info.timepoint_count, static_cast<unsigned long long>(info.bytes_per_timepoint()), options.cache_bytes,
+              r.host_brick_peak_bytes, r.brick_peak_bytes, static_cast<unsigned long long>(r.host_brick_reads));
+  EXPECT_GE(changed, 4) << "each timepoint shows its own data";
+  EXPECT_LE(r.host_brick_peak_bytes, std::size_t{1} << 20);
+  EXPECT_LE(r.brick_peak_bytes, std::size_t{1} << 20);
+  EXPECT_EQ(r.bricked_frames, 8u);
+  EXPECT_EQ(r.gl_errors, 0u);
+}
+
+TEST(Streamed, ABrokenChunkWhileStreamingIsAClearErrorAndRenderingGoesOn) {
+  io::test::TempDir dir;
+  io::test::write_ome_zarr(dir / "big.ome.zarr", blob_spec(1, 80, 128, 128), 1, {1.0, 0.5, 0.5});
+  io::StoreOptions options;
+  options.cache_bytes = std::size_t{2} << 20;
+  io::DatasetStore store(options);
+  auto dataset = store.open((dir / "big.ome.zarr").string());
+  ASSERT_TRUE(dataset.ok()) << dataset.error().message;
+  auto tp = dataset.value()->timepoint(0);
+  ASSERT_TRUE(tp.ok());
+  ASSERT_TRUE(tp.value()->channels.front()->is_streamed());
+
+  // Truncate a chunk holding part of the first blob after the open (its range pass succeeded).
+  const std::filesystem::path chunk = dir / "big.ome.zarr" / "0" / "0.0.0.1.0";
+  ASSERT_TRUE(std::filesystem::exists(chunk));
+  std::filesystem::resize_file(chunk, std::filesystem::file_size(chunk) / 2);
+
+  auto log = std::make_shared<CapturedLog>();
+  auto thread = testing::start_thread(log, budgeted_options());
+  ASSERT_NE(thread, nullptr);
+  core::Scene scene = make_default_scene(dataset.value()->info(), 1.0);
+  auto broken = render_sync(*thread, tp.value(), scene, 48, 48);
+  ASSERT_FALSE(broken.ok());
+  std::printf("[streamed] broken chunk: %s\n", broken.error().message.c_str());
+  EXPECT_NE(broken.error().message.find("streamed from disk"), std::string::npos) << broken.error().message;
+  EXPECT_NE(broken.error().message.find("chunk 0.0.0.1.0"), std::string::npos) << broken.error().message;
+  EXPECT_EQ(broken.error().message.find(dir.path().string()), std::string::npos) << "no paths in errors";
+  EXPECT_GE(thread->stats().host_brick_read_errors, 1u);
+
+  // The thread goes on: an in-memory volume renders, and the broken one fails cleanly again.
+  auto demo = testing::small_demo();
+  auto fine = render_sync(*thread, demo->timepoint(0).value(), make_default_scene(demo->info(), 1.0), 48, 48, 2);
+  EXPECT_TRUE(fine.ok()) << fine.error().message;
+  ++scene.revision;
+  EXPECT_FALSE(render_sync(*thread, tp.value(), scene, 48, 48).ok());
+
+  // A broken chunk at open (the range pass reads every chunk) is refused with the same clarity.
+  io::DatasetStore second(options);
+  auto reopened = second.open((dir / "big.ome.zarr").string());
+  ASSERT_FALSE(reopened.ok());
+  EXPECT_NE(reopened.error().message.find("chunk 0.0.0.1.0"), std::string::npos) << reopened.error().message;
+  EXPECT_EQ(thread->stats().gl_errors, 0u);
+}
+
+// A multipage TIFF over the host budget streams plane by plane (any codec: here LZW strips).
+TEST(Streamed, ATiffStackOverTheHostBudgetStreamsPlaneByPlane) {
+  io::test::TempDir dir;
+  io::test::TiffSpec spec;
+  spec.width = spec.height = 128;
+  spec.pages = 80;  // 128x128x80 u16 = 2.5 MiB
+  spec.rows_per_strip = 16;
+  spec.compression = COMPRESSION_LZW;
+  spec.value = [](int page, int, int x, int y) { return blobs({0, 0, page, y, x}); };
+  io::test::write_tiff(dir / "stack.tif", spec);
+  io::StoreOptions small;
+  small.cache_bytes = std::size_t{2} << 20;
+  io::DatasetStore store(small);
+  auto dataset = store.open((dir / "stack.tif").string());
+  ASSERT_TRUE(dataset.ok()) << dataset.error().message;
+  auto tp = dataset.value()->timepoint(0);
+  ASSERT_TRUE(tp.ok()) << tp.error().message;
+  ASSERT_TRUE(tp.value()->channels.front()->is_streamed());
+  EXPECT_EQ(tp.value()->channels.front()->max_value(), 3000.0);
+  io::StoreOptions large;
+  large.cache_bytes = std::size_t{64} << 20;
+  io::DatasetStore dense_store(large);
+  auto dense = dense_store.open((dir / "stack.tif").string());
+  ASSERT_TRUE(dense.ok()) << dense.error().message;
+  auto dense_tp = dense.value()->timepoint(0);
+  ASSERT_TRUE(dense_tp.ok());
+  ASSERT_FALSE(dense_tp.value()->channels.front()->is_streamed());
+
+  auto log = std::make_shared<CapturedLog>();
+  auto thread = testing::start_thread(log, budgeted_options());
+  ASSERT_NE(thread, nullptr);
+  core::Scene scene = make_default_scene(dataset.value()->info(), 1.0);
+  core::orbit(scene.view.camera, -0.3, 0.4);
+  auto streamed = render_sync(*thread, tp.value(), scene, 48, 48);
+  ASSERT_TRUE(streamed.ok()) << streamed.error().message;
+  auto in_memory = render_sync(*thread, dense_tp.value(), scene, 48, 48, 2);
+  ASSERT_TRUE(in_memory.ok()) << in_memory.error().message;
+  const auto diff = reference::compare_rgba8(streamed.value()->rgba, in_memory.value()->rgba);
+  std::printf("[streamed] tiff stack: psnr %.1f dB, host bricks peak %zu B\n", diff.psnr_db,
+              thread->stats().host_brick_peak_bytes);
+  EXPECT_GE(diff.psnr_db, 40.0);
+  EXPECT_LE(thread->stats().host_brick_peak_bytes, std::size_t{1} << 20);
+  EXPECT_EQ(core::compute_histogram(*tp.value()->channels.front()).counts,
+            core::compute_histogram(*dense_tp.value()->channels.front()).counts);
+}
+
+TEST(Streamed, PathsThatNeedTheWholeChannelRefuseAStreamedOne) {
+  io::test::TempDir dir;
+  io::test::write_ome_zarr(dir / "big.ome.zarr", blob_spec(1, 80, 128, 128), 1, {1.0, 0.5, 0.5});
+  io::StoreOptions options;
+  options.cache_bytes = std::size_t{2} << 20;
+  io::DatasetStore store(options);
+  auto dataset = store.open((dir / "big.ome.zarr").string());
+  ASSERT_TRUE(dataset.ok()) << dataset.error().message;
+  auto tp = dataset.value()->timepoint(0);
+  ASSERT_TRUE(tp.ok());
+  core::Scene scene = make_default_scene(dataset.value()->info(), 1.0);
+
+  // Equalization needs the unbricked path's whole textures: a clear error, not a crash.
+  auto log = std::make_shared<CapturedLog>();
+  auto thread = testing::start_thread(log, budgeted_options());
+  ASSERT_NE(thread, nullptr);
+  core::Scene equalized = scene;
+  equalized.view.tone.equalization = 0.5f;
+  auto refused = render_sync(*thread, tp.value(), equalized, 32, 32);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(refused.error().code, core::ErrorCode::kUnsupported);
+  EXPECT_NE(refused.error().message.find("streamed from disk"), std::string::npos) << refused.error().message;
+  EXPECT_TRUE(render_sync(*thread, tp.value(), scene, 32, 32).ok()) << "the plain view still renders";
+
+  auto probe = probe_view(*tp.value(), scene, 32, 32, 0.5, 0.5);
+  ASSERT_FALSE(probe.ok());
+  EXPECT_NE(probe.error().message.find("streamed from disk"), std::string::npos);
+  EXPECT_FALSE(core::require_in_memory(*tp.value(), "labels").ok());
+  EXPECT_EQ(thread->stats().gl_errors, 0u);
+}
+
+}  // namespace
+}  // namespace fluocast::render
