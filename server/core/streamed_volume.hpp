@@ -23,7 +23,7 @@ inline Error streamed_channel_error(std::string_view what) {
   return make_error(ErrorCode::kUnsupported,
                     std::string(what) +
                         " needs the whole channel in memory, but this dataset's timepoints are larger than the host "
-                        "memory budget and are streamed from disk brick by brick; raise --cache-mb above twice the "
+                        "memory budget and are streamed from disk brick by brick; raise --cache-mb above the "
                         "timepoint's size to load them whole");
 }
 
