@@ -97,7 +97,10 @@ void Session::open_dataset(ClientState& client, std::uint64_t seq, const v1::Ope
           if (load->progress->cancelled()) {
             self->dataset_open_in_flight_ = false;
             log(LogLevel::kInfo, "session", "dataset open cancelled", {{"session", self->id_}});
-            if (!self->closed_) self->broadcast_job_progress(load->job, 0.0, "cancelled", JobState::kCancelled);
+            // The bar stays where the read stopped.
+            if (!self->closed_) {
+              self->broadcast_job_progress(load->job, load->progress->fraction(), "cancelled", JobState::kCancelled);
+            }
             return;
           }
           const bool ok = opened.ok();

@@ -69,7 +69,9 @@ describe("loading progress and cancel", { timeout: 300_000 }, () => {
     await page.keyboard.press("Enter");
     await row.locator(".job-status", { hasText: "cancelled" }).waitFor({ timeout: 60_000 });
     await loading.waitFor({ state: "hidden", timeout: 10_000 });
-    assert.equal(await row.locator("progress").getAttribute("value"), "0");
+    // The row keeps the bar where the read stopped.
+    const stoppedAt = Number(await row.locator("progress").getAttribute("value"));
+    assert.ok(stoppedAt > 0 && stoppedAt < 1, `stopped at ${stoppedAt}`);
     assert.equal(await row.locator("[data-control$='-cancel']").count(), 0, "a cancelled job has no Cancel");
 
     // The old dataset is still the one shown, the same image, and the server still renders it.
