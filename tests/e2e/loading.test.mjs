@@ -60,18 +60,20 @@ describe("loading progress and cancel", { timeout: 300_000 }, () => {
     const row = page.locator(".job-row[data-kind='loading']");
     assert.equal(await row.count(), 1);
     assert.equal(await page.locator('[data-dataset="slow.tif"]').locator(control("dataset-open")).isDisabled(), true);
-    await page.screenshot({ path: resolve(artifactDir, "loading-progress.png") });
 
     // Keyboard: focus Cancel and press Enter.
     const cancel = loading.locator(control("dataset-load-cancel"));
     assert.equal(await cancel.getAttribute("aria-label"), "Cancel Opening slow.tif");
     await cancel.focus();
     await page.keyboard.press("Enter");
+    await page.screenshot({ path: resolve(artifactDir, "loading-progress.png") });
     await row.locator(".job-status", { hasText: "cancelled" }).waitFor({ timeout: 60_000 });
     await loading.waitFor({ state: "hidden", timeout: 10_000 });
     // The row keeps the bar where the read stopped.
     const stoppedAt = Number(await row.locator("progress").getAttribute("value"));
-    assert.ok(stoppedAt > 0 && stoppedAt < 1, `stopped at ${stoppedAt}`);
+    // (1 when the cancel landed after the last page, while the read was still finishing: the
+    // result is dropped all the same.)
+    assert.ok(stoppedAt > 0 && stoppedAt <= 1, `stopped at ${stoppedAt}`);
     assert.equal(await row.locator("[data-control$='-cancel']").count(), 0, "a cancelled job has no Cancel");
 
     // The old dataset is still the one shown, the same image, and the server still renders it.
