@@ -169,22 +169,27 @@ core::Result<GLuint> BrickCache::acquire(const std::shared_ptr<const core::Volum
     if (!make_room(bytes)) ++stats_.over_budget;
     auto texture = upload(volume, b, key, read_range);
     if (!texture) return texture.error();
-    lru_.push_front(key);
-    Entry entry;
-    entry.owner = volume;
-    entry.texture = std::move(texture.value());
-    entry.bytes = bytes;
-    entry.recency = lru_.begin();
-    it = entries_.emplace(key, std::move(entry)).first;
-    stats_.bytes += bytes;
-    stats_.peak_bytes = std::max(stats_.peak_bytes, stats_.bytes);
-    stats_.upload_bytes += bytes;
-    ++stats_.uploads;
+    it = admit(key, volume, std::move(texture.value()), bytes);
   } else {
     lru_.splice(lru_.begin(), lru_, it->second.recency);
   }
   it->second.generation = generation_;
   return it->second.texture.id();
+}
+
+BrickCache::Map::iterator BrickCache::admit(const Key& key, std::weak_ptr<const void> owner, gpu::Texture texture,
+                                            std::size_t bytes) {
+  lru_.push_front(key);
+  Entry entry;
+  entry.owner = std::move(owner);
+  entry.texture = std::move(texture);
+  entry.bytes = bytes;
+  entry.recency = lru_.begin();
+  stats_.bytes += bytes;
+  stats_.peak_bytes = std::max(stats_.peak_bytes, stats_.bytes);
+  stats_.upload_bytes += bytes;
+  ++stats_.uploads;
+  return entries_.emplace(key, std::move(entry)).first;
 }
 
 void BrickCache::trim(std::size_t limit) {

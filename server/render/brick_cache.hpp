@@ -95,6 +95,8 @@ class BrickCache {
   void erase(Map::iterator it);
   // Evicts unpinned bricks, oldest first, until `incoming` more bytes fit; false if they cannot.
   bool make_room(std::size_t incoming);
+  // Files a freshly uploaded brick as the most recent entry and counts its bytes and upload.
+  Map::iterator admit(const Key& key, std::weak_ptr<const void> owner, gpu::Texture texture, std::size_t bytes);
   core::Result<gpu::Texture> upload(const std::shared_ptr<const core::Volume>& volume, const Brick& brick, const Key& key,
                                     float* read_range);
   // The host copy of a streamed volume's brick (kept in the host LRU when the budget allows).

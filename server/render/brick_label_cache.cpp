@@ -49,17 +49,7 @@ core::Result<GLuint> BrickCache::acquire_labels(const std::shared_ptr<const std:
     if (!make_room(bytes)) ++stats_.over_budget;
     auto texture = upload_labels(*ids, layout.dims, b);
     if (!texture) return texture.error();
-    lru_.push_front(key);
-    Entry entry;
-    entry.owner = ids;
-    entry.texture = std::move(texture.value());
-    entry.bytes = bytes;
-    entry.recency = lru_.begin();
-    it = entries_.emplace(key, std::move(entry)).first;
-    stats_.bytes += bytes;
-    stats_.peak_bytes = std::max(stats_.peak_bytes, stats_.bytes);
-    stats_.upload_bytes += bytes;
-    ++stats_.uploads;
+    it = admit(key, ids, std::move(texture.value()), bytes);
   } else {
     lru_.splice(lru_.begin(), lru_, it->second.recency);
   }
