@@ -28,7 +28,7 @@ ctest --test-dir "$FLUOCAST_BUILD_DIR" --output-on-failure -L bench --timeout 30
 if command -v clang++ >/dev/null 2>&1 && command -v clang >/dev/null 2>&1; then
   fc_log "fuzzers, short runs (clang, ${FLUOCAST_BUILD_DIR#"$FLUOCAST_ROOT"/}-fuzz)"
   fuzz_dir="$FLUOCAST_BUILD_DIR-fuzz"
-  (cmake -S "$FLUOCAST_ROOT" -B "$fuzz_dir" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+  (cmake -S "$FLUOCAST_ROOT" -B "$fuzz_dir" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo "${FLUOCAST_DEBUG_FLAGS[@]}" \
       -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ -DFLUOCAST_BUILD_TESTS=ON \
       -DFLUOCAST_BUILD_FUZZERS=ON -DFLUOCAST_FUZZ_SECONDS=10 \
       "-DCMAKE_CXX_FLAGS=-fsanitize=fuzzer-no-link,address" >/dev/null &&
