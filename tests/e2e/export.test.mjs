@@ -10,8 +10,7 @@ import { after, before, describe, it } from "node:test";
 import { launchBrowser } from "./lib/browser.mjs";
 import { waitForNonblankFrame, waitForQuiet } from "./lib/canvas.mjs";
 import { artifactDir, startServer } from "./lib/server.mjs";
-
-const control = (name) => `[data-control="${name}"]`;
+import { control, useWorkbench } from "./lib/workbench.mjs";
 
 // Entries of a zip file, from its central directory.
 function zipEntries(bytes) {
@@ -35,24 +34,10 @@ function pngSize(bytes) {
 }
 
 describe("workbench output, probe and histogram", { timeout: 600_000 }, () => {
-  let server;
-  let browser;
-
-  before(async () => {
-    mkdirSync(artifactDir, { recursive: true });
-    server = await startServer();
-    browser = await launchBrowser({ width: 1280, height: 720 });
-    await browser.page.goto(`${server.url}/`);
-    await waitForNonblankFrame(browser.page);
-  });
-
-  after(async () => {
-    await browser?.close();
-    await server?.stop();
-  });
+  const suite = useWorkbench({ width: 1280, height: 720 });
 
   it("draws the selected channel's histogram under the threshold sliders", async () => {
-    const { page } = browser;
+    const { page } = suite;
     const canvas = page.locator('[data-info="histogram"]');
     await page.waitForFunction(() => document.querySelector('[data-info="histogram"]')?.dataset.bins === "256", null, { timeout: 60_000 });
     const nonEmpty = Number(await canvas.getAttribute("data-non-empty-bins"));
@@ -72,7 +57,7 @@ describe("workbench output, probe and histogram", { timeout: 600_000 }, () => {
   });
 
   it("hovering the view shows the values under the cursor", async () => {
-    const { page } = browser;
+    const { page } = suite;
     await waitForQuiet(page);
     const box = await page.locator("#view").boundingBox();
     await page.mouse.move(box.x + box.width / 2 - 3, box.y + box.height / 2);
@@ -90,7 +75,7 @@ describe("workbench output, probe and histogram", { timeout: 600_000 }, () => {
   });
 
   it("Save image downloads a PNG of the requested size", async () => {
-    const { page } = browser;
+    const { page } = suite;
     await page.locator(control("still-width")).fill("321");
     await page.locator(control("still-height")).fill("203");
     const download = page.waitForEvent("download", { timeout: 120_000 });
@@ -101,7 +86,7 @@ describe("workbench output, probe and histogram", { timeout: 600_000 }, () => {
   });
 
   it("side by side: the probe reads the view under the cursor; Save image saves one view or the layout", async () => {
-    const { page } = browser;
+    const { page } = suite;
     await page.locator(control("view-layout-side-by-side")).check();
     await page.locator(control("export-target")).waitFor({ state: "visible", timeout: 30_000 });
     await waitForQuiet(page);
@@ -136,7 +121,7 @@ describe("workbench output, probe and histogram", { timeout: 600_000 }, () => {
   });
 
   it("2 x 2: the probe reads the view under the cursor in each quarter", async () => {
-    const { page } = browser;
+    const { page } = suite;
     await page.locator(control("view-layout-quad")).check();
     await page.locator(control("export-target")).waitFor({ state: "visible", timeout: 30_000 });
     await waitForQuiet(page);
@@ -167,7 +152,7 @@ describe("workbench output, probe and histogram", { timeout: 600_000 }, () => {
   });
 
   it("a movie export downloads a zip with the requested number of frames", async () => {
-    const { page } = browser;
+    const { page } = suite;
     await page.locator(control("movie-frames")).fill("5");
     await page.locator(control("movie-width")).fill("96");
     await page.locator(control("movie-height")).fill("64");
@@ -185,7 +170,7 @@ describe("workbench output, probe and histogram", { timeout: 600_000 }, () => {
   });
 
   it("a long export can be cancelled from its job row", async () => {
-    const { page } = browser;
+    const { page } = suite;
     await page.locator(control("movie-frames")).fill("2000");
     await page.locator(control("export-movie")).click();
     const cancel = page.locator(".job-row [data-control$='-cancel']").first();
@@ -195,7 +180,7 @@ describe("workbench output, probe and histogram", { timeout: 600_000 }, () => {
   });
 
   it("the help overlay lists the new shortcuts", async () => {
-    const { page } = browser;
+    const { page } = suite;
     await page.locator("#view").focus();
     await page.keyboard.press("?");
     const help = page.locator("#help");
@@ -209,7 +194,7 @@ describe("workbench output, probe and histogram", { timeout: 600_000 }, () => {
   });
 
   it("new controls have labels", async () => {
-    const { page } = browser;
+    const { page } = suite;
     const unlabeled = await page.evaluate(() =>
       [...document.querySelectorAll('[data-panel="export"] input, [data-panel="histogram"] input')]
         .filter((i) => !(i.labels?.length || i.getAttribute("aria-label")))

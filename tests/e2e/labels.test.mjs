@@ -2,34 +2,17 @@
 // the component list fills, clicking a row highlights that component (and centres the camera on
 // it), which changes the image; show/hide labels changes it back.
 import assert from "node:assert/strict";
-import { mkdirSync } from "node:fs";
 import { resolve } from "node:path";
-import { after, before, describe, it } from "node:test";
-import { launchBrowser } from "./lib/browser.mjs";
-import { signatureDistance, waitForChange, waitForNonblankFrame, waitForQuiet } from "./lib/canvas.mjs";
-import { artifactDir, startServer } from "./lib/server.mjs";
-
-const control = (name) => `[data-control="${name}"]`;
+import { describe, it } from "node:test";
+import { signatureDistance, waitForChange, waitForQuiet } from "./lib/canvas.mjs";
+import { artifactDir } from "./lib/server.mjs";
+import { control, useWorkbench } from "./lib/workbench.mjs";
 
 describe("labels panel", { timeout: 600_000 }, () => {
-  let server;
-  let browser;
-
-  before(async () => {
-    mkdirSync(artifactDir, { recursive: true });
-    server = await startServer({ demoSize: "48x48x12" });
-    browser = await launchBrowser({ width: 1000, height: 700 });
-    await browser.page.goto(`${server.url}/`);
-    await waitForNonblankFrame(browser.page);
-  });
-
-  after(async () => {
-    await browser?.close();
-    await server?.stop();
-  });
+  const suite = useWorkbench({ width: 1000, height: 700, demoSize: "48x48x12" });
 
   it("Brainbow fills the component list and a row click changes the image", async () => {
-    const { page } = browser;
+    const { page } = suite;
     // The nucleus-like channel of the demo (channel 2), a short seeded run.
     await page.locator(control("channel-1-select")).click();
     await page.locator(control("labels-preset")).selectOption("tracking");
@@ -59,7 +42,7 @@ describe("labels panel", { timeout: 600_000 }, () => {
   });
 
   it("sorting by ID reorders the rows", async () => {
-    const { page } = browser;
+    const { page } = suite;
     const ids = async () => page.locator("[data-component]").evaluateAll((rs) => rs.map((r) => Number(r.dataset.component)));
     await page.locator(control("labels-sort-id")).click();
     const ascending = await ids();

@@ -2,46 +2,28 @@
 // the dataset browser and in the job list; cancelling it from the keyboard stops the read and the
 // image and dataset shown before stay (the server still renders them).
 import assert from "node:assert/strict";
-import { mkdirSync, mkdtempSync, rmSync } from "node:fs";
-import { tmpdir } from "node:os";
 import { join, resolve } from "node:path";
-import { after, before, describe, it } from "node:test";
-import { launchBrowser } from "./lib/browser.mjs";
-import { signatureDistance, waitFor, waitForChange, waitForNonblankFrame, waitForQuiet } from "./lib/canvas.mjs";
-import { artifactDir, startServer } from "./lib/server.mjs";
+import { describe, it } from "node:test";
+import { signatureDistance, waitFor, waitForChange, waitForQuiet } from "./lib/canvas.mjs";
+import { artifactDir } from "./lib/server.mjs";
 import { writeSharedStripTiffStack } from "./lib/tiff.mjs";
+import { control, useWorkbench } from "./lib/workbench.mjs";
 
-const control = (name) => `[data-control="${name}"]`;
+// 1024 x 1024 x 384 voxels to decode (a few kB on disk): a read that takes a while.
+function writeSlowStack(root) {
+  writeSharedStripTiffStack(join(root, "slow.tif"), {
+    width: 1024,
+    height: 1024,
+    depth: 384,
+    voxel: (x, y) => ((x ^ y) & 0x3f) + ((x * 7 + y * 13) % 5),
+  });
+}
 
 describe("loading progress and cancel", { timeout: 300_000 }, () => {
-  let server;
-  let browser;
-  let root;
-
-  before(async () => {
-    mkdirSync(artifactDir, { recursive: true });
-    root = mkdtempSync(join(tmpdir(), "fluocast-e2e-loading-"));
-    // 1024 x 1024 x 384 voxels to decode (a few kB on disk): a read that takes a while.
-    writeSharedStripTiffStack(join(root, "slow.tif"), {
-      width: 1024,
-      height: 1024,
-      depth: 384,
-      voxel: (x, y) => ((x ^ y) & 0x3f) + ((x * 7 + y * 13) % 5),
-    });
-    server = await startServer({ extraArgs: ["--data-root", root, "--still-delay-ms", "100"] });
-    browser = await launchBrowser({ width: 1280, height: 800 });
-    await browser.page.goto(`${server.url}/`);
-    await waitForNonblankFrame(browser.page);
-  });
-
-  after(async () => {
-    await browser?.close();
-    await server?.stop();
-    if (root) rmSync(root, { recursive: true, force: true });
-  });
+  const suite = useWorkbench({ width: 1280, height: 800, extraArgs: ["--still-delay-ms", "100"], dataRoot: writeSlowStack });
 
   it("a load shows a growing bar with Cancel; cancelling by keyboard keeps the old image", async () => {
-    const { page } = browser;
+    const { page } = suite;
     const datasetBefore = await page.locator('[data-info="dataset"]').innerText();
     const before = await waitForQuiet(page);
     await page.locator('[data-dataset="slow.tif"]').locator(control("dataset-open")).click();
@@ -86,6 +68,6 @@ describe("loading progress and cancel", { timeout: 300_000 }, () => {
     await waitForChange(page, after, { minDistance: 1 });
     assert.equal(await page.locator('[data-info="dataset"]').innerText(), datasetBefore);
     await page.screenshot({ path: resolve(artifactDir, "loading-cancelled.png") });
-    assert.deepEqual(browser.problems, []);
+    assert.deepEqual(suite.browser.problems, []);
   });
 });

@@ -3,14 +3,11 @@
 // view, one slice, channel 2D tone, view equalization, channel groups) each change the streamed
 // image as they should.
 import assert from "node:assert/strict";
-import { mkdirSync } from "node:fs";
 import { resolve } from "node:path";
-import { after, before, describe, it } from "node:test";
-import { launchBrowser } from "./lib/browser.mjs";
-import { sampleCanvas, waitFor, waitForChange, waitForNonblankFrame, waitForQuiet } from "./lib/canvas.mjs";
-import { artifactDir, startServer } from "./lib/server.mjs";
-
-const control = (name) => `[data-control="${name}"]`;
+import { describe, it } from "node:test";
+import { sampleCanvas, waitFor, waitForQuiet } from "./lib/canvas.mjs";
+import { artifactDir } from "./lib/server.mjs";
+import { control, expectImageChange as expectChange, useWorkbench } from "./lib/workbench.mjs";
 const kGrid = 48; // sampleCanvas's grid
 
 // Mean signature distance inside one quadrant (0 upper left, 1 upper right, 2 lower left, 3 lower right).
@@ -26,30 +23,12 @@ function quadrantDistance(a, b, quadrant) {
 }
 
 describe("render controls and several views", { timeout: 600_000 }, () => {
-  let server;
-  let browser;
+  const suite = useWorkbench({ width: 1000, height: 640 });
 
-  before(async () => {
-    mkdirSync(artifactDir, { recursive: true });
-    server = await startServer();
-    browser = await launchBrowser({ width: 1000, height: 640 });
-    await browser.page.goto(`${server.url}/`);
-    await waitForNonblankFrame(browser.page);
-  });
-
-  after(async () => {
-    await browser?.close();
-    await server?.stop();
-  });
-
-  async function expectImageChange(what, act, minDistance = 1) {
-    const { page } = browser;
-    const before = await waitForQuiet(page);
-    await act(page);
-    const changed = await waitForChange(page, before, { minDistance }).catch((e) => {
-      throw new Error(`${what}: ${e.message}`);
-    });
-    return { before, after: await waitForQuiet(page), changed };
+  // The settled image after the change too: the quadrant checks compare whole settled views.
+  async function expectImageChange(what, act, minDistance) {
+    const { before, changed } = await expectChange(suite.page, what, act, minDistance);
+    return { before, after: await waitForQuiet(suite.page), changed };
   }
 
   async function enter(page, name, value) {
@@ -70,14 +49,14 @@ describe("render controls and several views", { timeout: 600_000 }, () => {
   }
 
   it("a 2 x 2 layout tiles four views into the frame", async () => {
-    const { page } = browser;
+    const { page } = suite;
     await expectImageChange("quad layout", (p) => p.locator(control("view-layout-quad")).check());
     await waitFor(async () => (await page.locator(".view-tile").count()) === 4, { what: "four tile outlines" });
     await page.screenshot({ path: resolve(artifactDir, "render-quad.png") });
   });
 
   it("a drag moves only the view under the pointer, and panel edits go to that view", async () => {
-    const { page } = browser;
+    const { page } = suite;
     const orbitLowerRight = await expectImageChange("orbiting view 4", (p) => drag(p, 0.75, 0.75, 120));
     assert.ok(quadrantDistance(orbitLowerRight.before, orbitLowerRight.after, 3) > 1, "view 4 moved");
     for (const q of [0, 1, 2]) {
@@ -94,7 +73,7 @@ describe("render controls and several views", { timeout: 600_000 }, () => {
   });
 
   it("with camera sync one drag moves every view", async () => {
-    const { page } = browser;
+    const { page } = suite;
     await expectImageChange("camera sync on", (p) => p.locator(control("camera-sync")).check());
     const synced = await expectImageChange("orbiting synced views", (p) => drag(p, 0.25, 0.25, 120));
     for (const q of [0, 1, 2, 3]) assert.ok(quadrantDistance(synced.before, synced.after, q) > 0.5, `view ${q + 1} moved`);
@@ -104,7 +83,7 @@ describe("render controls and several views", { timeout: 600_000 }, () => {
   });
 
   it("clip plane rotation, align to view and one-slice mode change the image", async () => {
-    const { page } = browser;
+    const { page } = suite;
     await enter(page, "clip-x-high", 0.6);
     await expectImageChange("rotating the plane set 40° about z", (p) => enter(p, "clip-rotate-z", 40));
     assert.equal(Number(await page.locator(control("clip-rotate-z-value")).inputValue()), 40);
@@ -117,7 +96,7 @@ describe("render controls and several views", { timeout: 600_000 }, () => {
   });
 
   it("channel 2D tone, view equalization and groups change the image", async () => {
-    const { page } = browser;
+    const { page } = suite;
     await expectImageChange("composite mix", (p) => p.locator(control("channel-mix-composite")).check());
     await page.locator(control("channel-0-select")).click();
     await expectImageChange("channel 2D gamma", (p) => enter(p, "channel-tone-gamma", 3));
@@ -136,7 +115,7 @@ describe("render controls and several views", { timeout: 600_000 }, () => {
     await page.locator(control("group-0-sync-all")).check();
     await waitFor(async () => (await page.locator(control("group-0-sync-all")).isChecked()) === true, { what: "sync echoed" });
     await page.screenshot({ path: resolve(artifactDir, "render-groups.png") });
-    assert.deepEqual(browser.problems, []);
+    assert.deepEqual(suite.browser.problems, []);
     assert.ok((await sampleCanvas(page)).nonblankFraction > 0.01);
   });
 });

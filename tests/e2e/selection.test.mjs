@@ -2,29 +2,14 @@
 // server's SelectionState count appears in the panel and the streamed image takes the selection's
 // tint; undo brings the count back to nothing; the camera does not move while painting.
 import assert from "node:assert/strict";
-import { mkdirSync } from "node:fs";
 import { resolve } from "node:path";
-import { after, before, describe, it } from "node:test";
-import { launchBrowser } from "./lib/browser.mjs";
-import { waitFor, waitForNonblankFrame, waitForQuiet } from "./lib/canvas.mjs";
-import { artifactDir, startServer } from "./lib/server.mjs";
+import { describe, it } from "node:test";
+import { waitFor, waitForQuiet } from "./lib/canvas.mjs";
+import { artifactDir } from "./lib/server.mjs";
+import { useWorkbench } from "./lib/workbench.mjs";
 
 describe("paint selection", { timeout: 600_000 }, () => {
-  let server;
-  let browser;
-
-  before(async () => {
-    mkdirSync(artifactDir, { recursive: true });
-    server = await startServer();
-    browser = await launchBrowser({ width: 1000, height: 640 });
-    await browser.page.goto(`${server.url}/`);
-    await waitForNonblankFrame(browser.page);
-  });
-
-  after(async () => {
-    await browser?.close();
-    await server?.stop();
-  });
+  const suite = useWorkbench({ width: 1000, height: 640 });
 
   // Mean absolute RGB difference inside the stroke's band of the canvas (the rest of the view does
   // not change, so a whole-image signature dilutes a small selection's tint).
@@ -45,7 +30,7 @@ describe("paint selection", { timeout: 600_000 }, () => {
   const voxels = (page) => page.locator('[data-info="selection"]').getAttribute("data-voxels").then((v) => Number(v ?? 0));
 
   it("a stroke previews its circles, selects voxels and tints the image", async () => {
-    const { page } = browser;
+    const { page } = suite;
     await page.locator('[data-action="paint"]').click();
     assert.equal(await page.locator("#view").getAttribute("data-painting"), "true");
     await waitForQuiet(page);
@@ -72,13 +57,13 @@ describe("paint selection", { timeout: 600_000 }, () => {
   });
 
   it("undo clears the selection again", async () => {
-    const { page } = browser;
+    const { page } = suite;
     await page.locator('[data-action="selection-undo"]').click();
     await waitFor(async () => (await voxels(page)) === 0, { what: "count back to 0 after undo" });
   });
 
   it("Escape leaves paint mode and dragging orbits again", async () => {
-    const { page } = browser;
+    const { page } = suite;
     await page.locator("#view").focus();
     await page.keyboard.press("Escape");
     assert.equal(await page.locator("#view").getAttribute("data-painting"), "false");

@@ -2,16 +2,13 @@
 // from it switches the session's dataset (the time controls appear), scrubbing the time slider
 // changes the image, and play advances the shown timepoint.
 import assert from "node:assert/strict";
-import { mkdirSync, mkdtempSync, rmSync } from "node:fs";
-import { tmpdir } from "node:os";
+import { mkdirSync } from "node:fs";
 import { join, resolve } from "node:path";
-import { after, before, describe, it } from "node:test";
-import { launchBrowser } from "./lib/browser.mjs";
-import { signatureDistance, waitFor, waitForChange, waitForNonblankFrame, waitForQuiet } from "./lib/canvas.mjs";
-import { artifactDir, startServer } from "./lib/server.mjs";
+import { describe, it } from "node:test";
+import { signatureDistance, waitFor, waitForChange, waitForQuiet } from "./lib/canvas.mjs";
+import { artifactDir } from "./lib/server.mjs";
 import { writeTiffStack } from "./lib/tiff.mjs";
-
-const control = (name) => `[data-control="${name}"]`;
+import { control, useWorkbench } from "./lib/workbench.mjs";
 const kTimepoints = 4;
 
 // Timepoint t: a bright block that moves along x and grows, on a dim background.
@@ -28,28 +25,10 @@ function writeSeries(root) {
 }
 
 describe("datasets and time", { timeout: 600_000 }, () => {
-  let server;
-  let browser;
-  let root;
-
-  before(async () => {
-    mkdirSync(artifactDir, { recursive: true });
-    root = mkdtempSync(join(tmpdir(), "fluocast-e2e-time-"));
-    writeSeries(root);
-    server = await startServer({ extraArgs: ["--data-root", root, "--still-delay-ms", "100"] });
-    browser = await launchBrowser({ width: 1000, height: 700 });
-    await browser.page.goto(`${server.url}/`);
-    await waitForNonblankFrame(browser.page);
-  });
-
-  after(async () => {
-    await browser?.close();
-    await server?.stop();
-    if (root) rmSync(root, { recursive: true, force: true });
-  });
+  const suite = useWorkbench({ width: 1000, height: 700, extraArgs: ["--still-delay-ms", "100"], dataRoot: writeSeries });
 
   it("the browser panel lists the data root with each dataset's info", async () => {
-    const { page } = browser;
+    const { page } = suite;
     const row = page.locator('[data-dataset="series"]');
     await row.waitFor({ timeout: 60_000 });
     const detail = await row.locator(".dataset-detail").textContent();
@@ -59,7 +38,7 @@ describe("datasets and time", { timeout: 600_000 }, () => {
   });
 
   it("opening a time series from the panel switches the dataset and shows the time controls", async () => {
-    const { page } = browser;
+    const { page } = suite;
     const before = await waitForQuiet(page);
     await page.locator('[data-dataset="series"]').locator(control("dataset-open")).click();
     await page.locator('[data-panel="time"]').waitFor({ state: "visible", timeout: 60_000 });
@@ -71,7 +50,7 @@ describe("datasets and time", { timeout: 600_000 }, () => {
   });
 
   it("scrubbing the time slider changes the image", async () => {
-    const { page } = browser;
+    const { page } = suite;
     const before = await waitForQuiet(page);
     await page.locator(control("time-slider")).fill(String(kTimepoints - 1));
     const scrubbed = await waitForChange(page, before, { minDistance: 1 });
@@ -83,7 +62,7 @@ describe("datasets and time", { timeout: 600_000 }, () => {
   });
 
   it("play advances the shown timepoint and pause stops it", async () => {
-    const { page } = browser;
+    const { page } = suite;
     await page.locator(control("time-fps")).fill("4");
     await page.locator(control("time-fps")).press("Enter");
     await page.locator(control("time-loop")).check();

@@ -2,46 +2,20 @@
 // streamed image; the scene survives a reload (it lives on the server, not in the page); the main
 // layouts are saved as screenshots.
 import assert from "node:assert/strict";
-import { mkdirSync } from "node:fs";
 import { resolve } from "node:path";
-import { after, before, describe, it } from "node:test";
-import { launchBrowser } from "./lib/browser.mjs";
-import { signatureDistance, waitForChange, waitForNonblankFrame, waitForQuiet } from "./lib/canvas.mjs";
-import { artifactDir, startServer } from "./lib/server.mjs";
-
-const control = (name) => `[data-control="${name}"]`;
+import { describe, it } from "node:test";
+import { waitForNonblankFrame, waitForQuiet } from "./lib/canvas.mjs";
+import { artifactDir } from "./lib/server.mjs";
+import { control, expectImageChange as expectChange, useWorkbench } from "./lib/workbench.mjs";
 
 describe("workbench panels", { timeout: 900_000 }, () => {
-  let server;
-  let browser;
-
-  before(async () => {
-    mkdirSync(artifactDir, { recursive: true });
-    server = await startServer();
-    browser = await launchBrowser({ width: 1000, height: 640 });
-    await browser.page.goto(`${server.url}/`);
-    await waitForNonblankFrame(browser.page);
-  });
-
-  after(async () => {
-    await browser?.close();
-    await server?.stop();
-  });
+  const suite = useWorkbench({ width: 1000, height: 640 });
 
   // Runs `act`, then expects a new frame that differs from the settled image before it.
-  async function expectImageChange(what, act, minDistance = 1) {
-    const { page } = browser;
-    const before = await waitForQuiet(page);
-    await act(page);
-    const changed = await waitForChange(page, before, { minDistance }).catch((e) => {
-      throw new Error(`${what}: ${e.message}`);
-    });
-    assert.ok(signatureDistance(before, changed) >= minDistance, what);
-    return changed;
-  }
+  const expectImageChange = (what, act, minDistance) => expectChange(suite.page, what, act, minDistance);
 
   it("lists the demo dataset and its channels", async () => {
-    const { page } = browser;
+    const { page } = suite;
     await page.locator('[data-info="dataset"]').getByText("voxels").waitFor();
     const rows = await page.locator(".channel-row").count();
     assert.ok(rows >= 1, `channel rows: ${rows}`);
@@ -58,7 +32,7 @@ describe("workbench panels", { timeout: 900_000 }, () => {
   });
 
   it("transfer-function sliders change the image (pointer-free: value entry and keyboard)", async () => {
-    const { page } = browser;
+    const { page } = suite;
     await page.locator(control("channel-0-select")).click();
     await expectImageChange("raising gamma", (p) => p.locator(control("channel-gamma")).fill("2.5"));
     await expectImageChange("raising the low threshold", async (p) => {
@@ -103,7 +77,7 @@ describe("workbench panels", { timeout: 900_000 }, () => {
   });
 
   it("colormap, view tone and clipping change the image (issue #4 controls end to end)", async () => {
-    const { page } = browser;
+    const { page } = suite;
     // The view is in MIP mode here (render-mode test above), where the colormap applies.
     await expectImageChange("hot colormap", (p) => p.locator(control("colormap-hot")).check());
     await expectImageChange("view gamma", async (p) => {
@@ -121,7 +95,7 @@ describe("workbench panels", { timeout: 900_000 }, () => {
   });
 
   it("the scene lives on the server: a reload shows the edited state", async () => {
-    const { page } = browser;
+    const { page } = suite;
     await waitForQuiet(page);
     await page.reload();
     await waitForNonblankFrame(page);
@@ -138,7 +112,7 @@ describe("workbench panels", { timeout: 900_000 }, () => {
   });
 
   it("reset channel restores the transfer-function defaults", async () => {
-    const { page } = browser;
+    const { page } = suite;
     await expectImageChange("resetting channel 1", (p) => p.locator(control("channel-reset")).click());
     assert.equal(Number(await page.locator(control("channel-gamma-value")).inputValue()), 1);
     assert.equal(Number(await page.locator(control("channel-lowThreshold-value")).inputValue()), 0);
@@ -146,7 +120,7 @@ describe("workbench panels", { timeout: 900_000 }, () => {
   });
 
   it("saves the layouts: panel hidden and help card", async () => {
-    const { page } = browser;
+    const { page } = suite;
     await page.locator("#view").focus();
     await page.keyboard.press("p");
     await waitForQuiet(page);
@@ -157,6 +131,6 @@ describe("workbench panels", { timeout: 900_000 }, () => {
     await page.screenshot({ path: resolve(artifactDir, "workbench-help.png") });
     await page.keyboard.press("Escape");
     assert.equal(await page.locator("#help").isVisible(), false);
-    assert.deepEqual(browser.problems, []);
+    assert.deepEqual(suite.browser.problems, []);
   });
 });
