@@ -83,10 +83,7 @@ TEST(SessionStore, RegistryRestoresSessionsWithTheirTokensAndScene) {
     options.save_delay = std::chrono::milliseconds(5);
     SessionHarness h(options);
     // Rebuild the registry with the store attached.
-    core::DemoOptions demo;
-    demo.dims = {16, 16, 8};
-    session::SessionDataset dataset{core::make_demo_dataset(demo), "demo", nullptr};
-    dataset.timepoint = *dataset.dataset->timepoint(0);
+    const session::SessionDataset dataset = small_demo_dataset();
     session::RegistryOptions registry_options;
     registry_options.session = options;
     h.registry = std::make_unique<session::SessionRegistry>(
@@ -105,10 +102,7 @@ TEST(SessionStore, RegistryRestoresSessionsWithTheirTokensAndScene) {
   }
   auto store = std::move(session::SessionStore::open(dir).value());
   SessionHarness h;
-  core::DemoOptions demo;
-  demo.dims = {16, 16, 8};
-  session::SessionDataset dataset{core::make_demo_dataset(demo), "demo", nullptr};
-  dataset.timepoint = *dataset.dataset->timepoint(0);
+  const session::SessionDataset dataset = small_demo_dataset();
   h.registry = std::make_unique<session::SessionRegistry>(
       h.io.get_executor(), session::SessionServices{&h.renderer, h.encoders.get(), "t", store.get()}, dataset,
       session::RegistryOptions{});

@@ -98,6 +98,17 @@ inline session::SessionOptions quiet_options() {
   return options;
 }
 
+// The 16×16×8 demo, as the dataset a test registry starts with.
+inline session::SessionDataset small_demo_dataset() {
+  core::DemoOptions demo;
+  demo.dims = {16, 16, 8};
+  session::SessionDataset dataset;
+  dataset.dataset = core::make_demo_dataset(demo);
+  dataset.name = "demo";
+  dataset.timepoint = *dataset.dataset->timepoint(0);
+  return dataset;
+}
+
 class SessionHarness {
  public:
   explicit SessionHarness(session::SessionOptions options = quiet_options(),
@@ -105,12 +116,7 @@ class SessionHarness {
       : renderer(mode) {
     auto pool = stream::EncoderPool::start({.threads = 1, .queue_capacity = 8});
     encoders = std::move(*pool);
-    core::DemoOptions demo;
-    demo.dims = {16, 16, 8};
-    session::SessionDataset dataset;
-    dataset.dataset = core::make_demo_dataset(demo);
-    dataset.name = "demo";
-    dataset.timepoint = *dataset.dataset->timepoint(0);
+    const session::SessionDataset dataset = small_demo_dataset();
     session::SessionServices services{&renderer, encoders.get(), "test"};
     session::RegistryOptions registry_options;
     registry_options.session = options;

@@ -39,12 +39,7 @@ class WorkbenchHarness {
     encoders = std::move(*pool);
     auto store = session::DownloadStore::create();
     downloads = std::move(*store);
-    core::DemoOptions demo;
-    demo.dims = {16, 16, 8};
-    session::SessionDataset dataset;
-    dataset.dataset = core::make_demo_dataset(demo);
-    dataset.name = "demo";
-    dataset.timepoint = *dataset.dataset->timepoint(0);
+    const session::SessionDataset dataset = small_demo_dataset();
     session::SessionServices services{&renderer, encoders.get(), "test"};
     services.downloads = downloads.get();
     services.workers = &workers;
