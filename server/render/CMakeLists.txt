@@ -4,6 +4,7 @@ add_library(fluocast_render
   brick_cache.cpp
   brick_label_cache.cpp
   brick_layout.cpp
+  brick_loader.cpp
   brick_renderer.cpp
   default_scene.cpp
   frame_benchmark.cpp

@@ -1,6 +1,7 @@
 #include "render/brick_cache.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <string>
 
@@ -73,6 +74,255 @@ core::Result<std::shared_ptr<const std::vector<std::byte>>> BrickCache::host_bri
   return shared;
 }
 
+void BrickCache::set_loader_threads(int threads, std::size_t max_queued) {
+  if (loader_) {
+    drop_queued(false);
+    while (!flights_.empty()) {
+      loader_->wait(results_);
+      file_results();
+    }
+  }
+  loader_.reset();
+  if (threads > 0) loader_ = std::make_unique<BrickLoader>(threads, max_queued);
+}
+
+void BrickCache::file_results(const Key* waiting, core::Status* waiting_status) {
+  loader_->collect(results_);  // after what wait() may have put there
+  for (BrickLoadResult& result : results_) {
+    auto ticket = ticket_keys_.find(result.ticket);
+    if (ticket == ticket_keys_.end()) continue;  // cannot happen: every request is filed
+    const Key key = ticket->second;
+    ticket_keys_.erase(ticket);
+    auto flight = flights_.find(key);
+    const Flight done = flight->second;
+    flights_.erase(flight);
+    release(done.bytes);
+    if (result.dropped) {
+      ++stats_.loader_drops;
+      continue;
+    }
+    ++stats_.host_reads;
+    if (!result.status) {
+      ++stats_.host_read_errors;
+      if (waiting != nullptr && *waiting == key && waiting_status != nullptr) *waiting_status = result.status;
+      continue;  // a later acquire reads it again (and reports the error if it is needed)
+    }
+    if (done.owner.expired()) {
+      ++stats_.loader_drops;
+      continue;
+    }
+    if (auto old = host_entries_.find(key); old != host_entries_.end()) erase_host(old);
+    host_lru_.push_front(key);
+    HostEntry entry{done.owner, std::move(result.data), host_lru_.begin()};
+    entry.range[0] = result.range[0];
+    entry.range[1] = result.range[1];
+    entry.prefetched = true;
+    entry.protect_plan = done.protect_plan;
+    stats_.host_bytes += done.bytes;
+    host_entries_.emplace(key, std::move(entry));
+  }
+  results_.clear();
+}
+
+bool BrickCache::reserve(std::size_t bytes, bool urgent, bool may_evict) {
+  const auto fits = [&] { return stats_.host_bytes + stats_.host_in_flight_bytes + bytes <= host_budget_bytes_; };
+  const auto evict = [&](bool protected_too) {
+    // Oldest first; `it` is the node after the candidate, so erasing keeps it valid.
+    auto it = host_lru_.end();
+    while (!fits() && it != host_lru_.begin()) {
+      const auto candidate = std::prev(it);
+      auto entry = host_entries_.find(*candidate);
+      if (!protected_too && entry->second.protect_plan == plan_id_ && !entry->second.owner.expired()) {
+        it = candidate;
+        continue;
+      }
+      erase_host(entry);
+    }
+  };
+  if (may_evict) evict(false);
+  if (!fits() && urgent) {
+    evict(true);
+    if (!fits() && !flights_.empty()) {
+      // The reads ahead hold the rest: the brick needed now goes first, so they are cancelled
+      // (queued) or filed and evicted (running).
+      drop_queued(true);
+      while (!flights_.empty()) {
+        loader_->wait(results_);
+        file_results();
+      }
+      evict(true);
+    }
+  }
+  if (!fits() && !urgent) return false;
+  stats_.host_in_flight_bytes += bytes;  // urgent and still over: the budget is below one brick
+  note_host_peak();
+  return true;
+}
+
+bool BrickCache::submit_read(const std::shared_ptr<const core::Volume>& volume, const Key& key, glm::ivec3 origin,
+                             glm::ivec3 size, std::size_t bytes, bool urgent) {
+  BrickLoadRequest request;
+  request.ticket = next_ticket_++;
+  request.volume = volume;
+  request.origin = origin;
+  request.size = size;
+  request.bytes = bytes;
+  cancelled_.clear();
+  if (!loader_->submit(request, urgent, &cancelled_)) return false;
+  for (const BrickLoadRequest& displaced : cancelled_) {  // urgent into a full queue: the farthest waits no more
+    auto key_of = ticket_keys_.find(displaced.ticket);
+    release(displaced.bytes);
+    flights_.erase(key_of->second);
+    ticket_keys_.erase(key_of);
+    ++stats_.loader_drops;
+  }
+  cancelled_.clear();
+  Flight flight;
+  flight.ticket = request.ticket;
+  flight.bytes = bytes;
+  flight.owner = volume;
+  flight.protect_plan = plan_kind_ == PlanKind::kDraw ? plan_id_ : 0;
+  flight.in_plan = plan_id_;
+  flights_[key] = flight;
+  ticket_keys_[request.ticket] = key;
+  ++stats_.loader_requests;
+  return true;
+}
+
+void BrickCache::drop_queued(bool count_stale) {
+  cancelled_.clear();
+  loader_->cancel_queued(cancelled_);
+  for (const BrickLoadRequest& request : cancelled_) {
+    auto key_of = ticket_keys_.find(request.ticket);
+    auto flight = flights_.find(key_of->second);
+    // A request the new plan lists again is queued again in its new place: not dropped, and
+    // counted as one request.
+    if (count_stale && flight->second.in_plan != plan_id_) {
+      ++stats_.loader_drops;
+    } else if (count_stale) {
+      --stats_.loader_requests;
+    }
+    release(request.bytes);
+    flights_.erase(flight);
+    ticket_keys_.erase(key_of);
+  }
+  cancelled_.clear();
+}
+
+void BrickCache::plan_begin(PlanKind kind) {
+  if (!loader_) return;
+  plan_.clear();
+  plan_next_ = 0;
+  plan_kind_ = kind;
+  ++plan_id_;
+}
+
+void BrickCache::plan_add(const std::shared_ptr<const core::Volume>& volume, const BrickLayout& layout, int brick) {
+  if (!loader_ || !volume->is_streamed()) return;
+  const Key key{volume.get(), layout.core_size, brick};
+  if (auto gpu = entries_.find(key); gpu != entries_.end() && !gpu->second.owner.expired()) return;  // no read needed
+  const Brick& b = layout.bricks.at(static_cast<std::size_t>(brick));
+  PlanItem item;
+  item.volume = volume;
+  item.key = key;
+  item.origin = b.tex_lo;
+  item.size = b.tex_size();
+  item.bytes = b.tex_voxels() * core::bytes_per_voxel(volume->type());
+  plan_.push_back(std::move(item));
+}
+
+void BrickCache::plan_end() {
+  if (!loader_) return;
+  file_results();
+  // What this plan lists and the host or the loader already has: kept for it (a draw protects
+  // its host bricks from the reads ahead until they are drawn).
+  for (const PlanItem& item : plan_) {
+    if (auto host = host_entries_.find(item.key); host != host_entries_.end()) {
+      if (plan_kind_ == PlanKind::kDraw) host->second.protect_plan = plan_id_;
+    } else if (auto flight = flights_.find(item.key); flight != flights_.end()) {
+      flight->second.in_plan = plan_id_;
+      if (plan_kind_ == PlanKind::kDraw) flight->second.protect_plan = plan_id_;
+    }
+  }
+  // Queued requests go back in this plan's order (the stale ones are dropped).
+  drop_queued(true);
+  issue_ahead();
+}
+
+void BrickCache::issue_ahead() {
+  while (plan_next_ < plan_.size() && loader_->queued() < loader_->max_queued()) {
+    const PlanItem& item = plan_[plan_next_];
+    auto volume = item.volume.lock();
+    if (!volume) {
+      ++plan_next_;
+      continue;
+    }
+    if (auto host = host_entries_.find(item.key); host != host_entries_.end() && !host->second.owner.expired()) {
+      ++plan_next_;
+      continue;
+    }
+    if (flights_.contains(item.key)) {
+      ++plan_next_;
+      continue;
+    }
+    // Nearest first: a read that does not fit yet waits for the bricks before it to be drawn.
+    if (!reserve(item.bytes, false, plan_kind_ != PlanKind::kAround)) break;
+    if (!submit_read(volume, item.key, item.origin, item.size, item.bytes, false)) {
+      release(item.bytes);
+      break;
+    }
+    ++plan_next_;
+  }
+}
+
+core::Result<std::shared_ptr<const std::vector<std::byte>>> BrickCache::loaded_brick(
+    const std::shared_ptr<const core::Volume>& owner, const Brick& brick, const Key& key, float* read_range) {
+  file_results();
+  bool waited = false;
+  for (;;) {
+    if (auto it = host_entries_.find(key); it != host_entries_.end()) {
+      if (!it->second.owner.expired()) {
+        HostEntry& entry = it->second;
+        host_lru_.splice(host_lru_.begin(), host_lru_, entry.recency);
+        if (entry.prefetched && !waited) ++stats_.loader_prefetch_hits;
+        entry.prefetched = false;
+        entry.protect_plan = 0;  // acquired: an ordinary LRU entry again
+        if (read_range != nullptr) {
+          read_range[0] = entry.range[0];
+          read_range[1] = entry.range[1];
+        }
+        auto bytes = entry.bytes;
+        issue_ahead();  // its turn is over: the window moves on
+        return bytes;
+      }
+      erase_host(it);  // a dead volume's brick at a reused address
+    }
+    if (!flights_.contains(key)) {
+      // Needed now and not requested yet (not planned, or the budget held it back).
+      const std::size_t bytes = brick.tex_voxels() * core::bytes_per_voxel(owner->type());
+      reserve(bytes, true);
+      if (!submit_read(owner, key, brick.tex_lo, brick.tex_size(), bytes, true)) {
+        release(bytes);  // cannot happen: an urgent request always fits
+        return core::make_error(core::ErrorCode::kInternal, "the brick loader refused a read");
+      }
+    }
+    const auto start = std::chrono::steady_clock::now();
+    core::Status failed;
+    while (flights_.contains(key) && failed) {
+      loader_->wait(results_);
+      file_results(&key, &failed);
+    }
+    stats_.loader_wait_us += static_cast<std::uint64_t>(
+        std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::steady_clock::now() - start).count());
+    ++stats_.loader_waits;
+    waited = true;
+    if (!failed) {
+      return core::make_error(failed.error().code, "reading a brick of a channel streamed from disk failed: " +
+                                                       failed.error().message);
+    }
+  }
+}
+
 core::Result<gpu::Texture> BrickCache::upload(const std::shared_ptr<const core::Volume>& owner, const Brick& brick,
                                               const Key& key, float* read_range) {
   const core::Volume& volume = *owner;
@@ -81,7 +331,7 @@ core::Result<gpu::Texture> BrickCache::upload(const std::shared_ptr<const core::
   const TextureFormat fmt = format_of(volume.type());
   if (volume.is_streamed()) {
     // Read (or reuse) the brick's box on the host, then upload it densely.
-    auto host = host_brick(owner, brick, key, read_range);
+    auto host = loader_ ? loaded_brick(owner, brick, key, read_range) : host_brick(owner, brick, key, read_range);
     if (!host) return host.error();
     auto texture = gpu::Texture::create(GL_TEXTURE_3D);
     glTextureStorage3D(texture.id(), 1, fmt.internal_format, size.x, size.y, size.z);

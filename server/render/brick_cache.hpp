@@ -7,6 +7,7 @@
 // next_brick() are pinned (they are bound for the pass being drawn); everything else may be
 // evicted to make room, even bricks drawn earlier in the same frame (GL keeps a deleted texture
 // alive until the commands using it have run). GL thread only.
+#include <algorithm>
 #include <cstddef>
 #include <cstdint>
 #include <list>
@@ -18,6 +19,7 @@
 #include "core/volume.hpp"
 #include "gpu/gl_objects.hpp"
 #include "render/brick_layout.hpp"
+#include "render/brick_loader.hpp"
 
 namespace fluocast::render {
 
@@ -35,6 +37,13 @@ struct BrickCacheStats {
   std::uint64_t host_read_errors = 0;  // reads that failed
   std::size_t host_bytes = 0;          // host bytes held now
   std::size_t host_peak_bytes = 0;     // most ever held (a brick being read counts)
+  // The brick loader (set_loader_threads > 0): reads off the render thread, queued nearest first.
+  std::uint64_t loader_requests = 0;       // reads submitted to the loader
+  std::uint64_t loader_prefetch_hits = 0;  // bricks the loader had read before the renderer needed them
+  std::uint64_t loader_drops = 0;          // stale requests dropped (a newer list, or the volume gone)
+  std::uint64_t loader_waits = 0;          // times the render thread waited for a read
+  std::uint64_t loader_wait_us = 0;        // how long it waited, in total
+  std::size_t host_in_flight_bytes = 0;    // host bytes reserved for reads queued or running now
 };
 
 class BrickCache {
@@ -49,9 +58,24 @@ class BrickCache {
   // and is left alone otherwise. A failed read is an error value naming what failed.
   core::Result<GLuint> acquire(const std::shared_ptr<const core::Volume>& volume, const BrickLayout& layout, int brick,
                                float* read_range = nullptr);
-  // Host bytes streamed bricks may hold (0 = keep none beyond the one being uploaded).
+  // Host bytes streamed bricks may hold, bricks queued or being read included (0 = keep none
+  // beyond the one being uploaded).
   void set_host_budget(std::size_t bytes) { host_budget_bytes_ = bytes; }
   std::size_t host_budget_bytes() const { return host_budget_bytes_; }
+  // Reads streamed bricks on this many loader threads (brick_loader.hpp), at most `max_queued`
+  // waiting; 0 reads them on the calling thread when first drawn.
+  void set_loader_threads(int threads, std::size_t max_queued = 16);
+  // The streamed bricks a pass (or a prefetch) will acquire, in that order: plan_begin, one
+  // plan_add per brick and channel, plan_end. The loader reads ahead in this order as far as the
+  // host budget and its queue allow; queued requests of the previous plan that are not in this
+  // one are dropped. kDraw protects the planned bricks already on the host until they are
+  // acquired; kNextTimepoint may evict bricks not planned; kAround uses free budget only.
+  // Bricks resident on the GPU are skipped. No-ops without a loader.
+  enum class PlanKind { kDraw, kNextTimepoint, kAround };
+  void plan_begin(PlanKind kind);
+  void plan_add(const std::shared_ptr<const core::Volume>& volume, const BrickLayout& layout, int brick);
+  void plan_end();
+  bool loading() const { return loader_ != nullptr; }
   // The R32UI texture of brick `brick` of the label IDs `ids` (x-fastest, layout.dims, sampled
   // nearest), uploaded when missing; the same budget, LRU and pinning as the channel bricks
   // (brick_label_cache.cpp).
@@ -108,6 +132,9 @@ class BrickCache {
     std::weak_ptr<const core::Volume> owner;
     std::shared_ptr<const std::vector<std::byte>> bytes;
     std::list<Key>::iterator recency;
+    float range[2] = {0.0f, 0.0f};
+    bool prefetched = false;       // read by the loader ahead of its use, not yet acquired
+    std::uint64_t protect_plan = 0;  // == plan_id_: planned for the pass being drawn, not acquired yet
   };
   using HostMap = std::unordered_map<Key, HostEntry, KeyHash>;
   void erase_host(HostMap::iterator it);
@@ -123,6 +150,50 @@ class BrickCache {
   std::size_t evicted_since_flush_ = 0;  // GPU bytes evicted since the last glFlush
   HostMap host_entries_;  // keyed like entries_; dropped with the GPU entries' expired volumes
   std::list<Key> host_lru_;
+
+  // The loader's side (loader_ set): reads queued or running, each with its reserved bytes.
+  struct Flight {
+    std::uint64_t ticket = 0;
+    std::size_t bytes = 0;
+    std::weak_ptr<const core::Volume> owner;
+    std::uint64_t protect_plan = 0;  // as HostEntry::protect_plan, once filed
+    std::uint64_t in_plan = 0;       // the last plan that listed it
+  };
+  struct PlanItem {
+    std::weak_ptr<const core::Volume> volume;
+    Key key;
+    glm::ivec3 origin{0};
+    glm::ivec3 size{0};
+    std::size_t bytes = 0;
+  };
+  core::Result<std::shared_ptr<const std::vector<std::byte>>> loaded_brick(const std::shared_ptr<const core::Volume>& volume,
+                                                                           const Brick& brick, const Key& key,
+                                                                           float* read_range);
+  // Files finished reads as host entries (or releases them); a failed read of `waiting` is
+  // returned through `waiting_status`.
+  void file_results(const Key* waiting = nullptr, core::Status* waiting_status = nullptr);
+  // Reserves `bytes` of the host budget for a read, evicting host bricks not protected (kAround:
+  // none). `urgent` (needed now) may evict protected ones and, as a last resort, exceed the
+  // budget by this one brick, as the synchronous path does.
+  bool reserve(std::size_t bytes, bool urgent, bool may_evict = true);
+  bool submit_read(const std::shared_ptr<const core::Volume>& volume, const Key& key, glm::ivec3 origin, glm::ivec3 size,
+                   std::size_t bytes, bool urgent);
+  void release(std::size_t bytes) { stats_.host_in_flight_bytes -= bytes; }
+  void note_host_peak() {
+    stats_.host_peak_bytes = std::max(stats_.host_peak_bytes, stats_.host_bytes + stats_.host_in_flight_bytes);
+  }
+  void issue_ahead();
+  void drop_queued(bool count_stale);
+  std::unordered_map<Key, Flight, KeyHash> flights_;
+  std::unordered_map<std::uint64_t, Key> ticket_keys_;
+  std::vector<PlanItem> plan_;  // capacity kept
+  std::size_t plan_next_ = 0;   // first plan item not yet issued
+  PlanKind plan_kind_ = PlanKind::kDraw;
+  std::uint64_t plan_id_ = 0;
+  std::uint64_t next_ticket_ = 1;
+  std::vector<BrickLoadResult> results_;       // scratch, capacity kept
+  std::vector<BrickLoadRequest> cancelled_;    // scratch, capacity kept
+  std::unique_ptr<BrickLoader> loader_;  // last: its threads stop before the rest goes
 };
 
 }  // namespace fluocast::render

@@ -263,10 +263,10 @@ bool BrickRenderer::screen_rect(const FrameSetup& f, const Brick& b, glm::ivec4&
 core::Status BrickRenderer::draw_bricks(const gpu::ShaderProgram& rp, const FrameSetup& f, const core::Timepoint&,
                                         int first, int count, bool cull) {
   const BrickLayout& layout = block_bricks_[static_cast<std::size_t>(first)]->layout;
-  for (int index : order_) {
-    const Brick& brick = layout.bricks[static_cast<std::size_t>(index)];
+  const bool label_pass = frame_labels_ && f.label_block >= first && f.label_block < first + count;
+  // Whether brick `index` is drawn: not empty under the TF (or its range still unknown), on screen.
+  const auto drawn = [&](int index, glm::ivec4& rect) {
     // The labelled channel draws nothing where no label is: a brick without one is empty for it.
-    const bool label_pass = frame_labels_ && f.label_block >= first && f.label_block < first + count;
     const bool label_here = label_pass && (*frame_label_occupied_)[static_cast<std::size_t>(index)] != 0;
     if (cull) {
       bool empty = true;
@@ -276,13 +276,25 @@ core::Status BrickRenderer::draw_bricks(const gpu::ShaderProgram& rp, const Fram
         empty = transparent_range(f.channel_block[static_cast<std::size_t>(i)], ranges[static_cast<std::size_t>(index) * 2],
                                   ranges[static_cast<std::size_t>(index) * 2 + 1]);
       }
-      if (empty) {
-        ++frame_stats_.bricks_culled;
-        continue;
-      }
+      if (empty) return false;
     }
+    return screen_rect(f, layout.bricks[static_cast<std::size_t>(index)], rect);
+  };
+  // Streamed channels: the loader reads this pass's bricks ahead, in drawing order.
+  if (cache_.loading()) {
+    cache_.plan_begin(BrickCache::PlanKind::kDraw);
     glm::ivec4 rect;
-    if (!screen_rect(f, brick, rect)) {
+    for (int index : order_) {
+      if (!drawn(index, rect)) continue;
+      for (int i = first; i < first + count; ++i) cache_.plan_add(block_volumes_[static_cast<std::size_t>(i)], layout, index);
+    }
+    cache_.plan_end();
+  }
+  for (int index : order_) {
+    const Brick& brick = layout.bricks[static_cast<std::size_t>(index)];
+    const bool label_here = label_pass && (*frame_label_occupied_)[static_cast<std::size_t>(index)] != 0;
+    glm::ivec4 rect;
+    if (!drawn(index, rect)) {
       ++frame_stats_.bricks_culled;
       continue;
     }
@@ -579,6 +591,79 @@ core::Status BrickRenderer::draw(const FrameSetup& f, const std::shared_ptr<cons
   if (!status) return status;
   if (const GLenum err = gpu::take_gl_error(); err != GL_NO_ERROR) return gl_failure("drawing bricks failed", err);
   return {};
+}
+
+void BrickRenderer::prefetch(const FrameSetup& f, const std::shared_ptr<const core::Timepoint>& drawn,
+                             const std::shared_ptr<const core::Timepoint>& next, bool around) {
+  if (!cache_.loading() || order_.empty() || !drawn) return;
+  const bool raw = f.raw_channel >= 0;
+  const int cast = raw ? 1 : static_cast<int>(f.cast_channels.size());
+  std::array<std::shared_ptr<const core::Volume>, kMaxChannels> volumes{};
+  std::array<VolumeBricks*, kMaxChannels> bricks{};
+  // The streamed channels of `tp` drawn by this frame, with the layout order_ was sorted for.
+  const auto gather = [&](const core::Timepoint& tp) {
+    bool any = false;
+    for (int i = 0; i < cast; ++i) {
+      const auto channel = static_cast<std::size_t>(raw ? f.raw_channel : f.cast_channels[static_cast<std::size_t>(i)]);
+      volumes[static_cast<std::size_t>(i)].reset();
+      bricks[static_cast<std::size_t>(i)] = nullptr;
+      if (channel >= tp.channels.size() || !tp.channels[channel] || !tp.channels[channel]->is_streamed()) continue;
+      VolumeBricks& vb = bricks_of(tp.channels[channel]);
+      if (vb.layout.bricks.size() != order_.size()) continue;
+      volumes[static_cast<std::size_t>(i)] = tp.channels[channel];
+      bricks[static_cast<std::size_t>(i)] = &vb;
+      any = true;
+    }
+    return any;
+  };
+  // Plans brick `index` of every gathered channel it is not empty for (unknown ranges are read).
+  const auto plan = [&](int index) {
+    for (int i = 0; i < cast; ++i) {
+      const VolumeBricks* vb = bricks[static_cast<std::size_t>(i)];
+      if (vb == nullptr) continue;
+      const float* range = &vb->ranges[static_cast<std::size_t>(index) * 2];
+      if (!raw && transparent_range(f.channel_block[static_cast<std::size_t>(i)], range[0], range[1])) continue;
+      cache_.plan_add(volumes[static_cast<std::size_t>(i)], vb->layout, index);
+    }
+  };
+  glm::ivec4 rect;
+  if (next && next != drawn && gather(*next)) {
+    // Playing: the next timepoint's bricks this view shows, nearest first.
+    cache_.plan_begin(BrickCache::PlanKind::kNextTimepoint);
+    const BrickLayout* layout = nullptr;
+    for (const VolumeBricks* vb : bricks) {
+      if (vb != nullptr && layout == nullptr) layout = &vb->layout;
+    }
+    for (int index : order_) {
+      if (screen_rect(f, layout->bricks[static_cast<std::size_t>(index)], rect)) plan(index);
+    }
+    cache_.plan_end();
+  } else if (around && gather(*drawn)) {
+    // Bricks off screen next to one on screen (a pan or zoom-out shows them first).
+    const BrickLayout* layout = nullptr;
+    for (const VolumeBricks* vb : bricks) {
+      if (vb != nullptr) layout = &vb->layout;
+    }
+    on_screen_.assign(layout->bricks.size(), 0);
+    for (std::size_t b = 0; b < layout->bricks.size(); ++b) on_screen_[b] = screen_rect(f, layout->bricks[b], rect) ? 1 : 0;
+    const glm::ivec3 grid = layout->grid;
+    cache_.plan_begin(BrickCache::PlanKind::kAround);
+    for (int index : order_) {
+      if (on_screen_[static_cast<std::size_t>(index)] != 0) continue;
+      const glm::ivec3 at = layout->bricks[static_cast<std::size_t>(index)].index;
+      bool beside = false;
+      for (int axis = 0; axis < 3 && !beside; ++axis) {
+        for (int step : {-1, 1}) {
+          glm::ivec3 n = at;
+          n[axis] += step;
+          if (n[axis] < 0 || n[axis] >= grid[axis]) continue;
+          beside = beside || on_screen_[static_cast<std::size_t>((n.z * grid.y + n.y) * grid.x + n.x)] != 0;
+        }
+      }
+      if (beside) plan(index);
+    }
+    cache_.plan_end();
+  }
 }
 
 core::Status BrickRenderer::read_last_view_image(glm::vec2 view_tone, std::vector<float>& out) {

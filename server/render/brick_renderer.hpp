@@ -62,6 +62,12 @@ class BrickRenderer {
                     const std::vector<std::shared_ptr<const core::Volume>>& masks = {},
                     const BrickLabels& labels = {});
   GLuint output_framebuffer() const { return output_framebuffer_; }
+  // After drawing `frame` of `drawn`: has the brick loader read ahead the streamed bricks the
+  // next frame likely needs: those of `next` (a playing series' next timepoint) this view shows,
+  // else, `around`, bricks just off screen while the host budget has room. No-op without streamed
+  // channels or a loader.
+  void prefetch(const FrameSetup& frame, const std::shared_ptr<const core::Timepoint>& drawn,
+                const std::shared_ptr<const core::Timepoint>& next, bool around);
   void read_last_float_red(std::vector<float>& out);
   // The last frame's view image after the view tone `view_tone` (1/gamma, f(L)), before the
   // background, as premultiplied RGBA floats, rows bottom-up: what VolumeRenderer::
@@ -73,6 +79,8 @@ class BrickRenderer {
   void set_budget(std::size_t bytes) { cache_.set_budget(bytes); }
   // Host bytes for streamed channels' bricks (read box by box through their source).
   void set_host_budget(std::size_t bytes) { cache_.set_host_budget(bytes); }
+  // Loader threads for streamed bricks (0 = read on the render thread when first drawn).
+  void set_loader_threads(int threads) { cache_.set_loader_threads(threads); }
   void trim_bricks(std::size_t limit) { cache_.trim(limit); }
   std::size_t brick_bytes() const { return cache_.stats().bytes; }
   const BrickFrameStats& frame_stats() const { return frame_stats_; }
@@ -130,6 +138,7 @@ class BrickRenderer {
   std::unordered_map<const core::Volume*, VolumeBricks> volumes_;
   std::uint64_t clock_ = 0;
   std::vector<int> order_;  // visibility order, storage reused per frame
+  std::vector<std::uint8_t> on_screen_;  // prefetch(): per brick, storage reused
   std::array<VolumeBricks*, kMaxChannels> block_bricks_{};
   std::array<std::shared_ptr<const core::Volume>, kMaxChannels> block_volumes_{};
   std::array<std::shared_ptr<const core::Volume>, kMaxMasks> slot_masks_{};  // this frame's mask per slot

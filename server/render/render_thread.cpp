@@ -237,6 +237,7 @@ class GlRenderThread final : public RenderThread {
     }
     gl.bricks = std::move(bricks.value());
     gl.bricks->set_host_budget(options_.host_brick_cache_mb * 1024u * 1024u);
+    gl.bricks->set_loader_threads(std::clamp(options_.brick_loader_threads, 0, 2));
     if (options_.multiresolution) gl.pyramids = std::make_unique<PyramidBuilder>();
     gl.readback = std::make_unique<Readback>();
 
@@ -685,6 +686,10 @@ class GlRenderThread final : public RenderThread {
       note_gl_error();
       return fail(job, s.error());
     }
+    // Streamed channels: read ahead what the next frame will likely draw (the loader works while
+    // this frame is read back and encoded).
+    gl.bricks->prefetch(frame, coarse ? coarse : job.timepoint, job.prefetch_timepoint, options_.prefetch_around);
+    job.prefetch_timepoint.reset();
     {
       std::lock_guard lock(stats_mutex_);
       stats_.channels_skipped += static_cast<std::uint64_t>(frame.skipped_channels);
@@ -828,6 +833,11 @@ class GlRenderThread final : public RenderThread {
     stats_.host_brick_read_errors = c.host_read_errors;
     stats_.host_brick_bytes = c.host_bytes;
     stats_.host_brick_peak_bytes = c.host_peak_bytes;
+    stats_.brick_loader_requests = c.loader_requests;
+    stats_.brick_loader_prefetch_hits = c.loader_prefetch_hits;
+    stats_.brick_loader_drops = c.loader_drops;
+    stats_.brick_loader_waits = c.loader_waits;
+    stats_.brick_loader_wait_us = c.loader_wait_us;
     stats_.bricked_frames = f.bricked_frames;
     stats_.bricks_drawn = f.bricks_drawn;
     stats_.bricks_culled = f.bricks_culled;

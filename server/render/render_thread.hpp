@@ -73,6 +73,9 @@ struct RenderJob {
   // Draw the selection tints and label overlays of this key instead of the submit key's own
   // (stills, movies and independent views show their session's overlays); 0 = the submit key.
   std::uint64_t overlay_key = 0;
+  // A playing series' next timepoint when it is already cached: after this frame, the brick
+  // loader reads ahead the bricks of its streamed channels this view shows (issue #9 p3).
+  std::shared_ptr<const core::Timepoint> prefetch_timepoint;
   std::function<void(core::Result<std::shared_ptr<const RenderedImage>>)> on_done;
 };
 
@@ -120,6 +123,11 @@ struct RenderThreadOptions {
   // always drawn in bricks; their voxels are read box by box into a host LRU of at most this many
   // bytes (at least one brick per drawn channel is kept while it uploads).
   std::size_t host_brick_cache_mb = 256;
+  // Threads reading streamed bricks off the render thread, nearest first, ahead of their draw
+  // (render/brick_loader.hpp); 0 reads each on the render thread when it is first drawn.
+  int brick_loader_threads = 2;
+  // After a frame, read the bricks just off screen when the host budget has room for them.
+  bool prefetch_around = true;
   // Where the render thread writes its few log lines (GL vendor/renderer once, GL debug messages);
   // empty = stderr. Called on the render thread.
   std::function<void(std::string_view)> log;
@@ -160,7 +168,12 @@ struct RenderStats {
   std::uint64_t host_brick_reads = 0;       // boxes read through a channel's VoxelSource
   std::uint64_t host_brick_read_errors = 0; // reads that failed (the frame reports the error)
   std::size_t host_brick_bytes = 0;         // host bytes held by the cache now
-  std::size_t host_brick_peak_bytes = 0;    // most host bytes it ever held
+  std::size_t host_brick_peak_bytes = 0;    // most host bytes it ever held (reads in flight included)
+  std::uint64_t brick_loader_requests = 0;       // reads queued on the brick loader
+  std::uint64_t brick_loader_prefetch_hits = 0;  // bricks read ahead and ready when drawn
+  std::uint64_t brick_loader_drops = 0;          // stale requests dropped (newer frame, volume gone)
+  std::uint64_t brick_loader_waits = 0;          // times the render thread waited for a read
+  std::uint64_t brick_loader_wait_us = 0;        // total time it waited
 };
 
 class RenderThread {

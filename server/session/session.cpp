@@ -588,6 +588,12 @@ void Session::request_render() {
     }
   }
   job.interactive = meta.tier == stream::QualityTier::kInteractive;  // may draw a coarser level
+  if (scene_.playback.playing && dataset_.stored) {
+    // The next timepoint's streamed bricks are read ahead after this frame (issue #9 p3).
+    const int count = dataset_.dataset->info().timepoint_count;
+    const int next = scene_.timepoint + 1 < count ? scene_.timepoint + 1 : (scene_.playback.loop ? 0 : -1);
+    if (next >= 0 && next != scene_.timepoint) job.prefetch_timepoint = dataset_.stored->cached(next);
+  }
   job.width = std::max(1, static_cast<int>(std::lround(width_ * meta.scale)));
   job.height = std::max(1, static_cast<int>(std::lround(height_ * meta.scale)));
   job.on_done = [weak = weak_from_this(), meta](core::Result<std::shared_ptr<const render::RenderedImage>> result) {

@@ -143,6 +143,7 @@ struct CaseResult {
   std::string name;
   std::size_t gpu_budget_mb = 0;
   std::size_t host_brick_cache_mb = 0;  // the streamed case: host bytes for bricks read from disk
+  int loader_threads = 2;               // streamed bricks: loader threads (0 = read on the render thread)
   double first_frame_ms = 0, pyramid_ready_ms = -1, interactive_fps = 0, still_ms = 0;
   int interactive_level = 0, interactive_frames = 0;
   double stroke_ms = -1, tinted_first_ms = -1, tinted_still_ms = -1;  // first: includes the tint shader's compile
@@ -180,14 +181,17 @@ core::Result<segment::SelectionOutcome> paint(render::RenderThread& thread, cons
 }
 
 CaseResult run_case(const std::string& name, std::size_t budget_mb, const std::shared_ptr<const core::Timepoint>& tp,
-                    const core::DatasetInfo& info, int size, int frames, double seconds, std::size_t host_brick_cache_mb = 256) {
+                    const core::DatasetInfo& info, int size, int frames, double seconds, std::size_t host_brick_cache_mb = 256,
+                    int loader_threads = 2) {
   CaseResult r;
   r.name = name;
   r.gpu_budget_mb = budget_mb;
   r.host_brick_cache_mb = host_brick_cache_mb;
+  r.loader_threads = loader_threads;
   render::RenderThreadOptions options;
   options.gpu_budget_mb = budget_mb;
   options.host_brick_cache_mb = host_brick_cache_mb;
+  options.brick_loader_threads = loader_threads;
   options.log = [](std::string_view) {};
   auto thread = render::RenderThread::start(options);
   if (!thread) {
@@ -303,7 +307,7 @@ int main(int argc, char** argv) {
   const std::size_t quarter_mb = std::max<std::size_t>(1, volume_bytes / 4 / (1024 * 1024));
   const std::filesystem::path zarr_dir =
       std::filesystem::temp_directory_path() / ("fluocast-large-data-" + std::to_string(::getpid()) + ".zarr");
-  CaseResult streamed_case;
+  CaseResult streamed_case, synchronous_case;
   std::size_t timepoint_cache_bytes = 0, host_budget_bytes = quarter_mb << 20;
   double streamed_open_ms = 0, streamed_peak_rss_mb = 0, streamed_rss_growth_mb = 0;
   bool streamed = false;
@@ -329,6 +333,10 @@ int main(int argc, char** argv) {
         core::DatasetInfo sinfo = opened.value()->info();
         sinfo.voxel_size_um = {0.4, 0.4, 1.0};
         streamed_case = run_case("streamed_host_budget_quarter", quarter_mb, stp.value(), sinfo, size, frames, seconds, quarter_mb);
+        // The same with every brick read on the render thread when first drawn (no loader): the
+        // loader's gain, measured under the same machine load.
+        synchronous_case = run_case("streamed_synchronous_reads", quarter_mb, stp.value(), sinfo, size, frames, seconds,
+                                    quarter_mb, 0);
         timepoint_cache_bytes = store.stats().cached_bytes;
       }
       streamed_peak_rss_mb = peak_rss_mb();
@@ -353,6 +361,7 @@ int main(int argc, char** argv) {
   results.push_back(run_case("no_budget", 0, tp, info, size, frames, seconds));
   results.push_back(run_case("gpu_budget_quarter", quarter_mb, tp, info, size, frames, seconds));
   results.push_back(streamed_case);
+  if (!synchronous_case.name.empty()) results.push_back(synchronous_case);
   const render::RenderStats& ss = streamed_case.stats;
 
   std::ostringstream j;
@@ -388,6 +397,10 @@ int main(int argc, char** argv) {
       << ", \"brick_evictions\": " << s.brick_evictions << ", \"bricks_culled\": " << s.bricks_culled
       << ", \"gpu_bytes_textures\": " << s.texture_bytes << ", \"gpu_bytes_bricks_peak\": " << s.brick_peak_bytes
       << ", \"gpu_bytes_resident_end\": " << s.brick_bytes + s.texture_bytes
+      << ", \"brick_loader\": {\"threads\": " << r.loader_threads << ", \"requests\": " << s.brick_loader_requests
+      << ", \"prefetch_hits\": " << s.brick_loader_prefetch_hits << ", \"drops\": " << s.brick_loader_drops
+      << ", \"waits\": " << s.brick_loader_waits << ", \"wait_ms\": " << static_cast<double>(s.brick_loader_wait_us) / 1000.0
+      << ", \"host_brick_reads\": " << s.host_brick_reads << "}"
       << ", \"gl_errors\": " << s.gl_errors << ", \"error\": \"" << r.error << "\"}";
   }
   j << "\n  ],\n  \"peak_rss_mb\": " << peak_rss_mb() << "\n}\n";

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <future>
 #include <fstream>
 #include <memory>
 #include <string>
@@ -63,6 +64,39 @@ RenderThreadOptions budgeted_options() {
   options.brick_size = 32;  // 36^3 u16 bricks of 91 KiB: about 11 fit each budget
   options.multiresolution = false;
   return options;
+}
+
+// A file opened through a DatasetStore whose cache is `cache_bytes` (a timepoint larger than
+// that is streamed), with its first timepoint.
+struct Opened {
+  std::unique_ptr<io::DatasetStore> store;
+  std::shared_ptr<io::StoredDataset> dataset;
+  std::shared_ptr<const core::Timepoint> tp;
+  const core::DatasetInfo& info() const { return dataset->info(); }
+};
+
+::testing::AssertionResult open_through_store(const std::filesystem::path& path, std::size_t cache_bytes, Opened& out,
+                                              bool want_streamed = true) {
+  io::StoreOptions options;
+  options.cache_bytes = cache_bytes;
+  options.recycle_bytes = 0;
+  out.store = std::make_unique<io::DatasetStore>(options);
+  auto dataset = out.store->open(path.string());
+  if (!dataset) return ::testing::AssertionFailure() << dataset.error().message;
+  out.dataset = dataset.value();
+  auto tp = out.dataset->timepoint(0);
+  if (!tp) return ::testing::AssertionFailure() << tp.error().message;
+  out.tp = tp.value();
+  if (out.tp->channels.front()->is_streamed() != want_streamed) {
+    return ::testing::AssertionFailure() << (want_streamed ? "not streamed" : "streamed");
+  }
+  return ::testing::AssertionSuccess();
+}
+
+// The 128x128x80 u16 blob volume (2.5 MiB) as OME-Zarr, opened under a 2 MiB cache: streamed.
+::testing::AssertionResult open_small_streamed_zarr(const io::test::TempDir& dir, Opened& out) {
+  io::test::write_ome_zarr(dir / "big.ome.zarr", blob_spec(1, 80, 128, 128), 1, {1.0, 0.5, 0.5});
+  return open_through_store(dir / "big.ome.zarr", std::size_t{2} << 20, out);
 }
 
 TEST(Streamed, ATimepointOverTheHostBudgetRendersBrickedEqualToTheInMemoryRender) {
@@ -204,15 +238,9 @@ TEST(Streamed, PlayingASeriesOfStreamedTimepointsStaysWithinTheBudgets) {
 
 TEST(Streamed, ABrokenChunkWhileStreamingIsAClearErrorAndRenderingGoesOn) {
   io::test::TempDir dir;
-  io::test::write_ome_zarr(dir / "big.ome.zarr", blob_spec(1, 80, 128, 128), 1, {1.0, 0.5, 0.5});
-  io::StoreOptions options;
-  options.cache_bytes = std::size_t{2} << 20;
-  io::DatasetStore store(options);
-  auto dataset = store.open((dir / "big.ome.zarr").string());
-  ASSERT_TRUE(dataset.ok()) << dataset.error().message;
-  auto tp = dataset.value()->timepoint(0);
-  ASSERT_TRUE(tp.ok());
-  ASSERT_TRUE(tp.value()->channels.front()->is_streamed());
+  Opened opened;
+  ASSERT_TRUE(open_small_streamed_zarr(dir, opened));
+  const auto& tp = opened.tp;
 
   // Truncate a chunk holding part of the first blob after the open (its range pass succeeded).
   const std::filesystem::path chunk = dir / "big.ome.zarr" / "0" / "0.0.0.1.0";
@@ -222,8 +250,8 @@ TEST(Streamed, ABrokenChunkWhileStreamingIsAClearErrorAndRenderingGoesOn) {
   auto log = std::make_shared<CapturedLog>();
   auto thread = testing::start_thread(log, budgeted_options());
   ASSERT_NE(thread, nullptr);
-  core::Scene scene = make_default_scene(dataset.value()->info(), 1.0);
-  auto broken = render_sync(*thread, tp.value(), scene, 48, 48);
+  core::Scene scene = make_default_scene(opened.info(), 1.0);
+  auto broken = render_sync(*thread, tp, scene, 48, 48);
   ASSERT_FALSE(broken.ok());
   std::printf("[streamed] broken chunk: %s\n", broken.error().message.c_str());
   EXPECT_NE(broken.error().message.find("streamed from disk"), std::string::npos) << broken.error().message;
@@ -236,9 +264,11 @@ TEST(Streamed, ABrokenChunkWhileStreamingIsAClearErrorAndRenderingGoesOn) {
   auto fine = render_sync(*thread, demo->timepoint(0).value(), make_default_scene(demo->info(), 1.0), 48, 48, 2);
   EXPECT_TRUE(fine.ok()) << fine.error().message;
   ++scene.revision;
-  EXPECT_FALSE(render_sync(*thread, tp.value(), scene, 48, 48).ok());
+  EXPECT_FALSE(render_sync(*thread, tp, scene, 48, 48).ok());
 
   // A broken chunk at open (the range pass reads every chunk) is refused with the same clarity.
+  io::StoreOptions options;
+  options.cache_bytes = std::size_t{2} << 20;
   io::DatasetStore second(options);
   auto reopened = second.open((dir / "big.ome.zarr").string());
   ASSERT_FALSE(reopened.ok());
@@ -265,14 +295,9 @@ TEST(Streamed, ATiffStackOverTheHostBudgetStreamsPlaneByPlane) {
   ASSERT_TRUE(tp.ok()) << tp.error().message;
   ASSERT_TRUE(tp.value()->channels.front()->is_streamed());
   EXPECT_EQ(tp.value()->channels.front()->max_value(), 3000.0);
-  io::StoreOptions large;
-  large.cache_bytes = std::size_t{64} << 20;
-  io::DatasetStore dense_store(large);
-  auto dense = dense_store.open((dir / "stack.tif").string());
-  ASSERT_TRUE(dense.ok()) << dense.error().message;
-  auto dense_tp = dense.value()->timepoint(0);
-  ASSERT_TRUE(dense_tp.ok());
-  ASSERT_FALSE(dense_tp.value()->channels.front()->is_streamed());
+  Opened dense;
+  ASSERT_TRUE(open_through_store(dir / "stack.tif", std::size_t{64} << 20, dense, /*want_streamed=*/false));
+  const auto& dense_tp = dense.tp;
 
   auto log = std::make_shared<CapturedLog>();
   auto thread = testing::start_thread(log, budgeted_options());
@@ -281,7 +306,7 @@ TEST(Streamed, ATiffStackOverTheHostBudgetStreamsPlaneByPlane) {
   core::orbit(scene.view.camera, -0.3, 0.4);
   auto streamed = render_sync(*thread, tp.value(), scene, 48, 48);
   ASSERT_TRUE(streamed.ok()) << streamed.error().message;
-  auto in_memory = render_sync(*thread, dense_tp.value(), scene, 48, 48, 2);
+  auto in_memory = render_sync(*thread, dense_tp, scene, 48, 48, 2);
   ASSERT_TRUE(in_memory.ok()) << in_memory.error().message;
   const auto diff = reference::compare_rgba8(streamed.value()->rgba, in_memory.value()->rgba);
   std::printf("[streamed] tiff stack: psnr %.1f dB, host bricks peak %zu B\n", diff.psnr_db,
@@ -289,20 +314,123 @@ TEST(Streamed, ATiffStackOverTheHostBudgetStreamsPlaneByPlane) {
   EXPECT_GE(diff.psnr_db, 40.0);
   EXPECT_LE(thread->stats().host_brick_peak_bytes, std::size_t{1} << 20);
   EXPECT_EQ(core::compute_histogram(*tp.value()->channels.front()).counts,
-            core::compute_histogram(*dense_tp.value()->channels.front()).counts);
+            core::compute_histogram(*dense_tp->channels.front()).counts);
+}
+
+// RenderJob with the next timepoint to read ahead (a playing series), like render_sync.
+testing::ImageResult render_playing(RenderThread& thread, std::shared_ptr<const core::Timepoint> tp,
+                                    std::shared_ptr<const core::Timepoint> next, const core::Scene& scene, int size) {
+  auto promise = std::make_shared<std::promise<testing::ImageResult>>();
+  auto future = promise->get_future();
+  RenderJob job;
+  job.timepoint = std::move(tp);
+  job.prefetch_timepoint = std::move(next);
+  job.scene = scene;
+  job.width = job.height = size;
+  job.on_done = [promise](testing::ImageResult r) { promise->set_value(std::move(r)); };
+  thread.submit(1, std::move(job));
+  if (future.wait_for(std::chrono::seconds(120)) != std::future_status::ready) {
+    return core::make_error(core::ErrorCode::kInternal, "render timed out");
+  }
+  return future.get();
+}
+
+// The loader reads a pass's bricks ahead on its threads, nearest first, under the host budget
+// (reads in flight included); the images are byte for byte those of reads on the render thread
+// and of the in-memory volume.
+TEST(Streamed, TheLoaderReadsBricksAheadAndTheImageStaysExact) {
+  io::test::TempDir dir;
+  Opened opened, dense;
+  ASSERT_TRUE(open_small_streamed_zarr(dir, opened));
+  ASSERT_TRUE(open_through_store(dir / "big.ome.zarr", std::size_t{64} << 20, dense, /*want_streamed=*/false));
+  auto log = std::make_shared<CapturedLog>();
+  auto loaded = testing::start_thread(log, budgeted_options());
+  RenderThreadOptions sync_options = budgeted_options();
+  sync_options.brick_loader_threads = 0;
+  auto synchronous = testing::start_thread(log, sync_options);
+  ASSERT_NE(loaded, nullptr);
+  ASSERT_NE(synchronous, nullptr);
+
+  core::Scene scene = make_default_scene(opened.info(), 1.0);
+  core::orbit(scene.view.camera, 0.4, 0.3);
+  scene.channels[0].low_threshold = 0.05f;
+  for (int frame = 0; frame < 2; ++frame) {
+    auto a = render_sync(*loaded, opened.tp, scene, 48, 48);
+    auto b = render_sync(*synchronous, opened.tp, scene, 48, 48);
+    auto c = render_sync(*loaded, dense.tp, scene, 48, 48, 2);
+    ASSERT_TRUE(a.ok()) << a.error().message;
+    ASSERT_TRUE(b.ok()) << b.error().message;
+    ASSERT_TRUE(c.ok()) << c.error().message;
+    EXPECT_EQ(a.value()->rgba, b.value()->rgba) << "frame " << frame;
+    EXPECT_EQ(a.value()->rgba, c.value()->rgba) << "frame " << frame;
+    core::orbit(scene.view.camera, 0.1, 0.0);
+    ++scene.revision;
+  }
+  const RenderStats l = loaded->stats();
+  const RenderStats s = synchronous->stats();
+  std::printf("[streamed] loader: %llu requests, %llu prefetch hits, %llu drops, %llu waits (%.1f ms), %llu reads, host "
+              "peak %zu B; synchronous: %llu reads\n",
+              static_cast<unsigned long long>(l.brick_loader_requests),
+              static_cast<unsigned long long>(l.brick_loader_prefetch_hits),
+              static_cast<unsigned long long>(l.brick_loader_drops), static_cast<unsigned long long>(l.brick_loader_waits),
+              static_cast<double>(l.brick_loader_wait_us) / 1000.0, static_cast<unsigned long long>(l.host_brick_reads),
+              l.host_brick_peak_bytes, static_cast<unsigned long long>(s.host_brick_reads));
+  EXPECT_GT(l.brick_loader_requests, 0u);
+  EXPECT_LE(l.host_brick_reads, l.brick_loader_requests) << "every read went through the loader";
+  EXPECT_GT(l.brick_loader_waits + l.brick_loader_prefetch_hits, 0u);
+  EXPECT_LE(l.host_brick_peak_bytes, std::size_t{1} << 20) << "reads in flight count against the host budget";
+  EXPECT_EQ(l.host_brick_read_errors, 0u);
+  EXPECT_EQ(s.brick_loader_requests, 0u);
+  EXPECT_GT(s.host_brick_reads, 0u);
+  EXPECT_EQ(l.gl_errors + s.gl_errors, 0u);
+}
+
+// While a series plays, the frame of timepoint t has the loader read the bricks of t + 1 that
+// the view shows: they are requested right after the frame and none is read twice.
+TEST(Streamed, PlayingReadsTheNextTimepointsBricksAhead) {
+  io::test::TempDir dir;
+  io::test::write_ome_zarr(dir / "series.ome.zarr", blob_spec(2, 80, 128, 128), 1, {1.0, 0.5, 0.5});
+  Opened opened;
+  ASSERT_TRUE(open_through_store(dir / "series.ome.zarr", std::size_t{2} << 20, opened));
+  auto next = opened.dataset->timepoint(1);
+  ASSERT_TRUE(next.ok()) << next.error().message;
+  core::Scene scene = make_default_scene(opened.info(), 1.0);
+  scene.view.mode = core::RenderMode::kMip;
+  auto log = std::make_shared<CapturedLog>();
+  RenderStats ahead_first, ahead, plain_first, plain;
+  for (bool read_ahead : {true, false}) {
+    auto thread = testing::start_thread(log, budgeted_options());
+    ASSERT_NE(thread, nullptr);
+    auto first = render_playing(*thread, opened.tp, read_ahead ? next.value() : nullptr, scene, 40);
+    ASSERT_TRUE(first.ok()) << first.error().message;
+    (read_ahead ? ahead_first : plain_first) = thread->stats();
+    ++scene.revision;
+    auto second = render_sync(*thread, next.value(), scene, 40, 40);
+    ASSERT_TRUE(second.ok()) << second.error().message;
+    (read_ahead ? ahead : plain) = thread->stats();
+  }
+  std::printf("[streamed] playing: requests after frame t %llu (read ahead) vs %llu; after t+1 %llu vs %llu; prefetch "
+              "hits %llu vs %llu; waits %llu vs %llu\n",
+              static_cast<unsigned long long>(ahead_first.brick_loader_requests),
+              static_cast<unsigned long long>(plain_first.brick_loader_requests),
+              static_cast<unsigned long long>(ahead.brick_loader_requests),
+              static_cast<unsigned long long>(plain.brick_loader_requests),
+              static_cast<unsigned long long>(ahead.brick_loader_prefetch_hits),
+              static_cast<unsigned long long>(plain.brick_loader_prefetch_hits),
+              static_cast<unsigned long long>(ahead.brick_loader_waits),
+              static_cast<unsigned long long>(plain.brick_loader_waits));
+  EXPECT_GT(ahead_first.brick_loader_requests, plain_first.brick_loader_requests) << "t + 1 requested after frame t";
+  EXPECT_EQ(ahead.host_brick_reads, plain.host_brick_reads) << "what was read ahead is what t + 1 drew";
+  EXPECT_LE(ahead.host_brick_peak_bytes, std::size_t{1} << 20);
+  EXPECT_EQ(ahead.brick_loader_drops, 0u);
 }
 
 TEST(Streamed, PathsThatNeedTheWholeChannelRefuseAStreamedOne) {
   io::test::TempDir dir;
-  io::test::write_ome_zarr(dir / "big.ome.zarr", blob_spec(1, 80, 128, 128), 1, {1.0, 0.5, 0.5});
-  io::StoreOptions options;
-  options.cache_bytes = std::size_t{2} << 20;
-  io::DatasetStore store(options);
-  auto dataset = store.open((dir / "big.ome.zarr").string());
-  ASSERT_TRUE(dataset.ok()) << dataset.error().message;
-  auto tp = dataset.value()->timepoint(0);
-  ASSERT_TRUE(tp.ok());
-  core::Scene scene = make_default_scene(dataset.value()->info(), 1.0);
+  Opened opened;
+  ASSERT_TRUE(open_small_streamed_zarr(dir, opened));
+  const auto& tp = opened.tp;
+  core::Scene scene = make_default_scene(opened.info(), 1.0);
 
   // Equalization needs the unbricked path's whole textures: a clear error, not a crash.
   auto log = std::make_shared<CapturedLog>();
@@ -310,16 +438,16 @@ TEST(Streamed, PathsThatNeedTheWholeChannelRefuseAStreamedOne) {
   ASSERT_NE(thread, nullptr);
   core::Scene equalized = scene;
   equalized.view.tone.equalization = 0.5f;
-  auto refused = render_sync(*thread, tp.value(), equalized, 32, 32);
+  auto refused = render_sync(*thread, tp, equalized, 32, 32);
   ASSERT_FALSE(refused.ok());
   EXPECT_EQ(refused.error().code, core::ErrorCode::kUnsupported);
   EXPECT_NE(refused.error().message.find("streamed from disk"), std::string::npos) << refused.error().message;
-  EXPECT_TRUE(render_sync(*thread, tp.value(), scene, 32, 32).ok()) << "the plain view still renders";
+  EXPECT_TRUE(render_sync(*thread, tp, scene, 32, 32).ok()) << "the plain view still renders";
 
-  auto probe = probe_view(*tp.value(), scene, 32, 32, 0.5, 0.5);
+  auto probe = probe_view(*tp, scene, 32, 32, 0.5, 0.5);
   ASSERT_FALSE(probe.ok());
   EXPECT_NE(probe.error().message.find("streamed from disk"), std::string::npos);
-  EXPECT_FALSE(core::require_in_memory(*tp.value(), "labels").ok());
+  EXPECT_FALSE(core::require_in_memory(*tp, "labels").ok());
   EXPECT_EQ(thread->stats().gl_errors, 0u);
 }
 
