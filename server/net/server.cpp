@@ -287,6 +287,26 @@ std::string Server::Impl::metrics() const {
          totals.duplicate_frames);
   metric("fluocast_frames_dropped_total", "counter",
          "Frames replaced by a newer one for a client whose ack window was full.", totals.frames_superseded);
+  if (const render::RenderThread* renderer = registry.renderer()) {
+    // Streamed channels (issue #9 p3): the host brick cache and the brick loader.
+    const render::RenderStats r = renderer->stats();
+    metric("fluocast_host_brick_reads_total", "counter", "Bricks of streamed channels read from disk.", r.host_brick_reads);
+    metric("fluocast_host_brick_read_errors_total", "counter", "Brick reads that failed (their frames failed).",
+           r.host_brick_read_errors);
+    metric("fluocast_host_brick_bytes", "gauge", "Host bytes held by the streamed-brick cache.", r.host_brick_bytes);
+    metric("fluocast_host_brick_peak_bytes", "gauge", "Most host bytes the streamed-brick cache held (reads in flight included).",
+           r.host_brick_peak_bytes);
+    metric("fluocast_brick_loader_requests_total", "counter", "Brick reads queued on the brick loader.",
+           r.brick_loader_requests);
+    metric("fluocast_brick_loader_prefetch_hits_total", "counter", "Bricks read ahead and ready when drawn.",
+           r.brick_loader_prefetch_hits);
+    metric("fluocast_brick_loader_drops_total", "counter", "Stale brick requests dropped (newer frame, volume gone).",
+           r.brick_loader_drops);
+    metric("fluocast_brick_loader_waits_total", "counter", "Times the render thread waited for a brick read.",
+           r.brick_loader_waits);
+    metric("fluocast_brick_loader_wait_microseconds_total", "counter", "Time the render thread waited for brick reads.",
+           r.brick_loader_wait_us);
+  }
   registry.metrics().write_prometheus(out);  // render / encode / input-to-frame / size histograms
   return out;
 }

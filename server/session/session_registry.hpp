@@ -51,6 +51,8 @@ class SessionRegistry {
   // Render / encode / input-to-frame / frame-size histograms of all sessions (never null).
   const SessionMetrics& metrics() const { return *services_.metrics; }
   DownloadStore* downloads() const { return services_.downloads; }  // GET /api/downloads/TOKEN
+  // The render thread the sessions share (null in tests without one): GET /metrics reads its counters.
+  const render::RenderThread* renderer() const { return services_.renderer; }
   // Closes every session (shutdown).
   void close_all();
 

@@ -116,6 +116,15 @@ TEST_F(Persistence, ShareLinksNeedTheOwnerTokenAndMetricsCount) {
   EXPECT_NE(metrics->body.find("fluocast_sessions 1"), std::string::npos) << metrics->body;
   EXPECT_NE(metrics->body.find("fluocast_clients 2"), std::string::npos) << metrics->body;
   EXPECT_NE(metrics->body.find("# TYPE fluocast_frames_sent_total counter"), std::string::npos);
+  // The streamed-brick counters of the render thread (issue #9 p3), next to the session counters.
+  for (const char* name : {"fluocast_host_brick_reads_total", "fluocast_host_brick_read_errors_total",
+                           "fluocast_host_brick_bytes", "fluocast_host_brick_peak_bytes",
+                           "fluocast_brick_loader_requests_total", "fluocast_brick_loader_prefetch_hits_total",
+                           "fluocast_brick_loader_drops_total", "fluocast_brick_loader_waits_total",
+                           "fluocast_brick_loader_wait_microseconds_total"}) {
+    EXPECT_NE(metrics->body.find(std::string("\n") + name + " 0\n"), std::string::npos) << name << "\n" << metrics->body;
+  }
+  EXPECT_NE(metrics->body.find("# TYPE fluocast_host_brick_peak_bytes gauge"), std::string::npos);
 }
 
 }  // namespace
