@@ -4,6 +4,7 @@
 // are listed (names, order) and each is parsed and checked against the first when first read,
 // so opening 200 timepoints costs about what opening one does.
 #include <algorithm>
+#include <limits>
 #include <mutex>
 #include <system_error>
 
@@ -160,7 +161,12 @@ core::Result<ReaderOutput> read_folder(const fs::path& folder, const OpenOptions
     info.name = name;
     info.format = "tiff-sequence";
     info.dims.z = static_cast<int>(ordered.size());
-    auto bytes = core::checked_volume_bytes(glm::i64vec3(info.dims), info.channel_count, info.type, options.max_volume_bytes);
+    // A timepoint over the streaming bound (issue #9 p3) is streamed plane by plane (one file per
+    // plane), never allocated whole: no allocation limit for it.
+    const bool streamed = options.stream_above_bytes > 0 &&
+                          static_cast<double>(info.bytes_per_timepoint()) > static_cast<double>(options.stream_above_bytes);
+    auto bytes = core::checked_volume_bytes(glm::i64vec3(info.dims), info.channel_count, info.type,
+                                            streamed ? std::numeric_limits<std::size_t>::max() : options.max_volume_bytes);
     if (!bytes) return core::make_error(bytes.error().code, name + ": " + bytes.error().message);
     // A section's resolution gives x and y; sections carry no z spacing.
     set_voxel_size(info, info.voxel_size_from_file ? std::optional<double>(info.voxel_size_um.x) : std::nullopt,
@@ -172,7 +178,8 @@ core::Result<ReaderOutput> read_folder(const fs::path& folder, const OpenOptions
     }
     ReaderOutput out;
     out.declared_bits = first->declared_bits;
-    out.source = std::make_unique<TiffPlaneSource>(info, std::move(layout), options.max_volume_bytes, options.buffers);
+    out.source = std::make_unique<TiffPlaneSource>(info, std::move(layout), options.max_volume_bytes, options.buffers,
+                                                   options.stream_above_bytes);
     out.info = std::move(info);
     return out;
   }

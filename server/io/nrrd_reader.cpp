@@ -1,8 +1,15 @@
 // NRRD (teem's "nearly raw raster data"): a text header then raw or gzip-compressed samples,
 // attached or in a detached data file beside the header. Axis roles come from `kinds`:
 // a leading non-spatial axis holds interleaved channels, a trailing `time` axis timepoints and
-// any other trailing non-spatial axis planar channels.
+// any other trailing non-spatial axis planar channels. Raw timepoints larger than
+// OpenOptions::stream_above_bytes are streamed (issue #9 p3): boxes are read with pread at
+// computed offsets, never the whole timepoint; gzip ones cannot be read in parts and are refused.
+#include <fcntl.h>
+#include <unistd.h>
 #include <zlib.h>
+
+#include <cerrno>
+#include <limits>
 
 #include <algorithm>
 #include <cmath>
@@ -80,17 +87,129 @@ core::Status read_gzip(std::ifstream& in, std::uint64_t at, std::uint64_t skip, 
   return {};
 }
 
+// An open file descriptor, closed with its last owner (reads use pread: no shared offset).
+class SharedFile {
+ public:
+  explicit SharedFile(int fd) : fd_(fd) {}
+  ~SharedFile() {
+    if (fd_ >= 0) ::close(fd_);
+  }
+  SharedFile(const SharedFile&) = delete;
+  SharedFile& operator=(const SharedFile&) = delete;
+  // Reads exactly `size` bytes at `offset`; false at the end of the file or on an error.
+  bool read_exact(std::byte* out, std::size_t size, std::uint64_t offset) const {
+    while (size > 0) {
+      const ssize_t got = ::pread(fd_, out, size, static_cast<off_t>(offset));
+      if (got < 0 && errno == EINTR) continue;
+      if (got <= 0) return false;
+      out += got;
+      size -= static_cast<std::size_t>(got);
+      offset += static_cast<std::uint64_t>(got);
+    }
+    return true;
+  }
+
+ private:
+  int fd_;
+};
+
+// One channel of one raw timepoint: voxel v of channel c lies at `base` + (interleaved:
+// (v * C + c) * bpv, planar: (c * voxels + v) * bpv). Boxes are read z by z: one pread per z when
+// the rows' span is at most kMaxOverRead times the box's bytes, else one per row.
+class NrrdChannelSource final : public core::VoxelSource {
+ public:
+  NrrdChannelSource(std::string name, std::shared_ptr<const SharedFile> file, glm::ivec3 dims, core::DataType type,
+                    int channels, int channel, bool interleaved, bool big_endian, std::uint64_t base)
+      : name_(std::move(name)), file_(std::move(file)), dims_(dims), type_(type),
+        bpv_(core::bytes_per_voxel(type)), stride_(interleaved ? bpv_ * static_cast<std::size_t>(channels) : bpv_),
+        big_endian_(big_endian) {
+    const std::uint64_t voxels = static_cast<std::uint64_t>(dims.x) * static_cast<std::uint64_t>(dims.y) *
+                                 static_cast<std::uint64_t>(dims.z);
+    base_ = base + (interleaved ? static_cast<std::uint64_t>(channel) * bpv_
+                                : static_cast<std::uint64_t>(channel) * voxels * bpv_);
+  }
+
+  core::Status read_box(glm::ivec3 origin, glm::ivec3 size, std::span<std::byte> out) const override {
+    static constexpr std::uint64_t kMaxOverRead = 8;
+    const auto dx = static_cast<std::uint64_t>(dims_.x), dy = static_cast<std::uint64_t>(dims_.y);
+    const auto sx = static_cast<std::uint64_t>(size.x);
+    // Voxel records (stride_ bytes; the channel's sample first) from the first row's start to
+    // the last row's end of one z.
+    const std::uint64_t span = (static_cast<std::uint64_t>(size.y) - 1) * dx + sx;
+    const bool one_read = span * stride_ <= kMaxOverRead * sx * static_cast<std::uint64_t>(size.y) * bpv_;
+    std::vector<std::byte> scratch((one_read ? span : sx) * stride_);
+    std::byte* dst = out.data();
+    const auto copy_row = [&](const std::byte* records) {
+      if (stride_ == bpv_) {
+        std::memcpy(dst, records, sx * bpv_);
+      } else {
+        for (std::uint64_t i = 0; i < sx; ++i) std::memcpy(dst + i * bpv_, records + i * stride_, bpv_);
+      }
+      dst += sx * bpv_;
+    };
+    for (int z = origin.z; z < origin.z + size.z; ++z) {
+      const std::uint64_t first = (static_cast<std::uint64_t>(z) * dy + static_cast<std::uint64_t>(origin.y)) * dx +
+                                  static_cast<std::uint64_t>(origin.x);
+      if (one_read) {
+        // The last record needs only its sample, not the whole record.
+        const std::size_t bytes = static_cast<std::size_t>((span - 1) * stride_ + bpv_);
+        if (!file_->read_exact(scratch.data(), bytes, base_ + first * stride_)) return truncated();
+        for (int y = 0; y < size.y; ++y) copy_row(scratch.data() + static_cast<std::size_t>(y) * dx * stride_);
+      } else {
+        for (int y = 0; y < size.y; ++y) {
+          const std::size_t bytes = static_cast<std::size_t>((sx - 1) * stride_ + bpv_);
+          if (!file_->read_exact(scratch.data(), bytes, base_ + (first + static_cast<std::uint64_t>(y) * dx) * stride_)) {
+            return truncated();
+          }
+          copy_row(scratch.data());
+        }
+      }
+    }
+    if (big_endian_ && bpv_ > 1) {
+      for (std::byte* v = out.data(); v < dst; v += bpv_) std::reverse(v, v + bpv_);
+    }
+    return {};
+  }
+
+ private:
+  core::Status truncated() const {
+    return nrrd_error(name_, core::ErrorCode::kCorruptData, "the data is truncated (a box ends past the end of the file)");
+  }
+
+  std::string name_;
+  std::shared_ptr<const SharedFile> file_;
+  glm::ivec3 dims_;
+  core::DataType type_;
+  std::size_t bpv_;
+  std::size_t stride_;
+  bool big_endian_;
+  std::uint64_t base_ = 0;
+};
+
+template <typename T>
+void merge_range(std::span<const std::byte> bytes, double& lo, double& hi, bool& any) {
+  const T* p = reinterpret_cast<const T*>(bytes.data());
+  for (std::size_t i = 0, n = bytes.size() / sizeof(T); i < n; ++i) {
+    const double v = static_cast<double>(p[i]);
+    if (!std::isfinite(v)) continue;
+    lo = any ? std::min(lo, v) : v;
+    hi = any ? std::max(hi, v) : v;
+    any = true;
+  }
+}
+
 class NrrdSource final : public ProgressiveSource {
  public:
   NrrdSource(core::DatasetInfo info, NrrdHeader header, fs::path data_path, std::uint64_t data_offset,
-             std::size_t max_bytes, std::shared_ptr<BufferPool> buffers)
+             std::size_t max_bytes, std::shared_ptr<BufferPool> buffers, bool streamed)
       : info_(std::move(info)), header_(std::move(header)), data_path_(std::move(data_path)),
-        data_offset_(data_offset), max_bytes_(max_bytes), buffers_(std::move(buffers)) {}
+        data_offset_(data_offset), max_bytes_(max_bytes), buffers_(std::move(buffers)), streamed_(streamed) {}
 
   core::Result<std::shared_ptr<const core::Timepoint>> read_reporting(int t, ReadProgress* progress) override {
     if (t < 0 || t >= info_.timepoint_count) {
       return core::make_error(core::ErrorCode::kInvalidArgument, "timepoint " + std::to_string(t) + " does not exist");
     }
+    if (streamed_) return read_streamed(t, progress);
     auto bytes = core::checked_volume_bytes(glm::i64vec3(info_.dims), info_.channel_count, info_.type, max_bytes_);
     if (!bytes) return bytes.error();
     const std::uint64_t tp_bytes = bytes.value();
@@ -140,12 +259,54 @@ class NrrdSource final : public ProgressiveSource {
   }
 
  private:
+  // Streamed channels reading boxes at their offsets; the value range from one pass in slabs of
+  // whole planes (at most kRangeSlabBytes in memory).
+  core::Result<std::shared_ptr<const core::Timepoint>> read_streamed(int t, ReadProgress* progress) {
+    static constexpr std::size_t kRangeSlabBytes = std::size_t{8} << 20;
+    const int fd = ::open(data_path_.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd < 0) return nrrd_error(info_.name, core::ErrorCode::kIo, "the data file cannot be opened");
+    auto file = std::make_shared<const SharedFile>(fd);
+    const std::size_t bpv = core::bytes_per_voxel(info_.type);
+    const std::uint64_t voxels = static_cast<std::uint64_t>(info_.dims.x) * static_cast<std::uint64_t>(info_.dims.y) *
+                                 static_cast<std::uint64_t>(info_.dims.z);
+    const std::uint64_t tp_bytes = voxels * bpv * static_cast<std::uint64_t>(info_.channel_count);
+    expect_bytes(progress, tp_bytes);
+    const std::size_t plane_bytes = static_cast<std::size_t>(info_.dims.x) * static_cast<std::size_t>(info_.dims.y) * bpv;
+    const int slab = static_cast<int>(std::clamp<std::size_t>(kRangeSlabBytes / plane_bytes, 1, static_cast<std::size_t>(info_.dims.z)));
+    std::vector<std::byte> scratch(static_cast<std::size_t>(slab) * plane_bytes);
+    auto timepoint = std::make_shared<core::Timepoint>();
+    timepoint->index = t;
+    for (int c = 0; c < info_.channel_count; ++c) {
+      auto source = std::make_shared<NrrdChannelSource>(info_.name, file, info_.dims, info_.type, info_.channel_count, c,
+                                                        header_.channels_interleaved && info_.channel_count > 1,
+                                                        header_.big_endian, data_offset_ + tp_bytes * static_cast<std::uint64_t>(t));
+      double lo = 0.0, hi = 0.0;
+      bool any = false;
+      for (int z = 0; z < info_.dims.z; z += slab) {
+        const int depth = std::min(slab, info_.dims.z - z);
+        const std::span<std::byte> box(scratch.data(), static_cast<std::size_t>(depth) * plane_bytes);
+        if (auto s = source->read_box({0, 0, z}, {info_.dims.x, info_.dims.y, depth}, box); !s) return s.error();
+        if (auto s = advance_bytes(progress, box.size()); !s) return s.error();  // counted, cancellable
+        switch (info_.type) {
+          case core::DataType::kU8: merge_range<std::uint8_t>(box, lo, hi, any); break;
+          case core::DataType::kU16: merge_range<std::uint16_t>(box, lo, hi, any); break;
+          case core::DataType::kF32: merge_range<float>(box, lo, hi, any); break;
+        }
+      }
+      auto volume = std::make_shared<core::Volume>(core::Volume::streamed(info_.dims, info_.type, info_.voxel_size_um, source));
+      volume->set_range(lo, hi);
+      timepoint->channels.push_back(std::move(volume));
+    }
+    return std::shared_ptr<const core::Timepoint>(std::move(timepoint));
+  }
+
   core::DatasetInfo info_;
   NrrdHeader header_;
   fs::path data_path_;
   std::uint64_t data_offset_;
   std::size_t max_bytes_;
   std::shared_ptr<BufferPool> buffers_;
+  bool streamed_;
 };
 
 }  // namespace
@@ -164,8 +325,21 @@ core::Result<ReaderOutput> read_nrrd(const fs::path& path, const OpenOptions& op
   if (header.size_x > kMaxAxis || header.size_y > kMaxAxis || header.size_z > kMaxAxis) {
     return nrrd_error(name, core::ErrorCode::kResourceExhausted, "declared dimensions are absurdly large");
   }
+  // A timepoint over the streaming bound is never allocated whole: no allocation limit for it.
+  const double timepoint_bytes = static_cast<double>(header.size_x) * static_cast<double>(header.size_y) *
+                                 static_cast<double>(header.size_z) * static_cast<double>(header.channels) *
+                                 static_cast<double>(core::bytes_per_voxel(header.type));
+  const bool streamed = options.stream_above_bytes > 0 && timepoint_bytes > static_cast<double>(options.stream_above_bytes);
+  if (streamed && header.gzip) {
+    const auto mib = [](double bytes) { return std::to_string(static_cast<long long>(std::ceil(bytes / 1048576.0))); };
+    return nrrd_error(name, core::ErrorCode::kResourceExhausted,
+                      "a timepoint (" + mib(timepoint_bytes) + " MiB) is larger than the host memory budget (" +
+                          mib(static_cast<double>(options.stream_above_bytes)) +
+                          " MiB), and gzip-compressed NRRD cannot be read in parts; raise --cache-mb above the "
+                          "timepoint's size, or convert the file to raw NRRD or OME-Zarr to stream it");
+  }
   auto counts = core::checked_volume_bytes({header.size_x, header.size_y, header.size_z}, header.channels, header.type,
-                                           options.max_volume_bytes);
+                                           streamed ? std::numeric_limits<std::size_t>::max() : options.max_volume_bytes);
   if (!counts) return nrrd_error(name, counts.error().code, counts.error().message);
   if (header.channels > options.max_channels || header.timepoints > options.max_timepoints) {
     return nrrd_error(name, core::ErrorCode::kResourceExhausted, "declared channels or timepoints exceed the limits");
@@ -207,7 +381,7 @@ core::Result<ReaderOutput> read_nrrd(const fs::path& path, const OpenOptions& op
   finish_channels(info);
   ReaderOutput out;
   out.source = std::make_unique<NrrdSource>(info, header, data_path, data_offset, options.max_volume_bytes,
-                                            options.buffers);
+                                            options.buffers, streamed);
   out.info = std::move(info);
   return out;
 }

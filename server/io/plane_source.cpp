@@ -34,6 +34,7 @@ core::Status decode_plane(TiffFile& file, const PlaneRef& ref, const core::Datas
 class TiffChannelSource final : public core::VoxelSource {
  public:
   static constexpr std::size_t kPlaneCacheBytes = std::size_t{16} << 20;
+  static constexpr std::size_t kMaxOpenFiles = 32;
 
   TiffChannelSource(core::DatasetInfo info, std::shared_ptr<const TiffLayout> layout, int t, int c, std::size_t max_alloc)
       : info_(std::move(info)), layout_(std::move(layout)), t_(t), c_(c), max_alloc_(max_alloc) {}
@@ -71,6 +72,10 @@ class TiffChannelSource final : public core::VoxelSource {
     const PlaneRef& ref = layout_->planes.at((static_cast<std::size_t>(t_) * info_.channel_count + c_) * info_.dims.z + z);
     auto& file = files_[ref.file];
     if (!file) {
+      // A section folder has a file per plane: keep a bounded number open.
+      if (files_.size() > kMaxOpenFiles) {
+        files_.erase(files_.begin() == files_.find(ref.file) ? std::next(files_.begin()) : files_.begin());
+      }
       auto opened = TiffFile::open(layout_->files.at(static_cast<std::size_t>(ref.file)), max_alloc_);
       if (!opened) return opened.error();
       file = std::make_unique<TiffFile>(std::move(opened.value()));

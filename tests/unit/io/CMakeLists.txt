@@ -2,7 +2,7 @@ find_package(TIFF REQUIRED)
 find_package(ZLIB REQUIRED)
 fluocast_add_gtest(NAME io_tests LABELS unit
   SOURCES tiff_readers_test.cpp formats_test.cpp store_test.cpp real_files_test.cpp data_roots_test.cpp
-    tiff_writer_test.cpp
+    tiff_writer_test.cpp streamed_formats_test.cpp
   LIBS fluocast::io TIFF::TIFF ZLIB::ZLIB)
 # Real files live in shared/ beside the repository (FLUOCAST_REAL_DATA overrides); absent -> skipped.
 target_compile_definitions(io_tests PRIVATE FLUOCAST_REAL_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data/real")

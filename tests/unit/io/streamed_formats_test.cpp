@@ -1,0 +1,202 @@
+// Streaming (issue #9 p3) for raw NRRD and section folders: a timepoint over
+// OpenOptions::stream_above_bytes opens as streamed channels whose boxes equal the whole read,
+// box by box; a file truncated after the open is a clear error naming no path; gzip NRRD over
+// the bound is refused with a clear error (it cannot be read in parts).
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <filesystem>
+
+#include <glm/common.hpp>
+
+#include "io/open_dataset.hpp"
+#include "tiff_writer.hpp"
+
+namespace fluocast::io {
+namespace {
+
+using test::TempDir;
+
+constexpr glm::ivec3 kDims{64, 48, 40};
+
+// Value of voxel (x, y, z) of channel c at timepoint t (fits u8 when `small`).
+int voxel(int x, int y, int z, int c, int t, bool small) {
+  const int v = x * 3 + y * 5 + z * 7 + c * 40 + t * 90;
+  return small ? v % 251 : v * 13 + 1;
+}
+
+// Samples in file order: t, then planar channels, then z, y, x (interleaved: x then c).
+std::string nrrd_samples(int channels, int timepoints, bool interleaved, bool u8, bool big_endian) {
+  std::string out;
+  const auto put = [&](int v) {
+    if (u8) {
+      out += static_cast<char>(v);
+    } else if (big_endian) {
+      out += static_cast<char>(v >> 8);
+      out += static_cast<char>(v & 255);
+    } else {
+      out += static_cast<char>(v & 255);
+      out += static_cast<char>(v >> 8);
+    }
+  };
+  for (int t = 0; t < timepoints; ++t) {
+    for (int cp = 0; cp < (interleaved ? 1 : channels); ++cp)
+      for (int z = 0; z < kDims.z; ++z)
+        for (int y = 0; y < kDims.y; ++y)
+          for (int x = 0; x < kDims.x; ++x)
+            for (int ci = 0; ci < (interleaved ? channels : 1); ++ci) put(voxel(x, y, z, interleaved ? ci : cp, t, u8));
+  }
+  return out;
+}
+
+OpenOptions streaming() {
+  OpenOptions options;
+  options.stream_above_bytes = 4096;  // every timepoint here is larger
+  return options;
+}
+
+// Every box of a grid of odd-sized boxes (brick-like, clipped at the edges) read through the
+// streamed channel equals the same box of the whole read.
+void expect_same_boxes(const core::Volume& streamed, const core::Volume& whole) {
+  ASSERT_TRUE(streamed.is_streamed());
+  ASSERT_FALSE(whole.is_streamed());
+  ASSERT_EQ(streamed.dims(), whole.dims());
+  EXPECT_EQ(streamed.max_value(), whole.max_value());
+  EXPECT_EQ(streamed.min_value(), whole.min_value());
+  const glm::ivec3 step{23, 17, 11};
+  const std::size_t bpv = core::bytes_per_voxel(whole.type());
+  std::vector<std::byte> a, b;
+  int boxes = 0;
+  for (int z = 0; z < whole.dims().z; z += step.z)
+    for (int y = 0; y < whole.dims().y; y += step.y)
+      for (int x = 0; x < whole.dims().x; x += step.x) {
+        // An apron like a brick's: one voxel beyond the core where the volume allows.
+        const glm::ivec3 lo = glm::max(glm::ivec3(x, y, z) - 1, glm::ivec3(0));
+        const glm::ivec3 hi = glm::min(glm::ivec3(x, y, z) + step + 1, whole.dims());
+        const glm::ivec3 size = hi - lo;
+        const std::size_t bytes = static_cast<std::size_t>(size.x) * size.y * size.z * bpv;
+        a.assign(bytes, std::byte{0});
+        b.assign(bytes, std::byte{0xff});
+        ASSERT_TRUE(streamed.read_box(lo, size, a).ok());
+        ASSERT_TRUE(whole.read_box(lo, size, b).ok());
+        ASSERT_EQ(a, b) << "box at " << lo.x << "," << lo.y << "," << lo.z;
+        ++boxes;
+      }
+  EXPECT_GT(boxes, 20);
+  // Narrow boxes (rows far apart in the file: read row by row).
+  for (const glm::ivec3 lo : {glm::ivec3(0, 0, 0), glm::ivec3(61, 40, 30), glm::ivec3(17, 3, 9)}) {
+    const glm::ivec3 size{3, 5, 4};
+    const std::size_t bytes = 3 * 5 * 4 * bpv;
+    a.assign(bytes, std::byte{0});
+    b.assign(bytes, std::byte{0xff});
+    ASSERT_TRUE(streamed.read_box(lo, size, a).ok());
+    ASSERT_TRUE(whole.read_box(lo, size, b).ok());
+    ASSERT_EQ(a, b) << "narrow box at " << lo.x << "," << lo.y << "," << lo.z;
+  }
+}
+
+void expect_streamed_equals_whole(const std::filesystem::path& path) {
+  auto whole = open_dataset(path.string());
+  ASSERT_TRUE(whole.ok()) << whole.error().message;
+  auto streamed = open_dataset(path.string(), streaming());
+  ASSERT_TRUE(streamed.ok()) << streamed.error().message;
+  ASSERT_EQ(streamed.value()->info().dims, kDims);
+  for (int t = 0; t < whole.value()->info().timepoint_count; ++t) {
+    auto a = streamed.value()->timepoint(t);
+    auto b = whole.value()->timepoint(t);
+    ASSERT_TRUE(a.ok()) << a.error().message;
+    ASSERT_TRUE(b.ok()) << b.error().message;
+    ASSERT_EQ(a.value()->channels.size(), b.value()->channels.size());
+    for (std::size_t c = 0; c < b.value()->channels.size(); ++c) {
+      SCOPED_TRACE(path.filename().string() + " t " + std::to_string(t) + " c " + std::to_string(c));
+      expect_same_boxes(*a.value()->channels[c], *b.value()->channels[c]);
+    }
+  }
+}
+
+TEST(StreamedNrrd, RawBoxesEqualTheWholeRead) {
+  TempDir dir;
+  // Attached, little endian: two planar channels; two timepoints.
+  test::write_bytes(dir / "planar.nrrd",
+                    "NRRD0004\ntype: uint16\ndimension: 4\nsizes: 64 48 40 2\nkinds: domain domain domain list\n"
+                    "encoding: raw\nendian: little\n\n" + nrrd_samples(2, 1, false, false, false));
+  test::write_bytes(dir / "series.nrrd",
+                    "NRRD0004\ntype: uint16\ndimension: 4\nsizes: 64 48 40 2\nkinds: domain domain domain time\n"
+                    "encoding: raw\nendian: little\n\n" + nrrd_samples(1, 2, false, false, false));
+  // Detached data file, big endian, one channel.
+  test::write_bytes(dir / "detached.nhdr",
+                    "NRRD0004\ntype: uint16\ndimension: 3\nsizes: 64 48 40\nencoding: raw\nendian: big\n"
+                    "data file: detached.raw\n\n");
+  test::write_bytes(dir / "detached.raw", nrrd_samples(1, 1, false, false, true));
+  // Three interleaved u8 channels (RGB), after a byte skip.
+  test::write_bytes(dir / "rgb.nrrd",
+                    "NRRD0004\ntype: uint8\ndimension: 4\nsizes: 3 64 48 40\nkinds: vector domain domain domain\n"
+                    "encoding: raw\nbyte skip: 5\n\n" + std::string(5, 'x') + nrrd_samples(3, 1, true, true, false));
+  for (const char* name : {"planar.nrrd", "series.nrrd", "detached.nhdr", "rgb.nrrd"}) expect_streamed_equals_whole(dir / name);
+}
+
+TEST(StreamedNrrd, AFileTruncatedAfterTheOpenIsAClearErrorNamingNoPath) {
+  TempDir dir;
+  const auto path = dir / "cut.nrrd";
+  test::write_bytes(path, "NRRD0004\ntype: uint16\ndimension: 3\nsizes: 64 48 40\nencoding: raw\n\n" +
+                              nrrd_samples(1, 1, false, false, false));
+  auto opened = open_dataset(path.string(), streaming());
+  ASSERT_TRUE(opened.ok()) << opened.error().message;
+  auto tp = opened.value()->timepoint(0);
+  ASSERT_TRUE(tp.ok()) << tp.error().message;
+  const std::shared_ptr<const core::Volume> held = tp.value()->channels[0];
+  const core::Volume& channel = *held;
+  ASSERT_TRUE(channel.is_streamed());
+  std::filesystem::resize_file(path, std::filesystem::file_size(path) / 2);
+  std::vector<std::byte> box(16 * 16 * 4 * 2);
+  auto late = channel.read_box({0, 0, 30}, {16, 16, 4}, box);
+  ASSERT_FALSE(late.ok());
+  EXPECT_EQ(late.error().code, core::ErrorCode::kCorruptData);
+  EXPECT_NE(late.error().message.find("cut.nrrd: the data is truncated"), std::string::npos) << late.error().message;
+  EXPECT_EQ(late.error().message.find(dir.path().string()), std::string::npos) << "no paths in errors";
+  EXPECT_TRUE(channel.read_box({0, 0, 0}, {16, 16, 4}, box).ok()) << "what is still there reads";
+  // A new open (its size check, else its range pass) is refused as clearly.
+  auto reopened = open_dataset(path.string(), streaming());
+  ASSERT_FALSE(reopened.ok());
+  EXPECT_NE(reopened.error().message.find("truncated"), std::string::npos) << reopened.error().message;
+}
+
+TEST(StreamedNrrd, GzipOverTheBudgetIsRefusedClearlyAndReadWholeUnder) {
+  TempDir dir;
+  const auto path = dir / "packed.nrrd";
+  // Compressed samples are not needed to refuse: the header says gzip.
+  test::write_bytes(path, "NRRD0004\ntype: uint16\ndimension: 3\nsizes: 64 48 40\nencoding: gzip\n\nnot really gzip");
+  auto refused = open_dataset(path.string(), streaming());
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(refused.error().code, core::ErrorCode::kResourceExhausted);
+  const std::string& m = refused.error().message;
+  EXPECT_NE(m.find("packed.nrrd"), std::string::npos) << m;
+  EXPECT_NE(m.find("gzip"), std::string::npos) << m;
+  EXPECT_NE(m.find("host memory budget"), std::string::npos) << m;
+  EXPECT_NE(m.find("--cache-mb"), std::string::npos) << m;
+  EXPECT_EQ(m.find(dir.path().string()), std::string::npos) << "no paths in errors";
+  OpenOptions roomy;
+  roomy.stream_above_bytes = std::size_t{1} << 20;  // the 240 KiB timepoint fits: read whole as before
+  auto whole = open_dataset(path.string(), roomy);
+  ASSERT_FALSE(whole.ok());
+  EXPECT_EQ(whole.error().message.find("host memory budget"), std::string::npos) << "a gzip error, not the budget";
+}
+
+TEST(StreamedSections, AFolderOfSectionsStreamsPlaneByPlane) {
+  TempDir dir;
+  for (int z = 0; z < kDims.z; ++z) {
+    test::TiffSpec spec;
+    spec.width = kDims.x;
+    spec.height = kDims.y;
+    spec.pages = 1;
+    spec.value = [z](int, int, int x, int y) { return voxel(x, y, z, 0, 0, false); };
+    test::write_tiff(dir / ("section_" + std::to_string(z + 1) + ".tif"), spec);
+  }
+  auto streamed = open_dataset(dir.path().string(), streaming());
+  ASSERT_TRUE(streamed.ok()) << streamed.error().message;
+  EXPECT_EQ(streamed.value()->info().format, "tiff-sequence");
+  expect_streamed_equals_whole(dir.path());
+}
+
+}  // namespace
+}  // namespace fluocast::io
