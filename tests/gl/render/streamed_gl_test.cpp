@@ -11,6 +11,7 @@
 #include <fstream>
 #include <memory>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "core/histogram.hpp"
@@ -423,6 +424,50 @@ TEST(Streamed, PlayingReadsTheNextTimepointsBricksAhead) {
   EXPECT_EQ(ahead.host_brick_reads, plain.host_brick_reads) << "what was read ahead is what t + 1 drew";
   EXPECT_LE(ahead.host_brick_peak_bytes, std::size_t{1} << 20);
   EXPECT_EQ(ahead.brick_loader_drops, 0u);
+}
+
+// Zoomed in, then panned: with prefetch_around the bricks just off screen are read after the
+// first frame (free host budget only), so the panned frame waits for fewer reads. Measured, not
+// asserted (timing); asserted: the images match and the host budget holds.
+TEST(Streamed, ReadingAroundTheViewIsMeasuredAndStaysInTheBudget) {
+  io::test::TempDir dir;
+  Opened opened;
+  ASSERT_TRUE(open_small_streamed_zarr(dir, opened));
+  core::Scene scene = make_default_scene(opened.info(), 1.0);
+  core::zoom(scene.view.camera, 3.0);
+  auto log = std::make_shared<CapturedLog>();
+  std::vector<std::uint8_t> panned_images[2];
+  RenderStats before_pan[2], after_pan[2];
+  for (int around = 0; around < 2; ++around) {
+    RenderThreadOptions options = budgeted_options();
+    options.host_brick_cache_mb = 4;  // room beyond the view: the whole 2.5 MiB volume fits
+    options.prefetch_around = around != 0;
+    auto thread = testing::start_thread(log, options);
+    ASSERT_NE(thread, nullptr);
+    core::Scene view = scene;
+    auto first = render_sync(*thread, opened.tp, view, 48, 48);
+    ASSERT_TRUE(first.ok()) << first.error().message;
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));  // the loader reads around meanwhile
+    before_pan[around] = thread->stats();
+    core::pan(view.view.camera, 0.25, 0.0);
+    ++view.revision;
+    auto panned = render_sync(*thread, opened.tp, view, 48, 48);
+    ASSERT_TRUE(panned.ok()) << panned.error().message;
+    after_pan[around] = thread->stats();
+    panned_images[around] = panned.value()->rgba;
+    EXPECT_LE(after_pan[around].host_brick_peak_bytes, std::size_t{4} << 20);
+  }
+  for (int around = 0; around < 2; ++around) {
+    const RenderStats& b = before_pan[around];
+    const RenderStats& a = after_pan[around];
+    std::printf("[streamed] around %s: first frame %llu requests; panned frame %llu waits (%.1f ms), %llu prefetch hits\n",
+                around ? "on " : "off", static_cast<unsigned long long>(b.brick_loader_requests),
+                static_cast<unsigned long long>(a.brick_loader_waits - b.brick_loader_waits),
+                static_cast<double>(a.brick_loader_wait_us - b.brick_loader_wait_us) / 1000.0,
+                static_cast<unsigned long long>(a.brick_loader_prefetch_hits - b.brick_loader_prefetch_hits));
+  }
+  EXPECT_GT(before_pan[1].brick_loader_requests, before_pan[0].brick_loader_requests) << "bricks around were requested";
+  EXPECT_EQ(panned_images[0], panned_images[1]);
 }
 
 TEST(Streamed, PathsThatNeedTheWholeChannelRefuseAStreamedOne) {
