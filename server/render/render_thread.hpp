@@ -126,8 +126,10 @@ struct RenderThreadOptions {
   // Threads reading streamed bricks off the render thread, nearest first, ahead of their draw
   // (render/brick_loader.hpp); 0 reads each on the render thread when it is first drawn.
   int brick_loader_threads = 2;
-  // After a frame, read the bricks just off screen when the host budget has room for them.
-  bool prefetch_around = true;
+  // After a frame, read the bricks just off screen when the host budget has room for them. Off by
+  // default: measured on a zoomed, panned view it read 2-3x the bricks for no fewer waits (the
+  // in-pass read-ahead already hides the few bricks a pan brings in).
+  bool prefetch_around = false;
   // Where the render thread writes its few log lines (GL vendor/renderer once, GL debug messages);
   // empty = stderr. Called on the render thread.
   std::function<void(std::string_view)> log;
