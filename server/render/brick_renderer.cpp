@@ -352,8 +352,20 @@ core::Status BrickRenderer::draw_bricks(const gpu::ShaderProgram& rp, const Fram
   return {};
 }
 
+void BrickRenderer::forget(std::uint64_t key) {
+  layers_.forget(key);
+  if (key == last_key_ && last_view_image_ != 0) last_targets_ = nullptr;  // its view image may be gone
+}
+
 core::Status BrickRenderer::draw(const FrameSetup& f, const std::shared_ptr<const core::Timepoint>& timepoint,
-                                 const std::vector<std::shared_ptr<const core::Volume>>& masks, const BrickLabels& labels) {
+                                 const std::vector<std::shared_ptr<const core::Volume>>& masks, const BrickLabels& labels,
+                                 std::uint64_t key, int view) {
+  counts_ = {};
+  // The views of one tiled frame share a frame number: trimming never drops an earlier view's layers.
+  if (view == 0) ++frame_number_;
+  last_targets_ = nullptr;
+  last_view_image_ = 0;
+  last_key_ = key;
   auto targets = targets_for(f.width, f.height);
   if (!targets) return targets.error();
   const bool raw = f.raw_channel >= 0;
@@ -461,12 +473,12 @@ core::Status BrickRenderer::draw(const FrameSetup& f, const std::shared_ptr<cons
   glClearNamedFramebufferfv(t.view_fb.id(), GL_COLOR, 0, kClear);
   const gpu::ShaderProgram& resolve = *resolve_;
   glProgramUniform1i(resolve.id(), resolve.uniform("u_image"), 0);
-  // Resolves the scratch image into the view image with the current blend state.
-  const auto resolve_scratch = [&](bool mip, int channel, glm::vec2 tone, bool label = false) {
+  // Resolves a layer image into the view image with the current blend state.
+  const auto resolve_image = [&](GLuint image, bool mip, int channel, glm::vec2 tone, bool label = false) {
     glDisable(GL_SCISSOR_TEST);
     glBindFramebuffer(GL_DRAW_FRAMEBUFFER, t.view_fb.id());
     glUseProgram(resolve.id());
-    glBindTextureUnit(0, t.scratch_f32.id());
+    glBindTextureUnit(0, image);
     glBindSampler(0, 0);
     glProgramUniform1i(resolve.id(), resolve.uniform("u_mip"), mip ? 1 : 0);
     glProgramUniform1i(resolve.id(), resolve.uniform("u_channel"), channel);
@@ -525,37 +537,79 @@ core::Status BrickRenderer::draw(const FrameSetup& f, const std::shared_ptr<cons
     return s;
   };
 
+  // Layer images are cached per (key, view, slot) like the whole path's (layer_cache.hpp). The
+  // bricked overlays are host volumes the frame set-up does not identify: their identity joins
+  // the signature, so a new mask or ID set is a new image.
+  const std::shared_ptr<const core::Timepoint> no_timepoint;
+  const std::shared_ptr<const core::Timepoint>& cache_timepoint = key == kUncachedKey ? no_timepoint : timepoint;
+  const int slot_base = view * (LayerCache::kOverlaySlot + 1);
+  std::uint64_t overlay_identity = f.overlay_revision;
+  const auto mix_identity = [&](const void* p, std::uint64_t extra = 0) {
+    overlay_identity = (overlay_identity ^ static_cast<std::uint64_t>(reinterpret_cast<std::uintptr_t>(p)) ^ extra) *
+                       0x100000001b3ull;
+  };
+  for (const auto& m : slot_masks_) mix_identity(m.get());
+  mix_identity(frame_labels_.get(), frame_labels_ ? labels.colors : 0u);
+  // The image of block channels [first, first + count) in `slot`: the cached one, or cast now.
+  // A labelled MIP channel needs the scratch target's depth buffer: cast there and copied.
+  const auto layer_image = [&](int slot, int first, int count, bool mip_pass, bool label_mip,
+                               GLuint& image) -> core::Status {
+    FrameSetup signature = layer_signature(f, first, count);
+    signature.overlay_revision = overlay_identity;
+    bool hit = false;
+    auto entry = layers_.acquire(key, slot_base + slot, f.width, f.height, signature, cache_timepoint, frame_number_, hit);
+    if (!entry) return entry.error();
+    LayerCache::Entry& e = *entry.value();
+    image = e.target.texture.id();
+    if (hit) {
+      ++counts_.layers_reused;
+      return {};
+    }
+    const GLuint fb = label_mip ? t.scratch_fb.id() : e.target.framebuffer.id();
+    glDisable(GL_SCISSOR_TEST);
+    glClearNamedFramebufferfv(fb, GL_COLOR, 0, kClear);
+    if (auto s = brick_pass(fb, first, count, mip_pass, label_mip); !s) return s;
+    if (label_mip) {
+      glCopyImageSubData(t.scratch_f32.id(), GL_TEXTURE_2D, 0, 0, 0, 0, image, GL_TEXTURE_2D, 0, 0, 0, 0, f.width,
+                         f.height, 1);
+    }
+    ++counts_.layers_cast;
+    LayerCache::fill(e, signature, cache_timepoint);
+    return {};
+  };
+
   core::Status status;
+  GLuint view_image = t.view_f32.id();
   const bool one_plain_layer = f.layers.size() <= 1 && (f.layers.empty() || tone_is_identity(f.layers[0].tone));
   if (cast == 0) {
     // Nothing visible: the view stays transparent.
   } else if (raw) {
     status = brick_pass(t.view_fb.id(), 0, 1, true);
   } else if (!f.mip && one_plain_layer) {
-    status = brick_pass(t.view_fb.id(), 0, cast, false);
+    // One layer of every channel without a tone: its image is the view image.
+    status = layer_image(0, 0, cast, false, false, view_image);
   } else {
     // One accumulated image per layer (MIP: per channel), resolved into the view like the
     // unbricked layer passes: tone mapped, then blended with the group's mix.
     for (std::size_t l = 0; l < f.layers.size() && status; ++l) {
       const LayerSetup& layer = f.layers[l];
       const glm::vec2 tone(layer.tone.x, layer.tone.y);
+      GLuint image = 0;
       if (!f.mip) {
-        glClearNamedFramebufferfv(t.scratch_fb.id(), GL_COLOR, 0, kClear);
-        status = brick_pass(t.scratch_fb.id(), layer.first, layer.count, false);
+        status = layer_image(static_cast<int>(l), layer.first, layer.count, false, false, image);
         if (!status) break;
         mix_blend(false);
-        resolve_scratch(false, layer.first, tone);
+        resolve_image(image, false, layer.first, tone);
         continue;
       }
       const int channels = f.colormap != 0 ? 1 : layer.count;
       for (int c = layer.first; c < layer.first + channels && status; ++c) {
-        glClearNamedFramebufferfv(t.scratch_fb.id(), GL_COLOR, 0, kClear);
         const bool label_mip = labelled && c == f.label_block;
-        status = brick_pass(t.scratch_fb.id(), c, 1, true, label_mip);
+        status = layer_image(c, c, 1, true, label_mip, image);
         if (!status) break;
         // Channels of one layer add (alpha max) as in the single-pass MIP; layers use the group mix.
         mix_blend(layer.count > 1 || group_mix == core::ChannelMix::kDepth);
-        resolve_scratch(true, c, tone, label_mip);
+        resolve_image(image, true, c, tone, label_mip);
       }
     }
   }
@@ -566,7 +620,7 @@ core::Status BrickRenderer::draw(const FrameSetup& f, const std::shared_ptr<cons
     const gpu::ShaderProgram& fp = *finish_;
     glBindFramebuffer(GL_DRAW_FRAMEBUFFER, t.output_fb.id());
     glUseProgram(fp.id());
-    glBindTextureUnit(0, t.view_f32.id());
+    glBindTextureUnit(0, view_image);
     glBindSampler(0, 0);
     glProgramUniform1i(fp.id(), fp.uniform("u_image"), 0);
     glProgramUniform3fv(fp.id(), fp.uniform("u_background"), 1, glm::value_ptr(f.background));
@@ -586,8 +640,10 @@ core::Status BrickRenderer::draw(const FrameSetup& f, const std::shared_ptr<cons
   glUseProgram(0);
   glBindFramebuffer(GL_DRAW_FRAMEBUFFER, 0);
   glBindVertexArray(0);
+  layers_.trim(frame_number_);
   output_framebuffer_ = t.output_fb.id();
   last_targets_ = &t;
+  last_view_image_ = view_image;
   if (!status) return status;
   if (const GLenum err = gpu::take_gl_error(); err != GL_NO_ERROR) return gl_failure("drawing bricks failed", err);
   return {};
@@ -680,7 +736,7 @@ core::Status BrickRenderer::read_last_view_image(glm::vec2 view_tone, std::vecto
   glBindVertexArray(empty_vao_.id());
   glBindFramebuffer(GL_DRAW_FRAMEBUFFER, t.scratch_fb.id());
   glUseProgram(rp.id());
-  glBindTextureUnit(0, t.view_f32.id());
+  glBindTextureUnit(0, last_view_image_);
   glBindSampler(0, 0);
   glProgramUniform1i(rp.id(), rp.uniform("u_image"), 0);
   glProgramUniform1i(rp.id(), rp.uniform("u_mip"), 0);
@@ -707,7 +763,7 @@ void BrickRenderer::read_last_float_red(std::vector<float>& out) {
   if (last_targets_ == nullptr) return;
   out.resize(static_cast<std::size_t>(last_targets_->width) * static_cast<std::size_t>(last_targets_->height));
   glPixelStorei(GL_PACK_ALIGNMENT, 4);
-  glGetTextureImage(last_targets_->view_f32.id(), 0, GL_RED, GL_FLOAT, static_cast<GLsizei>(out.size() * sizeof(float)),
+  glGetTextureImage(last_view_image_, 0, GL_RED, GL_FLOAT, static_cast<GLsizei>(out.size() * sizeof(float)),
                     out.data());
 }
 

@@ -23,12 +23,14 @@
 #include "render/brick_layout.hpp"
 #include "render/frame_setup.hpp"
 #include "render/label_bricks.hpp"
+#include "render/layer_cache.hpp"
 
 namespace fluocast::render {
 
 struct BrickRendererOptions {
   std::size_t budget_bytes = 0;  // GPU bytes for bricks (0 = unlimited)
   int forced_core = 0;           // > 0: brick every volume with this core edge (tests, benchmarks)
+  std::size_t layer_cache_bytes = 128u << 20;  // float layer images kept between frames
 };
 
 struct BrickFrameStats {
@@ -41,6 +43,13 @@ struct BrickFrameStats {
 
 class BrickRenderer {
  public:
+  static constexpr std::uint64_t kUncachedKey = ~std::uint64_t{0};
+  // What the last draw did, as VolumeRenderer::DrawCounts (RenderStats counters). A MIP layer is
+  // one image per channel (each resolved on its own), so its channels are cast and counted apart.
+  struct LayerCounts {
+    int layers_cast = 0;    // layer images ray cast in bricks
+    int layers_reused = 0;  // cached layer images used instead
+  };
   static core::Result<std::unique_ptr<BrickRenderer>> create(gpu::ShaderLibrary& shaders, BrickRendererOptions options);
 
   // Whether the bricked path can draw `frame`: no equalization or overlay passes, selection tints
@@ -58,9 +67,16 @@ class BrickRenderer {
   // `labels`: the IDs of the frame's labelled channel (FrameSetup::label_block), drawn like the
   // whole-volume LABELS variant; their bricks use the channel's layout and the same cache, and
   // bricks without a label are neither uploaded nor sampled. IDs of another size are not drawn.
+  // `key` and `view` (0..3, a view of a tiled frame) identify the cached layer images as in
+  // VolumeRenderer::draw: a layer whose signature, overlays and timepoint are those of its cached
+  // image is not re-cast (2D-only changes rerun only the resolve and finish passes). kUncachedKey
+  // never reuses an image.
   core::Status draw(const FrameSetup& frame, const std::shared_ptr<const core::Timepoint>& timepoint,
                     const std::vector<std::shared_ptr<const core::Volume>>& masks = {},
-                    const BrickLabels& labels = {});
+                    const BrickLabels& labels = {}, std::uint64_t key = kUncachedKey, int view = 0);
+  const LayerCounts& last_counts() const { return counts_; }
+  void forget(std::uint64_t key);  // every view's cached layers
+  std::size_t layer_cache_bytes() const { return layers_.bytes(); }
   GLuint output_framebuffer() const { return output_framebuffer_; }
   // After drawing `frame` of `drawn`: has the brick loader read ahead the streamed bricks the
   // next frame likely needs: those of `next` (a playing series' next timepoint) this view shows,
@@ -88,7 +104,7 @@ class BrickRenderer {
 
  private:
   BrickRenderer(gpu::ShaderLibrary& shaders, BrickRendererOptions options)
-      : shaders_(shaders), options_(options), cache_(options.budget_bytes) {}
+      : shaders_(shaders), options_(options), cache_(options.budget_bytes), layers_(options.layer_cache_bytes) {}
   struct Targets {
     int width = 0;
     int height = 0;
@@ -160,6 +176,11 @@ class BrickRenderer {
   std::shared_ptr<const std::vector<std::uint32_t>> frame_labels_;  // this frame's IDs (null: none drawn)
   const std::vector<std::uint8_t>* frame_label_occupied_ = nullptr;
   BrickFrameStats frame_stats_;
+  LayerCache layers_;
+  LayerCounts counts_;
+  std::uint64_t frame_number_ = 0;
+  GLuint last_view_image_ = 0;  // the last frame's view image (a target's or a cached layer's)
+  std::uint64_t last_key_ = kUncachedKey;
 };
 
 }  // namespace fluocast::render

@@ -230,12 +230,14 @@ class GlRenderThread final : public RenderThread {
     gl.renderer = std::move(renderer.value());
     renderer_ = gl.renderer.get();
     gl.textures = std::make_unique<VolumeTextureCache>(options_.gpu_budget_mb * 1024u * 1024u);
-    auto bricks = BrickRenderer::create(*gl.shaders, {options_.gpu_budget_mb * 1024u * 1024u, options_.brick_size});
+    auto bricks = BrickRenderer::create(
+        *gl.shaders, {options_.gpu_budget_mb * 1024u * 1024u, options_.brick_size, options_.layer_cache_mb * 1024u * 1024u});
     if (!bricks) {
       started.set_value(bricks.error());
       return;
     }
     gl.bricks = std::move(bricks.value());
+    bricks_ = gl.bricks.get();
     gl.bricks->set_host_budget(options_.host_brick_cache_mb * 1024u * 1024u);
     gl.bricks->set_loader_threads(std::clamp(options_.brick_loader_threads, 0, 2));
     if (options_.multiresolution) gl.pyramids = std::make_unique<PyramidBuilder>();
@@ -249,6 +251,7 @@ class GlRenderThread final : public RenderThread {
     started.set_value(core::Status{});
     loop(gl);
     renderer_ = nullptr;
+    bricks_ = nullptr;
     // Shutdown: in-flight frames are dropped; GlState's destructor frees GL objects, then EGL.
     for (auto& f : in_flight_) gl.readback->cancel(f.slot);
     in_flight_.clear();
@@ -311,11 +314,17 @@ class GlRenderThread final : public RenderThread {
     for (std::uint64_t key : keys) {
       last_frames_.erase(key);
       borrowed_overlays_.erase(key);
-      if (renderer_ != nullptr) renderer_->forget(key);  // its cached layer images
+      forget_layers(key);  // its cached layer images
       cancel_compute_jobs(key);
       compute_.erase(key);  // resources are destroyed here, on the GL thread
       reserved_gpu_.erase(key);
     }
+  }
+
+  // Drops the key's cached layer images on both paths.
+  void forget_layers(std::uint64_t key) {
+    if (renderer_ != nullptr) renderer_->forget(key);
+    if (bricks_ != nullptr) bricks_->forget(key);
   }
 
   bool has_compute_work() const {
@@ -490,7 +499,7 @@ class GlRenderThread final : public RenderThread {
     last_compute_key_ = key;
     state.generation = ++compute_generations_;  // keys borrowing these overlays drop their caches
     last_frames_.erase(key);  // the slice may change what this key's frames show
-    if (renderer_ != nullptr) renderer_->forget(key);  // ... and its cached layer images
+    forget_layers(key);  // ... and its cached layer images
     KeyContext context(*this, gl, key, state);
     core::Result<bool> outcome = false;
     try {
@@ -597,7 +606,7 @@ class GlRenderThread final : public RenderThread {
     auto it = borrowed_overlays_.find(key);
     if (it == borrowed_overlays_.end() || it->second.lender != job.overlay_key || it->second.generation != generation) {
       last_frames_.erase(key);
-      if (renderer_ != nullptr) renderer_->forget(key);
+      forget_layers(key);
       // Bounded: an entry dropped here only costs that key one re-cast.
       if (it == borrowed_overlays_.end() && borrowed_overlays_.size() >= kMaxRememberedFrames) {
         borrowed_overlays_.erase(borrowed_overlays_.begin());
@@ -675,7 +684,7 @@ class GlRenderThread final : public RenderThread {
   void begin_bricked(GlState& gl, std::uint64_t key, RenderJob job, FrameSetup frame, Clock::time_point start,
                      std::shared_ptr<const core::Timepoint> coarse, int level) {
     share_gpu_budget(gl, gpu_budget_bytes(), nullptr);
-    if (auto drawn = gl.bricks->draw(frame, coarse ? coarse : job.timepoint, brick_masks_, brick_labels_); !drawn) {
+    if (auto drawn = gl.bricks->draw(frame, coarse ? coarse : job.timepoint, brick_masks_, brick_labels_, key); !drawn) {
       note_bricked_failure(gl, drawn.error());
       return fail(job, drawn.error());
     }
@@ -693,6 +702,8 @@ class GlRenderThread final : public RenderThread {
     {
       std::lock_guard lock(stats_mutex_);
       stats_.channels_skipped += static_cast<std::uint64_t>(frame.skipped_channels);
+      note_layer_counts(gl.bricks->last_counts().layers_cast, gl.bricks->last_counts().layers_reused);
+      stats_.layer_cache_bytes = gl.renderer->layer_cache_bytes() + gl.bricks->layer_cache_bytes();
       note_brick_stats(*gl.bricks);
       stats_.texture_evictions = gl.textures->evictions();
       stats_.texture_bytes = gl.textures->bytes();
@@ -812,11 +823,16 @@ class GlRenderThread final : public RenderThread {
     stats_.texture_evictions = gl.textures->evictions();
     stats_.texture_bytes = gl.textures->bytes();
     const auto& counts = gl.renderer->last_counts();
-    stats_.layers_cast += static_cast<std::uint64_t>(counts.layers_cast);
-    stats_.layers_reused += static_cast<std::uint64_t>(counts.layers_reused);
-    if (counts.layers_cast == 0 && counts.layers_reused > 0) ++stats_.frames_2d_only;
-    stats_.layer_cache_bytes = gl.renderer->layer_cache_bytes();
+    note_layer_counts(counts.layers_cast, counts.layers_reused);
+    stats_.layer_cache_bytes = gl.renderer->layer_cache_bytes() + gl.bricks->layer_cache_bytes();
     note_brick_stats(*gl.bricks);
+  }
+
+  // Caller holds stats_mutex_. One frame's layer casts and cached layers (either path).
+  void note_layer_counts(int cast, int reused) {
+    stats_.layers_cast += static_cast<std::uint64_t>(cast);
+    stats_.layers_reused += static_cast<std::uint64_t>(reused);
+    if (cast == 0 && reused > 0) ++stats_.frames_2d_only;
   }
 
   // Caller holds stats_mutex_.
@@ -893,11 +909,13 @@ class GlRenderThread final : public RenderThread {
       const auto index = static_cast<std::size_t>(v);
       const core::ViewTile& tile = tiles[index];
       if (bricked) {
-        if (auto drawn = gl.bricks->draw(frames[index], job.timepoint, brick_masks_, brick_labels_); !drawn) {
+        if (auto drawn = gl.bricks->draw(frames[index], job.timepoint, brick_masks_, brick_labels_, key, v); !drawn) {
           note_bricked_failure(gl, drawn.error());
           return fail(job, drawn.error());
         }
-        gl.renderer->blit_tile_from(gl.bricks->output_framebuffer(), tile.width, tile.height, tile.x, tile.y);
+        const auto& counts = gl.bricks->last_counts();
+        gl.renderer->blit_tile_from(gl.bricks->output_framebuffer(), tile.width, tile.height, tile.x, tile.y,
+                                    counts.layers_cast, counts.layers_reused);
       } else {
         if (auto drawn = gl.renderer->draw(key, job.timepoint, frames[index], *textures, overlay_textures_, v); !drawn) {
           note_gl_error();
@@ -993,6 +1011,7 @@ class GlRenderThread final : public RenderThread {
   RenderStats stats_;
   std::thread thread_;
   VolumeRenderer* renderer_ = nullptr;  // render thread only: gl.renderer while the loop runs
+  BrickRenderer* bricks_ = nullptr;     // render thread only: gl.bricks while the loop runs
 };
 
 }  // namespace

@@ -335,6 +335,8 @@ core::Status VolumeRenderer::draw(std::uint64_t key, const std::shared_ptr<const
   counts_ = {};
   // The views of one tiled frame share a frame number: trimming never drops an earlier view's layers.
   if (view == 0) ++frame_number_;
+  last_targets_ = nullptr;  // set again when this draw succeeds
+  last_key_ = key;
   const int slot_base = view * (LayerCache::kOverlaySlot + 1);
   auto targets = targets_for(f.width, f.height);
   if (!targets) return targets.error();
@@ -366,6 +368,7 @@ core::Status VolumeRenderer::draw(std::uint64_t key, const std::shared_ptr<const
 
   static constexpr GLfloat kClear[4] = {0.0f, 0.0f, 0.0f, 0.0f};
   core::Status status;
+  GLuint view_image = t.color_f32.id();  // or the layer image when it is the view image
   if (raw) {
     status = cast(f, textures, overlays, t.volume_fb.id(), 0, 1, false);
   } else {
@@ -405,11 +408,20 @@ core::Status VolumeRenderer::draw(std::uint64_t key, const std::shared_ptr<const
         status = build_pyramid(aux_image, f.width, f.height, t.aux_pyramid.data(), kShadowLevel);
       }
     }
-    // 3. 2D passes: layers -> group images -> the view image.
+    // 3. 2D passes: layers -> group images -> the view image. One layer with neither a layer
+    // nor a group tone nor a colormap is the view image itself (its compose pass would only copy
+    // it, up to the rounding of the identity tone): the finish pass reads the layer image.
     glViewport(0, 0, f.width, f.height);
-    glClearNamedFramebufferfv(t.volume_fb.id(), GL_COLOR, 0, kClear);
+    const bool layer_is_view = f.groups.size() == 1 && f.groups[0].layer_count == 1 && f.colormap == 0 &&
+                               tone_is_identity(f.groups[0].tone) &&
+                               tone_is_identity(f.layers[static_cast<std::size_t>(f.groups[0].first_layer)].tone);
+    if (layer_is_view) {
+      view_image = layer_images[static_cast<std::size_t>(f.groups[0].first_layer)];
+    } else {
+      glClearNamedFramebufferfv(t.volume_fb.id(), GL_COLOR, 0, kClear);
+    }
     const gpu::ShaderProgram& cp = *compose_program_;
-    for (std::size_t g = 0; g < f.groups.size() && status; ++g) {
+    for (std::size_t g = 0; g < f.groups.size() && status && !layer_is_view; ++g) {
       const GroupSetup& group = f.groups[g];
       if (group.layer_count == 1 && tone_is_identity(group.tone)) {
         // A group of one layer without its own tone: straight into the view image.
@@ -455,7 +467,7 @@ core::Status VolumeRenderer::draw(std::uint64_t key, const std::shared_ptr<const
       glBindSampler(6, 0);
       glBindTextureUnit(7, overlays && f.shadow_overlay > 0.0f ? t.aux_pyramid[kShadowLevel - 1].texture.id() : 0);
       glBindSampler(7, image_sampler_.id());
-      status = compose(t, t.color_f32.id(), f.view_tone, fp);
+      status = compose(t, view_image, f.view_tone, fp);
     }
   }
   if (status && raw) {
@@ -490,9 +502,18 @@ core::Status VolumeRenderer::draw(std::uint64_t key, const std::shared_ptr<const
   if (!status) return status;
   output_framebuffer_ = t.output_fb.id();
   last_targets_ = &t;
+  last_view_image_ = view_image;
   last_view_tone_ = raw ? glm::vec3(1.0f, 1.0f, 0.0f) : f.view_tone;
   if (const GLenum err = gpu::take_gl_error(); err != GL_NO_ERROR) return gpu_error("drawing the frame failed", err);
   return {};
+}
+
+void VolumeRenderer::forget(std::uint64_t key) {
+  layers_.forget(key);
+  // The last view image may have been one of the key's layer images.
+  if (key == last_key_ && last_targets_ != nullptr && last_view_image_ != last_targets_->color_f32.id()) {
+    last_targets_ = nullptr;
+  }
 }
 
 void VolumeRenderer::bind_overlays(const gpu::ShaderProgram& rp, const FrameSetup& f,
@@ -570,9 +591,12 @@ void VolumeRenderer::blit_tile(int x, int y) {
   tiled_reused_ += counts_.layers_reused;
 }
 
-void VolumeRenderer::blit_tile_from(GLuint framebuffer, int width, int height, int x, int y) {
+void VolumeRenderer::blit_tile_from(GLuint framebuffer, int width, int height, int x, int y, int layers_cast,
+                                    int layers_reused) {
   glBlitNamedFramebuffer(framebuffer, tiled_fb_.id(), 0, 0, width, height, x, y, x + width, y + height,
                          GL_COLOR_BUFFER_BIT, GL_NEAREST);
+  tiled_cast_ += layers_cast;
+  tiled_reused_ += layers_reused;
 }
 
 void VolumeRenderer::end_tiled() {
@@ -613,7 +637,7 @@ void VolumeRenderer::read_last_float_red(std::vector<float>& out) {
   const Targets& t = *last_targets_;
   out.resize(static_cast<std::size_t>(t.width) * static_cast<std::size_t>(t.height));
   glPixelStorei(GL_PACK_ALIGNMENT, 4);
-  glGetTextureImage(t.color_f32.id(), 0, GL_RED, GL_FLOAT, static_cast<GLsizei>(out.size() * sizeof(float)), out.data());
+  glGetTextureImage(last_view_image_, 0, GL_RED, GL_FLOAT, static_cast<GLsizei>(out.size() * sizeof(float)), out.data());
 }
 
 core::Status VolumeRenderer::read_last_view_image(std::vector<float>& out) {
@@ -632,7 +656,7 @@ core::Status VolumeRenderer::read_last_view_image(std::vector<float>& out) {
   glDisable(GL_DEPTH_TEST);
   glBindVertexArray(empty_vao_.id());
   glBindFramebuffer(GL_DRAW_FRAMEBUFFER, t.group->framebuffer.id());
-  core::Status status = compose(t, t.color_f32.id(), last_view_tone_, *compose_program_);
+  core::Status status = compose(t, last_view_image_, last_view_tone_, *compose_program_);
   for (GLuint unit = 0; unit <= static_cast<GLuint>(kPyramidLevels); ++unit) {
     glBindTextureUnit(unit, 0);
     glBindSampler(unit, 0);
@@ -660,7 +684,7 @@ std::size_t VolumeRenderer::count_nonfinite_in_last_float_image() {
   if (last_targets_ == nullptr) return 0;
   const Targets& t = *last_targets_;
   float_scratch_.resize(static_cast<std::size_t>(t.width) * static_cast<std::size_t>(t.height) * 4u);
-  glGetTextureImage(t.color_f32.id(), 0, GL_RGBA, GL_FLOAT, static_cast<GLsizei>(float_scratch_.size() * sizeof(float)),
+  glGetTextureImage(last_view_image_, 0, GL_RGBA, GL_FLOAT, static_cast<GLsizei>(float_scratch_.size() * sizeof(float)),
                     float_scratch_.data());
   std::size_t bad = 0;
   for (float v : float_scratch_) {

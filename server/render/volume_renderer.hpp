@@ -68,10 +68,12 @@ class VolumeRenderer {
   // width x height target at (x, y) (GL order); end_tiled makes that target the output.
   core::Status begin_tiled(int width, int height);
   void blit_tile(int x, int y);
-  // The same for a view drawn elsewhere (the bricked path): its RGBA8 `framebuffer` of width x height.
-  void blit_tile_from(GLuint framebuffer, int width, int height, int x, int y);
+  // The same for a view drawn elsewhere (the bricked path): its RGBA8 `framebuffer` of width x height,
+  // with that view's layer counts.
+  void blit_tile_from(GLuint framebuffer, int width, int height, int x, int y, int layers_cast = 0,
+                      int layers_reused = 0);
   void end_tiled();
-  void forget(std::uint64_t key) { layers_.forget(key); }  // every view's layers
+  void forget(std::uint64_t key);  // every view's layers
   std::size_t layer_cache_bytes() const { return layers_.bytes(); }
   // The red channel of the last draw's float image (raw projections), rows bottom-up.
   void read_last_float_red(std::vector<float>& out);
@@ -162,6 +164,10 @@ class VolumeRenderer {
   std::list<Targets> targets_;  // most recently used first
   GLuint output_framebuffer_ = 0;
   Targets* last_targets_ = nullptr;
+  // The last draw's view image: its target's, or a cached layer image that is the view image (valid
+  // until the next draw or forget: the layer cache keeps the current frame's images).
+  GLuint last_view_image_ = 0;
+  std::uint64_t last_key_ = kUncachedKey;
   glm::vec3 last_view_tone_{1.0f, 1.0f, 0.0f};  // the view tone the last draw's finish pass applied
   std::vector<float> float_scratch_;
 };

@@ -260,6 +260,80 @@ TEST(Bricking, SeveralViewsOfABrickedVolume) {
   EXPECT_FALSE(log->contains("GL error"));
 }
 
+// The layer cache on the bricked path (issue #4 p.7): a volume forced into 72 bricks; a 2D-only
+// change (view tone, background, a channel's tone) casts no brick, a change of one channel casts
+// one layer image, in DVR and MIP, depth and composite mix; every such frame equals the same
+// scene drawn with no cached layers, byte for byte.
+TEST(Bricking, OnlyChangedLayersAreRecastInBricks) {
+  auto log = std::make_shared<CapturedLog>();
+  RenderThreadOptions forced;
+  forced.brick_size = 8;  // 48x48x16 -> 6 x 6 x 2 bricks
+  auto thread = testing::start_thread(log, forced);
+  ASSERT_NE(thread, nullptr);
+  auto dataset = testing::small_demo();
+  auto tp = dataset->timepoint(0);
+  ASSERT_TRUE(tp.ok());
+  constexpr int kSize = 40;
+  const auto draw = [&](const core::Scene& s, std::uint64_t key) {
+    auto image = render_sync(*thread, tp.value(), s, kSize, kSize, key);
+    EXPECT_TRUE(image.ok()) << (image.ok() ? "" : image.error().message);
+    return image.ok() ? image.value()->rgba : std::vector<std::uint8_t>{};
+  };
+  std::uint64_t fresh_key = 1000;
+  std::uint64_t key = 1;
+  for (auto mode : {core::RenderMode::kDvr, core::RenderMode::kMip}) {
+    for (auto mix : {core::ChannelMix::kDepth, core::ChannelMix::kComposite}) {
+      const std::string name = std::string(mode == core::RenderMode::kMip ? "mip" : "dvr") +
+                               (mix == core::ChannelMix::kDepth ? " depth" : " composite");
+      core::Scene s = make_default_scene(dataset->info(), 1.0);
+      core::orbit(s.view.camera, 0.4, 0.5);
+      s.view.mode = mode;
+      s.view.channel_mix = mix;
+      ++key;
+      draw(s, key);
+      const int channels = static_cast<int>(s.channels.size());
+      // Images of the frame: DVR of one plain layer is one image; MIP keeps one per channel.
+      const int images = mode == core::RenderMode::kDvr && mix == core::ChannelMix::kDepth ? 1 : channels;
+      struct Step {
+        const char* what;
+        std::function<void(core::Scene&)> tweak;
+        int cast;
+      };
+      std::vector<Step> steps = {
+          {"view tone and background", [](core::Scene& t) {
+             t.view.tone = {.gamma = 1.7f, .luminance = 1.3f};
+             t.view.background = {0.1f, 0.0f, 0.2f};
+           }, 0},
+          {"one channel's threshold", [](core::Scene& t) { t.channels[1].low_threshold = 0.2f; }, 1},
+      };
+      if (mix == core::ChannelMix::kComposite) {
+        steps.push_back({"one channel's tone", [](core::Scene& t) { t.channels[2].tone = {.gamma = 0.6f, .luminance = 1.3f}; }, 0});
+      }
+      for (const Step& step : steps) {
+        step.tweak(s);
+        ++s.revision;
+        const RenderStats before = thread->stats();
+        const auto cached = draw(s, key);
+        const RenderStats after = thread->stats();
+        EXPECT_EQ(after.bricked_frames - before.bricked_frames, 1u) << name << ": " << step.what;
+        EXPECT_EQ(after.layers_cast - before.layers_cast, static_cast<std::uint64_t>(step.cast)) << name << ": " << step.what;
+        EXPECT_EQ(after.layers_reused - before.layers_reused, static_cast<std::uint64_t>(images - step.cast))
+            << name << ": " << step.what;
+        if (step.cast == 0) {
+          EXPECT_EQ(after.bricks_drawn, before.bricks_drawn) << name << ": " << step.what << " drew bricks";
+          EXPECT_EQ(after.frames_2d_only - before.frames_2d_only, 1u) << name << ": " << step.what;
+        }
+        const auto uncached = draw(s, fresh_key++);
+        EXPECT_GT(thread->stats().layers_cast - after.layers_cast, 0u) << "the fresh frame casts";
+        EXPECT_EQ(cached, uncached) << name << ": " << step.what << " differs from an uncached render";
+      }
+    }
+  }
+  EXPECT_GT(thread->stats().layer_cache_bytes, 0u);
+  EXPECT_EQ(thread->stats().gl_errors, 0u);
+  EXPECT_FALSE(log->contains("GL error"));
+}
+
 }  // namespace
 }  // namespace fluocast::render
 
