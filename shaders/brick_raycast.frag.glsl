@@ -31,6 +31,10 @@ uniform vec3 u_core_lo;    // this brick's owned voxels [lo, hi)
 uniform vec3 u_core_hi;
 uniform vec3 u_tex_lo;     // first voxel stored in the brick texture
 uniform vec3 u_tex_size;   // voxels stored per axis
+uniform int u_mip_refine;  // MIP: refine the maximum (VolumeRenderer's MIP_OF_VALUE condition holds)
+#ifndef MIP_REFINE_LEVELS
+#define MIP_REFINE_LEVELS 2
+#endif
 
 #ifdef OVERLAYS
 uniform sampler3D u_masks[MAX_MASKS];   // this brick's mask texture per slot
@@ -157,6 +161,45 @@ void main() {
 #endif
   float t_max = 0.0;
   float sel_max = 0.0;  // max of t·u: the selected share of the projection
+  if (u_mip_refine != 0) {
+    // t non-decreasing in x, no boundary, no selection: the maximum of x, refined around its best
+    // sample as raycast.frag.glsl (MIP_OF_VALUE), the looks clamped to this brick's piece of the ray.
+    float x_max = -1.0;
+    float s_best = 0.0;
+    for (int i = first; i < last; ++i) {
+      float s = (float(i) + 0.5) * u_step;
+      float x = channel_x(c, brick_tc(origin + dir * (t_near + s)));
+      if (x > x_max) {
+        x_max = x;
+        s_best = s;
+      }
+    }
+    float t = x_max < 0.0 ? 0.0 : tf_value(u_channels[c], x_max, 0.0);
+    if (t > 0.0) {
+      float centre = s_best;
+      float h = 0.5 * u_step;
+      for (int level = 0; level < MIP_REFINE_LEVELS; ++level) {
+        float s0 = max(centre - h, seg0 - t_near);
+        float s1 = min(centre + h, seg1 - t_near);
+        float x0 = channel_x(c, brick_tc(origin + dir * (t_near + s0)));
+        float x1 = channel_x(c, brick_tc(origin + dir * (t_near + s1)));
+        float best = centre;
+        if (x0 > x_max) {
+          x_max = x0;
+          best = s0;
+        }
+        if (x1 > x_max) {
+          x_max = x1;
+          best = s1;
+        }
+        centre = best;
+        h *= 0.5;
+      }
+      t = tf_value(u_channels[c], x_max, 0.0);
+    }
+    o_color = vec4(t, 0.0, 0.0, 0.0);
+    return;
+  }
   for (int i = first; i < last; ++i) {
     vec3 tc = brick_tc(origin + dir * (t_near + (float(i) + 0.5) * u_step));
     float g = 0.0;

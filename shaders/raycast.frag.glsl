@@ -121,6 +121,10 @@ float depth_01(vec3 p) {
   return clamp((dot(p - u_eye, u_forward) - u_depth_range.x) / max(u_depth_range.y - u_depth_range.x, 1e-6), 0.0, 1.0);
 }
 
+#ifndef MIP_REFINE_LEVELS
+#define MIP_REFINE_LEVELS 2
+#endif
+
 void main() {
 #ifdef ONE_CHANNEL
   g_channel_tf = u_channels[u_channel_first];
@@ -142,6 +146,8 @@ void main() {
   float t_max[MAX_CHANNELS];
 #ifdef MIP_OF_VALUE
   for (int k = 0; k < MAX_CHANNELS; ++k) t_max[k] = -1.0;  // below any x: "no sample yet"
+  float s_best[MAX_CHANNELS];  // where along the ray each maximum was sampled (the first on ties)
+  for (int k = 0; k < MAX_CHANNELS; ++k) s_best[k] = 0.0;
 #else
   for (int k = 0; k < MAX_CHANNELS; ++k) t_max[k] = 0.0;
 #endif
@@ -225,7 +231,11 @@ void main() {
     // t is non-decreasing in x for these channels (VolumeRenderer::mip_of_value_exact): keep max x.
     for (int k = 0; k < CAST_COUNT; ++k) {
       int c = u_channel_first + k;
-      t_max[k] = max(t_max[k], channel_x(c, tc));
+      float x = channel_x(c, tc);
+      if (x > t_max[k]) {
+        t_max[k] = x;
+        s_best[k] = s;
+      }
     }
 #elif defined(MODE_MIP)
     for (int k = 0; k < CAST_COUNT; ++k) {
@@ -295,9 +305,40 @@ void main() {
   }
 #if defined(MODE_MIP) && !defined(MODE_AUX)
 #ifdef MIP_OF_VALUE
+  // The sampled maximum underestimates the ray's by the drop over up to half a step: look again
+  // half way to each neighbour of the best sample, then a quarter step around the better one
+  // (MIP_REFINE_LEVELS halvings, two samples each, clamped to the ray's piece in the box). Only
+  // where the maximum is visible (t > 0), so empty-space skipping still gives the same image.
+  // Mirrored in tests/reference/render/reference_raycaster.cpp.
   for (int k = 0; k < CAST_COUNT; ++k) {
     int c = u_channel_first + k;
-    t_max[k] = t_max[k] < 0.0 ? 0.0 : tf_value(CHANNEL_TF(c), t_max[k], 0.0);
+    float x_max = t_max[k];
+    float t = x_max < 0.0 ? 0.0 : tf_value(CHANNEL_TF(c), x_max, 0.0);
+#if MIP_REFINE_LEVELS > 0
+    if (t > 0.0) {
+      float centre = s_best[k];
+      float h = 0.5 * u_step;
+      for (int level = 0; level < MIP_REFINE_LEVELS; ++level) {
+        float s0 = max(centre - h, 0.0);
+        float s1 = min(centre + h, span);
+        float x0 = channel_x(c, to_texture(origin + dir * (t_near + s0)));
+        float x1 = channel_x(c, to_texture(origin + dir * (t_near + s1)));
+        float best = centre;
+        if (x0 > x_max) {
+          x_max = x0;
+          best = s0;
+        }
+        if (x1 > x_max) {
+          x_max = x1;
+          best = s1;
+        }
+        centre = best;
+        h *= 0.5;
+      }
+      t = tf_value(CHANNEL_TF(c), x_max, 0.0);
+    }
+#endif
+    t_max[k] = t;
   }
 #endif
   if (u_colormap != 0 && u_channel_count > 0) {

@@ -1,5 +1,7 @@
 #include "render/brick_renderer.hpp"
 
+#include "render/volume_renderer.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <numeric>
@@ -516,6 +518,8 @@ core::Status BrickRenderer::draw(const FrameSetup& f, const std::shared_ptr<cons
     glUseProgram(rp.id());
     glProgramUniform1i(rp.id(), rp.uniform("u_channel_first"), first);
     glProgramUniform1i(rp.id(), rp.uniform("u_channel_count"), count);
+    const bool refine = f.mip && !raw && !label_mip && VolumeRenderer::mip_of_value_exact(f, first, count);
+    glProgramUniform1i(rp.id(), rp.uniform("u_mip_refine"), refine ? 1 : 0);
     glEnable(GL_BLEND);
     if (label_mip) {
       glDisable(GL_BLEND);

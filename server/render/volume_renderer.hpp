@@ -63,6 +63,10 @@ class VolumeRenderer {
     return draw(kUncachedKey, nullptr, frame, textures, overlays);
   }
   static constexpr std::uint64_t kUncachedKey = ~std::uint64_t{0};
+  // Whether MIP of block channels [first, first + count) may take the maximum of the sample value
+  // and apply the transfer function once (t non-decreasing in x, no overlays): the MIP_OF_VALUE
+  // variant, whose maximum is also refined around its best sample (the bricked path's too).
+  static bool mip_of_value_exact(const FrameSetup& f, int first, int count);
   const DrawCounts& last_counts() const { return counts_; }
   // Tiled frames (several views): after each view's draw, blit_tile copies its RGBA8 output into a
   // width x height target at (x, y) (GL order); end_tiled makes that target the output.
@@ -115,7 +119,6 @@ class VolumeRenderer {
   void set_blend(core::ChannelMix mix);
   void set_cast_uniforms(const gpu::ShaderProgram& program, const FrameSetup& f);
   core::Result<Targets*> targets_for(int width, int height);
-  static bool mip_of_value_exact(const FrameSetup& f, int first, int count);
   core::Result<const gpu::ShaderProgram*> raycast_program(bool mip, bool gradients, bool raw = false,
                                                           bool overlays = false, bool labels = false, bool aux = false,
                                                           bool mip_of_value = false, bool one_channel = false,

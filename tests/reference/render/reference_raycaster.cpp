@@ -187,6 +187,21 @@ std::vector<glm::dvec4> cast_channels(const core::Timepoint& timepoint, const co
     tfs.push_back(tf);
     volumes.push_back(timepoint.channels[c].get());
   }
+  // MIP of a transfer function non-decreasing in x (not inverted, nothing cut above, no boundary
+  // extraction) without selection masks: the maximum of x is refined around its best sample
+  // (raycast.frag.glsl MIP_OF_VALUE): two halvings of the half step, two samples each, clamped to
+  // the ray's piece in the box, only where t of the maximum is above 0.
+  constexpr int kMipRefineLevels = 2;
+  bool refine_mip = mip;
+  for (std::size_t c = 0; c < tfs.size(); ++c) {
+    const core::ChannelParams& p = tfs[c].params;
+    if (p.invert || p.high_threshold < 1.0f || tfs[c].boundary) refine_mip = false;
+  }
+  if (overlays != nullptr) {
+    for (const core::Volume* m : overlays->selection_masks) {
+      if (m != nullptr) refine_mip = false;
+    }
+  }
   const glm::dvec3 texel = 1.0 / dims;
   auto channel_x = [&](std::size_t c, glm::dvec3 tc) { return tf_scaled(tfs[c], sample_trilinear(*volumes[c], tc)); };
   auto selection_u = [&](std::size_t c, glm::dvec3 tc) {
@@ -230,6 +245,8 @@ std::vector<glm::dvec4> cast_channels(const core::Timepoint& timepoint, const co
         const double span = t_far - t_near;
         std::vector<double> t_max(tfs.size(), 0.0);
         std::vector<double> sel_max(tfs.size(), 0.0);
+        std::vector<double> x_max(tfs.size(), -1.0);  // refine_mip: the maximum of x and where it is
+        std::vector<double> s_best(tfs.size(), 0.0);
         for (int s_i = 0; s_i < max_steps; ++s_i) {
           const double s = (s_i + 0.5) * step;
           if (s >= span) break;
@@ -265,6 +282,16 @@ std::vector<glm::dvec4> cast_channels(const core::Timepoint& timepoint, const co
             }
             continue;
           }
+          if (refine_mip) {
+            for (std::size_t c = 0; c < tfs.size(); ++c) {
+              const double x = channel_x(c, tc);
+              if (x > x_max[c]) {
+                x_max[c] = x;
+                s_best[c] = s;
+              }
+            }
+            continue;
+          }
           if (mip) {
             for (std::size_t c = 0; c < tfs.size(); ++c) {
               const double g = tfs[c].boundary ? glm::length(gradient(c, tc)) : 0.0;
@@ -294,6 +321,26 @@ std::vector<glm::dvec4> cast_channels(const core::Timepoint& timepoint, const co
             }
             acc += glm::dvec4((1.0 - acc.a) * rgb, (1.0 - acc.a) * a_step);
             if (acc.a >= 0.995) break;
+          }
+        }
+        if (refine_mip) {
+          for (std::size_t c = 0; c < tfs.size(); ++c) {
+            if (x_max[c] < 0.0 || tf_value(tfs[c], x_max[c], 0.0) <= 0.0) continue;
+            double centre = s_best[c];
+            double h = 0.5 * step;
+            for (int level = 0; level < kMipRefineLevels; ++level) {
+              double best = centre;
+              for (const double s : {std::max(centre - h, 0.0), std::min(centre + h, span)}) {
+                const double x = channel_x(c, (origin + dir * (t_near + s)) / extent + 0.5);
+                if (x > x_max[c]) {
+                  x_max[c] = x;
+                  best = s;
+                }
+              }
+              centre = best;
+              h *= 0.5;
+            }
+            t_max[c] = tf_value(tfs[c], x_max[c], 0.0);
           }
         }
         if (mip && scene.view.colormap != core::Colormap::kNone && !tfs.empty()) {
