@@ -7,6 +7,7 @@
 #include <glm/common.hpp>
 #include <glm/geometric.hpp>
 
+#include "core/ranged_source.hpp"
 #include "render/volume_texture_cache.hpp"
 
 namespace fluocast::render {
@@ -96,9 +97,16 @@ std::array<float, 2> box_value_range(std::span<const std::byte> bytes, core::Dat
 std::vector<float> brick_value_ranges(const core::Volume& volume, const BrickLayout& layout) {
   if (volume.is_streamed()) {
     std::vector<float> unknown(layout.bricks.size() * 2);
+    // A source that knows its ranges (a sparse selection mask) gives them without reading.
+    const auto* ranged = dynamic_cast<const core::RangedVoxelSource*>(volume.source().get());
+    const float unit = volume.type() == core::DataType::kU8    ? 1.0f / 255.0f
+                       : volume.type() == core::DataType::kU16 ? 1.0f / 65535.0f
+                                                                : 1.0f;
     for (std::size_t i = 0; i < layout.bricks.size(); ++i) {
-      unknown[i * 2] = kUnknownBrickRange[0];
-      unknown[i * 2 + 1] = kUnknownBrickRange[1];
+      const Brick& b = layout.bricks[i];
+      const auto known = ranged != nullptr ? ranged->known_range(b.tex_lo, b.tex_size()) : std::nullopt;
+      unknown[i * 2] = known ? static_cast<float>((*known)[0]) * unit : kUnknownBrickRange[0];
+      unknown[i * 2 + 1] = known ? static_cast<float>((*known)[1]) * unit : kUnknownBrickRange[1];
     }
     return unknown;
   }

@@ -1,10 +1,11 @@
 #include "render/probe.hpp"
 
-#include "core/streamed_volume.hpp"
-
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <limits>
+#include <optional>
 
 #include <glm/geometric.hpp>
 
@@ -28,6 +29,125 @@ float stored_voxel(const core::Volume& v, int x, int y, int z) {
     }
   }
   return 0.0f;
+}
+
+// Stored voxels of one channel as the GPU texture holds them. In memory: read in place. Streamed
+// (issue #9, a channel larger than the host budget): the ray's voxels are read through the source
+// in tiles of kTile³ on first use and kept for this probe only (at most kMaxTiles: bounded memory,
+// and a ray walks forward so the oldest tile is the one to drop). A failed read is remembered and
+// turns the probe into that error.
+class VoxelReader {
+ public:
+  explicit VoxelReader(const core::Volume& v) : v_(v) {}
+  const core::Volume& volume() const { return v_; }
+  const std::optional<core::Error>& error() const { return error_; }
+
+  float at(int x, int y, int z) {
+    if (!v_.is_streamed()) return stored_voxel(v_, x, y, z);
+    const glm::ivec3 index(x / kTile, y / kTile, z / kTile);
+    const Tile* tile = find(index);
+    if (tile == nullptr) return 0.0f;
+    const glm::ivec3 local = glm::ivec3(x, y, z) - tile->lo;
+    return tile->values[(static_cast<std::size_t>(local.z) * tile->size.y + static_cast<std::size_t>(local.y)) *
+                            tile->size.x +
+                        static_cast<std::size_t>(local.x)];
+  }
+
+ private:
+  static constexpr int kTile = 32;
+  static constexpr std::size_t kMaxTiles = 32;  // 4 MiB of floats at most
+  struct Tile {
+    glm::ivec3 index{0};
+    glm::ivec3 lo{0};
+    glm::ivec3 size{0};
+    std::vector<float> values;
+    std::uint64_t last_use = 0;
+  };
+
+  const Tile* find(glm::ivec3 index) {
+    if (last_ != nullptr && last_->index == index) return last_;
+    for (Tile& t : tiles_) {
+      if (t.index == index) {
+        t.last_use = ++clock_;
+        return last_ = &t;
+      }
+    }
+    if (error_) return nullptr;
+    Tile tile;
+    tile.index = index;
+    tile.lo = index * kTile;
+    tile.size = glm::min(tile.lo + kTile, v_.dims()) - tile.lo;
+    const std::size_t voxels =
+        static_cast<std::size_t>(tile.size.x) * static_cast<std::size_t>(tile.size.y) * static_cast<std::size_t>(tile.size.z);
+    std::vector<std::byte> bytes(voxels * core::bytes_per_voxel(v_.type()));
+    if (auto s = v_.read_box(tile.lo, tile.size, bytes); !s) {
+      error_ = s.error();
+      return nullptr;
+    }
+    tile.values.resize(voxels);
+    for (std::size_t i = 0; i < voxels; ++i) tile.values[i] = stored_value(bytes.data(), i);
+    tile.last_use = ++clock_;
+    if (tiles_.size() >= kMaxTiles) {
+      auto oldest = std::min_element(tiles_.begin(), tiles_.end(),
+                                     [](const Tile& a, const Tile& b) { return a.last_use < b.last_use; });
+      *oldest = std::move(tile);
+      return last_ = &*oldest;
+    }
+    tiles_.push_back(std::move(tile));
+    return last_ = &tiles_.back();
+  }
+
+  // stored_voxel's conversion for voxel i of a box of bytes.
+  float stored_value(const std::byte* bytes, std::size_t i) const {
+    switch (v_.type()) {
+      case core::DataType::kU8: return static_cast<float>(reinterpret_cast<const std::uint8_t*>(bytes)[i]) / 255.0f;
+      case core::DataType::kU16: {
+        std::uint16_t value;
+        std::memcpy(&value, bytes + i * 2, 2);
+        return static_cast<float>(value) / 65535.0f;
+      }
+      case core::DataType::kF32: {
+        float r;
+        std::memcpy(&r, bytes + i * 4, 4);
+        if (std::isfinite(r)) return r;
+        if (std::isnan(r) || r < 0.0f) return 0.0f;
+        return static_cast<float>(std::max(v_.max_value(), 0.0));
+      }
+    }
+    return 0.0f;
+  }
+
+  const core::Volume& v_;
+  std::vector<Tile> tiles_;
+  Tile* last_ = nullptr;
+  std::uint64_t clock_ = 0;
+  std::optional<core::Error> error_;
+};
+
+// Trilinear sample (GL texture conventions, clamp to edge) of the normalized stored value.
+float sample_reader(VoxelReader& reader, glm::vec3 tc) {
+  const glm::ivec3 n = reader.volume().dims();
+  int i0[3];
+  int i1[3];
+  float w[3];
+  for (int a = 0; a < 3; ++a) {
+    const float u = tc[a] * static_cast<float>(n[a]) - 0.5f;
+    const float fl = std::floor(u);
+    w[a] = u - fl;
+    const int base = static_cast<int>(std::clamp(fl, -1.0f, static_cast<float>(n[a])));
+    i0[a] = std::clamp(base, 0, n[a] - 1);
+    i1[a] = std::clamp(base + 1, 0, n[a] - 1);
+  }
+  float value = 0.0f;
+  for (int corner = 0; corner < 8; ++corner) {
+    const int x = (corner & 1) ? i1[0] : i0[0];
+    const int y = (corner & 2) ? i1[1] : i0[1];
+    const int z = (corner & 4) ? i1[2] : i0[2];
+    const float k = ((corner & 1) ? w[0] : 1.0f - w[0]) * ((corner & 2) ? w[1] : 1.0f - w[1]) *
+                    ((corner & 4) ? w[2] : 1.0f - w[2]);
+    if (k != 0.0f) value += k * reader.at(x, y, z);
+  }
+  return value;
 }
 
 double storage_units(const core::Volume& v) {
@@ -86,30 +206,30 @@ bool needs_gradient(const GpuChannelTf& tf, bool mip) {
   return tf.boundary[3] > 0.5f || (!mip && tf.emission[2] > 0.0f);
 }
 
-float gradient_magnitude(const core::Volume& v, const GpuChannelTf& tf, const FrameSetup& f, glm::vec3 tc) {
+float gradient_magnitude(VoxelReader& v, const GpuChannelTf& tf, const FrameSetup& f, glm::vec3 tc) {
   const glm::vec3 texel = 1.0f / glm::vec3(f.dims);
   glm::vec3 diff;
   for (int a = 0; a < 3; ++a) {
     glm::vec3 d(0.0f);
     d[a] = texel[a];
-    diff[a] = scaled(tf, sample_volume(v, tc + d)) - scaled(tf, sample_volume(v, tc - d));
+    diff[a] = scaled(tf, sample_reader(v, tc + d)) - scaled(tf, sample_reader(v, tc - d));
   }
   return glm::length(diff / (2.0f * f.spacing));
 }
 
 // Channel c's x and t at texture coordinate tc.
-void evaluate(const core::Volume& v, const GpuChannelTf& tf, const FrameSetup& f, glm::vec3 tc, ProbeChannel& out) {
-  const float stored = sample_volume(v, tc);
+void evaluate(VoxelReader& v, const GpuChannelTf& tf, const FrameSetup& f, glm::vec3 tc, ProbeChannel& out) {
+  const float stored = sample_reader(v, tc);
   out.x = scaled(tf, stored);
-  out.raw = static_cast<double>(stored) * storage_units(v);
+  out.raw = static_cast<double>(stored) * storage_units(v.volume());
   const float g = needs_gradient(tf, f.mip) ? gradient_magnitude(v, tf, f, tc) : 0.0f;
   out.t = tf_value_cpu(tf, out.x, g);
 }
 
-void read_uncast(const core::Volume& v, const FrameSetup& f, glm::vec3 p, ProbeChannel& out) {
-  const float stored = sample_volume(v, to_texture(f, p));
-  out.raw = static_cast<double>(stored) * storage_units(v);
-  out.x = std::clamp(static_cast<float>(v.intensity_scale()) * stored, 0.0f, 1.0f);
+void read_uncast(VoxelReader& v, const FrameSetup& f, glm::vec3 p, ProbeChannel& out) {
+  const float stored = sample_reader(v, to_texture(f, p));
+  out.raw = static_cast<double>(stored) * storage_units(v.volume());
+  out.x = std::clamp(static_cast<float>(v.volume().intensity_scale()) * stored, 0.0f, 1.0f);
   out.position = p;
 }
 
@@ -121,28 +241,8 @@ glm::ivec3 voxel_of(const FrameSetup& f, glm::vec3 p) {
 }  // namespace
 
 float sample_volume(const core::Volume& volume, glm::vec3 tc) {
-  const glm::ivec3 n = volume.dims();
-  int i0[3];
-  int i1[3];
-  float w[3];
-  for (int a = 0; a < 3; ++a) {
-    const float u = tc[a] * static_cast<float>(n[a]) - 0.5f;
-    const float fl = std::floor(u);
-    w[a] = u - fl;
-    const int base = static_cast<int>(std::clamp(fl, -1.0f, static_cast<float>(n[a])));
-    i0[a] = std::clamp(base, 0, n[a] - 1);
-    i1[a] = std::clamp(base + 1, 0, n[a] - 1);
-  }
-  float value = 0.0f;
-  for (int corner = 0; corner < 8; ++corner) {
-    const int x = (corner & 1) ? i1[0] : i0[0];
-    const int y = (corner & 2) ? i1[1] : i0[1];
-    const int z = (corner & 4) ? i1[2] : i0[2];
-    const float k = ((corner & 1) ? w[0] : 1.0f - w[0]) * ((corner & 2) ? w[1] : 1.0f - w[1]) *
-                    ((corner & 4) ? w[2] : 1.0f - w[2]);
-    if (k != 0.0f) value += k * stored_voxel(volume, x, y, z);
-  }
-  return value;
+  VoxelReader reader(volume);
+  return sample_reader(reader, tc);
 }
 
 float tf_value_cpu(const GpuChannelTf& c, float x, float g) {
@@ -177,8 +277,10 @@ core::Result<ProbeOutcome> probe_pixel(const core::Timepoint& timepoint, const F
   if (timepoint.channels.size() > static_cast<std::size_t>(std::numeric_limits<int>::max())) {
     return core::make_error(core::ErrorCode::kInvalidArgument, "too many channels");
   }
-  // The probe walks the ray over in-memory voxels (a streamed channel would need a read per sample).
-  if (auto s = core::require_in_memory(timepoint, "the probe"); !s) return s.error();
+  // One reader per channel for this call: a streamed channel reads only the ray's tiles.
+  std::vector<VoxelReader> readers;
+  readers.reserve(timepoint.channels.size());
+  for (const auto& channel : timepoint.channels) readers.emplace_back(*channel);
   ProbeOutcome out;
   out.channels.resize(timepoint.channels.size());
   for (int c : f.cast_channels) out.channels[static_cast<std::size_t>(c)].cast = true;
@@ -195,7 +297,7 @@ core::Result<ProbeOutcome> probe_pixel(const core::Timepoint& timepoint, const F
     if (f.mip) {
       for (std::size_t k = 0; k < cast; ++k) {
         ProbeChannel sample;
-        evaluate(*timepoint.channels[static_cast<std::size_t>(f.cast_channels[k])], f.channel_block[k], f, tc, sample);
+        evaluate(readers[static_cast<std::size_t>(f.cast_channels[k])], f.channel_block[k], f, tc, sample);
         if (sample.t > best[k].t) {
           sample.position = p;
           sample.hit = true;
@@ -207,7 +309,7 @@ core::Result<ProbeOutcome> probe_pixel(const core::Timepoint& timepoint, const F
     bool visible = false;
     for (std::size_t k = 0; k < cast && !visible; ++k) {
       ProbeChannel sample;
-      evaluate(*timepoint.channels[static_cast<std::size_t>(f.cast_channels[k])], f.channel_block[k], f, tc, sample);
+      evaluate(readers[static_cast<std::size_t>(f.cast_channels[k])], f.channel_block[k], f, tc, sample);
       // The shader skips t <= 0 and scales the opacity by the alpha slider (> 0 for cast channels).
       visible = sample.t > 0.0f;
     }
@@ -216,11 +318,11 @@ core::Result<ProbeOutcome> probe_pixel(const core::Timepoint& timepoint, const F
     out.position = p;
     for (std::size_t c = 0; c < timepoint.channels.size(); ++c) {
       ProbeChannel& ch = out.channels[c];
-      read_uncast(*timepoint.channels[c], f, p, ch);
+      read_uncast(readers[c], f, p, ch);
     }
     for (std::size_t k = 0; k < cast; ++k) {
       ProbeChannel& ch = out.channels[static_cast<std::size_t>(f.cast_channels[k])];
-      evaluate(*timepoint.channels[static_cast<std::size_t>(f.cast_channels[k])], f.channel_block[k], f, tc, ch);
+      evaluate(readers[static_cast<std::size_t>(f.cast_channels[k])], f.channel_block[k], f, tc, ch);
       ch.cast = true;
       ch.hit = ch.t > 0.0f;
       ch.position = p;
@@ -234,13 +336,16 @@ core::Result<ProbeOutcome> probe_pixel(const core::Timepoint& timepoint, const F
       out.hit = true;
     }
     if (out.hit) {
-      for (std::size_t c = 0; c < timepoint.channels.size(); ++c) read_uncast(*timepoint.channels[c], f, out.position, out.channels[c]);
+      for (std::size_t c = 0; c < timepoint.channels.size(); ++c) read_uncast(readers[c], f, out.position, out.channels[c]);
       for (std::size_t k = 0; k < cast; ++k) {
         ProbeChannel& ch = out.channels[static_cast<std::size_t>(f.cast_channels[k])];
         if (best[k].hit) ch = best[k];
         ch.cast = true;
       }
     }
+  }
+  for (const VoxelReader& reader : readers) {
+    if (reader.error()) return *reader.error();
   }
   if (out.hit) out.voxel = voxel_of(f, out.position);
   return out;

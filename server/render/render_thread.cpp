@@ -760,6 +760,7 @@ class GlRenderThread final : public RenderThread {
       const glm::ivec3 f = pyramid_factors(level->spacing_um(), level->dims());
       if (f == glm::ivec3(1)) return nullptr;
       level = downsample(*level, f);
+      if (!level) return nullptr;  // a streamed (sparse) selection has no coarse copy: level 0
       if (glm::any(glm::lessThan(level->dims(), dims))) return nullptr;  // not this level's grid
     }
     if (coarse_masks_.size() >= kMaxCoarseMasks) {

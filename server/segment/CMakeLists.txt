@@ -6,6 +6,7 @@ add_library(fluocast_segment
   channel_calc.cpp
   gpu_volumes.cpp
   live_selection.cpp
+  sparse_mask.cpp
   mask_history.cpp
   mask_stats.cpp
   seed_growth.cpp

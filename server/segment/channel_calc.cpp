@@ -75,6 +75,7 @@ core::Status check_pair(const core::Volume& a, const core::Volume* b, bool need_
 
 core::Status check_mask(const core::Volume& channel, const core::Volume& mask) {
   if (auto s = core::require_in_memory(channel, "extracting or deleting a selection"); !s) return s;
+  if (auto s = core::require_in_memory(mask, "extracting or deleting a selection"); !s) return s;
   if (channel.voxel_count() == 0) return core::make_error(core::ErrorCode::kInvalidArgument, "channel is empty");
   if (mask.type() != core::DataType::kU8 || mask.dims() != channel.dims()) {
     return core::make_error(core::ErrorCode::kInvalidArgument, "mask must be u8 with the channel's dimensions");

@@ -2,6 +2,7 @@
 
 #include "core/streamed_volume.hpp"
 #include <algorithm>
+#include <cstdio>
 #include <optional>
 #include <string>
 #include <vector>
@@ -10,6 +11,7 @@
 #include "segment/brick_list.hpp"
 #include "segment/brush_engine.hpp"
 #include "segment/gpu_volumes.hpp"
+#include "segment/sparse_mask.hpp"
 #include "segment/weight_map.hpp"
 #include "segment/stroke_raster.hpp"
 #include "segment/view_projection.hpp"
@@ -24,11 +26,24 @@ constexpr std::string_view kResourceName = "segment.selection";
 // the host mask only, immutable once published; the renderer uploads its bricks with the
 // channel's layout. Every change of a bricked selection makes a new volume, so frames, the
 // session's copy and the undo snapshot never see one half-written.
+//
+// A streamed channel (larger than the host budget) has neither: its selection is a SparseMask
+// (bricks where something is selected), published as a streamed u8 volume the renderer reads
+// brick by brick; undo/redo keep earlier sparse versions, which share their untouched bricks.
 struct ChannelSelection {
   std::optional<MaskVolume> mask;
   std::shared_ptr<const core::Volume> bricked;
   MaskHistory history;
+  std::shared_ptr<const SparseMask> sparse;
+  std::shared_ptr<const core::Volume> sparse_view;  // sparse_mask_volume(sparse)
+  SparseMaskHistory sparse_history;
   const core::Volume& host() const { return bricked ? *bricked : mask->host(); }
+  void set_sparse(std::shared_ptr<const SparseMask> next) {
+    sparse = std::move(next);
+    sparse_view = sparse_mask_volume(sparse);
+  }
+  std::size_t undo_steps() const { return sparse ? sparse_history.undo_steps() : history.undo_steps(); }
+  std::size_t redo_steps() const { return sparse ? sparse_history.redo_steps() : history.redo_steps(); }
 };
 
 // A stroke on a bricked channel runs the engine over a working box: the bricks the stroke can
@@ -54,6 +69,8 @@ struct SelectionResource final : render::GpuResource {
   // Bricked strokes: the working box's mask the running StrokeJob writes, and where it lies.
   std::optional<MaskVolume> box_mask;
   WorkingBox box;
+  // Streamed strokes: the box of the channel as read (the new mask bricks' intensity sums).
+  std::optional<core::Volume> channel_box;
 };
 
 core::Error invalid(std::string message) { return core::make_error(core::ErrorCode::kInvalidArgument, std::move(message)); }
@@ -79,14 +96,40 @@ std::shared_ptr<core::Volume> host_copy(const core::Volume& v);
 core::Result<ChannelSelection*> channel_selection(SelectionResource& r, const core::Timepoint& tp, int channel,
                                                   const MaskHistoryLimits& limits, bool bricked) {
   if (channel < 0 || static_cast<std::size_t>(channel) >= tp.channels.size()) return invalid("no such channel");
-  // Selections keep a host mask of the channel's size and read the channel's voxels.
-  if (auto s = core::require_in_memory(*tp.channels[static_cast<std::size_t>(channel)], "a selection"); !s) return s.error();
   if (r.channels.size() < tp.channels.size()) r.channels.resize(tp.channels.size());
   ChannelSelection& sel = r.channels[static_cast<std::size_t>(channel)];
-  const VolumeFrame frame = frame_of(*tp.channels[static_cast<std::size_t>(channel)]);
+  const core::Volume& volume = *tp.channels[static_cast<std::size_t>(channel)];
+  const VolumeFrame frame = frame_of(volume);
   const auto fits = [&](glm::ivec3 dims, glm::dvec3 spacing) { return dims == frame.dims && spacing == frame.spacing_um; };
   const bool have_whole = sel.mask && fits(sel.mask->frame().dims, sel.mask->frame().spacing_um);
   const bool have_bricked = sel.bricked && fits(sel.bricked->dims(), sel.bricked->spacing_um());
+  const bool have_sparse = sel.sparse && fits(sel.sparse->dims(), sel.sparse->spacing_um());
+  if (volume.is_streamed()) {
+    // A dense mask of an earlier in-memory timepoint becomes sparse (its history does not follow).
+    if (!have_sparse) {
+      std::shared_ptr<const SparseMask> next = std::make_shared<SparseMask>(frame.dims, frame.spacing_um);
+      if (have_whole || have_bricked) {
+        auto converted = sparse_from_dense(have_bricked ? *sel.bricked : sel.mask->host(), volume);
+        if (!converted) return converted.error();
+        next = std::move(*converted);
+      }
+      sel.set_sparse(std::move(next));
+      sel.sparse_history = SparseMaskHistory(limits.max_steps);
+    }
+    sel.mask.reset();
+    sel.bricked.reset();
+    return &sel;
+  }
+  if (have_sparse) {  // the channel is in memory again: the selection becomes dense
+    sel.bricked = std::make_shared<const core::Volume>(dense_of(*sel.sparse));
+    sel.history = MaskHistory(limits);
+    sel.mask.reset();
+    sel.sparse.reset();
+    sel.sparse_view.reset();
+    return channel_selection(r, tp, channel, limits, bricked);
+  }
+  sel.sparse.reset();
+  sel.sparse_view.reset();
   if (bricked) {
     if (have_whole) {
       sel.bricked = host_copy(sel.mask->host());
@@ -122,7 +165,7 @@ void publish(render::ComputeContext& ctx, int channel, const ChannelSelection& s
   render::ChannelOverlay overlay = ctx.overlay(channel);
   // An empty selection draws nothing: frames go back to the plain ray caster.
   overlay.selection_mask = stats.empty() || !sel.mask ? 0 : sel.mask->texture_id();
-  overlay.selection_bricks = stats.empty() ? nullptr : sel.bricked;
+  overlay.selection_bricks = stats.empty() ? nullptr : sel.sparse ? sel.sparse_view : sel.bricked;
   ctx.set_overlay(channel, overlay);
 }
 
@@ -130,10 +173,10 @@ SelectionOutcome outcome_of(int channel, const ChannelSelection& sel, const Mask
   SelectionOutcome out;
   out.channel = channel;
   out.stats = stats;
-  out.undo_steps = sel.history.undo_steps();
-  out.redo_steps = sel.history.redo_steps();
-  // A bricked mask is immutable: shared, not copied.
-  out.mask = sel.bricked ? sel.bricked : host_copy(sel.mask->host());
+  out.undo_steps = sel.undo_steps();
+  out.redo_steps = sel.redo_steps();
+  // Bricked and sparse masks are immutable: shared, not copied.
+  out.mask = sel.sparse ? sel.sparse_view : sel.bricked ? sel.bricked : host_copy(sel.mask->host());
   return out;
 }
 
@@ -141,6 +184,7 @@ SelectionOutcome outcome_of(int channel, const ChannelSelection& sel, const Mask
 void drop_stroke(SelectionResource& res, render::ComputeContext& ctx) {
   if (res.stroke) res.stroke->cancel();
   res.stroke.reset();
+  res.channel_box.reset();
   if (res.box_mask) {
     res.box_mask.reset();
     res.engine->release_scratch();
@@ -179,6 +223,22 @@ std::string box_text(glm::ivec3 s) {
   return std::to_string(s.x) + "x" + std::to_string(s.y) + "x" + std::to_string(s.z);
 }
 
+std::string mib_text(std::size_t bytes) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.1f MiB", static_cast<double>(bytes) / (1024.0 * 1024.0));
+  return text;
+}
+
+// The box [lo, lo + size) of `v` (in memory or streamed: read through its source), keeping the
+// channel's range so intensities normalize as on the whole channel.
+core::Result<core::Volume> read_volume_box(const core::Volume& v, glm::ivec3 lo, glm::ivec3 size) {
+  core::Volume out(size, v.type(), v.spacing_um());
+  if (auto s = v.read_box(lo, size, out.bytes()); !s) return s.error();
+  out.set_significant_bits(v.significant_bits());
+  out.set_range(v.min_value(), v.max_value());
+  return out;
+}
+
 // Starts a stroke on a bricked channel: lists the bricks, reserves the working box in the GPU
 // budget, uploads the box of the channel and of the mask. `res.stroke` is left unset when the
 // stroke reaches no brick (the caller finishes at once).
@@ -198,6 +258,13 @@ core::Status begin_bricked_stroke(SelectionResource& res, ChannelSelection& sel,
     hi = glm::max(hi, b);
   }
   WorkingBox box;
+  const bool sparse = sel.sparse != nullptr;
+  if (sparse) {
+    // A sparse mask takes whole bricks of its own grid: the region grows to that grid (voxels
+    // the engine does not reach keep their value, or are cleared by a replacing stroke anyway).
+    hi = glm::min((hi + kBrickSize + (kSparseBrick - 1)) / kSparseBrick * kSparseBrick, frame.dims) - kBrickSize;
+    lo = lo / kSparseBrick * kSparseBrick;
+  }
   box.region_lo = lo;
   box.region_size = glm::min(hi + kBrickSize, frame.dims) - lo;
   // One brick of margin keeps the box on the 8³ grid the engine's passes use.
@@ -205,6 +272,17 @@ core::Status begin_bricked_stroke(SelectionResource& res, ChannelSelection& sel,
   box.box_size = glm::min(hi + 2 * kBrickSize, frame.dims) - box.box_lo;
   const std::size_t voxels =
       static_cast<std::size_t>(box.box_size.x) * static_cast<std::size_t>(box.box_size.y) * static_cast<std::size_t>(box.box_size.z);
+  if (sparse) {
+    // The box is read from disk into host memory (channel, mask box, engine's host mirror).
+    const std::size_t host_bytes = voxels * (core::bytes_per_voxel(volume.type()) + 2);
+    if (host_bytes > spec.streamed.max_box_bytes) {
+      return core::make_error(core::ErrorCode::kResourceExhausted,
+                              "the stroke's working box of " + box_text(box.box_size) + " voxels needs " +
+                                  mib_text(host_bytes) + " of host memory, more than the " +
+                                  mib_text(spec.streamed.max_box_bytes) +
+                                  " a stroke on a channel streamed from disk may read; paint a smaller region");
+    }
+  }
   const std::size_t bytes =
       voxels * (core::bytes_per_voxel(volume.type()) + 1 /* box mask */ + BrushEngine::scratch_bytes_per_voxel());
   if (auto s = ctx.reserve_gpu_bytes(bytes); !s) {
@@ -212,8 +290,13 @@ core::Status begin_bricked_stroke(SelectionResource& res, ChannelSelection& sel,
                                                 s.error().message + "; paint a smaller region or raise --gpu-budget-mb");
   }
   VolumeFrame box_frame{box.box_size, frame.spacing_um, box.box_lo, frame.dims};
-  const core::Volume channel_box = copy_box(volume, box.box_lo, box.box_size);
-  auto channel = ChannelTexture::upload(channel_box, box_frame, volume.intensity_scale());
+  // Only the box's voxels are read (through the source when the channel is streamed).
+  auto channel_box = read_volume_box(volume, box.box_lo, box.box_size);
+  if (!channel_box) {
+    (void)ctx.reserve_gpu_bytes(0);
+    return channel_box.error();
+  }
+  auto channel = ChannelTexture::upload(*channel_box, box_frame, volume.intensity_scale());
   if (!channel) {
     (void)ctx.reserve_gpu_bytes(0);
     return channel.error();
@@ -225,7 +308,14 @@ core::Status begin_bricked_stroke(SelectionResource& res, ChannelSelection& sel,
   }
   // Select starts from nothing; the others grow, or subtract from, the mask as it is.
   if (spec.request.type != BrushType::kSelect) {
-    if (auto s = mask->upload(copy_box(sel.host(), box.box_lo, box.box_size)); !s) {
+    auto mask_box = sparse ? read_volume_box(*sel.sparse_view, box.box_lo, box.box_size)
+                           : core::Result<core::Volume>(copy_box(sel.host(), box.box_lo, box.box_size));
+    if (!mask_box) {
+      (void)ctx.reserve_gpu_bytes(0);
+      return mask_box.error();
+    }
+    mask_box->set_spacing_um(frame.spacing_um);
+    if (auto s = mask->upload(*mask_box); !s) {
       (void)ctx.reserve_gpu_bytes(0);
       return s.error();
     }
@@ -241,6 +331,7 @@ core::Status begin_bricked_stroke(SelectionResource& res, ChannelSelection& sel,
   }
   res.stroke = std::move(*job);
   res.box = box;
+  if (sparse) res.channel_box = std::move(*channel_box);
   return {};
 }
 
@@ -253,9 +344,58 @@ struct BrickedFinish {
 
 // Ends a bricked stroke: the region of the box mask goes into a new host mask (a replacing
 // stroke clears the rest), which is published; the box and its reservation are released.
+// Ends a stroke on a streamed channel: the region's sparse bricks are rebuilt from the box mask
+// (with their sums from the channel box) into a new version sharing the other bricks. A version
+// over the bound is refused and the selection stays as it was.
+core::Result<BrickedFinish> finish_sparse_stroke(SelectionResource& res, ChannelSelection& sel,
+                                                 render::ComputeContext& ctx, BrushType type,
+                                                 const StreamedSelectionLimits& limits) {
+  BrickedFinish out;
+  const std::shared_ptr<const SparseMask> before = sel.sparse;
+  const bool replace = type == BrushType::kSelect;
+  std::shared_ptr<const SparseMask> next = replace ? before->cleared() : before;
+  if (res.stroke) {
+    auto result = res.stroke->finish(nullptr);
+    res.stroke.reset();
+    if (!result) {
+      drop_stroke(res, ctx);
+      return result.error();
+    }
+    out.iterations = result->iterations;
+    out.converged = result->converged;
+    const WorkingBox& b = res.box;
+    auto rebuilt = before->with_region(res.box_mask->host(), res.channel_box ? &*res.channel_box : nullptr, b.box_lo,
+                                       b.region_lo, b.region_size, replace);
+    if (!rebuilt) {
+      drop_stroke(res, ctx);
+      return rebuilt.error();
+    }
+    next = std::move(*rebuilt);
+  }
+  drop_stroke(res, ctx);
+  out.changed_voxels = before->count_changed(*next);
+  if (out.changed_voxels == 0) {
+    out.stats = before->stats();
+    return out;
+  }
+  if (next->bytes() > limits.max_mask_bytes) {
+    return core::make_error(core::ErrorCode::kResourceExhausted,
+                            "this selection would hold " + mib_text(next->bytes()) + " of mask bricks, more than the " +
+                                mib_text(limits.max_mask_bytes) +
+                                " a selection of a channel streamed from disk may hold; the selection is unchanged "
+                                "(paint a smaller region or erase part of it)");
+  }
+  out.stats = next->stats();
+  sel.sparse_history.record(before);
+  sel.set_sparse(std::move(next));
+  sel.sparse_history.trim(*sel.sparse, limits.max_mask_bytes);
+  return out;
+}
+
 core::Result<BrickedFinish> finish_bricked_stroke(SelectionResource& res, ChannelSelection& sel,
                                                   render::ComputeContext& ctx, const core::Volume& volume,
-                                                  BrushType type, const MaskHistoryLimits&) {
+                                                  BrushType type, const StreamedSelectionLimits& limits) {
+  if (sel.sparse) return finish_sparse_stroke(res, sel, ctx, type, limits);
   BrickedFinish out;
   const std::shared_ptr<const core::Volume> before = sel.bricked;
   std::shared_ptr<core::Volume> next;
@@ -326,7 +466,7 @@ core::Result<bool> bricked_stroke_slice(StrokeState& st, SelectionResource& res,
     st.ticket = ++res.stroke_ticket;
     st.started = true;
     if (!res.stroke) {  // the stroke reaches no brick: finish at once
-      auto done = finish_bricked_stroke(res, sel, ctx, volume, st.spec.request.type, st.spec.history);
+      auto done = finish_bricked_stroke(res, sel, ctx, volume, st.spec.request.type, st.spec.streamed);
       if (!done) return done.error();
       publish(ctx, st.spec.channel, sel, done->stats);
       SelectionOutcome out = outcome_of(st.spec.channel, sel, done->stats);
@@ -343,7 +483,7 @@ core::Result<bool> bricked_stroke_slice(StrokeState& st, SelectionResource& res,
   }
   if (st.on_progress) st.on_progress(SelectionProgress{progress->iterations_done, progress->iterations_total});
   if (!progress->done) return false;
-  auto done = finish_bricked_stroke(res, sel, ctx, volume, st.spec.request.type, st.spec.history);
+  auto done = finish_bricked_stroke(res, sel, ctx, volume, st.spec.request.type, st.spec.streamed);
   if (!done) return done.error();
   publish(ctx, st.spec.channel, sel, done->stats);
   SelectionOutcome out = outcome_of(st.spec.channel, sel, done->stats);
@@ -442,6 +582,53 @@ render::ComputeJob make_stroke_job(StrokeSpec spec, std::function<void(const Sel
 
 namespace {
 
+// Undo, redo, clear and restore on a streamed channel's sparse selection.
+core::Status sparse_mask_command(ChannelSelection& sel, const MaskCommandSpec& spec, const core::Volume& volume) {
+  switch (spec.command) {
+    case MaskCommand::kUndo:
+    case MaskCommand::kRedo: {
+      auto restored = spec.command == MaskCommand::kUndo ? sel.sparse_history.undo(sel.sparse)
+                                                         : sel.sparse_history.redo(sel.sparse);
+      if (!restored) return restored.error();
+      sel.set_sparse(std::move(*restored));
+      break;
+    }
+    case MaskCommand::kClear:
+      if (sel.sparse->allocated_bricks() > 0) {
+        sel.sparse_history.record(sel.sparse);
+        sel.set_sparse(sel.sparse->cleared());
+      }
+      break;
+    case MaskCommand::kRestore: {
+      if (!spec.restore) return invalid("no mask to restore");
+      if (spec.restore->type() != core::DataType::kU8 || spec.restore->dims() != volume.dims()) {
+        return invalid("mask must be u8 with the channel's dimensions");
+      }
+      std::shared_ptr<const SparseMask> next;
+      if (sparse_mask_of(*spec.restore) != nullptr) {
+        next = std::dynamic_pointer_cast<const SparseMask>(spec.restore->source());
+      } else if (!spec.restore->is_streamed()) {
+        auto converted = sparse_from_dense(*spec.restore, volume);
+        if (!converted) return converted.error();
+        next = std::move(*converted);
+      } else {
+        return invalid("the mask to restore cannot be read");
+      }
+      if (next->bytes() > spec.streamed.max_mask_bytes) {
+        return core::make_error(core::ErrorCode::kResourceExhausted,
+                                "the stored selection holds " + mib_text(next->bytes()) + " of mask bricks, more than the " +
+                                    mib_text(spec.streamed.max_mask_bytes) +
+                                    " a selection of a channel streamed from disk may hold");
+      }
+      sel.set_sparse(std::move(next));
+      break;
+    }
+    case MaskCommand::kQuery: break;
+  }
+  sel.sparse_history.trim(*sel.sparse, spec.streamed.max_mask_bytes);
+  return {};
+}
+
 // Undo, redo, clear and restore on a bricked selection: each makes a new host mask.
 core::Status bricked_mask_command(ChannelSelection& sel, const MaskCommandSpec& spec) {
   const core::Volume& current = *sel.bricked;
@@ -491,6 +678,14 @@ render::ComputeJob make_mask_command_job(MaskCommandSpec spec, SelectionDone on_
     const bool bricked = ctx.bricked(*spec.timepoint);
     auto sel = channel_selection(**r, *spec.timepoint, spec.channel, spec.history, bricked);
     if (!sel) return sel.error();
+    if ((*sel)->sparse) {
+      const core::Volume& volume = *spec.timepoint->channels[static_cast<std::size_t>(spec.channel)];
+      if (auto done = sparse_mask_command(**sel, spec, volume); !done) return done.error();
+      const MaskStats stats = (*sel)->sparse->stats();
+      if (spec.command != MaskCommand::kQuery) publish(ctx, spec.channel, **sel, stats);
+      *result = outcome_of(spec.channel, **sel, stats);
+      return true;
+    }
     if (bricked) {
       auto done = bricked_mask_command(**sel, spec);
       if (!done) return done.error();

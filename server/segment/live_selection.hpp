@@ -4,6 +4,10 @@
 // ("segment.selection") holds the BrushEngine, one MaskVolume and one MaskHistory per channel and
 // the stroke in progress; the key's overlays point the ray caster at the masks (SPEC §6 tint).
 //
+// A streamed channel's selection is sparse (bricks where something is selected): strokes read the
+// channel only in their working box, statistics are sums over the mask's bricks, and the mask
+// handed back (SelectionOutcome::mask) is a streamed u8 volume over it (read it with read_box).
+//
 // A stroke job runs `iterations_per_slice` diffusion iterations per slice, reports progress after
 // each, and on success records the previous mask for undo, publishes the overlay and hands back a
 // host copy of the new mask (persistence, export, extract). Errors and cancellation leave the
@@ -44,6 +48,14 @@ struct SelectionProgress {
   }
 };
 
+// Host memory of selections on streamed channels (issue #9: timepoints larger than the host
+// budget). Their masks are sparse (segment/sparse_mask.hpp); a stroke or command that would need
+// more is refused with a clear error and the selection is left as it was.
+struct StreamedSelectionLimits {
+  std::size_t max_mask_bytes = std::size_t{256} << 20;  // the current mask's bricks (history fits beside it)
+  std::size_t max_box_bytes = std::size_t{512} << 20;   // one stroke's working box: channel voxels + 2 mask bytes
+};
+
 struct StrokeSpec {
   std::shared_ptr<const core::Timepoint> timepoint;
   int channel = 0;
@@ -55,6 +67,7 @@ struct StrokeSpec {
   std::optional<core::Scene> weight_scene;
   int iterations_per_slice = 4;
   MaskHistoryLimits history;
+  StreamedSelectionLimits streamed;
 };
 
 // Both callbacks run on the render thread: hand off only (post to a strand).
@@ -75,6 +88,7 @@ struct MaskCommandSpec {
   MaskCommand command = MaskCommand::kQuery;
   std::shared_ptr<const core::Volume> restore;
   MaskHistoryLimits history;
+  StreamedSelectionLimits streamed;
 };
 
 render::ComputeJob make_mask_command_job(MaskCommandSpec spec, SelectionDone on_done);

@@ -4,6 +4,8 @@
 
 #include <glm/common.hpp>
 
+#include "segment/sparse_mask.hpp"
+
 namespace fluocast::segment {
 
 namespace {
@@ -56,6 +58,9 @@ MaskStats stats_from_sums(const MaskSums& sums, glm::dvec3 s) {
 
 core::Result<MaskStats> compute_mask_stats(const core::Volume& mask, const core::Volume* channel) {
   if (auto s = check_mask(mask); !s) return s.error();
+  // A streamed channel's sparse mask keeps its sums per brick (intensities included).
+  if (const SparseMask* sparse = sparse_mask_of(mask)) return sparse->stats();
+  if (mask.is_streamed()) return core::make_error(core::ErrorCode::kUnsupported, "the mask is not in memory");
   if (channel != nullptr && channel->dims() != mask.dims()) {
     return core::make_error(core::ErrorCode::kInvalidArgument, "mask and channel dimensions differ");
   }
@@ -68,6 +73,12 @@ core::Result<std::size_t> count_changed_voxels(const core::Volume& before, const
   if (before.dims() != after.dims()) {
     return core::make_error(core::ErrorCode::kInvalidArgument, "mask dimensions differ");
   }
+  const SparseMask* sparse_a = sparse_mask_of(before);
+  const SparseMask* sparse_b = sparse_mask_of(after);
+  if (sparse_a != nullptr && sparse_b != nullptr) return sparse_a->count_changed(*sparse_b);
+  if (before.is_streamed() || after.is_streamed()) {
+    return core::make_error(core::ErrorCode::kUnsupported, "the mask is not in memory");
+  }
   const auto a = before.as<const std::uint8_t>();
   const auto b = after.as<const std::uint8_t>();
   std::size_t changed = 0;
@@ -77,6 +88,11 @@ core::Result<std::size_t> count_changed_voxels(const core::Volume& before, const
 
 core::Result<core::Volume> binarize_mask(const core::Volume& mask) {
   if (auto s = check_mask(mask); !s) return s.error();
+  if (mask.is_streamed()) {
+    return core::make_error(core::ErrorCode::kUnsupported,
+                            "exporting the selection of a channel streamed from disk as one TIFF needs the whole mask "
+                            "in memory; raise --cache-mb above the timepoint's size to load it whole");
+  }
   core::Volume out(mask.dims(), core::DataType::kU8, mask.spacing_um());
   const auto in = mask.as<const std::uint8_t>();
   auto o = out.as<std::uint8_t>();

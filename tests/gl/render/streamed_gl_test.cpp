@@ -489,9 +489,9 @@ TEST(Streamed, PathsThatNeedTheWholeChannelRefuseAStreamedOne) {
   EXPECT_NE(refused.error().message.find("streamed from disk"), std::string::npos) << refused.error().message;
   EXPECT_TRUE(render_sync(*thread, tp, scene, 32, 32).ok()) << "the plain view still renders";
 
+  // The probe needs no whole channel: it reads the ray's tiles through the source.
   auto probe = probe_view(*tp, scene, 32, 32, 0.5, 0.5);
-  ASSERT_FALSE(probe.ok());
-  EXPECT_NE(probe.error().message.find("streamed from disk"), std::string::npos);
+  EXPECT_TRUE(probe.ok()) << probe.error().message;
   EXPECT_FALSE(core::require_in_memory(*tp, "labels").ok());
   EXPECT_EQ(thread->stats().gl_errors, 0u);
 }
