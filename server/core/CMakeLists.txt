@@ -6,6 +6,7 @@ add_library(fluocast_core
   json_text.cpp
   result.cpp
   scene.cpp
+  value_range_grid.cpp
   volume.cpp)
 add_library(fluocast::core ALIAS fluocast_core)
 target_include_directories(fluocast_core PUBLIC ${PROJECT_SOURCE_DIR}/server)

@@ -24,6 +24,7 @@ add_library(fluocast_io
   ome_zarr_reader.cpp
   open_dataset.cpp
   plane_source.cpp
+  source_survey.cpp
   read_progress.cpp
   text_utils.cpp
   timepoint_cache.cpp

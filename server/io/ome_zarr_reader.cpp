@@ -12,6 +12,7 @@
 #include "io/ome_zarr.hpp"
 #include "io/read_progress.hpp"
 #include "io/reader.hpp"
+#include "io/source_survey.hpp"
 
 namespace fluocast::io {
 
@@ -122,24 +123,6 @@ class ZarrTimepointSource final : public ProgressiveSource {
   std::shared_ptr<BufferPool> buffers_;
   std::size_t stream_above_;
 };
-
-// Min and max (finite values only) of a box's voxels, merged into lo/hi.
-template <typename T>
-void merge_range(std::span<const std::byte> bytes, double& lo, double& hi, bool& any) {
-  const T* p = reinterpret_cast<const T*>(bytes.data());
-  const std::size_t n = bytes.size() / sizeof(T);
-  for (std::size_t i = 0; i < n; ++i) {
-    const double v = static_cast<double>(p[i]);
-    if (!std::isfinite(v)) continue;
-    if (!any) {
-      lo = hi = v;
-      any = true;
-    } else {
-      lo = std::min(lo, v);
-      hi = std::max(hi, v);
-    }
-  }
-}
 
 }  // namespace
 
@@ -341,10 +324,9 @@ core::Result<std::shared_ptr<core::Volume>> OmeZarrImage::stream_volume(int leve
     return core::make_error(core::ErrorCode::kInvalidArgument, "no resolution level " + std::to_string(level));
   }
   const OmeZarrLevel& l = levels_[static_cast<std::size_t>(level)];
-  auto volume = std::make_shared<core::Volume>(core::Volume::streamed(
-      l.dims, info_.type, l.voxel_um, std::make_shared<ZarrChannelSource>(shared_from_this(), level, t, c)));
   // The range pass: chunk-aligned boxes, widened along x then y while they stay under the bound,
-  // so each chunk is decoded once and little is held at a time.
+  // so each chunk is decoded once and little is held at a time. It keeps the coarse range grid
+  // (first frames skip empty bricks) and the chunk size (the pyramid build reads by chunks).
   const std::size_t bpv = core::bytes_per_voxel(info_.type);
   glm::ivec3 step = glm::min(chunk_dims(level), l.dims);
   const auto box_bytes = [&](glm::ivec3 s) {
@@ -354,25 +336,10 @@ core::Result<std::shared_ptr<core::Volume>> OmeZarrImage::stream_volume(int leve
   while (step.x >= l.dims.x && step.y < l.dims.y && box_bytes({step.x, step.y * 2, step.z}) <= kRangePassBytes) {
     step.y = std::min(step.y * 2, l.dims.y);
   }
-  std::vector<std::byte> box;
-  double lo = 0.0, hi = 0.0;
-  bool any = false;
-  for (int z = 0; z < l.dims.z; z += step.z)
-    for (int y = 0; y < l.dims.y; y += step.y)
-      for (int x = 0; x < l.dims.x; x += step.x) {
-        const glm::ivec3 origin(x, y, z);
-        const glm::ivec3 size = glm::min(step, l.dims - origin);
-        box.resize(box_bytes(size));
-        if (auto s = read_box(level, t, c, origin, size, box); !s) return s.error();
-        if (auto s = advance_bytes(progress, box.size()); !s) return s.error();  // counted, cancellable
-        switch (info_.type) {
-          case core::DataType::kU8: merge_range<std::uint8_t>(box, lo, hi, any); break;
-          case core::DataType::kU16: merge_range<std::uint16_t>(box, lo, hi, any); break;
-          case core::DataType::kF32: merge_range<float>(box, lo, hi, any); break;
-        }
-      }
-  volume->set_range(lo, hi);
-  return volume;
+  auto survey = survey_source(std::make_shared<ZarrChannelSource>(shared_from_this(), level, t, c), l.dims, info_.type,
+                              step, glm::min(chunk_dims(level), l.dims), progress);
+  if (!survey) return survey.error();
+  return surveyed_volume(survey.value(), l.dims, info_.type, l.voxel_um);
 }
 
 core::Result<std::shared_ptr<core::Volume>> OmeZarrImage::read_volume(int level, int t, int c,

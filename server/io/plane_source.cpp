@@ -1,5 +1,7 @@
 #include "io/plane_source.hpp"
 
+#include "io/source_survey.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <list>
@@ -98,22 +100,6 @@ class TiffChannelSource final : public core::VoxelSource {
   mutable std::list<std::pair<int, std::shared_ptr<const Bytes>>> planes_;  // front = most recent
 };
 
-template <typename T>
-void merge_plane_range(const Bytes& plane, double& lo, double& hi, bool& any) {
-  const T* p = reinterpret_cast<const T*>(plane.data());
-  for (std::size_t i = 0, n = plane.size() / sizeof(T); i < n; ++i) {
-    const double v = static_cast<double>(p[i]);
-    if (!std::isfinite(v)) continue;
-    if (!any) {
-      lo = hi = v;
-      any = true;
-    } else {
-      lo = std::min(lo, v);
-      hi = std::max(hi, v);
-    }
-  }
-}
-
 }  // namespace
 
 TiffPlaneSource::TiffPlaneSource(core::DatasetInfo info, TiffLayout layout, std::size_t max_volume_bytes,
@@ -132,23 +118,13 @@ core::Result<std::shared_ptr<const core::Timepoint>> TiffPlaneSource::read_strea
   expect_bytes(progress, static_cast<std::uint64_t>(plane_bytes) * static_cast<std::uint64_t>(info_.dims.z) *
                              static_cast<std::uint64_t>(info_.channel_count));
   for (int c = 0; c < info_.channel_count; ++c) {
-    auto source = std::make_shared<TiffChannelSource>(info_, shared_layout_, t, c, max_volume_bytes_);
-    auto volume = std::make_shared<core::Volume>(core::Volume::streamed(info_.dims, info_.type, info_.voxel_size_um, source));
-    // The range pass: every plane once, one plane in memory at a time (the source's cache aside).
-    double lo = 0.0, hi = 0.0;
-    bool any = false;
-    Bytes plane(plane_bytes);
-    for (int z = 0; z < info_.dims.z; ++z) {
-      if (auto s = source->read_box({0, 0, z}, {info_.dims.x, info_.dims.y, 1}, plane); !s) return s.error();
-      if (auto s = advance_bytes(progress, plane.size()); !s) return s.error();  // counted, cancellable
-      switch (info_.type) {
-        case core::DataType::kU8: merge_plane_range<std::uint8_t>(plane, lo, hi, any); break;
-        case core::DataType::kU16: merge_plane_range<std::uint16_t>(plane, lo, hi, any); break;
-        case core::DataType::kF32: merge_plane_range<float>(plane, lo, hi, any); break;
-      }
-    }
-    volume->set_range(lo, hi);
-    timepoint->channels.push_back(std::move(volume));
+    // The range pass: every plane once, one plane in memory at a time (the source's cache aside);
+    // it keeps the coarse range grid, and planes are the cheap read box.
+    const glm::ivec3 plane{info_.dims.x, info_.dims.y, 1};
+    auto survey = survey_source(std::make_shared<TiffChannelSource>(info_, shared_layout_, t, c, max_volume_bytes_),
+                                info_.dims, info_.type, plane, plane, progress);
+    if (!survey) return survey.error();
+    timepoint->channels.push_back(surveyed_volume(survey.value(), info_.dims, info_.type, info_.voxel_size_um));
   }
   // Reduced resolutions (pyramidal OME-TIFF) in memory when they fit half of the streaming bound.
   std::size_t dense = 0;

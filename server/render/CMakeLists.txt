@@ -17,6 +17,8 @@ add_library(fluocast_render
   probe.cpp
   readback.cpp
   render_thread.cpp
+  streamed_brick_ranges.cpp
+  streamed_pyramid.cpp
   volume_renderer.cpp
   volume_texture_cache.cpp)
 add_library(fluocast::render ALIAS fluocast_render)

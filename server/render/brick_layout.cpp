@@ -8,6 +8,8 @@
 #include <glm/geometric.hpp>
 
 #include "core/ranged_source.hpp"
+#include "core/value_range_grid.hpp"
+#include "render/streamed_brick_ranges.hpp"
 #include "render/volume_texture_cache.hpp"
 
 namespace fluocast::render {
@@ -95,6 +97,8 @@ std::array<float, 2> box_value_range(std::span<const std::byte> bytes, core::Dat
 }
 
 std::vector<float> brick_value_ranges(const core::Volume& volume, const BrickLayout& layout) {
+  // A surveyed source (the reader's open pass kept a range grid): every brick from the grid.
+  if (core::surveyed_source(volume) != nullptr) return streamed_brick_value_ranges(volume, layout);
   if (volume.is_streamed()) {
     std::vector<float> unknown(layout.bricks.size() * 2);
     // A source that knows its ranges (a sparse selection mask) gives them without reading.
@@ -121,7 +125,7 @@ std::vector<float> brick_value_ranges(const core::Volume& volume, const BrickLay
           const std::size_t row = volume.index(0, y, z);
           for (int x = b.tex_lo.x; x < b.tex_hi.x; ++x) {
             float v = static_cast<float>(values[row + static_cast<std::size_t>(x)]);
-            if constexpr (std::is_same_v<typename decltype(values)::value_type, const float>) v = finite_voxel(v, max_finite);
+            if constexpr (std::is_same_v<typename decltype(values)::value_type, float>) v = finite_voxel(v, max_finite);
             lo = std::min(lo, v);
             hi = std::max(hi, v);
           }

@@ -63,8 +63,9 @@ void sort_front_to_back(const BrickLayout& layout, bool perspective, glm::vec3 e
 // Per brick: min and max of the normalized stored values its texture holds (u8/255, u16/65535,
 // f32 raw with non-finite values as the GPU sees them), for skipping bricks that are empty under
 // the current transfer function. Conservative: covers every voxel the brick's samples can read.
-// A streamed volume (no voxels in memory) has none: every entry is kUnknownBrickRange (never
-// culled) until its brick is read (BrickCache::acquire's read_range).
+// A streamed volume (no voxels in memory) takes them from its reader's coarse range grid
+// (streamed_brick_ranges.hpp; kUnknownBrickRange, never culled, without one); a brick read later
+// refines its entry (BrickCache::acquire's read_range).
 std::vector<float> brick_value_ranges(const core::Volume& volume, const BrickLayout& layout);
 inline constexpr float kUnknownBrickRange[2] = {-3.0e38f, 3.0e38f};
 

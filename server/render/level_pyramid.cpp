@@ -1,6 +1,7 @@
 #include "render/level_pyramid.hpp"
 
 #include "core/streamed_volume.hpp"
+#include "render/streamed_pyramid.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -95,8 +96,8 @@ std::shared_ptr<LevelPyramid> build_pyramid(std::shared_ptr<const core::Timepoin
   auto pyramid = std::make_shared<LevelPyramid>();
   pyramid->levels.push_back(base);
   if (!base || base->channels.empty()) return pyramid;
-  // Streamed channels (larger than the host budget) have no voxels in memory to average; their
-  // interactive levels can only come from the file (OME-Zarr multiscales, pyramid_from_file).
+  // Streamed channels (larger than the host budget) have no voxels in memory to average: their
+  // levels come from the file (pyramid_from_file) or build_streamed_pyramid (PyramidBuilder).
   if (core::any_streamed(*base)) return pyramid;
   std::optional<glm::ivec3> factor = next_factor(*base, min_side);
   while (factor && static_cast<int>(pyramid->levels.size()) < max_levels) {
@@ -143,6 +144,7 @@ int level_for_footprint(const LevelPyramid& pyramid, const core::Camera& camera,
   const double pixel_um = core::view_height_at_target(camera) / static_cast<double>(height);
   int chosen = 0;
   for (std::size_t l = 1; l < pyramid.levels.size(); ++l) {
+    if (!pyramid.levels[l]) continue;  // not kept
     const core::Volume& v = *pyramid.levels[l]->channels.front();
     // The box is the same at every level: its voxel is extent / dims.
     const glm::dvec3 voxel = v.spacing_um();
@@ -176,11 +178,13 @@ core::Result<FrameSetup> make_level_frame_setup(const FrameSetup& base, const co
   return f;
 }
 
-PyramidBuilder::PyramidBuilder(std::size_t max_pyramids) : max_pyramids_(std::max<std::size_t>(max_pyramids, 1)) {
+PyramidBuilder::PyramidBuilder(std::size_t max_pyramids, StreamedPyramidOptions streamed)
+    : max_pyramids_(std::max<std::size_t>(max_pyramids, 1)), streamed_(streamed) {
   thread_ = std::thread([this] { run(); });
 }
 
 PyramidBuilder::~PyramidBuilder() {
+  stopping_.store(true);
   {
     std::lock_guard lock(mutex_);
     stop_ = true;
@@ -194,13 +198,43 @@ std::uint64_t PyramidBuilder::built() const {
   return built_;
 }
 
-void PyramidBuilder::store(const std::shared_ptr<const core::Timepoint>& base, std::shared_ptr<const LevelPyramid> pyramid) {
+std::uint64_t PyramidBuilder::cancelled() const {
+  std::lock_guard lock(mutex_);
+  return cancelled_;
+}
+
+std::size_t PyramidBuilder::streamed_bytes() const {
+  std::lock_guard lock(mutex_);
+  std::size_t bytes = 0;
+  for (const auto& [key, entry] : done_) bytes += entry.streamed_bytes;
+  return bytes;
+}
+
+void PyramidBuilder::store(const std::shared_ptr<const core::Timepoint>& base, std::shared_ptr<const LevelPyramid> pyramid,
+                           std::size_t streamed_bytes) {
   // Caller holds mutex_.
   std::erase_if(done_, [](const auto& e) { return e.second.base.expired(); });
+  done_.erase(base.get());  // replaced (a streamed pyramid's bytes are counted once)
   while (done_.size() >= max_pyramids_) {
     auto oldest = std::min_element(done_.begin(), done_.end(),
                                    [](const auto& a, const auto& b) { return a.second.last_use < b.second.last_use; });
     done_.erase(oldest);
+  }
+  // Levels built from streamed timepoints share one bound: the least recently used go first.
+  if (streamed_bytes > 0) {
+    const auto held = [this] {
+      std::size_t bytes = 0;
+      for (const auto& [key, entry] : done_) bytes += entry.streamed_bytes;
+      return bytes;
+    };
+    while (held() + streamed_bytes > streamed_.kept_bytes) {
+      auto oldest = done_.end();
+      for (auto it = done_.begin(); it != done_.end(); ++it) {
+        if (it->second.streamed_bytes > 0 && (oldest == done_.end() || it->second.last_use < oldest->second.last_use)) oldest = it;
+      }
+      if (oldest == done_.end()) break;
+      done_.erase(oldest);
+    }
   }
   // The stored copy must not keep the base alive (levels[0] is the base): the entry holds the base
   // weakly and goes once the base does; callers get levels >= 1 only from find_or_request().
@@ -209,7 +243,7 @@ void PyramidBuilder::store(const std::shared_ptr<const core::Timepoint>& base, s
     coarse_only->levels.front().reset();
     pyramid = std::move(coarse_only);
   }
-  done_[base.get()] = Entry{base, std::move(pyramid), ++clock_};
+  done_[base.get()] = Entry{base, std::move(pyramid), ++clock_, streamed_bytes};
 }
 
 std::shared_ptr<const LevelPyramid> PyramidBuilder::find_or_request(const std::shared_ptr<const core::Timepoint>& base) {
@@ -246,6 +280,12 @@ void PyramidBuilder::run() {
     if (!base) continue;
     building_ = base.get();
     lock.unlock();
+    if (core::any_streamed(*base)) {
+      build_streamed(std::move(base));
+      lock.lock();
+      building_ = nullptr;
+      continue;
+    }
     // Each finished level is published at once (the base is alive: `base` holds it meanwhile).
     auto publish = [this, &base](const LevelPyramid& so_far) {
       std::lock_guard publish_lock(mutex_);
@@ -257,6 +297,41 @@ void PyramidBuilder::run() {
     ++built_;
     store(base, std::move(pyramid));
   }
+}
+
+void PyramidBuilder::build_streamed(std::shared_ptr<const core::Timepoint> base) {
+  // The build holds the channels (their sources), never the timepoint: once the host cache and the
+  // sessions drop it, the next box sees it gone and the build stops.
+  std::weak_ptr<const core::Timepoint> weak = base;
+  core::Timepoint channels;
+  channels.index = base->index;
+  channels.channels = base->channels;
+  base.reset();
+  const auto cancelled = [this, &weak] { return stopping_.load() || weak.expired(); };
+  StreamedPyramidStats stats;
+  const auto publish = [this, &weak, &stats](const LevelPyramid& so_far) {
+    auto alive = weak.lock();
+    if (!alive) return;
+    std::lock_guard lock(mutex_);
+    store(alive, std::make_shared<LevelPyramid>(so_far), stats.kept_bytes);
+  };
+  auto built = build_streamed_pyramid(channels, streamed_, cancelled, &stats, publish);
+  auto alive = weak.lock();
+  std::lock_guard lock(mutex_);
+  if (!alive || (!built && built.error().code == core::ErrorCode::kCancelled)) {
+    ++cancelled_;
+    return;
+  }
+  ++built_;
+  // A failed read leaves the base alone (interactive frames draw level 0; the frame that reads
+  // the broken brick reports it) instead of rebuilding on every request.
+  if (!built) {
+    auto base_only = std::make_shared<LevelPyramid>();
+    base_only->levels.push_back(nullptr);
+    store(alive, std::move(base_only));
+    return;
+  }
+  store(alive, std::move(built.value()), stats.kept_bytes);
 }
 
 }  // namespace fluocast::render

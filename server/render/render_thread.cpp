@@ -240,7 +240,12 @@ class GlRenderThread final : public RenderThread {
     bricks_ = gl.bricks.get();
     gl.bricks->set_host_budget(options_.host_brick_cache_mb * 1024u * 1024u);
     gl.bricks->set_loader_threads(std::clamp(options_.brick_loader_threads, 0, 2));
-    if (options_.multiresolution) gl.pyramids = std::make_unique<PyramidBuilder>();
+    // Levels built from streamed timepoints are kept within half the host brick cache.
+    if (options_.multiresolution) {
+      StreamedPyramidOptions streamed;
+      streamed.kept_bytes = options_.host_brick_cache_mb * 1024u * 1024u / 2;
+      gl.pyramids = std::make_unique<PyramidBuilder>(8, streamed);
+    }
     gl.readback = std::make_unique<Readback>();
 
     const auto& ci = gl.context->info();

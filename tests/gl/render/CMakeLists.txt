@@ -30,7 +30,7 @@ if(TARGET fluocast::io)
   find_package(ZLIB REQUIRED)
   find_package(TIFF REQUIRED)
   fluocast_add_gtest(NAME large_data_gl_tests LABELS gl
-    SOURCES large_data_gl_test.cpp streamed_gl_test.cpp
+    SOURCES large_data_gl_test.cpp streamed_gl_test.cpp streamed_pyramid_gl_test.cpp
     LIBS fluocast::render fluocast::io fluocast::reference_render PkgConfig::LARGE_DATA_CODECS ZLIB::ZLIB TIFF::TIFF
     TIMEOUT 300)
   target_include_directories(large_data_gl_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/unit/io)

@@ -149,8 +149,10 @@ TEST(Streamed, ATimepointOverTheHostBudgetRendersBrickedEqualToTheInMemoryRender
   EXPECT_LE(second.host_brick_peak_bytes, std::size_t{1} << 20) << "host bricks never above their budget";
   EXPECT_LE(second.brick_peak_bytes, std::size_t{1} << 20);
   EXPECT_EQ(second.host_brick_read_errors, 0u);
-  // Ranges are unknown until a brick is read: the second frame culls the empty bricks too.
-  EXPECT_GT(second.bricks_culled - first.bricks_culled, first.bricks_culled - warm.bricks_culled);
+  // The first frame culls by the open pass's coarse grid; bricks read refine their ranges, so the
+  // second frame culls at least as many and uploads fewer (the first frame's are resident).
+  EXPECT_GT(first.bricks_culled - warm.bricks_culled, 0u) << "empty bricks culled before any read";
+  EXPECT_GE(second.bricks_culled - first.bricks_culled, first.bricks_culled - warm.bricks_culled);
   EXPECT_LT(second.brick_uploads - first.brick_uploads, first.brick_uploads - warm.brick_uploads);
   EXPECT_LE(store.stats().cached_bytes, small.cache_bytes);
 
