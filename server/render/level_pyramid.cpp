@@ -144,11 +144,21 @@ int level_for_footprint(const LevelPyramid& pyramid, const core::Camera& camera,
   const double pixel_um = core::view_height_at_target(camera) / static_cast<double>(height);
   int chosen = 0;
   for (std::size_t l = 1; l < pyramid.levels.size(); ++l) {
-    if (!pyramid.levels[l]) continue;  // not kept
-    const core::Volume& v = *pyramid.levels[l]->channels.front();
     // The box is the same at every level: its voxel is extent / dims.
-    const glm::dvec3 voxel = v.spacing_um();
+    glm::dvec3 voxel;
+    if (l < pyramid.voxel_um.size()) {
+      voxel = pyramid.voxel_um[l];
+    } else if (pyramid.levels[l]) {
+      voxel = pyramid.levels[l]->channels.front()->spacing_um();
+    } else {
+      continue;  // not kept, size unknown
+    }
     if (std::min({voxel.x, voxel.y, voxel.z}) <= pixel_um * 1.0001) chosen = static_cast<int>(l);
+  }
+  // A level that was not kept: the next coarser kept one, else the base.
+  while (chosen > 0 && !pyramid.levels[static_cast<std::size_t>(chosen)]) {
+    ++chosen;
+    if (chosen >= static_cast<int>(pyramid.levels.size())) return 0;
   }
   return chosen;
 }

@@ -39,6 +39,8 @@ struct LevelPyramid {
   std::vector<std::shared_ptr<const core::Timepoint>> levels;
   bool from_file = false;
   bool complete = true;  // false while PyramidBuilder is still adding coarser levels
+  // Voxel size of every level, kept or not (streamed pyramids); empty: read it off the levels.
+  std::vector<glm::dvec3> voxel_um;
 };
 
 // Levels until the largest side is at most `min_side` voxels (or `max_levels` levels in all).
@@ -51,7 +53,9 @@ std::shared_ptr<LevelPyramid> pyramid_from_file(const std::shared_ptr<const core
 
 // The coarsest level whose finest voxel is no larger than one pixel of a `height`-pixel view of
 // `camera` (so interactive frames sample about one voxel per pixel); 0 when none is coarser.
-// Levels that were not kept (null entries of a streamed pyramid) are never chosen.
+// Levels that were not kept (null entries of a streamed pyramid) are never drawn: when the
+// footprint picks one, the next coarser kept level is used (an in-memory level is faster than
+// the base streamed from disk, and the still tier refines anyway), else the base.
 int level_for_footprint(const LevelPyramid& pyramid, const core::Camera& camera, int height);
 
 // The frame set-up of `level` (a coarser copy of the timepoint `base` was made from) for the same

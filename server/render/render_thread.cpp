@@ -240,10 +240,12 @@ class GlRenderThread final : public RenderThread {
     bricks_ = gl.bricks.get();
     gl.bricks->set_host_budget(options_.host_brick_cache_mb * 1024u * 1024u);
     gl.bricks->set_loader_threads(std::clamp(options_.brick_loader_threads, 0, 2));
-    // Levels built from streamed timepoints are kept within half the host brick cache.
+    // Levels built from streamed timepoints are kept within half the host brick cache and read in
+    // boxes of at most a quarter of it (8 MiB at most; at least one chunk per 2x block).
     if (options_.multiresolution) {
       StreamedPyramidOptions streamed;
       streamed.kept_bytes = options_.host_brick_cache_mb * 1024u * 1024u / 2;
+      streamed.box_bytes = std::min(streamed.box_bytes, options_.host_brick_cache_mb * 1024u * 1024u / 4);
       gl.pyramids = std::make_unique<PyramidBuilder>(8, streamed);
     }
     gl.readback = std::make_unique<Readback>();

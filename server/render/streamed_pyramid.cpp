@@ -83,6 +83,7 @@ core::Result<std::shared_ptr<LevelPyramid>> build_streamed_pyramid(const core::T
     }
   }
   const StreamedPyramidPlan plan = plan_streamed_pyramid(front, static_cast<int>(base.channels.size()), options);
+  pyramid->voxel_um = plan.spacing;
   StreamedPyramidStats local;
   StreamedPyramidStats& st = stats != nullptr ? *stats : local;
   st = StreamedPyramidStats{};

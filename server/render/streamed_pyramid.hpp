@@ -6,7 +6,8 @@
 // same blocks, same rounding, voxel for voxel).
 //
 // Memory: the kept levels of one timepoint (every channel) fit `kept_bytes`; the finest levels
-// that do not fit are not kept (null in LevelPyramid::levels, never chosen by the footprint):
+// that do not fit are not kept (null in LevelPyramid::levels; level_for_footprint uses the next
+// coarser kept level instead):
 // streaming them instead would read 2^k base voxels per voxel drawn, slower than drawing level 0
 // in bricks, and a copy on disk is not ours to write. Working memory: one box of base voxels
 // (box_bytes, or one read granule times the factors when that is larger) plus its averaged copies

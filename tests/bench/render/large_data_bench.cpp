@@ -7,11 +7,13 @@
 // Each case also paints one select stroke across the view centre (issue #9 point 5: on the
 // budgeted case the volume is bricked and the stroke runs over its working box) and draws the
 // tinted still.
-// Host budget (issue #9 point 3): a third case, run first, writes the same volume as a raw zarr
+// Host budget (issue #9 point 3): a third case, run first, writes the same volume as a one-level OME-Zarr
 // array chunk by chunk (never whole in memory) and opens it through a DatasetStore whose host
 // budget is 1/4 of the data: the timepoint is streamed, drawn in bricks read from disk into a
 // host brick cache under the same quarter; the JSON reports the peak host brick bytes and the
-// peak RSS reached before the in-memory volume of the other cases is generated.
+// peak RSS reached before the in-memory volume of the other cases is generated. Its first frame
+// culls empty bricks by the open pass's range grid; its interactive frames switch to a level built
+// from the stream in the background (streamed_pyramid.hpp), whose build is also timed alone.
 #include <sys/resource.h>
 #include <unistd.h>
 
@@ -35,6 +37,7 @@
 #include "io/dataset_store.hpp"
 #include "render/default_scene.hpp"
 #include "render/render_thread.hpp"
+#include "render/streamed_pyramid.hpp"
 #include "segment/live_selection.hpp"
 
 using namespace fluocast;
@@ -93,12 +96,20 @@ std::shared_ptr<core::Timepoint> generate(glm::ivec3 dims) {
   return tp;
 }
 
-// The same volume as a plain zarr v2 array (z, y, x; raw 64^3 chunks), written chunk by chunk.
-bool write_zarr(const std::filesystem::path& dir, glm::ivec3 dims) {
+// The same volume as a one-level OME-Zarr image (z, y, x in µm, the generated voxel size, so the
+// streamed case has the in-memory cases' geometry; raw 64^3 chunks), written chunk by chunk.
+bool write_zarr(const std::filesystem::path& image, glm::ivec3 dims) {
   constexpr int kChunk = 64;
   std::error_code ec;
+  const std::filesystem::path dir = image / "0";
   std::filesystem::create_directories(dir, ec);
   if (ec) return false;
+  std::ofstream(image / ".zgroup") << "{\"zarr_format\": 2}";
+  std::ofstream(image / ".zattrs")
+      << "{\"multiscales\": [{\"version\": \"0.4\", \"axes\": [{\"name\": \"z\", \"type\": \"space\", \"unit\": "
+         "\"micrometer\"}, {\"name\": \"y\", \"type\": \"space\", \"unit\": \"micrometer\"}, {\"name\": \"x\", "
+         "\"type\": \"space\", \"unit\": \"micrometer\"}], \"datasets\": [{\"path\": \"0\", "
+         "\"coordinateTransformations\": [{\"type\": \"scale\", \"scale\": [1.0, 0.4, 0.4]}]}]}]}";
   std::ofstream(dir / ".zarray") << "{\"zarr_format\": 2, \"shape\": [" << dims.z << ", " << dims.y << ", " << dims.x
                                   << "], \"chunks\": [" << kChunk << ", " << kChunk << ", " << kChunk
                                   << "], \"dtype\": \"<u2\", \"compressor\": null, \"fill_value\": 0, "
@@ -146,6 +157,8 @@ struct CaseResult {
   int loader_threads = 2;               // streamed bricks: loader threads (0 = read on the render thread)
   double first_frame_ms = 0, pyramid_ready_ms = -1, interactive_fps = 0, still_ms = 0;
   int interactive_level = 0, interactive_frames = 0;
+  // The first frame alone: bricks read from disk (streamed), uploaded and culled.
+  std::uint64_t first_host_reads = 0, first_uploads = 0, first_culled = 0;
   double stroke_ms = -1, tinted_first_ms = -1, tinted_still_ms = -1;  // first: includes the tint shader's compile
   std::size_t stroke_selected = 0;
   int stroke_iterations = 0;
@@ -208,6 +221,12 @@ CaseResult run_case(const std::string& name, std::size_t budget_mb, const std::s
     return r;
   }
   r.first_frame_ms = ms_since(start);
+  {
+    const render::RenderStats s = thread.value()->stats();
+    r.first_host_reads = s.host_brick_reads;
+    r.first_uploads = s.brick_uploads;
+    r.first_culled = s.bricks_culled;
+  }
   // Interaction: orbit; the first frames may still be full resolution while the pyramid builds.
   const int interactive_size = std::max(16, size / 2);
   start = Clock::now();
@@ -303,6 +322,8 @@ int main(int argc, char** argv) {
     }
   }
   // The streamed case first, so its peak RSS is not the in-memory volume's.
+  render::StreamedPyramidStats pyramid_stats;
+  std::string pyramid_error;
   const std::size_t volume_bytes = static_cast<std::size_t>(dims.x) * dims.y * dims.z * 2;
   const std::size_t quarter_mb = std::max<std::size_t>(1, volume_bytes / 4 / (1024 * 1024));
   const std::filesystem::path zarr_dir =
@@ -338,6 +359,13 @@ int main(int argc, char** argv) {
         synchronous_case = run_case("streamed_synchronous_reads", quarter_mb, stp.value(), sinfo, size, frames, seconds,
                                     quarter_mb, 0);
         timepoint_cache_bytes = store.stats().cached_bytes;
+        // The streamed pyramid alone (what the render thread's builder ran in the background),
+        // timed on this thread with the same bound: half the host brick cache.
+        render::StreamedPyramidOptions bounds;
+        bounds.kept_bytes = (quarter_mb << 20) / 2;
+        bounds.box_bytes = std::min(bounds.box_bytes, (quarter_mb << 20) / 4);
+        auto built = render::build_streamed_pyramid(*stp.value(), bounds, {}, &pyramid_stats);
+        if (!built) pyramid_error = built.error().message;
       }
       streamed_peak_rss_mb = peak_rss_mb();
       streamed_rss_growth_mb = (static_cast<double>(rss_bytes()) - static_cast<double>(rss_before)) / (1024.0 * 1024.0);
@@ -380,13 +408,22 @@ int main(int argc, char** argv) {
     << ", \"peak_rss_mb\": " << streamed_peak_rss_mb << ", \"rss_growth_mb\": " << streamed_rss_growth_mb
     << ", \"note\": \"peak_rss_mb is the process peak while only the streamed case had run (before the in-memory volume "
        "of the other cases is generated), GL driver and llvmpipe textures included\"},\n";
+  j << "  \"streamed_pyramid\": {\"build_ms\": " << pyramid_stats.build_ms << ", \"first_kept_level\": " << pyramid_stats.first_kept
+    << ", \"kept_bytes\": " << pyramid_stats.kept_bytes << ", \"bound_bytes\": " << ((quarter_mb << 20) / 2)
+    << ", \"boxes_read\": " << pyramid_stats.boxes_read << ", \"bytes_read\": " << pyramid_stats.bytes_read
+    << ", \"peak_working_bytes\": " << pyramid_stats.peak_working_bytes << ", \"error\": \"" << pyramid_error
+    << "\", \"note\": \"levels of the streamed timepoint built box by box from disk, timed alone; levels finer than "
+       "first_kept_level do not fit the bound (half the host brick cache) and are not kept; boxes of at most a quarter "
+       "of the host brick cache (8 MiB at most, at least one chunk per 2x block)\"},\n";
   j << "  \"cases\": [";
   for (std::size_t i = 0; i < results.size(); ++i) {
     const CaseResult& r = results[i];
     const auto& s = r.stats;
     j << (i ? ",\n" : "\n") << "    {\"name\": \"" << r.name << "\", \"gpu_budget_mb\": " << r.gpu_budget_mb
       << ", \"host_brick_cache_mb\": " << r.host_brick_cache_mb << ", \"host_brick_peak_bytes\": " << s.host_brick_peak_bytes
-      << ", \"first_frame_ms\": " << r.first_frame_ms << ", \"pyramid_ready_ms\": " << r.pyramid_ready_ms
+      << ", \"first_frame_ms\": " << r.first_frame_ms << ", \"first_frame_host_reads\": " << r.first_host_reads
+      << ", \"first_frame_uploads\": " << r.first_uploads << ", \"first_frame_culled\": " << r.first_culled
+      << ", \"pyramid_ready_ms\": " << r.pyramid_ready_ms
       << ", \"interactive_fps\": " << r.interactive_fps << ", \"interactive_frames\": " << r.interactive_frames
       << ", \"interactive_level\": " << r.interactive_level << ", \"still_ms\": " << r.still_ms
       << ", \"stroke_ms\": " << r.stroke_ms << ", \"stroke_selected_voxels\": " << r.stroke_selected

@@ -223,12 +223,17 @@ TEST(StreamedPyramid, TheBuilderKeepsStreamedLevelsWithinItsBound) {
   EXPECT_EQ(pa->levels[1], nullptr);
   ASSERT_NE(pa->levels[2], nullptr);
   expect_same_voxels(*pa->levels[2]->channels[0], *memory->levels[2]->channels[0]);
-  // The footprint never picks a level that is not kept: a pixel of 3 base voxels would want
-  // level 1 (2-voxel voxels) and gets the base; one of 5 gets level 2 (4-voxel voxels).
+  // The footprint never draws a level that is not kept: a pixel of 3 base voxels wants level 1
+  // (2-voxel voxels) and gets the next kept one, level 2; one of 5 gets level 2 (4-voxel voxels);
+  // one of a voxel gets the base.
   core::Camera camera;
   const double view_um = core::view_height_at_target(camera);
-  EXPECT_EQ(level_for_footprint(*pa, camera, static_cast<int>(view_um / 3.0)), 0);
+  EXPECT_EQ(level_for_footprint(*pa, camera, static_cast<int>(view_um / 3.0)), 2);
   EXPECT_EQ(level_for_footprint(*pa, camera, static_cast<int>(view_um / 5.0)), 2);
+  EXPECT_EQ(level_for_footprint(*pa, camera, static_cast<int>(view_um)), 0);
+  LevelPyramid coarsest_missing = *pa;
+  coarsest_missing.levels[2].reset();
+  EXPECT_EQ(level_for_footprint(coarsest_missing, camera, static_cast<int>(view_um / 5.0)), 0);
   // Two streamed pyramids do not fit one bound together: the second evicts the first.
   auto pb = wait_for_pyramid(builder, tb);
   ASSERT_NE(pb, nullptr);
