@@ -17,12 +17,14 @@
 namespace fluocast::core {
 
 // Min and max (finite values, storage units) per cubic cell of a channel. Bounded: the cell edge
-// starts at 8 voxels and doubles until at most kMaxCells cells cover the channel (2 MiB of
-// ranges at most; a 2048x2048x256 channel gets 16^3 cells).
+// starts at 2 voxels and doubles until at most kMaxCells cells cover the channel (2.25 MiB at
+// most; a 256x256x64 channel gets 4^3 cells, a 2048x2048x256 one 16^3). Brick texture boxes start
+// and end on even voxels (power-of-two cores, an apron of 2), so 2^3 cells give exact brick
+// ranges and coarser cells reach at most edge - 2 voxels past a brick.
 class ValueRangeGrid {
  public:
   static constexpr std::size_t kMaxCells = std::size_t{1} << 18;
-  static constexpr int kMinCellEdge = 8;
+  static constexpr int kMinCellEdge = 2;
 
   ValueRangeGrid(glm::ivec3 dims, DataType type);
 

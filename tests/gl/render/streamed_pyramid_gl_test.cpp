@@ -22,8 +22,7 @@ using testing::CapturedLog;
 using testing::ImageResult;
 using testing::render_sync;
 
-// Two small blobs, each well inside one 32^3 brick (more than a grid cell from its borders), in
-// an otherwise empty volume.
+// Two small blobs, each well inside one 32^3 brick, in an otherwise empty volume.
 double two_blobs(const std::vector<std::int64_t>& i) {
   const auto blob = [&](double cx, double cy, double cz, double peak) {
     const double x = static_cast<double>(i[4]) - cx, y = static_cast<double>(i[3]) - cy, z = static_cast<double>(i[2]) - cz;
