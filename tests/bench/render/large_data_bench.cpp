@@ -283,6 +283,10 @@ CaseResult run_case(const std::string& name, std::size_t budget_mb, const std::s
     r.stroke_error = painted.error().message;
   }
   r.stats = thread.value()->stats();
+  // A line per case as it ends, so a long run (--full) that is stopped still tells what it measured.
+  std::printf("[large-data] %s: first frame %.0f ms, interactive %.1f fps at level %d (pyramid after %.0f ms), still %.0f ms\n",
+              r.name.c_str(), r.first_frame_ms, r.interactive_fps, r.interactive_level, r.pyramid_ready_ms, r.still_ms);
+  std::fflush(stdout);
   return r;
 }
 
@@ -338,6 +342,7 @@ int main(int argc, char** argv) {
       streamed_case.error = "cannot write the zarr copy to the temporary folder";
     } else {
       std::printf("[large-data] zarr copy written in %.0f ms\n", ms_since(write_start));
+      std::fflush(stdout);
       const std::size_t rss_before = rss_bytes();
       io::StoreOptions store_options;
       store_options.cache_bytes = host_budget_bytes;  // the host budget: a quarter of the data
@@ -346,6 +351,8 @@ int main(int argc, char** argv) {
       const auto open_start = Clock::now();
       auto opened = store.open(zarr_dir.string());
       streamed_open_ms = ms_since(open_start);
+      std::printf("[large-data] streamed timepoint opened (range pass) in %.0f ms\n", streamed_open_ms);
+      std::fflush(stdout);
       auto stp = opened ? opened.value()->timepoint(0) : core::Result<std::shared_ptr<const core::Timepoint>>(opened.error());
       if (!stp) {
         streamed_case.error = stp.error().message;
@@ -366,6 +373,10 @@ int main(int argc, char** argv) {
         bounds.box_bytes = std::min(bounds.box_bytes, (quarter_mb << 20) / 4);
         auto built = render::build_streamed_pyramid(*stp.value(), bounds, {}, &pyramid_stats);
         if (!built) pyramid_error = built.error().message;
+        std::printf("[large-data] streamed pyramid: %.0f ms, first kept level %d, %zu B kept, %llu boxes\n",
+                    pyramid_stats.build_ms, pyramid_stats.first_kept, pyramid_stats.kept_bytes,
+                    static_cast<unsigned long long>(pyramid_stats.boxes_read));
+        std::fflush(stdout);
       }
       streamed_peak_rss_mb = peak_rss_mb();
       streamed_rss_growth_mb = (static_cast<double>(rss_bytes()) - static_cast<double>(rss_before)) / (1024.0 * 1024.0);
