@@ -1,5 +1,7 @@
 #include "render/probe.hpp"
 
+#include "render/volume_renderer.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -12,6 +14,8 @@
 namespace fluocast::render {
 
 namespace {
+
+constexpr int kMipRefineLevels = 2;  // MIP_REFINE_LEVELS of shaders/raycast.frag.glsl
 
 float pow_safe(float b, float e) { return b > 0.0f ? std::exp2(e * std::log2(b)) : 0.0f; }
 
@@ -289,6 +293,7 @@ core::Result<ProbeOutcome> probe_pixel(const core::Timepoint& timepoint, const F
   const float span = ray.t_far - ray.t_near;
   const std::size_t cast = f.cast_channels.size();
   std::vector<ProbeChannel> best(cast);  // MIP: each cast channel's maximum so far
+  std::vector<float> best_s(cast, 0.0f);  // ... and where along the ray it was sampled
   for (int i = 0; i < f.max_steps; ++i) {
     const float s = (static_cast<float>(i) + 0.5f) * f.step_um;
     if (s >= span) break;
@@ -302,6 +307,7 @@ core::Result<ProbeOutcome> probe_pixel(const core::Timepoint& timepoint, const F
           sample.position = p;
           sample.hit = true;
           best[k] = sample;
+          best_s[k] = s;
         }
       }
       continue;
@@ -330,6 +336,39 @@ core::Result<ProbeOutcome> probe_pixel(const core::Timepoint& timepoint, const F
     break;
   }
   if (f.mip) {
+    // The image's MIP refines the maximum around its best sample where the pass takes the
+    // maximum of x (raycast.frag.glsl MIP_OF_VALUE): the same looks here, so the probe reads the
+    // value shown.
+    for (std::size_t k = 0; k < cast; ++k) {
+      if (!best[k].hit) continue;
+      bool refined = false;
+      for (const LayerSetup& layer : f.layers) {
+        const int block = static_cast<int>(k);
+        if (block >= layer.first && block < layer.first + layer.count) {
+          refined = VolumeRenderer::mip_of_value_exact(f, layer.first, layer.count);
+        }
+      }
+      if (!refined) continue;
+      VoxelReader& v = readers[static_cast<std::size_t>(f.cast_channels[k])];
+      float centre = best_s[k];
+      float h = 0.5f * f.step_um;
+      for (int level = 0; level < kMipRefineLevels; ++level) {
+        float next = centre;
+        for (const float s : {std::max(centre - h, 0.0f), std::min(centre + h, span)}) {
+          const glm::vec3 p = ray.origin + ray.dir * (ray.t_near + s);
+          ProbeChannel sample;
+          evaluate(v, f.channel_block[k], f, to_texture(f, p), sample);
+          if (sample.x > best[k].x) {
+            sample.position = p;
+            sample.hit = true;
+            best[k] = sample;
+            next = s;
+          }
+        }
+        centre = next;
+        h *= 0.5f;
+      }
+    }
     for (std::size_t k = 0; k < cast; ++k) {
       if (!best[k].hit) continue;
       if (!out.hit) out.position = best[k].position;  // the first cast channel with a maximum

@@ -52,24 +52,35 @@ TEST(ProbeGl, MipMaximumMatchesTheGpuRawProjection) {
   auto image = render_raw(*f.thread, f.tp, f.scene, kSize, kSize, 0);
   ASSERT_TRUE(image.ok()) << image.error().message;
   ASSERT_EQ((*image)->raw.size(), static_cast<std::size_t>(kSize * kSize));
+  // The MIP image itself (white channels, luminance and alpha 1: red = t of the maximum, refined
+  // around the best sample like the probe's; the raw projection is the unrefined sampled maximum).
+  f.scene.view.background = glm::vec3(0.0f);
+  for (std::size_t c = 1; c < f.scene.channels.size(); ++c) f.scene.channels[c].visible = false;  // red = channel 0
+  auto shown = testing::render_sync(*f.thread, f.tp, f.scene, kSize, kSize);
+  ASSERT_TRUE(shown.ok()) << shown.error().message;
   auto frame = make_frame_setup(f.tp.get(), f.scene, kSize, kSize);
   ASSERT_TRUE(frame.ok());
   const float scale = static_cast<float>(f.tp->channels[0]->intensity_scale());
   double worst = 0.0;
+  double below_raw = 0.0;
   int lit = 0;
   for (int j = 0; j < kSize; ++j) {
     for (int i = 0; i < kSize; ++i) {
+      const auto pixel = static_cast<std::size_t>(j) * kSize + i;
       auto probe = probe_pixel(*f.tp, *frame, {i + 0.5f, j + 0.5f});
       ASSERT_TRUE(probe.ok());
-      const float gpu = std::clamp(scale * (*image)->raw[static_cast<std::size_t>(j) * kSize + i], 0.0f, 1.0f);
+      const float raw = std::clamp(scale * (*image)->raw[pixel], 0.0f, 1.0f);
+      const float gpu = static_cast<float>((*shown)->rgba[pixel * 4]) / 255.0f;
       const float cpu = probe->channels[0].hit ? probe->channels[0].t : 0.0f;
       worst = std::max(worst, static_cast<double>(std::abs(gpu - cpu)));
+      below_raw = std::max(below_raw, static_cast<double>(raw - cpu));
       lit += gpu > 0.05f ? 1 : 0;
     }
   }
   EXPECT_GT(lit, 100);
-  // GPU trilinear filtering uses 8-bit weights: allow a little over one 8-bit step.
+  // GPU trilinear filtering uses 8-bit weights and the image is 8-bit: a little over one step.
   EXPECT_LT(worst, 0.02);
+  EXPECT_LT(below_raw, 0.02) << "refinement only raises the sampled maximum";
 }
 
 TEST(ProbeGl, DvrHitsWhereTheGpuImageIsLit) {
@@ -77,6 +88,7 @@ TEST(ProbeGl, DvrHitsWhereTheGpuImageIsLit) {
   ASSERT_NE(f.thread, nullptr);
   f.scene.view.mode = core::RenderMode::kDvr;
   f.scene.view.background = glm::vec3(0.0f);
+  for (std::size_t c = 1; c < f.scene.channels.size(); ++c) f.scene.channels[c].visible = false;  // red = channel 0
   core::orbit(f.scene.view.camera, -0.4, 0.3);
   for (auto& c : f.scene.channels) {
     c.low_threshold = 0.25f;  // a clear edge: dim samples are 0, visible ones bright enough to show
