@@ -83,15 +83,31 @@ core::Result<const gpu::ShaderProgram*> BrickRenderer::program(bool mip, bool gr
   return p;
 }
 
+core::Status BrickRenderer::group_target_of(Targets& t) {
+  if (t.group_fb) return {};
+  t.group_f32 = gpu::Texture::create(GL_TEXTURE_2D);
+  glTextureStorage2D(t.group_f32.id(), 1, GL_RGBA32F, t.width, t.height);
+  glTextureParameteri(t.group_f32.id(), GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+  glTextureParameteri(t.group_f32.id(), GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+  t.group_fb = gpu::Framebuffer::create();
+  glNamedFramebufferTexture(t.group_fb.id(), GL_COLOR_ATTACHMENT0, t.group_f32.id(), 0);
+  if (glCheckNamedFramebufferStatus(t.group_fb.id(), GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
+    gpu::take_gl_error();
+    t.group_fb = {};
+    return core::make_error(core::ErrorCode::kGpu, "bricked group target is incomplete");
+  }
+  return {};
+}
+
 bool BrickRenderer::supports(const FrameSetup& f, bool bricked_masks, bool bricked_labels) {
   const bool masked = std::any_of(f.mask_slot.begin(), f.mask_slot.end(), [](int slot) { return slot >= 0; });
   if ((masked && !bricked_masks) || f.needs_aux() || f.view_tone.z != 0.0f) return false;
   // Labels: host IDs in bricks; a MIP colormap of a labelled channel stays with the whole path.
   if (f.label_block >= 0 && (!bricked_labels || (f.mip && f.colormap != 0))) return false;
-  // Several groups are drawn as their layers blended with the view mix: exact when each group is
-  // one layer with an identity group tone (composite/layered views of ungrouped channels).
+  // Groups are drawn into a group image with their mix and tone (gamma, f(L)); equalization needs
+  // the image pyramid of the unbricked path.
   for (const GroupSetup& g : f.groups) {
-    if (!tone_is_identity(g.tone) || (f.groups.size() > 1 && g.layer_count != 1)) return false;
+    if (g.tone.z != 0.0f) return false;
   }
   for (const LayerSetup& l : f.layers) {
     // Equalization needs the layer pyramid of the unbricked path; a multi-channel MIP layer is
@@ -476,9 +492,9 @@ core::Status BrickRenderer::draw(const FrameSetup& f, const std::shared_ptr<cons
   const gpu::ShaderProgram& resolve = *resolve_;
   glProgramUniform1i(resolve.id(), resolve.uniform("u_image"), 0);
   // Resolves a layer image into the view image with the current blend state.
-  const auto resolve_image = [&](GLuint image, bool mip, int channel, glm::vec2 tone, bool label = false) {
+  const auto resolve_image = [&](GLuint image, bool mip, int channel, glm::vec2 tone, bool label, GLuint destination) {
     glDisable(GL_SCISSOR_TEST);
-    glBindFramebuffer(GL_DRAW_FRAMEBUFFER, t.view_fb.id());
+    glBindFramebuffer(GL_DRAW_FRAMEBUFFER, destination);
     glUseProgram(resolve.id());
     glBindTextureUnit(0, image);
     glBindSampler(0, 0);
@@ -496,13 +512,12 @@ core::Status BrickRenderer::draw(const FrameSetup& f, const std::shared_ptr<cons
     glProgramUniform1i(resolve.id(), resolve.uniform("u_label"), label ? 1 : 0);
     glDrawArrays(GL_TRIANGLES, 0, 3);
   };
-  const core::ChannelMix group_mix = f.groups.size() == 1 ? f.groups[0].mix : f.channel_mix;
-  const auto mix_blend = [&](bool depth_mip) {
+  const auto mix_blend = [&](bool depth_mip, core::ChannelMix mix) {
     glEnable(GL_BLEND);
     if (depth_mip) {
       glBlendEquationSeparate(GL_FUNC_ADD, GL_MAX);
       glBlendFunc(GL_ONE, GL_ONE);
-    } else if (group_mix == core::ChannelMix::kComposite) {
+    } else if (mix == core::ChannelMix::kComposite) {
       glBlendEquation(GL_FUNC_ADD);
       glBlendFuncSeparate(GL_ONE, GL_ONE, GL_ONE, GL_ONE_MINUS_SRC_ALPHA);
     } else {
@@ -593,28 +608,45 @@ core::Status BrickRenderer::draw(const FrameSetup& f, const std::shared_ptr<cons
     // One layer of every channel without a tone: its image is the view image.
     status = layer_image(0, 0, cast, false, false, view_image);
   } else {
-    // One accumulated image per layer (MIP: per channel), resolved into the view like the
-    // unbricked layer passes: tone mapped, then blended with the group's mix.
-    for (std::size_t l = 0; l < f.layers.size() && status; ++l) {
-      const LayerSetup& layer = f.layers[l];
-      const glm::vec2 tone(layer.tone.x, layer.tone.y);
-      GLuint image = 0;
-      if (!f.mip) {
-        status = layer_image(static_cast<int>(l), layer.first, layer.count, false, false, image);
+    // One accumulated image per layer (MIP: per channel), resolved like the unbricked layer
+    // passes: tone mapped, then blended with the group's mix into the group image, which is tone
+    // mapped and blended into the view with the view's mix. A group without its own tone that is
+    // one layer, or the frame's only group, blends straight into the view.
+    for (std::size_t g = 0; g < f.groups.size() && status; ++g) {
+      const GroupSetup& group = f.groups[g];
+      const bool direct = tone_is_identity(group.tone) && (group.layer_count == 1 || f.groups.size() == 1);
+      if (!direct) {
+        status = group_target_of(t);
         if (!status) break;
-        mix_blend(false);
-        resolve_image(image, false, layer.first, tone);
-        continue;
+        glDisable(GL_SCISSOR_TEST);
+        glClearNamedFramebufferfv(t.group_fb.id(), GL_COLOR, 0, kClear);
       }
-      const int channels = f.colormap != 0 ? 1 : layer.count;
-      for (int c = layer.first; c < layer.first + channels && status; ++c) {
-        const bool label_mip = labelled && c == f.label_block;
-        status = layer_image(c, c, 1, true, label_mip, image);
-        if (!status) break;
-        // Channels of one layer add (alpha max) as in the single-pass MIP; layers use the group mix.
-        mix_blend(layer.count > 1 || group_mix == core::ChannelMix::kDepth);
-        resolve_image(image, true, c, tone, label_mip);
+      const GLuint destination = direct ? t.view_fb.id() : t.group_fb.id();
+      const core::ChannelMix mix = direct && f.groups.size() > 1 ? f.channel_mix : group.mix;
+      for (int l = group.first_layer; l < group.first_layer + group.layer_count && status; ++l) {
+        const LayerSetup& layer = f.layers[static_cast<std::size_t>(l)];
+        const glm::vec2 tone(layer.tone.x, layer.tone.y);
+        GLuint image = 0;
+        if (!f.mip) {
+          status = layer_image(l, layer.first, layer.count, false, false, image);
+          if (!status) break;
+          mix_blend(false, mix);
+          resolve_image(image, false, layer.first, tone, false, destination);
+          continue;
+        }
+        const int channels = f.colormap != 0 ? 1 : layer.count;
+        for (int c = layer.first; c < layer.first + channels && status; ++c) {
+          const bool label_mip = labelled && c == f.label_block;
+          status = layer_image(c, c, 1, true, label_mip, image);
+          if (!status) break;
+          // Channels of one layer add (alpha max) as in the single-pass MIP; layers use the group mix.
+          mix_blend(layer.count > 1 || mix == core::ChannelMix::kDepth, mix);
+          resolve_image(image, true, c, tone, label_mip, destination);
+        }
       }
+      if (!status || direct) continue;
+      mix_blend(false, f.channel_mix);
+      resolve_image(t.group_f32.id(), false, 0, glm::vec2(group.tone.x, group.tone.y), false, t.view_fb.id());
     }
   }
   glDisable(GL_BLEND);

@@ -52,7 +52,8 @@ class BrickRenderer {
   };
   static core::Result<std::unique_ptr<BrickRenderer>> create(gpu::ShaderLibrary& shaders, BrickRendererOptions options);
 
-  // Whether the bricked path can draw `frame`: no equalization or overlay passes, selection tints
+  // Whether the bricked path can draw `frame`: no equalization or overlay passes (groups with
+  // their mix and tone, gamma and f(L), are drawn), selection tints
   // only when `bricked_masks` (the frame's masks are host masks drawn in bricks), labels only when
   // `bricked_labels` (host IDs, BrickLabels) and not under a MIP colormap; other frames use the
   // whole-volume path, which refuses volumes over the texture limit with a clear error.
@@ -115,7 +116,10 @@ class BrickRenderer {
     gpu::Framebuffer scratch_fb;
     gpu::Texture color_u8;
     gpu::Framebuffer output_fb;
+    gpu::Texture group_f32;  // a group's image (groups with a tone or several layers; first use)
+    gpu::Framebuffer group_fb;
   };
+  core::Status group_target_of(Targets& t);
   // Layout and per-brick value ranges of one channel volume (computed once per volume).
   struct VolumeBricks {
     std::weak_ptr<const core::Volume> owner;

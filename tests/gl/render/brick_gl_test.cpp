@@ -111,6 +111,19 @@ std::vector<BrickCase> cases() {
                  s.view.clip.high = {1.0f, 0.7f, 0.9f};
                  s.view.depth_cue = 0.6f;
                }});
+  // Groups with their own mix and tone (issue #4 p3/p4 on the bricked path): a composite group
+  // with a tone next to a plain channel in a layered view; a MIP depth group with a tone.
+  v.push_back({.name = "dvr_group_tones", .yaw = 0.4, .pitch = 0.6, .tweak = [](core::Scene& s) {
+                 s.view.channel_mix = core::ChannelMix::kLayered;
+                 s.groups.push_back({.name = "g", .channels = {0, 1}, .mix = core::ChannelMix::kComposite,
+                                     .tone = {.gamma = 1.6f, .luminance = 1.4f}});
+                 s.channels[1].tone.gamma = 0.7f;
+               }});
+  v.push_back({.name = "mip_group_tone", .mode = core::RenderMode::kMip, .yaw = 0.3, .pitch = 0.4,
+               .tweak = [](core::Scene& s) {
+                 s.view.channel_mix = core::ChannelMix::kComposite;
+                 s.groups.push_back({.name = "g", .channels = {1, 2}, .tone = {.gamma = 0.6f, .luminance = 1.3f}});
+               }});
   return v;
 }
 
