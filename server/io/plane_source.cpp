@@ -100,6 +100,18 @@ class TiffChannelSource final : public core::VoxelSource {
   mutable std::list<std::pair<int, std::shared_ptr<const Bytes>>> planes_;  // front = most recent
 };
 
+// Files the channels of one reduced resolution read from the file as the timepoint's next level,
+// with the base channels' significant bits and their own value ranges.
+void append_level(core::Timepoint& timepoint, std::vector<std::shared_ptr<core::Volume>>& reduced) {
+  std::vector<std::shared_ptr<const core::Volume>> level_channels;
+  for (std::size_t c = 0; c < reduced.size(); ++c) {
+    reduced[c]->set_significant_bits(timepoint.channels[c]->significant_bits());
+    reduced[c]->compute_range();
+    level_channels.push_back(std::move(reduced[c]));
+  }
+  timepoint.levels.push_back(std::move(level_channels));
+}
+
 }  // namespace
 
 TiffPlaneSource::TiffPlaneSource(core::DatasetInfo info, TiffLayout layout, std::size_t max_volume_bytes,
@@ -144,14 +156,7 @@ core::Result<std::shared_ptr<const core::Timepoint>> TiffPlaneSource::read_strea
       break;
     }
     dense += bytes;
-    std::vector<std::shared_ptr<const core::Volume>> level_channels;
-    for (int c = 0; c < info_.channel_count; ++c) {
-      auto& volume = reduced[static_cast<std::size_t>(c)];
-      volume->set_significant_bits(timepoint->channels[static_cast<std::size_t>(c)]->significant_bits());
-      volume->compute_range();
-      level_channels.push_back(std::move(volume));
-    }
-    timepoint->levels.push_back(std::move(level_channels));
+    append_level(*timepoint, reduced);
   }
   return std::shared_ptr<const core::Timepoint>(std::move(timepoint));
 }
@@ -203,14 +208,7 @@ core::Result<std::shared_ptr<const core::Timepoint>> TiffPlaneSource::read_repor
       timepoint->levels.clear();
       break;
     }
-    std::vector<std::shared_ptr<const core::Volume>> level_channels;
-    for (int c = 0; c < channels; ++c) {
-      auto& volume = reduced[static_cast<std::size_t>(c)];
-      volume->set_significant_bits(timepoint->channels[static_cast<std::size_t>(c)]->significant_bits());
-      volume->compute_range();
-      level_channels.push_back(std::move(volume));
-    }
-    timepoint->levels.push_back(std::move(level_channels));
+    append_level(*timepoint, reduced);
   }
   return std::shared_ptr<const core::Timepoint>(std::move(timepoint));
 }
