@@ -299,6 +299,10 @@ int main(int argc, char** argv) {
   int frames = 5;
   double seconds = 4.0;
   bool full = false;
+  // Which cases run: the streamed case, the same with synchronous reads (the loader's gain) and the
+  // two in-memory cases. --full leaves out the synchronous comparison: at 2 GiB it is another whole
+  // streamed run that measures nothing the small run does not.
+  std::string cases_arg;
   for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--out") == 0 && i + 1 < argc) {
       out_path = argv[++i];
@@ -320,9 +324,30 @@ int main(int argc, char** argv) {
       frames = std::max(1, std::atoi(argv[++i]));
     } else if (std::strcmp(argv[i], "--seconds") == 0 && i + 1 < argc) {
       seconds = std::atof(argv[++i]);
+    } else if (std::strcmp(argv[i], "--cases") == 0 && i + 1 < argc) {
+      cases_arg = argv[++i];
     } else {
-      std::cerr << "usage: large_data_bench [--full] [--dims XxYxZ] [--size N] [--frames N] [--seconds S] [--out FILE]\n";
+      std::cerr << "usage: large_data_bench [--full] [--dims XxYxZ] [--size N] [--frames N] [--seconds S] "
+                   "[--cases streamed,synchronous,memory] [--out FILE]\n";
       return 2;
+    }
+  }
+  bool run_streamed = true, run_synchronous = !full, run_memory = true;
+  if (!cases_arg.empty()) {
+    run_streamed = run_synchronous = run_memory = false;
+    std::istringstream list(cases_arg);
+    for (std::string item; std::getline(list, item, ',');) {
+      if (item == "streamed") {
+        run_streamed = true;
+      } else if (item == "synchronous") {
+        run_synchronous = true;
+      } else if (item == "memory") {
+        run_memory = true;
+      } else {
+        std::cerr << "large_data_bench: --cases takes streamed, synchronous and memory, comma-separated (got \"" << item
+                  << "\")\n";
+        return 2;
+      }
     }
   }
   // The streamed case first, so its peak RSS is not the in-memory volume's.
@@ -336,7 +361,8 @@ int main(int argc, char** argv) {
   std::size_t timepoint_cache_bytes = 0, host_budget_bytes = quarter_mb << 20;
   double streamed_open_ms = 0, streamed_peak_rss_mb = 0, streamed_rss_growth_mb = 0;
   bool streamed = false;
-  {
+  streamed_case.name = "streamed_host_budget_quarter";
+  if (run_streamed || run_synchronous) {
     const auto write_start = Clock::now();
     if (!write_zarr(zarr_dir, dims)) {
       streamed_case.error = "cannot write the zarr copy to the temporary folder";
@@ -360,11 +386,16 @@ int main(int argc, char** argv) {
         streamed = stp.value()->channels.front()->is_streamed();
         core::DatasetInfo sinfo = opened.value()->info();
         sinfo.voxel_size_um = {0.4, 0.4, 1.0};
-        streamed_case = run_case("streamed_host_budget_quarter", quarter_mb, stp.value(), sinfo, size, frames, seconds, quarter_mb);
+        if (run_streamed) {
+          streamed_case = run_case("streamed_host_budget_quarter", quarter_mb, stp.value(), sinfo, size, frames, seconds,
+                                   quarter_mb);
+        }
         // The same with every brick read on the render thread when first drawn (no loader): the
         // loader's gain, measured under the same machine load.
-        synchronous_case = run_case("streamed_synchronous_reads", quarter_mb, stp.value(), sinfo, size, frames, seconds,
-                                    quarter_mb, 0);
+        if (run_synchronous) {
+          synchronous_case = run_case("streamed_synchronous_reads", quarter_mb, stp.value(), sinfo, size, frames, seconds,
+                                      quarter_mb, 0);
+        }
         timepoint_cache_bytes = store.stats().cached_bytes;
         // The streamed pyramid alone (what the render thread's builder ran in the background),
         // timed on this thread with the same bound: half the host brick cache.
@@ -384,22 +415,25 @@ int main(int argc, char** argv) {
     std::error_code ec;
     std::filesystem::remove_all(zarr_dir, ec);
   }
-  const auto generate_start = Clock::now();
-  std::shared_ptr<const core::Timepoint> tp = generate(dims);
-  const double generate_ms = ms_since(generate_start);
-  core::DatasetInfo info;
-  info.name = "generated";
-  info.dims = dims;
-  info.channel_count = 1;
-  info.timepoint_count = 1;
-  info.type = core::DataType::kU16;
-  info.voxel_size_um = tp->channels[0]->spacing_um();
-  info.channels.resize(1);
-  const std::size_t data_bytes = tp->channels[0]->byte_size();
   std::vector<CaseResult> results;
-  results.push_back(run_case("no_budget", 0, tp, info, size, frames, seconds));
-  results.push_back(run_case("gpu_budget_quarter", quarter_mb, tp, info, size, frames, seconds));
-  results.push_back(streamed_case);
+  double generate_ms = -1;
+  if (run_memory) {
+    const auto generate_start = Clock::now();
+    std::shared_ptr<const core::Timepoint> tp = generate(dims);
+    generate_ms = ms_since(generate_start);
+    core::DatasetInfo info;
+    info.name = "generated";
+    info.dims = dims;
+    info.channel_count = 1;
+    info.timepoint_count = 1;
+    info.type = core::DataType::kU16;
+    info.voxel_size_um = tp->channels[0]->spacing_um();
+    info.channels.resize(1);
+    results.push_back(run_case("no_budget", 0, tp, info, size, frames, seconds));
+    results.push_back(run_case("gpu_budget_quarter", quarter_mb, tp, info, size, frames, seconds));
+  }
+  const std::size_t data_bytes = volume_bytes;
+  if (run_streamed) results.push_back(streamed_case);
   if (!synchronous_case.name.empty()) results.push_back(synchronous_case);
   const render::RenderStats& ss = streamed_case.stats;
 
@@ -410,7 +444,7 @@ int main(int argc, char** argv) {
   j << "  \"image\": {\"still\": " << size << ", \"interactive\": " << std::max(16, size / 2) << "},\n";
   // Enforced: the streamed case's host bytes are the timepoint cache (the streamed timepoint holds
   // no voxels) plus the host brick cache, each counted; RSS is the process's, GL driver included.
-  const bool enforced = streamed && streamed_case.error.empty() && ss.host_brick_peak_bytes <= host_budget_bytes &&
+  const bool enforced = run_streamed && streamed && streamed_case.error.empty() && ss.host_brick_peak_bytes <= host_budget_bytes &&
                         timepoint_cache_bytes <= host_budget_bytes;
   j << "  \"host_budget\": {\"enforced\": " << (enforced ? "true" : "false") << ", \"case\": \"streamed_host_budget_quarter\""
     << ", \"streamed\": " << (streamed ? "true" : "false") << ", \"budget_bytes\": " << host_budget_bytes
