@@ -1,10 +1,12 @@
 // Olympus FluoView: OIF (UTF-16 ini + "NAME.oif.files/" folder of one TIFF per plane) and OIB
-// (the same files packed into an OLE2 compound file, mapped by OibInfo.txt).
+// (the same files packed into an OLE2 compound file, mapped by OibInfo.txt). A timepoint over
+// OpenOptions::stream_above_bytes is streamed plane by plane like any TIFF layout.
 #include <cmath>
 #include <cstdio>
 #include <fstream>
-#include <iterator>
 #include <functional>
+#include <iterator>
+#include <limits>
 #include <map>
 #include <tuple>
 
@@ -117,7 +119,14 @@ core::Result<ReaderOutput> build_olympus(const std::string& name, const char* fo
                                                            std::to_string(page->height) + " but the settings say " +
                                                            std::to_string(X) + "x" + std::to_string(Y));
   }
-  auto bytes = core::checked_volume_bytes({X, Y, Z}, C, type.value(), options.max_volume_bytes);
+  // A timepoint over the streaming bound (issue #9 p3) is streamed plane by plane (one TIFF per
+  // plane, on disk or in the compound file), never allocated whole: no allocation limit for it.
+  const bool streamed = options.stream_above_bytes > 0 &&
+                        static_cast<double>(X) * static_cast<double>(Y) * static_cast<double>(Z) * static_cast<double>(C) *
+                                static_cast<double>(core::bytes_per_voxel(type.value())) >
+                            static_cast<double>(options.stream_above_bytes);
+  auto bytes = core::checked_volume_bytes({X, Y, Z}, C, type.value(),
+                                          streamed ? std::numeric_limits<std::size_t>::max() : options.max_volume_bytes);
   if (!bytes) return core::make_error(bytes.error().code, name + ": " + bytes.error().message);
 
   core::DatasetInfo info;
@@ -168,7 +177,8 @@ core::Result<ReaderOutput> build_olympus(const std::string& name, const char* fo
   }
   ReaderOutput out;
   out.declared_bits = declared;
-  out.source = std::make_unique<TiffPlaneSource>(info, std::move(layout), options.max_volume_bytes, options.buffers);
+  out.source = std::make_unique<TiffPlaneSource>(info, std::move(layout), options.max_volume_bytes, options.buffers,
+                                                 options.stream_above_bytes);
   out.info = std::move(info);
   return out;
 }

@@ -4,7 +4,7 @@
 
 #include "io/nrrd_header.hpp"
 #include "io/open_dataset.hpp"
-#include "ole_writer.hpp"
+#include "olympus_writer.hpp"
 #include "tiff_writer.hpp"
 
 namespace fluocast::io {
@@ -111,32 +111,8 @@ TEST(Nrrd, TruncatedAndAbsurdHeadersFailCleanly) {
 }
 
 // ---- Olympus OIF ----
-std::string utf16le(const std::string& ascii) {
-  std::string out("\xff\xfe", 2);
-  for (char c : ascii) {
-    out += c == '\n' ? '\r' : c;
-    out += '\0';
-    if (c == '\n') out += std::string("\n\0", 2);
-  }
-  return out;
-}
-
-std::string oif_text(int channels, int z, int t, int x = 8, int y = 6) {
-  std::string s;
-  const char* codes[] = {"X", "Y", "C", "Z", "T"};
-  const int sizes[] = {x, y, channels, z, t};
-  for (int i = 0; i < 5; ++i) {
-    s += "[Axis " + std::to_string(i) + " Parameters Common]\nAxisCode=\"" + codes[i] + "\"\nMaxSize=" + std::to_string(sizes[i]) + "\n";
-    if (i == 3) s += "StartPosition=1000.0\nEndPosition=3000.0\nUnitName=\"nm\"\n";
-    if (i == 4) s += "Interval=500\nUnitName=\"ms\"\n";
-  }
-  s += "[Reference Image Parameter]\nWidthConvertValue=0.3\nWidthUnit=\"um\"\nHeightConvertValue=0.3\nHeightUnit=\"um\"\nValidBitCounts=12\n";
-  for (int c = 1; c <= channels; ++c) {
-    s += "[Channel " + std::to_string(c) + " Parameters]\nCH Name=\"CH" + std::to_string(c) + "\"\nExcitationWavelength=" +
-         (c == 1 ? "488" : "633") + "\nEmissionWavelength=" + (c == 1 ? "520" : "0") + "\n";
-  }
-  return utf16le(s);
-}
+using test::oif_text;
+using test::utf16le;
 
 TEST(Oif, IniFolderAndCalibration) {
   TempDir dir;
@@ -179,30 +155,12 @@ TEST(Oif, IniFolderAndCalibration) {
 }
 
 // ---- Olympus OIB, built at test time with the OLE2 writer ----
-// Planes of `size` x `size` pixels: 8x6 planes land in the mini stream, 48x48 in regular sectors.
+// 2 channels, 2 slices, 2 timepoints of `size` x `size` pixels: 8x8 planes land in the mini
+// stream, 48x48 in regular sectors.
 std::string make_oib(const TempDir& dir, int size, bool drop_one_plane = false) {
-  std::vector<std::pair<std::string, std::string>> streams;
-  std::string info = "[OibSaveInfo]\nVersion=2.0.0.0\nMainFileName=Stream00000\nStream00000=cell.oif\n"
-                     "Storage00001=cell.oif.files\n";
-  int n = 1;
-  for (int c = 1; c <= 2; ++c)
-    for (int z = 1; z <= 2; ++z)
-      for (int t = 1; t <= 2; ++t) {
-        TiffSpec s;
-        s.width = s.height = size;
-        s.pages = 1;
-        s.value = [=](int, int, int x, int y) { return c * 1000 + z * 100 + t * 10 + (x + y) % 10; };
-        write_tiff(dir / "plane.tif", s);
-        char key[32], file[64];
-        std::snprintf(key, sizeof key, "Stream%05d", n++);
-        std::snprintf(file, sizeof file, "s_C%03dZ%03dT%03d.tif", c, z, t);
-        if (drop_one_plane && c == 2 && z == 2 && t == 1) continue;
-        info += std::string(key) + "=Storage00001/" + file + "\n";
-        streams.emplace_back(std::string("Storage00001/") + key, test::read_bytes(dir / "plane.tif"));
-      }
-  streams.emplace_back("OibInfo.txt", utf16le(info));
-  streams.emplace_back("Stream00000", oif_text(2, 2, 2, size, size));
-  return test::write_ole(streams);
+  return test::make_oib(dir.path(), {size, size, 2}, 2, 2,
+                        [](int c, int z, int t, int x, int y) { return (c + 1) * 1000 + (z + 1) * 100 + (t + 1) * 10 + (x + y) % 10; },
+                        drop_one_plane ? glm::ivec3(1, 1, 0) : glm::ivec3(-1));
 }
 
 TEST(Oib, GeneratedCompoundFilesSmallAndLargeStreams) {

@@ -1,4 +1,4 @@
-// Streaming (issue #9 p3) for raw NRRD and section folders: a timepoint over
+// Streaming (issue #9 p3) for raw NRRD, section folders and Olympus OIF/OIB: a timepoint over
 // OpenOptions::stream_above_bytes opens as streamed channels whose boxes equal the whole read,
 // box by box; a file truncated after the open is a clear error naming no path; gzip NRRD over
 // the bound is refused with a clear error (it cannot be read in parts).
@@ -10,6 +10,7 @@
 #include <glm/common.hpp>
 
 #include "io/open_dataset.hpp"
+#include "olympus_writer.hpp"
 #include "tiff_writer.hpp"
 
 namespace fluocast::io {
@@ -196,6 +197,27 @@ TEST(StreamedSections, AFolderOfSectionsStreamsPlaneByPlane) {
   ASSERT_TRUE(streamed.ok()) << streamed.error().message;
   EXPECT_EQ(streamed.value()->info().format, "tiff-sequence");
   expect_streamed_equals_whole(dir.path());
+}
+
+// Olympus files are one TIFF per plane (in a folder, or streams of a compound file): streamed
+// plane by plane like a section folder, two channels and two timepoints each.
+TEST(StreamedOlympus, OifAndOibStreamPlaneByPlane) {
+  TempDir dir;
+  const test::OlympusValue value = [](int c, int z, int t, int x, int y) { return voxel(x, y, z, c, t, false) % 4096; };
+  test::write_oif(dir / "cell.oif", kDims, 2, 2, value);
+  expect_streamed_equals_whole(dir / "cell.oif");
+  test::write_bytes(dir / "cell.oib", test::make_oib(dir.path(), kDims, 2, 2, value));
+  expect_streamed_equals_whole(dir / "cell.oib");
+  // The layout is the one the whole read has always used: spot-check a voxel of the last plane.
+  auto streamed = open_dataset((dir / "cell.oib").string(), streaming());
+  ASSERT_TRUE(streamed.ok()) << streamed.error().message;
+  auto tp = streamed.value()->timepoint(1);
+  ASSERT_TRUE(tp.ok()) << tp.error().message;
+  std::vector<std::byte> one(2);
+  ASSERT_TRUE(tp.value()->channels[1]->read_box({5, 7, kDims.z - 1}, {1, 1, 1}, one).ok());
+  std::uint16_t got = 0;
+  std::memcpy(&got, one.data(), 2);
+  EXPECT_EQ(got, value(1, kDims.z - 1, 1, 5, 7));
 }
 
 }  // namespace
