@@ -18,6 +18,7 @@
 #include "net/address_limiter.hpp"
 #include "net/static_files.hpp"
 #include "net/ws_connection.hpp"
+#include "session/dataset_catalog.hpp"
 #include "session/download_store.hpp"
 #include "session/log.hpp"
 #include "core/json_text.hpp"
@@ -306,6 +307,24 @@ std::string Server::Impl::metrics() const {
            r.brick_loader_waits);
     metric("fluocast_brick_loader_wait_microseconds_total", "counter", "Time the render thread waited for brick reads.",
            r.brick_loader_wait_us);
+    // GPU memory under --gpu-budget-mb (issue #9 p1, p3): whole-volume textures and bricks.
+    metric("fluocast_gpu_texture_bytes", "gauge", "GPU bytes held by whole-volume textures.", r.texture_bytes);
+    metric("fluocast_gpu_brick_bytes", "gauge", "GPU bytes held by volume bricks.", r.brick_bytes);
+    metric("fluocast_gpu_brick_peak_bytes", "gauge", "Most GPU bytes ever held by volume bricks.", r.brick_peak_bytes);
+    metric("fluocast_bricked_frames_total", "counter", "Frames drawn brick by brick.", r.bricked_frames);
+    metric("fluocast_brick_uploads_total", "counter", "Bricks uploaded to the GPU.", r.brick_uploads);
+    metric("fluocast_brick_evictions_total", "counter", "Bricks dropped from GPU memory by the budget.", r.brick_evictions);
+    metric("fluocast_bricks_culled_total", "counter", "Bricks empty under the transfer function or off screen (never uploaded).",
+           r.bricks_culled);
+    metric("fluocast_coarse_frames_total", "counter", "Interactive frames drawn from a coarser pyramid level.",
+           r.coarse_frames);
+  }
+  if (session::DatasetCatalog* catalog = registry.catalog()) {
+    // The host timepoint cache (--cache-mb) shared by every session.
+    const io::DatasetStore::Stats c = catalog->store().stats();
+    metric("fluocast_timepoint_cache_bytes", "gauge", "Host bytes held by decoded timepoints.", c.cached_bytes);
+    metric("fluocast_timepoint_cache_budget_bytes", "gauge", "The host timepoint cache's budget (--cache-mb).",
+           c.budget_bytes);
   }
   registry.metrics().write_prometheus(out);  // render / encode / input-to-frame / size histograms
   return out;

@@ -53,6 +53,7 @@ class SessionRegistry {
   DownloadStore* downloads() const { return services_.downloads; }  // GET /api/downloads/TOKEN
   // The render thread the sessions share (null in tests without one): GET /metrics reads its counters.
   const render::RenderThread* renderer() const { return services_.renderer; }
+  DatasetCatalog* catalog() const { return services_.catalog; }  // null without --data-root
   // Closes every session (shutdown).
   void close_all();
 

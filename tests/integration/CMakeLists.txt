@@ -5,20 +5,20 @@ add_subdirectory(support)
 find_package(PkgConfig REQUIRED)
 find_package(OpenSSL REQUIRED)
 find_package(ZLIB REQUIRED)
+find_package(PNG REQUIRED)
 find_package(Boost 1.81 REQUIRED CONFIG)
 pkg_check_modules(TURBOJPEG_INTEGRATION REQUIRED IMPORTED_TARGET libturbojpeg)
 
 fluocast_add_gtest(NAME integration_tests LABELS integration TIMEOUT 300
   SOURCES streaming_test.cpp persistence_test.cpp isolation_test.cpp time_series_test.cpp sessions_test.cpp tls_test.cpp selection_test.cpp
-    loading_test.cpp
+    loading_test.cpp large_data_test.cpp
   LIBS fluocast_test_net_support fluocast::core fluocast::io fluocast::protocol PkgConfig::TURBOJPEG_INTEGRATION
-    OpenSSL::SSL OpenSSL::Crypto Boost::headers ZLIB::ZLIB)
+    OpenSSL::SSL OpenSSL::Crypto Boost::headers ZLIB::ZLIB PNG::PNG)
 target_compile_definitions(integration_tests PRIVATE FLUOCAST_BINARY="$<TARGET_FILE:fluocast>"
   FLUOCAST_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}")
 add_dependencies(integration_tests fluocast)
 
 # Issue #8 over the WebSocket: live Brainbow, components, highlight, CSV, cancel, tracking.
-find_package(PNG REQUIRED)
 fluocast_add_gtest(NAME label_integration_tests LABELS integration TIMEOUT 600
   SOURCES label_test.cpp
   LIBS fluocast_test_net_support fluocast::core fluocast::protocol fluocast::io fluocast::label_reference PNG::PNG
