@@ -9,6 +9,7 @@ pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
 add_library(fluocast_io
   boost_json.cpp
   buffer_pool.cpp
+  atomic_file.cpp
   data_roots.cpp
   dataset_store.cpp
   file_sequence.cpp

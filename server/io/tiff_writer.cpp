@@ -1,4 +1,5 @@
 #include "io/tiff_writer.hpp"
+#include "io/tiff_plane_writer.hpp"
 
 #include <fcntl.h>
 #include <sys/stat.h>
@@ -31,6 +32,7 @@ struct StackLayout {
   int bytes = 1;
   SampleKind kind = SampleKind::kUnsigned;
   const std::byte* data = nullptr;
+  const PlaneReader* planes = nullptr;  // instead of `data`: one z plane at a time
 };
 
 struct HandlerState {
@@ -99,7 +101,7 @@ core::Status validate(const fs::path& path, const StackLayout& stack, std::size_
   }
   const std::size_t expected = static_cast<std::size_t>(d.x) * static_cast<std::size_t>(d.y) *
                                static_cast<std::size_t>(d.z);
-  if (sample_count != expected || stack.data == nullptr) {
+  if (sample_count != expected || (stack.data == nullptr && stack.planes == nullptr)) {
     return write_error(path, core::ErrorCode::kInvalidArgument,
                        "holds " + std::to_string(sample_count) + " voxels but the dimensions need " +
                            std::to_string(expected));
@@ -156,6 +158,7 @@ core::Status write_pages(TIFF* tif, const StackLayout& stack, const HandlerState
   // libtiff's predictor rewrites the buffer it is given, so strips go through a scratch copy.
   std::vector<std::byte> strip(row_bytes * rows_per_strip);
   const std::size_t page_bytes = row_bytes * static_cast<std::size_t>(stack.dims.y);
+  std::vector<std::byte> plane(stack.planes != nullptr ? page_bytes : 0);
 
   for (int z = 0; z < stack.dims.z; ++z) {
     TIFFSetField(tif, TIFFTAG_SUBFILETYPE, 0u);
@@ -176,7 +179,13 @@ core::Status write_pages(TIFF* tif, const StackLayout& stack, const HandlerState
     TIFFSetField(tif, TIFFTAG_SOFTWARE, "fluocast");
     if (z == 0) TIFFSetField(tif, TIFFTAG_IMAGEDESCRIPTION, description.c_str());
 
-    const std::byte* page = stack.data + page_bytes * static_cast<std::size_t>(z);
+    const std::byte* page = nullptr;
+    if (stack.planes != nullptr) {
+      if (auto s = (*stack.planes)(z, plane); !s) return s.error();
+      page = plane.data();
+    } else {
+      page = stack.data + page_bytes * static_cast<std::size_t>(z);
+    }
     std::uint32_t strip_index = 0;
     for (std::uint32_t row = 0; row < static_cast<std::uint32_t>(stack.dims.y); row += rows_per_strip, ++strip_index) {
       const std::uint32_t rows = std::min(rows_per_strip, static_cast<std::uint32_t>(stack.dims.y) - row);
@@ -253,6 +262,21 @@ core::Status write_tiff(const fs::path& path, const core::Volume& volume) {
   stack.kind = volume.type() == core::DataType::kF32 ? SampleKind::kFloat : SampleKind::kUnsigned;
   stack.data = volume.bytes().data();
   const std::size_t samples = stack.bytes > 0 ? volume.byte_size() / static_cast<std::size_t>(stack.bytes) : 0;
+  if (auto s = validate(path, stack, samples); !s) return s.error();
+  return write_stack(path, stack);
+}
+
+core::Status write_tiff_planes(const fs::path& path, glm::ivec3 dims, glm::dvec3 spacing_um, core::DataType type,
+                               const PlaneReader& read_plane) {
+  StackLayout stack;
+  stack.dims = dims;
+  stack.spacing_um = spacing_um;
+  stack.bytes = static_cast<int>(core::bytes_per_voxel(type));
+  stack.kind = type == core::DataType::kF32 ? SampleKind::kFloat : SampleKind::kUnsigned;
+  stack.planes = &read_plane;
+  if (!read_plane) return core::make_error(core::ErrorCode::kInvalidArgument, "no plane reader");
+  const std::size_t samples = static_cast<std::size_t>(std::max(dims.x, 0)) * static_cast<std::size_t>(std::max(dims.y, 0)) *
+                              static_cast<std::size_t>(std::max(dims.z, 0));
   if (auto s = validate(path, stack, samples); !s) return s.error();
   return write_stack(path, stack);
 }

@@ -669,7 +669,7 @@ core::Status bricked_mask_command(ChannelSelection& sel, const MaskCommandSpec& 
 render::ComputeJob make_mask_command_job(MaskCommandSpec spec, SelectionDone on_done) {
   auto result = std::make_shared<std::optional<SelectionOutcome>>();
   render::ComputeJob job;
-  job.slice = [spec = std::move(spec), result](render::ComputeContext& ctx) -> core::Result<bool> {
+  job.slice = [spec = std::move(spec), result](render::ComputeContext& ctx) mutable -> core::Result<bool> {
     auto r = resource(ctx);
     if (!r) return r.error();
     if (spec.channel < 0 || static_cast<std::size_t>(spec.channel) >= spec.timepoint->channels.size()) {
@@ -678,6 +678,13 @@ render::ComputeJob make_mask_command_job(MaskCommandSpec spec, SelectionDone on_
     const bool bricked = ctx.bricked(*spec.timepoint);
     auto sel = channel_selection(**r, *spec.timepoint, spec.channel, spec.history, bricked);
     if (!sel) return sel.error();
+    // A stored sparse selection (the channel was streamed when it was saved) on a channel now in
+    // memory: its dense form.
+    if (spec.restore && !(*sel)->sparse) {
+      if (const SparseMask* stored = sparse_mask_of(*spec.restore)) {
+        spec.restore = std::make_shared<const core::Volume>(dense_of(*stored));
+      }
+    }
     if ((*sel)->sparse) {
       const core::Volume& volume = *spec.timepoint->channels[static_cast<std::size_t>(spec.channel)];
       if (auto done = sparse_mask_command(**sel, spec, volume); !done) return done.error();

@@ -176,6 +176,39 @@ core::Result<std::shared_ptr<const SparseMask>> SparseMask::with_region(const co
   return std::shared_ptr<const SparseMask>(std::move(next));
 }
 
+core::Result<std::shared_ptr<const SparseMask>> SparseMask::from_bricks(glm::ivec3 dims, glm::dvec3 spacing_um,
+                                                                         std::vector<Entry> bricks) {
+  if (glm::any(glm::lessThanEqual(dims, glm::ivec3(0)))) {
+    return core::make_error(core::ErrorCode::kInvalidArgument, "the mask's dimensions are not positive");
+  }
+  auto mask = std::make_shared<SparseMask>(dims, spacing_um);
+  std::uint64_t previous = 0;
+  bool first = true;
+  for (const Entry& e : bricks) {
+    if (e.first >= mask->brick_count() || (!first && e.first <= previous)) {
+      return core::make_error(core::ErrorCode::kInvalidArgument, "the mask's bricks are out of order or outside its grid");
+    }
+    if (!e.second || e.second->voxels.size() != kBrickVoxels) {
+      return core::make_error(core::ErrorCode::kInvalidArgument, "a brick of the mask has the wrong size");
+    }
+    // Voxels past the volume's end must be zero (read_box and the sums rely on it).
+    const glm::ivec3 extent = glm::min(mask->origin_of(e.first) + kSparseBrick, dims) - mask->origin_of(e.first);
+    if (extent != glm::ivec3(kSparseBrick)) {
+      for (int z = 0; z < kSparseBrick; ++z)
+        for (int y = 0; y < kSparseBrick; ++y)
+          for (int x = 0; x < kSparseBrick; ++x) {
+            if ((x >= extent.x || y >= extent.y || z >= extent.z) && e.second->voxels[brick_offset({x, y, z})] != 0) {
+              return core::make_error(core::ErrorCode::kInvalidArgument, "a brick of the mask has voxels outside the volume");
+            }
+          }
+    }
+    previous = e.first;
+    first = false;
+  }
+  mask->bricks_ = std::move(bricks);
+  return std::shared_ptr<const SparseMask>(std::move(mask));
+}
+
 std::size_t SparseMask::bytes() const { return bricks_.size() * (brick_bytes() + kSparseEntryBytes); }
 
 std::shared_ptr<const SparseMask> SparseMask::cleared() const { return std::make_shared<SparseMask>(dims_, spacing_um_); }

@@ -65,6 +65,18 @@ class SparseMask final : public core::RangedVoxelSource {
   MaskStats stats() const;
   // Voxels whose value differs from `other` (same dims): only bricks that are not shared are compared.
   std::size_t count_changed(const SparseMask& other) const;
+  // The allocated bricks in index order (index = (z * grid.y + y) * grid.x + x of the brick).
+  template <typename F> void for_each_brick(F&& f) const {
+    for (const auto& entry : bricks_) f(entry.first, *entry.second);
+  }
+  // The origin (dataset voxels) of the brick with that index.
+  glm::ivec3 brick_origin(std::uint32_t index) const { return origin_of(index); }
+  std::uint32_t brick_count() const { return static_cast<std::uint32_t>(grid_.x) * grid_.y * grid_.z; }
+  // A mask made of given bricks (a stored mask read back): indices strictly increasing and inside
+  // the grid, each brick kSparseBrick³ voxels with zeros outside the volume; anything else is
+  // kInvalidArgument and nothing is built.
+  static core::Result<std::shared_ptr<const SparseMask>> from_bricks(
+      glm::ivec3 dims, glm::dvec3 spacing_um, std::vector<std::pair<std::uint32_t, std::shared_ptr<const Brick>>> bricks);
   // Brick pointers (for counting bricks shared between versions).
   template <typename F> void for_each_pointer(F&& f) const {
     for (const auto& entry : bricks_) f(static_cast<const void*>(entry.second.get()));

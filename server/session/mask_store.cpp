@@ -5,6 +5,8 @@
 
 #include "io/open_dataset.hpp"
 #include "io/tiff_writer.hpp"
+#include "segment/sparse_mask.hpp"
+#include "segment/sparse_mask_file.hpp"
 #include "session/log.hpp"
 #include "session/session_store.hpp"
 
@@ -36,7 +38,8 @@ MaskStore::~MaskStore() {
 }
 
 fs::path MaskStore::path_for(const std::string& session_id, int channel, Kind kind) const {
-  return directory_ / (session_id + (kind == Kind::kMask ? ".c" : ".d") + std::to_string(channel) + ".tif");
+  const char* suffix = kind == Kind::kChannel ? ".d" : ".c";
+  return directory_ / (session_id + suffix + std::to_string(channel) + (kind == Kind::kSparseMask ? ".fsm" : ".tif"));
 }
 
 void MaskStore::save(const std::string& session_id, int channel, std::shared_ptr<const core::Volume> mask) {
@@ -85,13 +88,23 @@ core::Result<MaskStore::StoredChannel> MaskStore::load_channel(const std::string
   return out;
 }
 
-core::Result<core::Volume> MaskStore::load(const std::string& session_id, int channel, glm::ivec3 dims) const {
+core::Result<core::Volume> MaskStore::load(const std::string& session_id, int channel, glm::ivec3 dims,
+                                           std::size_t max_sparse_bytes) const {
   if (!is_valid_session_id(session_id) || channel < 0) {
     return core::make_error(core::ErrorCode::kInvalidArgument, "bad session id");
   }
   const fs::path path = path_for(session_id, channel);
+  const fs::path sparse_path = path_for(session_id, channel, Kind::kSparseMask);
   std::error_code ec;
-  if (!fs::exists(path, ec)) return core::make_error(core::ErrorCode::kNotFound, "no stored mask");
+  const bool dense = fs::exists(path, ec);
+  const bool sparse = fs::exists(sparse_path, ec);
+  if (!dense && !sparse) return core::make_error(core::ErrorCode::kNotFound, "no stored mask");
+  // Each save removes the other form after writing its own; should a crash leave both, the newer wins.
+  if (sparse && (!dense || fs::last_write_time(sparse_path, ec) >= fs::last_write_time(path, ec))) {
+    auto mask = segment::read_sparse_mask(sparse_path, dims, max_sparse_bytes);
+    if (!mask) return mask.error();
+    return *segment::sparse_mask_volume(std::move(*mask));
+  }
   auto dataset = io::open_dataset(path.string());
   if (!dataset) return dataset.error();
   auto tp = (*dataset)->timepoint(0);
@@ -120,27 +133,34 @@ void MaskStore::write(const Key& key, const Pending& item) {
   const auto& [session_id, channel, kind] = key;
   const fs::path path = path_for(session_id, channel, kind);
   const auto& volume = item.volume;
+  const segment::SparseMask* sparse = volume ? segment::sparse_mask_of(*volume) : nullptr;
   // An all-zero mask is no selection; an all-zero derived channel is still a channel.
-  const bool remove = !volume || (kind == Kind::kMask && std::all_of(volume->bytes().begin(), volume->bytes().end(),
-                                                                    [](std::byte b) { return b == std::byte{0}; }));
+  const bool remove =
+      !volume || (sparse != nullptr && sparse->allocated_bricks() == 0) ||
+      (kind == Kind::kMask && sparse == nullptr &&
+       std::all_of(volume->bytes().begin(), volume->bytes().end(), [](std::byte b) { return b == std::byte{0}; }));
   core::Status status;
   std::error_code ec;
   if (remove) {
     fs::remove(path, ec);
+    if (kind == Kind::kMask) fs::remove(path_for(session_id, channel, Kind::kSparseMask), ec);
     if (kind == Kind::kChannel) fs::remove(fs::path(path).replace_extension(".name"), ec);
+  } else if (kind == Kind::kMask) {
+    // A selection is kept in one form: the new one is written, then the other removed.
+    const fs::path sparse_path = path_for(session_id, channel, Kind::kSparseMask);
+    status = sparse != nullptr ? segment::write_sparse_mask(sparse_path, *sparse) : io::write_tiff(path, *volume);
+    if (status) fs::remove(sparse != nullptr ? path : sparse_path, ec);
   } else {
-    if (kind == Kind::kChannel) {
-      // The name first (temporary file, then rename), so a stored volume always has its name.
-      const fs::path name_path = fs::path(path).replace_extension(".name");
-      const fs::path temporary = fs::path(name_path).concat(".tmp");
-      {
-        std::ofstream out(temporary, std::ios::binary | std::ios::trunc);
-        out << item.name;
-        if (!out) status = core::make_error(core::ErrorCode::kIo, "cannot write the channel name");
-      }
-      if (status) fs::rename(temporary, name_path, ec);
-      if (status && ec) status = core::make_error(core::ErrorCode::kIo, "cannot write the channel name");
+    // The name first (temporary file, then rename), so a stored volume always has its name.
+    const fs::path name_path = fs::path(path).replace_extension(".name");
+    const fs::path temporary = fs::path(name_path).concat(".tmp");
+    {
+      std::ofstream out(temporary, std::ios::binary | std::ios::trunc);
+      out << item.name;
+      if (!out) status = core::make_error(core::ErrorCode::kIo, "cannot write the channel name");
     }
+    if (status) fs::rename(temporary, name_path, ec);
+    if (status && ec) status = core::make_error(core::ErrorCode::kIo, "cannot write the channel name");
     if (status) status = io::write_tiff(path, *volume);
   }
   if (!status) {

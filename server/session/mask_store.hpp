@@ -4,6 +4,9 @@
 // file, fsynced and renamed, so a crash leaves the old or the new mask, never a torn one). Saves go
 // to one writer thread, latest wins per file, so no io or render thread waits for the disk; an
 // empty mask removes the file.
+// The selection of a channel streamed from disk (a sparse mask, segment/sparse_mask.hpp) is kept
+// as `<session>.c<k>.fsm` (segment/sparse_mask_file.hpp: only its painted bricks, one brick in
+// memory at a time while writing or reading); a save of either form removes the other file.
 // Derived channels (channel calculations, extract/delete selection; issue #6) are kept the same
 // way as `<session>.d<k>.tif` (k = the channel's index in the session's timepoint, any data type)
 // with their display name in `<session>.d<k>.name`, so a restart brings them back.
@@ -34,8 +37,10 @@ class MaskStore {
   // Queues the mask of (session, channel); null or all-zero removes the stored one. Thread-safe.
   void save(const std::string& session_id, int channel, std::shared_ptr<const core::Volume> mask);
   // The stored mask (u8), kNotFound when there is none, another error when it is unreadable or
-  // does not have `dims`.
-  core::Result<core::Volume> load(const std::string& session_id, int channel, glm::ivec3 dims) const;
+  // does not have `dims`. A sparse one comes back as a streamed volume over its SparseMask
+  // (segment::sparse_mask_of); one of more than `max_sparse_bytes` is refused (kResourceExhausted).
+  core::Result<core::Volume> load(const std::string& session_id, int channel, glm::ivec3 dims,
+                                  std::size_t max_sparse_bytes = std::size_t{256} << 20) const;
   // Queues derived channel `channel` of the session; null removes the stored one. Thread-safe.
   void save_channel(const std::string& session_id, int channel, std::shared_ptr<const core::Volume> volume,
                     std::string name);
@@ -52,7 +57,7 @@ class MaskStore {
 
  private:
   explicit MaskStore(std::filesystem::path directory);
-  enum class Kind { kMask, kChannel };
+  enum class Kind { kMask, kChannel, kSparseMask };
   struct Pending {
     std::shared_ptr<const core::Volume> volume;
     std::string name;  // derived channels only

@@ -13,10 +13,10 @@
 
 #include <boost/asio/post.hpp>
 
-#include "io/tiff_writer.hpp"
 #include "segment/channel_calc.hpp"
 #include "segment/live_selection.hpp"
 #include "segment/mask_stats.hpp"
+#include "segment/selection_export.hpp"
 #include "segment/weight_map.hpp"
 #include "session/log.hpp"
 #include "session/mask_store.hpp"
@@ -314,36 +314,51 @@ void Session::export_selection(ClientState& client, std::uint64_t seq, int chann
   if (!mask || !stats || stats->empty()) {
     return send_error(client, core::make_error(core::ErrorCode::kNotFound, "the channel has no selection"), seq);
   }
-  auto binary = segment::binarize_mask(*mask);
-  if (!binary) return send_error(client, binary.error(), seq);
-  // io writes files (atomically); a private temporary file is the way to the bytes.
-  std::error_code ec;
-  std::random_device random;
-  const auto path = std::filesystem::temp_directory_path(ec) /
-                    ("fluocast-export-" + id_ + "-" + std::to_string(random()) + ".tif");
-  if (ec) return send_error(client, core::make_error(core::ErrorCode::kIo, "no temporary folder for the export"), seq);
-  auto written = io::write_tiff(path, *binary);
-  std::string bytes;
-  if (written) {
-    std::ifstream in(path, std::ios::binary);
-    bytes.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-  }
-  std::filesystem::remove(path, ec);
-  if (!written) return send_error(client, written.error(), seq);
-  if (bytes.empty()) return send_error(client, core::make_error(core::ErrorCode::kIo, "the export could not be read"), seq);
-  if (bytes.size() > kMaxExportBytes) {
-    return send_error(client,
-                      core::make_error(core::ErrorCode::kResourceExhausted,
-                                       "the mask is too large to download; use `fluocast segment` for masks this size"),
-                      seq);
-  }
-  v1::ServerMessage m;
-  auto* e = m.mutable_selection_export();
-  e->set_channel_index(static_cast<std::uint32_t>(channel));
-  e->set_file_name("selection-c" + std::to_string(channel) + ".tif");
-  e->set_tiff(std::move(bytes));
-  e->set_selected_voxels(stats->selected_voxels);
-  send_control(client, control_message(m));
+  // Written plane by plane off the strand (a streamed channel's sparse mask is never made whole);
+  // the mask is immutable, so the task shares it.
+  const std::uint64_t selected = stats->selected_voxels;
+  run_off_strand([weak = weak_from_this(), mask = std::move(mask), requester = client.id, seq, channel, selected,
+                  session_id = id_] {
+    auto self = weak.lock();
+    if (!self) return;
+    // io writes files (atomically); a private temporary file is the way to the bytes.
+    core::Result<std::string> bytes = [&]() -> core::Result<std::string> {
+      std::error_code ec;
+      std::random_device random;
+      const auto path = std::filesystem::temp_directory_path(ec) /
+                        ("fluocast-export-" + session_id + "-" + std::to_string(random()) + ".tif");
+      if (ec) return core::make_error(core::ErrorCode::kIo, "no temporary folder for the export");
+      auto written = segment::write_selection_tiff(path, *mask);
+      std::string out;
+      const auto size = written ? std::filesystem::file_size(path, ec) : 0;
+      const bool too_large = written && !ec && size > kMaxExportBytes;
+      if (written && !ec && !too_large) {
+        std::ifstream in(path, std::ios::binary);
+        out.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+      }
+      std::filesystem::remove(path, ec);
+      if (!written) return written.error();
+      if (too_large) {
+        return core::make_error(core::ErrorCode::kResourceExhausted,
+                                "the mask is too large to download; use `fluocast segment` for masks this size");
+      }
+      if (out.empty()) return core::make_error(core::ErrorCode::kIo, "the export could not be read");
+      return out;
+    }();
+    asio::post(self->strand_, [self, bytes = std::move(bytes), requester, seq, channel, selected]() mutable {
+      if (self->closed_) return;
+      ClientState* client = self->find_client(requester);
+      if (client == nullptr) return;
+      if (!bytes) return self->send_error(*client, bytes.error(), seq);
+      v1::ServerMessage m;
+      auto* e = m.mutable_selection_export();
+      e->set_channel_index(static_cast<std::uint32_t>(channel));
+      e->set_file_name("selection-c" + std::to_string(channel) + ".tif");
+      e->set_tiff(std::move(*bytes));
+      e->set_selected_voxels(selected);
+      self->send_control(*client, control_message(m));
+    });
+  });
 }
 
 void Session::handle_channel_calculation(ClientState& client, std::uint64_t seq, const v1::ChannelCalculation& calc) {

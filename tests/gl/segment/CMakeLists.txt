@@ -12,5 +12,5 @@ fluocast_add_gtest(NAME segment_weight_map_gl_tests LABELS gl
 # Paint selection on bricked volumes through the render thread (issue #9 point 5).
 fluocast_add_gtest(NAME segment_bricked_gl_tests LABELS gl
   SOURCES bricked_selection_gl_test.cpp streamed_selection_gl_test.cpp
-  LIBS fluocast::segment fluocast::reference_segment fluocast::render fluocast::reference_render
+  LIBS fluocast::segment fluocast::reference_segment fluocast::render fluocast::reference_render fluocast::io
   TIMEOUT 300)

@@ -7,10 +7,16 @@
 // and answers what it answers on the in-memory channel.
 #include <atomic>
 #include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
 
 #include "render/brick_layout.hpp"
 #include "render/probe.hpp"
+#include "io/tiff_writer.hpp"
+#include "segment/selection_export.hpp"
 #include "segment/sparse_mask.hpp"
+#include "segment/sparse_mask_file.hpp"
 #include "selection_gl_fixture.hpp"
 
 namespace fluocast::segment {
@@ -196,6 +202,42 @@ TEST(StreamedSelection, StrokesEqualTheInMemoryChannelAndReadOnlyTheirBoxes) {
   EXPECT_EQ(stats.texture_bytes, 0u) << "no whole texture for the streamed channel or its mask";
   EXPECT_GE(stats.bricked_frames, 2u);
   EXPECT_EQ(stats.gl_errors, 0u);
+
+  // A restart: the selection's file (only its painted bricks) read back and restored on a fresh
+  // render thread gives the same voxels and statistics without reading the channel; restored on
+  // the channel in memory it becomes that channel's dense selection, again the same voxels.
+  const auto path = std::filesystem::path(::testing::TempDir()) / ("streamed-" + std::to_string(::getpid()) + ".fsm");
+  ASSERT_TRUE(write_sparse_mask(path, *sparse_mask_of(*last->mask)).ok());
+  auto stored = read_sparse_mask(path, f.tp->channels[0]->dims(), StreamedSelectionLimits{}.max_mask_bytes);
+  std::filesystem::remove(path);
+  ASSERT_TRUE(stored.ok()) << stored.error().message;
+  const auto restore_on = [&](render::RenderThread& thread, const Fixture& fixture) {
+    return run_job(thread, [&](SelectionDone done) {
+      MaskCommandSpec spec;
+      spec.timepoint = fixture.tp;
+      spec.command = MaskCommand::kRestore;
+      spec.restore = sparse_mask_volume(*stored);
+      return make_mask_command_job(spec, std::move(done));
+    });
+  };
+  auto restarted = start(options);
+  ASSERT_TRUE(restarted);
+  s.source->reset();
+  auto after_restart = restore_on(*restarted, s.f);
+  ASSERT_TRUE(after_restart.ok()) << after_restart.error().message;
+  EXPECT_EQ(s.source->reads(), 0u) << "the stored sums need no channel voxels";
+  auto in_memory = restore_on(*memory, f);
+  ASSERT_TRUE(in_memory.ok()) << in_memory.error().message;
+  EXPECT_EQ(sparse_mask_of(*in_memory->mask), nullptr) << "dense on the channel in memory";
+  const core::Volume before = dense_mask(*last);
+  for (const SelectionOutcome* restored : {&*after_restart, &*in_memory}) {
+    EXPECT_EQ(reference::count_differing(dense_mask(*restored), before, 0), 0u) << "voxel for voxel";
+    EXPECT_EQ(restored->stats.selected_voxels, last->stats.selected_voxels);
+    EXPECT_NEAR(restored->stats.mean_intensity, last->stats.mean_intensity, 1e-9);
+    EXPECT_EQ(restored->stats.bbox_lo, last->stats.bbox_lo);
+    EXPECT_EQ(restored->stats.bbox_hi, last->stats.bbox_hi);
+  }
+  EXPECT_EQ(restarted->stats().gl_errors, 0u);
 }
 
 // The bounds: a stroke whose mask would exceed max_mask_bytes, or whose working box would exceed
@@ -244,7 +286,8 @@ TEST(StreamedSelection, StrokesOverTheBoundsAreRefusedAndNothingIsLost) {
   EXPECT_EQ(query->undo_steps, first->undo_steps);
   EXPECT_EQ(reference::count_differing(dense_mask(*query), dense_mask(*first), 0), 0u);
 
-  // Within the bounds the same stroke goes through, and a TIFF export is refused clearly.
+  // Within the bounds the same stroke goes through, and its TIFF export (plane by plane) is the
+  // file the whole mask's export writes.
   auto ok = run_job(*thread, stroke(on(s.f, stroke_spec(dense, BrushType::kAppend, 128 * 0.7, 32 * 0.3, 20.0, 108.0))));
   ASSERT_TRUE(ok.ok()) << ok.error().message;
   EXPECT_GT(ok->stats.selected_voxels, first->stats.selected_voxels);
@@ -252,8 +295,24 @@ TEST(StreamedSelection, StrokesOverTheBoundsAreRefusedAndNothingIsLost) {
   ASSERT_TRUE(stats.ok());
   EXPECT_EQ(stats->selected_voxels, ok->stats.selected_voxels);
   auto binary = binarize_mask(*ok->mask);
-  ASSERT_FALSE(binary.ok());
+  ASSERT_FALSE(binary.ok()) << "binarize_mask still needs a whole mask";
   EXPECT_EQ(binary.error().code, core::ErrorCode::kUnsupported);
+  auto dense_binary = binarize_mask(dense_mask(*ok));
+  ASSERT_TRUE(dense_binary.ok());
+  const auto folder = std::filesystem::path(::testing::TempDir());
+  const auto streamed_tiff = folder / ("streamed-export-" + std::to_string(::getpid()) + ".tif");
+  const auto dense_tiff = folder / ("dense-export-" + std::to_string(::getpid()) + ".tif");
+  ASSERT_TRUE(write_selection_tiff(streamed_tiff, *ok->mask).ok());
+  ASSERT_TRUE(io::write_tiff(dense_tiff, *dense_binary).ok());
+  const auto read_all = [](const std::filesystem::path& p) {
+    std::ifstream in(p, std::ios::binary);
+    return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  };
+  const std::string exported = read_all(streamed_tiff);
+  EXPECT_FALSE(exported.empty());
+  EXPECT_EQ(exported, read_all(dense_tiff)) << "the streamed export is the dense export's file";
+  std::filesystem::remove(streamed_tiff);
+  std::filesystem::remove(dense_tiff);
   EXPECT_EQ(thread->stats().gl_errors, 0u);
 }
 

@@ -9,6 +9,7 @@
 #include <unistd.h>
 
 #include "render/default_scene.hpp"
+#include "segment/sparse_mask.hpp"
 #include "session/mask_store.hpp"
 #include "session/scene_codec.hpp"
 #include "session/selection_codec.hpp"
@@ -211,6 +212,82 @@ TEST(MaskStore, SavesLoadsAndRemovesMasks) {
   (*store)->save(id, 1, std::make_shared<core::Volume>(glm::ivec3{8, 6, 4}, core::DataType::kU8));
   (*store)->flush();
   EXPECT_EQ((*store)->load(id, 1, {8, 6, 4}).error().code, core::ErrorCode::kNotFound);
+  store->reset();
+  std::filesystem::remove_all(dir);
+}
+
+// Issue #9 p5: the selection of a streamed channel (a sparse mask) is kept as its painted bricks
+// (`.fsm`) and read back voxel for voxel by a new store (a restart); a save of the other form
+// replaces it; a damaged file is refused clearly and left where it is.
+TEST(MaskStore, KeepsSparseMasksOfStreamedChannelsAcrossARestart) {
+  const auto dir = std::filesystem::path(::testing::TempDir()) / ("sparse-masks-" + std::to_string(::getpid()));
+  std::filesystem::remove_all(dir);
+  const std::string id = "0123456789abcdef0123456789abcdef";
+  const glm::ivec3 dims{40, 36, 34};  // 2x2x2 sparse bricks, partial ones at the far ends
+  core::Volume channel(dims, core::DataType::kU8, glm::dvec3{0.5, 0.5, 2.0});
+  core::Volume dense(dims, core::DataType::kU8, glm::dvec3{0.5, 0.5, 2.0});
+  for (int z = 30; z < 34; ++z)
+    for (int y = 2; y < 36; ++y) {
+      dense.as<std::uint8_t>()[dense.index(38, y, z)] = 255;
+      channel.as<std::uint8_t>()[channel.index(38, y, z)] = static_cast<std::uint8_t>(y * 7);
+    }
+  dense.as<std::uint8_t>()[dense.index(1, 1, 1)] = 100;
+  auto sparse = segment::sparse_from_dense(dense, channel);
+  ASSERT_TRUE(sparse.ok()) << sparse.error().message;
+  const auto expected_stats = (*sparse)->stats();
+  const auto same_voxels = [&](const core::Volume& loaded) {
+    core::Volume whole(dims, core::DataType::kU8);
+    EXPECT_TRUE(loaded.read_box(glm::ivec3(0), dims, whole.bytes()).ok());
+    return std::equal(whole.bytes().begin(), whole.bytes().end(), dense.bytes().begin());
+  };
+  {
+    auto store = MaskStore::open(dir);
+    ASSERT_TRUE(store.ok());
+    (*store)->save(id, 2, segment::sparse_mask_volume(*sparse));
+  }  // the store's end writes what is pending: a server stopping
+  EXPECT_TRUE(std::filesystem::exists(dir / (id + ".c2.fsm")));
+  EXPECT_FALSE(std::filesystem::exists(dir / (id + ".c2.tif")));
+  auto store = MaskStore::open(dir);  // a restart
+  ASSERT_TRUE(store.ok());
+  auto loaded = (*store)->load(id, 2, dims);
+  ASSERT_TRUE(loaded.ok()) << loaded.error().message;
+  const segment::SparseMask* back = segment::sparse_mask_of(*loaded);
+  ASSERT_NE(back, nullptr) << "a sparse mask comes back sparse";
+  EXPECT_EQ(back->allocated_bricks(), (*sparse)->allocated_bricks());
+  EXPECT_TRUE(same_voxels(*loaded)) << "voxel for voxel";
+  EXPECT_EQ(back->stats().selected_voxels, expected_stats.selected_voxels);
+  EXPECT_EQ(back->stats().mean_intensity, expected_stats.mean_intensity);
+  EXPECT_FALSE((*store)->load(id, 2, {40, 36, 35}).ok()) << "other dims are refused";
+  auto over = (*store)->load(id, 2, dims, segment::SparseMask::brick_bytes());
+  ASSERT_FALSE(over.ok());
+  EXPECT_EQ(over.error().code, core::ErrorCode::kResourceExhausted);
+
+  // The channel is in memory after all: a dense save replaces the sparse file, and back again.
+  (*store)->save(id, 2, std::make_shared<core::Volume>(dense));
+  (*store)->flush();
+  EXPECT_FALSE(std::filesystem::exists(dir / (id + ".c2.fsm")));
+  auto as_dense = (*store)->load(id, 2, dims);
+  ASSERT_TRUE(as_dense.ok());
+  EXPECT_EQ(segment::sparse_mask_of(*as_dense), nullptr);
+  EXPECT_TRUE(same_voxels(*as_dense));
+  (*store)->save(id, 2, segment::sparse_mask_volume(*sparse));
+  (*store)->flush();
+  EXPECT_FALSE(std::filesystem::exists(dir / (id + ".c2.tif")));
+
+  // A damaged file: a clear error, the file left for inspection (a later save replaces it).
+  const auto path = dir / (id + ".c2.fsm");
+  std::filesystem::resize_file(path, std::filesystem::file_size(path) - 5);
+  const auto size = std::filesystem::file_size(path);
+  auto damaged = (*store)->load(id, 2, dims);
+  ASSERT_FALSE(damaged.ok());
+  EXPECT_NE(damaged.error().message.find("damaged"), std::string::npos) << damaged.error().message;
+  EXPECT_EQ(damaged.error().message.find(dir.string()), std::string::npos) << "no paths";
+  EXPECT_EQ(std::filesystem::file_size(path), size);
+
+  // An empty selection removes the file.
+  (*store)->save(id, 2, segment::sparse_mask_volume((*sparse)->cleared()));
+  (*store)->flush();
+  EXPECT_EQ((*store)->load(id, 2, dims).error().code, core::ErrorCode::kNotFound);
   store->reset();
   std::filesystem::remove_all(dir);
 }
