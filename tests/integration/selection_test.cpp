@@ -7,12 +7,16 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <limits>
 #include <thread>
 
 #include <gtest/gtest.h>
 #include <turbojpeg.h>
 
+#include "core/volume.hpp"
+#include "io/open_dataset.hpp"
+#include "io/tiff_writer.hpp"
 #include "server_process.hpp"
 #include "expect_join.hpp"
 #include "ws_test_client.hpp"
@@ -246,6 +250,88 @@ TEST_F(Selection, StrokesEraseUndoRedoRefusalsAndRestart) {
   auto restored = again.after(v1::SelectionCommand::ACTION_QUERY);
   ASSERT_TRUE(restored);
   EXPECT_EQ(restored->selected_voxels(), kept);
+}
+
+// Issue #9 p5: a channel streamed from disk (a TIFF larger than --cache-mb) keeps a sparse
+// selection. A stroke selects part of its tube, the export holds exactly the selected voxels, and
+// after a restart the session's selection is the same voxel for voxel (the same export file).
+TEST_F(Selection, AStreamedChannelsSelectionSurvivesARestartAndExports) {
+  const auto root = state_dir_ / "data";
+  std::filesystem::create_directories(root);
+  {
+    // 17 MiB of u16 (> --cache-mb 16): a bright tube along x through the middle, a dim background.
+    core::Volume volume({256, 256, 136}, core::DataType::kU16, {1.0, 1.0, 1.0});
+    auto v = volume.as<std::uint16_t>();
+    for (int z = 0; z < 136; ++z)
+      for (int y = 0; y < 256; ++y)
+        for (int x = 0; x < 256; ++x) {
+          const double r = std::hypot(y - 128.0, z - 68.0);
+          v[volume.index(x, y, z)] = r < 10.0 ? 3000 : 40;
+        }
+    ASSERT_TRUE(io::write_tiff(root / "tube.tif", volume).ok());
+  }
+  const std::vector<std::string> args{"serve", "--data-root", root.string(), "--dataset", "tube.tif", "--cache-mb", "16",
+                                      "--port", "0", "--bind", "127.0.0.1", "--state-dir", (state_dir_ / "state").string()};
+  const auto export_of = [](Peer& p) -> std::string {
+    p.command(v1::SelectionCommand::ACTION_EXPORT_TIFF);
+    auto m = p.until([](const v1::ServerMessage& msg) { return msg.has_selection_export() || msg.has_error(); });
+    if (!m || !m->has_selection_export()) {
+      ADD_FAILURE() << "no export: " << (m ? m->DebugString() : "timeout");
+      return {};
+    }
+    return m->selection_export().tiff();
+  };
+  std::string id, token, first_export;
+  std::uint64_t selected = 0;
+  {
+    auto server = ServerProcess::start(FLUOCAST_BINARY, args);
+    ASSERT_TRUE(server.ok()) << server.error().message;
+    auto owner = join(**server);
+    id = owner.welcome.session_id();
+    token = owner.welcome.token();
+    ASSERT_TRUE(owner.until([](const v1::ServerMessage& m) { return m.has_frame(); }));
+    auto metrics = http_get("127.0.0.1", (*server)->port(), "/metrics");
+    ASSERT_TRUE(metrics.ok());
+    const auto at = metrics->body.find("\nfluocast_host_brick_reads_total ");
+    ASSERT_NE(at, std::string::npos);
+    EXPECT_GT(std::stoull(metrics->body.substr(at + 33)), 0u) << "the channel streams from disk";
+    ASSERT_TRUE(owner.client->send(stroke(owner, 1, v1::BRUSH_TYPE_SELECT, 0.35, 0.65, 2, 4)));
+    auto state = owner.state_of_stroke(1);
+    ASSERT_TRUE(state);
+    selected = state->selected_voxels();
+    EXPECT_GT(selected, 1000u);
+    EXPECT_LT(selected, 256u * 3141u) << "part of the tube";
+    first_export = export_of(owner);
+    std::printf("[streamed-selection] %llu voxels selected, export %zu B\n", static_cast<unsigned long long>(selected),
+                first_export.size());
+    ASSERT_FALSE(first_export.empty());
+    EXPECT_EQ((*server)->stop(), 0);
+  }
+  // The export holds exactly the selected voxels (255), with the dataset's dims.
+  const auto exported = state_dir_ / "export.tif";
+  {
+    std::ofstream(exported, std::ios::binary) << first_export;
+  }
+  auto dataset = io::open_dataset(exported.string());
+  ASSERT_TRUE(dataset.ok()) << dataset.error().message;
+  auto tp = (*dataset)->timepoint(0);
+  ASSERT_TRUE(tp.ok());
+  const core::Volume& mask = *(*tp)->channels.front();
+  EXPECT_EQ(mask.dims(), glm::ivec3(256, 256, 136));
+  ASSERT_EQ(mask.type(), core::DataType::kU8);
+  std::uint64_t white = 0;
+  for (const std::byte b : mask.bytes()) white += b == std::byte{255} ? 1 : 0;
+  EXPECT_EQ(white, selected);
+  EXPECT_TRUE(std::filesystem::exists(state_dir_ / "state" / "masks" / (id + ".c0.fsm"))) << "kept as painted bricks";
+
+  auto server = ServerProcess::start(FLUOCAST_BINARY, args);
+  ASSERT_TRUE(server.ok()) << server.error().message;
+  auto again = join(**server, id, token);
+  ASSERT_EQ(again.welcome.session_id(), id);
+  auto restored = again.after(v1::SelectionCommand::ACTION_QUERY);
+  ASSERT_TRUE(restored);
+  EXPECT_EQ(restored->selected_voxels(), selected);
+  EXPECT_EQ(export_of(again), first_export) << "the same selection, voxel for voxel";
 }
 
 // CancelJob names one job: a queued stroke is cancelled while the stroke before it (same session,
