@@ -11,9 +11,9 @@ set(FLUOCAST_SHADER_FILES
   image2d.glsl
   compose.frag.glsl
   downsample.frag.glsl
+  raycast_shared.glsl
   brick_raycast.frag.glsl
   brick_resolve.frag.glsl
-  brick_finish.frag.glsl
 )
 # Modules with their own shader folders (shaders/segment/, shaders/label/) append to the list in
 # their files.cmake, with paths relative to shaders/ ("segment/diffuse.comp.glsl").

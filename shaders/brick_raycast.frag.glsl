@@ -10,7 +10,9 @@
 // mixes the colour towards the tint, MIP also outputs max(t·u) in .g for the resolve pass),
 // LABELS (with OVERLAYS: the labelled channel in label colours, SPEC §7, as raycast.frag.glsl:
 // this brick's IDs, nearest; MIP of that channel writes (colour of the label at the maximum x
-// shade, t) with depth 1 / (1 + t), so the depth test keeps the largest t over the bricks).
+// shade, t) with depth 1 / (1 + t), so the depth test keeps the largest t over the bricks),
+// MODE_AUX (the overlay pass of SPEC §4 over the pass's channels, as raycast.frag.glsl's: writes
+// (sum w shade, sum w, sum w depth, sum w), blended "under" like DVR; needs GRADIENTS).
 #include "ray_setup.glsl"
 #include "transfer_function.glsl"
 
@@ -32,9 +34,6 @@ uniform vec3 u_core_hi;
 uniform vec3 u_tex_lo;     // first voxel stored in the brick texture
 uniform vec3 u_tex_size;   // voxels stored per axis
 uniform int u_mip_refine;  // MIP: refine the maximum (VolumeRenderer's MIP_OF_VALUE condition holds)
-#ifndef MIP_REFINE_LEVELS
-#define MIP_REFINE_LEVELS 2
-#endif
 
 #ifdef OVERLAYS
 uniform sampler3D u_masks[MAX_MASKS];   // this brick's mask texture per slot
@@ -86,6 +85,11 @@ bool needs_gradient(ChannelTf c) { return c.boundary.w > 0.5 || c.emission.z > 0
 float depth_01(vec3 p) {
   return clamp((dot(p - u_eye, u_forward) - u_depth_range.x) / max(u_depth_range.y - u_depth_range.x, 1e-6), 0.0, 1.0);
 }
+
+#define CHANNEL_TF(c) u_channels[c]
+#define CAST_COUNT u_channel_count
+#define RAY_TEXCOORD(p) brick_tc(p)
+#include "raycast_shared.glsl"
 
 void main() {
   vec3 origin;
@@ -175,28 +179,7 @@ void main() {
       }
     }
     float t = x_max < 0.0 ? 0.0 : tf_value(u_channels[c], x_max, 0.0);
-    if (t > 0.0) {
-      float centre = s_best;
-      float h = 0.5 * u_step;
-      for (int level = 0; level < MIP_REFINE_LEVELS; ++level) {
-        float s0 = max(centre - h, seg0 - t_near);
-        float s1 = min(centre + h, seg1 - t_near);
-        float x0 = channel_x(c, brick_tc(origin + dir * (t_near + s0)));
-        float x1 = channel_x(c, brick_tc(origin + dir * (t_near + s1)));
-        float best = centre;
-        if (x0 > x_max) {
-          x_max = x0;
-          best = s0;
-        }
-        if (x1 > x_max) {
-          x_max = x1;
-          best = s1;
-        }
-        centre = best;
-        h *= 0.5;
-      }
-      t = tf_value(u_channels[c], x_max, 0.0);
-    }
+    if (t > 0.0) t = tf_value(u_channels[c], mip_refine(c, x_max, s_best, seg0 - t_near, seg1 - t_near, origin, dir, t_near), 0.0);
     o_color = vec4(t, 0.0, 0.0, 0.0);
     return;
   }
@@ -213,6 +196,14 @@ void main() {
 #endif
   }
   o_color = vec4(t_max, sel_max, 0.0, 0.0);
+#elif defined(MODE_AUX)
+  vec4 acc = vec4(0.0);
+  for (int i = first; i < last; ++i) {
+    vec3 p = origin + dir * (t_near + (float(i) + 0.5) * u_step);
+    if (aux_sample(acc, p, brick_tc(p), dir)) break;
+  }
+  // .a carries the weight so the "under" blend of the bricks weighs each by what is left in front.
+  o_color = vec4(acc.xyz, acc.y);
 #else
   vec4 acc = vec4(0.0);
   for (int i = first; i < last; ++i) {

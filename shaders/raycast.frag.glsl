@@ -107,13 +107,6 @@ vec3 channel_gradient(int c, vec3 tc) {
                    channel_x(c, tc + dz) - channel_x(c, tc - dz));
   return diff / (2.0 * u_spacing);
 }
-// The overlay pass's shading: the headlight term of tf_shade at full strength; 1 without a normal.
-float headlight(vec3 grad, vec3 to_eye, float shininess) {
-  float len = length(grad);
-  if (!(len > 1e-6)) return 1.0;
-  float d = abs(dot(grad / len, to_eye));
-  return d + 0.5 * tf_pow(d, shininess);
-}
 bool needs_gradient(ChannelTf c) { return c.boundary.w > 0.5 || c.emission.z > 0.0; }
 #endif
 
@@ -121,9 +114,8 @@ float depth_01(vec3 p) {
   return clamp((dot(p - u_eye, u_forward) - u_depth_range.x) / max(u_depth_range.y - u_depth_range.x, 1e-6), 0.0, 1.0);
 }
 
-#ifndef MIP_REFINE_LEVELS
-#define MIP_REFINE_LEVELS 2
-#endif
+#define RAY_TEXCOORD(p) to_texture(p)
+#include "raycast_shared.glsl"
 
 void main() {
 #ifdef ONE_CHANNEL
@@ -201,31 +193,8 @@ void main() {
     }
 #endif
 #ifdef MODE_AUX
-    {
-      float keep = 1.0;
-      float shade_sum = 0.0;
-      float a_sum = 0.0;
-      for (int k = 0; k < CAST_COUNT; ++k) {
-        int c = u_channel_first + k;
-        ChannelTf ch = CHANNEL_TF(c);
-        vec3 grad = channel_gradient(c, tc);
-        float t = tf_value(ch, channel_x(c, tc), length(grad));
-        if (t <= 0.0) continue;
-        float a = tf_alpha(ch, t, u_step_ratio) * ch.emission.y;
-        shade_sum += a * headlight(grad, -dir, ch.emission.w);
-        a_sum += a;
-        keep *= 1.0 - a;
-      }
-      float a_step = 1.0 - keep;
-      if (a_step > 0.0) {
-        float w = (1.0 - acc.y) * a_step;
-        acc.x += w * shade_sum / a_sum;
-        acc.y += w;
-        acc.z += w * depth_01(p);
-        if (acc.y >= 0.995) break;
-      }
-      continue;
-    }
+    if (aux_sample(acc, p, tc, dir)) break;
+    continue;
 #endif
 #if defined(MODE_MIP) && defined(MIP_OF_VALUE)
     // t is non-decreasing in x for these channels (VolumeRenderer::mip_of_value_exact): keep max x.
@@ -305,39 +274,14 @@ void main() {
   }
 #if defined(MODE_MIP) && !defined(MODE_AUX)
 #ifdef MIP_OF_VALUE
-  // The sampled maximum underestimates the ray's by the drop over up to half a step: look again
-  // half way to each neighbour of the best sample, then a quarter step around the better one
-  // (MIP_REFINE_LEVELS halvings, two samples each, clamped to the ray's piece in the box). Only
-  // where the maximum is visible (t > 0), so empty-space skipping still gives the same image.
-  // Mirrored in tests/reference/render/reference_raycaster.cpp.
+  // The sampled maximum, refined around its best sample within the ray's piece in the box
+  // (raycast_shared.glsl mip_refine). Only where the maximum is visible (t > 0), so empty-space
+  // skipping still gives the same image.
   for (int k = 0; k < CAST_COUNT; ++k) {
     int c = u_channel_first + k;
     float x_max = t_max[k];
     float t = x_max < 0.0 ? 0.0 : tf_value(CHANNEL_TF(c), x_max, 0.0);
-#if MIP_REFINE_LEVELS > 0
-    if (t > 0.0) {
-      float centre = s_best[k];
-      float h = 0.5 * u_step;
-      for (int level = 0; level < MIP_REFINE_LEVELS; ++level) {
-        float s0 = max(centre - h, 0.0);
-        float s1 = min(centre + h, span);
-        float x0 = channel_x(c, to_texture(origin + dir * (t_near + s0)));
-        float x1 = channel_x(c, to_texture(origin + dir * (t_near + s1)));
-        float best = centre;
-        if (x0 > x_max) {
-          x_max = x0;
-          best = s0;
-        }
-        if (x1 > x_max) {
-          x_max = x1;
-          best = s1;
-        }
-        centre = best;
-        h *= 0.5;
-      }
-      t = tf_value(CHANNEL_TF(c), x_max, 0.0);
-    }
-#endif
+    if (t > 0.0) t = tf_value(CHANNEL_TF(c), mip_refine(c, x_max, s_best[k], 0.0, span, origin, dir, t_near), 0.0);
     t_max[k] = t;
   }
 #endif

@@ -10,6 +10,7 @@ add_library(fluocast_render
   frame_benchmark.cpp
   frame_setup.cpp
   image_file.cpp
+  image_passes.cpp
   image_pool.cpp
   label_bricks.cpp
   layer_cache.cpp

@@ -24,6 +24,23 @@ core::Error gl_failure(const std::string& what, GLenum err) {
   return core::make_error(core::ErrorCode::kGpu, what + " (GL error " + std::to_string(err) + ")");
 }
 
+// The camera and box uniforms of ray_setup.glsl.
+void set_ray_uniforms(const gpu::ShaderProgram& p, const FrameSetup& f) {
+  glProgramUniform2f(p.id(), p.uniform("u_viewport"), static_cast<float>(f.width), static_cast<float>(f.height));
+  glProgramUniform1i(p.id(), p.uniform("u_perspective"), f.perspective ? 1 : 0);
+  glProgramUniform3fv(p.id(), p.uniform("u_eye"), 1, glm::value_ptr(f.eye));
+  glProgramUniform3fv(p.id(), p.uniform("u_right"), 1, glm::value_ptr(f.right));
+  glProgramUniform3fv(p.id(), p.uniform("u_up"), 1, glm::value_ptr(f.up));
+  glProgramUniform3fv(p.id(), p.uniform("u_forward"), 1, glm::value_ptr(f.forward));
+  glProgramUniform2fv(p.id(), p.uniform("u_half_view"), 1, glm::value_ptr(f.half_view));
+  glProgramUniform3fv(p.id(), p.uniform("u_box_lo"), 1, glm::value_ptr(f.box_lo));
+  glProgramUniform3fv(p.id(), p.uniform("u_box_hi"), 1, glm::value_ptr(f.box_hi));
+  glProgramUniform3fv(p.id(), p.uniform("u_extent"), 1, glm::value_ptr(f.extent));
+  glProgramUniformMatrix3fv(p.id(), p.uniform("u_clip_from_world"), 1, GL_FALSE, glm::value_ptr(f.clip_from_world));
+  glProgramUniform3fv(p.id(), p.uniform("u_clip_lo"), 1, glm::value_ptr(f.clip_lo));
+  glProgramUniform3fv(p.id(), p.uniform("u_clip_hi"), 1, glm::value_ptr(f.clip_hi));
+}
+
 }  // namespace
 
 core::Result<std::unique_ptr<BrickRenderer>> BrickRenderer::create(gpu::ShaderLibrary& shaders, BrickRendererOptions options) {
@@ -47,22 +64,22 @@ core::Result<std::unique_ptr<BrickRenderer>> BrickRenderer::create(gpu::ShaderLi
   auto resolve_program = shaders.program(resolve);
   if (!resolve_program) return resolve_program.error();
   r->resolve_ = resolve_program.value();
-  gpu::ProgramDesc finish;
-  finish.stages = {{GL_VERTEX_SHADER, "fullscreen.vert.glsl"}, {GL_FRAGMENT_SHADER, "brick_finish.frag.glsl"}};
-  auto finish_program = shaders.program(finish);
-  if (!finish_program) return finish_program.error();
-  r->finish_ = finish_program.value();
+  auto passes = ImagePasses::create(shaders);
+  if (!passes) return passes.error();
+  r->passes_ = std::move(passes.value());
   if (const GLenum err = gpu::take_gl_error(); err != GL_NO_ERROR) return gl_failure("brick renderer set-up failed", err);
   return r;
 }
 
 core::Result<const gpu::ShaderProgram*> BrickRenderer::program(bool mip, bool gradients, bool raw, bool overlays,
-                                                               bool labels) {
-  overlays = overlays && !raw;
+                                                               bool labels, bool aux) {
+  aux = aux && !raw;
+  overlays = overlays && !raw && !aux;
   labels = labels && overlays;
-  gradients = gradients || labels;  // MIP + shading shades by the gradient at the maximum (as the whole path)
-  const std::size_t variant =
-      (mip ? 1u : 0u) | (gradients ? 2u : 0u) | (raw ? 4u : 0u) | (overlays ? 8u : 0u) | (labels ? 16u : 0u);
+  gradients = gradients || labels || aux;  // MIP + shading shades by the gradient at the maximum (as the whole path)
+  if (aux) mip = false;  // the overlay pass is a DVR pass in either mode
+  const std::size_t variant = (mip ? 1u : 0u) | (gradients ? 2u : 0u) | (raw ? 4u : 0u) | (overlays ? 8u : 0u) |
+                              (labels ? 16u : 0u) | (aux ? 32u : 0u);
   if (programs_[variant] != nullptr) return programs_[variant];
   gpu::ProgramDesc desc;
   desc.stages = {{GL_VERTEX_SHADER, "fullscreen.vert.glsl"}, {GL_FRAGMENT_SHADER, "brick_raycast.frag.glsl"}};
@@ -71,6 +88,7 @@ core::Result<const gpu::ShaderProgram*> BrickRenderer::program(bool mip, bool gr
     desc.defines.push_back("MODE_RAW_MIP");
   } else {
     if (mip) desc.defines.push_back("MODE_MIP");
+    if (aux) desc.defines.push_back("MODE_AUX");
     if (gradients) desc.defines.push_back("GRADIENTS");
     if (overlays) {
       desc.defines.push_back("OVERLAYS");
@@ -101,20 +119,9 @@ core::Status BrickRenderer::group_target_of(Targets& t) {
 
 bool BrickRenderer::supports(const FrameSetup& f, bool bricked_masks, bool bricked_labels) {
   const bool masked = std::any_of(f.mask_slot.begin(), f.mask_slot.end(), [](int slot) { return slot >= 0; });
-  if ((masked && !bricked_masks) || f.needs_aux() || f.view_tone.z != 0.0f) return false;
+  if (masked && !bricked_masks) return false;
   // Labels: host IDs in bricks; a MIP colormap of a labelled channel stays with the whole path.
-  if (f.label_block >= 0 && (!bricked_labels || (f.mip && f.colormap != 0))) return false;
-  // Groups are drawn into a group image with their mix and tone (gamma, f(L)); equalization needs
-  // the image pyramid of the unbricked path.
-  for (const GroupSetup& g : f.groups) {
-    if (g.tone.z != 0.0f) return false;
-  }
-  for (const LayerSetup& l : f.layers) {
-    // Equalization needs the layer pyramid of the unbricked path; a multi-channel MIP layer is
-    // resolved per channel, exact only without a layer tone.
-    if (l.tone.z != 0.0f || (f.mip && l.count > 1 && !tone_is_identity(l.tone))) return false;
-  }
-  return true;
+  return f.label_block < 0 || (bricked_labels && !(f.mip && f.colormap != 0));
 }
 
 bool BrickRenderer::wants(const core::Timepoint& timepoint) const {
@@ -279,9 +286,9 @@ bool BrickRenderer::screen_rect(const FrameSetup& f, const Brick& b, glm::ivec4&
 }
 
 core::Status BrickRenderer::draw_bricks(const gpu::ShaderProgram& rp, const FrameSetup& f, const core::Timepoint&,
-                                        int first, int count, bool cull) {
+                                        int first, int count, bool cull, bool overlays) {
   const BrickLayout& layout = block_bricks_[static_cast<std::size_t>(first)]->layout;
-  const bool label_pass = frame_labels_ && f.label_block >= first && f.label_block < first + count;
+  const bool label_pass = overlays && frame_labels_ && f.label_block >= first && f.label_block < first + count;
   // Whether brick `index` is drawn: not empty under the TF (or its range still unknown), on screen.
   const auto drawn = [&](int index, glm::ivec4& rect) {
     // The labelled channel draws nothing where no label is: a brick without one is empty for it.
@@ -327,7 +334,7 @@ core::Status BrickRenderer::draw_bricks(const gpu::ShaderProgram& rp, const Fram
       glBindTextureUnit(static_cast<GLuint>(i), texture.value());
       glBindSampler(static_cast<GLuint>(i), sampler_.id());
     }
-    if (f.overlays) {
+    if (overlays && f.overlays) {
       // The selection tint: the mask's brick with the same layout (same texture coordinates), or
       // no slot where that brick holds no selected voxel (it would sample 0 everywhere).
       GLint slots[kMaxChannels];
@@ -368,6 +375,21 @@ core::Status BrickRenderer::draw_bricks(const gpu::ShaderProgram& rp, const Fram
     ++frame_stats_.bricks_drawn;
   }
   return {};
+}
+
+void BrickRenderer::set_cast_uniforms(const gpu::ShaderProgram& rp, const FrameSetup& f) {
+  static constexpr GLint kUnits[kMaxChannels] = {0, 1, 2, 3, 4, 5, 6, 7};
+  glProgramUniform1iv(rp.id(), rp.uniform("u_volumes"), kMaxChannels, kUnits);
+  set_ray_uniforms(rp, f);
+  glProgramUniform1f(rp.id(), rp.uniform("u_step"), f.step_um);
+  glProgramUniform1f(rp.id(), rp.uniform("u_step_ratio"), f.step_ratio);
+  glProgramUniform1i(rp.id(), rp.uniform("u_max_steps"), f.max_steps);
+  glProgramUniform3fv(rp.id(), rp.uniform("u_spacing"), 1, glm::value_ptr(f.spacing));
+  glProgramUniform3fv(rp.id(), rp.uniform("u_background"), 1, glm::value_ptr(f.background));
+  glProgramUniform1f(rp.id(), rp.uniform("u_depth_cue"), f.depth_cue);
+  glProgramUniform2fv(rp.id(), rp.uniform("u_depth_range"), 1, glm::value_ptr(f.depth_range));
+  const glm::vec3 dims(f.dims);
+  glProgramUniform3fv(rp.id(), rp.uniform("u_dims"), 1, glm::value_ptr(dims));
 }
 
 void BrickRenderer::forget(std::uint64_t key) {
@@ -433,31 +455,18 @@ core::Status BrickRenderer::draw(const FrameSetup& f, const std::shared_ptr<cons
     glNamedBufferSubData(channel_ubo_.id(), 0, static_cast<GLsizeiptr>(sizeof(GpuChannelTf) * cast), f.channel_block.data());
   }
   glBindBufferBase(GL_UNIFORM_BUFFER, 0, channel_ubo_.id());
-  static constexpr GLint kUnits[kMaxChannels] = {0, 1, 2, 3, 4, 5, 6, 7};
   static constexpr GLfloat kClear[4] = {0.0f, 0.0f, 0.0f, 0.0f};
-  glProgramUniform1iv(rp.id(), rp.uniform("u_volumes"), kMaxChannels, kUnits);
-  glProgramUniform2f(rp.id(), rp.uniform("u_viewport"), static_cast<float>(f.width), static_cast<float>(f.height));
-  glProgramUniform1i(rp.id(), rp.uniform("u_perspective"), f.perspective ? 1 : 0);
-  glProgramUniform3fv(rp.id(), rp.uniform("u_eye"), 1, glm::value_ptr(f.eye));
-  glProgramUniform3fv(rp.id(), rp.uniform("u_right"), 1, glm::value_ptr(f.right));
-  glProgramUniform3fv(rp.id(), rp.uniform("u_up"), 1, glm::value_ptr(f.up));
-  glProgramUniform3fv(rp.id(), rp.uniform("u_forward"), 1, glm::value_ptr(f.forward));
-  glProgramUniform2fv(rp.id(), rp.uniform("u_half_view"), 1, glm::value_ptr(f.half_view));
-  glProgramUniform3fv(rp.id(), rp.uniform("u_box_lo"), 1, glm::value_ptr(f.box_lo));
-  glProgramUniform3fv(rp.id(), rp.uniform("u_box_hi"), 1, glm::value_ptr(f.box_hi));
-  glProgramUniform3fv(rp.id(), rp.uniform("u_extent"), 1, glm::value_ptr(f.extent));
-  glProgramUniformMatrix3fv(rp.id(), rp.uniform("u_clip_from_world"), 1, GL_FALSE, glm::value_ptr(f.clip_from_world));
-  glProgramUniform3fv(rp.id(), rp.uniform("u_clip_lo"), 1, glm::value_ptr(f.clip_lo));
-  glProgramUniform3fv(rp.id(), rp.uniform("u_clip_hi"), 1, glm::value_ptr(f.clip_hi));
-  glProgramUniform1f(rp.id(), rp.uniform("u_step"), f.step_um);
-  glProgramUniform1f(rp.id(), rp.uniform("u_step_ratio"), f.step_ratio);
-  glProgramUniform1i(rp.id(), rp.uniform("u_max_steps"), f.max_steps);
-  glProgramUniform3fv(rp.id(), rp.uniform("u_spacing"), 1, glm::value_ptr(f.spacing));
-  glProgramUniform3fv(rp.id(), rp.uniform("u_background"), 1, glm::value_ptr(f.background));
-  glProgramUniform1f(rp.id(), rp.uniform("u_depth_cue"), f.depth_cue);
-  glProgramUniform2fv(rp.id(), rp.uniform("u_depth_range"), 1, glm::value_ptr(f.depth_range));
+  set_cast_uniforms(rp, f);
+  // The overlay pass (SPEC §4): all cast channels in one DVR pass, as the whole path's.
+  const bool aux = !raw && cast > 0 && f.needs_aux();
+  const gpu::ShaderProgram* aux_program = nullptr;
+  if (aux) {
+    auto p = program(false, true, false, false, false, true);
+    if (!p) return p.error();
+    aux_program = p.value();
+    set_cast_uniforms(*aux_program, f);
+  }
   const glm::vec3 dims(f.dims);
-  glProgramUniform3fv(rp.id(), rp.uniform("u_dims"), 1, glm::value_ptr(dims));
   if (f.overlays && !raw) {
     static constexpr GLint kMaskUnits[kMaxMasks] = {kMaxChannels, kMaxChannels + 1, kMaxChannels + 2, kMaxChannels + 3};
     GLfloat tints[kMaxChannels * 3] = {};
@@ -488,11 +497,14 @@ core::Status BrickRenderer::draw(const FrameSetup& f, const std::shared_ptr<cons
   }
 
   Targets& t = **targets;
-  glClearNamedFramebufferfv(t.view_fb.id(), GL_COLOR, 0, kClear);
   const gpu::ShaderProgram& resolve = *resolve_;
   glProgramUniform1i(resolve.id(), resolve.uniform("u_image"), 0);
-  // Resolves a layer image into the view image with the current blend state.
-  const auto resolve_image = [&](GLuint image, bool mip, int channel, glm::vec2 tone, bool label, GLuint destination) {
+  // A colormap colours only rays that meet the box: the resolve pass has the rays too.
+  if (f.mip && f.colormap != 0) set_ray_uniforms(resolve, f);
+  // Resolves a layer image into `destination` with the current blend state; `layer_form`: into
+  // the whole path's MIP layer image, untoned (brick_resolve.frag.glsl).
+  const auto resolve_image = [&](GLuint image, bool mip, int channel, glm::vec2 tone, bool label, GLuint destination,
+                                 bool layer_form = false) {
     glDisable(GL_SCISSOR_TEST);
     glBindFramebuffer(GL_DRAW_FRAMEBUFFER, destination);
     glUseProgram(resolve.id());
@@ -502,6 +514,7 @@ core::Status BrickRenderer::draw(const FrameSetup& f, const std::shared_ptr<cons
     glProgramUniform1i(resolve.id(), resolve.uniform("u_channel"), channel);
     glProgramUniform1i(resolve.id(), resolve.uniform("u_colormap"), f.colormap);
     glProgramUniform2fv(resolve.id(), resolve.uniform("u_layer_tone"), 1, glm::value_ptr(tone));
+    glProgramUniform1i(resolve.id(), resolve.uniform("u_layer_form"), layer_form ? 1 : 0);
     // MIP with a selection: the scratch image holds max(t·u) in .g (SPEC §6 tint, as raycast.frag.glsl).
     const std::size_t block = static_cast<std::size_t>(channel);
     const int slot = f.overlays && block < f.mask_slot.size() ? f.mask_slot[block] : -1;
@@ -511,6 +524,18 @@ core::Status BrickRenderer::draw(const FrameSetup& f, const std::shared_ptr<cons
     glProgramUniform3fv(resolve.id(), resolve.uniform("u_tint"), 1, glm::value_ptr(tint));
     glProgramUniform1i(resolve.id(), resolve.uniform("u_label"), label ? 1 : 0);
     glDrawArrays(GL_TRIANGLES, 0, 3);
+  };
+  // A whole image (a DVR layer's, a MIP layer's whole image, a group's) through its tone into
+  // `destination` with the current blend state: the whole path's compose pass where the tone
+  // equalizes (or a colormap is applied to a layer's whole image), else the resolve pass's tone.
+  const auto tone_image = [&](GLuint image, glm::vec3 tone, GLuint destination, int colormap = 0) -> core::Status {
+    if (tone.z == 0.0f && colormap == 0) {
+      resolve_image(image, false, 0, glm::vec2(tone.x, tone.y), false, destination);
+      return {};
+    }
+    glDisable(GL_SCISSOR_TEST);
+    glBindFramebuffer(GL_DRAW_FRAMEBUFFER, destination);
+    return passes_.draw(image, t.width, t.height, tone, passes_.compose_program(), t.pyramid, colormap);
   };
   const auto mix_blend = [&](bool depth_mip, core::ChannelMix mix) {
     glEnable(GL_BLEND);
@@ -528,13 +553,16 @@ core::Status BrickRenderer::draw(const FrameSetup& f, const std::shared_ptr<cons
   // label_mip: the MIP of the labelled channel, whose pixel keeps the colour of the label at the
   // largest t over all bricks: no blending, the depth test (depth decreasing in t, LESS) keeps the
   // largest, and on ties the brick drawn first (front-most), as the whole ray's strict maximum.
-  const auto brick_pass = [&](GLuint fb, int first, int count, bool mip_or_raw, bool label_mip = false) -> core::Status {
+  // aux_pass: the overlay pass, blended "under" like DVR.
+  const auto brick_pass = [&](GLuint fb, int first, int count, bool mip_or_raw, bool label_mip = false,
+                              bool aux_pass = false) -> core::Status {
+    const gpu::ShaderProgram& bp = aux_pass ? *aux_program : rp;
     glBindFramebuffer(GL_DRAW_FRAMEBUFFER, fb);
-    glUseProgram(rp.id());
-    glProgramUniform1i(rp.id(), rp.uniform("u_channel_first"), first);
-    glProgramUniform1i(rp.id(), rp.uniform("u_channel_count"), count);
-    const bool refine = f.mip && !raw && !label_mip && VolumeRenderer::mip_of_value_exact(f, first, count);
-    glProgramUniform1i(rp.id(), rp.uniform("u_mip_refine"), refine ? 1 : 0);
+    glUseProgram(bp.id());
+    glProgramUniform1i(bp.id(), bp.uniform("u_channel_first"), first);
+    glProgramUniform1i(bp.id(), bp.uniform("u_channel_count"), count);
+    const bool refine = f.mip && !raw && !label_mip && !aux_pass && VolumeRenderer::mip_of_value_exact(f, first, count);
+    glProgramUniform1i(bp.id(), bp.uniform("u_mip_refine"), refine ? 1 : 0);
     glEnable(GL_BLEND);
     if (label_mip) {
       glDisable(GL_BLEND);
@@ -543,14 +571,14 @@ core::Status BrickRenderer::draw(const FrameSetup& f, const std::shared_ptr<cons
       glClearNamedFramebufferfv(fb, GL_DEPTH, 0, &kFar);
       glEnable(GL_DEPTH_TEST);
       glDepthFunc(GL_LESS);
-    } else if (mip_or_raw) {
+    } else if (mip_or_raw && !aux_pass) {
       glBlendEquation(GL_MAX);
     } else {
       glBlendEquation(GL_FUNC_ADD);
       glBlendFunc(GL_ONE_MINUS_DST_ALPHA, GL_ONE);  // front to back: the new brick goes under
     }
     glEnable(GL_SCISSOR_TEST);
-    auto s = draw_bricks(rp, f, *timepoint, first, count, !raw);
+    auto s = draw_bricks(bp, f, *timepoint, first, count, !raw, !aux_pass);
     glDisable(GL_SCISSOR_TEST);
     glDisable(GL_DEPTH_TEST);
     return s;
@@ -571,6 +599,7 @@ core::Status BrickRenderer::draw(const FrameSetup& f, const std::shared_ptr<cons
   mix_identity(frame_labels_.get(), frame_labels_ ? labels.colors : 0u);
   // The image of block channels [first, first + count) in `slot`: the cached one, or cast now.
   // A labelled MIP channel needs the scratch target's depth buffer: cast there and copied.
+  // count < 0: the overlay pass of every cast channel.
   const auto layer_image = [&](int slot, int first, int count, bool mip_pass, bool label_mip,
                                GLuint& image) -> core::Status {
     FrameSetup signature = layer_signature(f, first, count);
@@ -587,7 +616,10 @@ core::Status BrickRenderer::draw(const FrameSetup& f, const std::shared_ptr<cons
     const GLuint fb = label_mip ? t.scratch_fb.id() : e.target.framebuffer.id();
     glDisable(GL_SCISSOR_TEST);
     glClearNamedFramebufferfv(fb, GL_COLOR, 0, kClear);
-    if (auto s = brick_pass(fb, first, count, mip_pass, label_mip); !s) return s;
+    const bool aux_pass = count < 0;
+    if (auto s = brick_pass(fb, aux_pass ? 0 : first, aux_pass ? cast : count, mip_pass, label_mip, aux_pass); !s) {
+      return s;
+    }
     if (label_mip) {
       glCopyImageSubData(t.scratch_f32.id(), GL_TEXTURE_2D, 0, 0, 0, 0, image, GL_TEXTURE_2D, 0, 0, 0, 0, f.width,
                          f.height, 1);
@@ -600,6 +632,9 @@ core::Status BrickRenderer::draw(const FrameSetup& f, const std::shared_ptr<cons
   core::Status status;
   GLuint view_image = t.view_f32.id();
   const bool one_plain_layer = f.layers.size() <= 1 && (f.layers.empty() || tone_is_identity(f.layers[0].tone));
+  // One plain DVR layer's image is the view image; every other view image is drawn into cleared.
+  const bool layer_is_view = cast > 0 && !raw && !f.mip && one_plain_layer;
+  if (!layer_is_view) glClearNamedFramebufferfv(t.view_fb.id(), GL_COLOR, 0, kClear);
   if (cast == 0) {
     // Nothing visible: the view stays transparent.
   } else if (raw) {
@@ -631,40 +666,73 @@ core::Status BrickRenderer::draw(const FrameSetup& f, const std::shared_ptr<cons
           status = layer_image(l, layer.first, layer.count, false, false, image);
           if (!status) break;
           mix_blend(false, mix);
-          resolve_image(image, false, layer.first, tone, false, destination);
+          status = tone_image(image, layer.tone, destination);
           continue;
         }
         const int channels = f.colormap != 0 ? 1 : layer.count;
+        // A tone that equalizes, or any tone over several channels, applies to the layer's whole
+        // image: its channels are resolved into it untoned first (as the whole path's MIP layer).
+        const bool whole_layer = layer.tone.z != 0.0f || (channels > 1 && !tone_is_identity(layer.tone));
+        if (whole_layer) {
+          if (!t.layer) {
+            auto made = make_float_target(t.width, t.height);
+            if (!made) {
+              status = made.error();
+              break;
+            }
+            t.layer = std::make_unique<FloatTarget>(std::move(made.value()));
+          }
+          glDisable(GL_SCISSOR_TEST);
+          glClearNamedFramebufferfv(t.layer->framebuffer.id(), GL_COLOR, 0, kClear);
+        }
         for (int c = layer.first; c < layer.first + channels && status; ++c) {
           const bool label_mip = labelled && c == f.label_block;
           status = layer_image(c, c, 1, true, label_mip, image);
           if (!status) break;
+          if (whole_layer) {
+            mix_blend(true, mix);  // the channels of one MIP layer: colour added, alpha max
+            resolve_image(image, true, c, glm::vec2(1.0f), label_mip, t.layer->framebuffer.id(), true);
+            continue;
+          }
           // Channels of one layer add (alpha max) as in the single-pass MIP; layers use the group mix.
           mix_blend(layer.count > 1 || mix == core::ChannelMix::kDepth, mix);
           resolve_image(image, true, c, tone, label_mip, destination);
         }
+        if (!status || !whole_layer) continue;
+        mix_blend(false, mix);
+        status = tone_image(t.layer->texture.id(), layer.tone, destination, f.colormap);
       }
       if (!status || direct) continue;
       mix_blend(false, f.channel_mix);
-      resolve_image(t.group_f32.id(), false, 0, glm::vec2(group.tone.x, group.tone.y), false, t.view_fb.id());
+      status = tone_image(t.group_f32.id(), group.tone, t.view_fb.id());
+    }
+  }
+  // The overlay pass image, cached like a layer's, and the shadow's blur of it.
+  GLuint aux_image = 0;
+  if (status && aux) {
+    glDisable(GL_BLEND);
+    status = layer_image(LayerCache::kOverlaySlot, 0, -1, false, false, aux_image);
+    if (status && f.shadow_overlay > 0.0f) {
+      glDisable(GL_SCISSOR_TEST);
+      status = passes_.build_pyramid(aux_image, f.width, f.height, t.aux_pyramid.data(), ImagePasses::kShadowLevel);
+      glViewport(0, 0, f.width, f.height);
     }
   }
   glDisable(GL_BLEND);
   glBlendEquation(GL_FUNC_ADD);
+  glDisable(GL_SCISSOR_TEST);
 
   if (status) {
-    const gpu::ShaderProgram& fp = *finish_;
+    // The whole path's finish pass: view tone (with equalization), overlays, background.
+    const gpu::ShaderProgram& fp = passes_.finish_program();
     glBindFramebuffer(GL_DRAW_FRAMEBUFFER, t.output_fb.id());
     glUseProgram(fp.id());
-    glBindTextureUnit(0, view_image);
-    glBindSampler(0, 0);
-    glProgramUniform1i(fp.id(), fp.uniform("u_image"), 0);
     glProgramUniform3fv(fp.id(), fp.uniform("u_background"), 1, glm::value_ptr(f.background));
-    const glm::vec2 view_tone(f.view_tone.x, f.view_tone.y);
-    glProgramUniform2fv(fp.id(), fp.uniform("u_view_tone"), 1, glm::value_ptr(view_tone));
-    glDrawArrays(GL_TRIANGLES, 0, 3);
+    passes_.bind_overlays(aux_image, t.aux_pyramid[ImagePasses::kShadowLevel - 1].texture.id(), f.shading_overlay,
+                          f.shadow_overlay, f.shadow_direction, f.width, f.height);
+    const glm::vec3 view_tone = raw ? glm::vec3(1.0f, 1.0f, 0.0f) : f.view_tone;
+    status = passes_.draw(view_image, f.width, f.height, view_tone, fp, t.pyramid);
   }
-
   for (GLuint i = 0; i <= kLabelColorUnit; ++i) {
     glBindTextureUnit(i, 0);
     glBindSampler(i, 0);
@@ -758,32 +826,27 @@ void BrickRenderer::prefetch(const FrameSetup& f, const std::shared_ptr<const co
   }
 }
 
-core::Status BrickRenderer::read_last_view_image(glm::vec2 view_tone, std::vector<float>& out) {
+core::Status BrickRenderer::read_last_view_image(glm::vec3 view_tone, std::vector<float>& out) {
   out.clear();
   if (last_targets_ == nullptr) return core::make_error(core::ErrorCode::kInternal, "nothing drawn yet");
   Targets& t = *last_targets_;
-  // The finish pass writes RGBA8 over the background; the resolve pass (DVR: tone only) into the
-  // float scratch target keeps the toned colour unclamped. The scratch image is free after a draw.
-  const gpu::ShaderProgram& rp = *resolve_;
+  // The finish pass writes RGBA8 over the background; the same 2D pass into the float scratch
+  // target keeps the toned colour unclamped. The scratch image is free after a draw.
   glViewport(0, 0, t.width, t.height);
   glDisable(GL_BLEND);
   glDisable(GL_DEPTH_TEST);
   glDisable(GL_SCISSOR_TEST);
   glBindVertexArray(empty_vao_.id());
   glBindFramebuffer(GL_DRAW_FRAMEBUFFER, t.scratch_fb.id());
-  glUseProgram(rp.id());
-  glBindTextureUnit(0, last_view_image_);
-  glBindSampler(0, 0);
-  glProgramUniform1i(rp.id(), rp.uniform("u_image"), 0);
-  glProgramUniform1i(rp.id(), rp.uniform("u_mip"), 0);
-  glProgramUniform1i(rp.id(), rp.uniform("u_tinted"), 0);
-  glProgramUniform1i(rp.id(), rp.uniform("u_label"), 0);
-  glProgramUniform2fv(rp.id(), rp.uniform("u_layer_tone"), 1, glm::value_ptr(view_tone));
-  glDrawArrays(GL_TRIANGLES, 0, 3);
-  glBindTextureUnit(0, 0);
+  core::Status status = passes_.draw(last_view_image_, t.width, t.height, view_tone, passes_.compose_program(), t.pyramid);
+  for (GLuint unit = 0; unit <= static_cast<GLuint>(ImagePasses::kEqualizeLevels); ++unit) {
+    glBindTextureUnit(unit, 0);
+    glBindSampler(unit, 0);
+  }
   glUseProgram(0);
   glBindFramebuffer(GL_DRAW_FRAMEBUFFER, 0);
   glBindVertexArray(0);
+  if (!status) return status;
   out.resize(static_cast<std::size_t>(t.width) * static_cast<std::size_t>(t.height) * 4u);
   glPixelStorei(GL_PACK_ALIGNMENT, 4);
   glGetTextureImage(t.scratch_f32.id(), 0, GL_RGBA, GL_FLOAT, static_cast<GLsizei>(out.size() * sizeof(float)), out.data());

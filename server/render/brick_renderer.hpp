@@ -22,6 +22,7 @@
 #include "render/brick_cache.hpp"
 #include "render/brick_layout.hpp"
 #include "render/frame_setup.hpp"
+#include "render/image_passes.hpp"
 #include "render/label_bricks.hpp"
 #include "render/layer_cache.hpp"
 
@@ -52,11 +53,11 @@ class BrickRenderer {
   };
   static core::Result<std::unique_ptr<BrickRenderer>> create(gpu::ShaderLibrary& shaders, BrickRendererOptions options);
 
-  // Whether the bricked path can draw `frame`: no equalization or overlay passes (groups with
-  // their mix and tone, gamma and f(L), are drawn), selection tints
-  // only when `bricked_masks` (the frame's masks are host masks drawn in bricks), labels only when
-  // `bricked_labels` (host IDs, BrickLabels) and not under a MIP colormap; other frames use the
-  // whole-volume path, which refuses volumes over the texture limit with a clear error.
+  // Whether the bricked path can draw `frame`: every tone (layer, group and view; gamma, f(L),
+  // equalization) and the SPEC §4 shading and shadow overlays are drawn as by the whole path;
+  // selection tints only when `bricked_masks` (the frame's masks are host masks drawn in bricks),
+  // labels only when `bricked_labels` (host IDs, BrickLabels) and not under a MIP colormap; other
+  // frames use the whole-volume path, which refuses volumes over the texture limit with a clear error.
   static bool supports(const FrameSetup& frame, bool bricked_masks = false, bool bricked_labels = false);
   // Whether `timepoint` must (or, with forced_core, should) be drawn bricked. Streamed channels
   // (core::Volume::is_streamed, larger than the host budget) always are.
@@ -86,10 +87,10 @@ class BrickRenderer {
   void prefetch(const FrameSetup& frame, const std::shared_ptr<const core::Timepoint>& drawn,
                 const std::shared_ptr<const core::Timepoint>& next, bool around);
   void read_last_float_red(std::vector<float>& out);
-  // The last frame's view image after the view tone `view_tone` (1/gamma, f(L)), before the
-  // background, as premultiplied RGBA floats, rows bottom-up: what VolumeRenderer::
-  // read_last_view_image gives for the whole volume (ComputeContext::render_view_image).
-  core::Status read_last_view_image(glm::vec2 view_tone, std::vector<float>& out);
+  // The last frame's view image after the view tone `view_tone` (1/gamma, f(L), equalization),
+  // before the background and overlays, as premultiplied RGBA floats, rows bottom-up: what
+  // VolumeRenderer::read_last_view_image gives for the whole volume (ComputeContext::render_view_image).
+  core::Status read_last_view_image(glm::vec3 view_tone, std::vector<float>& out);
 
   BrickCacheStats cache_stats() const { return cache_.stats(); }
   // The bricks' share of the GPU budget (the render thread splits it with whole textures).
@@ -118,6 +119,9 @@ class BrickRenderer {
     gpu::Framebuffer output_fb;
     gpu::Texture group_f32;  // a group's image (groups with a tone or several layers; first use)
     gpu::Framebuffer group_fb;
+    std::unique_ptr<FloatTarget> layer;  // a MIP layer's whole image (its tone needs it; first use)
+    ImagePasses::Pyramid pyramid;        // equalization (first use)
+    std::array<FloatTarget, ImagePasses::kShadowLevel> aux_pyramid;  // shadow blur (first use)
   };
   core::Status group_target_of(Targets& t);
   // Layout and per-brick value ranges of one channel volume (computed once per volume).
@@ -129,7 +133,7 @@ class BrickRenderer {
   };
   core::Result<Targets*> targets_for(int width, int height);
   core::Result<const gpu::ShaderProgram*> program(bool mip, bool gradients, bool raw, bool overlays = false,
-                                                  bool labels = false);
+                                                  bool labels = false, bool aux = false);
   // Ranges of a streamed volume start unknown and are filled in as its bricks are read.
   VolumeBricks& bricks_of(const std::shared_ptr<const core::Volume>& volume);
   // Per-brick value ranges of a selection mask under its channel's layout (computed once per mask).
@@ -137,18 +141,20 @@ class BrickRenderer {
   // Per brick: whether the label IDs hold a label there under `layout` (computed once per ID set).
   const std::vector<std::uint8_t>& label_occupancy(const std::shared_ptr<const std::vector<std::uint32_t>>& ids,
                                                    const BrickLayout& layout);
-  // Draws the bricks of block channels [first, first + count) into the bound framebuffer.
+  // Draws the bricks of block channels [first, first + count) into the bound framebuffer;
+  // `overlays`: with the frame's selection masks and labels (not the overlay pass).
   core::Status draw_bricks(const gpu::ShaderProgram& rp, const FrameSetup& f, const core::Timepoint& tp, int first,
-                           int count, bool cull);
+                           int count, bool cull, bool overlays);
+  void set_cast_uniforms(const gpu::ShaderProgram& rp, const FrameSetup& f);
   bool screen_rect(const FrameSetup& f, const Brick& b, glm::ivec4& rect) const;
 
   gpu::ShaderLibrary& shaders_;
   BrickRendererOptions options_;
   BrickCache cache_;
   int max_texture_size_ = 0;
-  std::array<const gpu::ShaderProgram*, 32> programs_{};
+  std::array<const gpu::ShaderProgram*, 64> programs_{};
   const gpu::ShaderProgram* resolve_ = nullptr;
-  const gpu::ShaderProgram* finish_ = nullptr;
+  ImagePasses passes_;  // the whole path's 2D passes: compose (tones), finish (view tone, overlays), pyramids
   gpu::VertexArray empty_vao_;
   gpu::Buffer channel_ubo_;
   gpu::Sampler sampler_;

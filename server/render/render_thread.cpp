@@ -468,12 +468,11 @@ class GlRenderThread final : public RenderThread {
         // the budget, never as whole textures.
         if (!BrickRenderer::supports(frame.value())) {
           return core::make_error(core::ErrorCode::kUnsupported,
-                                  "this view's tone mapping (equalization, or tones over several layers) is not drawn "
-                                  "on volumes drawn in bricks");
+                                  "this view (selections or labels over it) is not drawn on volumes drawn in bricks");
         }
         share_gpu_budget(gl_, owner_.gpu_budget_bytes(), nullptr);
         if (auto drawn = gl_.bricks->draw(frame.value(), timepoint); !drawn) return drawn;
-        return gl_.bricks->read_last_view_image(glm::vec2(frame->view_tone.x, frame->view_tone.y), rgba);
+        return gl_.bricks->read_last_view_image(frame->view_tone, rgba);
       }
       share_gpu_budget(gl_, owner_.gpu_budget_bytes(), timepoint.get());
       auto textures = gl_.textures->textures(timepoint);

@@ -53,17 +53,12 @@ core::Result<std::unique_ptr<VolumeRenderer>> VolumeRenderer::create(gpu::Shader
   glSamplerParameteri(r->volume_sampler_.id(), GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
   glSamplerParameteri(r->volume_sampler_.id(), GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
   glSamplerParameteri(r->volume_sampler_.id(), GL_TEXTURE_WRAP_R, GL_CLAMP_TO_EDGE);
-  r->image_sampler_ = gpu::Sampler::create();
-  glSamplerParameteri(r->image_sampler_.id(), GL_TEXTURE_MIN_FILTER, GL_LINEAR);
-  glSamplerParameteri(r->image_sampler_.id(), GL_TEXTURE_MAG_FILTER, GL_LINEAR);
-  glSamplerParameteri(r->image_sampler_.id(), GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
-  glSamplerParameteri(r->image_sampler_.id(), GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
   for (bool mip : {false, true}) {
     if (auto p = r->raycast_program(mip, false); !p) return p.error();
   }
-  if (auto p = r->finish_program(); !p) return p.error();
-  if (auto p = r->simple_program("compose.frag.glsl", r->compose_program_); !p) return p.error();
-  if (auto p = r->simple_program("downsample.frag.glsl", r->downsample_program_); !p) return p.error();
+  auto passes = ImagePasses::create(shaders);
+  if (!passes) return passes.error();
+  r->passes_ = std::move(passes.value());
   if (const GLenum err = gpu::take_gl_error(); err != GL_NO_ERROR) return gpu_error("renderer set-up failed", err);
   return r;
 }
@@ -124,25 +119,6 @@ core::Result<const gpu::ShaderProgram*> VolumeRenderer::compile_raycast(bool mip
     if (options_.count_skipped_samples) desc.defines.push_back("COUNT_SKIPS");
   }
   return shaders_.program(desc);
-}
-
-core::Result<const gpu::ShaderProgram*> VolumeRenderer::finish_program() {
-  if (finish_program_ != nullptr) return finish_program_;
-  gpu::ProgramDesc desc;
-  desc.stages = {{GL_VERTEX_SHADER, "fullscreen.vert.glsl"}, {GL_FRAGMENT_SHADER, "finish.frag.glsl"}};
-  auto program = shaders_.program(desc);
-  if (program) finish_program_ = program.value();
-  return program;
-}
-
-core::Result<const gpu::ShaderProgram*> VolumeRenderer::simple_program(const char* fragment,
-                                                                       const gpu::ShaderProgram*& slot) {
-  if (slot != nullptr) return slot;
-  gpu::ProgramDesc desc;
-  desc.stages = {{GL_VERTEX_SHADER, "fullscreen.vert.glsl"}, {GL_FRAGMENT_SHADER, fragment}};
-  auto program = shaders_.program(desc);
-  if (program) slot = program.value();
-  return program;
 }
 
 core::Result<VolumeRenderer::Targets*> VolumeRenderer::targets_for(int width, int height) {
@@ -260,61 +236,9 @@ core::Status VolumeRenderer::cast(const FrameSetup& f, const std::vector<Channel
   return {};
 }
 
-core::Status VolumeRenderer::build_pyramid(GLuint source, int width, int height, FloatTarget* pyramid, int levels) {
-  auto& dp = *downsample_program_;
-  glDisable(GL_BLEND);
-  glUseProgram(dp.id());
-  glProgramUniform1i(dp.id(), dp.uniform("u_source"), 0);
-  glBindSampler(0, 0);
-  GLuint from = source;
-  for (int level = 1; level <= levels; ++level) {
-    const int w = std::max(1, width >> level);
-    const int h = std::max(1, height >> level);
-    FloatTarget& t = pyramid[level - 1];
-    if (t.width != w || t.height != h) {
-      auto made = make_float_target(w, h);
-      if (!made) return made.error();
-      t = std::move(made.value());
-    }
-    glBindFramebuffer(GL_DRAW_FRAMEBUFFER, t.framebuffer.id());
-    glViewport(0, 0, w, h);
-    glBindTextureUnit(0, from);
-    glDrawArrays(GL_TRIANGLES, 0, 3);
-    from = t.texture.id();
-  }
-  glBindTextureUnit(0, 0);
-  return {};
-}
-
 core::Status VolumeRenderer::compose(Targets& t, GLuint source, glm::vec3 tone, const gpu::ShaderProgram& program,
                                      int colormap) {
-  // The destination framebuffer and blend state are set by the caller; equalization needs the
-  // pyramid of the source, which is built first (it rebinds the framebuffer, so it is restored).
-  GLint destination = 0;
-  glGetIntegerv(GL_DRAW_FRAMEBUFFER_BINDING, &destination);
-  const bool blend = glIsEnabled(GL_BLEND) == GL_TRUE;
-  if (tone.z > 0.0f) {
-    if (auto s = build_pyramid(source, t.width, t.height, t.pyramid.data(), kPyramidLevels); !s) return s;
-    glBindFramebuffer(GL_DRAW_FRAMEBUFFER, static_cast<GLuint>(destination));
-    glViewport(0, 0, t.width, t.height);
-    if (blend) glEnable(GL_BLEND);
-  }
-  const GLuint id = program.id();
-  glUseProgram(id);
-  glBindTextureUnit(0, source);
-  glBindSampler(0, 0);
-  glProgramUniform1i(id, program.uniform("u_image"), 0);
-  static constexpr GLint kLevelUnits[kPyramidLevels] = {1, 2, 3, 4, 5};
-  glProgramUniform1iv(id, program.uniform("u_levels"), kPyramidLevels, kLevelUnits);
-  for (int i = 0; i < kPyramidLevels; ++i) {
-    glBindTextureUnit(static_cast<GLuint>(kLevelUnits[i]), tone.z > 0.0f ? t.pyramid[static_cast<std::size_t>(i)].texture.id() : 0);
-    glBindSampler(static_cast<GLuint>(kLevelUnits[i]), image_sampler_.id());
-  }
-  glProgramUniform3fv(id, program.uniform("u_tone"), 1, glm::value_ptr(tone));
-  if (const GLint location = program.uniform("u_colormap"); location >= 0) glProgramUniform1i(id, location, colormap);
-  glProgramUniform2f(id, program.uniform("u_size"), static_cast<float>(t.width), static_cast<float>(t.height));
-  glDrawArrays(GL_TRIANGLES, 0, 3);
-  return {};
+  return passes_.draw(source, t.width, t.height, tone, program, t.pyramid, colormap);
 }
 
 void VolumeRenderer::set_blend(core::ChannelMix mix) {
@@ -341,8 +265,7 @@ core::Status VolumeRenderer::draw(std::uint64_t key, const std::shared_ptr<const
   auto targets = targets_for(f.width, f.height);
   if (!targets) return targets.error();
   Targets& t = **targets;
-  auto finish = finish_program();
-  if (!finish) return finish.error();
+  const gpu::ShaderProgram& finish = passes_.finish_program();
   const bool raw = f.raw_channel >= 0;
 
   glViewport(0, 0, f.width, f.height);
@@ -405,7 +328,7 @@ core::Status VolumeRenderer::draw(std::uint64_t key, const std::shared_ptr<const
         if (status) LayerCache::fill(*entry.value(), signature, timepoint);
       }
       if (status && f.shadow_overlay > 0.0f) {
-        status = build_pyramid(aux_image, f.width, f.height, t.aux_pyramid.data(), kShadowLevel);
+        status = passes_.build_pyramid(aux_image, f.width, f.height, t.aux_pyramid.data(), kShadowLevel);
       }
     }
     // 3. 2D passes: layers -> group images -> the view image. One layer with neither a layer
@@ -420,7 +343,7 @@ core::Status VolumeRenderer::draw(std::uint64_t key, const std::shared_ptr<const
     } else {
       glClearNamedFramebufferfv(t.volume_fb.id(), GL_COLOR, 0, kClear);
     }
-    const gpu::ShaderProgram& cp = *compose_program_;
+    const gpu::ShaderProgram& cp = passes_.compose_program();
     for (std::size_t g = 0; g < f.groups.size() && status && !layer_is_view; ++g) {
       const GroupSetup& group = f.groups[g];
       if (group.layer_count == 1 && tone_is_identity(group.tone)) {
@@ -451,27 +374,17 @@ core::Status VolumeRenderer::draw(std::uint64_t key, const std::shared_ptr<const
     glDisable(GL_BLEND);
     // 4. Finish: view tone, overlays, background.
     if (status) {
-      const gpu::ShaderProgram& fp = *finish.value();
+      const gpu::ShaderProgram& fp = finish;
       glBindFramebuffer(GL_DRAW_FRAMEBUFFER, t.output_fb.id());
       glUseProgram(fp.id());
       glProgramUniform3fv(fp.id(), fp.uniform("u_background"), 1, glm::value_ptr(f.background));
-      const bool overlays = aux_image != 0;
-      glProgramUniform1f(fp.id(), fp.uniform("u_shading_overlay"), overlays ? f.shading_overlay : 0.0f);
-      glProgramUniform1f(fp.id(), fp.uniform("u_shadow_overlay"), overlays ? f.shadow_overlay : 0.0f);
-      const float offset_px = static_cast<float>(1 << kShadowLevel);
-      const glm::vec2 offset = f.shadow_direction * offset_px / glm::vec2(f.width, f.height);
-      glProgramUniform2fv(fp.id(), fp.uniform("u_shadow_offset"), 1, glm::value_ptr(offset));
-      glProgramUniform1i(fp.id(), fp.uniform("u_aux"), 6);
-      glProgramUniform1i(fp.id(), fp.uniform("u_aux_blur"), 7);
-      glBindTextureUnit(6, aux_image);
-      glBindSampler(6, 0);
-      glBindTextureUnit(7, overlays && f.shadow_overlay > 0.0f ? t.aux_pyramid[kShadowLevel - 1].texture.id() : 0);
-      glBindSampler(7, image_sampler_.id());
+      passes_.bind_overlays(aux_image, t.aux_pyramid[kShadowLevel - 1].texture.id(), f.shading_overlay,
+                            f.shadow_overlay, f.shadow_direction, f.width, f.height);
       status = compose(t, view_image, f.view_tone, fp);
     }
   }
   if (status && raw) {
-    const gpu::ShaderProgram& fp = *finish.value();
+    const gpu::ShaderProgram& fp = finish;
     glBindFramebuffer(GL_DRAW_FRAMEBUFFER, t.output_fb.id());
     glUseProgram(fp.id());
     glProgramUniform3fv(fp.id(), fp.uniform("u_background"), 1, glm::value_ptr(f.background));
@@ -656,8 +569,8 @@ core::Status VolumeRenderer::read_last_view_image(std::vector<float>& out) {
   glDisable(GL_DEPTH_TEST);
   glBindVertexArray(empty_vao_.id());
   glBindFramebuffer(GL_DRAW_FRAMEBUFFER, t.group->framebuffer.id());
-  core::Status status = compose(t, last_view_image_, last_view_tone_, *compose_program_);
-  for (GLuint unit = 0; unit <= static_cast<GLuint>(kPyramidLevels); ++unit) {
+  core::Status status = compose(t, last_view_image_, last_view_tone_, passes_.compose_program());
+  for (GLuint unit = 0; unit <= static_cast<GLuint>(ImagePasses::kEqualizeLevels); ++unit) {
     glBindTextureUnit(unit, 0);
     glBindSampler(unit, 0);
   }

@@ -14,6 +14,7 @@
 #include "gpu/gl_objects.hpp"
 #include "gpu/shader_library.hpp"
 #include "render/frame_setup.hpp"
+#include "render/image_passes.hpp"
 #include "render/layer_cache.hpp"
 #include "render/volume_texture_cache.hpp"
 
@@ -94,8 +95,7 @@ class VolumeRenderer {
   std::size_t target_count() const { return targets_.size(); }
 
  private:
-  static constexpr int kPyramidLevels = 5;
-  static constexpr int kShadowLevel = 2;  // blur of the shadow overlay: 4x4 pixel means
+  static constexpr int kShadowLevel = ImagePasses::kShadowLevel;
   struct Targets {
     int width = 0;
     int height = 0;
@@ -104,15 +104,13 @@ class VolumeRenderer {
     gpu::Texture color_u8;
     gpu::Framebuffer output_fb;
     std::unique_ptr<FloatTarget> group;  // group image (groups of several layers with a tone)
-    std::array<FloatTarget, kPyramidLevels> pyramid;      // equalization (allocated on first use)
+    ImagePasses::Pyramid pyramid;                          // equalization (allocated on first use)
     std::array<FloatTarget, kShadowLevel> aux_pyramid;    // shadow blur (allocated on first use)
   };
   VolumeRenderer(gpu::ShaderLibrary& shaders, Options options)
       : shaders_(shaders), options_(options), layers_(options.layer_cache_bytes) {}
   core::Status cast(const FrameSetup& f, const std::vector<ChannelTexture>& textures,
                     const std::vector<OverlayTextures>& overlays, GLuint framebuffer, int first, int count, bool aux);
-  // Builds `levels` pyramid levels of `source` into `pyramid` (allocating them for this size once).
-  core::Status build_pyramid(GLuint source, int width, int height, FloatTarget* pyramid, int levels);
   // Draws `source` through a 2D pass (tone = 1/gamma, f(L), equalization) into the bound target.
   // colormap != 0: `source` is a colour-mapped MIP layer (compose program only).
   core::Status compose(Targets& t, GLuint source, glm::vec3 tone, const gpu::ShaderProgram& program, int colormap = 0);
@@ -131,8 +129,6 @@ class VolumeRenderer {
                    const std::vector<OverlayTextures>& overlays);
   void bind_overlays(const gpu::ShaderProgram& program, const FrameSetup& frame,
                      const std::vector<OverlayTextures>& overlays);
-  core::Result<const gpu::ShaderProgram*> finish_program();
-  core::Result<const gpu::ShaderProgram*> simple_program(const char* fragment, const gpu::ShaderProgram*& slot);
 
   gpu::ShaderLibrary& shaders_;
   Options options_;
@@ -142,9 +138,7 @@ class VolumeRenderer {
   // hot path.
   static constexpr std::size_t kRaycastVariants = std::size_t{256} << kTfSpecializationBits;
   std::vector<const gpu::ShaderProgram*> raycast_programs_ = std::vector<const gpu::ShaderProgram*>(kRaycastVariants, nullptr);
-  const gpu::ShaderProgram* finish_program_ = nullptr;
-  const gpu::ShaderProgram* compose_program_ = nullptr;
-  const gpu::ShaderProgram* downsample_program_ = nullptr;
+  ImagePasses passes_;  // the 2D passes (compose, finish, pyramids)
   LayerCache layers_;
   gpu::Texture tiled_color_;
   gpu::Framebuffer tiled_fb_;
@@ -163,7 +157,6 @@ class VolumeRenderer {
   gpu::VertexArray empty_vao_;
   gpu::Buffer channel_ubo_;
   gpu::Sampler volume_sampler_;
-  gpu::Sampler image_sampler_;  // bilinear, clamp to edge: pyramid levels
   std::list<Targets> targets_;  // most recently used first
   GLuint output_framebuffer_ = 0;
   Targets* last_targets_ = nullptr;

@@ -25,6 +25,10 @@ struct BrickCase {
   double yaw = 0.0;
   double pitch = 0.0;
   std::function<void(core::Scene&)> tweak;
+  // Share of channels more than 8 off. Equalization divides by local means: in dark DVR
+  // neighbourhoods it multiplies the bricked path's only difference (early ray termination per
+  // brick, < 0.5 % of a pixel's alpha) about tenfold, so a few pixels pass 8.
+  double max_fraction_over = 0.002;
 };
 
 class BrickedEqualsWhole : public ::testing::TestWithParam<BrickCase> {
@@ -79,7 +83,7 @@ TEST_P(BrickedEqualsWhole, SameImageWithinTolerance) {
   EXPECT_GT(level, 2.0) << "blank scene";
   EXPECT_GE(diff.psnr_db, 40.0);
   EXPECT_LE(diff.mean_abs, 0.5);
-  EXPECT_LE(diff.fraction_over, 0.002);
+  EXPECT_LE(diff.fraction_over, c.max_fraction_over);
   EXPECT_EQ(bricked_->stats().gl_errors, 0u);
   EXPECT_FALSE(log_->contains("GL error"));
 }
@@ -123,6 +127,49 @@ std::vector<BrickCase> cases() {
                .tweak = [](core::Scene& s) {
                  s.view.channel_mix = core::ChannelMix::kComposite;
                  s.groups.push_back({.name = "g", .channels = {1, 2}, .tone = {.gamma = 0.6f, .luminance = 1.3f}});
+               }});
+  // SPEC §4 on the bricked path (issue #4 p4, #9): scale-space equalization of the view, of a
+  // channel (a DVR layer, a MIP layer's whole image, a colour-mapped one) and of a group; a tone
+  // over a MIP layer of several channels; the MIP shading overlay and the shadow overlay.
+  v.push_back({.name = "dvr_view_equalization", .yaw = 0.4, .pitch = 0.5,
+               .tweak = [](core::Scene& s) { s.view.tone.equalization = 0.7f; }, .max_fraction_over = 0.006});
+  v.push_back({.name = "dvr_layer_equalization", .yaw = -0.3, .pitch = 0.6, .tweak = [](core::Scene& s) {
+                 s.view.channel_mix = core::ChannelMix::kLayered;
+                 s.channels[0].tone.equalization = 0.6f;
+                 s.channels[0].tone.gamma = 1.4f;
+               }});
+  v.push_back({.name = "mip_layer_equalization", .mode = core::RenderMode::kMip, .yaw = 0.3, .pitch = 0.4,
+               .tweak = [](core::Scene& s) {
+                 s.view.channel_mix = core::ChannelMix::kComposite;
+                 s.channels[1].tone.equalization = 0.8f;
+               }});
+  v.push_back({.name = "mip_colormap_equalization", .mode = core::RenderMode::kMip, .yaw = 0.5, .pitch = 0.3,
+               .tweak = [](core::Scene& s) {
+                 s.view.colormap = core::Colormap::kRainbow;
+                 s.view.channel_mix = core::ChannelMix::kComposite;
+                 s.channels[0].tone.equalization = 0.5f;
+               }});
+  v.push_back({.name = "mip_group_equalization", .mode = core::RenderMode::kMip, .yaw = 0.2, .pitch = 0.5,
+               .tweak = [](core::Scene& s) {
+                 s.view.channel_mix = core::ChannelMix::kLayered;
+                 s.groups.push_back({.name = "g", .channels = {0, 2}, .tone = {.gamma = 1.3f, .equalization = 0.6f}});
+               }});
+  v.push_back({.name = "dvr_group_equalization", .yaw = 0.6, .pitch = 0.4, .tweak = [](core::Scene& s) {
+                 s.view.channel_mix = core::ChannelMix::kLayered;
+                 s.groups.push_back({.name = "g", .channels = {1, 2}, .mix = core::ChannelMix::kComposite,
+                                     .tone = {.equalization = 0.5f}});
+               }});
+  v.push_back({.name = "mip_shading_overlay", .mode = core::RenderMode::kMip, .yaw = 0.4, .pitch = 0.6,
+               .tweak = [](core::Scene& s) { s.view.shading_overlay = 0.8f; }});
+  v.push_back({.name = "dvr_shadow_overlay", .yaw = -0.5, .pitch = 0.7, .tweak = [](core::Scene& s) {
+                 s.view.shadow_overlay = 0.9f;
+                 s.view.shadow_direction_deg = 40.0f;
+               }});
+  v.push_back({.name = "mip_both_overlays", .mode = core::RenderMode::kMip, .yaw = 0.3, .pitch = 0.8,
+               .tweak = [](core::Scene& s) {
+                 s.view.shading_overlay = 0.6f;
+                 s.view.shadow_overlay = 0.7f;
+                 s.view.tone.equalization = 0.4f;
                }});
   return v;
 }

@@ -479,17 +479,19 @@ TEST(Streamed, PathsThatNeedTheWholeChannelRefuseAStreamedOne) {
   const auto& tp = opened.tp;
   core::Scene scene = make_default_scene(opened.info(), 1.0);
 
-  // Equalization needs the unbricked path's whole textures: a clear error, not a crash.
+  // Equalization and the SPEC §4 overlays are drawn in bricks too (BrickedEqualsWhole compares
+  // them with the whole path): a streamed channel renders them.
   auto log = std::make_shared<CapturedLog>();
   auto thread = testing::start_thread(log, budgeted_options());
   ASSERT_NE(thread, nullptr);
   core::Scene equalized = scene;
   equalized.view.tone.equalization = 0.5f;
-  auto refused = render_sync(*thread, tp, equalized, 32, 32);
-  ASSERT_FALSE(refused.ok());
-  EXPECT_EQ(refused.error().code, core::ErrorCode::kUnsupported);
-  EXPECT_NE(refused.error().message.find("streamed from disk"), std::string::npos) << refused.error().message;
-  EXPECT_TRUE(render_sync(*thread, tp, scene, 32, 32).ok()) << "the plain view still renders";
+  equalized.view.shadow_overlay = 0.8f;
+  auto plain = render_sync(*thread, tp, scene, 32, 32);
+  auto drawn = render_sync(*thread, tp, equalized, 32, 32);
+  ASSERT_TRUE(plain.ok()) << plain.error().message;
+  ASSERT_TRUE(drawn.ok()) << drawn.error().message;
+  EXPECT_NE(plain.value()->rgba, drawn.value()->rgba) << "the 2D passes changed the image";
 
   // The probe needs no whole channel: it reads the ray's tiles through the source.
   auto probe = probe_view(*tp, scene, 32, 32, 0.5, 0.5);
