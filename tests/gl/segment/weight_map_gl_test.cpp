@@ -342,9 +342,9 @@ TEST_F(WeightMapGl, BrickedStrokesGetTheSameWeightMap) {
   EXPECT_GT(stats.brick_uploads, 0u);
 }
 
-// An equalized view cannot be drawn in bricks: render_view_image says so clearly, and the stroke
-// goes on without a map (as before bricked strokes had one).
-TEST_F(WeightMapGl, BrickedEqualizationIsRefusedClearlyAndTheStrokeGoesOn) {
+// An equalized view is drawn in bricks too (the whole path's 2D passes): the bricked weight map
+// equals the whole one.
+TEST_F(WeightMapGl, BrickedEqualizedViewGivesTheSameWeightMap) {
   render::RenderThreadOptions options;
   options.brick_size = 16;
   auto started = render::RenderThread::start(options);
@@ -354,18 +354,17 @@ TEST_F(WeightMapGl, BrickedEqualizationIsRefusedClearlyAndTheStrokeGoesOn) {
   const StrokeRequest request = stroke_over_both(*tp->channels[0]);
   core::Scene equalized = base_scene(request.camera);
   equalized.view.tone.equalization = 0.7f;
-  auto map = gpu_map(tp, equalized, 0, request.camera, bricked.get());
-  ASSERT_FALSE(map.ok());
-  EXPECT_EQ(map.error().code, core::ErrorCode::kUnsupported);
-  EXPECT_NE(map.error().message.find("equalization"), std::string::npos) << map.error().message;
-  StrokeSpec spec;
-  spec.channel = 0;
-  spec.tf = equalized.channels[0];
-  spec.request = request;
-  spec.weight_scene = equalized;
-  auto stroke = run_stroke(tp, spec, 44, bricked.get());
-  ASSERT_TRUE(stroke.ok()) << stroke.error().message;
-  EXPECT_GT(selected_in(*stroke->mask, tube_truth(kDimX)), 1000u);
+  auto whole_map = gpu_map(tp, equalized, 0, request.camera);
+  auto bricked_map = gpu_map(tp, equalized, 0, request.camera, bricked.get());
+  ASSERT_TRUE(whole_map.ok()) << whole_map.error().message;
+  ASSERT_TRUE(bricked_map.ok()) << bricked_map.error().message;
+  const MapDiff d = compare(*bricked_map, *whole_map);
+  std::printf("bricked vs whole equalized weight map: mean abs %.5f max abs %.4f over %.4f (max |w-1| %.3f)\n",
+              d.mean_abs, d.max_abs, d.fraction_over, d.max_deviation_from_one);
+  EXPECT_LE(d.mean_abs, 0.005);
+  EXPECT_LE(d.fraction_over, 0.005);
+  EXPECT_GT(d.max_deviation_from_one, 0.2) << "equalization must change the weights somewhere";
+  EXPECT_EQ(bricked->stats().texture_uploads, 0u) << "no whole-volume texture for the weight map";
 }
 
 }  // namespace
