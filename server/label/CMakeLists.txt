@@ -6,6 +6,7 @@ add_library(fluocast_label
   feature_measure.cpp
   brainbow.cpp
   components.cpp
+  sparse_components.cpp
   palette.cpp
   tracking.cpp
   gpu_label_job.cpp
@@ -16,5 +17,5 @@ add_library(fluocast_label
 add_library(fluocast::label ALIAS fluocast_label)
 target_include_directories(fluocast_label PUBLIC ${PROJECT_SOURCE_DIR}/server)
 target_compile_features(fluocast_label PUBLIC cxx_std_20)
-target_link_libraries(fluocast_label PUBLIC fluocast::core fluocast::gpu fluocast::render PRIVATE fluocast::warnings)
+target_link_libraries(fluocast_label PUBLIC fluocast::core fluocast::gpu fluocast::render fluocast::segment PRIVATE fluocast::warnings)
 
