@@ -19,6 +19,8 @@
 #include "label/gpu_label_job.hpp"
 #include "label/label_textures.hpp"
 #include "label/live_run.hpp"
+#include "label/sparse_components.hpp"
+#include "segment/sparse_mask.hpp"
 #include "label/tracking.hpp"
 #include "reference_label.hpp"
 #include "synthetic_cells.hpp"
@@ -229,13 +231,29 @@ int main(int argc, char** argv) {
     std::size_t fg = 0;
     for (auto id : mask.ids) fg += id != 0;
     const std::size_t count = analyze_components(lib_cc)->count();
-    char line[512];
+    // Issue #9 p5: the same analysis brick by brick over a sparse mask (a streamed channel's
+    // selection), with statistics, against the whole-volume engine with statistics.
+    t0 = Clock::now();
+    const auto whole_table = analyze_components(connected_components(mask, Connectivity::k26).value(), v.get()).value();
+    const double whole_stats_s = seconds_since(t0);
+    core::Volume mask_u8(d, core::DataType::kU8, v->spacing_um());
+    for (std::size_t i = 0; i < mask.ids.size(); ++i) mask_u8.as<std::uint8_t>()[i] = mask.ids[i] != 0 ? 255 : 0;
+    const auto sparse = segment::sparse_from_dense(mask_u8, *v).value();
+    t0 = Clock::now();
+    auto brickwise = sparse_mask_components(*sparse, v.get());
+    const double sparse_s = seconds_since(t0);
+    const bool sparse_same = brickwise && brickwise->table.count() == whole_table.count() &&
+                             brickwise->table.foreground_voxels == whole_table.foreground_voxels;
+    char line[768];
     std::snprintf(line, sizeof line,
                   "    {\"dims\": \"%s\", \"foreground_voxels\": %zu, \"components\": %zu, \"gpu_s\": %.4f, "
-                  "\"gpu_iterations\": %d, \"cpu_union_find_s\": %.4f, \"cpu_plain_union_find_s\": %.4f, \"identical\": %s}%s\n",
+                  "\"gpu_iterations\": %d, \"cpu_union_find_s\": %.4f, \"cpu_plain_union_find_s\": %.4f, \"identical\": %s, "
+                  "\"cpu_with_stats_s\": %.4f, \"sparse_brickwise_with_stats_s\": %.4f, \"sparse_bricks\": %zu, "
+                  "\"sparse_peak_bytes\": %zu, \"sparse_identical\": %s}%s\n",
                   dims_text(d).c_str(), fg, count, gpu_cc ? gpu_s : -1.0, gpu_iterations, lib_s, plain_s,
-                  gpu_cc && gpu_cc->ids == lib_cc.ids && plain.ids == lib_cc.ids ? "true" : "false",
-                  k + 1 < sizes.size() ? "," : "");
+                  gpu_cc && gpu_cc->ids == lib_cc.ids && plain.ids == lib_cc.ids ? "true" : "false", whole_stats_s,
+                  brickwise ? sparse_s : -1.0, sparse->allocated_bricks(), brickwise ? brickwise->peak_bytes : 0,
+                  sparse_same ? "true" : "false", k + 1 < sizes.size() ? "," : "");
     json << line;
     std::printf("%s", line);
   }
