@@ -7,13 +7,17 @@
 //   - the same diffusion on the CPU twin with all hardware threads (the straightforward
 //     multithreaded implementation), iterations/s and voxels/s,
 //   - the typical stroke on the CPU twin too (seed pass + the same iterations, all threads),
-//   - accuracy: voxels where the GPU mask differs from the twin's (any / by > 1 u8 step / selection).
+//   - accuracy: voxels where the GPU mask differs from the twin's (any / by > 1 u8 step / selection),
+//   - a streamed channel's selection (issue #9 p5): a sparse mask of 128 painted 32³ bricks on a
+//     1024x1024x64 grid saved and read back (.fsm) and exported as TIFF plane by plane, beside
+//     the whole-mask export of the same voxels.
 // Usage: segment_bench [--sizes 64,128,256] [--growth-sizes 64,128] [--iterations N] [--out file.json]
 //                      [--shader-dir DIR] [--full]
 // --full: sizes 64,128,256 and growth sizes 64,128 (the issue's table; minutes on llvmpipe).
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -23,7 +27,12 @@
 #include "gpu/egl_context.hpp"
 #include "reference/segment/paint_reference.hpp"
 #include "reference/segment/synthetic_tubes.hpp"
+#include "io/tiff_writer.hpp"
 #include "segment/brush_engine.hpp"
+#include "segment/mask_stats.hpp"
+#include "segment/selection_export.hpp"
+#include "segment/sparse_mask.hpp"
+#include "segment/sparse_mask_file.hpp"
 
 namespace {
 
@@ -31,6 +40,59 @@ using namespace fluocast;
 using Clock = std::chrono::steady_clock;
 
 double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+// Issue #9 p5: persistence and export of a streamed channel's sparse selection. Returns a JSON object.
+std::string streamed_selection_json(const std::string& folder) {
+  const glm::ivec3 dims{1024, 1024, 64};
+  const glm::ivec3 lo{256, 384, 0};
+  const glm::ivec3 size{256, 256, 64};  // 8 x 8 x 2 sparse bricks
+  core::Volume box(size, core::DataType::kU8, {0.5, 0.5, 1.0});
+  auto v = box.as<std::uint8_t>();
+  for (int z = 0; z < size.z; ++z)
+    for (int y = 0; y < size.y; ++y)
+      for (int x = 0; x < size.x; ++x) {
+        const int cx = x % 64 - 32, cy = y % 64 - 32, cz = z % 48 - 24;
+        v[box.index(x, y, z)] = cx * cx + cy * cy + cz * cz < 24 * 24 ? 255 : 0;
+      }
+  auto empty = std::make_shared<const segment::SparseMask>(dims, glm::dvec3{0.5, 0.5, 1.0});
+  auto mask = empty->with_region(box, nullptr, lo, lo, size, false).value();
+  const auto streamed = segment::sparse_mask_volume(mask);
+  const std::string fsm = folder + "/segment_bench_selection.fsm";
+  const std::string tif = folder + "/segment_bench_selection.tif";
+  const std::string dense_tif = folder + "/segment_bench_selection_dense.tif";
+  auto t0 = Clock::now();
+  const bool saved = segment::write_sparse_mask(fsm, *mask).ok();
+  const double save_s = seconds_since(t0);
+  const auto fsm_bytes = saved ? std::filesystem::file_size(fsm) : 0;
+  t0 = Clock::now();
+  auto loaded = segment::read_sparse_mask(fsm, dims, std::size_t{256} << 20);
+  const double load_s = seconds_since(t0);
+  t0 = Clock::now();
+  const bool exported = segment::write_selection_tiff(tif, *streamed).ok();
+  const double export_s = seconds_since(t0);
+  const auto tif_bytes = exported ? std::filesystem::file_size(tif) : 0;
+  // The whole-mask export of the same voxels (what an in-memory channel did before): 2 x 64 MiB.
+  t0 = Clock::now();
+  const core::Volume dense = segment::dense_of(*mask);
+  const auto binary = segment::binarize_mask(dense).value();
+  const bool dense_ok = io::write_tiff(dense_tif, binary).ok();
+  const double dense_s = seconds_since(t0);
+  const bool same = exported && dense_ok && std::filesystem::file_size(dense_tif) == tif_bytes;
+  std::error_code ec;
+  for (const auto& p : {fsm, tif, dense_tif}) std::filesystem::remove(p, ec);
+  char line[1024];
+  std::snprintf(line, sizeof line,
+                "{\"grid\": \"1024x1024x64\", \"painted_bricks\": %zu, \"mask_bytes\": %zu, \"dense_mask_bytes\": %zu, "
+                "\"save_fsm_s\": %.4f, \"fsm_bytes\": %ju, \"load_fsm_s\": %.4f, \"loaded_identical\": %s, "
+                "\"export_tiff_plane_by_plane_s\": %.4f, \"export_held_bytes\": %zu, \"tiff_bytes\": %ju, "
+                "\"export_whole_mask_s\": %.4f, \"export_whole_mask_held_bytes\": %zu, \"same_size_file\": %s}",
+                mask->allocated_bricks(), mask->bytes(), dense.byte_size(), save_s, static_cast<std::uintmax_t>(fsm_bytes),
+                load_s, loaded && (*loaded)->count_changed(*mask) == 0 ? "true" : "false", export_s,
+                static_cast<std::size_t>(dims.x) * dims.y, static_cast<std::uintmax_t>(tif_bytes), dense_s,
+                2 * dense.byte_size(), same ? "true" : "false");
+  std::printf("streamed selection: %s\n", line);
+  return line;
+}
 
 struct Options {
   std::vector<int> sizes{64, 128};
@@ -289,7 +351,10 @@ int main(int argc, char** argv) {
          << static_cast<double>(differ) / voxels << "}}";
     first = false;
   }
-  json << "\n  ]\n}\n";
+  const std::string folder = std::filesystem::path(options.out).has_parent_path()
+                                 ? std::filesystem::path(options.out).parent_path().string()
+                                 : std::string(".");
+  json << "\n  ],\n  \"streamed_selection\": " << streamed_selection_json(folder) << "\n}\n";
   std::ofstream out(options.out);
   out << json.str();
   if (!out) {
