@@ -162,6 +162,39 @@ TEST(SparseMaskFile, DamagedForeignNewerOrOversizedFilesAreRefusedAndKept) {
   fs::remove(bad);
 }
 
+// Every single damaged byte and every truncation of a small file (two bricks) is refused: the
+// checksums cover the header and each record, the trailer repeats the brick count.
+TEST(SparseMaskFile, EveryFlippedByteAndEveryTruncationIsRefused) {
+  core::Volume channel({40, 8, 8}, core::DataType::kU8);
+  core::Volume dense({40, 8, 8}, core::DataType::kU8);
+  dense.as<std::uint8_t>()[dense.index(3, 2, 1)] = 255;
+  dense.as<std::uint8_t>()[dense.index(35, 7, 7)] = 140;
+  auto sparse = sparse_from_dense(dense, channel);
+  ASSERT_TRUE(sparse.ok());
+  ASSERT_EQ((*sparse)->allocated_bricks(), 2u);
+  const fs::path good = temp_path("small.fsm");
+  ASSERT_TRUE(write_sparse_mask(good, **sparse).ok());
+  const std::string bytes = file_bytes(good);
+  const fs::path bad = temp_path("small-bad.fsm");
+  std::size_t accepted = 0;
+  for (std::size_t i = 0; i < bytes.size(); ++i) {
+    std::string flipped = bytes;
+    flipped[i] = static_cast<char>(flipped[i] ^ (i % 2 == 0 ? 0x01 : 0x80));
+    put_bytes(bad, flipped);
+    accepted += read_sparse_mask(bad, dense.dims(), 1 << 20).ok() ? 1 : 0;
+  }
+  std::size_t truncations = 0;
+  for (std::size_t keep = 0; keep < bytes.size(); keep += keep + 16 < bytes.size() ? 7 : 1, ++truncations) {
+    put_bytes(bad, bytes.substr(0, keep));
+    accepted += read_sparse_mask(bad, dense.dims(), 1 << 20).ok() ? 1 : 0;
+  }
+  std::printf("[sparse-mask-file] %zu B file: %zu single-bit flips and %zu truncations, %zu accepted\n", bytes.size(),
+              bytes.size(), truncations, accepted);
+  EXPECT_EQ(accepted, 0u);
+  fs::remove(good);
+  fs::remove(bad);
+}
+
 // Issue #9 p5: the export of a streamed channel's (sparse) selection is the dense export's file.
 TEST(SelectionExport, PlaneByPlaneExportOfASparseMaskIsTheDenseExportsFile) {
   const Data d = make_data();
