@@ -607,6 +607,8 @@ core::Status sparse_mask_command(ChannelSelection& sel, const MaskCommandSpec& s
       std::shared_ptr<const SparseMask> next;
       if (sparse_mask_of(*spec.restore) != nullptr) {
         next = std::dynamic_pointer_cast<const SparseMask>(spec.restore->source());
+        // The channel's voxel size, as the dense restore does (the stored one may be older).
+        if (next->spacing_um() != volume.spacing_um()) next = next->with_spacing(volume.spacing_um());
       } else if (!spec.restore->is_streamed()) {
         auto converted = sparse_from_dense(*spec.restore, volume);
         if (!converted) return converted.error();

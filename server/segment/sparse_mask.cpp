@@ -213,6 +213,12 @@ std::size_t SparseMask::bytes() const { return bricks_.size() * (brick_bytes() +
 
 std::shared_ptr<const SparseMask> SparseMask::cleared() const { return std::make_shared<SparseMask>(dims_, spacing_um_); }
 
+std::shared_ptr<const SparseMask> SparseMask::with_spacing(glm::dvec3 spacing_um) const {
+  auto out = std::make_shared<SparseMask>(dims_, spacing_um);
+  out->bricks_ = bricks_;
+  return out;
+}
+
 MaskStats SparseMask::stats() const {
   MaskSums total;
   for (const auto& entry : bricks_) add_sums(total, entry.second->sums);

@@ -61,6 +61,8 @@ class SparseMask final : public core::RangedVoxelSource {
                                                               bool clear_outside) const;
   // The empty mask of the same grid.
   std::shared_ptr<const SparseMask> cleared() const;
+  // The same bricks (shared) under another voxel size (a stored mask restored on its channel).
+  std::shared_ptr<const SparseMask> with_spacing(glm::dvec3 spacing_um) const;
 
   MaskStats stats() const;
   // Voxels whose value differs from `other` (same dims): only bricks that are not shared are compared.

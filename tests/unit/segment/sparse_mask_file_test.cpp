@@ -99,6 +99,13 @@ TEST(SparseMaskFile, RoundTripsVoxelForVoxelWithItsSums) {
   EXPECT_EQ(a.bbox_lo, dense->bbox_lo);
   EXPECT_EQ(a.bbox_hi, dense->bbox_hi);
 
+  // Restored under another voxel size: the same bricks (shared), the volume follows the spacing.
+  const auto respaced = (*loaded)->with_spacing({1.0, 1.0, 4.0});
+  EXPECT_EQ(respaced->count_changed(**loaded), 0u);
+  EXPECT_EQ(respaced->stats().selected_voxels, a.selected_voxels);
+  EXPECT_DOUBLE_EQ(respaced->stats().selected_volume_um3, static_cast<double>(a.selected_voxels) * 4.0);
+  EXPECT_EQ(respaced->stats().mean_intensity, a.mean_intensity);
+
   // An empty selection is a file of no bricks.
   ASSERT_TRUE(write_sparse_mask(path, *(*sparse)->cleared()).ok());
   auto empty = read_sparse_mask(path, d.mask.dims(), 1);
