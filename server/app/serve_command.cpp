@@ -58,6 +58,8 @@ core::Result<std::unique_ptr<session::DatasetCatalog>> open_catalog(const ServeO
   catalog.roots = options.data_roots;
   catalog.store.cache_bytes = options.cache_mb << 20;
   catalog.store.open.max_volume_bytes = options.max_volume_mb << 20;
+  // The levels a streamed timepoint's open pass makes share the renderer's streamed-pyramid bound.
+  catalog.store.open.streamed_levels_bytes = (options.brick_cache_mb << 20) / 2;
   return session::DatasetCatalog::create(std::move(catalog));
 }
 

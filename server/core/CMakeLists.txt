@@ -6,6 +6,7 @@ add_library(fluocast_core
   json_text.cpp
   result.cpp
   scene.cpp
+  level_chain.cpp
   value_range_grid.cpp
   volume.cpp)
 add_library(fluocast::core ALIAS fluocast_core)

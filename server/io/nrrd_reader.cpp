@@ -21,6 +21,7 @@
 #include "io/nrrd_header.hpp"
 #include "io/read_progress.hpp"
 #include "io/reader.hpp"
+#include "io/source_survey.hpp"
 #include "io/text_utils.hpp"
 
 namespace fluocast::io {
@@ -186,24 +187,13 @@ class NrrdChannelSource final : public core::VoxelSource {
   std::uint64_t base_ = 0;
 };
 
-template <typename T>
-void merge_range(std::span<const std::byte> bytes, double& lo, double& hi, bool& any) {
-  const T* p = reinterpret_cast<const T*>(bytes.data());
-  for (std::size_t i = 0, n = bytes.size() / sizeof(T); i < n; ++i) {
-    const double v = static_cast<double>(p[i]);
-    if (!std::isfinite(v)) continue;
-    lo = any ? std::min(lo, v) : v;
-    hi = any ? std::max(hi, v) : v;
-    any = true;
-  }
-}
-
 class NrrdSource final : public ProgressiveSource {
  public:
   NrrdSource(core::DatasetInfo info, NrrdHeader header, fs::path data_path, std::uint64_t data_offset,
-             std::size_t max_bytes, std::shared_ptr<BufferPool> buffers, bool streamed)
+             std::size_t max_bytes, std::shared_ptr<BufferPool> buffers, bool streamed, std::size_t levels_bytes)
       : info_(std::move(info)), header_(std::move(header)), data_path_(std::move(data_path)),
-        data_offset_(data_offset), max_bytes_(max_bytes), buffers_(std::move(buffers)), streamed_(streamed) {}
+        data_offset_(data_offset), max_bytes_(max_bytes), buffers_(std::move(buffers)), streamed_(streamed),
+        levels_bytes_(levels_bytes) {}
 
   core::Result<std::shared_ptr<const core::Timepoint>> read_reporting(int t, ReadProgress* progress) override {
     if (t < 0 || t >= info_.timepoint_count) {
@@ -259,8 +249,9 @@ class NrrdSource final : public ProgressiveSource {
   }
 
  private:
-  // Streamed channels reading boxes at their offsets; the value range from one pass in slabs of
-  // whole planes (at most kRangeSlabBytes in memory).
+  // Streamed channels reading boxes at their offsets. The open pass (io::survey_source) reads
+  // each channel once in slabs of whole planes (about kRangeSlabBytes) for its range, its range
+  // grid (first frames skip empty bricks) and its coarse pyramid levels.
   core::Result<std::shared_ptr<const core::Timepoint>> read_streamed(int t, ReadProgress* progress) {
     static constexpr std::size_t kRangeSlabBytes = std::size_t{8} << 20;
     const int fd = ::open(data_path_.c_str(), O_RDONLY | O_CLOEXEC);
@@ -273,30 +264,25 @@ class NrrdSource final : public ProgressiveSource {
     expect_bytes(progress, tp_bytes);
     const std::size_t plane_bytes = static_cast<std::size_t>(info_.dims.x) * static_cast<std::size_t>(info_.dims.y) * bpv;
     const int slab = static_cast<int>(std::clamp<std::size_t>(kRangeSlabBytes / plane_bytes, 1, static_cast<std::size_t>(info_.dims.z)));
-    std::vector<std::byte> scratch(static_cast<std::size_t>(slab) * plane_bytes);
+    SurveyLevels levels;
+    levels.spacing_um = info_.voxel_size_um;
+    levels.channels = info_.channel_count;
+    levels.kept_bytes = levels_bytes_;
     auto timepoint = std::make_shared<core::Timepoint>();
     timepoint->index = t;
+    std::vector<SourceSurvey> surveys;
     for (int c = 0; c < info_.channel_count; ++c) {
       auto source = std::make_shared<NrrdChannelSource>(info_.name, file, info_.dims, info_.type, info_.channel_count, c,
                                                         header_.channels_interleaved && info_.channel_count > 1,
                                                         header_.big_endian, data_offset_ + tp_bytes * static_cast<std::uint64_t>(t));
-      double lo = 0.0, hi = 0.0;
-      bool any = false;
-      for (int z = 0; z < info_.dims.z; z += slab) {
-        const int depth = std::min(slab, info_.dims.z - z);
-        const std::span<std::byte> box(scratch.data(), static_cast<std::size_t>(depth) * plane_bytes);
-        if (auto s = source->read_box({0, 0, z}, {info_.dims.x, info_.dims.y, depth}, box); !s) return s.error();
-        if (auto s = advance_bytes(progress, box.size()); !s) return s.error();  // counted, cancellable
-        switch (info_.type) {
-          case core::DataType::kU8: merge_range<std::uint8_t>(box, lo, hi, any); break;
-          case core::DataType::kU16: merge_range<std::uint16_t>(box, lo, hi, any); break;
-          case core::DataType::kF32: merge_range<float>(box, lo, hi, any); break;
-        }
-      }
-      auto volume = std::make_shared<core::Volume>(core::Volume::streamed(info_.dims, info_.type, info_.voxel_size_um, source));
-      volume->set_range(lo, hi);
-      timepoint->channels.push_back(std::move(volume));
+      // Whole rows are the cheap read (one pread per plane or per row).
+      auto survey = survey_source(std::move(source), info_.dims, info_.type, {info_.dims.x, info_.dims.y, slab},
+                                  {info_.dims.x, info_.dims.y, 1}, progress, levels);
+      if (!survey) return survey.error();
+      timepoint->channels.push_back(surveyed_volume(survey.value(), info_.dims, info_.type, info_.voxel_size_um));
+      surveys.push_back(std::move(survey.value()));
     }
+    attach_survey_levels(*timepoint, surveys);
     return std::shared_ptr<const core::Timepoint>(std::move(timepoint));
   }
 
@@ -307,6 +293,7 @@ class NrrdSource final : public ProgressiveSource {
   std::size_t max_bytes_;
   std::shared_ptr<BufferPool> buffers_;
   bool streamed_;
+  std::size_t levels_bytes_;  // the open pass's pyramid levels, all channels (0 = none)
 };
 
 }  // namespace
@@ -381,7 +368,8 @@ core::Result<ReaderOutput> read_nrrd(const fs::path& path, const OpenOptions& op
   finish_channels(info);
   ReaderOutput out;
   out.source = std::make_unique<NrrdSource>(info, header, data_path, data_offset, options.max_volume_bytes,
-                                            options.buffers, streamed);
+                                            options.buffers, streamed,
+                                            survey_levels_bytes(options.streamed_levels_bytes, options.stream_above_bytes));
   out.info = std::move(info);
   return out;
 }

@@ -12,6 +12,7 @@
 #include "core/dataset.hpp"
 #include "core/result.hpp"
 #include "io/open_dataset.hpp"
+#include "io/source_survey.hpp"
 #include "io/zarr_array.hpp"
 
 namespace fluocast::io {
@@ -39,7 +40,11 @@ class OmeZarrImage : public std::enable_shared_from_this<OmeZarrImage> {
   // through read_box; its range comes from one pass over the level, chunk by chunk (at most
   // kRangePassBytes in memory at once). Errors name the chunk (a truncated or corrupt one).
   // `progress` (may be null) counts the pass's bytes and cancels it between boxes.
-  core::Result<std::shared_ptr<core::Volume>> stream_volume(int level, int t, int c, ReadProgress* progress = nullptr) const;
+  // With `levels`, the pass also makes the channel's coarse pyramid levels (source_survey.hpp)
+  // and hands them to `made` (index = level, the finer ones not kept null).
+  core::Result<std::shared_ptr<core::Volume>> stream_volume(int level, int t, int c, ReadProgress* progress = nullptr,
+                                                            const SurveyLevels& levels = {},
+                                                            std::vector<std::shared_ptr<core::Volume>>* made = nullptr) const;
   static constexpr std::size_t kRangePassBytes = std::size_t{2} << 20;
   // The chunk edge of `level` along x, y, z (1 for axes the arrays lack).
   glm::ivec3 chunk_dims(int level) const;

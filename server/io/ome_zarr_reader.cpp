@@ -64,8 +64,9 @@ std::size_t level_timepoint_bytes(const OmeZarrLevel& level, const core::Dataset
 class ZarrTimepointSource final : public ProgressiveSource {
  public:
   ZarrTimepointSource(std::shared_ptr<const OmeZarrImage> image, std::shared_ptr<BufferPool> buffers,
-                      std::size_t stream_above)
-      : image_(std::move(image)), buffers_(std::move(buffers)), stream_above_(stream_above) {}
+                      std::size_t stream_above, std::size_t streamed_levels_bytes)
+      : image_(std::move(image)), buffers_(std::move(buffers)), stream_above_(stream_above),
+        streamed_levels_bytes_(streamed_levels_bytes) {}
 
   core::Result<std::shared_ptr<const core::Timepoint>> read_reporting(int t, ReadProgress* progress) override {
     const core::DatasetInfo& info = image_->info();
@@ -93,8 +94,20 @@ class ZarrTimepointSource final : public ProgressiveSource {
         if (!streamed[l]) dense += bytes;
       }
     }
+    // A streamed timepoint without coarser levels in the file gets them from its open pass.
+    SurveyLevels open_levels;
+    if (levels.size() == 1 && streamed.front()) {
+      open_levels.spacing_um = levels.front().voxel_um;
+      open_levels.channels = info.channel_count;
+      open_levels.kept_bytes = survey_levels_bytes(streamed_levels_bytes_, stream_above_);
+    }
+    std::vector<SourceSurvey> surveys;  // their levels only
     const auto read = [&](int level, int c) -> core::Result<std::shared_ptr<core::Volume>> {
-      if (streamed[static_cast<std::size_t>(level)]) return image_->stream_volume(level, t, c, progress);
+      if (streamed[static_cast<std::size_t>(level)]) {
+        if (level > 0 || open_levels.kept_bytes == 0) return image_->stream_volume(level, t, c, progress);
+        surveys.emplace_back();
+        return image_->stream_volume(level, t, c, progress, open_levels, &surveys.back().levels);
+      }
       auto volume = image_->read_volume(level, t, c, buffers_, progress);
       if (volume) volume.value()->compute_range();
       return volume;
@@ -104,6 +117,7 @@ class ZarrTimepointSource final : public ProgressiveSource {
       if (!volume) return volume.error();
       timepoint->channels.push_back(std::move(volume.value()));
     }
+    attach_survey_levels(*timepoint, surveys);
     // The file's coarser levels travel with the timepoint: the renderer's interactive tier uses
     // them instead of building its own pyramid.
     for (int level = 1; level < static_cast<int>(levels.size()); ++level) {
@@ -122,6 +136,7 @@ class ZarrTimepointSource final : public ProgressiveSource {
   std::shared_ptr<const OmeZarrImage> image_;
   std::shared_ptr<BufferPool> buffers_;
   std::size_t stream_above_;
+  std::size_t streamed_levels_bytes_;
 };
 
 }  // namespace
@@ -318,8 +333,9 @@ glm::ivec3 OmeZarrImage::chunk_dims(int level) const {
   return {edge(x_axis_), edge(y_axis_), edge(z_axis_)};
 }
 
-core::Result<std::shared_ptr<core::Volume>> OmeZarrImage::stream_volume(int level, int t, int c,
-                                                                        ReadProgress* progress) const {
+core::Result<std::shared_ptr<core::Volume>> OmeZarrImage::stream_volume(int level, int t, int c, ReadProgress* progress,
+                                                                        const SurveyLevels& levels,
+                                                                        std::vector<std::shared_ptr<core::Volume>>* made) const {
   if (level < 0 || level >= static_cast<int>(levels_.size())) {
     return core::make_error(core::ErrorCode::kInvalidArgument, "no resolution level " + std::to_string(level));
   }
@@ -337,9 +353,11 @@ core::Result<std::shared_ptr<core::Volume>> OmeZarrImage::stream_volume(int leve
     step.y = std::min(step.y * 2, l.dims.y);
   }
   auto survey = survey_source(std::make_shared<ZarrChannelSource>(shared_from_this(), level, t, c), l.dims, info_.type,
-                              step, glm::min(chunk_dims(level), l.dims), progress);
+                              step, glm::min(chunk_dims(level), l.dims), progress, levels);
   if (!survey) return survey.error();
-  return surveyed_volume(survey.value(), l.dims, info_.type, l.voxel_um);
+  auto volume = surveyed_volume(survey.value(), l.dims, info_.type, l.voxel_um);
+  if (made != nullptr) *made = std::move(survey.value().levels);
+  return volume;
 }
 
 core::Result<std::shared_ptr<core::Volume>> OmeZarrImage::read_volume(int level, int t, int c,
@@ -382,7 +400,8 @@ core::Result<ReaderOutput> read_ome_zarr(const fs::path& path, const OpenOptions
   if (!image) return image.error();
   ReaderOutput out;
   out.info = image.value()->info();
-  out.source = std::make_unique<ZarrTimepointSource>(std::move(image.value()), options.buffers, options.stream_above_bytes);
+  out.source = std::make_unique<ZarrTimepointSource>(std::move(image.value()), options.buffers, options.stream_above_bytes,
+                                                     options.streamed_levels_bytes);
   return out;
 }
 

@@ -31,6 +31,11 @@ struct OpenOptions {
   // format allows (OME-Zarr); max_volume_bytes then does not apply. 0 = never stream.
   // DatasetStore sets its host cache budget (a timepoint it could not keep is streamed).
   std::size_t stream_above_bytes = 0;
+  // The coarse pyramid levels a streamed timepoint's open pass makes while it reads every voxel
+  // (issue #9 p2), all channels together, keep within this many bytes (0 = none): the finest
+  // levels over it are not made. fluocast serve sets half the host brick cache, the bound the
+  // renderer's own streamed pyramid builds keep.
+  std::size_t streamed_levels_bytes = std::size_t{128} << 20;
   // Where timepoint buffers come from; null = fresh allocations (DatasetStore sets one).
   std::shared_ptr<BufferPool> buffers;
 };

@@ -11,70 +11,15 @@
 #include <glm/vector_relational.hpp>
 
 #include "core/camera.hpp"
+#include "core/level_chain.hpp"
 
 namespace fluocast::render {
 
-glm::ivec3 pyramid_factors(glm::dvec3 voxel_um, glm::ivec3 dims) {
-  const double finest = std::min({voxel_um.x, voxel_um.y, voxel_um.z});
-  glm::ivec3 f(1);
-  for (int a = 0; a < 3; ++a) {
-    // Halve an axis unless its voxel is already at least twice the finest one (anisotropy).
-    if (dims[a] > 1 && voxel_um[a] < 2.0 * finest) f[a] = 2;
-  }
-  return f;
-}
-
-namespace {
-
-template <typename T>
-void average_blocks(const core::Volume& in, core::Volume& out, glm::ivec3 factor) {
-  const auto src = in.as<const T>();
-  auto dst = out.as<T>();
-  const glm::ivec3 d = in.dims(), o = out.dims();
-  for (int z = 0; z < o.z; ++z) {
-    const int z0 = z * factor.z, z1 = std::min(z0 + factor.z, d.z);
-    for (int y = 0; y < o.y; ++y) {
-      const int y0 = y * factor.y, y1 = std::min(y0 + factor.y, d.y);
-      for (int x = 0; x < o.x; ++x) {
-        const int x0 = x * factor.x, x1 = std::min(x0 + factor.x, d.x);
-        double sum = 0.0;
-        int n = 0;
-        for (int zz = z0; zz < z1; ++zz)
-          for (int yy = y0; yy < y1; ++yy)
-            for (int xx = x0; xx < x1; ++xx) {
-              const double v = static_cast<double>(src[in.index(xx, yy, zz)]);
-              if constexpr (std::is_floating_point_v<T>) {
-                if (!std::isfinite(v)) continue;  // as the GPU path: non-finite values carry no signal
-              }
-              sum += v;
-              ++n;
-            }
-        const double mean = n > 0 ? sum / n : 0.0;
-        if constexpr (std::is_floating_point_v<T>) {
-          dst[out.index(x, y, z)] = static_cast<T>(mean);
-        } else {
-          dst[out.index(x, y, z)] = static_cast<T>(std::lround(mean));
-        }
-      }
-    }
-  }
-}
-
-}  // namespace
+// The chain itself lives in core (core/level_chain.hpp), shared with the readers' open pass.
+glm::ivec3 pyramid_factors(glm::dvec3 voxel_um, glm::ivec3 dims) { return core::pyramid_factors(voxel_um, dims); }
 
 std::shared_ptr<core::Volume> downsample(const core::Volume& volume, glm::ivec3 factor) {
-  if (volume.is_streamed()) return nullptr;  // no voxels in memory (see build_pyramid)
-  const glm::ivec3 dims = (volume.dims() + factor - 1) / factor;
-  const glm::dvec3 extent = glm::dvec3(volume.dims()) * volume.spacing_um();
-  auto out = std::make_shared<core::Volume>(dims, volume.type(), extent / glm::dvec3(dims));
-  out->set_significant_bits(volume.significant_bits());
-  switch (volume.type()) {
-    case core::DataType::kU8: average_blocks<std::uint8_t>(volume, *out, factor); break;
-    case core::DataType::kU16: average_blocks<std::uint16_t>(volume, *out, factor); break;
-    case core::DataType::kF32: average_blocks<float>(volume, *out, factor); break;
-  }
-  out->compute_range();
-  return out;
+  return core::downsample_volume(volume, factor);
 }
 
 namespace {
@@ -122,19 +67,32 @@ std::shared_ptr<LevelPyramid> pyramid_from_file(const std::shared_ptr<const core
   pyramid->from_file = true;
   pyramid->levels.push_back(base);
   const glm::dvec3 extent = glm::dvec3(base->channels.front()->dims()) * base->channels.front()->spacing_um();
+  bool gaps = false;
   for (const auto& channels : base->levels) {
-    if (channels.size() != base->channels.size() || channels.empty() || !channels.front()) break;
+    if (channels.empty()) {  // a level the reader's open pass did not keep (over its bound)
+      pyramid->levels.push_back(nullptr);
+      gaps = true;
+      continue;
+    }
+    if (channels.size() != base->channels.size() || !channels.front()) break;
     auto level = std::make_shared<core::Timepoint>();
     level->index = base->index;
     level->channels = channels;
     // Levels are drawn over the base box (make_level_frame_setup), so a level whose box differs
     // by more than one of its voxels (floor-rounded odd sizes) is not a level of this image.
-    for (const auto& c : channels) {
-      if (c->dims() != channels.front()->dims()) return pyramid;
+    const bool same_box = std::all_of(channels.begin(), channels.end(), [&](const auto& c) {
       const glm::dvec3 diff = glm::abs(glm::dvec3(c->dims()) * c->spacing_um() - extent);
-      if (glm::any(glm::greaterThan(diff, c->spacing_um() * 1.0001))) return pyramid;
-    }
+      return c->dims() == channels.front()->dims() && !glm::any(glm::greaterThan(diff, c->spacing_um() * 1.0001));
+    });
+    if (!same_box) break;
     pyramid->levels.push_back(std::move(level));
+  }
+  while (pyramid->levels.size() > 1 && !pyramid->levels.back()) pyramid->levels.pop_back();
+  // Levels not kept still have a voxel size (level_for_footprint skips past them): the 2x chain's.
+  if (gaps) {
+    const core::Volume& front = *base->channels.front();
+    pyramid->voxel_um = core::plan_level_chain(front.dims(), front.spacing_um(), front.type(), 1, 0).spacing;
+    pyramid->voxel_um.resize(pyramid->levels.size(), pyramid->voxel_um.empty() ? glm::dvec3(1.0) : pyramid->voxel_um.back());
   }
   return pyramid;
 }

@@ -7,6 +7,7 @@
 #include <glm/common.hpp>
 #include <glm/vector_relational.hpp>
 
+#include "core/level_chain.hpp"
 #include "core/value_range_grid.hpp"
 
 namespace fluocast::render {
@@ -38,32 +39,20 @@ glm::ivec3 box_edges(glm::ivec3 dims, glm::ivec3 granule, glm::ivec3 block, std:
 
 }  // namespace
 
+static core::LevelChainPlan level_chain(const core::Volume& base, int channels, const StreamedPyramidOptions& options) {
+  return core::plan_level_chain(base.dims(), base.spacing_um(), base.type(), channels, options.kept_bytes, options.min_side,
+                                options.max_levels);
+}
+
 StreamedPyramidPlan plan_streamed_pyramid(const core::Volume& base, int channels, const StreamedPyramidOptions& options) {
+  const core::LevelChainPlan chain = level_chain(base, channels, options);
   StreamedPyramidPlan plan;
-  plan.dims.push_back(base.dims());
-  plan.spacing.push_back(base.spacing_um());
-  plan.factors.push_back(glm::ivec3(1));
-  // The same chain as build_pyramid (next_factor, downsample's dims and spacing), without data.
-  while (static_cast<int>(plan.dims.size()) < options.max_levels) {
-    const glm::ivec3 d = plan.dims.back();
-    if (std::max({d.x, d.y, d.z}) <= options.min_side) break;
-    const glm::ivec3 f = pyramid_factors(plan.spacing.back(), d);
-    if (f == glm::ivec3(1)) break;
-    const glm::ivec3 next = (d + f - 1) / f;
-    const glm::dvec3 extent = glm::dvec3(d) * plan.spacing.back();
-    plan.dims.push_back(next);
-    plan.spacing.push_back(extent / glm::dvec3(next));
-    plan.factors.push_back(f);
-  }
-  const std::size_t level_unit = core::bytes_per_voxel(base.type()) * static_cast<std::size_t>(std::max(channels, 1));
-  std::size_t suffix = 0;
-  for (int l = static_cast<int>(plan.dims.size()) - 1; l >= 1; --l) {
-    suffix += voxels(plan.dims[static_cast<std::size_t>(l)]) * level_unit;
-    if (suffix > options.kept_bytes) break;
-    plan.first_kept = l;
-    plan.kept_bytes = suffix;
-  }
-  for (int l = 1; l <= plan.first_kept; ++l) plan.block *= plan.factors[static_cast<std::size_t>(l)];
+  plan.dims = chain.dims;
+  plan.spacing = chain.spacing;
+  plan.factors = chain.factors;
+  plan.first_kept = chain.first_kept;
+  plan.kept_bytes = chain.kept_bytes;
+  plan.block = chain.block;
   return plan;
 }
 
@@ -98,12 +87,11 @@ core::Result<std::shared_ptr<LevelPyramid>> build_streamed_pyramid(const core::T
   const glm::ivec3 edge = box_edges(dims, granule, plan.block, bpv, options.box_bytes);
   const auto kept = static_cast<std::size_t>(plan.first_kept);
 
-  auto first = std::make_shared<core::Timepoint>();
-  first->index = base.index;
+  const core::LevelChainPlan chain = level_chain(front, static_cast<int>(base.channels.size()), options);
+  std::vector<std::vector<std::shared_ptr<core::Volume>>> channel_levels;
   std::vector<std::byte> storage;  // the base box, reused box after box
   for (const auto& channel : base.channels) {
-    auto level = std::make_shared<core::Volume>(plan.dims[kept], front.type(), plan.spacing[kept]);
-    level->set_significant_bits(channel->significant_bits());
+    core::ChannelLevelBuilder builder(chain, front.type());
     for (int z = 0; z < dims.z; z += edge.z)
       for (int y = 0; y < dims.y; y += edge.y)
         for (int x = 0; x < dims.x; x += edge.x) {
@@ -116,46 +104,27 @@ core::Result<std::shared_ptr<LevelPyramid>> build_streamed_pyramid(const core::T
           if (auto s = channel->read_box(origin, size, box.bytes()); !s) return s.error();
           ++st.boxes_read;
           st.bytes_read += box.byte_size();
-          // Box-average down to the kept level: the box starts on a block of every level between,
-          // so each average covers exactly the voxels the in-memory pyramid's does.
-          std::size_t working = box.byte_size();
-          std::shared_ptr<core::Volume> averaged;
-          const core::Volume* current = &box;
-          for (std::size_t l = 1; l <= kept; ++l) {
-            averaged = downsample(*current, plan.factors[l]);
-            working += averaged->byte_size();
-            current = averaged.get();
-          }
-          st.peak_working_bytes = std::max(st.peak_working_bytes, working);
-          const glm::ivec3 at = origin / plan.block;
-          const glm::ivec3 d = current->dims();
-          const std::size_t row = static_cast<std::size_t>(d.x) * bpv;
-          for (int zz = 0; zz < d.z; ++zz)
-            for (int yy = 0; yy < d.y; ++yy) {
-              std::memcpy(level->bytes().data() + level->index(at.x, at.y + yy, at.z + zz) * bpv,
-                          current->bytes().data() + current->index(0, yy, zz) * bpv, row);
-            }
-          averaged.reset();
+          // Box-averaged down to the kept level: the box starts on a block of every level between.
+          st.peak_working_bytes = std::max(st.peak_working_bytes, box.byte_size() + builder.add_box(origin, box));
           storage = box.release_bytes();
         }
-    level->compute_range();
-    first->channels.push_back(std::move(level));
+    channel_levels.push_back(builder.finish(channel->significant_bits()));
   }
   storage = {};
-  for (std::size_t l = 1; l < kept; ++l) pyramid->levels.push_back(nullptr);  // not kept: over the bound
-  pyramid->levels.push_back(std::move(first));
-  // Coarser levels from the kept one, in memory, exactly as build_pyramid makes them.
-  for (std::size_t l = kept + 1; l < plan.dims.size(); ++l) {
-    if (on_level) {
+  // Levels finer than the kept one stay null (over the bound); each coarser one is published.
+  for (std::size_t l = 1; l < plan.dims.size(); ++l) {
+    if (l > kept && on_level) {
       pyramid->complete = false;
       on_level(*pyramid);
       pyramid->complete = true;
     }
+    if (l < kept) {
+      pyramid->levels.push_back(nullptr);
+      continue;
+    }
     auto level = std::make_shared<core::Timepoint>();
     level->index = base.index;
-    for (const auto& channel : pyramid->levels.back()->channels) {
-      level->channels.push_back(downsample(*channel, plan.factors[l]));
-    }
+    for (auto& levels : channel_levels) level->channels.push_back(std::move(levels[l]));
     pyramid->levels.push_back(std::move(level));
   }
   st.build_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
