@@ -1,7 +1,7 @@
 // Streamed channels without a file pyramid (issue #9 p1, p2): the first frame of a mostly empty
 // streamed volume reads and uploads only its occupied bricks (ranges from the open pass's grid),
-// and interactive frames switch to a level built from the stream in the background, showing the
-// same image as the in-memory pyramid's level.
+// and interactive frames switch to a level built from the stream in the background (or, made by
+// the open pass, use it from the first frame), showing the same image as the in-memory pyramid's level.
 #include <chrono>
 #include <cstdio>
 #include <future>
@@ -158,6 +158,7 @@ TEST(StreamedPyramid, InteractiveFramesUseALevelBuiltFromTheStream) {
   io::StoreOptions small;
   small.cache_bytes = std::size_t{2} << 20;
   small.recycle_bytes = 0;
+  small.open.streamed_levels_bytes = 0;  // no levels from the open pass: the builder reads the stream
   io::DatasetStore store(small);
   core::DatasetInfo info;
   auto tp = open_timepoint(store, dir / "ramp.ome.zarr", &info);
@@ -195,6 +196,22 @@ TEST(StreamedPyramid, InteractiveFramesUseALevelBuiltFromTheStream) {
   EXPECT_EQ(dense_again.value()->level, level);
   const auto diff = reference::compare_rgba8(streamed_again.value()->rgba, dense_again.value()->rgba);
   EXPECT_EQ(diff.max_abs, 0.0) << "psnr " << diff.psnr_db;
+
+  // The open pass makes the levels in its one read (the renderer's bound: half its host brick
+  // cache): the very first interactive frame is already at the coarse level, with the same image.
+  io::StoreOptions with_levels = small;
+  with_levels.open.streamed_levels_bytes = (std::size_t{1} << 20) / 2;
+  io::DatasetStore open_pass_store(with_levels);
+  auto open_pass_tp = open_timepoint(open_pass_store, dir / "ramp.ome.zarr");
+  ASSERT_NE(open_pass_tp, nullptr);
+  ASSERT_TRUE(open_pass_tp->channels.front()->is_streamed());
+  ASSERT_EQ(open_pass_tp->levels.size(), 2u) << "levels 1 (not kept: over the bound) and 2";
+  EXPECT_TRUE(open_pass_tp->levels[0].empty());
+  auto first_interactive = render_interactive(*thread, open_pass_tp, scene, size, 3);
+  ASSERT_TRUE(first_interactive.ok()) << first_interactive.error().message;
+  EXPECT_EQ(first_interactive.value()->level, level) << "no frame at level 0 first";
+  const auto open_pass_diff = reference::compare_rgba8(first_interactive.value()->rgba, dense_again.value()->rgba);
+  EXPECT_EQ(open_pass_diff.max_abs, 0.0) << "psnr " << open_pass_diff.psnr_db;
   EXPECT_EQ(thread->stats().gl_errors, 0u);
 }
 

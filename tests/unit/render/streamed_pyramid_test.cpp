@@ -15,6 +15,7 @@
 
 #include "core/camera.hpp"
 #include "core/value_range_grid.hpp"
+#include "io/source_survey.hpp"
 #include "render/brick_layout.hpp"
 #include "render/level_pyramid.hpp"
 #include "render/streamed_brick_ranges.hpp"
@@ -149,6 +150,70 @@ TEST(StreamedPyramid, LevelsEqualTheInMemoryPyramidAndOnlyThoseThatFitAreKept) {
       EXPECT_EQ(stats.bytes_read, a->byte_size() * 2);
       EXPECT_LE(sa->largest, std::max<std::size_t>(options.box_bytes, 8 * 8 * 4 * plan.block.x * plan.block.y * plan.block.z * bpv));
       EXPECT_LE(stats.peak_working_bytes, 2 * sa->largest);
+    }
+  }
+}
+
+// The open pass (io::survey_source) makes the same levels in the same read as the range grid:
+// filed as Timepoint::levels they are the renderer's pyramid (pyramid_from_file), voxel for voxel
+// the in-memory pyramid's, with the levels over the bound left out but still sized.
+TEST(OpenPassLevels, TheSurveyMakesTheInMemoryPyramidsLevelsInItsOneRead) {
+  const glm::ivec3 dims(67, 45, 21);
+  const glm::dvec3 spacing(0.4, 0.4, 1.2);
+  for (core::DataType type : {core::DataType::kU8, core::DataType::kU16, core::DataType::kF32}) {
+    SCOPED_TRACE(core::data_type_name(type));
+    auto a = random_volume(dims, type, spacing, 7), b = random_volume(dims, type, spacing, 8);
+    auto memory = build_pyramid(timepoint_of({a, b}));
+    ASSERT_EQ(memory->levels.size(), 3u);
+    const std::size_t level2 = memory->levels[2]->channels[0]->byte_size() * 2;
+    for (const std::size_t bound : {std::size_t{1} << 30, level2, std::size_t{16}}) {
+      SCOPED_TRACE(bound);
+      std::vector<io::SourceSurvey> surveys;
+      auto streamed = std::make_shared<core::Timepoint>();
+      std::vector<std::shared_ptr<DenseSource>> sources;
+      for (const auto& dense : {a, b}) {
+        sources.push_back(std::make_shared<DenseSource>(dense));
+        io::SurveyLevels levels{spacing, 2, bound};
+        auto survey = io::survey_source(sources.back(), dims, type, {8, 8, 3}, {8, 8, 3}, nullptr, levels);
+        ASSERT_TRUE(survey.ok()) << survey.error().message;
+        streamed->channels.push_back(io::surveyed_volume(survey.value(), dims, type, spacing));
+        EXPECT_EQ(streamed->channels.back()->max_value(), dense->max_value());
+        surveys.push_back(std::move(survey.value()));
+      }
+      io::attach_survey_levels(*streamed, surveys);
+      const std::size_t first = bound == level2 ? 2 : 1;
+      // Every box starts on a block of the first kept level (z steps of 3 rounded up to 4 there).
+      const glm::ivec3 block = first == 2 ? glm::ivec3(4, 4, 2) : glm::ivec3(2, 2, 1);
+      for (const glm::ivec3& o : sources[0]->origins) EXPECT_EQ(o % block, glm::ivec3(0));
+      for (const auto& s : sources) EXPECT_EQ(s->origins.size(), sources[0]->origins.size());
+      if (bound == 16) {
+        EXPECT_TRUE(streamed->levels.empty()) << "no level fits: none is made";
+        continue;
+      }
+      auto pyramid = pyramid_from_file(streamed);
+      ASSERT_NE(pyramid, nullptr);
+      ASSERT_EQ(pyramid->levels.size(), memory->levels.size());
+      for (std::size_t l = 1; l < pyramid->levels.size(); ++l) {
+        if (l < first) {
+          EXPECT_EQ(pyramid->levels[l], nullptr) << "level " << l << " is over the bound";
+          continue;
+        }
+        ASSERT_NE(pyramid->levels[l], nullptr);
+        for (std::size_t c = 0; c < 2; ++c) {
+          expect_same_voxels(*pyramid->levels[l]->channels[c], *memory->levels[l]->channels[c]);
+          EXPECT_EQ(pyramid->levels[l]->channels[c]->significant_bits(), memory->levels[l]->channels[c]->significant_bits());
+        }
+      }
+      if (first == 2) {
+        ASSERT_EQ(pyramid->voxel_um.size(), 3u);
+        EXPECT_EQ(pyramid->voxel_um[1], memory->levels[1]->channels[0]->spacing_um()) << "a level not kept is still sized";
+        // A footprint that wants level 1 gets the next kept one.
+        core::Camera camera = core::standard_camera(core::StandardView::kTop, glm::dvec3(dims) * spacing, 1.0,
+                                                    core::Projection::kOrthographic);
+        const double pixel = core::view_height_at_target(camera);
+        const int height = static_cast<int>(pixel / (spacing.x * 2.0 * 1.1));  // a pixel a little over level 1's voxel
+        EXPECT_EQ(level_for_footprint(*pyramid, camera, height), 2);
+      }
     }
   }
 }
