@@ -179,7 +179,7 @@ core::Result<ReaderOutput> read_folder(const fs::path& folder, const OpenOptions
     ReaderOutput out;
     out.declared_bits = first->declared_bits;
     out.source = std::make_unique<TiffPlaneSource>(info, std::move(layout), options.max_volume_bytes, options.buffers,
-                                                   options.stream_above_bytes);
+                                                   options.stream_above_bytes, options.streamed_levels_bytes);
     out.info = std::move(info);
     return out;
   }

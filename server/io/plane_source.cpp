@@ -115,9 +115,10 @@ void append_level(core::Timepoint& timepoint, std::vector<std::shared_ptr<core::
 }  // namespace
 
 TiffPlaneSource::TiffPlaneSource(core::DatasetInfo info, TiffLayout layout, std::size_t max_volume_bytes,
-                                 std::shared_ptr<BufferPool> buffers, std::size_t stream_above_bytes)
+                                 std::shared_ptr<BufferPool> buffers, std::size_t stream_above_bytes,
+                                 std::size_t streamed_levels_bytes)
     : info_(std::move(info)), layout_(std::move(layout)), max_volume_bytes_(max_volume_bytes),
-      buffers_(std::move(buffers)), stream_above_bytes_(stream_above_bytes) {
+      buffers_(std::move(buffers)), stream_above_bytes_(stream_above_bytes), streamed_levels_bytes_(streamed_levels_bytes) {
   if (stream_above_bytes_ > 0) shared_layout_ = std::make_shared<const TiffLayout>(layout_);
 }
 
@@ -129,15 +130,25 @@ core::Result<std::shared_ptr<const core::Timepoint>> TiffPlaneSource::read_strea
   // The range pass counts (reduced resolutions read whole are not counted).
   expect_bytes(progress, static_cast<std::uint64_t>(plane_bytes) * static_cast<std::uint64_t>(info_.dims.z) *
                              static_cast<std::uint64_t>(info_.channel_count));
+  // Without reduced resolutions in the file, the range pass also makes the coarse levels.
+  SurveyLevels levels;
+  if (layout_.levels.empty()) {
+    levels.spacing_um = info_.voxel_size_um;
+    levels.channels = info_.channel_count;
+    levels.kept_bytes = survey_levels_bytes(streamed_levels_bytes_, stream_above_bytes_);
+  }
+  std::vector<SourceSurvey> surveys;
   for (int c = 0; c < info_.channel_count; ++c) {
-    // The range pass: every plane once, one plane in memory at a time (the source's cache aside);
-    // it keeps the coarse range grid, and planes are the cheap read box.
+    // The range pass: every plane once, one plane in memory at a time (a few, for the levels'
+    // blocks; the source's cache aside); it keeps the coarse range grid, and planes are the cheap read box.
     const glm::ivec3 plane{info_.dims.x, info_.dims.y, 1};
     auto survey = survey_source(std::make_shared<TiffChannelSource>(info_, shared_layout_, t, c, max_volume_bytes_),
-                                info_.dims, info_.type, plane, plane, progress);
+                                info_.dims, info_.type, plane, plane, progress, levels);
     if (!survey) return survey.error();
     timepoint->channels.push_back(surveyed_volume(survey.value(), info_.dims, info_.type, info_.voxel_size_um));
+    surveys.push_back(std::move(survey.value()));
   }
+  attach_survey_levels(*timepoint, surveys);
   // Reduced resolutions (pyramidal OME-TIFF) in memory when they fit half of the streaming bound.
   std::size_t dense = 0;
   const glm::dvec3 extent = glm::dvec3(info_.dims) * info_.voxel_size_um;

@@ -40,11 +40,13 @@ struct TiffLayout {
 // A timepoint over `stream_above_bytes` (0 = never) is streamed (issue #9 p3): its channels are
 // core::Volume::streamed, reading boxes plane by plane (each page decoded whole, any codec, into
 // a small plane cache), so the timepoint never has to fit in memory; its range comes from one
-// pass over the planes, and reduced resolutions are read only when they fit half of that much.
+// pass over the planes, and reduced resolutions are read only when they fit half of that much
+// (without any in the file, that pass makes the coarse levels that fit streamed_levels_bytes).
 class TiffPlaneSource final : public ProgressiveSource {
  public:
   TiffPlaneSource(core::DatasetInfo info, TiffLayout layout, std::size_t max_volume_bytes,
-                  std::shared_ptr<BufferPool> buffers = nullptr, std::size_t stream_above_bytes = 0);
+                  std::shared_ptr<BufferPool> buffers = nullptr, std::size_t stream_above_bytes = 0,
+                  std::size_t streamed_levels_bytes = 0);
   // Counts every page's bytes and stops between pages when cancelled.
   core::Result<std::shared_ptr<const core::Timepoint>> read_reporting(int t, ReadProgress* progress) override;
 
@@ -61,6 +63,7 @@ class TiffPlaneSource final : public ProgressiveSource {
   std::size_t max_volume_bytes_;
   std::shared_ptr<BufferPool> buffers_;
   std::size_t stream_above_bytes_;
+  std::size_t streamed_levels_bytes_;  // OpenOptions::streamed_levels_bytes (levels made by the open pass)
   std::shared_ptr<const TiffLayout> shared_layout_;  // the layout streamed channels read through
 };
 

@@ -139,7 +139,7 @@ core::Result<ReaderOutput> finish(core::DatasetInfo info, TiffLayout layout, con
   ReaderOutput out;
   out.declared_bits = declared_bits;
   out.source = std::make_unique<TiffPlaneSource>(info, std::move(layout), options.max_volume_bytes, options.buffers,
-                                                 options.stream_above_bytes);
+                                                 options.stream_above_bytes, options.streamed_levels_bytes);
   out.info = std::move(info);
   return out;
 }

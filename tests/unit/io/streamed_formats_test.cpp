@@ -9,6 +9,8 @@
 
 #include <glm/common.hpp>
 
+#include "core/level_chain.hpp"
+#include "core/value_range_grid.hpp"
 #include "io/open_dataset.hpp"
 #include "olympus_writer.hpp"
 #include "tiff_writer.hpp"
@@ -111,7 +113,38 @@ void expect_streamed_equals_whole(const std::filesystem::path& path) {
     for (std::size_t c = 0; c < b.value()->channels.size(); ++c) {
       SCOPED_TRACE(path.filename().string() + " t " + std::to_string(t) + " c " + std::to_string(c));
       expect_same_boxes(*a.value()->channels[c], *b.value()->channels[c]);
+      // The open pass was io::survey_source: the channel has its range grid (first frames cull).
+      const core::SurveyedSource* survey = core::surveyed_source(*a.value()->channels[c]);
+      ASSERT_NE(survey, nullptr);
+      ASSERT_NE(survey->ranges(), nullptr);
+      double lo = 0.0, hi = 0.0;
+      ASSERT_TRUE(survey->ranges()->range(lo, hi));
+      EXPECT_EQ(lo, b.value()->channels[c]->min_value());
+      EXPECT_EQ(hi, b.value()->channels[c]->max_value());
     }
+  }
+  // With room for them (half of the streaming bound here), the same pass made the coarse level,
+  // equal to the box average of the whole read.
+  OpenOptions with_levels;
+  with_levels.stream_above_bytes = std::size_t{200} << 10;  // each timepoint here is larger
+  auto leveled = open_dataset(path.string(), with_levels);
+  ASSERT_TRUE(leveled.ok()) << leveled.error().message;
+  auto a = leveled.value()->timepoint(0);
+  auto b = whole.value()->timepoint(0);
+  ASSERT_TRUE(a.ok() && b.ok());
+  ASSERT_TRUE(a.value()->channels.front()->is_streamed());
+  ASSERT_EQ(a.value()->levels.size(), 1u) << "64x48x40 has one level over 32 voxels: 32x24x20";
+  ASSERT_EQ(a.value()->levels[0].size(), b.value()->channels.size());
+  for (std::size_t c = 0; c < b.value()->channels.size(); ++c) {
+    const core::Volume& base = *b.value()->channels[c];
+    auto expected = core::downsample_volume(base, core::pyramid_factors(base.spacing_um(), base.dims()));
+    const core::Volume& level = *a.value()->levels[0][c];
+    ASSERT_EQ(level.dims(), glm::ivec3(32, 24, 20));
+    EXPECT_EQ(level.spacing_um(), expected->spacing_um());
+    EXPECT_EQ(level.min_value(), expected->min_value());
+    EXPECT_EQ(level.max_value(), expected->max_value());
+    EXPECT_EQ(level.significant_bits(), base.significant_bits());
+    EXPECT_EQ(std::memcmp(level.bytes().data(), expected->bytes().data(), level.byte_size()), 0) << "channel " << c;
   }
 }
 
