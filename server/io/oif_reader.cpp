@@ -178,7 +178,7 @@ core::Result<ReaderOutput> build_olympus(const std::string& name, const char* fo
   ReaderOutput out;
   out.declared_bits = declared;
   out.source = std::make_unique<TiffPlaneSource>(info, std::move(layout), options.max_volume_bytes, options.buffers,
-                                                 options.stream_above_bytes);
+                                                 options.stream_above_bytes, options.streamed_levels_bytes);
   out.info = std::move(info);
   return out;
 }

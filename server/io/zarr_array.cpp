@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cstring>
 #include <fstream>
+#include <memory>
 #include <system_error>
 
 #include <blosc.h>
@@ -119,8 +120,14 @@ std::string ZarrArray::chunk_key(std::span<const std::int64_t> index) const {
 }
 
 core::Status ZarrArray::read_chunk(std::span<const std::int64_t> index, std::vector<std::byte>& out) const {
-  const std::size_t bytes = static_cast<std::size_t>(meta_.chunk_elements()) * meta_.item_bytes();
-  out.resize(bytes);
+  out.resize(static_cast<std::size_t>(meta_.chunk_elements()) * meta_.item_bytes());
+  std::vector<std::byte> compressed;
+  return read_chunk_part(index, out, 0, out.size(), compressed);
+}
+
+core::Status ZarrArray::read_chunk_part(std::span<const std::int64_t> index, std::span<std::byte> out, std::size_t first,
+                                        std::size_t end, std::vector<std::byte>& compressed) const {
+  const std::size_t bytes = out.size();
   const std::string key = chunk_key(index);
   const fs::path file = dir_ / key;
   std::error_code ec;
@@ -129,19 +136,34 @@ core::Status ZarrArray::read_chunk(std::span<const std::int64_t> index, std::vec
     // Zarr leaves chunks that hold only fill_value unwritten.
     if (fs::exists(file, ec)) return corrupt("array \"" + label_ + "\" chunk " + key + " cannot be read");
     chunks_missing_->fetch_add(1);
+    const std::span<std::byte> part = out.subspan(first, end - first);
     switch (meta_.type) {
-      case core::DataType::kU8: fill_with(out, static_cast<std::uint8_t>(meta_.fill_value)); break;
-      case core::DataType::kU16: fill_with(out, static_cast<std::uint16_t>(meta_.fill_value)); break;
-      case core::DataType::kF32: fill_with(out, static_cast<float>(meta_.fill_value)); break;
+      case core::DataType::kU8: fill_with(part, static_cast<std::uint8_t>(meta_.fill_value)); break;
+      case core::DataType::kU16: fill_with(part, static_cast<std::uint16_t>(meta_.fill_value)); break;
+      case core::DataType::kF32: fill_with(part, static_cast<float>(meta_.fill_value)); break;
     }
+    return {};
+  }
+  std::ifstream in(file, std::ios::binary);
+  if (meta_.compressor == ZarrCompressor::kRaw) {
+    // Uncompressed: only the bytes the box needs, straight into place (no staging copy).
+    if (file_bytes != bytes) {
+      return corrupt("array \"" + label_ + "\" chunk " + key + " (raw) holds " + std::to_string(file_bytes) +
+                     " bytes, expected " + std::to_string(bytes));
+    }
+    in.seekg(static_cast<std::streamoff>(first));
+    if (!in.read(reinterpret_cast<char*>(out.data() + first), static_cast<std::streamsize>(end - first))) {
+      return corrupt("array \"" + label_ + "\" chunk " + key + " cannot be read");
+    }
+    if (meta_.big_endian) swap_bytes(out.subspan(first, end - first), meta_.item_bytes());
+    chunks_read_->fetch_add(1);
     return {};
   }
   // Compressed chunks never legitimately exceed about their raw size; refuse absurd files.
   if (file_bytes > bytes * 2 + (std::size_t{1} << 20)) {
     return corrupt("array \"" + label_ + "\" chunk " + key + " is far larger than its declared size");
   }
-  std::vector<std::byte> compressed(static_cast<std::size_t>(file_bytes));
-  std::ifstream in(file, std::ios::binary);
+  compressed.resize(static_cast<std::size_t>(file_bytes));  // reused chunk after chunk
   if (!in.read(reinterpret_cast<char*>(compressed.data()), static_cast<std::streamsize>(compressed.size()))) {
     return corrupt("array \"" + label_ + "\" chunk " + key + " cannot be read");
   }
@@ -176,15 +198,31 @@ core::Status ZarrArray::read_box(std::span<const std::int64_t> origin, std::span
     last[a] = (origin[a] + size[a] - 1) / meta_.chunks[a];
     chunk[a] = first[a];
   }
-  std::vector<std::byte> decoded;
+  // One chunk at a time, its buffer reused and never zeroed: every byte copied out is read first.
+  const std::size_t chunk_bytes = static_cast<std::size_t>(meta_.chunk_elements()) * item;
+  const auto decoded_storage = std::make_unique_for_overwrite<std::byte[]>(chunk_bytes);
+  const std::span<std::byte> decoded(decoded_storage.get(), chunk_bytes);
+  std::vector<std::byte> compressed;
   std::vector<std::int64_t> lo(n), hi(n), row(n);
+  const auto chunk_offset = [&](const std::vector<std::int64_t>& at) {  // element offset inside the chunk
+    std::size_t offset = 0;
+    for (int a = 0; a < n; ++a) {
+      offset = offset * static_cast<std::size_t>(meta_.chunks[a]) + static_cast<std::size_t>(at[a] - chunk[a] * meta_.chunks[a]);
+    }
+    return offset;
+  };
   while (true) {
-    if (auto s = read_chunk(chunk, decoded); !s) return s;
     for (int a = 0; a < n; ++a) {
       const std::int64_t start = chunk[a] * meta_.chunks[a];
       lo[a] = std::max(origin[a], start);
       hi[a] = std::min(origin[a] + size[a], start + meta_.chunks[a]);
     }
+    // The chunk's bytes from the box's first element in it to its last (an apron a few planes
+    // thick needs only those planes of an uncompressed chunk).
+    for (int a = 0; a < n; ++a) row[a] = hi[a] - 1;
+    const std::size_t last_element = chunk_offset(row);
+    const std::size_t first_element = chunk_offset(lo);
+    if (auto s = read_chunk_part(chunk, decoded, first_element * item, (last_element + 1) * item, compressed); !s) return s;
     // Copy runs along the last axis; `row` walks the other axes of the intersection.
     for (int a = 0; a < n; ++a) row[a] = lo[a];
     const std::size_t run = static_cast<std::size_t>(hi[n - 1] - lo[n - 1]) * item;

@@ -41,6 +41,11 @@ class ZarrArray {
  private:
   ZarrArray() = default;
   std::string chunk_key(std::span<const std::int64_t> chunk_index) const;
+  // Fills bytes [first, end) of `out` (the whole decoded chunk's size) with the chunk's: only
+  // those are read from an uncompressed chunk, a compressed one is decoded whole (through
+  // `compressed`, scratch reused by the caller).
+  core::Status read_chunk_part(std::span<const std::int64_t> chunk_index, std::span<std::byte> out, std::size_t first,
+                               std::size_t end, std::vector<std::byte>& compressed) const;
 
   std::filesystem::path dir_;
   std::string label_;

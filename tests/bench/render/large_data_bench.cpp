@@ -12,8 +12,9 @@
 // budget is 1/4 of the data: the timepoint is streamed, drawn in bricks read from disk into a
 // host brick cache under the same quarter; the JSON reports the peak host brick bytes and the
 // peak RSS reached before the in-memory volume of the other cases is generated. Its first frame
-// culls empty bricks by the open pass's range grid; its interactive frames switch to a level built
-// from the stream in the background (streamed_pyramid.hpp), whose build is also timed alone.
+// culls empty bricks by the open pass's range grid; its interactive frames use the coarse levels the
+// same open pass made (source_survey.hpp); the background build from the stream that it replaces
+// (streamed_pyramid.hpp, a second full read) is timed alone for comparison.
 #include <sys/resource.h>
 #include <unistd.h>
 
@@ -157,6 +158,7 @@ struct CaseResult {
   int loader_threads = 2;               // streamed bricks: loader threads (0 = read on the render thread)
   double first_frame_ms = 0, pyramid_ready_ms = -1, interactive_fps = 0, still_ms = 0;
   int interactive_level = 0, interactive_frames = 0;
+  int first_interactive_level = -1;  // the level of the first interactive frame after the first still
   // The first frame alone: bricks read from disk (streamed), uploaded and culled.
   std::uint64_t first_host_reads = 0, first_uploads = 0, first_culled = 0;
   double stroke_ms = -1, tinted_first_ms = -1, tinted_still_ms = -1;  // first: includes the tint shader's compile
@@ -241,6 +243,7 @@ CaseResult run_case(const std::string& name, std::size_t budget_mb, const std::s
       r.error = image.error().message;
       return r;
     }
+    if (r.first_interactive_level < 0) r.first_interactive_level = image.value()->level;
     if (image.value()->level > 0 && r.pyramid_ready_ms < 0) {
       r.pyramid_ready_ms = ms_since(start);
       measured_from = Clock::now();
@@ -360,6 +363,8 @@ int main(int argc, char** argv) {
   CaseResult streamed_case, synchronous_case;
   std::size_t timepoint_cache_bytes = 0, host_budget_bytes = quarter_mb << 20;
   double streamed_open_ms = 0, streamed_peak_rss_mb = 0, streamed_rss_growth_mb = 0;
+  int open_levels = 0;  // coarse levels the open pass made (kept), and their bytes
+  std::size_t open_level_bytes = 0;
   bool streamed = false;
   streamed_case.name = "streamed_host_budget_quarter";
   if (run_streamed || run_synchronous) {
@@ -373,6 +378,9 @@ int main(int argc, char** argv) {
       io::StoreOptions store_options;
       store_options.cache_bytes = host_budget_bytes;  // the host budget: a quarter of the data
       store_options.recycle_bytes = 0;
+      // The open pass makes the coarse levels within the renderer's streamed-pyramid bound (half the
+      // host brick cache), as fluocast serve sets it.
+      store_options.open.streamed_levels_bytes = (quarter_mb << 20) / 2;
       io::DatasetStore store(store_options);
       const auto open_start = Clock::now();
       auto opened = store.open(zarr_dir.string());
@@ -384,6 +392,13 @@ int main(int argc, char** argv) {
         streamed_case.error = stp.error().message;
       } else {
         streamed = stp.value()->channels.front()->is_streamed();
+        for (const auto& level : stp.value()->levels) {
+          if (level.empty()) continue;
+          ++open_levels;
+          for (const auto& channel : level) open_level_bytes += channel->byte_size();
+        }
+        std::printf("[large-data] the open pass made %d coarse levels (%zu B)\n", open_levels, open_level_bytes);
+        std::fflush(stdout);
         core::DatasetInfo sinfo = opened.value()->info();
         sinfo.voxel_size_um = {0.4, 0.4, 1.0};
         if (run_streamed) {
@@ -397,8 +412,9 @@ int main(int argc, char** argv) {
                                       quarter_mb, 0);
         }
         timepoint_cache_bytes = store.stats().cached_bytes;
-        // The streamed pyramid alone (what the render thread's builder ran in the background),
-        // timed on this thread with the same bound: half the host brick cache.
+        // The streamed pyramid alone, timed on this thread with the same bound (half the host brick
+        // cache): the second full read the renderer's builder made before the open pass made the
+        // levels (it still does for a timepoint opened without them), for comparison.
         render::StreamedPyramidOptions bounds;
         bounds.kept_bytes = (quarter_mb << 20) / 2;
         bounds.box_bytes = std::min(bounds.box_bytes, (quarter_mb << 20) / 4);
@@ -450,6 +466,7 @@ int main(int argc, char** argv) {
     << ", \"streamed\": " << (streamed ? "true" : "false") << ", \"budget_bytes\": " << host_budget_bytes
     << ", \"host_brick_cache_peak_bytes\": " << ss.host_brick_peak_bytes << ", \"host_brick_reads\": " << ss.host_brick_reads
     << ", \"timepoint_cache_bytes\": " << timepoint_cache_bytes << ", \"open_ms\": " << streamed_open_ms
+    << ", \"open_pass_levels\": " << open_levels << ", \"open_pass_level_bytes\": " << open_level_bytes
     << ", \"peak_rss_mb\": " << streamed_peak_rss_mb << ", \"rss_growth_mb\": " << streamed_rss_growth_mb
     << ", \"note\": \"peak_rss_mb is the process peak while only the streamed case had run (before the in-memory volume "
        "of the other cases is generated), GL driver and llvmpipe textures included\"},\n";
@@ -457,7 +474,7 @@ int main(int argc, char** argv) {
     << ", \"kept_bytes\": " << pyramid_stats.kept_bytes << ", \"bound_bytes\": " << ((quarter_mb << 20) / 2)
     << ", \"boxes_read\": " << pyramid_stats.boxes_read << ", \"bytes_read\": " << pyramid_stats.bytes_read
     << ", \"peak_working_bytes\": " << pyramid_stats.peak_working_bytes << ", \"error\": \"" << pyramid_error
-    << "\", \"note\": \"levels of the streamed timepoint built box by box from disk, timed alone; levels finer than "
+    << "\", \"note\": \"levels of the streamed timepoint built box by box from disk by a second full read, timed alone (the open pass now makes them: host_budget.open_pass_levels); levels finer than "
        "first_kept_level do not fit the bound (half the host brick cache) and are not kept; boxes of at most a quarter "
        "of the host brick cache (8 MiB at most, at least one chunk per 2x block)\"},\n";
   j << "  \"cases\": [";
@@ -470,7 +487,7 @@ int main(int argc, char** argv) {
       << ", \"first_frame_uploads\": " << r.first_uploads << ", \"first_frame_culled\": " << r.first_culled
       << ", \"pyramid_ready_ms\": " << r.pyramid_ready_ms
       << ", \"interactive_fps\": " << r.interactive_fps << ", \"interactive_frames\": " << r.interactive_frames
-      << ", \"interactive_level\": " << r.interactive_level << ", \"still_ms\": " << r.still_ms
+      << ", \"interactive_level\": " << r.interactive_level << ", \"first_interactive_level\": " << r.first_interactive_level << ", \"still_ms\": " << r.still_ms
       << ", \"stroke_ms\": " << r.stroke_ms << ", \"stroke_selected_voxels\": " << r.stroke_selected
       << ", \"stroke_iterations\": " << r.stroke_iterations << ", \"tinted_first_ms\": " << r.tinted_first_ms
       << ", \"tinted_still_ms\": " << r.tinted_still_ms

@@ -123,8 +123,8 @@ void expect_streamed_equals_whole(const std::filesystem::path& path) {
       EXPECT_EQ(hi, b.value()->channels[c]->max_value());
     }
   }
-  // With room for them (half of the streaming bound here), the same pass made the coarse level,
-  // equal to the box average of the whole read.
+  // With room for them (half of the streaming bound here), the same pass made the coarse levels,
+  // equal to the box averages of the whole read.
   OpenOptions with_levels;
   with_levels.stream_above_bytes = std::size_t{200} << 10;  // each timepoint here is larger
   auto leveled = open_dataset(path.string(), with_levels);
@@ -133,19 +133,33 @@ void expect_streamed_equals_whole(const std::filesystem::path& path) {
   auto b = whole.value()->timepoint(0);
   ASSERT_TRUE(a.ok() && b.ok());
   ASSERT_TRUE(a.value()->channels.front()->is_streamed());
-  ASSERT_EQ(a.value()->levels.size(), 1u) << "64x48x40 has one level over 32 voxels: 32x24x20";
-  ASSERT_EQ(a.value()->levels[0].size(), b.value()->channels.size());
+  const core::Volume& front = *b.value()->channels.front();
+  const core::LevelChainPlan chain = core::plan_level_chain(front.dims(), front.spacing_um(), front.type(),
+                                                            static_cast<int>(b.value()->channels.size()), std::size_t{100} << 10);
+  ASSERT_GE(chain.first_kept, 1);
+  ASSERT_EQ(a.value()->levels.size() + 1, chain.dims.size());
+  int compared = 0;
   for (std::size_t c = 0; c < b.value()->channels.size(); ++c) {
-    const core::Volume& base = *b.value()->channels[c];
-    auto expected = core::downsample_volume(base, core::pyramid_factors(base.spacing_um(), base.dims()));
-    const core::Volume& level = *a.value()->levels[0][c];
-    ASSERT_EQ(level.dims(), glm::ivec3(32, 24, 20));
-    EXPECT_EQ(level.spacing_um(), expected->spacing_um());
-    EXPECT_EQ(level.min_value(), expected->min_value());
-    EXPECT_EQ(level.max_value(), expected->max_value());
-    EXPECT_EQ(level.significant_bits(), base.significant_bits());
-    EXPECT_EQ(std::memcmp(level.bytes().data(), expected->bytes().data(), level.byte_size()), 0) << "channel " << c;
+    std::shared_ptr<const core::Volume> expected = b.value()->channels[c];
+    for (std::size_t l = 1; l < chain.dims.size(); ++l) {
+      expected = core::downsample_volume(*expected, chain.factors[l]);
+      const auto& level = a.value()->levels[l - 1];
+      if (static_cast<int>(l) < chain.first_kept) {
+        EXPECT_TRUE(level.empty()) << "level " << l << " is over the bound";
+        continue;
+      }
+      ASSERT_EQ(level.size(), b.value()->channels.size());
+      const core::Volume& made = *level[c];
+      ASSERT_EQ(made.dims(), expected->dims());
+      EXPECT_EQ(made.spacing_um(), expected->spacing_um());
+      EXPECT_EQ(made.min_value(), expected->min_value());
+      EXPECT_EQ(made.max_value(), expected->max_value());
+      EXPECT_EQ(made.significant_bits(), b.value()->channels[c]->significant_bits());
+      EXPECT_EQ(std::memcmp(made.bytes().data(), expected->bytes().data(), made.byte_size()), 0) << "level " << l << " channel " << c;
+      ++compared;
+    }
   }
+  EXPECT_GT(compared, 0);
 }
 
 TEST(StreamedNrrd, RawBoxesEqualTheWholeRead) {

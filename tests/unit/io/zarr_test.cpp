@@ -2,6 +2,8 @@
 // fill_value, multiscale levels, and bad input of every kind (clear errors, no paths).
 #include <gtest/gtest.h>
 
+#include <glm/common.hpp>
+
 #include "io/ome_zarr.hpp"
 #include "io/open_dataset.hpp"
 #include "io/zarr_metadata.hpp"
@@ -118,6 +120,55 @@ TEST(OmeZarr, MultiscaleLevelsAndBoxReads) {
   const auto* v = reinterpret_cast<const std::uint16_t*>(box.data());
   EXPECT_EQ(v[0], pattern({0, 0, 5, 1, 9}));
   EXPECT_EQ(v[3 * 2 * 2 - 1], pattern({0, 0, 6, 2, 11}));
+}
+
+// Raw (uncompressed) chunks are read only from the box's first byte in them to its last, straight
+// into the chunk buffer: every box (thin slabs, apron-like edges, either byte order, a missing
+// chunk) equals the same box of the whole read, and a raw chunk of the wrong size stays an error.
+TEST(OmeZarr, RawChunksReadOnlyTheBoxesPartAndEqualTheWholeRead) {
+  for (const char* dtype : {"<u2", ">u2"}) {
+    SCOPED_TRACE(dtype);
+    TempDir dir;
+    ZarrSpec s = small_5d("raw");
+    s.dtype = dtype;
+    s.shape = {1, 1, 8, 16, 16};
+    s.chunks = {1, 1, 4, 8, 8};
+    s.fill_value = "7";
+    s.skip_chunks = {"0.0.1.1.0"};
+    test::write_ome_zarr(dir / "img.zarr", s, 1, {1.0, 1.0, 1.0});
+    auto image = OmeZarrImage::open(dir / "img.zarr", {});
+    ASSERT_TRUE(image.ok()) << image.error().message;
+    std::vector<std::byte> whole(16 * 16 * 8 * 2);
+    ASSERT_TRUE(image.value()->read_box(0, 0, 0, {0, 0, 0}, {16, 16, 8}, whole).ok());
+    const auto* w = reinterpret_cast<const std::uint16_t*>(whole.data());
+    EXPECT_EQ(w[(5 * 16 + 9) * 16 + 3], 7u) << "the missing chunk holds fill_value";
+    EXPECT_EQ(w[(1 * 16 + 2) * 16 + 3], pattern({0, 0, 1, 2, 3}));
+    int boxes = 0;
+    for (const glm::ivec3 lo : {glm::ivec3(0, 0, 3), glm::ivec3(6, 7, 3), glm::ivec3(1, 0, 0), glm::ivec3(7, 7, 7)})
+      for (const glm::ivec3 size : {glm::ivec3(9, 9, 1), glm::ivec3(2, 9, 2), glm::ivec3(9, 2, 5), glm::ivec3(1, 1, 1)}) {
+        const glm::ivec3 clipped = glm::min(size, glm::ivec3(16, 16, 8) - lo);
+        std::vector<std::byte> box(static_cast<std::size_t>(clipped.x) * clipped.y * clipped.z * 2);
+        ASSERT_TRUE(image.value()->read_box(0, 0, 0, lo, clipped, box).ok());
+        const auto* b = reinterpret_cast<const std::uint16_t*>(box.data());
+        for (int z = 0; z < clipped.z; ++z)
+          for (int y = 0; y < clipped.y; ++y)
+            for (int x = 0; x < clipped.x; ++x) {
+              ASSERT_EQ(b[(z * clipped.y + y) * clipped.x + x], w[((lo.z + z) * 16 + lo.y + y) * 16 + lo.x + x])
+                  << "box at " << lo.x << "," << lo.y << "," << lo.z << " voxel " << x << "," << y << "," << z;
+            }
+        ++boxes;
+      }
+    EXPECT_EQ(boxes, 16);
+    // A raw chunk cut short: the box that needs it says which chunk, even when it needs only its start.
+    test::write_bytes(dir / "img.zarr" / "0" / "0.0.0.0.0", std::string(100, '\0'));
+    std::vector<std::byte> one(2);
+    auto cut = image.value()->read_box(0, 0, 0, {0, 0, 0}, {1, 1, 1}, one);
+    ASSERT_FALSE(cut.ok());
+    EXPECT_EQ(cut.error().code, core::ErrorCode::kCorruptData);
+    EXPECT_NE(cut.error().message.find("chunk 0.0.0.0.0 (raw) holds 100 bytes, expected 512"), std::string::npos)
+        << cut.error().message;
+    EXPECT_EQ(cut.error().message.find(dir.path().string()), std::string::npos) << "no path";
+  }
 }
 
 TEST(OmeZarr, PlainArrayAndBioformats2rawLayout) {
