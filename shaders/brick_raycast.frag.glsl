@@ -6,6 +6,8 @@
 // drawn front to back; DVR output is premultiplied and blended "under" (ONE_MINUS_DST_ALPHA, ONE),
 // MIP outputs t of one channel in .r (blended with MAX) and is resolved by brick_resolve.frag.glsl.
 // Variants: MODE_MIP, GRADIENTS, MODE_RAW_MIP (raw stored maximum of the channel on unit 0),
+// ONE_CHANNEL and the TF_* specializations of transfer_function.glsl (as raycast.frag.glsl: the
+// pass's transfer function read once per ray, and no code for features no channel of it uses),
 // OVERLAYS (selection tint, SPEC §6: the mask's brick of the same layout per masked channel; DVR
 // mixes the colour towards the tint, MIP also outputs max(t·u) in .g for the resolve pass),
 // LABELS (with OVERLAYS: the labelled channel in label colours, SPEC §7, as raycast.frag.glsl:
@@ -65,9 +67,28 @@ vec3 label_rgb(uint id) {
 }
 #endif
 
+#ifdef ONE_CHANNEL
+// One channel per pass: its transfer function is read from the uniform block once per ray, not at
+// every sample (llvmpipe does not hoist the loads), and the channel loop compiles to straight code.
+ChannelTf g_channel_tf;
+#define CHANNEL_TF(c) g_channel_tf
+#define CAST_COUNT 1
+#else
+#define CHANNEL_TF(c) u_channels[c]
+#define CAST_COUNT u_channel_count
+#endif
+
+#if !defined(MODE_MIP) && !defined(MODE_RAW_MIP) && !defined(MODE_AUX)
+// DVR: the layer image the bricks in front of this one wrote (read after a texture barrier; each
+// brick's draw writes a pixel once), so a ray those bricks made opaque stops where the whole ray
+// would, instead of marching every brick behind.
+uniform sampler2D u_destination;
+uniform int u_read_destination;
+#endif
+
 vec3 brick_tc(vec3 p) { return ((p / u_extent + 0.5) * u_dims - u_tex_lo) / u_tex_size; }
 
-float channel_x(int c, vec3 tc) { return tf_scaled(u_channels[c], texture(u_volumes[c], tc).r); }
+float channel_x(int c, vec3 tc) { return tf_scaled(CHANNEL_TF(c), texture(u_volumes[c], tc).r); }
 
 #ifdef GRADIENTS
 vec3 channel_gradient(int c, vec3 tc) {
@@ -86,12 +107,13 @@ float depth_01(vec3 p) {
   return clamp((dot(p - u_eye, u_forward) - u_depth_range.x) / max(u_depth_range.y - u_depth_range.x, 1e-6), 0.0, 1.0);
 }
 
-#define CHANNEL_TF(c) u_channels[c]
-#define CAST_COUNT u_channel_count
 #define RAY_TEXCOORD(p) brick_tc(p)
 #include "raycast_shared.glsl"
 
 void main() {
+#ifdef ONE_CHANNEL
+  g_channel_tf = u_channels[u_channel_first];
+#endif
   vec3 origin;
   vec3 dir;
   make_ray(gl_FragCoord.xy, origin, dir);
@@ -143,8 +165,8 @@ void main() {
       vec3 p = origin + dir * (t_near + (float(i) + 0.5) * u_step);
       vec3 tc = brick_tc(p);
       float g = 0.0;
-      if (u_channels[c].boundary.w > 0.5) g = length(channel_gradient(c, tc));
-      float t = tf_value(u_channels[c], channel_x(c, tc), g);
+      if (CHANNEL_TF(c).boundary.w > 0.5) g = length(channel_gradient(c, tc));
+      float t = tf_value(CHANNEL_TF(c), channel_x(c, tc), g);
       uint id = t > best ? label_id(p) : 0u;
       if (id != 0u) {
         best = t;
@@ -178,8 +200,8 @@ void main() {
         s_best = s;
       }
     }
-    float t = x_max < 0.0 ? 0.0 : tf_value(u_channels[c], x_max, 0.0);
-    if (t > 0.0) t = tf_value(u_channels[c], mip_refine(c, x_max, s_best, seg0 - t_near, seg1 - t_near, origin, dir, t_near), 0.0);
+    float t = x_max < 0.0 ? 0.0 : tf_value(CHANNEL_TF(c), x_max, 0.0);
+    if (t > 0.0) t = tf_value(CHANNEL_TF(c), mip_refine(c, x_max, s_best, seg0 - t_near, seg1 - t_near, origin, dir, t_near), 0.0);
     o_color = vec4(t, 0.0, 0.0, 0.0);
     return;
   }
@@ -187,9 +209,9 @@ void main() {
     vec3 tc = brick_tc(origin + dir * (t_near + (float(i) + 0.5) * u_step));
     float g = 0.0;
 #ifdef GRADIENTS
-    if (u_channels[c].boundary.w > 0.5) g = length(channel_gradient(c, tc));
+    if (CHANNEL_TF(c).boundary.w > 0.5) g = length(channel_gradient(c, tc));
 #endif
-    float t = tf_value(u_channels[c], channel_x(c, tc), g);
+    float t = tf_value(CHANNEL_TF(c), channel_x(c, tc), g);
     t_max = max(t_max, t);
 #ifdef OVERLAYS
     if (t > 0.0) sel_max = max(sel_max, t * selection_u(c, tc));
@@ -205,14 +227,21 @@ void main() {
   // .a carries the weight so the "under" blend of the bricks weighs each by what is left in front.
   o_color = vec4(acc.xyz, acc.y);
 #else
+  // Early ray termination at the whole ray's opacity 0.995: behind the front bricks' opacity a,
+  // this piece stops once 1 - (1 - a)(1 - acc.a) reaches it.
+  float behind = 1.0;  // transmittance the front bricks left
+  if (u_read_destination != 0) behind = 1.0 - texelFetch(u_destination, ivec2(gl_FragCoord.xy), 0).a;
+  if (behind <= 0.005) return;  // writes 0: the blend keeps the pixel
+  float stop_at = behind < 1.0 ? 1.0 - 0.005 / behind : 0.995;
   vec4 acc = vec4(0.0);
   for (int i = first; i < last; ++i) {
     vec3 p = origin + dir * (t_near + (float(i) + 0.5) * u_step);
     vec3 tc = brick_tc(p);
     vec3 rgb = vec3(0.0);
     float keep = 1.0;
-    for (int c = u_channel_first; c < u_channel_first + u_channel_count; ++c) {
-      ChannelTf ch = u_channels[c];
+    for (int k = 0; k < CAST_COUNT; ++k) {
+      int c = u_channel_first + k;
+      ChannelTf ch = CHANNEL_TF(c);
       float x = channel_x(c, tc);
       vec3 grad = vec3(0.0);
 #ifdef GRADIENTS
@@ -240,7 +269,7 @@ void main() {
       if (u_depth_cue > 0.0) rgb = mix(rgb, u_background * a_step, u_depth_cue * depth_01(p));
       acc.rgb += (1.0 - acc.a) * rgb;
       acc.a += (1.0 - acc.a) * a_step;
-      if (acc.a >= 0.995) break;
+      if (acc.a >= stop_at) break;
     }
   }
   o_color = acc;

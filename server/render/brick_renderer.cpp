@@ -19,6 +19,7 @@ constexpr std::size_t kMaxVolumes = 32;  // layouts remembered (one per channel 
 // After the channels' and masks' units: this brick's label IDs and the label colours.
 constexpr GLuint kLabelUnit = kMaxChannels + kMaxMasks;
 constexpr GLuint kLabelColorUnit = kLabelUnit + 1;
+constexpr GLuint kDestinationUnit = kLabelColorUnit + 1;  // DVR: the layer image being drawn
 
 core::Error gl_failure(const std::string& what, GLenum err) {
   return core::make_error(core::ErrorCode::kGpu, what + " (GL error " + std::to_string(err) + ")");
@@ -72,15 +73,20 @@ core::Result<std::unique_ptr<BrickRenderer>> BrickRenderer::create(gpu::ShaderLi
 }
 
 core::Result<const gpu::ShaderProgram*> BrickRenderer::program(bool mip, bool gradients, bool raw, bool overlays,
-                                                               bool labels, bool aux) {
+                                                               bool labels, bool aux, bool one_channel,
+                                                               unsigned tf_bits) {
   aux = aux && !raw;
   overlays = overlays && !raw && !aux;
   labels = labels && overlays;
   gradients = gradients || labels || aux;  // MIP + shading shades by the gradient at the maximum (as the whole path)
   if (aux) mip = false;  // the overlay pass is a DVR pass in either mode
-  const std::size_t variant = (mip ? 1u : 0u) | (gradients ? 2u : 0u) | (raw ? 4u : 0u) | (overlays ? 8u : 0u) |
-                              (labels ? 16u : 0u) | (aux ? 32u : 0u);
-  if (programs_[variant] != nullptr) return programs_[variant];
+  if (raw) {
+    one_channel = false;
+    tf_bits = 0;
+  }
+  const unsigned variant = (mip ? 1u : 0u) | (gradients ? 2u : 0u) | (raw ? 4u : 0u) | (overlays ? 8u : 0u) |
+                           (labels ? 16u : 0u) | (aux ? 32u : 0u) | (one_channel ? 64u : 0u) | (tf_bits << 7);
+  if (auto found = programs_.find(variant); found != programs_.end()) return found->second;
   gpu::ProgramDesc desc;
   desc.stages = {{GL_VERTEX_SHADER, "fullscreen.vert.glsl"}, {GL_FRAGMENT_SHADER, "brick_raycast.frag.glsl"}};
   desc.defines.push_back("MAX_CHANNELS " + std::to_string(kMaxChannels));
@@ -95,6 +101,12 @@ core::Result<const gpu::ShaderProgram*> BrickRenderer::program(bool mip, bool gr
       desc.defines.push_back("MAX_MASKS " + std::to_string(kMaxMasks));
     }
     if (labels) desc.defines.push_back("LABELS");
+    if (one_channel) desc.defines.push_back("ONE_CHANNEL");
+    if (tf_bits & kTfPlainWindow) desc.defines.push_back("TF_PLAIN_WINDOW");
+    if (tf_bits & kTfNoBoundary) desc.defines.push_back("TF_NO_BOUNDARY");
+    if (tf_bits & kTfGammaOne) desc.defines.push_back("TF_GAMMA_ONE");
+    if (tf_bits & kTfAlphaPowerOne) desc.defines.push_back("TF_ALPHA_POWER_ONE");
+    if (tf_bits & kTfNoShading) desc.defines.push_back("TF_NO_SHADING");
   }
   auto p = shaders_.program(desc);
   if (p) programs_[variant] = p.value();
@@ -286,7 +298,7 @@ bool BrickRenderer::screen_rect(const FrameSetup& f, const Brick& b, glm::ivec4&
 }
 
 core::Status BrickRenderer::draw_bricks(const gpu::ShaderProgram& rp, const FrameSetup& f, const core::Timepoint&,
-                                        int first, int count, bool cull, bool overlays) {
+                                        int first, int count, bool cull, bool overlays, bool read_destination) {
   const BrickLayout& layout = block_bricks_[static_cast<std::size_t>(first)]->layout;
   const bool label_pass = overlays && frame_labels_ && f.label_block >= first && f.label_block < first + count;
   // Whether brick `index` is drawn: not empty under the TF (or its range still unknown), on screen.
@@ -315,6 +327,7 @@ core::Status BrickRenderer::draw_bricks(const gpu::ShaderProgram& rp, const Fram
     }
     cache_.plan_end();
   }
+  int drawn_in_pass = 0;
   for (int index : order_) {
     const Brick& brick = layout.bricks[static_cast<std::size_t>(index)];
     const bool label_here = label_pass && (*frame_label_occupied_)[static_cast<std::size_t>(index)] != 0;
@@ -371,7 +384,10 @@ core::Status BrickRenderer::draw_bricks(const gpu::ShaderProgram& rp, const Fram
     glProgramUniform3fv(rp.id(), rp.uniform("u_tex_lo"), 1, glm::value_ptr(tex_lo));
     glProgramUniform3fv(rp.id(), rp.uniform("u_tex_size"), 1, glm::value_ptr(tex_size));
     glScissor(rect.x, rect.y, rect.z, rect.w);
+    // The shader reads what the bricks drawn before wrote (each draw writes a pixel once).
+    if (read_destination && drawn_in_pass > 0) glTextureBarrier();
     glDrawArrays(GL_TRIANGLES, 0, 3);
+    ++drawn_in_pass;
     ++frame_stats_.bricks_drawn;
   }
   return {};
@@ -430,9 +446,6 @@ core::Status BrickRenderer::draw(const FrameSetup& f, const std::shared_ptr<cons
     }
   }
   const bool labelled = frame_labels_ != nullptr;
-  auto raycast = program(f.mip, f.gradients, raw, f.overlays, labelled);
-  if (!raycast) return raycast.error();
-  const gpu::ShaderProgram& rp = *raycast.value();
   ++frame_stats_.bricked_frames;
   for (auto& m : slot_masks_) m.reset();
   if (f.overlays && !raw && cast > 0) {
@@ -456,7 +469,6 @@ core::Status BrickRenderer::draw(const FrameSetup& f, const std::shared_ptr<cons
   }
   glBindBufferBase(GL_UNIFORM_BUFFER, 0, channel_ubo_.id());
   static constexpr GLfloat kClear[4] = {0.0f, 0.0f, 0.0f, 0.0f};
-  set_cast_uniforms(rp, f);
   // The overlay pass (SPEC §4): all cast channels in one DVR pass, as the whole path's.
   const bool aux = !raw && cast > 0 && f.needs_aux();
   const gpu::ShaderProgram* aux_program = nullptr;
@@ -467,25 +479,41 @@ core::Status BrickRenderer::draw(const FrameSetup& f, const std::shared_ptr<cons
     set_cast_uniforms(*aux_program, f);
   }
   const glm::vec3 dims(f.dims);
-  if (f.overlays && !raw) {
-    static constexpr GLint kMaskUnits[kMaxMasks] = {kMaxChannels, kMaxChannels + 1, kMaxChannels + 2, kMaxChannels + 3};
-    GLfloat tints[kMaxChannels * 3] = {};
-    for (std::size_t i = 0; i < f.mask_tint.size(); ++i) {
-      for (int k = 0; k < 3; ++k) tints[i * 3 + static_cast<std::size_t>(k)] = f.mask_tint[i][k];
+  // This frame's uniforms of a ray-cast variant, set once per frame for each variant a pass uses.
+  configured_.clear();
+  const auto configure = [&](const gpu::ShaderProgram& rp) {
+    set_cast_uniforms(rp, f);
+    if (f.overlays && !raw) {
+      static constexpr GLint kMaskUnits[kMaxMasks] = {kMaxChannels, kMaxChannels + 1, kMaxChannels + 2, kMaxChannels + 3};
+      GLfloat tints[kMaxChannels * 3] = {};
+      for (std::size_t i = 0; i < f.mask_tint.size(); ++i) {
+        for (int k = 0; k < 3; ++k) tints[i * 3 + static_cast<std::size_t>(k)] = f.mask_tint[i][k];
+      }
+      glProgramUniform1iv(rp.id(), rp.uniform("u_masks"), kMaxMasks, kMaskUnits);
+      glProgramUniform3fv(rp.id(), rp.uniform("u_mask_tint"), kMaxChannels, tints);
     }
-    glProgramUniform1iv(rp.id(), rp.uniform("u_masks"), kMaxMasks, kMaskUnits);
-    glProgramUniform3fv(rp.id(), rp.uniform("u_mask_tint"), kMaxChannels, tints);
-  }
-  if (labelled) {
-    glBindTextureUnit(kLabelColorUnit, labels.colors);
-    glBindSampler(kLabelColorUnit, 0);
-    glProgramUniform1i(rp.id(), rp.uniform("u_labels"), static_cast<GLint>(kLabelUnit));
-    glProgramUniform1i(rp.id(), rp.uniform("u_label_colors"), static_cast<GLint>(kLabelColorUnit));
-    glProgramUniform1i(rp.id(), rp.uniform("u_label_channel"), f.label_block);
-    glProgramUniform1ui(rp.id(), rp.uniform("u_label_highlight"), f.label_highlight);
-    glProgramUniform1i(rp.id(), rp.uniform("u_label_mip_shaded"), f.label_mip_shaded ? 1 : 0);
-    glProgramUniform1f(rp.id(), rp.uniform("u_label_dimming"), kLabelDimming);
-  }
+    if (labelled) {
+      glBindTextureUnit(kLabelColorUnit, labels.colors);
+      glBindSampler(kLabelColorUnit, 0);
+      glProgramUniform1i(rp.id(), rp.uniform("u_labels"), static_cast<GLint>(kLabelUnit));
+      glProgramUniform1i(rp.id(), rp.uniform("u_label_colors"), static_cast<GLint>(kLabelColorUnit));
+      glProgramUniform1i(rp.id(), rp.uniform("u_label_channel"), f.label_block);
+      glProgramUniform1ui(rp.id(), rp.uniform("u_label_highlight"), f.label_highlight);
+      glProgramUniform1i(rp.id(), rp.uniform("u_label_mip_shaded"), f.label_mip_shaded ? 1 : 0);
+      glProgramUniform1f(rp.id(), rp.uniform("u_label_dimming"), kLabelDimming);
+    }
+  };
+  // The variant for block channels [first, first + count): one channel, TF specializations.
+  const auto pass_program = [&](int first, int count) -> core::Result<const gpu::ShaderProgram*> {
+    const unsigned tf_bits = raw ? 0u : tf_specializations(f.channel_block.data() + first, count);
+    auto p = program(f.mip, f.gradients, raw, f.overlays, labelled, false, count == 1, tf_bits);
+    if (!p) return p;
+    if (std::find(configured_.begin(), configured_.end(), p.value()) == configured_.end()) {
+      configure(*p.value());
+      configured_.push_back(p.value());
+    }
+    return p;
+  };
 
   // Visibility order of the bricks for this camera (eye and view direction in voxel units).
   if (cast > 0) {
@@ -554,9 +582,16 @@ core::Status BrickRenderer::draw(const FrameSetup& f, const std::shared_ptr<cons
   // largest t over all bricks: no blending, the depth test (depth decreasing in t, LESS) keeps the
   // largest, and on ties the brick drawn first (front-most), as the whole ray's strict maximum.
   // aux_pass: the overlay pass, blended "under" like DVR.
+  // destination: the image `fb` draws into, read by DVR bricks for early ray termination (0: none).
   const auto brick_pass = [&](GLuint fb, int first, int count, bool mip_or_raw, bool label_mip = false,
-                              bool aux_pass = false) -> core::Status {
-    const gpu::ShaderProgram& bp = aux_pass ? *aux_program : rp;
+                              bool aux_pass = false, GLuint destination = 0) -> core::Status {
+    const gpu::ShaderProgram* pass = aux_program;
+    if (!aux_pass) {
+      auto p = pass_program(first, count);
+      if (!p) return p.error();
+      pass = p.value();
+    }
+    const gpu::ShaderProgram& bp = *pass;
     glBindFramebuffer(GL_DRAW_FRAMEBUFFER, fb);
     glUseProgram(bp.id());
     glProgramUniform1i(bp.id(), bp.uniform("u_channel_first"), first);
@@ -577,8 +612,19 @@ core::Status BrickRenderer::draw(const FrameSetup& f, const std::shared_ptr<cons
       glBlendEquation(GL_FUNC_ADD);
       glBlendFunc(GL_ONE_MINUS_DST_ALPHA, GL_ONE);  // front to back: the new brick goes under
     }
+    const bool dvr = !mip_or_raw && !label_mip && !aux_pass;
+    const bool read_destination = dvr && destination != 0;
+    if (dvr) {
+      glProgramUniform1i(bp.id(), bp.uniform("u_read_destination"), read_destination ? 1 : 0);
+      if (read_destination) {
+        glBindTextureUnit(kDestinationUnit, destination);
+        glBindSampler(kDestinationUnit, 0);
+        glProgramUniform1i(bp.id(), bp.uniform("u_destination"), static_cast<GLint>(kDestinationUnit));
+      }
+    }
     glEnable(GL_SCISSOR_TEST);
-    auto s = draw_bricks(bp, f, *timepoint, first, count, !raw, !aux_pass);
+    auto s = draw_bricks(bp, f, *timepoint, first, count, !raw, !aux_pass, read_destination);
+    if (read_destination) glBindTextureUnit(kDestinationUnit, 0);  // never left bound beside its framebuffer
     glDisable(GL_SCISSOR_TEST);
     glDisable(GL_DEPTH_TEST);
     return s;
@@ -617,7 +663,9 @@ core::Status BrickRenderer::draw(const FrameSetup& f, const std::shared_ptr<cons
     glDisable(GL_SCISSOR_TEST);
     glClearNamedFramebufferfv(fb, GL_COLOR, 0, kClear);
     const bool aux_pass = count < 0;
-    if (auto s = brick_pass(fb, aux_pass ? 0 : first, aux_pass ? cast : count, mip_pass, label_mip, aux_pass); !s) {
+    if (auto s = brick_pass(fb, aux_pass ? 0 : first, aux_pass ? cast : count, mip_pass, label_mip, aux_pass,
+                            label_mip ? 0u : image);
+        !s) {
       return s;
     }
     if (label_mip) {

@@ -132,8 +132,11 @@ class BrickRenderer {
     std::uint64_t last_use = 0;
   };
   core::Result<Targets*> targets_for(int width, int height);
+  // The ray-cast variant; one_channel and tf_bits (frame_setup.hpp's TF specializations) as the
+  // whole path's passes take them, for the pass's block channels.
   core::Result<const gpu::ShaderProgram*> program(bool mip, bool gradients, bool raw, bool overlays = false,
-                                                  bool labels = false, bool aux = false);
+                                                  bool labels = false, bool aux = false, bool one_channel = false,
+                                                  unsigned tf_bits = 0);
   // Ranges of a streamed volume start unknown and are filled in as its bricks are read.
   VolumeBricks& bricks_of(const std::shared_ptr<const core::Volume>& volume);
   // Per-brick value ranges of a selection mask under its channel's layout (computed once per mask).
@@ -143,8 +146,9 @@ class BrickRenderer {
                                                    const BrickLayout& layout);
   // Draws the bricks of block channels [first, first + count) into the bound framebuffer;
   // `overlays`: with the frame's selection masks and labels (not the overlay pass).
+  // read_destination: a DVR pass whose shader reads the bound image (a texture barrier between bricks).
   core::Status draw_bricks(const gpu::ShaderProgram& rp, const FrameSetup& f, const core::Timepoint& tp, int first,
-                           int count, bool cull, bool overlays);
+                           int count, bool cull, bool overlays, bool read_destination = false);
   void set_cast_uniforms(const gpu::ShaderProgram& rp, const FrameSetup& f);
   bool screen_rect(const FrameSetup& f, const Brick& b, glm::ivec4& rect) const;
 
@@ -152,7 +156,7 @@ class BrickRenderer {
   BrickRendererOptions options_;
   BrickCache cache_;
   int max_texture_size_ = 0;
-  std::array<const gpu::ShaderProgram*, 64> programs_{};
+  std::unordered_map<unsigned, const gpu::ShaderProgram*> programs_;  // by variant bits
   const gpu::ShaderProgram* resolve_ = nullptr;
   ImagePasses passes_;  // the whole path's 2D passes: compose (tones), finish (view tone, overlays), pyramids
   gpu::VertexArray empty_vao_;
@@ -164,6 +168,7 @@ class BrickRenderer {
   std::unordered_map<const core::Volume*, VolumeBricks> volumes_;
   std::uint64_t clock_ = 0;
   std::vector<int> order_;  // visibility order, storage reused per frame
+  std::vector<const gpu::ShaderProgram*> configured_;  // variants whose uniforms this frame set
   std::vector<std::uint8_t> on_screen_;  // prefetch(): per brick, storage reused
   std::array<VolumeBricks*, kMaxChannels> block_bricks_{};
   std::array<std::shared_ptr<const core::Volume>, kMaxChannels> block_volumes_{};

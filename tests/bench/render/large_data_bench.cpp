@@ -156,6 +156,7 @@ struct CaseResult {
   std::size_t gpu_budget_mb = 0;
   std::size_t host_brick_cache_mb = 0;  // the streamed case: host bytes for bricks read from disk
   int loader_threads = 2;               // streamed bricks: loader threads (0 = read on the render thread)
+  int brick_size = 0;                   // > 0: every volume forced into bricks of this core edge (--brick-size)
   double first_frame_ms = 0, pyramid_ready_ms = -1, interactive_fps = 0, still_ms = 0;
   int interactive_level = 0, interactive_frames = 0;
   int first_interactive_level = -1;  // the level of the first interactive frame after the first still
@@ -197,16 +198,18 @@ core::Result<segment::SelectionOutcome> paint(render::RenderThread& thread, cons
 
 CaseResult run_case(const std::string& name, std::size_t budget_mb, const std::shared_ptr<const core::Timepoint>& tp,
                     const core::DatasetInfo& info, int size, int frames, double seconds, std::size_t host_brick_cache_mb = 256,
-                    int loader_threads = 2) {
+                    int loader_threads = 2, int brick_size = 0) {
   CaseResult r;
   r.name = name;
   r.gpu_budget_mb = budget_mb;
   r.host_brick_cache_mb = host_brick_cache_mb;
   r.loader_threads = loader_threads;
+  r.brick_size = brick_size;
   render::RenderThreadOptions options;
   options.gpu_budget_mb = budget_mb;
   options.host_brick_cache_mb = host_brick_cache_mb;
   options.brick_loader_threads = loader_threads;
+  options.brick_size = brick_size;
   options.log = [](std::string_view) {};
   auto thread = render::RenderThread::start(options);
   if (!thread) {
@@ -306,6 +309,7 @@ int main(int argc, char** argv) {
   // two in-memory cases. --full leaves out the synchronous comparison: at 2 GiB it is another whole
   // streamed run that measures nothing the small run does not.
   std::string cases_arg;
+  int brick_size = 0;  // --brick-size: the in-memory cases drawn in bricks of this edge (the bricked path's cost)
   for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--out") == 0 && i + 1 < argc) {
       out_path = argv[++i];
@@ -329,9 +333,11 @@ int main(int argc, char** argv) {
       seconds = std::atof(argv[++i]);
     } else if (std::strcmp(argv[i], "--cases") == 0 && i + 1 < argc) {
       cases_arg = argv[++i];
+    } else if (std::strcmp(argv[i], "--brick-size") == 0 && i + 1 < argc) {
+      brick_size = std::clamp(std::atoi(argv[++i]), 0, 4096);
     } else {
       std::cerr << "usage: large_data_bench [--full] [--dims XxYxZ] [--size N] [--frames N] [--seconds S] "
-                   "[--cases streamed,synchronous,memory] [--out FILE]\n";
+                   "[--cases streamed,synchronous,memory] [--brick-size N] [--out FILE]\n";
       return 2;
     }
   }
@@ -445,8 +451,8 @@ int main(int argc, char** argv) {
     info.type = core::DataType::kU16;
     info.voxel_size_um = tp->channels[0]->spacing_um();
     info.channels.resize(1);
-    results.push_back(run_case("no_budget", 0, tp, info, size, frames, seconds));
-    results.push_back(run_case("gpu_budget_quarter", quarter_mb, tp, info, size, frames, seconds));
+    results.push_back(run_case("no_budget", 0, tp, info, size, frames, seconds, 256, 2, brick_size));
+    results.push_back(run_case("gpu_budget_quarter", quarter_mb, tp, info, size, frames, seconds, 256, 2, brick_size));
   }
   const std::size_t data_bytes = volume_bytes;
   if (run_streamed) results.push_back(streamed_case);
@@ -482,7 +488,7 @@ int main(int argc, char** argv) {
     const CaseResult& r = results[i];
     const auto& s = r.stats;
     j << (i ? ",\n" : "\n") << "    {\"name\": \"" << r.name << "\", \"gpu_budget_mb\": " << r.gpu_budget_mb
-      << ", \"host_brick_cache_mb\": " << r.host_brick_cache_mb << ", \"host_brick_peak_bytes\": " << s.host_brick_peak_bytes
+      << ", \"host_brick_cache_mb\": " << r.host_brick_cache_mb << ", \"brick_size\": " << r.brick_size << ", \"host_brick_peak_bytes\": " << s.host_brick_peak_bytes
       << ", \"first_frame_ms\": " << r.first_frame_ms << ", \"first_frame_host_reads\": " << r.first_host_reads
       << ", \"first_frame_uploads\": " << r.first_uploads << ", \"first_frame_culled\": " << r.first_culled
       << ", \"pyramid_ready_ms\": " << r.pyramid_ready_ms

@@ -84,6 +84,11 @@ TEST_P(BrickedEqualsWhole, SameImageWithinTolerance) {
   EXPECT_GE(diff.psnr_db, 40.0);
   EXPECT_LE(diff.mean_abs, 0.5);
   EXPECT_LE(diff.fraction_over, c.max_fraction_over);
+  // DVR bricks read the opacity the front bricks left and stop where the whole ray stops (0.995):
+  // the same samples composited in the same order give the same bytes (the overlay pass aside).
+  if (scene.view.mode == core::RenderMode::kDvr && scene.view.shading_overlay == 0.0f && scene.view.shadow_overlay == 0.0f) {
+    EXPECT_EQ(diff.max_abs, 0.0) << "bricked DVR composites exactly the whole ray's samples";
+  }
   EXPECT_EQ(bricked_->stats().gl_errors, 0u);
   EXPECT_FALSE(log_->contains("GL error"));
 }

@@ -107,9 +107,20 @@ TEST(Streamed, ATimepointOverTheHostBudgetRendersBrickedEqualToTheInMemoryRender
   auto thread = testing::start_thread(log, budgeted_options());
   ASSERT_NE(thread, nullptr);
 
-  // Warm-up on a small in-memory volume: shaders and GL buffers are allocated before measuring.
+  // Warm-up on a small in-memory volume: shaders and GL buffers are allocated before measuring,
+  // the one-channel variant the streamed frames use included (its transfer function below).
   auto demo = testing::small_demo();
   core::Scene demo_scene = make_default_scene(demo->info(), 1.0);
+  ASSERT_TRUE(render_sync(*thread, demo->timepoint(0).value(), demo_scene, 64, 64).ok());
+  core::DatasetInfo one_channel;
+  one_channel.dims = {256, 256, 192};
+  one_channel.type = core::DataType::kU16;
+  one_channel.channel_count = 1;
+  one_channel.channels.resize(1);
+  demo_scene.channels[0] = make_default_scene(one_channel, 1.0).channels[0];
+  demo_scene.channels[0].low_threshold = 0.05f;
+  for (std::size_t c = 1; c < demo_scene.channels.size(); ++c) demo_scene.channels[c].visible = false;
+  ++demo_scene.revision;
   ASSERT_TRUE(render_sync(*thread, demo->timepoint(0).value(), demo_scene, 64, 64).ok());
   const RenderStats warm = thread->stats();
   const std::size_t rss_before = rss_bytes();
