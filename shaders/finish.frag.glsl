@@ -6,11 +6,13 @@
 // mix(1, mean shade, strength); the shadow overlay compares the pixel's mean depth with the mean
 // depth of a blurred neighbourhood toward the light (pyramid level SHADOW_LEVEL of u_aux, offset by
 // u_shadow_offset) and darkens by strength * clamp(depth difference * SHADOW_GAIN, 0, 1).
+// OVERLAYS: the variant with overlays (without it their code is left out, see image2d.glsl).
 #include "image2d.glsl"
 
 layout(location = 0) out vec4 o_color;
 
 uniform vec3 u_background;
+#ifdef OVERLAYS
 uniform sampler2D u_aux;
 uniform sampler2D u_aux_blur;
 uniform float u_shading_overlay;
@@ -19,10 +21,12 @@ uniform vec2 u_shadow_offset;  // texture coordinates toward the light
 
 const float kShadowGain = 20.0;
 const float kMinWeight = 1e-4;
+#endif
 
 void main() {
   vec4 c = toned_pixel();
   float k = 1.0;
+#ifdef OVERLAYS
   if (u_shading_overlay > 0.0 || u_shadow_overlay > 0.0) {
     vec4 aux = texelFetch(u_aux, ivec2(gl_FragCoord.xy), 0);
     if (aux.y > kMinWeight) {
@@ -33,6 +37,7 @@ void main() {
       }
     }
   }
+#endif
   vec3 rgb = c.rgb * k + (1.0 - clamp(c.a, 0.0, 1.0)) * u_background;
   o_color = vec4(clamp(rgb, 0.0, 1.0), 1.0);
 }

@@ -563,7 +563,9 @@ core::Status BrickRenderer::draw(const FrameSetup& f, const std::shared_ptr<cons
     }
     glDisable(GL_SCISSOR_TEST);
     glBindFramebuffer(GL_DRAW_FRAMEBUFFER, destination);
-    return passes_.draw(image, t.width, t.height, tone, passes_.compose_program(), t.pyramid, colormap);
+    auto program = passes_.program(ImagePasses::Pass::kCompose, tone);
+    if (!program) return program.error();
+    return passes_.draw(image, t.width, t.height, tone, *program.value(), t.pyramid, colormap);
   };
   const auto mix_blend = [&](bool depth_mip, core::ChannelMix mix) {
     glEnable(GL_BLEND);
@@ -772,14 +774,22 @@ core::Status BrickRenderer::draw(const FrameSetup& f, const std::shared_ptr<cons
 
   if (status) {
     // The whole path's finish pass: view tone (with equalization), overlays, background.
-    const gpu::ShaderProgram& fp = passes_.finish_program();
-    glBindFramebuffer(GL_DRAW_FRAMEBUFFER, t.output_fb.id());
-    glUseProgram(fp.id());
-    glProgramUniform3fv(fp.id(), fp.uniform("u_background"), 1, glm::value_ptr(f.background));
-    passes_.bind_overlays(aux_image, t.aux_pyramid[ImagePasses::kShadowLevel - 1].texture.id(), f.shading_overlay,
-                          f.shadow_overlay, f.shadow_direction, f.width, f.height);
     const glm::vec3 view_tone = raw ? glm::vec3(1.0f, 1.0f, 0.0f) : f.view_tone;
-    status = passes_.draw(view_image, f.width, f.height, view_tone, fp, t.pyramid);
+    const bool overlays = ImagePasses::draws_overlays(aux_image, f.shading_overlay, f.shadow_overlay);
+    auto finish = passes_.program(ImagePasses::Pass::kFinish, view_tone, overlays);
+    if (!finish) {
+      status = finish.error();
+    } else {
+      const gpu::ShaderProgram& fp = *finish.value();
+      glBindFramebuffer(GL_DRAW_FRAMEBUFFER, t.output_fb.id());
+      glUseProgram(fp.id());
+      glProgramUniform3fv(fp.id(), fp.uniform("u_background"), 1, glm::value_ptr(f.background));
+      if (overlays) {
+        passes_.bind_overlays(fp, aux_image, t.aux_pyramid[ImagePasses::kShadowLevel - 1].texture.id(),
+                              f.shading_overlay, f.shadow_overlay, f.shadow_direction, f.width, f.height);
+      }
+      status = passes_.draw(view_image, f.width, f.height, view_tone, fp, t.pyramid);
+    }
   }
   for (GLuint i = 0; i <= kLabelColorUnit; ++i) {
     glBindTextureUnit(i, 0);
@@ -886,7 +896,9 @@ core::Status BrickRenderer::read_last_view_image(glm::vec3 view_tone, std::vecto
   glDisable(GL_SCISSOR_TEST);
   glBindVertexArray(empty_vao_.id());
   glBindFramebuffer(GL_DRAW_FRAMEBUFFER, t.scratch_fb.id());
-  core::Status status = passes_.draw(last_view_image_, t.width, t.height, view_tone, passes_.compose_program(), t.pyramid);
+  auto program = passes_.program(ImagePasses::Pass::kCompose, view_tone);
+  if (!program) return program.error();
+  core::Status status = passes_.draw(last_view_image_, t.width, t.height, view_tone, *program.value(), t.pyramid);
   for (GLuint unit = 0; unit <= static_cast<GLuint>(ImagePasses::kEqualizeLevels); ++unit) {
     glBindTextureUnit(unit, 0);
     glBindSampler(unit, 0);

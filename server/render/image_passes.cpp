@@ -8,9 +8,12 @@ namespace fluocast::render {
 
 namespace {
 
-core::Result<const gpu::ShaderProgram*> image_program(gpu::ShaderLibrary& shaders, const char* fragment) {
+core::Result<const gpu::ShaderProgram*> image_program(gpu::ShaderLibrary& shaders, const char* fragment,
+                                                      bool equalize = false, bool overlays = false) {
   gpu::ProgramDesc desc;
   desc.stages = {{GL_VERTEX_SHADER, "fullscreen.vert.glsl"}, {GL_FRAGMENT_SHADER, fragment}};
+  if (equalize) desc.defines.push_back("EQUALIZE");
+  if (overlays) desc.defines.push_back("OVERLAYS");
   return shaders.program(desc);
 }
 
@@ -18,21 +21,31 @@ core::Result<const gpu::ShaderProgram*> image_program(gpu::ShaderLibrary& shader
 
 core::Result<ImagePasses> ImagePasses::create(gpu::ShaderLibrary& shaders) {
   ImagePasses p;
-  auto compose = image_program(shaders, "compose.frag.glsl");
-  if (!compose) return compose.error();
-  auto finish = image_program(shaders, "finish.frag.glsl");
-  if (!finish) return finish.error();
+  p.shaders_ = &shaders;
   auto downsample = image_program(shaders, "downsample.frag.glsl");
   if (!downsample) return downsample.error();
-  p.compose_ = compose.value();
-  p.finish_ = finish.value();
   p.downsample_ = downsample.value();
+  for (Pass pass : {Pass::kCompose, Pass::kFinish}) {
+    if (auto made = p.program(pass, glm::vec3(1.0f, 1.0f, 0.0f)); !made) return made.error();
+  }
   p.sampler_ = gpu::Sampler::create();
   glSamplerParameteri(p.sampler_.id(), GL_TEXTURE_MIN_FILTER, GL_LINEAR);
   glSamplerParameteri(p.sampler_.id(), GL_TEXTURE_MAG_FILTER, GL_LINEAR);
   glSamplerParameteri(p.sampler_.id(), GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
   glSamplerParameteri(p.sampler_.id(), GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
   return p;
+}
+
+core::Result<const gpu::ShaderProgram*> ImagePasses::program(Pass pass, glm::vec3 tone, bool overlays) {
+  const bool equalize = tone.z > 0.0f;  // image2d.glsl's condition
+  overlays = overlays && pass == Pass::kFinish;
+  const gpu::ShaderProgram*& slot = pass == Pass::kCompose ? compose_[equalize ? 1 : 0]
+                                                           : finish_[(equalize ? 1 : 0) + (overlays ? 2 : 0)];
+  if (slot != nullptr) return slot;
+  auto made = image_program(*shaders_, pass == Pass::kCompose ? "compose.frag.glsl" : "finish.frag.glsl", equalize,
+                            overlays);
+  if (made) slot = made.value();
+  return made;
 }
 
 core::Status ImagePasses::build_pyramid(GLuint source, int width, int height, FloatTarget* pyramid, int levels) const {
@@ -79,11 +92,13 @@ core::Status ImagePasses::draw(GLuint source, int width, int height, glm::vec3 t
   glBindTextureUnit(0, source);
   glBindSampler(0, 0);
   glProgramUniform1i(id, program.uniform("u_image"), 0);
-  static constexpr GLint kLevelUnits[kEqualizeLevels] = {1, 2, 3, 4, 5};
-  glProgramUniform1iv(id, program.uniform("u_levels"), kEqualizeLevels, kLevelUnits);
-  for (int i = 0; i < kEqualizeLevels; ++i) {
-    glBindTextureUnit(static_cast<GLuint>(kLevelUnits[i]), tone.z > 0.0f ? pyramid[static_cast<std::size_t>(i)].texture.id() : 0);
-    glBindSampler(static_cast<GLuint>(kLevelUnits[i]), sampler_.id());
+  if (tone.z > 0.0f) {
+    static constexpr GLint kLevelUnits[kEqualizeLevels] = {1, 2, 3, 4, 5};
+    glProgramUniform1iv(id, program.uniform("u_levels"), kEqualizeLevels, kLevelUnits);
+    for (int i = 0; i < kEqualizeLevels; ++i) {
+      glBindTextureUnit(static_cast<GLuint>(kLevelUnits[i]), pyramid[static_cast<std::size_t>(i)].texture.id());
+      glBindSampler(static_cast<GLuint>(kLevelUnits[i]), sampler_.id());
+    }
   }
   glProgramUniform3fv(id, program.uniform("u_tone"), 1, glm::value_ptr(tone));
   if (const GLint location = program.uniform("u_colormap"); location >= 0) glProgramUniform1i(id, location, colormap);
@@ -92,9 +107,8 @@ core::Status ImagePasses::draw(GLuint source, int width, int height, glm::vec3 t
   return {};
 }
 
-void ImagePasses::bind_overlays(GLuint aux, GLuint blur, float shading, float shadow, glm::vec2 shadow_direction,
-                                int width, int height) const {
-  const gpu::ShaderProgram& fp = *finish_;
+void ImagePasses::bind_overlays(const gpu::ShaderProgram& fp, GLuint aux, GLuint blur, float shading, float shadow,
+                                glm::vec2 shadow_direction, int width, int height) const {
   const bool overlays = aux != 0;
   glProgramUniform1f(fp.id(), fp.uniform("u_shading_overlay"), overlays ? shading : 0.0f);
   glProgramUniform1f(fp.id(), fp.uniform("u_shadow_overlay"), overlays ? shadow : 0.0f);

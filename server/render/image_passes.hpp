@@ -21,11 +21,15 @@ class ImagePasses {
   static constexpr int kShadowLevel = 2;     // blur of the shadow overlay: 4x4 pixel means
   using Pyramid = std::array<FloatTarget, kEqualizeLevels>;
 
-  // Compiles the compose, finish and downsample programs.
+  enum class Pass { kCompose, kFinish };
+  // Compiles the downsample program and the compose and finish programs without equalization
+  // or overlays (the variants most frames use); the others are compiled on first use.
   static core::Result<ImagePasses> create(gpu::ShaderLibrary& shaders);
 
-  const gpu::ShaderProgram& compose_program() const { return *compose_; }
-  const gpu::ShaderProgram& finish_program() const { return *finish_; }
+  // The program of `pass` for `tone` and, for the finish pass, whether it draws the overlays:
+  // each leaves out the code of what it does not draw (equalization when tone.z is 0, overlays),
+  // which llvmpipe would otherwise run for every pixel, so the image is the same either way.
+  core::Result<const gpu::ShaderProgram*> program(Pass pass, glm::vec3 tone, bool overlays = false);
   // Builds `levels` levels of `source` (width x height) into `pyramid[0..levels)`, allocating them
   // for this size once. Leaves blending off and the level framebuffer bound.
   core::Status build_pyramid(GLuint source, int width, int height, FloatTarget* pyramid, int levels) const;
@@ -35,14 +39,21 @@ class ImagePasses {
   // viewport and blending). colormap != 0: `source` is a colour-mapped MIP layer (compose only).
   core::Status draw(GLuint source, int width, int height, glm::vec3 tone, const gpu::ShaderProgram& program,
                     Pyramid& pyramid, int colormap = 0) const;
-  // Finish-pass uniforms of the SPEC §4 overlays: `aux` the overlay-pass image (0: no overlays),
-  // `blur` level kShadowLevel of its pyramid (0 without a shadow), on units 6 and 7.
-  void bind_overlays(GLuint aux, GLuint blur, float shading, float shadow, glm::vec2 shadow_direction, int width,
-                     int height) const;
+  // Finish-pass uniforms of the SPEC §4 overlays on `finish` (a program with overlays): `aux` the
+  // overlay-pass image, `blur` level kShadowLevel of its pyramid (unused without a shadow), on
+  // units 6 and 7.
+  void bind_overlays(const gpu::ShaderProgram& finish, GLuint aux, GLuint blur, float shading, float shadow,
+                     glm::vec2 shadow_direction, int width, int height) const;
+  // Whether a finish pass with these overlay strengths and overlay image draws overlays.
+  static bool draws_overlays(GLuint aux, float shading, float shadow) {
+    return aux != 0 && (shading > 0.0f || shadow > 0.0f);
+  }
 
  private:
-  const gpu::ShaderProgram* compose_ = nullptr;
-  const gpu::ShaderProgram* finish_ = nullptr;
+  gpu::ShaderLibrary* shaders_ = nullptr;
+  // By pass: [equalize]; finish: [equalize + 2 * overlays].
+  std::array<const gpu::ShaderProgram*, 2> compose_{};
+  std::array<const gpu::ShaderProgram*, 4> finish_{};
   const gpu::ShaderProgram* downsample_ = nullptr;
   gpu::Sampler sampler_;  // bilinear, clamp to edge: pyramid levels
 };

@@ -241,6 +241,12 @@ core::Status VolumeRenderer::compose(Targets& t, GLuint source, glm::vec3 tone, 
   return passes_.draw(source, t.width, t.height, tone, program, t.pyramid, colormap);
 }
 
+core::Status VolumeRenderer::compose(Targets& t, GLuint source, glm::vec3 tone, int colormap) {
+  auto program = passes_.program(ImagePasses::Pass::kCompose, tone);
+  if (!program) return program.error();
+  return compose(t, source, tone, *program.value(), colormap);
+}
+
 void VolumeRenderer::set_blend(core::ChannelMix mix) {
   // Colour is premultiplied: added (composite) or "over" with later images on top (layered);
   // alpha always combines as "over".
@@ -265,7 +271,6 @@ core::Status VolumeRenderer::draw(std::uint64_t key, const std::shared_ptr<const
   auto targets = targets_for(f.width, f.height);
   if (!targets) return targets.error();
   Targets& t = **targets;
-  const gpu::ShaderProgram& finish = passes_.finish_program();
   const bool raw = f.raw_channel >= 0;
 
   glViewport(0, 0, f.width, f.height);
@@ -343,7 +348,6 @@ core::Status VolumeRenderer::draw(std::uint64_t key, const std::shared_ptr<const
     } else {
       glClearNamedFramebufferfv(t.volume_fb.id(), GL_COLOR, 0, kClear);
     }
-    const gpu::ShaderProgram& cp = passes_.compose_program();
     for (std::size_t g = 0; g < f.groups.size() && status && !layer_is_view; ++g) {
       const GroupSetup& group = f.groups[g];
       if (group.layer_count == 1 && tone_is_identity(group.tone)) {
@@ -351,7 +355,7 @@ core::Status VolumeRenderer::draw(std::uint64_t key, const std::shared_ptr<const
         glBindFramebuffer(GL_DRAW_FRAMEBUFFER, t.volume_fb.id());
         set_blend(f.channel_mix);
         status = compose(t, layer_images[static_cast<std::size_t>(group.first_layer)],
-                         f.layers[static_cast<std::size_t>(group.first_layer)].tone, cp, f.colormap);
+                         f.layers[static_cast<std::size_t>(group.first_layer)].tone, f.colormap);
         continue;
       }
       if (!t.group) {
@@ -363,34 +367,40 @@ core::Status VolumeRenderer::draw(std::uint64_t key, const std::shared_ptr<const
       for (int l = group.first_layer; l < group.first_layer + group.layer_count && status; ++l) {
         glBindFramebuffer(GL_DRAW_FRAMEBUFFER, t.group->framebuffer.id());
         set_blend(group.mix);
-        status = compose(t, layer_images[static_cast<std::size_t>(l)], f.layers[static_cast<std::size_t>(l)].tone, cp,
+        status = compose(t, layer_images[static_cast<std::size_t>(l)], f.layers[static_cast<std::size_t>(l)].tone,
                          f.colormap);
       }
       if (!status) break;
       glBindFramebuffer(GL_DRAW_FRAMEBUFFER, t.volume_fb.id());
       set_blend(f.channel_mix);
-      status = compose(t, t.group->texture.id(), group.tone, cp);
+      status = compose(t, t.group->texture.id(), group.tone);
     }
     glDisable(GL_BLEND);
     // 4. Finish: view tone, overlays, background.
+    const bool overlays = ImagePasses::draws_overlays(aux_image, f.shading_overlay, f.shadow_overlay);
+    auto finish = passes_.program(ImagePasses::Pass::kFinish, f.view_tone, overlays);
+    if (status && !finish) status = finish.error();
     if (status) {
-      const gpu::ShaderProgram& fp = finish;
+      const gpu::ShaderProgram& fp = *finish.value();
       glBindFramebuffer(GL_DRAW_FRAMEBUFFER, t.output_fb.id());
       glUseProgram(fp.id());
       glProgramUniform3fv(fp.id(), fp.uniform("u_background"), 1, glm::value_ptr(f.background));
-      passes_.bind_overlays(aux_image, t.aux_pyramid[kShadowLevel - 1].texture.id(), f.shading_overlay,
-                            f.shadow_overlay, f.shadow_direction, f.width, f.height);
+      if (overlays) {
+        passes_.bind_overlays(fp, aux_image, t.aux_pyramid[kShadowLevel - 1].texture.id(), f.shading_overlay,
+                              f.shadow_overlay, f.shadow_direction, f.width, f.height);
+      }
       status = compose(t, view_image, f.view_tone, fp);
     }
   }
   if (status && raw) {
-    const gpu::ShaderProgram& fp = finish;
+    const glm::vec3 identity(1.0f, 1.0f, 0.0f);
+    auto finish = passes_.program(ImagePasses::Pass::kFinish, identity);
+    if (!finish) return finish.error();
+    const gpu::ShaderProgram& fp = *finish.value();
     glBindFramebuffer(GL_DRAW_FRAMEBUFFER, t.output_fb.id());
     glUseProgram(fp.id());
     glProgramUniform3fv(fp.id(), fp.uniform("u_background"), 1, glm::value_ptr(f.background));
-    glProgramUniform1f(fp.id(), fp.uniform("u_shading_overlay"), 0.0f);
-    glProgramUniform1f(fp.id(), fp.uniform("u_shadow_overlay"), 0.0f);
-    status = compose(t, t.color_f32.id(), glm::vec3(1.0f, 1.0f, 0.0f), fp);
+    status = compose(t, t.color_f32.id(), identity, fp);
   }
 
   // Leave no state that could outlive an object destroyed later.
@@ -569,7 +579,7 @@ core::Status VolumeRenderer::read_last_view_image(std::vector<float>& out) {
   glDisable(GL_DEPTH_TEST);
   glBindVertexArray(empty_vao_.id());
   glBindFramebuffer(GL_DRAW_FRAMEBUFFER, t.group->framebuffer.id());
-  core::Status status = compose(t, last_view_image_, last_view_tone_, passes_.compose_program());
+  core::Status status = compose(t, last_view_image_, last_view_tone_);
   for (GLuint unit = 0; unit <= static_cast<GLuint>(ImagePasses::kEqualizeLevels); ++unit) {
     glBindTextureUnit(unit, 0);
     glBindSampler(unit, 0);

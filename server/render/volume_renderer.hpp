@@ -114,6 +114,8 @@ class VolumeRenderer {
   // Draws `source` through a 2D pass (tone = 1/gamma, f(L), equalization) into the bound target.
   // colormap != 0: `source` is a colour-mapped MIP layer (compose program only).
   core::Status compose(Targets& t, GLuint source, glm::vec3 tone, const gpu::ShaderProgram& program, int colormap = 0);
+  // The same through the compose program for `tone`.
+  core::Status compose(Targets& t, GLuint source, glm::vec3 tone, int colormap = 0);
   void set_blend(core::ChannelMix mix);
   void set_cast_uniforms(const gpu::ShaderProgram& program, const FrameSetup& f);
   core::Result<Targets*> targets_for(int width, int height);

@@ -180,7 +180,16 @@ int main(int argc, char** argv) {
   std::vector<double> wall_ms;
   std::vector<double> render_ms;
   std::vector<double> cpu_ms;
-  std::vector<std::shared_ptr<const render::RenderedImage>> images;
+  // References at 1/8 of the sample distance for `references` timed poses spread over the orbit.
+  std::vector<int> reference_poses;
+  const int reference_count = std::min(references, frames);
+  for (int k = 0; k < reference_count; ++k) {
+    reference_poses.push_back(1 + (reference_count <= 1 ? 0 : k * (frames - 1) / (reference_count - 1)));
+  }
+  // Only the scored frames are kept: as in the server, where the encoder hands every frame back to
+  // the image pool, the others return to it at once (keeping all of them made every frame allocate
+  // and page-fault a new image, about a third of a small frame's CPU time).
+  std::vector<std::shared_ptr<const render::RenderedImage>> images(static_cast<std::size_t>(frames) + 1);
   core::Scene s = scene;
   for (int i = 0; i <= frames; ++i) {
     if (i > 0) core::orbit(s.view.camera, 0.035, 0.0);
@@ -192,7 +201,9 @@ int main(int argc, char** argv) {
     const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
     const double cpu = process_cpu_ms() - cpu0;
     poses.push_back(s.view.camera);
-    images.push_back(image.value());
+    if (std::find(reference_poses.begin(), reference_poses.end(), i) != reference_poses.end()) {
+      images[static_cast<std::size_t>(i)] = image.value();
+    }
     if (i > 0) {
       wall_ms.push_back(ms);
       render_ms.push_back(image.value()->render_ms);
@@ -200,12 +211,6 @@ int main(int argc, char** argv) {
     }
   }
 
-  // References at 1/8 of the sample distance for `references` timed poses spread over the orbit.
-  std::vector<int> reference_poses;
-  const int reference_count = std::min(references, frames);
-  for (int k = 0; k < reference_count; ++k) {
-    reference_poses.push_back(1 + (reference_count <= 1 ? 0 : k * (frames - 1) / (reference_count - 1)));
-  }
   std::ostringstream ref_json;
   for (std::size_t k = 0; k < reference_poses.size(); ++k) {
     const int pose = reference_poses[k];
