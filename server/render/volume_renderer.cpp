@@ -43,6 +43,13 @@ core::Result<std::unique_ptr<VolumeRenderer>> VolumeRenderer::create(gpu::Shader
     r->skip_counter_ = gpu::Buffer::create();
     glNamedBufferStorage(r->skip_counter_.id(), sizeof(GLuint), nullptr, GL_DYNAMIC_STORAGE_BIT);
   }
+  if (!options.count_skipped_samples) {
+    const auto* renderer = reinterpret_cast<const char*>(glGetString(GL_RENDERER));
+    const std::string name = renderer != nullptr ? renderer : "";
+    const bool software = name.find("llvmpipe") != std::string::npos || name.find("softpipe") != std::string::npos ||
+                          name.find("SwiftShader") != std::string::npos;
+    if (software) r->skip_min_empty_share_ = kSoftwareSkipMinEmptyShare;
+  }
   r->empty_vao_ = gpu::VertexArray::create();
   r->channel_ubo_ = gpu::Buffer::create();
   glNamedBufferStorage(r->channel_ubo_.id(), sizeof(GpuChannelTf) * kMaxChannels, nullptr, GL_DYNAMIC_STORAGE_BIT);
@@ -66,8 +73,9 @@ core::Result<std::unique_ptr<VolumeRenderer>> VolumeRenderer::create(gpu::Shader
 core::Result<const gpu::ShaderProgram*> VolumeRenderer::raycast_program(bool mip, bool gradients, bool raw,
                                                                         bool overlays, bool labels, bool aux,
                                                                         bool mip_of_value, bool one_channel,
-                                                                        unsigned tf_bits) {
+                                                                        unsigned tf_bits, bool skip) {
   overlays = overlays && !raw && !aux;
+  skip = skip && !raw;
   labels = labels && overlays;
   gradients = gradients || labels;  // MIP + shading shades by the gradient at the maximum
   if (aux) {
@@ -81,9 +89,10 @@ core::Result<const gpu::ShaderProgram*> VolumeRenderer::raycast_program(bool mip
   if (raw) tf_bits = 0;  // the raw projection has no transfer function
   tf_bits &= (1u << kTfSpecializationBits) - 1u;
   const std::size_t variant_index =
-      variant | (mip_of_value ? 64u : 0u) | (one_channel ? 128u : 0u) | (static_cast<std::size_t>(tf_bits) << 8);
+      variant | (mip_of_value ? 64u : 0u) | (one_channel ? 128u : 0u) | (skip ? 256u : 0u) |
+      (static_cast<std::size_t>(tf_bits) << 9);
   if (raycast_programs_[variant_index] != nullptr) return raycast_programs_[variant_index];
-  auto program = compile_raycast(mip, gradients, raw, overlays, labels, aux, mip_of_value, one_channel, tf_bits);
+  auto program = compile_raycast(mip, gradients, raw, overlays, labels, aux, mip_of_value, one_channel, tf_bits, skip);
   if (program) raycast_programs_[variant_index] = program.value();
   return program;
 }
@@ -91,7 +100,7 @@ core::Result<const gpu::ShaderProgram*> VolumeRenderer::raycast_program(bool mip
 core::Result<const gpu::ShaderProgram*> VolumeRenderer::compile_raycast(bool mip, bool gradients, bool raw,
                                                                         bool overlays, bool labels, bool aux,
                                                                         bool mip_of_value, bool one_channel,
-                                                                        unsigned tf_bits) {
+                                                                        unsigned tf_bits, bool skip) {
   gpu::ProgramDesc desc;
   desc.stages = {{GL_VERTEX_SHADER, "fullscreen.vert.glsl"}, {GL_FRAGMENT_SHADER, "raycast.frag.glsl"}};
   desc.defines.push_back(max_channels_define());
@@ -114,7 +123,7 @@ core::Result<const gpu::ShaderProgram*> VolumeRenderer::compile_raycast(bool mip
     desc.defines.push_back("MAX_MASKS " + std::to_string(kMaxMasks));
     if (labels) desc.defines.push_back("LABELS");
   }
-  if (options_.skip_empty_space) {
+  if (skip) {
     desc.defines.push_back("SKIP_EMPTY");
     if (options_.count_skipped_samples) desc.defines.push_back("COUNT_SKIPS");
   }
@@ -208,8 +217,11 @@ core::Status VolumeRenderer::cast(const FrameSetup& f, const std::vector<Channel
   const unsigned tf_bits = options_.specialize_transfer_function && !raw
                               ? tf_specializations(f.channel_block.data() + first, count)
                               : 0u;
+  // Skipping where enough of the pass's grid is empty (Options::skip_empty_space).
+  const bool skip = options_.skip_empty_space && !raw &&
+                    fill_occupancy(f, textures, first, count) >= skip_min_empty_share_;
   auto program = raycast_program(f.mip, f.gradients, raw, with_overlays, labels, aux,
-                                 mip_of_value_exact(f, first, count), count == 1, tf_bits);
+                                 mip_of_value_exact(f, first, count), count == 1, tf_bits, skip);
   if (!program) return program.error();
   if (tf_bits != 0) ++counts_.specialized_casts;
   const gpu::ShaderProgram& rp = *program.value();
@@ -219,7 +231,7 @@ core::Status VolumeRenderer::cast(const FrameSetup& f, const std::vector<Channel
   set_cast_uniforms(rp, f);
   if (with_overlays) bind_overlays(rp, f, overlays);
   if (labels) bind_labels(rp, f, overlays);
-  if (options_.skip_empty_space && !raw) {
+  if (skip) {
     glProgramUniform1i(rp.id(), rp.uniform("u_occupancy"), kMaxChannels);
     const glm::vec3 dims(f.dims);
     glProgramUniform3fv(rp.id(), rp.uniform("u_dims"), 1, glm::value_ptr(dims));
@@ -227,7 +239,7 @@ core::Status VolumeRenderer::cast(const FrameSetup& f, const std::vector<Channel
     glProgramUniform3iv(rp.id(), rp.uniform("u_brick_dims"), 1, glm::value_ptr(brick_dims));
     glProgramUniform1i(rp.id(), rp.uniform("u_brick_size"), textures.empty() ? kBrickSize : textures.front().brick_size);
     if (skip_counter_) glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 1, skip_counter_.id());
-    upload_occupancy(f, textures, first, count);
+    upload_occupancy(textures);
   }
   glProgramUniform1i(rp.id(), rp.uniform("u_channel_first"), first);
   glProgramUniform1i(rp.id(), rp.uniform("u_channel_count"), count);
@@ -528,8 +540,26 @@ void VolumeRenderer::end_tiled() {
   counts_.layers_reused = tiled_reused_;
 }
 
-void VolumeRenderer::upload_occupancy(const FrameSetup& f, const std::vector<ChannelTexture>& textures, int first,
-                                      int count) {
+double VolumeRenderer::fill_occupancy(const FrameSetup& f, const std::vector<ChannelTexture>& textures, int first,
+                                     int count) {
+  const glm::ivec3 dims = textures.empty() ? glm::ivec3(1) : textures.front().brick_dims;
+  const std::size_t bricks = static_cast<std::size_t>(dims.x) * dims.y * dims.z;
+  occupancy_scratch_.assign(bricks, 0);  // capacity is kept: no allocation in steady state
+  std::size_t occupied = 0;
+  for (int i = first; i < first + count; ++i) {
+    const GpuChannelTf& tf = f.channel_block[static_cast<std::size_t>(i)];
+    const auto& min_max = textures[static_cast<std::size_t>(f.cast_channels[static_cast<std::size_t>(i)])].brick_min_max;
+    for (std::size_t b = 0; b < bricks; ++b) {
+      if (occupancy_scratch_[b] == 0 && !transparent_range(tf, min_max[b * 2], min_max[b * 2 + 1])) {
+        occupancy_scratch_[b] = 1;
+        ++occupied;
+      }
+    }
+  }
+  return bricks == 0 ? 0.0 : 1.0 - static_cast<double>(occupied) / static_cast<double>(bricks);
+}
+
+void VolumeRenderer::upload_occupancy(const std::vector<ChannelTexture>& textures) {
   const glm::ivec3 dims = textures.empty() ? glm::ivec3(1) : textures.front().brick_dims;
   if (!occupancy_ || dims != occupancy_dims_) {
     occupancy_ = gpu::Texture::create(GL_TEXTURE_3D);
@@ -538,15 +568,6 @@ void VolumeRenderer::upload_occupancy(const FrameSetup& f, const std::vector<Cha
     glTextureParameteri(occupancy_.id(), GL_TEXTURE_MIN_FILTER, GL_NEAREST);
     glTextureParameteri(occupancy_.id(), GL_TEXTURE_MAG_FILTER, GL_NEAREST);
     occupancy_dims_ = dims;
-  }
-  const std::size_t bricks = static_cast<std::size_t>(dims.x) * dims.y * dims.z;
-  occupancy_scratch_.assign(bricks, 0);  // capacity is kept: no allocation in steady state
-  for (int i = first; i < first + count; ++i) {
-    const GpuChannelTf& tf = f.channel_block[static_cast<std::size_t>(i)];
-    const auto& min_max = textures[static_cast<std::size_t>(f.cast_channels[static_cast<std::size_t>(i)])].brick_min_max;
-    for (std::size_t b = 0; b < bricks; ++b) {
-      if (occupancy_scratch_[b] == 0 && !transparent_range(tf, min_max[b * 2], min_max[b * 2 + 1])) occupancy_scratch_[b] = 1;
-    }
   }
   glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
   glTextureSubImage3D(occupancy_.id(), 0, 0, 0, 0, dims.x, dims.y, dims.z, GL_RED_INTEGER, GL_UNSIGNED_BYTE,

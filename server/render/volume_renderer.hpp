@@ -34,7 +34,12 @@ class VolumeRenderer {
  public:
   // Compiles the default variants up front so a broken shader fails start-up, not the first frame.
   struct Options {
-    bool skip_empty_space = true;     // occupancy-grid skipping (exact: same image)
+    // Occupancy-grid skipping (exact: same image). On a software rasterizer (llvmpipe) a pass
+    // uses it only when at least kSoftwareSkipMinEmptyShare of its grid's bricks are empty: there
+    // the per-sample check costs about a sample (SIMD lanes run both sides of a branch), so with
+    // 55 % of the bricks empty a skipping MIP cast took 30-40 % more CPU than a plain one.
+    // GPUs (and count_skipped_samples, for tests) skip wherever a brick is empty.
+    bool skip_empty_space = true;
     bool count_skipped_samples = false;  // tests: an atomic counter in the shader, read back per frame
     // Ray-caster variants without the transfer-function features no channel of a pass uses
     // (frame_setup.hpp TfSpecialization; exact: same image). Off only to test and measure them.
@@ -96,6 +101,7 @@ class VolumeRenderer {
 
  private:
   static constexpr int kShadowLevel = ImagePasses::kShadowLevel;
+  static constexpr double kSoftwareSkipMinEmptyShare = 0.75;
   struct Targets {
     int width = 0;
     int height = 0;
@@ -122,10 +128,10 @@ class VolumeRenderer {
   core::Result<const gpu::ShaderProgram*> raycast_program(bool mip, bool gradients, bool raw = false,
                                                           bool overlays = false, bool labels = false, bool aux = false,
                                                           bool mip_of_value = false, bool one_channel = false,
-                                                          unsigned tf_bits = 0);
+                                                          unsigned tf_bits = 0, bool skip = false);
   core::Result<const gpu::ShaderProgram*> compile_raycast(bool mip, bool gradients, bool raw, bool overlays,
                                                           bool labels, bool aux, bool mip_of_value, bool one_channel,
-                                                          unsigned tf_bits);
+                                                          unsigned tf_bits, bool skip);
   // Binds the label texture and colours; false when the caller has none for the frame's channel.
   bool bind_labels(const gpu::ShaderProgram& program, const FrameSetup& frame,
                    const std::vector<OverlayTextures>& overlays);
@@ -134,11 +140,12 @@ class VolumeRenderer {
 
   gpu::ShaderLibrary& shaders_;
   Options options_;
+  double skip_min_empty_share_ = 0.0;  // see Options::skip_empty_space
   // Compiled variants by (mip, gradients, raw, overlays, labels, aux, mip_of_value, one_channel) bits
   // and the TfSpecialization bits above them (a bounded table: 2^13 entries, filled on first use),
   // and the finish program, looked up once: assembling a ProgramDesc per frame would allocate on the
   // hot path.
-  static constexpr std::size_t kRaycastVariants = std::size_t{256} << kTfSpecializationBits;
+  static constexpr std::size_t kRaycastVariants = std::size_t{512} << kTfSpecializationBits;
   std::vector<const gpu::ShaderProgram*> raycast_programs_ = std::vector<const gpu::ShaderProgram*>(kRaycastVariants, nullptr);
   ImagePasses passes_;  // the 2D passes (compose, finish, pyramids)
   LayerCache layers_;
@@ -154,8 +161,10 @@ class VolumeRenderer {
   gpu::Texture occupancy_;
   glm::ivec3 occupancy_dims_{0};
   std::vector<std::uint8_t> occupancy_scratch_;
-  // Uploads the occupancy grid of block channels [first, first + count) for this frame's TFs.
-  void upload_occupancy(const FrameSetup& frame, const std::vector<ChannelTexture>& textures, int first, int count);
+  // Fills the occupancy grid of block channels [first, first + count) for this frame's TFs and
+  // returns the share of its bricks that are empty; upload_occupancy uploads it.
+  double fill_occupancy(const FrameSetup& frame, const std::vector<ChannelTexture>& textures, int first, int count);
+  void upload_occupancy(const std::vector<ChannelTexture>& textures);
   gpu::VertexArray empty_vao_;
   gpu::Buffer channel_ubo_;
   gpu::Sampler volume_sampler_;
