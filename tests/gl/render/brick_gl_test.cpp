@@ -25,10 +25,6 @@ struct BrickCase {
   double yaw = 0.0;
   double pitch = 0.0;
   std::function<void(core::Scene&)> tweak;
-  // Share of channels more than 8 off. Equalization divides by local means: in dark DVR
-  // neighbourhoods it multiplies the bricked path's only difference (early ray termination per
-  // brick, < 0.5 % of a pixel's alpha) about tenfold, so a few pixels pass 8.
-  double max_fraction_over = 0.002;
 };
 
 class BrickedEqualsWhole : public ::testing::TestWithParam<BrickCase> {
@@ -83,7 +79,7 @@ TEST_P(BrickedEqualsWhole, SameImageWithinTolerance) {
   EXPECT_GT(level, 2.0) << "blank scene";
   EXPECT_GE(diff.psnr_db, 40.0);
   EXPECT_LE(diff.mean_abs, 0.5);
-  EXPECT_LE(diff.fraction_over, c.max_fraction_over);
+  EXPECT_LE(diff.fraction_over, 0.002);
   // DVR bricks read the opacity the front bricks left and stop where the whole ray stops (0.995):
   // the same samples composited in the same order give the same bytes (the overlay pass aside).
   if (scene.view.mode == core::RenderMode::kDvr && scene.view.shading_overlay == 0.0f && scene.view.shadow_overlay == 0.0f) {
@@ -137,7 +133,7 @@ std::vector<BrickCase> cases() {
   // channel (a DVR layer, a MIP layer's whole image, a colour-mapped one) and of a group; a tone
   // over a MIP layer of several channels; the MIP shading overlay and the shadow overlay.
   v.push_back({.name = "dvr_view_equalization", .yaw = 0.4, .pitch = 0.5,
-               .tweak = [](core::Scene& s) { s.view.tone.equalization = 0.7f; }, .max_fraction_over = 0.006});
+               .tweak = [](core::Scene& s) { s.view.tone.equalization = 0.7f; }});
   v.push_back({.name = "dvr_layer_equalization", .yaw = -0.3, .pitch = 0.6, .tweak = [](core::Scene& s) {
                  s.view.channel_mix = core::ChannelMix::kLayered;
                  s.channels[0].tone.equalization = 0.6f;
