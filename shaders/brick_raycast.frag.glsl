@@ -67,16 +67,7 @@ vec3 label_rgb(uint id) {
 }
 #endif
 
-#ifdef ONE_CHANNEL
-// One channel per pass: its transfer function is read from the uniform block once per ray, not at
-// every sample (llvmpipe does not hoist the loads), and the channel loop compiles to straight code.
-ChannelTf g_channel_tf;
-#define CHANNEL_TF(c) g_channel_tf
-#define CAST_COUNT 1
-#else
-#define CHANNEL_TF(c) u_channels[c]
-#define CAST_COUNT u_channel_count
-#endif
+// CHANNEL_TF / CAST_COUNT (ONE_CHANNEL): transfer_function.glsl.
 
 #if !defined(MODE_MIP) && !defined(MODE_RAW_MIP) && !defined(MODE_AUX)
 // DVR: the layer image the bricks in front of this one wrote (read after a texture barrier; each

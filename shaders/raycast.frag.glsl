@@ -83,17 +83,7 @@ vec3 label_rgb(uint id) {
 }
 #endif
 
-#ifdef ONE_CHANNEL
-// One channel per pass (composite and layered layers, one-channel data): its transfer function is
-// read from the uniform block once per ray, not at every sample (llvmpipe does not hoist the loads),
-// and the channel loops have a constant trip count of 1, so they compile to straight code.
-ChannelTf g_channel_tf;
-#define CHANNEL_TF(c) g_channel_tf
-#define CAST_COUNT 1
-#else
-#define CHANNEL_TF(c) u_channels[c]
-#define CAST_COUNT u_channel_count
-#endif
+// CHANNEL_TF / CAST_COUNT (ONE_CHANNEL): transfer_function.glsl.
 
 float channel_x(int c, vec3 tc) { return tf_scaled(CHANNEL_TF(c), texture(u_volumes[c], tc).r); }
 

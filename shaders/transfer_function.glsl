@@ -88,3 +88,17 @@ float tf_shade(ChannelTf c, vec3 grad, vec3 to_eye) {
   return (1.0 - k) + k * (d + 0.5 * tf_pow(d, c.emission.w));
 #endif
 }
+
+// How the ray casters (raycast.frag.glsl, brick_raycast.frag.glsl) read a pass's transfer
+// functions. ONE_CHANNEL (one channel per pass: composite and layered layers, one-channel data):
+// its transfer function is read from the uniform block once per ray, not at every sample
+// (llvmpipe does not hoist the loads), and the channel loops have a constant trip count of 1, so
+// they compile to straight code. CAST_COUNT names the includer's u_channel_count.
+#ifdef ONE_CHANNEL
+ChannelTf g_channel_tf;
+#define CHANNEL_TF(c) g_channel_tf
+#define CAST_COUNT 1
+#else
+#define CHANNEL_TF(c) u_channels[c]
+#define CAST_COUNT u_channel_count
+#endif
