@@ -217,9 +217,14 @@ core::Status VolumeRenderer::cast(const FrameSetup& f, const std::vector<Channel
   const unsigned tf_bits = options_.specialize_transfer_function && !raw
                               ? tf_specializations(f.channel_block.data() + first, count)
                               : 0u;
-  // Skipping where enough of the pass's grid is empty (Options::skip_empty_space).
-  const bool skip = options_.skip_empty_space && !raw &&
-                    fill_occupancy(f, textures, first, count) >= skip_min_empty_share_;
+  // Skipping where enough of the pass's grid is empty (Options::skip_empty_space). The software
+  // threshold holds only where a cell spans fewer than 2 samples (coarse steps over a fine grid):
+  // there a skip saves at most a sample; over wider cells it pays at any empty share.
+  const int cell = textures.empty() ? kBrickSize : textures.front().brick_size;
+  const float finest_um = std::min(f.spacing.x, std::min(f.spacing.y, f.spacing.z));
+  const bool wide_cells = f.step_um > 0.0f && static_cast<float>(cell) * finest_um >= 2.0f * f.step_um;
+  const double min_empty_share = wide_cells ? 0.0 : skip_min_empty_share_;
+  const bool skip = options_.skip_empty_space && !raw && fill_occupancy(f, textures, first, count) >= min_empty_share;
   auto program = raycast_program(f.mip, f.gradients, raw, with_overlays, labels, aux,
                                  mip_of_value_exact(f, first, count), count == 1, tf_bits, skip);
   if (!program) return program.error();

@@ -35,10 +35,13 @@ class VolumeRenderer {
   // Compiles the default variants up front so a broken shader fails start-up, not the first frame.
   struct Options {
     // Occupancy-grid skipping (exact: same image). On a software rasterizer (llvmpipe) a pass
-    // uses it only when at least kSoftwareSkipMinEmptyShare of its grid's bricks are empty: there
-    // the per-sample check costs about a sample (SIMD lanes run both sides of a branch), so with
-    // 55 % of the bricks empty a skipping MIP cast took 30-40 % more CPU than a plain one.
-    // GPUs (and count_skipped_samples, for tests) skip wherever a brick is empty.
+    // whose grid cells span fewer than 2 samples (coarse steps over a fine grid) uses it only when
+    // at least kSoftwareSkipMinEmptyShare of its cells are empty: there the per-sample check costs
+    // about a sample (SIMD lanes run both sides of a branch) and a skip saves at most one, so with
+    // 55 % of the cells empty a skipping MIP cast at step 6 took 30-40 % more CPU than a plain one.
+    // Wider cells skip at any share: on a 1024x1024x128 blob volume skipping halved the still
+    // (0.86 -> 0.42 s) and sped interactive frames by a quarter. GPUs (and count_skipped_samples,
+    // for tests) skip wherever a cell is empty.
     bool skip_empty_space = true;
     bool count_skipped_samples = false;  // tests: an atomic counter in the shader, read back per frame
     // Ray-caster variants without the transfer-function features no channel of a pass uses
