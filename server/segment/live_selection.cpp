@@ -342,8 +342,20 @@ struct BrickedFinish {
   bool converged = false;
 };
 
-// Ends a bricked stroke: the region of the box mask goes into a new host mask (a replacing
-// stroke clears the rest), which is published; the box and its reservation are released.
+// Ends the engine's stroke of a bricked or sparse selection, with its iteration counts in `out`;
+// on failure the stroke is dropped.
+core::Status end_engine_stroke(SelectionResource& res, render::ComputeContext& ctx, BrickedFinish& out) {
+  auto result = res.stroke->finish(nullptr);
+  res.stroke.reset();
+  if (!result) {
+    drop_stroke(res, ctx);
+    return result.error();
+  }
+  out.iterations = result->iterations;
+  out.converged = result->converged;
+  return {};
+}
+
 // Ends a stroke on a streamed channel: the region's sparse bricks are rebuilt from the box mask
 // (with their sums from the channel box) into a new version sharing the other bricks. A version
 // over the bound is refused and the selection stays as it was.
@@ -355,14 +367,7 @@ core::Result<BrickedFinish> finish_sparse_stroke(SelectionResource& res, Channel
   const bool replace = type == BrushType::kSelect;
   std::shared_ptr<const SparseMask> next = replace ? before->cleared() : before;
   if (res.stroke) {
-    auto result = res.stroke->finish(nullptr);
-    res.stroke.reset();
-    if (!result) {
-      drop_stroke(res, ctx);
-      return result.error();
-    }
-    out.iterations = result->iterations;
-    out.converged = result->converged;
+    if (auto ended = end_engine_stroke(res, ctx, out); !ended) return ended.error();
     const WorkingBox& b = res.box;
     auto rebuilt = before->with_region(res.box_mask->host(), res.channel_box ? &*res.channel_box : nullptr, b.box_lo,
                                        b.region_lo, b.region_size, replace);
@@ -392,6 +397,8 @@ core::Result<BrickedFinish> finish_sparse_stroke(SelectionResource& res, Channel
   return out;
 }
 
+// Ends a bricked stroke: the region of the box mask goes into a new host mask (a replacing
+// stroke clears the rest), which is published; the box and its reservation are released.
 core::Result<BrickedFinish> finish_bricked_stroke(SelectionResource& res, ChannelSelection& sel,
                                                   render::ComputeContext& ctx, const core::Volume& volume,
                                                   BrushType type, const StreamedSelectionLimits& limits) {
@@ -406,14 +413,7 @@ core::Result<BrickedFinish> finish_bricked_stroke(SelectionResource& res, Channe
     next = host_copy(*before);
   }
   if (res.stroke) {
-    auto result = res.stroke->finish(nullptr);
-    res.stroke.reset();
-    if (!result) {
-      drop_stroke(res, ctx);
-      return result.error();
-    }
-    out.iterations = result->iterations;
-    out.converged = result->converged;
+    if (auto ended = end_engine_stroke(res, ctx, out); !ended) return ended.error();
     const WorkingBox& b = res.box;
     paste_box(res.box_mask->host(), b.region_lo - b.box_lo, *next, b.region_lo, b.region_size);
   }

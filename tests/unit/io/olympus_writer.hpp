@@ -53,6 +53,16 @@ inline std::string plane_name(int c, int z, int t) {
   return file;
 }
 
+// One plane's TIFF: dims.x x dims.y pixels of plane (c, z, t).
+inline void write_plane(const std::filesystem::path& path, glm::ivec3 dims, const OlympusValue& value, int c, int z, int t) {
+  TiffSpec s;
+  s.width = dims.x;
+  s.height = dims.y;
+  s.pages = 1;
+  s.value = [=](int, int, int x, int y) { return value(c, z, t, x, y); };
+  write_tiff(path, s);
+}
+
 inline void write_oif(const std::filesystem::path& oif, glm::ivec3 dims, int channels, int timepoints,
                       const OlympusValue& value) {
   write_bytes(oif, oif_text(channels, dims.z, timepoints, dims.x, dims.y));
@@ -61,14 +71,7 @@ inline void write_oif(const std::filesystem::path& oif, glm::ivec3 dims, int cha
   std::filesystem::create_directories(folder);
   for (int c = 0; c < channels; ++c)
     for (int z = 0; z < dims.z; ++z)
-      for (int t = 0; t < timepoints; ++t) {
-        TiffSpec s;
-        s.width = dims.x;
-        s.height = dims.y;
-        s.pages = 1;
-        s.value = [=](int, int, int x, int y) { return value(c, z, t, x, y); };
-        write_tiff(folder / plane_name(c, z, t), s);
-      }
+      for (int t = 0; t < timepoints; ++t) write_plane(folder / plane_name(c, z, t), dims, value, c, z, t);
 }
 
 // An OIB's bytes; `scratch` is a folder for the plane TIFFs written on the way. `drop` names a
@@ -82,12 +85,7 @@ inline std::string make_oib(const std::filesystem::path& scratch, glm::ivec3 dim
   for (int c = 0; c < channels; ++c)
     for (int z = 0; z < dims.z; ++z)
       for (int t = 0; t < timepoints; ++t) {
-        TiffSpec s;
-        s.width = dims.x;
-        s.height = dims.y;
-        s.pages = 1;
-        s.value = [=](int, int, int x, int y) { return value(c, z, t, x, y); };
-        write_tiff(scratch / "plane.tif", s);
+        write_plane(scratch / "plane.tif", dims, value, c, z, t);
         char key[32];
         std::snprintf(key, sizeof key, "Stream%05d", n++);
         if (glm::ivec3(c, z, t) == drop) continue;
