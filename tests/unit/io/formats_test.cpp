@@ -1,7 +1,7 @@
 // NRRD, Olympus OIF/OIB, folders (sections, time series) and bad input of every kind.
 #include <gtest/gtest.h>
-#include <zlib.h>
 
+#include "deflate_bytes.hpp"
 #include "io/nrrd_header.hpp"
 #include "io/open_dataset.hpp"
 #include "olympus_writer.hpp"
@@ -14,19 +14,7 @@ using test::TempDir;
 using test::TiffSpec;
 using test::write_tiff;
 
-std::string gzip(const std::string& raw) {
-  z_stream z{};
-  deflateInit2(&z, 6, Z_DEFLATED, 16 + MAX_WBITS, 8, Z_DEFAULT_STRATEGY);
-  std::string out(compressBound(static_cast<uLong>(raw.size())) + 64, '\0');
-  z.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(raw.data()));
-  z.avail_in = static_cast<uInt>(raw.size());
-  z.next_out = reinterpret_cast<Bytef*>(out.data());
-  z.avail_out = static_cast<uInt>(out.size());
-  deflate(&z, Z_FINISH);
-  out.resize(z.total_out);
-  deflateEnd(&z);
-  return out;
-}
+std::string gzip(const std::string& raw) { return test::deflate_bytes(raw); }
 
 // 4x3x2 u16 values v = x + 10y + 100z (+1000 per channel / timepoint block).
 std::string u16_block(int blocks, bool big_endian) {

@@ -4,14 +4,13 @@
 // file again afterwards.
 #include "io/read_progress.hpp"
 
-#include <zlib.h>
-
 #include <string>
 #include <thread>
 #include <vector>
 
 #include <gtest/gtest.h>
 
+#include "deflate_bytes.hpp"
 #include "io/dataset_store.hpp"
 #include "io/open_dataset.hpp"
 #include "tiff_writer.hpp"
@@ -23,19 +22,8 @@ namespace {
 using namespace std::chrono_literals;
 using test::TempDir;
 
-std::string gzip(const std::string& raw) {
-  z_stream z{};
-  deflateInit2(&z, 1, Z_DEFLATED, 16 + MAX_WBITS, 8, Z_DEFAULT_STRATEGY);
-  std::string out(compressBound(static_cast<uLong>(raw.size())) + 64, '\0');
-  z.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(raw.data()));
-  z.avail_in = static_cast<uInt>(raw.size());
-  z.next_out = reinterpret_cast<Bytef*>(out.data());
-  z.avail_out = static_cast<uInt>(out.size());
-  deflate(&z, Z_FINISH);
-  out.resize(z.total_out);
-  deflateEnd(&z);
-  return out;
-}
+// Level 1: these volumes are large enough for the compression level to cost test time.
+std::string gzip(const std::string& raw) { return test::deflate_bytes(raw, test::DeflateWrapper::kGzip, 1); }
 
 // Fractions reported during a read (on the reading thread, so no lock is needed here).
 struct Recorder {

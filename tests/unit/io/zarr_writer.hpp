@@ -3,7 +3,6 @@
 // reader decodes (blosc, zstd, zlib/gzip, raw), values from a function so tests can check every
 // voxel. Test-only: the service never writes zarr.
 #include <blosc.h>
-#include <zlib.h>
 #include <zstd.h>
 
 #include <algorithm>
@@ -16,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "deflate_bytes.hpp"
 #include "tiff_writer.hpp"
 
 namespace fluocast::io::test {
@@ -46,18 +46,7 @@ inline std::string compress_chunk(const std::string& compressor, const std::stri
     out.resize(ZSTD_compress(out.data(), out.size(), raw.data(), raw.size(), 3));
     return out;
   }
-  // zlib or gzip (window bits 15 or 16 + 15).
-  z_stream z{};
-  deflateInit2(&z, 6, Z_DEFLATED, compressor == "gzip" ? 16 + MAX_WBITS : MAX_WBITS, 8, Z_DEFAULT_STRATEGY);
-  std::string out(compressBound(static_cast<uLong>(raw.size())) + 64, '\0');
-  z.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(raw.data()));
-  z.avail_in = static_cast<uInt>(raw.size());
-  z.next_out = reinterpret_cast<Bytef*>(out.data());
-  z.avail_out = static_cast<uInt>(out.size());
-  deflate(&z, Z_FINISH);
-  out.resize(z.total_out);
-  deflateEnd(&z);
-  return out;
+  return deflate_bytes(raw, compressor == "gzip" ? DeflateWrapper::kGzip : DeflateWrapper::kZlib);
 }
 
 inline std::string json_list(const std::vector<std::int64_t>& v) {
