@@ -6,6 +6,8 @@
 
 #include <boost/asio/post.hpp>
 
+#include "session/strand_callbacks.hpp"
+
 namespace fluocast::session {
 
 namespace asio = boost::asio;
@@ -167,13 +169,11 @@ void IndependentView::request_render() {
   }
   job.width = std::max(1, static_cast<int>(std::lround(width_ * meta.scale)));
   job.height = std::max(1, static_cast<int>(std::lround(height_ * meta.scale)));
-  job.on_done = [weak = weak_from_this(), meta](core::Result<std::shared_ptr<const render::RenderedImage>> result) {
-    auto self = weak.lock();
-    if (!self) return;
-    asio::post(self->strand_, [self, meta, result = std::move(result)]() mutable {
-      self->on_rendered(meta, std::move(result));
-    });
-  };
+  job.on_done = on_strand_while_alive(
+      weak_from_this(), strand_,
+      [meta](IndependentView& self, core::Result<std::shared_ptr<const render::RenderedImage>> result) {
+        self.on_rendered(meta, std::move(result));
+      });
   render_in_flight_ = true;
   rendered_version_ = version_;
   engines_.renderer->submit(config_.render_key, std::move(job));
@@ -187,11 +187,7 @@ void IndependentView::on_rendered(RenderMeta meta,
     // Queue full (kResourceExhausted) or a render failure: try the newest state again shortly;
     // the shared view reports GPU failures to everyone already.
     rendered_version_ = 0;
-    retry_timer_.expires_after(kRetryDelay);
-    retry_timer_.async_wait([weak = weak_from_this()](const boost::system::error_code& ec) {
-      if (ec) return;
-      if (auto self = weak.lock()) self->request_render();
-    });
+    retry_after(retry_timer_, kRetryDelay, weak_from_this(), [](IndependentView& self) { self.request_render(); });
     return;
   }
   pending_encode_ = PendingEncode{std::move(*result), meta};  // latest wins
@@ -202,25 +198,15 @@ void IndependentView::on_rendered(RenderMeta meta,
 void IndependentView::try_encode() {
   if (closed_ || encode_in_flight_ || !pending_encode_ || engines_.encoders == nullptr) return;
   const PendingEncode& pending = *pending_encode_;
-  stream::EncodeTask task;
-  task.image = stream::ImageView{pending.image->width, pending.image->height, pending.image->bottom_up,
-                                 pending.image->rgba};
-  task.params = pending.meta.tier == stream::QualityTier::kInteractive ? quality_.interactive : quality_.still;
-  task.keepalive = pending.image;
-  task.on_done = [weak = weak_from_this(), meta = pending.meta,
-                  image = pending.image](core::Result<stream::EncodedFrame> result) mutable {
-    auto self = weak.lock();
-    if (!self) return;
-    asio::post(self->strand_, [self, meta, image = std::move(image), result = std::move(result)]() mutable {
-      self->on_encoded(meta, std::move(image), std::move(result));
-    });
-  };
+  stream::EncodeTask task = encode_task(
+      pending.image, pending.meta.tier == stream::QualityTier::kInteractive ? quality_.interactive : quality_.still);
+  task.on_done = on_strand_while_alive(weak_from_this(), strand_,
+                                       [meta = pending.meta, image = pending.image](
+                                           IndependentView& self, core::Result<stream::EncodedFrame> result) {
+                                         self.on_encoded(meta, image, std::move(result));
+                                       });
   if (!engines_.encoders->try_submit(std::move(task))) {
-    retry_timer_.expires_after(kRetryDelay);
-    retry_timer_.async_wait([weak = weak_from_this()](const boost::system::error_code& ec) {
-      if (ec) return;
-      if (auto self = weak.lock()) self->try_encode();
-    });
+    retry_after(retry_timer_, kRetryDelay, weak_from_this(), [](IndependentView& self) { self.try_encode(); });
     return;
   }
   encode_in_flight_ = true;

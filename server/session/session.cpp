@@ -9,6 +9,7 @@
 #include "render/default_scene.hpp"
 #include "session/log.hpp"
 #include "session/scene_codec.hpp"
+#include "session/strand_callbacks.hpp"
 #include "session/tokens.hpp"
 
 namespace fluocast::session {
@@ -596,13 +597,10 @@ void Session::request_render() {
   }
   job.width = std::max(1, static_cast<int>(std::lround(width_ * meta.scale)));
   job.height = std::max(1, static_cast<int>(std::lround(height_ * meta.scale)));
-  job.on_done = [weak = weak_from_this(), meta](core::Result<std::shared_ptr<const render::RenderedImage>> result) {
-    auto self = weak.lock();
-    if (!self) return;
-    asio::post(self->strand_, [self, meta, result = std::move(result)]() mutable {
-      self->on_rendered(meta, std::move(result));
-    });
-  };
+  job.on_done = on_strand_while_alive(
+      weak_from_this(), strand_, [meta](Session& self, core::Result<std::shared_ptr<const render::RenderedImage>> result) {
+        self.on_rendered(meta, std::move(result));
+      });
   render_in_flight_ = true;
   rendered_version_ = version_;
   renders_submitted_++;
@@ -615,11 +613,7 @@ void Session::on_rendered(RenderMeta meta, core::Result<std::shared_ptr<const re
   if (!result && result.error().code == core::ErrorCode::kResourceExhausted) {
     // The render queue is full (many busy sessions): try again shortly with the newest state.
     rendered_version_ = 0;
-    render_retry_timer_.expires_after(kRenderRetryDelay);
-    render_retry_timer_.async_wait([weak = weak_from_this()](const boost::system::error_code& ec) {
-      if (ec) return;
-      if (auto self = weak.lock()) self->request_render();
-    });
+    retry_after(render_retry_timer_, kRenderRetryDelay, weak_from_this(), [](Session& self) { self.request_render(); });
     return;
   }
   if (!result) {
@@ -637,26 +631,16 @@ void Session::on_rendered(RenderMeta meta, core::Result<std::shared_ptr<const re
 void Session::try_encode() {
   if (closed_ || encode_in_flight_ || !pending_encode_ || services_.encoders == nullptr) return;
   const PendingEncode& pending = *pending_encode_;
-  stream::EncodeTask task;
-  task.image = stream::ImageView{pending.image->width, pending.image->height, pending.image->bottom_up,
-                                 pending.image->rgba};
-  task.params = pending.meta.tier == stream::QualityTier::kInteractive ? quality_.interactive : quality_.still;
-  task.keepalive = pending.image;
-  task.on_done = [weak = weak_from_this(), meta = pending.meta, image = pending.image](
-                     core::Result<stream::EncodedFrame> result) mutable {
-    auto self = weak.lock();
-    if (!self) return;
-    asio::post(self->strand_, [self, meta, image = std::move(image), result = std::move(result)]() mutable {
-      self->on_encoded(meta, std::move(image), std::move(result));
-    });
-  };
+  stream::EncodeTask task = encode_task(
+      pending.image, pending.meta.tier == stream::QualityTier::kInteractive ? quality_.interactive : quality_.still);
+  task.on_done = on_strand_while_alive(
+      weak_from_this(), strand_,
+      [meta = pending.meta, image = pending.image](Session& self, core::Result<stream::EncodedFrame> result) {
+        self.on_encoded(meta, image, std::move(result));
+      });
   if (!services_.encoders->try_submit(std::move(task))) {
     // The shared pool is full (other sessions are busy): retry shortly, keeping the newest image.
-    encode_retry_timer_.expires_after(kEncodeRetryDelay);
-    encode_retry_timer_.async_wait([weak = weak_from_this()](const boost::system::error_code& ec) {
-      if (ec) return;
-      if (auto self = weak.lock()) self->try_encode();
-    });
+    retry_after(encode_retry_timer_, kEncodeRetryDelay, weak_from_this(), [](Session& self) { self.try_encode(); });
     return;
   }
   encode_in_flight_ = true;
