@@ -8,6 +8,7 @@ add_library(fluocast_session
   dataset_catalog.cpp
   dataset_handler.cpp
   download_store.cpp
+  frame_stages.cpp
   job_table.cpp
   log.cpp
   metrics.cpp

@@ -6,6 +6,7 @@
 
 #include <boost/asio/post.hpp>
 
+#include "session/frame_stages.hpp"
 #include "session/strand_callbacks.hpp"
 
 namespace fluocast::session {
@@ -15,7 +16,6 @@ namespace v1 = fluocast::v1;
 
 namespace {
 constexpr auto kRetryDelay = std::chrono::milliseconds(10);
-constexpr float kMaxSampleDistance = 10.0f;  // core::validate's upper bound
 }  // namespace
 
 std::int64_t steady_now_ns() {
@@ -162,11 +162,8 @@ void IndependentView::request_render() {
   // Looking around independently is one view (view 0's settings) even in a multi-view layout.
   job.scene.layout = core::ViewLayout::kSingle;
   job.scene.extra_views.clear();
-  if (meta.tier == stream::QualityTier::kInteractive) {
-    job.scene.view.sample_distance_voxels = std::min(
-        kMaxSampleDistance,
-        job.scene.view.sample_distance_voxels * static_cast<float>(quality_.interactive_step_factor));
-  }
+  // Interactive frames may draw a coarser pyramid level, as the shared view's do (issue #9 p2).
+  if (meta.tier == stream::QualityTier::kInteractive) apply_interactive_tier(job, quality_.interactive_step_factor);
   job.width = std::max(1, static_cast<int>(std::lround(width_ * meta.scale)));
   job.height = std::max(1, static_cast<int>(std::lround(height_ * meta.scale)));
   job.on_done = on_strand_while_alive(
@@ -221,27 +218,12 @@ void IndependentView::on_encoded(RenderMeta meta, std::shared_ptr<const render::
     fanned_version_ = meta.version;
     const double frame_ms = image->render_ms + result->encode_ms;
     if (meta.tier == stream::QualityTier::kInteractive) resolution_.record(frame_ms, meta.scale, quality_.frame_budget_ms);
-    if (engines_.metrics) {
-      engines_.metrics->render_ms.observe(image->render_ms);
-      engines_.metrics->encode_ms.observe(result->encode_ms);
-      engines_.metrics->frame_bytes.observe(static_cast<double>(result->jpeg->size()));
-    }
+    observe_encoded_frame(engines_.metrics.get(), *image, *result);
     if (!dedup_.is_duplicate(result->jpeg)) {
       const std::uint64_t seq = next_seq_();
       if (seq != 0) {
-        FrameMeta frame;
-        frame.view_id = config_.view_id;
-        frame.seq = seq;
-        frame.scene_revision = meta.scene_revision;
-        frame.tier = meta.tier == stream::QualityTier::kInteractive ? v1::QUALITY_TIER_INTERACTIVE
-                                                                    : v1::QUALITY_TIER_STILL;
-        frame.width = static_cast<std::uint32_t>(result->width);
-        frame.height = static_cast<std::uint32_t>(result->height);
-        frame.render_ms = static_cast<float>(image->render_ms);
-        frame.encode_ms = static_cast<float>(result->encode_ms);
-        frame.jpeg_quality = static_cast<std::uint32_t>(result->quality);
-        frame.timepoint = static_cast<std::uint32_t>(meta.timepoint);
-        frame.png = result->png;
+        const FrameMeta frame = encoded_frame_meta(
+            {config_.view_id, seq, meta.scene_revision, meta.tier, meta.timepoint}, *image, *result);
         reflected_input_seq_ = std::max(reflected_input_seq_, meta.input_seq);
         deliver(make_frame_parts(frame, result->jpeg), meta.input_seq, meta.input_received_ns);
       }

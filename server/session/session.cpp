@@ -7,6 +7,7 @@
 #include <boost/asio/post.hpp>
 
 #include "render/default_scene.hpp"
+#include "session/frame_stages.hpp"
 #include "session/log.hpp"
 #include "session/scene_codec.hpp"
 #include "session/strand_callbacks.hpp"
@@ -22,7 +23,6 @@ namespace {
 constexpr std::uint32_t kViewId = 0;  // one view per session for now
 constexpr auto kEncodeRetryDelay = std::chrono::milliseconds(5);
 constexpr auto kRenderRetryDelay = std::chrono::milliseconds(10);
-constexpr float kMaxSampleDistance = 10.0f;  // core::validate's upper bound
 
 core::Error invalid(std::string message) {
   return core::make_error(core::ErrorCode::kInvalidArgument, std::move(message));
@@ -33,10 +33,6 @@ core::Scene initial_scene(const SessionDataset& dataset, int width, int height) 
   if (dataset.timepoint) render::apply_noise_floor_thresholds(scene, *dataset.timepoint);  // no fog from the noise floor
   scene.revision = 1;
   return scene;
-}
-
-v1::QualityTier tier_to_proto(stream::QualityTier tier) {
-  return tier == stream::QualityTier::kInteractive ? v1::QUALITY_TIER_INTERACTIVE : v1::QUALITY_TIER_STILL;
 }
 
 bool same_camera(const core::Camera& a, const core::Camera& b) {
@@ -578,17 +574,7 @@ void Session::request_render() {
   job.timepoint = dataset_.timepoint;
   note_shown_timepoint(job.timepoint);
   job.scene = scene_;
-  if (meta.tier == stream::QualityTier::kInteractive) {
-    // Fewer samples per ray while the view moves; the still restores full sampling.
-    job.scene.view.sample_distance_voxels =
-        std::min(kMaxSampleDistance, job.scene.view.sample_distance_voxels *
-                                         static_cast<float>(quality_.interactive_step_factor));
-    for (auto& view : job.scene.extra_views) {
-      view.sample_distance_voxels = std::min(
-          kMaxSampleDistance, view.sample_distance_voxels * static_cast<float>(quality_.interactive_step_factor));
-    }
-  }
-  job.interactive = meta.tier == stream::QualityTier::kInteractive;  // may draw a coarser level
+  if (meta.tier == stream::QualityTier::kInteractive) apply_interactive_tier(job, quality_.interactive_step_factor);
   if (scene_.playback.playing && dataset_.stored) {
     // The next timepoint's streamed bricks are read ahead after this frame (issue #9 p3).
     const int count = dataset_.dataset->info().timepoint_count;
@@ -659,28 +645,13 @@ void Session::on_encoded(RenderMeta meta, std::shared_ptr<const render::Rendered
     if (meta.tier == stream::QualityTier::kInteractive) {
       resolution_.record(frame_ms, meta.scale, quality_.frame_budget_ms);
     }
-    if (services_.metrics) {
-      services_.metrics->render_ms.observe(image->render_ms);
-      services_.metrics->encode_ms.observe(result->encode_ms);
-      services_.metrics->frame_bytes.observe(static_cast<double>(result->jpeg->size()));
-    }
+    observe_encoded_frame(services_.metrics.get(), *image, *result);
     fanned_version_ = meta.version;
     if (dedup_.is_duplicate(result->jpeg)) {
       duplicate_frames_++;
     } else {
-      FrameMeta frame;
-      frame.view_id = kViewId;
-      frame.seq = ++frame_seq_;
-      frame.scene_revision = meta.scene_revision;
-      frame.tier = tier_to_proto(meta.tier);
-      frame.width = static_cast<std::uint32_t>(result->width);
-      frame.height = static_cast<std::uint32_t>(result->height);
-      frame.render_ms = static_cast<float>(image->render_ms);
-      frame.encode_ms = static_cast<float>(result->encode_ms);
-      frame.jpeg_quality = static_cast<std::uint32_t>(result->quality);
-      frame.timepoint = static_cast<std::uint32_t>(meta.timepoint);
-      frame.resolution_level = static_cast<std::uint32_t>(std::max(image->level, 0));
-      frame.png = result->png;
+      const FrameMeta frame =
+          encoded_frame_meta({kViewId, ++frame_seq_, meta.scene_revision, meta.tier, meta.timepoint}, *image, *result);
       last_frame_ = make_frame_parts(frame, result->jpeg);
       fan_out(*last_frame_);
     }

@@ -9,8 +9,6 @@
 #include <memory>
 #include <utility>
 
-#include "render/render_thread.hpp"
-#include "stream/encoder_pool.hpp"
 
 namespace fluocast::session {
 
@@ -34,16 +32,6 @@ void retry_after(boost::asio::steady_timer& timer, std::chrono::milliseconds del
     if (ec) return;
     if (auto self = owner.lock()) handler(*self);
   });
-}
-
-// An encode of `image` (kept alive by the task) at `params`; the caller sets on_done.
-inline stream::EncodeTask encode_task(const std::shared_ptr<const render::RenderedImage>& image,
-                                      const stream::EncodeParams& params) {
-  stream::EncodeTask task;
-  task.image = stream::ImageView{image->width, image->height, image->bottom_up, image->rgba};
-  task.params = params;
-  task.keepalive = image;
-  return task;
 }
 
 }  // namespace fluocast::session

@@ -1,8 +1,8 @@
 // Large data end to end (issue #9): the real binary serving a 20 MiB TIFF stack under a 16 MiB
 // host timepoint cache, a 4 MiB streamed-brick cache and a 16 MiB GPU budget, so the stack is
 // streamed from disk and drawn in bricks. A second server holds the same stack in memory, whole.
-// Over the WebSocket: frames arrive, moving the camera shows a coarser pyramid level and the still
-// refines to level 0; /metrics shows every budget held; stills, probes and paint strokes of the
+// Over the WebSocket: frames arrive, moving the camera shows a coarser pyramid level (in the shared
+// view and in an independent one) and the still refines to level 0; /metrics shows every budget held; stills, probes and paint strokes of the
 // streamed server match the in-memory server's.
 #include <unistd.h>
 
@@ -183,6 +183,27 @@ TEST_F(LargeData, MovingShowsACoarseLevelTheStillRefinesAndEveryBudgetHolds) {
   });
   ASSERT_TRUE(still) << "no still after the moves";
   EXPECT_EQ(still->frame().resolution_level(), 0u);
+
+  // Looking around on its own (an independent view), the client also moves on a coarse level and
+  // its frames say so.
+  v1::ClientMessage follow;
+  follow.set_seq(++p.seq);
+  follow.mutable_set_follow()->set_independent(true);
+  ASSERT_TRUE(p.client->send(follow));
+  std::uint32_t own_coarsest = 0;
+  for (int move = 0; move < 20 && own_coarsest == 0; ++move) {
+    yaw += 0.15;
+    ASSERT_TRUE(p.client->send(make_turned_camera(++p.seq, p.welcome.scene().view().camera(), yaw)));
+    auto frame = p.until([](const v1::ServerMessage& m) { return m.has_frame(); }, 30s);
+    ASSERT_TRUE(frame) << "no frame after a camera move of the independent view";
+    if (frame->frame().tier() == v1::QUALITY_TIER_INTERACTIVE) own_coarsest = frame->frame().resolution_level();
+  }
+  EXPECT_GE(own_coarsest, 1u) << "an independent view's interactive frames come from a coarser level";
+  auto own_still = p.until([](const v1::ServerMessage& m) {
+    return m.has_frame() && m.frame().tier() == v1::QUALITY_TIER_STILL;
+  });
+  ASSERT_TRUE(own_still) << "no still of the independent view";
+  EXPECT_EQ(own_still->frame().resolution_level(), 0u);
 
   auto m = metrics(*streamed_);
   RecordProperty("coarsest_level", std::to_string(coarsest));
