@@ -10,6 +10,8 @@ add_library(fluocast_io
   boost_json.cpp
   buffer_pool.cpp
   atomic_file.cpp
+  free_space.cpp
+  raw_nrrd_writer.cpp
   data_roots.cpp
   dataset_store.cpp
   file_sequence.cpp

@@ -6,6 +6,7 @@
 // true data maximum, SPEC §1). Later timepoints are read on request through the Dataset's
 // TimepointSource, which is thread-safe. Errors name the file's basename, never a full path.
 #include <cstddef>
+#include <filesystem>
 #include <memory>
 #include <string>
 
@@ -36,6 +37,11 @@ struct OpenOptions {
   // levels over it are not made. fluocast serve sets half the host brick cache, the bound the
   // renderer's own streamed pyramid builds keep.
   std::size_t streamed_levels_bytes = std::size_t{128} << 20;
+  // Where a gzip-compressed NRRD whose timepoints are streamed is inflated, once, into a raw
+  // cache file that is then streamed (gzip cannot be read in parts). The cache file is reused while
+  // the source's size and modification time match. Empty: such files are refused at open.
+  // fluocast serve sets <--state-dir>/nrrd-cache.
+  std::filesystem::path inflate_cache_dir;
   // Where timepoint buffers come from; null = fresh allocations (DatasetStore sets one).
   std::shared_ptr<BufferPool> buffers;
 };

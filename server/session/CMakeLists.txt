@@ -7,6 +7,7 @@ add_library(fluocast_session
   label_handler.cpp
   dataset_catalog.cpp
   dataset_handler.cpp
+  derived_channel.cpp
   download_store.cpp
   frame_stages.cpp
   job_table.cpp

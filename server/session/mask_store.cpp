@@ -21,6 +21,16 @@ core::Result<std::unique_ptr<MaskStore>> MaskStore::open(const fs::path& directo
     return core::make_error(core::ErrorCode::kIo, "cannot create the mask folder in the state directory");
   }
   fs::permissions(directory, fs::perms::owner_all, fs::perm_options::replace, ec);
+  // A derived channel still being written when the last server stopped is no channel of anyone
+  // (its session never added it): the file and any temporary sibling of it go.
+  for (fs::directory_iterator it(directory, ec), end; !ec && it != end; it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    if (name.find(".calc") != std::string::npos &&
+        (name.ends_with(".nrrd") || name.find(".nrrd.tmp-") != std::string::npos)) {
+      std::error_code ignored;
+      fs::remove(it->path(), ignored);
+    }
+  }
   return std::unique_ptr<MaskStore>(new MaskStore(directory));
 }
 
@@ -40,6 +50,21 @@ MaskStore::~MaskStore() {
 fs::path MaskStore::path_for(const std::string& session_id, int channel, Kind kind) const {
   const char* suffix = kind == Kind::kChannel ? ".d" : ".c";
   return directory_ / (session_id + suffix + std::to_string(channel) + (kind == Kind::kSparseMask ? ".fsm" : ".tif"));
+}
+
+fs::path MaskStore::calculation_path(const std::string& session_id, std::uint64_t job_id) const {
+  return directory_ / (session_id + ".calc" + std::to_string(job_id) + ".nrrd");
+}
+
+void MaskStore::save_streamed_channel(const std::string& session_id, int channel,
+                                      std::shared_ptr<DerivedChannelFile> file, std::string name) {
+  if (!is_valid_session_id(session_id) || channel < 0 || !file) return;
+  {
+    std::lock_guard lock(mutex_);
+    // A pending save this one replaces drops its file (removed unless another owner keeps it).
+    pending_[{session_id, channel, Kind::kChannel}] = Pending{nullptr, std::move(name), std::move(file)};
+  }
+  wake_.notify_all();
 }
 
 void MaskStore::save(const std::string& session_id, int channel, std::shared_ptr<const core::Volume> mask) {
@@ -67,8 +92,24 @@ core::Result<MaskStore::StoredChannel> MaskStore::load_channel(const std::string
     return core::make_error(core::ErrorCode::kInvalidArgument, "bad session id");
   }
   const fs::path path = path_for(session_id, channel, Kind::kChannel);
+  const fs::path streamed_path = fs::path(path).replace_extension(".nrrd");
   std::error_code ec;
-  if (!fs::exists(path, ec)) return core::make_error(core::ErrorCode::kNotFound, "no stored channel");
+  const auto read_name = [&](std::string& name) {
+    std::ifstream in(fs::path(path).replace_extension(".name"), std::ios::binary);
+    std::getline(in, name, '\0');
+    if (name.size() > 128) name.resize(128);  // names are limited when made, too
+    if (name.empty()) name = "channel " + std::to_string(channel);
+  };
+  // Each save removes the other form after writing its own; should a crash leave both, the newer wins.
+  const bool dense = fs::exists(path, ec);
+  if (fs::exists(streamed_path, ec) &&
+      (!dense || fs::last_write_time(streamed_path, ec) >= fs::last_write_time(path, ec))) {
+    StoredChannel out;
+    out.streamed_file = streamed_path;
+    read_name(out.name);
+    return out;
+  }
+  if (!dense) return core::make_error(core::ErrorCode::kNotFound, "no stored channel");
   auto dataset = io::open_dataset(path.string());
   if (!dataset) return dataset.error();
   auto tp = (*dataset)->timepoint(0);
@@ -81,10 +122,7 @@ core::Result<MaskStore::StoredChannel> MaskStore::load_channel(const std::string
   StoredChannel out{core::Volume(v.dims(), v.type(), v.spacing_um()), {}};
   std::copy(v.bytes().begin(), v.bytes().end(), out.volume.bytes().begin());
   out.volume.compute_range();
-  std::ifstream in(fs::path(path).replace_extension(".name"), std::ios::binary);
-  std::getline(in, out.name, '\0');
-  if (out.name.size() > 128) out.name.resize(128);  // names are limited when made, too
-  if (out.name.empty()) out.name = "channel " + std::to_string(channel);
+  read_name(out.name);
   return out;
 }
 
@@ -136,7 +174,7 @@ void MaskStore::write(const Key& key, const Pending& item) {
   const segment::SparseMask* sparse = volume ? segment::sparse_mask_of(*volume) : nullptr;
   // An all-zero mask is no selection; an all-zero derived channel is still a channel.
   const bool remove =
-      !volume || (sparse != nullptr && sparse->allocated_bricks() == 0) ||
+      (!volume && !item.file) || (sparse != nullptr && sparse->allocated_bricks() == 0) ||
       (kind == Kind::kMask && sparse == nullptr &&
        std::all_of(volume->bytes().begin(), volume->bytes().end(), [](std::byte b) { return b == std::byte{0}; }));
   core::Status status;
@@ -144,7 +182,10 @@ void MaskStore::write(const Key& key, const Pending& item) {
   if (remove) {
     fs::remove(path, ec);
     if (kind == Kind::kMask) fs::remove(path_for(session_id, channel, Kind::kSparseMask), ec);
-    if (kind == Kind::kChannel) fs::remove(fs::path(path).replace_extension(".name"), ec);
+    if (kind == Kind::kChannel) {
+      fs::remove(fs::path(path).replace_extension(".name"), ec);
+      fs::remove(fs::path(path).replace_extension(".nrrd"), ec);
+    }
   } else if (kind == Kind::kMask) {
     // A selection is kept in one form: the new one is written, then the other removed.
     const fs::path sparse_path = path_for(session_id, channel, Kind::kSparseMask);
@@ -161,7 +202,17 @@ void MaskStore::write(const Key& key, const Pending& item) {
     }
     if (status) fs::rename(temporary, name_path, ec);
     if (status && ec) status = core::make_error(core::ErrorCode::kIo, "cannot write the channel name");
-    if (status) status = io::write_tiff(path, *volume);
+    const fs::path streamed_path = fs::path(path).replace_extension(".nrrd");
+    if (status && item.file) {
+      // The finished calculation file becomes the stored copy (same folder: an atomic rename).
+      item.file->keep();
+      fs::rename(item.file->path(), streamed_path, ec);
+      if (ec) status = core::make_error(core::ErrorCode::kIo, "cannot keep the derived channel's file");
+      if (status) fs::remove(path, ec);
+    } else if (status) {
+      status = io::write_tiff(path, *volume);
+      if (status) fs::remove(streamed_path, ec);
+    }
   }
   if (!status) {
     log(LogLevel::kError, "session", kind == Kind::kMask ? "saving a mask failed" : "saving a derived channel failed",

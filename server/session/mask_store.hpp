@@ -9,7 +9,10 @@
 // memory at a time while writing or reading); a save of either form removes the other file.
 // Derived channels (channel calculations, extract/delete selection; issue #6) are kept the same
 // way as `<session>.d<k>.tif` (k = the channel's index in the session's timepoint, any data type)
-// with their display name in `<session>.d<k>.name`, so a restart brings them back.
+// with their display name in `<session>.d<k>.name`, so a restart brings them back. A derived
+// channel of streamed channels is never held whole: its job writes it as a raw NRRD
+// (`<session>.calc<job>.nrrd`, calculation_path), which becomes `<session>.d<k>.nrrd` once the
+// channel is added, and is opened streamed again on restart.
 #include <condition_variable>
 #include <cstdint>
 #include <filesystem>
@@ -23,6 +26,7 @@
 
 #include "core/result.hpp"
 #include "core/volume.hpp"
+#include "session/derived_channel.hpp"
 
 namespace fluocast::session {
 
@@ -44,9 +48,18 @@ class MaskStore {
   // Queues derived channel `channel` of the session; null removes the stored one. Thread-safe.
   void save_channel(const std::string& session_id, int channel, std::shared_ptr<const core::Volume> volume,
                     std::string name);
+  // Where the job `job_id` of a session writes a derived channel of streamed channels (open
+  // removes such files a crash left behind).
+  std::filesystem::path calculation_path(const std::string& session_id, std::uint64_t job_id) const;
+  // Queues derived channel `channel` of the session as the raw NRRD `file` (written at a
+  // calculation_path), kept as `<session>.d<k>.nrrd`. Thread-safe.
+  void save_streamed_channel(const std::string& session_id, int channel, std::shared_ptr<DerivedChannelFile> file,
+                             std::string name);
   struct StoredChannel {
     core::Volume volume;
     std::string name;
+    // Set instead of `volume` for a stored streamed channel (open_streamed_derived_channel opens it).
+    std::filesystem::path streamed_file;
   };
   // The stored derived channel, kNotFound when there is none, another error when it is unreadable
   // or does not have `dims`.
@@ -61,6 +74,7 @@ class MaskStore {
   struct Pending {
     std::shared_ptr<const core::Volume> volume;
     std::string name;  // derived channels only
+    std::shared_ptr<DerivedChannelFile> file;  // a streamed derived channel's raw NRRD
   };
   using Key = std::tuple<std::string, int, Kind>;
   std::filesystem::path path_for(const std::string& session_id, int channel, Kind kind = Kind::kMask) const;

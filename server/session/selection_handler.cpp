@@ -13,11 +13,13 @@
 
 #include <boost/asio/post.hpp>
 
+#include "io/read_progress.hpp"
 #include "segment/channel_calc.hpp"
 #include "segment/live_selection.hpp"
 #include "segment/mask_stats.hpp"
 #include "segment/selection_export.hpp"
 #include "segment/weight_map.hpp"
+#include "session/derived_channel.hpp"
 #include "session/log.hpp"
 #include "session/mask_store.hpp"
 #include "session/scene_codec.hpp"
@@ -46,28 +48,94 @@ const char* action_title(v1::SelectionCommand::Action action) {
   }
 }
 
+// An in-memory result as a derived channel.
+core::Result<DerivedChannel> in_memory(core::Result<core::Volume> volume) {
+  if (!volume) return volume.error();
+  return DerivedChannel{std::make_shared<const core::Volume>(std::move(*volume)), {}, nullptr};
+}
+
+using StreamedWrite = std::function<core::Result<segment::StreamedCalcStats>(const std::filesystem::path&,
+                                                                             const segment::StreamedCalcOptions&)>;
+
+// A result of streamed operands: `write` computes it slab by slab into the job's raw NRRD (the
+// first half of the progress), which is then opened streamed, read once by the open pass for its
+// range grid and levels (the second half). `significant_bits` (0: from the result's maximum).
+DerivedChannelTask streamed_derivation(StreamedWrite write, std::shared_ptr<const core::Timepoint> base,
+                                       int significant_bits) {
+  return [write = std::move(write), base = std::move(base),
+          significant_bits](const DerivedChannelJob& job) -> core::Result<DerivedChannel> {
+    auto file = std::make_shared<DerivedChannelFile>(job.target);  // removed unless the store keeps it
+    segment::StreamedCalcOptions options;
+    options.report = [&job](double fraction) { return job.report(0.5 * fraction); };
+    auto written = write(job.target, options);
+    if (!written) return written.error();
+    io::ReadProgress* reading = nullptr;
+    io::ReadProgress progress([&job, &reading](double fraction) {
+      if (!job.report(0.5 + 0.5 * fraction) && reading != nullptr) reading->cancel();
+    });
+    reading = &progress;
+    auto opened = open_streamed_derived_channel(job.target, *base, &progress);
+    if (!opened) return opened.error();
+    if (significant_bits > 0) {
+      auto volume = std::make_shared<core::Volume>(*opened->volume);  // shares the source
+      volume->set_significant_bits(significant_bits);
+      opened->volume = std::move(volume);
+    }
+    opened->file = std::move(file);
+    return opened;
+  };
+}
+
 }  // namespace
 
 void Session::start_selection() {
   if (closed_ || services_.masks == nullptr || services_.renderer == nullptr || !dataset_.timepoint) return;
-  // Derived channels first (their masks are restored with the others below), in index order; the
-  // first one missing or unreadable ends the run, since later indices would no longer line up.
-  if (dataset_.dataset->info().timepoint_count == 1 && !dataset_.timepoint->channels.empty()) {
-    const glm::ivec3 dims = dataset_.timepoint->channels.front()->dims();
-    for (int k = dataset_channels_; k < dataset_channels_ + kMaxDerivedChannels; ++k) {
-      if (k != static_cast<int>(dataset_.timepoint->channels.size())) break;
-      auto stored = services_.masks->load_channel(id_, k, dims);
-      if (!stored) {
-        if (stored.error().code != core::ErrorCode::kNotFound) {
+  if (dataset_.dataset->info().timepoint_count != 1 || dataset_.timepoint->channels.empty()) {
+    return restore_selection_masks();
+  }
+  // Derived channels first (their masks are restored with the others after them), in index
+  // order, read off the strand: a streamed one is surveyed (read once) as it is opened. The first
+  // one missing or unreadable ends the run, since later indices would no longer line up.
+  run_off_strand([weak = weak_from_this(), masks = services_.masks, session_id = id_, first = dataset_channels_,
+                  base = dataset_.timepoint] {
+    std::vector<std::pair<DerivedChannel, std::string>> restored;
+    const glm::ivec3 dims = base->channels.front()->dims();
+    for (int k = first; k < first + kMaxDerivedChannels; ++k) {
+      if (k != static_cast<int>(base->channels.size() + restored.size())) break;
+      auto stored = masks->load_channel(session_id, k, dims);
+      core::Result<DerivedChannel> channel = core::make_error(core::ErrorCode::kNotFound, "no stored channel");
+      if (stored && !stored->streamed_file.empty()) {
+        channel = open_streamed_derived_channel(stored->streamed_file, *base);
+      } else if (stored) {
+        channel = DerivedChannel{std::make_shared<const core::Volume>(std::move(stored->volume)), {}, nullptr};
+      } else {
+        channel = stored.error();
+      }
+      if (!channel) {
+        if (channel.error().code != core::ErrorCode::kNotFound) {
           log(LogLevel::kWarning, "session", "stored channel skipped",
-              {{"session", id_}, {"channel", std::to_string(k)}, {"detail", stored.error().message}});
+              {{"session", session_id}, {"channel", std::to_string(k)}, {"detail", channel.error().message}});
         }
         break;
       }
-      add_derived_channel(nullptr, 0, std::make_shared<const core::Volume>(std::move(stored->volume)),
-                          std::move(stored->name), /*persist=*/false);
+      restored.emplace_back(std::move(*channel), std::move(stored->name));
     }
-  }
+    auto self = weak.lock();
+    if (!self) return;
+    asio::post(self->strand_, [self, restored = std::move(restored), base]() mutable {
+      if (self->closed_) return;
+      if (self->dataset_.timepoint == base) {
+        for (auto& [channel, name] : restored) {
+          self->add_derived_channel(nullptr, 0, std::move(channel), std::move(name), /*persist=*/false);
+        }
+      }
+      self->restore_selection_masks();
+    });
+  });
+}
+
+void Session::restore_selection_masks() {
+  if (closed_ || services_.masks == nullptr || services_.renderer == nullptr || !dataset_.timepoint) return;
   const auto& channels = dataset_.timepoint->channels;
   for (int c = 0; c < static_cast<int>(channels.size()); ++c) {
     auto stored = services_.masks->load(id_, c, channels[static_cast<std::size_t>(c)]->dims());
@@ -105,6 +173,13 @@ void Session::submit_selection_job(const SelectionJobMeta& meta, render::Compute
 }
 
 bool Session::cancel_selection_job(std::uint64_t job_id) {
+  // A derived channel's job stops at its next slab and reports CANCELLED.
+  for (const auto& [id, cancelled] : derived_jobs_) {
+    if (id == job_id) {
+      cancelled->store(true);
+      return true;
+    }
+  }
   if (job_id == 0 || std::find(selection_job_ids_.begin(), selection_job_ids_.end(), job_id) == selection_job_ids_.end()) {
     return false;
   }
@@ -274,12 +349,25 @@ void Session::handle_selection_command(ClientState& client, std::uint64_t seq, c
                                    : "channel " + std::to_string(channel);
       // Shared, immutable inputs: the computation runs off the strand.
       std::shared_ptr<const core::Volume> volume = channels[static_cast<std::size_t>(channel)];
+      const std::string title = extract ? "Extract selection" : "Delete selection";
+      if (volume->is_streamed() || mask->is_streamed()) {
+        return derive_channel_off_strand(
+            client, seq,
+            streamed_derivation(
+                [volume, mask, extract](const std::filesystem::path& target, const segment::StreamedCalcOptions& o) {
+                  return extract ? segment::write_extract_selection(target, *volume, *mask, o)
+                                 : segment::write_delete_selection(target, *volume, *mask, o);
+                },
+                dataset_.timepoint, volume->significant_bits()),
+            base + (extract ? " (selection)" : " (selection removed)"), title);
+      }
       return derive_channel_off_strand(
           client, seq,
-          [volume, mask, extract]() {
-            return extract ? segment::extract_selection(*volume, *mask) : segment::delete_selection(*volume, *mask);
+          [volume, mask, extract](const DerivedChannelJob&) {
+            return in_memory(extract ? segment::extract_selection(*volume, *mask)
+                                     : segment::delete_selection(*volume, *mask));
           },
-          base + (extract ? " (selection)" : " (selection removed)"));
+          base + (extract ? " (selection)" : " (selection removed)"), title);
     }
     default:
       return send_error(client, core::make_error(core::ErrorCode::kInvalidArgument, "unknown selection action"), seq);
@@ -381,18 +469,28 @@ void Session::handle_channel_calculation(ClientState& client, std::uint64_t seq,
     name = std::string(segment::channel_op_name(*op)) + "(" + std::to_string(calc.channel_a()) +
            (unary ? "" : ", " + std::to_string(calc.channel_b())) + ")";
   }
+  if (a->is_streamed() || (b && b->is_streamed())) {
+    return derive_channel_off_strand(
+        client, seq,
+        streamed_derivation(
+            [op = *op, a, b](const std::filesystem::path& target, const segment::StreamedCalcOptions& o) {
+              return segment::write_calculation(target, op, *a, b.get(), o);
+            },
+            dataset_.timepoint, 0),
+        std::move(name), "Channel calculation");
+  }
   derive_channel_off_strand(
       client, seq,
-      [op = *op, a, b]() -> core::Result<core::Volume> {
+      [op = *op, a, b](const DerivedChannelJob&) {
         auto result = segment::calculate(op, *a, b.get());
         if (result) result->compute_range();
-        return result;
+        return in_memory(std::move(result));
       },
-      std::move(name));
+      std::move(name), "Channel calculation");
 }
 
-void Session::derive_channel_off_strand(ClientState& client, std::uint64_t seq,
-                                        std::function<core::Result<core::Volume>()> compute, std::string name) {
+void Session::derive_channel_off_strand(ClientState& client, std::uint64_t seq, DerivedChannelTask compute,
+                                        std::string name, std::string title) {
   // Refused up front what add_derived_channel would refuse, so no work is wasted.
   if (dataset_.dataset->info().timepoint_count > 1) {
     return send_error(client,
@@ -403,37 +501,76 @@ void Session::derive_channel_off_strand(ClientState& client, std::uint64_t seq,
     return send_error(client, core::make_error(core::ErrorCode::kResourceExhausted, "too many selection jobs waiting"), seq);
   }
   ++selection_jobs_;
-  const ClientId requester = client.id;
+  SelectionJobMeta meta;
+  meta.job_id = next_job_id();  // shared with the other job owners (job_table.hpp)
+  meta.client = client.id;
+  meta.seq = seq;
+  meta.title = std::move(title);
+  auto cancelled = std::make_shared<std::atomic<bool>>(false);
+  derived_jobs_.emplace_back(meta.job_id, cancelled);
+  DerivedChannelJob job;
+  job.job_id = meta.job_id;
+  // A result of streamed operands goes where a restart finds it (the state directory), else to a
+  // temporary file that goes with the channel.
+  if (services_.masks != nullptr) {
+    job.target = services_.masks->calculation_path(id_, meta.job_id);
+  } else {
+    std::error_code ec;
+    job.target = std::filesystem::temp_directory_path(ec) /
+                 ("fluocast-" + id_ + ".calc" + std::to_string(meta.job_id) + ".nrrd");
+  }
+  // Progress is posted at most every 100 ms; the session's end cancels the job too.
+  auto last_report = std::make_shared<std::chrono::steady_clock::time_point>();
+  job.report = [weak = weak_from_this(), meta, cancelled, last_report](double fraction) -> core::Status {
+    auto self = weak.lock();
+    if (!self || cancelled->load()) return core::make_error(core::ErrorCode::kCancelled, "cancelled");
+    const auto now = std::chrono::steady_clock::now();
+    if (now - *last_report >= std::chrono::milliseconds(100)) {
+      *last_report = now;
+      asio::post(self->strand_, [self, meta, fraction] {
+        if (!self->closed_) self->send_job_progress(meta, v1::JOB_STATE_RUNNING, fraction, "");
+      });
+    }
+    return {};
+  };
+  send_job_progress(meta, v1::JOB_STATE_RUNNING, 0.0, "");
   std::shared_ptr<const core::Timepoint> base = dataset_.timepoint;
-  run_off_strand([weak = weak_from_this(), compute = std::move(compute), name = std::move(name), requester, seq,
-                  base = std::move(base)]() mutable {
+  // The task holds the session weakly: a session that ends meanwhile stops the job at its next slab.
+  run_off_strand([weak = weak_from_this(), compute = std::move(compute), job = std::move(job), name = std::move(name),
+                  meta, base = std::move(base)]() mutable {
+    if (weak.expired()) return;
+    auto result = compute(job);
     auto self = weak.lock();
     if (!self) return;
-    auto result = compute();
-    asio::post(self->strand_, [self, result = std::move(result), name = std::move(name), requester, seq,
+    asio::post(self->strand_, [self, result = std::move(result), name = std::move(name), meta,
                                base = std::move(base)]() mutable {
       if (self->selection_jobs_ > 0) --self->selection_jobs_;
+      bool asked_to_stop = false;  // by CancelJob: the job's progress says so, no Error follows
+      std::erase_if(self->derived_jobs_, [&](const auto& entry) {
+        if (entry.first != meta.job_id) return false;
+        asked_to_stop = entry.second->load();
+        return true;
+      });
       if (self->closed_) return;
-      ClientState* client = self->find_client(requester);
+      ClientState* client = self->find_client(meta.client);
+      if (result && self->dataset_.timepoint != base) {
+        result = core::make_error(core::ErrorCode::kCancelled, "the dataset changed during the calculation");
+      }
       if (!result) {
-        if (client != nullptr) self->send_error(*client, result.error(), seq);
+        const bool cancelled = result.error().code == core::ErrorCode::kCancelled;
+        self->send_job_progress(meta, cancelled ? v1::JOB_STATE_CANCELLED : v1::JOB_STATE_FAILED, 0.0,
+                                cancelled ? "cancelled" : result.error().message);
+        if (client != nullptr && !(cancelled && asked_to_stop)) self->send_error(*client, result.error(), meta.seq);
         return;
       }
-      if (self->dataset_.timepoint != base) {
-        if (client != nullptr) {
-          self->send_error(*client,
-                           core::make_error(core::ErrorCode::kCancelled, "the dataset changed during the calculation"),
-                           seq);
-        }
-        return;
-      }
-      self->add_derived_channel(client, seq, std::make_shared<const core::Volume>(std::move(*result)), std::move(name));
+      self->send_job_progress(meta, v1::JOB_STATE_DONE, 1.0, "");
+      self->add_derived_channel(client, meta.seq, std::move(*result), std::move(name));
     });
   });
 }
 
-void Session::add_derived_channel(ClientState* client, std::uint64_t seq, std::shared_ptr<const core::Volume> volume,
-                                  std::string name, bool persist) {
+void Session::add_derived_channel(ClientState* client, std::uint64_t seq, DerivedChannel channel, std::string name,
+                                  bool persist) {
   const core::DatasetInfo& info = dataset_.dataset->info();
   if (info.timepoint_count > 1) {
     if (client == nullptr) return;
@@ -445,15 +582,13 @@ void Session::add_derived_channel(ClientState* client, std::uint64_t seq, std::s
     if (client == nullptr) return;
     return send_error(*client, core::make_error(core::ErrorCode::kResourceExhausted, "too many derived channels"), seq);
   }
-  auto timepoint = std::make_shared<core::Timepoint>(*dataset_.timepoint);
-  timepoint->channels.push_back(volume);
+  std::shared_ptr<const core::Timepoint> shared = grow_timepoint(*dataset_.timepoint, channel);
   core::DatasetInfo grown = info;
-  grown.channel_count = static_cast<int>(timepoint->channels.size());
+  grown.channel_count = static_cast<int>(shared->channels.size());
   core::ChannelInfo channel_info;
   channel_info.name = std::move(name);
   channel_info.color = core::default_channel_color(grown.channel_count - 1, grown.channel_count);
   grown.channels.push_back(channel_info);
-  std::shared_ptr<const core::Timepoint> shared = timepoint;
   dataset_.dataset = core::Dataset::from_timepoints(grown, {shared});
   dataset_.timepoint = shared;
   core::ChannelParams params;
@@ -463,7 +598,11 @@ void Session::add_derived_channel(ClientState* client, std::uint64_t seq, std::s
   params.visible = visible < 8;  // the ray caster casts at most 8 channels at once
   scene_.channels.push_back(params);
   if (persist && services_.masks != nullptr) {
-    services_.masks->save_channel(id_, grown.channel_count - 1, volume, channel_info.name);
+    if (channel.file) {
+      services_.masks->save_streamed_channel(id_, grown.channel_count - 1, std::move(channel.file), channel_info.name);
+    } else {
+      services_.masks->save_channel(id_, grown.channel_count - 1, channel.volume, channel_info.name);
+    }
   }
   log(LogLevel::kInfo, "session", "channel added", {{"session", id_}, {"name", channel_info.name}});
   // Every client (the sender included) needs the new DatasetInfo and scene.

@@ -21,6 +21,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include <boost/asio/any_io_executor.hpp>
@@ -32,6 +33,7 @@
 #include "fluocast/v1/fluocast.pb.h"
 #include "io/dataset_store.hpp"
 #include "render/render_thread.hpp"
+#include "session/derived_channel.hpp"
 #include "session/label_state.hpp"
 #include "session/independent_view.hpp"
 #include "session/metrics.hpp"
@@ -331,7 +333,8 @@ class Session : public std::enable_shared_from_this<Session> {
     std::string title;
     bool reply_only = false;  // a query: SelectionState to the asking client only
   };
-  void start_selection();  // restores stored masks (posted once by create)
+  void start_selection();  // restores stored derived channels, then masks (posted once by create)
+  void restore_selection_masks();  // start_selection's second step, once derived channels are back
   void handle_brush(ClientState& client, std::uint64_t seq, const fluocast::v1::Brush& brush);
   void handle_selection_command(ClientState& client, std::uint64_t seq, const fluocast::v1::SelectionCommand& command);
   void handle_channel_calculation(ClientState& client, std::uint64_t seq,
@@ -343,13 +346,13 @@ class Session : public std::enable_shared_from_this<Session> {
   void export_selection(ClientState& client, std::uint64_t seq, int channel);
   // `client` (the requester) may be gone by then: the channel is added for the others all the same.
   // `persist`: also keep it in the state directory (false when it was just restored from there).
-  void add_derived_channel(ClientState* client, std::uint64_t seq, std::shared_ptr<const core::Volume> volume,
-                           std::string name, bool persist = true);
+  void add_derived_channel(ClientState* client, std::uint64_t seq, DerivedChannel channel, std::string name,
+                           bool persist = true);
   // Channel calculations, extract and delete: `compute` runs off the strand (other clients'
-  // messages go on), then its result becomes a channel on the strand unless the timepoint changed
-  // meanwhile. Counts against max_selection_jobs while it runs.
-  void derive_channel_off_strand(ClientState& client, std::uint64_t seq,
-                                 std::function<core::Result<core::Volume>()> compute, std::string name);
+  // messages go on) as a job with JobProgress and CancelJob, then its result becomes a channel on
+  // the strand unless the timepoint changed meanwhile. Counts against max_selection_jobs.
+  void derive_channel_off_strand(ClientState& client, std::uint64_t seq, DerivedChannelTask compute, std::string name,
+                                 std::string title);
   void schedule_mask_save();
   void save_masks_now();
   // --- web workbench (issue #7): session/workbench_handler.cpp, on the strand ---
@@ -426,6 +429,8 @@ class Session : public std::enable_shared_from_this<Session> {
   std::size_t selection_jobs_ = 0;
   std::vector<std::uint64_t> selection_job_ids_;  // queued or running (at most max_selection_jobs)
   std::vector<std::uint64_t> stroke_job_ids_;     // the strokes among them
+  // Derived-channel jobs running off the strand: id and the cancel flag their progress polls.
+  std::vector<std::pair<std::uint64_t, std::shared_ptr<std::atomic<bool>>>> derived_jobs_;
   int dataset_channels_ = 0;  // channels of the dataset itself; later ones are derived
   boost::asio::steady_timer mask_save_timer_;
   bool mask_save_scheduled_ = false;
