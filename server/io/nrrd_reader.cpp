@@ -3,7 +3,10 @@
 // a leading non-spatial axis holds interleaved channels, a trailing `time` axis timepoints and
 // any other trailing non-spatial axis planar channels. Raw timepoints larger than
 // OpenOptions::stream_above_bytes are streamed (issue #9 p3): boxes are read with pread at
-// computed offsets, never the whole timepoint; gzip ones cannot be read in parts and are refused.
+// computed offsets, never the whole timepoint. Gzip cannot be read in parts: such a file over
+// the bound is inflated once into a raw cache file in OpenOptions::inflate_cache_dir (atomically,
+// after a disk-space check), reused while the source's size and modification time match, and
+// streamed from there; without a cache folder it is refused.
 #include <fcntl.h>
 #include <unistd.h>
 #include <zlib.h>
@@ -13,11 +16,16 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <mutex>
 #include <sstream>
+#include <string_view>
 
+#include "io/atomic_file.hpp"
 #include "io/buffer_pool.hpp"
+#include "io/free_space.hpp"
 #include "io/nrrd_header.hpp"
 #include "io/read_progress.hpp"
 #include "io/reader.hpp"
@@ -86,6 +94,59 @@ core::Status read_gzip(std::ifstream& in, std::uint64_t at, std::uint64_t skip, 
     }
   }
   return {};
+}
+
+// Inflates the whole gzip stream starting at file offset `at` (exactly `size` bytes) into `out`,
+// in pieces, counting them on `progress`.
+core::Status inflate_gzip_to(std::ifstream& in, std::uint64_t at, std::uint64_t size, AtomicFileWriter& out,
+                             ReadProgress* progress) {
+  in.seekg(static_cast<std::streamoff>(at));
+  std::unique_ptr<z_stream, GzipCloser> z(new z_stream{});
+  if (inflateInit2(z.get(), 16 + MAX_WBITS) != Z_OK) {
+    delete z.release();
+    return core::make_error(core::ErrorCode::kInternal, "cannot start gzip decoding");
+  }
+  std::vector<unsigned char> input(1 << 16);
+  const auto piece_bytes = static_cast<std::size_t>(std::min<std::uint64_t>(size, kReadPiece));
+  auto piece = std::make_unique_for_overwrite<unsigned char[]>(piece_bytes);
+  std::uint64_t produced = 0;
+  while (produced < size) {
+    const auto room = static_cast<uInt>(std::min<std::uint64_t>(piece_bytes, size - produced));
+    z->next_out = piece.get();
+    z->avail_out = room;
+    int rc = Z_OK;
+    while (z->avail_out > 0 && rc != Z_STREAM_END) {
+      if (z->avail_in == 0) {
+        in.read(reinterpret_cast<char*>(input.data()), static_cast<std::streamsize>(input.size()));
+        const auto got = in.gcount();
+        if (got <= 0) return core::make_error(core::ErrorCode::kCorruptData, "the gzip data is truncated");
+        z->next_in = input.data();
+        z->avail_in = static_cast<uInt>(got);
+      }
+      rc = inflate(z.get(), Z_NO_FLUSH);
+      if (rc != Z_OK && rc != Z_STREAM_END && rc != Z_BUF_ERROR) {
+        return core::make_error(core::ErrorCode::kCorruptData, "the gzip data is corrupt");
+      }
+    }
+    const std::uint64_t got = room - z->avail_out;
+    if (got < room) return core::make_error(core::ErrorCode::kCorruptData, "the gzip data ends before the declared size");
+    if (auto s = out.write(std::as_bytes(std::span(piece.get(), static_cast<std::size_t>(got)))); !s) {
+      return core::make_error(core::ErrorCode::kIo, "the inflated copy cannot be written (is the disk full?)");
+    }
+    produced += got;
+    if (auto s = advance_bytes(progress, got); !s) return s;
+  }
+  return {};
+}
+
+// FNV-1a: a stable name for a source's cache file across runs (std::hash need not be).
+std::uint64_t stable_hash(std::string_view text) {
+  std::uint64_t h = 14695981039346656037ull;
+  for (const char c : text) {
+    h ^= static_cast<unsigned char>(c);
+    h *= 1099511628211ull;
+  }
+  return h;
 }
 
 // An open file descriptor, closed with its last owner (reads use pread: no shared offset).
@@ -190,10 +251,11 @@ class NrrdChannelSource final : public core::VoxelSource {
 class NrrdSource final : public ProgressiveSource {
  public:
   NrrdSource(core::DatasetInfo info, NrrdHeader header, fs::path data_path, std::uint64_t data_offset,
-             std::size_t max_bytes, std::shared_ptr<BufferPool> buffers, bool streamed, std::size_t levels_bytes)
+             std::size_t max_bytes, std::shared_ptr<BufferPool> buffers, bool streamed, std::size_t levels_bytes,
+             fs::path inflate_dir)
       : info_(std::move(info)), header_(std::move(header)), data_path_(std::move(data_path)),
         data_offset_(data_offset), max_bytes_(max_bytes), buffers_(std::move(buffers)), streamed_(streamed),
-        levels_bytes_(levels_bytes) {}
+        levels_bytes_(levels_bytes), inflate_dir_(std::move(inflate_dir)) {}
 
   core::Result<std::shared_ptr<const core::Timepoint>> read_reporting(int t, ReadProgress* progress) override {
     if (t < 0 || t >= info_.timepoint_count) {
@@ -254,14 +316,22 @@ class NrrdSource final : public ProgressiveSource {
   // grid (first frames skip empty bricks) and its coarse pyramid levels.
   core::Result<std::shared_ptr<const core::Timepoint>> read_streamed(int t, ReadProgress* progress) {
     static constexpr std::size_t kRangeSlabBytes = std::size_t{8} << 20;
-    const int fd = ::open(data_path_.c_str(), O_RDONLY | O_CLOEXEC);
+    fs::path raw_path = data_path_;
+    std::uint64_t raw_offset = data_offset_;
+    const std::uint64_t voxels = static_cast<std::uint64_t>(info_.dims.x) * static_cast<std::uint64_t>(info_.dims.y) *
+                                 static_cast<std::uint64_t>(info_.dims.z);
+    const std::uint64_t tp_bytes = voxels * core::bytes_per_voxel(info_.type) * static_cast<std::uint64_t>(info_.channel_count);
+    if (header_.gzip) {
+      auto inflated = inflated_copy(progress, tp_bytes);  // counts the open pass's bytes too
+      if (!inflated) return inflated.error();
+      raw_path = std::move(*inflated);
+      raw_offset = 0;
+    }
+    const int fd = ::open(raw_path.c_str(), O_RDONLY | O_CLOEXEC);
     if (fd < 0) return nrrd_error(info_.name, core::ErrorCode::kIo, "the data file cannot be opened");
     auto file = std::make_shared<const SharedFile>(fd);
     const std::size_t bpv = core::bytes_per_voxel(info_.type);
-    const std::uint64_t voxels = static_cast<std::uint64_t>(info_.dims.x) * static_cast<std::uint64_t>(info_.dims.y) *
-                                 static_cast<std::uint64_t>(info_.dims.z);
-    const std::uint64_t tp_bytes = voxels * bpv * static_cast<std::uint64_t>(info_.channel_count);
-    expect_bytes(progress, tp_bytes);
+    if (!header_.gzip) expect_bytes(progress, tp_bytes);
     const std::size_t plane_bytes = static_cast<std::size_t>(info_.dims.x) * static_cast<std::size_t>(info_.dims.y) * bpv;
     const int slab = static_cast<int>(std::clamp<std::size_t>(kRangeSlabBytes / plane_bytes, 1, static_cast<std::size_t>(info_.dims.z)));
     SurveyLevels levels;
@@ -274,7 +344,7 @@ class NrrdSource final : public ProgressiveSource {
     for (int c = 0; c < info_.channel_count; ++c) {
       auto source = std::make_shared<NrrdChannelSource>(info_.name, file, info_.dims, info_.type, info_.channel_count, c,
                                                         header_.channels_interleaved && info_.channel_count > 1,
-                                                        header_.big_endian, data_offset_ + tp_bytes * static_cast<std::uint64_t>(t));
+                                                        header_.big_endian, raw_offset + tp_bytes * static_cast<std::uint64_t>(t));
       // Whole rows are the cheap read (one pread per plane or per row).
       auto survey = survey_source(std::move(source), info_.dims, info_.type, {info_.dims.x, info_.dims.y, slab},
                                   {info_.dims.x, info_.dims.y, 1}, progress, levels);
@@ -286,6 +356,51 @@ class NrrdSource final : public ProgressiveSource {
     return std::shared_ptr<const core::Timepoint>(std::move(timepoint));
   }
 
+  // The raw cache file of a gzip source (all timepoints, inflated once): `<hash of the data
+  // file's path>-<its size>-<its mtime>.raw`. A file of that name and the inflated size is reused;
+  // older copies of the same source (another size or time) are removed first.
+  // `also_expected`: the bytes the caller reads next, declared on `progress` with the inflation's.
+  core::Result<fs::path> inflated_copy(ReadProgress* progress, std::uint64_t also_expected) {
+    std::lock_guard lock(inflate_mutex_);
+    std::error_code ec;
+    const fs::path source = fs::weakly_canonical(data_path_, ec);
+    const std::uint64_t source_size = fs::file_size(data_path_, ec);
+    const auto mtime = fs::last_write_time(data_path_, ec);
+    if (ec) return nrrd_error(info_.name, core::ErrorCode::kIo, "the data file cannot be read");
+    char prefix[24];
+    std::snprintf(prefix, sizeof prefix, "%016llx-", static_cast<unsigned long long>(stable_hash(source.string())));
+    const std::string name = prefix + std::to_string(source_size) + "-" +
+                             std::to_string(mtime.time_since_epoch().count()) + ".raw";
+    const fs::path cached = inflate_dir_ / name;
+    const std::uint64_t total = info_.bytes_per_timepoint() * static_cast<std::uint64_t>(info_.timepoint_count);
+    if (fs::is_regular_file(cached, ec) && fs::file_size(cached, ec) == total && !ec) {
+      expect_bytes(progress, also_expected);
+      return cached;
+    }
+    fs::create_directories(inflate_dir_, ec);
+    fs::permissions(inflate_dir_, fs::perms::owner_all, fs::perm_options::replace, ec);
+    for (fs::directory_iterator it(inflate_dir_, ec), end; !ec && it != end; it.increment(ec)) {
+      if (it->path().filename().string().starts_with(prefix)) {
+        std::error_code ignored;
+        fs::remove(it->path(), ignored);  // a copy of an older version of this file
+      }
+    }
+    if (auto s = require_free_space(inflate_dir_, total, "the inflated copy of " + info_.name); !s) return s.error();
+    auto out = AtomicFileWriter::create(cached);
+    if (!out) return nrrd_error(info_.name, out.error().code, "the inflated copy cannot be created");
+    std::ifstream in(data_path_, std::ios::binary);
+    if (!in) return nrrd_error(info_.name, core::ErrorCode::kIo, "the data file cannot be opened");
+    expect_bytes(progress, total + also_expected);
+    if (auto s = inflate_gzip_to(in, data_offset_, total, *out, progress); !s) {
+      if (s.error().code == core::ErrorCode::kCancelled) return s.error();
+      return nrrd_error(info_.name, s.error().code, s.error().message);
+    }
+    if (auto s = out->commit(); !s) {
+      return nrrd_error(info_.name, core::ErrorCode::kIo, "the inflated copy cannot be finished");
+    }
+    return cached;
+  }
+
   core::DatasetInfo info_;
   NrrdHeader header_;
   fs::path data_path_;
@@ -294,6 +409,8 @@ class NrrdSource final : public ProgressiveSource {
   std::shared_ptr<BufferPool> buffers_;
   bool streamed_;
   std::size_t levels_bytes_;  // the open pass's pyramid levels, all channels (0 = none)
+  fs::path inflate_dir_;      // where a streamed gzip source is inflated
+  std::mutex inflate_mutex_;  // one inflation per source at a time
 };
 
 }  // namespace
@@ -317,13 +434,14 @@ core::Result<ReaderOutput> read_nrrd(const fs::path& path, const OpenOptions& op
                                  static_cast<double>(header.size_z) * static_cast<double>(header.channels) *
                                  static_cast<double>(core::bytes_per_voxel(header.type));
   const bool streamed = options.stream_above_bytes > 0 && timepoint_bytes > static_cast<double>(options.stream_above_bytes);
-  if (streamed && header.gzip) {
+  if (streamed && header.gzip && options.inflate_cache_dir.empty()) {
     const auto mib = [](double bytes) { return std::to_string(static_cast<long long>(std::ceil(bytes / 1048576.0))); };
     return nrrd_error(name, core::ErrorCode::kResourceExhausted,
                       "a timepoint (" + mib(timepoint_bytes) + " MiB) is larger than the host memory budget (" +
                           mib(static_cast<double>(options.stream_above_bytes)) +
                           " MiB), and gzip-compressed NRRD cannot be read in parts; raise --cache-mb above the "
-                          "timepoint's size, or convert the file to raw NRRD or OME-Zarr to stream it");
+                          "timepoint's size, start the server with --state-dir (it inflates the file there once and "
+                          "streams it), or convert the file to raw NRRD or OME-Zarr to stream it");
   }
   auto counts = core::checked_volume_bytes({header.size_x, header.size_y, header.size_z}, header.channels, header.type,
                                            streamed ? std::numeric_limits<std::size_t>::max() : options.max_volume_bytes);
@@ -369,7 +487,8 @@ core::Result<ReaderOutput> read_nrrd(const fs::path& path, const OpenOptions& op
   ReaderOutput out;
   out.source = std::make_unique<NrrdSource>(info, header, data_path, data_offset, options.max_volume_bytes,
                                             options.buffers, streamed,
-                                            survey_levels_bytes(options.streamed_levels_bytes, options.stream_above_bytes));
+                                            survey_levels_bytes(options.streamed_levels_bytes, options.stream_above_bytes),
+                                            options.inflate_cache_dir);
   out.info = std::move(info);
   return out;
 }

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstring>
 #include <vector>
 
 namespace fluocast::render {
@@ -34,16 +35,51 @@ float noise_floor_threshold(const core::Volume& volume) {
   std::vector<std::uint32_t> histogram(kBins, 0);
   std::size_t count = 0;
   int max_bin = 0;
-  for (std::size_t i = 0; i < n; i += stride) {
-    const int x = static_cast<int>(i % static_cast<std::size_t>(d.x));
-    const int y = static_cast<int>((i / static_cast<std::size_t>(d.x)) % static_cast<std::size_t>(d.y));
-    const int z = static_cast<int>(i / (static_cast<std::size_t>(d.x) * static_cast<std::size_t>(d.y)));
-    const double v = scale * volume.normalized(x, y, z);
-    if (!std::isfinite(v)) continue;
+  const auto add = [&](double normalized) {
+    const double v = scale * normalized;
+    if (!std::isfinite(v)) return;
     const int bin = std::clamp(static_cast<int>(v * kBins), 0, kBins - 1);
     ++histogram[static_cast<std::size_t>(bin)];
     max_bin = std::max(max_bin, bin);
     ++count;
+  };
+  if (volume.is_streamed()) {
+    // The same samples, read a plane at a time (one read per plane that holds a sample) rather
+    // than voxel by voxel: voxel reads of a streamed channel are file reads each.
+    const std::size_t plane = static_cast<std::size_t>(d.x) * static_cast<std::size_t>(d.y);
+    const std::size_t bpv = core::bytes_per_voxel(volume.type());
+    std::vector<std::byte> voxels(plane * bpv);
+    for (int z = 0; z < d.z; ++z) {
+      const std::size_t lo = static_cast<std::size_t>(z) * plane;
+      const std::size_t first = (lo + stride - 1) / stride * stride;
+      if (first >= lo + plane) continue;
+      if (!volume.read_box({0, 0, z}, {d.x, d.y, 1}, voxels)) continue;  // a failed read adds nothing
+      for (std::size_t i = first; i < lo + plane; i += stride) {
+        const std::byte* at = voxels.data() + (i - lo) * bpv;
+        switch (volume.type()) {
+          case core::DataType::kU8: add(static_cast<double>(static_cast<std::uint8_t>(*at)) / 255.0); break;
+          case core::DataType::kU16: {
+            std::uint16_t v;
+            std::memcpy(&v, at, sizeof v);
+            add(v / 65535.0);
+            break;
+          }
+          case core::DataType::kF32: {
+            float v;
+            std::memcpy(&v, at, sizeof v);
+            add(v);
+            break;
+          }
+        }
+      }
+    }
+  } else {
+    for (std::size_t i = 0; i < n; i += stride) {
+      const int x = static_cast<int>(i % static_cast<std::size_t>(d.x));
+      const int y = static_cast<int>((i / static_cast<std::size_t>(d.x)) % static_cast<std::size_t>(d.y));
+      const int z = static_cast<int>(i / (static_cast<std::size_t>(d.x) * static_cast<std::size_t>(d.y)));
+      add(volume.normalized(x, y, z));
+    }
   }
   if (count == 0) return 0.0f;
   auto bin_at_rank = [&](const std::vector<std::uint32_t>& h, std::size_t rank) {

@@ -4,8 +4,12 @@
 // the bound is refused with a clear error (it cannot be read in parts).
 #include <gtest/gtest.h>
 
+#include <zlib.h>
+
+#include <chrono>
 #include <cstring>
 #include <filesystem>
+#include <vector>
 
 #include <glm/common.hpp>
 
@@ -98,10 +102,13 @@ void expect_same_boxes(const core::Volume& streamed, const core::Volume& whole) 
   }
 }
 
-void expect_streamed_equals_whole(const std::filesystem::path& path) {
+// `inflate_dir`: where a gzip file is inflated to be streamed.
+void expect_streamed_equals_whole(const std::filesystem::path& path, const std::filesystem::path& inflate_dir = {}) {
   auto whole = open_dataset(path.string());
   ASSERT_TRUE(whole.ok()) << whole.error().message;
-  auto streamed = open_dataset(path.string(), streaming());
+  OpenOptions streamed_options = streaming();
+  streamed_options.inflate_cache_dir = inflate_dir;
+  auto streamed = open_dataset(path.string(), streamed_options);
   ASSERT_TRUE(streamed.ok()) << streamed.error().message;
   ASSERT_EQ(streamed.value()->info().dims, kDims);
   for (int t = 0; t < whole.value()->info().timepoint_count; ++t) {
@@ -127,6 +134,7 @@ void expect_streamed_equals_whole(const std::filesystem::path& path) {
   // equal to the box averages of the whole read.
   OpenOptions with_levels;
   with_levels.stream_above_bytes = std::size_t{200} << 10;  // each timepoint here is larger
+  with_levels.inflate_cache_dir = inflate_dir;
   auto leveled = open_dataset(path.string(), with_levels);
   ASSERT_TRUE(leveled.ok()) << leveled.error().message;
   auto a = leveled.value()->timepoint(0);
@@ -228,6 +236,93 @@ TEST(StreamedNrrd, GzipOverTheBudgetIsRefusedClearlyAndReadWholeUnder) {
   auto whole = open_dataset(path.string(), roomy);
   ASSERT_FALSE(whole.ok());
   EXPECT_EQ(whole.error().message.find("host memory budget"), std::string::npos) << "a gzip error, not the budget";
+}
+
+// The samples gzip-compressed (one gzip member, as teem writes it).
+std::string gzip_of(const std::string& raw) {
+  z_stream z{};
+  EXPECT_EQ(deflateInit2(&z, 6, Z_DEFLATED, 16 + MAX_WBITS, 8, Z_DEFAULT_STRATEGY), Z_OK);
+  std::string out(deflateBound(&z, static_cast<uLong>(raw.size())), '\0');
+  z.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(raw.data()));
+  z.avail_in = static_cast<uInt>(raw.size());
+  z.next_out = reinterpret_cast<Bytef*>(out.data());
+  z.avail_out = static_cast<uInt>(out.size());
+  EXPECT_EQ(deflate(&z, Z_FINISH), Z_STREAM_END);
+  out.resize(z.total_out);
+  deflateEnd(&z);
+  return out;
+}
+
+std::vector<std::filesystem::path> files_in(const std::filesystem::path& dir) {
+  std::vector<std::filesystem::path> out;
+  std::error_code ec;
+  for (const auto& e : std::filesystem::directory_iterator(dir, ec)) out.push_back(e.path());
+  return out;
+}
+
+TEST(StreamedNrrd, GzipOverTheBudgetIsInflatedOnceIntoACacheAndStreamed) {
+  TempDir dir;
+  const auto cache = dir / "cache";
+  const std::string header = "NRRD0004\ntype: uint16\ndimension: 4\nsizes: 64 48 40 2\nkinds: domain domain domain list\n"
+                             "encoding: gzip\nendian: big\n\n";
+  const std::string raw = nrrd_samples(2, 1, false, false, true);
+  test::write_bytes(dir / "packed.nrrd", header + gzip_of(raw));
+  // Two timepoints, one gzip stream: timepoint 1 comes from the same cache file.
+  test::write_bytes(dir / "series.nrrd",
+                    "NRRD0004\ntype: uint16\ndimension: 4\nsizes: 64 48 40 2\nkinds: domain domain domain time\n"
+                    "encoding: gzip\nendian: little\n\n" + gzip_of(nrrd_samples(1, 2, false, false, false)));
+  expect_streamed_equals_whole(dir / "packed.nrrd", cache);
+  expect_streamed_equals_whole(dir / "series.nrrd", dir / "cache-series");
+  // One raw copy per source, of the inflated size.
+  for (const auto& folder : {cache, dir / "cache-series"}) {
+    auto cached = files_in(folder);
+    ASSERT_EQ(cached.size(), 1u);
+    EXPECT_EQ(cached.front().extension(), ".raw");
+    EXPECT_EQ(std::filesystem::file_size(cached.front()), raw.size());
+  }
+
+  // Opened again: the copy is reused, not inflated again.
+  OpenOptions options = streaming();
+  options.inflate_cache_dir = cache;
+  const auto copy_of_packed = [&] {
+    for (const auto& f : files_in(cache)) {
+      if (std::filesystem::file_size(f) == raw.size()) return f;
+    }
+    return std::filesystem::path();
+  };
+  const auto first_copy = copy_of_packed();
+  ASSERT_FALSE(first_copy.empty());
+  const auto written_at = std::filesystem::last_write_time(first_copy);
+  ASSERT_TRUE(open_dataset((dir / "packed.nrrd").string(), options).ok());
+  EXPECT_EQ(std::filesystem::last_write_time(first_copy), written_at) << "the copy was reused";
+  // A changed source (same size, other content and time) gets a fresh copy; the stale one goes.
+  test::write_bytes(dir / "packed.nrrd", header + gzip_of(nrrd_samples(2, 1, false, false, false)));
+  std::filesystem::last_write_time(dir / "packed.nrrd", written_at + std::chrono::seconds(5));
+  auto changed = open_dataset((dir / "packed.nrrd").string(), options);
+  ASSERT_TRUE(changed.ok()) << changed.error().message;
+  EXPECT_EQ(files_in(cache).size(), 1u) << "the stale copy was replaced";
+  EXPECT_FALSE(std::filesystem::exists(first_copy));
+  auto whole = open_dataset((dir / "packed.nrrd").string());
+  ASSERT_TRUE(whole.ok());
+  expect_same_boxes(*changed.value()->timepoint(0).value()->channels[1], *whole.value()->timepoint(0).value()->channels[1]);
+
+  // A truncated and a corrupt stream: clear errors naming the file, not its folder; no copy left.
+  const std::string packed = gzip_of(raw);
+  std::string corrupt = packed;
+  for (std::size_t i = corrupt.size() / 3; i < corrupt.size() / 3 + 64; ++i) corrupt[i] = static_cast<char>(corrupt[i] ^ 0x5a);
+  test::write_bytes(dir / "cut.nrrd", header + packed.substr(0, packed.size() / 2));
+  test::write_bytes(dir / "bad.nrrd", header + corrupt);
+  for (const char* name : {"cut.nrrd", "bad.nrrd"}) {
+    SCOPED_TRACE(name);
+    auto refused = open_dataset((dir / name).string(), options);
+    ASSERT_FALSE(refused.ok());
+    EXPECT_EQ(refused.error().code, core::ErrorCode::kCorruptData);
+    const std::string& m = refused.error().message;
+    EXPECT_NE(m.find(name), std::string::npos) << m;
+    EXPECT_NE(m.find("gzip data"), std::string::npos) << m;
+    EXPECT_EQ(m.find(dir.path().string()), std::string::npos) << "no paths in errors: " << m;
+  }
+  EXPECT_EQ(files_in(cache).size(), 1u) << "a failed inflation leaves no copy and no temporary file";
 }
 
 TEST(StreamedSections, AFolderOfSectionsStreamsPlaneByPlane) {

@@ -51,6 +51,39 @@ TEST(NoiseFloorThreshold, SitsAboveTheBackgroundNoiseAndBelowTheSignal) {
   EXPECT_LT(static_cast<double>(above) / background, 0.002);
 }
 
+// A streamed channel (issue #9) whose reads are counted: voxel reads would be file reads each.
+class CountingSource final : public core::VoxelSource {
+ public:
+  explicit CountingSource(std::shared_ptr<const core::Volume> dense) : dense_(std::move(dense)) {}
+  core::Status read_box(glm::ivec3 origin, glm::ivec3 size, std::span<std::byte> out) const override {
+    ++reads;
+    return dense_->read_box(origin, size, out);
+  }
+  mutable std::size_t reads = 0;
+
+ private:
+  std::shared_ptr<const core::Volume> dense_;
+};
+
+TEST(NoiseFloorThreshold, AStreamedChannelGivesTheSameThresholdReadingAPlaneAtATime) {
+  std::mt19937 rng(3);
+  std::normal_distribution<double> noise(300.0, 40.0);
+  auto big = std::make_shared<core::Volume>(glm::ivec3{160, 160, 100}, core::DataType::kU16);  // 2.56 M: every 2nd voxel
+  for (auto& v : big->as<std::uint16_t>()) v = static_cast<std::uint16_t>(std::clamp(std::round(noise(rng)), 0.0, 4095.0));
+  big->as<std::uint16_t>()[12345] = 3000;
+  big->compute_range();
+  auto thin = std::make_shared<core::Volume>(glm::ivec3{2, 1, 2600000}, core::DataType::kU8);  // stride 2 > a plane: planes skipped
+  for (auto& v : thin->as<std::uint8_t>()) v = static_cast<std::uint8_t>(std::clamp(std::round(noise(rng) / 8.0), 0.0, 255.0));
+  thin->compute_range();
+  for (const auto& dense : {noisy_cube(100.0, 10.0, 2000), big, thin}) {
+    auto source = std::make_shared<CountingSource>(dense);
+    auto streamed = core::Volume::streamed(dense->dims(), dense->type(), dense->spacing_um(), source);
+    streamed.set_range(dense->min_value(), dense->max_value());
+    EXPECT_EQ(noise_floor_threshold(streamed), noise_floor_threshold(*dense)) << "the same samples";
+    EXPECT_LE(source->reads, static_cast<std::size_t>(dense->dims().z)) << "one read per plane at most";
+  }
+}
+
 TEST(NoiseFloorThreshold, NeverHidesAWholeChannel) {
   auto constant = std::make_shared<core::Volume>(glm::ivec3{8, 8, 8}, core::DataType::kU8);
   for (auto& b : constant->as<std::uint8_t>()) b = 90;

@@ -2,14 +2,21 @@
 // absent settings, camera and viewport fallbacks, clip planes from the scene, and every bad value
 // refused before the engine sees it. Plus MaskStore round trips.
 #include <cmath>
+#include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <limits>
 
 #include <gtest/gtest.h>
 #include <unistd.h>
 
 #include "render/default_scene.hpp"
+#include "core/level_chain.hpp"
+#include "io/open_dataset.hpp"
+#include "io/raw_nrrd_writer.hpp"
+#include "segment/channel_calc.hpp"
 #include "segment/sparse_mask.hpp"
+#include "session/derived_channel.hpp"
 #include "session/mask_store.hpp"
 #include "session/scene_codec.hpp"
 #include "session/selection_codec.hpp"
@@ -333,6 +340,111 @@ TEST(MaskStore, SavesLoadsAndRemovesDerivedChannels) {
   EXPECT_TRUE((*store)->load(id, 3, {8, 6, 4}).ok()) << "the mask of the same index stays";
   store->reset();
   std::filesystem::remove_all(dir);
+}
+
+// Derived channels of streamed channels (issue #9): the calculation's raw NRRD becomes the
+// stored copy, leftovers of a crash go at open, the stored file opens streamed with the levels
+// the dataset's channels have (equal to the in-memory result's box averages), and bad files or
+// other dims are clear errors naming no path.
+TEST(MaskStore, KeepsStreamedDerivedChannelsAndOpensThemStreamedWithTheDatasetsLevels) {
+  namespace fs = std::filesystem;
+  const auto dir = fs::path(::testing::TempDir()) / ("streamed-channels-" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string id = "0123456789abcdef0123456789abcdef";
+  std::ofstream(dir / (id + ".calc99.nrrd")) << "a calculation cut short";
+  std::ofstream(dir / ("." + id + ".calc98.nrrd.tmp-1-0")) << "its temporary file";
+  auto store = MaskStore::open(dir);
+  ASSERT_TRUE(store.ok());
+  EXPECT_FALSE(fs::exists(dir / (id + ".calc99.nrrd"))) << "leftovers of a crash are removed at open";
+  EXPECT_FALSE(fs::exists(dir / ("." + id + ".calc98.nrrd.tmp-1-0")));
+
+  // The dataset: one u16 channel streamed from a raw NRRD, with open-pass levels.
+  const glm::ivec3 dims{70, 52, 30};
+  core::Volume dense(dims, core::DataType::kU16, {0.5, 0.5, 1.0});
+  for (std::size_t i = 0; i < dense.voxel_count(); ++i) dense.as<std::uint16_t>()[i] = static_cast<std::uint16_t>((i * 37) % 3001);
+  dense.compute_range();
+  {
+    auto writer = io::RawNrrdWriter::create(dir / "base.nrrd", dims, dense.type(), dense.spacing_um(), "the base");
+    ASSERT_TRUE(writer.ok()) << writer.error().message;
+    ASSERT_TRUE(writer->write(dense.bytes()).ok());
+    ASSERT_TRUE(writer->commit().ok());
+  }
+  io::OpenOptions streaming;
+  streaming.stream_above_bytes = 100 << 10;    // the 218 KiB timepoint is streamed
+  streaming.streamed_levels_bytes = 20 << 10;  // level 1 (55 KiB) is over it: level 2 (7 KiB) only
+  auto opened = io::open_dataset((dir / "base.nrrd").string(), streaming);
+  ASSERT_TRUE(opened.ok()) << opened.error().message;
+  auto base = (*opened)->timepoint(0);
+  ASSERT_TRUE(base.ok());
+  const core::Timepoint& tp = **base;
+  ASSERT_TRUE(tp.channels.front()->is_streamed());
+  ASSERT_GE(tp.levels.size(), 2u);
+  ASSERT_TRUE(tp.levels[0].empty()) << "level 1 is over the bound";
+  ASSERT_FALSE(tp.levels[1].empty());
+
+  // Invert, written slab by slab where the store wants it, kept as channel 1.
+  const fs::path target = (*store)->calculation_path(id, 7);
+  EXPECT_EQ(target.parent_path(), dir);
+  ASSERT_TRUE(segment::write_calculation(target, segment::ChannelOp::kInvert, *tp.channels.front(), nullptr).ok());
+  auto channel = open_streamed_derived_channel(target, tp);
+  ASSERT_TRUE(channel.ok()) << channel.error().message;
+  ASSERT_TRUE(channel->volume->is_streamed());
+  ASSERT_EQ(channel->levels.size(), tp.levels.size());
+  auto memory = segment::calculate(segment::ChannelOp::kInvert, dense, nullptr);
+  ASSERT_TRUE(memory.ok());
+  std::shared_ptr<const core::Volume> expected = std::make_shared<core::Volume>(std::move(*memory));
+  const auto chain = core::plan_level_chain(dims, dense.spacing_um(), dense.type(), 1, 0);
+  for (std::size_t l = 0; l < tp.levels.size(); ++l) {
+    expected = core::downsample_volume(*expected, chain.factors[l + 1]);
+    EXPECT_EQ(channel->levels[l] == nullptr, tp.levels[l].empty()) << "level " << l + 1;
+    if (!channel->levels[l]) continue;
+    ASSERT_EQ(channel->levels[l]->dims(), tp.levels[l].front()->dims());
+    EXPECT_EQ(std::memcmp(channel->levels[l]->bytes().data(), expected->bytes().data(), expected->byte_size()), 0)
+        << "level " << l + 1 << " equals the in-memory result's";
+  }
+  const auto grown = grow_timepoint(tp, *channel);
+  ASSERT_EQ(grown->channels.size(), 2u);
+  ASSERT_EQ(grown->levels.size(), tp.levels.size());
+  EXPECT_TRUE(grown->levels[0].empty());
+  for (std::size_t l = 1; l < grown->levels.size(); ++l) EXPECT_EQ(grown->levels[l].size(), 2u);
+  // A channel without levels (in memory): the grown timepoint has none, the renderer makes them.
+  EXPECT_TRUE(grow_timepoint(tp, DerivedChannel{tp.channels.front(), {}, nullptr})->levels.empty());
+
+  (*store)->save_streamed_channel(id, 1, channel->file ? channel->file : std::make_shared<DerivedChannelFile>(target),
+                                  "invert(0)");
+  (*store)->flush();
+  EXPECT_FALSE(fs::exists(target));
+  ASSERT_TRUE(fs::exists(dir / (id + ".d1.nrrd")));
+  auto stored = (*store)->load_channel(id, 1, dims);
+  ASSERT_TRUE(stored.ok()) << stored.error().message;
+  EXPECT_EQ(stored->name, "invert(0)");
+  ASSERT_FALSE(stored->streamed_file.empty());
+  auto reopened = open_streamed_derived_channel(stored->streamed_file, tp);
+  ASSERT_TRUE(reopened.ok()) << reopened.error().message;
+  EXPECT_EQ(reopened->volume->max_value(), channel->volume->max_value());
+  EXPECT_EQ(reopened->file, nullptr) << "a restored channel's file stays where it is";
+
+  // Other dims and an unreadable file: clear errors, no path.
+  core::Timepoint other;
+  other.channels.push_back(std::make_shared<core::Volume>(glm::ivec3{8, 8, 8}, core::DataType::kU8));
+  auto mismatched = open_streamed_derived_channel(stored->streamed_file, other);
+  ASSERT_FALSE(mismatched.ok());
+  EXPECT_EQ(mismatched.error().code, core::ErrorCode::kInvalidArgument);
+  std::ofstream(dir / (id + ".d2.nrrd")) << "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 70 52 30\nencoding: raw\n\nshort";
+  auto bad = (*store)->load_channel(id, 2, dims);
+  ASSERT_TRUE(bad.ok());
+  auto unreadable = open_streamed_derived_channel(bad->streamed_file, tp);
+  ASSERT_FALSE(unreadable.ok());
+  EXPECT_EQ(unreadable.error().message.find(dir.string()), std::string::npos) << unreadable.error().message;
+  EXPECT_EQ(unreadable.error().message.find(id), std::string::npos) << "no state file names";
+
+  // Removing the channel removes its file; a TIFF saved at the same index replaces it.
+  (*store)->save_channel(id, 1, nullptr, {});
+  (*store)->flush();
+  EXPECT_FALSE(fs::exists(dir / (id + ".d1.nrrd")));
+  store->reset();
+  fs::remove_all(dir);
 }
 
 }  // namespace
