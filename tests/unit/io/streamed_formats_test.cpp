@@ -4,8 +4,6 @@
 // the bound is refused with a clear error (it cannot be read in parts).
 #include <gtest/gtest.h>
 
-#include <zlib.h>
-
 #include <chrono>
 #include <cstring>
 #include <filesystem>
@@ -16,6 +14,7 @@
 #include "core/level_chain.hpp"
 #include "core/value_range_grid.hpp"
 #include "io/open_dataset.hpp"
+#include "deflate_bytes.hpp"
 #include "olympus_writer.hpp"
 #include "tiff_writer.hpp"
 
@@ -238,21 +237,6 @@ TEST(StreamedNrrd, GzipOverTheBudgetIsRefusedClearlyAndReadWholeUnder) {
   EXPECT_EQ(whole.error().message.find("host memory budget"), std::string::npos) << "a gzip error, not the budget";
 }
 
-// The samples gzip-compressed (one gzip member, as teem writes it).
-std::string gzip_of(const std::string& raw) {
-  z_stream z{};
-  EXPECT_EQ(deflateInit2(&z, 6, Z_DEFLATED, 16 + MAX_WBITS, 8, Z_DEFAULT_STRATEGY), Z_OK);
-  std::string out(deflateBound(&z, static_cast<uLong>(raw.size())), '\0');
-  z.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(raw.data()));
-  z.avail_in = static_cast<uInt>(raw.size());
-  z.next_out = reinterpret_cast<Bytef*>(out.data());
-  z.avail_out = static_cast<uInt>(out.size());
-  EXPECT_EQ(deflate(&z, Z_FINISH), Z_STREAM_END);
-  out.resize(z.total_out);
-  deflateEnd(&z);
-  return out;
-}
-
 std::vector<std::filesystem::path> files_in(const std::filesystem::path& dir) {
   std::vector<std::filesystem::path> out;
   std::error_code ec;
@@ -266,11 +250,11 @@ TEST(StreamedNrrd, GzipOverTheBudgetIsInflatedOnceIntoACacheAndStreamed) {
   const std::string header = "NRRD0004\ntype: uint16\ndimension: 4\nsizes: 64 48 40 2\nkinds: domain domain domain list\n"
                              "encoding: gzip\nendian: big\n\n";
   const std::string raw = nrrd_samples(2, 1, false, false, true);
-  test::write_bytes(dir / "packed.nrrd", header + gzip_of(raw));
+  test::write_bytes(dir / "packed.nrrd", header + test::deflate_bytes(raw));
   // Two timepoints, one gzip stream: timepoint 1 comes from the same cache file.
   test::write_bytes(dir / "series.nrrd",
                     "NRRD0004\ntype: uint16\ndimension: 4\nsizes: 64 48 40 2\nkinds: domain domain domain time\n"
-                    "encoding: gzip\nendian: little\n\n" + gzip_of(nrrd_samples(1, 2, false, false, false)));
+                    "encoding: gzip\nendian: little\n\n" + test::deflate_bytes(nrrd_samples(1, 2, false, false, false)));
   expect_streamed_equals_whole(dir / "packed.nrrd", cache);
   expect_streamed_equals_whole(dir / "series.nrrd", dir / "cache-series");
   // One raw copy per source, of the inflated size.
@@ -296,7 +280,7 @@ TEST(StreamedNrrd, GzipOverTheBudgetIsInflatedOnceIntoACacheAndStreamed) {
   ASSERT_TRUE(open_dataset((dir / "packed.nrrd").string(), options).ok());
   EXPECT_EQ(std::filesystem::last_write_time(first_copy), written_at) << "the copy was reused";
   // A changed source (same size, other content and time) gets a fresh copy; the stale one goes.
-  test::write_bytes(dir / "packed.nrrd", header + gzip_of(nrrd_samples(2, 1, false, false, false)));
+  test::write_bytes(dir / "packed.nrrd", header + test::deflate_bytes(nrrd_samples(2, 1, false, false, false)));
   std::filesystem::last_write_time(dir / "packed.nrrd", written_at + std::chrono::seconds(5));
   auto changed = open_dataset((dir / "packed.nrrd").string(), options);
   ASSERT_TRUE(changed.ok()) << changed.error().message;
@@ -307,7 +291,7 @@ TEST(StreamedNrrd, GzipOverTheBudgetIsInflatedOnceIntoACacheAndStreamed) {
   expect_same_boxes(*changed.value()->timepoint(0).value()->channels[1], *whole.value()->timepoint(0).value()->channels[1]);
 
   // A truncated and a corrupt stream: clear errors naming the file, not its folder; no copy left.
-  const std::string packed = gzip_of(raw);
+  const std::string packed = test::deflate_bytes(raw);
   std::string corrupt = packed;
   for (std::size_t i = corrupt.size() / 3; i < corrupt.size() / 3 + 64; ++i) corrupt[i] = static_cast<char>(corrupt[i] ^ 0x5a);
   test::write_bytes(dir / "cut.nrrd", header + packed.substr(0, packed.size() / 2));
