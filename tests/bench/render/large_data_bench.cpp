@@ -36,9 +36,11 @@
 
 #include "core/camera.hpp"
 #include "io/dataset_store.hpp"
+#include "io/open_dataset.hpp"
 #include "render/default_scene.hpp"
 #include "render/render_thread.hpp"
 #include "render/streamed_pyramid.hpp"
+#include "segment/channel_calc.hpp"
 #include "segment/live_selection.hpp"
 
 using namespace fluocast;
@@ -367,6 +369,13 @@ int main(int argc, char** argv) {
   const std::filesystem::path zarr_dir =
       std::filesystem::temp_directory_path() / ("fluocast-large-data-" + std::to_string(::getpid()) + ".zarr");
   CaseResult streamed_case, synchronous_case;
+  struct CalculationResult {
+    double write_ms = -1, open_ms = -1, rss_growth_mb = 0, memory_ms = -1;
+    std::size_t peak_buffer_bytes = 0, memory_result_bytes = 0;
+    int slabs = 0;
+    bool streamed = false;
+    std::string error;
+  } calc;
   std::size_t timepoint_cache_bytes = 0, host_budget_bytes = quarter_mb << 20;
   double streamed_open_ms = 0, streamed_peak_rss_mb = 0, streamed_rss_growth_mb = 0;
   int open_levels = 0;  // coarse levels the open pass made (kept), and their bytes
@@ -431,6 +440,38 @@ int main(int argc, char** argv) {
                     static_cast<unsigned long long>(pyramid_stats.boxes_read));
         std::fflush(stdout);
       }
+      // A channel calculation of the streamed channel (issue #9): A + A written slab by slab as a raw
+      // NRRD, then opened streamed as fluocast opens a derived channel (its open pass: range, grid, levels).
+      if (stp) {
+        const auto& channel = stp.value()->channels.front();
+        const std::filesystem::path sum_path =
+            std::filesystem::temp_directory_path() / ("fluocast-large-data-" + std::to_string(::getpid()) + "-sum.nrrd");
+        const std::size_t rss_calc_before = rss_bytes();
+        const auto calc_start = Clock::now();
+        auto written = segment::write_calculation(sum_path, segment::ChannelOp::kAdd, *channel, channel.get());
+        calc.write_ms = ms_since(calc_start);
+        if (!written) {
+          calc.error = written.error().message;
+        } else {
+          calc.peak_buffer_bytes = written->peak_buffer_bytes;
+          calc.slabs = written->slabs;
+          io::OpenOptions reopen;
+          reopen.stream_above_bytes = volume_bytes - 1;
+          reopen.streamed_levels_bytes = (quarter_mb << 20) / 2;
+          const auto open_start2 = Clock::now();
+          auto sum = io::open_dataset(sum_path.string(), reopen);
+          auto sum_tp = sum ? sum.value()->timepoint(0) : core::Result<std::shared_ptr<const core::Timepoint>>(sum.error());
+          calc.open_ms = ms_since(open_start2);
+          if (!sum_tp) calc.error = sum_tp.error().message;
+          if (sum_tp) calc.streamed = sum_tp.value()->channels.front()->is_streamed();
+        }
+        calc.rss_growth_mb = (static_cast<double>(rss_bytes()) - static_cast<double>(rss_calc_before)) / (1024.0 * 1024.0);
+        std::error_code removed;
+        std::filesystem::remove(sum_path, removed);
+        std::printf("[large-data] streamed A + A: written in %.0f ms (%d slabs, %zu B held), reopened in %.0f ms\n",
+                    calc.write_ms, calc.slabs, calc.peak_buffer_bytes, calc.open_ms);
+        std::fflush(stdout);
+      }
       streamed_peak_rss_mb = peak_rss_mb();
       streamed_rss_growth_mb = (static_cast<double>(rss_bytes()) - static_cast<double>(rss_before)) / (1024.0 * 1024.0);
     }
@@ -451,6 +492,13 @@ int main(int argc, char** argv) {
     info.type = core::DataType::kU16;
     info.voxel_size_um = tp->channels[0]->spacing_um();
     info.channels.resize(1);
+    // The same calculation in memory (what a streamed channel could not do before): the whole result is held.
+    {
+      const auto calc_start = Clock::now();
+      auto sum = segment::calculate(segment::ChannelOp::kAdd, *tp->channels[0], tp->channels[0].get());
+      calc.memory_ms = ms_since(calc_start);
+      if (sum) calc.memory_result_bytes = sum->byte_size();
+    }
     results.push_back(run_case("no_budget", 0, tp, info, size, frames, seconds, 256, 2, brick_size));
     results.push_back(run_case("gpu_budget_quarter", quarter_mb, tp, info, size, frames, seconds, 256, 2, brick_size));
   }
@@ -483,6 +531,11 @@ int main(int argc, char** argv) {
     << "\", \"note\": \"levels of the streamed timepoint built box by box from disk by a second full read, timed alone (the open pass now makes them: host_budget.open_pass_levels); levels finer than "
        "first_kept_level do not fit the bound (half the host brick cache) and are not kept; boxes of at most a quarter "
        "of the host brick cache (8 MiB at most, at least one chunk per 2x block)\"},\n";
+  j << "  \"streamed_calculation\": {\"op\": \"add\", \"write_ms\": " << calc.write_ms << ", \"reopen_ms\": " << calc.open_ms
+    << ", \"slabs\": " << calc.slabs << ", \"peak_buffer_bytes\": " << calc.peak_buffer_bytes
+    << ", \"rss_growth_mb\": " << calc.rss_growth_mb << ", \"result_streamed\": " << (calc.streamed ? "true" : "false")
+    << ", \"in_memory_ms\": " << calc.memory_ms << ", \"in_memory_result_bytes\": " << calc.memory_result_bytes
+    << ", \"error\": \"" << calc.error << "\"},\n";
   j << "  \"cases\": [";
   for (std::size_t i = 0; i < results.size(); ++i) {
     const CaseResult& r = results[i];
