@@ -2,9 +2,13 @@
 
 #include "core/streamed_volume.hpp"
 #include <algorithm>
+#include <atomic>
+#include <chrono>
 #include <cstdio>
 #include <optional>
 #include <string>
+#include <system_error>
+#include <thread>
 #include <vector>
 
 #include "render/compute.hpp"
@@ -239,18 +243,43 @@ core::Result<core::Volume> read_volume_box(const core::Volume& v, glm::ivec3 lo,
   return out;
 }
 
-// Starts a stroke on a bricked channel: lists the bricks, reserves the working box in the GPU
-// budget, uploads the box of the channel and of the mask. `res.stroke` is left unset when the
-// stroke reaches no brick (the caller finishes at once).
-core::Status begin_bricked_stroke(SelectionResource& res, ChannelSelection& sel, render::ComputeContext& ctx,
-                                  const core::Volume& volume, const StrokeSpec& spec) {
+// A working box of a streamed channel read off the render thread (issue #9): the read is a file
+// read of the whole box, and frames keep being drawn while it runs. One reader thread per stroke
+// (a key's jobs run one at a time); it holds what it reads, so a cancelled job just drops it.
+struct BoxRead {
+  glm::ivec3 lo{0};
+  glm::ivec3 size{0};
+  std::atomic<bool> ready{false};
+  std::optional<core::Result<core::Volume>> box;  // set before `ready`
+};
+
+// Null when no thread could be started (the caller reads on this thread instead).
+std::shared_ptr<BoxRead> start_box_read(std::shared_ptr<const core::Volume> channel, glm::ivec3 lo, glm::ivec3 size) {
+  auto read = std::make_shared<BoxRead>();
+  read->lo = lo;
+  read->size = size;
+  try {
+    std::thread([read, channel = std::move(channel)] {
+      read->box.emplace(read_volume_box(*channel, read->lo, read->size));
+      read->ready.store(true, std::memory_order_release);
+    }).detach();
+  } catch (const std::system_error&) {
+    return nullptr;
+  }
+  return read;
+}
+
+// The working box of a stroke on a bricked channel: the bricks the stroke can reach plus a margin
+// (nullopt: it reaches none). A streamed channel's box over the host bound is refused here, before
+// anything is read. Plain CPU work, the same on every call for the same stroke.
+core::Result<std::optional<WorkingBox>> plan_working_box(const ChannelSelection& sel, const core::Volume& volume,
+                                                         const StrokeSpec& spec) {
   const VolumeFrame frame = frame_of(volume);
   auto raster = rasterize_stroke(spec.request);  // validates the request
   if (!raster) return raster.error();
   const ViewProjection view(spec.request.camera, spec.request.viewport);
   const auto bricks = bricks_under_stroke(frame, view, *raster, spec.request.clip_planes);
-  res.box = WorkingBox{};
-  if (bricks.empty()) return {};
+  if (bricks.empty()) return std::optional<WorkingBox>();
   glm::ivec3 lo = bricks.front();
   glm::ivec3 hi = bricks.front();
   for (const auto& b : bricks) {
@@ -283,6 +312,23 @@ core::Status begin_bricked_stroke(SelectionResource& res, ChannelSelection& sel,
                                   " a stroke on a channel streamed from disk may read; paint a smaller region");
     }
   }
+  return std::optional<WorkingBox>(box);
+}
+
+// Starts a stroke on a bricked channel: plans the working box, reserves it in the GPU budget,
+// uploads the box of the channel (`read`: as read off the render thread, when it was) and of the
+// mask. `res.stroke` is left unset when the stroke reaches no brick (the caller finishes at once).
+core::Status begin_bricked_stroke(SelectionResource& res, ChannelSelection& sel, render::ComputeContext& ctx,
+                                  const core::Volume& volume, const StrokeSpec& spec, BoxRead* read = nullptr) {
+  const VolumeFrame frame = frame_of(volume);
+  res.box = WorkingBox{};
+  auto planned = plan_working_box(sel, volume, spec);
+  if (!planned) return planned.error();
+  if (!*planned) return {};
+  const WorkingBox box = **planned;
+  const bool sparse = sel.sparse != nullptr;
+  const std::size_t voxels =
+      static_cast<std::size_t>(box.box_size.x) * static_cast<std::size_t>(box.box_size.y) * static_cast<std::size_t>(box.box_size.z);
   const std::size_t bytes =
       voxels * (core::bytes_per_voxel(volume.type()) + 1 /* box mask */ + BrushEngine::scratch_bytes_per_voxel());
   if (auto s = ctx.reserve_gpu_bytes(bytes); !s) {
@@ -291,7 +337,8 @@ core::Status begin_bricked_stroke(SelectionResource& res, ChannelSelection& sel,
   }
   VolumeFrame box_frame{box.box_size, frame.spacing_um, box.box_lo, frame.dims};
   // Only the box's voxels are read (through the source when the channel is streamed).
-  auto channel_box = read_volume_box(volume, box.box_lo, box.box_size);
+  const bool read_ahead = read != nullptr && read->box && read->lo == box.box_lo && read->size == box.box_size;
+  auto channel_box = read_ahead ? std::move(*read->box) : read_volume_box(volume, box.box_lo, box.box_size);
   if (!channel_box) {
     (void)ctx.reserve_gpu_bytes(0);
     return channel_box.error();
@@ -441,13 +488,21 @@ struct StrokeState {
   std::shared_ptr<const core::Volume> before;  // the mask before the stroke (undo snapshot)
   std::optional<SelectionOutcome> outcome;
   std::optional<core::Error> error;
+  std::shared_ptr<BoxRead> box_read;  // a streamed channel's working box being read off the render thread
 };
 
 // The stroke on a bricked channel: the engine runs over the working box (see WorkingBox).
 core::Result<bool> bricked_stroke_slice(StrokeState& st, SelectionResource& res, ChannelSelection& sel,
                                         render::ComputeContext& ctx) {
-  const core::Volume& volume = *st.spec.timepoint->channels[static_cast<std::size_t>(st.spec.channel)];
-  if (!st.started) {
+  const auto& channel_ptr = st.spec.timepoint->channels[static_cast<std::size_t>(st.spec.channel)];
+  const core::Volume& volume = *channel_ptr;
+  if (!st.started && st.box_read) {
+    // The box is being read: this slice draws nothing, so frames go on meanwhile.
+    if (!st.box_read->ready.load(std::memory_order_acquire)) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+      return false;
+    }
+  } else if (!st.started) {
     drop_stroke(res, ctx);  // left by a cancelled job
     // The tone-mapping weight map (SPEC §6): render_view_image draws bricked volumes in bricks,
     // before the working box is reserved. A tone the bricked path cannot draw (equalization)
@@ -462,7 +517,20 @@ core::Result<bool> bricked_stroke_slice(StrokeState& st, SelectionResource& res,
         return map.error();
       }
     }
-    if (auto s = begin_bricked_stroke(res, sel, ctx, volume, st.spec); !s) return s.error();
+    // A streamed channel's working box is a file read: it starts on a reader thread, and the
+    // stroke begins in the slice that finds it read.
+    if (sel.sparse != nullptr) {
+      auto planned = plan_working_box(sel, volume, st.spec);
+      if (!planned) return planned.error();
+      if (*planned) {
+        st.box_read = start_box_read(channel_ptr, (*planned)->box_lo, (*planned)->box_size);
+        if (st.box_read) return false;
+      }
+    }
+  }
+  if (!st.started) {
+    if (auto s = begin_bricked_stroke(res, sel, ctx, volume, st.spec, st.box_read.get()); !s) return s.error();
+    st.box_read.reset();
     st.ticket = ++res.stroke_ticket;
     st.started = true;
     if (!res.stroke) {  // the stroke reaches no brick: finish at once

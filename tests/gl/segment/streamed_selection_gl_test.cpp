@@ -6,6 +6,9 @@
 // strokes over the bounds are refused with the selection kept, and the probe reads the ray only
 // and answers what it answers on the in-memory channel.
 #include <atomic>
+#include <condition_variable>
+#include <future>
+#include <mutex>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -242,6 +245,83 @@ TEST(StreamedSelection, StrokesEqualTheInMemoryChannelAndReadOnlyTheirBoxes) {
 
 // The bounds: a stroke whose mask would exceed max_mask_bytes, or whose working box would exceed
 // max_box_bytes, is refused clearly and the selection (and its undo step count) is unchanged.
+// A channel "on disk" whose large reads (a stroke's working box; render bricks are smaller) wait
+// for a gate, as a slow disk would. The gate opens by itself after a while, so a renderer that
+// waits in the read (the render thread before issue #9's change) fails the test instead of
+// hanging it.
+class GatedSource final : public core::VoxelSource {
+ public:
+  GatedSource(std::shared_ptr<const core::Volume> dense, std::size_t gate_above)
+      : dense_(std::move(dense)), gate_above_(gate_above) {}
+  core::Status read_box(glm::ivec3 origin, glm::ivec3 size, std::span<std::byte> out) const override {
+    const std::size_t voxels = static_cast<std::size_t>(size.x) * size.y * size.z;
+    if (voxels > gate_above_) {
+      std::unique_lock lock(mutex_);
+      ++waiting_;
+      changed_.notify_all();
+      changed_.wait_for(lock, 30s, [this] { return open_; });
+      --waiting_;
+    }
+    return dense_->read_box(origin, size, out);
+  }
+  bool wait_until_waiting(std::chrono::seconds timeout) const {
+    std::unique_lock lock(mutex_);
+    return changed_.wait_for(lock, timeout, [this] { return waiting_ > 0; });
+  }
+  int waiting() const {
+    std::lock_guard lock(mutex_);
+    return waiting_;
+  }
+  void open() const {
+    std::lock_guard lock(mutex_);
+    open_ = true;
+    changed_.notify_all();
+  }
+
+ private:
+  std::shared_ptr<const core::Volume> dense_;
+  std::size_t gate_above_;
+  mutable std::mutex mutex_;
+  mutable std::condition_variable changed_;
+  mutable int waiting_ = 0;
+  mutable bool open_ = false;
+};
+
+TEST(StreamedSelection, FramesKeepComingWhileAStrokesBoxIsReadAndTheStrokeIsUnchanged) {
+  render::RenderThreadOptions options;
+  options.brick_size = 16;  // render bricks read 20^3 voxels at most (with their apron); the stroke's box more
+  auto memory = start(options);
+  auto streamed = start(options);
+  ASSERT_TRUE(memory && streamed);
+  const Fixture f = make_fixture({64, 64, 32});
+  const core::Volume& v = *f.tp->channels[0];
+  auto source = std::make_shared<GatedSource>(f.tp->channels[0], 20 * 20 * 20);
+  auto volume = std::make_shared<core::Volume>(core::Volume::streamed(v.dims(), v.type(), v.spacing_um(), source));
+  volume->set_significant_bits(v.significant_bits());
+  volume->set_range(v.min_value(), v.max_value());
+  Fixture s = f;
+  s.tp = std::make_shared<core::Timepoint>();
+  s.tp->channels.push_back(std::move(volume));
+
+  const StrokeSpec spec = stroke_spec(f, BrushType::kSelect, 16.0, 16.0, 6.0, 58.0);
+  auto expected = run_job(*memory, stroke(on(f, spec)));
+  ASSERT_TRUE(expected.ok()) << expected.error().message;
+  auto promise = std::make_shared<std::promise<Outcome>>();
+  auto future = promise->get_future();
+  streamed->submit_compute(kKey, stroke(on(s, spec))([promise](Outcome r) { promise->set_value(std::move(r)); }));
+  ASSERT_TRUE(source->wait_until_waiting(60s)) << "the stroke reads its working box";
+  // The render thread draws while the box is still being read.
+  auto frame = render(*streamed, s.tp, s.scene);
+  ASSERT_TRUE(frame.ok()) << frame.error().message;
+  EXPECT_EQ(source->waiting(), 1) << "the frame came while the stroke's read still waited";
+  source->open();
+  ASSERT_EQ(future.wait_for(120s), std::future_status::ready);
+  auto outcome = future.get();
+  ASSERT_TRUE(outcome.ok()) << outcome.error().message;
+  expect_same_selection(*outcome, *expected, "select");
+  EXPECT_GT(outcome->stats.selected_voxels, 1000u);
+}
+
 TEST(StreamedSelection, StrokesOverTheBoundsAreRefusedAndNothingIsLost) {
   render::RenderThreadOptions options;
   options.brick_size = 16;
