@@ -90,22 +90,18 @@ DerivedChannelTask streamed_derivation(StreamedWrite write, std::shared_ptr<cons
 
 void Session::start_selection() {
   if (closed_ || services_.masks == nullptr || services_.renderer == nullptr || !dataset_.timepoint) return;
-  if (dataset_.dataset->info().timepoint_count != 1 || dataset_.timepoint->channels.empty()) {
-    return restore_selection_masks();
-  }
-  // Derived channels first (their masks are restored with the others after them), in index
-  // order, read off the strand: a streamed one is surveyed (read once) as it is opened. The first
-  // one missing or unreadable ends the run, since later indices would no longer line up.
-  run_off_strand([weak = weak_from_this(), masks = services_.masks, session_id = id_, first = dataset_channels_,
-                  base = dataset_.timepoint] {
-    std::vector<std::pair<DerivedChannel, std::string>> restored;
-    const glm::ivec3 dims = base->channels.front()->dims();
-    for (int k = first; k < first + kMaxDerivedChannels; ++k) {
-      if (k != static_cast<int>(base->channels.size() + restored.size())) break;
-      auto stored = masks->load_channel(session_id, k, dims);
+  // Derived channels first (their masks are restored with the others below), in index order, on
+  // the strand so that the masks are restored before any client's selection command runs (a
+  // streamed one is surveyed, read once, as it opens). The first one missing or unreadable ends
+  // the run, since later indices would no longer line up.
+  if (dataset_.dataset->info().timepoint_count == 1 && !dataset_.timepoint->channels.empty()) {
+    const glm::ivec3 dims = dataset_.timepoint->channels.front()->dims();
+    for (int k = dataset_channels_; k < dataset_channels_ + kMaxDerivedChannels; ++k) {
+      if (k != static_cast<int>(dataset_.timepoint->channels.size())) break;
+      auto stored = services_.masks->load_channel(id_, k, dims);
       core::Result<DerivedChannel> channel = core::make_error(core::ErrorCode::kNotFound, "no stored channel");
       if (stored && !stored->streamed_file.empty()) {
-        channel = open_streamed_derived_channel(stored->streamed_file, *base);
+        channel = open_streamed_derived_channel(stored->streamed_file, *dataset_.timepoint);
       } else if (stored) {
         channel = DerivedChannel{std::make_shared<const core::Volume>(std::move(stored->volume)), {}, nullptr};
       } else {
@@ -114,24 +110,14 @@ void Session::start_selection() {
       if (!channel) {
         if (channel.error().code != core::ErrorCode::kNotFound) {
           log(LogLevel::kWarning, "session", "stored channel skipped",
-              {{"session", session_id}, {"channel", std::to_string(k)}, {"detail", channel.error().message}});
+              {{"session", id_}, {"channel", std::to_string(k)}, {"detail", channel.error().message}});
         }
         break;
       }
-      restored.emplace_back(std::move(*channel), std::move(stored->name));
+      add_derived_channel(nullptr, 0, std::move(*channel), std::move(stored->name), /*persist=*/false);
     }
-    auto self = weak.lock();
-    if (!self) return;
-    asio::post(self->strand_, [self, restored = std::move(restored), base]() mutable {
-      if (self->closed_) return;
-      if (self->dataset_.timepoint == base) {
-        for (auto& [channel, name] : restored) {
-          self->add_derived_channel(nullptr, 0, std::move(channel), std::move(name), /*persist=*/false);
-        }
-      }
-      self->restore_selection_masks();
-    });
-  });
+  }
+  restore_selection_masks();
 }
 
 void Session::restore_selection_masks() {
