@@ -314,6 +314,8 @@ std::string Server::Impl::metrics() const {
     metric("fluocast_bricked_frames_total", "counter", "Frames drawn brick by brick.", r.bricked_frames);
     metric("fluocast_brick_uploads_total", "counter", "Bricks uploaded to the GPU.", r.brick_uploads);
     metric("fluocast_brick_evictions_total", "counter", "Bricks dropped from GPU memory by the budget.", r.brick_evictions);
+    metric("fluocast_brick_texture_reuses_total", "counter", "Brick uploads into an evicted brick's texture.",
+           r.brick_texture_reuses);
     metric("fluocast_bricks_culled_total", "counter", "Bricks empty under the transfer function or off screen (never uploaded).",
            r.bricks_culled);
     metric("fluocast_coarse_frames_total", "counter", "Interactive frames drawn from a coarser pyramid level.",

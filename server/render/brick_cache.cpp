@@ -333,17 +333,17 @@ core::Result<gpu::Texture> BrickCache::upload(const std::shared_ptr<const core::
     // Read (or reuse) the brick's box on the host, then upload it densely.
     auto host = loader_ ? loaded_brick(owner, brick, key, read_range) : host_brick(owner, brick, key, read_range);
     if (!host) return host.error();
-    auto texture = gpu::Texture::create(GL_TEXTURE_3D);
-    glTextureStorage3D(texture.id(), 1, fmt.internal_format, size.x, size.y, size.z);
+    bool over_budget = false;
+    auto texture = take_texture(fmt.internal_format, size, host.value()->size(), over_budget);
+    if (over_budget) ++stats_.over_budget;
     glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
     glTextureSubImage3D(texture.id(), 0, 0, 0, 0, size.x, size.y, size.z, fmt.format, fmt.type, host.value()->data());
-    if (const GLenum err = gpu::take_gl_error(); err != GL_NO_ERROR) {
-      return core::make_error(core::ErrorCode::kGpu, "uploading a brick failed (GL error " + std::to_string(err) + ")");
-    }
+    if (auto s = check_upload("a brick"); !s) return s.error();
     return texture;
   }
-  auto texture = gpu::Texture::create(GL_TEXTURE_3D);
-  glTextureStorage3D(texture.id(), 1, fmt.internal_format, size.x, size.y, size.z);
+  bool over_budget = false;
+  auto texture = take_texture(fmt.internal_format, size, brick.tex_voxels() * core::bytes_per_voxel(volume.type()), over_budget);
+  if (over_budget) ++stats_.over_budget;
   glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
   if (volume.type() == core::DataType::kF32) {
     // Same NaN/Inf mapping as the whole-volume upload, so filtering never spreads them.
@@ -367,42 +367,107 @@ core::Result<gpu::Texture> BrickCache::upload(const std::shared_ptr<const core::
       glPixelStorei(p, 0);
     }
   }
-  if (const GLenum err = gpu::take_gl_error(); err != GL_NO_ERROR) {
-    return core::make_error(core::ErrorCode::kGpu, "uploading a brick failed (GL error " + std::to_string(err) + ")");
-  }
+  if (auto s = check_upload("a brick"); !s) return s.error();
   return texture;
 }
 
-void BrickCache::erase(Map::iterator it) {
-  stats_.bytes -= it->second.bytes;
-  lru_.erase(it->second.recency);
+core::Status BrickCache::check_upload(const char* what) const {
+  if (const GLenum err = gpu::take_gl_error(); err != GL_NO_ERROR) {
+    return core::make_error(core::ErrorCode::kGpu,
+                            std::string("uploading ") + what + " failed (GL error " + std::to_string(err) + ")");
+  }
+  return {};
+}
+
+void BrickCache::erase(Map::iterator it, bool keep_texture) {
+  Entry& entry = it->second;
+  if (keep_texture && budget_bytes_ > 0 && entry.texture) {
+    spares_.push_back(Spare{std::move(entry.texture), entry.internal_format, entry.size, entry.bytes});
+    stats_.spare_bytes += entry.bytes;
+  } else {
+    stats_.bytes -= entry.bytes;
+  }
+  lru_.erase(entry.recency);
   entries_.erase(it);
   ++stats_.evictions;
 }
 
-bool BrickCache::make_room(std::size_t incoming) {
-  if (budget_bytes_ == 0) return true;
-  // Walk from the oldest end; `it` is the node after the candidate, so erasing keeps it valid.
-  auto it = lru_.end();
-  while (stats_.bytes + incoming > budget_bytes_ && it != lru_.begin()) {
-    const auto candidate = std::prev(it);
-    auto entry = entries_.find(*candidate);
-    if (entry->second.generation == generation_) {  // pinned: bound for this pass
-      it = candidate;
-      continue;
+void BrickCache::drop_spares(std::size_t limit) {
+  std::size_t dropped = 0;
+  std::size_t freed = 0;
+  while (dropped < spares_.size() && stats_.bytes - freed > limit) freed += spares_[dropped++].bytes;
+  spares_.erase(spares_.begin(), spares_.begin() + static_cast<std::ptrdiff_t>(dropped));
+  stats_.bytes -= freed;
+  stats_.spare_bytes -= freed;
+}
+
+gpu::Texture BrickCache::take_texture(GLenum internal_format, glm::ivec3 size, std::size_t bytes, bool& over_budget) {
+  over_budget = false;
+  const auto same_shape = [&](GLenum format, glm::ivec3 s) { return format == internal_format && s == size; };
+  gpu::Texture texture;
+  if (auto spare = std::find_if(spares_.begin(), spares_.end(), [&](const Spare& s) { return same_shape(s.internal_format, s.size); });
+      spare != spares_.end()) {
+    texture = std::move(spare->texture);
+    stats_.bytes -= spare->bytes;
+    stats_.spare_bytes -= spare->bytes;
+    spares_.erase(spare);
+  }
+  if (!texture) {
+    // Spares of other shapes go before any brick that may still be drawn.
+    drop_spares(budget_bytes_ - std::min(budget_bytes_, bytes));
+    if (budget_bytes_ > 0 && stats_.bytes + bytes > budget_bytes_) {
+      // Bricks at the volume's faces are thinner than inner ones, so the oldest brick often has
+      // another shape: one of the same shape among the few oldest goes first instead (it is
+      // about as old; the LRU order only bends within this window).
+      constexpr int kReuseWindow = 32;
+      int looked = 0;
+      for (auto it = lru_.rbegin(); it != lru_.rend() && looked < kReuseWindow; ++it) {
+        auto entry = entries_.find(*it);
+        if (entry->second.generation == generation_) continue;  // pinned: bound for this pass
+        ++looked;
+        if (same_shape(entry->second.internal_format, entry->second.size)) {
+          texture = std::move(entry->second.texture);  // GL orders the upload after the draws that read it
+          erase(entry);
+          break;
+        }
+      }
     }
-    evicted_since_flush_ += entry->second.bytes;
-    erase(entry);
+    if (budget_bytes_ > 0) {
+      // Walk from the oldest end; `it` is the node after the candidate, so erasing keeps it valid.
+      auto it = lru_.end();
+      while (stats_.bytes + bytes > budget_bytes_ && it != lru_.begin()) {
+        const auto candidate = std::prev(it);
+        auto entry = entries_.find(*candidate);
+        if (entry->second.generation == generation_) {  // pinned: bound for this pass
+          it = candidate;
+          continue;
+        }
+        if (!texture && same_shape(entry->second.internal_format, entry->second.size)) {
+          texture = std::move(entry->second.texture);  // GL orders the upload after the draws that read it
+        } else {
+          evicted_since_flush_ += entry->second.bytes;
+        }
+        erase(entry);
+      }
+      // A deleted texture lives on until the commands that use it have run, so bricks evicted
+      // within one frame would otherwise all stay allocated until its end (a whole volume's
+      // worth on a long frame): waiting for the queued passes lets the driver free them,
+      // bounding that to about half the budget more (glFlush alone left ~2x as much alive on a
+      // loaded llvmpipe).
+      if (evicted_since_flush_ >= budget_bytes_ / 2) {
+        glFinish();
+        evicted_since_flush_ = 0;
+      }
+      over_budget = stats_.bytes + bytes > budget_bytes_;
+    }
   }
-  // A deleted texture lives on until the commands that use it have run, so bricks evicted within
-  // one frame would otherwise all stay allocated until its end (a whole volume's worth on a
-  // long frame): waiting for the queued passes lets the driver free them, bounding that to
-  // about half the budget more (glFlush alone left ~2x as much alive on a loaded llvmpipe).
-  if (evicted_since_flush_ >= budget_bytes_ / 2) {
-    glFinish();
-    evicted_since_flush_ = 0;
+  if (texture) {
+    ++stats_.texture_reuses;
+    return texture;
   }
-  return stats_.bytes + incoming <= budget_bytes_;
+  texture = gpu::Texture::create(GL_TEXTURE_3D);
+  glTextureStorage3D(texture.id(), 1, internal_format, size.x, size.y, size.z);
+  return texture;
 }
 
 core::Result<GLuint> BrickCache::acquire(const std::shared_ptr<const core::Volume>& volume, const BrickLayout& layout,
@@ -416,10 +481,9 @@ core::Result<GLuint> BrickCache::acquire(const std::shared_ptr<const core::Volum
   if (it == entries_.end()) {
     const Brick& b = layout.bricks.at(static_cast<std::size_t>(brick));
     const std::size_t bytes = b.tex_voxels() * core::bytes_per_voxel(volume->type());
-    if (!make_room(bytes)) ++stats_.over_budget;
     auto texture = upload(volume, b, key, read_range);
     if (!texture) return texture.error();
-    it = admit(key, volume, std::move(texture.value()), bytes);
+    it = admit(key, volume, std::move(texture.value()), format_of(volume->type()).internal_format, b.tex_size(), bytes);
   } else {
     lru_.splice(lru_.begin(), lru_, it->second.recency);
   }
@@ -428,11 +492,13 @@ core::Result<GLuint> BrickCache::acquire(const std::shared_ptr<const core::Volum
 }
 
 BrickCache::Map::iterator BrickCache::admit(const Key& key, std::weak_ptr<const void> owner, gpu::Texture texture,
-                                            std::size_t bytes) {
+                                            GLenum internal_format, glm::ivec3 size, std::size_t bytes) {
   lru_.push_front(key);
   Entry entry;
   entry.owner = std::move(owner);
   entry.texture = std::move(texture);
+  entry.internal_format = internal_format;
+  entry.size = size;
   entry.bytes = bytes;
   entry.recency = lru_.begin();
   stats_.bytes += bytes;
@@ -444,13 +510,14 @@ BrickCache::Map::iterator BrickCache::admit(const Key& key, std::weak_ptr<const 
 
 void BrickCache::trim(std::size_t limit) {
   next_brick();
+  drop_spares(limit);
   while (stats_.bytes > limit && !lru_.empty()) erase(entries_.find(lru_.back()));
 }
 
 void BrickCache::drop_expired() {
   for (auto it = entries_.begin(); it != entries_.end();) {
     auto next = std::next(it);
-    if (it->second.owner.expired()) erase(it);
+    if (it->second.owner.expired()) erase(it, true);  // its texture may take the next volume's brick
     it = next;
   }
   for (auto it = host_entries_.begin(); it != host_entries_.end();) {

@@ -6,7 +6,10 @@
 // floats, whose NaN/Inf are mapped like the whole-volume path). Bricks acquired since the last
 // next_brick() are pinned (they are bound for the pass being drawn); everything else may be
 // evicted to make room, even bricks drawn earlier in the same frame (GL keeps a deleted texture
-// alive until the commands using it have run). GL thread only.
+// alive until the commands using it have run). An evicted texture of the incoming brick's shape
+// (format and size) is uploaded into instead of deleted: a new texture costs an allocation, and
+// llvmpipe zero-fills every one. Textures of bricks whose volume is gone wait as spares for the
+// next volume's bricks (a time series), counted as resident until reused or trimmed. GL thread only.
 #include <algorithm>
 #include <cstddef>
 #include <cstdint>
@@ -28,6 +31,8 @@ struct BrickCacheStats {
   std::uint64_t evictions = 0;     // bricks dropped (budget or expired volume)
   std::uint64_t upload_bytes = 0;  // bytes uploaded over the cache's life
   std::uint64_t over_budget = 0;   // acquisitions that had to exceed the budget (pinned bricks alone exceed it)
+  std::uint64_t texture_reuses = 0;  // uploads into an evicted brick's texture of the same shape (no new texture)
+  std::size_t spare_bytes = 0;       // evicted textures kept for reuse now (part of `bytes`)
   std::size_t bytes = 0;           // resident now
   std::size_t peak_bytes = 0;      // most ever resident
   std::size_t entries = 0;
@@ -111,16 +116,30 @@ class BrickCache {
   struct Entry {
     std::weak_ptr<const void> owner;
     gpu::Texture texture;
+    GLenum internal_format = 0;
+    glm::ivec3 size{0};
     std::size_t bytes = 0;
     std::uint64_t generation = 0;
     std::list<Key>::iterator recency;
   };
   using Map = std::unordered_map<Key, Entry, KeyHash>;
-  void erase(Map::iterator it);
-  // Evicts unpinned bricks, oldest first, until `incoming` more bytes fit; false if they cannot.
-  bool make_room(std::size_t incoming);
+  // An evicted brick's texture kept for the next upload of its shape; its bytes stay in stats_.bytes.
+  struct Spare {
+    gpu::Texture texture;
+    GLenum internal_format = 0;
+    glm::ivec3 size{0};
+    std::size_t bytes = 0;
+  };
+  // Drops an entry; its texture becomes a spare when `keep_texture` (and a budget bounds spares).
+  void erase(Map::iterator it, bool keep_texture = false);
+  void drop_spares(std::size_t limit);  // deletes spares, oldest first, until at most `limit` bytes are resident
+  // A texture with storage for a brick of this shape: a spare or an evicted unpinned brick's of
+  // the same shape, else a new one, after evicting unpinned bricks (oldest first) until it fits.
+  // `over_budget` tells whether it could not fit.
+  gpu::Texture take_texture(GLenum internal_format, glm::ivec3 size, std::size_t bytes, bool& over_budget);
   // Files a freshly uploaded brick as the most recent entry and counts its bytes and upload.
-  Map::iterator admit(const Key& key, std::weak_ptr<const void> owner, gpu::Texture texture, std::size_t bytes);
+  Map::iterator admit(const Key& key, std::weak_ptr<const void> owner, gpu::Texture texture, GLenum internal_format,
+                      glm::ivec3 size, std::size_t bytes);
   core::Result<gpu::Texture> upload(const std::shared_ptr<const core::Volume>& volume, const Brick& brick, const Key& key,
                                     float* read_range);
   // The host copy of a streamed volume's brick (kept in the host LRU when the budget allows).
@@ -139,10 +158,12 @@ class BrickCache {
   using HostMap = std::unordered_map<Key, HostEntry, KeyHash>;
   void erase_host(HostMap::iterator it);
   core::Result<gpu::Texture> upload_labels(const std::vector<std::uint32_t>& ids, glm::ivec3 dims, const Brick& brick);
+  core::Status check_upload(const char* what) const;  // the GL error of an upload as a value
 
   std::size_t budget_bytes_;  // 0 = unlimited
   Map entries_;
   std::list<Key> lru_;  // front = most recent
+  std::vector<Spare> spares_;  // oldest first
   std::uint64_t generation_ = 1;
   BrickCacheStats stats_;
   std::vector<float> float_scratch_;  // float bricks with NaN/Inf mapped (capacity kept)

@@ -10,8 +10,9 @@ namespace fluocast::render {
 core::Result<gpu::Texture> BrickCache::upload_labels(const std::vector<std::uint32_t>& ids, glm::ivec3 dims,
                                                      const Brick& brick) {
   const glm::ivec3 size = brick.tex_size();
-  auto texture = gpu::Texture::create(GL_TEXTURE_3D);
-  glTextureStorage3D(texture.id(), 1, GL_R32UI, size.x, size.y, size.z);
+  bool over_budget = false;
+  auto texture = take_texture(GL_R32UI, size, brick.tex_voxels() * sizeof(std::uint32_t), over_budget);
+  if (over_budget) ++stats_.over_budget;
   glTextureParameteri(texture.id(), GL_TEXTURE_MIN_FILTER, GL_NEAREST);
   glTextureParameteri(texture.id(), GL_TEXTURE_MAG_FILTER, GL_NEAREST);
   glPixelStorei(GL_UNPACK_ALIGNMENT, 4);
@@ -24,9 +25,7 @@ core::Result<gpu::Texture> BrickCache::upload_labels(const std::vector<std::uint
   for (GLenum p : {GL_UNPACK_ROW_LENGTH, GL_UNPACK_IMAGE_HEIGHT, GL_UNPACK_SKIP_PIXELS, GL_UNPACK_SKIP_ROWS, GL_UNPACK_SKIP_IMAGES}) {
     glPixelStorei(p, 0);
   }
-  if (const GLenum err = gpu::take_gl_error(); err != GL_NO_ERROR) {
-    return core::make_error(core::ErrorCode::kGpu, "uploading a label brick failed (GL error " + std::to_string(err) + ")");
-  }
+  if (auto s = check_upload("a label brick"); !s) return s.error();
   return texture;
 }
 
@@ -46,10 +45,9 @@ core::Result<GLuint> BrickCache::acquire_labels(const std::shared_ptr<const std:
   if (it == entries_.end()) {
     const Brick& b = layout.bricks.at(static_cast<std::size_t>(brick));
     const std::size_t bytes = b.tex_voxels() * sizeof(std::uint32_t);
-    if (!make_room(bytes)) ++stats_.over_budget;
     auto texture = upload_labels(*ids, layout.dims, b);
     if (!texture) return texture.error();
-    it = admit(key, ids, std::move(texture.value()), bytes);
+    it = admit(key, ids, std::move(texture.value()), GL_R32UI, b.tex_size(), bytes);
   } else {
     lru_.splice(lru_.begin(), lru_, it->second.recency);
   }

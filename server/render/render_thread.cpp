@@ -852,6 +852,7 @@ class GlRenderThread final : public RenderThread {
     stats_.brick_bytes = c.bytes;
     stats_.brick_peak_bytes = c.peak_bytes;
     stats_.brick_over_budget = c.over_budget;
+    stats_.brick_texture_reuses = c.texture_reuses;
     stats_.host_brick_reads = c.host_reads;
     stats_.host_brick_read_errors = c.host_read_errors;
     stats_.host_brick_bytes = c.host_bytes;

@@ -163,6 +163,7 @@ struct RenderStats {
   std::uint64_t brick_evictions = 0;    // bricks dropped by the LRU (budget) or with their volume
   std::uint64_t brick_upload_bytes = 0; // bytes uploaded as bricks, total
   std::uint64_t brick_over_budget = 0;  // uploads that had to exceed the budget (one brick's channels > budget)
+  std::uint64_t brick_texture_reuses = 0;  // uploads into an evicted brick's texture (no new texture allocated)
   std::size_t brick_bytes = 0;          // GPU bytes held by bricks now
   std::size_t brick_peak_bytes = 0;     // most GPU bytes ever held by bricks
   std::uint64_t coarse_frames = 0;      // interactive frames drawn from a coarser pyramid level

@@ -214,14 +214,16 @@ TEST(Bricking, VolumeTwiceTheBudgetRendersWithinIt) {
     EXPECT_LE(diff.mean_abs, 0.5) << "frame " << frame;
   }
   const RenderStats s = thread->stats();
-  std::printf("[budget] frames %llu bricks drawn %llu uploads %llu evictions %llu peak %zu B (budget %d B)\n",
+  std::printf("[budget] frames %llu bricks drawn %llu uploads %llu evictions %llu reuses %llu peak %zu B (budget %d B)\n",
               static_cast<unsigned long long>(s.bricked_frames), static_cast<unsigned long long>(s.bricks_drawn),
               static_cast<unsigned long long>(s.brick_uploads), static_cast<unsigned long long>(s.brick_evictions),
-              s.brick_peak_bytes, 1 << 20);
+              static_cast<unsigned long long>(s.brick_texture_reuses), s.brick_peak_bytes, 1 << 20);
   EXPECT_EQ(s.bricked_frames, 3u);
   EXPECT_LE(s.brick_peak_bytes, std::size_t{1} << 20);
   EXPECT_LE(s.brick_bytes, std::size_t{1} << 20);
   EXPECT_GT(s.brick_evictions, 0u) << "the volume cannot be resident at once";
+  EXPECT_GT(s.brick_texture_reuses, 0u) << "an evicted brick's texture takes the next brick of its shape";
+  EXPECT_LE(s.brick_texture_reuses, s.brick_uploads);
   EXPECT_GT(s.brick_upload_bytes, std::uint64_t{1} << 20);
   EXPECT_EQ(s.brick_over_budget, 0u);
   EXPECT_EQ(s.texture_bytes, 0u) << "no whole-volume texture";
