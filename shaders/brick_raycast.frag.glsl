@@ -14,7 +14,10 @@
 // this brick's IDs, nearest; MIP of that channel writes (colour of the label at the maximum x
 // shade, t) with depth 1 / (1 + t), so the depth test keeps the largest t over the bricks),
 // MODE_AUX (the overlay pass of SPEC §4 over the pass's channels, as raycast.frag.glsl's: writes
-// (sum w shade, sum w, sum w depth, sum w), blended "under" like DVR; needs GRADIENTS).
+// (sum w shade, sum w, sum w depth, sum w), blended "under" like DVR; needs GRADIENTS),
+// SKIP_EMPTY (empty-space skipping inside the brick over the pass's occupancy cells, as
+// raycast.frag.glsl's: samples in cells where every channel of the pass is transparent are
+// stepped over, the others keep their positions, so the image is unchanged; COUNT_SKIPS counts them).
 #include "ray_setup.glsl"
 #include "transfer_function.glsl"
 
@@ -78,6 +81,51 @@ uniform int u_read_destination;
 #endif
 
 vec3 brick_tc(vec3 p) { return ((p / u_extent + 0.5) * u_dims - u_tex_lo) / u_tex_size; }
+
+#ifdef SKIP_EMPTY
+// The pass's occupancy over the whole volume (render/brick_occupancy.hpp): 1 where some channel of
+// the pass may be visible; cell b holds the samples at voxel coordinates (tc x dims) in
+// [bB + 0.5, (b + 1)B + 0.5), B = u_cell_size, as the whole path's grid.
+uniform usampler3D u_occupancy;
+uniform ivec3 u_cell_dims;
+uniform int u_cell_size;
+#ifdef COUNT_SKIPS
+layout(std430, binding = 1) buffer SkipCounter { uint u_skipped_samples; };
+#endif
+ivec3 g_known_cell = ivec3(-1);  // the last cell found occupied
+// Sample i (at p) when its cell may be visible, else the first sample past the cell.
+int next_visible_sample(int i, vec3 p, vec3 dir, int last) {
+  vec3 v = (p / u_extent + 0.5) * u_dims;
+  ivec3 b = clamp(ivec3(floor((v - 0.5) / float(u_cell_size))), ivec3(0), u_cell_dims - 1);
+  if (b == g_known_cell) return i;
+  if (texelFetch(u_occupancy, b, 0).r != 0u) {
+    g_known_cell = b;
+    return i;
+  }
+  vec3 lo = ((vec3(b * u_cell_size) + 0.5) / u_dims - 0.5) * u_extent;
+  vec3 hi = ((vec3((b + 1) * u_cell_size) + 0.5) / u_dims - 0.5) * u_extent;
+  vec3 inv = 1.0 / dir;
+  vec3 t_exit3 = max((lo - p) * inv, (hi - p) * inv);
+  float t_exit = min(min(t_exit3.x, t_exit3.y), t_exit3.z);
+  float s = (float(i) + 0.5) * u_step;
+  int next = max(i + 1, int(ceil((s + t_exit) / u_step - 0.5 - 1e-3)));
+#ifdef COUNT_SKIPS
+  atomicAdd(u_skipped_samples, uint(max(min(next, last) - i, 0)));
+#endif
+  return next;
+}
+// In a sample loop over i: moves on to the next sample that may be visible.
+#define SKIP_EMPTY_CELLS(i, p)                              \
+  {                                                         \
+    int next_sample = next_visible_sample(i, p, dir, last); \
+    if (next_sample != i) {                                 \
+      i = next_sample - 1;                                  \
+      continue;                                             \
+    }                                                       \
+  }
+#else
+#define SKIP_EMPTY_CELLS(i, p)
+#endif
 
 float channel_x(int c, vec3 tc) { return tf_scaled(CHANNEL_TF(c), texture(u_volumes[c], tc).r); }
 
@@ -154,6 +202,7 @@ void main() {
     float shade = 1.0;
     for (int i = first; i < last; ++i) {
       vec3 p = origin + dir * (t_near + (float(i) + 0.5) * u_step);
+      SKIP_EMPTY_CELLS(i, p)
       vec3 tc = brick_tc(p);
       float g = 0.0;
       if (CHANNEL_TF(c).boundary.w > 0.5) g = length(channel_gradient(c, tc));
@@ -185,7 +234,9 @@ void main() {
     float s_best = 0.0;
     for (int i = first; i < last; ++i) {
       float s = (float(i) + 0.5) * u_step;
-      float x = channel_x(c, brick_tc(origin + dir * (t_near + s)));
+      vec3 p = origin + dir * (t_near + s);
+      SKIP_EMPTY_CELLS(i, p)
+      float x = channel_x(c, brick_tc(p));
       if (x > x_max) {
         x_max = x;
         s_best = s;
@@ -197,7 +248,9 @@ void main() {
     return;
   }
   for (int i = first; i < last; ++i) {
-    vec3 tc = brick_tc(origin + dir * (t_near + (float(i) + 0.5) * u_step));
+    vec3 p = origin + dir * (t_near + (float(i) + 0.5) * u_step);
+    SKIP_EMPTY_CELLS(i, p)
+    vec3 tc = brick_tc(p);
     float g = 0.0;
 #ifdef GRADIENTS
     if (CHANNEL_TF(c).boundary.w > 0.5) g = length(channel_gradient(c, tc));
@@ -213,6 +266,7 @@ void main() {
   vec4 acc = vec4(0.0);
   for (int i = first; i < last; ++i) {
     vec3 p = origin + dir * (t_near + (float(i) + 0.5) * u_step);
+    SKIP_EMPTY_CELLS(i, p)
     if (aux_sample(acc, p, brick_tc(p), dir)) break;
   }
   // .a carries the weight so the "under" blend of the bricks weighs each by what is left in front.
@@ -227,6 +281,7 @@ void main() {
   vec4 acc = vec4(0.0);
   for (int i = first; i < last; ++i) {
     vec3 p = origin + dir * (t_near + (float(i) + 0.5) * u_step);
+    SKIP_EMPTY_CELLS(i, p)
     vec3 tc = brick_tc(p);
     vec3 rgb = vec3(0.0);
     float keep = 1.0;

@@ -5,6 +5,7 @@ add_library(fluocast_render
   brick_label_cache.cpp
   brick_layout.cpp
   brick_loader.cpp
+  brick_occupancy.cpp
   brick_renderer.cpp
   default_scene.cpp
   frame_benchmark.cpp

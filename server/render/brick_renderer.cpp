@@ -1,5 +1,6 @@
 #include "render/brick_renderer.hpp"
 
+#include "render/brick_occupancy.hpp"
 #include "render/volume_renderer.hpp"
 
 #include <algorithm>
@@ -20,6 +21,7 @@ constexpr std::size_t kMaxVolumes = 32;  // layouts remembered (one per channel 
 constexpr GLuint kLabelUnit = kMaxChannels + kMaxMasks;
 constexpr GLuint kLabelColorUnit = kLabelUnit + 1;
 constexpr GLuint kDestinationUnit = kLabelColorUnit + 1;  // DVR: the layer image being drawn
+constexpr GLuint kOccupancyUnit = kDestinationUnit + 1;    // the pass's occupancy grid (skipping)
 
 core::Error gl_failure(const std::string& what, GLenum err) {
   return core::make_error(core::ErrorCode::kGpu, what + " (GL error " + std::to_string(err) + ")");
@@ -44,9 +46,23 @@ void set_ray_uniforms(const gpu::ShaderProgram& p, const FrameSetup& f) {
 
 }  // namespace
 
+BrickRenderer::BrickRenderer(gpu::ShaderLibrary& shaders, BrickRendererOptions options)
+    : shaders_(shaders), options_(options), cache_(options.budget_bytes), layers_(options.layer_cache_bytes) {}
+
+BrickRenderer::~BrickRenderer() = default;
+
 core::Result<std::unique_ptr<BrickRenderer>> BrickRenderer::create(gpu::ShaderLibrary& shaders, BrickRendererOptions options) {
   std::unique_ptr<BrickRenderer> r(new BrickRenderer(shaders, options));
   glGetIntegerv(GL_MAX_3D_TEXTURE_SIZE, &r->max_texture_size_);
+  if (options.skip_empty_space) {
+    // The whole path's rule (VolumeRenderer::Options::skip_empty_space); counting tests skip wherever a cell is empty.
+    const auto* renderer = reinterpret_cast<const char*>(glGetString(GL_RENDERER));
+    const std::string name = renderer != nullptr ? renderer : "";
+    const bool software = name.find("llvmpipe") != std::string::npos || name.find("softpipe") != std::string::npos ||
+                          name.find("SwiftShader") != std::string::npos;
+    const double min_share = software && !options.count_skipped_samples ? VolumeRenderer::kSoftwareSkipMinEmptyShare : 0.0;
+    r->occupancy_ = std::make_unique<BrickOccupancy>(min_share, options.count_skipped_samples);
+  }
   r->empty_vao_ = gpu::VertexArray::create();
   r->channel_ubo_ = gpu::Buffer::create();
   glNamedBufferStorage(r->channel_ubo_.id(), sizeof(GpuChannelTf) * kMaxChannels, nullptr, GL_DYNAMIC_STORAGE_BIT);
@@ -74,7 +90,7 @@ core::Result<std::unique_ptr<BrickRenderer>> BrickRenderer::create(gpu::ShaderLi
 
 core::Result<const gpu::ShaderProgram*> BrickRenderer::program(bool mip, bool gradients, bool raw, bool overlays,
                                                                bool labels, bool aux, bool one_channel,
-                                                               unsigned tf_bits) {
+                                                               unsigned tf_bits, bool skip_empty) {
   aux = aux && !raw;
   overlays = overlays && !raw && !aux;
   labels = labels && overlays;
@@ -83,9 +99,11 @@ core::Result<const gpu::ShaderProgram*> BrickRenderer::program(bool mip, bool gr
   if (raw) {
     one_channel = false;
     tf_bits = 0;
+    skip_empty = false;
   }
   const unsigned variant = (mip ? 1u : 0u) | (gradients ? 2u : 0u) | (raw ? 4u : 0u) | (overlays ? 8u : 0u) |
-                           (labels ? 16u : 0u) | (aux ? 32u : 0u) | (one_channel ? 64u : 0u) | (tf_bits << 7);
+                           (labels ? 16u : 0u) | (aux ? 32u : 0u) | (one_channel ? 64u : 0u) | (tf_bits << 7) |
+                           (skip_empty ? 1u << 16 : 0u);
   if (auto found = programs_.find(variant); found != programs_.end()) return found->second;
   gpu::ProgramDesc desc;
   desc.stages = {{GL_VERTEX_SHADER, "fullscreen.vert.glsl"}, {GL_FRAGMENT_SHADER, "brick_raycast.frag.glsl"}};
@@ -107,6 +125,10 @@ core::Result<const gpu::ShaderProgram*> BrickRenderer::program(bool mip, bool gr
     if (tf_bits & kTfGammaOne) desc.defines.push_back("TF_GAMMA_ONE");
     if (tf_bits & kTfAlphaPowerOne) desc.defines.push_back("TF_ALPHA_POWER_ONE");
     if (tf_bits & kTfNoShading) desc.defines.push_back("TF_NO_SHADING");
+    if (skip_empty) {
+      desc.defines.push_back("SKIP_EMPTY");
+      if (occupancy_ && occupancy_->counts_skipped_samples()) desc.defines.push_back("COUNT_SKIPS");
+    }
   }
   auto p = shaders_.program(desc);
   if (p) programs_[variant] = p.value();
@@ -328,6 +350,8 @@ core::Status BrickRenderer::draw_bricks(const gpu::ShaderProgram& rp, const Fram
     cache_.plan_end();
   }
   int drawn_in_pass = 0;
+  const gpu::ShaderProgram* current = &rp;
+  const gpu::ShaderProgram* skip_program = occupancy_ ? occupancy_->pass_program() : nullptr;
   for (int index : order_) {
     const Brick& brick = layout.bricks[static_cast<std::size_t>(index)];
     const bool label_here = label_pass && (*frame_label_occupied_)[static_cast<std::size_t>(index)] != 0;
@@ -336,6 +360,14 @@ core::Status BrickRenderer::draw_bricks(const gpu::ShaderProgram& rp, const Fram
       ++frame_stats_.bricks_culled;
       continue;
     }
+    // Bricks with empty cells inside use the pass's skipping variant (same uniforms).
+    const bool skip = skip_program != nullptr && occupancy_->skips(brick);
+    const gpu::ShaderProgram& bp = skip ? *skip_program : rp;
+    if (&bp != current) {
+      glUseProgram(bp.id());
+      current = &bp;
+    }
+    if (skip) ++frame_stats_.skipping_passes;
     cache_.next_brick();
     for (int i = first; i < first + count; ++i) {
       // A streamed channel learns this brick's range when it is read (unknown until then).
@@ -364,7 +396,7 @@ core::Status BrickRenderer::draw_bricks(const gpu::ShaderProgram& rp, const Fram
         glBindSampler(unit, sampler_.id());
         slots[i] = slot;
       }
-      glProgramUniform1iv(rp.id(), rp.uniform("u_mask_slot"), kMaxChannels, slots);
+      glProgramUniform1iv(bp.id(), bp.uniform("u_mask_slot"), kMaxChannels, slots);
     }
     if (label_pass) {
       if (label_here) {
@@ -376,13 +408,13 @@ core::Status BrickRenderer::draw_bricks(const gpu::ShaderProgram& rp, const Fram
       } else {
         ++frame_stats_.label_bricks_skipped;
       }
-      glProgramUniform1i(rp.id(), rp.uniform("u_label_present"), label_here ? 1 : 0);
+      glProgramUniform1i(bp.id(), bp.uniform("u_label_present"), label_here ? 1 : 0);
     }
     const glm::vec3 core_lo(brick.core_lo), core_hi(brick.core_hi), tex_lo(brick.tex_lo), tex_size(brick.tex_size());
-    glProgramUniform3fv(rp.id(), rp.uniform("u_core_lo"), 1, glm::value_ptr(core_lo));
-    glProgramUniform3fv(rp.id(), rp.uniform("u_core_hi"), 1, glm::value_ptr(core_hi));
-    glProgramUniform3fv(rp.id(), rp.uniform("u_tex_lo"), 1, glm::value_ptr(tex_lo));
-    glProgramUniform3fv(rp.id(), rp.uniform("u_tex_size"), 1, glm::value_ptr(tex_size));
+    glProgramUniform3fv(bp.id(), bp.uniform("u_core_lo"), 1, glm::value_ptr(core_lo));
+    glProgramUniform3fv(bp.id(), bp.uniform("u_core_hi"), 1, glm::value_ptr(core_hi));
+    glProgramUniform3fv(bp.id(), bp.uniform("u_tex_lo"), 1, glm::value_ptr(tex_lo));
+    glProgramUniform3fv(bp.id(), bp.uniform("u_tex_size"), 1, glm::value_ptr(tex_size));
     glScissor(rect.x, rect.y, rect.z, rect.w);
     // The shader reads what the bricks drawn before wrote (each draw writes a pixel once).
     if (read_destination && drawn_in_pass > 0) glTextureBarrier();
@@ -504,9 +536,9 @@ core::Status BrickRenderer::draw(const FrameSetup& f, const std::shared_ptr<cons
     }
   };
   // The variant for block channels [first, first + count): one channel, TF specializations.
-  const auto pass_program = [&](int first, int count) -> core::Result<const gpu::ShaderProgram*> {
+  const auto pass_program = [&](int first, int count, bool skip = false) -> core::Result<const gpu::ShaderProgram*> {
     const unsigned tf_bits = raw ? 0u : tf_specializations(f.channel_block.data() + first, count);
-    auto p = program(f.mip, f.gradients, raw, f.overlays, labelled, false, count == 1, tf_bits);
+    auto p = program(f.mip, f.gradients, raw, f.overlays, labelled, false, count == 1, tf_bits, skip);
     if (!p) return p;
     if (std::find(configured_.begin(), configured_.end(), p.value()) == configured_.end()) {
       configure(*p.value());
@@ -594,12 +626,39 @@ core::Status BrickRenderer::draw(const FrameSetup& f, const std::shared_ptr<cons
       pass = p.value();
     }
     const gpu::ShaderProgram& bp = *pass;
+    // The variant for bricks with empty cells inside (BrickOccupancy), when this pass has cells.
+    const gpu::ShaderProgram* skipping = nullptr;
+    if (occupancy_) {
+      const int pass_first = aux_pass ? 0 : first;
+      const int pass_count = aux_pass ? cast : count;
+      if (!raw && occupancy_->begin_pass(f, block_volumes_, pass_first, pass_count)) {
+        auto p = aux_pass ? program(false, true, false, false, false, true, false, 0, true) : pass_program(first, count, true);
+        if (!p) return p.error();
+        skipping = p.value();
+        if (aux_pass && std::find(configured_.begin(), configured_.end(), skipping) == configured_.end()) {
+          set_cast_uniforms(*skipping, f);
+          configured_.push_back(skipping);
+        }
+        occupancy_->bind(*skipping, kOccupancyUnit);
+      }
+      occupancy_->set_pass_program(skipping);
+    }
     glBindFramebuffer(GL_DRAW_FRAMEBUFFER, fb);
     glUseProgram(bp.id());
-    glProgramUniform1i(bp.id(), bp.uniform("u_channel_first"), first);
-    glProgramUniform1i(bp.id(), bp.uniform("u_channel_count"), count);
     const bool refine = f.mip && !raw && !label_mip && !aux_pass && VolumeRenderer::mip_of_value_exact(f, first, count);
-    glProgramUniform1i(bp.id(), bp.uniform("u_mip_refine"), refine ? 1 : 0);
+    const bool dvr = !mip_or_raw && !label_mip && !aux_pass;
+    const bool read_destination = dvr && destination != 0;
+    for (const gpu::ShaderProgram* program_of_pass : {&bp, skipping}) {
+      if (program_of_pass == nullptr) continue;
+      const gpu::ShaderProgram& pp = *program_of_pass;
+      glProgramUniform1i(pp.id(), pp.uniform("u_channel_first"), first);
+      glProgramUniform1i(pp.id(), pp.uniform("u_channel_count"), count);
+      glProgramUniform1i(pp.id(), pp.uniform("u_mip_refine"), refine ? 1 : 0);
+      if (dvr) {
+        glProgramUniform1i(pp.id(), pp.uniform("u_read_destination"), read_destination ? 1 : 0);
+        if (read_destination) glProgramUniform1i(pp.id(), pp.uniform("u_destination"), static_cast<GLint>(kDestinationUnit));
+      }
+    }
     glEnable(GL_BLEND);
     if (label_mip) {
       glDisable(GL_BLEND);
@@ -614,19 +673,14 @@ core::Status BrickRenderer::draw(const FrameSetup& f, const std::shared_ptr<cons
       glBlendEquation(GL_FUNC_ADD);
       glBlendFunc(GL_ONE_MINUS_DST_ALPHA, GL_ONE);  // front to back: the new brick goes under
     }
-    const bool dvr = !mip_or_raw && !label_mip && !aux_pass;
-    const bool read_destination = dvr && destination != 0;
-    if (dvr) {
-      glProgramUniform1i(bp.id(), bp.uniform("u_read_destination"), read_destination ? 1 : 0);
-      if (read_destination) {
-        glBindTextureUnit(kDestinationUnit, destination);
-        glBindSampler(kDestinationUnit, 0);
-        glProgramUniform1i(bp.id(), bp.uniform("u_destination"), static_cast<GLint>(kDestinationUnit));
-      }
+    if (read_destination) {
+      glBindTextureUnit(kDestinationUnit, destination);
+      glBindSampler(kDestinationUnit, 0);
     }
     glEnable(GL_SCISSOR_TEST);
     auto s = draw_bricks(bp, f, *timepoint, first, count, !raw, !aux_pass, read_destination);
     if (read_destination) glBindTextureUnit(kDestinationUnit, 0);  // never left bound beside its framebuffer
+    if (occupancy_) occupancy_->set_pass_program(nullptr);
     glDisable(GL_SCISSOR_TEST);
     glDisable(GL_DEPTH_TEST);
     return s;
@@ -795,6 +849,8 @@ core::Status BrickRenderer::draw(const FrameSetup& f, const std::shared_ptr<cons
     glBindTextureUnit(i, 0);
     glBindSampler(i, 0);
   }
+  glBindTextureUnit(kOccupancyUnit, 0);
+  if (occupancy_) frame_stats_.samples_skipped += occupancy_->take_skipped_samples();
   for (auto& v : block_volumes_) v.reset();  // never keep host data alive between frames
   for (auto& m : slot_masks_) m.reset();
   frame_labels_.reset();

@@ -32,6 +32,10 @@ struct BrickRendererOptions {
   std::size_t budget_bytes = 0;  // GPU bytes for bricks (0 = unlimited)
   int forced_core = 0;           // > 0: brick every volume with this core edge (tests, benchmarks)
   std::size_t layer_cache_bytes = 128u << 20;  // float layer images kept between frames
+  // Empty-space skipping inside bricks over the occupancy cells of in-memory volumes (as the
+  // whole path's, same software-rasterizer rule); count_skipped_samples (tests) counts them.
+  bool skip_empty_space = true;
+  bool count_skipped_samples = false;
 };
 
 struct BrickFrameStats {
@@ -40,7 +44,11 @@ struct BrickFrameStats {
   std::uint64_t bricks_culled = 0;  // empty under the TF (or off screen): not uploaded, not drawn
   std::uint64_t label_bricks_sampled = 0;  // brick passes that sampled a label brick
   std::uint64_t label_bricks_skipped = 0;  // brick passes of the labelled channel with no label there
+  std::uint64_t skipping_passes = 0;       // brick passes that step over empty cells inside their brick
+  std::uint64_t samples_skipped = 0;       // samples stepped over (only with count_skipped_samples)
 };
+
+class BrickOccupancy;  // brick_occupancy.hpp
 
 class BrickRenderer {
  public:
@@ -52,6 +60,7 @@ class BrickRenderer {
     int layers_reused = 0;  // cached layer images used instead
   };
   static core::Result<std::unique_ptr<BrickRenderer>> create(gpu::ShaderLibrary& shaders, BrickRendererOptions options);
+  ~BrickRenderer();
 
   // Whether the bricked path can draw `frame`: every tone (layer, group and view; gamma, f(L),
   // equalization) and the SPEC §4 shading and shadow overlays are drawn as by the whole path;
@@ -105,8 +114,7 @@ class BrickRenderer {
   int max_texture_size() const { return max_texture_size_; }
 
  private:
-  BrickRenderer(gpu::ShaderLibrary& shaders, BrickRendererOptions options)
-      : shaders_(shaders), options_(options), cache_(options.budget_bytes), layers_(options.layer_cache_bytes) {}
+  BrickRenderer(gpu::ShaderLibrary& shaders, BrickRendererOptions options);
   struct Targets {
     int width = 0;
     int height = 0;
@@ -136,7 +144,7 @@ class BrickRenderer {
   // whole path's passes take them, for the pass's block channels.
   core::Result<const gpu::ShaderProgram*> program(bool mip, bool gradients, bool raw, bool overlays = false,
                                                   bool labels = false, bool aux = false, bool one_channel = false,
-                                                  unsigned tf_bits = 0);
+                                                  unsigned tf_bits = 0, bool skip_empty = false);
   // Ranges of a streamed volume start unknown and are filled in as its bricks are read.
   VolumeBricks& bricks_of(const std::shared_ptr<const core::Volume>& volume);
   // Per-brick value ranges of a selection mask under its channel's layout (computed once per mask).
@@ -196,6 +204,7 @@ class BrickRenderer {
   std::uint64_t frame_number_ = 0;
   GLuint last_view_image_ = 0;  // the last frame's view image (a target's or a cached layer's)
   std::uint64_t last_key_ = kUncachedKey;
+  std::unique_ptr<BrickOccupancy> occupancy_;  // in-brick empty-space skipping (cells, GL grid, counter)
 };
 
 }  // namespace fluocast::render

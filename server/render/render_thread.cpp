@@ -230,8 +230,13 @@ class GlRenderThread final : public RenderThread {
     gl.renderer = std::move(renderer.value());
     renderer_ = gl.renderer.get();
     gl.textures = std::make_unique<VolumeTextureCache>(options_.gpu_budget_mb * 1024u * 1024u);
-    auto bricks = BrickRenderer::create(
-        *gl.shaders, {options_.gpu_budget_mb * 1024u * 1024u, options_.brick_size, options_.layer_cache_mb * 1024u * 1024u});
+    BrickRendererOptions brick_options;
+    brick_options.budget_bytes = options_.gpu_budget_mb * 1024u * 1024u;
+    brick_options.forced_core = options_.brick_size;
+    brick_options.layer_cache_bytes = options_.layer_cache_mb * 1024u * 1024u;
+    brick_options.skip_empty_space = options_.skip_empty_space;
+    brick_options.count_skipped_samples = options_.count_skipped_samples;
+    auto bricks = BrickRenderer::create(*gl.shaders, brick_options);
     if (!bricks) {
       started.set_value(bricks.error());
       return;
@@ -865,6 +870,10 @@ class GlRenderThread final : public RenderThread {
     stats_.bricked_frames = f.bricked_frames;
     stats_.bricks_drawn = f.bricks_drawn;
     stats_.bricks_culled = f.bricks_culled;
+    stats_.brick_passes_skipping = f.skipping_passes;
+    // The whole path adds its skipped samples per frame; the bricked path's count is cumulative.
+    stats_.samples_skipped += f.samples_skipped - brick_samples_skipped_noted_;
+    brick_samples_skipped_noted_ = f.samples_skipped;
   }
 
   // SPEC §3 several views tiled into one frame: each view drawn at its tile's size (caching its
@@ -1017,6 +1026,7 @@ class GlRenderThread final : public RenderThread {
   std::vector<std::uint64_t> forgotten_;  // keys forgotten by other threads, bounded
   mutable std::mutex stats_mutex_;
   RenderStats stats_;
+  std::uint64_t brick_samples_skipped_noted_ = 0;  // BrickFrameStats::samples_skipped already in stats_
   std::thread thread_;
   VolumeRenderer* renderer_ = nullptr;  // render thread only: gl.renderer while the loop runs
   BrickRenderer* bricks_ = nullptr;     // render thread only: gl.bricks while the loop runs

@@ -101,10 +101,11 @@ class VolumeRenderer {
   std::size_t count_nonfinite_in_last_float_image();
 
   std::size_t target_count() const { return targets_.size(); }
+  // Options::skip_empty_space on a software rasterizer (the bricked path applies it too).
+  static constexpr double kSoftwareSkipMinEmptyShare = 0.75;
 
  private:
   static constexpr int kShadowLevel = ImagePasses::kShadowLevel;
-  static constexpr double kSoftwareSkipMinEmptyShare = 0.75;
   struct Targets {
     int width = 0;
     int height = 0;

@@ -178,6 +178,70 @@ std::vector<BrickCase> cases() {
 INSTANTIATE_TEST_SUITE_P(Modes, BrickedEqualsWhole, ::testing::ValuesIn(cases()),
                          [](const ::testing::TestParamInfo<BrickCase>& info) { return info.param.name; });
 
+// Empty-space skipping inside bricks (issue #4 p7, #9 p1): with thresholds that leave much of the
+// demo transparent, brick passes step over the empty occupancy cells inside their brick (counted)
+// and the image is byte-equal to the bricked one without skipping, in every kind of brick pass
+// (DVR one pass and per channel, MIP plain and refined, the overlay pass).
+TEST(Bricking, EmptySpaceSkippingInsideBricksKeepsTheImage) {
+  auto log = std::make_shared<CapturedLog>();
+  RenderThreadOptions counting;
+  counting.brick_size = 16;  // 64x64x32 -> 4 x 4 x 2 bricks, over the whole path's 2³-voxel cells
+  counting.count_skipped_samples = true;
+  RenderThreadOptions off = counting;
+  off.count_skipped_samples = false;
+  off.skip_empty_space = false;
+  auto skipping = testing::start_thread(log, counting);
+  auto plain = testing::start_thread(log, off);
+  ASSERT_TRUE(skipping && plain);
+  core::DemoOptions options;
+  options.dims = {64, 64, 32};
+  auto dataset = core::make_demo_dataset(options);
+  auto tp = dataset->timepoint(0).value();
+  struct SkipCase {
+    const char* name;
+    core::RenderMode mode;
+    std::function<void(core::Scene&)> tweak;
+  };
+  const std::vector<SkipCase> cases = {
+      {"dvr", core::RenderMode::kDvr, nullptr},
+      {"dvr_composite_shading", core::RenderMode::kDvr,
+       [](core::Scene& s) {
+         s.view.channel_mix = core::ChannelMix::kComposite;
+         s.channels[0].shading = true;
+       }},
+      {"mip_refined", core::RenderMode::kMip, nullptr},
+      {"mip_soft_edge", core::RenderMode::kMip, [](core::Scene& s) { s.channels[1].soft_threshold = 0.0f; }},
+      {"dvr_shadow_overlay", core::RenderMode::kDvr, [](core::Scene& s) { s.view.shadow_overlay = 0.8f; }},
+  };
+  for (const SkipCase& c : cases) {
+    core::Scene scene = make_default_scene(dataset->info(), 1.0);
+    core::orbit(scene.view.camera, 0.4, 0.7);
+    scene.view.mode = c.mode;
+    for (auto& ch : scene.channels) {
+      ch.low_threshold = 0.3f;
+      ch.soft_threshold = 0.05f;
+    }
+    if (c.tweak) c.tweak(scene);
+    const RenderStats before = skipping->stats();
+    auto a = render_sync(*skipping, tp, scene, 40, 40);
+    auto b = render_sync(*plain, tp, scene, 40, 40);
+    ASSERT_TRUE(a.ok() && b.ok());
+    const RenderStats after = skipping->stats();
+    const auto skipped = after.samples_skipped - before.samples_skipped;
+    const auto passes = after.brick_passes_skipping - before.brick_passes_skipping;
+    std::printf("[brick-skip] %-22s %llu samples skipped in %llu of %llu brick passes\n", c.name,
+                static_cast<unsigned long long>(skipped), static_cast<unsigned long long>(passes),
+                static_cast<unsigned long long>(after.bricks_drawn - before.bricks_drawn));
+    EXPECT_EQ(after.bricked_frames, before.bricked_frames + 1) << c.name;
+    EXPECT_GT(passes, 0u) << c.name;
+    EXPECT_GT(skipped, 1000u) << c.name;
+    EXPECT_EQ(a.value()->rgba, b.value()->rgba) << c.name;
+  }
+  EXPECT_EQ(plain->stats().brick_passes_skipping, 0u);
+  EXPECT_EQ(skipping->stats().gl_errors, 0u);
+  EXPECT_FALSE(log->contains("GL error"));
+}
+
 // A 128x128x64 u16 volume (2 MiB) under a 1 MiB budget is bricked automatically; the LRU keeps the
 // resident bricks under the budget while every frame still draws the whole volume.
 TEST(Bricking, VolumeTwiceTheBudgetRendersWithinIt) {

@@ -1,0 +1,75 @@
+#pragma once
+// Empty-space skipping inside bricks (issue #4 p7, #9 p1): the whole path's occupancy cells
+// (volume_texture_cache.hpp: per cell of occupancy_brick_size(dims) voxels the min/max of every
+// voxel filtering reads from it) computed once per in-memory channel volume, turned per pass into
+// one grid over the whole volume under the pass's transfer functions, and read by the brick
+// passes that have empty cells, with raycast.frag.glsl's test in the volume's voxel coordinates
+// (same sample positions: the image does not change). Streamed volumes have no cells (their
+// voxels are never all on the host): their passes skip only whole bricks. GL thread only.
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <unordered_map>
+#include <vector>
+
+#include "core/volume.hpp"
+#include "gpu/gl_objects.hpp"
+#include "gpu/shader_library.hpp"
+#include "render/brick_layout.hpp"
+#include "render/frame_setup.hpp"
+
+namespace fluocast::render {
+
+class BrickOccupancy {
+ public:
+  // `min_empty_share`: on a software rasterizer the share of a brick's cells that must be empty
+  // before its pass skips, where a cell spans fewer than 2 samples (VolumeRenderer's rule: there
+  // the per-sample check costs about what a skip saves); 0 on GPUs. `count_skipped_samples`
+  // (tests): the passes count skipped samples with a shader atomic.
+  BrickOccupancy(double min_empty_share, bool count_skipped_samples);
+  BrickOccupancy(const BrickOccupancy&) = delete;
+  BrickOccupancy& operator=(const BrickOccupancy&) = delete;
+
+  // Starts a pass over block channels [first, first + count) of `volumes` (the frame's block
+  // channel volumes): fills its grid from their cells under f's transfer functions. False when
+  // some channel has no cells (streamed) or the cells are not of one grid: no brick skips then.
+  bool begin_pass(const FrameSetup& f, const std::array<std::shared_ptr<const core::Volume>, kMaxChannels>& volumes,
+                  int first, int count);
+  // Whether the pass of `brick` (in the pass begun last) steps over empty cells: some cell of its
+  // core is empty (with a software rasterizer's fine cells: at least min_empty_share of them).
+  bool skips(const Brick& brick) const;
+  // The pass's grid on `unit` and the skip uniforms of `program` (the grid is uploaded once per pass).
+  void bind(const gpu::ShaderProgram& program, GLuint unit);
+  bool counts_skipped_samples() const { return static_cast<bool>(counter_); }
+  // The skipping variant of the pass being drawn (null: none; brick passes use the plain one).
+  void set_pass_program(const gpu::ShaderProgram* program) { pass_program_ = program; }
+  const gpu::ShaderProgram* pass_program() const { return pass_program_; }
+  // Samples skipped since the last call (0 unless counting); resets the counter.
+  std::uint64_t take_skipped_samples();
+  void drop_expired();
+
+ private:
+  struct Cells {
+    std::weak_ptr<const core::Volume> owner;
+    std::vector<float> min_max;  // (min, max) per cell, x fastest
+    glm::ivec3 dims{0};
+    int size = 0;
+    std::uint64_t last_use = 0;
+  };
+  const Cells* cells_of(const std::shared_ptr<const core::Volume>& volume);
+
+  double min_empty_share_;
+  double pass_min_empty_share_ = 0.0;  // this pass's: 0 where a cell spans at least 2 samples
+  std::unordered_map<const core::Volume*, Cells> cells_;
+  std::uint64_t clock_ = 0;
+  std::vector<std::uint8_t> grid_;  // this pass's occupancy, capacity kept
+  glm::ivec3 grid_dims_{0};
+  int cell_size_ = 0;
+  bool uploaded_ = false;  // this pass's grid is on the GPU
+  gpu::Texture texture_;
+  glm::ivec3 texture_dims_{0};
+  gpu::Buffer counter_;
+  const gpu::ShaderProgram* pass_program_ = nullptr;
+};
+
+}  // namespace fluocast::render
