@@ -42,7 +42,7 @@ uniform int u_colormap;        // MIP only: 0 = channel colours, else write the 
 uniform usampler3D u_occupancy;
 uniform vec3 u_dims;           // voxels
 uniform ivec3 u_brick_dims;
-uniform int u_brick_size;      // 2, 4 or 8: the finest grid within the brick budget (volume_texture_cache.hpp)
+uniform int u_brick_size;      // voxels per cell edge: the fine grid (volume_texture_cache.hpp) or merged (occupancy_grid.hpp)
 #ifdef COUNT_SKIPS
 layout(std430, binding = 1) buffer SkipCounter { uint u_skipped_samples; };
 #endif

@@ -16,6 +16,7 @@ add_library(fluocast_render
   label_bricks.cpp
   layer_cache.cpp
   level_pyramid.cpp
+  occupancy_grid.cpp
   probe.cpp
   readback.cpp
   render_thread.cpp

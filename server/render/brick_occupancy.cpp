@@ -12,7 +12,7 @@ namespace {
 constexpr std::size_t kMaxVolumes = 32;  // cell sets remembered (one per channel volume)
 }
 
-BrickOccupancy::BrickOccupancy(double min_empty_share, bool count_skipped_samples) : min_empty_share_(min_empty_share) {
+BrickOccupancy::BrickOccupancy(SkipRule rule, bool count_skipped_samples) : rule_(rule) {
   if (count_skipped_samples) {
     counter_ = gpu::Buffer::create();
     const GLuint zero = 0;
@@ -51,7 +51,8 @@ bool BrickOccupancy::begin_pass(const FrameSetup& f,
                                 const std::array<std::shared_ptr<const core::Volume>, kMaxChannels>& volumes, int first,
                                 int count) {
   uploaded_ = false;
-  cell_size_ = 0;
+  grid_.cell_size = 0;
+  if (count <= 0) return false;
   std::array<const Cells*, kMaxChannels> cells{};
   for (int i = first; i < first + count; ++i) {
     cells[static_cast<std::size_t>(i)] = cells_of(volumes[static_cast<std::size_t>(i)]);
@@ -59,70 +60,60 @@ bool BrickOccupancy::begin_pass(const FrameSetup& f,
     const Cells* c0 = cells[static_cast<std::size_t>(first)];
     if (c == nullptr || c->size != c0->size || c->dims != c0->dims) return false;
   }
-  if (count <= 0) return false;
   const Cells& c0 = *cells[static_cast<std::size_t>(first)];
-  grid_dims_ = c0.dims;
-  const std::size_t n = static_cast<std::size_t>(grid_dims_.x) * grid_dims_.y * grid_dims_.z;
-  grid_.assign(n, 0);  // capacity is kept: no allocation in steady state
+  reset_occupancy(grid_, c0.dims, c0.size);
   for (int i = first; i < first + count; ++i) {
-    const GpuChannelTf& tf = f.channel_block[static_cast<std::size_t>(i)];
-    const auto& min_max = cells[static_cast<std::size_t>(i)]->min_max;
-    for (std::size_t b = 0; b < n; ++b) {
-      if (grid_[b] == 0 && !transparent_range(tf, min_max[b * 2], min_max[b * 2 + 1])) grid_[b] = 1;
-    }
+    mark_visible(grid_, f.channel_block[static_cast<std::size_t>(i)], cells[static_cast<std::size_t>(i)]->min_max);
   }
-  cell_size_ = c0.size;
-  // The software rule holds only where a cell spans fewer than 2 samples (as VolumeRenderer::cast).
   const float finest_um = std::min(f.spacing.x, std::min(f.spacing.y, f.spacing.z));
-  const bool wide_cells = f.step_um > 0.0f && static_cast<float>(cell_size_) * finest_um >= 2.0f * f.step_um;
-  pass_min_empty_share_ = wide_cells ? 0.0 : min_empty_share_;
+  fit_cells_to_step(grid_, rule_, finest_um, f.step_um, scratch_);
   return true;
 }
 
 bool BrickOccupancy::skips(const Brick& brick) const {
-  if (cell_size_ <= 0) return false;
+  const int size = grid_.cell_size;
+  if (size <= 0) return false;
   // A sample at voxel coordinate v (texture coordinate x dims) is in cell floor((v - 0.5) / B);
   // the brick's samples have v in [core_lo, core_hi).
-  const auto cell_of = [&](int v2, int axis) {  // v2: twice the voxel coordinate (exact halves)
-    const int c = static_cast<int>(std::floor((static_cast<double>(v2) * 0.5 - 0.5) / cell_size_));
-    return std::clamp(c, 0, grid_dims_[axis] - 1);
+  const auto cell_of = [&](double v, int axis) {
+    return std::clamp(static_cast<int>(std::floor((v - 0.5) / size)), 0, grid_.dims[axis] - 1);
   };
   glm::ivec3 lo, hi;
   for (int axis = 0; axis < 3; ++axis) {
-    lo[axis] = cell_of(brick.core_lo[axis] * 2, axis);
-    hi[axis] = cell_of(brick.core_hi[axis] * 2 - 1, axis);
+    lo[axis] = cell_of(brick.core_lo[axis], axis);
+    hi[axis] = cell_of(brick.core_hi[axis] - 1e-3, axis);
   }
   std::size_t cells = 0, empty = 0;
   for (int z = lo.z; z <= hi.z; ++z)
     for (int y = lo.y; y <= hi.y; ++y)
       for (int x = lo.x; x <= hi.x; ++x) {
         ++cells;
-        empty += grid_[(static_cast<std::size_t>(z) * grid_dims_.y + y) * grid_dims_.x + x] == 0 ? 1 : 0;
+        empty += grid_.cells[(static_cast<std::size_t>(z) * grid_.dims.y + y) * grid_.dims.x + x] == 0 ? 1 : 0;
       }
-  if (empty == 0) return false;
-  return static_cast<double>(empty) >= pass_min_empty_share_ * static_cast<double>(cells);
+  return worth_skipping(rule_, empty, cells);
 }
 
 void BrickOccupancy::bind(const gpu::ShaderProgram& program, GLuint unit) {
   if (!uploaded_) {
-    if (!texture_ || texture_dims_ != grid_dims_) {
+    const glm::ivec3 dims = grid_.dims;
+    if (!texture_ || texture_dims_ != dims) {
       texture_ = gpu::Texture::create(GL_TEXTURE_3D);
-      glTextureStorage3D(texture_.id(), 1, GL_R8UI, grid_dims_.x, grid_dims_.y, grid_dims_.z);
+      glTextureStorage3D(texture_.id(), 1, GL_R8UI, dims.x, dims.y, dims.z);
       // Integer textures are incomplete (read as 0) with the default linear filters.
       glTextureParameteri(texture_.id(), GL_TEXTURE_MIN_FILTER, GL_NEAREST);
       glTextureParameteri(texture_.id(), GL_TEXTURE_MAG_FILTER, GL_NEAREST);
-      texture_dims_ = grid_dims_;
+      texture_dims_ = dims;
     }
     glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
-    glTextureSubImage3D(texture_.id(), 0, 0, 0, 0, grid_dims_.x, grid_dims_.y, grid_dims_.z, GL_RED_INTEGER,
-                        GL_UNSIGNED_BYTE, grid_.data());
+    glTextureSubImage3D(texture_.id(), 0, 0, 0, 0, dims.x, dims.y, dims.z, GL_RED_INTEGER, GL_UNSIGNED_BYTE,
+                        grid_.cells.data());
     uploaded_ = true;
   }
   glBindTextureUnit(unit, texture_.id());
   glBindSampler(unit, 0);
   glProgramUniform1i(program.id(), program.uniform("u_occupancy"), static_cast<GLint>(unit));
-  glProgramUniform3iv(program.id(), program.uniform("u_cell_dims"), 1, glm::value_ptr(grid_dims_));
-  glProgramUniform1i(program.id(), program.uniform("u_cell_size"), cell_size_);
+  glProgramUniform3iv(program.id(), program.uniform("u_cell_dims"), 1, glm::value_ptr(grid_.dims));
+  glProgramUniform1i(program.id(), program.uniform("u_cell_size"), grid_.cell_size);
   if (counter_) glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 1, counter_.id());
 }
 

@@ -17,16 +17,16 @@
 #include "gpu/shader_library.hpp"
 #include "render/brick_layout.hpp"
 #include "render/frame_setup.hpp"
+#include "render/occupancy_grid.hpp"
 
 namespace fluocast::render {
 
 class BrickOccupancy {
  public:
-  // `min_empty_share`: on a software rasterizer the share of a brick's cells that must be empty
-  // before its pass skips, where a cell spans fewer than 2 samples (VolumeRenderer's rule: there
-  // the per-sample check costs about what a skip saves); 0 on GPUs. `count_skipped_samples`
-  // (tests): the passes count skipped samples with a shader atomic.
-  BrickOccupancy(double min_empty_share, bool count_skipped_samples);
+  // `rule`: the whole path's (occupancy_grid.hpp; a brick skips when enough of its part of the
+  // pass's grid is empty). `count_skipped_samples` (tests): the passes count skipped samples
+  // with a shader atomic.
+  BrickOccupancy(SkipRule rule, bool count_skipped_samples);
   BrickOccupancy(const BrickOccupancy&) = delete;
   BrickOccupancy& operator=(const BrickOccupancy&) = delete;
 
@@ -35,8 +35,8 @@ class BrickOccupancy {
   // some channel has no cells (streamed) or the cells are not of one grid: no brick skips then.
   bool begin_pass(const FrameSetup& f, const std::array<std::shared_ptr<const core::Volume>, kMaxChannels>& volumes,
                   int first, int count);
-  // Whether the pass of `brick` (in the pass begun last) steps over empty cells: some cell of its
-  // core is empty (with a software rasterizer's fine cells: at least min_empty_share of them).
+  // Whether the pass of `brick` (in the pass begun last) steps over empty cells: enough of the
+  // grid's cells over its core are empty (SkipRule).
   bool skips(const Brick& brick) const;
   // The pass's grid on `unit` and the skip uniforms of `program` (the grid is uploaded once per pass).
   void bind(const gpu::ShaderProgram& program, GLuint unit);
@@ -58,13 +58,11 @@ class BrickOccupancy {
   };
   const Cells* cells_of(const std::shared_ptr<const core::Volume>& volume);
 
-  double min_empty_share_;
-  double pass_min_empty_share_ = 0.0;  // this pass's: 0 where a cell spans at least 2 samples
+  SkipRule rule_;
   std::unordered_map<const core::Volume*, Cells> cells_;
   std::uint64_t clock_ = 0;
-  std::vector<std::uint8_t> grid_;  // this pass's occupancy, capacity kept
-  glm::ivec3 grid_dims_{0};
-  int cell_size_ = 0;
+  OccupancyGrid grid_;  // this pass's (cell_size 0: none)
+  std::vector<std::uint8_t> scratch_;  // merging cells (capacity kept)
   bool uploaded_ = false;  // this pass's grid is on the GPU
   gpu::Texture texture_;
   glm::ivec3 texture_dims_{0};

@@ -55,13 +55,10 @@ core::Result<std::unique_ptr<BrickRenderer>> BrickRenderer::create(gpu::ShaderLi
   std::unique_ptr<BrickRenderer> r(new BrickRenderer(shaders, options));
   glGetIntegerv(GL_MAX_3D_TEXTURE_SIZE, &r->max_texture_size_);
   if (options.skip_empty_space) {
-    // The whole path's rule (VolumeRenderer::Options::skip_empty_space); counting tests skip wherever a cell is empty.
-    const auto* renderer = reinterpret_cast<const char*>(glGetString(GL_RENDERER));
-    const std::string name = renderer != nullptr ? renderer : "";
-    const bool software = name.find("llvmpipe") != std::string::npos || name.find("softpipe") != std::string::npos ||
-                          name.find("SwiftShader") != std::string::npos;
-    const double min_share = software && !options.count_skipped_samples ? VolumeRenderer::kSoftwareSkipMinEmptyShare : 0.0;
-    r->occupancy_ = std::make_unique<BrickOccupancy>(min_share, options.count_skipped_samples);
+    // The whole path's rule (occupancy_grid.hpp); counting tests skip wherever a cell is empty.
+    const SkipRule rule =
+        skip_rule_for(reinterpret_cast<const char*>(glGetString(GL_RENDERER)), options.count_skipped_samples);
+    r->occupancy_ = std::make_unique<BrickOccupancy>(rule, options.count_skipped_samples);
   }
   r->empty_vao_ = gpu::VertexArray::create();
   r->channel_ubo_ = gpu::Buffer::create();

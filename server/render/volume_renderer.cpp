@@ -43,13 +43,7 @@ core::Result<std::unique_ptr<VolumeRenderer>> VolumeRenderer::create(gpu::Shader
     r->skip_counter_ = gpu::Buffer::create();
     glNamedBufferStorage(r->skip_counter_.id(), sizeof(GLuint), nullptr, GL_DYNAMIC_STORAGE_BIT);
   }
-  if (!options.count_skipped_samples) {
-    const auto* renderer = reinterpret_cast<const char*>(glGetString(GL_RENDERER));
-    const std::string name = renderer != nullptr ? renderer : "";
-    const bool software = name.find("llvmpipe") != std::string::npos || name.find("softpipe") != std::string::npos ||
-                          name.find("SwiftShader") != std::string::npos;
-    if (software) r->skip_min_empty_share_ = kSoftwareSkipMinEmptyShare;
-  }
+  r->skip_rule_ = skip_rule_for(reinterpret_cast<const char*>(glGetString(GL_RENDERER)), options.count_skipped_samples);
   r->empty_vao_ = gpu::VertexArray::create();
   r->channel_ubo_ = gpu::Buffer::create();
   glNamedBufferStorage(r->channel_ubo_.id(), sizeof(GpuChannelTf) * kMaxChannels, nullptr, GL_DYNAMIC_STORAGE_BIT);
@@ -217,14 +211,8 @@ core::Status VolumeRenderer::cast(const FrameSetup& f, const std::vector<Channel
   const unsigned tf_bits = options_.specialize_transfer_function && !raw
                               ? tf_specializations(f.channel_block.data() + first, count)
                               : 0u;
-  // Skipping where enough of the pass's grid is empty (Options::skip_empty_space). The software
-  // threshold holds only where a cell spans fewer than 2 samples (coarse steps over a fine grid):
-  // there a skip saves at most a sample; over wider cells it pays at any empty share.
-  const int cell = textures.empty() ? kBrickSize : textures.front().brick_size;
-  const float finest_um = std::min(f.spacing.x, std::min(f.spacing.y, f.spacing.z));
-  const bool wide_cells = f.step_um > 0.0f && static_cast<float>(cell) * finest_um >= 2.0f * f.step_um;
-  const double min_empty_share = wide_cells ? 0.0 : skip_min_empty_share_;
-  const bool skip = options_.skip_empty_space && !raw && fill_occupancy(f, textures, first, count) >= min_empty_share;
+  // Skipping where it pays (Options::skip_empty_space, occupancy_grid.hpp).
+  const bool skip = options_.skip_empty_space && !raw && fill_occupancy(f, textures, first, count);
   auto program = raycast_program(f.mip, f.gradients, raw, with_overlays, labels, aux,
                                  mip_of_value_exact(f, first, count), count == 1, tf_bits, skip);
   if (!program) return program.error();
@@ -240,11 +228,10 @@ core::Status VolumeRenderer::cast(const FrameSetup& f, const std::vector<Channel
     glProgramUniform1i(rp.id(), rp.uniform("u_occupancy"), kMaxChannels);
     const glm::vec3 dims(f.dims);
     glProgramUniform3fv(rp.id(), rp.uniform("u_dims"), 1, glm::value_ptr(dims));
-    const glm::ivec3 brick_dims = textures.empty() ? glm::ivec3(1) : textures.front().brick_dims;
-    glProgramUniform3iv(rp.id(), rp.uniform("u_brick_dims"), 1, glm::value_ptr(brick_dims));
-    glProgramUniform1i(rp.id(), rp.uniform("u_brick_size"), textures.empty() ? kBrickSize : textures.front().brick_size);
+    glProgramUniform3iv(rp.id(), rp.uniform("u_brick_dims"), 1, glm::value_ptr(occupancy_grid_.dims));
+    glProgramUniform1i(rp.id(), rp.uniform("u_brick_size"), occupancy_grid_.cell_size);
     if (skip_counter_) glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 1, skip_counter_.id());
-    upload_occupancy(textures);
+    upload_occupancy();
   }
   glProgramUniform1i(rp.id(), rp.uniform("u_channel_first"), first);
   glProgramUniform1i(rp.id(), rp.uniform("u_channel_count"), count);
@@ -545,27 +532,24 @@ void VolumeRenderer::end_tiled() {
   counts_.layers_reused = tiled_reused_;
 }
 
-double VolumeRenderer::fill_occupancy(const FrameSetup& f, const std::vector<ChannelTexture>& textures, int first,
-                                     int count) {
-  const glm::ivec3 dims = textures.empty() ? glm::ivec3(1) : textures.front().brick_dims;
-  const std::size_t bricks = static_cast<std::size_t>(dims.x) * dims.y * dims.z;
-  occupancy_scratch_.assign(bricks, 0);  // capacity is kept: no allocation in steady state
-  std::size_t occupied = 0;
+bool VolumeRenderer::fill_occupancy(const FrameSetup& f, const std::vector<ChannelTexture>& textures, int first,
+                                   int count) {
+  if (textures.empty() || count <= 0) return false;
+  const ChannelTexture& any = textures.front();
+  reset_occupancy(occupancy_grid_, any.brick_dims, any.brick_size);
   for (int i = first; i < first + count; ++i) {
-    const GpuChannelTf& tf = f.channel_block[static_cast<std::size_t>(i)];
-    const auto& min_max = textures[static_cast<std::size_t>(f.cast_channels[static_cast<std::size_t>(i)])].brick_min_max;
-    for (std::size_t b = 0; b < bricks; ++b) {
-      if (occupancy_scratch_[b] == 0 && !transparent_range(tf, min_max[b * 2], min_max[b * 2 + 1])) {
-        occupancy_scratch_[b] = 1;
-        ++occupied;
-      }
-    }
+    const auto channel = static_cast<std::size_t>(f.cast_channels[static_cast<std::size_t>(i)]);
+    mark_visible(occupancy_grid_, f.channel_block[static_cast<std::size_t>(i)], textures[channel].brick_min_max);
   }
-  return bricks == 0 ? 0.0 : 1.0 - static_cast<double>(occupied) / static_cast<double>(bricks);
+  const float finest_um = std::min(f.spacing.x, std::min(f.spacing.y, f.spacing.z));
+  fit_cells_to_step(occupancy_grid_, skip_rule_, finest_um, f.step_um, occupancy_scratch_);
+  const std::size_t cells = occupancy_grid_.cells.size();
+  const auto occupied = static_cast<std::size_t>(std::count(occupancy_grid_.cells.begin(), occupancy_grid_.cells.end(), 1));
+  return worth_skipping(skip_rule_, cells - occupied, cells);
 }
 
-void VolumeRenderer::upload_occupancy(const std::vector<ChannelTexture>& textures) {
-  const glm::ivec3 dims = textures.empty() ? glm::ivec3(1) : textures.front().brick_dims;
+void VolumeRenderer::upload_occupancy() {
+  const glm::ivec3 dims = occupancy_grid_.dims;
   if (!occupancy_ || dims != occupancy_dims_) {
     occupancy_ = gpu::Texture::create(GL_TEXTURE_3D);
     glTextureStorage3D(occupancy_.id(), 1, GL_R8UI, dims.x, dims.y, dims.z);
@@ -576,7 +560,7 @@ void VolumeRenderer::upload_occupancy(const std::vector<ChannelTexture>& texture
   }
   glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
   glTextureSubImage3D(occupancy_.id(), 0, 0, 0, 0, dims.x, dims.y, dims.z, GL_RED_INTEGER, GL_UNSIGNED_BYTE,
-                      occupancy_scratch_.data());
+                      occupancy_grid_.cells.data());
   glBindTextureUnit(static_cast<GLuint>(kMaxChannels), occupancy_.id());
 }
 

@@ -16,6 +16,7 @@
 #include "render/frame_setup.hpp"
 #include "render/image_passes.hpp"
 #include "render/layer_cache.hpp"
+#include "render/occupancy_grid.hpp"
 #include "render/volume_texture_cache.hpp"
 
 namespace fluocast::render {
@@ -34,14 +35,11 @@ class VolumeRenderer {
  public:
   // Compiles the default variants up front so a broken shader fails start-up, not the first frame.
   struct Options {
-    // Occupancy-grid skipping (exact: same image). On a software rasterizer (llvmpipe) a pass
-    // whose grid cells span fewer than 2 samples (coarse steps over a fine grid) uses it only when
-    // at least kSoftwareSkipMinEmptyShare of its cells are empty: there the per-sample check costs
-    // about a sample (SIMD lanes run both sides of a branch) and a skip saves at most one, so with
-    // 55 % of the cells empty a skipping MIP cast at step 6 took 30-40 % more CPU than a plain one.
-    // Wider cells skip at any share: on a 1024x1024x128 blob volume skipping halved the still
-    // (0.86 -> 0.42 s) and sped interactive frames by a quarter. GPUs (and count_skipped_samples,
-    // for tests) skip wherever a cell is empty.
+    // Occupancy-grid skipping (exact: same image). On a software rasterizer (llvmpipe) the grid's
+    // cells are merged until one spans two samples, and a pass skips only where enough of that
+    // grid is empty (occupancy_grid.hpp, SkipRule): there the per-sample check costs about a
+    // sample (SIMD lanes run both sides of a branch). GPUs (and count_skipped_samples, for tests)
+    // read the fine grid and skip wherever a cell is empty.
     bool skip_empty_space = true;
     bool count_skipped_samples = false;  // tests: an atomic counter in the shader, read back per frame
     // Ray-caster variants without the transfer-function features no channel of a pass uses
@@ -101,8 +99,6 @@ class VolumeRenderer {
   std::size_t count_nonfinite_in_last_float_image();
 
   std::size_t target_count() const { return targets_.size(); }
-  // Options::skip_empty_space on a software rasterizer (the bricked path applies it too).
-  static constexpr double kSoftwareSkipMinEmptyShare = 0.75;
 
  private:
   static constexpr int kShadowLevel = ImagePasses::kShadowLevel;
@@ -144,7 +140,7 @@ class VolumeRenderer {
 
   gpu::ShaderLibrary& shaders_;
   Options options_;
-  double skip_min_empty_share_ = 0.0;  // see Options::skip_empty_space
+  SkipRule skip_rule_;  // see Options::skip_empty_space
   // Compiled variants by (mip, gradients, raw, overlays, labels, aux, mip_of_value, one_channel) bits
   // and the TfSpecialization bits above them (a bounded table: 2^13 entries, filled on first use),
   // and the finish program, looked up once: assembling a ProgramDesc per frame would allocate on the
@@ -164,11 +160,13 @@ class VolumeRenderer {
   gpu::Buffer skip_counter_;
   gpu::Texture occupancy_;
   glm::ivec3 occupancy_dims_{0};
-  std::vector<std::uint8_t> occupancy_scratch_;
-  // Fills the occupancy grid of block channels [first, first + count) for this frame's TFs and
-  // returns the share of its bricks that are empty; upload_occupancy uploads it.
-  double fill_occupancy(const FrameSetup& frame, const std::vector<ChannelTexture>& textures, int first, int count);
-  void upload_occupancy(const std::vector<ChannelTexture>& textures);
+  OccupancyGrid occupancy_grid_;
+  std::vector<std::uint8_t> occupancy_scratch_;  // merging cells (capacity kept)
+  // Fills the occupancy grid of block channels [first, first + count) for this frame's TFs (cells
+  // fitted to the step under the skip rule) and returns whether the pass should skip over it;
+  // upload_occupancy uploads it.
+  bool fill_occupancy(const FrameSetup& frame, const std::vector<ChannelTexture>& textures, int first, int count);
+  void upload_occupancy();
   gpu::VertexArray empty_vao_;
   gpu::Buffer channel_ubo_;
   gpu::Sampler volume_sampler_;
