@@ -7,6 +7,7 @@ add_library(fluocast_label
   brainbow.cpp
   components.cpp
   sparse_components.cpp
+  selection_components.cpp
   palette.cpp
   tracking.cpp
   gpu_label_job.cpp

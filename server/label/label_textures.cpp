@@ -22,14 +22,19 @@ core::Error gl_failed(const char* what, GLenum err) {
   return core::make_error(core::ErrorCode::kGpu, std::string(what) + " (GL error " + std::to_string(err) + ")");
 }
 
-// The checks both uploads share: valid IDs, each with a colour, and a colour buffer the GPU holds.
-core::Status check_labels(const LabelVolume& labels, std::span<const Rgb8> lookup) {
-  if (auto s = validate(labels); !s) return s;
+core::Status check_colors(std::span<const Rgb8> lookup) {
   GLint max_texels = 0;
   glGetIntegerv(GL_MAX_TEXTURE_BUFFER_SIZE, &max_texels);
   if (lookup.size() > static_cast<std::size_t>(std::max(max_texels, 1))) {
     return core::make_error(core::ErrorCode::kResourceExhausted, "too many labels for the GPU's colour buffer");
   }
+  return {};
+}
+
+// The checks both uploads share: valid IDs, each with a colour, and a colour buffer the GPU holds.
+core::Status check_labels(const LabelVolume& labels, std::span<const Rgb8> lookup) {
+  if (auto s = validate(labels); !s) return s;
+  if (auto s = check_colors(lookup); !s) return s;
   for (std::uint32_t id : labels.ids) {
     if (id >= lookup.size() && id != 0) {
       return core::make_error(core::ErrorCode::kInvalidArgument, "a label ID has no colour (use compact IDs)");
@@ -44,6 +49,16 @@ core::Result<LabelTextures> LabelTextures::upload_colors(const LabelVolume& labe
   if (auto s = check_labels(labels, lookup); !s) return s.error();
   LabelTextures t;
   t.dims_ = labels.dims;
+  t.colors_ = gpu::Buffer::create();
+  t.colors_view_ = gpu::Texture::create(GL_TEXTURE_BUFFER);
+  if (auto s = t.set_colors(lookup); !s) return s.error();
+  return t;
+}
+
+core::Result<LabelTextures> LabelTextures::upload_colors(glm::ivec3 dims, std::span<const Rgb8> lookup) {
+  if (auto s = check_colors(lookup); !s) return s.error();
+  LabelTextures t;
+  t.dims_ = dims;
   t.colors_ = gpu::Buffer::create();
   t.colors_view_ = gpu::Texture::create(GL_TEXTURE_BUFFER);
   if (auto s = t.set_colors(lookup); !s) return s.error();

@@ -20,6 +20,9 @@ class LabelTextures {
   // The colours only (ids_texture() is 0), for labels of a channel drawn in bricks: the renderer
   // uploads their IDs brick by brick from the host volume (render::ChannelOverlay::label_bricks).
   static core::Result<LabelTextures> upload_colors(const LabelVolume& labels, std::span<const Rgb8> lookup);
+  // The colours only, for host IDs of `dims` kept elsewhere (render::HostLabelIds, e.g. a streamed
+  // channel's components, whose IDs are compact by construction).
+  static core::Result<LabelTextures> upload_colors(glm::ivec3 dims, std::span<const Rgb8> lookup);
 
   // Replaces the colours (same ID count), e.g. after recolouring; the IDs stay.
   core::Status set_colors(std::span<const Rgb8> lookup);

@@ -7,6 +7,7 @@
 #include "label/label_textures.hpp"
 #include "label/live_run.hpp"
 #include "render/compute.hpp"
+#include "render/host_label_ids.hpp"
 
 namespace fluocast::label {
 
@@ -16,24 +17,30 @@ constexpr const char* kLabelResource = "labels";
 
 // The GL side of one label set, kept under the key until the next set replaces it or the key is
 // forgotten (destroyed on the GL thread either way).
-// A channel drawn in bricks (issue #9) keeps its shown IDs on the host (`host`): the renderer
-// uploads them brick by brick into its budgeted cache, and `textures` holds only the colours.
+// A channel drawn in bricks (issue #9) keeps its shown IDs on the host (`host`, dense or only the
+// bricks that hold labels): the renderer uploads them brick by brick into its budgeted cache, and
+// `textures` holds only the colours.
 struct LabelGpuResource final : render::GpuResource {
-  LabelGpuResource(std::uint64_t id, int c, LabelTextures t, std::shared_ptr<const LabelVolume> h)
+  LabelGpuResource(std::uint64_t id, int c, LabelTextures t, std::shared_ptr<const render::HostLabelIds> h)
       : set_id(id), channel(c), textures(std::move(t)), host(std::move(h)), bricked(host != nullptr) {}
   std::uint64_t set_id;
   int channel;
   LabelTextures textures;
-  std::shared_ptr<const LabelVolume> host;
+  std::shared_ptr<const render::HostLabelIds> host;
   bool bricked;
 };
+
+// The host IDs the bricked renderer draws, sharing the label volume (no copy).
+core::Result<std::shared_ptr<const render::HostLabelIds>> host_ids_of(std::shared_ptr<const LabelVolume> labels) {
+  const glm::ivec3 dims = labels->dims;
+  return render::HostLabelIds::dense(std::shared_ptr<const std::vector<std::uint32_t>>(labels, &labels->ids), dims);
+}
 
 // Publishes (or hides) the set's labels on its channel, keeping that channel's selection mask.
 void publish(render::ComputeContext& ctx, const LabelGpuResource& r, const LabelDisplay& d) {
   render::ChannelOverlay overlay = ctx.overlay(r.channel);
   overlay.labels = d.show && !r.bricked ? r.textures.ids_texture() : 0;
-  // The IDs of the shared host volume (aliasing: the overlay keeps the volume alive).
-  overlay.label_bricks = d.show && r.host ? std::shared_ptr<const std::vector<std::uint32_t>>(r.host, &r.host->ids) : nullptr;
+  overlay.label_bricks = d.show ? r.host : nullptr;  // shared: the overlay keeps the IDs alive
   overlay.label_colors = d.show ? r.textures.colors_texture() : 0;
   overlay.highlighted_label = d.highlighted;
   overlay.label_mip_shaded = d.mip_shaded;
@@ -124,10 +131,15 @@ struct Work {
     // A channel drawn in bricks gets its IDs drawn from a host copy (the session keeps its own).
     auto shown_tp = timepoint_at(result->first_timepoint + static_cast<int>(shown));
     if (!shown_tp) return shown_tp.error();
-    std::shared_ptr<const LabelVolume> host;
-    if (ctx.bricked(**shown_tp)) host = std::make_shared<const LabelVolume>(result->labels[shown]);
-    auto textures = host ? LabelTextures::upload_colors(*host, result->lookup)
-                         : LabelTextures::upload(result->labels[shown], result->lookup);
+    std::shared_ptr<const render::HostLabelIds> host;
+    const bool bricked = ctx.bricked(**shown_tp);
+    if (bricked) {
+      auto ids = host_ids_of(std::make_shared<const LabelVolume>(result->labels[shown]));
+      if (!ids) return ids.error();
+      host = std::move(*ids);
+    }
+    auto textures = bricked ? LabelTextures::upload_colors(result->labels[shown], result->lookup)
+                            : LabelTextures::upload(result->labels[shown], result->lookup);
     if (!textures) return textures.error();
     // The previous set's overlay goes first: its textures die with the replaced resource.
     if (auto* old = dynamic_cast<LabelGpuResource*>(ctx.resource(kLabelResource)); old != nullptr) {
@@ -152,6 +164,45 @@ render::ComputeJob make_live_label_job(LiveJobRequest request, LiveJobCallbacks 
   work->callbacks = std::move(callbacks);
   render::ComputeJob job;
   job.slice = [work](render::ComputeContext& ctx) { return work->slice(ctx); };
+  job.on_done = std::move(on_done);
+  return job;
+}
+
+render::ComputeJob make_label_set_job(LabelSetUpload upload, std::function<void(core::Status)> on_done) {
+  render::ComputeJob job;
+  job.slice = [upload = std::move(upload)](render::ComputeContext& ctx) -> core::Result<bool> {
+    if (upload.cancelled && upload.cancelled->load()) return true;
+    if (!upload.timepoint || (!upload.dense && !upload.sparse)) {
+      return core::make_error(core::ErrorCode::kInvalidArgument, "a label set needs its timepoint and IDs");
+    }
+    const bool bricked = ctx.bricked(*upload.timepoint);
+    std::shared_ptr<const render::HostLabelIds> host;
+    std::shared_ptr<const LabelVolume> whole = upload.dense;
+    if (bricked) {
+      if (upload.sparse) {
+        host = upload.sparse;
+      } else {
+        auto ids = host_ids_of(upload.dense);
+        if (!ids) return ids.error();
+        host = std::move(*ids);
+      }
+    } else if (!whole) {
+      // A channel small enough for the whole path: its IDs as one texture.
+      auto expanded = std::make_shared<LabelVolume>(upload.sparse->dims(), glm::dvec3(1.0));
+      upload.sparse->read_box({0, 0, 0}, expanded->dims, expanded->ids);
+      whole = std::move(expanded);
+    }
+    auto textures = bricked ? LabelTextures::upload_colors(host->dims(), upload.lookup)
+                            : LabelTextures::upload(*whole, upload.lookup);
+    if (!textures) return textures.error();
+    if (auto* old = dynamic_cast<LabelGpuResource*>(ctx.resource(kLabelResource)); old != nullptr) {
+      publish(ctx, *old, LabelDisplay{old->set_id, false, 0, false});  // its textures die with the resource
+    }
+    auto resource = std::make_unique<LabelGpuResource>(upload.set_id, upload.channel, std::move(*textures), std::move(host));
+    publish(ctx, *resource, LabelDisplay{upload.set_id, true, 0, upload.mip_shaded});
+    ctx.put_resource(kLabelResource, std::move(resource));
+    return true;
+  };
   job.on_done = std::move(on_done);
   return job;
 }
@@ -183,8 +234,12 @@ render::ComputeJob make_label_timepoint_job(LabelDisplay display, std::shared_pt
     if (!textures) return textures.error();
     // Unpublish first: the old textures die with the assignment below.
     publish(ctx, *r, LabelDisplay{display.set_id, false, 0, display.mip_shaded});
+    if (r->bricked) {
+      auto ids = host_ids_of(labels);  // shared with the session, not copied
+      if (!ids) return ids.error();
+      r->host = std::move(*ids);
+    }
     r->textures = std::move(*textures);
-    if (r->bricked) r->host = labels;  // shared with the session, not copied
     publish(ctx, *r, display);
     return true;
   };

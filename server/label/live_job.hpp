@@ -59,4 +59,21 @@ render::ComputeJob make_label_display_job(LabelDisplay display, std::function<vo
 render::ComputeJob make_label_timepoint_job(LabelDisplay display, std::shared_ptr<const LabelVolume> labels,
                                             std::vector<Rgb8> lookup, std::function<void(core::Status)> on_done);
 
+// Shows a label set computed off the render thread (components of a selection, issue #9 p5) on
+// `channel`, replacing the key's previous set: whole IDs (`dense`: a texture, or host IDs when
+// `timepoint` is drawn in bricks) or the painted bricks' IDs (`sparse`: a streamed channel, drawn
+// in bricks; a channel on the whole path gets them expanded into a texture). Nothing is shown when
+// `cancelled` is set by then.
+struct LabelSetUpload {
+  std::uint64_t set_id = 0;
+  int channel = 0;
+  std::shared_ptr<const core::Timepoint> timepoint;
+  std::shared_ptr<const LabelVolume> dense;
+  std::shared_ptr<const render::HostLabelIds> sparse;
+  std::vector<Rgb8> lookup;
+  bool mip_shaded = false;
+  std::shared_ptr<std::atomic<bool>> cancelled;
+};
+render::ComputeJob make_label_set_job(LabelSetUpload upload, std::function<void(core::Status)> on_done);
+
 }  // namespace fluocast::label

@@ -2,12 +2,17 @@
 // What a live label job hands back to the session (plain data, no GL): per-timepoint labels and
 // component tables, the colour table, and the tracks of a tracking run.
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include "label/components.hpp"
 #include "label/label_volume.hpp"
 #include "label/palette.hpp"
 #include "label/tracking.hpp"
+
+namespace fluocast::render {
+class HostLabelIds;  // render/host_label_ids.hpp
+}
 
 namespace fluocast::label {
 
@@ -27,6 +32,11 @@ struct LiveLabelResult {
   ColorTable colors;                       // one table for all timepoints (a track keeps its colour)
   std::vector<Rgb8> lookup;                // dense, indexed by ID
   LiveTracks tracks;                       // tracking only
+  // Components of a selection (issue #9 p5): on a channel streamed from disk the labels of the one
+  // timepoint are kept sparse (the painted bricks only) here instead of in `labels`.
+  bool selection_components = false;
+  bool six_connected = false;
+  std::shared_ptr<const render::HostLabelIds> sparse_labels;
 };
 
 struct LiveProgress {

@@ -13,6 +13,7 @@ add_library(fluocast_render
   image_file.cpp
   image_passes.cpp
   image_pool.cpp
+  host_label_ids.cpp
   label_bricks.cpp
   layer_cache.cpp
   level_pyramid.cpp

@@ -26,6 +26,8 @@
 
 namespace fluocast::render {
 
+class HostLabelIds;  // render/host_label_ids.hpp
+
 struct BrickCacheStats {
   std::uint64_t uploads = 0;       // bricks uploaded
   std::uint64_t evictions = 0;     // bricks dropped (budget or expired volume)
@@ -81,11 +83,11 @@ class BrickCache {
   void plan_add(const std::shared_ptr<const core::Volume>& volume, const BrickLayout& layout, int brick);
   void plan_end();
   bool loading() const { return loader_ != nullptr; }
-  // The R32UI texture of brick `brick` of the label IDs `ids` (x-fastest, layout.dims, sampled
-  // nearest), uploaded when missing; the same budget, LRU and pinning as the channel bricks
+  // The R32UI texture of brick `brick` of the label IDs `ids` (layout.dims, sampled nearest),
+  // uploaded when missing; the same budget, LRU and pinning as the channel bricks
   // (brick_label_cache.cpp).
-  core::Result<GLuint> acquire_labels(const std::shared_ptr<const std::vector<std::uint32_t>>& ids,
-                                      const BrickLayout& layout, int brick);
+  core::Result<GLuint> acquire_labels(const std::shared_ptr<const HostLabelIds>& ids, const BrickLayout& layout,
+                                      int brick);
   // Unpins the bricks acquired so far (call before acquiring the next brick's channels).
   void next_brick() { ++generation_; }
   // Drops bricks whose volume is gone.
@@ -157,8 +159,9 @@ class BrickCache {
   };
   using HostMap = std::unordered_map<Key, HostEntry, KeyHash>;
   void erase_host(HostMap::iterator it);
-  core::Result<gpu::Texture> upload_labels(const std::vector<std::uint32_t>& ids, glm::ivec3 dims, const Brick& brick);
+  core::Result<gpu::Texture> upload_labels(const HostLabelIds& ids, const Brick& brick);
   core::Status check_upload(const char* what) const;  // the GL error of an upload as a value
+  std::vector<std::uint32_t> label_scratch_;  // a sparse label brick's box, reused between uploads
 
   std::size_t budget_bytes_;  // 0 = unlimited
   Map entries_;

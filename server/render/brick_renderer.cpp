@@ -260,8 +260,8 @@ const std::vector<float>& BrickRenderer::mask_ranges(const std::shared_ptr<const
   return it->second.ranges;
 }
 
-const std::vector<std::uint8_t>& BrickRenderer::label_occupancy(
-    const std::shared_ptr<const std::vector<std::uint32_t>>& ids, const BrickLayout& layout) {
+const std::vector<std::uint8_t>& BrickRenderer::label_occupancy(const std::shared_ptr<const HostLabelIds>& ids,
+                                                                const BrickLayout& layout) {
   auto it = label_sets_.find(ids.get());
   if (it != label_sets_.end() && (it->second.owner.expired() || it->second.core_size != layout.core_size)) {
     label_sets_.erase(it);
@@ -467,9 +467,7 @@ core::Status BrickRenderer::draw(const FrameSetup& f, const std::shared_ptr<cons
   frame_label_occupied_ = nullptr;
   if (!raw && f.overlays && f.label_block >= 0 && f.label_block < cast && labels.ids && labels.colors != 0) {
     const BrickLayout& layout = block_bricks_[static_cast<std::size_t>(f.label_block)]->layout;
-    const std::size_t voxels = static_cast<std::size_t>(layout.dims.x) * static_cast<std::size_t>(layout.dims.y) *
-                               static_cast<std::size_t>(layout.dims.z);
-    if (labels.ids->size() == voxels) {
+    if (labels.ids->dims() == layout.dims) {
       frame_labels_ = labels.ids;
       frame_label_occupied_ = &label_occupancy(labels.ids, layout);
     }

@@ -150,7 +150,7 @@ class BrickRenderer {
   // Per-brick value ranges of a selection mask under its channel's layout (computed once per mask).
   const std::vector<float>& mask_ranges(const std::shared_ptr<const core::Volume>& mask, const BrickLayout& layout);
   // Per brick: whether the label IDs hold a label there under `layout` (computed once per ID set).
-  const std::vector<std::uint8_t>& label_occupancy(const std::shared_ptr<const std::vector<std::uint32_t>>& ids,
+  const std::vector<std::uint8_t>& label_occupancy(const std::shared_ptr<const HostLabelIds>& ids,
                                                    const BrickLayout& layout);
   // Draws the bricks of block channels [first, first + count) into the bound framebuffer;
   // `overlays`: with the frame's selection masks and labels (not the overlay pass).
@@ -190,13 +190,13 @@ class BrickRenderer {
   };
   std::unordered_map<const core::Volume*, MaskBricks> masks_;
   struct LabelBrickSet {
-    std::weak_ptr<const std::vector<std::uint32_t>> owner;
+    std::weak_ptr<const HostLabelIds> owner;
     int core_size = 0;
     std::vector<std::uint8_t> occupied;
     std::uint64_t last_use = 0;
   };
   std::unordered_map<const void*, LabelBrickSet> label_sets_;
-  std::shared_ptr<const std::vector<std::uint32_t>> frame_labels_;  // this frame's IDs (null: none drawn)
+  std::shared_ptr<const HostLabelIds> frame_labels_;  // this frame's IDs (null: none drawn)
   const std::vector<std::uint8_t>* frame_label_occupied_ = nullptr;
   BrickFrameStats frame_stats_;
   LayerCache layers_;

@@ -25,6 +25,8 @@
 
 namespace fluocast::render {
 
+class HostLabelIds;  // render/host_label_ids.hpp
+
 // Something a key keeps on the render thread across slices and jobs.
 class GpuResource {
  public:
@@ -42,10 +44,11 @@ struct ChannelOverlay {
   GLuint label_colors = 0;    // GL_TEXTURE_BUFFER texture, one RGBA8 colour per label ID (label::LabelTextures)
   std::uint32_t highlighted_label = 0;  // 0 = none
   bool label_mip_shaded = false;        // labels in MIP mode: shaded by the gradient at the maximum
-  // The labels of a channel drawn in bricks (issue #9): host IDs (x-fastest, the channel's dims,
-  // 0 = background), immutable once published, coloured by label_colors. The bricked renderer
-  // uploads them in bricks of the channel's layout into the same budgeted cache; null = none.
-  std::shared_ptr<const std::vector<std::uint32_t>> label_bricks;
+  // The labels of a channel drawn in bricks (issue #9): host IDs of the channel's dims (dense, or
+  // only the 32³ bricks holding labels; 0 = background), immutable once published, coloured by
+  // label_colors. The bricked renderer uploads them in bricks of the channel's layout into the
+  // same budgeted cache; null = none.
+  std::shared_ptr<const HostLabelIds> label_bricks;
   bool empty() const { return selection_mask == 0 && !selection_bricks && labels == 0 && !label_bricks; }
 };
 

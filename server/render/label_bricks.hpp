@@ -9,18 +9,19 @@
 
 #include "gpu/gl.hpp"
 #include "render/brick_layout.hpp"
+#include "render/host_label_ids.hpp"
 
 namespace fluocast::render {
 
 // The labels of one frame's labelled channel (FrameSetup::label_block) for the bricked path.
 struct BrickLabels {
-  std::shared_ptr<const std::vector<std::uint32_t>> ids;  // x-fastest, the channel's dims; null = none
+  std::shared_ptr<const HostLabelIds> ids;  // the channel's dims (dense or sparse); null = none
   GLuint colors = 0;  // GL_TEXTURE_BUFFER of RGBA8 colours indexed by ID (label::LabelTextures)
 };
 
 // Per brick of `layout`: 1 when some voxel of its texture box (core + apron) holds a label (ID
 // != 0), else 0. Bricks without a label are neither uploaded nor sampled: every sample there reads
-// ID 0, which the label channel draws as nothing. `ids` must hold layout.dims voxels.
-std::vector<std::uint8_t> label_brick_occupancy(std::span<const std::uint32_t> ids, const BrickLayout& layout);
+// ID 0, which the label channel draws as nothing. IDs of other dims than layout.dims: none.
+std::vector<std::uint8_t> label_brick_occupancy(const HostLabelIds& ids, const BrickLayout& layout);
 
 }  // namespace fluocast::render

@@ -9,6 +9,7 @@
 #include <boost/asio/post.hpp>
 
 #include "label/live_job.hpp"
+#include "label/selection_components.hpp"
 #include "session/label_codec.hpp"
 #include "session/log.hpp"
 #include "session/session.hpp"
@@ -38,6 +39,8 @@ void Session::handle_label_message(ClientState& client, std::uint64_t seq, const
     case v1::ClientMessage::kSetLabelDisplay: return set_label_display(client, seq, message.set_label_display());
     case v1::ClientMessage::kRequestComponents: return send_component_page(client, seq, message.request_components());
     case v1::ClientMessage::kRequestLabelCsv: return send_label_csv(client, seq, message.request_label_csv());
+    case v1::ClientMessage::kRunSelectionComponents:
+      return run_selection_components(client, seq, message.run_selection_components());
     default: return;
   }
 }
@@ -130,6 +133,109 @@ void Session::run_label_job(ClientState& client, std::uint64_t seq, const v1::Ru
   services_.renderer->submit_compute(render_key_, label::make_live_label_job(std::move(request), std::move(callbacks)));
 }
 
+void Session::run_selection_components(ClientState& client, std::uint64_t seq, const v1::RunSelectionComponents& run) {
+  if (!may_change_scene(client.role)) {
+    return send_error(client, core::make_error(core::ErrorCode::kPermissionDenied, "viewers cannot run label jobs"), seq);
+  }
+  if (labels_.job.job_id != 0) {
+    return send_error(client, core::make_error(core::ErrorCode::kResourceExhausted,
+                                               "a label job is already running; cancel it or wait for it"), seq);
+  }
+  if (!dataset_.timepoint || run.channel_index() >= dataset_.timepoint->channels.size()) {
+    return send_error(client, core::make_error(core::ErrorCode::kNotFound, "no such channel"), seq);
+  }
+  const auto c = static_cast<std::size_t>(run.channel_index());
+  std::shared_ptr<const core::Volume> mask = c < selection_masks_.size() ? selection_masks_[c] : nullptr;
+  if (!mask) {
+    return send_error(client, core::make_error(core::ErrorCode::kNotFound, "the channel has no selection (paint one first)"), seq);
+  }
+  LabelJob& job = labels_.job;
+  job.job_id = next_label_set_id.fetch_add(1);
+  job.tracking = false;
+  job.selection_components = true;
+  job.channel = static_cast<int>(c);
+  job.first_timepoint = job.last_timepoint = scene_.timepoint;
+  job.cancelled = std::make_shared<std::atomic<bool>>(false);
+  job.last_progress = {};
+  job.request_seq = seq;
+  job.client_id = client.id;
+  send_label_progress(job.job_id, 0.0, job.first_timepoint, false, "", v1::JOB_STATE_QUEUED);
+  // Mask and channel are immutable and shared: the analysis runs off the strand (a streamed
+  // channel is read one painted brick at a time), the result comes back through the strand.
+  run_off_strand([weak = weak_from_this(), job_id = job.job_id, cancelled = job.cancelled, mask = std::move(mask),
+                  timepoint = dataset_.timepoint, c, six = run.six_connected()] {
+    label::SelectionComponentOptions options;
+    options.connectivity = six ? label::Connectivity::k6 : label::Connectivity::k26;
+    auto last_post = std::chrono::steady_clock::time_point{};
+    options.progress = [&weak, &last_post, job_id, cancelled](double fraction) {
+      if (cancelled->load()) return false;
+      const auto now = std::chrono::steady_clock::now();
+      if (now - last_post < kProgressInterval) return true;  // called per brick: post now and then
+      last_post = now;
+      if (auto self = weak.lock()) {
+        asio::post(self->strand_, [self, job_id, fraction] {
+          if (self->labels_.job.job_id != job_id) return;
+          self->send_label_progress(job_id, fraction, self->labels_.job.first_timepoint, false, "", v1::JOB_STATE_RUNNING);
+        });
+      }
+      return true;
+    };
+    auto computed = label::selection_components(*mask, timepoint->channels[c].get(), options);
+    core::Result<label::LiveLabelResult> result = core::make_error(core::ErrorCode::kInternal, "not computed");
+    if (!computed) {
+      result = computed.error();
+    } else {
+      label::LiveLabelResult out;
+      out.first_timepoint = out.last_timepoint = timepoint->index;
+      out.selection_components = true;
+      out.six_connected = six;
+      out.components.push_back(std::move(computed->table));
+      out.colors = std::move(computed->colors);
+      out.lookup = std::move(computed->lookup);
+      if (computed->dense) out.labels.push_back(std::move(*std::const_pointer_cast<label::LabelVolume>(computed->dense)));
+      out.sparse_labels = std::move(computed->sparse);
+      result = std::move(out);
+    }
+    auto self = weak.lock();
+    if (!self) return;
+    asio::post(self->strand_, [self, job_id, result = std::make_shared<core::Result<label::LiveLabelResult>>(std::move(result))] {
+      self->finish_off_strand_label_job(job_id, std::move(*result));
+    });
+  });
+}
+
+void Session::finish_off_strand_label_job(std::uint64_t job_id, core::Result<label::LiveLabelResult> result) {
+  if (closed_ || labels_.job.job_id != job_id) return;  // cancelled meanwhile
+  if (!result) return fail_label_job(job_id, result.error());
+  if (services_.renderer == nullptr) return finish_label_job(job_id, std::move(*result), 0);  // table and CSV only
+  // The overlay is uploaded on the render thread first, then the set replaces the session's one
+  // (as a Brainbow job publishes its textures before its result arrives).
+  // Dense IDs are shared between the session's set and the render thread's host copy, not copied.
+  std::shared_ptr<const label::LabelVolume> dense;
+  if (!result->labels.empty()) dense = std::make_shared<const label::LabelVolume>(std::move(result->labels.front()));
+  result->labels.clear();
+  auto shared = std::make_shared<label::LiveLabelResult>(std::move(*result));
+  label::LabelSetUpload upload;
+  upload.set_id = job_id;
+  upload.channel = labels_.job.channel;
+  upload.timepoint = dataset_.timepoint;
+  upload.dense = dense;
+  upload.sparse = shared->sparse_labels;
+  upload.lookup = shared->lookup;
+  upload.mip_shaded = labels_.set.id != 0 && labels_.set.mip_shaded;
+  upload.cancelled = labels_.job.cancelled;
+  services_.renderer->submit_compute(
+      render_key_, label::make_label_set_job(std::move(upload), [weak = weak_from_this(), job_id, shared, dense](core::Status status) {
+        auto self = weak.lock();
+        if (!self) return;
+        asio::post(self->strand_, [self, job_id, shared, dense, status = std::move(status)] {
+          if (!status) return self->fail_label_job(job_id, status.error());
+          self->finish_label_job(job_id, std::move(*shared), 0);
+          if (self->labels_.set.id == job_id && dense) self->labels_.set.volumes.assign(1, dense);
+        });
+      }));
+}
+
 bool Session::cancel_label_job(std::uint64_t job_id) {
   if (job_id == 0 || labels_.job.job_id != job_id) return false;
   // The slice sees the flag and ends at its next call (the key's other compute jobs, e.g. paint
@@ -185,6 +291,7 @@ void Session::labels_follow_timepoint() {
   if (in_range) set.highlighted = 0;  // a component ID of another timepoint may name another cell
   for (auto& client : clients_) send_label_state(client, true);
   if (services_.renderer == nullptr) return;
+  if (set.result.selection_components) return label_display_changed();  // one timepoint: its textures stay
   auto labels = in_range ? set.volumes[set.displayed] : nullptr;
   auto job = label::make_label_timepoint_job(label::LabelDisplay{set.id, set.show, set.highlighted, set.mip_shaded},
                                              std::move(labels), set.result.lookup, {});
@@ -244,10 +351,11 @@ void Session::send_label_progress(std::uint64_t job_id, double fraction, int tim
   v1::ServerMessage m;
   v1::JobProgress* p = m.mutable_job_progress();
   p->set_job_id(job_id);
-  p->set_kind(job.tracking ? "tracking" : "brainbow");
-  p->set_title(job.tracking ? "Tracking channel " + std::to_string(job.channel + 1) + ", t " +
-                                  std::to_string(job.first_timepoint) + "–" + std::to_string(job.last_timepoint)
-                            : "Brainbow of channel " + std::to_string(job.channel + 1));
+  p->set_kind(job.selection_components ? "components" : job.tracking ? "tracking" : "brainbow");
+  p->set_title(job.selection_components ? "Components of the selection of channel " + std::to_string(job.channel + 1)
+               : job.tracking ? "Tracking channel " + std::to_string(job.channel + 1) + ", t " +
+                                    std::to_string(job.first_timepoint) + "–" + std::to_string(job.last_timepoint)
+                              : "Brainbow of channel " + std::to_string(job.channel + 1));
   p->set_state(finished ? state : v1::JOB_STATE_RUNNING);
   p->set_fraction(static_cast<float>(std::clamp(fraction, 0.0, 1.0)));
   p->set_message(message.empty() ? "timepoint " + std::to_string(timepoint) : message);
@@ -264,7 +372,9 @@ void Session::send_label_state(ClientState& client, bool with_first_page) {
   v1::LabelState* s = m.mutable_label_state();
   s->set_label_set_id(set.id);
   if (set.id != 0) {
-    s->set_kind(set.result.tracking ? v1::LABEL_SET_KIND_TRACKING : v1::LABEL_SET_KIND_BRAINBOW);
+    s->set_kind(set.result.selection_components ? v1::LABEL_SET_KIND_SELECTION_COMPONENTS
+                : set.result.tracking              ? v1::LABEL_SET_KIND_TRACKING
+                                                   : v1::LABEL_SET_KIND_BRAINBOW);
     s->set_channel_index(static_cast<std::uint32_t>(set.channel));
     s->set_first_timepoint(static_cast<std::uint32_t>(set.result.first_timepoint));
     s->set_last_timepoint(static_cast<std::uint32_t>(set.result.last_timepoint));
@@ -296,7 +406,7 @@ void Session::send_label_state(ClientState& client, bool with_first_page) {
 
 core::Status Session::check_label_set(std::uint64_t label_set_id) const {
   if (labels_.set.id == 0 || label_set_id != labels_.set.id) {
-    return core::make_error(core::ErrorCode::kNotFound, "no such label set (run Brainbow first)");
+    return core::make_error(core::ErrorCode::kNotFound, "no such label set (run Brainbow or components first)");
   }
   return {};
 }

@@ -328,7 +328,8 @@ void Session::do_handle(ClientId id, v1::ClientMessage message) {
     case v1::ClientMessage::kHighlightComponent:
     case v1::ClientMessage::kSetLabelDisplay:
     case v1::ClientMessage::kRequestComponents:
-    case v1::ClientMessage::kRequestLabelCsv: handle_label_message(*client, seq, message); break;
+    case v1::ClientMessage::kRequestLabelCsv:
+    case v1::ClientMessage::kRunSelectionComponents: handle_label_message(*client, seq, message); break;
     case v1::ClientMessage::kCancelJob:
       if (cancel_workbench_job(*client, seq, message.cancel_job().job_id())) break;  // movie exports: workbench_handler.cpp
       if (cancel_dataset_load(*client, seq, message.cancel_job().job_id())) break;   // dataset_handler.cpp

@@ -299,6 +299,13 @@ class Session : public std::enable_shared_from_this<Session> {
   void set_label_display(ClientState& client, std::uint64_t seq, const fluocast::v1::SetLabelDisplay& d);
   void send_component_page(ClientState& client, std::uint64_t seq, const fluocast::v1::RequestComponents& r);
   void send_label_csv(ClientState& client, std::uint64_t seq, const fluocast::v1::RequestLabelCsv& r);
+  // Components of a channel's selection (issue #9 p5): computed off the strand (streamed channels
+  // brick by brick), then the session's label set like a Brainbow set.
+  void run_selection_components(ClientState& client, std::uint64_t seq,
+                                const fluocast::v1::RunSelectionComponents& run);
+  // The end of a label job computed off the strand: its set is uploaded for display on the render
+  // thread, then replaces the session's set (failures and cancels as for the other label jobs).
+  void finish_off_strand_label_job(std::uint64_t job_id, core::Result<label::LiveLabelResult> result);
   // --- datasets and time (dataset_handler.cpp, time_handler.cpp), on the strand ---
   void list_datasets(ClientState& client, std::uint64_t seq);
   void open_dataset(ClientState& client, std::uint64_t seq, const fluocast::v1::OpenDataset& open);

@@ -4,6 +4,7 @@
 // restart with --state-dir, and export returns an 8-bit TIFF.
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -332,6 +333,149 @@ TEST_F(Selection, AStreamedChannelsSelectionSurvivesARestartAndExports) {
   ASSERT_TRUE(restored);
   EXPECT_EQ(restored->selected_voxels(), selected);
   EXPECT_EQ(export_of(again), first_export) << "the same selection, voxel for voxel";
+}
+
+// Issue #9 p5: the components of a selection, through the binary, on a channel streamed from
+// disk (a sparse mask, analysed brick by brick) and on the same file held in memory (a dense
+// mask): the same stroke gives the same component table and the same CSV; the set is announced as
+// SELECTION_COMPONENTS and drawn coloured on the streamed channel; a channel without a selection
+// and an unknown channel are clear errors.
+TEST_F(Selection, ComponentsOfAStreamedSelectionEqualTheInMemoryOnesAndAreDrawn) {
+  const auto root = state_dir_ / "data";
+  std::filesystem::create_directories(root);
+  {
+    // 17 MiB of u16: a bright tube along x broken into 20-voxel pieces with 12-voxel gaps.
+    core::Volume volume({256, 256, 136}, core::DataType::kU16, {1.0, 1.0, 1.0});
+    auto v = volume.as<std::uint16_t>();
+    for (int z = 0; z < 136; ++z)
+      for (int y = 0; y < 256; ++y)
+        for (int x = 0; x < 256; ++x) {
+          const double r = std::hypot(y - 128.0, z - 68.0);
+          v[volume.index(x, y, z)] = r < 10.0 && x % 32 < 20 ? 3000 : 40;
+        }
+    ASSERT_TRUE(io::write_tiff(root / "pieces.tif", volume).ok());
+  }
+  struct Outcome {
+    v1::ComponentList list;
+    std::string csv;
+    std::uint32_t six_connected_count = 0;
+  };
+  const auto run = [](Peer& p, std::uint32_t channel, bool six) {
+    v1::ClientMessage m;
+    m.set_seq(++p.seq);
+    m.mutable_run_selection_components()->set_channel_index(channel);
+    m.mutable_run_selection_components()->set_six_connected(six);
+    EXPECT_TRUE(p.client->send(m));
+    return m.seq();
+  };
+  const auto analyse = [&](bool streamed) -> std::optional<Outcome> {
+    std::vector<std::string> args{"serve", "--data-root", root.string(), "--dataset", "pieces.tif", "--cache-mb",
+                                  streamed ? "16" : "256", "--port", "0", "--bind", "127.0.0.1"};
+    auto server = ServerProcess::start(FLUOCAST_BINARY, args);
+    if (!server.ok()) {
+      ADD_FAILURE() << server.error().message;
+      return std::nullopt;
+    }
+    auto owner = join(**server);
+    auto first = owner.until([](const v1::ServerMessage& m) { return m.has_frame() && m.frame().tier() == v1::QUALITY_TIER_STILL; });
+    if (!first) return std::nullopt;
+    // No selection yet, and a channel that does not exist: errors, nothing starts.
+    for (const std::uint32_t channel : {0u, 3u}) {
+      run(owner, channel, false);
+      auto refused = owner.until([](const v1::ServerMessage& m) { return m.has_error() || m.has_label_state(); }, 30s);
+      EXPECT_TRUE(refused && refused->has_error()) << (refused ? refused->DebugString() : "timeout");
+      if (refused && refused->has_error()) {
+        EXPECT_EQ(refused->error().code(), "not_found");
+        EXPECT_NE(refused->error().message().find(channel == 0 ? "no selection" : "no such channel"), std::string::npos);
+      }
+    }
+    EXPECT_TRUE(owner.client->send(stroke(owner, 1, v1::BRUSH_TYPE_SELECT, 0.2, 0.8, 2, 4)));
+    auto state = owner.state_of_stroke(1);
+    if (!state) return std::nullopt;
+    EXPECT_GT(state->selected_voxels(), 1000u);
+    auto tinted = owner.until([](const v1::ServerMessage& m) { return m.has_frame() && m.frame().tier() == v1::QUALITY_TIER_STILL; });
+    Outcome out;
+    // 6-connected first, then 26-connected (the set the session keeps).
+    for (const bool six : {true, false}) {
+      const std::uint64_t seq = run(owner, 0, six);
+      auto label_state = owner.until([](const v1::ServerMessage& m) { return m.has_label_state() || m.has_error(); }, 120s);
+      if (!label_state || !label_state->has_label_state()) {
+        ADD_FAILURE() << (label_state ? label_state->DebugString() : "no LabelState");
+        return std::nullopt;
+      }
+      EXPECT_EQ(label_state->label_state().kind(), v1::LABEL_SET_KIND_SELECTION_COMPONENTS);
+      EXPECT_EQ(label_state->label_state().channel_index(), 0u);
+      auto list = owner.until([](const v1::ServerMessage& m) { return m.has_component_list(); }, 30s);
+      if (!list) return std::nullopt;
+      const bool progressed = std::any_of(owner.progress.begin(), owner.progress.end(), [seq](const v1::JobProgress& p) {
+        return p.kind() == "components" && p.state() == v1::JOB_STATE_DONE && p.request_seq() == seq;
+      });
+      EXPECT_TRUE(progressed) << "JobProgress of kind components, done";
+      if (six) {
+        out.six_connected_count = list->component_list().total_components();
+      } else {
+        out.list = list->component_list();
+      }
+    }
+    v1::ClientMessage csv;
+    csv.set_seq(++owner.seq);
+    csv.mutable_request_label_csv()->set_label_set_id(out.list.label_set_id());
+    csv.mutable_request_label_csv()->set_kind(v1::LABEL_CSV_KIND_COMPONENTS);
+    EXPECT_TRUE(owner.client->send(csv));
+    auto file = owner.until([](const v1::ServerMessage& m) { return m.has_label_csv() || m.has_error(); }, 30s);
+    if (!file || !file->has_label_csv()) {
+      ADD_FAILURE() << (file ? file->DebugString() : "no CSV");
+      return std::nullopt;
+    }
+    out.csv = file->label_csv().csv();
+    // The components are drawn: the still after them differs from the tinted one before.
+    auto labelled = owner.until([](const v1::ServerMessage& m) { return m.has_frame() && m.frame().tier() == v1::QUALITY_TIER_STILL; });
+    if (tinted && labelled) {
+      int w = 0, h = 0, w2 = 0, h2 = 0;
+      const auto before = decode_rgb(tinted->frame().jpeg(), w, h);
+      const auto after = decode_rgb(labelled->frame().jpeg(), w2, h2);
+      EXPECT_EQ(before.size(), after.size());
+      std::size_t changed = 0;
+      for (std::size_t i = 0; i + 2 < std::min(before.size(), after.size()); i += 3) {
+        const int d = std::abs(before[i] - after[i]) + std::abs(before[i + 1] - after[i + 1]) + std::abs(before[i + 2] - after[i + 2]);
+        changed += d > 60 ? 1 : 0;
+      }
+      std::printf("[selection-components] %s: %zu of %d pixels recoloured\n", streamed ? "streamed" : "in memory", changed, w * h);
+      EXPECT_GT(changed, 20u) << "the components are drawn coloured";
+    }
+    if (streamed) {
+      auto metrics = http_get("127.0.0.1", (*server)->port(), "/metrics");
+      EXPECT_TRUE(metrics.ok());
+      if (metrics.ok()) {
+        const auto at = metrics->body.find("\nfluocast_host_brick_reads_total ");
+        EXPECT_NE(at, std::string::npos);
+        if (at != std::string::npos) EXPECT_GT(std::stoull(metrics->body.substr(at + 33)), 0u) << "the channel streams";
+      }
+    }
+    EXPECT_EQ((*server)->stop(), 0);
+    return out;
+  };
+  auto on_disk = analyse(true);
+  ASSERT_TRUE(on_disk);
+  auto in_memory = analyse(false);
+  ASSERT_TRUE(in_memory);
+  const v1::ComponentList& a = on_disk->list;
+  const v1::ComponentList& b = in_memory->list;
+  std::printf("[selection-components] %u components (6-connected %u), %llu voxels, CSV %zu B\n", a.total_components(),
+              on_disk->six_connected_count, static_cast<unsigned long long>(a.foreground_voxels()), on_disk->csv.size());
+  EXPECT_GE(a.total_components(), 2u) << "the stroke crosses gaps between pieces";
+  EXPECT_GE(on_disk->six_connected_count, a.total_components());
+  EXPECT_EQ(on_disk->six_connected_count, in_memory->six_connected_count);
+  ASSERT_EQ(a.total_components(), b.total_components());
+  EXPECT_EQ(a.foreground_voxels(), b.foreground_voxels());
+  ASSERT_EQ(a.components_size(), b.components_size());
+  for (int i = 0; i < a.components_size(); ++i) {
+    EXPECT_EQ(a.components(i).id(), b.components(i).id());
+    EXPECT_EQ(a.components(i).voxels(), b.components(i).voxels());
+    EXPECT_EQ(a.components(i).mean_intensity(), b.components(i).mean_intensity());
+  }
+  EXPECT_EQ(on_disk->csv, in_memory->csv) << "the same table, byte for byte";
+  EXPECT_EQ(std::count(on_disk->csv.begin(), on_disk->csv.end(), '\n'), static_cast<long>(a.total_components()) + 1);
 }
 
 // CancelJob names one job: a queued stroke is cancelled while the stroke before it (same session,

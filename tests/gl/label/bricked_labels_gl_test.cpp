@@ -3,7 +3,9 @@
 // shading, a highlighted ID, perspective) with no whole-volume texture; label bricks holding no
 // label are never uploaded; a labelled volume twice the GPU budget draws within the budget; the
 // live Brainbow job on a bricked channel publishes host IDs that draw like the whole path, and a
-// Brainbow whose label volumes do not fit the budget is refused with a clear error.
+// Brainbow whose label volumes do not fit the budget is refused with a clear error; the components
+// of a selection on a channel streamed from disk, kept as the painted bricks' IDs only, draw like
+// the same components held whole (issue #9 p5).
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -11,18 +13,21 @@
 #include <memory>
 #include <string>
 
+#include <glm/vector_relational.hpp>
 #include <gtest/gtest.h>
 
 #include "core/dataset.hpp"
 #include "label/label_textures.hpp"
 #include "label/live_job.hpp"
 #include "label/palette.hpp"
+#include "label/selection_components.hpp"
 #include "reference/render/reference_raycaster.hpp"
 #include "render/brick_layout.hpp"
 #include "render/compute.hpp"
 #include "render/default_scene.hpp"
 #include "render/label_bricks.hpp"
 #include "render/render_thread.hpp"
+#include "segment/sparse_mask.hpp"
 #include "synthetic_cells.hpp"
 
 namespace fluocast::label {
@@ -95,7 +100,12 @@ core::Status publish(render::RenderThread& thread, std::shared_ptr<const LabelVo
     render::ChannelOverlay overlay;
     overlay.label_colors = resource->textures.colors_texture();
     overlay.labels = bricked ? 0 : resource->textures.ids_texture();
-    if (bricked) overlay.label_bricks = std::shared_ptr<const std::vector<std::uint32_t>>(labels, &labels->ids);
+    if (bricked) {
+      auto ids = render::HostLabelIds::dense(std::shared_ptr<const std::vector<std::uint32_t>>(labels, &labels->ids),
+                                             labels->dims);
+      if (!ids) return ids.error();
+      overlay.label_bricks = std::move(*ids);
+    }
     overlay.highlighted_label = highlighted;
     overlay.label_mip_shaded = mip_shaded;
     ctx.set_overlay(0, overlay);
@@ -184,7 +194,10 @@ std::size_t occupied_bricks(const LabelVolume& labels, const render::BrickLayout
 TEST(BrickedLabels, OccupancyMatchesABruteForceCount) {
   const Fixture f = make_fixture({40, 36, 20}, 3, 3);
   const auto layout = render::make_brick_layout(f.info.dims, kBrick);
-  const auto occupied = render::label_brick_occupancy(f.labels->ids, layout);
+  auto dense = render::HostLabelIds::dense(std::shared_ptr<const std::vector<std::uint32_t>>(f.labels, &f.labels->ids),
+                                           f.labels->dims);
+  ASSERT_TRUE(dense);
+  const auto occupied = render::label_brick_occupancy(**dense, layout);
   ASSERT_EQ(occupied.size(), layout.bricks.size());
   for (std::size_t b = 0; b < layout.bricks.size(); ++b) {
     const auto& brick = layout.bricks[b];
@@ -196,8 +209,9 @@ TEST(BrickedLabels, OccupancyMatchesABruteForceCount) {
   }
   EXPECT_LT(occupied_bricks(*f.labels, layout), layout.bricks.size());
   // IDs of another size: nothing is occupied (the renderer draws no labels then).
-  const std::vector<std::uint32_t> wrong(7, 1u);
-  const auto none = render::label_brick_occupancy(wrong, layout);
+  auto wrong = render::HostLabelIds::dense(std::make_shared<const std::vector<std::uint32_t>>(7, 1u), {7, 1, 1});
+  ASSERT_TRUE(wrong);
+  const auto none = render::label_brick_occupancy(**wrong, layout);
   EXPECT_TRUE(std::none_of(none.begin(), none.end(), [](std::uint8_t o) { return o != 0; }));
 }
 
@@ -378,6 +392,112 @@ TEST(BrickedLabels, BrainbowOverTheBudgetIsRefusedClearly) {
   const auto frame = render(*thread, f.tp, scene, 32);
   ASSERT_TRUE(frame.ok()) << frame.error().message;
   EXPECT_LE(thread->stats().brick_peak_bytes, std::size_t{1} << 20);
+}
+
+
+// A channel "on disk" for the render thread: every read goes through read_box.
+class StreamedSource final : public core::VoxelSource {
+ public:
+  explicit StreamedSource(std::shared_ptr<const core::Volume> v) : v_(std::move(v)) {}
+  core::Status read_box(glm::ivec3 origin, glm::ivec3 size, std::span<std::byte> out) const override {
+    return v_->read_box(origin, size, out);
+  }
+
+ private:
+  std::shared_ptr<const core::Volume> v_;
+};
+
+core::Status show_set(render::RenderThread& thread, std::uint64_t set_id, std::shared_ptr<const core::Timepoint> tp,
+                      const SelectionComponents& c) {
+  LabelSetUpload upload;
+  upload.set_id = set_id;
+  upload.channel = 0;
+  upload.timepoint = std::move(tp);
+  upload.dense = c.dense;
+  upload.sparse = c.sparse;
+  upload.lookup = c.lookup;
+  return run_compute(thread, make_label_set_job(std::move(upload), {}));
+}
+
+// Issue #9 p5: RunSelectionComponents on a streamed channel keeps only the painted 32³ bricks'
+// IDs (render::HostLabelIds, sparse). Drawn through render bricks of 16 (not aligned with the
+// 32³ label bricks), they give exactly the frame of the same components held whole on the same
+// streamed channel, and the whole path's labelled frame within the bricked tolerance.
+TEST(BrickedLabels, SparseComponentsOfAStreamedChannelDrawLikeTheDenseOnes) {
+  render::RenderThreadOptions bricked_options;
+  bricked_options.brick_size = kBrick;
+  auto sparse_thread = start(bricked_options);
+  auto dense_thread = start(bricked_options);
+  auto whole = start({});
+  ASSERT_TRUE(sparse_thread && dense_thread && whole);
+  const Fixture f = make_fixture({64, 48, 32}, 4, 3);
+  // The selection: the labelled cells, without the voxels that touch another cell (so each cell is
+  // its own component).
+  const std::shared_ptr<const core::Volume> channel = f.tp->channels[0];
+  core::Volume mask(channel->dims(), core::DataType::kU8, channel->spacing_um());
+  const LabelVolume& truth = *f.labels;
+  for (int z = 0; z < truth.dims.z; ++z)
+    for (int y = 0; y < truth.dims.y; ++y)
+      for (int x = 0; x < truth.dims.x; ++x) {
+        const std::uint32_t id = truth.at(x, y, z);
+        bool border = false;
+        for (const glm::ivec3 o : {glm::ivec3(1, 0, 0), glm::ivec3(0, 1, 0), glm::ivec3(0, 0, 1), glm::ivec3(-1, 0, 0),
+                                   glm::ivec3(0, -1, 0), glm::ivec3(0, 0, -1)}) {
+          const glm::ivec3 n = glm::ivec3(x, y, z) + o;
+          if (glm::any(glm::lessThan(n, glm::ivec3(0))) || glm::any(glm::greaterThanEqual(n, truth.dims))) continue;
+          const std::uint32_t other = truth.at(n.x, n.y, n.z);
+          border = border || (other != 0 && other != id);
+        }
+        mask.as<std::uint8_t>()[mask.index(x, y, z)] = id != 0 && !border ? 255 : 0;
+      }
+  auto streamed_channel = std::make_shared<core::Volume>(
+      core::Volume::streamed(channel->dims(), channel->type(), channel->spacing_um(), std::make_shared<StreamedSource>(channel)));
+  streamed_channel->set_range(channel->min_value(), channel->max_value());
+  auto streamed_tp = std::make_shared<core::Timepoint>();
+  streamed_tp->channels.push_back(streamed_channel);
+  auto sparse_mask = segment::sparse_from_dense(mask, *streamed_channel);
+  ASSERT_TRUE(sparse_mask.ok()) << sparse_mask.error().message;
+  auto sparse = selection_components(*segment::sparse_mask_volume(*sparse_mask), streamed_channel.get());
+  auto dense = selection_components(mask, channel.get());
+  ASSERT_TRUE(sparse.ok() && dense.ok());
+  ASSERT_TRUE(sparse->sparse && dense->dense);
+  ASSERT_GE(dense->table.count(), 6u);
+  ASSERT_EQ(sparse->table.count(), dense->table.count());
+
+  ASSERT_TRUE(show_set(*sparse_thread, 1, streamed_tp, *sparse).ok());
+  ASSERT_TRUE(show_set(*dense_thread, 1, streamed_tp, *dense).ok());
+  ASSERT_TRUE(show_set(*whole, 1, f.tp, *dense).ok());
+  core::Scene scene = render::make_default_scene(f.info, 1.0);
+  scene.channels[0].low_threshold = 0.1f;
+  const auto unlabelled_stats = sparse_thread->stats();
+  for (const auto mode : {core::RenderMode::kDvr, core::RenderMode::kMip}) {
+    scene.view.mode = mode;
+    core::orbit(scene.view.camera, 0.4, 0.5);
+    ++scene.revision;
+    const char* name = mode == core::RenderMode::kDvr ? "sparse_dvr" : "sparse_mip";
+    const auto from_sparse = render(*sparse_thread, streamed_tp, scene, 64);
+    const auto from_dense = render(*dense_thread, streamed_tp, scene, 64);
+    ASSERT_TRUE(from_sparse.ok() && from_dense.ok()) << name;
+    const auto diff = fluocast::reference::compare_rgba8(from_sparse.value()->rgba, from_dense.value()->rgba);
+    std::printf("[bricked labels] %s vs dense IDs: max_abs %.0f\n", name, diff.max_abs);
+    EXPECT_EQ(diff.max_abs, 0.0) << name << ": the sparse IDs draw exactly like the dense ones";
+    expect_close(from_sparse, render(*whole, f.tp, scene, 64), name);
+  }
+  const auto s = sparse_thread->stats();
+  EXPECT_EQ(s.bricked_frames - unlabelled_stats.bricked_frames, 2u);
+  EXPECT_EQ(s.texture_bytes, 0u) << "no whole-volume texture for a streamed channel";
+  EXPECT_EQ(s.gl_errors, 0u);
+  std::printf("[bricked labels] sparse IDs: %zu of %d label bricks, %zu B (dense %zu B)\n", sparse->sparse->brick_count(),
+              2 * 2 * 1, sparse->sparse->host_bytes(), dense->dense->ids.size() * sizeof(std::uint32_t));
+
+  // The labels change the picture (the comparison above is not of two unlabelled frames).
+  const auto labelled = render(*sparse_thread, streamed_tp, scene, 64);
+  render::ComputeJob hide = make_label_display_job(LabelDisplay{1, false, 0, false}, {});
+  ASSERT_TRUE(run_compute(*sparse_thread, std::move(hide)).ok());
+  ++scene.revision;
+  const auto plain = render(*sparse_thread, streamed_tp, scene, 64);
+  ASSERT_TRUE(labelled.ok() && plain.ok());
+  EXPECT_LT(fluocast::reference::compare_rgba8(plain.value()->rgba, labelled.value()->rgba).psnr_db, 30.0);
 }
 
 }  // namespace

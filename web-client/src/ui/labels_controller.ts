@@ -29,6 +29,7 @@ export class LabelsController {
     this.panel = new LabelsPanel({
       runBrainbow: (m) => host.send({ runBrainbow: m }),
       runTracking: (m) => host.send({ runTracking: m }),
+      runSelectionComponents: (m) => host.send({ runSelectionComponents: m }),
       cancelJob: (jobId) => host.send({ cancelJob: { jobId } }),
       setDisplay: (id, show, render) => host.send({ setLabelDisplay: { labelSetId: id, showLabels: show, render: renderToProto(render) } }),
       highlight: (id, row) => {
@@ -78,13 +79,14 @@ export class LabelsController {
       timepoint: s.scene?.timepoint ?? 0,
       selectedChannel: s.selectedChannel,
       canEdit: s.role !== "viewer" && s.role !== "",
+      channelCount: s.scene?.channels.length ?? s.dataset?.channelCount ?? 0,
     });
   }
 
   private onProgress(p: pb.IJobProgress): void {
     const kind = p.kind ?? "";
     const id = u64(p.jobId);
-    if (kind !== "brainbow" && kind !== "tracking" && id !== this.labelJobId) return;
+    if (kind !== "brainbow" && kind !== "tracking" && kind !== "components" && id !== this.labelJobId) return;
     this.labelJobId = id;
     const state = p.state ?? pb.JobState.JOB_STATE_UNSPECIFIED;
     const running = state === pb.JobState.JOB_STATE_QUEUED || state === pb.JobState.JOB_STATE_RUNNING;

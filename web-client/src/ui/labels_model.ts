@@ -23,7 +23,7 @@ export interface ComponentRow {
 
 export interface LabelSetView {
   id: number;
-  kind: "brainbow" | "tracking";
+  kind: "brainbow" | "tracking" | "selection-components";
   channel: number;
   firstTimepoint: number;
   lastTimepoint: number;
@@ -99,7 +99,11 @@ export function labelSetFromProto(s: pb.ILabelState): LabelSetView | null {
   if (id === 0) return null;
   return {
     id,
-    kind: s.kind === pb.LabelSetKind.LABEL_SET_KIND_TRACKING ? "tracking" : "brainbow",
+    kind: s.kind === pb.LabelSetKind.LABEL_SET_KIND_TRACKING
+      ? "tracking"
+      : s.kind === pb.LabelSetKind.LABEL_SET_KIND_SELECTION_COMPONENTS
+        ? "selection-components"
+        : "brainbow",
     channel: s.channelIndex ?? 0,
     firstTimepoint: s.firstTimepoint ?? 0,
     lastTimepoint: s.lastTimepoint ?? 0,

@@ -15,10 +15,12 @@ import {
   type SortKey,
 } from "./labels_model";
 import type { pb } from "../protocol";
+import { componentsSummary, SelectionComponentsControl } from "./selection_components";
 
 export interface LabelActions {
   runBrainbow(message: pb.IRunBrainbow): void;
   runTracking(message: pb.IRunTracking): void;
+  runSelectionComponents(message: pb.IRunSelectionComponents): void;
   cancelJob(jobId: number): void;
   setDisplay(labelSetId: number, showLabels: boolean, render: LabelRenderName): void;
   highlight(labelSetId: number, row: ComponentRow | null): void;
@@ -32,6 +34,7 @@ export interface LabelContext {
   timepoint: number;
   selectedChannel: number;
   canEdit: boolean;
+  channelCount: number;
 }
 
 function numberInput(name: string, label: string, value: string, attrs: Record<string, string> = {}) {
@@ -72,9 +75,14 @@ export class LabelsPanel {
   private sortKey: SortKey = "voxels";
   private descending = true;
   private state: Readonly<LabelModelState> | null = null;
-  private context: LabelContext = { dataset: null, timepoint: 0, selectedChannel: 0, canEdit: false };
+  private context: LabelContext = { dataset: null, timepoint: 0, selectedChannel: 0, canEdit: false, channelCount: 0 };
+  private readonly components: SelectionComponentsControl;
 
   constructor(private readonly actions: LabelActions) {
+    this.components = new SelectionComponentsControl({
+      run: (m) => actions.runSelectionComponents(m),
+      showError: (m) => actions.showError(m),
+    });
     this.show = checkbox("Show labels", "labels-show", (v) => this.sendDisplay(v, this.currentRender()));
     this.render = radioGroup<LabelRenderName>("Label rendering", "labels-render", [
       { value: "dvr", label: "Volume" },
@@ -118,7 +126,7 @@ export class LabelsPanel {
     }
     this.table.append(el("thead", {}, [header]), this.tbody);
     const presetId = "labels-preset";
-    this.element = section("Labels (Brainbow, tracking)", "labels", [
+    this.element = section("Labels (Brainbow, tracking, components)", "labels", [
       el("div", { class: "slider" }, [el("label", { for: presetId }, ["Preset"]), this.preset]),
       this.seed.element,
       this.threshold.element,
@@ -126,6 +134,7 @@ export class LabelsPanel {
       this.first.element,
       this.last.element,
       el("div", { class: "button-row" }, [this.trackButton, this.cancelButton]),
+      this.components.element,
       this.progress,
       this.status,
       this.show.element,
@@ -148,6 +157,7 @@ export class LabelsPanel {
     const running = state.job?.running ?? false;
     this.runButton.disabled = running || !context.canEdit || context.dataset === null;
     this.trackButton.disabled = running || !context.canEdit || timepoints < 2;
+    this.components.update(context.selectedChannel, context.channelCount, !running && context.canEdit);
     this.cancelButton.hidden = !running;
     this.cancelButton.disabled = !context.canEdit;
     this.progress.hidden = !running;
@@ -155,6 +165,8 @@ export class LabelsPanel {
     const set = state.labelSet;
     if (running && state.job) {
       this.status.textContent = `${state.job.kind}: ${Math.round(state.job.fraction * 100)} %${state.job.message ? ` — ${state.job.message}` : ""}`;
+    } else if (set !== null && set.kind === "selection-components") {
+      this.status.textContent = componentsSummary(set.componentCount, set.channel, this.components.lastRun);
     } else if (set !== null) {
       const what = set.kind === "tracking" ? `tracking t ${set.firstTimepoint}–${set.lastTimepoint}` : "Brainbow";
       this.status.textContent = `${set.componentCount} components (${what}, channel ${set.channel + 1}, t ${set.displayedTimepoint})`;
