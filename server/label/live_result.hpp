@@ -23,6 +23,8 @@ struct LiveTracks {
   bool optimal = true;
 };
 
+enum class ComponentsOf : std::uint8_t { kNone, kSelection, kThreshold };
+
 struct LiveLabelResult {
   bool tracking = false;
   int first_timepoint = 0;
@@ -32,9 +34,10 @@ struct LiveLabelResult {
   ColorTable colors;                       // one table for all timepoints (a track keeps its colour)
   std::vector<Rgb8> lookup;                // dense, indexed by ID
   LiveTracks tracks;                       // tracking only
-  // Components of a selection (issue #9 p5): on a channel streamed from disk the labels of the one
-  // timepoint are kept sparse (the painted bricks only) here instead of in `labels`.
-  bool selection_components = false;
+  // Components instead of Brainbow/tracking (issue #9 p5): of a selection, or of a channel streamed
+  // from disk thresholded at the Brainbow foreground threshold. On a streamed channel the labels of
+  // the one timepoint are kept sparse (the labelled bricks only) here instead of in `labels`.
+  ComponentsOf components_of = ComponentsOf::kNone;
   bool six_connected = false;
   std::shared_ptr<const render::HostLabelIds> sparse_labels;
 };

@@ -1,8 +1,16 @@
 #include "label/selection_components.hpp"
 
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <type_traits>
 #include <string>
 #include <utility>
+#include <vector>
 
+#include <glm/common.hpp>
+
+#include "core/value_range_grid.hpp"
 #include "label/sparse_components.hpp"
 #include "segment/mask_stats.hpp"
 #include "segment/sparse_mask.hpp"
@@ -82,7 +90,161 @@ core::Result<SelectionComponents> sparse_components(const segment::SparseMask& m
   return out;
 }
 
+// 1 / the intensity scale Brainbow normalizes by (label::normalized_intensity): u8 by 255, u16 and
+// f32 by the channel's finite maximum (known from the open-time survey for a streamed channel).
+double inverse_scale(const core::Volume& channel) {
+  if (channel.type() == core::DataType::kU8) return 1.0 / 255.0;
+  double max_value = channel.max_value();
+  if (!channel.is_streamed()) {
+    max_value = 0.0;
+    if (channel.type() == core::DataType::kU16) {
+      for (auto v : channel.as<const std::uint16_t>()) max_value = std::max<double>(max_value, v);
+    } else {
+      for (auto v : channel.as<const float>()) {
+        if (std::isfinite(v)) max_value = std::max<double>(max_value, v);
+      }
+    }
+  }
+  return max_value > 0.0 ? 1.0 / max_value : 0.0;
+}
+
+// Whether a voxel of storage value `v` is foreground (the same float comparison as Brainbow's).
+template <typename T>
+bool foreground(T v, double inv, float threshold) {
+  if constexpr (std::is_same_v<T, float>) {
+    if (!std::isfinite(v)) return 0.0f >= threshold;  // NaN/Inf normalize to 0
+  }
+  return static_cast<float>(static_cast<double>(v) * inv) >= threshold;
+}
+
+std::string mib(std::size_t bytes) { return std::to_string(std::max<std::size_t>(bytes >> 20, 1)) + " MiB"; }
+
 }  // namespace
+
+core::Result<SelectionComponents> threshold_components(const core::Volume& channel, float threshold,
+                                                       const ThresholdComponentOptions& options) {
+  if (!std::isfinite(threshold) || threshold < 0.0f || threshold > 1.0f) {
+    return core::make_error(core::ErrorCode::kInvalidArgument, "the foreground threshold must lie in [0, 1]");
+  }
+  const glm::ivec3 dims = channel.dims();
+  if (glm::any(glm::lessThanEqual(dims, glm::ivec3(0)))) {
+    return core::make_error(core::ErrorCode::kInvalidArgument, "the channel holds no voxels");
+  }
+  constexpr int kEdge = segment::kSparseBrick;
+  const glm::ivec3 grid = (dims + kEdge - 1) / kEdge;
+  const std::size_t voxel_bytes = core::bytes_per_voxel(channel.type());
+  const std::size_t plane_row_bytes = static_cast<std::size_t>(dims.x) * kEdge * voxel_bytes;  // one row of one brick layer
+  // Rows per read: whole bricks, as many as the read bound allows (at least one brick row).
+  const int rows = std::max(1, static_cast<int>(std::min<std::size_t>(options.max_read_bytes / std::max<std::size_t>(plane_row_bytes * kEdge, 1),
+                                                                      static_cast<std::size_t>(grid.y)))) * kEdge;
+  const double inv = inverse_scale(channel);
+  const core::ValueRangeGrid* ranges = nullptr;
+  if (const auto* surveyed = core::surveyed_source(channel); surveyed != nullptr) ranges = surveyed->ranges();
+  // A brick may hold foreground unless the range grid shows its maximum below the threshold.
+  const auto may_hold = [&](glm::ivec3 b) {
+    if (ranges == nullptr) return true;
+    const glm::ivec3 lo = b * kEdge;
+    const auto span = ranges->range_over(lo, glm::min(lo + kEdge, dims));
+    if (span.nan_or_negative_infinity || span.positive_infinity) return true;
+    if (span.lo > span.hi) return 0.0f >= threshold;  // no finite voxel
+    return static_cast<float>(static_cast<double>(span.hi) * inv) >= threshold;
+  };
+
+  SelectionComponents out;
+  std::vector<std::pair<std::uint32_t, std::shared_ptr<const segment::SparseMask::Brick>>> bricks;
+  std::size_t mask_bytes = 0;
+  std::vector<std::byte> buffer;
+  for (int bz = 0; bz < grid.z; ++bz) {
+    if (options.progress && !options.progress(0.5 * bz / grid.z)) return core::make_error(core::ErrorCode::kCancelled, "cancelled");
+    const int z0 = bz * kEdge;
+    const int depth = std::min(kEdge, dims.z - z0);
+    for (int y0 = 0; y0 < dims.y; y0 += rows) {
+      const int height = std::min(rows, dims.y - y0);
+      std::vector<glm::ivec3> wanted;
+      for (int by = y0 / kEdge; by * kEdge < y0 + height; ++by)
+        for (int bx = 0; bx < grid.x; ++bx) {
+          if (may_hold({bx, by, bz})) wanted.push_back({bx, by, bz});
+          else ++out.bricks_skipped;
+        }
+      if (wanted.empty()) continue;
+      const glm::ivec3 origin(0, y0, z0), size(dims.x, height, depth);
+      const std::size_t voxels = static_cast<std::size_t>(size.x) * size.y * size.z;
+      buffer.resize(voxels * voxel_bytes);
+      if (auto s = channel.read_box(origin, size, buffer); !s) return s.error();
+      out.threshold_voxels_read += voxels;
+      for (const glm::ivec3 b : wanted) {
+        auto brick = std::make_shared<segment::SparseMask::Brick>();
+        brick->voxels.assign(static_cast<std::size_t>(kEdge) * kEdge * kEdge, 0);
+        segment::MaskSums& sums = brick->sums;
+        const glm::ivec3 lo = b * kEdge;
+        const glm::ivec3 hi = glm::min(lo + kEdge, dims);
+        for (int z = lo.z; z < hi.z; ++z)
+          for (int y = lo.y; y < hi.y; ++y) {
+            const std::size_t row = (static_cast<std::size_t>(z - z0) * size.y + static_cast<std::size_t>(y - y0)) * size.x;
+            for (int x = lo.x; x < hi.x; ++x) {
+              const std::size_t i = row + static_cast<std::size_t>(x);
+              bool selected = false;
+              double normalized = 0.0;
+              switch (channel.type()) {
+                case core::DataType::kU8: {
+                  const auto v = static_cast<std::uint8_t>(buffer[i]);
+                  selected = foreground(v, inv, threshold);
+                  normalized = v * inv;
+                  break;
+                }
+                case core::DataType::kU16: {
+                  std::uint16_t v;
+                  std::memcpy(&v, buffer.data() + i * 2, 2);
+                  selected = foreground(v, inv, threshold);
+                  normalized = v * inv;
+                  break;
+                }
+                case core::DataType::kF32: {
+                  float v;
+                  std::memcpy(&v, buffer.data() + i * 4, 4);
+                  selected = foreground(v, inv, threshold);
+                  normalized = std::isfinite(v) ? v * inv : 0.0;
+                  break;
+                }
+              }
+              if (!selected) continue;
+              brick->voxels[(static_cast<std::size_t>(z - lo.z) * kEdge + static_cast<std::size_t>(y - lo.y)) * kEdge +
+                            static_cast<std::size_t>(x - lo.x)] = 255;
+              ++sums.selected;
+              ++sums.nonzero;
+              sums.value_sum += 255;
+              sums.intensity_sum += normalized;
+              sums.lo = glm::min(sums.lo, glm::ivec3(x, y, z));
+              sums.hi = glm::max(sums.hi, glm::ivec3(x, y, z));
+            }
+          }
+        if (sums.selected == 0) continue;
+        mask_bytes += segment::SparseMask::brick_bytes();
+        if (mask_bytes > options.max_mask_bytes) {
+          return core::make_error(core::ErrorCode::kResourceExhausted,
+                                  "the foreground of this channel at threshold " + std::to_string(threshold).substr(0, 4) +
+                                      " fills more than " + mib(options.max_mask_bytes) +
+                                      " of 32³ bricks; raise the threshold or raise --cache-mb to label it in memory");
+        }
+        const auto index = static_cast<std::uint32_t>((b.z * grid.y + b.y) * grid.x + b.x);
+        bricks.emplace_back(index, std::move(brick));
+      }
+    }
+  }
+  if (bricks.empty()) {
+    return core::make_error(core::ErrorCode::kNotFound, "no voxel of the channel reaches the foreground threshold");
+  }
+  std::sort(bricks.begin(), bricks.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  auto mask = segment::SparseMask::from_bricks(dims, channel.spacing_um(), std::move(bricks));
+  if (!mask) return mask.error();
+  SelectionComponentOptions analysis = options;
+  if (options.progress) analysis.progress = [&options](double f) { return options.progress(0.5 + 0.5 * f); };
+  auto components = sparse_components(**mask, &channel, analysis);
+  if (!components) return components.error();
+  components->threshold_voxels_read = out.threshold_voxels_read;
+  components->bricks_skipped = out.bricks_skipped;
+  return components;
+}
 
 core::Result<SelectionComponents> selection_components(const core::Volume& mask, const core::Volume* intensity,
                                                        const SelectionComponentOptions& options) {

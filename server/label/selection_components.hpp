@@ -38,6 +38,10 @@ struct SelectionComponents {
   std::shared_ptr<const LabelVolume> dense;
   std::shared_ptr<const render::HostLabelIds> sparse;
   std::size_t bricks = 0;  // sparse: painted bricks analysed
+  // threshold_components: channel voxels read to find the foreground, and 32³ bricks the
+  // open-time range grid showed to lie below the threshold (never read for it).
+  std::size_t threshold_voxels_read = 0;
+  std::size_t bricks_skipped = 0;
 };
 
 // `mask`: a selection (u8, kSelectedLevel and above = selected), dense or sparse
@@ -45,5 +49,19 @@ struct SelectionComponents {
 // sparse mask (it is read one painted brick at a time). An empty selection is kNotFound.
 core::Result<SelectionComponents> selection_components(const core::Volume& mask, const core::Volume* intensity,
                                                        const SelectionComponentOptions& options = {});
+
+struct ThresholdComponentOptions : SelectionComponentOptions {
+  std::size_t max_mask_bytes = std::size_t{256} << 20;  // the foreground bricks, as a sparse mask
+  std::size_t max_read_bytes = std::size_t{64} << 20;   // one read of the channel (a slab of rows)
+};
+
+// RunBrainbow on a channel streamed from disk (issue #9 p5): the connected components of the
+// voxels Brainbow counts as foreground (normalized intensity, SPEC §1, at or above `threshold`),
+// found slab by slab (32 planes, rows bounded by max_read_bytes) without the whole channel in
+// memory; bricks whose open-time range grid (core::SurveyedSource) lies below the threshold are
+// never read. The foreground becomes a sparse mask and is analysed like a selection. No ID merging
+// passes: touching cells stay one component (the in-memory Brainbow splits them).
+core::Result<SelectionComponents> threshold_components(const core::Volume& channel, float threshold,
+                                                       const ThresholdComponentOptions& options = {});
 
 }  // namespace fluocast::label

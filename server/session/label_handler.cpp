@@ -29,6 +29,21 @@ core::Error invalid(std::string message) {
   return core::make_error(core::ErrorCode::kInvalidArgument, std::move(message));
 }
 
+// A components result as a one-timepoint label set (dense IDs, or a streamed channel's sparse ones).
+label::LiveLabelResult components_result(label::SelectionComponents computed, label::ComponentsOf kind, int timepoint,
+                                         bool six_connected) {
+  label::LiveLabelResult out;
+  out.first_timepoint = out.last_timepoint = timepoint;
+  out.components_of = kind;
+  out.six_connected = six_connected;
+  out.components.push_back(std::move(computed.table));
+  out.colors = std::move(computed.colors);
+  out.lookup = std::move(computed.lookup);
+  if (computed.dense) out.labels.push_back(std::move(*std::const_pointer_cast<label::LabelVolume>(computed.dense)));
+  out.sparse_labels = std::move(computed.sparse);
+  return out;
+}
+
 }  // namespace
 
 void Session::handle_label_message(ClientState& client, std::uint64_t seq, const v1::ClientMessage& message) {
@@ -77,6 +92,28 @@ void Session::run_label_job(ClientState& client, std::uint64_t seq, const v1::Ru
     }
     first = static_cast<int>(tracking->first_timepoint());
     last = static_cast<int>(tracking->last_timepoint());
+  }
+  // A channel streamed from disk cannot be labelled whole: Brainbow there gives the components of
+  // its foreground (the same threshold), found brick by brick off the strand (issue #9 p5).
+  // Tracking keeps its clear refusal (it needs every timepoint's labels).
+  if (brainbow && dataset_.timepoint && channel < dataset_.timepoint->channels.size() &&
+      dataset_.timepoint->channels[channel] && dataset_.timepoint->channels[channel]->is_streamed()) {
+    return run_off_strand_label_job(
+        client, seq, static_cast<int>(channel), label::ComponentsOf::kThreshold,
+        [dataset = dataset_.dataset, loaded = dataset_.timepoint, t = first, c = static_cast<std::size_t>(channel),
+         threshold = params->foreground_threshold](const std::function<bool(double)>& progress)
+            -> core::Result<label::LiveLabelResult> {
+          auto timepoint = loaded->index == t ? core::Result<std::shared_ptr<const core::Timepoint>>(loaded) : dataset->timepoint(t);
+          if (!timepoint) return timepoint.error();
+          if (c >= (*timepoint)->channels.size() || !(*timepoint)->channels[c]) {
+            return core::make_error(core::ErrorCode::kCorruptData, "the timepoint lacks the channel");
+          }
+          label::ThresholdComponentOptions options;
+          options.progress = progress;
+          auto computed = label::threshold_components(*(*timepoint)->channels[c], threshold, options);
+          if (!computed) return computed.error();
+          return components_result(std::move(*computed), label::ComponentsOf::kThreshold, t, false);
+        });
   }
   label::TrackParams track;
   if (tracking) track.min_overlap_voxels = std::max<std::uint64_t>(tracking->min_overlap_voxels(), 1);
@@ -134,13 +171,6 @@ void Session::run_label_job(ClientState& client, std::uint64_t seq, const v1::Ru
 }
 
 void Session::run_selection_components(ClientState& client, std::uint64_t seq, const v1::RunSelectionComponents& run) {
-  if (!may_change_scene(client.role)) {
-    return send_error(client, core::make_error(core::ErrorCode::kPermissionDenied, "viewers cannot run label jobs"), seq);
-  }
-  if (labels_.job.job_id != 0) {
-    return send_error(client, core::make_error(core::ErrorCode::kResourceExhausted,
-                                               "a label job is already running; cancel it or wait for it"), seq);
-  }
   if (!dataset_.timepoint || run.channel_index() >= dataset_.timepoint->channels.size()) {
     return send_error(client, core::make_error(core::ErrorCode::kNotFound, "no such channel"), seq);
   }
@@ -149,25 +179,44 @@ void Session::run_selection_components(ClientState& client, std::uint64_t seq, c
   if (!mask) {
     return send_error(client, core::make_error(core::ErrorCode::kNotFound, "the channel has no selection (paint one first)"), seq);
   }
+  // Mask and channel are immutable and shared: the analysis runs off the strand (a streamed
+  // channel is read one painted brick at a time).
+  run_off_strand_label_job(
+      client, seq, static_cast<int>(c), label::ComponentsOf::kSelection,
+      [mask = std::move(mask), timepoint = dataset_.timepoint, c, six = run.six_connected()](
+          const std::function<bool(double)>& progress) -> core::Result<label::LiveLabelResult> {
+        label::SelectionComponentOptions options;
+        options.connectivity = six ? label::Connectivity::k6 : label::Connectivity::k26;
+        options.progress = progress;
+        auto computed = label::selection_components(*mask, timepoint->channels[c].get(), options);
+        if (!computed) return computed.error();
+        return components_result(std::move(*computed), label::ComponentsOf::kSelection, timepoint->index, six);
+      });
+}
+
+void Session::run_off_strand_label_job(ClientState& client, std::uint64_t seq, int channel, label::ComponentsOf kind,
+                                       OffStrandLabelCompute compute) {
+  if (!may_change_scene(client.role)) {
+    return send_error(client, core::make_error(core::ErrorCode::kPermissionDenied, "viewers cannot run label jobs"), seq);
+  }
+  if (labels_.job.job_id != 0) {
+    return send_error(client, core::make_error(core::ErrorCode::kResourceExhausted,
+                                               "a label job is already running; cancel it or wait for it"), seq);
+  }
   LabelJob& job = labels_.job;
   job.job_id = next_label_set_id.fetch_add(1);
   job.tracking = false;
-  job.selection_components = true;
-  job.channel = static_cast<int>(c);
-  job.first_timepoint = job.last_timepoint = scene_.timepoint;
+  job.components_of = kind;
+  job.channel = channel;
+  job.first_timepoint = job.last_timepoint = dataset_.timepoint ? dataset_.timepoint->index : scene_.timepoint;
   job.cancelled = std::make_shared<std::atomic<bool>>(false);
   job.last_progress = {};
   job.request_seq = seq;
   job.client_id = client.id;
   send_label_progress(job.job_id, 0.0, job.first_timepoint, false, "", v1::JOB_STATE_QUEUED);
-  // Mask and channel are immutable and shared: the analysis runs off the strand (a streamed
-  // channel is read one painted brick at a time), the result comes back through the strand.
-  run_off_strand([weak = weak_from_this(), job_id = job.job_id, cancelled = job.cancelled, mask = std::move(mask),
-                  timepoint = dataset_.timepoint, c, six = run.six_connected()] {
-    label::SelectionComponentOptions options;
-    options.connectivity = six ? label::Connectivity::k6 : label::Connectivity::k26;
+  run_off_strand([weak = weak_from_this(), job_id = job.job_id, cancelled = job.cancelled, compute = std::move(compute)] {
     auto last_post = std::chrono::steady_clock::time_point{};
-    options.progress = [&weak, &last_post, job_id, cancelled](double fraction) {
+    const std::function<bool(double)> progress = [&weak, &last_post, job_id, cancelled](double fraction) {
       if (cancelled->load()) return false;
       const auto now = std::chrono::steady_clock::now();
       if (now - last_post < kProgressInterval) return true;  // called per brick: post now and then
@@ -180,27 +229,10 @@ void Session::run_selection_components(ClientState& client, std::uint64_t seq, c
       }
       return true;
     };
-    auto computed = label::selection_components(*mask, timepoint->channels[c].get(), options);
-    core::Result<label::LiveLabelResult> result = core::make_error(core::ErrorCode::kInternal, "not computed");
-    if (!computed) {
-      result = computed.error();
-    } else {
-      label::LiveLabelResult out;
-      out.first_timepoint = out.last_timepoint = timepoint->index;
-      out.selection_components = true;
-      out.six_connected = six;
-      out.components.push_back(std::move(computed->table));
-      out.colors = std::move(computed->colors);
-      out.lookup = std::move(computed->lookup);
-      if (computed->dense) out.labels.push_back(std::move(*std::const_pointer_cast<label::LabelVolume>(computed->dense)));
-      out.sparse_labels = std::move(computed->sparse);
-      result = std::move(out);
-    }
+    auto result = std::make_shared<core::Result<label::LiveLabelResult>>(compute(progress));
     auto self = weak.lock();
     if (!self) return;
-    asio::post(self->strand_, [self, job_id, result = std::make_shared<core::Result<label::LiveLabelResult>>(std::move(result))] {
-      self->finish_off_strand_label_job(job_id, std::move(*result));
-    });
+    asio::post(self->strand_, [self, job_id, result] { self->finish_off_strand_label_job(job_id, std::move(*result)); });
   });
 }
 
@@ -291,7 +323,7 @@ void Session::labels_follow_timepoint() {
   if (in_range) set.highlighted = 0;  // a component ID of another timepoint may name another cell
   for (auto& client : clients_) send_label_state(client, true);
   if (services_.renderer == nullptr) return;
-  if (set.result.selection_components) return label_display_changed();  // one timepoint: its textures stay
+  if (set.result.components_of != label::ComponentsOf::kNone) return label_display_changed();  // one timepoint: its textures stay
   auto labels = in_range ? set.volumes[set.displayed] : nullptr;
   auto job = label::make_label_timepoint_job(label::LabelDisplay{set.id, set.show, set.highlighted, set.mip_shaded},
                                              std::move(labels), set.result.lookup, {});
@@ -351,11 +383,14 @@ void Session::send_label_progress(std::uint64_t job_id, double fraction, int tim
   v1::ServerMessage m;
   v1::JobProgress* p = m.mutable_job_progress();
   p->set_job_id(job_id);
-  p->set_kind(job.selection_components ? "components" : job.tracking ? "tracking" : "brainbow");
-  p->set_title(job.selection_components ? "Components of the selection of channel " + std::to_string(job.channel + 1)
-               : job.tracking ? "Tracking channel " + std::to_string(job.channel + 1) + ", t " +
-                                    std::to_string(job.first_timepoint) + "–" + std::to_string(job.last_timepoint)
-                              : "Brainbow of channel " + std::to_string(job.channel + 1));
+  const std::string channel_name = "channel " + std::to_string(job.channel + 1);
+  const bool components = job.components_of != label::ComponentsOf::kNone;
+  p->set_kind(components ? "components" : job.tracking ? "tracking" : "brainbow");
+  p->set_title(job.components_of == label::ComponentsOf::kSelection ? "Components of the selection of " + channel_name
+               : job.components_of == label::ComponentsOf::kThreshold ? "Components of the thresholded " + channel_name
+               : job.tracking ? "Tracking " + channel_name + ", t " + std::to_string(job.first_timepoint) + "–" +
+                                    std::to_string(job.last_timepoint)
+                              : "Brainbow of " + channel_name);
   p->set_state(finished ? state : v1::JOB_STATE_RUNNING);
   p->set_fraction(static_cast<float>(std::clamp(fraction, 0.0, 1.0)));
   p->set_message(message.empty() ? "timepoint " + std::to_string(timepoint) : message);
@@ -372,9 +407,10 @@ void Session::send_label_state(ClientState& client, bool with_first_page) {
   v1::LabelState* s = m.mutable_label_state();
   s->set_label_set_id(set.id);
   if (set.id != 0) {
-    s->set_kind(set.result.selection_components ? v1::LABEL_SET_KIND_SELECTION_COMPONENTS
-                : set.result.tracking              ? v1::LABEL_SET_KIND_TRACKING
-                                                   : v1::LABEL_SET_KIND_BRAINBOW);
+    s->set_kind(set.result.components_of == label::ComponentsOf::kSelection   ? v1::LABEL_SET_KIND_SELECTION_COMPONENTS
+                : set.result.components_of == label::ComponentsOf::kThreshold ? v1::LABEL_SET_KIND_THRESHOLD_COMPONENTS
+                : set.result.tracking                                         ? v1::LABEL_SET_KIND_TRACKING
+                                                                              : v1::LABEL_SET_KIND_BRAINBOW);
     s->set_channel_index(static_cast<std::uint32_t>(set.channel));
     s->set_first_timepoint(static_cast<std::uint32_t>(set.result.first_timepoint));
     s->set_last_timepoint(static_cast<std::uint32_t>(set.result.last_timepoint));

@@ -16,7 +16,7 @@ namespace fluocast::session {
 struct LabelJob {
   std::uint64_t job_id = 0;  // 0 = none running
   bool tracking = false;
-  bool selection_components = false;  // RunSelectionComponents (computed off the strand)
+  label::ComponentsOf components_of = label::ComponentsOf::kNone;  // components jobs run off the strand
   int channel = 0;
   int first_timepoint = 0;
   int last_timepoint = 0;

@@ -303,8 +303,13 @@ class Session : public std::enable_shared_from_this<Session> {
   // brick by brick), then the session's label set like a Brainbow set.
   void run_selection_components(ClientState& client, std::uint64_t seq,
                                 const fluocast::v1::RunSelectionComponents& run);
-  // The end of a label job computed off the strand: its set is uploaded for display on the render
-  // thread, then replaces the session's set (failures and cancels as for the other label jobs).
+  // A label job computed off the strand (components): JobProgress and CancelJob like the render
+  // thread's label jobs; `compute` gets a progress callback (false = cancelled) and its result
+  // becomes the session's set once its overlay is uploaded on the render thread.
+  using OffStrandLabelCompute =
+      std::function<core::Result<label::LiveLabelResult>(const std::function<bool(double)>& progress)>;
+  void run_off_strand_label_job(ClientState& client, std::uint64_t seq, int channel, label::ComponentsOf kind,
+                                OffStrandLabelCompute compute);
   void finish_off_strand_label_job(std::uint64_t job_id, core::Result<label::LiveLabelResult> result);
   // --- datasets and time (dataset_handler.cpp, time_handler.cpp), on the strand ---
   void list_datasets(ClientState& client, std::uint64_t seq);

@@ -54,12 +54,14 @@ std::vector<std::uint8_t> decode_rgb(const std::string& jpeg, int& width, int& h
 struct Peer : JoinedClient {
   std::uint64_t seq = 10;
   std::optional<v1::Frame> last_frame;
+  std::optional<v1::Frame> last_still;
   std::vector<v1::JobProgress> progress;
 
   void note(const v1::ServerMessage& m) {
     if (m.has_frame()) {
       client->send(make_frame_ack(++seq, m.frame()));
       last_frame = m.frame();
+      if (m.frame().tier() == v1::QUALITY_TIER_STILL) last_still = m.frame();
     }
     if (m.has_job_progress()) progress.push_back(m.job_progress());
   }
@@ -339,7 +341,8 @@ TEST_F(Selection, AStreamedChannelsSelectionSurvivesARestartAndExports) {
 // disk (a sparse mask, analysed brick by brick) and on the same file held in memory (a dense
 // mask): the same stroke gives the same component table and the same CSV; the set is announced as
 // SELECTION_COMPONENTS and drawn coloured on the streamed channel; a channel without a selection
-// and an unknown channel are clear errors.
+// and an unknown channel are clear errors. Brainbow on the streamed channel labels the components
+// of its foreground (THRESHOLD_COMPONENTS) instead of being refused.
 TEST_F(Selection, ComponentsOfAStreamedSelectionEqualTheInMemoryOnesAndAreDrawn) {
   const auto root = state_dir_ / "data";
   std::filesystem::create_directories(root);
@@ -393,7 +396,8 @@ TEST_F(Selection, ComponentsOfAStreamedSelectionEqualTheInMemoryOnesAndAreDrawn)
     auto state = owner.state_of_stroke(1);
     if (!state) return std::nullopt;
     EXPECT_GT(state->selected_voxels(), 1000u);
-    auto tinted = owner.until([](const v1::ServerMessage& m) { return m.has_frame() && m.frame().tier() == v1::QUALITY_TIER_STILL; });
+    // The newest still before any components (with or without the selection's tint yet).
+    const v1::Frame tinted = owner.last_still ? *owner.last_still : first->frame();
     Outcome out;
     // 6-connected first, then 26-connected (the set the session keeps).
     for (const bool six : {true, false}) {
@@ -416,6 +420,9 @@ TEST_F(Selection, ComponentsOfAStreamedSelectionEqualTheInMemoryOnesAndAreDrawn)
       } else {
         out.list = list->component_list();
       }
+      // Stills from here on are drawn with labels (the second run may draw the same picture, which
+      // the server then does not send again).
+      if (six) owner.last_still.reset();
     }
     v1::ClientMessage csv;
     csv.set_seq(++owner.seq);
@@ -429,10 +436,17 @@ TEST_F(Selection, ComponentsOfAStreamedSelectionEqualTheInMemoryOnesAndAreDrawn)
     }
     out.csv = file->label_csv().csv();
     // The components are drawn: the still after them differs from the tinted one before.
-    auto labelled = owner.until([](const v1::ServerMessage& m) { return m.has_frame() && m.frame().tier() == v1::QUALITY_TIER_STILL; });
-    if (tinted && labelled) {
+    std::optional<v1::ServerMessage> labelled;
+    if (owner.last_still) {
+      labelled.emplace();
+      *labelled->mutable_frame() = *owner.last_still;
+    } else {
+      labelled = owner.until([](const v1::ServerMessage& m) { return m.has_frame() && m.frame().tier() == v1::QUALITY_TIER_STILL; });
+    }
+    EXPECT_TRUE(labelled) << "a still after the components";
+    if (labelled) {
       int w = 0, h = 0, w2 = 0, h2 = 0;
-      const auto before = decode_rgb(tinted->frame().jpeg(), w, h);
+      const auto before = decode_rgb(tinted.jpeg(), w, h);
       const auto after = decode_rgb(labelled->frame().jpeg(), w2, h2);
       EXPECT_EQ(before.size(), after.size());
       std::size_t changed = 0;
@@ -444,12 +458,37 @@ TEST_F(Selection, ComponentsOfAStreamedSelectionEqualTheInMemoryOnesAndAreDrawn)
       EXPECT_GT(changed, 20u) << "the components are drawn coloured";
     }
     if (streamed) {
+      // Brainbow on the streamed channel: the components of its foreground (kind
+      // THRESHOLD_COMPONENTS), brick by brick — the 8 pieces of the tube, each 20 voxels long.
+      v1::ClientMessage brainbow;
+      brainbow.set_seq(++owner.seq);
+      brainbow.mutable_run_brainbow()->set_channel_index(0);
+      EXPECT_TRUE(owner.client->send(brainbow));
+      auto bb_state = owner.until([](const v1::ServerMessage& m) { return m.has_label_state() || m.has_error(); }, 120s);
+      EXPECT_TRUE(bb_state && bb_state->has_label_state()) << (bb_state ? bb_state->DebugString() : "no LabelState");
+      if (bb_state && bb_state->has_label_state()) {
+        EXPECT_EQ(bb_state->label_state().kind(), v1::LABEL_SET_KIND_THRESHOLD_COMPONENTS);
+        auto pieces = owner.until([](const v1::ServerMessage& m) { return m.has_component_list(); }, 30s);
+        EXPECT_TRUE(pieces);
+        if (pieces) {
+          std::uint64_t disk = 0;
+          for (int z = 0; z < 136; ++z)
+            for (int y = 0; y < 256; ++y) disk += std::hypot(y - 128.0, z - 68.0) < 10.0 ? 1 : 0;
+          const v1::ComponentList& l = pieces->component_list();
+          EXPECT_EQ(l.total_components(), 8u);
+          for (const auto& c : l.components()) EXPECT_EQ(c.voxels(), 20 * disk) << "piece " << c.id();
+          std::printf("[selection-components] Brainbow on the streamed channel: %u components of %llu voxels\n",
+                      l.total_components(), static_cast<unsigned long long>(20 * disk));
+        }
+      }
       auto metrics = http_get("127.0.0.1", (*server)->port(), "/metrics");
       EXPECT_TRUE(metrics.ok());
       if (metrics.ok()) {
         const auto at = metrics->body.find("\nfluocast_host_brick_reads_total ");
         EXPECT_NE(at, std::string::npos);
-        if (at != std::string::npos) EXPECT_GT(std::stoull(metrics->body.substr(at + 33)), 0u) << "the channel streams";
+        if (at != std::string::npos) {
+          EXPECT_GT(std::stoull(metrics->body.substr(at + 33)), 0u) << "the channel streams";
+        }
       }
     }
     EXPECT_EQ((*server)->stop(), 0);

@@ -3,12 +3,17 @@
 // sparse mask over a streamed channel give the same table, the same ID at every voxel and the
 // same colours; the sparse form keeps IDs only for the labelled 32³ bricks (render::HostLabelIds),
 // answering box reads and occupancy exactly like the dense IDs; bad input and the bounds are
-// clear errors.
+// clear errors. Brainbow on a streamed channel gives the components of its foreground
+// (threshold_components), equal to those of the foreground held whole, without reading the bricks
+// the open-time range grid shows empty.
+#include <atomic>
+#include <cmath>
 #include <random>
 
 #include <glm/geometric.hpp>
 #include <gtest/gtest.h>
 
+#include "core/value_range_grid.hpp"
 #include "label/selection_components.hpp"
 #include "render/host_label_ids.hpp"
 #include "segment/sparse_mask.hpp"
@@ -209,8 +214,106 @@ TEST(HostLabelIds, RefusesIdsOfTheWrongSizeAndBricksOffTheGrid) {
   EXPECT_EQ((*ids)->at({5, 5, 35}), 4u);
   EXPECT_EQ((*ids)->at({5, 5, 5}), 0u);
   EXPECT_FALSE((*ids)->any_label({0, 0, 0}, {40, 40, 32}));
-  EXPECT_TRUE((*ids)->any_label({39, 39, 31}, {40, 40, 33}));
+  EXPECT_TRUE((*ids)->any_label({31, 31, 31}, {33, 33, 33}));
+  EXPECT_FALSE((*ids)->any_label({32, 0, 32}, {40, 40, 40})) << "the brick beside it holds nothing";
   EXPECT_FALSE(builder.finish().ok()) << "finished once";
+}
+
+// A streamed channel as a reader leaves it: its source wrapped with the open-time range grid.
+core::Volume surveyed_copy(const core::Volume& dense, std::atomic<std::size_t>& voxels_read) {
+  class Source final : public core::VoxelSource {
+   public:
+    Source(const core::Volume& v, std::atomic<std::size_t>& read) : v_(v), read_(read) {}
+    core::Status read_box(glm::ivec3 origin, glm::ivec3 size, std::span<std::byte> out) const override {
+      read_ += static_cast<std::size_t>(size.x) * size.y * size.z;
+      return v_.read_box(origin, size, out);
+    }
+
+   private:
+    const core::Volume& v_;
+    std::atomic<std::size_t>& read_;
+  };
+  auto grid = std::make_shared<core::ValueRangeGrid>(dense.dims(), dense.type());
+  grid->merge_box({0, 0, 0}, dense.dims(), dense.bytes());
+  auto source = std::make_shared<core::SurveyedSource>(std::make_shared<Source>(dense, voxels_read),
+                                                      glm::ivec3(dense.dims().x, dense.dims().y, 1), grid);
+  core::Volume out = core::Volume::streamed(dense.dims(), dense.type(), dense.spacing_um(), source);
+  out.set_range(dense.min_value(), dense.max_value());
+  return out;
+}
+
+TEST(ThresholdComponents, OfAStreamedChannelEqualTheComponentsOfItsForegroundHeldWhole) {
+  // Bright balls over a dim background in the low half only: the far bricks hold nothing.
+  const glm::ivec3 dims{90, 70, 80};
+  core::Volume channel(dims, core::DataType::kU16, {0.5, 0.5, 2.0});
+  auto v = channel.as<std::uint16_t>();
+  for (std::size_t i = 0; i < v.size(); ++i) v[i] = static_cast<std::uint16_t>(100 + (i * 2654435761u) % 200);
+  std::mt19937 rng(8);
+  std::uniform_real_distribution<double> ux(0, dims.x), uy(0, dims.y), uz(0, 36), ur(1.5, 6.0);
+  for (int n = 0; n < 25; ++n) {
+    const glm::dvec3 c(ux(rng), uy(rng), uz(rng));
+    const double r = ur(rng);
+    for (int z = std::max(0, int(c.z - r)); z < std::min(dims.z, int(c.z + r + 1)); ++z)
+      for (int y = std::max(0, int(c.y - r)); y < std::min(dims.y, int(c.y + r + 1)); ++y)
+        for (int x = std::max(0, int(c.x - r)); x < std::min(dims.x, int(c.x + r + 1)); ++x)
+          if (glm::length(glm::dvec3(x, y, z) - c) < r) v[channel.index(x, y, z)] = static_cast<std::uint16_t>(3000 + n * 10);
+  }
+  channel.compute_range();
+  std::atomic<std::size_t> read{0};
+  const core::Volume streamed = surveyed_copy(channel, read);
+  constexpr float kThreshold = 0.3f;
+
+  auto foreground = threshold_mask(channel, kThreshold);  // what Brainbow labels
+  ASSERT_TRUE(foreground.ok());
+  auto labels = connected_components(*foreground, Connectivity::k26);
+  ASSERT_TRUE(labels.ok());
+  auto expected = analyze_components(*labels, &channel);
+  ASSERT_TRUE(expected.ok());
+
+  ThresholdComponentOptions options;
+  options.max_read_bytes = 90 * 32 * 32 * 2;  // one brick row per read: several reads per layer
+  auto got = threshold_components(streamed, kThreshold, options);
+  ASSERT_TRUE(got.ok()) << got.error().message;
+  ASSERT_TRUE(got->sparse);
+  ASSERT_GT(expected->count(), 5u);
+  ASSERT_EQ(got->table.count(), expected->count());
+  EXPECT_EQ(got->table.foreground_voxels, expected->foreground_voxels);
+  for (std::size_t i = 0; i < expected->count(); ++i) {
+    EXPECT_EQ(got->table.components[i].id, expected->components[i].id);
+    EXPECT_EQ(got->table.components[i].voxels, expected->components[i].voxels);
+    EXPECT_EQ(got->table.components[i].mean_intensity, expected->components[i].mean_intensity);
+  }
+  std::size_t differing = 0;
+  for (int z = 0; z < dims.z; ++z)
+    for (int y = 0; y < dims.y; ++y)
+      for (int x = 0; x < dims.x; ++x) differing += got->sparse->at({x, y, z}) != labels->at(x, y, z) ? 1 : 0;
+  EXPECT_EQ(differing, 0u);
+  // The far brick layers (z >= 64 surely, beyond the balls) are never read for the threshold.
+  const std::size_t total = static_cast<std::size_t>(dims.x) * dims.y * dims.z;
+  std::printf("[threshold-components] %zu components, %zu of %zu voxels read for the threshold, %zu bricks skipped\n",
+              got->table.count(), got->threshold_voxels_read, total, got->bricks_skipped);
+  EXPECT_GE(got->bricks_skipped, 9u);
+  EXPECT_LT(got->threshold_voxels_read, total);
+  EXPECT_LT(read.load(), 2 * total) << "the foreground pass plus the foreground bricks' intensities";
+
+  // Bad thresholds, nothing above it, and the mask bound.
+  EXPECT_EQ(threshold_components(streamed, 1.5f).error().code, core::ErrorCode::kInvalidArgument);
+  EXPECT_EQ(threshold_components(streamed, std::nanf("")).error().code, core::ErrorCode::kInvalidArgument);
+  core::Volume dark(dims, core::DataType::kU16, channel.spacing_um());  // all zero: nothing reaches any threshold
+  std::atomic<std::size_t> dark_read{0};
+  auto nothing = threshold_components(surveyed_copy(dark, dark_read), kThreshold);
+  ASSERT_FALSE(nothing.ok());
+  EXPECT_EQ(dark_read.load(), 0u) << "the range grid shows every brick empty";
+  EXPECT_EQ(nothing.error().code, core::ErrorCode::kNotFound) << nothing.error().message;
+  ThresholdComponentOptions tight;
+  tight.max_mask_bytes = 64 * 1024;
+  auto over = threshold_components(streamed, kThreshold, tight);
+  ASSERT_FALSE(over.ok());
+  EXPECT_EQ(over.error().code, core::ErrorCode::kResourceExhausted);
+  EXPECT_NE(over.error().message.find("raise the threshold"), std::string::npos) << over.error().message;
+  ThresholdComponentOptions cancel;
+  cancel.progress = [](double) { return false; };
+  EXPECT_EQ(threshold_components(streamed, kThreshold, cancel).error().code, core::ErrorCode::kCancelled);
 }
 
 }  // namespace

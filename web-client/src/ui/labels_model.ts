@@ -23,7 +23,8 @@ export interface ComponentRow {
 
 export interface LabelSetView {
   id: number;
-  kind: "brainbow" | "tracking" | "selection-components";
+  // threshold-components: RunBrainbow on a channel streamed from disk (its foreground's components).
+  kind: "brainbow" | "tracking" | "selection-components" | "threshold-components";
   channel: number;
   firstTimepoint: number;
   lastTimepoint: number;
@@ -103,7 +104,9 @@ export function labelSetFromProto(s: pb.ILabelState): LabelSetView | null {
       ? "tracking"
       : s.kind === pb.LabelSetKind.LABEL_SET_KIND_SELECTION_COMPONENTS
         ? "selection-components"
-        : "brainbow",
+        : s.kind === pb.LabelSetKind.LABEL_SET_KIND_THRESHOLD_COMPONENTS
+          ? "threshold-components"
+          : "brainbow",
     channel: s.channelIndex ?? 0,
     firstTimepoint: s.firstTimepoint ?? 0,
     lastTimepoint: s.lastTimepoint ?? 0,

@@ -15,7 +15,7 @@ import {
   type SortKey,
 } from "./labels_model";
 import type { pb } from "../protocol";
-import { componentsSummary, SelectionComponentsControl } from "./selection_components";
+import { componentsSummary, SelectionComponentsControl, thresholdSummary } from "./selection_components";
 
 export interface LabelActions {
   runBrainbow(message: pb.IRunBrainbow): void;
@@ -167,6 +167,8 @@ export class LabelsPanel {
       this.status.textContent = `${state.job.kind}: ${Math.round(state.job.fraction * 100)} %${state.job.message ? ` — ${state.job.message}` : ""}`;
     } else if (set !== null && set.kind === "selection-components") {
       this.status.textContent = componentsSummary(set.componentCount, set.channel, this.components.lastRun);
+    } else if (set !== null && set.kind === "threshold-components") {
+      this.status.textContent = thresholdSummary(set.componentCount, set.channel);
     } else if (set !== null) {
       const what = set.kind === "tracking" ? `tracking t ${set.firstTimepoint}–${set.lastTimepoint}` : "Brainbow";
       this.status.textContent = `${set.componentCount} components (${what}, channel ${set.channel + 1}, t ${set.displayedTimepoint})`;

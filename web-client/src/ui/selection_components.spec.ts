@@ -1,7 +1,7 @@
 import { describe, expect, it } from "vitest";
 import { pb } from "../protocol";
 import { labelSetFromProto, LabelModel } from "./labels_model";
-import { componentsSummary, runSelectionComponentsMessage } from "./selection_components";
+import { componentsSummary, runSelectionComponentsMessage, thresholdSummary } from "./selection_components";
 
 describe("components of the selection", () => {
   it("builds RunSelectionComponents for a channel of the dataset with the chosen connectivity", () => {
@@ -38,5 +38,10 @@ describe("components of the selection", () => {
     expect(m.state.rows.map((r) => r.voxels)).toEqual([40, 3]);
     expect(componentsSummary(2, 1, "6")).toBe("2 components of the selection (channel 2, 6-connected)");
     expect(componentsSummary(1, 0, null)).toBe("1 component of the selection (channel 1)");
+  });
+
+  it("names Brainbow's fallback on a streamed channel honestly", () => {
+    expect(labelSetFromProto({ labelSetId: 2, kind: pb.LabelSetKind.LABEL_SET_KIND_THRESHOLD_COMPONENTS })?.kind).toBe("threshold-components");
+    expect(thresholdSummary(3, 0)).toMatch(/^3 components of channel 1 above the threshold .*without Brainbow's ID merging/);
   });
 });
