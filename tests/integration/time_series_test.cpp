@@ -124,7 +124,9 @@ class TimeSeries : public ::testing::Test {
     server_ = std::move(*server).release();
   }
   static void TearDownTestSuite() {
-    if (server_ != nullptr) EXPECT_EQ(server_->stop(), 0);
+    if (server_ != nullptr) {
+      EXPECT_EQ(server_->stop(), 0);
+    }
     delete server_;
     server_ = nullptr;
     fs::remove_all(root_);

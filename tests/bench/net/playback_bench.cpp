@@ -45,7 +45,7 @@ std::vector<int> parse_list(const std::string& text) {
   return out;
 }
 
-Run play(const fs::path& root, const std::vector<std::string>& common, int prefetch, float fps, double seconds) {
+Run play(const std::vector<std::string>& common, int prefetch, float fps, double seconds) {
   Run run;
   run.prefetch = prefetch;
   std::vector<std::string> args = common;
@@ -147,7 +147,7 @@ int main(int argc, char** argv) {
   const std::vector<std::string> common{"serve", "--data-root", root.string(), "--dataset", "series", "--port", "0",
                                         "--bind", "127.0.0.1", "--no-adaptive", "--cache-mb", std::to_string(cache_mb)};
   std::vector<Run> runs;
-  for (int prefetch : prefetches) runs.push_back(play(root, common, prefetch, fps, seconds));
+  for (int prefetch : prefetches) runs.push_back(play(common, prefetch, fps, seconds));
   fs::remove_all(root);
 
   std::ostringstream o;

@@ -473,7 +473,9 @@ TEST(EmptySpaceSkipping, SkipsSamplesAndKeepsTheImage) {
       const auto skipped = skipping->stats().samples_skipped - before;
       std::printf("[skip] %s invert=%d: %llu samples skipped\n", mode == core::RenderMode::kMip ? "mip" : "dvr", invert,
                   static_cast<unsigned long long>(skipped));
-      if (!invert) EXPECT_GT(skipped, 2000u);
+      if (!invert) {
+        EXPECT_GT(skipped, 2000u);
+      }
       EXPECT_EQ(a.value()->rgba, b.value()->rgba);
     }
   }

@@ -40,7 +40,9 @@ TEST(OccupancyGrid, MergedCellsAreEmptyExactlyWhenAllTheirCellsAre) {
             }
             return g.cells[(static_cast<std::size_t>(b.z) * g.dims.y + b.y) * g.dims.x + b.x];
           };
-          if (cell(fine) != 0) EXPECT_NE(cell(grid), 0) << "sample at " << x << "," << y << "," << z;
+          if (cell(fine) != 0) {
+            EXPECT_NE(cell(grid), 0) << "sample at " << x << "," << y << "," << z;
+          }
         }
     // And a merged cell is occupied only when one of its cells is (it skips all it can).
     for (int z = 0; z < grid.dims.z; ++z)
