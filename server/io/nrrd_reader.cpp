@@ -46,52 +46,68 @@ constexpr std::uint64_t kReadPiece = std::uint64_t{4} << 20;
 
 struct GzipCloser { void operator()(z_stream* z) const { inflateEnd(z); delete z; } };
 
+// A gzip stream read from a file offset on: fills output pieces, refilling its input as needed.
+class GzipInflater {
+ public:
+  static core::Result<GzipInflater> open(std::ifstream& in, std::uint64_t at) {
+    in.seekg(static_cast<std::streamoff>(at));
+    std::unique_ptr<z_stream, GzipCloser> z(new z_stream{});
+    if (inflateInit2(z.get(), 16 + MAX_WBITS) != Z_OK) {
+      delete z.release();
+      return core::make_error(core::ErrorCode::kInternal, "cannot start gzip decoding");
+    }
+    return GzipInflater(in, std::move(z));
+  }
+
+  // Fills `room` bytes at `out`; fewer only where the stream ends (then an error: the header
+  // declared more).
+  core::Status fill(unsigned char* out, std::uint64_t room) {
+    z_->next_out = out;
+    z_->avail_out = static_cast<uInt>(room);
+    int rc = Z_OK;
+    while (z_->avail_out > 0 && rc != Z_STREAM_END) {
+      if (z_->avail_in == 0) {
+        in_->read(reinterpret_cast<char*>(input_.data()), static_cast<std::streamsize>(input_.size()));
+        const auto got = in_->gcount();
+        if (got <= 0) return core::make_error(core::ErrorCode::kCorruptData, "the gzip data is truncated");
+        z_->next_in = input_.data();
+        z_->avail_in = static_cast<uInt>(got);
+      }
+      rc = inflate(z_.get(), Z_NO_FLUSH);
+      if (rc != Z_OK && rc != Z_STREAM_END && rc != Z_BUF_ERROR) {
+        return core::make_error(core::ErrorCode::kCorruptData, "the gzip data is corrupt");
+      }
+    }
+    if (z_->avail_out > 0) return core::make_error(core::ErrorCode::kCorruptData, "the gzip data ends before the declared size");
+    return {};
+  }
+
+ private:
+  GzipInflater(std::ifstream& in, std::unique_ptr<z_stream, GzipCloser> z)
+      : in_(&in), z_(std::move(z)), input_(1 << 16) {}
+
+  std::ifstream* in_;
+  std::unique_ptr<z_stream, GzipCloser> z_;
+  std::vector<unsigned char> input_;
+};
+
 // Reads `size` bytes at uncompressed offset `skip` of a gzip stream starting at file offset `at`.
 core::Status read_gzip(std::ifstream& in, std::uint64_t at, std::uint64_t skip, std::byte* out, std::uint64_t size,
                        ReadProgress* progress = nullptr) {
-  in.seekg(static_cast<std::streamoff>(at));
-  std::unique_ptr<z_stream, GzipCloser> z(new z_stream{});
-  if (inflateInit2(z.get(), 16 + MAX_WBITS) != Z_OK) {
-    delete z.release();
-    return core::make_error(core::ErrorCode::kInternal, "cannot start gzip decoding");
-  }
-  std::vector<unsigned char> input(1 << 16);
+  auto gzip = GzipInflater::open(in, at);
+  if (!gzip) return gzip.error();
   std::vector<unsigned char> discard(1 << 16);
-  std::uint64_t produced = 0;
-  const std::uint64_t want = skip + size;
-  int rc = Z_OK;
-  while (produced < want) {
-    if (z->avail_in == 0) {
-      in.read(reinterpret_cast<char*>(input.data()), static_cast<std::streamsize>(input.size()));
-      const auto got = in.gcount();
-      if (got <= 0) return core::make_error(core::ErrorCode::kCorruptData, "the gzip data is truncated");
-      z->next_in = input.data();
-      z->avail_in = static_cast<uInt>(got);
-    }
-    unsigned char* dst;
-    std::uint64_t room;
-    if (produced < skip) {
-      dst = discard.data();
-      room = std::min<std::uint64_t>(discard.size(), skip - produced);
-    } else {
-      dst = reinterpret_cast<unsigned char*>(out) + (produced - skip);
-      // Pieces of kReadPiece so that progress and cancellation are seen while inflating.
-      room = std::min<std::uint64_t>(want - produced, kReadPiece);
-    }
-    z->next_out = dst;
-    z->avail_out = static_cast<uInt>(room);
-    rc = inflate(z.get(), Z_NO_FLUSH);
-    const std::uint64_t before = produced;
-    produced += room - z->avail_out;
-    if (produced > skip) {
-      if (auto s = advance_bytes(progress, produced - std::max(before, skip)); !s) return s;
-    }
-    if (rc == Z_STREAM_END && produced < want) {
-      return core::make_error(core::ErrorCode::kCorruptData, "the gzip data ends before the declared size");
-    }
-    if (rc != Z_OK && rc != Z_STREAM_END && rc != Z_BUF_ERROR) {
-      return core::make_error(core::ErrorCode::kCorruptData, "the gzip data is corrupt");
-    }
+  for (std::uint64_t skipped = 0; skipped < skip;) {
+    const std::uint64_t room = std::min<std::uint64_t>(discard.size(), skip - skipped);
+    if (auto s = gzip->fill(discard.data(), room); !s) return s;
+    skipped += room;
+  }
+  // Pieces of kReadPiece so that progress and cancellation are seen while inflating.
+  for (std::uint64_t produced = 0; produced < size;) {
+    const std::uint64_t room = std::min<std::uint64_t>(size - produced, kReadPiece);
+    if (auto s = gzip->fill(reinterpret_cast<unsigned char*>(out) + produced, room); !s) return s;
+    produced += room;
+    if (auto s = advance_bytes(progress, room); !s) return s;
   }
   return {};
 }
@@ -100,41 +116,18 @@ core::Status read_gzip(std::ifstream& in, std::uint64_t at, std::uint64_t skip, 
 // in pieces, counting them on `progress`.
 core::Status inflate_gzip_to(std::ifstream& in, std::uint64_t at, std::uint64_t size, AtomicFileWriter& out,
                              ReadProgress* progress) {
-  in.seekg(static_cast<std::streamoff>(at));
-  std::unique_ptr<z_stream, GzipCloser> z(new z_stream{});
-  if (inflateInit2(z.get(), 16 + MAX_WBITS) != Z_OK) {
-    delete z.release();
-    return core::make_error(core::ErrorCode::kInternal, "cannot start gzip decoding");
-  }
-  std::vector<unsigned char> input(1 << 16);
+  auto gzip = GzipInflater::open(in, at);
+  if (!gzip) return gzip.error();
   const auto piece_bytes = static_cast<std::size_t>(std::min<std::uint64_t>(size, kReadPiece));
   auto piece = std::make_unique_for_overwrite<unsigned char[]>(piece_bytes);
-  std::uint64_t produced = 0;
-  while (produced < size) {
-    const auto room = static_cast<uInt>(std::min<std::uint64_t>(piece_bytes, size - produced));
-    z->next_out = piece.get();
-    z->avail_out = room;
-    int rc = Z_OK;
-    while (z->avail_out > 0 && rc != Z_STREAM_END) {
-      if (z->avail_in == 0) {
-        in.read(reinterpret_cast<char*>(input.data()), static_cast<std::streamsize>(input.size()));
-        const auto got = in.gcount();
-        if (got <= 0) return core::make_error(core::ErrorCode::kCorruptData, "the gzip data is truncated");
-        z->next_in = input.data();
-        z->avail_in = static_cast<uInt>(got);
-      }
-      rc = inflate(z.get(), Z_NO_FLUSH);
-      if (rc != Z_OK && rc != Z_STREAM_END && rc != Z_BUF_ERROR) {
-        return core::make_error(core::ErrorCode::kCorruptData, "the gzip data is corrupt");
-      }
-    }
-    const std::uint64_t got = room - z->avail_out;
-    if (got < room) return core::make_error(core::ErrorCode::kCorruptData, "the gzip data ends before the declared size");
-    if (auto s = out.write(std::as_bytes(std::span(piece.get(), static_cast<std::size_t>(got)))); !s) {
+  for (std::uint64_t produced = 0; produced < size;) {
+    const auto room = static_cast<std::size_t>(std::min<std::uint64_t>(piece_bytes, size - produced));
+    if (auto s = gzip->fill(piece.get(), room); !s) return s;
+    if (auto s = out.write(std::as_bytes(std::span(piece.get(), room))); !s) {
       return core::make_error(core::ErrorCode::kIo, "the inflated copy cannot be written (is the disk full?)");
     }
-    produced += got;
-    if (auto s = advance_bytes(progress, got); !s) return s;
+    produced += room;
+    if (auto s = advance_bytes(progress, room); !s) return s;
   }
   return {};
 }
