@@ -297,27 +297,9 @@ TEST_F(LargeData, StillsProbesAndStrokesMatchTheInMemoryServer) {
   // The same select stroke on each: the same selection, voxel for voxel counted.
   std::vector<v1::SelectionState> states;
   for (Peer* p : {&s, &w}) {
-    v1::ClientMessage m;
-    m.set_seq(++p->seq);
-    auto* b = m.mutable_brush();
-    b->set_channel_index(0);
-    b->set_type(v1::BRUSH_TYPE_SELECT);
-    b->set_stroke_id(7);
     // Small: a stroke's working box (the whole depth under it) must fit half the GPU budget.
-    b->mutable_settings()->set_inner_radius_px(2);
-    b->mutable_settings()->set_outer_radius_px(5);
-    b->mutable_settings()->set_seed_threshold(0.05f);
-    b->mutable_settings()->set_iterations(12);
-    b->mutable_settings()->set_scale_iterations_with_size(false);
-    *b->mutable_camera() = p->welcome.scene().view().camera();
-    b->mutable_viewport()->set_width(kView);
-    b->mutable_viewport()->set_height(kView);
-    for (int i = 0; i <= 6; ++i) {
-      auto* pt = b->add_points();
-      pt->set_x(0.48f + 0.005f * static_cast<float>(i));
-      pt->set_y(0.5f);
-      pt->set_pressure(0.5f);
-    }
+    const v1::ClientMessage m = make_stroke({++p->seq, 7, v1::BRUSH_TYPE_SELECT, 0.48, 0.51, 7, 2, 5, kView},
+                                            p->welcome.scene().view().camera());
     ASSERT_TRUE(p->client->send(m));
     auto state = p->until([](const v1::ServerMessage& msg) {
       return (msg.has_selection_state() && msg.selection_state().stroke_id() == 7) || msg.has_error();

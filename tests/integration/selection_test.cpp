@@ -114,27 +114,7 @@ Peer join(const ServerProcess& server, const std::string& id = "", const std::st
 
 v1::ClientMessage stroke(Peer& p, std::uint64_t stroke_id, v1::BrushType type, double x0, double x1, double r1 = 6,
                          double r2 = 16) {
-  v1::ClientMessage m;
-  m.set_seq(++p.seq);
-  auto* b = m.mutable_brush();
-  b->set_channel_index(0);
-  b->set_type(type);
-  b->set_stroke_id(stroke_id);
-  b->mutable_settings()->set_inner_radius_px(static_cast<float>(r1));
-  b->mutable_settings()->set_outer_radius_px(static_cast<float>(r2));
-  b->mutable_settings()->set_seed_threshold(0.05f);
-  b->mutable_settings()->set_iterations(12);
-  b->mutable_settings()->set_scale_iterations_with_size(false);
-  *b->mutable_camera() = p.welcome.scene().view().camera();
-  b->mutable_viewport()->set_width(kView);
-  b->mutable_viewport()->set_height(kView);
-  for (int i = 0; i <= 8; ++i) {
-    auto* pt = b->add_points();
-    pt->set_x(static_cast<float>(x0 + (x1 - x0) * i / 8.0));
-    pt->set_y(0.5f);
-    pt->set_pressure(0.5f);
-  }
-  return m;
+  return make_stroke({++p.seq, stroke_id, type, x0, x1, 9, r1, r2, kView}, p.welcome.scene().view().camera());
 }
 
 class Selection : public ::testing::Test {

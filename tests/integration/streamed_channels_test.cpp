@@ -167,26 +167,8 @@ TEST(StreamedChannels, CalculationsAndExtractionsOfStreamedChannelsAreStreamedKe
   ASSERT_TRUE(p.until([](const v1::ServerMessage& m) { return m.has_frame(); })) << "frames go on with the new channel";
 
   // A selection on channel 0, extracted into a channel of its own.
-  v1::ClientMessage brush;
-  brush.set_seq(++p.seq);
-  auto* b = brush.mutable_brush();
-  b->set_channel_index(0);
-  b->set_type(v1::BRUSH_TYPE_SELECT);
-  b->set_stroke_id(3);
-  b->mutable_settings()->set_inner_radius_px(2);
-  b->mutable_settings()->set_outer_radius_px(5);
-  b->mutable_settings()->set_seed_threshold(0.05f);
-  b->mutable_settings()->set_iterations(12);
-  b->mutable_settings()->set_scale_iterations_with_size(false);
-  *b->mutable_camera() = p.welcome.scene().view().camera();
-  b->mutable_viewport()->set_width(kView);
-  b->mutable_viewport()->set_height(kView);
-  for (int i = 0; i <= 4; ++i) {
-    auto* pt = b->add_points();
-    pt->set_x(0.45f + 0.01f * static_cast<float>(i));
-    pt->set_y(0.5f);
-    pt->set_pressure(0.5f);
-  }
+  const v1::ClientMessage brush = make_stroke({++p.seq, 3, v1::BRUSH_TYPE_SELECT, 0.45, 0.49, 5, 2, 5, kView},
+                                              p.welcome.scene().view().camera());
   ASSERT_TRUE(p.client->send(brush));
   auto selected = p.until([](const v1::ServerMessage& m) {
     return (m.has_selection_state() && m.selection_state().stroke_id() == 3) || m.has_error();

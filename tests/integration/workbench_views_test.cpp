@@ -171,26 +171,10 @@ class WorkbenchViews : public ::testing::Test {
 ServerProcess* WorkbenchViews::server_ = nullptr;
 
 v1::ClientMessage select_stroke(const v1::Camera& camera, int view) {
-  v1::ClientMessage m;
-  auto* b = m.mutable_brush();
-  b->set_channel_index(0);
-  b->set_type(v1::BRUSH_TYPE_SELECT);
-  b->set_stroke_id(1);
-  b->mutable_settings()->set_inner_radius_px(6);
-  b->mutable_settings()->set_outer_radius_px(16);
-  b->mutable_settings()->set_seed_threshold(0.05f);
-  b->mutable_settings()->set_iterations(12);
-  b->mutable_settings()->set_scale_iterations_with_size(false);
-  *b->mutable_camera() = camera;
-  b->mutable_viewport()->set_width(static_cast<std::uint32_t>(view));
-  b->mutable_viewport()->set_height(static_cast<std::uint32_t>(view));
-  for (int i = 0; i <= 8; ++i) {
-    auto* pt = b->add_points();
-    pt->set_x(static_cast<float>(0.2 + 0.6 * i / 8.0));
-    pt->set_y(0.5f);
-    pt->set_pressure(0.5f);
-  }
-  return m;
+  StrokeSpec spec;
+  spec.stroke_id = 1;
+  spec.view = view;
+  return make_stroke(spec, camera);
 }
 
 TEST_F(WorkbenchViews, StillsMoviesAndIndependentViewsShowTheSelectionTint) {

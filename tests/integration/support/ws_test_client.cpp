@@ -1,5 +1,6 @@
 #include "ws_test_client.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include <deque>
@@ -178,6 +179,31 @@ fluocast::v1::ClientMessage make_turned_camera(std::uint64_t seq, const fluocast
   o->set_x(q.x() * c - q.z() * s);
   o->set_y(q.y() * c + q.w() * s);
   o->set_z(q.z() * c + q.x() * s);
+  return m;
+}
+
+fluocast::v1::ClientMessage make_stroke(const StrokeSpec& spec, const fluocast::v1::Camera& camera) {
+  fluocast::v1::ClientMessage m;
+  m.set_seq(spec.seq);
+  auto* b = m.mutable_brush();
+  b->set_channel_index(0);
+  b->set_type(spec.type);
+  b->set_stroke_id(spec.stroke_id);
+  b->mutable_settings()->set_inner_radius_px(static_cast<float>(spec.inner_radius_px));
+  b->mutable_settings()->set_outer_radius_px(static_cast<float>(spec.outer_radius_px));
+  b->mutable_settings()->set_seed_threshold(0.05f);
+  b->mutable_settings()->set_iterations(12);
+  b->mutable_settings()->set_scale_iterations_with_size(false);
+  *b->mutable_camera() = camera;
+  b->mutable_viewport()->set_width(static_cast<std::uint32_t>(spec.view));
+  b->mutable_viewport()->set_height(static_cast<std::uint32_t>(spec.view));
+  const int last = std::max(spec.points - 1, 1);
+  for (int i = 0; i < spec.points; ++i) {
+    auto* pt = b->add_points();
+    pt->set_x(static_cast<float>(spec.x0 + (spec.x1 - spec.x0) * i / last));
+    pt->set_y(0.5f);
+    pt->set_pressure(0.5f);
+  }
   return m;
 }
 

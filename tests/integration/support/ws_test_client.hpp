@@ -79,4 +79,20 @@ fluocast::v1::ClientMessage make_frame_ack(std::uint64_t seq, const fluocast::v1
 // Camera message: `start` turned by `yaw` radians about its own up axis.
 fluocast::v1::ClientMessage make_turned_camera(std::uint64_t seq, const fluocast::v1::Camera& start, double yaw);
 
+// A brush stroke straight across the middle row of a square view (y 0.5, x from x0 to x1 in
+// `points` evenly spaced points, pressure 0.5) with the settings the integration tests share.
+struct StrokeSpec {
+  std::uint64_t seq = 0;
+  std::uint64_t stroke_id = 0;
+  fluocast::v1::BrushType type = fluocast::v1::BRUSH_TYPE_SELECT;
+  double x0 = 0.2;
+  double x1 = 0.8;
+  int points = 9;
+  double inner_radius_px = 6;
+  double outer_radius_px = 16;
+  int view = 64;  // the viewport's width and height the stroke was drawn in
+};
+// `camera`: the camera the stroke was drawn under; channel 0.
+fluocast::v1::ClientMessage make_stroke(const StrokeSpec& spec, const fluocast::v1::Camera& camera);
+
 }  // namespace fluocast::test
