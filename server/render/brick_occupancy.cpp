@@ -4,6 +4,7 @@
 
 #include <glm/gtc/type_ptr.hpp>
 
+#include "render/occupancy_texture.hpp"
 #include "render/volume_texture_cache.hpp"
 
 namespace fluocast::render {
@@ -95,18 +96,7 @@ bool BrickOccupancy::skips(const Brick& brick) const {
 
 void BrickOccupancy::bind(const gpu::ShaderProgram& program, GLuint unit) {
   if (!uploaded_) {
-    const glm::ivec3 dims = grid_.dims;
-    if (!texture_ || texture_dims_ != dims) {
-      texture_ = gpu::Texture::create(GL_TEXTURE_3D);
-      glTextureStorage3D(texture_.id(), 1, GL_R8UI, dims.x, dims.y, dims.z);
-      // Integer textures are incomplete (read as 0) with the default linear filters.
-      glTextureParameteri(texture_.id(), GL_TEXTURE_MIN_FILTER, GL_NEAREST);
-      glTextureParameteri(texture_.id(), GL_TEXTURE_MAG_FILTER, GL_NEAREST);
-      texture_dims_ = dims;
-    }
-    glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
-    glTextureSubImage3D(texture_.id(), 0, 0, 0, 0, dims.x, dims.y, dims.z, GL_RED_INTEGER, GL_UNSIGNED_BYTE,
-                        grid_.cells.data());
+    upload_occupancy_texture(texture_, texture_dims_, grid_);
     uploaded_ = true;
   }
   glBindTextureUnit(unit, texture_.id());

@@ -7,6 +7,8 @@
 
 #include <glm/gtc/type_ptr.hpp>
 
+#include "render/occupancy_texture.hpp"
+
 namespace fluocast::render {
 
 namespace {
@@ -549,18 +551,7 @@ bool VolumeRenderer::fill_occupancy(const FrameSetup& f, const std::vector<Chann
 }
 
 void VolumeRenderer::upload_occupancy() {
-  const glm::ivec3 dims = occupancy_grid_.dims;
-  if (!occupancy_ || dims != occupancy_dims_) {
-    occupancy_ = gpu::Texture::create(GL_TEXTURE_3D);
-    glTextureStorage3D(occupancy_.id(), 1, GL_R8UI, dims.x, dims.y, dims.z);
-    // Integer textures are incomplete (read as 0) with the default linear filters.
-    glTextureParameteri(occupancy_.id(), GL_TEXTURE_MIN_FILTER, GL_NEAREST);
-    glTextureParameteri(occupancy_.id(), GL_TEXTURE_MAG_FILTER, GL_NEAREST);
-    occupancy_dims_ = dims;
-  }
-  glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
-  glTextureSubImage3D(occupancy_.id(), 0, 0, 0, 0, dims.x, dims.y, dims.z, GL_RED_INTEGER, GL_UNSIGNED_BYTE,
-                      occupancy_grid_.cells.data());
+  upload_occupancy_texture(occupancy_, occupancy_dims_, occupancy_grid_);
   glBindTextureUnit(static_cast<GLuint>(kMaxChannels), occupancy_.id());
 }
 
