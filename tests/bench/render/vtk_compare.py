@@ -12,7 +12,10 @@ plus the RGBA8 readback, after a warm-up frame), and scores both images against 
 for each VTK row the fastest fluocast row at equal or lower error (the issue's goal: 2x). fluocast
 also runs alone at --fluocast-only-distances: its step is as free a setting as VTK's, and being
 more accurate per step it reaches VTK's error at coarser steps than the shared ones. One reference
-per mode: later runs of the sweep read the first run's references (--reference-from).
+per mode: later runs of the sweep read the first run's references (--reference-from). With --rounds R
+each step is timed R times, fluocast then VTK in turn, and each renderer's figure is the least of its
+per-round medians (all rounds are in the JSON): on a shared machine a burst of other load slows a
+whole run, which a median over its frames does not remove.
 
 VTK renders headless through an EGL surfaceless context made current before VTK's generic render
 window is created. Debian's VTK 9.1 initializes GL through GLEW built for GLX, whose glewInit fails
@@ -52,6 +55,10 @@ def parse_args():
                    help="voxels; one reference for the whole sweep (default 1/8 of the default 0.5 step)")
     p.add_argument("--size", type=int, default=128)
     p.add_argument("--frames", type=int, default=5)
+    p.add_argument("--rounds", type=int, default=1,
+                   help="timing rounds per step, fluocast then VTK in each; a renderer's time is the least of "
+                        "its per-round medians, so a burst of other load on a shared machine (which slows "
+                        "whole runs, not single frames) does not decide the comparison")
     p.add_argument("--references", type=int, default=2)
     p.add_argument("--demo-dims", default="64x64x16")
     return p.parse_args()
@@ -201,6 +208,27 @@ class VtkRenderer:
         return self.ns.vtk_to_numpy(pixels).copy()
 
 
+def time_vtk(renderer, meta):
+    """One VTK timing run over the poses of `meta` (pose 0 warms up): wall and CPU ms per timed frame
+    and the images of the reference poses."""
+    vtk_ms = []
+    vtk_cpu_ms = []
+    vtk_images = {}
+    wanted = {r["pose"] for r in meta["references"]}
+    for i, pose in enumerate(meta["poses"]):
+        c0 = time.process_time()  # the whole process: llvmpipe's threads included
+        t0 = time.perf_counter()
+        image = renderer.render(pose)
+        ms = (time.perf_counter() - t0) * 1000.0
+        cpu = (time.process_time() - c0) * 1000.0
+        if i > 0:
+            vtk_ms.append(ms)
+            vtk_cpu_ms.append(cpu)
+        if i in wanted:
+            vtk_images[i] = image
+    return vtk_ms, vtk_cpu_ms, vtk_images
+
+
 def main():
     args = parse_args()
     try:
@@ -243,18 +271,30 @@ def main():
                    "--demo-dims", args.demo_dims]
             if first_dir is not None:
                 cmd += ["--reference-from", first_dir]
-            subprocess.run(cmd, check=True)
-            first_dir = first_dir or run_dir
-            with open(os.path.join(run_dir, "fluocast.json")) as f:
-                meta = json.load(f)
+            rounds = max(1, args.rounds)
+            ours_rounds = []  # per round: (median wall ms, median CPU ms)
+            vtk_rounds = []
+            for r in range(rounds):
+                subprocess.run(cmd, check=True)
+                if first_dir is None:
+                    first_dir = run_dir
+                    cmd += ["--reference-from", first_dir]
+                with open(os.path.join(run_dir, "fluocast.json")) as f:
+                    meta = json.load(f)
+                ours_rounds.append((meta["fluocast"]["frame_ms_median"], meta["fluocast"]["cpu_ms_median"]))
+                if distance in both:
+                    if r == 0:
+                        dims = meta["volume"]["dims"]
+                        voxels = np.fromfile(os.path.join(run_dir, meta["volume"]["file"]), dtype="<u2")
+                        if voxels.size != dims[0] * dims[1] * dims[2]:
+                            raise RuntimeError("volume file size does not match its dims")
+                        renderer.set_volume(meta, voxels, mode, meta["sample_distance_um"])
+                    vtk_ms, vtk_cpu_ms, vtk_images = time_vtk(renderer, meta)
+                    vtk_rounds.append((float(np.median(vtk_ms)), float(np.median(vtk_cpu_ms))))
             gl_renderer = meta["renderer"]
-            dims = meta["volume"]["dims"]
-            voxels = np.fromfile(os.path.join(run_dir, meta["volume"]["file"]), dtype="<u2")
-            if voxels.size != dims[0] * dims[1] * dims[2]:
-                raise RuntimeError("volume file size does not match its dims")
             size = args.size
-            ours_median = meta["fluocast"]["frame_ms_median"]
-            ours_cpu = meta["fluocast"]["cpu_ms_median"]
+            ours_median = min(w for w, _ in ours_rounds)
+            ours_cpu = min(c for _, c in ours_rounds)
             if distance not in both:
                 scores = []
                 for ref in meta["references"]:
@@ -263,28 +303,12 @@ def main():
                     scores.append(psnr_db(ours, reference))
                 row = {"mode": mode, "sample_distance_voxels": distance, "frames": meta["fluocast"]["frames"],
                        "fluocast_ms_median": round(ours_median, 3), "fluocast_cpu_ms_median": round(ours_cpu, 3),
-                       "fluocast_psnr_db": round(float(np.mean(scores)), 3), "fluocast_only": True}
+                       "fluocast_psnr_db": round(float(np.mean(scores)), 3), "fluocast_only": True,
+                       "rounds_fluocast_ms": [[round(w, 3), round(c, 3)] for w, c in ours_rounds]}
                 rows.append(row)
                 print(f"{mode} step {distance:g}: fluocast {ours_median:.1f} ms ({ours_cpu:.1f} CPU) at "
                       f"{row['fluocast_psnr_db']:.2f} dB (fluocast only)")
                 continue
-            renderer.set_volume(meta, voxels, mode, meta["sample_distance_um"])
-
-            vtk_ms = []
-            vtk_cpu_ms = []
-            vtk_images = {}
-            wanted = {r["pose"] for r in meta["references"]}
-            for i, pose in enumerate(meta["poses"]):  # pose 0 warms up
-                c0 = time.process_time()  # the whole process: llvmpipe's threads included
-                t0 = time.perf_counter()
-                image = renderer.render(pose)
-                ms = (time.perf_counter() - t0) * 1000.0
-                cpu = (time.process_time() - c0) * 1000.0
-                if i > 0:
-                    vtk_ms.append(ms)
-                    vtk_cpu_ms.append(cpu)
-                if i in wanted:
-                    vtk_images[i] = image
 
             scores = []
             for k, ref in enumerate(meta["references"]):
@@ -296,8 +320,8 @@ def main():
                     write_png(os.path.join(run_dir, f"{name}_{k}.png"), img, size, size)
                 np.asarray(theirs, dtype=np.uint8).tofile(os.path.join(run_dir, f"vtk_{k}.rgba"))
 
-            vtk_median = float(np.median(vtk_ms))
-            vtk_cpu = float(np.median(vtk_cpu_ms))
+            vtk_median = min(w for w, _ in vtk_rounds)
+            vtk_cpu = min(c for _, c in vtk_rounds)
             row = {
                 "mode": mode,
                 "sample_distance_voxels": distance,
@@ -313,6 +337,8 @@ def main():
                 "vtk_psnr_db": round(float(np.mean([s[1] for s in scores])), 3),
                 "per_pose_psnr_db": [{"pose": r["pose"], "fluocast": round(s[0], 3), "vtk": round(s[1], 3)}
                                      for r, s in zip(meta["references"], scores)],
+                "rounds_fluocast_ms": [[round(w, 3), round(c, 3)] for w, c in ours_rounds],
+                "rounds_vtk_ms": [[round(w, 3), round(c, 3)] for w, c in vtk_rounds],
             }
             rows.append(row)
             print(f"{mode} step {distance:g}: fluocast {ours_median:.1f} ms ({ours_cpu:.1f} CPU) at "
@@ -354,7 +380,10 @@ def main():
         "dataset": {"demo_dims": args.demo_dims, "channel": 0},
         "size": args.size,
         "timing": "median wall ms per frame (render + RGBA8 readback) and median process CPU ms per frame "
-                  "(llvmpipe threads included), orthographic camera orbiting 2 deg/frame",
+                  "(llvmpipe threads included), orthographic camera orbiting 2 deg/frame; with rounds > 1 the "
+                  "least of the per-round medians (rounds_*: each round's wall and CPU medians)",
+        "frames": args.frames,
+        "rounds": max(1, args.rounds),
         "error": f"PSNR (RGB, 8-bit) against the CPU twin at {args.reference_distance:g} voxel steps",
         "results": rows,
         "equal_or_lower_error": matched,

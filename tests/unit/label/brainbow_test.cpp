@@ -263,7 +263,9 @@ TEST(Brainbow, RandomAndExtremeParametersKeepInvariants) {
       for (std::size_t i = 0; i < ids.ids.size(); ++i) {
         ASSERT_EQ(next.ids[i] == 0, start.ids[i] == 0);
         ASSERT_TRUE(initial.contains(next.ids[i]));
-        if (limit == 0) ASSERT_GE(next.ids[i], ids.ids[i]);
+        if (limit == 0) {
+          ASSERT_GE(next.ids[i], ids.ids[i]);
+        }
       }
       std::swap(ids, next);
     }
