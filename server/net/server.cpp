@@ -316,6 +316,10 @@ std::string Server::Impl::metrics() const {
     metric("fluocast_brick_evictions_total", "counter", "Bricks dropped from GPU memory by the budget.", r.brick_evictions);
     metric("fluocast_brick_texture_reuses_total", "counter", "Brick uploads into an evicted brick's texture.",
            r.brick_texture_reuses);
+    metric("fluocast_occupancy_builds_total", "counter",
+           "Empty-space occupancy grids derived under the transfer functions.", r.occupancy_builds);
+    metric("fluocast_occupancy_reuses_total", "counter",
+           "Skipping passes that kept the occupancy grid (nothing it depends on changed).", r.occupancy_reuses);
     metric("fluocast_bricks_culled_total", "counter", "Bricks empty under the transfer function or off screen (never uploaded).",
            r.bricks_culled);
     metric("fluocast_coarse_frames_total", "counter", "Interactive frames drawn from a coarser pyramid level.",

@@ -38,6 +38,7 @@ const BrickOccupancy::Cells* BrickOccupancy::cells_of(const std::shared_ptr<cons
     cells.owner = volume;
     cells.size = occupancy_brick_size(volume->dims());
     cells.min_max = brick_min_max(*volume, cells.size, cells.dims);
+    cells.revision = ++cells_made_;
     it = cells_.emplace(volume.get(), std::move(cells)).first;
   }
   it->second.last_use = ++clock_;
@@ -51,33 +52,43 @@ void BrickOccupancy::drop_expired() {
 bool BrickOccupancy::begin_pass(const FrameSetup& f,
                                 const std::array<std::shared_ptr<const core::Volume>, kMaxChannels>& volumes, int first,
                                 int count) {
-  uploaded_ = false;
-  grid_.cell_size = 0;
-  if (count <= 0) return false;
+  const auto none = [this] {
+    pass_ = nullptr;
+    return false;
+  };
+  if (count <= 0) return none();
   std::array<const Cells*, kMaxChannels> cells{};
+  OccupancyInputs inputs;
   for (int i = first; i < first + count; ++i) {
     cells[static_cast<std::size_t>(i)] = cells_of(volumes[static_cast<std::size_t>(i)]);
     const Cells* c = cells[static_cast<std::size_t>(i)];
     const Cells* c0 = cells[static_cast<std::size_t>(first)];
-    if (c == nullptr || c->size != c0->size || c->dims != c0->dims) return false;
+    if (c == nullptr || c->size != c0->size || c->dims != c0->dims) return none();
+    inputs.add(c->revision, f.channel_block[static_cast<std::size_t>(i)]);
   }
+  inputs.finest_um = std::min(f.spacing.x, std::min(f.spacing.y, f.spacing.z));
+  inputs.step_um = f.step_um;
+  pass_ = grids_.find(inputs);  // the camera moved, or nothing the grid depends on changed
+  if (pass_ != nullptr) return true;
+  pass_ = &grids_.rebuild(inputs);
   const Cells& c0 = *cells[static_cast<std::size_t>(first)];
-  reset_occupancy(grid_, c0.dims, c0.size);
+  reset_occupancy(pass_->grid, c0.dims, c0.size);
   for (int i = first; i < first + count; ++i) {
-    mark_visible(grid_, f.channel_block[static_cast<std::size_t>(i)], cells[static_cast<std::size_t>(i)]->min_max);
+    mark_visible(pass_->grid, f.channel_block[static_cast<std::size_t>(i)], cells[static_cast<std::size_t>(i)]->min_max);
   }
-  const float finest_um = std::min(f.spacing.x, std::min(f.spacing.y, f.spacing.z));
-  fit_cells_to_step(grid_, rule_, finest_um, f.step_um, scratch_);
+  fit_cells_to_step(pass_->grid, rule_, inputs.finest_um, f.step_um, scratch_);
   return true;
 }
 
 bool BrickOccupancy::skips(const Brick& brick) const {
-  const int size = grid_.cell_size;
+  if (pass_ == nullptr) return false;
+  const OccupancyGrid& grid = pass_->grid;
+  const int size = grid.cell_size;
   if (size <= 0) return false;
   // A sample at voxel coordinate v (texture coordinate x dims) is in cell floor((v - 0.5) / B);
   // the brick's samples have v in [core_lo, core_hi).
   const auto cell_of = [&](double v, int axis) {
-    return std::clamp(static_cast<int>(std::floor((v - 0.5) / size)), 0, grid_.dims[axis] - 1);
+    return std::clamp(static_cast<int>(std::floor((v - 0.5) / size)), 0, grid.dims[axis] - 1);
   };
   glm::ivec3 lo, hi;
   for (int axis = 0; axis < 3; ++axis) {
@@ -89,21 +100,18 @@ bool BrickOccupancy::skips(const Brick& brick) const {
     for (int y = lo.y; y <= hi.y; ++y)
       for (int x = lo.x; x <= hi.x; ++x) {
         ++cells;
-        empty += grid_.cells[(static_cast<std::size_t>(z) * grid_.dims.y + y) * grid_.dims.x + x] == 0 ? 1 : 0;
+        empty += grid.cells[(static_cast<std::size_t>(z) * grid.dims.y + y) * grid.dims.x + x] == 0 ? 1 : 0;
       }
   return worth_skipping(rule_, empty, cells);
 }
 
 void BrickOccupancy::bind(const gpu::ShaderProgram& program, GLuint unit) {
-  if (!uploaded_) {
-    upload_occupancy_texture(texture_, texture_dims_, grid_);
-    uploaded_ = true;
-  }
-  glBindTextureUnit(unit, texture_.id());
+  if (pass_ == nullptr) return;  // callers bind only for passes that skip (skips() was true)
+  OccupancyCache::bind(*pass_, unit);
   glBindSampler(unit, 0);
   glProgramUniform1i(program.id(), program.uniform("u_occupancy"), static_cast<GLint>(unit));
-  glProgramUniform3iv(program.id(), program.uniform("u_cell_dims"), 1, glm::value_ptr(grid_.dims));
-  glProgramUniform1i(program.id(), program.uniform("u_cell_size"), grid_.cell_size);
+  glProgramUniform3iv(program.id(), program.uniform("u_cell_dims"), 1, glm::value_ptr(pass_->grid.dims));
+  glProgramUniform1i(program.id(), program.uniform("u_cell_size"), pass_->grid.cell_size);
   if (counter_) glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 1, counter_.id());
 }
 

@@ -18,6 +18,7 @@
 #include "render/brick_layout.hpp"
 #include "render/frame_setup.hpp"
 #include "render/occupancy_grid.hpp"
+#include "render/occupancy_texture.hpp"
 
 namespace fluocast::render {
 
@@ -31,14 +32,15 @@ class BrickOccupancy {
   BrickOccupancy& operator=(const BrickOccupancy&) = delete;
 
   // Starts a pass over block channels [first, first + count) of `volumes` (the frame's block
-  // channel volumes): fills its grid from their cells under f's transfer functions. False when
+  // channel volumes): fills its grid from their cells under f's transfer functions (or keeps the one
+  // built from the same cells, transfer functions and step: OccupancyCache). False when
   // some channel has no cells (streamed) or the cells are not of one grid: no brick skips then.
   bool begin_pass(const FrameSetup& f, const std::array<std::shared_ptr<const core::Volume>, kMaxChannels>& volumes,
                   int first, int count);
   // Whether the pass of `brick` (in the pass begun last) steps over empty cells: enough of the
   // grid's cells over its core are empty (SkipRule).
   bool skips(const Brick& brick) const;
-  // The pass's grid on `unit` and the skip uniforms of `program` (the grid is uploaded once per pass).
+  // The pass's grid on `unit` and the skip uniforms of `program` (a grid is uploaded once after it is built).
   void bind(const gpu::ShaderProgram& program, GLuint unit);
   bool counts_skipped_samples() const { return static_cast<bool>(counter_); }
   // The skipping variant of the pass being drawn (null: none; brick passes use the plain one).
@@ -46,6 +48,7 @@ class BrickOccupancy {
   const gpu::ShaderProgram* pass_program() const { return pass_program_; }
   // Samples skipped since the last call (0 unless counting); resets the counter.
   std::uint64_t take_skipped_samples();
+  const OccupancyCounts& counts() const { return grids_.counts(); }  // since creation
   void drop_expired();
 
  private:
@@ -55,17 +58,17 @@ class BrickOccupancy {
     glm::ivec3 dims{0};
     int size = 0;
     std::uint64_t last_use = 0;
+    std::uint64_t revision = 0;  // unique per computed set of cells (what a cached grid was built from)
   };
   const Cells* cells_of(const std::shared_ptr<const core::Volume>& volume);
 
   SkipRule rule_;
   std::unordered_map<const core::Volume*, Cells> cells_;
   std::uint64_t clock_ = 0;
-  OccupancyGrid grid_;  // this pass's (cell_size 0: none)
+  std::uint64_t cells_made_ = 0;
+  OccupancyCache grids_;
+  OccupancyCache::Entry* pass_ = nullptr;  // this pass's grid (null: none)
   std::vector<std::uint8_t> scratch_;  // merging cells (capacity kept)
-  bool uploaded_ = false;  // this pass's grid is on the GPU
-  gpu::Texture texture_;
-  glm::ivec3 texture_dims_{0};
   gpu::Buffer counter_;
   const gpu::ShaderProgram* pass_program_ = nullptr;
 };

@@ -977,4 +977,8 @@ void BrickRenderer::read_last_float_red(std::vector<float>& out) {
                     out.data());
 }
 
+OccupancyCounts BrickRenderer::occupancy_counts() const {
+  return occupancy_ ? occupancy_->counts() : OccupancyCounts{};  // none without skipping
+}
+
 }  // namespace fluocast::render

@@ -25,6 +25,7 @@
 #include "render/image_passes.hpp"
 #include "render/label_bricks.hpp"
 #include "render/layer_cache.hpp"
+#include "render/occupancy_grid.hpp"
 
 namespace fluocast::render {
 
@@ -111,6 +112,7 @@ class BrickRenderer {
   void trim_bricks(std::size_t limit) { cache_.trim(limit); }
   std::size_t brick_bytes() const { return cache_.stats().bytes; }
   const BrickFrameStats& frame_stats() const { return frame_stats_; }
+  OccupancyCounts occupancy_counts() const;  // in-brick skipping grids, since creation
   int max_texture_size() const { return max_texture_size_; }
 
  private:

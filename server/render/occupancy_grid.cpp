@@ -65,6 +65,21 @@ void fit_cells_to_step(OccupancyGrid& grid, const SkipRule& rule, float finest_u
   }
 }
 
+void OccupancyInputs::add(std::uint64_t source, const GpuChannelTf& tf) {
+  if (count >= kMaxChannels) return;
+  const auto k = static_cast<std::size_t>(count++);
+  sources[k] = source;
+  // Exactly the fields transparent_range reads.
+  visibility[k] = {tf.color_scale[3], tf.window[0], tf.window[1], tf.window[2], tf.window[3], tf.boundary[3], tf.tone[0]};
+}
+
+bool OccupancyInputs::reusable_as(const OccupancyInputs& built) const {
+  for (int k = 0; k < count; ++k) {
+    if (sources[static_cast<std::size_t>(k)] == 0) return false;
+  }
+  return count > 0 && *this == built;
+}
+
 bool worth_skipping(const SkipRule& rule, std::size_t empty, std::size_t cells) {
   if (empty == 0 || cells == 0) return false;
   return static_cast<double>(empty) >= rule.min_empty_share * static_cast<double>(cells);

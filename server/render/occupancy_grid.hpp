@@ -11,6 +11,7 @@
 // cells are: still exact) until a cell spans several samples along the finest axis, and a pass
 // skips only when enough of the merged grid is empty (occupancy_grid.cpp). GPUs read the fine
 // grid and skip wherever a cell is empty.
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <vector>
@@ -52,5 +53,25 @@ void fit_cells_to_step(OccupancyGrid& grid, const SkipRule& rule, float finest_u
 inline constexpr int kMaxSkipCell = 64;
 // Whether a pass (or a brick: `empty` of `cells` of its part of the grid) should skip.
 bool worth_skipping(const SkipRule& rule, std::size_t empty, std::size_t cells);
+
+// What a pass's grid is built from: per cast channel the identity of its min/max cells and the part
+// of its transfer function that transparent_range reads, and the step. A frame that changes none of
+// it (the camera moved; a colour, the luminance or a 2D tone changed) reuses the grid and its
+// texture instead of re-deriving every cell: 2 M cells per pass at 2048x2048x256.
+struct OccupancyInputs {
+  int count = 0;
+  std::array<std::uint64_t, kMaxChannels> sources{};  // 0: unknown cells, never reused
+  std::array<std::array<float, 7>, kMaxChannels> visibility{};
+  float finest_um = 0.0f;
+  float step_um = 0.0f;
+  bool operator==(const OccupancyInputs&) const = default;
+  void add(std::uint64_t source, const GpuChannelTf& tf);
+  bool reusable_as(const OccupancyInputs& built) const;  // equal, and every source known
+};
+
+struct OccupancyCounts {
+  std::uint64_t builds = 0;  // grids derived from min/max cells
+  std::uint64_t reuses = 0;  // passes that kept the grid built from the same inputs
+};
 
 }  // namespace fluocast::render

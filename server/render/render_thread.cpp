@@ -524,7 +524,7 @@ class GlRenderThread final : public RenderThread {
       ++stats_.compute_slices;
       stats_.texture_uploads = gl.textures->uploads();
       stats_.texture_bytes = gl.textures->bytes();
-      note_brick_stats(*gl.bricks);
+      note_brick_stats(gl);
     }
     if (outcome && !outcome.value()) return true;
     // Finished or failed: destroy the job (its captures) before telling anyone.
@@ -715,7 +715,7 @@ class GlRenderThread final : public RenderThread {
       stats_.channels_skipped += static_cast<std::uint64_t>(frame.skipped_channels);
       note_layer_counts(gl.bricks->last_counts().layers_cast, gl.bricks->last_counts().layers_reused);
       stats_.layer_cache_bytes = gl.renderer->layer_cache_bytes() + gl.bricks->layer_cache_bytes();
-      note_brick_stats(*gl.bricks);
+      note_brick_stats(gl);
       stats_.texture_evictions = gl.textures->evictions();
       stats_.texture_bytes = gl.textures->bytes();
     }
@@ -837,7 +837,7 @@ class GlRenderThread final : public RenderThread {
     const auto& counts = gl.renderer->last_counts();
     note_layer_counts(counts.layers_cast, counts.layers_reused);
     stats_.layer_cache_bytes = gl.renderer->layer_cache_bytes() + gl.bricks->layer_cache_bytes();
-    note_brick_stats(*gl.bricks);
+    note_brick_stats(gl);
   }
 
   // Caller holds stats_mutex_. One frame's layer casts and cached layers (either path).
@@ -848,7 +848,8 @@ class GlRenderThread final : public RenderThread {
   }
 
   // Caller holds stats_mutex_.
-  void note_brick_stats(const BrickRenderer& bricks) {
+  void note_brick_stats(const GlState& gl) {
+    const BrickRenderer& bricks = *gl.bricks;
     const BrickCacheStats c = bricks.cache_stats();
     const BrickFrameStats& f = bricks.frame_stats();
     stats_.brick_uploads = c.uploads;
@@ -871,6 +872,10 @@ class GlRenderThread final : public RenderThread {
     stats_.bricks_drawn = f.bricks_drawn;
     stats_.bricks_culled = f.bricks_culled;
     stats_.brick_passes_skipping = f.skipping_passes;
+    const OccupancyCounts whole = gl.renderer->occupancy_counts();
+    const OccupancyCounts bricked = bricks.occupancy_counts();
+    stats_.occupancy_builds = whole.builds + bricked.builds;
+    stats_.occupancy_reuses = whole.reuses + bricked.reuses;
     // The whole path adds its skipped samples per frame; the bricked path's count is cumulative.
     stats_.samples_skipped += f.samples_skipped - brick_samples_skipped_noted_;
     brick_samples_skipped_noted_ = f.samples_skipped;
@@ -990,7 +995,7 @@ class GlRenderThread final : public RenderThread {
   void note_bricked_failure(GlState& gl, const core::Error& error) {
     std::lock_guard lock(stats_mutex_);
     if (error.code == core::ErrorCode::kGpu) ++stats_.gl_errors;
-    note_brick_stats(*gl.bricks);
+    note_brick_stats(gl);
   }
 
   RenderThreadOptions options_;

@@ -146,6 +146,10 @@ struct RenderStats {
   std::uint64_t frames_reused = 0;     // jobs identical to their key's previous frame: no GPU work
   std::uint64_t samples_skipped = 0;   // ray samples in empty bricks (only with count_skipped_samples)
   std::uint64_t brick_passes_skipping = 0;  // brick passes that stepped over empty cells inside their brick
+  // Occupancy grids of skipping passes (whole and bricked paths): derived from the min/max cells
+  // under the transfer functions, or kept because nothing they depend on changed (camera moves).
+  std::uint64_t occupancy_builds = 0;
+  std::uint64_t occupancy_reuses = 0;
   std::uint64_t gl_errors = 0;         // frames after which glGetError reported something
   std::uint64_t nonfinite_values = 0;  // NaN/Inf in float images (only with check_float_image)
   std::size_t texture_bytes = 0;       // GPU bytes held by cached volume textures now

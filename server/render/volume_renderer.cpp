@@ -214,7 +214,8 @@ core::Status VolumeRenderer::cast(const FrameSetup& f, const std::vector<Channel
                               ? tf_specializations(f.channel_block.data() + first, count)
                               : 0u;
   // Skipping where it pays (Options::skip_empty_space, occupancy_grid.hpp).
-  const bool skip = options_.skip_empty_space && !raw && fill_occupancy(f, textures, first, count);
+  OccupancyCache::Entry* occupancy = options_.skip_empty_space && !raw ? fill_occupancy(f, textures, first, count) : nullptr;
+  const bool skip = occupancy != nullptr && occupancy->skip;
   auto program = raycast_program(f.mip, f.gradients, raw, with_overlays, labels, aux,
                                  mip_of_value_exact(f, first, count), count == 1, tf_bits, skip);
   if (!program) return program.error();
@@ -230,10 +231,10 @@ core::Status VolumeRenderer::cast(const FrameSetup& f, const std::vector<Channel
     glProgramUniform1i(rp.id(), rp.uniform("u_occupancy"), kMaxChannels);
     const glm::vec3 dims(f.dims);
     glProgramUniform3fv(rp.id(), rp.uniform("u_dims"), 1, glm::value_ptr(dims));
-    glProgramUniform3iv(rp.id(), rp.uniform("u_brick_dims"), 1, glm::value_ptr(occupancy_grid_.dims));
-    glProgramUniform1i(rp.id(), rp.uniform("u_brick_size"), occupancy_grid_.cell_size);
+    glProgramUniform3iv(rp.id(), rp.uniform("u_brick_dims"), 1, glm::value_ptr(occupancy->grid.dims));
+    glProgramUniform1i(rp.id(), rp.uniform("u_brick_size"), occupancy->grid.cell_size);
     if (skip_counter_) glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 1, skip_counter_.id());
-    upload_occupancy();
+    OccupancyCache::bind(*occupancy, static_cast<GLuint>(kMaxChannels));
   }
   glProgramUniform1i(rp.id(), rp.uniform("u_channel_first"), first);
   glProgramUniform1i(rp.id(), rp.uniform("u_channel_count"), count);
@@ -534,25 +535,29 @@ void VolumeRenderer::end_tiled() {
   counts_.layers_reused = tiled_reused_;
 }
 
-bool VolumeRenderer::fill_occupancy(const FrameSetup& f, const std::vector<ChannelTexture>& textures, int first,
-                                   int count) {
-  if (textures.empty() || count <= 0) return false;
-  const ChannelTexture& any = textures.front();
-  reset_occupancy(occupancy_grid_, any.brick_dims, any.brick_size);
+OccupancyCache::Entry* VolumeRenderer::fill_occupancy(const FrameSetup& f, const std::vector<ChannelTexture>& textures,
+                                                      int first, int count) {
+  if (textures.empty() || count <= 0) return nullptr;
+  OccupancyInputs inputs;
   for (int i = first; i < first + count; ++i) {
     const auto channel = static_cast<std::size_t>(f.cast_channels[static_cast<std::size_t>(i)]);
-    mark_visible(occupancy_grid_, f.channel_block[static_cast<std::size_t>(i)], textures[channel].brick_min_max);
+    inputs.add(textures[channel].revision, f.channel_block[static_cast<std::size_t>(i)]);
   }
-  const float finest_um = std::min(f.spacing.x, std::min(f.spacing.y, f.spacing.z));
-  fit_cells_to_step(occupancy_grid_, skip_rule_, finest_um, f.step_um, occupancy_scratch_);
-  const std::size_t cells = occupancy_grid_.cells.size();
-  const auto occupied = static_cast<std::size_t>(std::count(occupancy_grid_.cells.begin(), occupancy_grid_.cells.end(), 1));
-  return worth_skipping(skip_rule_, cells - occupied, cells);
-}
-
-void VolumeRenderer::upload_occupancy() {
-  upload_occupancy_texture(occupancy_, occupancy_dims_, occupancy_grid_);
-  glBindTextureUnit(static_cast<GLuint>(kMaxChannels), occupancy_.id());
+  inputs.finest_um = std::min(f.spacing.x, std::min(f.spacing.y, f.spacing.z));
+  inputs.step_um = f.step_um;
+  if (OccupancyCache::Entry* kept = occupancy_.find(inputs)) return kept;
+  OccupancyCache::Entry& e = occupancy_.rebuild(inputs);
+  const ChannelTexture& any = textures.front();
+  reset_occupancy(e.grid, any.brick_dims, any.brick_size);
+  for (int i = first; i < first + count; ++i) {
+    const auto channel = static_cast<std::size_t>(f.cast_channels[static_cast<std::size_t>(i)]);
+    mark_visible(e.grid, f.channel_block[static_cast<std::size_t>(i)], textures[channel].brick_min_max);
+  }
+  fit_cells_to_step(e.grid, skip_rule_, inputs.finest_um, f.step_um, occupancy_scratch_);
+  const std::size_t cells = e.grid.cells.size();
+  const auto occupied = static_cast<std::size_t>(std::count(e.grid.cells.begin(), e.grid.cells.end(), 1));
+  e.skip = worth_skipping(skip_rule_, cells - occupied, cells);
+  return &e;
 }
 
 void VolumeRenderer::read_last_float_red(std::vector<float>& out) {

@@ -17,6 +17,7 @@
 #include "render/image_passes.hpp"
 #include "render/layer_cache.hpp"
 #include "render/occupancy_grid.hpp"
+#include "render/occupancy_texture.hpp"
 #include "render/volume_texture_cache.hpp"
 
 namespace fluocast::render {
@@ -75,6 +76,7 @@ class VolumeRenderer {
   // variant, whose maximum is also refined around its best sample (the bricked path's too).
   static bool mip_of_value_exact(const FrameSetup& f, int first, int count);
   const DrawCounts& last_counts() const { return counts_; }
+  const OccupancyCounts& occupancy_counts() const { return occupancy_.counts(); }  // since creation
   // Tiled frames (several views): after each view's draw, blit_tile copies its RGBA8 output into a
   // width x height target at (x, y) (GL order); end_tiled makes that target the output.
   core::Status begin_tiled(int width, int height);
@@ -158,15 +160,13 @@ class VolumeRenderer {
   std::uint64_t frame_number_ = 0;
   DrawCounts counts_;
   gpu::Buffer skip_counter_;
-  gpu::Texture occupancy_;
-  glm::ivec3 occupancy_dims_{0};
-  OccupancyGrid occupancy_grid_;
+  OccupancyCache occupancy_;
   std::vector<std::uint8_t> occupancy_scratch_;  // merging cells (capacity kept)
-  // Fills the occupancy grid of block channels [first, first + count) for this frame's TFs (cells
-  // fitted to the step under the skip rule) and returns whether the pass should skip over it;
-  // upload_occupancy uploads it.
-  bool fill_occupancy(const FrameSetup& frame, const std::vector<ChannelTexture>& textures, int first, int count);
-  void upload_occupancy();
+  // The occupancy grid of block channels [first, first + count) for this frame's TFs (cells fitted
+  // to the step under the skip rule): a cached one built from the same inputs, or a new one; its
+  // `skip` says whether the pass should skip over it. Null without textures or channels.
+  OccupancyCache::Entry* fill_occupancy(const FrameSetup& frame, const std::vector<ChannelTexture>& textures, int first,
+                                        int count);
   gpu::VertexArray empty_vao_;
   gpu::Buffer channel_ubo_;
   gpu::Sampler volume_sampler_;

@@ -139,8 +139,8 @@ core::Result<const std::vector<ChannelTexture>*> VolumeTextureCache::textures(
       channel.brick_size = occupancy_brick_size(volume->dims());
       channel.brick_min_max = brick_min_max(*volume, channel.brick_size, channel.brick_dims);
       entry.bytes += volume->byte_size();
+      channel.revision = ++uploads_;
       entry.textures.push_back(std::move(channel));
-      ++uploads_;
     }
     bytes_ += entry.bytes;
     it = entries_.emplace(timepoint.get(), std::move(entry)).first;

@@ -42,6 +42,7 @@ struct ChannelTexture {
   std::vector<float> brick_min_max;  // (min, max) per brick, x fastest
   glm::ivec3 brick_dims{0};
   int brick_size = kBrickSize;
+  std::uint64_t revision = 0;  // unique per upload (0: unknown), what cached occupancy grids are built from
 };
 
 // Brick min/max of one volume (exposed for tests): bricks(b) covers voxels [Bb, Bb + B] per axis

@@ -236,6 +236,18 @@ TEST(Bricking, EmptySpaceSkippingInsideBricksKeepsTheImage) {
     EXPECT_GT(passes, 0u) << c.name;
     EXPECT_GT(skipped, 1000u) << c.name;
     EXPECT_EQ(a.value()->rgba, b.value()->rgba) << c.name;
+    // The camera moves: the pass keeps its grid (built once above) and still skips the same way.
+    core::orbit(scene.view.camera, 0.3, 0.1);
+    ++scene.revision;
+    const RenderStats moved_before = skipping->stats();
+    auto moved = render_sync(*skipping, tp, scene, 40, 40);
+    auto moved_plain = render_sync(*plain, tp, scene, 40, 40);
+    ASSERT_TRUE(moved.ok() && moved_plain.ok());
+    const RenderStats moved_after = skipping->stats();
+    EXPECT_EQ(moved_after.occupancy_builds, moved_before.occupancy_builds) << c.name;
+    EXPECT_GT(moved_after.occupancy_reuses, moved_before.occupancy_reuses) << c.name;
+    EXPECT_GT(moved_after.brick_passes_skipping, moved_before.brick_passes_skipping) << c.name;
+    EXPECT_EQ(moved.value()->rgba, moved_plain.value()->rgba) << c.name << " (moved)";
   }
   EXPECT_EQ(plain->stats().brick_passes_skipping, 0u);
   EXPECT_EQ(skipping->stats().gl_errors, 0u);

@@ -4,6 +4,7 @@
 #include <atomic>
 #include <cmath>
 #include <condition_variable>
+#include <functional>
 #include <cstdio>
 #include <limits>
 #include <thread>
@@ -442,17 +443,30 @@ TEST_F(RenderThreadGl, ABusyKeyDoesNotStarveAnother) {
   thread_.reset();  // join before `resubmit` and friends go out of scope
 }
 
+// A thread that skips wherever a cell is empty (the GPU rule) and counts the skipped samples, and
+// one that never skips: the reference image.
+struct SkippingAndPlain {
+  std::shared_ptr<CapturedLog> log = std::make_shared<CapturedLog>();
+  std::unique_ptr<RenderThread> skipping;
+  std::unique_ptr<RenderThread> plain;
+  SkippingAndPlain() {
+    RenderThreadOptions counting;
+    counting.count_skipped_samples = true;
+    skipping = start_thread(log, counting);
+    RenderThreadOptions off;
+    off.skip_empty_space = false;
+    plain = start_thread(log, off);
+  }
+};
+
 // Empty-space skipping: with thresholds that make most of the demo transparent, many samples are
 // skipped, and the image equals the one rendered without skipping.
 TEST(EmptySpaceSkipping, SkipsSamplesAndKeepsTheImage) {
-  auto log = std::make_shared<CapturedLog>();
-  RenderThreadOptions counting;
-  counting.count_skipped_samples = true;
-  auto skipping = start_thread(log, counting);
-  RenderThreadOptions off;
-  off.skip_empty_space = false;
-  auto plain = start_thread(log, off);
-  ASSERT_TRUE(skipping && plain);
+  SkippingAndPlain threads;
+  ASSERT_TRUE(threads.skipping && threads.plain);
+  auto& skipping = threads.skipping;
+  auto& plain = threads.plain;
+  auto& log = threads.log;
   auto dataset = small_demo();
   auto tp = dataset->timepoint(0).value();
   for (core::RenderMode mode : {core::RenderMode::kDvr, core::RenderMode::kMip}) {
@@ -484,6 +498,54 @@ TEST(EmptySpaceSkipping, SkipsSamplesAndKeepsTheImage) {
   const auto before = skipping->stats().samples_skipped;
   ASSERT_TRUE(render_sync(*skipping, tp, defaults, 16, 16).ok());
   EXPECT_EQ(skipping->stats().samples_skipped, before);
+  EXPECT_EQ(skipping->stats().gl_errors, 0u);
+  EXPECT_FALSE(log->contains("GL error"));
+}
+
+// The occupancy grid depends on the volume, the visibility part of each transfer function and the
+// step, not on the camera: orbiting reuses it (and its texture), a threshold change rebuilds it,
+// a colour change does not; every frame equals the frame rendered without skipping.
+TEST(EmptySpaceSkipping, CameraMovesReuseTheOccupancyGrid) {
+  SkippingAndPlain threads;
+  ASSERT_TRUE(threads.skipping && threads.plain);
+  auto& skipping = threads.skipping;
+  auto& plain = threads.plain;
+  auto& log = threads.log;
+  auto dataset = small_demo();
+  auto tp = dataset->timepoint(0).value();
+  core::Scene s = make_default_scene(dataset->info(), 1.0);
+  core::orbit(s.view.camera, 0.4, 0.7);
+  for (auto& ch : s.channels) {
+    ch.low_threshold = 0.3f;
+    ch.soft_threshold = 0.05f;
+  }
+  struct Step {
+    const char* name;
+    std::function<void(core::Scene&)> change;
+    bool rebuilds;
+  };
+  const std::vector<Step> steps = {
+      {"first frame", [](core::Scene&) {}, true},
+      {"orbit", [](core::Scene& x) { core::orbit(x.view.camera, 0.3, 0.1); }, false},
+      {"orbit again", [](core::Scene& x) { core::orbit(x.view.camera, -0.2, 0.2); }, false},
+      {"colour", [](core::Scene& x) { x.channels[0].color = glm::vec3(0.2f, 0.9f, 0.4f); }, false},
+      {"threshold", [](core::Scene& x) { x.channels[0].low_threshold = 0.45f; }, true},
+      {"orbit after the threshold", [](core::Scene& x) { core::orbit(x.view.camera, 0.25, 0.0); }, false},
+  };
+  for (const Step& step : steps) {
+    step.change(s);
+    ++s.revision;
+    const RenderStats before = skipping->stats();
+    auto a = render_sync(*skipping, tp, s, 40, 40);
+    auto b = render_sync(*plain, tp, s, 40, 40);
+    ASSERT_TRUE(a.ok() && b.ok()) << step.name;
+    const RenderStats after = skipping->stats();
+    EXPECT_EQ(after.occupancy_builds - before.occupancy_builds, step.rebuilds ? 1u : 0u) << step.name;
+    EXPECT_EQ(after.occupancy_reuses - before.occupancy_reuses, step.rebuilds ? 0u : 1u) << step.name;
+    EXPECT_GT(after.samples_skipped - before.samples_skipped, 1000u) << step.name << ": the kept grid still skips";
+    EXPECT_EQ(a.value()->rgba, b.value()->rgba) << step.name;
+  }
+  EXPECT_EQ(plain->stats().occupancy_builds, 0u);
   EXPECT_EQ(skipping->stats().gl_errors, 0u);
   EXPECT_FALSE(log->contains("GL error"));
 }

@@ -88,5 +88,44 @@ TEST(OccupancyGrid, FineStepsKeepCellsThatAlreadySpanTheSamples) {
   EXPECT_EQ(grid.cell_size, kMaxSkipCell);
 }
 
+// What a grid is built from decides whether a later pass may keep it: the cells' identity, the
+// part of each transfer function that transparent_range reads, and the step.
+TEST(OccupancyInputs, ReuseOnlyWhatTheGridDependsOn) {
+  GpuChannelTf tf;
+  tf.color_scale = {1.0f, 0.5f, 0.2f, 1.0f};
+  tf.window = {0.2f, 1.0f, 0.05f, 0.0f};
+  tf.tone = {0.1f, 0.9f, 1.0f, 1.0f};
+  const auto inputs = [](std::uint64_t source, const GpuChannelTf& t, float step) {
+    OccupancyInputs in;
+    in.add(source, t);
+    in.finest_um = 0.4f;
+    in.step_um = step;
+    return in;
+  };
+  const OccupancyInputs built = inputs(7, tf, 0.8f);
+  EXPECT_TRUE(inputs(7, tf, 0.8f).reusable_as(built));
+  GpuChannelTf colour = tf;  // colour, luminance, gamma, shading: the grid does not read them
+  colour.color_scale = {0.0f, 1.0f, 0.0f, 1.0f};
+  colour.emission = {2.0f, 0.5f, 0.3f, 10.0f};
+  colour.tone[2] = 2.0f;
+  EXPECT_TRUE(inputs(7, colour, 0.8f).reusable_as(built));
+  GpuChannelTf threshold = tf;
+  threshold.window[0] = 0.3f;
+  EXPECT_FALSE(inputs(7, threshold, 0.8f).reusable_as(built));
+  GpuChannelTf offset = tf;
+  offset.tone[0] = 0.2f;
+  EXPECT_FALSE(inputs(7, offset, 0.8f).reusable_as(built));
+  GpuChannelTf scale = tf;
+  scale.color_scale[3] = 2.0f;
+  EXPECT_FALSE(inputs(7, scale, 0.8f).reusable_as(built));
+  EXPECT_FALSE(inputs(8, tf, 0.8f).reusable_as(built)) << "other cells (another upload)";
+  EXPECT_FALSE(inputs(7, tf, 1.2f).reusable_as(built)) << "the step decides the merged cells";
+  EXPECT_FALSE(inputs(0, tf, 0.8f).reusable_as(inputs(0, tf, 0.8f))) << "cells of unknown origin are never kept";
+  OccupancyInputs two = built;
+  two.add(9, tf);
+  EXPECT_FALSE(two.reusable_as(built));
+  EXPECT_FALSE(OccupancyInputs{}.reusable_as(OccupancyInputs{})) << "no channel, no grid";
+}
+
 }  // namespace
 }  // namespace fluocast::render
