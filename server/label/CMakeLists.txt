@@ -10,6 +10,7 @@ add_library(fluocast_label
   selection_components.cpp
   palette.cpp
   tracking.cpp
+  sparse_tracking.cpp
   gpu_label_job.cpp
   label_textures.cpp
   live_run.cpp

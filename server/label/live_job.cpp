@@ -51,6 +51,7 @@ struct Work {
   LiveJobRequest request;
   LiveJobCallbacks callbacks;
   std::optional<LiveLabelRun> run;
+  std::optional<core::Error> too_large;  // tracking that does not fit, handed to on_too_large
 
   core::Result<std::shared_ptr<const core::Timepoint>> timepoint_at(int t) const {
     if (request.loaded && request.loaded->index == t) return request.loaded;
@@ -80,12 +81,27 @@ struct Work {
     return {};
   }
 
+  // Tracking also keeps every timepoint's labels on the host (to show any of them).
+  core::Status fits(render::ComputeContext& ctx, const core::Volume& volume) {
+    if (request.tracking) {
+      if (auto s = check_live_tracking_bytes(volume.voxel_count(), request.first_timepoint, request.last_timepoint); !s) return s;
+    }
+    return reserve(ctx, volume);
+  }
+
   core::Status start(render::ComputeContext& ctx) {
     const LiveJobRequest& r = request;
     if (!r.dataset) return core::make_error(core::ErrorCode::kInvalidArgument, "no dataset to label");
     auto volume = volume_at(r.first_timepoint);
     if (!volume) return volume.error();
-    if (auto s = reserve(ctx, **volume); !s) return s;  // timepoints of a dataset share their size
+    // Timepoints of a dataset share their size: the first tells whether the range fits.
+    if (auto s = fits(ctx, **volume); !s) {
+      if (r.tracking && s.error().code == core::ErrorCode::kResourceExhausted && callbacks.on_too_large) {
+        too_large = s.error();
+        return {};
+      }
+      return s;
+    }
     gpu::ShaderLibrary& shaders = ctx.shaders();
     core::Result<LiveLabelRun> created = core::make_error(core::ErrorCode::kInternal, "not started");
     if (r.tracking) {
@@ -116,6 +132,10 @@ struct Work {
     }
     if (!run) {
       if (auto s = start(ctx); !s) return s.error();
+      if (too_large) {  // the caller tracks sparsely instead
+        callbacks.on_too_large(*too_large);
+        return true;
+      }
     }
     auto progress = run->step(request.slice_budget_ms);
     if (!progress) return progress.error();
@@ -239,6 +259,37 @@ render::ComputeJob make_label_timepoint_job(LabelDisplay display, std::shared_pt
       if (!ids) return ids.error();
       r->host = std::move(*ids);
     }
+    r->textures = std::move(*textures);
+    publish(ctx, *r, display);
+    return true;
+  };
+  job.on_done = std::move(on_done);
+  return job;
+}
+
+render::ComputeJob make_sparse_label_timepoint_job(LabelDisplay display, std::shared_ptr<const render::HostLabelIds> labels,
+                                                   std::vector<Rgb8> lookup, std::function<void(core::Status)> on_done) {
+  render::ComputeJob job;
+  job.slice = [display, labels = std::move(labels), lookup = std::move(lookup)](
+                  render::ComputeContext& ctx) -> core::Result<bool> {
+    auto* r = dynamic_cast<LabelGpuResource*>(ctx.resource(kLabelResource));
+    if (r == nullptr || r->set_id != display.set_id) return true;  // superseded
+    if (!labels) {
+      publish(ctx, *r, LabelDisplay{display.set_id, false, 0, display.mip_shaded});
+      return true;
+    }
+    core::Result<LabelTextures> textures = core::make_error(core::ErrorCode::kInternal, "no textures");
+    if (r->bricked) {
+      textures = LabelTextures::upload_colors(labels->dims(), lookup);
+    } else {
+      // A channel on the whole path: this timepoint's IDs as one texture (a copy for the upload).
+      LabelVolume whole(labels->dims(), glm::dvec3(1.0));
+      labels->read_box({0, 0, 0}, whole.dims, whole.ids);
+      textures = LabelTextures::upload(whole, lookup);
+    }
+    if (!textures) return textures.error();
+    publish(ctx, *r, LabelDisplay{display.set_id, false, 0, display.mip_shaded});  // the old textures die below
+    if (r->bricked) r->host = labels;  // shared with the session, not copied
     r->textures = std::move(*textures);
     publish(ctx, *r, display);
     return true;

@@ -40,6 +40,10 @@ struct LiveJobCallbacks {
   std::function<void(const LiveProgress&)> on_progress;
   std::function<void(LiveLabelResult result, std::size_t shown_index)> on_finished;
   std::function<void(core::Status)> on_done;  // the compute job's end (ok also after a cancel)
+  // Tracking only: when its whole label volumes do not fit (the GPU budget, or every timepoint's
+  // labels over kMaxLiveTrackingBytes) the job ends without a result and calls this with why,
+  // instead of failing, so the caller can track sparsely (sparse_tracking.hpp). Unset: it fails.
+  std::function<void(core::Error)> on_too_large;
 };
 
 render::ComputeJob make_live_label_job(LiveJobRequest request, LiveJobCallbacks callbacks);
@@ -58,6 +62,10 @@ render::ComputeJob make_label_display_job(LabelDisplay display, std::function<vo
 // newer set has replaced this one. The volume is shared, not copied: the session keeps it.
 render::ComputeJob make_label_timepoint_job(LabelDisplay display, std::shared_ptr<const LabelVolume> labels,
                                             std::vector<Rgb8> lookup, std::function<void(core::Status)> on_done);
+// The same for a set tracked sparsely (a channel streamed from disk or over the GPU budget): the
+// timepoint's renamed IDs as host IDs (a bricked channel) or expanded into a texture.
+render::ComputeJob make_sparse_label_timepoint_job(LabelDisplay display, std::shared_ptr<const render::HostLabelIds> labels,
+                                                   std::vector<Rgb8> lookup, std::function<void(core::Status)> on_done);
 
 // Shows a label set computed off the render thread (components of a selection, issue #9 p5) on
 // `channel`, replacing the key's previous set: whole IDs (`dense`: a texture, or host IDs when

@@ -40,6 +40,11 @@ struct LiveLabelResult {
   ComponentsOf components_of = ComponentsOf::kNone;
   bool six_connected = false;
   std::shared_ptr<const render::HostLabelIds> sparse_labels;
+  // Tracking that cannot hold whole label volumes (a channel streamed from disk or over the GPU
+  // budget, issue #9 p5): every timepoint's renamed IDs, sparse, instead of `labels`; and whether
+  // its timepoints were labelled by threshold components rather than Brainbow.
+  std::vector<std::shared_ptr<const render::HostLabelIds>> sparse_series;
+  bool threshold_labelled = false;
 };
 
 struct LiveProgress {

@@ -14,6 +14,16 @@ core::Error invalid(std::string message) { return core::make_error(core::ErrorCo
 
 }  // namespace
 
+core::Status check_live_tracking_bytes(std::size_t voxels, int first, int last) {
+  const std::uint64_t bytes = static_cast<std::uint64_t>(voxels) * 4u * static_cast<std::uint64_t>(last - first + 1);
+  if (bytes > kMaxLiveTrackingBytes) {
+    return core::make_error(core::ErrorCode::kResourceExhausted,
+                            "this range is too large to track live (" + std::to_string(bytes >> 20) +
+                                " MiB of labels); use fewer timepoints or `fluocast track`");
+  }
+  return {};
+}
+
 core::Result<LiveLabelRun> LiveLabelRun::brainbow(gpu::ShaderLibrary& shaders, std::shared_ptr<const core::Volume> volume,
                                                   int timepoint, BrainbowParams params) {
   if (!volume) return invalid("no volume to label");
@@ -46,12 +56,7 @@ core::Result<LiveLabelRun> LiveLabelRun::tracking(gpu::ShaderLibrary& shaders, V
   run.result_.last_timepoint = last;
   auto volume = run.source_(first);
   if (!volume) return volume.error();
-  const std::uint64_t bytes = static_cast<std::uint64_t>((*volume)->voxel_count()) * 4u * static_cast<std::uint64_t>(last - first + 1);
-  if (bytes > kMaxLiveTrackingBytes) {
-    return core::make_error(core::ErrorCode::kResourceExhausted,
-                            "this range is too large to track live (" + std::to_string(bytes >> 20) +
-                                " MiB of labels); use fewer timepoints or `fluocast track`");
-  }
+  if (auto s = check_live_tracking_bytes((*volume)->voxel_count(), first, last); !s) return s.error();
   run.volume_ = std::move(*volume);
   if (auto s = run.start_timepoint(); !s) return s.error();
   return run;

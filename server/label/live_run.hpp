@@ -25,6 +25,8 @@ namespace fluocast::label {
 // Live tracking keeps every timepoint's labels (to show any of them); beyond this it is refused
 // with a pointer to `fluocast track`.
 inline constexpr std::uint64_t kMaxLiveTrackingBytes = 1ull << 30;
+// kResourceExhausted when timepoints first..last of `voxels` each are over that bound.
+core::Status check_live_tracking_bytes(std::size_t voxels, int first, int last);
 
 class LiveLabelRun {
  public:

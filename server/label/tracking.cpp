@@ -6,6 +6,7 @@
 #include <map>
 #include <numeric>
 #include <tuple>
+#include <unordered_set>
 
 #include "label/components.hpp"
 
@@ -178,16 +179,9 @@ Matching max_weight_matching(std::span<const OverlapEdge> input, std::size_t max
   return result;
 }
 
-void Tracker::record_points(const LabelVolume& renamed) {
-  auto table = analyze_components(renamed, nullptr);
-  for (const auto& c : table->components) points_.push_back({c.id, t_, c.centroid_um, c.voxels});
-}
-
-core::Result<LabelVolume> Tracker::add_timepoint(const LabelVolume& labels) {
-  if (auto s = validate(labels); !s) return s.error();
-  if (t_ > 0 && labels.dims != previous_.dims) {
-    return core::make_error(core::ErrorCode::kInvalidArgument, "timepoint " + std::to_string(t_) + " differs in size from the previous one");
-  }
+std::unordered_map<std::uint32_t, std::uint32_t> TrackLinker::link(std::span<const OverlapEdge> edges,
+                                                                   std::span<const std::uint32_t> ids_in_raster_order,
+                                                                   std::span<const std::uint32_t> previous_tracks) {
   std::unordered_map<std::uint32_t, std::uint32_t> rename;  // this timepoint's ID → track ID
   auto new_track = [&](std::uint32_t parent) {
     const std::uint32_t id = next_track_++;
@@ -195,67 +189,95 @@ core::Result<LabelVolume> Tracker::add_timepoint(const LabelVolume& labels) {
     return id;
   };
   if (t_ == 0) {
-    for (auto id : labels.ids)
-      if (id != 0 && !rename.contains(id)) rename[id] = new_track(0);
-  } else {
-    auto edges = overlap_graph(previous_, labels);
-    if (!edges) return edges.error();
-    std::vector<OverlapEdge> kept;
-    for (const auto& e : *edges)
-      if (e.voxels >= params_.min_overlap_voxels) kept.push_back(e);
-    const Matching matching = max_weight_matching(kept);
-    optimal_ = optimal_ && matching.optimal;
-    std::unordered_map<std::uint32_t, std::uint32_t> matched_from;  // old track → new ID
-    for (const auto& e : matching.edges) {
-      rename[e.to_id] = e.from_id;
-      matched_from[e.from_id] = e.to_id;
-      tracks_[e.from_id - 1].last_t = t_;
+    for (auto id : ids_in_raster_order)
+      if (!rename.contains(id)) rename[id] = new_track(0);
+    return rename;
+  }
+  std::vector<OverlapEdge> kept;
+  for (const auto& e : edges)
+    if (e.voxels >= params_.min_overlap_voxels) kept.push_back(e);
+  const Matching matching = max_weight_matching(kept);
+  optimal_ = optimal_ && matching.optimal;
+  std::unordered_map<std::uint32_t, std::uint32_t> matched_from;  // old track → new ID
+  for (const auto& e : matching.edges) {
+    rename[e.to_id] = e.from_id;
+    matched_from[e.from_id] = e.to_id;
+    tracks_[e.from_id - 1].last_t = t_;
+  }
+  // Heaviest overlap of each unmatched node, for splits and merges.
+  std::unordered_map<std::uint32_t, OverlapEdge> best_for_new, best_for_old;
+  for (const auto& e : kept) {
+    if (!rename.contains(e.to_id)) {
+      auto [it, ins] = best_for_new.try_emplace(e.to_id, e);
+      if (!ins && e.voxels > it->second.voxels) it->second = e;
     }
-    // Heaviest overlap of each unmatched node, for splits and merges.
-    std::unordered_map<std::uint32_t, OverlapEdge> best_for_new, best_for_old;
-    for (const auto& e : kept) {
-      if (!rename.contains(e.to_id)) {
-        auto [it, ins] = best_for_new.try_emplace(e.to_id, e);
-        if (!ins && e.voxels > it->second.voxels) it->second = e;
-      }
-      if (!matched_from.contains(e.from_id)) {
-        auto [it, ins] = best_for_old.try_emplace(e.from_id, e);
-        if (!ins && e.voxels > it->second.voxels) it->second = e;
-      }
-    }
-    // New IDs in raster order so track numbering is deterministic.
-    for (auto id : labels.ids) {
-      if (id == 0 || rename.contains(id)) continue;
-      if (auto it = best_for_new.find(id); it != best_for_new.end()) {
-        const std::uint32_t track = new_track(it->second.from_id);
-        rename[id] = track;
-        events_.push_back({TrackEventKind::kSplit, t_, track, it->second.from_id});
-      } else {
-        const std::uint32_t track = new_track(0);
-        rename[id] = track;
-        events_.push_back({TrackEventKind::kBirth, t_, track, 0});
-      }
-    }
-    // Old tracks that ended at t−1.
-    std::vector<std::uint32_t> ended;
-    for (auto id : previous_.ids)
-      if (id != 0 && !matched_from.contains(id)) ended.push_back(id);
-    std::sort(ended.begin(), ended.end());
-    ended.erase(std::unique(ended.begin(), ended.end()), ended.end());
-    for (auto track : ended) {
-      if (auto it = best_for_old.find(track); it != best_for_old.end()) {
-        events_.push_back({TrackEventKind::kMerge, t_ - 1, track, rename[it->second.to_id]});
-      } else {
-        events_.push_back({TrackEventKind::kDeath, t_ - 1, track, 0});
-      }
+    if (!matched_from.contains(e.from_id)) {
+      auto [it, ins] = best_for_old.try_emplace(e.from_id, e);
+      if (!ins && e.voxels > it->second.voxels) it->second = e;
     }
   }
+  // New IDs in raster order so track numbering is deterministic.
+  for (auto id : ids_in_raster_order) {
+    if (rename.contains(id)) continue;
+    if (auto it = best_for_new.find(id); it != best_for_new.end()) {
+      const std::uint32_t track = new_track(it->second.from_id);
+      rename[id] = track;
+      events_.push_back({TrackEventKind::kSplit, t_, track, it->second.from_id});
+    } else {
+      const std::uint32_t track = new_track(0);
+      rename[id] = track;
+      events_.push_back({TrackEventKind::kBirth, t_, track, 0});
+    }
+  }
+  // Old tracks that ended at t−1.
+  for (auto track : previous_tracks) {
+    if (matched_from.contains(track)) continue;
+    if (auto it = best_for_old.find(track); it != best_for_old.end()) {
+      events_.push_back({TrackEventKind::kMerge, t_ - 1, track, rename[it->second.to_id]});
+    } else {
+      events_.push_back({TrackEventKind::kDeath, t_ - 1, track, 0});
+    }
+  }
+  return rename;
+}
+
+void TrackLinker::record_points(const ComponentTable& renamed) {
+  for (const auto& c : renamed.components) points_.push_back({c.id, t_, c.centroid_um, c.voxels});
+  ++t_;
+}
+
+core::Result<LabelVolume> Tracker::add_timepoint(const LabelVolume& labels) {
+  if (auto s = validate(labels); !s) return s.error();
+  const int t = linker_.timepoints();
+  if (t > 0 && labels.dims != previous_.dims) {
+    return core::make_error(core::ErrorCode::kInvalidArgument, "timepoint " + std::to_string(t) + " differs in size from the previous one");
+  }
+  std::vector<std::uint32_t> in_raster_order;
+  {
+    std::unordered_set<std::uint32_t> seen;
+    for (auto id : labels.ids)
+      if (id != 0 && seen.insert(id).second) in_raster_order.push_back(id);
+  }
+  std::vector<OverlapEdge> edges;
+  std::vector<std::uint32_t> previous_tracks;
+  if (t > 0) {
+    auto graph = overlap_graph(previous_, labels);
+    if (!graph) return graph.error();
+    edges = std::move(*graph);
+    std::unordered_set<std::uint32_t> present;
+    for (auto id : previous_.ids)
+      if (id != 0) present.insert(id);
+    previous_tracks.assign(present.begin(), present.end());
+    std::sort(previous_tracks.begin(), previous_tracks.end());
+  }
+  const auto rename = linker_.link(edges, in_raster_order, previous_tracks);
   LabelVolume renamed(labels.dims, labels.spacing_um);
   for (std::size_t i = 0; i < labels.ids.size(); ++i)
-    if (labels.ids[i] != 0) renamed.ids[i] = rename[labels.ids[i]];
-  record_points(renamed);
+    if (labels.ids[i] != 0) renamed.ids[i] = rename.at(labels.ids[i]);
+  auto table = analyze_components(renamed, nullptr);
+  if (!table) return table.error();
+  linker_.record_points(*table);
   previous_ = renamed;
-  ++t_;
   return renamed;
 }
 

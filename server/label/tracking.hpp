@@ -14,6 +14,7 @@
 #include <glm/vec3.hpp>
 
 #include "core/result.hpp"
+#include "label/components.hpp"
 #include "label/label_volume.hpp"
 
 namespace fluocast::label {
@@ -66,12 +67,23 @@ struct TrackParams {
   std::uint64_t min_overlap_voxels = 1;  // lighter edges are ignored
 };
 
-// Feeds timepoints one at a time so a long series needs only two label volumes in memory.
-class Tracker {
+// The linking both trackers share (dense label volumes here, sparse 32³ bricks in
+// sparse_tracking.hpp): given the overlap graph of the previous timepoint's track IDs with the next
+// timepoint's IDs, it renames matched IDs to their tracks and records births, deaths, splits,
+// merges and the points. It sees IDs and edges only, never voxels.
+class TrackLinker {
  public:
-  explicit Tracker(TrackParams params = {}) : params_(params) {}
-  // Renames the IDs of the next timepoint to track IDs and returns the renamed volume.
-  core::Result<LabelVolume> add_timepoint(const LabelVolume& labels);
+  explicit TrackLinker(TrackParams params = {}) : params_(params) {}
+  // Starts timepoint timepoints(): `edges` = overlap of the previous timepoint's track IDs
+  // (from_id) with this timepoint's IDs (to_id), ignored at t = 0; `ids_in_raster_order` = this
+  // timepoint's nonzero IDs, each once, in raster order of its first voxel (new tracks are numbered
+  // in that order); `previous_tracks` = the track IDs present at t − 1, sorted. Returns ID → track ID.
+  std::unordered_map<std::uint32_t, std::uint32_t> link(std::span<const OverlapEdge> edges,
+                                                        std::span<const std::uint32_t> ids_in_raster_order,
+                                                        std::span<const std::uint32_t> previous_tracks);
+  // Ends the timepoint started by link(): its points from the statistics of its renamed labels
+  // (IDs = track IDs); the next link() starts the next timepoint.
+  void record_points(const ComponentTable& renamed);
 
   int timepoints() const { return t_; }
   const std::vector<Track>& tracks() const { return tracks_; }
@@ -80,15 +92,31 @@ class Tracker {
   bool all_matchings_optimal() const { return optimal_; }
 
  private:
-  void record_points(const LabelVolume& renamed);
   TrackParams params_;
   int t_ = 0;
-  LabelVolume previous_;  // renamed (track IDs)
   std::uint32_t next_track_ = 1;
   std::vector<Track> tracks_;  // index = id − 1
   std::vector<TrackPoint> points_;
   std::vector<TrackEvent> events_;
   bool optimal_ = true;
+};
+
+// Feeds timepoints one at a time so a long series needs only two label volumes in memory.
+class Tracker {
+ public:
+  explicit Tracker(TrackParams params = {}) : linker_(params) {}
+  // Renames the IDs of the next timepoint to track IDs and returns the renamed volume.
+  core::Result<LabelVolume> add_timepoint(const LabelVolume& labels);
+
+  int timepoints() const { return linker_.timepoints(); }
+  const std::vector<Track>& tracks() const { return linker_.tracks(); }
+  const std::vector<TrackPoint>& points() const { return linker_.points(); }
+  const std::vector<TrackEvent>& events() const { return linker_.events(); }
+  bool all_matchings_optimal() const { return linker_.all_matchings_optimal(); }
+
+ private:
+  TrackLinker linker_;
+  LabelVolume previous_;  // renamed (track IDs)
 };
 
 struct TrackResult {

@@ -10,6 +10,7 @@
 
 #include "label/live_job.hpp"
 #include "label/selection_components.hpp"
+#include "label/sparse_tracking.hpp"
 #include "session/label_codec.hpp"
 #include "session/log.hpp"
 #include "session/session.hpp"
@@ -42,6 +43,35 @@ label::LiveLabelResult components_result(label::SelectionComponents computed, la
   if (computed.dense) out.labels.push_back(std::move(*std::const_pointer_cast<label::LabelVolume>(computed.dense)));
   out.sparse_labels = std::move(computed.sparse);
   return out;
+}
+
+// Tracking that cannot hold whole label volumes (a channel streamed from disk, or over the GPU
+// budget or the live bound): each timepoint labelled into sparse IDs by threshold components (the
+// Brainbow foreground threshold), tracked brick by brick (issue #9 p5).
+std::function<core::Result<label::LiveLabelResult>(const std::function<bool(double)>&)> sparse_tracking_compute(
+    std::shared_ptr<core::Dataset> dataset, std::shared_ptr<const core::Timepoint> loaded, std::size_t channel, int first,
+    int last, const label::BrainbowParams& params, label::TrackParams track) {
+  return [dataset = std::move(dataset), loaded = std::move(loaded), channel, first, last, track,
+          threshold = params.foreground_threshold, seed = params.seed](const std::function<bool(double)>& progress)
+             -> core::Result<label::LiveLabelResult> {
+    const label::ChannelAt channel_at = [&dataset, &loaded, channel](int t) -> core::Result<std::shared_ptr<const core::Volume>> {
+      auto timepoint = loaded && loaded->index == t ? core::Result<std::shared_ptr<const core::Timepoint>>(loaded) : dataset->timepoint(t);
+      if (!timepoint) return timepoint.error();
+      if (channel >= (*timepoint)->channels.size() || !(*timepoint)->channels[channel]) {
+        return core::make_error(core::ErrorCode::kCorruptData, "timepoint " + std::to_string(t) + " lacks the channel");
+      }
+      return (*timepoint)->channels[channel];
+    };
+    label::SparseTrackingOptions options;
+    options.track = track;
+    options.progress = [&progress](int, double fraction) { return progress(fraction); };
+    auto tracked = label::track_sparse(channel_at, first, last, label::threshold_labeller(threshold), options);
+    if (!tracked) return tracked.error();
+    auto result = label::live_sparse_tracking(std::move(*tracked), seed);
+    if (!result) return result.error();
+    result->threshold_labelled = true;
+    return result;
+  };
 }
 
 }  // namespace
@@ -95,7 +125,7 @@ void Session::run_label_job(ClientState& client, std::uint64_t seq, const v1::Ru
   }
   // A channel streamed from disk cannot be labelled whole: Brainbow there gives the components of
   // its foreground (the same threshold), found brick by brick off the strand (issue #9 p5).
-  // Tracking keeps its clear refusal (it needs every timepoint's labels).
+  // Tracking there tracks those components sparsely (below).
   if (brainbow && dataset_.timepoint && channel < dataset_.timepoint->channels.size() &&
       dataset_.timepoint->channels[channel] && dataset_.timepoint->channels[channel]->is_streamed()) {
     return run_off_strand_label_job(
@@ -117,6 +147,12 @@ void Session::run_label_job(ClientState& client, std::uint64_t seq, const v1::Ru
   }
   label::TrackParams track;
   if (tracking) track.min_overlap_voxels = std::max<std::uint64_t>(tracking->min_overlap_voxels(), 1);
+  const bool streamed = dataset_.timepoint && channel < dataset_.timepoint->channels.size() &&
+                        dataset_.timepoint->channels[channel] && dataset_.timepoint->channels[channel]->is_streamed();
+  // Tracking a channel held whole first tries the render thread's whole volumes; when they do not
+  // fit, the job goes on sparsely off the strand (on_too_large below). A streamed channel starts so.
+  OffStrandLabelCompute sparse_tracking;
+  if (tracking) sparse_tracking = sparse_tracking_compute(dataset_.dataset, dataset_.timepoint, channel, first, last, *params, track);
 
   LabelJob& job = labels_.job;
   job.job_id = next_label_set_id.fetch_add(1);
@@ -126,6 +162,12 @@ void Session::run_label_job(ClientState& client, std::uint64_t seq, const v1::Ru
   job.last_timepoint = last;
   job.cancelled = std::make_shared<std::atomic<bool>>(false);
   job.last_progress = {};
+  if (tracking && streamed) {
+    job.request_seq = seq;
+    job.client_id = client.id;
+    send_label_progress(job.job_id, 0.0, first, false, "", v1::JOB_STATE_QUEUED);
+    return compute_label_job_off_strand(job.job_id, std::move(sparse_tracking));
+  }
 
   label::LiveJobRequest request;
   request.set_id = job.job_id;
@@ -164,6 +206,17 @@ void Session::run_label_job(ClientState& client, std::uint64_t seq, const v1::Ru
     if (!self) return;
     asio::post(self->strand_, [self, job_id, error = status.error()] { self->fail_label_job(job_id, error); });
   };
+  if (tracking) {
+    callbacks.on_too_large = [weak = weak_from_this(), job_id, compute = std::move(sparse_tracking)](core::Error why) {
+      auto self = weak.lock();
+      if (!self) return;
+      asio::post(self->strand_, [self, job_id, compute, why = std::move(why)] {
+        if (self->closed_ || self->labels_.job.job_id != job_id) return;  // cancelled meanwhile
+        log(LogLevel::kInfo, "session", "tracking sparsely", {{"session", self->id_}, {"detail", why.message}});
+        self->compute_label_job_off_strand(job_id, compute);
+      });
+    };
+  }
   labels_.job.request_seq = seq;
   labels_.job.client_id = client.id;
   send_label_progress(job.job_id, 0.0, first, false, "", v1::JOB_STATE_QUEUED);
@@ -214,7 +267,11 @@ void Session::run_off_strand_label_job(ClientState& client, std::uint64_t seq, i
   job.request_seq = seq;
   job.client_id = client.id;
   send_label_progress(job.job_id, 0.0, job.first_timepoint, false, "", v1::JOB_STATE_QUEUED);
-  run_off_strand([weak = weak_from_this(), job_id = job.job_id, cancelled = job.cancelled, compute = std::move(compute)] {
+  compute_label_job_off_strand(job.job_id, std::move(compute));
+}
+
+void Session::compute_label_job_off_strand(std::uint64_t job_id, OffStrandLabelCompute compute) {
+  run_off_strand([weak = weak_from_this(), job_id, cancelled = labels_.job.cancelled, compute = std::move(compute)] {
     auto last_post = std::chrono::steady_clock::time_point{};
     const std::function<bool(double)> progress = [&weak, &last_post, job_id, cancelled](double fraction) {
       if (cancelled->load()) return false;
@@ -223,8 +280,12 @@ void Session::run_off_strand_label_job(ClientState& client, std::uint64_t seq, i
       last_post = now;
       if (auto self = weak.lock()) {
         asio::post(self->strand_, [self, job_id, fraction] {
-          if (self->labels_.job.job_id != job_id) return;
-          self->send_label_progress(job_id, fraction, self->labels_.job.first_timepoint, false, "", v1::JOB_STATE_RUNNING);
+          const LabelJob& job = self->labels_.job;
+          if (job.job_id != job_id) return;
+          // A range's timepoints take equal shares of the fraction (one timepoint: its own).
+          const int span = job.last_timepoint - job.first_timepoint + 1;
+          const int timepoint = job.first_timepoint + std::clamp(static_cast<int>(fraction * span), 0, span - 1);
+          self->send_label_progress(job_id, fraction, timepoint, false, "", v1::JOB_STATE_RUNNING);
         });
       }
       return true;
@@ -247,22 +308,28 @@ void Session::finish_off_strand_label_job(std::uint64_t job_id, core::Result<lab
   if (!result->labels.empty()) dense = std::make_shared<const label::LabelVolume>(std::move(result->labels.front()));
   result->labels.clear();
   auto shared = std::make_shared<label::LiveLabelResult>(std::move(*result));
+  // A sparse tracking set shows the session's timepoint (clamped to its range) first.
+  const bool series = !shared->sparse_series.empty();
+  const std::size_t shown =
+      series ? static_cast<std::size_t>(std::clamp(scene_.timepoint, shared->first_timepoint, shared->last_timepoint) -
+                                        shared->first_timepoint)
+             : 0;
   label::LabelSetUpload upload;
   upload.set_id = job_id;
   upload.channel = labels_.job.channel;
   upload.timepoint = dataset_.timepoint;
   upload.dense = dense;
-  upload.sparse = shared->sparse_labels;
+  upload.sparse = series ? shared->sparse_series[shown] : shared->sparse_labels;
   upload.lookup = shared->lookup;
   upload.mip_shaded = labels_.set.id != 0 && labels_.set.mip_shaded;
   upload.cancelled = labels_.job.cancelled;
   services_.renderer->submit_compute(
-      render_key_, label::make_label_set_job(std::move(upload), [weak = weak_from_this(), job_id, shared, dense](core::Status status) {
+      render_key_, label::make_label_set_job(std::move(upload), [weak = weak_from_this(), job_id, shared, dense, shown](core::Status status) {
         auto self = weak.lock();
         if (!self) return;
-        asio::post(self->strand_, [self, job_id, shared, dense, status = std::move(status)] {
+        asio::post(self->strand_, [self, job_id, shared, dense, shown, status = std::move(status)] {
           if (!status) return self->fail_label_job(job_id, status.error());
-          self->finish_label_job(job_id, std::move(*shared), 0);
+          self->finish_label_job(job_id, std::move(*shared), shown);
           if (self->labels_.set.id == job_id && dense) self->labels_.set.volumes.assign(1, dense);
         });
       }));
@@ -324,9 +391,12 @@ void Session::labels_follow_timepoint() {
   for (auto& client : clients_) send_label_state(client, true);
   if (services_.renderer == nullptr) return;
   if (set.result.components_of != label::ComponentsOf::kNone) return label_display_changed();  // one timepoint: its textures stay
-  auto labels = in_range ? set.volumes[set.displayed] : nullptr;
-  auto job = label::make_label_timepoint_job(label::LabelDisplay{set.id, set.show, set.highlighted, set.mip_shaded},
-                                             std::move(labels), set.result.lookup, {});
+  const label::LabelDisplay display{set.id, set.show, set.highlighted, set.mip_shaded};
+  auto job = !set.result.sparse_series.empty()
+                 ? label::make_sparse_label_timepoint_job(display, in_range ? set.result.sparse_series[set.displayed] : nullptr,
+                                                          set.result.lookup, {})
+                 : label::make_label_timepoint_job(display, in_range ? set.volumes[set.displayed] : nullptr,
+                                                   set.result.lookup, {});
   job.on_done = [weak = weak_from_this()](core::Status status) {
     auto self = weak.lock();
     if (!self) return;
@@ -409,6 +479,7 @@ void Session::send_label_state(ClientState& client, bool with_first_page) {
   if (set.id != 0) {
     s->set_kind(set.result.components_of == label::ComponentsOf::kSelection   ? v1::LABEL_SET_KIND_SELECTION_COMPONENTS
                 : set.result.components_of == label::ComponentsOf::kThreshold ? v1::LABEL_SET_KIND_THRESHOLD_COMPONENTS
+                : set.result.tracking && set.result.threshold_labelled        ? v1::LABEL_SET_KIND_THRESHOLD_TRACKING
                 : set.result.tracking                                         ? v1::LABEL_SET_KIND_TRACKING
                                                                               : v1::LABEL_SET_KIND_BRAINBOW);
     s->set_channel_index(static_cast<std::uint32_t>(set.channel));

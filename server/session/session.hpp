@@ -310,6 +310,9 @@ class Session : public std::enable_shared_from_this<Session> {
       std::function<core::Result<label::LiveLabelResult>(const std::function<bool(double)>& progress)>;
   void run_off_strand_label_job(ClientState& client, std::uint64_t seq, int channel, label::ComponentsOf kind,
                                 OffStrandLabelCompute compute);
+  // The computing part of an off-strand label job `job_id` already set up in labels_.job (also a
+  // tracking job that did not fit the render thread's whole volumes and goes on sparsely).
+  void compute_label_job_off_strand(std::uint64_t job_id, OffStrandLabelCompute compute);
   void finish_off_strand_label_job(std::uint64_t job_id, core::Result<label::LiveLabelResult> result);
   // --- datasets and time (dataset_handler.cpp, time_handler.cpp), on the strand ---
   void list_datasets(ClientState& client, std::uint64_t seq);

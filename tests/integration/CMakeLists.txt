@@ -20,7 +20,7 @@ add_dependencies(integration_tests fluocast)
 
 # Issue #8 over the WebSocket: live Brainbow, components, highlight, CSV, cancel, tracking.
 fluocast_add_gtest(NAME label_integration_tests LABELS integration TIMEOUT 600
-  SOURCES label_test.cpp
+  SOURCES label_test.cpp streamed_tracking_test.cpp
   LIBS fluocast_test_net_support fluocast::core fluocast::protocol fluocast::io fluocast::label_reference PNG::PNG
     PkgConfig::TURBOJPEG_INTEGRATION)
 target_compile_definitions(label_integration_tests PRIVATE FLUOCAST_BINARY="$<TARGET_FILE:fluocast>"

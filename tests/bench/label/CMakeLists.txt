@@ -10,3 +10,11 @@ add_test(NAME label_bench COMMAND label_bench --sizes 64x64x16,128x128x32 --iter
          --out ${CMAKE_BINARY_DIR}/bench/label_bench.json)
 set_tests_properties(label_bench PROPERTIES LABELS bench TIMEOUT 300)
 file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/bench)
+# Sparse tracking (issue #9 p5) against whole label volumes: peak RSS and seconds per timepoint of
+# each, on the event series with the same labeller; fails when the two give different tracks.
+add_executable(sparse_tracking_bench sparse_tracking_bench.cpp)
+target_link_libraries(sparse_tracking_bench PRIVATE fluocast::label fluocast::label_reference fluocast::warnings)
+set_target_properties(sparse_tracking_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+add_test(NAME sparse_tracking_bench COMMAND sparse_tracking_bench --sizes 128x128x32,256x256x64
+         --out ${CMAKE_BINARY_DIR}/bench/sparse_tracking_bench.json)
+set_tests_properties(sparse_tracking_bench PROPERTIES LABELS bench TIMEOUT 300)

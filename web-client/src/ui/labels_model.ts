@@ -24,7 +24,8 @@ export interface ComponentRow {
 export interface LabelSetView {
   id: number;
   // threshold-components: RunBrainbow on a channel streamed from disk (its foreground's components).
-  kind: "brainbow" | "tracking" | "selection-components" | "threshold-components";
+  // threshold-tracking: RunTracking where whole label volumes do not fit (tracks of those components).
+  kind: "brainbow" | "tracking" | "threshold-tracking" | "selection-components" | "threshold-components";
   channel: number;
   firstTimepoint: number;
   lastTimepoint: number;
@@ -102,11 +103,13 @@ export function labelSetFromProto(s: pb.ILabelState): LabelSetView | null {
     id,
     kind: s.kind === pb.LabelSetKind.LABEL_SET_KIND_TRACKING
       ? "tracking"
-      : s.kind === pb.LabelSetKind.LABEL_SET_KIND_SELECTION_COMPONENTS
-        ? "selection-components"
-        : s.kind === pb.LabelSetKind.LABEL_SET_KIND_THRESHOLD_COMPONENTS
-          ? "threshold-components"
-          : "brainbow",
+      : s.kind === pb.LabelSetKind.LABEL_SET_KIND_THRESHOLD_TRACKING
+        ? "threshold-tracking"
+        : s.kind === pb.LabelSetKind.LABEL_SET_KIND_SELECTION_COMPONENTS
+          ? "selection-components"
+          : s.kind === pb.LabelSetKind.LABEL_SET_KIND_THRESHOLD_COMPONENTS
+            ? "threshold-components"
+            : "brainbow",
     channel: s.channelIndex ?? 0,
     firstTimepoint: s.firstTimepoint ?? 0,
     lastTimepoint: s.lastTimepoint ?? 0,

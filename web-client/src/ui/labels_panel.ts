@@ -170,7 +170,11 @@ export class LabelsPanel {
     } else if (set !== null && set.kind === "threshold-components") {
       this.status.textContent = thresholdSummary(set.componentCount, set.channel);
     } else if (set !== null) {
-      const what = set.kind === "tracking" ? `tracking t ${set.firstTimepoint}–${set.lastTimepoint}` : "Brainbow";
+      const what = set.kind === "tracking"
+        ? `tracking t ${set.firstTimepoint}–${set.lastTimepoint}`
+        : set.kind === "threshold-tracking"
+          ? `tracking of thresholded components (no Brainbow) t ${set.firstTimepoint}–${set.lastTimepoint}`
+          : "Brainbow";
       this.status.textContent = `${set.componentCount} components (${what}, channel ${set.channel + 1}, t ${set.displayedTimepoint})`;
     } else if (state.job && !state.job.running && state.job.message) {
       this.status.textContent = state.job.message;
@@ -178,7 +182,7 @@ export class LabelsPanel {
     this.show.set(set?.showLabels ?? false);
     this.render.set(set?.render ?? "dvr");
     this.csvComponents.disabled = set === null;
-    this.csvTracks.disabled = set === null || set.kind !== "tracking";
+    this.csvTracks.disabled = set === null || (set.kind !== "tracking" && set.kind !== "threshold-tracking");
     const t = state.tracks;
     this.tracksInfo.textContent = t !== null && set !== null && t.labelSetId === set.id
       ? `${t.trackCount} tracks, ${t.pointCount} points; ${t.births} births, ${t.deaths} deaths, ${t.splits} splits, ${t.merges} merges${t.optimal ? "" : " (greedy matching on large graphs)"}`

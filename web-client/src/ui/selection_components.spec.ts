@@ -42,6 +42,7 @@ describe("components of the selection", () => {
 
   it("names Brainbow's fallback on a streamed channel honestly", () => {
     expect(labelSetFromProto({ labelSetId: 2, kind: pb.LabelSetKind.LABEL_SET_KIND_THRESHOLD_COMPONENTS })?.kind).toBe("threshold-components");
+    expect(labelSetFromProto({ labelSetId: 3, kind: pb.LabelSetKind.LABEL_SET_KIND_THRESHOLD_TRACKING })?.kind).toBe("threshold-tracking");
     expect(thresholdSummary(3, 0)).toMatch(/^3 components of channel 1 above the threshold .*without Brainbow's ID merging/);
   });
 });

@@ -1,0 +1,356 @@
+// Tracking on channels that cannot be held whole (issue #9 p5) end to end: the real binary serving a
+// four-timepoint series (one 18 MiB TIFF per timepoint: a moving cell, a split, a merge, a birth
+// and a death) under --cache-mb 16, so every timepoint is streamed from disk and drawn in bricks;
+// a second server holds the series in memory but under a GPU budget too small for the whole label
+// volumes of the render thread's tracking. Both track sparsely with the same labeller (threshold
+// components): their Tracks, tracks and events CSVs and component lists are equal, and equal the
+// dense Tracker's on the same volumes computed here; the labels follow the time slider; frames go
+// on; the budgets in /metrics hold; cancel stops the job; bad ranges get clear errors.
+#include <unistd.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <map>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "expect_join.hpp"
+#include "io/tiff_writer.hpp"
+#include "label/components.hpp"
+#include "label/tracking.hpp"
+#include "server_process.hpp"
+#include "tracking_series.hpp"
+#include "ws_test_client.hpp"
+
+namespace fluocast::test {
+namespace {
+
+namespace v1 = fluocast::v1;
+namespace fs = std::filesystem;
+using namespace std::chrono_literals;
+
+constexpr glm::ivec3 kDims{384, 384, 128};  // u8: 18 MiB per timepoint, over --cache-mb 16
+constexpr int kTimepoints = label::reference::kEventSeriesTimepoints;
+constexpr int kView = 64;
+constexpr double kMiB = 1024.0 * 1024.0;
+constexpr float kThreshold = 0.1f;  // the tracking preset's foreground threshold
+
+std::vector<std::string> serve_args(const fs::path& root, std::vector<std::string> extra) {
+  std::vector<std::string> args{"serve", "--data-root", root.string(), "--dataset", "series", "--port", "0",
+                                "--bind", "127.0.0.1", "--still-delay-ms", "50"};
+  args.insert(args.end(), extra.begin(), extra.end());
+  return args;
+}
+
+std::map<std::string, double> metrics_of(const ServerProcess& server) {
+  std::map<std::string, double> out;
+  auto got = http_get("127.0.0.1", server.port(), "/metrics");
+  EXPECT_TRUE(got.ok());
+  if (!got.ok()) return out;
+  std::istringstream lines(got->body);
+  for (std::string line; std::getline(lines, line);) {
+    if (line.empty() || line[0] == '#' || line.find('{') != std::string::npos) continue;
+    const auto space = line.find(' ');
+    if (space != std::string::npos) out[line.substr(0, space)] = std::stod(line.substr(space + 1));
+  }
+  return out;
+}
+
+// A joined client that acknowledges frames and notes what passes by.
+struct Peer : JoinedClient {
+  std::uint64_t seq = 10;
+  std::vector<v1::JobProgress> progress;
+  std::optional<v1::LabelState> label_state;
+  std::optional<v1::ComponentList> components;
+  std::vector<int> frame_timepoints;
+  std::optional<v1::ServerMessage> until(const std::function<bool(const v1::ServerMessage&)>& match,
+                                         std::chrono::milliseconds timeout = 180s) {
+    auto m = client->receive_until(match, timeout, [this](const v1::ServerMessage& skipped) { note(skipped); });
+    if (m) note(*m);
+    return m;
+  }
+  void note(const v1::ServerMessage& m) {
+    if (m.has_frame()) {
+      client->send(make_frame_ack(++seq, m.frame()));
+      frame_timepoints.push_back(static_cast<int>(m.frame().timepoint()));
+    }
+    if (m.has_job_progress()) progress.push_back(m.job_progress());
+    if (m.has_label_state()) label_state = m.label_state();
+    if (m.has_component_list()) components = m.component_list();
+  }
+  bool send(v1::ClientMessage m) {
+    m.set_seq(++seq);
+    return client->send(m);
+  }
+};
+
+Peer join(const ServerProcess& server) {
+  Peer p;
+  static_cast<JoinedClient&>(p) = expect_join(server.port(), {"", "", kView, kView, "streamed-tracking-test"});
+  return p;
+}
+
+v1::ClientMessage run_tracking(int first, int last, int channel = 0) {
+  v1::ClientMessage m;
+  m.mutable_run_tracking()->set_channel_index(static_cast<std::uint32_t>(channel));
+  m.mutable_run_tracking()->set_first_timepoint(static_cast<std::uint32_t>(first));
+  m.mutable_run_tracking()->set_last_timepoint(static_cast<std::uint32_t>(last));
+  m.mutable_run_tracking()->mutable_params()->set_seed(3);
+  return m;
+}
+
+std::string csv_of(Peer& p, std::uint64_t set, v1::LabelCsvKind kind) {
+  v1::ClientMessage m;
+  m.mutable_request_label_csv()->set_label_set_id(set);
+  m.mutable_request_label_csv()->set_kind(kind);
+  EXPECT_TRUE(p.send(m));
+  auto file = p.until([](const v1::ServerMessage& msg) { return msg.has_label_csv() || msg.has_error(); }, 30s);
+  EXPECT_TRUE(file && file->has_label_csv()) << (file ? file->DebugString() : "no csv");
+  if (!file || !file->has_label_csv()) return {};
+  EXPECT_FALSE(file->label_csv().truncated());
+  return file->label_csv().csv();
+}
+
+// What the dense Tracker gives on the same volumes with the same labeller (CPU twin).
+struct Reference {
+  label::TrackResult tracked;
+  std::vector<label::ComponentTable> tables;  // renamed, with intensities
+};
+
+Reference reference_tracking() {
+  Reference out;
+  std::vector<label::LabelVolume> labels;
+  std::vector<core::Volume> channels;
+  for (int t = 0; t < kTimepoints; ++t) {
+    channels.push_back(label::reference::event_series_timepoint(kDims, t));
+    auto mask = label::threshold_mask(channels.back(), kThreshold);
+    EXPECT_TRUE(mask.ok());
+    auto components = label::connected_components(*mask, label::Connectivity::k26);
+    EXPECT_TRUE(components.ok());
+    labels.push_back(std::move(*components));
+  }
+  auto tracked = label::track_labels(labels);
+  EXPECT_TRUE(tracked.ok());
+  out.tracked = std::move(*tracked);
+  for (int t = 0; t < kTimepoints; ++t) {
+    auto table = label::analyze_components(out.tracked.labels[static_cast<std::size_t>(t)], &channels[static_cast<std::size_t>(t)]);
+    EXPECT_TRUE(table.ok());
+    out.tables.push_back(std::move(*table));
+  }
+  out.tracked.labels.clear();
+  return out;
+}
+
+void expect_list_equals(const v1::ComponentList& list, const label::ComponentTable& table) {
+  EXPECT_EQ(list.total_components(), table.count());
+  EXPECT_EQ(list.foreground_voxels(), table.foreground_voxels);
+  for (const auto& c : list.components()) {
+    const label::ComponentStats* expected = table.find(c.id());
+    ASSERT_NE(expected, nullptr) << "track " << c.id();
+    EXPECT_EQ(c.voxels(), expected->voxels) << "track " << c.id();
+    EXPECT_NEAR(c.centroid_um().x(), expected->centroid_um.x, 1e-9);
+    EXPECT_NEAR(c.mean_intensity(), expected->mean_intensity, 1e-9);
+  }
+}
+
+class StreamedTracking : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    root_ = fs::path(FLUOCAST_TEST_TMP) / ("streamed-tracking-" + std::to_string(::getpid()));
+    fs::remove_all(root_);
+    fs::create_directories(root_ / "series");
+    for (int t = 0; t < kTimepoints; ++t) {
+      ASSERT_TRUE(io::write_tiff(root_ / "series" / ("cells_T" + std::to_string(t) + ".tif"),
+                                 label::reference::event_series_timepoint(kDims, t))
+                      .ok());
+    }
+    auto streamed = ServerProcess::start(
+        FLUOCAST_BINARY, serve_args(root_, {"--cache-mb", "16", "--brick-cache-mb", "4", "--gpu-budget-mb", "16"}));
+    ASSERT_TRUE(streamed.ok()) << streamed.error().message;
+    streamed_ = std::move(*streamed).release();
+    // In memory and drawn whole (18 MiB < 48), but the render thread's tracking would keep
+    // 20–36 B per voxel on the GPU: over half the budget, so it goes on sparsely.
+    auto whole = ServerProcess::start(FLUOCAST_BINARY, serve_args(root_, {"--cache-mb", "256", "--gpu-budget-mb", "48"}));
+    ASSERT_TRUE(whole.ok()) << whole.error().message;
+    whole_ = std::move(*whole).release();
+  }
+  static void TearDownTestSuite() {
+    for (ServerProcess** server : {&streamed_, &whole_}) {
+      if (*server != nullptr) {
+        EXPECT_EQ((*server)->stop(), 0);
+      }
+      delete *server;
+      *server = nullptr;
+    }
+    fs::remove_all(root_);
+  }
+  static inline fs::path root_;
+  static inline ServerProcess* streamed_ = nullptr;
+  static inline ServerProcess* whole_ = nullptr;
+};
+
+TEST_F(StreamedTracking, TracksOfAStreamedSeriesEqualTheInMemoryServersAndTheDenseTrackers) {
+  ASSERT_NE(streamed_, nullptr);
+  ASSERT_NE(whole_, nullptr);
+  const Reference expected = reference_tracking();
+  Peer s = join(*streamed_);
+  Peer w = join(*whole_);
+  ASSERT_NE(s.client, nullptr);
+  ASSERT_NE(w.client, nullptr);
+  ASSERT_EQ(s.welcome.dataset().timepoint_count(), static_cast<std::uint32_t>(kTimepoints));
+  for (Peer* p : {&s, &w}) ASSERT_TRUE(p->until([](const v1::ServerMessage& m) { return m.has_frame(); })) << "no first frame";
+
+  std::vector<v1::Tracks> tracks;
+  for (Peer* p : {&s, &w}) {
+    ASSERT_TRUE(p->send(run_tracking(0, kTimepoints - 1)));
+    if (p == &s) {
+      // The time slider moves while the job runs: frames of timepoint 1 go on, and the finished
+      // set shows timepoint 1.
+      v1::ClientMessage seek;
+      seek.mutable_set_timepoint()->set_timepoint(1);
+      ASSERT_TRUE(p->send(seek));
+    }
+    auto got = p->until([](const v1::ServerMessage& m) {
+      return m.has_tracks() || m.has_error() ||
+             (m.has_job_progress() && m.job_progress().state() == v1::JOB_STATE_FAILED);
+    });
+    ASSERT_TRUE(got && got->has_tracks()) << (got ? got->DebugString() : "no tracks");
+    tracks.push_back(got->tracks());
+    ASSERT_TRUE(p->label_state);
+    EXPECT_EQ(p->label_state->kind(), v1::LABEL_SET_KIND_THRESHOLD_TRACKING) << "says which labeller it used";
+    EXPECT_EQ(p->label_state->first_timepoint(), 0u);
+    EXPECT_EQ(p->label_state->last_timepoint(), static_cast<std::uint32_t>(kTimepoints - 1));
+    // JobProgress: queued, per timepoint of the range, done.
+    ASSERT_FALSE(p->progress.empty());
+    EXPECT_EQ(p->progress.front().kind(), "tracking");
+    EXPECT_EQ(p->progress.back().state(), v1::JOB_STATE_DONE);
+    EXPECT_EQ(p->progress.back().fraction(), 1.0f);
+    for (const auto& j : p->progress) {
+      if (j.state() != v1::JOB_STATE_RUNNING) continue;
+      const int t = std::stoi(j.message().substr(j.message().rfind(' ') + 1));
+      EXPECT_TRUE(t >= 0 && t < kTimepoints) << j.message();
+    }
+  }
+  RecordProperty("tracks", std::to_string(tracks[0].track_count()));
+  EXPECT_EQ(tracks[0].track_count(), expected.tracked.tracks.size());
+  EXPECT_EQ(tracks[0].point_count(), expected.tracked.points.size());
+  EXPECT_EQ(tracks[0].splits(), 1u);
+  EXPECT_EQ(tracks[0].merges(), 1u);
+  EXPECT_EQ(tracks[0].births(), 1u);
+  EXPECT_EQ(tracks[0].deaths(), 1u);
+  const std::uint64_t streamed_set = tracks[0].label_set_id();
+  const std::uint64_t whole_set = tracks[1].label_set_id();
+  for (auto& t : tracks) t.clear_label_set_id();
+  EXPECT_EQ(tracks[0].SerializeAsString(), tracks[1].SerializeAsString()) << tracks[0].DebugString() << tracks[1].DebugString();
+
+  // The CSVs: equal between the servers and to the dense Tracker's.
+  const std::string tracks_csv = csv_of(s, streamed_set, v1::LABEL_CSV_KIND_TRACKS);
+  const std::string events_csv = csv_of(s, streamed_set, v1::LABEL_CSV_KIND_TRACK_EVENTS);
+  EXPECT_EQ(tracks_csv, label::tracks_csv(expected.tracked.points));
+  EXPECT_EQ(events_csv, label::track_events_csv(expected.tracked.events));
+  EXPECT_EQ(csv_of(w, whole_set, v1::LABEL_CSV_KIND_TRACKS), tracks_csv);
+  EXPECT_EQ(csv_of(w, whole_set, v1::LABEL_CSV_KIND_TRACK_EVENTS), events_csv);
+
+  // The shown timepoint's components (track IDs): 1 on the streamed server (the slider, which may
+  // have reached 1 only after the job), 0 on the other.
+  if (s.label_state->displayed_timepoint() != 1u || !s.components || s.components->timepoint() != 1u) {
+    ASSERT_TRUE(s.until([](const v1::ServerMessage& m) { return m.has_component_list() && m.component_list().timepoint() == 1; },
+                        60s))
+        << "the set follows the slider to timepoint 1";
+  }
+  ASSERT_TRUE(s.components && w.components);
+  EXPECT_EQ(s.label_state->displayed_timepoint(), 1u);
+  EXPECT_EQ(s.components->timepoint(), 1u);
+  expect_list_equals(*s.components, expected.tables[1]);
+  EXPECT_EQ(w.components->timepoint(), 0u);
+  expect_list_equals(*w.components, expected.tables[0]);
+  const auto seen_frame_of = [](Peer& p, int t) {
+    if (std::find(p.frame_timepoints.begin(), p.frame_timepoints.end(), t) != p.frame_timepoints.end()) return true;
+    return p.until([t](const v1::ServerMessage& m) { return m.has_frame() && static_cast<int>(m.frame().timepoint()) == t; },
+                   60s)
+        .has_value();
+  };
+  EXPECT_TRUE(seen_frame_of(s, 1)) << "frames of timepoint 1 arrive";
+
+  // The labels follow the slider: timepoint 2 shows its own (renamed) components.
+  v1::ClientMessage seek;
+  seek.mutable_set_timepoint()->set_timepoint(2);
+  ASSERT_TRUE(s.send(seek));
+  auto state = s.until([](const v1::ServerMessage& m) {
+    return (m.has_label_state() && m.label_state().displayed_timepoint() == 2) || m.has_error();
+  }, 60s);
+  ASSERT_TRUE(state && state->has_label_state()) << (state ? state->DebugString() : "no label state");
+  EXPECT_EQ(state->label_state().component_count(), expected.tables[2].count());
+  auto page = s.until([](const v1::ServerMessage& m) { return m.has_component_list() || m.has_error(); }, 30s);
+  ASSERT_TRUE(page && page->has_component_list());
+  EXPECT_EQ(page->component_list().timepoint(), 2u);
+  expect_list_equals(page->component_list(), expected.tables[2]);
+  EXPECT_TRUE(seen_frame_of(s, 2)) << "frames of timepoint 2, labels drawn in bricks, arrive";
+
+  // The streamed server's budgets held throughout.
+  auto m = metrics_of(*streamed_);
+  for (const char* name : {"fluocast_host_brick_peak_bytes", "fluocast_gpu_brick_peak_bytes", "fluocast_gpu_texture_bytes",
+                           "fluocast_timepoint_cache_bytes"}) {
+    RecordProperty(name, std::to_string(m[name]));
+  }
+  EXPECT_GT(m["fluocast_bricked_frames_total"], 0) << "the series is drawn in bricks";
+  EXPECT_LE(m["fluocast_host_brick_peak_bytes"], 4.0 * kMiB) << "--brick-cache-mb 4";
+  EXPECT_LE(m["fluocast_gpu_brick_peak_bytes"], 16.0 * kMiB) << "--gpu-budget-mb 16";
+  EXPECT_LE(m["fluocast_timepoint_cache_bytes"], 16.0 * kMiB) << "--cache-mb 16";
+  EXPECT_LE(m["fluocast_gpu_texture_bytes"], 4.0 * kMiB) << "no whole timepoint or label volume on the GPU";
+}
+
+TEST_F(StreamedTracking, CancelStopsTheJobAndBadRangesAreRefused) {
+  ASSERT_NE(streamed_, nullptr);
+  Peer s = join(*streamed_);
+  ASSERT_NE(s.client, nullptr);
+  ASSERT_TRUE(s.until([](const v1::ServerMessage& m) { return m.has_frame(); })) << "no first frame";
+  ASSERT_TRUE(s.send(run_tracking(0, kTimepoints - 1)));
+  auto queued = s.until([](const v1::ServerMessage& m) { return m.has_job_progress() || m.has_error(); }, 30s);
+  ASSERT_TRUE(queued && queued->has_job_progress()) << (queued ? queued->DebugString() : "no progress");
+  const std::uint64_t job = queued->job_progress().job_id();
+  v1::ClientMessage cancel;
+  cancel.mutable_cancel_job()->set_job_id(job);
+  ASSERT_TRUE(s.send(cancel));
+  auto cancelled = s.until([job](const v1::ServerMessage& m) {
+    return m.has_tracks() || (m.has_job_progress() && m.job_progress().job_id() == job &&
+                              m.job_progress().state() != v1::JOB_STATE_RUNNING && m.job_progress().state() != v1::JOB_STATE_QUEUED);
+  }, 60s);
+  ASSERT_TRUE(cancelled && cancelled->has_job_progress()) << (cancelled ? cancelled->DebugString() : "timeout");
+  EXPECT_EQ(cancelled->job_progress().state(), v1::JOB_STATE_CANCELLED);
+  auto late = s.until([](const v1::ServerMessage& m) { return m.has_tracks(); }, 2s);
+  EXPECT_FALSE(late) << "nothing of the cancelled job arrives";
+
+  const std::vector<std::pair<v1::ClientMessage, std::string>> bad = {
+      {run_tracking(2, 1), "invalid_argument"},
+      {run_tracking(1, 1), "invalid_argument"},
+      {run_tracking(0, kTimepoints), "invalid_argument"},
+      {run_tracking(0, 2, 5), "not_found"},
+  };
+  for (const auto& [message, code] : bad) {
+    ASSERT_TRUE(s.send(message));
+    auto refused = s.until([](const v1::ServerMessage& m) { return m.has_error() || m.has_job_progress(); }, 30s);
+    ASSERT_TRUE(refused && refused->has_error()) << (refused ? refused->DebugString() : "timeout");
+    EXPECT_EQ(refused->error().code(), code) << message.DebugString();
+    EXPECT_FALSE(refused->error().message().empty());
+  }
+  // The session takes a new job at once and finishes it.
+  ASSERT_TRUE(s.send(run_tracking(1, 3)));
+  auto tracks = s.until([](const v1::ServerMessage& m) { return m.has_tracks() || m.has_error(); });
+  ASSERT_TRUE(tracks && tracks->has_tracks()) << (tracks ? tracks->DebugString() : "no tracks");
+  std::size_t points = 0;  // one per component of timepoints 1..3
+  for (int t = 1; t < kTimepoints; ++t) {
+    auto mask = label::threshold_mask(label::reference::event_series_timepoint(kDims, t), kThreshold);
+    ASSERT_TRUE(mask.ok());
+    auto components = label::connected_components(*mask, label::Connectivity::k26);
+    ASSERT_TRUE(components.ok());
+    points += label::analyze_components(*components)->count();
+  }
+  EXPECT_EQ(tracks->tracks().point_count(), points);
+}
+
+}  // namespace
+}  // namespace fluocast::test
