@@ -276,12 +276,7 @@ core::Result<DatasetTracks> track_dataset(core::Dataset& dataset, int channel, i
   out.points = tracker.points();
   out.events = tracker.events();
   out.optimal = tracker.all_matchings_optimal();
-  for (auto& tr : out.tracks) {
-    tr.first_t += first;
-    tr.last_t += first;
-  }
-  for (auto& p : out.points) p.t += first;
-  for (auto& e : out.events) e.t += first;
+  shift_timepoints(first, out.tracks, out.points, out.events);
   return out;
 }
 

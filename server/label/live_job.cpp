@@ -36,6 +36,36 @@ core::Result<std::shared_ptr<const render::HostLabelIds>> host_ids_of(std::share
   return render::HostLabelIds::dense(std::shared_ptr<const std::vector<std::uint32_t>>(labels, &labels->ids), dims);
 }
 
+// What a channel draws of one timepoint's IDs (exactly one of `dense` and `sparse`): on the whole
+// path the IDs as a texture (sparse ones expanded for it); drawn in bricks, host IDs (dense ones
+// shared, not copied) and the colours only.
+struct ShownIds {
+  LabelTextures textures;
+  std::shared_ptr<const render::HostLabelIds> host;  // bricked only
+};
+core::Result<ShownIds> shown_ids(bool bricked, std::shared_ptr<const LabelVolume> dense,
+                                 std::shared_ptr<const render::HostLabelIds> sparse, std::span<const Rgb8> lookup) {
+  if (bricked) {
+    std::shared_ptr<const render::HostLabelIds> host = std::move(sparse);
+    if (!host) {
+      auto ids = host_ids_of(std::move(dense));
+      if (!ids) return ids.error();
+      host = std::move(*ids);
+    }
+    auto textures = LabelTextures::upload_colors(host->dims(), lookup);
+    if (!textures) return textures.error();
+    return ShownIds{std::move(*textures), std::move(host)};
+  }
+  if (!dense) {
+    auto expanded = std::make_shared<LabelVolume>(sparse->dims(), glm::dvec3(1.0));
+    sparse->read_box({0, 0, 0}, expanded->dims, expanded->ids);
+    dense = std::move(expanded);
+  }
+  auto textures = LabelTextures::upload(*dense, lookup);
+  if (!textures) return textures.error();
+  return ShownIds{std::move(*textures), nullptr};
+}
+
 // Publishes (or hides) the set's labels on its channel, keeping that channel's selection mask.
 void publish(render::ComputeContext& ctx, const LabelGpuResource& r, const LabelDisplay& d) {
   render::ChannelOverlay overlay = ctx.overlay(r.channel);
@@ -195,30 +225,13 @@ render::ComputeJob make_label_set_job(LabelSetUpload upload, std::function<void(
     if (!upload.timepoint || (!upload.dense && !upload.sparse)) {
       return core::make_error(core::ErrorCode::kInvalidArgument, "a label set needs its timepoint and IDs");
     }
-    const bool bricked = ctx.bricked(*upload.timepoint);
-    std::shared_ptr<const render::HostLabelIds> host;
-    std::shared_ptr<const LabelVolume> whole = upload.dense;
-    if (bricked) {
-      if (upload.sparse) {
-        host = upload.sparse;
-      } else {
-        auto ids = host_ids_of(upload.dense);
-        if (!ids) return ids.error();
-        host = std::move(*ids);
-      }
-    } else if (!whole) {
-      // A channel small enough for the whole path: its IDs as one texture.
-      auto expanded = std::make_shared<LabelVolume>(upload.sparse->dims(), glm::dvec3(1.0));
-      upload.sparse->read_box({0, 0, 0}, expanded->dims, expanded->ids);
-      whole = std::move(expanded);
-    }
-    auto textures = bricked ? LabelTextures::upload_colors(host->dims(), upload.lookup)
-                            : LabelTextures::upload(*whole, upload.lookup);
-    if (!textures) return textures.error();
+    auto shown = shown_ids(ctx.bricked(*upload.timepoint), upload.dense, upload.sparse, upload.lookup);
+    if (!shown) return shown.error();
     if (auto* old = dynamic_cast<LabelGpuResource*>(ctx.resource(kLabelResource)); old != nullptr) {
       publish(ctx, *old, LabelDisplay{old->set_id, false, 0, false});  // its textures die with the resource
     }
-    auto resource = std::make_unique<LabelGpuResource>(upload.set_id, upload.channel, std::move(*textures), std::move(host));
+    auto resource =
+        std::make_unique<LabelGpuResource>(upload.set_id, upload.channel, std::move(shown->textures), std::move(shown->host));
     publish(ctx, *resource, LabelDisplay{upload.set_id, true, 0, upload.mip_shaded});
     ctx.put_resource(kLabelResource, std::move(resource));
     return true;
@@ -238,28 +251,28 @@ render::ComputeJob make_label_display_job(LabelDisplay display, std::function<vo
   return job;
 }
 
-render::ComputeJob make_label_timepoint_job(LabelDisplay display, std::shared_ptr<const LabelVolume> labels,
-                                            std::vector<Rgb8> lookup, std::function<void(core::Status)> on_done) {
+namespace {
+
+// Shows another timepoint of the set (exactly one of `dense` and `sparse`; neither hides the set),
+// drawn as the set's first timepoint was: host IDs for a bricked channel, else textures.
+render::ComputeJob timepoint_job(LabelDisplay display, std::shared_ptr<const LabelVolume> dense,
+                                 std::shared_ptr<const render::HostLabelIds> sparse, std::vector<Rgb8> lookup,
+                                 std::function<void(core::Status)> on_done) {
   render::ComputeJob job;
-  job.slice = [display, labels = std::move(labels), lookup = std::move(lookup)](
+  job.slice = [display, dense = std::move(dense), sparse = std::move(sparse), lookup = std::move(lookup)](
                   render::ComputeContext& ctx) -> core::Result<bool> {
     auto* r = dynamic_cast<LabelGpuResource*>(ctx.resource(kLabelResource));
     if (r == nullptr || r->set_id != display.set_id) return true;  // superseded
-    if (!labels) {
+    if (!dense && !sparse) {
       publish(ctx, *r, LabelDisplay{display.set_id, false, 0, display.mip_shaded});
       return true;
     }
-    // Same drawing as the set's first timepoint: host IDs for a bricked channel, else textures.
-    auto textures = r->bricked ? LabelTextures::upload_colors(*labels, lookup) : LabelTextures::upload(*labels, lookup);
-    if (!textures) return textures.error();
+    auto shown = shown_ids(r->bricked, dense, sparse, lookup);  // the IDs are shared with the session
+    if (!shown) return shown.error();
     // Unpublish first: the old textures die with the assignment below.
     publish(ctx, *r, LabelDisplay{display.set_id, false, 0, display.mip_shaded});
-    if (r->bricked) {
-      auto ids = host_ids_of(labels);  // shared with the session, not copied
-      if (!ids) return ids.error();
-      r->host = std::move(*ids);
-    }
-    r->textures = std::move(*textures);
+    if (r->bricked) r->host = std::move(shown->host);
+    r->textures = std::move(shown->textures);
     publish(ctx, *r, display);
     return true;
   };
@@ -267,35 +280,16 @@ render::ComputeJob make_label_timepoint_job(LabelDisplay display, std::shared_pt
   return job;
 }
 
+}  // namespace
+
+render::ComputeJob make_label_timepoint_job(LabelDisplay display, std::shared_ptr<const LabelVolume> labels,
+                                            std::vector<Rgb8> lookup, std::function<void(core::Status)> on_done) {
+  return timepoint_job(display, std::move(labels), nullptr, std::move(lookup), std::move(on_done));
+}
+
 render::ComputeJob make_sparse_label_timepoint_job(LabelDisplay display, std::shared_ptr<const render::HostLabelIds> labels,
                                                    std::vector<Rgb8> lookup, std::function<void(core::Status)> on_done) {
-  render::ComputeJob job;
-  job.slice = [display, labels = std::move(labels), lookup = std::move(lookup)](
-                  render::ComputeContext& ctx) -> core::Result<bool> {
-    auto* r = dynamic_cast<LabelGpuResource*>(ctx.resource(kLabelResource));
-    if (r == nullptr || r->set_id != display.set_id) return true;  // superseded
-    if (!labels) {
-      publish(ctx, *r, LabelDisplay{display.set_id, false, 0, display.mip_shaded});
-      return true;
-    }
-    core::Result<LabelTextures> textures = core::make_error(core::ErrorCode::kInternal, "no textures");
-    if (r->bricked) {
-      textures = LabelTextures::upload_colors(labels->dims(), lookup);
-    } else {
-      // A channel on the whole path: this timepoint's IDs as one texture (a copy for the upload).
-      LabelVolume whole(labels->dims(), glm::dvec3(1.0));
-      labels->read_box({0, 0, 0}, whole.dims, whole.ids);
-      textures = LabelTextures::upload(whole, lookup);
-    }
-    if (!textures) return textures.error();
-    publish(ctx, *r, LabelDisplay{display.set_id, false, 0, display.mip_shaded});  // the old textures die below
-    if (r->bricked) r->host = labels;  // shared with the session, not copied
-    r->textures = std::move(*textures);
-    publish(ctx, *r, display);
-    return true;
-  };
-  job.on_done = std::move(on_done);
-  return job;
+  return timepoint_job(display, nullptr, std::move(labels), std::move(lookup), std::move(on_done));
 }
 
 }  // namespace fluocast::label

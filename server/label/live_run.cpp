@@ -141,13 +141,7 @@ core::Result<LiveLabelResult> LiveLabelRun::finish() {
     out.points = tracker_->points();
     out.events = tracker_->events();
     out.optimal = tracker_->all_matchings_optimal();
-    // The tracker counts from 0; report dataset timepoints.
-    for (auto& tr : out.tracks) {
-      tr.first_t += first_;
-      tr.last_t += first_;
-    }
-    for (auto& pt : out.points) pt.t += first_;
-    for (auto& e : out.events) e.t += first_;
+    shift_timepoints(first_, out.tracks, out.points, out.events);  // the tracker counts from 0
   }
   return std::move(result_);
 }

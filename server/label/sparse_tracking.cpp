@@ -27,6 +27,22 @@ std::size_t map_bytes(const Map& map) {
   return map.size() * (sizeof(typename Map::value_type) + 2 * sizeof(void*)) + map.bucket_count() * sizeof(void*);
 }
 
+// Calls visit(origin) for each 32³ brick of `labels` that holds a label, in brick index order,
+// with that brick's IDs in `ids` (kBrickVoxels, x-fastest; 0 past the volume's end).
+template <typename Visit>
+void for_each_labelled_brick(const render::HostLabelIds& labels, std::vector<std::uint32_t>& ids, Visit&& visit) {
+  const glm::ivec3 grid = (labels.dims() + kEdge - 1) / kEdge;
+  const glm::ivec3 brick_size(kEdge);
+  for (int bz = 0; bz < grid.z; ++bz)
+    for (int by = 0; by < grid.y; ++by)
+      for (int bx = 0; bx < grid.x; ++bx) {
+        const glm::ivec3 lo = glm::ivec3(bx, by, bz) * kEdge;
+        if (!labels.any_label(lo, lo + brick_size)) continue;
+        labels.read_box(lo, brick_size, ids);
+        visit(lo);
+      }
+}
+
 }  // namespace
 
 core::Result<SparseLabels> SparseTracker::add_timepoint(const SparseLabels& labels) {
@@ -38,8 +54,6 @@ core::Result<SparseLabels> SparseTracker::add_timepoint(const SparseLabels& labe
     return core::make_error(core::ErrorCode::kInvalidArgument,
                             "timepoint " + std::to_string(t) + " differs in size from the previous one");
   }
-  const glm::ivec3 grid = (dims + kEdge - 1) / kEdge;
-  const glm::ivec3 brick_size(kEdge);
   std::vector<std::uint32_t> ids(kBrickVoxels), before(kBrickVoxels);
 
   // Pass 1, over the bricks labelled now: each ID's first voxel in raster order (a brick's own
@@ -47,42 +61,37 @@ core::Result<SparseLabels> SparseTracker::add_timepoint(const SparseLabels& labe
   // minimum), and the overlap with the previous timepoint where it has labels too.
   std::unordered_map<std::uint32_t, std::uint64_t> first_voxel;
   std::unordered_map<std::uint64_t, std::uint64_t> weights;  // (track << 32 | ID) → voxels
-  for (int bz = 0; bz < grid.z; ++bz)
-    for (int by = 0; by < grid.y; ++by)
-      for (int bx = 0; bx < grid.x; ++bx) {
-        const glm::ivec3 lo = glm::ivec3(bx, by, bz) * kEdge;
-        if (!now.any_label(lo, lo + brick_size)) continue;
-        now.read_box(lo, brick_size, ids);
-        std::uint32_t last = 0;
-        for (int z = 0; z < kEdge; ++z)
-          for (int y = 0; y < kEdge; ++y)
-            for (int x = 0; x < kEdge; ++x) {
-              const std::uint32_t id = ids[(static_cast<std::size_t>(z) * kEdge + y) * kEdge + x];
-              if (id == 0 || id == last) continue;
-              last = id;
-              const std::uint64_t g =
-                  (static_cast<std::uint64_t>(lo.z + z) * static_cast<std::uint64_t>(dims.y) + static_cast<std::uint64_t>(lo.y + y)) *
-                      static_cast<std::uint64_t>(dims.x) + static_cast<std::uint64_t>(lo.x + x);
-              auto [it, inserted] = first_voxel.try_emplace(id, g);
-              if (!inserted && g < it->second) it->second = g;
-            }
-        if (!previous_ || !previous_->any_label(lo, lo + brick_size)) continue;
-        previous_->read_box(lo, brick_size, before);
-        // Runs of one (track, ID) pair are common inside cells: count them before the map.
-        std::uint64_t run_key = 0, run = 0;
-        for (std::size_t i = 0; i < kBrickVoxels; ++i) {
-          const std::uint32_t a = before[i], b = ids[i];
-          if (a == 0 || b == 0) continue;
-          const std::uint64_t key = (std::uint64_t{a} << 32) | b;
-          if (key != run_key) {
-            if (run > 0) weights[run_key] += run;
-            run_key = key;
-            run = 0;
-          }
-          ++run;
+  for_each_labelled_brick(now, ids, [&](glm::ivec3 lo) {
+    std::uint32_t last = 0;
+    for (int z = 0; z < kEdge; ++z)
+      for (int y = 0; y < kEdge; ++y)
+        for (int x = 0; x < kEdge; ++x) {
+          const std::uint32_t id = ids[(static_cast<std::size_t>(z) * kEdge + y) * kEdge + x];
+          if (id == 0 || id == last) continue;
+          last = id;
+          const std::uint64_t g =
+              (static_cast<std::uint64_t>(lo.z + z) * static_cast<std::uint64_t>(dims.y) + static_cast<std::uint64_t>(lo.y + y)) *
+                  static_cast<std::uint64_t>(dims.x) + static_cast<std::uint64_t>(lo.x + x);
+          auto [it, inserted] = first_voxel.try_emplace(id, g);
+          if (!inserted && g < it->second) it->second = g;
         }
+    if (!previous_ || !previous_->any_label(lo, lo + kEdge)) return;
+    previous_->read_box(lo, glm::ivec3(kEdge), before);
+    // Runs of one (track, ID) pair are common inside cells: count them before the map.
+    std::uint64_t run_key = 0, run = 0;
+    for (std::size_t i = 0; i < kBrickVoxels; ++i) {
+      const std::uint32_t a = before[i], b = ids[i];
+      if (a == 0 || b == 0) continue;
+      const std::uint64_t key = (std::uint64_t{a} << 32) | b;
+      if (key != run_key) {
         if (run > 0) weights[run_key] += run;
+        run_key = key;
+        run = 0;
       }
+      ++run;
+    }
+    if (run > 0) weights[run_key] += run;
+  });
   if (first_voxel.size() != labels.table.count() ||
       std::any_of(first_voxel.begin(), first_voxel.end(), [&](const auto& f) { return labels.table.find(f.first) == nullptr; })) {
     return core::make_error(core::ErrorCode::kInvalidArgument,
@@ -110,23 +119,18 @@ core::Result<SparseLabels> SparseTracker::add_timepoint(const SparseLabels& labe
 
   // Pass 2: the renamed IDs, brick by brick (a brick's run of one ID maps once).
   render::SparseLabelIdsBuilder builder(dims, max_label_bytes_);
-  for (int bz = 0; bz < grid.z; ++bz)
-    for (int by = 0; by < grid.y; ++by)
-      for (int bx = 0; bx < grid.x; ++bx) {
-        const glm::ivec3 lo = glm::ivec3(bx, by, bz) * kEdge;
-        if (!now.any_label(lo, lo + brick_size)) continue;
-        now.read_box(lo, brick_size, ids);
-        std::uint32_t last = 0, last_track = 0;
-        for (auto& id : ids) {
-          if (id == 0) continue;
-          if (id != last) {
-            last = id;
-            last_track = rename.at(id);
-          }
-          id = last_track;
-        }
-        builder.add_brick(lo, ids);
+  for_each_labelled_brick(now, ids, [&](glm::ivec3 lo) {
+    std::uint32_t last = 0, last_track = 0;
+    for (auto& id : ids) {
+      if (id == 0) continue;
+      if (id != last) {
+        last = id;
+        last_track = rename.at(id);
       }
+      id = last_track;
+    }
+    builder.add_brick(lo, ids);
+  });
   const std::size_t renamed_bytes = builder.bytes();
   auto built = builder.finish();
   if (!built) {
@@ -218,13 +222,7 @@ core::Result<SparseTrackingResult> track_sparse(const ChannelAt& channel_at, int
   result.events = tracker.events();
   result.optimal = tracker.all_matchings_optimal();
   result.peak_tracker_bytes = tracker.peak_bytes();
-  // The tracker counts from 0; report dataset timepoints.
-  for (auto& tr : result.tracks) {
-    tr.first_t += first;
-    tr.last_t += first;
-  }
-  for (auto& pt : result.points) pt.t += first;
-  for (auto& e : result.events) e.t += first;
+  shift_timepoints(first, result.tracks, result.points, result.events);  // the tracker counts from 0
   std::sort(result.points.begin(), result.points.end(),
             [](const TrackPoint& a, const TrackPoint& b) { return std::tie(a.track_id, a.t) < std::tie(b.track_id, b.t); });
   return result;

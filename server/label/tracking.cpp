@@ -281,6 +281,15 @@ core::Result<LabelVolume> Tracker::add_timepoint(const LabelVolume& labels) {
   return renamed;
 }
 
+void shift_timepoints(int first, std::span<Track> tracks, std::span<TrackPoint> points, std::span<TrackEvent> events) {
+  for (auto& tr : tracks) {
+    tr.first_t += first;
+    tr.last_t += first;
+  }
+  for (auto& p : points) p.t += first;
+  for (auto& e : events) e.t += first;
+}
+
 core::Result<TrackResult> track_labels(std::span<const LabelVolume> per_timepoint, const TrackParams& params) {
   if (per_timepoint.empty()) return core::make_error(core::ErrorCode::kInvalidArgument, "tracking needs at least one timepoint");
   Tracker tracker(params);

@@ -119,6 +119,10 @@ class Tracker {
   LabelVolume previous_;  // renamed (track IDs)
 };
 
+// Trackers count timepoints from 0: moves tracks, points and events of a run that began at
+// dataset timepoint `first` to dataset timepoints.
+void shift_timepoints(int first, std::span<Track> tracks, std::span<TrackPoint> points, std::span<TrackEvent> events);
+
 struct TrackResult {
   std::vector<LabelVolume> labels;  // renamed per timepoint
   std::vector<Track> tracks;

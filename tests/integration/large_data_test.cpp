@@ -10,7 +10,6 @@
 #include <filesystem>
 #include <map>
 #include <memory>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -21,6 +20,7 @@
 #include "expect_join.hpp"
 #include "image_decode.hpp"
 #include "io/tiff_writer.hpp"
+#include "metrics_page.hpp"
 #include "server_process.hpp"
 #include "ws_test_client.hpp"
 
@@ -61,19 +61,6 @@ std::vector<std::string> serve_args(const fs::path& root, std::vector<std::strin
                                 "--bind", "127.0.0.1", "--still-delay-ms", "50"};
   args.insert(args.end(), extra.begin(), extra.end());
   return args;
-}
-
-// The value of each `name value` line of a Prometheus text page.
-std::map<std::string, double> parse_metrics(const std::string& body) {
-  std::map<std::string, double> out;
-  std::istringstream lines(body);
-  for (std::string line; std::getline(lines, line);) {
-    if (line.empty() || line[0] == '#') continue;
-    const auto space = line.find(' ');
-    if (space == std::string::npos || line.find('{') != std::string::npos) continue;
-    out[line.substr(0, space)] = std::stod(line.substr(space + 1));
-  }
-  return out;
 }
 
 double psnr(const RgbImage& a, const RgbImage& b) {
@@ -141,11 +128,9 @@ class LargeData : public ::testing::Test {
   }
 
   static std::map<std::string, double> metrics(const ServerProcess& server) {
-    auto got = http_get("127.0.0.1", server.port(), "/metrics");
-    EXPECT_TRUE(got.ok());
-    if (!got.ok()) return {};
-    EXPECT_EQ(got->status, 200);
-    return parse_metrics(got->body);
+    auto got = get_metrics(server.port());
+    EXPECT_TRUE(got.ok()) << (got.ok() ? "" : got.error().message);
+    return got.ok() ? *got : std::map<std::string, double>{};
   }
 
   static inline ServerProcess* streamed_ = nullptr;

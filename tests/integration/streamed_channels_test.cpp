@@ -11,7 +11,6 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
-#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -21,6 +20,7 @@
 #include "core/volume.hpp"
 #include "expect_join.hpp"
 #include "io/open_dataset.hpp"
+#include "metrics_page.hpp"
 #include "server_process.hpp"
 #include "ws_test_client.hpp"
 
@@ -63,17 +63,9 @@ std::vector<std::string> serve_args(const fs::path& root) {
 }
 
 std::map<std::string, double> metrics_of(const ServerProcess& server) {
-  std::map<std::string, double> out;
-  auto got = http_get("127.0.0.1", server.port(), "/metrics");
-  EXPECT_TRUE(got.ok());
-  if (!got.ok()) return out;
-  std::istringstream lines(got->body);
-  for (std::string line; std::getline(lines, line);) {
-    if (line.empty() || line[0] == '#' || line.find('{') != std::string::npos) continue;
-    const auto space = line.find(' ');
-    if (space != std::string::npos) out[line.substr(0, space)] = std::stod(line.substr(space + 1));
-  }
-  return out;
+  auto got = get_metrics(server.port());
+  EXPECT_TRUE(got.ok()) << (got.ok() ? "" : got.error().message);
+  return got.ok() ? *got : std::map<std::string, double>{};
 }
 
 // The derived channel the server keeps in its state directory, read whole.

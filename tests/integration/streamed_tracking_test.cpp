@@ -11,7 +11,7 @@
 #include <algorithm>
 #include <filesystem>
 #include <map>
-#include <sstream>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -21,6 +21,7 @@
 #include "io/tiff_writer.hpp"
 #include "label/components.hpp"
 #include "label/tracking.hpp"
+#include "metrics_page.hpp"
 #include "server_process.hpp"
 #include "tracking_series.hpp"
 #include "ws_test_client.hpp"
@@ -46,17 +47,9 @@ std::vector<std::string> serve_args(const fs::path& root, std::vector<std::strin
 }
 
 std::map<std::string, double> metrics_of(const ServerProcess& server) {
-  std::map<std::string, double> out;
-  auto got = http_get("127.0.0.1", server.port(), "/metrics");
-  EXPECT_TRUE(got.ok());
-  if (!got.ok()) return out;
-  std::istringstream lines(got->body);
-  for (std::string line; std::getline(lines, line);) {
-    if (line.empty() || line[0] == '#' || line.find('{') != std::string::npos) continue;
-    const auto space = line.find(' ');
-    if (space != std::string::npos) out[line.substr(0, space)] = std::stod(line.substr(space + 1));
-  }
-  return out;
+  auto got = get_metrics(server.port());
+  EXPECT_TRUE(got.ok()) << (got.ok() ? "" : got.error().message);
+  return got.ok() ? *got : std::map<std::string, double>{};
 }
 
 // A joined client that acknowledges frames and notes what passes by.
@@ -170,26 +163,25 @@ class StreamedTracking : public ::testing::Test {
     auto streamed = ServerProcess::start(
         FLUOCAST_BINARY, serve_args(root_, {"--cache-mb", "16", "--brick-cache-mb", "4", "--gpu-budget-mb", "16"}));
     ASSERT_TRUE(streamed.ok()) << streamed.error().message;
-    streamed_ = std::move(*streamed).release();
+    streamed_ = std::move(*streamed);
     // In memory and drawn whole (18 MiB < 48), but the render thread's tracking would keep
     // 20–36 B per voxel on the GPU: over half the budget, so it goes on sparsely.
     auto whole = ServerProcess::start(FLUOCAST_BINARY, serve_args(root_, {"--cache-mb", "256", "--gpu-budget-mb", "48"}));
     ASSERT_TRUE(whole.ok()) << whole.error().message;
-    whole_ = std::move(*whole).release();
+    whole_ = std::move(*whole);
   }
   static void TearDownTestSuite() {
-    for (ServerProcess** server : {&streamed_, &whole_}) {
-      if (*server != nullptr) {
-        EXPECT_EQ((*server)->stop(), 0);
+    for (auto* server : {&streamed_, &whole_}) {
+      if (*server) {
+        EXPECT_EQ((*server)->stop(), 0) << "a clean exit";
       }
-      delete *server;
-      *server = nullptr;
+      server->reset();
     }
     fs::remove_all(root_);
   }
   static inline fs::path root_;
-  static inline ServerProcess* streamed_ = nullptr;
-  static inline ServerProcess* whole_ = nullptr;
+  static inline std::unique_ptr<ServerProcess> streamed_;
+  static inline std::unique_ptr<ServerProcess> whole_;
 };
 
 TEST_F(StreamedTracking, TracksOfAStreamedSeriesEqualTheInMemoryServersAndTheDenseTrackers) {
