@@ -21,6 +21,7 @@
 #include "image_decode.hpp"
 #include "io/tiff_writer.hpp"
 #include "metrics_page.hpp"
+#include "noting_client.hpp"
 #include "server_process.hpp"
 #include "ws_test_client.hpp"
 
@@ -74,20 +75,11 @@ double psnr(const RgbImage& a, const RgbImage& b) {
 }
 
 // A joined client that acknowledges every frame and keeps the newest.
-struct Peer : JoinedClient {
-  std::uint64_t seq = 10;
+struct Peer : NotingClient<Peer> {
   std::optional<v1::Frame> last_frame;
-  std::optional<v1::ServerMessage> until(const std::function<bool(const v1::ServerMessage&)>& match,
-                                         std::chrono::milliseconds timeout = 120s) {
-    auto m = client->receive_until(match, timeout, [this](const v1::ServerMessage& skipped) { note(skipped); });
-    if (m) note(*m);
-    return m;
-  }
   void note(const v1::ServerMessage& m) {
-    if (m.has_frame()) {
-      client->send(make_frame_ack(++seq, m.frame()));
-      last_frame = m.frame();
-    }
+    ack(m);
+    if (m.has_frame()) last_frame = m.frame();
   }
 };
 

@@ -21,6 +21,7 @@
 #include "expect_join.hpp"
 #include "io/open_dataset.hpp"
 #include "metrics_page.hpp"
+#include "noting_client.hpp"
 #include "server_process.hpp"
 #include "ws_test_client.hpp"
 
@@ -81,17 +82,10 @@ core::Volume stored_channel(const fs::path& state, const std::string& session, i
   return *(*tp)->channels.front();
 }
 
-struct Peer : JoinedClient {
-  std::uint64_t seq = 10;
+struct Peer : NotingClient<Peer> {
   std::vector<v1::JobProgress> progress;
-  std::optional<v1::ServerMessage> until(const std::function<bool(const v1::ServerMessage&)>& match,
-                                         std::chrono::milliseconds timeout = 120s) {
-    auto m = client->receive_until(match, timeout, [this](const v1::ServerMessage& skipped) { note(skipped); });
-    if (m) note(*m);
-    return m;
-  }
   void note(const v1::ServerMessage& m) {
-    if (m.has_frame()) client->send(make_frame_ack(++seq, m.frame()));
+    ack(m);
     if (m.has_job_progress()) progress.push_back(m.job_progress());
   }
   // The SceneState that brings the dataset to `channels` channels.

@@ -22,6 +22,7 @@
 #include "label/components.hpp"
 #include "label/tracking.hpp"
 #include "metrics_page.hpp"
+#include "noting_client.hpp"
 #include "server_process.hpp"
 #include "tracking_series.hpp"
 #include "ws_test_client.hpp"
@@ -53,23 +54,14 @@ std::map<std::string, double> metrics_of(const ServerProcess& server) {
 }
 
 // A joined client that acknowledges frames and notes what passes by.
-struct Peer : JoinedClient {
-  std::uint64_t seq = 10;
+struct Peer : NotingClient<Peer> {
   std::vector<v1::JobProgress> progress;
   std::optional<v1::LabelState> label_state;
   std::optional<v1::ComponentList> components;
   std::vector<int> frame_timepoints;
-  std::optional<v1::ServerMessage> until(const std::function<bool(const v1::ServerMessage&)>& match,
-                                         std::chrono::milliseconds timeout = 180s) {
-    auto m = client->receive_until(match, timeout, [this](const v1::ServerMessage& skipped) { note(skipped); });
-    if (m) note(*m);
-    return m;
-  }
   void note(const v1::ServerMessage& m) {
-    if (m.has_frame()) {
-      client->send(make_frame_ack(++seq, m.frame()));
-      frame_timepoints.push_back(static_cast<int>(m.frame().timepoint()));
-    }
+    ack(m);
+    if (m.has_frame()) frame_timepoints.push_back(static_cast<int>(m.frame().timepoint()));
     if (m.has_job_progress()) progress.push_back(m.job_progress());
     if (m.has_label_state()) label_state = m.label_state();
     if (m.has_component_list()) components = m.component_list();
