@@ -5,7 +5,7 @@
 // live Brainbow job on a bricked channel publishes host IDs that draw like the whole path, and a
 // Brainbow whose label volumes do not fit the budget is refused with a clear error; the components
 // of a selection on a channel streamed from disk, kept as the painted bricks' IDs only, draw like
-// the same components held whole (issue #9 p5).
+// the same components held whole, and so do the timepoints of a sparsely tracked set (issue #9 p5).
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -21,6 +21,7 @@
 #include "label/live_job.hpp"
 #include "label/palette.hpp"
 #include "label/selection_components.hpp"
+#include "label/sparse_tracking.hpp"
 #include "reference/render/reference_raycaster.hpp"
 #include "render/brick_layout.hpp"
 #include "render/compute.hpp"
@@ -29,6 +30,7 @@
 #include "render/render_thread.hpp"
 #include "segment/sparse_mask.hpp"
 #include "synthetic_cells.hpp"
+#include "tracking_series.hpp"
 
 namespace fluocast::label {
 namespace {
@@ -498,6 +500,86 @@ TEST(BrickedLabels, SparseComponentsOfAStreamedChannelDrawLikeTheDenseOnes) {
   const auto plain = render(*sparse_thread, streamed_tp, scene, 64);
   ASSERT_TRUE(labelled.ok() && plain.ok());
   EXPECT_LT(fluocast::reference::compare_rgba8(plain.value()->rgba, labelled.value()->rgba).psnr_db, 30.0);
+}
+
+// Issue #9 p5: a tracking set tracked sparsely (a streamed or over-budget channel) follows the time
+// slider through the sparse timepoint job: a timepoint's renamed sparse IDs draw exactly like the
+// dense Tracker's renamed volume of that timepoint shown by the dense timepoint job, drawn in
+// bricks (host IDs) and whole (a texture expanded from the sparse IDs).
+TEST(BrickedLabels, SparselyTrackedTimepointsDrawLikeTheDenseOnes) {
+  const glm::ivec3 dims{64, 48, 32};
+  std::vector<std::shared_ptr<core::Timepoint>> timepoints;
+  std::vector<LabelVolume> components;
+  for (int t = 0; t < 2; ++t) {
+    auto volume = std::make_shared<core::Volume>(reference::event_series_timepoint(dims, t));
+    auto mask = threshold_mask(*volume, 0.1f);
+    ASSERT_TRUE(mask.ok());
+    auto labelled = connected_components(*mask, Connectivity::k26);
+    ASSERT_TRUE(labelled.ok());
+    components.push_back(std::move(*labelled));
+    timepoints.push_back(std::make_shared<core::Timepoint>());
+    timepoints.back()->channels.push_back(std::move(volume));
+  }
+  auto dense = track_labels(components);
+  ASSERT_TRUE(dense.ok());
+  auto tracked = track_sparse([&](int t) -> core::Result<std::shared_ptr<const core::Volume>> {
+    return timepoints[static_cast<std::size_t>(t)]->channels[0];
+  }, 0, 1, threshold_labeller(0.1f));
+  ASSERT_TRUE(tracked.ok()) << tracked.error().message;
+  auto sparse = live_sparse_tracking(std::move(*tracked), 3);
+  ASSERT_TRUE(sparse.ok());
+  core::DatasetInfo info;
+  info.dims = dims;
+  info.channel_count = 1;
+  info.timepoint_count = 2;
+  info.type = core::DataType::kU8;
+  info.voxel_size_um = timepoints[0]->channels[0]->spacing_um();
+  info.channels.resize(1);
+  core::Scene scene = render::make_default_scene(info, 1.0);
+  scene.channels[0].low_threshold = 0.1f;
+  core::orbit(scene.view.camera, 0.4, 0.5);
+  const LabelDisplay display{1, true, 0, false};
+  for (const int brick : {kBrick, 0}) {
+    SCOPED_TRACE(brick > 0 ? "in bricks" : "whole");
+    render::RenderThreadOptions options;
+    options.brick_size = brick;
+    auto sparse_thread = start(options);
+    auto dense_thread = start(options);
+    ASSERT_TRUE(sparse_thread && dense_thread);
+    // Both sets start at timepoint 0, then the slider moves to 1.
+    LabelSetUpload upload;
+    upload.set_id = 1;
+    upload.timepoint = timepoints[0];
+    upload.lookup = sparse->lookup;
+    upload.sparse = sparse->sparse_series[0];
+    ASSERT_TRUE(run_compute(*sparse_thread, make_label_set_job(upload, {})).ok());
+    upload.sparse = nullptr;
+    upload.dense = std::make_shared<const LabelVolume>(dense->labels[0]);
+    ASSERT_TRUE(run_compute(*dense_thread, make_label_set_job(upload, {})).ok());
+    ++scene.revision;
+    const auto before = render(*sparse_thread, timepoints[1], scene, 64);
+    ASSERT_TRUE(run_compute(*sparse_thread, make_sparse_label_timepoint_job(display, sparse->sparse_series[1], sparse->lookup, {})).ok());
+    ASSERT_TRUE(run_compute(*dense_thread, make_label_timepoint_job(display, std::make_shared<const LabelVolume>(dense->labels[1]),
+                                                                    sparse->lookup, {}))
+                    .ok());
+    ++scene.revision;
+    const auto from_sparse = render(*sparse_thread, timepoints[1], scene, 64);
+    const auto from_dense = render(*dense_thread, timepoints[1], scene, 64);
+    ASSERT_TRUE(before.ok() && from_sparse.ok() && from_dense.ok());
+    EXPECT_EQ(fluocast::reference::compare_rgba8(from_sparse.value()->rgba, from_dense.value()->rgba).max_abs, 0.0)
+        << "the sparse timepoint draws exactly like the dense one";
+    EXPECT_GT(fluocast::reference::compare_rgba8(before.value()->rgba, from_sparse.value()->rgba).max_abs, 0.0)
+        << "the job switched the shown labels to timepoint 1";
+    // Outside the set's range (no IDs) the set is hidden.
+    ASSERT_TRUE(run_compute(*sparse_thread, make_sparse_label_timepoint_job(display, nullptr, sparse->lookup, {})).ok());
+    ASSERT_TRUE(run_compute(*dense_thread, make_label_display_job(LabelDisplay{1, false, 0, false}, {})).ok());
+    ++scene.revision;
+    const auto hidden = render(*sparse_thread, timepoints[1], scene, 64);
+    const auto plain = render(*dense_thread, timepoints[1], scene, 64);
+    ASSERT_TRUE(hidden.ok() && plain.ok());
+    EXPECT_EQ(fluocast::reference::compare_rgba8(hidden.value()->rgba, plain.value()->rgba).max_abs, 0.0);
+    EXPECT_EQ(sparse_thread->stats().gl_errors, 0u);
+  }
 }
 
 }  // namespace
