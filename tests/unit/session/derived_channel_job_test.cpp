@@ -99,6 +99,9 @@ TEST(DerivedChannelJob, AStreamedCalculationIsAJobThatCancelsCleanlyOrAddsTheCha
   client.send(hello_message(1, "", "", 64, 48));
   ASSERT_TRUE(pump_until([&] { return client.sink->count(v1::ServerMessage::kWelcome) == 1; }, 10s));
   const std::string session_id = client.sink->messages().front().welcome().session_id();
+  // The join's histograms read every channel off the strand: done before the gate closes, so the
+  // only read waiting below is the calculation's.
+  ASSERT_TRUE(pump_until([&] { return client.sink->count(v1::ServerMessage::kHistogram) == tp->channels.size(); }, 10s));
   const auto progress_of = [&](std::uint64_t job, v1::JobState state) {
     for (const auto& m : client.sink->messages()) {
       if (m.has_job_progress() && m.job_progress().job_id() == job && m.job_progress().state() == state) return true;
@@ -119,7 +122,8 @@ TEST(DerivedChannelJob, AStreamedCalculationIsAJobThatCancelsCleanlyOrAddsTheCha
   calc.mutable_channel_calculation()->set_op(v1::CHANNEL_OP_INVERT);
   calc.mutable_channel_calculation()->set_channel_a(0);
   client.send(calc);
-  ASSERT_TRUE(pump_until([&] { return first_job() != 0 && sources[0]->waiting() == 1; }, 10s));
+  ASSERT_TRUE(pump_until([&] { return first_job() != 0 && sources[0]->waiting() == 1; }, 10s))
+      << "waiting on channel 0: " << sources[0]->waiting();
   const std::uint64_t job = first_job();
   EXPECT_TRUE(progress_of(job, v1::JOB_STATE_RUNNING));
   v1::ClientMessage cancel;
