@@ -8,12 +8,14 @@ add_library(fluocast_label
   components.cpp
   sparse_components.cpp
   selection_components.cpp
+  tiled_brainbow.cpp
   palette.cpp
   tracking.cpp
   sparse_tracking.cpp
   gpu_label_job.cpp
   label_textures.cpp
   live_run.cpp
+  tiled_run.cpp
   live_job.cpp
   batch.cpp)
 add_library(fluocast::label ALIAS fluocast_label)

@@ -110,16 +110,23 @@ core::Status GpuLabelJob::dispatch(const gpu::ShaderProgram& program) const {
 
 core::Result<GpuLabelJob> GpuLabelJob::create_brainbow(gpu::ShaderLibrary& shaders, const core::Volume& volume,
                                                        BrainbowParams params) {
-  gpu::detail::check_gl_thread();
-  if (auto s = validate(params); !s) return s.error();
   auto intensity = normalized_intensity(volume);
   if (!intensity) return intensity.error();
-  auto grid = ShuffleGrid::create(volume.dims());
+  return create_brainbow(shaders, *intensity, volume.dims(), volume.spacing_um(), std::move(params));
+}
+
+core::Result<GpuLabelJob> GpuLabelJob::create_brainbow(gpu::ShaderLibrary& shaders, std::span<const float> normalized,
+                                                       glm::ivec3 dims, glm::dvec3 spacing_um, BrainbowParams params) {
+  gpu::detail::check_gl_thread();
+  if (auto s = validate(params); !s) return s.error();
+  auto grid = ShuffleGrid::create(dims);
   if (!grid) return grid.error();
-  GpuLabelJob job(shaders, *grid, volume.spacing_um(), std::move(params));
+  if (normalized.size() != LabelVolume::voxel_count_of(dims)) {
+    return core::make_error(core::ErrorCode::kInvalidArgument, "intensity size does not match dims");
+  }
+  GpuLabelJob job(shaders, *grid, spacing_um, std::move(params));
   if (auto s = job.allocate(true); !s) return s.error();
-  const glm::ivec3 d = volume.dims();
-  glTextureSubImage3D(job.intensity_.id(), 0, 0, 0, 0, d.x, d.y, d.z, GL_RED, GL_FLOAT, intensity->data());
+  glTextureSubImage3D(job.intensity_.id(), 0, 0, 0, 0, dims.x, dims.y, dims.z, GL_RED, GL_FLOAT, normalized.data());
   auto init = compute_program(shaders, "label/init_ids.comp.glsl");
   if (!init) return init.error();
   set_grid_uniforms(**init, job.grid_);

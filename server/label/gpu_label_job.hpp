@@ -8,6 +8,7 @@
 //
 // GL thread only: every call, including destruction, must happen where the context is current.
 #include <cstdint>
+#include <span>
 #include <vector>
 
 #include "core/result.hpp"
@@ -29,6 +30,10 @@ class GpuLabelJob {
   // Brainbow of a scalar volume (SPEC §7).
   static core::Result<GpuLabelJob> create_brainbow(gpu::ShaderLibrary& shaders, const core::Volume& volume,
                                                    BrainbowParams params);
+  // The same on intensities already normalized (a tile of a larger channel, normalized by the
+  // channel's scale rather than the tile's maximum).
+  static core::Result<GpuLabelJob> create_brainbow(gpu::ShaderLibrary& shaders, std::span<const float> normalized,
+                                                   glm::ivec3 dims, glm::dvec3 spacing_um, BrainbowParams params);
   // 26-connected components of the nonzero voxels of mask by ID propagation with shuffled IDs
   // (§5.2.1: "it converges to the labeled connected components of the mask"). Stops when an
   // 8-iteration window changes nothing; max_iterations = 0 means voxel_count (always enough).

@@ -85,4 +85,20 @@ core::Result<std::vector<float>> normalized_intensity(const core::Volume& volume
   return out;
 }
 
+double intensity_inverse_scale(const core::Volume& volume) {
+  if (volume.type() == core::DataType::kU8) return 1.0 / 255.0;
+  double max_value = volume.max_value();
+  if (!volume.is_streamed()) {
+    max_value = 0.0;
+    if (volume.type() == core::DataType::kU16) {
+      for (auto v : volume.as<const std::uint16_t>()) max_value = std::max<double>(max_value, v);
+    } else {
+      for (auto v : volume.as<const float>()) {
+        if (std::isfinite(v)) max_value = std::max<double>(max_value, v);
+      }
+    }
+  }
+  return max_value > 0.0 ? 1.0 / max_value : 0.0;
+}
+
 }  // namespace fluocast::label

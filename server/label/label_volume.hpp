@@ -2,6 +2,8 @@
 // Plain data shared by every label algorithm: a 32-bit ID volume (0 = background) and the
 // normalized intensities the measures read. No GL, no protobuf: the session and the renderer
 // translate these to their own types.
+#include <algorithm>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <functional>
@@ -43,6 +45,14 @@ core::Status validate_volume(const core::Volume& volume);
 // is not dark and the thesis' parameters (t1 = 1.0, σ = 0.5) mean the same for every type.
 // NaN/Inf become 0. Errors on an invalid volume.
 core::Result<std::vector<float>> normalized_intensity(const core::Volume& volume);
+// 1 / the scale normalized_intensity divides by: 1/255 for u8, 1 / the finite maximum for u16 and
+// f32 (a streamed channel's from its open-time survey, so nothing is read); 0 for an all-zero one.
+double intensity_inverse_scale(const core::Volume& volume);
+// One storage value normalized as normalized_intensity does (f32: non-finite or negative → 0, ≤ 1).
+inline float normalized_value(double value, double inverse_scale, bool is_float) {
+  if (!is_float) return static_cast<float>(value * inverse_scale);
+  return std::isfinite(value) && value > 0.0 ? static_cast<float>(std::min(1.0, value * inverse_scale)) : 0.0f;
+}
 
 // Job progress for work done in slices on the render thread or in a batch command.
 struct JobProgress {

@@ -2,10 +2,14 @@
 
 #include <algorithm>
 #include <optional>
+#include <string>
 #include <utility>
+
+#include <glm/common.hpp>
 
 #include "label/label_textures.hpp"
 #include "label/live_run.hpp"
+#include "label/tiled_run.hpp"
 #include "render/compute.hpp"
 #include "render/host_label_ids.hpp"
 
@@ -14,6 +18,9 @@ namespace fluocast::label {
 namespace {
 
 constexpr const char* kLabelResource = "labels";
+// Tile cores of at most 128³ (a 144³ box, 36 B a voxel with the cell measure: ~100 MiB of GPU
+// memory) also where no GPU budget is set.
+constexpr int kLargestTileCore = 128;
 
 // The GL side of one label set, kept under the key until the next set replaces it or the key is
 // forgotten (destroyed on the GL thread either way).
@@ -77,11 +84,31 @@ void publish(render::ComputeContext& ctx, const LabelGpuResource& r, const Label
   ctx.set_overlay(r.channel, overlay);
 }
 
+// Uploads a one-timepoint label set (whole IDs or a streamed channel's label bricks) and shows it
+// on its channel in place of the key's previous set.
+core::Status show_label_set(render::ComputeContext& ctx, const LabelSetUpload& upload) {
+  if (!upload.timepoint || (!upload.dense && !upload.sparse)) {
+    return core::make_error(core::ErrorCode::kInvalidArgument, "a label set needs its timepoint and IDs");
+  }
+  auto shown = shown_ids(ctx.bricked(*upload.timepoint), upload.dense, upload.sparse, upload.lookup);
+  if (!shown) return shown.error();
+  if (auto* old = dynamic_cast<LabelGpuResource*>(ctx.resource(kLabelResource)); old != nullptr) {
+    publish(ctx, *old, LabelDisplay{old->set_id, false, 0, false});  // its textures die with the resource
+  }
+  auto resource =
+      std::make_unique<LabelGpuResource>(upload.set_id, upload.channel, std::move(shown->textures), std::move(shown->host));
+  publish(ctx, *resource, LabelDisplay{upload.set_id, true, 0, upload.mip_shaded});
+  ctx.put_resource(kLabelResource, std::move(resource));
+  return {};
+}
+
 struct Work {
   LiveJobRequest request;
   LiveJobCallbacks callbacks;
   std::optional<LiveLabelRun> run;
   std::optional<core::Error> too_large;  // tracking that does not fit, handed to on_too_large
+  std::unique_ptr<TiledBrainbowRun> tiled;  // Brainbow of a channel that cannot be labelled whole
+  double reported_fraction = -1.0;
 
   core::Result<std::shared_ptr<const core::Timepoint>> timepoint_at(int t) const {
     if (request.loaded && request.loaded->index == t) return request.loaded;
@@ -124,9 +151,12 @@ struct Work {
     if (!r.dataset) return core::make_error(core::ErrorCode::kInvalidArgument, "no dataset to label");
     auto volume = volume_at(r.first_timepoint);
     if (!volume) return volume.error();
-    // Timepoints of a dataset share their size: the first tells whether the range fits.
-    if (auto s = fits(ctx, **volume); !s) {
-      if (r.tracking && s.error().code == core::ErrorCode::kResourceExhausted && callbacks.on_too_large) {
+    if (!r.tracking) {
+      // Whole label volumes when they fit the budget (IDs equal to a whole-volume run), else tiles.
+      if ((*volume)->is_streamed() || !reserve(ctx, **volume)) return start_tiled(ctx, *volume);
+    } else if (auto s = fits(ctx, **volume); !s) {
+      // Timepoints of a dataset share their size: the first tells whether the range fits.
+      if (s.error().code == core::ErrorCode::kResourceExhausted && callbacks.on_too_large) {
         too_large = s.error();
         return {};
       }
@@ -145,11 +175,73 @@ struct Work {
     return {};
   }
 
+  // A channel streamed from disk, or whose whole label volumes do not fit the GPU budget: Brainbow
+  // tile by tile, with the largest tile core whose box the budget grants.
+  core::Status start_tiled(render::ComputeContext& ctx, std::shared_ptr<const core::Volume> volume) {
+    TiledBrainbowOptions options;
+    core::Status granted = core::make_error(core::ErrorCode::kResourceExhausted, "no tile fits");
+    for (int edge = kLargestTileCore; edge >= render::HostLabelIds::kBrickEdge; edge -= render::HostLabelIds::kBrickEdge) {
+      const glm::ivec3 box = glm::min(glm::ivec3(edge + 2 * options.halo), volume->dims());
+      granted = ctx.reserve_gpu_bytes(static_cast<std::size_t>(brainbow_gpu_bytes(box, request.params)));
+      if (granted) {
+        options.tile_core = edge;
+        break;
+      }
+    }
+    if (!granted) {
+      return core::make_error(granted.error().code, "Synthetic Brainbow in tiles of 32³ voxels (plus a halo of " +
+                                                        std::to_string(options.halo) + ") " + granted.error().message +
+                                                        "; raise --gpu-budget-mb");
+    }
+    auto created = TiledBrainbowRun::create(ctx.shaders(), std::move(volume), request.params, options);
+    if (!created) return created.error();
+    tiled = std::move(*created);
+    return {};
+  }
+
+  // A tile slice; when the last tile is stitched the set is shown (its label bricks on the host).
+  core::Result<bool> step_tiled(render::ComputeContext& ctx) {
+    auto progress = tiled->step(request.slice_budget_ms);
+    if (!progress) return progress.error();
+    if (!progress->finished) {
+      // Slices that wait for a tile's read report nothing new (the session sends what changed).
+      if (callbacks.on_progress && progress->fraction != reported_fraction) {
+        reported_fraction = progress->fraction;
+        callbacks.on_progress(LiveProgress{progress->fraction, request.first_timepoint, false});
+      }
+      return false;
+    }
+    auto done = tiled->finish();
+    tiled.reset();
+    if (!done) return done.error();
+    (void)ctx.reserve_gpu_bytes(0);
+    LiveLabelResult result;
+    result.first_timepoint = result.last_timepoint = request.first_timepoint;
+    result.in_tiles = true;
+    result.components.push_back(std::move(done->table));
+    result.colors = std::move(done->colors);
+    result.lookup = std::move(done->lookup);
+    result.sparse_labels = std::move(done->labels);
+    auto timepoint = timepoint_at(request.first_timepoint);
+    if (!timepoint) return timepoint.error();
+    LabelSetUpload upload;
+    upload.set_id = request.set_id;
+    upload.channel = request.channel;
+    upload.timepoint = std::move(*timepoint);
+    upload.sparse = result.sparse_labels;
+    upload.lookup = result.lookup;
+    upload.mip_shaded = request.mip_shaded;
+    if (auto s = show_label_set(ctx, upload); !s) return s.error();
+    if (callbacks.on_finished) callbacks.on_finished(std::move(result), 0);
+    return true;
+  }
+
   // The job's slice; the GPU reservation ends with the job (done, failed or cancelled by flag).
   core::Result<bool> slice(render::ComputeContext& ctx) {
     auto result = step(ctx);
     if (!result || *result) {
       run.reset();
+      tiled.reset();
       (void)ctx.reserve_gpu_bytes(0);
     }
     return result;
@@ -158,15 +250,17 @@ struct Work {
   core::Result<bool> step(render::ComputeContext& ctx) {
     if (request.cancelled && request.cancelled->load()) {
       run.reset();
+      tiled.reset();
       return true;
     }
-    if (!run) {
+    if (!run && !tiled) {
       if (auto s = start(ctx); !s) return s.error();
       if (too_large) {  // the caller tracks sparsely instead
         callbacks.on_too_large(*too_large);
         return true;
       }
     }
+    if (tiled) return step_tiled(ctx);
     auto progress = run->step(request.slice_budget_ms);
     if (!progress) return progress.error();
     if (!progress->finished) {
@@ -222,18 +316,7 @@ render::ComputeJob make_label_set_job(LabelSetUpload upload, std::function<void(
   render::ComputeJob job;
   job.slice = [upload = std::move(upload)](render::ComputeContext& ctx) -> core::Result<bool> {
     if (upload.cancelled && upload.cancelled->load()) return true;
-    if (!upload.timepoint || (!upload.dense && !upload.sparse)) {
-      return core::make_error(core::ErrorCode::kInvalidArgument, "a label set needs its timepoint and IDs");
-    }
-    auto shown = shown_ids(ctx.bricked(*upload.timepoint), upload.dense, upload.sparse, upload.lookup);
-    if (!shown) return shown.error();
-    if (auto* old = dynamic_cast<LabelGpuResource*>(ctx.resource(kLabelResource)); old != nullptr) {
-      publish(ctx, *old, LabelDisplay{old->set_id, false, 0, false});  // its textures die with the resource
-    }
-    auto resource =
-        std::make_unique<LabelGpuResource>(upload.set_id, upload.channel, std::move(shown->textures), std::move(shown->host));
-    publish(ctx, *resource, LabelDisplay{upload.set_id, true, 0, upload.mip_shaded});
-    ctx.put_resource(kLabelResource, std::move(resource));
+    if (auto s = show_label_set(ctx, upload); !s) return s.error();
     return true;
   };
   job.on_done = std::move(on_done);

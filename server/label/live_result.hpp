@@ -34,9 +34,10 @@ struct LiveLabelResult {
   ColorTable colors;                       // one table for all timepoints (a track keeps its colour)
   std::vector<Rgb8> lookup;                // dense, indexed by ID
   LiveTracks tracks;                       // tracking only
-  // Components instead of Brainbow/tracking (issue #9 p5): of a selection, or of a channel streamed
-  // from disk thresholded at the Brainbow foreground threshold. On a streamed channel the labels of
-  // the one timepoint are kept sparse (the labelled bricks only) here instead of in `labels`.
+  // Components instead of Brainbow/tracking (issue #9 p5): of a selection, or of a channel's
+  // foreground thresholded at the Brainbow foreground threshold (label::threshold_components). On
+  // a streamed channel the labels of the one timepoint are kept sparse (the labelled bricks only)
+  // here instead of in `labels`.
   ComponentsOf components_of = ComponentsOf::kNone;
   bool six_connected = false;
   std::shared_ptr<const render::HostLabelIds> sparse_labels;
@@ -45,6 +46,9 @@ struct LiveLabelResult {
   // its timepoints were labelled by threshold components rather than Brainbow.
   std::vector<std::shared_ptr<const render::HostLabelIds>> sparse_series;
   bool threshold_labelled = false;
+  // Brainbow labelled tile by tile (label/tiled_brainbow.hpp: a channel streamed from disk, or
+  // over the GPU budget): a Brainbow set whose one timepoint's IDs are `sparse_labels`.
+  bool in_tiles = false;
 };
 
 struct LiveProgress {

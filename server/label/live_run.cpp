@@ -24,6 +24,11 @@ core::Status check_live_tracking_bytes(std::size_t voxels, int first, int last) 
   return {};
 }
 
+int next_slice_iterations(int iterations, double elapsed_ms, double budget_ms) {
+  const double scale = elapsed_ms > 0.05 ? budget_ms / elapsed_ms : 2.0;
+  return std::clamp(static_cast<int>(iterations * std::clamp(scale, 0.5, 2.0)), 1, kMaxIterationsPerStep);
+}
+
 core::Result<LiveLabelRun> LiveLabelRun::brainbow(gpu::ShaderLibrary& shaders, std::shared_ptr<const core::Volume> volume,
                                                   int timepoint, BrainbowParams params) {
   if (!volume) return invalid("no volume to label");
@@ -104,10 +109,7 @@ core::Result<LiveProgress> LiveLabelRun::step(double budget_ms) {
   if (!p) return p.error();
   glFinish();  // the budget is GPU time: wait for this slice before the next frame
   const double ms = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
-  // Aim the next slice at the budget (a slice is at least one iteration).
-  const double scale = ms > 0.05 ? budget_ms / ms : 2.0;
-  iterations_per_step_ = std::clamp(static_cast<int>(iterations_per_step_ * std::clamp(scale, 0.5, 2.0)), 1,
-                                    kMaxIterationsPerStep);
+  iterations_per_step_ = next_slice_iterations(iterations_per_step_, ms, budget_ms);
   const int span = last_ - first_ + 1;
   const int done_timepoints = t_ - first_;
   LiveProgress progress;

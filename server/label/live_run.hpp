@@ -28,6 +28,10 @@ inline constexpr std::uint64_t kMaxLiveTrackingBytes = 1ull << 30;
 // kResourceExhausted when timepoints first..last of `voxels` each are over that bound.
 core::Status check_live_tracking_bytes(std::size_t voxels, int first, int last);
 
+// The iterations of the next GPU slice, aimed at `budget_ms` from the last slice's `elapsed_ms`
+// (at least one, at most 64, changing by at most 2x per slice).
+int next_slice_iterations(int iterations, double elapsed_ms, double budget_ms);
+
 class LiveLabelRun {
  public:
   // Loads timepoint t's channel volume (called on the GL thread, once per timepoint).

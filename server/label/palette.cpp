@@ -84,16 +84,29 @@ std::vector<std::pair<std::uint32_t, std::uint32_t>> adjacent_ids(const LabelVol
 }
 
 core::Result<ColorTable> assign_colors(std::span<const LabelVolume* const> volumes, std::uint32_t seed) {
-  std::unordered_map<std::uint32_t, std::vector<std::uint32_t>> neighbours;
+  std::vector<std::uint32_t> ids;
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> pairs;
   for (const LabelVolume* v : volumes) {
     if (v == nullptr) return core::make_error(core::ErrorCode::kInvalidArgument, "null label volume");
     if (auto s = validate(*v); !s) return s.error();
+    std::uint32_t last = 0;
     for (auto id : v->ids)
-      if (id != 0) neighbours.try_emplace(id);
-    for (auto [a, b] : adjacent_ids(*v)) {
-      neighbours[a].push_back(b);
-      neighbours[b].push_back(a);
-    }
+      if (id != 0 && id != last) ids.push_back(last = id);
+    const auto adjacent = adjacent_ids(*v);
+    pairs.insert(pairs.end(), adjacent.begin(), adjacent.end());
+  }
+  return assign_colors(ids, pairs, seed);
+}
+
+ColorTable assign_colors(std::span<const std::uint32_t> ids, std::span<const std::pair<std::uint32_t, std::uint32_t>> touching,
+                         std::uint32_t seed) {
+  std::unordered_map<std::uint32_t, std::vector<std::uint32_t>> neighbours;
+  for (auto id : ids)
+    if (id != 0) neighbours.try_emplace(id);
+  for (auto [a, b] : touching) {
+    if (a == 0 || b == 0 || a == b) continue;
+    neighbours[a].push_back(b);
+    neighbours[b].push_back(a);
   }
   std::vector<std::uint32_t> order;
   order.reserve(neighbours.size());

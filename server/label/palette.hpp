@@ -5,6 +5,7 @@
 // choice is seeded and stable, and a tracked cell keeps its colour because it keeps its ID.
 #include <cstdint>
 #include <span>
+#include <utility>
 #include <vector>
 
 #include <glm/vec3.hpp>
@@ -44,6 +45,9 @@ std::vector<std::pair<std::uint32_t, std::uint32_t>> adjacent_ids(const LabelVol
 // hashed colour, else the free palette entry farthest in RGB from its neighbours' colours.
 core::Result<ColorTable> assign_colors(std::span<const LabelVolume* const> volumes, std::uint32_t seed = 0);
 core::Result<ColorTable> assign_colors(const LabelVolume& labels, std::uint32_t seed = 0);
+// The same colouring from the IDs and the pairs that touch (labels kept in pieces, e.g. tiles).
+ColorTable assign_colors(std::span<const std::uint32_t> ids, std::span<const std::pair<std::uint32_t, std::uint32_t>> touching,
+                         std::uint32_t seed = 0);
 
 // RGB8 volume (3 bytes per voxel, x-fastest): the ID's colour times the normalized intensity
 // (intensity ignored when null: flat colours). Dims must match.

@@ -90,24 +90,6 @@ core::Result<SelectionComponents> sparse_components(const segment::SparseMask& m
   return out;
 }
 
-// 1 / the intensity scale Brainbow normalizes by (label::normalized_intensity): u8 by 255, u16 and
-// f32 by the channel's finite maximum (known from the open-time survey for a streamed channel).
-double inverse_scale(const core::Volume& channel) {
-  if (channel.type() == core::DataType::kU8) return 1.0 / 255.0;
-  double max_value = channel.max_value();
-  if (!channel.is_streamed()) {
-    max_value = 0.0;
-    if (channel.type() == core::DataType::kU16) {
-      for (auto v : channel.as<const std::uint16_t>()) max_value = std::max<double>(max_value, v);
-    } else {
-      for (auto v : channel.as<const float>()) {
-        if (std::isfinite(v)) max_value = std::max<double>(max_value, v);
-      }
-    }
-  }
-  return max_value > 0.0 ? 1.0 / max_value : 0.0;
-}
-
 // Whether a voxel of storage value `v` is foreground (the same float comparison as Brainbow's).
 template <typename T>
 bool foreground(T v, double inv, float threshold) {
@@ -137,7 +119,7 @@ core::Result<SelectionComponents> threshold_components(const core::Volume& chann
   // Rows per read: whole bricks, as many as the read bound allows (at least one brick row).
   const int rows = std::max(1, static_cast<int>(std::min<std::size_t>(options.max_read_bytes / std::max<std::size_t>(plane_row_bytes * kEdge, 1),
                                                                       static_cast<std::size_t>(grid.y)))) * kEdge;
-  const double inv = inverse_scale(channel);
+  const double inv = intensity_inverse_scale(channel);
   const core::ValueRangeGrid* ranges = nullptr;
   if (const auto* surveyed = core::surveyed_source(channel); surveyed != nullptr) ranges = surveyed->ranges();
   // A brick may hold foreground unless the range grid shows its maximum below the threshold.

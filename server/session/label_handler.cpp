@@ -123,28 +123,8 @@ void Session::run_label_job(ClientState& client, std::uint64_t seq, const v1::Ru
     first = static_cast<int>(tracking->first_timepoint());
     last = static_cast<int>(tracking->last_timepoint());
   }
-  // A channel streamed from disk cannot be labelled whole: Brainbow there gives the components of
-  // its foreground (the same threshold), found brick by brick off the strand (issue #9 p5).
-  // Tracking there tracks those components sparsely (below).
-  if (brainbow && dataset_.timepoint && channel < dataset_.timepoint->channels.size() &&
-      dataset_.timepoint->channels[channel] && dataset_.timepoint->channels[channel]->is_streamed()) {
-    return run_off_strand_label_job(
-        client, seq, static_cast<int>(channel), label::ComponentsOf::kThreshold,
-        [dataset = dataset_.dataset, loaded = dataset_.timepoint, t = first, c = static_cast<std::size_t>(channel),
-         threshold = params->foreground_threshold](const std::function<bool(double)>& progress)
-            -> core::Result<label::LiveLabelResult> {
-          auto timepoint = loaded->index == t ? core::Result<std::shared_ptr<const core::Timepoint>>(loaded) : dataset->timepoint(t);
-          if (!timepoint) return timepoint.error();
-          if (c >= (*timepoint)->channels.size() || !(*timepoint)->channels[c]) {
-            return core::make_error(core::ErrorCode::kCorruptData, "the timepoint lacks the channel");
-          }
-          label::ThresholdComponentOptions options;
-          options.progress = progress;
-          auto computed = label::threshold_components(*(*timepoint)->channels[c], threshold, options);
-          if (!computed) return computed.error();
-          return components_result(std::move(*computed), label::ComponentsOf::kThreshold, t, false);
-        });
-  }
+  // Brainbow of a channel streamed from disk, or too large for whole label volumes on the GPU,
+  // runs tile by tile in the same render-thread job (label::TiledBrainbowRun, issue #9 p5).
   label::TrackParams track;
   if (tracking) track.min_overlap_voxels = std::max<std::uint64_t>(tracking->min_overlap_voxels(), 1);
   const bool streamed = dataset_.timepoint && channel < dataset_.timepoint->channels.size() &&
@@ -390,7 +370,8 @@ void Session::labels_follow_timepoint() {
   if (in_range) set.highlighted = 0;  // a component ID of another timepoint may name another cell
   for (auto& client : clients_) send_label_state(client, true);
   if (services_.renderer == nullptr) return;
-  if (set.result.components_of != label::ComponentsOf::kNone) return label_display_changed();  // one timepoint: its textures stay
+  // One timepoint (components, or Brainbow in tiles): its textures stay.
+  if (set.result.components_of != label::ComponentsOf::kNone || set.result.in_tiles) return label_display_changed();
   const label::LabelDisplay display{set.id, set.show, set.highlighted, set.mip_shaded};
   auto job = !set.result.sparse_series.empty()
                  ? label::make_sparse_label_timepoint_job(display, in_range ? set.result.sparse_series[set.displayed] : nullptr,

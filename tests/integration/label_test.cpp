@@ -3,7 +3,11 @@
 // the frame; CSV downloads; cancel stops a job; a viewer is refused; bad parameters give Error and
 // start nothing. Tracking on a served three-timepoint series of moving blobs gives three tracks,
 // whose labels follow the time slider; opening another dataset drops the label set.
+#include <algorithm>
 #include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
 #include <memory>
 #include <string>
 #include <thread>
@@ -309,6 +313,142 @@ TEST_F(LiveLabels, TrackingASeriesGivesOneTrackPerBlob) {
   auto refused = wait_for(owner, [](const v1::ServerMessage& m) { return m.has_error(); }, 30s);
   ASSERT_TRUE(refused.has_value());
   EXPECT_EQ(refused->error().code(), "not_found");
+}
+
+
+// Issue #9 p5: Brainbow on a channel streamed from disk (17 MiB of u8 over --cache-mb 16) runs tile
+// by tile on the render thread (tiles read off it): frames keep arriving while it runs, the result
+// is a Brainbow set (kind BRAINBOW) whose components cover exactly the foreground and number the
+// 64 cells within 10 %, the CSV lists them, and the budgets hold (/metrics). The same file held in
+// memory (--cache-mb 256) is over the GPU budget for whole label volumes, runs in the same tiles
+// and gives the same CSV.
+std::map<std::string, double> metrics_of(const ServerProcess& server) {
+  std::map<std::string, double> out;
+  auto got = http_get("127.0.0.1", server.port(), "/metrics");
+  EXPECT_TRUE(got.ok());
+  if (!got.ok()) return out;
+  std::istringstream lines(got->body);
+  for (std::string line; std::getline(lines, line);) {
+    if (line.empty() || line[0] == '#' || line.find('{') != std::string::npos) continue;
+    const auto space = line.find(' ');
+    if (space != std::string::npos) out[line.substr(0, space)] = std::stod(line.substr(space + 1));
+  }
+  return out;
+}
+
+TEST(StreamedLabels, BrainbowOfAStreamedChannelRunsInTilesWhileFramesKeepComing) {
+  constexpr int kX = 256, kY = 256, kZ = 272;
+  constexpr glm::ivec3 kAt{80, 72, 120};  // the cells' block, across tile faces at 128
+  const fs::path root = fs::path(FLUOCAST_TEST_TMP) / ("streamed-labels-" + std::to_string(::getpid()));
+  fs::create_directories(root);
+  auto scene = label::reference::make_touching_cells({96, 96, 24}, 8, 8, 1, 21);
+  scene.noise_amplitude = 0.03;
+  const auto cells = label::reference::render_cells(scene);
+  const auto block = cells.volume.as<const std::uint8_t>();
+  std::uint64_t foreground = 0;
+  for (auto v : block) foreground += static_cast<float>(v * (1.0 / 255.0)) >= 0.1f ? 1 : 0;
+  {
+    std::ofstream out(root / "cells.nrrd", std::ios::binary);
+    out << "NRRD0004\ntype: uint8\ndimension: 3\nsizes: " << kX << " " << kY << " " << kZ
+        << "\nspacings: 0.5 0.5 1\nencoding: raw\n\n";
+    std::vector<char> plane(static_cast<std::size_t>(kX) * kY);
+    for (int z = 0; z < kZ; ++z) {
+      std::fill(plane.begin(), plane.end(), 3);  // dim, below the threshold
+      const int bz = z - kAt.z;
+      if (bz >= 0 && bz < scene.dims.z)
+        for (int y = 0; y < scene.dims.y; ++y)
+          for (int x = 0; x < scene.dims.x; ++x)
+            plane[static_cast<std::size_t>(y + kAt.y) * kX + (x + kAt.x)] =
+                static_cast<char>(block[cells.volume.index(x, y, bz)]);
+      out.write(plane.data(), static_cast<std::streamsize>(plane.size()));
+    }
+  }
+  struct Outcome {
+    std::string csv;
+    std::uint32_t components = 0;
+    int frames_during_job = 0;
+    v1::LabelSetKind kind = v1::LABEL_SET_KIND_UNSPECIFIED;
+  };
+  const auto label_file = [&](bool streamed) -> std::optional<Outcome> {
+    auto server = ServerProcess::start(
+        FLUOCAST_BINARY, {"serve", "--data-root", root.string(), "--dataset", "cells.nrrd", "--port", "0", "--bind",
+                          "127.0.0.1", "--still-delay-ms", "50", "--cache-mb", streamed ? "16" : "256",
+                          "--brick-cache-mb", "8", "--gpu-budget-mb", "48"});
+    if (!server.ok()) {
+      ADD_FAILURE() << server.error().message;
+      return std::nullopt;
+    }
+    Joined owner = join(**server);
+    auto first = wait_for(owner, [](const v1::ServerMessage& m) { return m.has_frame(); }, 60s);
+    if (!first) return std::nullopt;
+    if (!owner.send(run_brainbow(v1::LABEL_PRESET_TRACKING))) return std::nullopt;
+    // While the job runs, move the camera at every progress report: frames must keep coming.
+    Outcome out;
+    bool running = false;
+    bool near = false;
+    auto list = owner.client->receive_until(
+        [](const v1::ServerMessage& m) { return m.has_component_list() || m.has_error(); }, kJobTimeout,
+        [&](const v1::ServerMessage& m) {
+          if (m.has_label_state()) out.kind = m.label_state().kind();
+          if (m.has_frame()) {
+            if (running) ++out.frames_during_job;
+            owner.client->send(make_frame_ack(++owner.seq, m.frame()));
+          }
+          if (!m.has_job_progress()) return;
+          running = m.job_progress().state() == v1::JOB_STATE_RUNNING && m.job_progress().kind() == "brainbow";
+          if (!running) return;
+          v1::ClientMessage camera;
+          *camera.mutable_camera() = owner.welcome.scene().view().camera();
+          near = !near;
+          camera.mutable_camera()->set_distance(owner.welcome.scene().view().camera().distance() * (near ? 0.8 : 1.1));
+          owner.send(camera);
+        });
+    if (!list || !list->has_component_list()) {
+      ADD_FAILURE() << (list ? list->DebugString() : "no component list");
+      return std::nullopt;
+    }
+    const v1::ComponentList& cl = list->component_list();
+    out.components = cl.total_components();
+    v1::ClientMessage csv;
+    csv.mutable_request_label_csv()->set_label_set_id(cl.label_set_id());
+    csv.mutable_request_label_csv()->set_kind(v1::LABEL_CSV_KIND_COMPONENTS);
+    if (!owner.send(csv)) return std::nullopt;
+    auto file = wait_for(owner, [](const v1::ServerMessage& m) { return m.has_label_csv() || m.has_error(); }, 30s);
+    if (!file || !file->has_label_csv()) {
+      ADD_FAILURE() << (file ? file->DebugString() : "no csv");
+      return std::nullopt;
+    }
+    out.csv = file->label_csv().csv();
+    auto m = metrics_of(**server);
+    EXPECT_LE(m["fluocast_gpu_brick_peak_bytes"], 48.0 * 1024 * 1024) << "--gpu-budget-mb 48";
+    if (streamed) {
+      EXPECT_GT(m["fluocast_host_brick_reads_total"], 0) << "the channel streams";
+      EXPECT_LE(m["fluocast_timepoint_cache_bytes"], 16.0 * 1024 * 1024) << "--cache-mb 16";
+      EXPECT_LE(m["fluocast_gpu_texture_bytes"], 2.0 * 1024 * 1024) << "no channel became a whole texture";
+    }
+    return out;
+  };
+  const auto from_disk = label_file(true);
+  const auto in_memory = label_file(false);
+  fs::remove_all(root);
+  ASSERT_TRUE(from_disk && in_memory);
+  std::printf("[streamed-labels] %u components of 64 cells, %d frames during the job (in memory: %u, %d frames)\n",
+              from_disk->components, from_disk->frames_during_job, in_memory->components, in_memory->frames_during_job);
+  EXPECT_EQ(from_disk->kind, v1::LABEL_SET_KIND_BRAINBOW);
+  EXPECT_EQ(in_memory->kind, v1::LABEL_SET_KIND_BRAINBOW);
+  EXPECT_NEAR(double(from_disk->components), 64.0, 6.4);
+  EXPECT_GE(from_disk->frames_during_job, 2) << "frames keep coming while the tiles are labelled";
+  // The CSV: a row per component, covering exactly the foreground.
+  const std::string& text = from_disk->csv;
+  EXPECT_EQ(text.rfind("id,voxels,volume_um3,", 0), 0u);
+  EXPECT_EQ(static_cast<std::uint32_t>(std::count(text.begin(), text.end(), '\n')), from_disk->components + 1);
+  std::istringstream rows(text);
+  std::string row;
+  std::getline(rows, row);
+  std::uint64_t labelled = 0;
+  while (std::getline(rows, row)) labelled += std::stoull(row.substr(row.find(',') + 1));
+  EXPECT_EQ(labelled, foreground);
+  EXPECT_EQ(in_memory->csv, from_disk->csv) << "held in memory, the same tiles give the same components";
 }
 
 }  // namespace

@@ -321,8 +321,8 @@ TEST_F(Selection, AStreamedChannelsSelectionSurvivesARestartAndExports) {
 // disk (a sparse mask, analysed brick by brick) and on the same file held in memory (a dense
 // mask): the same stroke gives the same component table and the same CSV; the set is announced as
 // SELECTION_COMPONENTS and drawn coloured on the streamed channel; a channel without a selection
-// and an unknown channel are clear errors. Brainbow on the streamed channel labels the components
-// of its foreground (THRESHOLD_COMPONENTS) instead of being refused.
+// and an unknown channel are clear errors. Brainbow on the streamed channel runs in tiles (kind
+// BRAINBOW) and labels exactly its foreground.
 TEST_F(Selection, ComponentsOfAStreamedSelectionEqualTheInMemoryOnesAndAreDrawn) {
   const auto root = state_dir_ / "data";
   std::filesystem::create_directories(root);
@@ -438,8 +438,9 @@ TEST_F(Selection, ComponentsOfAStreamedSelectionEqualTheInMemoryOnesAndAreDrawn)
       EXPECT_GT(changed, 20u) << "the components are drawn coloured";
     }
     if (streamed) {
-      // Brainbow on the streamed channel: the components of its foreground (kind
-      // THRESHOLD_COMPONENTS), brick by brick — the 8 pieces of the tube, each 20 voxels long.
+      // Brainbow on the streamed channel: real Brainbow tile by tile (kind BRAINBOW, issue #9 p5):
+      // its labels cover exactly the foreground (the 8 pieces of the tube, each 20 voxels long)
+      // and none spans two pieces.
       v1::ClientMessage brainbow;
       brainbow.set_seq(++owner.seq);
       brainbow.mutable_run_brainbow()->set_channel_index(0);
@@ -447,7 +448,7 @@ TEST_F(Selection, ComponentsOfAStreamedSelectionEqualTheInMemoryOnesAndAreDrawn)
       auto bb_state = owner.until([](const v1::ServerMessage& m) { return m.has_label_state() || m.has_error(); }, 120s);
       EXPECT_TRUE(bb_state && bb_state->has_label_state()) << (bb_state ? bb_state->DebugString() : "no LabelState");
       if (bb_state && bb_state->has_label_state()) {
-        EXPECT_EQ(bb_state->label_state().kind(), v1::LABEL_SET_KIND_THRESHOLD_COMPONENTS);
+        EXPECT_EQ(bb_state->label_state().kind(), v1::LABEL_SET_KIND_BRAINBOW);
         auto pieces = owner.until([](const v1::ServerMessage& m) { return m.has_component_list(); }, 30s);
         EXPECT_TRUE(pieces);
         if (pieces) {
@@ -455,10 +456,16 @@ TEST_F(Selection, ComponentsOfAStreamedSelectionEqualTheInMemoryOnesAndAreDrawn)
           for (int z = 0; z < 136; ++z)
             for (int y = 0; y < 256; ++y) disk += std::hypot(y - 128.0, z - 68.0) < 10.0 ? 1 : 0;
           const v1::ComponentList& l = pieces->component_list();
-          EXPECT_EQ(l.total_components(), 8u);
-          for (const auto& c : l.components()) EXPECT_EQ(c.voxels(), 20 * disk) << "piece " << c.id();
-          std::printf("[selection-components] Brainbow on the streamed channel: %u components of %llu voxels\n",
-                      l.total_components(), static_cast<unsigned long long>(20 * disk));
+          EXPECT_GE(l.total_components(), 8u);
+          EXPECT_EQ(l.components_size(), static_cast<int>(l.total_components()));
+          std::uint64_t labelled = 0;
+          for (const auto& c : l.components()) {
+            labelled += c.voxels();
+            EXPECT_EQ(static_cast<int>(c.bbox_min().x()) / 32, static_cast<int>(c.bbox_max().x()) / 32) << "label " << c.id();
+          }
+          EXPECT_EQ(labelled, 8 * 20 * disk) << "the labels cover the foreground";
+          std::printf("[selection-components] Brainbow on the streamed channel: %u labels over %llu voxels\n",
+                      l.total_components(), static_cast<unsigned long long>(labelled));
         }
       }
       auto metrics = http_get("127.0.0.1", (*server)->port(), "/metrics");

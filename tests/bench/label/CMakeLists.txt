@@ -18,3 +18,11 @@ set_target_properties(sparse_tracking_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY 
 add_test(NAME sparse_tracking_bench COMMAND sparse_tracking_bench --sizes 128x128x32,256x256x64
          --out ${CMAKE_BINARY_DIR}/bench/sparse_tracking_bench.json)
 set_tests_properties(sparse_tracking_bench PROPERTIES LABELS bench TIMEOUT 300)
+# Brainbow tile by tile (issue #9 p5) against the whole-volume run: time and agreement per tile
+# core and halo on touching cells (CPU engine), and the former threshold stand-in.
+add_executable(tiled_brainbow_bench tiled_brainbow_bench.cpp)
+target_link_libraries(tiled_brainbow_bench PRIVATE fluocast::label fluocast::label_reference fluocast::warnings)
+set_target_properties(tiled_brainbow_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+add_test(NAME tiled_brainbow_bench COMMAND tiled_brainbow_bench --dims 96x96x48 --cells 8x8x3 --cores 32 --halos 2,4,8
+         --out ${CMAKE_BINARY_DIR}/bench/tiled_brainbow_bench.json)
+set_tests_properties(tiled_brainbow_bench PROPERTIES LABELS bench TIMEOUT 300)

@@ -22,6 +22,7 @@
 #include "label/palette.hpp"
 #include "label/selection_components.hpp"
 #include "label/sparse_tracking.hpp"
+#include "label/tiled_brainbow.hpp"
 #include "reference/render/reference_raycaster.hpp"
 #include "render/brick_layout.hpp"
 #include "render/compute.hpp"
@@ -328,22 +329,48 @@ TEST(BrickedLabels, LabelledVolumeTwiceTheBudgetDrawsWithinIt) {
   EXPECT_EQ(s.gl_errors, 0u);
 }
 
-struct LiveOutcome {
-  core::Status status;
-  std::shared_ptr<const LabelVolume> labels;
+// A channel "on disk" for the render thread: every read goes through read_box.
+class StreamedSource final : public core::VoxelSource {
+ public:
+  explicit StreamedSource(std::shared_ptr<const core::Volume> v) : v_(std::move(v)) {}
+  core::Status read_box(glm::ivec3 origin, glm::ivec3 size, std::span<std::byte> out) const override {
+    return v_->read_box(origin, size, out);
+  }
+
+ private:
+  std::shared_ptr<const core::Volume> v_;
 };
 
-LiveOutcome run_brainbow(render::RenderThread& thread, const Fixture& f) {
+struct LiveOutcome {
+  core::Status status;
+  std::shared_ptr<const LabelVolume> labels;  // expanded from the label bricks of a run in tiles
+  bool in_tiles = false;
+  std::size_t components = 0;
+  std::size_t progress_reports = 0;
+};
+
+LiveOutcome run_brainbow(render::RenderThread& thread, const Fixture& f,
+                         std::shared_ptr<core::Timepoint> timepoint = nullptr) {
+  if (!timepoint) timepoint = f.tp;
   LiveJobRequest request;
   request.set_id = 1;
-  request.dataset = core::Dataset::from_timepoints(f.info, {f.tp});
-  request.loaded = f.tp;
+  request.dataset = core::Dataset::from_timepoints(f.info, {timepoint});
+  request.loaded = timepoint;
   request.params.seed = 5;
   request.params.passes = reference::cell_scene_passes();
   auto outcome = std::make_shared<LiveOutcome>();
   LiveJobCallbacks callbacks;
+  callbacks.on_progress = [outcome](const LiveProgress&) { ++outcome->progress_reports; };
   callbacks.on_finished = [outcome](LiveLabelResult result, std::size_t shown) {
-    outcome->labels = std::make_shared<const LabelVolume>(std::move(result.labels[shown]));
+    outcome->in_tiles = result.in_tiles;
+    outcome->components = result.components[shown].count();
+    if (result.sparse_labels) {
+      LabelVolume ids(result.sparse_labels->dims(), glm::dvec3(1.0));
+      result.sparse_labels->read_box({0, 0, 0}, ids.dims, ids.ids);
+      outcome->labels = std::make_shared<const LabelVolume>(std::move(ids));
+    } else {
+      outcome->labels = std::make_shared<const LabelVolume>(std::move(result.labels[shown]));
+    }
   };
   render::ComputeJob job = make_live_label_job(std::move(request), std::move(callbacks));
   outcome->status = run_compute(thread, std::move(job));
@@ -375,6 +402,58 @@ TEST(BrickedLabels, LiveBrainbowOnABrickedChannelDrawsLikeTheWholePath) {
   EXPECT_EQ(bricked->stats().texture_bytes, 0u) << "no whole-volume texture for the display";
 }
 
+// Issue #9 p5: whole label volumes over the budget → Brainbow tile by tile on the render thread
+// (the largest tile core the budget grants: 32³, a 40³ box of 2.2 MiB of the 4 MiB compute jobs
+// may hold); the IDs equal the CPU twin's with the same tiles (the GPU measure's rounding aside);
+// the same channel streamed from disk (tiles read on a reader thread) gives the same IDs.
+TEST(BrickedLabels, BrainbowOverTheBudgetRunsInTilesLikeTheCpuTwin) {
+  render::RenderThreadOptions budgeted;
+  budgeted.gpu_budget_mb = 8;
+  auto thread = start(budgeted);
+  ASSERT_TRUE(thread);
+  const Fixture f = make_fixture({96, 96, 32}, 8, 8, /*sixteen_bit=*/true);
+  const LiveOutcome gpu = run_brainbow(*thread, f);
+  ASSERT_TRUE(gpu.status.ok()) << gpu.status.error().message;
+  ASSERT_TRUE(gpu.in_tiles && gpu.labels);
+  EXPECT_GT(gpu.progress_reports, 9u) << "progress between slices";
+
+  BrainbowParams params;
+  params.seed = 5;
+  params.passes = reference::cell_scene_passes();
+  TiledBrainbowOptions options;
+  options.tile_core = 32;
+  auto cpu = tiled_brainbow_cpu(f.tp->channels[0], params, options);
+  ASSERT_TRUE(cpu.ok()) << cpu.error().message;
+  LabelVolume cpu_ids(cpu->labels->dims(), glm::dvec3(1.0));
+  cpu->labels->read_box({0, 0, 0}, cpu_ids.dims, cpu_ids.ids);
+  std::size_t same = 0;
+  for (std::size_t i = 0; i < cpu_ids.ids.size(); ++i) same += cpu_ids.ids[i] == gpu.labels->ids[i] ? 1 : 0;
+  const double agreement = double(same) / double(cpu_ids.ids.size());
+  std::printf("[bricked labels] tiled GPU vs CPU twin: %zu vs %zu components, %.5f of voxels equal\n", gpu.components,
+              cpu->table.count(), agreement);
+  EXPECT_GE(agreement, 0.999);
+  EXPECT_NEAR(double(gpu.components), double(cpu->table.count()), 0.01 * double(cpu->table.count()) + 1.0);
+
+  // Streamed from disk: the same tiles, read off the render thread.
+  const std::shared_ptr<const core::Volume> channel = f.tp->channels[0];
+  auto streamed_channel = std::make_shared<core::Volume>(
+      core::Volume::streamed(channel->dims(), channel->type(), channel->spacing_um(), std::make_shared<StreamedSource>(channel)));
+  streamed_channel->set_range(channel->min_value(), channel->max_value());
+  auto streamed_tp = std::make_shared<core::Timepoint>();
+  streamed_tp->channels.push_back(streamed_channel);
+  const LiveOutcome streamed = run_brainbow(*thread, f, streamed_tp);
+  ASSERT_TRUE(streamed.status.ok()) << streamed.status.error().message;
+  ASSERT_TRUE(streamed.in_tiles && streamed.labels);
+  EXPECT_EQ(streamed.labels->ids, gpu.labels->ids);
+
+  // Drawn within the budget, the job's reservation released.
+  core::Scene scene = render::make_default_scene(f.info, 1.0);
+  const auto frame = render(*thread, streamed_tp, scene, 48);
+  ASSERT_TRUE(frame.ok()) << frame.error().message;
+  EXPECT_LE(thread->stats().brick_peak_bytes, std::size_t{8} << 20);
+  EXPECT_EQ(thread->stats().gl_errors, 0u);
+}
+
 TEST(BrickedLabels, BrainbowOverTheBudgetIsRefusedClearly) {
   render::RenderThreadOptions budgeted;
   budgeted.gpu_budget_mb = 1;
@@ -386,7 +465,7 @@ TEST(BrickedLabels, BrainbowOverTheBudgetIsRefusedClearly) {
   EXPECT_EQ(outcome.status.error().code, core::ErrorCode::kResourceExhausted);
   const std::string& message = outcome.status.error().message;
   std::printf("[bricked labels] refusal: %s\n", message.c_str());
-  EXPECT_NE(message.find("whole label volumes"), std::string::npos) << message;
+  EXPECT_NE(message.find("in tiles of 32³"), std::string::npos) << message;
   EXPECT_NE(message.find("MiB"), std::string::npos) << message;
   EXPECT_EQ(outcome.labels, nullptr);
   // The reservation ended with the job: frames get the whole budget again.
@@ -396,18 +475,6 @@ TEST(BrickedLabels, BrainbowOverTheBudgetIsRefusedClearly) {
   EXPECT_LE(thread->stats().brick_peak_bytes, std::size_t{1} << 20);
 }
 
-
-// A channel "on disk" for the render thread: every read goes through read_box.
-class StreamedSource final : public core::VoxelSource {
- public:
-  explicit StreamedSource(std::shared_ptr<const core::Volume> v) : v_(std::move(v)) {}
-  core::Status read_box(glm::ivec3 origin, glm::ivec3 size, std::span<std::byte> out) const override {
-    return v_->read_box(origin, size, out);
-  }
-
- private:
-  std::shared_ptr<const core::Volume> v_;
-};
 
 core::Status show_set(render::RenderThread& thread, std::uint64_t set_id, std::shared_ptr<const core::Timepoint> tp,
                       const SelectionComponents& c) {

@@ -101,6 +101,28 @@ TruthMatch match_to_truth(const LabelVolume& labels, const LabelVolume& truth) {
   return m;
 }
 
+double weighted_matched_iou(const LabelVolume& labels, const LabelVolume& reference) {
+  std::map<std::pair<std::uint32_t, std::uint32_t>, std::uint64_t> shared;
+  std::map<std::uint32_t, std::uint64_t> n_ref, n_label;
+  for (std::size_t i = 0; i < labels.ids.size(); ++i) {
+    const std::uint32_t r = reference.ids[i], l = labels.ids[i];
+    if (r) ++n_ref[r];
+    if (l) ++n_label[l];
+    if (r && l) ++shared[{r, l}];
+  }
+  std::map<std::uint32_t, double> best;
+  for (const auto& [pair, n] : shared) {
+    const double iou = double(n) / (double(n_ref[pair.first]) + double(n_label[pair.second]) - double(n));
+    best[pair.first] = std::max(best[pair.first], iou);
+  }
+  double sum = 0.0, voxels = 0.0;
+  for (const auto& [r, n] : n_ref) {
+    sum += best[r] * double(n);
+    voxels += double(n);
+  }
+  return voxels > 0.0 ? sum / voxels : 0.0;
+}
+
 std::vector<MergePass> cell_scene_passes() {
   MergePass strict;
   strict.measure.kind = MeasureKind::kCell;

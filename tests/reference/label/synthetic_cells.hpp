@@ -44,6 +44,9 @@ struct TruthMatch {
   std::size_t cells_above_08 = 0;  // truth cells whose best IoU ≥ 0.8
 };
 TruthMatch match_to_truth(const LabelVolume& labels, const LabelVolume& truth);
+// Each reference component's best IoU with any label, averaged weighted by the reference
+// component's voxels (one-voxel fragments weigh what they hold): agreement of two labellings.
+double weighted_matched_iou(const LabelVolume& labels, const LabelVolume& reference);
 
 // Brainbow passes that segment these cells (cell measure, found on this scene family; see the
 // label README): strict intensity falloff first, then a permissive pass with a size constraint.

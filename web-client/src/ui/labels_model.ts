@@ -23,7 +23,8 @@ export interface ComponentRow {
 
 export interface LabelSetView {
   id: number;
-  // threshold-components: RunBrainbow on a channel streamed from disk (its foreground's components).
+  // brainbow: also a channel streamed from disk or over the GPU budget (the server labels it in
+  // tiles); threshold-components: the connected components of a channel's foreground.
   // threshold-tracking: RunTracking where whole label volumes do not fit (tracks of those components).
   kind: "brainbow" | "tracking" | "threshold-tracking" | "selection-components" | "threshold-components";
   channel: number;

@@ -40,9 +40,12 @@ describe("components of the selection", () => {
     expect(componentsSummary(1, 0, null)).toBe("1 component of the selection (channel 1)");
   });
 
-  it("names Brainbow's fallback on a streamed channel honestly", () => {
+  it("names a threshold-components set honestly and a tiled Brainbow set as Brainbow", () => {
     expect(labelSetFromProto({ labelSetId: 2, kind: pb.LabelSetKind.LABEL_SET_KIND_THRESHOLD_COMPONENTS })?.kind).toBe("threshold-components");
     expect(labelSetFromProto({ labelSetId: 3, kind: pb.LabelSetKind.LABEL_SET_KIND_THRESHOLD_TRACKING })?.kind).toBe("threshold-tracking");
     expect(thresholdSummary(3, 0)).toMatch(/^3 components of channel 1 above the threshold .*without Brainbow's ID merging/);
+    expect(thresholdSummary(3, 0)).not.toMatch(/streamed/);
+    // Brainbow on a streamed channel (labelled in tiles) is a Brainbow set.
+    expect(labelSetFromProto({ labelSetId: 3, kind: pb.LabelSetKind.LABEL_SET_KIND_BRAINBOW })?.kind).toBe("brainbow");
   });
 });

@@ -23,11 +23,12 @@ export function componentsSummary(count: number, channel: number, connectivity: 
   return `${count} component${count === 1 ? "" : "s"} of the selection (channel ${channel + 1}${connected})`;
 }
 
-// RunBrainbow on a channel streamed from disk: the server labels the components of its foreground
-// brick by brick instead (no ID merging passes), and says so in the set's kind.
+// A set of kind THRESHOLD_COMPONENTS: the components of a channel's foreground (no ID merging
+// passes). RunBrainbow no longer answers with it: on a channel streamed from disk the server runs
+// Brainbow tile by tile and the set is a Brainbow set.
 export function thresholdSummary(count: number, channel: number): string {
   return `${count} component${count === 1 ? "" : "s"} of channel ${channel + 1} above the threshold ` +
-    "(streamed from disk: components of the foreground, without Brainbow's ID merging)";
+    "(components of the foreground, without Brainbow's ID merging)";
 }
 
 export interface SelectionComponentsActions {
