@@ -108,6 +108,40 @@ const ComponentStats* ComponentTable::find(std::uint32_t id) const {
   return it != components.end() && it->id == id ? &*it : nullptr;
 }
 
+void ComponentSums::add(glm::ivec3 voxel, double intensity) {
+  add(voxel);
+  if (!std::isfinite(intensity)) intensity = 0.0;
+  sum_i += intensity;
+  min_i = std::min(min_i, intensity);
+  max_i = std::max(max_i, intensity);
+}
+
+void ComponentSums::merge(const ComponentSums& other) {
+  voxels += other.voxels;
+  sum += other.sum;
+  lo = glm::min(lo, other.lo);
+  hi = glm::max(hi, other.hi);
+  sum_i += other.sum_i;
+  min_i = std::min(min_i, other.min_i);
+  max_i = std::max(max_i, other.max_i);
+}
+
+ComponentStats ComponentSums::stats(std::uint32_t id, glm::dvec3 spacing_um, bool with_intensity) const {
+  ComponentStats c;
+  c.id = id;
+  c.voxels = voxels;
+  c.volume_um3 = static_cast<double>(voxels) * (spacing_um.x * spacing_um.y * spacing_um.z);
+  c.centroid_um = (sum / static_cast<double>(voxels) + 0.5) * spacing_um;
+  c.bbox_min = lo;
+  c.bbox_max = hi;
+  if (with_intensity) {
+    c.mean_intensity = sum_i / static_cast<double>(voxels);
+    c.min_intensity = min_i;
+    c.max_intensity = max_i;
+  }
+  return c;
+}
+
 core::Result<ComponentTable> analyze_components(const LabelVolume& labels, const core::Volume* intensity) {
   if (auto s = validate(labels); !s) return s.error();
   if (intensity != nullptr) {
@@ -116,16 +150,7 @@ core::Result<ComponentTable> analyze_components(const LabelVolume& labels, const
       return core::make_error(core::ErrorCode::kInvalidArgument, "intensity volume and labels differ in size");
     }
   }
-  struct Accumulator {
-    std::uint64_t voxels = 0;
-    glm::dvec3 sum{0.0};
-    glm::ivec3 lo{std::numeric_limits<int>::max()};
-    glm::ivec3 hi{std::numeric_limits<int>::min()};
-    double sum_i = 0.0;
-    double min_i = std::numeric_limits<double>::infinity();
-    double max_i = -std::numeric_limits<double>::infinity();
-  };
-  std::unordered_map<std::uint32_t, Accumulator> acc;
+  std::unordered_map<std::uint32_t, ComponentSums> acc;
   const glm::ivec3 d = labels.dims;
   ComponentTable table;
   std::size_t i = 0;
@@ -134,38 +159,15 @@ core::Result<ComponentTable> analyze_components(const LabelVolume& labels, const
       for (int x = 0; x < d.x; ++x, ++i) {
         const std::uint32_t id = labels.ids[i];
         if (id == 0) continue;
-        Accumulator& a = acc[id];
-        ++a.voxels;
-        a.sum += glm::dvec3(x, y, z);
-        a.lo = glm::min(a.lo, glm::ivec3(x, y, z));
-        a.hi = glm::max(a.hi, glm::ivec3(x, y, z));
         if (intensity != nullptr) {
-          double v = intensity->raw(x, y, z);
-          if (!std::isfinite(v)) v = 0.0;
-          a.sum_i += v;
-          a.min_i = std::min(a.min_i, v);
-          a.max_i = std::max(a.max_i, v);
+          acc[id].add({x, y, z}, intensity->raw(x, y, z));
+        } else {
+          acc[id].add({x, y, z});
         }
         ++table.foreground_voxels;
       }
-  const glm::dvec3 s = labels.spacing_um;
-  const double voxel_um3 = s.x * s.y * s.z;
   table.components.reserve(acc.size());
-  for (const auto& [id, a] : acc) {
-    ComponentStats c;
-    c.id = id;
-    c.voxels = a.voxels;
-    c.volume_um3 = static_cast<double>(a.voxels) * voxel_um3;
-    c.centroid_um = (a.sum / static_cast<double>(a.voxels) + 0.5) * s;
-    c.bbox_min = a.lo;
-    c.bbox_max = a.hi;
-    if (intensity != nullptr) {
-      c.mean_intensity = a.sum_i / static_cast<double>(a.voxels);
-      c.min_intensity = a.min_i;
-      c.max_intensity = a.max_i;
-    }
-    table.components.push_back(c);
-  }
+  for (const auto& [id, a] : acc) table.components.push_back(a.stats(id, labels.spacing_um, intensity != nullptr));
   std::sort(table.components.begin(), table.components.end(),
             [](const ComponentStats& a, const ComponentStats& b) { return a.id < b.id; });
   return table;

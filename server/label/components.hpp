@@ -3,9 +3,11 @@
 // labeling by union-find, and per-ID statistics of any label volume (Brainbow output, CCL output,
 // tracked labels) with CSV export.
 #include <cstdint>
+#include <limits>
 #include <string>
 #include <vector>
 
+#include <glm/common.hpp>
 #include <glm/vec3.hpp>
 
 #include "core/result.hpp"
@@ -46,6 +48,29 @@ struct ComponentTable {
   std::uint64_t foreground_voxels = 0;
   std::size_t count() const { return components.size(); }
   const ComponentStats* find(std::uint32_t id) const;
+};
+
+// One component's sums as analyze_components gathers them (voxel indices; intensity in storage
+// units, non-finite values as 0), mergeable (components gathered in pieces, e.g. tiles).
+struct ComponentSums {
+  std::uint64_t voxels = 0;
+  glm::dvec3 sum{0.0};
+  glm::ivec3 lo{std::numeric_limits<int>::max()};
+  glm::ivec3 hi{std::numeric_limits<int>::min()};
+  double sum_i = 0.0;
+  double min_i = std::numeric_limits<double>::infinity();
+  double max_i = -std::numeric_limits<double>::infinity();
+
+  void add(glm::ivec3 voxel) {
+    ++voxels;
+    sum += glm::dvec3(voxel);
+    lo = glm::min(lo, voxel);
+    hi = glm::max(hi, voxel);
+  }
+  void add(glm::ivec3 voxel, double intensity);
+  void merge(const ComponentSums& other);
+  // The statistics row (intensity fields only `with_intensity`).
+  ComponentStats stats(std::uint32_t id, glm::dvec3 spacing_um, bool with_intensity) const;
 };
 
 // Statistics per nonzero ID. intensity may be null; when given its dims must match.

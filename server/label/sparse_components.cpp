@@ -28,23 +28,11 @@ std::size_t local_index(int x, int y, int z) {
 
 // The sums of one provisional component (merged into its root at the end).
 struct Sums {
-  std::uint64_t voxels = 0;
-  glm::dvec3 position_sum{0.0};
-  glm::ivec3 lo{std::numeric_limits<int>::max()};
-  glm::ivec3 hi{std::numeric_limits<int>::min()};
-  double intensity_sum = 0.0;
-  double intensity_min = std::numeric_limits<double>::infinity();
-  double intensity_max = -std::numeric_limits<double>::infinity();
+  ComponentSums sums;
   std::uint64_t first = std::numeric_limits<std::uint64_t>::max();  // raster index of its first voxel
 
   void merge(const Sums& o) {
-    voxels += o.voxels;
-    position_sum += o.position_sum;
-    lo = glm::min(lo, o.lo);
-    hi = glm::max(hi, o.hi);
-    intensity_sum += o.intensity_sum;
-    intensity_min = std::min(intensity_min, o.intensity_min);
-    intensity_max = std::max(intensity_max, o.intensity_max);
+    sums.merge(o.sums);
     first = std::min(first, o.first);
   }
 };
@@ -210,18 +198,12 @@ core::Result<SparseComponentResult> sparse_mask_components(const segment::Sparse
           const std::uint32_t id = first_id + local - 1;
           const glm::ivec3 p = origin + glm::ivec3(x, y, z);
           Sums& s = sums[id];
-          ++s.voxels;
-          s.position_sum += glm::dvec3(p);
-          s.lo = glm::min(s.lo, p);
-          s.hi = glm::max(s.hi, p);
           s.first = std::min<std::uint64_t>(
               s.first, (static_cast<std::uint64_t>(p.z) * dims.y + static_cast<std::uint64_t>(p.y)) * dims.x + p.x);
           if (intensity != nullptr) {
-            double v = channel_box.raw(x, y, z);
-            if (!std::isfinite(v)) v = 0.0;
-            s.intensity_sum += v;
-            s.intensity_min = std::min(s.intensity_min, v);
-            s.intensity_max = std::max(s.intensity_max, v);
+            s.sums.add(p, channel_box.raw(x, y, z));
+          } else {
+            s.sums.add(p);
           }
           // Across the brick's near faces: neighbours in earlier bricks (their far faces).
           if (x != 0 && y != 0 && z != 0) continue;
@@ -280,25 +262,12 @@ core::Result<SparseComponentResult> sparse_mask_components(const segment::Sparse
   }
   std::sort(roots.begin(), roots.end(), [&](std::uint32_t a, std::uint32_t b) { return sums[a].first < sums[b].first; });
   std::vector<std::uint32_t> final_id(forest.size(), 0);
-  const double voxel_um3 = spacing.x * spacing.y * spacing.z;
   result.table.components.reserve(roots.size());
   for (std::size_t k = 0; k < roots.size(); ++k) {
-    const Sums& s = sums[roots[k]];
+    const ComponentSums& s = sums[roots[k]].sums;
     final_id[roots[k]] = static_cast<std::uint32_t>(k + 1);
-    ComponentStats c;
-    c.id = static_cast<std::uint32_t>(k + 1);
-    c.voxels = s.voxels;
-    c.volume_um3 = static_cast<double>(s.voxels) * voxel_um3;
-    c.centroid_um = (s.position_sum / static_cast<double>(s.voxels) + 0.5) * spacing;
-    c.bbox_min = s.lo;
-    c.bbox_max = s.hi;
-    if (intensity != nullptr) {
-      c.mean_intensity = s.intensity_sum / static_cast<double>(s.voxels);
-      c.min_intensity = s.intensity_min;
-      c.max_intensity = s.intensity_max;
-    }
     result.table.foreground_voxels += s.voxels;
-    result.table.components.push_back(c);
+    result.table.components.push_back(s.stats(static_cast<std::uint32_t>(k + 1), spacing, intensity != nullptr));
   }
   result.bricks = total;
   result.provisional = forest.size();

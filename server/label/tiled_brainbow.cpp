@@ -331,19 +331,7 @@ core::Status TiledBrainbow::add(const TileIntensity& input, const LabelVolume& i
         const std::size_t i = static_cast<std::size_t>(l.z) * sz + static_cast<std::size_t>(l.y) * sy + static_cast<std::size_t>(l.x);
         const std::uint32_t p = prov[i];
         if (p == 0) continue;
-        Provisional& s = provisional_[p];
-        const double v = raw_value(input.raw, type, i);
-        if (s.voxels == 0) {
-          s.lo = s.hi = {x, y, z};
-          s.intensity_min = s.intensity_max = v;
-        }
-        ++s.voxels;
-        s.sum += glm::dvec3(x, y, z);
-        s.lo = glm::min(s.lo, glm::ivec3(x, y, z));
-        s.hi = glm::max(s.hi, glm::ivec3(x, y, z));
-        s.intensity_sum += v;
-        s.intensity_min = std::min(s.intensity_min, v);
-        s.intensity_max = std::max(s.intensity_max, v);
+        provisional_[p].sums.add({x, y, z}, raw_value(input.raw, type, i));
         // Forward half of the 26-neighbourhood within the box (as adjacent_ids does).
         for (int dz = 0; dz <= 1; ++dz)
           for (int dy = -1; dy <= 1; ++dy)
@@ -422,46 +410,19 @@ core::Result<TiledBrainbowResult> TiledBrainbow::finish() {
   const auto count = static_cast<std::uint32_t>(provisional_.size());
   for (std::uint32_t p = 1; p < count; ++p) {
     const std::uint32_t r = find(p);
-    if (r == p || provisional_[p].voxels == 0) continue;
-    Provisional& root = provisional_[r];
-    const Provisional& s = provisional_[p];
-    if (root.voxels == 0) {
-      root.lo = s.lo;
-      root.hi = s.hi;
-      root.intensity_min = s.intensity_min;
-      root.intensity_max = s.intensity_max;
-    }
-    root.voxels += s.voxels;
-    root.sum += s.sum;
-    root.lo = glm::min(root.lo, s.lo);
-    root.hi = glm::max(root.hi, s.hi);
-    root.intensity_sum += s.intensity_sum;
-    root.intensity_min = std::min(root.intensity_min, s.intensity_min);
-    root.intensity_max = std::max(root.intensity_max, s.intensity_max);
+    if (r != p && provisional_[p].sums.voxels != 0) provisional_[r].sums.merge(provisional_[p].sums);
   }
   // Final IDs 1..K by the smallest provisional ID of each merged set (tile order, then box order).
   std::vector<std::uint32_t> final_id(count, 0u);
   TiledBrainbowResult out = std::move(stats_);
-  const glm::dvec3 spacing = channel_->spacing_um();
-  const double voxel_um3 = spacing.x * spacing.y * spacing.z;
   std::uint32_t k = 0;
   for (std::uint32_t p = 1; p < count; ++p) {
     const std::uint32_t r = find(p);
-    if (provisional_[r].voxels == 0 || final_id[r] != 0) continue;
+    const ComponentSums& s = provisional_[r].sums;
+    if (s.voxels == 0 || final_id[r] != 0) continue;
     final_id[r] = ++k;
-    const Provisional& s = provisional_[r];
-    ComponentStats c;
-    c.id = k;
-    c.voxels = s.voxels;
-    c.volume_um3 = static_cast<double>(s.voxels) * voxel_um3;
-    c.centroid_um = (s.sum / static_cast<double>(s.voxels) + 0.5) * spacing;
-    c.bbox_min = s.lo;
-    c.bbox_max = s.hi;
-    c.mean_intensity = s.intensity_sum / static_cast<double>(s.voxels);
-    c.min_intensity = s.intensity_min;
-    c.max_intensity = s.intensity_max;
     out.table.foreground_voxels += s.voxels;
-    out.table.components.push_back(c);
+    out.table.components.push_back(s.stats(k, channel_->spacing_um(), true));
   }
   const auto final_of = [&](std::uint32_t p) { return p == 0 ? 0u : final_id[find(p)]; };
 

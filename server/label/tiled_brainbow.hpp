@@ -140,12 +140,7 @@ class TiledBrainbow {
  private:
   struct Provisional {
     std::uint32_t parent = 0;
-    std::uint64_t voxels = 0;
-    glm::dvec3 sum{0.0};
-    glm::ivec3 lo{0}, hi{0};
-    double intensity_sum = 0.0;
-    double intensity_min = 0.0;
-    double intensity_max = 0.0;
+    ComponentSums sums;  // of its core voxels
   };
   struct Face {  // a tile's provisional IDs in the slab it shares with a later tile
     glm::ivec3 lo{0}, size{0};

@@ -7,8 +7,8 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
-#include <sstream>
 #include <memory>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -20,6 +20,7 @@
 #include "synthetic_cells.hpp"
 #include "expect_join.hpp"
 #include "image_decode.hpp"
+#include "metrics_page.hpp"
 #include "ws_test_client.hpp"
 
 namespace fluocast::test {
@@ -315,27 +316,12 @@ TEST_F(LiveLabels, TrackingASeriesGivesOneTrackPerBlob) {
   EXPECT_EQ(refused->error().code(), "not_found");
 }
 
-
 // Issue #9 p5: Brainbow on a channel streamed from disk (17 MiB of u8 over --cache-mb 16) runs tile
 // by tile on the render thread (tiles read off it): frames keep arriving while it runs, the result
 // is a Brainbow set (kind BRAINBOW) whose components cover exactly the foreground and number the
 // 64 cells within 10 %, the CSV lists them, and the budgets hold (/metrics). The same file held in
 // memory (--cache-mb 256) is over the GPU budget for whole label volumes, runs in the same tiles
 // and gives the same CSV.
-std::map<std::string, double> metrics_of(const ServerProcess& server) {
-  std::map<std::string, double> out;
-  auto got = http_get("127.0.0.1", server.port(), "/metrics");
-  EXPECT_TRUE(got.ok());
-  if (!got.ok()) return out;
-  std::istringstream lines(got->body);
-  for (std::string line; std::getline(lines, line);) {
-    if (line.empty() || line[0] == '#' || line.find('{') != std::string::npos) continue;
-    const auto space = line.find(' ');
-    if (space != std::string::npos) out[line.substr(0, space)] = std::stod(line.substr(space + 1));
-  }
-  return out;
-}
-
 TEST(StreamedLabels, BrainbowOfAStreamedChannelRunsInTilesWhileFramesKeepComing) {
   constexpr int kX = 256, kY = 256, kZ = 272;
   constexpr glm::ivec3 kAt{80, 72, 120};  // the cells' block, across tile faces at 128
@@ -419,7 +405,9 @@ TEST(StreamedLabels, BrainbowOfAStreamedChannelRunsInTilesWhileFramesKeepComing)
       return std::nullopt;
     }
     out.csv = file->label_csv().csv();
-    auto m = metrics_of(**server);
+    auto metrics = get_metrics((*server)->port());
+    EXPECT_TRUE(metrics.ok());
+    auto m = metrics.ok() ? std::move(*metrics) : std::map<std::string, double>{};
     EXPECT_LE(m["fluocast_gpu_brick_peak_bytes"], 48.0 * 1024 * 1024) << "--gpu-budget-mb 48";
     if (streamed) {
       EXPECT_GT(m["fluocast_host_brick_reads_total"], 0) << "the channel streams";

@@ -341,6 +341,16 @@ class StreamedSource final : public core::VoxelSource {
   std::shared_ptr<const core::Volume> v_;
 };
 
+// A timepoint whose one channel is `channel` "on disk" (streamed through StreamedSource).
+std::shared_ptr<core::Timepoint> streamed_timepoint(const std::shared_ptr<const core::Volume>& channel) {
+  auto streamed = std::make_shared<core::Volume>(
+      core::Volume::streamed(channel->dims(), channel->type(), channel->spacing_um(), std::make_shared<StreamedSource>(channel)));
+  streamed->set_range(channel->min_value(), channel->max_value());
+  auto tp = std::make_shared<core::Timepoint>();
+  tp->channels.push_back(std::move(streamed));
+  return tp;
+}
+
 struct LiveOutcome {
   core::Status status;
   std::shared_ptr<const LabelVolume> labels;  // expanded from the label bricks of a run in tiles
@@ -402,14 +412,18 @@ TEST(BrickedLabels, LiveBrainbowOnABrickedChannelDrawsLikeTheWholePath) {
   EXPECT_EQ(bricked->stats().texture_bytes, 0u) << "no whole-volume texture for the display";
 }
 
+std::unique_ptr<render::RenderThread> start_budgeted(std::size_t gpu_budget_mb) {
+  render::RenderThreadOptions budgeted;
+  budgeted.gpu_budget_mb = gpu_budget_mb;
+  return start(budgeted);
+}
+
 // Issue #9 p5: whole label volumes over the budget → Brainbow tile by tile on the render thread
 // (the largest tile core the budget grants: 32³, a 40³ box of 2.2 MiB of the 4 MiB compute jobs
 // may hold); the IDs equal the CPU twin's with the same tiles (the GPU measure's rounding aside);
 // the same channel streamed from disk (tiles read on a reader thread) gives the same IDs.
 TEST(BrickedLabels, BrainbowOverTheBudgetRunsInTilesLikeTheCpuTwin) {
-  render::RenderThreadOptions budgeted;
-  budgeted.gpu_budget_mb = 8;
-  auto thread = start(budgeted);
+  auto thread = start_budgeted(8);
   ASSERT_TRUE(thread);
   const Fixture f = make_fixture({96, 96, 32}, 8, 8, /*sixteen_bit=*/true);
   const LiveOutcome gpu = run_brainbow(*thread, f);
@@ -435,12 +449,7 @@ TEST(BrickedLabels, BrainbowOverTheBudgetRunsInTilesLikeTheCpuTwin) {
   EXPECT_NEAR(double(gpu.components), double(cpu->table.count()), 0.01 * double(cpu->table.count()) + 1.0);
 
   // Streamed from disk: the same tiles, read off the render thread.
-  const std::shared_ptr<const core::Volume> channel = f.tp->channels[0];
-  auto streamed_channel = std::make_shared<core::Volume>(
-      core::Volume::streamed(channel->dims(), channel->type(), channel->spacing_um(), std::make_shared<StreamedSource>(channel)));
-  streamed_channel->set_range(channel->min_value(), channel->max_value());
-  auto streamed_tp = std::make_shared<core::Timepoint>();
-  streamed_tp->channels.push_back(streamed_channel);
+  const auto streamed_tp = streamed_timepoint(f.tp->channels[0]);
   const LiveOutcome streamed = run_brainbow(*thread, f, streamed_tp);
   ASSERT_TRUE(streamed.status.ok()) << streamed.status.error().message;
   ASSERT_TRUE(streamed.in_tiles && streamed.labels);
@@ -455,9 +464,7 @@ TEST(BrickedLabels, BrainbowOverTheBudgetRunsInTilesLikeTheCpuTwin) {
 }
 
 TEST(BrickedLabels, BrainbowOverTheBudgetIsRefusedClearly) {
-  render::RenderThreadOptions budgeted;
-  budgeted.gpu_budget_mb = 1;
-  auto thread = start(budgeted);
+  auto thread = start_budgeted(1);
   ASSERT_TRUE(thread);
   const Fixture f = make_fixture({128, 128, 64}, 6, 6, /*sixteen_bit=*/true);
   const LiveOutcome outcome = run_brainbow(*thread, f);
@@ -519,11 +526,8 @@ TEST(BrickedLabels, SparseComponentsOfAStreamedChannelDrawLikeTheDenseOnes) {
         }
         mask.as<std::uint8_t>()[mask.index(x, y, z)] = id != 0 && !border ? 255 : 0;
       }
-  auto streamed_channel = std::make_shared<core::Volume>(
-      core::Volume::streamed(channel->dims(), channel->type(), channel->spacing_um(), std::make_shared<StreamedSource>(channel)));
-  streamed_channel->set_range(channel->min_value(), channel->max_value());
-  auto streamed_tp = std::make_shared<core::Timepoint>();
-  streamed_tp->channels.push_back(streamed_channel);
+  const auto streamed_tp = streamed_timepoint(channel);
+  const std::shared_ptr<const core::Volume> streamed_channel = streamed_tp->channels[0];
   auto sparse_mask = segment::sparse_from_dense(mask, *streamed_channel);
   ASSERT_TRUE(sparse_mask.ok()) << sparse_mask.error().message;
   auto sparse = selection_components(*segment::sparse_mask_volume(*sparse_mask), streamed_channel.get());

@@ -74,51 +74,59 @@ CellScene moved(const CellScene& scene, double max_step, std::uint32_t seed) {
   return next;
 }
 
-TruthMatch match_to_truth(const LabelVolume& labels, const LabelVolume& truth) {
-  std::map<std::pair<std::uint32_t, std::uint32_t>, std::uint64_t> inter;
-  std::map<std::uint32_t, std::uint64_t> n_truth, n_label;
+namespace {
+
+// Voxels per reference ID, per label, and per (reference, label) pair.
+struct Overlaps {
+  std::map<std::pair<std::uint32_t, std::uint32_t>, std::uint64_t> shared;
+  std::map<std::uint32_t, std::uint64_t> n_reference, n_label;
+};
+
+Overlaps overlaps_of(const LabelVolume& labels, const LabelVolume& reference) {
+  Overlaps o;
   for (std::size_t i = 0; i < labels.ids.size(); ++i) {
-    const std::uint32_t t = truth.ids[i], l = labels.ids[i];
-    if (t) ++n_truth[t];
-    if (l) ++n_label[l];
-    if (t && l) ++inter[{t, l}];
+    const std::uint32_t r = reference.ids[i], l = labels.ids[i];
+    if (r) ++o.n_reference[r];
+    if (l) ++o.n_label[l];
+    if (r && l) ++o.shared[{r, l}];
   }
+  return o;
+}
+
+// Each reference ID's best IoU with any label (0 when it meets none).
+std::map<std::uint32_t, double> best_iou(Overlaps& o) {
+  std::map<std::uint32_t, double> best;
+  for (auto [r, n] : o.n_reference) best[r] = 0.0;
+  for (const auto& [pair, n] : o.shared) {
+    const double v = double(n);
+    best[pair.first] = std::max(best[pair.first], v / (double(o.n_reference[pair.first]) + double(o.n_label[pair.second]) - v));
+  }
+  return best;
+}
+
+}  // namespace
+
+TruthMatch match_to_truth(const LabelVolume& labels, const LabelVolume& truth) {
+  Overlaps o = overlaps_of(labels, truth);
   TruthMatch m;
-  m.label_count = n_label.size();
-  m.truth_count = n_truth.size();
-  m.min_iou = n_truth.empty() ? 0.0 : 1.0;
-  for (auto [t, n] : n_truth) {
-    double best = 0.0;
-    for (auto it = inter.lower_bound({t, 0}); it != inter.end() && it->first.first == t; ++it) {
-      const double v = double(it->second);
-      best = std::max(best, v / (double(n) + double(n_label[it->first.second]) - v));
-    }
+  m.label_count = o.n_label.size();
+  m.truth_count = o.n_reference.size();
+  m.min_iou = o.n_reference.empty() ? 0.0 : 1.0;
+  for (auto [t, best] : best_iou(o)) {
     m.mean_iou += best;
     m.min_iou = std::min(m.min_iou, best);
     if (best >= 0.8) ++m.cells_above_08;
   }
-  if (!n_truth.empty()) m.mean_iou /= double(n_truth.size());
+  if (!o.n_reference.empty()) m.mean_iou /= double(o.n_reference.size());
   return m;
 }
 
 double weighted_matched_iou(const LabelVolume& labels, const LabelVolume& reference) {
-  std::map<std::pair<std::uint32_t, std::uint32_t>, std::uint64_t> shared;
-  std::map<std::uint32_t, std::uint64_t> n_ref, n_label;
-  for (std::size_t i = 0; i < labels.ids.size(); ++i) {
-    const std::uint32_t r = reference.ids[i], l = labels.ids[i];
-    if (r) ++n_ref[r];
-    if (l) ++n_label[l];
-    if (r && l) ++shared[{r, l}];
-  }
-  std::map<std::uint32_t, double> best;
-  for (const auto& [pair, n] : shared) {
-    const double iou = double(n) / (double(n_ref[pair.first]) + double(n_label[pair.second]) - double(n));
-    best[pair.first] = std::max(best[pair.first], iou);
-  }
+  Overlaps o = overlaps_of(labels, reference);
   double sum = 0.0, voxels = 0.0;
-  for (const auto& [r, n] : n_ref) {
-    sum += best[r] * double(n);
-    voxels += double(n);
+  for (auto [r, best] : best_iou(o)) {
+    sum += best * double(o.n_reference[r]);
+    voxels += double(o.n_reference[r]);
   }
   return voxels > 0.0 ? sum / voxels : 0.0;
 }
