@@ -52,8 +52,8 @@ namespace fluocast::label {
 struct TiledBrainbowOptions {
   int tile_core = 64;  // core edge in voxels, a multiple of 32 (the output's bricks)
   // Voxels of context on each side of the core, and the stitching slab. Measured on touching
-  // cells (tests/bench/label/tiled_brainbow_bench.cpp): 2 to 16 agree with the whole run alike, 1
-  // loses cells cut by faces; 4 keeps the GPU box small.
+  // cells (tests/bench/label/tiled_brainbow_bench.cpp, 160×160×48): 4 to 16 agree with the whole
+  // run alike; 1 and 2 lose cells cut by faces (IoU against the cells 0.66–0.77 vs 0.86).
   int halo = 4;
   // A pair of IDs (one per tile) is merged when its shared voxels in the face slab are at least
   // this fraction of the smaller ID's voxels there.

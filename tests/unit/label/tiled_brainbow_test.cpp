@@ -1,9 +1,10 @@
 // Issue #9 p5: Synthetic Brainbow tile by tile (label/tiled_brainbow) on a channel that cannot be
 // labelled whole. On the touching-cells scenes of the Brainbow tests, tiles of 32³ (a third of the
-// cells cut by tile faces) stitched over a halo of 2 or more voxels keep issue #8's bounds (count
-// within 10 % of the whole-volume run of the same seed, matched IoU ≥ 0.8 against the cells, as
-// good as the whole run to 0.03) and agree with the whole run about as well as the whole run with
-// another seed does (how that changes with the halo is printed); a seed reproduces a run; the
+// cells cut by tile faces) stitched over a halo of 2 or more voxels (4 on the bench's larger
+// scene) keep issue #8's bounds (count within 10 % of the whole-volume run of the same seed,
+// matched IoU ≥ 0.8 against the cells, as good as the whole run to 0.03) and agree with the whole
+// run about as well as the whole run with another seed does (how that changes with the halo is
+// printed); a seed reproduces a run; the
 // table equals analyze_components of the stitched IDs; tiles the range grid shows below the
 // threshold are never read from a streamed channel; the bounds, bad options, the add order and
 // cancelling are clear errors.
