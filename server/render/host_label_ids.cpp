@@ -61,6 +61,21 @@ std::uint32_t HostLabelIds::at(glm::ivec3 v) const {
                                      static_cast<std::size_t>(l.x)]];
 }
 
+template <typename Visit>
+bool HostLabelIds::visit_stored_bricks(glm::ivec3 lo, glm::ivec3 hi, Visit&& visit) const {
+  const glm::ivec3 b_lo = lo / kEdge;
+  const glm::ivec3 b_hi = (hi - 1) / kEdge;
+  for (int bz = b_lo.z; bz <= b_hi.z; ++bz)
+    for (int by = b_lo.y; by <= b_hi.y; ++by)
+      for (int bx = b_lo.x; bx <= b_hi.x; ++bx) {
+        const Brick* brick = brick_at({bx, by, bz});
+        if (brick == nullptr) continue;
+        const glm::ivec3 origin = glm::ivec3(bx, by, bz) * kEdge;
+        if (visit(*brick, origin, glm::max(lo, origin), glm::min(hi, origin + kEdge))) return true;
+      }
+  return false;
+}
+
 bool HostLabelIds::any_label(glm::ivec3 lo, glm::ivec3 hi) const {
   lo = glm::max(lo, glm::ivec3(0));
   hi = glm::min(hi, dims_);
@@ -75,23 +90,15 @@ bool HostLabelIds::any_label(glm::ivec3 lo, glm::ivec3 hi) const {
       }
     return false;
   }
-  const glm::ivec3 b_lo = lo / kEdge;
-  const glm::ivec3 b_hi = (hi - 1) / kEdge;
-  for (int bz = b_lo.z; bz <= b_hi.z; ++bz)
-    for (int by = b_lo.y; by <= b_hi.y; ++by)
-      for (int bx = b_lo.x; bx <= b_hi.x; ++bx) {
-        const Brick* brick = brick_at({bx, by, bz});
-        if (brick == nullptr) continue;
-        const glm::ivec3 origin = glm::ivec3(bx, by, bz) * kEdge;
-        const glm::ivec3 l = glm::max(lo, origin) - origin;
-        const glm::ivec3 h = glm::min(hi, origin + kEdge) - origin;
-        for (int z = l.z; z < h.z; ++z)
-          for (int y = l.y; y < h.y; ++y) {
-            const std::uint16_t* row = brick->index.data() + (static_cast<std::size_t>(z) * kEdge + static_cast<std::size_t>(y)) * kEdge;
-            if (std::any_of(row + l.x, row + h.x, [](std::uint16_t i) { return i != 0; })) return true;
-          }
+  return visit_stored_bricks(lo, hi, [](const Brick& brick, glm::ivec3 origin, glm::ivec3 l, glm::ivec3 h) {
+    for (int z = l.z; z < h.z; ++z)
+      for (int y = l.y; y < h.y; ++y) {
+        const std::uint16_t* row = brick.index.data() +
+                                   (static_cast<std::size_t>(z - origin.z) * kEdge + static_cast<std::size_t>(y - origin.y)) * kEdge;
+        if (std::any_of(row + (l.x - origin.x), row + (h.x - origin.x), [](std::uint16_t i) { return i != 0; })) return true;
       }
-  return false;
+    return false;
+  });
 }
 
 void HostLabelIds::read_box(glm::ivec3 lo, glm::ivec3 size, std::span<std::uint32_t> out) const {
@@ -116,24 +123,16 @@ void HostLabelIds::read_box(glm::ivec3 lo, glm::ivec3 size, std::span<std::uint3
       }
     return;
   }
-  const glm::ivec3 b_lo = a / kEdge;
-  const glm::ivec3 b_hi = (b - 1) / kEdge;
-  for (int bz = b_lo.z; bz <= b_hi.z; ++bz)
-    for (int by = b_lo.y; by <= b_hi.y; ++by)
-      for (int bx = b_lo.x; bx <= b_hi.x; ++bx) {
-        const Brick* brick = brick_at({bx, by, bz});
-        if (brick == nullptr) continue;
-        const glm::ivec3 origin = glm::ivec3(bx, by, bz) * kEdge;
-        const glm::ivec3 l = glm::max(a, origin);
-        const glm::ivec3 h = glm::min(b, origin + kEdge);
-        for (int z = l.z; z < h.z; ++z)
-          for (int y = l.y; y < h.y; ++y) {
-            const std::uint16_t* row = brick->index.data() +
-                                       (static_cast<std::size_t>(z - origin.z) * kEdge + static_cast<std::size_t>(y - origin.y)) * kEdge;
-            std::uint32_t* dst = out.data() + out_index(l.x, y, z);
-            for (int x = l.x; x < h.x; ++x) *dst++ = brick->palette[row[x - origin.x]];
-          }
+  visit_stored_bricks(a, b, [&](const Brick& brick, glm::ivec3 origin, glm::ivec3 l, glm::ivec3 h) {
+    for (int z = l.z; z < h.z; ++z)
+      for (int y = l.y; y < h.y; ++y) {
+        const std::uint16_t* row = brick.index.data() +
+                                   (static_cast<std::size_t>(z - origin.z) * kEdge + static_cast<std::size_t>(y - origin.y)) * kEdge;
+        std::uint32_t* dst = out.data() + out_index(l.x, y, z);
+        for (int x = l.x; x < h.x; ++x) *dst++ = brick.palette[row[x - origin.x]];
       }
+    return false;  // every brick
+  });
 }
 
 std::size_t HostLabelIds::host_bytes() const { return bytes_; }

@@ -46,6 +46,11 @@ class HostLabelIds {
   };
   HostLabelIds() = default;
   const Brick* brick_at(glm::ivec3 brick) const;  // null: no labels there
+  // Sparse form: visit(brick, origin, l, h) for each stored brick that the voxel box [lo, hi)
+  // (non-empty, inside dims) overlaps, with [l, h) the part of the box in it, in volume voxels;
+  // stops at the first visit that returns true, and returns whether one did.
+  template <typename Visit>
+  bool visit_stored_bricks(glm::ivec3 lo, glm::ivec3 hi, Visit&& visit) const;
 
   glm::ivec3 dims_{0};
   std::shared_ptr<const std::vector<std::uint32_t>> dense_;

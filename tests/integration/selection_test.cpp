@@ -235,24 +235,27 @@ TEST_F(Selection, StrokesEraseUndoRedoRefusalsAndRestart) {
   EXPECT_EQ(restored->selected_voxels(), kept);
 }
 
+// 17 MiB of u16 (> --cache-mb 16): a bright tube along x through the middle (radius 10, value
+// 3000) in a dim background (40); `broken`: in 20-voxel pieces with 12-voxel gaps.
+bool write_tube_tiff(const std::filesystem::path& path, bool broken) {
+  core::Volume volume({256, 256, 136}, core::DataType::kU16, {1.0, 1.0, 1.0});
+  auto v = volume.as<std::uint16_t>();
+  for (int z = 0; z < 136; ++z)
+    for (int y = 0; y < 256; ++y)
+      for (int x = 0; x < 256; ++x) {
+        const double r = std::hypot(y - 128.0, z - 68.0);
+        v[volume.index(x, y, z)] = r < 10.0 && (!broken || x % 32 < 20) ? 3000 : 40;
+      }
+  return io::write_tiff(path, volume).ok();
+}
+
 // Issue #9 p5: a channel streamed from disk (a TIFF larger than --cache-mb) keeps a sparse
 // selection. A stroke selects part of its tube, the export holds exactly the selected voxels, and
 // after a restart the session's selection is the same voxel for voxel (the same export file).
 TEST_F(Selection, AStreamedChannelsSelectionSurvivesARestartAndExports) {
   const auto root = state_dir_ / "data";
   std::filesystem::create_directories(root);
-  {
-    // 17 MiB of u16 (> --cache-mb 16): a bright tube along x through the middle, a dim background.
-    core::Volume volume({256, 256, 136}, core::DataType::kU16, {1.0, 1.0, 1.0});
-    auto v = volume.as<std::uint16_t>();
-    for (int z = 0; z < 136; ++z)
-      for (int y = 0; y < 256; ++y)
-        for (int x = 0; x < 256; ++x) {
-          const double r = std::hypot(y - 128.0, z - 68.0);
-          v[volume.index(x, y, z)] = r < 10.0 ? 3000 : 40;
-        }
-    ASSERT_TRUE(io::write_tiff(root / "tube.tif", volume).ok());
-  }
+  ASSERT_TRUE(write_tube_tiff(root / "tube.tif", false));
   const std::vector<std::string> args{"serve", "--data-root", root.string(), "--dataset", "tube.tif", "--cache-mb", "16",
                                       "--port", "0", "--bind", "127.0.0.1", "--state-dir", (state_dir_ / "state").string()};
   const auto export_of = [](Peer& p) -> std::string {
@@ -326,18 +329,7 @@ TEST_F(Selection, AStreamedChannelsSelectionSurvivesARestartAndExports) {
 TEST_F(Selection, ComponentsOfAStreamedSelectionEqualTheInMemoryOnesAndAreDrawn) {
   const auto root = state_dir_ / "data";
   std::filesystem::create_directories(root);
-  {
-    // 17 MiB of u16: a bright tube along x broken into 20-voxel pieces with 12-voxel gaps.
-    core::Volume volume({256, 256, 136}, core::DataType::kU16, {1.0, 1.0, 1.0});
-    auto v = volume.as<std::uint16_t>();
-    for (int z = 0; z < 136; ++z)
-      for (int y = 0; y < 256; ++y)
-        for (int x = 0; x < 256; ++x) {
-          const double r = std::hypot(y - 128.0, z - 68.0);
-          v[volume.index(x, y, z)] = r < 10.0 && x % 32 < 20 ? 3000 : 40;
-        }
-    ASSERT_TRUE(io::write_tiff(root / "pieces.tif", volume).ok());
-  }
+  ASSERT_TRUE(write_tube_tiff(root / "pieces.tif", true));
   struct Outcome {
     v1::ComponentList list;
     std::string csv;

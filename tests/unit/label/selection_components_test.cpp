@@ -17,6 +17,7 @@
 #include "label/selection_components.hpp"
 #include "render/host_label_ids.hpp"
 #include "segment/sparse_mask.hpp"
+#include "selection_scene.hpp"
 
 namespace fluocast::label {
 namespace {
@@ -31,23 +32,13 @@ struct Data {
 Data make_data() {
   const glm::ivec3 dims{90, 50, 70};
   Data d{core::Volume(dims, core::DataType::kU16, {0.5, 0.5, 2.0}), core::Volume(dims, core::DataType::kU8, {0.5, 0.5, 2.0})};
-  auto c = d.channel.as<std::uint16_t>();
-  for (std::size_t i = 0; i < c.size(); ++i) c[i] = static_cast<std::uint16_t>((i * 2654435761u) >> 20);
-  d.channel.compute_range();
+  test::fill_hashed_channel(d.channel, 20);
   auto m = d.mask.as<std::uint8_t>();
   std::mt19937 rng(11);
   std::uniform_real_distribution<double> ux(0, dims.x), uy(0, dims.y), uz(0, 30), ur(1.0, 6.0);
   for (int n = 0; n < 30; ++n) {
     const glm::dvec3 centre(ux(rng), uy(rng), uz(rng));
-    const double r = ur(rng);
-    for (int z = std::max(0, int(centre.z - r - 2)); z < std::min(dims.z, int(centre.z + r + 2)); ++z)
-      for (int y = std::max(0, int(centre.y - r - 2)); y < std::min(dims.y, int(centre.y + r + 2)); ++y)
-        for (int x = std::max(0, int(centre.x - r - 2)); x < std::min(dims.x, int(centre.x + r + 2)); ++x) {
-          const double dist = glm::length(glm::dvec3(x, y, z) - centre);
-          auto& v = m[d.mask.index(x, y, z)];
-          if (dist < r) v = 255;
-          else if (dist < r + 1.0 && v == 0) v = 100;
-        }
+    test::paint_ball_with_rim(d.mask, centre, ur(rng));
   }
   for (int i = 0; i < 20; ++i) m[d.mask.index(60 + i, 40 - i / 2, 66 - i)] = 255;  // the far brick layer
   return d;

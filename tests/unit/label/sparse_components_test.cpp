@@ -12,6 +12,7 @@
 #include "label/components.hpp"
 #include "label/sparse_components.hpp"
 #include "segment/sparse_mask.hpp"
+#include "selection_scene.hpp"
 
 namespace fluocast::label {
 namespace {
@@ -43,24 +44,14 @@ struct Data {
 Data make_data() {
   const glm::ivec3 dims{100, 70, 80};
   Data d{core::Volume(dims, core::DataType::kU16, {0.4, 0.4, 1.5}), core::Volume(dims, core::DataType::kU8, {0.4, 0.4, 1.5})};
-  auto c = d.channel.as<std::uint16_t>();
-  for (std::size_t i = 0; i < c.size(); ++i) c[i] = static_cast<std::uint16_t>((i * 2654435761u) >> 19);
-  d.channel.compute_range();
+  test::fill_hashed_channel(d.channel, 19);
   auto m = d.mask.as<std::uint8_t>();
   std::mt19937 rng(5);
   std::uniform_real_distribution<double> ux(0, dims.x), uy(0, dims.y), low_z(0, 24), high_z(70, 79), ur(1.0, 5.5);
   for (int n = 0; n < 70; ++n) {
     // Balls in the first and last brick layers (z < 31, z >= 64): the middle layer stays empty.
     const glm::dvec3 centre(ux(rng), uy(rng), n % 2 == 0 ? low_z(rng) : high_z(rng));
-    const double r = ur(rng);
-    for (int z = std::max(0, int(centre.z - r - 2)); z < std::min(dims.z, int(centre.z + r + 2)); ++z)
-      for (int y = std::max(0, int(centre.y - r - 2)); y < std::min(dims.y, int(centre.y + r + 2)); ++y)
-        for (int x = std::max(0, int(centre.x - r - 2)); x < std::min(dims.x, int(centre.x + r + 2)); ++x) {
-          const double dist = glm::length(glm::dvec3(x, y, z) - centre);
-          auto& v = m[d.mask.index(x, y, z)];
-          if (dist < r) v = 255;
-          else if (dist < r + 1.0 && v == 0) v = 100;
-        }
+    test::paint_ball_with_rim(d.mask, centre, ur(rng));
   }
   for (int x = 2; x < 98; ++x) m[d.mask.index(x, 60 - x / 4, 75 - x / 20)] = 200;  // the snake
   // Two voxels touching only across the corner of 8 bricks (26-connected, not 6-connected).
