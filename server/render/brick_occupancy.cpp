@@ -5,12 +5,16 @@
 #include <glm/gtc/type_ptr.hpp>
 
 #include "render/occupancy_texture.hpp"
+#include "render/streamed_brick_ranges.hpp"
 #include "render/volume_texture_cache.hpp"
 
 namespace fluocast::render {
 
 namespace {
 constexpr std::size_t kMaxVolumes = 32;  // cell sets remembered (one per channel volume)
+// Bytes of cells remembered: a frame's kMaxChannels channels of 2048x2048x256 (16 MiB each). Streamed
+// timepoints hold no voxels, so a store may keep many of them alive at once.
+constexpr std::size_t kMaxCellBytes = std::size_t{kMaxChannels} * 16 * (std::size_t{1} << 20);
 }
 
 BrickOccupancy::BrickOccupancy(SkipRule rule, bool count_skipped_samples) : rule_(rule) {
@@ -22,7 +26,7 @@ BrickOccupancy::BrickOccupancy(SkipRule rule, bool count_skipped_samples) : rule
 }
 
 const BrickOccupancy::Cells* BrickOccupancy::cells_of(const std::shared_ptr<const core::Volume>& volume) {
-  if (!volume || volume->is_streamed()) return nullptr;
+  if (!volume) return nullptr;
   auto it = cells_.find(volume.get());
   if (it != cells_.end() && it->second.owner.expired()) {  // a dead volume at a reused address
     cells_.erase(it);
@@ -30,19 +34,32 @@ const BrickOccupancy::Cells* BrickOccupancy::cells_of(const std::shared_ptr<cons
   }
   if (it == cells_.end()) {
     drop_expired();
-    if (cells_.size() >= kMaxVolumes) {
-      cells_.erase(std::min_element(cells_.begin(), cells_.end(),
-                                    [](const auto& a, const auto& b) { return a.second.last_use < b.second.last_use; }));
-    }
     Cells cells;
     cells.owner = volume;
-    cells.size = occupancy_brick_size(volume->dims());
-    cells.min_max = brick_min_max(*volume, cells.size, cells.dims);
+    // A streamed volume's cells come from its reader's range grid (none without one: its passes
+    // skip only whole bricks), of the in-memory channels' size up to 2048x2048x256, so a pass
+    // mixing both reads one grid.
+    cells.size = volume->is_streamed() ? streamed_cell_size(volume->dims()) : occupancy_brick_size(volume->dims());
+    const glm::ivec3 d = (volume->dims() + (cells.size - 1)) / cells.size;
+    const std::size_t new_bytes = static_cast<std::size_t>(d.x) * d.y * d.z * 2 * sizeof(float);
+    const auto held = [this] {
+      std::size_t bytes = 0;
+      for (const auto& [key, c] : cells_) bytes += c.min_max.size() * sizeof(float);
+      return bytes;
+    };
+    while (!cells_.empty() && (cells_.size() >= kMaxVolumes || held() + new_bytes > kMaxCellBytes)) {
+      const auto oldest = std::min_element(cells_.begin(), cells_.end(),
+                                           [](const auto& a, const auto& b) { return a.second.last_use < b.second.last_use; });
+      if (oldest->second.last_use > pass_start_) break;  // the pass being begun holds these
+      cells_.erase(oldest);
+    }
+    cells.min_max = volume->is_streamed() ? streamed_cell_min_max(*volume, cells.size, cells.dims)
+                                          : brick_min_max(*volume, cells.size, cells.dims);
     cells.revision = ++cells_made_;
     it = cells_.emplace(volume.get(), std::move(cells)).first;
   }
   it->second.last_use = ++clock_;
-  return &it->second;
+  return it->second.min_max.empty() ? nullptr : &it->second;
 }
 
 void BrickOccupancy::drop_expired() {
@@ -59,6 +76,7 @@ bool BrickOccupancy::begin_pass(const FrameSetup& f,
   if (count <= 0) return none();
   std::array<const Cells*, kMaxChannels> cells{};
   OccupancyInputs inputs;
+  pass_start_ = clock_;
   for (int i = first; i < first + count; ++i) {
     cells[static_cast<std::size_t>(i)] = cells_of(volumes[static_cast<std::size_t>(i)]);
     const Cells* c = cells[static_cast<std::size_t>(i)];

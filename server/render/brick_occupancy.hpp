@@ -4,8 +4,9 @@
 // voxel filtering reads from it) computed once per in-memory channel volume, turned per pass into
 // one grid over the whole volume under the pass's transfer functions, and read by the brick
 // passes that have empty cells, with raycast.frag.glsl's test in the volume's voxel coordinates
-// (same sample positions: the image does not change). Streamed volumes have no cells (their
-// voxels are never all on the host): their passes skip only whole bricks. GL thread only.
+// (same sample positions: the image does not change). Streamed volumes (their voxels are never
+// all on the host) get conservative cells from their reader's open-time range grid
+// (streamed_brick_ranges.hpp); without one their passes skip only whole bricks. GL thread only.
 #include <array>
 #include <cstdint>
 #include <memory>
@@ -34,7 +35,8 @@ class BrickOccupancy {
   // Starts a pass over block channels [first, first + count) of `volumes` (the frame's block
   // channel volumes): fills its grid from their cells under f's transfer functions (or keeps the one
   // built from the same cells, transfer functions and step: OccupancyCache). False when
-  // some channel has no cells (streamed) or the cells are not of one grid: no brick skips then.
+  // some channel has no cells (streamed without a range grid) or the cells are not of one grid:
+  // no brick skips then.
   bool begin_pass(const FrameSetup& f, const std::array<std::shared_ptr<const core::Volume>, kMaxChannels>& volumes,
                   int first, int count);
   // Whether the pass of `brick` (in the pass begun last) steps over empty cells: enough of the
@@ -65,6 +67,7 @@ class BrickOccupancy {
   SkipRule rule_;
   std::unordered_map<const core::Volume*, Cells> cells_;
   std::uint64_t clock_ = 0;
+  std::uint64_t pass_start_ = 0;  // clock_ when the last pass began: cells used since are not evicted
   std::uint64_t cells_made_ = 0;
   OccupancyCache grids_;
   OccupancyCache::Entry* pass_ = nullptr;  // this pass's grid (null: none)

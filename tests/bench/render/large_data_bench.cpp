@@ -198,6 +198,19 @@ core::Result<segment::SelectionOutcome> paint(render::RenderThread& thread, cons
   return future.get();
 }
 
+// A case's render thread (its log dropped) and the view every case starts from.
+core::Result<std::unique_ptr<render::RenderThread>> start_quiet(render::RenderThreadOptions options) {
+  options.log = [](std::string_view) {};
+  return render::RenderThread::start(options);
+}
+
+core::Scene starting_scene(const core::DatasetInfo& info) {
+  core::Scene scene = render::make_default_scene(info, 1.0);
+  core::orbit(scene.view.camera, 0.3, 0.5);
+  scene.channels[0].low_threshold = 0.05f;
+  return scene;
+}
+
 CaseResult run_case(const std::string& name, std::size_t budget_mb, const std::shared_ptr<const core::Timepoint>& tp,
                     const core::DatasetInfo& info, int size, int frames, double seconds, std::size_t host_brick_cache_mb = 256,
                     int loader_threads = 2, int brick_size = 0) {
@@ -212,15 +225,12 @@ CaseResult run_case(const std::string& name, std::size_t budget_mb, const std::s
   options.host_brick_cache_mb = host_brick_cache_mb;
   options.brick_loader_threads = loader_threads;
   options.brick_size = brick_size;
-  options.log = [](std::string_view) {};
-  auto thread = render::RenderThread::start(options);
+  auto thread = start_quiet(options);
   if (!thread) {
     r.error = thread.error().message;
     return r;
   }
-  core::Scene scene = render::make_default_scene(info, 1.0);
-  core::orbit(scene.view.camera, 0.3, 0.5);
-  scene.channels[0].low_threshold = 0.05f;
+  core::Scene scene = starting_scene(info);
   auto start = Clock::now();
   auto first = render(*thread.value(), tp, scene, size, false);
   if (!first) {
@@ -298,6 +308,77 @@ CaseResult run_case(const std::string& name, std::size_t budget_mb, const std::s
   return r;
 }
 
+// Empty-space skipping inside streamed bricks (issue #9 p1/p3): full-resolution frames of the
+// streamed timepoint (no pyramid) while the camera orbits, with every brick held by the brick
+// caches after the first frame, so the frames time casting rather than reads. `skip` off is what
+// streamed passes did before they had occupancy cells (whole-brick culling only); `count` runs
+// the counting variant (the GPU rule: skips wherever a cell is empty) for the skipped samples.
+struct SkipResult {
+  std::string name;
+  bool skip = false, count = false;
+  int frames = 0;
+  double frame_ms = 0;  // mean over the orbit frames (the first, reading bricks, excluded)
+  render::RenderStats stats;  // over the orbit frames
+  std::string error;
+};
+
+SkipResult run_skip_case(const std::string& name, const std::shared_ptr<const core::Timepoint>& tp,
+                         const core::DatasetInfo& info, int size, int frames, bool skip, bool count, std::size_t cache_mb) {
+  SkipResult r;
+  r.name = name;
+  r.skip = skip;
+  r.count = count;
+  render::RenderThreadOptions options;
+  options.gpu_budget_mb = cache_mb;
+  options.host_brick_cache_mb = cache_mb;
+  options.multiresolution = false;
+  options.skip_empty_space = skip;
+  options.count_skipped_samples = count;
+  auto thread = start_quiet(options);
+  if (!thread) {
+    r.error = thread.error().message;
+    return r;
+  }
+  core::Scene scene = starting_scene(info);
+  // Two frames first: bricks read and uploaded, shaders compiled, the grid built.
+  for (int warm = 0; warm < 2; ++warm) {
+    auto first = render(*thread.value(), tp, scene, size, true);
+    if (!first) {
+      r.error = first.error().message;
+      return r;
+    }
+  }
+  const render::RenderStats before = thread.value()->stats();
+  const auto start = Clock::now();
+  for (int i = 0; i < frames; ++i) {
+    core::orbit(scene.view.camera, 0.05, 0.0);
+    ++scene.revision;
+    auto image = render(*thread.value(), tp, scene, size, true);
+    if (!image) {
+      r.error = image.error().message;
+      return r;
+    }
+  }
+  r.frames = frames;
+  r.frame_ms = ms_since(start) / frames;
+  const render::RenderStats after = thread.value()->stats();
+  r.stats = after;
+  r.stats.bricks_drawn = after.bricks_drawn - before.bricks_drawn;
+  r.stats.brick_passes_skipping = after.brick_passes_skipping - before.brick_passes_skipping;
+  r.stats.samples_skipped = after.samples_skipped - before.samples_skipped;
+  r.stats.occupancy_builds = after.occupancy_builds - before.occupancy_builds;
+  r.stats.occupancy_reuses = after.occupancy_reuses - before.occupancy_reuses;
+  r.stats.host_brick_reads = after.host_brick_reads - before.host_brick_reads;
+  std::printf("[large-data] %s: %.1f ms per full-resolution frame (%d frames), %llu of %llu brick passes skipping, "
+              "%llu samples skipped, %llu grid builds, %llu reuses, %llu reads\n",
+              name.c_str(), r.frame_ms, frames, static_cast<unsigned long long>(r.stats.brick_passes_skipping),
+              static_cast<unsigned long long>(r.stats.bricks_drawn), static_cast<unsigned long long>(r.stats.samples_skipped),
+              static_cast<unsigned long long>(r.stats.occupancy_builds), static_cast<unsigned long long>(r.stats.occupancy_reuses),
+              static_cast<unsigned long long>(r.stats.host_brick_reads));
+  std::fflush(stdout);
+  return r;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -339,13 +420,13 @@ int main(int argc, char** argv) {
       brick_size = std::clamp(std::atoi(argv[++i]), 0, 4096);
     } else {
       std::cerr << "usage: large_data_bench [--full] [--dims XxYxZ] [--size N] [--frames N] [--seconds S] "
-                   "[--cases streamed,synchronous,memory] [--brick-size N] [--out FILE]\n";
+                   "[--cases streamed,synchronous,memory,skipping] [--brick-size N] [--out FILE]\n";
       return 2;
     }
   }
-  bool run_streamed = true, run_synchronous = !full, run_memory = true;
+  bool run_streamed = true, run_synchronous = !full, run_memory = true, run_skipping = !full;
   if (!cases_arg.empty()) {
-    run_streamed = run_synchronous = run_memory = false;
+    run_streamed = run_synchronous = run_memory = run_skipping = false;
     std::istringstream list(cases_arg);
     for (std::string item; std::getline(list, item, ',');) {
       if (item == "streamed") {
@@ -354,8 +435,10 @@ int main(int argc, char** argv) {
         run_synchronous = true;
       } else if (item == "memory") {
         run_memory = true;
+      } else if (item == "skipping") {
+        run_skipping = true;
       } else {
-        std::cerr << "large_data_bench: --cases takes streamed, synchronous and memory, comma-separated (got \"" << item
+        std::cerr << "large_data_bench: --cases takes streamed, synchronous, memory and skipping, comma-separated (got \"" << item
                   << "\")\n";
         return 2;
       }
@@ -382,7 +465,8 @@ int main(int argc, char** argv) {
   std::size_t open_level_bytes = 0;
   bool streamed = false;
   streamed_case.name = "streamed_host_budget_quarter";
-  if (run_streamed || run_synchronous) {
+  std::vector<SkipResult> skip_results;
+  if (run_streamed || run_synchronous || run_skipping) {
     const auto write_start = Clock::now();
     if (!write_zarr(zarr_dir, dims)) {
       streamed_case.error = "cannot write the zarr copy to the temporary folder";
@@ -426,23 +510,35 @@ int main(int argc, char** argv) {
           synchronous_case = run_case("streamed_synchronous_reads", quarter_mb, stp.value(), sinfo, size, frames, seconds,
                                       quarter_mb, 0);
         }
+        if (run_skipping) {
+          // Brick caches that hold every brick (the volume plus the aprons): frames time casting.
+          const std::size_t cache_mb = volume_bytes * 2 / (1024 * 1024) + 16;
+          skip_results.push_back(run_skip_case("streamed_full_resolution_plain", stp.value(), sinfo, std::max(16, size / 2),
+                                               frames, false, false, cache_mb));
+          skip_results.push_back(run_skip_case("streamed_full_resolution_skipping", stp.value(), sinfo,
+                                               std::max(16, size / 2), frames, true, false, cache_mb));
+          skip_results.push_back(run_skip_case("streamed_full_resolution_skipping_counted", stp.value(), sinfo,
+                                               std::max(16, size / 2), frames, true, true, cache_mb));
+        }
         timepoint_cache_bytes = store.stats().cached_bytes;
         // The streamed pyramid alone, timed on this thread with the same bound (half the host brick
         // cache): the second full read the renderer's builder made before the open pass made the
         // levels (it still does for a timepoint opened without them), for comparison.
-        render::StreamedPyramidOptions bounds;
-        bounds.kept_bytes = (quarter_mb << 20) / 2;
-        bounds.box_bytes = std::min(bounds.box_bytes, (quarter_mb << 20) / 4);
-        auto built = render::build_streamed_pyramid(*stp.value(), bounds, {}, &pyramid_stats);
-        if (!built) pyramid_error = built.error().message;
-        std::printf("[large-data] streamed pyramid: %.0f ms, first kept level %d, %zu B kept, %llu boxes\n",
-                    pyramid_stats.build_ms, pyramid_stats.first_kept, pyramid_stats.kept_bytes,
-                    static_cast<unsigned long long>(pyramid_stats.boxes_read));
-        std::fflush(stdout);
+        if (run_streamed || run_synchronous) {
+          render::StreamedPyramidOptions bounds;
+          bounds.kept_bytes = (quarter_mb << 20) / 2;
+          bounds.box_bytes = std::min(bounds.box_bytes, (quarter_mb << 20) / 4);
+          auto built = render::build_streamed_pyramid(*stp.value(), bounds, {}, &pyramid_stats);
+          if (!built) pyramid_error = built.error().message;
+          std::printf("[large-data] streamed pyramid: %.0f ms, first kept level %d, %zu B kept, %llu boxes\n",
+                      pyramid_stats.build_ms, pyramid_stats.first_kept, pyramid_stats.kept_bytes,
+                      static_cast<unsigned long long>(pyramid_stats.boxes_read));
+          std::fflush(stdout);
+        }
       }
       // A channel calculation of the streamed channel (issue #9): A + A written slab by slab as a raw
       // NRRD, then opened streamed as fluocast opens a derived channel (its open pass: range, grid, levels).
-      if (stp) {
+      if (stp && (run_streamed || run_synchronous)) {
         const auto& channel = stp.value()->channels.front();
         const std::filesystem::path sum_path =
             std::filesystem::temp_directory_path() / ("fluocast-large-data-" + std::to_string(::getpid()) + "-sum.nrrd");
@@ -536,6 +632,21 @@ int main(int argc, char** argv) {
     << ", \"rss_growth_mb\": " << calc.rss_growth_mb << ", \"result_streamed\": " << (calc.streamed ? "true" : "false")
     << ", \"in_memory_ms\": " << calc.memory_ms << ", \"in_memory_result_bytes\": " << calc.memory_result_bytes
     << ", \"error\": \"" << calc.error << "\"},\n";
+  j << "  \"streamed_skipping\": {\"note\": \"full-resolution interactive-size frames of the streamed timepoint while "
+       "orbiting, every brick resident after the first frames; plain: whole-brick culling only (what streamed passes did "
+       "before they had occupancy cells); skipping: the renderer's rule for this GL renderer; counted: the GPU rule with "
+       "a shader counter (samples_skipped)\", \"runs\": [";
+  for (std::size_t i = 0; i < skip_results.size(); ++i) {
+    const SkipResult& r = skip_results[i];
+    const auto& s = r.stats;
+    j << (i ? ",\n" : "\n") << "    {\"name\": \"" << r.name << "\", \"skip\": " << (r.skip ? "true" : "false")
+      << ", \"counted\": " << (r.count ? "true" : "false") << ", \"frames\": " << r.frames << ", \"frame_ms\": " << r.frame_ms
+      << ", \"bricks_drawn\": " << s.bricks_drawn << ", \"brick_passes_skipping\": " << s.brick_passes_skipping
+      << ", \"samples_skipped\": " << s.samples_skipped << ", \"occupancy_builds\": " << s.occupancy_builds
+      << ", \"occupancy_reuses\": " << s.occupancy_reuses << ", \"host_brick_reads\": " << s.host_brick_reads
+      << ", \"gl_errors\": " << s.gl_errors << ", \"error\": \"" << r.error << "\"}";
+  }
+  j << "\n  ]},\n";
   j << "  \"cases\": [";
   for (std::size_t i = 0; i < results.size(); ++i) {
     const CaseResult& r = results[i];
@@ -569,6 +680,9 @@ int main(int argc, char** argv) {
     std::cout << j.str();
   }
   for (const auto& r : results) {
+    if (!r.error.empty()) return 1;
+  }
+  for (const auto& r : skip_results) {
     if (!r.error.empty()) return 1;
   }
   return 0;

@@ -183,16 +183,13 @@ INSTANTIATE_TEST_SUITE_P(Modes, BrickedEqualsWhole, ::testing::ValuesIn(cases())
 // and the image is byte-equal to the bricked one without skipping, in every kind of brick pass
 // (DVR one pass and per channel, MIP plain and refined, the overlay pass).
 TEST(Bricking, EmptySpaceSkippingInsideBricksKeepsTheImage) {
-  auto log = std::make_shared<CapturedLog>();
-  RenderThreadOptions counting;
-  counting.brick_size = 16;  // 64x64x32 -> 4 x 4 x 2 bricks, over the whole path's 2³-voxel cells
-  counting.count_skipped_samples = true;
-  RenderThreadOptions off = counting;
-  off.count_skipped_samples = false;
-  off.skip_empty_space = false;
-  auto skipping = testing::start_thread(log, counting);
-  auto plain = testing::start_thread(log, off);
-  ASSERT_TRUE(skipping && plain);
+  RenderThreadOptions bricked;
+  bricked.brick_size = 16;  // 64x64x32 -> 4 x 4 x 2 bricks, over the whole path's 2³-voxel cells
+  testing::SkippingAndPlain threads(bricked);
+  ASSERT_TRUE(threads.skipping && threads.plain);
+  auto& skipping = threads.skipping;
+  auto& plain = threads.plain;
+  auto& log = threads.log;
   core::DemoOptions options;
   options.dims = {64, 64, 32};
   auto dataset = core::make_demo_dataset(options);

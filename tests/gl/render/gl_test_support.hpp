@@ -2,6 +2,7 @@
 // Shared helpers of the render GL tests: a render thread with a KHR_debug context whose log lines
 // are captured, synchronous rendering, small demo scenes, image statistics.
 #include <chrono>
+#include <functional>
 #include <future>
 #include <memory>
 #include <mutex>
@@ -41,6 +42,30 @@ inline std::unique_ptr<RenderThread> start_thread(const std::shared_ptr<Captured
   }
   return std::move(thread.value());
 }
+
+// A thread that skips wherever a cell is empty (the GPU rule) and counts the skipped samples, and
+// one that never skips: the reference image. Both start from `base` (bricking, budgets).
+struct SkippingAndPlain {
+  std::shared_ptr<CapturedLog> log = std::make_shared<CapturedLog>();
+  std::unique_ptr<RenderThread> skipping;
+  std::unique_ptr<RenderThread> plain;
+  explicit SkippingAndPlain(RenderThreadOptions base = {}) {
+    RenderThreadOptions counting = base;
+    counting.count_skipped_samples = true;
+    skipping = start_thread(log, counting);
+    RenderThreadOptions off = base;
+    off.skip_empty_space = false;
+    plain = start_thread(log, off);
+  }
+};
+
+// A scene change between two skipping frames, and whether it rebuilds the pass's occupancy grid
+// (a threshold) or keeps it (the camera, a colour).
+struct OccupancyStep {
+  const char* name;
+  std::function<void(core::Scene&)> change;
+  bool rebuilds;
+};
 
 using ImageResult = core::Result<std::shared_ptr<const RenderedImage>>;
 

@@ -17,7 +17,9 @@ namespace {
 
 using testing::CapturedLog;
 using testing::ImageResult;
+using testing::OccupancyStep;
 using testing::render_sync;
+using testing::SkippingAndPlain;
 using testing::small_demo;
 using testing::start_thread;
 
@@ -443,22 +445,6 @@ TEST_F(RenderThreadGl, ABusyKeyDoesNotStarveAnother) {
   thread_.reset();  // join before `resubmit` and friends go out of scope
 }
 
-// A thread that skips wherever a cell is empty (the GPU rule) and counts the skipped samples, and
-// one that never skips: the reference image.
-struct SkippingAndPlain {
-  std::shared_ptr<CapturedLog> log = std::make_shared<CapturedLog>();
-  std::unique_ptr<RenderThread> skipping;
-  std::unique_ptr<RenderThread> plain;
-  SkippingAndPlain() {
-    RenderThreadOptions counting;
-    counting.count_skipped_samples = true;
-    skipping = start_thread(log, counting);
-    RenderThreadOptions off;
-    off.skip_empty_space = false;
-    plain = start_thread(log, off);
-  }
-};
-
 // Empty-space skipping: with thresholds that make most of the demo transparent, many samples are
 // skipped, and the image equals the one rendered without skipping.
 TEST(EmptySpaceSkipping, SkipsSamplesAndKeepsTheImage) {
@@ -519,12 +505,7 @@ TEST(EmptySpaceSkipping, CameraMovesReuseTheOccupancyGrid) {
     ch.low_threshold = 0.3f;
     ch.soft_threshold = 0.05f;
   }
-  struct Step {
-    const char* name;
-    std::function<void(core::Scene&)> change;
-    bool rebuilds;
-  };
-  const std::vector<Step> steps = {
+  const std::vector<OccupancyStep> steps = {
       {"first frame", [](core::Scene&) {}, true},
       {"orbit", [](core::Scene& x) { core::orbit(x.view.camera, 0.3, 0.1); }, false},
       {"orbit again", [](core::Scene& x) { core::orbit(x.view.camera, -0.2, 0.2); }, false},
@@ -532,7 +513,7 @@ TEST(EmptySpaceSkipping, CameraMovesReuseTheOccupancyGrid) {
       {"threshold", [](core::Scene& x) { x.channels[0].low_threshold = 0.45f; }, true},
       {"orbit after the threshold", [](core::Scene& x) { core::orbit(x.view.camera, 0.25, 0.0); }, false},
   };
-  for (const Step& step : steps) {
+  for (const OccupancyStep& step : steps) {
     step.change(s);
     ++s.revision;
     const RenderStats before = skipping->stats();

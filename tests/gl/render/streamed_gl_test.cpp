@@ -7,8 +7,10 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <future>
 #include <fstream>
+#include <functional>
+#include <future>
+#include <limits>
 #include <memory>
 #include <string>
 #include <thread>
@@ -16,6 +18,7 @@
 
 #include "core/histogram.hpp"
 #include "core/streamed_volume.hpp"
+#include "core/value_range_grid.hpp"
 #include "gl_test_support.hpp"
 #include "io/dataset_store.hpp"
 #include "reference/render/reference_raycaster.hpp"
@@ -481,6 +484,83 @@ TEST(Streamed, ReadingAroundTheViewIsMeasuredAndStaysInTheBudget) {
   }
   EXPECT_GT(before_pan[1].brick_loader_requests, before_pan[0].brick_loader_requests) << "bricks around were requested";
   EXPECT_EQ(panned_images[0], panned_images[1]);
+}
+
+// Empty-space skipping inside streamed bricks (issue #9 p1/p3): a streamed channel's cells come
+// from its open-time range grid, so its brick passes step over the empty cells inside their brick;
+// the image is byte-equal to the render without skipping in DVR and MIP, the grid is kept while
+// the camera moves and rebuilt when a threshold changes. In a float channel, +Inf voxels (drawn
+// as the channel's max) in empty space and NaN voxels (drawn as 0) keep their cells occupied.
+TEST(Streamed, EmptySpaceSkippingInsideStreamedBricksKeepsTheImage) {
+  io::test::TempDir dir;
+  io::test::write_ome_zarr(dir / "u16.ome.zarr", blob_spec(1, 80, 128, 128), 1, {1.0, 0.5, 0.5});
+  io::test::ZarrSpec float_spec = blob_spec(1, 80, 128, 128);
+  float_spec.dtype = "<f4";  // 5 MiB
+  float_spec.value = [](const std::vector<std::int64_t>& i) {
+    const std::int64_t z = i[2], y = i[3], x = i[4];
+    if (z >= 60 && z < 63 && y >= 20 && y < 23 && x >= 100 && x < 103) return std::numeric_limits<double>::infinity();
+    if (z >= 30 && z < 34 && y >= 68 && y < 72 && x >= 58 && x < 62) return std::numeric_limits<double>::quiet_NaN();
+    if (z == 10 && y == 110 && x == 20) return std::numeric_limits<double>::quiet_NaN();
+    return blobs(i);
+  };
+  io::test::write_ome_zarr(dir / "f32.ome.zarr", float_spec, 1, {1.0, 0.5, 0.5});
+
+  RenderThreadOptions resident = budgeted_options();
+  resident.gpu_budget_mb = 8;  // every brick stays resident: the frames cast, not read
+  resident.host_brick_cache_mb = 8;
+  testing::SkippingAndPlain threads(resident);
+  ASSERT_TRUE(threads.skipping && threads.plain);
+  auto& skipping = threads.skipping;
+  auto& plain = threads.plain;
+
+  for (const char* file : {"u16.ome.zarr", "f32.ome.zarr"}) {
+    Opened opened;
+    ASSERT_TRUE(open_through_store(dir / file, std::size_t{2} << 20, opened)) << file;
+    ASSERT_NE(core::surveyed_source(*opened.tp->channels.front()), nullptr) << file;
+    for (core::RenderMode mode : {core::RenderMode::kDvr, core::RenderMode::kMip}) {
+      const std::string name = std::string(file) + (mode == core::RenderMode::kMip ? " mip" : " dvr");
+      core::Scene scene = make_default_scene(opened.info(), 1.0);
+      core::orbit(scene.view.camera, 0.4, 0.3);
+      scene.view.mode = mode;
+      // Thresholds of their own per mode: a grid built under the same inputs is kept across modes.
+      const bool mip = mode == core::RenderMode::kMip;
+      scene.channels[0].low_threshold = mip ? 0.06f : 0.05f;
+      scene.channels[0].soft_threshold = 0.02f;
+      const std::vector<testing::OccupancyStep> steps = {
+          {"first frame", [](core::Scene&) {}, true},
+          {"orbit", [](core::Scene& x) { core::orbit(x.view.camera, 0.3, 0.1); }, false},
+          {"orbit again", [](core::Scene& x) { core::orbit(x.view.camera, -0.2, 0.2); }, false},
+          {"threshold", [mip](core::Scene& x) { x.channels[0].low_threshold = mip ? 0.25f : 0.2f; }, true},
+      };
+      for (const testing::OccupancyStep& step : steps) {
+        step.change(scene);
+        ++scene.revision;
+        const RenderStats before = skipping->stats();
+        auto a = render_sync(*skipping, opened.tp, scene, 48, 48);
+        auto b = render_sync(*plain, opened.tp, scene, 48, 48);
+        ASSERT_TRUE(a.ok()) << a.error().message;
+        ASSERT_TRUE(b.ok()) << b.error().message;
+        const RenderStats after = skipping->stats();
+        const auto skipped = after.samples_skipped - before.samples_skipped;
+        const auto passes = after.brick_passes_skipping - before.brick_passes_skipping;
+        std::printf("[streamed-skip] %-18s %-12s %llu samples skipped in %llu of %llu brick passes\n", name.c_str(), step.name,
+                    static_cast<unsigned long long>(skipped), static_cast<unsigned long long>(passes),
+                    static_cast<unsigned long long>(after.bricks_drawn - before.bricks_drawn));
+        EXPECT_EQ(after.bricked_frames, before.bricked_frames + 1) << name << " " << step.name;
+        EXPECT_GT(passes, 0u) << name << " " << step.name;
+        EXPECT_GT(skipped, 1000u) << name << " " << step.name;
+        EXPECT_EQ(after.occupancy_builds - before.occupancy_builds, step.rebuilds ? 1u : 0u) << name << " " << step.name;
+        if (!step.rebuilds) {
+          EXPECT_GT(after.occupancy_reuses, before.occupancy_reuses) << name << " " << step.name;
+        }
+        EXPECT_EQ(a.value()->rgba, b.value()->rgba) << name << " " << step.name;
+      }
+    }
+  }
+  EXPECT_EQ(plain->stats().brick_passes_skipping, 0u);
+  EXPECT_EQ(plain->stats().occupancy_builds, 0u);
+  EXPECT_EQ(skipping->stats().gl_errors + plain->stats().gl_errors, 0u);
+  EXPECT_FALSE(threads.log->contains("GL error"));
 }
 
 TEST(Streamed, PathsThatNeedTheWholeChannelRefuseAStreamedOne) {
