@@ -1,6 +1,8 @@
 #include "label/live_job.hpp"
 
 #include <algorithm>
+#include <chrono>
+#include <future>
 #include <optional>
 #include <string>
 #include <utility>
@@ -102,6 +104,29 @@ core::Status show_label_set(render::ComputeContext& ctx, const LabelSetUpload& u
   return {};
 }
 
+// Brainbow tile by tile with the largest tile core whose box the GPU budget grants (reserved for
+// the job: the caller releases it).
+core::Result<std::unique_ptr<TiledBrainbowRun>> start_tiles(render::ComputeContext& ctx,
+                                                            std::shared_ptr<const core::Volume> volume,
+                                                            const BrainbowParams& params) {
+  TiledBrainbowOptions options;
+  core::Status granted = core::make_error(core::ErrorCode::kResourceExhausted, "no tile fits");
+  for (int edge = kLargestTileCore; edge >= render::HostLabelIds::kBrickEdge; edge -= render::HostLabelIds::kBrickEdge) {
+    const glm::ivec3 box = glm::min(glm::ivec3(edge + 2 * options.halo), volume->dims());
+    granted = ctx.reserve_gpu_bytes(static_cast<std::size_t>(brainbow_gpu_bytes(box, params)));
+    if (granted) {
+      options.tile_core = edge;
+      break;
+    }
+  }
+  if (!granted) {
+    return core::make_error(granted.error().code, "Synthetic Brainbow in tiles of 32³ voxels (plus a halo of " +
+                                                      std::to_string(options.halo) + ") " + granted.error().message +
+                                                      "; raise --gpu-budget-mb");
+  }
+  return TiledBrainbowRun::create(ctx.shaders(), std::move(volume), params, options);
+}
+
 struct Work {
   LiveJobRequest request;
   LiveJobCallbacks callbacks;
@@ -176,24 +201,9 @@ struct Work {
   }
 
   // A channel streamed from disk, or whose whole label volumes do not fit the GPU budget: Brainbow
-  // tile by tile, with the largest tile core whose box the budget grants.
+  // tile by tile.
   core::Status start_tiled(render::ComputeContext& ctx, std::shared_ptr<const core::Volume> volume) {
-    TiledBrainbowOptions options;
-    core::Status granted = core::make_error(core::ErrorCode::kResourceExhausted, "no tile fits");
-    for (int edge = kLargestTileCore; edge >= render::HostLabelIds::kBrickEdge; edge -= render::HostLabelIds::kBrickEdge) {
-      const glm::ivec3 box = glm::min(glm::ivec3(edge + 2 * options.halo), volume->dims());
-      granted = ctx.reserve_gpu_bytes(static_cast<std::size_t>(brainbow_gpu_bytes(box, request.params)));
-      if (granted) {
-        options.tile_core = edge;
-        break;
-      }
-    }
-    if (!granted) {
-      return core::make_error(granted.error().code, "Synthetic Brainbow in tiles of 32³ voxels (plus a halo of " +
-                                                        std::to_string(options.halo) + ") " + granted.error().message +
-                                                        "; raise --gpu-budget-mb");
-    }
-    auto created = TiledBrainbowRun::create(ctx.shaders(), std::move(volume), request.params, options);
+    auto created = start_tiles(ctx, std::move(volume), request.params);
     if (!created) return created.error();
     tiled = std::move(*created);
     return {};
@@ -310,6 +320,150 @@ render::ComputeJob make_live_label_job(LiveJobRequest request, LiveJobCallbacks 
   job.slice = [work](render::ComputeContext& ctx) { return work->slice(ctx); };
   job.on_done = std::move(on_done);
   return job;
+}
+
+namespace {
+
+core::Error cancelled_error() { return core::make_error(core::ErrorCode::kCancelled, "cancelled"); }
+
+// One timepoint of sparse tracking. Its result is handed on exactly once: a job the renderer
+// drops unrun (it stopped, or the key was forgotten) settles as cancelled when it is destroyed.
+struct TimepointWork {
+  TimepointLabelRequest request;
+  TimepointLabelCallbacks callbacks;
+  std::optional<LiveLabelRun> whole;
+  std::unique_ptr<TiledBrainbowRun> tiled;
+  double reported_fraction = -1.0;
+  bool settled = false;
+
+  ~TimepointWork() { settle(cancelled_error()); }
+
+  void settle(core::Result<SparseLabels> labels) {
+    if (settled) return;
+    settled = true;
+    if (callbacks.on_labelled) callbacks.on_labelled(std::move(labels));
+  }
+
+  void report(double fraction) {
+    if (!callbacks.on_progress || fraction == reported_fraction) return;  // a slice waiting for a tile's read
+    reported_fraction = fraction;
+    callbacks.on_progress(fraction);
+  }
+
+  core::Status start(render::ComputeContext& ctx) {
+    const std::shared_ptr<const core::Volume>& channel = request.channel;
+    if (!channel) return core::make_error(core::ErrorCode::kInvalidArgument, "no channel to label");
+    // Whole label volumes when they fit (IDs equal to RunBrainbow's whole run), else tiles.
+    if (!channel->is_streamed() &&
+        ctx.reserve_gpu_bytes(static_cast<std::size_t>(brainbow_gpu_bytes(channel->dims(), request.params)))) {
+      auto created = LiveLabelRun::brainbow(ctx.shaders(), channel, 0, request.params);
+      if (!created) return created.error();
+      whole.emplace(std::move(*created));
+      return {};
+    }
+    auto created = start_tiles(ctx, channel, request.params);
+    if (!created) return created.error();
+    tiled = std::move(*created);
+    return {};
+  }
+
+  core::Result<bool> step(render::ComputeContext& ctx) {
+    if (request.cancelled && request.cancelled->load()) {
+      settle(cancelled_error());
+      return true;
+    }
+    if (!whole && !tiled) {
+      if (auto s = start(ctx); !s) return s.error();
+    }
+    if (tiled) {
+      auto progress = tiled->step(request.slice_budget_ms);
+      if (!progress) return progress.error();
+      if (!progress->finished) {
+        report(progress->fraction);
+        return false;
+      }
+      auto done = tiled->finish();
+      if (!done) {
+        if (done.error().code != core::ErrorCode::kNotFound) return done.error();
+        settle(no_labels(request.channel->dims(), TiledBrainbowOptions{}.max_label_bytes));  // no cell in this timepoint
+        return true;
+      }
+      settle(sparse_labels_of(std::move(*done)));
+      return true;
+    }
+    auto progress = whole->step(request.slice_budget_ms);
+    if (!progress) return progress.error();
+    if (!progress->finished) {
+      report(progress->fraction);
+      return false;
+    }
+    auto done = whole->finish();
+    if (!done) return done.error();
+    // The IDs shared with the host form the tracker reads, not copied.
+    auto labels = std::make_shared<const LabelVolume>(std::move(done->labels.front()));
+    auto ids = host_ids_of(std::move(labels));
+    if (!ids) return ids.error();
+    settle(SparseLabels{std::move(*ids), std::move(done->components.front())});
+    return true;
+  }
+
+  // The GPU reservation ends with the job (done, failed or cancelled by flag).
+  core::Result<bool> slice(render::ComputeContext& ctx) {
+    auto result = step(ctx);
+    if (!result || *result) {
+      whole.reset();
+      tiled.reset();
+      (void)ctx.reserve_gpu_bytes(0);
+    }
+    if (!result) settle(result.error());
+    return result;
+  }
+};
+
+}  // namespace
+
+render::ComputeJob make_timepoint_label_job(TimepointLabelRequest request, TimepointLabelCallbacks callbacks) {
+  auto work = std::make_shared<TimepointWork>();
+  work->request = std::move(request);
+  work->callbacks = std::move(callbacks);
+  render::ComputeJob job;
+  job.slice = [work](render::ComputeContext& ctx) { return work->slice(ctx); };
+  // A job refused at submission never runs a slice: its refusal is the labeller's answer.
+  job.on_done = [work](core::Status status) {
+    if (!status) work->settle(status.error());
+  };
+  return job;
+}
+
+SparseLabeller render_thread_labeller(ComputeSubmit submit, BrainbowParams params, double slice_budget_ms) {
+  return [submit = std::move(submit), params = std::move(params), slice_budget_ms](
+             const std::shared_ptr<const core::Volume>& channel,
+             const std::function<bool(double)>& progress) -> core::Result<SparseLabels> {
+    struct Waiting {
+      std::promise<core::Result<SparseLabels>> promise;
+      std::atomic<double> fraction{0.0};
+    };
+    auto waiting = std::make_shared<Waiting>();
+    std::future<core::Result<SparseLabels>> labelled = waiting->promise.get_future();
+    TimepointLabelRequest request;
+    request.channel = channel;
+    request.params = params;
+    request.slice_budget_ms = slice_budget_ms;
+    request.cancelled = std::make_shared<std::atomic<bool>>(false);
+    const std::shared_ptr<std::atomic<bool>> cancelled = request.cancelled;
+    TimepointLabelCallbacks callbacks;
+    callbacks.on_progress = [waiting](double fraction) { waiting->fraction.store(fraction); };
+    callbacks.on_labelled = [waiting](core::Result<SparseLabels> labels) { waiting->promise.set_value(std::move(labels)); };
+    submit(make_timepoint_label_job(std::move(request), std::move(callbacks)));
+    // Polled, not just awaited: progress, and the cancel it answers, is this thread's to call.
+    while (labelled.wait_for(std::chrono::milliseconds(10)) != std::future_status::ready) {
+      if (progress && !progress(waiting->fraction.load())) {
+        cancelled->store(true);  // the job ends at its next slice; its result is dropped
+        return cancelled_error();
+      }
+    }
+    return labelled.get();
+  };
 }
 
 render::ComputeJob make_label_set_job(LabelSetUpload upload, std::function<void(core::Status)> on_done) {

@@ -13,6 +13,7 @@
 #include "core/dataset.hpp"
 #include "label/brainbow.hpp"
 #include "label/live_result.hpp"
+#include "label/sparse_tracking.hpp"
 #include "label/tracking.hpp"
 #include "render/render_thread.hpp"
 
@@ -47,6 +48,33 @@ struct LiveJobCallbacks {
 };
 
 render::ComputeJob make_live_label_job(LiveJobRequest request, LiveJobCallbacks callbacks);
+
+// One timepoint of a sparse tracking run (sparse_tracking.hpp, issue #9 p5) labelled by Synthetic
+// Brainbow on the render thread in GPU slices, as RunBrainbow labels such a channel: whole when it
+// is in memory and its label volumes fit the GPU budget, else tile by tile (TiledBrainbowRun, the
+// largest tile core whose box the budget grants; a streamed channel's tiles are read on a reader
+// thread). The reservation ends with the job.
+struct TimepointLabelRequest {
+  std::shared_ptr<const core::Volume> channel;
+  BrainbowParams params;
+  double slice_budget_ms = 12.0;
+  // Set from any thread: the job ends at its next slice with kCancelled.
+  std::shared_ptr<std::atomic<bool>> cancelled;
+};
+struct TimepointLabelCallbacks {
+  std::function<void(double)> on_progress;  // render thread: the fraction of this timepoint; hand off only
+  // Exactly once: the labels (none when no voxel reaches the threshold) or why not; kCancelled also
+  // when the renderer drops the job unrun (it stopped, or the key was forgotten).
+  std::function<void(core::Result<SparseLabels>)> on_labelled;
+};
+render::ComputeJob make_timepoint_label_job(TimepointLabelRequest request, TimepointLabelCallbacks callbacks);
+
+// The labeller of track_sparse for a channel that cannot be tracked in whole label volumes: each
+// timepoint is a make_timepoint_label_job handed to `submit` (the session's key on the render
+// thread), awaited on the calling thread (neither the render thread nor a strand). Progress is
+// forwarded from there; a false progress cancels the job and returns kCancelled at once.
+using ComputeSubmit = std::function<void(render::ComputeJob)>;
+SparseLabeller render_thread_labeller(ComputeSubmit submit, BrainbowParams params, double slice_budget_ms = 12.0);
 
 struct LabelDisplay {
   std::uint64_t set_id = 0;

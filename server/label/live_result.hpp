@@ -23,7 +23,7 @@ struct LiveTracks {
   bool optimal = true;
 };
 
-enum class ComponentsOf : std::uint8_t { kNone, kSelection, kThreshold };
+enum class ComponentsOf : std::uint8_t { kNone, kSelection };
 
 struct LiveLabelResult {
   bool tracking = false;
@@ -34,18 +34,16 @@ struct LiveLabelResult {
   ColorTable colors;                       // one table for all timepoints (a track keeps its colour)
   std::vector<Rgb8> lookup;                // dense, indexed by ID
   LiveTracks tracks;                       // tracking only
-  // Components instead of Brainbow/tracking (issue #9 p5): of a selection, or of a channel's
-  // foreground thresholded at the Brainbow foreground threshold (label::threshold_components). On
-  // a streamed channel the labels of the one timepoint are kept sparse (the labelled bricks only)
-  // here instead of in `labels`.
+  // Components of a selection instead of Brainbow/tracking (issue #9 p5). On a streamed channel
+  // the labels of the one timepoint are kept sparse (the labelled bricks only) here instead of in
+  // `labels`.
   ComponentsOf components_of = ComponentsOf::kNone;
   bool six_connected = false;
   std::shared_ptr<const render::HostLabelIds> sparse_labels;
   // Tracking that cannot hold whole label volumes (a channel streamed from disk or over the GPU
-  // budget, issue #9 p5): every timepoint's renamed IDs, sparse, instead of `labels`; and whether
-  // its timepoints were labelled by threshold components rather than Brainbow.
+  // budget, issue #9 p5): every timepoint's renamed IDs, sparse, instead of `labels` (each
+  // timepoint labelled by Synthetic Brainbow, in tiles where it does not fit whole).
   std::vector<std::shared_ptr<const render::HostLabelIds>> sparse_series;
-  bool threshold_labelled = false;
   // Brainbow labelled tile by tile (label/tiled_brainbow.hpp: a channel streamed from disk, or
   // over the GPU budget): a Brainbow set whose one timepoint's IDs are `sparse_labels`.
   bool in_tiles = false;

@@ -157,25 +157,28 @@ core::Result<SparseLabels> SparseTracker::add_timepoint(const SparseLabels& labe
   return out;
 }
 
-SparseLabeller threshold_labeller(float threshold, ThresholdComponentOptions options) {
-  return [threshold, options = std::move(options)](const core::Volume& channel,
-                                                   const std::function<bool(double)>& progress) -> core::Result<SparseLabels> {
-    ThresholdComponentOptions run = options;
-    run.progress = progress;
-    auto computed = threshold_components(channel, threshold, run);
-    SparseLabels out;
-    if (!computed) {
+SparseLabels sparse_labels_of(TiledBrainbowResult labelled) {
+  return SparseLabels{std::move(labelled.labels), std::move(labelled.table)};
+}
+
+core::Result<SparseLabels> no_labels(glm::ivec3 dims, std::size_t max_bytes) {
+  render::SparseLabelIdsBuilder empty(dims, max_bytes);
+  auto ids = empty.finish();
+  if (!ids) return ids.error();
+  return SparseLabels{std::move(*ids), {}};
+}
+
+SparseLabeller tiled_brainbow_labeller(BrainbowParams params, TiledBrainbowOptions options) {
+  return [params = std::move(params), options](const std::shared_ptr<const core::Volume>& channel,
+                                               const std::function<bool(double)>& progress) -> core::Result<SparseLabels> {
+    if (!channel) return core::make_error(core::ErrorCode::kInvalidArgument, "no channel to label");
+    auto labelled = tiled_brainbow_cpu(channel, params, options, progress);
+    if (!labelled) {
       // No voxel at the threshold: a timepoint without cells (kNotFound is only that here).
-      if (computed.error().code != core::ErrorCode::kNotFound) return computed.error();
-      render::SparseLabelIdsBuilder empty(channel.dims(), options.max_label_bytes);
-      auto ids = empty.finish();
-      if (!ids) return ids.error();
-      out.ids = std::move(*ids);
-      return out;
+      if (labelled.error().code == core::ErrorCode::kNotFound) return no_labels(channel->dims(), options.max_label_bytes);
+      return labelled.error();
     }
-    out.ids = std::move(computed->sparse);
-    out.table = std::move(computed->table);
-    return out;
+    return sparse_labels_of(std::move(*labelled));
   };
 }
 
@@ -198,7 +201,7 @@ core::Result<SparseTrackingResult> track_sparse(const ChannelAt& channel_at, int
       auto channel = channel_at(t);
       if (!channel) return channel.error();
       // Labelling takes most of a timepoint's time; the tracking pass the rest.
-      auto labelled = labeller(**channel, [&](double f) {
+      auto labelled = labeller(*channel, [&](double f) {
         return !options.progress || options.progress(t, done + 0.9 * std::clamp(f, 0.0, 1.0) / span);
       });
       if (!labelled) return labelled.error();

@@ -18,7 +18,7 @@
 #include "core/volume.hpp"
 #include "label/components.hpp"
 #include "label/live_result.hpp"
-#include "label/selection_components.hpp"
+#include "label/tiled_brainbow.hpp"
 #include "label/tracking.hpp"
 #include "render/host_label_ids.hpp"
 
@@ -58,13 +58,19 @@ class SparseTracker {
 
 // Labels one timepoint's channel into sparse IDs and their statistics: the labeller of
 // track_sparse. `progress` gets the fraction of this timepoint done; false cancels (kCancelled).
-using SparseLabeller =
-    std::function<core::Result<SparseLabels>(const core::Volume& channel, const std::function<bool(double)>& progress)>;
+// A timepoint without foreground has no labels (every track ends there), not an error.
+using SparseLabeller = std::function<core::Result<SparseLabels>(const std::shared_ptr<const core::Volume>& channel,
+                                                                const std::function<bool(double)>& progress)>;
 
-// The components of the voxels at or above the Brainbow foreground threshold
-// (threshold_components; not Brainbow: touching cells stay one component). A timepoint without
-// foreground has no labels (every track ends there), not an error.
-SparseLabeller threshold_labeller(float threshold, ThresholdComponentOptions options = {});
+// Synthetic Brainbow tile by tile with the CPU engine (tiled_brainbow_cpu): the twin of the render
+// thread's labeller (render_thread_labeller, label/live_job.hpp) with the same tiles, for callers
+// off the render thread, tests and benchmarks.
+SparseLabeller tiled_brainbow_labeller(BrainbowParams params, TiledBrainbowOptions options = {});
+// A tiled run's IDs and statistics as one timepoint of track_sparse.
+SparseLabels sparse_labels_of(TiledBrainbowResult labelled);
+// A timepoint of `dims` without foreground (no labels; its brick table within `max_bytes`): what a
+// labeller gives when no voxel reaches the threshold (the engines' kNotFound).
+core::Result<SparseLabels> no_labels(glm::ivec3 dims, std::size_t max_bytes);
 
 struct SparseTrackingOptions {
   TrackParams track;

@@ -46,13 +46,14 @@ label::LiveLabelResult components_result(label::SelectionComponents computed, la
 }
 
 // Tracking that cannot hold whole label volumes (a channel streamed from disk, or over the GPU
-// budget or the live bound): each timepoint labelled into sparse IDs by threshold components (the
-// Brainbow foreground threshold), tracked brick by brick (issue #9 p5).
+// budget or the live bound), off the strand: each timepoint labelled by Synthetic Brainbow in a
+// render-thread job (`labeller`: whole or tile by tile, as RunBrainbow), tracked brick by brick
+// here (issue #9 p5).
 std::function<core::Result<label::LiveLabelResult>(const std::function<bool(double)>&)> sparse_tracking_compute(
     std::shared_ptr<core::Dataset> dataset, std::shared_ptr<const core::Timepoint> loaded, std::size_t channel, int first,
-    int last, const label::BrainbowParams& params, label::TrackParams track) {
+    int last, label::SparseLabeller labeller, std::uint32_t seed, label::TrackParams track) {
   return [dataset = std::move(dataset), loaded = std::move(loaded), channel, first, last, track,
-          threshold = params.foreground_threshold, seed = params.seed](const std::function<bool(double)>& progress)
+          labeller = std::move(labeller), seed](const std::function<bool(double)>& progress)
              -> core::Result<label::LiveLabelResult> {
     const label::ChannelAt channel_at = [&dataset, &loaded, channel](int t) -> core::Result<std::shared_ptr<const core::Volume>> {
       auto timepoint = loaded && loaded->index == t ? core::Result<std::shared_ptr<const core::Timepoint>>(loaded) : dataset->timepoint(t);
@@ -65,12 +66,9 @@ std::function<core::Result<label::LiveLabelResult>(const std::function<bool(doub
     label::SparseTrackingOptions options;
     options.track = track;
     options.progress = [&progress](int, double fraction) { return progress(fraction); };
-    auto tracked = label::track_sparse(channel_at, first, last, label::threshold_labeller(threshold), options);
+    auto tracked = label::track_sparse(channel_at, first, last, labeller, options);
     if (!tracked) return tracked.error();
-    auto result = label::live_sparse_tracking(std::move(*tracked), seed);
-    if (!result) return result.error();
-    result->threshold_labelled = true;
-    return result;
+    return label::live_sparse_tracking(std::move(*tracked), seed);
   };
 }
 
@@ -132,7 +130,17 @@ void Session::run_label_job(ClientState& client, std::uint64_t seq, const v1::Ru
   // Tracking a channel held whole first tries the render thread's whole volumes; when they do not
   // fit, the job goes on sparsely off the strand (on_too_large below). A streamed channel starts so.
   OffStrandLabelCompute sparse_tracking;
-  if (tracking) sparse_tracking = sparse_tracking_compute(dataset_.dataset, dataset_.timepoint, channel, first, last, *params, track);
+  if (tracking) {
+    // The labeller's jobs run under this session's key (from the off-strand thread: the renderer
+    // and the key are immutable). A job of a session already gone is dropped: the labeller ends as
+    // cancelled; a closing session's cancel flag ends it too.
+    label::ComputeSubmit submit = [weak = weak_from_this()](render::ComputeJob job) {
+      if (auto self = weak.lock()) self->services_.renderer->submit_compute(self->render_key_, std::move(job));
+    };
+    sparse_tracking = sparse_tracking_compute(dataset_.dataset, dataset_.timepoint, channel, first, last,
+                                              label::render_thread_labeller(std::move(submit), *params, kSliceBudgetMs),
+                                              params->seed, track);
+  }
 
   LabelJob& job = labels_.job;
   job.job_id = next_label_set_id.fetch_add(1);
@@ -438,7 +446,6 @@ void Session::send_label_progress(std::uint64_t job_id, double fraction, int tim
   const bool components = job.components_of != label::ComponentsOf::kNone;
   p->set_kind(components ? "components" : job.tracking ? "tracking" : "brainbow");
   p->set_title(job.components_of == label::ComponentsOf::kSelection ? "Components of the selection of " + channel_name
-               : job.components_of == label::ComponentsOf::kThreshold ? "Components of the thresholded " + channel_name
                : job.tracking ? "Tracking " + channel_name + ", t " + std::to_string(job.first_timepoint) + "–" +
                                     std::to_string(job.last_timepoint)
                               : "Brainbow of " + channel_name);
@@ -458,11 +465,9 @@ void Session::send_label_state(ClientState& client, bool with_first_page) {
   v1::LabelState* s = m.mutable_label_state();
   s->set_label_set_id(set.id);
   if (set.id != 0) {
-    s->set_kind(set.result.components_of == label::ComponentsOf::kSelection   ? v1::LABEL_SET_KIND_SELECTION_COMPONENTS
-                : set.result.components_of == label::ComponentsOf::kThreshold ? v1::LABEL_SET_KIND_THRESHOLD_COMPONENTS
-                : set.result.tracking && set.result.threshold_labelled        ? v1::LABEL_SET_KIND_THRESHOLD_TRACKING
-                : set.result.tracking                                         ? v1::LABEL_SET_KIND_TRACKING
-                                                                              : v1::LABEL_SET_KIND_BRAINBOW);
+    s->set_kind(set.result.components_of == label::ComponentsOf::kSelection ? v1::LABEL_SET_KIND_SELECTION_COMPONENTS
+                : set.result.tracking                                       ? v1::LABEL_SET_KIND_TRACKING
+                                                                            : v1::LABEL_SET_KIND_BRAINBOW);
     s->set_channel_index(static_cast<std::uint32_t>(set.channel));
     s->set_first_timepoint(static_cast<std::uint32_t>(set.result.first_timepoint));
     s->set_last_timepoint(static_cast<std::uint32_t>(set.result.last_timepoint));

@@ -11,11 +11,13 @@ add_test(NAME label_bench COMMAND label_bench --sizes 64x64x16,128x128x32 --iter
 set_tests_properties(label_bench PROPERTIES LABELS bench TIMEOUT 300)
 file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/bench)
 # Sparse tracking (issue #9 p5) against whole label volumes: peak RSS and seconds per timepoint of
-# each, on the event series with the same labeller; fails when the two give different tracks.
+# each, on the event series, with threshold components (the same labels: fails when the tracks
+# differ) and with Brainbow (whole vs tiled, CPU engine: fails when the event counts differ).
 add_executable(sparse_tracking_bench sparse_tracking_bench.cpp)
 target_link_libraries(sparse_tracking_bench PRIVATE fluocast::label fluocast::label_reference fluocast::warnings)
 set_target_properties(sparse_tracking_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
 add_test(NAME sparse_tracking_bench COMMAND sparse_tracking_bench --sizes 128x128x32,256x256x64
+         --brainbow-sizes 128x128x32,256x256x64
          --out ${CMAKE_BINARY_DIR}/bench/sparse_tracking_bench.json)
 set_tests_properties(sparse_tracking_bench PROPERTIES LABELS bench TIMEOUT 300)
 # Brainbow tile by tile (issue #9 p5) against the whole-volume run: time and agreement per tile

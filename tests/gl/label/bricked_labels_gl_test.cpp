@@ -5,12 +5,14 @@
 // live Brainbow job on a bricked channel publishes host IDs that draw like the whole path, and a
 // Brainbow whose label volumes do not fit the budget is refused with a clear error; the components
 // of a selection on a channel streamed from disk, kept as the painted bricks' IDs only, draw like
-// the same components held whole, and so do the timepoints of a sparsely tracked set (issue #9 p5).
+// the same components held whole, and so do the timepoints of a sparsely tracked set, whose
+// timepoints the render thread labels by tiled Brainbow like the CPU twin (issue #9 p5).
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <future>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include <glm/vector_relational.hpp>
@@ -483,6 +485,112 @@ TEST(BrickedLabels, BrainbowOverTheBudgetIsRefusedClearly) {
 }
 
 
+// Issue #9 p5: tracking that cannot hold whole label volumes labels every timepoint by Synthetic
+// Brainbow in a render-thread job (render_thread_labeller, awaited here as on the session's
+// off-strand thread). Over the budget (8 MiB: 32³ tile cores, as above) each timepoint of touching
+// cells is labelled tile by tile and its IDs equal the CPU twin's (tiled_brainbow_labeller, same
+// seed and tiles) voxel for voxel, and so do the tracks; progress comes between slices. Cancelling
+// mid-run returns at once, the job ends at its next slice and the budget is free again; a budget
+// without room for a 32³ tile is refused clearly.
+TEST(BrickedLabels, TrackingLabelsEveryTimepointInTilesLikeTheCpuTwin) {
+  auto thread = start_budgeted(8);
+  ASSERT_TRUE(thread);
+  // 80×80×24 of u8 cells: 5.3 MiB of whole label volumes and 4.3 MiB for a 64³ core's box, over
+  // the 4 MiB compute jobs may hold.
+  auto scene = reference::make_touching_cells({80, 80, 24}, 6, 6, 1, 11);
+  std::vector<std::shared_ptr<const core::Volume>> channels;
+  for (int t = 0; t < 3; ++t) {
+    channels.push_back(std::make_shared<const core::Volume>(reference::render_cells(scene).volume));
+    scene = reference::moved(scene, 2.0, 7 + t);
+  }
+  const ChannelAt channel_at = [&](int t) -> core::Result<std::shared_ptr<const core::Volume>> {
+    return channels[static_cast<std::size_t>(t)];
+  };
+  BrainbowParams params;
+  params.seed = 5;
+  params.passes = tracking_passes();
+  const ComputeSubmit submit = [&thread](render::ComputeJob job) { thread->submit_compute(kKey, std::move(job)); };
+  const SparseLabeller gpu = render_thread_labeller(submit, params);
+  TiledBrainbowOptions tiles;
+  tiles.tile_core = 32;
+  const SparseLabeller cpu = tiled_brainbow_labeller(params, tiles);
+
+  std::vector<std::pair<int, double>> progress;
+  SparseTrackingOptions options;
+  options.progress = [&](int t, double f) {
+    progress.emplace_back(t, f);
+    return true;
+  };
+  auto on_gpu = track_sparse(channel_at, 0, 2, gpu, options);
+  ASSERT_TRUE(on_gpu.ok()) << on_gpu.error().message;
+  auto on_cpu = track_sparse(channel_at, 0, 2, cpu);
+  ASSERT_TRUE(on_cpu.ok()) << on_cpu.error().message;
+  ASSERT_EQ(on_gpu->timepoints.size(), 3u);
+  for (std::size_t t = 0; t < 3; ++t) {
+    SCOPED_TRACE("timepoint " + std::to_string(t));
+    const glm::ivec3 dims = channels[t]->dims();
+    LabelVolume g(dims, glm::dvec3(1.0)), c(dims, glm::dvec3(1.0));
+    on_gpu->timepoints[t].ids->read_box({0, 0, 0}, dims, g.ids);
+    on_cpu->timepoints[t].ids->read_box({0, 0, 0}, dims, c.ids);
+    std::size_t same = 0;
+    for (std::size_t i = 0; i < g.ids.size(); ++i) same += g.ids[i] == c.ids[i] ? 1 : 0;
+    std::printf("[bricked labels] tracked timepoint %zu: %zu components on the GPU, %zu on the CPU twin, %zu of %zu voxels equal\n",
+                t, on_gpu->timepoints[t].table.count(), on_cpu->timepoints[t].table.count(), same, g.ids.size());
+    EXPECT_EQ(same, g.ids.size()) << "tiled Brainbow on the render thread = its CPU twin";
+    EXPECT_GT(on_gpu->timepoints[t].table.count(), 24u) << "36 touching cells, not one thresholded blob";
+  }
+  EXPECT_EQ(tracks_csv(on_gpu->points), tracks_csv(on_cpu->points));
+  EXPECT_EQ(track_events_csv(on_gpu->events), track_events_csv(on_cpu->events));
+  std::size_t distinct = 0;
+  for (std::size_t i = 1; i < progress.size(); ++i) distinct += progress[i].second > progress[i - 1].second ? 1 : 0;
+  EXPECT_GT(distinct, 9u) << "progress within each timepoint, between slices";
+
+  // Cancel in the middle of timepoint 1.
+  SparseTrackingOptions cancelling;
+  std::optional<std::chrono::steady_clock::time_point> asked;
+  cancelling.progress = [&asked](int t, double f) {
+    if (t < 1 || f < 0.45) return true;
+    if (!asked) asked = std::chrono::steady_clock::now();
+    return false;
+  };
+  auto cancelled = track_sparse(channel_at, 0, 2, gpu, cancelling);
+  ASSERT_FALSE(cancelled.ok());
+  EXPECT_EQ(cancelled.error().code, core::ErrorCode::kCancelled);
+  ASSERT_TRUE(asked.has_value());
+  const auto returned = std::chrono::steady_clock::now();
+  // The key's next job runs once the cancelled one has ended (a key's jobs run in order).
+  render::ComputeJob after;
+  after.slice = [](render::ComputeContext&) -> core::Result<bool> { return true; };
+  ASSERT_TRUE(run_compute(*thread, std::move(after)).ok());
+  const auto ms = [&](std::chrono::steady_clock::time_point t) {
+    return std::chrono::duration<double, std::milli>(t - *asked).count();
+  };
+  std::printf("[bricked labels] cancel: the labeller returned after %.1f ms, the job had ended after %.1f ms\n",
+              ms(returned), ms(std::chrono::steady_clock::now()));
+  core::DatasetInfo info;
+  info.dims = channels[0]->dims();
+  info.channel_count = 1;
+  info.timepoint_count = 1;
+  info.type = channels[0]->type();
+  info.voxel_size_um = channels[0]->spacing_um();
+  info.channels.resize(1);
+  auto tp = std::make_shared<core::Timepoint>();
+  tp->channels.push_back(channels[0]);
+  const auto frame = render(*thread, tp, render::make_default_scene(info, 1.0), 32);
+  ASSERT_TRUE(frame.ok()) << frame.error().message;
+  EXPECT_LE(thread->stats().brick_peak_bytes, std::size_t{8} << 20);
+  EXPECT_EQ(thread->stats().gl_errors, 0u);
+
+  // No room for a 32³ tile: a clear refusal.
+  auto tight = start_budgeted(1);
+  ASSERT_TRUE(tight);
+  const ComputeSubmit tight_submit = [&tight](render::ComputeJob job) { tight->submit_compute(kKey, std::move(job)); };
+  auto refused = track_sparse(channel_at, 0, 2, render_thread_labeller(tight_submit, params));
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(refused.error().code, core::ErrorCode::kResourceExhausted);
+  EXPECT_NE(refused.error().message.find("in tiles of 32³"), std::string::npos) << refused.error().message;
+}
+
 core::Status show_set(render::RenderThread& thread, std::uint64_t set_id, std::shared_ptr<const core::Timepoint> tp,
                       const SelectionComponents& c) {
   LabelSetUpload upload;
@@ -595,7 +703,7 @@ TEST(BrickedLabels, SparselyTrackedTimepointsDrawLikeTheDenseOnes) {
   ASSERT_TRUE(dense.ok());
   auto tracked = track_sparse([&](int t) -> core::Result<std::shared_ptr<const core::Volume>> {
     return timepoints[static_cast<std::size_t>(t)]->channels[0];
-  }, 0, 1, threshold_labeller(0.1f));
+  }, 0, 1, reference::threshold_labeller(0.1f));
   ASSERT_TRUE(tracked.ok()) << tracked.error().message;
   auto sparse = live_sparse_tracking(std::move(*tracked), 3);
   ASSERT_TRUE(sparse.ok());

@@ -5,6 +5,8 @@
 
 #include <glm/common.hpp>
 
+#include "label/selection_components.hpp"
+
 namespace fluocast::label::reference {
 
 namespace {
@@ -58,6 +60,21 @@ core::Volume event_series_timepoint(glm::ivec3 dims, int t) {
   }
   v.compute_range();
   return v;
+}
+
+SparseLabeller threshold_labeller(float threshold) {
+  return [threshold](const std::shared_ptr<const core::Volume>& channel,
+                     const std::function<bool(double)>& progress) -> core::Result<SparseLabels> {
+    ThresholdComponentOptions options;
+    options.progress = progress;
+    auto computed = threshold_components(*channel, threshold, options);
+    if (!computed) {
+      // No voxel at the threshold: a timepoint without cells.
+      if (computed.error().code == core::ErrorCode::kNotFound) return no_labels(channel->dims(), options.max_label_bytes);
+      return computed.error();
+    }
+    return SparseLabels{std::move(computed->sparse), std::move(computed->table)};
+  };
 }
 
 }  // namespace fluocast::label::reference

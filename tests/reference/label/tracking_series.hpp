@@ -8,6 +8,7 @@
 #include <glm/vec3.hpp>
 
 #include "core/volume.hpp"
+#include "label/sparse_tracking.hpp"
 
 namespace fluocast::label::reference {
 
@@ -16,5 +17,10 @@ inline constexpr int kEventSeriesTimepoints = 4;
 // Timepoint t (0..3) of the series in a volume of `dims` (each at least 48 voxels in x and y and
 // 16 in z). Voxels inside a ball are 200, all others 0 (any threshold in (0, 200/255] segments it).
 core::Volume event_series_timepoint(glm::ivec3 dims, int t);
+
+// Threshold components (label::threshold_components) as the labeller of track_sparse: no Brainbow,
+// touching cells stay one component, and threshold_mask + connected_components label a whole
+// volume the same, so tests and benchmarks compare the trackers alone on equal labels.
+SparseLabeller threshold_labeller(float threshold);
 
 }  // namespace fluocast::label::reference

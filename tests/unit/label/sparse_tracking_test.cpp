@@ -1,8 +1,10 @@
 // The sparse tracker (issue #9 p5) against its CPU twin, the dense Tracker: on the same label
 // volumes the same tracks, points, events and renamed IDs, whether the IDs come in raster order
-// (components) or shuffled (Brainbow), in one brick or many; and its bounds and errors.
+// (components) or shuffled (Brainbow), in one brick or many, and with each timepoint labelled by
+// tiled Brainbow (touching cells stay apart); and its bounds and errors.
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <map>
 #include <memory>
 
@@ -139,6 +141,69 @@ TEST(SparseTracker, EqualsTheDenseTrackerOnShuffledBrainbowIdsAcrossBricks) {
   expect_twins(series);
 }
 
+TEST(SparseTracker, TiledBrainbowTrackingSeparatesTouchingCellsAndEqualsTheDenseTracker) {
+  // Issue #9 p5: a channel that cannot be tracked in whole label volumes is labelled per timepoint
+  // by Synthetic Brainbow in tiles (the CPU twin of the render thread's labeller; faces at 32 cut
+  // cells). Touching cells, which threshold components fuse, stay apart as tracks, and the sparse
+  // tracker gives the dense Tracker's result on the same tiled labels.
+  auto scene = reference::make_touching_cells({72, 56, 20}, 4, 3, 1, 5);
+  const std::uint32_t cells = static_cast<std::uint32_t>(scene.cells.size());
+  std::vector<reference::Rendered> frames;
+  std::vector<std::shared_ptr<const core::Volume>> channels;
+  for (int t = 0; t < 3; ++t) {
+    scene.seed = 40 + t;
+    frames.push_back(reference::render_cells(scene));
+    channels.push_back(std::make_shared<const core::Volume>(frames.back().volume));
+    scene = reference::moved(scene, 2.0, 3 + t);
+  }
+  BrainbowParams params;
+  params.seed = 9;
+  params.passes = tracking_passes();  // the live tracking preset
+  TiledBrainbowOptions tiles;
+  tiles.tile_core = 32;
+  const SparseLabeller labeller = tiled_brainbow_labeller(params, tiles);
+
+  std::vector<LabelVolume> tiled;
+  for (const auto& channel : channels) {
+    auto labels = labeller(channel, {});
+    ASSERT_TRUE(labels.ok()) << labels.error().message;
+    LabelVolume ids(channel->dims(), channel->spacing_um());
+    labels->ids->read_box({0, 0, 0}, ids.dims, ids.ids);
+    tiled.push_back(std::move(ids));
+  }
+  auto dense = track_labels(tiled);
+  ASSERT_TRUE(dense.ok()) << dense.error().message;
+  const ChannelAt channel_at = [&](int t) -> core::Result<std::shared_ptr<const core::Volume>> {
+    return channels[static_cast<std::size_t>(t)];
+  };
+  auto sparse = track_sparse(channel_at, 0, 2, labeller);
+  ASSERT_TRUE(sparse.ok()) << sparse.error().message;
+  expect_same_tracks(dense->tracks, sparse->tracks);
+  expect_same_points(dense->points, sparse->points);
+  expect_same_events(dense->events, sparse->events);
+  EXPECT_EQ(tracks_csv(dense->points), tracks_csv(sparse->points));
+  ASSERT_EQ(sparse->timepoints.size(), 3u);
+  for (std::size_t t = 0; t < 3; ++t) {
+    EXPECT_EQ(expanded(*sparse->timepoints[t].ids), dense->labels[t].ids) << "timepoint " << t;
+  }
+
+  // The cells are tracks of their own: threshold components fuse them.
+  auto fused = reference::threshold_labeller(params.foreground_threshold)(channels[0], {});
+  ASSERT_TRUE(fused.ok());
+  std::size_t longest = 0;
+  for (const Track& track : sparse->tracks) longest += track.first_t == 0 && track.last_t == 2 ? 1 : 0;
+  const auto links = reference::link_recovery(frames, dense->labels, cells);
+  const auto matched = reference::match_to_truth(dense->labels[0], frames[0].truth);
+  std::printf("[sparse-tracking] %u touching cells: %zu threshold components, %zu Brainbow components at t0 "
+              "(%zu cells matched at IoU >= 0.8, mean %.3f), %zu tracks over all 3 timepoints, %d of %d links recovered\n",
+              cells, fused->table.count(), sparse->timepoints[0].table.count(), matched.cells_above_08, matched.mean_iou,
+              longest, links.recovered, links.links);
+  EXPECT_LE(fused->table.count(), 2u) << "the threshold stand-in fuses touching cells";
+  EXPECT_GE(matched.cells_above_08, cells * 3 / 4) << "a component per cell";
+  EXPECT_GE(longest, cells * 3 / 4);
+  EXPECT_GE(links.recovered, links.links * 3 / 4);
+}
+
 TEST(SparseTracker, ThresholdTrackingOfAStreamableSeriesEqualsDenseTracking) {
   // The same labeller on both sides: threshold components (sparse) and threshold_mask +
   // connected_components (whole volumes) give the same IDs; the trackers must give the same tracks.
@@ -168,7 +233,7 @@ TEST(SparseTracker, ThresholdTrackingOfAStreamableSeriesEqualsDenseTracking) {
       [&](int t) -> core::Result<std::shared_ptr<const core::Volume>> {
         return std::make_shared<const core::Volume>(channels[static_cast<std::size_t>(t - first)]);
       },
-      first, first + reference::kEventSeriesTimepoints - 1, threshold_labeller(threshold), options);
+      first, first + reference::kEventSeriesTimepoints - 1, reference::threshold_labeller(threshold), options);
   ASSERT_TRUE(sparse.ok()) << sparse.error().message;
 
   std::map<TrackEventKind, int> kinds;
@@ -237,7 +302,7 @@ TEST(SparseTracker, BoundsCancelAndBadInput) {
     if (t >= static_cast<int>(channels.size())) return core::make_error(core::ErrorCode::kNotFound, "no such timepoint");
     return std::make_shared<const core::Volume>(channels[static_cast<std::size_t>(t)]);
   };
-  const auto labeller = threshold_labeller(0.1f);
+  const auto labeller = reference::threshold_labeller(0.1f);
   EXPECT_EQ(track_sparse(channel_at, 1, 1, labeller).error().code, core::ErrorCode::kInvalidArgument);
   EXPECT_EQ(track_sparse(channel_at, -1, 1, labeller).error().code, core::ErrorCode::kInvalidArgument);
   EXPECT_EQ(track_sparse(channel_at, 0, 5, labeller).error().code, core::ErrorCode::kNotFound) << "the loader's error";
@@ -269,12 +334,17 @@ TEST(SparseTracker, BoundsCancelAndBadInput) {
   EXPECT_EQ(tracker.add_timepoint(SparseLabels{}).error().code, core::ErrorCode::kInvalidArgument);
   EXPECT_EQ(tracker.timepoints(), 1) << "a refused timepoint changes nothing";
 
-  // A timepoint without foreground ends every track (no error).
-  core::Volume dark(dims, core::DataType::kU8, {0.5, 0.5, 1.0});
-  auto none = labeller(dark, {});
-  ASSERT_TRUE(none.ok());
-  EXPECT_EQ(none->table.count(), 0u);
-  EXPECT_EQ(none->ids->brick_count(), 0u);
+  // A timepoint without foreground ends every track (no error), also labelled by Brainbow.
+  const auto dark = std::make_shared<const core::Volume>(core::Volume(dims, core::DataType::kU8, {0.5, 0.5, 1.0}));
+  BrainbowParams brainbow;
+  brainbow.passes = tracking_passes();
+  for (const auto& labels : {labeller, tiled_brainbow_labeller(brainbow)}) {
+    auto none = labels(dark, {});
+    ASSERT_TRUE(none.ok()) << none.error().message;
+    EXPECT_EQ(none->table.count(), 0u);
+    EXPECT_EQ(none->ids->brick_count(), 0u);
+    EXPECT_EQ(none->ids->dims(), dims);
+  }
 }
 
 }  // namespace
