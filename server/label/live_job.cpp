@@ -127,12 +127,25 @@ core::Result<std::unique_ptr<TiledBrainbowRun>> start_tiles(render::ComputeConte
   return TiledBrainbowRun::create(ctx.shaders(), std::move(volume), params, options);
 }
 
-struct Work {
+// A label job's engines: whole label volumes (`run`) or Brainbow of a channel that cannot be
+// labelled whole (`tiled`). They and the job's GPU reservation end with the job (done, failed or
+// cancelled by flag).
+struct LabelEngines {
+  std::optional<LiveLabelRun> run;
+  std::unique_ptr<TiledBrainbowRun> tiled;
+
+  void end_when_over(render::ComputeContext& ctx, const core::Result<bool>& stepped) {
+    if (stepped && !*stepped) return;
+    run.reset();
+    tiled.reset();
+    (void)ctx.reserve_gpu_bytes(0);
+  }
+};
+
+struct Work : LabelEngines {
   LiveJobRequest request;
   LiveJobCallbacks callbacks;
-  std::optional<LiveLabelRun> run;
   std::optional<core::Error> too_large;  // tracking that does not fit, handed to on_too_large
-  std::unique_ptr<TiledBrainbowRun> tiled;  // Brainbow of a channel that cannot be labelled whole
   double reported_fraction = -1.0;
 
   core::Result<std::shared_ptr<const core::Timepoint>> timepoint_at(int t) const {
@@ -246,14 +259,9 @@ struct Work {
     return true;
   }
 
-  // The job's slice; the GPU reservation ends with the job (done, failed or cancelled by flag).
   core::Result<bool> slice(render::ComputeContext& ctx) {
     auto result = step(ctx);
-    if (!result || *result) {
-      run.reset();
-      tiled.reset();
-      (void)ctx.reserve_gpu_bytes(0);
-    }
+    end_when_over(ctx, result);
     return result;
   }
 
@@ -328,11 +336,9 @@ core::Error cancelled_error() { return core::make_error(core::ErrorCode::kCancel
 
 // One timepoint of sparse tracking. Its result is handed on exactly once: a job the renderer
 // drops unrun (it stopped, or the key was forgotten) settles as cancelled when it is destroyed.
-struct TimepointWork {
+struct TimepointWork : LabelEngines {
   TimepointLabelRequest request;
   TimepointLabelCallbacks callbacks;
-  std::optional<LiveLabelRun> whole;
-  std::unique_ptr<TiledBrainbowRun> tiled;
   double reported_fraction = -1.0;
   bool settled = false;
 
@@ -358,7 +364,7 @@ struct TimepointWork {
         ctx.reserve_gpu_bytes(static_cast<std::size_t>(brainbow_gpu_bytes(channel->dims(), request.params)))) {
       auto created = LiveLabelRun::brainbow(ctx.shaders(), channel, 0, request.params);
       if (!created) return created.error();
-      whole.emplace(std::move(*created));
+      run.emplace(std::move(*created));
       return {};
     }
     auto created = start_tiles(ctx, channel, request.params);
@@ -372,16 +378,19 @@ struct TimepointWork {
       settle(cancelled_error());
       return true;
     }
-    if (!whole && !tiled) {
+    if (!run && !tiled) {
       if (auto s = start(ctx); !s) return s.error();
     }
-    if (tiled) {
-      auto progress = tiled->step(request.slice_budget_ms);
+    // A slice of the engine (either kind reports the fraction of this timepoint).
+    const auto stepped = [this](auto& engine) -> core::Result<bool> {
+      auto progress = engine.step(request.slice_budget_ms);
       if (!progress) return progress.error();
-      if (!progress->finished) {
-        report(progress->fraction);
-        return false;
-      }
+      if (!progress->finished) report(progress->fraction);
+      return progress->finished;
+    };
+    auto finished = tiled ? stepped(*tiled) : stepped(*run);
+    if (!finished || !*finished) return finished;
+    if (tiled) {
       auto done = tiled->finish();
       if (!done) {
         if (done.error().code != core::ErrorCode::kNotFound) return done.error();
@@ -391,13 +400,7 @@ struct TimepointWork {
       settle(sparse_labels_of(std::move(*done)));
       return true;
     }
-    auto progress = whole->step(request.slice_budget_ms);
-    if (!progress) return progress.error();
-    if (!progress->finished) {
-      report(progress->fraction);
-      return false;
-    }
-    auto done = whole->finish();
+    auto done = run->finish();
     if (!done) return done.error();
     // The IDs shared with the host form the tracker reads, not copied.
     auto labels = std::make_shared<const LabelVolume>(std::move(done->labels.front()));
@@ -407,14 +410,9 @@ struct TimepointWork {
     return true;
   }
 
-  // The GPU reservation ends with the job (done, failed or cancelled by flag).
   core::Result<bool> slice(render::ComputeContext& ctx) {
     auto result = step(ctx);
-    if (!result || *result) {
-      whole.reset();
-      tiled.reset();
-      (void)ctx.reserve_gpu_bytes(0);
-    }
+    end_when_over(ctx, result);
     if (!result) settle(result.error());
     return result;
   }
