@@ -7,7 +7,8 @@
 // TRACKING): their Tracks, tracks and events CSVs and component lists are equal, and equal the
 // CPU twin's (tiled Brainbow + SparseTracker) computed here, which keeps touching cells apart where
 // threshold components fuse them; the labels follow the time slider; frames keep coming while the
-// job runs; the budgets in /metrics hold; cancel stops the job; bad ranges get clear errors.
+// job runs; the budgets in /metrics hold; cancel stops the job mid-run; bad ranges and a budget
+// without room for one 32³ tile get clear errors.
 #include <unistd.h>
 
 #include <algorithm>
@@ -337,9 +338,13 @@ TEST_F(StreamedTracking, CancelStopsTheJobAndBadRangesAreRefused) {
   ASSERT_NE(s.client, nullptr);
   ASSERT_TRUE(s.until([](const v1::ServerMessage& m) { return m.has_frame(); })) << "no first frame";
   ASSERT_TRUE(s.send(run_tracking(0, kTimepoints - 1)));
-  auto queued = s.until([](const v1::ServerMessage& m) { return m.has_job_progress() || m.has_error(); }, 30s);
-  ASSERT_TRUE(queued && queued->has_job_progress()) << (queued ? queued->DebugString() : "no progress");
-  const std::uint64_t job = queued->job_progress().job_id();
+  // Cancelled while a timepoint is being labelled on the render thread.
+  auto running = s.until([](const v1::ServerMessage& m) {
+    return m.has_error() || (m.has_job_progress() && m.job_progress().state() == v1::JOB_STATE_RUNNING &&
+                             m.job_progress().fraction() > 0.0f);
+  }, 60s);
+  ASSERT_TRUE(running && running->has_job_progress()) << (running ? running->DebugString() : "no progress");
+  const std::uint64_t job = running->job_progress().job_id();
   v1::ClientMessage cancel;
   cancel.mutable_cancel_job()->set_job_id(job);
   ASSERT_TRUE(s.send(cancel));
@@ -372,6 +377,48 @@ TEST_F(StreamedTracking, CancelStopsTheJobAndBadRangesAreRefused) {
   std::size_t points = 0;  // one per component of timepoints 1..3
   for (const auto& labelled : reference_tracking(1, 3).timepoints) points += labelled.table.count();
   EXPECT_EQ(tracks->tracks().point_count(), points);
+}
+
+// Not even a 32³ tile's box (2.2 MiB) fits what compute jobs may hold of --gpu-budget-mb 1: the
+// job fails with a clear message (sizes, the knob, no paths), no label set appears, and frames go on.
+TEST(StreamedTrackingBudget, ATileOverTheBudgetIsRefusedClearly) {
+  const fs::path root = fs::path(FLUOCAST_TEST_TMP) / ("streamed-tracking-tight-" + std::to_string(::getpid()));
+  fs::remove_all(root);
+  fs::create_directories(root / "series");
+  for (int t = 0; t < 2; ++t) {
+    ASSERT_TRUE(io::write_tiff(root / "series" / ("cells_T" + std::to_string(t) + ".tif"), series_timepoint(t)).ok());
+  }
+  auto server = ServerProcess::start(
+      FLUOCAST_BINARY, serve_args(root, {"--cache-mb", "16", "--brick-cache-mb", "4", "--gpu-budget-mb", "1"}));
+  ASSERT_TRUE(server.ok()) << server.error().message;
+  {
+    Peer p = join(**server);
+    ASSERT_NE(p.client, nullptr);
+    ASSERT_TRUE(p.until([](const v1::ServerMessage& m) { return m.has_frame(); })) << "no first frame";
+    ASSERT_TRUE(p.send(run_tracking(0, 1)));
+    auto failed = p.until([](const v1::ServerMessage& m) {
+      return m.has_tracks() || m.has_error() ||
+             (m.has_job_progress() && m.job_progress().state() == v1::JOB_STATE_FAILED);
+    }, 60s);
+    ASSERT_TRUE(failed && failed->has_job_progress()) << (failed ? failed->DebugString() : "timeout");
+    const std::string& why = failed->job_progress().message();
+    std::printf("[streamed-tracking] refusal: %s\n", why.c_str());
+    EXPECT_NE(why.find("in tiles of 32³"), std::string::npos) << why;
+    EXPECT_NE(why.find("MiB"), std::string::npos) << why;
+    EXPECT_NE(why.find("--gpu-budget-mb"), std::string::npos) << why;
+    EXPECT_EQ(why.find(root.string()), std::string::npos) << "no paths: " << why;
+    EXPECT_FALSE(p.label_state && p.label_state->label_set_id() != 0) << "no label set";
+    // The scene goes on: a camera move still gets a frame.
+    const std::size_t frames = p.frame_timepoints.size();
+    v1::ClientMessage camera;
+    *camera.mutable_camera() = p.welcome.scene().view().camera();
+    camera.mutable_camera()->set_distance(p.welcome.scene().view().camera().distance() * 0.9);
+    ASSERT_TRUE(p.send(camera));
+    EXPECT_TRUE(p.until([](const v1::ServerMessage& m) { return m.has_frame(); }, 60s)) << "frames after the refusal";
+    EXPECT_GT(p.frame_timepoints.size(), frames);
+  }
+  EXPECT_EQ((*server)->stop(), 0) << "a clean exit";
+  fs::remove_all(root);
 }
 
 }  // namespace

@@ -485,13 +485,21 @@ TEST(BrickedLabels, BrainbowOverTheBudgetIsRefusedClearly) {
 }
 
 
+std::vector<std::uint32_t> expanded_ids(const render::HostLabelIds& ids) {
+  const glm::ivec3 d = ids.dims();
+  std::vector<std::uint32_t> out(static_cast<std::size_t>(d.x) * d.y * d.z);
+  ids.read_box({0, 0, 0}, d, out);
+  return out;
+}
+
 // Issue #9 p5: tracking that cannot hold whole label volumes labels every timepoint by Synthetic
 // Brainbow in a render-thread job (render_thread_labeller, awaited here as on the session's
 // off-strand thread). Over the budget (8 MiB: 32³ tile cores, as above) each timepoint of touching
 // cells is labelled tile by tile and its IDs equal the CPU twin's (tiled_brainbow_labeller, same
 // seed and tiles) voxel for voxel, and so do the tracks; progress comes between slices. Cancelling
-// mid-run returns at once, the job ends at its next slice and the budget is free again; a budget
-// without room for a 32³ tile is refused clearly.
+// mid-run returns at once, the job ends at its next slice and the budget is free again. Without a
+// budget a timepoint is labelled whole (the whole CPU run's IDs); a budget without room for a 32³
+// tile is refused clearly.
 TEST(BrickedLabels, TrackingLabelsEveryTimepointInTilesLikeTheCpuTwin) {
   auto thread = start_budgeted(8);
   ASSERT_TRUE(thread);
@@ -529,14 +537,14 @@ TEST(BrickedLabels, TrackingLabelsEveryTimepointInTilesLikeTheCpuTwin) {
   for (std::size_t t = 0; t < 3; ++t) {
     SCOPED_TRACE("timepoint " + std::to_string(t));
     const glm::ivec3 dims = channels[t]->dims();
-    LabelVolume g(dims, glm::dvec3(1.0)), c(dims, glm::dvec3(1.0));
-    on_gpu->timepoints[t].ids->read_box({0, 0, 0}, dims, g.ids);
-    on_cpu->timepoints[t].ids->read_box({0, 0, 0}, dims, c.ids);
+    const std::vector<std::uint32_t> g = expanded_ids(*on_gpu->timepoints[t].ids);
+    const std::vector<std::uint32_t> c = expanded_ids(*on_cpu->timepoints[t].ids);
+    ASSERT_EQ(g.size(), static_cast<std::size_t>(dims.x) * dims.y * dims.z);
     std::size_t same = 0;
-    for (std::size_t i = 0; i < g.ids.size(); ++i) same += g.ids[i] == c.ids[i] ? 1 : 0;
+    for (std::size_t i = 0; i < g.size(); ++i) same += g[i] == c[i] ? 1 : 0;
     std::printf("[bricked labels] tracked timepoint %zu: %zu components on the GPU, %zu on the CPU twin, %zu of %zu voxels equal\n",
-                t, on_gpu->timepoints[t].table.count(), on_cpu->timepoints[t].table.count(), same, g.ids.size());
-    EXPECT_EQ(same, g.ids.size()) << "tiled Brainbow on the render thread = its CPU twin";
+                t, on_gpu->timepoints[t].table.count(), on_cpu->timepoints[t].table.count(), same, g.size());
+    EXPECT_EQ(same, g.size()) << "tiled Brainbow on the render thread = its CPU twin";
     EXPECT_GT(on_gpu->timepoints[t].table.count(), 24u) << "36 touching cells, not one thresholded blob";
   }
   EXPECT_EQ(tracks_csv(on_gpu->points), tracks_csv(on_cpu->points));
@@ -580,6 +588,21 @@ TEST(BrickedLabels, TrackingLabelsEveryTimepointInTilesLikeTheCpuTwin) {
   ASSERT_TRUE(frame.ok()) << frame.error().message;
   EXPECT_LE(thread->stats().brick_peak_bytes, std::size_t{8} << 20);
   EXPECT_EQ(thread->stats().gl_errors, 0u);
+
+  // Without a budget an in-memory timepoint is labelled whole, as RunBrainbow's whole run: the IDs
+  // of the whole-volume CPU engine (compacted).
+  auto unbudgeted = start({});
+  ASSERT_TRUE(unbudgeted);
+  const ComputeSubmit whole_submit = [&unbudgeted](render::ComputeJob job) {
+    unbudgeted->submit_compute(kKey, std::move(job));
+  };
+  auto whole = render_thread_labeller(whole_submit, params)(channels[0], {});
+  ASSERT_TRUE(whole.ok()) << whole.error().message;
+  EXPECT_FALSE(whole->ids->sparse()) << "the whole run's IDs, shared";
+  auto cpu_whole = run_brainbow_cpu(*channels[0], params);
+  ASSERT_TRUE(cpu_whole.ok());
+  EXPECT_EQ(expanded_ids(*whole->ids), compact_ids(*cpu_whole).ids);
+  EXPECT_EQ(whole->table.count(), analyze_components(compact_ids(*cpu_whole))->count());
 
   // No room for a 32³ tile: a clear refusal.
   auto tight = start_budgeted(1);

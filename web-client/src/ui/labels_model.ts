@@ -23,9 +23,9 @@ export interface ComponentRow {
 
 export interface LabelSetView {
   id: number;
-  // brainbow: also a channel streamed from disk or over the GPU budget (the server labels it in
-  // tiles); threshold-components: the connected components of a channel's foreground.
-  // threshold-tracking: RunTracking where whole label volumes do not fit (tracks of those components).
+  // brainbow / tracking: also a channel streamed from disk or over the GPU budget (the server
+  // labels it, every timepoint of it, in tiles). threshold-components (a channel's foreground
+  // components) and threshold-tracking (tracks of those) are no longer sent; kept for older servers.
   kind: "brainbow" | "tracking" | "threshold-tracking" | "selection-components" | "threshold-components";
   channel: number;
   firstTimepoint: number;
