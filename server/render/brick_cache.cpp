@@ -324,7 +324,8 @@ core::Result<std::shared_ptr<const std::vector<std::byte>>> BrickCache::loaded_b
 }
 
 core::Result<gpu::Texture> BrickCache::upload(const std::shared_ptr<const core::Volume>& owner, const Brick& brick,
-                                              const Key& key, float* read_range) {
+                                              const Key& key, float* read_range,
+                                              std::shared_ptr<const std::vector<std::byte>>* uploaded_bytes) {
   const core::Volume& volume = *owner;
   const glm::ivec3 size = brick.tex_size();
   const glm::ivec3 dims = volume.dims();
@@ -339,6 +340,7 @@ core::Result<gpu::Texture> BrickCache::upload(const std::shared_ptr<const core::
     glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
     glTextureSubImage3D(texture.id(), 0, 0, 0, 0, size.x, size.y, size.z, fmt.format, fmt.type, host.value()->data());
     if (auto s = check_upload("a brick"); !s) return s.error();
+    if (uploaded_bytes != nullptr) *uploaded_bytes = std::move(host.value());
     return texture;
   }
   bool over_budget = false;
@@ -471,7 +473,8 @@ gpu::Texture BrickCache::take_texture(GLenum internal_format, glm::ivec3 size, s
 }
 
 core::Result<GLuint> BrickCache::acquire(const std::shared_ptr<const core::Volume>& volume, const BrickLayout& layout,
-                                         int brick, float* read_range) {
+                                         int brick, float* read_range,
+                                         std::shared_ptr<const std::vector<std::byte>>* uploaded_bytes) {
   const Key key{volume.get(), layout.core_size, brick};
   auto it = entries_.find(key);
   if (it != entries_.end() && it->second.owner.expired()) {  // an old volume at a reused address
@@ -481,7 +484,7 @@ core::Result<GLuint> BrickCache::acquire(const std::shared_ptr<const core::Volum
   if (it == entries_.end()) {
     const Brick& b = layout.bricks.at(static_cast<std::size_t>(brick));
     const std::size_t bytes = b.tex_voxels() * core::bytes_per_voxel(volume->type());
-    auto texture = upload(volume, b, key, read_range);
+    auto texture = upload(volume, b, key, read_range, uploaded_bytes);
     if (!texture) return texture.error();
     it = admit(key, volume, std::move(texture.value()), format_of(volume->type()).internal_format, b.tex_size(), bytes);
   } else {

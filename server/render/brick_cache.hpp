@@ -62,9 +62,13 @@ class BrickCache {
   // The texture of brick `brick` of `volume` under `layout`, uploaded when missing. A streamed
   // volume's brick comes from the host LRU or is read through its source now; `read_range`, when
   // set, receives the normalized value range of a brick read now (brick_value_ranges' units)
-  // and is left alone otherwise. A failed read is an error value naming what failed.
+  // and is left alone otherwise. `uploaded_bytes`, when set, receives the host copy of a streamed
+  // brick uploaded now (its texture box, x fastest, floats mapped like the upload), so the caller can
+  // learn what it holds (BrickOccupancy::refine); it is left alone otherwise. A failed read is an
+  // error value naming what failed.
   core::Result<GLuint> acquire(const std::shared_ptr<const core::Volume>& volume, const BrickLayout& layout, int brick,
-                               float* read_range = nullptr);
+                               float* read_range = nullptr,
+                               std::shared_ptr<const std::vector<std::byte>>* uploaded_bytes = nullptr);
   // Host bytes streamed bricks may hold, bricks queued or being read included (0 = keep none
   // beyond the one being uploaded).
   void set_host_budget(std::size_t bytes) { host_budget_bytes_ = bytes; }
@@ -143,7 +147,7 @@ class BrickCache {
   Map::iterator admit(const Key& key, std::weak_ptr<const void> owner, gpu::Texture texture, GLenum internal_format,
                       glm::ivec3 size, std::size_t bytes);
   core::Result<gpu::Texture> upload(const std::shared_ptr<const core::Volume>& volume, const Brick& brick, const Key& key,
-                                    float* read_range);
+                                    float* read_range, std::shared_ptr<const std::vector<std::byte>>* uploaded_bytes);
   // The host copy of a streamed volume's brick (kept in the host LRU when the budget allows).
   core::Result<std::shared_ptr<const std::vector<std::byte>>> host_brick(const std::shared_ptr<const core::Volume>& volume,
                                                                          const Brick& brick, const Key& key, float* read_range);

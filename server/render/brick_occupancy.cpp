@@ -62,6 +62,34 @@ const BrickOccupancy::Cells* BrickOccupancy::cells_of(const std::shared_ptr<cons
   return it->second.min_max.empty() ? nullptr : &it->second;
 }
 
+void BrickOccupancy::refine(const std::shared_ptr<const core::Volume>& volume, const BrickLayout& layout, int index,
+                            std::span<const std::byte> bytes) {
+  auto it = cells_.find(volume.get());
+  if (it == cells_.end() || it->second.owner.expired() || it->second.min_max.empty()) return;
+  Cells& c = it->second;
+  if (c.refined_core != layout.core_size || c.refined.size() != layout.bricks.size()) {
+    c.refined.assign(layout.bricks.size(), 0);  // another layout: its bricks are new to these cells
+    c.refined_core = layout.core_size;
+  }
+  auto& done = c.refined[static_cast<std::size_t>(index)];
+  if (done != 0) return;  // a re-upload (evicted from the GPU): its cells are exact already
+  done = 1;
+  exact_cells_from_brick(c.min_max, c.dims, c.size, *volume, layout.bricks[static_cast<std::size_t>(index)], bytes);
+  c.refined_since = true;
+}
+
+void BrickOccupancy::begin_frame() {
+  const auto now = std::chrono::steady_clock::now();
+  for (auto& [key, c] : cells_) {
+    if (!c.refined_since) continue;
+    const std::chrono::duration<double, std::nano> wait(kRefreshNsPerCell * static_cast<double>(c.min_max.size() / 2));
+    if (c.renewed != std::chrono::steady_clock::time_point{} && now - c.renewed < wait) continue;
+    c.refined_since = false;
+    c.renewed = now;
+    c.revision = ++cells_made_;
+  }
+}
+
 void BrickOccupancy::drop_expired() {
   std::erase_if(cells_, [](const auto& entry) { return entry.second.owner.expired(); });
 }

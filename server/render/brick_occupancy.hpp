@@ -6,10 +6,13 @@
 // passes that have empty cells, with raycast.frag.glsl's test in the volume's voxel coordinates
 // (same sample positions: the image does not change). Streamed volumes (their voxels are never
 // all on the host) get conservative cells from their reader's open-time range grid
-// (streamed_brick_ranges.hpp); without one their passes skip only whole bricks. GL thread only.
+// (streamed_brick_ranges.hpp), made exact brick by brick as bricks are uploaded (refine);
+// without a grid their passes skip only whole bricks. GL thread only.
 #include <array>
+#include <chrono>
 #include <cstdint>
 #include <memory>
+#include <span>
 #include <unordered_map>
 #include <vector>
 
@@ -39,6 +42,18 @@ class BrickOccupancy {
   // no brick skips then.
   bool begin_pass(const FrameSetup& f, const std::array<std::shared_ptr<const core::Volume>, kMaxChannels>& volumes,
                   int first, int count);
+  // A streamed channel's brick `index` of `layout` was uploaded from `bytes` (its texture box,
+  // BrickCache::acquire's uploaded_bytes): the cells whose reach lies in it become exact (the
+  // grid-derived ones reach past them). They take effect at the next begin_frame.
+  void refine(const std::shared_ptr<const core::Volume>& volume, const BrickLayout& layout, int index,
+              std::span<const std::byte> bytes);
+  // Once per frame, before its passes: cells refined since they were last renewed get a new
+  // revision (their passes rebuild their grids), at most once a frame and, after the first time,
+  // no sooner than kRefreshNsPerCell per cell since the last: a grid of 2M cells (2048x2048x256)
+  // takes 17-29 ms to rebuild on llvmpipe's host, so while bricks stream in the rebuilds take at
+  // most about a tenth of the render thread.
+  void begin_frame();
+  static constexpr double kRefreshNsPerCell = 100.0;
   // Whether the pass of `brick` (in the pass begun last) steps over empty cells: enough of the
   // grid's cells over its core are empty (SkipRule).
   bool skips(const Brick& brick) const;
@@ -61,6 +76,12 @@ class BrickOccupancy {
     int size = 0;
     std::uint64_t last_use = 0;
     std::uint64_t revision = 0;  // unique per computed set of cells (what a cached grid was built from)
+    // Streamed: the bricks (of layout core `refined_core`) whose cells are exact, and whether some
+    // became exact since the revision was set.
+    std::vector<std::uint8_t> refined;
+    int refined_core = 0;
+    bool refined_since = false;
+    std::chrono::steady_clock::time_point renewed{};  // when refined cells last got a revision (never: epoch)
   };
   const Cells* cells_of(const std::shared_ptr<const core::Volume>& volume);
 

@@ -371,8 +371,14 @@ core::Status BrickRenderer::draw_bricks(const gpu::ShaderProgram& rp, const Fram
       float* read_range = block_volumes_[static_cast<std::size_t>(i)]->is_streamed()
                               ? &block_bricks_[static_cast<std::size_t>(i)]->ranges[static_cast<std::size_t>(index) * 2]
                               : nullptr;
-      auto texture = cache_.acquire(block_volumes_[static_cast<std::size_t>(i)], layout, index, read_range);
+      // Its host bytes, when uploaded now, make the cells over it exact (the grid's reach past them).
+      auto* uploaded = read_range != nullptr && occupancy_ ? &uploaded_bytes_ : nullptr;
+      auto texture = cache_.acquire(block_volumes_[static_cast<std::size_t>(i)], layout, index, read_range, uploaded);
       if (!texture) return texture.error();
+      if (uploaded_bytes_) {
+        occupancy_->refine(block_volumes_[static_cast<std::size_t>(i)], layout, index, *uploaded_bytes_);
+        uploaded_bytes_.reset();
+      }
       glBindTextureUnit(static_cast<GLuint>(i), texture.value());
       glBindSampler(static_cast<GLuint>(i), sampler_.id());
     }
@@ -447,7 +453,10 @@ core::Status BrickRenderer::draw(const FrameSetup& f, const std::shared_ptr<cons
                                  std::uint64_t key, int view) {
   counts_ = {};
   // The views of one tiled frame share a frame number: trimming never drops an earlier view's layers.
-  if (view == 0) ++frame_number_;
+  if (view == 0) {
+    ++frame_number_;
+    if (occupancy_) occupancy_->begin_frame();  // cells refined by the last frame's reads
+  }
   last_targets_ = nullptr;
   last_view_image_ = 0;
   last_key_ = key;

@@ -207,6 +207,7 @@ class BrickRenderer {
   GLuint last_view_image_ = 0;  // the last frame's view image (a target's or a cached layer's)
   std::uint64_t last_key_ = kUncachedKey;
   std::unique_ptr<BrickOccupancy> occupancy_;  // in-brick empty-space skipping (cells, GL grid, counter)
+  std::shared_ptr<const std::vector<std::byte>> uploaded_bytes_;  // a streamed brick uploaded now (refines its cells)
 };
 
 }  // namespace fluocast::render

@@ -1,7 +1,9 @@
 #include "render/streamed_brick_ranges.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cstdint>
+#include <limits>
 
 #include <glm/common.hpp>
 #include <glm/vec3.hpp>
@@ -44,6 +46,25 @@ struct SpanToStored {
     out[1] = span.hi * unit;
   }
 };
+
+// Min and max of the voxels [first, last] (inclusive, volume coordinates) of a texture box
+// `values` that starts at `tex_lo` and holds `size` voxels per axis, times `unit`.
+template <typename T>
+std::array<float, 2> box_range(const T* values, glm::ivec3 tex_lo, glm::ivec3 size, glm::ivec3 first, glm::ivec3 last,
+                               float unit) {
+  T lo = std::numeric_limits<T>::max(), hi = std::numeric_limits<T>::lowest();
+  for (int z = first.z; z <= last.z; ++z)
+    for (int y = first.y; y <= last.y; ++y) {
+      const T* row = values + (static_cast<std::size_t>(z - tex_lo.z) * static_cast<std::size_t>(size.y) +
+                               static_cast<std::size_t>(y - tex_lo.y)) *
+                                  static_cast<std::size_t>(size.x);
+      for (int x = first.x - tex_lo.x; x <= last.x - tex_lo.x; ++x) {
+        lo = std::min(lo, row[x]);
+        hi = std::max(hi, row[x]);
+      }
+    }
+  return {static_cast<float>(lo) * unit, static_cast<float>(hi) * unit};
+}
 
 }  // namespace
 
@@ -93,6 +114,46 @@ std::vector<float> streamed_cell_min_max(const core::Volume& volume, int cell_si
         to_stored(grid->range_over(lo, lo + cell_size + 1), &out[i]);
       }
   return out;
+}
+
+void exact_cells_from_brick(std::vector<float>& min_max, glm::ivec3 cell_dims, int cell_size, const core::Volume& volume,
+                            const Brick& brick, std::span<const std::byte> bytes) {
+  if (cell_size <= 0 || bytes.size() != brick.tex_voxels() * core::bytes_per_voxel(volume.type()) ||
+      min_max.size() != static_cast<std::size_t>(cell_dims.x) * cell_dims.y * cell_dims.z * 2) {
+    return;
+  }
+  const glm::ivec3 d = volume.dims();
+  const int b = cell_size;
+  // Cells whose reach [b*c, min(b*(c + 1), d - 1)] lies inside the texture box: those over the
+  // core (the apron holds the voxel past it; at the volume's far faces the reach is clamped).
+  glm::ivec3 first_cell, last_cell;
+  for (int a = 0; a < 3; ++a) {
+    first_cell[a] = (brick.tex_lo[a] + b - 1) / b;
+    last_cell[a] = std::min(cell_dims[a] - 1, brick.tex_hi[a] >= d[a] ? cell_dims[a] - 1 : (brick.tex_hi[a] - 1) / b - 1);
+  }
+  const SpanToStored to_stored(volume);
+  const glm::ivec3 size = brick.tex_size();
+  for (int z = first_cell.z; z <= last_cell.z; ++z)
+    for (int y = first_cell.y; y <= last_cell.y; ++y)
+      for (int x = first_cell.x; x <= last_cell.x; ++x) {
+        const glm::ivec3 first = glm::ivec3(x, y, z) * b;
+        const glm::ivec3 last = glm::min(first + b, d - 1);
+        std::array<float, 2> r{};
+        switch (volume.type()) {
+          case core::DataType::kU8:
+            r = box_range(reinterpret_cast<const std::uint8_t*>(bytes.data()), brick.tex_lo, size, first, last, to_stored.unit);
+            break;
+          case core::DataType::kU16:
+            r = box_range(reinterpret_cast<const std::uint16_t*>(bytes.data()), brick.tex_lo, size, first, last, to_stored.unit);
+            break;
+          case core::DataType::kF32:
+            r = box_range(reinterpret_cast<const float*>(bytes.data()), brick.tex_lo, size, first, last, to_stored.unit);
+            break;
+        }
+        const std::size_t cell = ((static_cast<std::size_t>(z) * cell_dims.y + y) * cell_dims.x + x) * 2;
+        min_max[cell] = r[0];
+        min_max[cell + 1] = r[1];
+      }
 }
 
 }  // namespace fluocast::render

@@ -4,6 +4,7 @@
 // so the first frame already skips bricks, and empty space inside bricks, that are empty under
 // the current thresholds (issue #9 p1).
 #include <cstddef>
+#include <span>
 #include <vector>
 
 #include <glm/vec3.hpp>
@@ -31,5 +32,12 @@ int streamed_cell_size(glm::ivec3 dims);
 // touches, non-finite floats mapped as above. A superset of the exact range, so a cell empty
 // here is empty. Empty (and `cell_dims` 0) when the source has no grid.
 std::vector<float> streamed_cell_min_max(const core::Volume& volume, int cell_size, glm::ivec3& cell_dims);
+
+// Makes exact the cells of `min_max` (streamed_cell_min_max's: `cell_dims` cells of `cell_size`
+// over `volume`) whose reach lies inside `brick`'s texture box, from the box's voxels `bytes`
+// (x fastest, floats mapped like the upload: BrickCache's host copy): the cells over its core.
+// Other cells are left alone; nothing is set when `bytes` is not the box's size.
+void exact_cells_from_brick(std::vector<float>& min_max, glm::ivec3 cell_dims, int cell_size, const core::Volume& volume,
+                            const Brick& brick, std::span<const std::byte> bytes);
 
 }  // namespace fluocast::render

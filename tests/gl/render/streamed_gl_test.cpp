@@ -489,8 +489,10 @@ TEST(Streamed, ReadingAroundTheViewIsMeasuredAndStaysInTheBudget) {
 // Empty-space skipping inside streamed bricks (issue #9 p1/p3): a streamed channel's cells come
 // from its open-time range grid, so its brick passes step over the empty cells inside their brick;
 // the image is byte-equal to the render without skipping in DVR and MIP, the grid is kept while
-// the camera moves and rebuilt when a threshold changes. In a float channel, +Inf voxels (drawn
-// as the channel's max) in empty space and NaN voxels (drawn as 0) keep their cells occupied.
+// the camera moves and rebuilt when a threshold changes. The bricks the first frame reads make
+// their cells exact: the next frame rebuilds its grid once and skips more of the same view. In a
+// float channel, +Inf voxels (drawn as the channel's max) in empty space and NaN voxels (drawn
+// as 0) keep their cells occupied.
 TEST(Streamed, EmptySpaceSkippingInsideStreamedBricksKeepsTheImage) {
   io::test::TempDir dir;
   io::test::write_ome_zarr(dir / "u16.ome.zarr", blob_spec(1, 80, 128, 128), 1, {1.0, 0.5, 0.5});
@@ -506,8 +508,8 @@ TEST(Streamed, EmptySpaceSkippingInsideStreamedBricksKeepsTheImage) {
   io::test::write_ome_zarr(dir / "f32.ome.zarr", float_spec, 1, {1.0, 0.5, 0.5});
 
   RenderThreadOptions resident = budgeted_options();
-  resident.gpu_budget_mb = 8;  // every brick stays resident: the frames cast, not read
-  resident.host_brick_cache_mb = 8;
+  resident.gpu_budget_mb = 16;  // every brick stays resident: only the first frame of a file reads
+  resident.host_brick_cache_mb = 16;
   testing::SkippingAndPlain threads(resident);
   ASSERT_TRUE(threads.skipping && threads.plain);
   auto& skipping = threads.skipping;
@@ -526,12 +528,16 @@ TEST(Streamed, EmptySpaceSkippingInsideStreamedBricksKeepsTheImage) {
       const bool mip = mode == core::RenderMode::kMip;
       scene.channels[0].low_threshold = mip ? 0.06f : 0.05f;
       scene.channels[0].soft_threshold = 0.02f;
+      // DVR comes first: its first frame reads the bricks, refining the cells (MIP finds them so).
       const std::vector<testing::OccupancyStep> steps = {
           {"first frame", [](core::Scene&) {}, true},
+          // A colour change keeps the samples (and the grid's inputs) but draws the frame again.
+          {"same view", [](core::Scene& x) { x.channels[0].color = glm::vec3(0.9f, 0.7f, 0.3f); }, !mip},
           {"orbit", [](core::Scene& x) { core::orbit(x.view.camera, 0.3, 0.1); }, false},
           {"orbit again", [](core::Scene& x) { core::orbit(x.view.camera, -0.2, 0.2); }, false},
           {"threshold", [mip](core::Scene& x) { x.channels[0].low_threshold = mip ? 0.25f : 0.2f; }, true},
       };
+      std::uint64_t first_skipped = 0;
       for (const testing::OccupancyStep& step : steps) {
         step.change(scene);
         ++scene.revision;
@@ -554,6 +560,14 @@ TEST(Streamed, EmptySpaceSkippingInsideStreamedBricksKeepsTheImage) {
           EXPECT_GT(after.occupancy_reuses, before.occupancy_reuses) << name << " " << step.name;
         }
         EXPECT_EQ(a.value()->rgba, b.value()->rgba) << name << " " << step.name;
+        if (&step == &steps[0]) first_skipped = skipped;
+        if (&step == &steps[1]) {
+          if (mip) {
+            EXPECT_EQ(skipped, first_skipped) << name << ": the same cells";
+          } else {
+            EXPECT_GT(skipped, first_skipped) << name << ": exact cells skip more";
+          }
+        }
       }
     }
   }

@@ -2,16 +2,20 @@
 // from the open-time range grid, every cell holds at least the range of the voxels filtering reads
 // there (the CPU twin, reference_cells, from the full voxels): the voxel one past the cell
 // included, non-finite floats mapped as the upload maps them, cells clamped at the volume's far
-// faces. A cell empty under a transfer function is therefore empty in the voxels.
+// faces. A cell empty under a transfer function is therefore empty in the voxels. The bricks read
+// while streaming make the cells over them exact.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <span>
 #include <limits>
 #include <memory>
 #include <random>
 #include <string>
 
 #include "core/value_range_grid.hpp"
+#include "render/brick_layout.hpp"
 #include "reference/render/reference_cells.hpp"
 #include "render/streamed_brick_ranges.hpp"
 #include "render/volume_texture_cache.hpp"
@@ -155,6 +159,47 @@ TEST(StreamedCells, NonFiniteFloatsCountAsTheUploadMapsThem) {
   EXPECT_EQ(cells[cell_at(cell_dims, 1, 1, 1) * 2 + 1], 40.0f);
   EXPECT_EQ(cells[cell_at(cell_dims, 3, 0, 0) * 2], 5.0f) << "no non-finite voxel reaches this cell";
   EXPECT_EQ(cells[cell_at(cell_dims, 3, 0, 0) * 2 + 1], 5.0f);
+}
+
+// The bricks read while streaming make their cells exact: once every brick of a layout has been
+// read, the cells equal the twin's from the full voxels, whatever the order (each cell's reach
+// lies in the texture box of the brick whose core holds it).
+TEST(StreamedCells, EveryBrickReadMakesTheCellsExact) {
+  for (core::DataType type : {core::DataType::kU8, core::DataType::kU16, core::DataType::kF32}) {
+    for (int cell_size : {2, 4, 8}) {
+      SCOPED_TRACE(std::string(core::data_type_name(type)) + " cells of " + std::to_string(cell_size));
+      const glm::ivec3 dims(70, 45, 23);  // bricks clipped at the far faces
+      auto dense = sparse_volume(dims, type, 3u + static_cast<unsigned>(cell_size));
+      auto streamed = surveyed_copy(*dense);
+      glm::ivec3 cell_dims;
+      std::vector<float> cells = streamed_cell_min_max(*streamed, cell_size, cell_dims);
+      const reference::ReferenceCells exact = reference::reference_cells(*dense, cell_size);
+      const BrickLayout layout = make_brick_layout(dims, 16);
+      std::vector<int> order(layout.bricks.size());
+      for (std::size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int>(order.size() - 1 - i);
+      const float top = static_cast<float>(std::max(dense->max_value(), 0.0));
+      for (int index : order) {
+        const Brick& brick = layout.bricks[static_cast<std::size_t>(index)];
+        std::vector<std::byte> box(brick.tex_voxels() * core::bytes_per_voxel(type));
+        ASSERT_TRUE(dense->read_box(brick.tex_lo, brick.tex_size(), box).ok());
+        if (type == core::DataType::kF32) {  // as the brick cache holds it
+          float* values = reinterpret_cast<float*>(box.data());
+          for (std::size_t i = 0; i < brick.tex_voxels(); ++i) values[i] = finite_voxel(values[i], top);
+        }
+        exact_cells_from_brick(cells, cell_dims, cell_size, *streamed, brick, box);
+        // A box of the wrong size changes nothing.
+        exact_cells_from_brick(cells, cell_dims, cell_size, *streamed, brick, std::span<const std::byte>(box).first(1));
+      }
+      std::size_t tighter = 0;
+      const std::vector<float> derived = streamed_cell_min_max(*streamed, cell_size, cell_dims);
+      for (std::size_t i = 0; i < exact.lo.size(); ++i) {
+        EXPECT_NEAR(cells[i * 2], exact.lo[i], 1e-6 * std::max(1.0, std::abs(exact.lo[i]))) << "cell " << i;
+        EXPECT_NEAR(cells[i * 2 + 1], exact.hi[i], 1e-6 * std::max(1.0, std::abs(exact.hi[i]))) << "cell " << i;
+        tighter += cells[i * 2 + 1] < derived[i * 2 + 1] ? 1 : 0;
+      }
+      EXPECT_GT(tighter, 0u) << "the grid's cells reach past; the exact ones do not";
+    }
+  }
 }
 
 TEST(StreamedCells, NoGridNoCells) {
