@@ -61,7 +61,10 @@ core::Result<std::unique_ptr<session::DatasetCatalog>> open_catalog(const ServeO
   // The levels a streamed timepoint's open pass makes share the renderer's streamed-pyramid bound.
   catalog.store.open.streamed_levels_bytes = (options.brick_cache_mb << 20) / 2;
   // A gzip NRRD too large to hold is inflated once into a raw copy there, then streamed.
-  if (options.state_dir) catalog.store.open.inflate_cache_dir = std::filesystem::path(*options.state_dir) / "nrrd-cache";
+  if (options.state_dir) {
+    catalog.store.open.inflate_cache_dir = std::filesystem::path(*options.state_dir) / "nrrd-cache";
+    catalog.store.open.inflate_cache_max_bytes = static_cast<std::uint64_t>(options.nrrd_cache_mb) << 20;
+  }
   return session::DatasetCatalog::create(std::move(catalog));
 }
 

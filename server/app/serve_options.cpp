@@ -185,6 +185,15 @@ const std::vector<OptionSpec>& option_table() {
          o.brick_cache_mb = *n;
          return {};
        }},
+      {"--nrrd-cache-mb", "MB", "65536",
+       "disk for raw copies of gzip NRRD files streamed from disk (<--state-dir>/nrrd-cache, all files "
+       "together; least recently used copies no open dataset holds make room; 1..1073741824)",
+       [](ServeOptions& o, std::string_view v) -> core::Status {
+         auto n = parse_int<std::size_t>(v, 1, std::size_t{1} << 30);
+         if (!n) return bad("--nrrd-cache-mb", "an integer in [1, 1073741824]");
+         o.nrrd_cache_mb = *n;
+         return {};
+       }},
       {"--still-delay-ms", "MS", "150", "idle time after the last input before the still frame",
        [](ServeOptions& o, std::string_view v) -> core::Status {
          auto n = parse_int<int>(v, 0, 60000);

@@ -44,6 +44,8 @@ struct ServeOptions {
   std::size_t gpu_budget_mb = 0;  // 0 = no budget (issue #9: bricking above it)
   // Host memory for bricks of timepoints streamed from disk (larger than half of cache_mb).
   std::size_t brick_cache_mb = 256;
+  // Disk for the raw copies of streamed gzip NRRD files in <state_dir>/nrrd-cache, all together.
+  std::size_t nrrd_cache_mb = 65536;
   bool help = false;
 };
 

@@ -11,6 +11,7 @@ add_library(fluocast_io
   buffer_pool.cpp
   atomic_file.cpp
   free_space.cpp
+  inflate_cache.cpp
   raw_nrrd_writer.cpp
   data_roots.cpp
   dataset_store.cpp

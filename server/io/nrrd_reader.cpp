@@ -5,8 +5,9 @@
 // OpenOptions::stream_above_bytes are streamed (issue #9 p3): boxes are read with pread at
 // computed offsets, never the whole timepoint. Gzip cannot be read in parts: such a file over
 // the bound is inflated once into a raw cache file in OpenOptions::inflate_cache_dir (atomically,
-// after a disk-space check), reused while the source's size and modification time match, and
-// streamed from there; without a cache folder it is refused.
+// after a disk-space check and within the folder's cap, io/inflate_cache.hpp), reused while the
+// source's size and modification time match, held open while the dataset is, and streamed from
+// there; without a cache folder it is refused.
 #include <fcntl.h>
 #include <unistd.h>
 #include <zlib.h>
@@ -26,6 +27,7 @@
 #include "io/atomic_file.hpp"
 #include "io/buffer_pool.hpp"
 #include "io/free_space.hpp"
+#include "io/inflate_cache.hpp"
 #include "io/nrrd_header.hpp"
 #include "io/read_progress.hpp"
 #include "io/reader.hpp"
@@ -245,10 +247,10 @@ class NrrdSource final : public ProgressiveSource {
  public:
   NrrdSource(core::DatasetInfo info, NrrdHeader header, fs::path data_path, std::uint64_t data_offset,
              std::size_t max_bytes, std::shared_ptr<BufferPool> buffers, bool streamed, std::size_t levels_bytes,
-             fs::path inflate_dir)
+             fs::path inflate_dir, std::uint64_t inflate_cap_bytes)
       : info_(std::move(info)), header_(std::move(header)), data_path_(std::move(data_path)),
         data_offset_(data_offset), max_bytes_(max_bytes), buffers_(std::move(buffers)), streamed_(streamed),
-        levels_bytes_(levels_bytes), inflate_dir_(std::move(inflate_dir)) {}
+        levels_bytes_(levels_bytes), inflate_dir_(std::move(inflate_dir)), inflate_cap_bytes_(inflate_cap_bytes) {}
 
   core::Result<std::shared_ptr<const core::Timepoint>> read_reporting(int t, ReadProgress* progress) override {
     if (t < 0 || t >= info_.timepoint_count) {
@@ -309,20 +311,21 @@ class NrrdSource final : public ProgressiveSource {
   // grid (first frames skip empty bricks) and its coarse pyramid levels.
   core::Result<std::shared_ptr<const core::Timepoint>> read_streamed(int t, ReadProgress* progress) {
     static constexpr std::size_t kRangeSlabBytes = std::size_t{8} << 20;
-    fs::path raw_path = data_path_;
     std::uint64_t raw_offset = data_offset_;
     const std::uint64_t voxels = static_cast<std::uint64_t>(info_.dims.x) * static_cast<std::uint64_t>(info_.dims.y) *
                                  static_cast<std::uint64_t>(info_.dims.z);
     const std::uint64_t tp_bytes = voxels * core::bytes_per_voxel(info_.type) * static_cast<std::uint64_t>(info_.channel_count);
+    std::shared_ptr<const SharedFile> file;
     if (header_.gzip) {
       auto inflated = inflated_copy(progress, tp_bytes);  // counts the open pass's bytes too
       if (!inflated) return inflated.error();
-      raw_path = std::move(*inflated);
+      file = std::move(*inflated);
       raw_offset = 0;
+    } else {
+      const int fd = ::open(data_path_.c_str(), O_RDONLY | O_CLOEXEC);
+      if (fd < 0) return nrrd_error(info_.name, core::ErrorCode::kIo, "the data file cannot be opened");
+      file = std::make_shared<const SharedFile>(fd);
     }
-    const int fd = ::open(raw_path.c_str(), O_RDONLY | O_CLOEXEC);
-    if (fd < 0) return nrrd_error(info_.name, core::ErrorCode::kIo, "the data file cannot be opened");
-    auto file = std::make_shared<const SharedFile>(fd);
     const std::size_t bpv = core::bytes_per_voxel(info_.type);
     if (!header_.gzip) expect_bytes(progress, tp_bytes);
     const std::size_t plane_bytes = static_cast<std::size_t>(info_.dims.x) * static_cast<std::size_t>(info_.dims.y) * bpv;
@@ -351,10 +354,16 @@ class NrrdSource final : public ProgressiveSource {
 
   // The raw cache file of a gzip source (all timepoints, inflated once): `<hash of the data
   // file's path>-<its size>-<its mtime>.raw`. A file of that name and the inflated size is reused;
-  // older copies of the same source (another size or time) are removed first.
+  // older copies of the same source (another size or time) are removed first, then unheld copies
+  // of other files while the folder is over its cap. The copy is opened once and held while this
+  // source lives, so the cap never removes it from under an open dataset.
   // `also_expected`: the bytes the caller reads next, declared on `progress` with the inflation's.
-  core::Result<fs::path> inflated_copy(ReadProgress* progress, std::uint64_t also_expected) {
+  core::Result<std::shared_ptr<const SharedFile>> inflated_copy(ReadProgress* progress, std::uint64_t also_expected) {
     std::lock_guard lock(inflate_mutex_);
+    if (inflated_) {
+      expect_bytes(progress, also_expected);
+      return inflated_;
+    }
     std::error_code ec;
     const fs::path source = fs::weakly_canonical(data_path_, ec);
     const std::uint64_t source_size = fs::file_size(data_path_, ec);
@@ -367,8 +376,10 @@ class NrrdSource final : public ProgressiveSource {
     const fs::path cached = inflate_dir_ / name;
     const std::uint64_t total = info_.bytes_per_timepoint() * static_cast<std::uint64_t>(info_.timepoint_count);
     if (fs::is_regular_file(cached, ec) && fs::file_size(cached, ec) == total && !ec) {
-      expect_bytes(progress, also_expected);
-      return cached;
+      if (auto held = hold(cached)) {
+        expect_bytes(progress, also_expected);
+        return held;
+      }  // removed meanwhile: inflated again below
     }
     fs::create_directories(inflate_dir_, ec);
     fs::permissions(inflate_dir_, fs::perms::owner_all, fs::perm_options::replace, ec);
@@ -378,7 +389,9 @@ class NrrdSource final : public ProgressiveSource {
         fs::remove(it->path(), ignored);  // a copy of an older version of this file
       }
     }
-    if (auto s = require_free_space(inflate_dir_, total, "the inflated copy of " + info_.name); !s) return s.error();
+    const std::string what = "the inflated copy of " + info_.name;
+    if (auto room = make_room_for_copy(inflate_dir_, total, inflate_cap_bytes_, what); !room) return room.error();
+    if (auto s = require_free_space(inflate_dir_, total, what); !s) return s.error();
     auto out = AtomicFileWriter::create(cached);
     if (!out) return nrrd_error(info_.name, out.error().code, "the inflated copy cannot be created");
     std::ifstream in(data_path_, std::ios::binary);
@@ -391,7 +404,16 @@ class NrrdSource final : public ProgressiveSource {
     if (auto s = out->commit(); !s) {
       return nrrd_error(info_.name, core::ErrorCode::kIo, "the inflated copy cannot be finished");
     }
-    return cached;
+    auto held = hold(cached);
+    if (!held) return nrrd_error(info_.name, held.error().code, held.error().message);
+    return held;
+  }
+
+  core::Result<std::shared_ptr<const SharedFile>> hold(const fs::path& copy) {
+    auto fd = open_held_copy(copy);
+    if (!fd) return fd.error();
+    inflated_ = std::make_shared<const SharedFile>(*fd);
+    return inflated_;
   }
 
   core::DatasetInfo info_;
@@ -403,7 +425,9 @@ class NrrdSource final : public ProgressiveSource {
   bool streamed_;
   std::size_t levels_bytes_;  // the open pass's pyramid levels, all channels (0 = none)
   fs::path inflate_dir_;      // where a streamed gzip source is inflated
+  std::uint64_t inflate_cap_bytes_;  // all copies in inflate_dir_ together (0 = no cap)
   std::mutex inflate_mutex_;  // one inflation per source at a time
+  std::shared_ptr<const SharedFile> inflated_;  // the held copy, once made or found
 };
 
 }  // namespace
@@ -481,7 +505,7 @@ core::Result<ReaderOutput> read_nrrd(const fs::path& path, const OpenOptions& op
   out.source = std::make_unique<NrrdSource>(info, header, data_path, data_offset, options.max_volume_bytes,
                                             options.buffers, streamed,
                                             survey_levels_bytes(options.streamed_levels_bytes, options.stream_above_bytes),
-                                            options.inflate_cache_dir);
+                                            options.inflate_cache_dir, options.inflate_cache_max_bytes);
   out.info = std::move(info);
   return out;
 }

@@ -6,6 +6,7 @@
 // true data maximum, SPEC §1). Later timepoints are read on request through the Dataset's
 // TimepointSource, which is thread-safe. Errors name the file's basename, never a full path.
 #include <cstddef>
+#include <cstdint>
 #include <filesystem>
 #include <memory>
 #include <string>
@@ -42,6 +43,9 @@ struct OpenOptions {
   // the source's size and modification time match. Empty: such files are refused at open.
   // fluocast serve sets <--state-dir>/nrrd-cache.
   std::filesystem::path inflate_cache_dir;
+  // All cache files there together (0 = no cap): least recently used copies that no open dataset
+  // holds make room for a new one (io/inflate_cache.hpp). fluocast serve sets --nrrd-cache-mb.
+  std::uint64_t inflate_cache_max_bytes = 0;
   // Where timepoint buffers come from; null = fresh allocations (DatasetStore sets one).
   std::shared_ptr<BufferPool> buffers;
 };

@@ -76,7 +76,8 @@ TEST(ServeOptions, DataRootsRepeatAndCacheOptionsParse) {
   std::filesystem::create_directories(a);
   std::filesystem::create_directories(b);
   const std::string sa = a.string(), sb = b.string();
-  auto o = parse({"--data-root", sa, "--data-root=" + sb, "--cache-mb", "64", "--prefetch", "0", "--max-volume-mb=100"});
+  auto o = parse({"--data-root", sa, "--data-root=" + sb, "--cache-mb", "64", "--prefetch", "0", "--max-volume-mb=100",
+                  "--nrrd-cache-mb", "3000"});
   ASSERT_TRUE(o.ok()) << o.error().message;
   ASSERT_EQ(o->data_roots.size(), 2u);
   EXPECT_EQ(o->data_roots[0], a);
@@ -84,11 +85,13 @@ TEST(ServeOptions, DataRootsRepeatAndCacheOptionsParse) {
   EXPECT_EQ(o->cache_mb, 64u);
   EXPECT_EQ(o->prefetch_timepoints, 0);
   EXPECT_EQ(o->max_volume_mb, 100u);
+  EXPECT_EQ(o->nrrd_cache_mb, 3000u);
   EXPECT_TRUE(o->dataset.empty()) << "without --dataset sessions start on the demo";
   auto defaults = parse({"--data-root", sa, "--dataset", "x.tif"});
   ASSERT_TRUE(defaults.ok()) << defaults.error().message;
   EXPECT_EQ(defaults->cache_mb, 2048u);
   EXPECT_EQ(defaults->prefetch_timepoints, 4);
+  EXPECT_EQ(defaults->nrrd_cache_mb, 65536u);
   EXPECT_EQ(defaults->dataset, "x.tif");
   for (auto [args, fragment] : std::vector<std::pair<std::vector<std::string>, std::string>>{
            {{"--data-root", sa, "--cache-mb", "0"}, "--cache-mb"},
@@ -96,6 +99,8 @@ TEST(ServeOptions, DataRootsRepeatAndCacheOptionsParse) {
            {{"--data-root", sa, "--prefetch", "65"}, "--prefetch"},
            {{"--data-root", sa, "--prefetch", "-1"}, "--prefetch"},
            {{"--data-root", sa, "--max-volume-mb", "0"}, "--max-volume-mb"},
+           {{"--data-root", sa, "--nrrd-cache-mb", "0"}, "--nrrd-cache-mb"},
+           {{"--data-root", sa, "--nrrd-cache-mb", "-5"}, "--nrrd-cache-mb"},
            {{"--data-root", sa, "--data-root", (a / "missing").string()}, "--data-root"}}) {
     std::vector<std::string_view> views(args.begin(), args.end());
     auto bad = parse_serve_options(views);
@@ -112,7 +117,7 @@ TEST(ServeOptions, HelpListsEveryOptionWithItsDefault) {
   const std::string help = out.str();
   for (const char* option : {"--port N", "--bind ADDRESS", "--demo ", "--demo-size", "--data-root DIR", "--dataset",
                              "--web-root DIR", "--threads", "--encoder-threads", "--frame-budget-ms",
-                             "--still-delay-ms", "--gpu-budget-mb", "--no-adaptive", "--cache-mb MB", "--prefetch N", "--max-volume-mb", "--allow-origin", "--egl-platform", "--help"}) {
+                             "--still-delay-ms", "--gpu-budget-mb", "--no-adaptive", "--cache-mb MB", "--prefetch N", "--max-volume-mb", "--nrrd-cache-mb MB", "--allow-origin", "--egl-platform", "--help"}) {
     EXPECT_NE(help.find(option), std::string::npos) << option;
   }
   EXPECT_NE(help.find("(default: 8080)"), std::string::npos);

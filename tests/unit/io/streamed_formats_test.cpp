@@ -3,7 +3,9 @@
 // box by box; a file truncated after the open is a clear error naming no path; gzip NRRD over
 // the bound is refused with a clear error (it cannot be read in parts).
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstring>
 #include <filesystem>
@@ -244,6 +246,12 @@ std::vector<std::filesystem::path> files_in(const std::filesystem::path& dir) {
   return out;
 }
 
+// Written again (the atomic writer renames a new file over the name) means a new inode.
+ino_t inode_of(const std::filesystem::path& path) {
+  struct stat st {};
+  return ::stat(path.c_str(), &st) == 0 ? st.st_ino : 0;
+}
+
 TEST(StreamedNrrd, GzipOverTheBudgetIsInflatedOnceIntoACacheAndStreamed) {
   TempDir dir;
   const auto cache = dir / "cache";
@@ -277,8 +285,9 @@ TEST(StreamedNrrd, GzipOverTheBudgetIsInflatedOnceIntoACacheAndStreamed) {
   const auto first_copy = copy_of_packed();
   ASSERT_FALSE(first_copy.empty());
   const auto written_at = std::filesystem::last_write_time(first_copy);
+  const ino_t written_inode = inode_of(first_copy);
   ASSERT_TRUE(open_dataset((dir / "packed.nrrd").string(), options).ok());
-  EXPECT_EQ(std::filesystem::last_write_time(first_copy), written_at) << "the copy was reused";
+  EXPECT_EQ(inode_of(first_copy), written_inode) << "the copy was reused, not written again";
   // A changed source (same size, other content and time) gets a fresh copy; the stale one goes.
   test::write_bytes(dir / "packed.nrrd", header + test::deflate_bytes(nrrd_samples(2, 1, false, false, false)));
   std::filesystem::last_write_time(dir / "packed.nrrd", written_at + std::chrono::seconds(5));
@@ -307,6 +316,116 @@ TEST(StreamedNrrd, GzipOverTheBudgetIsInflatedOnceIntoACacheAndStreamed) {
     EXPECT_EQ(m.find(dir.path().string()), std::string::npos) << "no paths in errors: " << m;
   }
   EXPECT_EQ(files_in(cache).size(), 1u) << "a failed inflation leaves no copy and no temporary file";
+}
+
+// --nrrd-cache-mb: the copies of several files stay under the cap; the least recently opened copy
+// no open dataset holds makes room; a held copy is never removed (its dataset goes on reading);
+// a copy over the cap, or with the cap held by open datasets, is refused with a clear error.
+TEST(StreamedNrrd, TheInflateCacheStaysUnderItsCapAndNeverRemovesACopyInUse) {
+  TempDir dir;
+  const auto cache = dir / "cache";
+  const std::string header = "NRRD0004\ntype: uint16\ndimension: 4\nsizes: 64 48 40 2\nkinds: domain domain domain list\n"
+                             "encoding: gzip\nendian: little\n\n";
+  const std::uint64_t copy_bytes = nrrd_samples(2, 1, false, false, false).size();
+  for (int i = 0; i < 3; ++i) {
+    // Different contents per file: voxel values shifted by the file's index.
+    std::string samples = nrrd_samples(2, 1, false, false, false);
+    for (std::size_t b = 0; b < samples.size(); b += 2) samples[b] = static_cast<char>(samples[b] + i);
+    test::write_bytes(dir / ("f" + std::to_string(i) + ".nrrd"), header + test::deflate_bytes(samples));
+  }
+  const auto path_of = [&](int i) { return (dir / ("f" + std::to_string(i) + ".nrrd")).string(); };
+  const auto whole_of = [&](int i) {
+    auto whole = open_dataset(path_of(i));
+    EXPECT_TRUE(whole.ok());
+    return whole.value()->timepoint(0).value();
+  };
+  OpenOptions options = streaming();
+  options.inflate_cache_dir = cache;
+  options.inflate_cache_max_bytes = copy_bytes * 5 / 2;  // room for two copies
+  std::filesystem::create_directories(cache);
+  test::write_bytes(cache / ".partial.raw.tmp", "a writer's temporary file: neither counted nor removed");
+  const auto cached_bytes = [&] {
+    std::uint64_t total = 0;
+    for (const auto& f : files_in(cache)) {
+      if (f.extension() == ".raw") total += std::filesystem::file_size(f);
+    }
+    return total;
+  };
+  const auto copies = [&] {
+    std::size_t n = 0;
+    for (const auto& f : files_in(cache)) n += f.extension() == ".raw";
+    return n;
+  };
+
+  // The copy an open made: the one .raw file not there before.
+  std::vector<std::filesystem::path> seen;
+  const auto new_copy = [&] {
+    std::filesystem::path made;
+    for (const auto& f : files_in(cache)) {
+      if (f.extension() == ".raw" && std::find(seen.begin(), seen.end(), f) == seen.end()) made = f;
+    }
+    seen.push_back(made);
+    return made;
+  };
+  const auto closed = [] {
+    return core::Result<std::shared_ptr<core::Dataset>>(core::make_error(core::ErrorCode::kCancelled, "closed"));
+  };
+
+  auto held = open_dataset(path_of(0), options);  // kept open: holds its copy
+  ASSERT_TRUE(held.ok()) << held.error().message;
+  const auto copy0 = new_copy();
+  ASSERT_TRUE(open_dataset(path_of(1), options).ok());  // closed at once
+  const auto copy1 = new_copy();
+  EXPECT_EQ(copies(), 2u);
+  auto third = open_dataset(path_of(2), options);
+  ASSERT_TRUE(third.ok()) << third.error().message;
+  const auto copy2 = new_copy();
+  EXPECT_EQ(copies(), 2u) << "a copy made room";
+  EXPECT_FALSE(std::filesystem::exists(copy1)) << "the unheld copy of f1 went";
+  EXPECT_TRUE(std::filesystem::exists(copy0)) << "the held copy of f0 stays, though older";
+  EXPECT_LE(cached_bytes(), options.inflate_cache_max_bytes);
+  // The held dataset reads on from its copy.
+  expect_same_boxes(*held.value()->timepoint(0).value()->channels[1], *whole_of(0)->channels[1]);
+  expect_same_boxes(*third.value()->timepoint(0).value()->channels[0], *whole_of(2)->channels[0]);
+
+  // Nothing held now: the least recently opened copy goes first. Opening renews a copy's time.
+  held = closed();
+  third = closed();
+  const auto now = std::filesystem::file_time_type::clock::now();
+  std::filesystem::last_write_time(copy0, now - std::chrono::seconds(10));
+  std::filesystem::last_write_time(copy2, now - std::chrono::seconds(100));
+  ASSERT_TRUE(open_dataset(path_of(2), options).ok());  // f2's copy reused and renewed
+  EXPECT_GT(std::filesystem::last_write_time(copy2), now - std::chrono::seconds(10));
+  auto again = open_dataset(path_of(1), options);
+  ASSERT_TRUE(again.ok()) << again.error().message;
+  EXPECT_FALSE(std::filesystem::exists(copy0)) << "f0's copy was opened least recently";
+  EXPECT_TRUE(std::filesystem::exists(copy2));
+  EXPECT_EQ(copies(), 2u);
+  expect_same_boxes(*again.value()->timepoint(0).value()->channels[0], *whole_of(1)->channels[0]);
+
+  // Both copies held: a third file finds no room and is refused; the held datasets go on.
+  const ino_t copy2_inode = inode_of(copy2);
+  auto other = open_dataset(path_of(2), options);
+  ASSERT_TRUE(other.ok()) << other.error().message;
+  EXPECT_EQ(inode_of(copy2), copy2_inode) << "reused, not written again";
+  auto refused = open_dataset(path_of(0), options);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(refused.error().code, core::ErrorCode::kResourceExhausted);
+  EXPECT_NE(refused.error().message.find("held by open datasets"), std::string::npos) << refused.error().message;
+  EXPECT_NE(refused.error().message.find("--nrrd-cache-mb"), std::string::npos) << refused.error().message;
+  EXPECT_EQ(refused.error().message.find(dir.path().string()), std::string::npos) << "no paths in errors";
+  EXPECT_EQ(copies(), 2u);
+  expect_same_boxes(*again.value()->timepoint(0).value()->channels[1], *whole_of(1)->channels[1]);
+
+  // A copy larger than the whole cap is refused before anything is written.
+  OpenOptions tiny = options;
+  tiny.inflate_cache_max_bytes = copy_bytes / 2;
+  auto too_large = open_dataset(path_of(0), tiny);
+  ASSERT_FALSE(too_large.ok());
+  EXPECT_EQ(too_large.error().code, core::ErrorCode::kResourceExhausted);
+  EXPECT_NE(too_large.error().message.find("larger than the NRRD cache's cap"), std::string::npos) << too_large.error().message;
+  EXPECT_EQ(copies(), 2u);
+  EXPECT_TRUE(std::filesystem::exists(cache / ".partial.raw.tmp"));
 }
 
 TEST(StreamedSections, AFolderOfSectionsStreamsPlaneByPlane) {
