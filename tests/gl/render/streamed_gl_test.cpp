@@ -577,6 +577,44 @@ TEST(Streamed, EmptySpaceSkippingInsideStreamedBricksKeepsTheImage) {
   EXPECT_FALSE(threads.log->contains("GL error"));
 }
 
+// A pass over a streamed channel and an in-memory one of the same dims (depth mix: one pass of
+// both) reads one grid: their cells are of one size, so the pass still skips, byte-exactly.
+TEST(Streamed, APassMixingStreamedAndInMemoryChannelsSkipsOverOneGrid) {
+  io::test::TempDir dir;
+  Opened streamed, dense;
+  ASSERT_TRUE(open_small_streamed_zarr(dir, streamed));
+  ASSERT_TRUE(open_through_store(dir / "big.ome.zarr", std::size_t{64} << 20, dense, /*want_streamed=*/false));
+  auto mixed = std::make_shared<core::Timepoint>();
+  mixed->channels = {streamed.tp->channels.front(), dense.tp->channels.front()};
+  core::DatasetInfo info = streamed.info();
+  info.channel_count = 2;
+  info.channels.resize(2);
+  RenderThreadOptions resident = budgeted_options();
+  resident.gpu_budget_mb = 16;
+  resident.host_brick_cache_mb = 16;
+  testing::SkippingAndPlain threads(resident);
+  ASSERT_TRUE(threads.skipping && threads.plain);
+  for (core::RenderMode mode : {core::RenderMode::kDvr, core::RenderMode::kMip}) {
+    core::Scene scene = make_default_scene(info, 1.0);
+    core::orbit(scene.view.camera, -0.3, 0.5);
+    scene.view.mode = mode;
+    scene.view.channel_mix = core::ChannelMix::kDepth;
+    scene.channels[0].low_threshold = 0.05f;
+    scene.channels[1].low_threshold = 0.3f;
+    const RenderStats before = threads.skipping->stats();
+    auto a = render_sync(*threads.skipping, mixed, scene, 48, 48);
+    auto b = render_sync(*threads.plain, mixed, scene, 48, 48);
+    ASSERT_TRUE(a.ok()) << a.error().message;
+    ASSERT_TRUE(b.ok()) << b.error().message;
+    const RenderStats after = threads.skipping->stats();
+    EXPECT_EQ(after.bricked_frames, before.bricked_frames + 1);
+    EXPECT_GT(after.brick_passes_skipping, before.brick_passes_skipping);
+    EXPECT_GT(after.samples_skipped - before.samples_skipped, 1000u);
+    EXPECT_EQ(a.value()->rgba, b.value()->rgba) << (mode == core::RenderMode::kMip ? "mip" : "dvr");
+  }
+  EXPECT_EQ(threads.skipping->stats().gl_errors + threads.plain->stats().gl_errors, 0u);
+}
+
 TEST(Streamed, PathsThatNeedTheWholeChannelRefuseAStreamedOne) {
   io::test::TempDir dir;
   Opened opened;
