@@ -12,9 +12,6 @@ namespace fluocast::render {
 
 namespace {
 constexpr std::size_t kMaxVolumes = 32;  // cell sets remembered (one per channel volume)
-// Bytes of cells remembered: a frame's kMaxChannels channels of 2048x2048x256 (16 MiB each). Streamed
-// timepoints hold no voxels, so a store may keep many of them alive at once.
-constexpr std::size_t kMaxCellBytes = std::size_t{kMaxChannels} * 16 * (std::size_t{1} << 20);
 }
 
 BrickOccupancy::BrickOccupancy(SkipRule rule, bool count_skipped_samples) : rule_(rule) {
@@ -42,12 +39,8 @@ const BrickOccupancy::Cells* BrickOccupancy::cells_of(const std::shared_ptr<cons
     cells.size = volume->is_streamed() ? streamed_cell_size(volume->dims()) : occupancy_brick_size(volume->dims());
     const glm::ivec3 d = (volume->dims() + (cells.size - 1)) / cells.size;
     const std::size_t new_bytes = static_cast<std::size_t>(d.x) * d.y * d.z * 2 * sizeof(float);
-    const auto held = [this] {
-      std::size_t bytes = 0;
-      for (const auto& [key, c] : cells_) bytes += c.min_max.size() * sizeof(float);
-      return bytes;
-    };
-    while (!cells_.empty() && (cells_.size() >= kMaxVolumes || held() + new_bytes > kMaxCellBytes)) {
+    // Bounded in bytes too: streamed timepoints hold no voxels, so a store may keep many alive.
+    while (!cells_.empty() && (cells_.size() >= kMaxVolumes || cell_bytes() + new_bytes > kMaxCellBytes)) {
       const auto oldest = std::min_element(cells_.begin(), cells_.end(),
                                            [](const auto& a, const auto& b) { return a.second.last_use < b.second.last_use; });
       if (oldest->second.last_use > pass_start_) break;  // the pass being begun holds these
@@ -88,6 +81,12 @@ void BrickOccupancy::begin_frame() {
     c.renewed = now;
     c.revision = ++cells_made_;
   }
+}
+
+std::size_t BrickOccupancy::cell_bytes() const {
+  std::size_t bytes = 0;
+  for (const auto& [key, c] : cells_) bytes += c.min_max.size() * sizeof(float);
+  return bytes;
 }
 
 void BrickOccupancy::drop_expired() {

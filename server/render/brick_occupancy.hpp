@@ -10,6 +10,7 @@
 // without a grid their passes skip only whole bricks. GL thread only.
 #include <array>
 #include <chrono>
+#include <cstddef>
 #include <cstdint>
 #include <memory>
 #include <span>
@@ -66,6 +67,10 @@ class BrickOccupancy {
   // Samples skipped since the last call (0 unless counting); resets the counter.
   std::uint64_t take_skipped_samples();
   const OccupancyCounts& counts() const { return grids_.counts(); }  // since creation
+  // Host bytes of the cell sets held (at most kMaxCellBytes, or the cells of the pass being begun).
+  std::size_t cell_bytes() const;
+  // A frame's kMaxChannels channels of 2048x2048x256 (16 MiB of cells each).
+  static constexpr std::size_t kMaxCellBytes = std::size_t{kMaxChannels} * 16 * (std::size_t{1} << 20);
   void drop_expired();
 
  private:

@@ -16,6 +16,7 @@
 
 #include "core/value_range_grid.hpp"
 #include "render/brick_layout.hpp"
+#include "render/brick_occupancy.hpp"
 #include "reference/render/reference_cells.hpp"
 #include "render/streamed_brick_ranges.hpp"
 #include "render/volume_texture_cache.hpp"
@@ -200,6 +201,43 @@ TEST(StreamedCells, EveryBrickReadMakesTheCellsExact) {
       EXPECT_GT(tighter, 0u) << "the grid's cells reach past; the exact ones do not";
     }
   }
+}
+
+// Streamed timepoints hold no voxels, so many may be alive at once: the cell sets held stay within
+// kMaxCellBytes (least recently used out), while a pass of kMaxChannels such channels keeps all of its own.
+TEST(StreamedCells, CellSetsHeldStayBounded) {
+  const glm::ivec3 dims(2048, 2048, 256);
+  std::vector<std::shared_ptr<const core::Volume>> volumes;
+  for (int i = 0; i < kMaxChannels + 3; ++i) {
+    auto grid = std::make_shared<core::ValueRangeGrid>(dims, core::DataType::kU16);
+    auto source = std::make_shared<core::SurveyedSource>(std::make_shared<UnreadSource>(), glm::ivec3(dims.x, dims.y, 1), grid);
+    auto v = std::make_shared<core::Volume>(core::Volume::streamed(dims, core::DataType::kU16, {1.0, 1.0, 1.0}, source));
+    v->set_range(0.0, 4095.0);
+    volumes.push_back(std::move(v));
+  }
+  FrameSetup f;
+  f.step_um = 1.0f;
+  GpuChannelTf tf{};
+  tf.color_scale[3] = 1.0f;
+  tf.window[0] = 0.05f;
+  tf.window[1] = 1.0f;
+  for (int i = 0; i < kMaxChannels; ++i) f.channel_block.push_back(tf);
+  BrickOccupancy occupancy(SkipRule{}, false);
+  const std::size_t per_channel = std::size_t{16} << 20;
+  const auto pass = [&](int first_volume, int count) {
+    std::array<std::shared_ptr<const core::Volume>, kMaxChannels> block{};
+    for (int i = 0; i < count; ++i) block[static_cast<std::size_t>(i)] = volumes[static_cast<std::size_t>(first_volume + i)];
+    return occupancy.begin_pass(f, block, 0, count);
+  };
+  ASSERT_TRUE(pass(0, kMaxChannels));
+  EXPECT_EQ(occupancy.cell_bytes(), kMaxChannels * per_channel) << "the pass holds the cells of all its channels";
+  for (int i = kMaxChannels; i < kMaxChannels + 3; ++i) {
+    ASSERT_TRUE(pass(i, 1));
+    EXPECT_LE(occupancy.cell_bytes(), BrickOccupancy::kMaxCellBytes);
+  }
+  ASSERT_TRUE(pass(1, kMaxChannels)) << "cells dropped are derived again";
+  EXPECT_LE(occupancy.cell_bytes(), BrickOccupancy::kMaxCellBytes);
+  EXPECT_EQ(occupancy.counts().builds, 5u);
 }
 
 TEST(StreamedCells, NoGridNoCells) {
