@@ -153,6 +153,7 @@ void Session::on_dataset_opened(ClientId requester, std::uint64_t seq, core::Res
     }
   }
   dataset_ = std::move(*opened);
+  forget_series_recipes();  // a time series' derived channels too
   dataset_channels_ = static_cast<int>(dataset_.timepoint ? dataset_.timepoint->channels.size() : 0);
   dataset_generation_++;
   wanted_timepoint_.reset();

@@ -99,4 +99,45 @@ std::shared_ptr<const core::Timepoint> grow_timepoint(const core::Timepoint& bas
   return grown;
 }
 
+core::Result<std::shared_ptr<const core::Timepoint>> apply_derived_recipes(
+    std::shared_ptr<const core::Timepoint> partial, const std::vector<DerivedRecipe>& recipes, int dataset_channels) {
+  if (!partial) return core::make_error(core::ErrorCode::kInternal, "no timepoint to complete");
+  const auto made = static_cast<int>(partial->channels.size()) - dataset_channels;
+  if (made < 0 || made > static_cast<int>(recipes.size())) {
+    return core::make_error(core::ErrorCode::kInternal, "the timepoint does not match the dataset's channels");
+  }
+  for (auto k = static_cast<std::size_t>(made); k < recipes.size(); ++k) {
+    auto volume = recipes[k](*partial);
+    if (!volume) return volume.error();
+    partial = grow_timepoint(*partial, DerivedChannel{std::make_shared<const core::Volume>(std::move(*volume)), {}, nullptr});
+  }
+  return partial;
+}
+
+namespace {
+
+class DerivedSeriesSource final : public core::TimepointSource {
+ public:
+  DerivedSeriesSource(TimepointReader read_base, std::vector<DerivedRecipe> recipes, int dataset_channels)
+      : read_base_(std::move(read_base)), recipes_(std::move(recipes)), dataset_channels_(dataset_channels) {}
+  core::Result<std::shared_ptr<const core::Timepoint>> read(int t) override {
+    auto base = read_base_(t);
+    if (!base) return base.error();
+    return apply_derived_recipes(std::move(*base), recipes_, dataset_channels_);
+  }
+
+ private:
+  const TimepointReader read_base_;
+  const std::vector<DerivedRecipe> recipes_;  // immutable: read from any thread
+  const int dataset_channels_;
+};
+
+}  // namespace
+
+std::shared_ptr<core::Dataset> make_derived_series(core::DatasetInfo info, TimepointReader read_base,
+                                                   std::vector<DerivedRecipe> recipes, int dataset_channels) {
+  return std::make_shared<core::Dataset>(
+      std::move(info), std::make_unique<DerivedSeriesSource>(std::move(read_base), std::move(recipes), dataset_channels));
+}
+
 }  // namespace fluocast::session

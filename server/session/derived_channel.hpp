@@ -67,4 +67,26 @@ core::Result<DerivedChannel> open_streamed_derived_channel(const std::filesystem
 // has them (a level the new channel lacks is dropped, so the renderer never mixes resolutions).
 std::shared_ptr<const core::Timepoint> grow_timepoint(const core::Timepoint& base, const DerivedChannel& channel);
 
+// ---- Derived channels of a time series (issue #10) ----
+// Such a channel is kept as its recipe and made again for every timepoint the session shows, so
+// every timepoint has the same channel list. A recipe gets the timepoint's earlier channels (the
+// dataset's own, then the derived ones before it: a recipe may use a derived channel) and makes
+// the new one. Extract and delete capture the selection mask used when they were asked for: a
+// selection is spatial, so that one mask applies to each timepoint's operand channel. Recipes run
+// on in-memory operands only (streamed time series are refused, selection_handler.cpp).
+using DerivedRecipe = std::function<core::Result<core::Volume>(const core::Timepoint& earlier)>;
+
+// `partial` (a timepoint with its dataset's `dataset_channels` channels and maybe the first derived
+// ones) completed by the recipes it lacks, in order. A recipe's error is returned as it is.
+core::Result<std::shared_ptr<const core::Timepoint>> apply_derived_recipes(
+    std::shared_ptr<const core::Timepoint> partial, const std::vector<DerivedRecipe>& recipes, int dataset_channels);
+
+using TimepointReader = std::function<core::Result<std::shared_ptr<const core::Timepoint>>(int t)>;
+
+// The time series as the session shows it: `info` lists the derived channels too, and
+// timepoint(t) is `read_base(t)` completed by the recipes. Thread safe: label jobs and movie
+// exports read timepoints through it off the strand, so they see the derived channels as well.
+std::shared_ptr<core::Dataset> make_derived_series(core::DatasetInfo info, TimepointReader read_base,
+                                                   std::vector<DerivedRecipe> recipes, int dataset_channels);
+
 }  // namespace fluocast::session

@@ -337,6 +337,7 @@ void Session::handle_selection_command(ClientState& client, std::uint64_t seq, c
       std::shared_ptr<const core::Volume> volume = channels[static_cast<std::size_t>(channel)];
       const std::string title = extract ? "Extract selection" : "Delete selection";
       if (volume->is_streamed() || mask->is_streamed()) {
+        // No recipe: a time series refuses it (derive_channel_off_strand).
         return derive_channel_off_strand(
             client, seq,
             streamed_derivation(
@@ -347,13 +348,20 @@ void Session::handle_selection_command(ClientState& client, std::uint64_t seq, c
                 dataset_.timepoint, volume->significant_bits()),
             base + (extract ? " (selection)" : " (selection removed)"), title);
       }
+      // The recipe keeps the mask as it is now: on a time series the same (spatial) selection
+      // applies to this channel at every timepoint, also after the selection changes.
+      DerivedRecipe recipe = [mask, channel, extract](const core::Timepoint& earlier) -> core::Result<core::Volume> {
+        const auto c = static_cast<std::size_t>(channel);
+        if (c >= earlier.channels.size() || !earlier.channels[c] || earlier.channels[c]->is_streamed()) {
+          return core::make_error(core::ErrorCode::kNotFound, "the timepoint lacks the selection's channel in memory");
+        }
+        return extract ? segment::extract_selection(*earlier.channels[c], *mask)
+                       : segment::delete_selection(*earlier.channels[c], *mask);
+      };
       return derive_channel_off_strand(
           client, seq,
-          [volume, mask, extract](const DerivedChannelJob&) {
-            return in_memory(extract ? segment::extract_selection(*volume, *mask)
-                                     : segment::delete_selection(*volume, *mask));
-          },
-          base + (extract ? " (selection)" : " (selection removed)"), title);
+          [recipe, shown = dataset_.timepoint](const DerivedChannelJob&) { return in_memory(recipe(*shown)); },
+          base + (extract ? " (selection)" : " (selection removed)"), title, recipe);
     }
     default:
       return send_error(client, core::make_error(core::ErrorCode::kInvalidArgument, "unknown selection action"), seq);
@@ -456,6 +464,7 @@ void Session::handle_channel_calculation(ClientState& client, std::uint64_t seq,
            (unary ? "" : ", " + std::to_string(calc.channel_b())) + ")";
   }
   if (a->is_streamed() || (b && b->is_streamed())) {
+    // No recipe: a time series refuses it (derive_channel_off_strand).
     return derive_channel_off_strand(
         client, seq,
         streamed_derivation(
@@ -465,23 +474,38 @@ void Session::handle_channel_calculation(ClientState& client, std::uint64_t seq,
             dataset_.timepoint, 0),
         std::move(name), "Channel calculation");
   }
+  // The operands by index, so that on a time series each timepoint's own channels are used.
+  DerivedRecipe recipe = [op = *op, a_index = calc.channel_a(), b_index = calc.channel_b(),
+                          unary](const core::Timepoint& earlier) -> core::Result<core::Volume> {
+    const auto present = [&](std::uint32_t c) {
+      return c < earlier.channels.size() && earlier.channels[c] && !earlier.channels[c]->is_streamed();
+    };
+    if (!present(a_index) || (!unary && !present(b_index))) {
+      return core::make_error(core::ErrorCode::kNotFound, "the timepoint lacks an operand channel in memory");
+    }
+    auto result = segment::calculate(op, *earlier.channels[a_index], unary ? nullptr : earlier.channels[b_index].get());
+    if (result) result->compute_range();
+    return result;
+  };
   derive_channel_off_strand(
-      client, seq,
-      [op = *op, a, b](const DerivedChannelJob&) {
-        auto result = segment::calculate(op, *a, b.get());
-        if (result) result->compute_range();
-        return in_memory(std::move(result));
-      },
-      std::move(name), "Channel calculation");
+      client, seq, [recipe, shown = dataset_.timepoint](const DerivedChannelJob&) { return in_memory(recipe(*shown)); },
+      std::move(name), "Channel calculation", recipe);
 }
 
 void Session::derive_channel_off_strand(ClientState& client, std::uint64_t seq, DerivedChannelTask compute,
-                                        std::string name, std::string title) {
+                                        std::string name, std::string title, DerivedRecipe recipe) {
   // Refused up front what add_derived_channel would refuse, so no work is wasted.
-  if (dataset_.dataset->info().timepoint_count > 1) {
+  if (dataset_.dataset->info().timepoint_count > 1 && !recipe) {
+    // Made again for every timepoint shown, a streamed channel would be written to disk and read
+    // back at each step of playback: refused rather than stalling the session.
     return send_error(client,
-                      core::make_error(core::ErrorCode::kUnsupported, "new channels need a dataset with one timepoint"),
+                      core::make_error(core::ErrorCode::kUnsupported,
+                                       "new channels of a time series need channels held in memory; this one is "
+                                       "streamed from disk (use a single timepoint or `fluocast segment`)"),
                       seq);
+  }
+  if (static_cast<int>(dataset_.timepoint->channels.size()) - dataset_channels_ >= kMaxDerivedChannels) {
+    return send_error(client, core::make_error(core::ErrorCode::kResourceExhausted, "too many derived channels"), seq);
   }
   if (selection_jobs_ >= options_.max_selection_jobs) {
     return send_error(client, core::make_error(core::ErrorCode::kResourceExhausted, "too many selection jobs waiting"), seq);
@@ -523,13 +547,13 @@ void Session::derive_channel_off_strand(ClientState& client, std::uint64_t seq, 
   std::shared_ptr<const core::Timepoint> base = dataset_.timepoint;
   // The task holds the session weakly: a session that ends meanwhile stops the job at its next slab.
   run_off_strand([weak = weak_from_this(), compute = std::move(compute), job = std::move(job), name = std::move(name),
-                  meta, base = std::move(base)]() mutable {
+                  meta, base = std::move(base), recipe = std::move(recipe)]() mutable {
     if (weak.expired()) return;
     auto result = compute(job);
     auto self = weak.lock();
     if (!self) return;
-    asio::post(self->strand_, [self, result = std::move(result), name = std::move(name), meta,
-                               base = std::move(base)]() mutable {
+    asio::post(self->strand_, [self, result = std::move(result), name = std::move(name), meta, base = std::move(base),
+                               recipe = std::move(recipe)]() mutable {
       if (self->selection_jobs_ > 0) --self->selection_jobs_;
       bool asked_to_stop = false;  // by CancelJob: the job's progress says so, no Error follows
       std::erase_if(self->derived_jobs_, [&](const auto& entry) {
@@ -538,6 +562,12 @@ void Session::derive_channel_off_strand(ClientState& client, std::uint64_t seq, 
         return true;
       });
       if (self->closed_) return;
+      // A time series waited on this timepoint for the new channel (time_waits_for_channel): the
+      // seek or playback step wished meanwhile goes on once the channel is in.
+      struct ResumeTime {
+        Session& session;
+        ~ResumeTime() { session.load_wanted_timepoint(); }
+      } resume_time{*self};
       ClientState* client = self->find_client(meta.client);
       if (result && self->dataset_.timepoint != base) {
         result = core::make_error(core::ErrorCode::kCancelled, "the dataset changed during the calculation");
@@ -550,18 +580,20 @@ void Session::derive_channel_off_strand(ClientState& client, std::uint64_t seq, 
         return;
       }
       self->send_job_progress(meta, v1::JOB_STATE_DONE, 1.0, "");
-      self->add_derived_channel(client, meta.seq, std::move(*result), std::move(name));
+      self->add_derived_channel(client, meta.seq, std::move(*result), std::move(name), true, std::move(recipe));
     });
   });
 }
 
 void Session::add_derived_channel(ClientState* client, std::uint64_t seq, DerivedChannel channel, std::string name,
-                                  bool persist) {
+                                  bool persist, DerivedRecipe recipe) {
   const core::DatasetInfo& info = dataset_.dataset->info();
-  if (info.timepoint_count > 1) {
-    if (client == nullptr) return;
+  const bool series = info.timepoint_count > 1;
+  if (series && !recipe) {
+    if (client == nullptr) return;  // a stored channel of one timepoint does not fit a series
     return send_error(*client,
-                      core::make_error(core::ErrorCode::kUnsupported, "new channels need a dataset with one timepoint"),
+                      core::make_error(core::ErrorCode::kUnsupported,
+                                       "new channels of a time series need channels held in memory"),
                       seq);
   }
   if (static_cast<int>(dataset_.timepoint->channels.size()) - dataset_channels_ >= kMaxDerivedChannels) {
@@ -575,7 +607,22 @@ void Session::add_derived_channel(ClientState* client, std::uint64_t seq, Derive
   channel_info.name = std::move(name);
   channel_info.color = core::default_channel_color(grown.channel_count - 1, grown.channel_count);
   grown.channels.push_back(channel_info);
-  dataset_.dataset = core::Dataset::from_timepoints(grown, {shared});
+  if (series) {
+    // Kept as its recipe: every timepoint shown from now on is completed by it (time_handler.cpp).
+    if (!series_base_) {
+      if (dataset_.stored) {
+        series_base_ = [stored = dataset_.stored](int t) { return stored->timepoint(t); };
+      } else {
+        series_base_ = [own = dataset_.dataset](int t) { return own->timepoint(t); };
+      }
+    }
+    series_recipes_.push_back(std::move(recipe));
+    dataset_.dataset = make_derived_series(grown, series_base_, series_recipes_, dataset_channels_);
+    derived_timepoints_.clear();  // they lack the new channel
+    remember_derived_timepoint(shared);
+  } else {
+    dataset_.dataset = core::Dataset::from_timepoints(grown, {shared});
+  }
   dataset_.timepoint = shared;
   core::ChannelParams params;
   params.color = channel_info.color;
@@ -583,7 +630,9 @@ void Session::add_derived_channel(ClientState* client, std::uint64_t seq, Derive
   for (const auto& p : scene_.channels) visible += p.visible && p.alpha > 0.0f ? 1 : 0;
   params.visible = visible < 8;  // the ray caster casts at most 8 channels at once
   scene_.channels.push_back(params);
-  if (persist && services_.masks != nullptr) {
+  // A time series' recipes are not stored: after a restart the session shows the dataset's own
+  // channels (its saved scene never lists derived ones, save_now).
+  if (persist && !series && services_.masks != nullptr) {
     if (channel.file) {
       services_.masks->save_streamed_channel(id_, grown.channel_count - 1, std::move(channel.file), channel_info.name);
     } else {

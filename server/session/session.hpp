@@ -92,6 +92,9 @@ struct SessionOptions {
   std::chrono::milliseconds mask_save_delay{500};
   std::size_t max_selection_jobs = 16;
   int max_still_size = 4096;  // stills and movie frames, per side (larger requests shrink, aspect kept)
+  // Timepoints of a time series completed by their derived channels, kept for scrubbing back
+  // (issue #10): at most this many bytes of derived channels (the shown timepoint aside).
+  std::size_t derived_timepoint_cache_bytes = std::size_t{256} << 20;
 };
 
 // What every session borrows from the process; both must outlive the sessions.
@@ -361,13 +364,25 @@ class Session : public std::enable_shared_from_this<Session> {
   void export_selection(ClientState& client, std::uint64_t seq, int channel);
   // `client` (the requester) may be gone by then: the channel is added for the others all the same.
   // `persist`: also keep it in the state directory (false when it was just restored from there).
+  // `recipe` (required on a time series) makes the channel again for other timepoints.
   void add_derived_channel(ClientState* client, std::uint64_t seq, DerivedChannel channel, std::string name,
-                           bool persist = true);
+                           bool persist = true, DerivedRecipe recipe = {});
   // Channel calculations, extract and delete: `compute` runs off the strand (other clients'
   // messages go on) as a job with JobProgress and CancelJob, then its result becomes a channel on
   // the strand unless the timepoint changed meanwhile. Counts against max_selection_jobs.
   void derive_channel_off_strand(ClientState& client, std::uint64_t seq, DerivedChannelTask compute, std::string name,
-                                 std::string title);
+                                 std::string title, DerivedRecipe recipe = {});
+  // Derived channels of a time series (issue #10, time_handler.cpp). While one is being made the
+  // session stays on its timepoint (seeks and playback wait, newest wish wins), so the new channel
+  // is made for the timepoint it is added to.
+  bool time_waits_for_channel() const;
+  // Makes the derived channels `partial` (timepoint t) lacks off the strand, then shows it like a
+  // read timepoint (on_timepoint_loaded). Counts as the session's one timepoint load in flight.
+  void derive_series_timepoint(std::uint64_t generation, int t, std::shared_ptr<const core::Timepoint> partial);
+  // The bounded cache of completed timepoints (derived_timepoint_cache_bytes).
+  void remember_derived_timepoint(std::shared_ptr<const core::Timepoint> timepoint);
+  std::shared_ptr<const core::Timepoint> derived_timepoint(int t) const;
+  void forget_series_recipes();  // a new dataset
   void schedule_mask_save();
   void save_masks_now();
   // --- web workbench (issue #7): session/workbench_handler.cpp, on the strand ---
@@ -447,6 +462,11 @@ class Session : public std::enable_shared_from_this<Session> {
   // Derived-channel jobs running off the strand: id and the cancel flag their progress polls.
   std::vector<std::pair<std::uint64_t, std::shared_ptr<std::atomic<bool>>>> derived_jobs_;
   int dataset_channels_ = 0;  // channels of the dataset itself; later ones are derived
+  // A time series' derived channels (issue #10): their recipes in channel order, how the dataset's
+  // own timepoints are read (set with the first recipe), and the completed timepoints kept.
+  std::vector<DerivedRecipe> series_recipes_;
+  TimepointReader series_base_;
+  std::vector<std::shared_ptr<const core::Timepoint>> derived_timepoints_;  // newest first
   boost::asio::steady_timer mask_save_timer_;
   bool mask_save_scheduled_ = false;
   std::shared_ptr<Workbench> workbench_ = make_workbench();

@@ -3,6 +3,11 @@
 // is slower than the playback rate, playback waits for the read (and renders skip timepoints
 // when the GPU is slower, since the newest state always wins). Reads run on the catalog's pool
 // and post back; the strand never waits on disk.
+//
+// Derived channels of a time series (issue #10) are recipes (derived_channel.hpp): a timepoint
+// read from the dataset is completed by them off the strand before it becomes the scene's, so
+// the derivation is part of the timepoint's load (one in flight; playback waits for it like for a
+// slow read). A few completed timepoints are kept for scrubbing back, under a byte bound.
 #include <algorithm>
 #include <chrono>
 
@@ -24,8 +29,68 @@ constexpr auto kReadRetryDelay = std::chrono::milliseconds(20);
 
 std::shared_ptr<const core::Timepoint> Session::cached_timepoint(int t) const {
   if (dataset_.timepoint && dataset_.timepoint->index == t) return dataset_.timepoint;
+  if (!series_recipes_.empty()) return derived_timepoint(t);  // the store's copy lacks them
   if (dataset_.stored) return dataset_.stored->cached(t);
   return nullptr;
+}
+
+bool Session::time_waits_for_channel() const {
+  return !derived_jobs_.empty() && dataset_.dataset->info().timepoint_count > 1;
+}
+
+std::shared_ptr<const core::Timepoint> Session::derived_timepoint(int t) const {
+  const std::size_t complete = static_cast<std::size_t>(dataset_channels_) + series_recipes_.size();
+  for (const auto& kept : derived_timepoints_) {
+    if (kept->index == t && kept->channels.size() == complete) return kept;
+  }
+  return nullptr;
+}
+
+void Session::remember_derived_timepoint(std::shared_ptr<const core::Timepoint> timepoint) {
+  std::erase_if(derived_timepoints_, [&](const auto& kept) { return kept->index == timepoint->index; });
+  derived_timepoints_.insert(derived_timepoints_.begin(), std::move(timepoint));
+  const auto derived_bytes = [this](const core::Timepoint& tp) {
+    std::size_t bytes = 0;
+    for (std::size_t c = static_cast<std::size_t>(dataset_channels_); c < tp.channels.size(); ++c) {
+      bytes += tp.channels[c]->byte_size();
+    }
+    return bytes;
+  };
+  // The newest stays (it is usually the one shown, held anyway); older ones go past the bound.
+  std::size_t total = 0;
+  for (std::size_t i = 0; i < derived_timepoints_.size(); ++i) {
+    total += derived_bytes(*derived_timepoints_[i]);
+    if (i > 0 && total > options_.derived_timepoint_cache_bytes) {
+      derived_timepoints_.resize(i);
+      break;
+    }
+  }
+}
+
+void Session::forget_series_recipes() {
+  series_recipes_.clear();
+  series_base_ = nullptr;
+  derived_timepoints_.clear();
+}
+
+void Session::derive_series_timepoint(std::uint64_t generation, int t, std::shared_ptr<const core::Timepoint> partial) {
+  timepoint_load_in_flight_ = true;
+  // The recipes are copied: ones added meanwhile are made when the result comes back short.
+  run_off_strand([weak = weak_from_this(), generation, t, partial = std::move(partial), recipes = series_recipes_,
+                  dataset_channels = dataset_channels_]() mutable {
+    auto self = weak.lock();
+    if (!self) return;
+    auto completed = apply_derived_recipes(std::move(partial), recipes, dataset_channels);
+    if (!completed) {
+      completed = core::make_error(completed.error().code,
+                                   "its new channels could not be made: " + completed.error().message);
+    }
+    asio::post(self->strand_, [self, generation, t, completed = std::move(completed)]() mutable {
+      self->timepoint_load_in_flight_ = false;
+      if (completed && generation == self->dataset_generation_) self->remember_derived_timepoint(*completed);
+      self->on_timepoint_loaded(generation, t, std::move(completed));
+    });
+  });
 }
 
 void Session::set_timepoint(ClientState& client, std::uint64_t seq, const v1::SetTimepoint& set) {
@@ -131,6 +196,12 @@ void Session::stop_playback(std::string_view reason) {
 
 void Session::want_timepoint(int t, ClientId requester) {
   if (t == scene_.timepoint && !wanted_timepoint_) return;
+  if (time_waits_for_channel()) {
+    // Shown once the new channel is in (the newest wish wins).
+    wanted_timepoint_ = t;
+    wanted_by_ = requester;
+    return;
+  }
   if (auto data = cached_timepoint(t)) {
     wanted_timepoint_.reset();
     const bool announce = requester != 0;
@@ -144,11 +215,15 @@ void Session::want_timepoint(int t, ClientId requester) {
 }
 
 void Session::load_wanted_timepoint() {
-  if (!wanted_timepoint_ || timepoint_load_in_flight_ || closed_) return;
+  if (!wanted_timepoint_ || timepoint_load_in_flight_ || closed_ || time_waits_for_channel()) return;
   const int t = *wanted_timepoint_;
+  if (auto derived = derived_timepoint(t); derived && !series_recipes_.empty()) {
+    return on_timepoint_loaded(dataset_generation_, t, std::move(derived));
+  }
   if (!dataset_.stored) {
-    // In-memory datasets (demo, tests) answer at once.
-    auto result = dataset_.dataset->timepoint(t);
+    // In-memory datasets (demo, tests) answer at once; their derived channels are made off the
+    // strand (on_timepoint_loaded), so the dataset's own timepoint is read here.
+    auto result = series_base_ ? series_base_(t) : dataset_.dataset->timepoint(t);
     return on_timepoint_loaded(dataset_generation_, t, std::move(result));
   }
   if (services_.catalog == nullptr) {
@@ -184,6 +259,12 @@ void Session::on_timepoint_loaded(std::uint64_t generation, int t,
   if (generation != dataset_generation_ || wanted_timepoint_ != t) {
     load_wanted_timepoint();  // stale (another dataset, or a newer seek): the newest wish next
     return;
+  }
+  // A new channel is being made for the shown timepoint: this one waits (read again after it).
+  if (time_waits_for_channel()) return;
+  if (result && *result && !series_recipes_.empty() &&
+      (*result)->channels.size() < static_cast<std::size_t>(dataset_channels_) + series_recipes_.size()) {
+    return derive_series_timepoint(generation, t, std::move(*result));
   }
   const ClientId requester = wanted_by_;
   wanted_timepoint_.reset();

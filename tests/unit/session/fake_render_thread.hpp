@@ -12,6 +12,7 @@
 #include <mutex>
 #include <optional>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include "render/render_thread.hpp"
@@ -127,6 +128,12 @@ class FakeRenderThread : public render::RenderThread {
     return copy;
   }
 
+  // The timepoint and the scene of the newest job rendered (null before any).
+  std::pair<std::shared_ptr<const core::Timepoint>, core::Scene> last_rendered() const {
+    std::lock_guard lock(mutex_);
+    return {last_timepoint_, last_scene_};
+  }
+
   static std::vector<std::uint8_t> synthetic_pixels(const render::RenderJob& job) {
     std::vector<std::uint8_t> px(static_cast<std::size_t>(job.width) * job.height * 4);
     const auto& q = job.scene.view.camera.orientation;
@@ -160,6 +167,8 @@ class FakeRenderThread : public render::RenderThread {
     {
       std::lock_guard lock(mutex_);
       ++frames_;
+      last_timepoint_ = job.timepoint;
+      last_scene_ = job.scene;
     }
     job.on_done(std::shared_ptr<const render::RenderedImage>(std::move(image)));
   }
@@ -186,6 +195,8 @@ class FakeRenderThread : public render::RenderThread {
   std::uint64_t submitted_ = 0;
   std::uint64_t replaced_ = 0;
   std::uint64_t frames_ = 0;
+  std::shared_ptr<const core::Timepoint> last_timepoint_;
+  core::Scene last_scene_;
   std::uint64_t compute_refused_ = 0;
   bool stopping_ = false;
   std::thread worker_;
