@@ -1,6 +1,8 @@
 #include "label/tiled_brainbow.hpp"
 
 #include <algorithm>
+#include <array>
+#include <cstdlib>
 #include <cstring>
 #include <limits>
 #include <string>
@@ -104,6 +106,37 @@ BrainbowTile TiledBrainbow::tile_at(glm::ivec3 g) const {
   return t;
 }
 
+glm::ivec3 TiledBrainbow::later_neighbour(int k) {
+  // Offsets in raster order (x fastest) after (0, 0, 0): (1,0,0), then the row above, then the
+  // layer above.
+  static const std::array<glm::ivec3, kLaterNeighbours> kOffsets = [] {
+    std::array<glm::ivec3, kLaterNeighbours> out{};
+    int n = 0;
+    for (int z = -1; z <= 1; ++z)
+      for (int y = -1; y <= 1; ++y)
+        for (int x = -1; x <= 1; ++x) {
+          if (z > 0 || (z == 0 && (y > 0 || (y == 0 && x > 0)))) out[static_cast<std::size_t>(n++)] = glm::ivec3(x, y, z);
+        }
+    return out;
+  }();
+  return kOffsets[static_cast<std::size_t>(k)];
+}
+
+bool TiledBrainbow::meets_only_across(glm::ivec3 g, glm::ivec3 offset) const {
+  // The block of tiles the two span: each tile of it reads the whole edge column or corner block
+  // in its box, so one that holds foreground links the two through its face slabs already (its
+  // IDs there, halo-only ones too, meet both), and comparing the small slab directly only adds
+  // merges of what two tiles labelled near their box corners, with the least context.
+  for (int z = 0; z <= std::abs(offset.z); ++z)
+    for (int y = 0; y <= std::abs(offset.y); ++y)
+      for (int x = 0; x <= std::abs(offset.x); ++x) {
+        const glm::ivec3 step = glm::ivec3(x, y, z) * offset;  // offset components are -1, 0 or 1
+        if (step == glm::ivec3(0) || step == offset) continue;
+        if (may_hold_foreground(tile_at(g + step))) return false;
+      }
+  return true;
+}
+
 bool TiledBrainbow::may_hold_foreground(const BrainbowTile& tile) const {
   if (ranges_ == nullptr) return true;
   const auto span = ranges_->range_over(tile.core_lo, tile.core_hi);
@@ -126,8 +159,8 @@ std::optional<BrainbowTile> TiledBrainbow::next_tile() {
     }
     ++stats_.tiles_skipped;
     skipped_[i] = true;
-    for (int axis = 0; axis < 3; ++axis) {  // its earlier neighbours' slabs have no one to meet
-      if (auto it = faces_.find({i, axis}); it != faces_.end()) {
+    for (int k = 0; k < kLaterNeighbours; ++k) {  // its earlier neighbours' slabs have no one to meet
+      if (auto it = faces_.find({i, k}); it != faces_.end()) {
         face_bytes_ -= it->second.ids.size() * sizeof(std::uint32_t);
         faces_.erase(it);
       }
@@ -348,25 +381,36 @@ core::Status TiledBrainbow::add(const TileIntensity& input, const LabelVolume& i
   touching.erase(std::unique(touching.begin(), touching.end()), touching.end());
   touching_.insert(touching_.end(), touching.begin(), touching.end());
 
-  // Stitch with the earlier neighbours, then leave our far slabs for the later ones.
-  const std::size_t stride[3] = {1, static_cast<std::size_t>(grid_.x),
-                                 static_cast<std::size_t>(grid_.x) * static_cast<std::size_t>(grid_.y)};
-  for (int axis = 0; axis < 3; ++axis) {
-    auto it = faces_.find({tile.index, axis});
+  // Stitch with the earlier neighbours (faces, edges and corners), then leave our slabs for the
+  // later ones.
+  for (int k = 0; k < kLaterNeighbours; ++k) {
+    auto it = faces_.find({tile.index, k});
     if (it == faces_.end()) continue;
     const Face ours = face_of(prov, tile, it->second.lo, it->second.lo + it->second.size);
     compare_face(it->second, ours);
     face_bytes_ -= it->second.ids.size() * sizeof(std::uint32_t);
     faces_.erase(it);
   }
-  for (int axis = 0; axis < 3; ++axis) {
-    if (tile.grid[axis] + 1 >= grid_[axis] || skipped_[tile.index + stride[axis]]) continue;
+  for (int k = 0; k < kLaterNeighbours; ++k) {
+    const glm::ivec3 offset = later_neighbour(k);
+    const glm::ivec3 g = tile.grid + offset;
+    if (glm::any(glm::lessThan(g, glm::ivec3(0))) || glm::any(glm::greaterThanEqual(g, grid_))) continue;
+    const std::size_t neighbour = (static_cast<std::size_t>(g.z) * static_cast<std::size_t>(grid_.y) +
+                                   static_cast<std::size_t>(g.y)) * static_cast<std::size_t>(grid_.x) +
+                                  static_cast<std::size_t>(g.x);
+    if (skipped_[neighbour] || !meets_only_across(tile.grid, offset)) continue;
+    // Along an axis the neighbour shares: our core; across one: the slab of `halo` voxels on each
+    // side of the plane between the two cores (both tiles labelled it, one as core, one as halo).
     glm::ivec3 lo = tile.core_lo, hi = tile.core_hi;
-    lo[axis] = tile.core_hi[axis] - options_.halo;
-    hi[axis] = std::min(tile.core_hi[axis] + options_.halo, dims_[axis]);
+    for (int axis = 0; axis < 3; ++axis) {
+      if (offset[axis] == 0) continue;
+      const int plane = offset[axis] > 0 ? tile.core_hi[axis] : tile.core_lo[axis];
+      lo[axis] = std::max(plane - options_.halo, 0);
+      hi[axis] = std::min(plane + options_.halo, dims_[axis]);
+    }
     Face face = face_of(prov, tile, lo, hi);
     face_bytes_ += face.ids.size() * sizeof(std::uint32_t);
-    faces_[{tile.index + stride[axis], axis}] = std::move(face);
+    faces_[{neighbour, k}] = std::move(face);
   }
 
   // The core's 32³ output bricks, as provisional IDs (renamed in finish()).

@@ -7,14 +7,17 @@
 // its halo is cropped, and the IDs of neighbouring tiles are stitched where they agree: in the slab
 // of `halo` voxels on each side of a shared face both tiles labelled the same voxels, and a pair of
 // IDs that covers at least `min_agreement` of the smaller one's voxels there is merged (a
-// union-find over provisional IDs, as sparse_mask_components merges across brick borders).
+// union-find over provisional IDs, as sparse_mask_components merges across brick borders). Tiles
+// that meet at an edge or a corner join through the tiles between them (whose boxes hold the edge
+// or corner, so their halo IDs meet both); where all of those were skipped (no foreground in their
+// cores), the two are compared the same way over the (2·halo)² column along the edge or the
+// (2·halo)³ block at the corner, so a thin cell passing diagonally from one to the other stays one.
 //
 // Deviations from the whole-volume run (measured in tests/unit/label/tiled_brainbow_test.cpp and
 // tests/bench/label): IDs travel one voxel per iteration, so a tile sees only `halo` voxels of
 // context past its core; the size constraint (Alg. 5.5) counts a component's voxels inside the
-// tile box, not over the whole channel; tiles that touch only at an edge or a corner are not
-// compared (their IDs join through the face neighbours). The shuffled IDs and the noise are the
-// tile's own, so IDs differ from a whole run's; the partition is what is compared.
+// tile box, not over the whole channel. The shuffled IDs and the noise are the tile's own, so IDs
+// differ from a whole run's; the partition is what is compared.
 //
 // IDs are numbered 1..K in tile raster order, then raster order of first voxel inside the tile box:
 // the same seed, tiling and channel give the same IDs. Memory: one tile box at a time (intensity
@@ -146,6 +149,10 @@ class TiledBrainbow {
     glm::ivec3 lo{0}, size{0};
     std::vector<std::uint32_t> ids;
   };
+  // The 13 of a tile's 26 neighbours that come later in raster order (3 across a face, 6 across
+  // an edge, 4 across a corner): each gets a slab from it.
+  static constexpr int kLaterNeighbours = 13;
+  static glm::ivec3 later_neighbour(int k);
   struct Brick {  // provisional IDs of one 32³ output brick
     glm::ivec3 origin{0};
     std::vector<std::uint32_t> palette;  // palette[0] = 0
@@ -156,6 +163,9 @@ class TiledBrainbow {
   std::uint32_t provisional_at(const std::vector<std::uint32_t>& ids, const BrainbowTile& box, glm::ivec3 voxel) const;
   BrainbowTile tile_at(glm::ivec3 g) const;
   bool may_hold_foreground(const BrainbowTile& tile) const;
+  // Whether the tile at `g` and its neighbour at g + offset meet only across their edge or corner:
+  // a face, or every other tile of the block between them skipped (no foreground in its core).
+  bool meets_only_across(glm::ivec3 g, glm::ivec3 offset) const;
   std::uint32_t find(std::uint32_t p);
   void unite(std::uint32_t a, std::uint32_t b);
   core::Status check_bookkeeping();
@@ -174,7 +184,7 @@ class TiledBrainbow {
   std::deque<std::size_t> pending_;  // tiles given, not yet added
   std::vector<bool> skipped_;         // per tile: below the threshold (no slab is kept for it)
   std::vector<Provisional> provisional_;  // index 0 unused (background)
-  std::map<std::pair<std::size_t, int>, Face> faces_;  // (later tile index, axis) → earlier tile's slab
+  std::map<std::pair<std::size_t, int>, Face> faces_;  // (later tile index, later_neighbour k) → earlier tile's slab
   std::size_t face_bytes_ = 0;
   std::vector<std::pair<std::uint32_t, std::uint32_t>> touching_;  // provisional IDs that touch
   std::vector<Brick> bricks_;

@@ -10,6 +10,7 @@
 // cancelling are clear errors.
 #include <atomic>
 #include <cstdio>
+#include <functional>
 #include <map>
 #include <mutex>
 #include <vector>
@@ -256,6 +257,75 @@ TEST(TiledBrainbow, BoundsBadOptionsOrderAndCancellingAreClearErrors) {
   ASSERT_TRUE(read_first.ok());
   EXPECT_EQ((*engine)->add(*read_first, ids).error().code, core::ErrorCode::kInvalidArgument) << "IDs of another box";
   EXPECT_EQ((*engine)->finish().error().code, core::ErrorCode::kInternal);
+}
+
+// A labeller that knows the truth (`id_at` per voxel) labels every tile alike, so what is tested
+// is the stitching alone. A diagonal sheet through a tile edge and a diagonal rod through a tile
+// corner lie only in the cores of two diagonal tiles: their face neighbours hold no foreground
+// (never read), so only the edge's or the corner's slab can join the two halves. Two rods that
+// pass the corner apart stay two.
+TEST(TiledBrainbow, TilesMeetingOnlyAtAnEdgeOrACornerAreStitched) {
+  struct Case {
+    const char* name;
+    glm::ivec3 dims;
+    std::function<std::uint32_t(glm::ivec3)> id_at;  // 0 = background
+    std::size_t components;
+    std::size_t skipped;
+  };
+  const auto sheet = [](glm::ivec3 v) { return v.x == v.y && v.z >= 4 && v.z < 28 ? 1u : 0u; };
+  const auto rod = [](glm::ivec3 v) { return v.x == v.y && v.y == v.z && v.x >= 12 && v.x < 52 ? 1u : 0u; };
+  const auto two_rods = [](glm::ivec3 v) {
+    if (v.x != v.y || v.y != v.z) return 0u;
+    return v.x >= 12 && v.x < 31 ? 1u : v.x >= 33 && v.x < 52 ? 2u : 0u;
+  };
+  for (const Case& c : {Case{"sheet through an edge", {64, 64, 32}, sheet, 1, 2},
+                        Case{"rod through a corner", {64, 64, 64}, rod, 1, 6},
+                        Case{"two rods apart at a corner", {64, 64, 64}, two_rods, 2, 6}}) {
+    SCOPED_TRACE(c.name);
+    core::Volume volume(c.dims, core::DataType::kU8);
+    for (int z = 0; z < c.dims.z; ++z)
+      for (int y = 0; y < c.dims.y; ++y)
+        for (int x = 0; x < c.dims.x; ++x) {
+          if (c.id_at({x, y, z}) != 0) volume.bytes()[(static_cast<std::size_t>(z) * c.dims.y + y) * c.dims.x + x] = std::byte{200};
+        }
+    volume.compute_range();
+    BrainbowParams params;
+    params.passes = reference::cell_scene_passes();
+    auto engine = TiledBrainbow::create(std::make_shared<const core::Volume>(std::move(volume)), params, tiles_of(32, 4));
+    ASSERT_TRUE(engine.ok()) << engine.error().message;
+    while (auto tile = (*engine)->next_tile()) {
+      auto input = (*engine)->read_tile(*tile);
+      ASSERT_TRUE(input.ok()) << input.error().message;
+      LabelVolume ids;
+      if (!input->empty()) {
+        const BrainbowTile& box = input->tile;
+        ids = LabelVolume(box.size(), {1, 1, 1});
+        std::size_t i = 0;
+        for (int z = box.lo.z; z < box.hi.z; ++z)
+          for (int y = box.lo.y; y < box.hi.y; ++y)
+            for (int x = box.lo.x; x < box.hi.x; ++x) ids.ids[i++] = c.id_at({x, y, z});
+      }
+      ASSERT_TRUE((*engine)->add(*input, ids).ok());
+    }
+    auto result = (*engine)->finish();
+    ASSERT_TRUE(result.ok()) << result.error().message;
+    EXPECT_EQ(result->tiles_skipped, c.skipped) << "the diagonal tiles' face neighbours hold no foreground";
+    EXPECT_EQ(result->table.count(), c.components);
+    // Every voxel of one truth ID has one final ID, and two truth IDs never share one.
+    const LabelVolume final_ids = dense_of(*result->labels, {1, 1, 1});
+    std::map<std::uint32_t, std::uint32_t> final_of;
+    for (int z = 0; z < c.dims.z; ++z)
+      for (int y = 0; y < c.dims.y; ++y)
+        for (int x = 0; x < c.dims.x; ++x) {
+          const std::uint32_t truth = c.id_at({x, y, z});
+          const std::uint32_t got = final_ids.ids[(static_cast<std::size_t>(z) * c.dims.y + y) * c.dims.x + x];
+          ASSERT_EQ(truth == 0, got == 0);
+          if (truth == 0) continue;
+          auto [it, fresh] = final_of.try_emplace(truth, got);
+          ASSERT_EQ(it->second, got) << "truth " << truth << " split at " << x << "," << y << "," << z;
+        }
+    EXPECT_EQ(final_of.size(), c.components);
+  }
 }
 
 TEST(TiledBrainbow, TileCoreForABudget) {
