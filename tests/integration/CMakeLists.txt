@@ -11,7 +11,7 @@ pkg_check_modules(TURBOJPEG_INTEGRATION REQUIRED IMPORTED_TARGET libturbojpeg)
 
 fluocast_add_gtest(NAME integration_tests LABELS integration TIMEOUT 300
   SOURCES streaming_test.cpp persistence_test.cpp isolation_test.cpp time_series_test.cpp sessions_test.cpp tls_test.cpp selection_test.cpp
-    loading_test.cpp large_data_test.cpp streamed_channels_test.cpp
+    loading_test.cpp large_data_test.cpp streamed_channels_test.cpp derived_series_test.cpp
   LIBS fluocast_test_net_support fluocast::core fluocast::io fluocast::protocol PkgConfig::TURBOJPEG_INTEGRATION
     OpenSSL::SSL OpenSSL::Crypto Boost::headers ZLIB::ZLIB PNG::PNG)
 target_compile_definitions(integration_tests PRIVATE FLUOCAST_BINARY="$<TARGET_FILE:fluocast>"

@@ -88,18 +88,6 @@ struct Peer : NotingClient<Peer> {
     ack(m);
     if (m.has_job_progress()) progress.push_back(m.job_progress());
   }
-  // The SceneState that brings the dataset to `channels` channels.
-  std::optional<v1::DatasetInfo> grown_to(int channels) {
-    auto m = until([&](const v1::ServerMessage& msg) {
-      return msg.has_error() || (msg.has_scene_state() && msg.scene_state().has_dataset() &&
-                                 msg.scene_state().dataset().channels_size() >= channels);
-    });
-    if (!m || m->has_error()) {
-      ADD_FAILURE() << (m ? m->DebugString() : "timeout");
-      return std::nullopt;
-    }
-    return m->scene_state().dataset();
-  }
 };
 
 Peer join(const ServerProcess& server, const std::string& id = "", const std::string& token = "") {

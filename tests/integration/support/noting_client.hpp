@@ -8,6 +8,8 @@
 #include <functional>
 #include <optional>
 
+#include <gtest/gtest.h>
+
 #include "ws_test_client.hpp"
 
 namespace fluocast::test {
@@ -22,6 +24,19 @@ struct NotingClient : JoinedClient {
     auto m = client->receive_until(match, timeout, [&self](const fluocast::v1::ServerMessage& skipped) { self.note(skipped); });
     if (m) self.note(*m);
     return m;
+  }
+  // The SceneState that brings the dataset to `channels` channels (a new derived channel), or
+  // nothing after a test failure (an Error or a timeout).
+  std::optional<fluocast::v1::DatasetInfo> grown_to(int channels) {
+    auto m = until([&](const fluocast::v1::ServerMessage& msg) {
+      return msg.has_error() || (msg.has_scene_state() && msg.scene_state().has_dataset() &&
+                                 msg.scene_state().dataset().channels_size() >= channels);
+    });
+    if (!m || m->has_error()) {
+      ADD_FAILURE() << (m ? m->DebugString() : "timeout");
+      return std::nullopt;
+    }
+    return m->scene_state().dataset();
   }
   void ack(const fluocast::v1::ServerMessage& m) {
     if (m.has_frame()) client->send(make_frame_ack(++seq, m.frame()));

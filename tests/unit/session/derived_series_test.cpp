@@ -9,6 +9,7 @@
 #include <functional>
 #include <memory>
 #include <set>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -67,11 +68,18 @@ std::shared_ptr<core::Dataset> three_timepoints() {
 
 class DerivedSeries : public ::testing::Test {
  protected:
-  void SetUp() override {
+  void SetUp() override { start(three_timepoints()); }
+  void start(std::shared_ptr<core::Dataset> source) {
+    if (registry_) {
+      registry_->close_all();
+      pump_until([] { return false; }, 20ms);
+      owner_.reset();
+      registry_.reset();
+    }
     auto pool = stream::EncoderPool::start({.threads = 1, .queue_capacity = 8});
     ASSERT_TRUE(pool.ok());
     encoders_ = std::move(*pool);
-    source_ = three_timepoints();
+    source_ = std::move(source);
     session::SessionDataset dataset;
     dataset.dataset = source_;
     dataset.name = "series";
@@ -336,6 +344,46 @@ TEST_F(DerivedSeries, BadRequestsGetClearErrorsAndChangeNothing) {
   auto inverted = segment::calculate(segment::ChannelOp::kInvert, own(source_, 2, 0), nullptr);
   expect_voxels(*tp->channels[9], *inverted, "the eighth");
   EXPECT_EQ(errors(), 3u);
+}
+
+// Reads a dense volume box by box, as a channel streamed from disk would be.
+class DenseSource final : public core::VoxelSource {
+ public:
+  explicit DenseSource(std::shared_ptr<const core::Volume> dense) : dense_(std::move(dense)) {}
+  core::Status read_box(glm::ivec3 origin, glm::ivec3 size, std::span<std::byte> out) const override {
+    return dense_->read_box(origin, size, out);
+  }
+
+ private:
+  std::shared_ptr<const core::Volume> dense_;
+};
+
+TEST_F(DerivedSeries, AStreamedTimeSeriesRefusesNewChannelsClearlyAndGoesOn) {
+  auto dense = three_timepoints();
+  std::vector<std::shared_ptr<const core::Timepoint>> tps;
+  for (int t = 0; t < kTimepoints; ++t) {
+    auto tp = std::make_shared<core::Timepoint>();
+    tp->index = t;
+    for (const auto& channel : (*dense->timepoint(t))->channels) {
+      auto v = std::make_shared<core::Volume>(core::Volume::streamed(channel->dims(), channel->type(), channel->spacing_um(),
+                                                                     std::make_shared<const DenseSource>(channel)));
+      v->set_range(channel->min_value(), channel->max_value());
+      tp->channels.push_back(std::move(v));
+    }
+    tps.push_back(std::move(tp));
+  }
+  start(core::Dataset::from_timepoints(dense->info(), std::move(tps)));
+  send(*owner_, calculation(v1::CHANNEL_OP_SUBTRACT, 1, 0));
+  ASSERT_TRUE(pump_until([&] { return errors() == 1; }));
+  EXPECT_EQ(owner_->sink->errors()[0].code(), "unsupported");
+  EXPECT_EQ(owner_->sink->errors()[0].message(),
+            "new channels of a time series need channels held in memory; this one is streamed from disk (use a single "
+            "timepoint or `fluocast segment`)");
+  send(*owner_, seek(1));
+  ASSERT_TRUE(rendered_at(1, 2)) << "the session goes on with the dataset's own channels";
+  for (const auto& m : owner_->sink->messages()) {
+    EXPECT_FALSE(m.has_scene_state() && m.scene_state().dataset().channels_size() > 2) << "no channel was added";
+  }
 }
 
 // What label jobs (tracking) and movie exports read: the series dataset with its recipes, whose
