@@ -383,6 +383,9 @@ class Session : public std::enable_shared_from_this<Session> {
   void remember_derived_timepoint(std::shared_ptr<const core::Timepoint> timepoint);
   std::shared_ptr<const core::Timepoint> derived_timepoint(int t) const;
   void forget_series_recipes();  // a new dataset
+  // While playing: the timepoint after t is completed off the strand as t is shown, when its data
+  // is already in memory (at most one such job; its result waits in the cache for the tick).
+  void derive_ahead_of(int t);
   void schedule_mask_save();
   void save_masks_now();
   // --- web workbench (issue #7): session/workbench_handler.cpp, on the strand ---
@@ -467,6 +470,7 @@ class Session : public std::enable_shared_from_this<Session> {
   std::vector<DerivedRecipe> series_recipes_;
   TimepointReader series_base_;
   std::vector<std::shared_ptr<const core::Timepoint>> derived_timepoints_;  // newest first
+  bool derive_ahead_in_flight_ = false;
   boost::asio::steady_timer mask_save_timer_;
   bool mask_save_scheduled_ = false;
   std::shared_ptr<Workbench> workbench_ = make_workbench();

@@ -87,7 +87,10 @@ void Session::derive_series_timepoint(std::uint64_t generation, int t, std::shar
     }
     asio::post(self->strand_, [self, generation, t, completed = std::move(completed)]() mutable {
       self->timepoint_load_in_flight_ = false;
-      if (completed && generation == self->dataset_generation_) self->remember_derived_timepoint(*completed);
+      const std::size_t complete = static_cast<std::size_t>(self->dataset_channels_) + self->series_recipes_.size();
+      if (completed && generation == self->dataset_generation_ && (*completed)->channels.size() == complete) {
+        self->remember_derived_timepoint(*completed);
+      }
       self->on_timepoint_loaded(generation, t, std::move(completed));
     });
   });
@@ -291,7 +294,42 @@ void Session::show_timepoint(int t, std::shared_ptr<const core::Timepoint> data)
   labels_follow_timepoint();  // a tracking run's labels of this timepoint (or hidden outside its range)
   schedule_save();
   request_render();
-  if (scene_.playback.playing) prefetch_after(t);
+  if (scene_.playback.playing) {
+    prefetch_after(t);
+    derive_ahead_of(t);
+  }
+}
+
+void Session::derive_ahead_of(int t) {
+  const int count = dataset_.dataset->info().timepoint_count;
+  const int next = t + 1 < count ? t + 1 : (scene_.playback.loop ? 0 : -1);
+  if (series_recipes_.empty() || derive_ahead_in_flight_ || next < 0 || next == t || derived_timepoint(next)) return;
+  // Never waits on disk here: only a timepoint already in memory (the store's cache; an in-memory
+  // dataset's own) is completed ahead; others are read and completed when the tick comes.
+  std::shared_ptr<const core::Timepoint> base;
+  if (dataset_.stored) {
+    base = dataset_.stored->cached(next);
+  } else if (auto read = series_base_(next)) {
+    base = std::move(*read);
+  }
+  if (!base) return;
+  derive_ahead_in_flight_ = true;
+  run_off_strand([weak = weak_from_this(), generation = dataset_generation_, base = std::move(base),
+                  recipes = series_recipes_, dataset_channels = dataset_channels_]() mutable {
+    auto self = weak.lock();
+    if (!self) return;
+    auto completed = apply_derived_recipes(std::move(base), recipes, dataset_channels);
+    asio::post(self->strand_, [self, generation, completed = std::move(completed)]() mutable {
+      self->derive_ahead_in_flight_ = false;
+      const std::size_t complete = static_cast<std::size_t>(self->dataset_channels_) + self->series_recipes_.size();
+      // A failure is reported when the tick loads that timepoint itself.
+      if (self->closed_ || !completed || generation != self->dataset_generation_ ||
+          (*completed)->channels.size() != complete) {
+        return;
+      }
+      self->remember_derived_timepoint(*completed);
+    });
+  });
 }
 
 void Session::prefetch_after(int t) {
