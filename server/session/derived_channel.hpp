@@ -67,7 +67,7 @@ core::Result<DerivedChannel> open_streamed_derived_channel(const std::filesystem
 // has them (a level the new channel lacks is dropped, so the renderer never mixes resolutions).
 std::shared_ptr<const core::Timepoint> grow_timepoint(const core::Timepoint& base, const DerivedChannel& channel);
 
-// ---- Derived channels of a time series (issue #10) ----
+// ---- Derived channels of a time series ----
 // Such a channel is kept as its recipe and made again for every timepoint the session shows, so
 // every timepoint has the same channel list. A recipe gets the timepoint's earlier channels (the
 // dataset's own, then the derived ones before it: a recipe may use a derived channel) and makes

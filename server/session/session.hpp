@@ -92,8 +92,8 @@ struct SessionOptions {
   std::chrono::milliseconds mask_save_delay{500};
   std::size_t max_selection_jobs = 16;
   int max_still_size = 4096;  // stills and movie frames, per side (larger requests shrink, aspect kept)
-  // Timepoints of a time series completed by their derived channels, kept for scrubbing back
-  // (issue #10): at most this many bytes of derived channels (the shown timepoint aside).
+  // Timepoints of a time series completed by their derived channels, kept for scrubbing back:
+  // at most this many bytes of derived channels (the shown timepoint aside).
   std::size_t derived_timepoint_cache_bytes = std::size_t{256} << 20;
 };
 
@@ -372,7 +372,7 @@ class Session : public std::enable_shared_from_this<Session> {
   // the strand unless the timepoint changed meanwhile. Counts against max_selection_jobs.
   void derive_channel_off_strand(ClientState& client, std::uint64_t seq, DerivedChannelTask compute, std::string name,
                                  std::string title, DerivedRecipe recipe = {});
-  // Derived channels of a time series (issue #10, time_handler.cpp). While one is being made the
+  // Derived channels of a time series (time_handler.cpp). While one is being made the
   // session stays on its timepoint (seeks and playback wait, newest wish wins), so the new channel
   // is made for the timepoint it is added to.
   bool time_waits_for_channel() const;
@@ -465,7 +465,7 @@ class Session : public std::enable_shared_from_this<Session> {
   // Derived-channel jobs running off the strand: id and the cancel flag their progress polls.
   std::vector<std::pair<std::uint64_t, std::shared_ptr<std::atomic<bool>>>> derived_jobs_;
   int dataset_channels_ = 0;  // channels of the dataset itself; later ones are derived
-  // A time series' derived channels (issue #10): their recipes in channel order, how the dataset's
+  // A time series' derived channels: their recipes in channel order, how the dataset's
   // own timepoints are read (set with the first recipe), and the completed timepoints kept.
   std::vector<DerivedRecipe> series_recipes_;
   TimepointReader series_base_;

@@ -4,7 +4,7 @@
 // when the GPU is slower, since the newest state always wins). Reads run on the catalog's pool
 // and post back; the strand never waits on disk.
 //
-// Derived channels of a time series (issue #10) are recipes (derived_channel.hpp): a timepoint
+// Derived channels of a time series are recipes (derived_channel.hpp): a timepoint
 // read from the dataset is completed by them off the strand before it becomes the scene's, so
 // the derivation is part of the timepoint's load (one in flight; playback waits for it like for a
 // slow read). A few completed timepoints are kept for scrubbing back, under a byte bound.

@@ -1,4 +1,4 @@
-// New channels on a time series end to end (issue #10): the real binary serving a 3-timepoint,
+// New channels on a time series end to end: the real binary serving a 3-timepoint,
 // two-channel NRRD written at test time. A selection on channel 0 is painted and exported, then a
 // channel calculation (c1 − c0) and the extracted selection become channels 2 and 3. Seeking
 // 0 → 2 → 1, frames keep coming and the histograms the server sends for the derived channels at

@@ -1,4 +1,4 @@
-// Derived channels of a time series through a real Session (issue #10): a channel calculation on
+// Derived channels of a time series through a real Session: a channel calculation on
 // a 3-timepoint in-memory dataset is kept as its recipe and made for every timepoint shown, so
 // seeks back and forth and playback always render the full channel list, each derived channel's
 // voxels equal the calculation on that timepoint's own channels (segment::calculate, and a
