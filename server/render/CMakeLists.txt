@@ -7,6 +7,7 @@ add_library(fluocast_render
   brick_loader.cpp
   brick_occupancy.cpp
   brick_renderer.cpp
+  cell_worker.cpp
   default_scene.cpp
   frame_benchmark.cpp
   frame_setup.cpp

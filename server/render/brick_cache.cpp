@@ -5,6 +5,7 @@
 #include <cmath>
 #include <string>
 
+#include "core/value_range_grid.hpp"
 #include "render/volume_texture_cache.hpp"
 
 namespace fluocast::render {
@@ -29,25 +30,28 @@ TextureFormat format_of(core::DataType type) {
 }  // namespace
 
 void BrickCache::erase_host(HostMap::iterator it) {
-  stats_.host_bytes -= it->second.bytes->size();
+  stats_.host_bytes -= it->second.held;
   host_lru_.erase(it->second.recency);
   host_entries_.erase(it);
 }
 
 core::Result<std::shared_ptr<const std::vector<std::byte>>> BrickCache::host_brick(
-    const std::shared_ptr<const core::Volume>& owner, const Brick& brick, const Key& key, float* read_range) {
+    const std::shared_ptr<const core::Volume>& owner, const Brick& brick, const Key& key, float* read_range,
+    std::shared_ptr<const BrickCells>& cells) {
   const core::Volume& volume = *owner;
   if (auto it = host_entries_.find(key); it != host_entries_.end()) {
     if (!it->second.owner.expired()) {
       host_lru_.splice(host_lru_.begin(), host_lru_, it->second.recency);
+      cells = it->second.cells;
       return it->second.bytes;
     }
     erase_host(it);  // a dead volume's brick at a reused address
   }
-  const std::size_t bytes = brick.tex_voxels() * core::bytes_per_voxel(volume.type());
+  const std::size_t bytes = host_bytes_of(volume, brick.tex_lo, brick.tex_size());
+  const std::size_t box_bytes = brick.tex_voxels() * core::bytes_per_voxel(volume.type());
   // Room first, so the host never holds more than the budget plus the brick being read.
   while (!host_lru_.empty() && stats_.host_bytes + bytes > host_budget_bytes_) erase_host(host_entries_.find(host_lru_.back()));
-  auto data = std::make_shared<std::vector<std::byte>>(bytes);
+  auto data = std::make_shared<std::vector<std::byte>>(box_bytes);
   stats_.host_peak_bytes = std::max(stats_.host_peak_bytes, stats_.host_bytes + bytes);
   ++stats_.host_reads;
   if (auto s = volume.read_box(brick.tex_lo, brick.tex_size(), *data); !s) {
@@ -65,13 +69,30 @@ core::Result<std::shared_ptr<const std::vector<std::byte>>> BrickCache::host_bri
     read_range[0] = range[0];
     read_range[1] = range[1];
   }
+  // Without a loader the reads are on this thread anyway.
+  if (const int cell_size = exact_cell_size(volume); cell_size > 0) {
+    cells = std::make_shared<const BrickCells>(exact_brick_cells(volume, cell_size, brick.tex_lo, brick.tex_size(), *data));
+  }
   std::shared_ptr<const std::vector<std::byte>> shared = std::move(data);
   if (stats_.host_bytes + bytes <= host_budget_bytes_) {
     host_lru_.push_front(key);
-    host_entries_.emplace(key, HostEntry{owner, shared, host_lru_.begin()});
+    HostEntry entry{owner, shared, host_lru_.begin()};
+    entry.held = bytes;
+    entry.cells = cells;
+    host_entries_.emplace(key, std::move(entry));
     stats_.host_bytes += bytes;
   }
   return shared;
+}
+
+int BrickCache::exact_cell_size(const core::Volume& volume) const {
+  if (!exact_cells_ || !volume.is_streamed() || core::surveyed_source(volume) == nullptr) return 0;
+  return streamed_cell_size(volume.dims());
+}
+
+std::size_t BrickCache::host_bytes_of(const core::Volume& volume, glm::ivec3 origin, glm::ivec3 size) const {
+  const std::size_t box = static_cast<std::size_t>(size.x) * size.y * size.z * core::bytes_per_voxel(volume.type());
+  return box + exact_brick_cells_bytes(volume.dims(), exact_cell_size(volume), origin, size);
 }
 
 void BrickCache::set_loader_threads(int threads, std::size_t max_queued) {
@@ -114,6 +135,8 @@ void BrickCache::file_results(const Key* waiting, core::Status* waiting_status) 
     if (auto old = host_entries_.find(key); old != host_entries_.end()) erase_host(old);
     host_lru_.push_front(key);
     HostEntry entry{done.owner, std::move(result.data), host_lru_.begin()};
+    entry.held = done.bytes;
+    entry.cells = std::move(result.cells);
     entry.range[0] = result.range[0];
     entry.range[1] = result.range[1];
     entry.prefetched = true;
@@ -166,12 +189,15 @@ bool BrickCache::submit_read(const std::shared_ptr<const core::Volume>& volume, 
   request.volume = volume;
   request.origin = origin;
   request.size = size;
-  request.bytes = bytes;
+  // `bytes` (reserved) holds the box and its cells.
+  request.cell_size = exact_cell_size(*volume);
+  request.bytes = static_cast<std::size_t>(size.x) * size.y * size.z * core::bytes_per_voxel(volume->type());
+  request.cell_bytes = bytes - request.bytes;
   cancelled_.clear();
   if (!loader_->submit(request, urgent, &cancelled_)) return false;
   for (const BrickLoadRequest& displaced : cancelled_) {  // urgent into a full queue: the farthest waits no more
     auto key_of = ticket_keys_.find(displaced.ticket);
-    release(displaced.bytes);
+    release(displaced.bytes + displaced.cell_bytes);
     flights_.erase(key_of->second);
     ticket_keys_.erase(key_of);
     ++stats_.loader_drops;
@@ -202,7 +228,7 @@ void BrickCache::drop_queued(bool count_stale) {
     } else if (count_stale) {
       --stats_.loader_requests;
     }
-    release(request.bytes);
+    release(request.bytes + request.cell_bytes);
     flights_.erase(flight);
     ticket_keys_.erase(key_of);
   }
@@ -227,7 +253,7 @@ void BrickCache::plan_add(const std::shared_ptr<const core::Volume>& volume, con
   item.key = key;
   item.origin = b.tex_lo;
   item.size = b.tex_size();
-  item.bytes = b.tex_voxels() * core::bytes_per_voxel(volume->type());
+  item.bytes = host_bytes_of(*volume, b.tex_lo, b.tex_size());
   plan_.push_back(std::move(item));
 }
 
@@ -276,7 +302,8 @@ void BrickCache::issue_ahead() {
 }
 
 core::Result<std::shared_ptr<const std::vector<std::byte>>> BrickCache::loaded_brick(
-    const std::shared_ptr<const core::Volume>& owner, const Brick& brick, const Key& key, float* read_range) {
+    const std::shared_ptr<const core::Volume>& owner, const Brick& brick, const Key& key, float* read_range,
+    std::shared_ptr<const BrickCells>& cells) {
   file_results();
   bool waited = false;
   for (;;) {
@@ -291,6 +318,7 @@ core::Result<std::shared_ptr<const std::vector<std::byte>>> BrickCache::loaded_b
           read_range[0] = entry.range[0];
           read_range[1] = entry.range[1];
         }
+        cells = entry.cells;
         auto bytes = entry.bytes;
         issue_ahead();  // its turn is over: the window moves on
         return bytes;
@@ -299,7 +327,7 @@ core::Result<std::shared_ptr<const std::vector<std::byte>>> BrickCache::loaded_b
     }
     if (!flights_.contains(key)) {
       // Needed now and not requested yet (not planned, or the budget held it back).
-      const std::size_t bytes = brick.tex_voxels() * core::bytes_per_voxel(owner->type());
+      const std::size_t bytes = host_bytes_of(*owner, brick.tex_lo, brick.tex_size());
       reserve(bytes, true);
       if (!submit_read(owner, key, brick.tex_lo, brick.tex_size(), bytes, true)) {
         release(bytes);  // cannot happen: an urgent request always fits
@@ -325,14 +353,16 @@ core::Result<std::shared_ptr<const std::vector<std::byte>>> BrickCache::loaded_b
 
 core::Result<gpu::Texture> BrickCache::upload(const std::shared_ptr<const core::Volume>& owner, const Brick& brick,
                                               const Key& key, float* read_range,
-                                              std::shared_ptr<const std::vector<std::byte>>* uploaded_bytes) {
+                                              std::shared_ptr<const BrickCells>* uploaded_cells) {
   const core::Volume& volume = *owner;
   const glm::ivec3 size = brick.tex_size();
   const glm::ivec3 dims = volume.dims();
   const TextureFormat fmt = format_of(volume.type());
   if (volume.is_streamed()) {
     // Read (or reuse) the brick's box on the host, then upload it densely.
-    auto host = loader_ ? loaded_brick(owner, brick, key, read_range) : host_brick(owner, brick, key, read_range);
+    std::shared_ptr<const BrickCells> cells;
+    auto host = loader_ ? loaded_brick(owner, brick, key, read_range, cells)
+                        : host_brick(owner, brick, key, read_range, cells);
     if (!host) return host.error();
     bool over_budget = false;
     auto texture = take_texture(fmt.internal_format, size, host.value()->size(), over_budget);
@@ -340,7 +370,7 @@ core::Result<gpu::Texture> BrickCache::upload(const std::shared_ptr<const core::
     glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
     glTextureSubImage3D(texture.id(), 0, 0, 0, 0, size.x, size.y, size.z, fmt.format, fmt.type, host.value()->data());
     if (auto s = check_upload("a brick"); !s) return s.error();
-    if (uploaded_bytes != nullptr) *uploaded_bytes = std::move(host.value());
+    if (uploaded_cells != nullptr && cells) *uploaded_cells = std::move(cells);
     return texture;
   }
   bool over_budget = false;
@@ -473,8 +503,7 @@ gpu::Texture BrickCache::take_texture(GLenum internal_format, glm::ivec3 size, s
 }
 
 core::Result<GLuint> BrickCache::acquire(const std::shared_ptr<const core::Volume>& volume, const BrickLayout& layout,
-                                         int brick, float* read_range,
-                                         std::shared_ptr<const std::vector<std::byte>>* uploaded_bytes) {
+                                         int brick, float* read_range, std::shared_ptr<const BrickCells>* uploaded_cells) {
   const Key key{volume.get(), layout.core_size, brick};
   auto it = entries_.find(key);
   if (it != entries_.end() && it->second.owner.expired()) {  // an old volume at a reused address
@@ -484,7 +513,7 @@ core::Result<GLuint> BrickCache::acquire(const std::shared_ptr<const core::Volum
   if (it == entries_.end()) {
     const Brick& b = layout.bricks.at(static_cast<std::size_t>(brick));
     const std::size_t bytes = b.tex_voxels() * core::bytes_per_voxel(volume->type());
-    auto texture = upload(volume, b, key, read_range, uploaded_bytes);
+    auto texture = upload(volume, b, key, read_range, uploaded_cells);
     if (!texture) return texture.error();
     it = admit(key, volume, std::move(texture.value()), format_of(volume->type()).internal_format, b.tex_size(), bytes);
   } else {

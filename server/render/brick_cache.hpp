@@ -23,6 +23,7 @@
 #include "gpu/gl_objects.hpp"
 #include "render/brick_layout.hpp"
 #include "render/brick_loader.hpp"
+#include "render/streamed_brick_ranges.hpp"
 
 namespace fluocast::render {
 
@@ -62,13 +63,16 @@ class BrickCache {
   // The texture of brick `brick` of `volume` under `layout`, uploaded when missing. A streamed
   // volume's brick comes from the host LRU or is read through its source now; `read_range`, when
   // set, receives the normalized value range of a brick read now (brick_value_ranges' units)
-  // and is left alone otherwise. `uploaded_bytes`, when set, receives the host copy of a streamed
-  // brick uploaded now (its texture box, x fastest, floats mapped like the upload), so the caller can
-  // learn what it holds (BrickOccupancy::refine); it is left alone otherwise. A failed read is an
-  // error value naming what failed.
+  // and is left alone otherwise. `uploaded_cells`, when set, receives the exact occupancy cells
+  // of a streamed brick uploaded now (with set_exact_cells; BrickOccupancy::refine), computed
+  // where its box was read; it is left alone otherwise. A failed read is an error value naming
+  // what failed.
   core::Result<GLuint> acquire(const std::shared_ptr<const core::Volume>& volume, const BrickLayout& layout, int brick,
-                               float* read_range = nullptr,
-                               std::shared_ptr<const std::vector<std::byte>>* uploaded_bytes = nullptr);
+                               float* read_range = nullptr, std::shared_ptr<const BrickCells>* uploaded_cells = nullptr);
+  // Streamed bricks of volumes with a range grid (core::surveyed_source) come with their exact
+  // occupancy cells (streamed_cell_size's edge), computed where they are read (the loader's
+  // threads) and held with the host copy, their bytes counted against the host budget.
+  void set_exact_cells(bool on) { exact_cells_ = on; }
   // Host bytes streamed bricks may hold, bricks queued or being read included (0 = keep none
   // beyond the one being uploaded).
   void set_host_budget(std::size_t bytes) { host_budget_bytes_ = bytes; }
@@ -147,16 +151,24 @@ class BrickCache {
   Map::iterator admit(const Key& key, std::weak_ptr<const void> owner, gpu::Texture texture, GLenum internal_format,
                       glm::ivec3 size, std::size_t bytes);
   core::Result<gpu::Texture> upload(const std::shared_ptr<const core::Volume>& volume, const Brick& brick, const Key& key,
-                                    float* read_range, std::shared_ptr<const std::vector<std::byte>>* uploaded_bytes);
-  // The host copy of a streamed volume's brick (kept in the host LRU when the budget allows).
+                                    float* read_range, std::shared_ptr<const BrickCells>* uploaded_cells);
+  // The host copy of a streamed volume's brick (kept in the host LRU when the budget allows) and
+  // its cells (set_exact_cells).
   core::Result<std::shared_ptr<const std::vector<std::byte>>> host_brick(const std::shared_ptr<const core::Volume>& volume,
-                                                                         const Brick& brick, const Key& key, float* read_range);
+                                                                         const Brick& brick, const Key& key, float* read_range,
+                                                                         std::shared_ptr<const BrickCells>& cells);
+  // The edge of the exact cells a streamed brick of `volume` comes with (0: none) and the host
+  // bytes it holds with them.
+  int exact_cell_size(const core::Volume& volume) const;
+  std::size_t host_bytes_of(const core::Volume& volume, glm::ivec3 origin, glm::ivec3 size) const;
   // Host copies outlive their GPU copies (a re-upload needs no disk read), so they hold their
   // volume weakly themselves: an entry of a dead volume is never found for a new one at its address.
   struct HostEntry {
     std::weak_ptr<const core::Volume> owner;
     std::shared_ptr<const std::vector<std::byte>> bytes;
     std::list<Key>::iterator recency;
+    std::size_t held = 0;  // host budget bytes: the box and its cells
+    std::shared_ptr<const BrickCells> cells;
     float range[2] = {0.0f, 0.0f};
     bool prefetched = false;       // read by the loader ahead of its use, not yet acquired
     std::uint64_t protect_plan = 0;  // == plan_id_: planned for the pass being drawn, not acquired yet
@@ -175,6 +187,7 @@ class BrickCache {
   BrickCacheStats stats_;
   std::vector<float> float_scratch_;  // float bricks with NaN/Inf mapped (capacity kept)
   std::size_t host_budget_bytes_ = 0;
+  bool exact_cells_ = false;
   std::size_t evicted_since_flush_ = 0;  // GPU bytes evicted since the last glFlush
   HostMap host_entries_;  // keyed like entries_; dropped with the GPU entries' expired volumes
   std::list<Key> host_lru_;
@@ -196,7 +209,8 @@ class BrickCache {
   };
   core::Result<std::shared_ptr<const std::vector<std::byte>>> loaded_brick(const std::shared_ptr<const core::Volume>& volume,
                                                                            const Brick& brick, const Key& key,
-                                                                           float* read_range);
+                                                                           float* read_range,
+                                                                           std::shared_ptr<const BrickCells>& cells);
   // Files finished reads as host entries (or releases them); a failed read of `waiting` is
   // returned through `waiting_status`.
   void file_results(const Key* waiting = nullptr, core::Status* waiting_status = nullptr);

@@ -93,6 +93,10 @@ void BrickLoader::work() {
         const auto range = box_value_range(*data, volume->type());
         result.range[0] = range[0];
         result.range[1] = range[1];
+        if (request.cell_size > 0) {
+          result.cells = std::make_shared<const BrickCells>(
+              exact_brick_cells(*volume, request.cell_size, request.origin, request.size, *data));
+        }
         result.data = std::move(data);
       }
     } else {

@@ -2,9 +2,10 @@
 // Reads streamed channels' bricks (core::Volume::is_streamed) off the render thread: a small pool
 // of worker threads takes requests from a bounded queue, nearest first (the render thread queues
 // them in visibility order), reads each box through the volume's VoxelSource, maps float NaN/Inf
-// like the whole-volume upload and measures the brick's value range; the finished bricks wait
-// for the render thread to collect them. The loader owns no budget: BrickCache reserves a
-// request's bytes before submitting it and accounts them until the brick is filed or dropped.
+// like the whole-volume upload and measures the brick's value range (and, asked, its exact
+// occupancy cells); the finished bricks wait for the render thread to collect them. The loader
+// owns no budget: BrickCache reserves a request's bytes before submitting it and accounts them
+// until the brick is filed or dropped.
 // Queued requests can be cancelled (a newer frame's list replaces them); a request whose volume
 // is gone when a worker reaches it is dropped unread. Thread-safe; no GL.
 #include <condition_variable>
@@ -20,6 +21,7 @@
 
 #include "core/result.hpp"
 #include "core/volume.hpp"
+#include "render/streamed_brick_ranges.hpp"
 
 namespace fluocast::render {
 
@@ -29,6 +31,10 @@ struct BrickLoadRequest {
   glm::ivec3 origin{0};
   glm::ivec3 size{0};
   std::size_t bytes = 0;  // size.x*size.y*size.z*bytes per voxel, reserved by the caller
+  // > 0: also the brick's exact occupancy cells of this edge (streamed_brick_ranges.hpp
+  // BrickCells, `cell_bytes` of them, reserved too), computed here rather than on the render thread.
+  int cell_size = 0;
+  std::size_t cell_bytes = 0;
 };
 
 struct BrickLoadResult {
@@ -38,6 +44,7 @@ struct BrickLoadResult {
   core::Status status;   // a failed read (the message names what failed, never a path)
   std::shared_ptr<const std::vector<std::byte>> data;
   float range[2] = {0.0f, 0.0f};  // brick_value_ranges' units
+  std::shared_ptr<const BrickCells> cells;  // with a cell_size: the brick's exact cells
 };
 
 class BrickLoader {

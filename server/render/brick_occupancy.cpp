@@ -1,6 +1,7 @@
 #include "render/brick_occupancy.hpp"
 
 #include <algorithm>
+#include <utility>
 
 #include <glm/gtc/type_ptr.hpp>
 
@@ -14,7 +15,10 @@ namespace {
 constexpr std::size_t kMaxVolumes = 32;  // cell sets remembered (one per channel volume)
 }
 
-BrickOccupancy::BrickOccupancy(SkipRule rule, bool count_skipped_samples) : rule_(rule) {
+BrickOccupancy::BrickOccupancy(SkipRule rule, bool count_skipped_samples, std::size_t worker_min_voxels,
+                               CellWorkerHooks hooks)
+    : rule_(rule), worker_min_voxels_(worker_min_voxels), worker_(kMaxChannels, std::move(hooks)) {
+  computed_.reserve(kMaxChannels);
   if (count_skipped_samples) {
     counter_ = gpu::Buffer::create();
     const GLuint zero = 0;
@@ -33,6 +37,14 @@ const BrickOccupancy::Cells* BrickOccupancy::cells_of(const std::shared_ptr<cons
     drop_expired();
     Cells cells;
     cells.owner = volume;
+    const bool on_worker = !volume->is_streamed() && volume->voxel_count() >= worker_min_voxels_;
+    if (on_worker) {
+      // No cells until the worker's arrive (begin_frame); a full worker is asked at a later pass.
+      cells.size = occupancy_brick_size(volume->dims());
+      cells.dims = (volume->dims() + (cells.size - 1)) / cells.size;
+      cells.computing = ++tickets_;
+      if (!worker_.submit(CellJob{cells.computing, volume, cells.size})) return nullptr;
+    }
     // A streamed volume's cells come from its reader's range grid (none without one: its passes
     // skip only whole bricks), of the in-memory channels' size up to 2048x2048x256, so a pass
     // mixing both reads one grid.
@@ -40,14 +52,20 @@ const BrickOccupancy::Cells* BrickOccupancy::cells_of(const std::shared_ptr<cons
     const glm::ivec3 d = (volume->dims() + (cells.size - 1)) / cells.size;
     const std::size_t new_bytes = static_cast<std::size_t>(d.x) * d.y * d.z * 2 * sizeof(float);
     // Bounded in bytes too: streamed timepoints hold no voxels, so a store may keep many alive.
+    // Cells being computed are kept (at most one computation per volume).
     while (!cells_.empty() && (cells_.size() >= kMaxVolumes || cell_bytes() + new_bytes > kMaxCellBytes)) {
-      const auto oldest = std::min_element(cells_.begin(), cells_.end(),
-                                           [](const auto& a, const auto& b) { return a.second.last_use < b.second.last_use; });
-      if (oldest->second.last_use > pass_start_) break;  // the pass being begun holds these
+      auto oldest = cells_.end();
+      for (auto c = cells_.begin(); c != cells_.end(); ++c) {
+        if (c->second.computing == 0 && (oldest == cells_.end() || c->second.last_use < oldest->second.last_use)) oldest = c;
+      }
+      if (oldest == cells_.end() || oldest->second.last_use > pass_start_) break;  // the pass being begun holds these
       cells_.erase(oldest);
     }
-    cells.min_max = volume->is_streamed() ? streamed_cell_min_max(*volume, cells.size, cells.dims)
-                                          : brick_min_max(*volume, cells.size, cells.dims);
+    if (volume->is_streamed()) {
+      cells.min_max = streamed_cell_min_max(*volume, cells.size, cells.dims);
+    } else if (!on_worker) {
+      cells.min_max = brick_min_max(*volume, cells.size, cells.dims);
+    }
     cells.revision = ++cells_made_;
     it = cells_.emplace(volume.get(), std::move(cells)).first;
   }
@@ -56,7 +74,7 @@ const BrickOccupancy::Cells* BrickOccupancy::cells_of(const std::shared_ptr<cons
 }
 
 void BrickOccupancy::refine(const std::shared_ptr<const core::Volume>& volume, const BrickLayout& layout, int index,
-                            std::span<const std::byte> bytes) {
+                            const BrickCells& exact) {
   auto it = cells_.find(volume.get());
   if (it == cells_.end() || it->second.owner.expired() || it->second.min_max.empty()) return;
   Cells& c = it->second;
@@ -67,11 +85,33 @@ void BrickOccupancy::refine(const std::shared_ptr<const core::Volume>& volume, c
   auto& done = c.refined[static_cast<std::size_t>(index)];
   if (done != 0) return;  // a re-upload (evicted from the GPU): its cells are exact already
   done = 1;
-  exact_cells_from_brick(c.min_max, c.dims, c.size, *volume, layout.bricks[static_cast<std::size_t>(index)], bytes);
+  apply_brick_cells(c.min_max, c.dims, c.size, exact);
   c.refined_since = true;
 }
 
+void BrickOccupancy::take_computed_cells() {
+  computed_.clear();
+  worker_.collect(computed_);
+  for (CellResult& result : computed_) {
+    const auto it = std::find_if(cells_.begin(), cells_.end(),
+                                 [&](const auto& entry) { return entry.second.computing == result.ticket; });
+    if (it == cells_.end()) continue;  // dropped meanwhile (its volume went away)
+    Cells& c = it->second;
+    c.computing = 0;
+    if (c.owner.expired()) continue;  // cancelled: drop_expired erases it
+    if (result.min_max.empty()) {  // cancelled while the volume looked unused: ask again
+      cells_.erase(it);
+      continue;
+    }
+    c.min_max = std::move(result.min_max);
+    c.dims = result.dims;
+    c.revision = ++cells_made_;  // the passes that skipped only whole bricks build their grids now
+  }
+  computed_.clear();
+}
+
 void BrickOccupancy::begin_frame() {
+  take_computed_cells();
   const auto now = std::chrono::steady_clock::now();
   for (auto& [key, c] : cells_) {
     if (!c.refined_since) continue;
@@ -85,7 +125,11 @@ void BrickOccupancy::begin_frame() {
 
 std::size_t BrickOccupancy::cell_bytes() const {
   std::size_t bytes = 0;
-  for (const auto& [key, c] : cells_) bytes += c.min_max.size() * sizeof(float);
+  for (const auto& [key, c] : cells_) {
+    // Cells being computed count as the bytes they will hold.
+    const std::size_t coming = c.computing != 0 ? static_cast<std::size_t>(c.dims.x) * c.dims.y * c.dims.z * 2 : 0;
+    bytes += std::max(c.min_max.size(), coming) * sizeof(float);
+  }
   return bytes;
 }
 
@@ -104,8 +148,11 @@ bool BrickOccupancy::begin_pass(const FrameSetup& f,
   std::array<const Cells*, kMaxChannels> cells{};
   OccupancyInputs inputs;
   pass_start_ = clock_;
+  // Every channel's cells are asked for first: the worker computes those missing together.
   for (int i = first; i < first + count; ++i) {
     cells[static_cast<std::size_t>(i)] = cells_of(volumes[static_cast<std::size_t>(i)]);
+  }
+  for (int i = first; i < first + count; ++i) {
     const Cells* c = cells[static_cast<std::size_t>(i)];
     const Cells* c0 = cells[static_cast<std::size_t>(first)];
     if (c == nullptr || c->size != c0->size || c->dims != c0->dims) return none();

@@ -7,7 +7,9 @@
 // (same sample positions: the image does not change). Streamed volumes (their voxels are never
 // all on the host) get conservative cells from their reader's open-time range grid
 // (streamed_brick_ranges.hpp), made exact brick by brick as bricks are uploaded (refine);
-// without a grid their passes skip only whole bricks. GL thread only.
+// without a grid their passes skip only whole bricks. In-memory channels of many voxels get
+// their cells from a CellWorker: until they arrive (begin_frame) their passes skip only whole
+// bricks. GL thread only.
 #include <array>
 #include <chrono>
 #include <cstddef>
@@ -21,9 +23,11 @@
 #include "gpu/gl_objects.hpp"
 #include "gpu/shader_library.hpp"
 #include "render/brick_layout.hpp"
+#include "render/cell_worker.hpp"
 #include "render/frame_setup.hpp"
 #include "render/occupancy_grid.hpp"
 #include "render/occupancy_texture.hpp"
+#include "render/streamed_brick_ranges.hpp"
 
 namespace fluocast::render {
 
@@ -32,7 +36,10 @@ class BrickOccupancy {
   // `rule`: the whole path's (occupancy_grid.hpp; a brick skips when enough of its part of the
   // pass's grid is empty). `count_skipped_samples` (tests): the passes count skipped samples
   // with a shader atomic.
-  BrickOccupancy(SkipRule rule, bool count_skipped_samples);
+  // In-memory channels of `worker_min_voxels` voxels or more get their cells from a worker
+  // (`hooks`: tests'); smaller ones on their first pass.
+  BrickOccupancy(SkipRule rule, bool count_skipped_samples, std::size_t worker_min_voxels = std::size_t{1} << 21,
+                 CellWorkerHooks hooks = {});
   BrickOccupancy(const BrickOccupancy&) = delete;
   BrickOccupancy& operator=(const BrickOccupancy&) = delete;
 
@@ -43,12 +50,13 @@ class BrickOccupancy {
   // no brick skips then.
   bool begin_pass(const FrameSetup& f, const std::array<std::shared_ptr<const core::Volume>, kMaxChannels>& volumes,
                   int first, int count);
-  // A streamed channel's brick `index` of `layout` was uploaded from `bytes` (its texture box,
-  // BrickCache::acquire's uploaded_bytes): the cells whose reach lies in it become exact (the
-  // grid-derived ones reach past them). They take effect at the next begin_frame.
+  // A streamed channel's brick `index` of `layout` was uploaded with its exact cells (computed
+  // where it was read: BrickCache::acquire's uploaded_cells): they replace the grid-derived ones
+  // (which reach past them), a copy. They take effect at the next begin_frame.
   void refine(const std::shared_ptr<const core::Volume>& volume, const BrickLayout& layout, int index,
-              std::span<const std::byte> bytes);
-  // Once per frame, before its passes: cells refined since they were last renewed get a new
+              const BrickCells& exact);
+  // Once per frame, before its passes: cells computed by the worker are taken in (with a new
+  // revision); cells refined since they were last renewed get a new
   // revision (their passes rebuild their grids), at most once a frame and, after the first time,
   // no sooner than kRefreshNsPerCell per cell since the last: a grid of 2M cells (2048x2048x256)
   // takes 17-29 ms to rebuild on llvmpipe's host, so while bricks stream in the rebuilds take at
@@ -87,8 +95,10 @@ class BrickOccupancy {
     int refined_core = 0;
     bool refined_since = false;
     std::chrono::steady_clock::time_point renewed{};  // when refined cells last got a revision (never: epoch)
+    std::uint64_t computing = 0;  // the worker's ticket while it computes these cells (0: none)
   };
   const Cells* cells_of(const std::shared_ptr<const core::Volume>& volume);
+  void take_computed_cells();
 
   SkipRule rule_;
   std::unordered_map<const core::Volume*, Cells> cells_;
@@ -100,6 +110,10 @@ class BrickOccupancy {
   std::vector<std::uint8_t> scratch_;  // merging cells (capacity kept)
   gpu::Buffer counter_;
   const gpu::ShaderProgram* pass_program_ = nullptr;
+  const std::size_t worker_min_voxels_;
+  std::uint64_t tickets_ = 0;
+  std::vector<CellResult> computed_;  // collected from the worker (capacity kept)
+  CellWorker worker_;  // last: stopped and joined before the cells it would fill go
 };
 
 }  // namespace fluocast::render

@@ -58,7 +58,9 @@ core::Result<std::unique_ptr<BrickRenderer>> BrickRenderer::create(gpu::ShaderLi
     // The whole path's rule (occupancy_grid.hpp); counting tests skip wherever a cell is empty.
     const SkipRule rule =
         skip_rule_for(reinterpret_cast<const char*>(glGetString(GL_RENDERER)), options.count_skipped_samples);
-    r->occupancy_ = std::make_unique<BrickOccupancy>(rule, options.count_skipped_samples);
+    r->occupancy_ = std::make_unique<BrickOccupancy>(rule, options.count_skipped_samples, options.cells_on_worker_min_voxels,
+                                                     CellWorkerHooks{options.cell_worker_gate, options.cell_worker_posted});
+    r->cache_.set_exact_cells(true);  // the streamed bricks' cells come from the loader's threads
   }
   r->empty_vao_ = gpu::VertexArray::create();
   r->channel_ubo_ = gpu::Buffer::create();
@@ -372,12 +374,12 @@ core::Status BrickRenderer::draw_bricks(const gpu::ShaderProgram& rp, const Fram
                               ? &block_bricks_[static_cast<std::size_t>(i)]->ranges[static_cast<std::size_t>(index) * 2]
                               : nullptr;
       // Its host bytes, when uploaded now, make the cells over it exact (the grid's reach past them).
-      auto* uploaded = read_range != nullptr && occupancy_ ? &uploaded_bytes_ : nullptr;
+      auto* uploaded = read_range != nullptr && occupancy_ ? &uploaded_cells_ : nullptr;
       auto texture = cache_.acquire(block_volumes_[static_cast<std::size_t>(i)], layout, index, read_range, uploaded);
       if (!texture) return texture.error();
-      if (uploaded_bytes_) {
-        occupancy_->refine(block_volumes_[static_cast<std::size_t>(i)], layout, index, *uploaded_bytes_);
-        uploaded_bytes_.reset();
+      if (uploaded_cells_) {
+        occupancy_->refine(block_volumes_[static_cast<std::size_t>(i)], layout, index, *uploaded_cells_);
+        uploaded_cells_.reset();
       }
       glBindTextureUnit(static_cast<GLuint>(i), texture.value());
       glBindSampler(static_cast<GLuint>(i), sampler_.id());

@@ -9,9 +9,12 @@
 // cache evict bricks already drawn in the same frame, so any budget >= one brick per channel
 // renders. GL thread only.
 #include <array>
+#include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <list>
 #include <memory>
+#include <stop_token>
 #include <unordered_map>
 #include <vector>
 
@@ -37,6 +40,11 @@ struct BrickRendererOptions {
   // whole path's, same software-rasterizer rule); count_skipped_samples (tests) counts them.
   bool skip_empty_space = true;
   bool count_skipped_samples = false;
+  // RenderThreadOptions' fields of these names: the cells of in-memory channels of this many
+  // voxels or more come from a worker (BrickOccupancy), and the tests' hooks on it.
+  std::size_t cells_on_worker_min_voxels = std::size_t{1} << 21;
+  std::function<void(std::stop_token)> cell_worker_gate;
+  std::function<void()> cell_worker_posted;
 };
 
 struct BrickFrameStats {
@@ -207,7 +215,7 @@ class BrickRenderer {
   GLuint last_view_image_ = 0;  // the last frame's view image (a target's or a cached layer's)
   std::uint64_t last_key_ = kUncachedKey;
   std::unique_ptr<BrickOccupancy> occupancy_;  // in-brick empty-space skipping (cells, GL grid, counter)
-  std::shared_ptr<const std::vector<std::byte>> uploaded_bytes_;  // a streamed brick uploaded now (refines its cells)
+  std::shared_ptr<const BrickCells> uploaded_cells_;  // a streamed brick's, uploaded now (refines its channel's cells)
 };
 
 }  // namespace fluocast::render

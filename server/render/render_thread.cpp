@@ -236,6 +236,9 @@ class GlRenderThread final : public RenderThread {
     brick_options.layer_cache_bytes = options_.layer_cache_mb * 1024u * 1024u;
     brick_options.skip_empty_space = options_.skip_empty_space;
     brick_options.count_skipped_samples = options_.count_skipped_samples;
+    brick_options.cells_on_worker_min_voxels = options_.cells_on_worker_min_voxels;
+    brick_options.cell_worker_gate = options_.cell_worker_gate;
+    brick_options.cell_worker_posted = options_.cell_worker_posted;
     auto bricks = BrickRenderer::create(*gl.shaders, brick_options);
     if (!bricks) {
       started.set_value(bricks.error());

@@ -28,6 +28,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <stop_token>
 #include <string_view>
 #include <vector>
 
@@ -106,6 +107,15 @@ struct RenderThreadOptions {
   // measure it. count_skipped_samples (tests) counts skipped samples with a shader atomic.
   bool skip_empty_space = true;
   bool count_skipped_samples = false;
+  // In-memory bricked channels of at least this many voxels get their occupancy cells (a pass
+  // over every voxel: seconds at 2 GiB) on a worker thread, not the render thread: their first
+  // frames skip only whole bricks (same image) and later ones pick the cells up. Smaller ones
+  // take milliseconds and are computed on their first pass.
+  std::size_t cells_on_worker_min_voxels = std::size_t{1} << 21;
+  // Tests: `cell_worker_gate` runs on that worker before each computation (it may block until its
+  // stop_token is requested, at shutdown); `cell_worker_posted` after its cells are handed back.
+  std::function<void(std::stop_token)> cell_worker_gate;
+  std::function<void()> cell_worker_posted;
   // Float layer images kept between frames (2D-only changes and unchanged layers are not re-cast).
   // At most this much plus one frame's layers; 0 keeps only the latest frame's.
   std::size_t layer_cache_mb = 256;

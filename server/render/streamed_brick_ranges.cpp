@@ -6,6 +6,7 @@
 #include <limits>
 
 #include <glm/common.hpp>
+#include <glm/vector_relational.hpp>
 #include <glm/vec3.hpp>
 
 #include "core/value_range_grid.hpp"
@@ -116,44 +117,82 @@ std::vector<float> streamed_cell_min_max(const core::Volume& volume, int cell_si
   return out;
 }
 
-void exact_cells_from_brick(std::vector<float>& min_max, glm::ivec3 cell_dims, int cell_size, const core::Volume& volume,
-                            const Brick& brick, std::span<const std::byte> bytes) {
-  if (cell_size <= 0 || bytes.size() != brick.tex_voxels() * core::bytes_per_voxel(volume.type()) ||
-      min_max.size() != static_cast<std::size_t>(cell_dims.x) * cell_dims.y * cell_dims.z * 2) {
-    return;
+namespace {
+
+// The cells whose reach [b*c, min(b*(c + 1), d - 1)] lies inside the texture box [tex_lo,
+// tex_hi): those over the core (the apron holds the voxel past it; at the volume's far faces the
+// reach is clamped). Empty (a count of 0 on some axis) when there are none.
+void cells_inside(glm::ivec3 d, int b, glm::ivec3 tex_lo, glm::ivec3 tex_hi, glm::ivec3& first, glm::ivec3& count) {
+  const glm::ivec3 cell_dims = (d + (b - 1)) / b;
+  for (int a = 0; a < 3; ++a) {
+    first[a] = (tex_lo[a] + b - 1) / b;
+    const int last = std::min(cell_dims[a] - 1, tex_hi[a] >= d[a] ? cell_dims[a] - 1 : (tex_hi[a] - 1) / b - 1);
+    count[a] = std::max(0, last - first[a] + 1);
   }
+}
+
+}  // namespace
+
+std::size_t exact_brick_cells_bytes(glm::ivec3 dims, int cell_size, glm::ivec3 tex_lo, glm::ivec3 tex_size) {
+  if (cell_size <= 0) return 0;
+  glm::ivec3 first, count;
+  cells_inside(dims, cell_size, tex_lo, tex_lo + tex_size, first, count);
+  return static_cast<std::size_t>(count.x) * count.y * count.z * 2 * sizeof(float);
+}
+
+BrickCells exact_brick_cells(const core::Volume& volume, int cell_size, glm::ivec3 tex_lo, glm::ivec3 size,
+                             std::span<const std::byte> bytes) {
+  BrickCells out;
+  const std::size_t voxels = static_cast<std::size_t>(size.x) * size.y * size.z;
+  if (cell_size <= 0 || bytes.size() != voxels * core::bytes_per_voxel(volume.type())) return out;
   const glm::ivec3 d = volume.dims();
   const int b = cell_size;
-  // Cells whose reach [b*c, min(b*(c + 1), d - 1)] lies inside the texture box: those over the
-  // core (the apron holds the voxel past it; at the volume's far faces the reach is clamped).
-  glm::ivec3 first_cell, last_cell;
-  for (int a = 0; a < 3; ++a) {
-    first_cell[a] = (brick.tex_lo[a] + b - 1) / b;
-    last_cell[a] = std::min(cell_dims[a] - 1, brick.tex_hi[a] >= d[a] ? cell_dims[a] - 1 : (brick.tex_hi[a] - 1) / b - 1);
-  }
+  out.cell_size = b;
+  cells_inside(d, b, tex_lo, tex_lo + size, out.first, out.count);
+  out.min_max.resize(static_cast<std::size_t>(out.count.x) * out.count.y * out.count.z * 2);
   const SpanToStored to_stored(volume);
-  const glm::ivec3 size = brick.tex_size();
-  for (int z = first_cell.z; z <= last_cell.z; ++z)
-    for (int y = first_cell.y; y <= last_cell.y; ++y)
-      for (int x = first_cell.x; x <= last_cell.x; ++x) {
+  std::size_t cell = 0;
+  for (int z = out.first.z; z < out.first.z + out.count.z; ++z)
+    for (int y = out.first.y; y < out.first.y + out.count.y; ++y)
+      for (int x = out.first.x; x < out.first.x + out.count.x; ++x, cell += 2) {
         const glm::ivec3 first = glm::ivec3(x, y, z) * b;
         const glm::ivec3 last = glm::min(first + b, d - 1);
         std::array<float, 2> r{};
         switch (volume.type()) {
           case core::DataType::kU8:
-            r = box_range(reinterpret_cast<const std::uint8_t*>(bytes.data()), brick.tex_lo, size, first, last, to_stored.unit);
+            r = box_range(reinterpret_cast<const std::uint8_t*>(bytes.data()), tex_lo, size, first, last, to_stored.unit);
             break;
           case core::DataType::kU16:
-            r = box_range(reinterpret_cast<const std::uint16_t*>(bytes.data()), brick.tex_lo, size, first, last, to_stored.unit);
+            r = box_range(reinterpret_cast<const std::uint16_t*>(bytes.data()), tex_lo, size, first, last, to_stored.unit);
             break;
           case core::DataType::kF32:
-            r = box_range(reinterpret_cast<const float*>(bytes.data()), brick.tex_lo, size, first, last, to_stored.unit);
+            r = box_range(reinterpret_cast<const float*>(bytes.data()), tex_lo, size, first, last, to_stored.unit);
             break;
         }
-        const std::size_t cell = ((static_cast<std::size_t>(z) * cell_dims.y + y) * cell_dims.x + x) * 2;
-        min_max[cell] = r[0];
-        min_max[cell + 1] = r[1];
+        out.min_max[cell] = r[0];
+        out.min_max[cell + 1] = r[1];
       }
+  return out;
+}
+
+void apply_brick_cells(std::vector<float>& min_max, glm::ivec3 cell_dims, int cell_size, const BrickCells& cells) {
+  const glm::ivec3 end = cells.first + cells.count;
+  if (cells.cell_size != cell_size || cells.min_max.empty() || glm::any(glm::greaterThan(end, cell_dims)) ||
+      min_max.size() != static_cast<std::size_t>(cell_dims.x) * cell_dims.y * cell_dims.z * 2) {
+    return;
+  }
+  const std::size_t row = static_cast<std::size_t>(cells.count.x) * 2;
+  const float* from = cells.min_max.data();
+  for (int z = cells.first.z; z < end.z; ++z)
+    for (int y = cells.first.y; y < end.y; ++y, from += row) {
+      const std::size_t at = ((static_cast<std::size_t>(z) * cell_dims.y + y) * cell_dims.x + cells.first.x) * 2;
+      std::copy(from, from + row, min_max.begin() + static_cast<std::ptrdiff_t>(at));
+    }
+}
+
+void exact_cells_from_brick(std::vector<float>& min_max, glm::ivec3 cell_dims, int cell_size, const core::Volume& volume,
+                            const Brick& brick, std::span<const std::byte> bytes) {
+  apply_brick_cells(min_max, cell_dims, cell_size, exact_brick_cells(volume, cell_size, brick.tex_lo, brick.tex_size(), bytes));
 }
 
 }  // namespace fluocast::render

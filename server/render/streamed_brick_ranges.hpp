@@ -33,10 +33,27 @@ int streamed_cell_size(glm::ivec3 dims);
 // here is empty. Empty (and `cell_dims` 0) when the source has no grid.
 std::vector<float> streamed_cell_min_max(const core::Volume& volume, int cell_size, glm::ivec3& cell_dims);
 
-// Makes exact the cells of `min_max` (streamed_cell_min_max's: `cell_dims` cells of `cell_size`
-// over `volume`) whose reach lies inside `brick`'s texture box, from the box's voxels `bytes`
-// (x fastest, floats mapped like the upload: BrickCache's host copy): the cells over its core.
-// Other cells are left alone; nothing is set when `bytes` is not the box's size.
+// The exact cells (streamed_cell_min_max's, of `cell_size` over `volume`) whose reach lies inside a
+// brick's texture box: the cells over its core. Computed where the box's bytes are read (the
+// brick loader's threads), carried with the brick and written into the channel's cells when it
+// is uploaded (apply_brick_cells: a copy).
+struct BrickCells {
+  int cell_size = 0;
+  glm::ivec3 first{0};  // the first cell
+  glm::ivec3 count{0};  // cells per axis (0: none)
+  std::vector<float> min_max;  // (min, max) per cell, x fastest
+  std::size_t byte_size() const { return min_max.size() * sizeof(float); }
+};
+// `bytes`: the box [tex_lo, tex_lo + tex_size) x fastest, floats mapped like the upload
+// (BrickCache's host copy). None when `bytes` is not the box's size.
+BrickCells exact_brick_cells(const core::Volume& volume, int cell_size, glm::ivec3 tex_lo, glm::ivec3 tex_size,
+                             std::span<const std::byte> bytes);
+// Their bytes, before the box is read (the host budget reserves them with the brick).
+std::size_t exact_brick_cells_bytes(glm::ivec3 dims, int cell_size, glm::ivec3 tex_lo, glm::ivec3 tex_size);
+// Writes `cells` into `min_max` (`cell_dims` cells of `cell_size`); nothing when the sizes differ.
+void apply_brick_cells(std::vector<float>& min_max, glm::ivec3 cell_dims, int cell_size, const BrickCells& cells);
+
+// Both in one (tests): makes exact the cells of `min_max` over `brick`'s core from its box's `bytes`.
 void exact_cells_from_brick(std::vector<float>& min_max, glm::ivec3 cell_dims, int cell_size, const core::Volume& volume,
                             const Brick& brick, std::span<const std::byte> bytes);
 

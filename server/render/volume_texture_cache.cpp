@@ -84,7 +84,8 @@ int occupancy_brick_size(glm::ivec3 dims) {
   return kBrickSize;
 }
 
-std::vector<float> brick_min_max(const core::Volume& volume, int brick_size, glm::ivec3& brick_dims) {
+std::vector<float> brick_min_max(const core::Volume& volume, int brick_size, glm::ivec3& brick_dims,
+                                 const std::function<bool()>& cancelled) {
   const glm::ivec3 d = volume.dims();
   brick_dims = (d + (brick_size - 1)) / brick_size;
   std::vector<float> out(static_cast<std::size_t>(brick_dims.x) * brick_dims.y * brick_dims.z * 2);
@@ -95,6 +96,10 @@ std::vector<float> brick_min_max(const core::Volume& volume, int brick_size, glm
   const float max_finite = static_cast<float>(std::max(volume.max_value(), 0.0));
   // Voxel v is read by samples in bricks floor((v - 1) / B) .. floor(v / B) (its filter support).
   for (int z = 0; z < d.z; ++z) {
+    if (cancelled && cancelled()) {
+      brick_dims = glm::ivec3(0);
+      return {};
+    }
     const int bz0 = std::max(0, (z - 1) / brick_size), bz1 = std::min(brick_dims.z - 1, z / brick_size);
     for (int y = 0; y < d.y; ++y) {
       const int by0 = std::max(0, (y - 1) / brick_size), by1 = std::min(brick_dims.y - 1, y / brick_size);

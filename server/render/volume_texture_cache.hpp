@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <unordered_map>
 #include <vector>
@@ -46,8 +47,10 @@ struct ChannelTexture {
 };
 
 // Brick min/max of one volume (exposed for tests): bricks(b) covers voxels [Bb, Bb + B] per axis
-// for brick edge B = brick_size.
-std::vector<float> brick_min_max(const core::Volume& volume, int brick_size, glm::ivec3& brick_dims);
+// for brick edge B = brick_size. `cancelled` (a worker's: BrickOccupancy) is asked once per z
+// slice; when it says true the result is empty (and `brick_dims` 0).
+std::vector<float> brick_min_max(const core::Volume& volume, int brick_size, glm::ivec3& brick_dims,
+                                 const std::function<bool()>& cancelled = {});
 
 class VolumeTextureCache {
  public:

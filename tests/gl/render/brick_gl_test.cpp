@@ -1,13 +1,18 @@
 // Bricked rendering (issue #9): a volume forced into many small bricks renders like the whole
 // volume (every mode, projection, mix, gradients, clipping); a volume twice the GPU budget renders
 // with the budget respected (brick LRU counters); bricks empty under the TF are never uploaded.
+#include <atomic>
+#include <chrono>
 #include <cstdio>
 #include <functional>
 #include <future>
+#include <semaphore>
+#include <stop_token>
 #include <string>
 #include <thread>
 
 #include "gl_test_support.hpp"
+#include "gpu/gl_objects.hpp"
 #include "reference/render/reference_raycaster.hpp"
 #include "render/brick_layout.hpp"
 #include "render/compute.hpp"
@@ -249,6 +254,108 @@ TEST(Bricking, EmptySpaceSkippingInsideBricksKeepsTheImage) {
   EXPECT_EQ(plain->stats().brick_passes_skipping, 0u);
   EXPECT_EQ(skipping->stats().gl_errors, 0u);
   EXPECT_FALSE(log->contains("GL error"));
+}
+
+// The occupancy cells of an in-memory bricked channel come from a worker (issue #9: time to first
+// frame): held at the worker's gate, the first frames return without them and skip only whole
+// bricks; once they are posted the next frame builds the pass's grid once and skips inside bricks.
+// Every image equals the one rendered without skipping.
+TEST(Bricking, InBrickCellsComeFromAWorkerAndTheFirstFrameDoesNotWaitForThem) {
+  std::counting_semaphore<64> gate_open(0), posted(0);
+  std::atomic<int> reached = 0;
+  RenderThreadOptions bricked;
+  bricked.brick_size = 16;
+  bricked.cells_on_worker_min_voxels = 0;  // the demo's channels are small
+  bricked.cell_worker_gate = [&](std::stop_token stop) {
+    ++reached;
+    std::stop_callback wake(stop, [&] { gate_open.release(); });  // shutdown opens it
+    gate_open.acquire();
+  };
+  bricked.cell_worker_posted = [&] { posted.release(); };
+  testing::SkippingAndPlain threads(bricked);
+  ASSERT_TRUE(threads.skipping && threads.plain);
+  RenderThread& skipping = *threads.skipping;
+  RenderThread& plain = *threads.plain;
+  core::DemoOptions demo;
+  demo.dims = {64, 64, 32};
+  const auto dataset = core::make_demo_dataset(demo);
+  const auto tp = dataset->timepoint(0).value();
+  const int channels = static_cast<int>(tp->channels.size());
+  core::Scene scene = make_default_scene(dataset->info(), 1.0);
+  core::orbit(scene.view.camera, 0.4, 0.7);
+  for (auto& ch : scene.channels) {
+    ch.low_threshold = 0.3f;
+    ch.soft_threshold = 0.05f;
+  }
+  const auto frame = [&](const char* name, bool skips_inside) {
+    ++scene.revision;
+    const RenderStats before = skipping.stats();
+    auto a = render_sync(skipping, tp, scene, 40, 40);
+    auto b = render_sync(plain, tp, scene, 40, 40);
+    ASSERT_TRUE(a.ok() && b.ok()) << name;
+    const RenderStats after = skipping.stats();
+    EXPECT_EQ(after.bricked_frames, before.bricked_frames + 1) << name;
+    if (skips_inside) {
+      EXPECT_GT(after.brick_passes_skipping - before.brick_passes_skipping, 0u) << name;
+      EXPECT_GT(after.samples_skipped - before.samples_skipped, 1000u) << name;
+    } else {
+      EXPECT_EQ(after.brick_passes_skipping, before.brick_passes_skipping) << name;
+      EXPECT_EQ(after.samples_skipped, before.samples_skipped) << name;
+      EXPECT_EQ(after.occupancy_builds, before.occupancy_builds) << name;
+    }
+    EXPECT_EQ(a.value()->rgba, b.value()->rgba) << name;
+  };
+  frame("first frame, the cells held at the gate", false);
+  EXPECT_GE(reached.load(), 1) << "the first frame returned while its cells were being computed";
+  core::orbit(scene.view.camera, 0.2, 0.1);
+  frame("second frame, still held", false);
+  for (int i = 0; i < channels; ++i) gate_open.release();
+  for (int i = 0; i < channels; ++i) {
+    ASSERT_TRUE(posted.try_acquire_for(std::chrono::seconds(60))) << "channel " << i << "'s cells";
+  }
+  EXPECT_EQ(reached.load(), channels) << "one computation per channel volume";
+  const RenderStats before = skipping.stats();
+  core::orbit(scene.view.camera, 0.2, 0.1);
+  frame("the cells arrived", true);
+  EXPECT_EQ(skipping.stats().occupancy_builds, before.occupancy_builds + 1) << "the grid is built once";
+  core::orbit(scene.view.camera, 0.3, 0.0);
+  frame("orbit", true);
+  EXPECT_EQ(skipping.stats().occupancy_builds, before.occupancy_builds + 1) << "and kept";
+  EXPECT_EQ(reached.load(), channels) << "the cells are not computed again";
+  EXPECT_EQ(skipping.stats().gl_errors, 0u);
+}
+
+// Destroying the render thread while the worker computes (held at its gate, or over a larger
+// volume) returns and leaves no GL object behind.
+TEST(Bricking, DestroyingWhileCellsAreComputedIsClean) {
+  for (bool held : {true, false}) {
+    {
+      // Held: the gate opens only at shutdown. Computing: it opens once the first frame is done,
+      // and the thread is destroyed right after, while the worker goes through 24 MiB of voxels.
+      std::counting_semaphore<64> gate_open(0);
+      RenderThreadOptions bricked;
+      bricked.brick_size = held ? 16 : 64;
+      bricked.cells_on_worker_min_voxels = 0;
+      bricked.cell_worker_gate = [&](std::stop_token stop) {
+        std::stop_callback wake(stop, [&] { gate_open.release(); });
+        gate_open.acquire();
+      };
+      auto log = std::make_shared<CapturedLog>();
+      auto thread = testing::start_thread(log, bricked);
+      ASSERT_NE(thread, nullptr);
+      core::DemoOptions options;
+      options.dims = held ? glm::ivec3(64, 64, 32) : glm::ivec3(256, 256, 128);
+      auto dataset = core::make_demo_dataset(options);
+      auto tp = dataset->timepoint(0).value();
+      core::Scene scene = make_default_scene(dataset->info(), 1.0);
+      for (auto& ch : scene.channels) ch.low_threshold = 0.3f;
+      ASSERT_TRUE(render_sync(*thread, tp, scene, 24, 24).ok());
+      EXPECT_EQ(thread->stats().brick_passes_skipping, 0u) << "no cells yet";
+      if (!held) gate_open.release(64);
+      thread.reset();
+    }
+    EXPECT_EQ(gpu::live_gl_objects(), 0) << (held ? "held" : "computing");
+  }
 }
 
 // A 128x128x64 u16 volume (2 MiB) under a 1 MiB budget is bricked automatically; the LRU keeps the

@@ -16,6 +16,7 @@
 
 #include "core/value_range_grid.hpp"
 #include "render/brick_layout.hpp"
+#include "render/brick_loader.hpp"
 #include "render/brick_occupancy.hpp"
 #include "reference/render/reference_cells.hpp"
 #include "render/streamed_brick_ranges.hpp"
@@ -34,11 +35,13 @@ class UnreadSource final : public core::VoxelSource {
 };
 
 // A streamed copy of `dense` whose source carries the range grid of its voxels (as a reader's open pass makes it).
-std::shared_ptr<core::Volume> surveyed_copy(const core::Volume& dense) {
+// `voxels`: where its reads go (none: it must not be read).
+std::shared_ptr<core::Volume> surveyed_copy(const core::Volume& dense, std::shared_ptr<const core::VoxelSource> voxels = nullptr) {
   auto grid = std::make_shared<core::ValueRangeGrid>(dense.dims(), dense.type());
   grid->merge_box({0, 0, 0}, dense.dims(), dense.bytes());
-  auto source = std::make_shared<core::SurveyedSource>(std::make_shared<UnreadSource>(),
-                                                       glm::ivec3(dense.dims().x, dense.dims().y, 1), std::move(grid));
+  if (!voxels) voxels = std::make_shared<UnreadSource>();
+  auto source = std::make_shared<core::SurveyedSource>(std::move(voxels), glm::ivec3(dense.dims().x, dense.dims().y, 1),
+                                                       std::move(grid));
   auto v = std::make_shared<core::Volume>(core::Volume::streamed(dense.dims(), dense.type(), dense.spacing_um(), source));
   v->set_range(dense.min_value(), dense.max_value());
   return v;
@@ -200,6 +203,71 @@ TEST(StreamedCells, EveryBrickReadMakesTheCellsExact) {
       }
       EXPECT_GT(tighter, 0u) << "the grid's cells reach past; the exact ones do not";
     }
+  }
+}
+
+// Reads the voxels of an in-memory volume (a streamed twin of it).
+class DenseSource final : public core::VoxelSource {
+ public:
+  explicit DenseSource(std::shared_ptr<const core::Volume> dense) : dense_(std::move(dense)) {}
+  core::Status read_box(glm::ivec3 origin, glm::ivec3 size, std::span<std::byte> out) const override {
+    return dense_->read_box(origin, size, out);
+  }
+
+ private:
+  std::shared_ptr<const core::Volume> dense_;
+};
+
+// The exact cells of streamed bricks are computed where the bricks are read (the loader's
+// threads) and copied into the channel's cells on upload: the same cells as before, the twin's.
+TEST(StreamedCells, TheLoaderComputesEveryBricksExactCells) {
+  for (core::DataType type : {core::DataType::kU16, core::DataType::kF32}) {
+    SCOPED_TRACE(core::data_type_name(type));
+    const glm::ivec3 dims(70, 45, 23);
+    const std::shared_ptr<const core::Volume> dense = sparse_volume(dims, type, 17u);
+    auto streamed = surveyed_copy(*dense, std::make_shared<DenseSource>(dense));
+    const int cell_size = streamed_cell_size(dims);
+    glm::ivec3 cell_dims;
+    std::vector<float> cells = streamed_cell_min_max(*streamed, cell_size, cell_dims);
+    const reference::ReferenceCells exact = reference::reference_cells(*dense, cell_size);
+    const BrickLayout layout = make_brick_layout(dims, 16);
+    BrickLoader loader(2, layout.bricks.size());
+    for (std::size_t i = 0; i < layout.bricks.size(); ++i) {
+      const Brick& brick = layout.bricks[i];
+      BrickLoadRequest request;
+      request.ticket = i;
+      request.volume = streamed;
+      request.origin = brick.tex_lo;
+      request.size = brick.tex_size();
+      request.bytes = brick.tex_voxels() * core::bytes_per_voxel(type);
+      request.cell_size = cell_size;
+      request.cell_bytes = exact_brick_cells_bytes(dims, cell_size, brick.tex_lo, brick.tex_size());
+      ASSERT_TRUE(loader.submit(request));
+    }
+    std::vector<BrickLoadResult> results;
+    while (results.size() < layout.bricks.size()) loader.wait(results);
+    for (const BrickLoadResult& r : results) {
+      ASSERT_TRUE(r.status.ok());
+      ASSERT_TRUE(r.cells);
+      const Brick& brick = layout.bricks[r.ticket];
+      EXPECT_EQ(r.cells->byte_size(), exact_brick_cells_bytes(dims, cell_size, brick.tex_lo, brick.tex_size()))
+          << "what the host budget reserved for them";
+      apply_brick_cells(cells, cell_dims, cell_size, *r.cells);
+    }
+    for (std::size_t i = 0; i < exact.lo.size(); ++i) {
+      EXPECT_NEAR(cells[i * 2], exact.lo[i], 1e-6 * std::max(1.0, std::abs(exact.lo[i]))) << "cell " << i;
+      EXPECT_NEAR(cells[i * 2 + 1], exact.hi[i], 1e-6 * std::max(1.0, std::abs(exact.hi[i]))) << "cell " << i;
+    }
+    BrickLoadRequest plain;  // no cell size: no cells
+    plain.ticket = 99;
+    plain.volume = streamed;
+    plain.size = {4, 4, 4};
+    plain.bytes = 64 * core::bytes_per_voxel(type);
+    ASSERT_TRUE(loader.submit(plain));
+    results.clear();
+    loader.wait(results);
+    ASSERT_EQ(results.size(), 1u);
+    EXPECT_FALSE(results[0].cells);
   }
 }
 
