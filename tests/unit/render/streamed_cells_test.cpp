@@ -25,23 +25,28 @@
 namespace fluocast::render {
 namespace {
 
-// A source that must not be read: cells come from the grid alone.
+// Reads go to `voxels` (the streamed twin's loader test); without them the source must not be
+// read: cells come from the grid alone.
 class UnreadSource final : public core::VoxelSource {
  public:
-  core::Status read_box(glm::ivec3, glm::ivec3, std::span<std::byte>) const override {
+  explicit UnreadSource(std::shared_ptr<const core::Volume> voxels = nullptr) : voxels_(std::move(voxels)) {}
+  core::Status read_box(glm::ivec3 origin, glm::ivec3 size, std::span<std::byte> out) const override {
+    if (voxels_) return voxels_->read_box(origin, size, out);
     ADD_FAILURE() << "the cells read voxels";
     return core::make_error(core::ErrorCode::kInternal, "unexpected read");
   }
+
+ private:
+  std::shared_ptr<const core::Volume> voxels_;
 };
 
-// A streamed copy of `dense` whose source carries the range grid of its voxels (as a reader's open pass makes it).
-// `voxels`: where its reads go (none: it must not be read).
-std::shared_ptr<core::Volume> surveyed_copy(const core::Volume& dense, std::shared_ptr<const core::VoxelSource> voxels = nullptr) {
+// A streamed copy of `dense` whose source carries the range grid of its voxels (as a reader's open
+// pass makes it); `voxels`: what its reads return (none: it must not be read).
+std::shared_ptr<core::Volume> surveyed_copy(const core::Volume& dense, std::shared_ptr<const core::Volume> voxels = nullptr) {
   auto grid = std::make_shared<core::ValueRangeGrid>(dense.dims(), dense.type());
   grid->merge_box({0, 0, 0}, dense.dims(), dense.bytes());
-  if (!voxels) voxels = std::make_shared<UnreadSource>();
-  auto source = std::make_shared<core::SurveyedSource>(std::move(voxels), glm::ivec3(dense.dims().x, dense.dims().y, 1),
-                                                       std::move(grid));
+  auto source = std::make_shared<core::SurveyedSource>(std::make_shared<UnreadSource>(std::move(voxels)),
+                                                       glm::ivec3(dense.dims().x, dense.dims().y, 1), std::move(grid));
   auto v = std::make_shared<core::Volume>(core::Volume::streamed(dense.dims(), dense.type(), dense.spacing_um(), source));
   v->set_range(dense.min_value(), dense.max_value());
   return v;
@@ -206,18 +211,6 @@ TEST(StreamedCells, EveryBrickReadMakesTheCellsExact) {
   }
 }
 
-// Reads the voxels of an in-memory volume (a streamed twin of it).
-class DenseSource final : public core::VoxelSource {
- public:
-  explicit DenseSource(std::shared_ptr<const core::Volume> dense) : dense_(std::move(dense)) {}
-  core::Status read_box(glm::ivec3 origin, glm::ivec3 size, std::span<std::byte> out) const override {
-    return dense_->read_box(origin, size, out);
-  }
-
- private:
-  std::shared_ptr<const core::Volume> dense_;
-};
-
 // The exact cells of streamed bricks are computed where the bricks are read (the loader's
 // threads) and copied into the channel's cells on upload: the same cells as before, the twin's.
 TEST(StreamedCells, TheLoaderComputesEveryBricksExactCells) {
@@ -225,7 +218,7 @@ TEST(StreamedCells, TheLoaderComputesEveryBricksExactCells) {
     SCOPED_TRACE(core::data_type_name(type));
     const glm::ivec3 dims(70, 45, 23);
     const std::shared_ptr<const core::Volume> dense = sparse_volume(dims, type, 17u);
-    auto streamed = surveyed_copy(*dense, std::make_shared<DenseSource>(dense));
+    auto streamed = surveyed_copy(*dense, dense);
     const int cell_size = streamed_cell_size(dims);
     glm::ivec3 cell_dims;
     std::vector<float> cells = streamed_cell_min_max(*streamed, cell_size, cell_dims);
