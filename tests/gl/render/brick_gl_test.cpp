@@ -331,7 +331,7 @@ TEST(Bricking, DestroyingWhileCellsAreComputedIsClean) {
   for (bool held : {true, false}) {
     {
       // Held: the gate opens only at shutdown. Computing: it opens once the first frame is done,
-      // and the thread is destroyed right after, while the worker goes through 24 MiB of voxels.
+      // and the thread is destroyed right after, while the worker goes through 48 MiB of voxels (3 channels).
       std::counting_semaphore<64> gate_open(0);
       RenderThreadOptions bricked;
       bricked.brick_size = held ? 16 : 64;
