@@ -1,18 +1,11 @@
 #include "io/free_space.hpp"
 
-#include <cmath>
 #include <cstdint>
 #include <string>
 
+#include "io/text_utils.hpp"
+
 namespace fluocast::io {
-
-namespace {
-
-std::string mib(std::uint64_t bytes) {
-  return std::to_string(static_cast<long long>(std::ceil(static_cast<double>(bytes) / 1048576.0))) + " MiB";
-}
-
-}  // namespace
 
 core::Status require_free_space(const std::filesystem::path& folder, std::uint64_t bytes, std::string_view what,
                                 std::uint64_t reserve_bytes) {
@@ -24,8 +17,8 @@ core::Status require_free_space(const std::filesystem::path& folder, std::uint64
   const std::uint64_t needed = bytes > UINT64_MAX - reserve_bytes ? UINT64_MAX : bytes + reserve_bytes;
   if (space.available < needed) {
     return core::make_error(core::ErrorCode::kResourceExhausted,
-                            "not enough free disk space for " + std::string(what) + ": it needs " + mib(bytes) +
-                                " and " + mib(space.available) + " are free (" + mib(reserve_bytes) +
+                            "not enough free disk space for " + std::string(what) + ": it needs " + mib_text(bytes) +
+                                " and " + mib_text(space.available) + " are free (" + mib_text(reserve_bytes) +
                                 " are kept in reserve); free some space in the server's state directory");
   }
   return {};

@@ -6,17 +6,14 @@
 
 #include <algorithm>
 #include <cerrno>
-#include <cmath>
 #include <vector>
+
+#include "io/text_utils.hpp"
 
 namespace fluocast::io {
 namespace fs = std::filesystem;
 
 namespace {
-
-std::string mib(std::uint64_t bytes) {
-  return std::to_string(static_cast<long long>(std::ceil(static_cast<double>(bytes) / 1048576.0))) + " MiB";
-}
 
 struct Copy {
   fs::path path;
@@ -46,7 +43,7 @@ core::Result<CopyRoom> make_room_for_copy(const fs::path& folder, std::uint64_t 
   if (cap_bytes == 0) return room;
   if (bytes > cap_bytes) {
     return core::make_error(core::ErrorCode::kResourceExhausted,
-                            what + " (" + mib(bytes) + ") is larger than the NRRD cache's cap (" + mib(cap_bytes) +
+                            what + " (" + mib_text(bytes) + ") is larger than the NRRD cache's cap (" + mib_text(cap_bytes) +
                                 "); raise --nrrd-cache-mb, or convert the file to raw NRRD or OME-Zarr to stream it");
   }
   std::vector<Copy> copies;
@@ -70,8 +67,8 @@ core::Result<CopyRoom> make_room_for_copy(const fs::path& folder, std::uint64_t 
   }
   if (room.kept_bytes + bytes > cap_bytes) {
     return core::make_error(core::ErrorCode::kResourceExhausted,
-                            "the NRRD cache's cap (" + mib(cap_bytes) + ") has no room for " + what + " (" +
-                                mib(bytes) + "): " + mib(room.kept_bytes) +
+                            "the NRRD cache's cap (" + mib_text(cap_bytes) + ") has no room for " + what + " (" +
+                                mib_text(bytes) + "): " + mib_text(room.kept_bytes) +
                                 " of copies are held by open datasets; close some, or raise --nrrd-cache-mb");
   }
   return room;

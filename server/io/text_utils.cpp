@@ -81,4 +81,8 @@ bool natural_less(std::string_view a, std::string_view b) {
 
 bool plausible_voxel_um(double um) { return std::isfinite(um) && um > 1e-6 && um < 1e7; }
 
+std::string mib_text(std::uint64_t bytes) {
+  return std::to_string(static_cast<long long>(std::ceil(static_cast<double>(bytes) / 1048576.0))) + " MiB";
+}
+
 }  // namespace fluocast::io

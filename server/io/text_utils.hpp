@@ -1,5 +1,7 @@
 #pragma once
-// Small text helpers shared by the metadata parsers: numbers, units, natural ordering.
+// Small text helpers shared by the metadata parsers and the io messages: numbers, units, natural
+// ordering, sizes.
+#include <cstdint>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -22,5 +24,8 @@ bool natural_less(std::string_view a, std::string_view b);
 // A voxel size component is usable when finite, positive and not absurdly small/large
 // (LSM writes 1e-19 m for "unset").
 bool plausible_voxel_um(double um);
+
+// `bytes` rounded up to whole MiB, for messages ("3 MiB").
+std::string mib_text(std::uint64_t bytes);
 
 }  // namespace fluocast::io

@@ -37,19 +37,18 @@ const BrickOccupancy::Cells* BrickOccupancy::cells_of(const std::shared_ptr<cons
     drop_expired();
     Cells cells;
     cells.owner = volume;
-    const bool on_worker = !volume->is_streamed() && volume->voxel_count() >= worker_min_voxels_;
-    if (on_worker) {
-      // No cells until the worker's arrive (begin_frame); a full worker is asked at a later pass.
-      cells.size = occupancy_brick_size(volume->dims());
-      cells.dims = (volume->dims() + (cells.size - 1)) / cells.size;
-      cells.computing = ++tickets_;
-      if (!worker_.submit(CellJob{cells.computing, volume, cells.size})) return nullptr;
-    }
     // A streamed volume's cells come from its reader's range grid (none without one: its passes
     // skip only whole bricks), of the in-memory channels' size up to 2048x2048x256, so a pass
     // mixing both reads one grid.
     cells.size = volume->is_streamed() ? streamed_cell_size(volume->dims()) : occupancy_brick_size(volume->dims());
     const glm::ivec3 d = (volume->dims() + (cells.size - 1)) / cells.size;
+    const bool on_worker = !volume->is_streamed() && volume->voxel_count() >= worker_min_voxels_;
+    if (on_worker) {
+      // No cells until the worker's arrive (begin_frame); a full worker is asked at a later pass.
+      cells.dims = d;
+      cells.computing = ++tickets_;
+      if (!worker_.submit(CellJob{cells.computing, volume, cells.size})) return nullptr;
+    }
     const std::size_t new_bytes = static_cast<std::size_t>(d.x) * d.y * d.z * 2 * sizeof(float);
     // Bounded in bytes too: streamed timepoints hold no voxels, so a store may keep many alive.
     // Cells being computed are kept (at most one computation per volume).
